@@ -1,0 +1,29 @@
+"""Package setup for raptor_bringup_scripts (ament_python; also installable with pip -e)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'raptor_bringup_scripts'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='Raptor stack maintainers',
+    maintainer_email='raptor-stack@users.noreply.github.com',
+    description='Shell scripts that start the Raptor graphs, MCAP recorder and replay, scenario runner and reports.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'mcap_record = raptor_bringup_scripts.mcap_record_node:main',
+            'mcap_replay = raptor_bringup_scripts.mcap_replay_node:main',
+        ],
+    },
+)

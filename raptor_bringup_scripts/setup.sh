@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# Set up the Raptor stack: a virtual environment in the repo (.venv) with every
+# dependency at the versions pinned in constraints.txt and the seven packages
+# installed in editable mode. Idempotent: a second run on a set-up tree only
+# checks a fingerprint and exits. Usage: raptor_bringup_scripts/setup.sh [--force]
+set -euo pipefail
+
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+here="$root/raptor_bringup_scripts"
+venv="$root/.venv"
+stamp="$venv/.raptor-setup-stamp"
+packages=(raptor_description raptor_dynamics raptor_ik raptor_control raptor_driver raptor_teleop raptor_bringup_scripts)
+
+fail() {
+  echo "setup.sh: FAILED at step '$1'" >&2
+  echo "setup.sh: what to do: $2" >&2
+  exit 1
+}
+
+fingerprint() {
+  local files=("$here/requirements.txt" "$here/constraints.txt" "$here/setup.sh")
+  for p in "${packages[@]}"; do files+=("$root/$p/setup.py" "$root/$p/setup.cfg" "$root/$p/package.xml"); done
+  cat "${files[@]}" | sha256sum | cut -d' ' -f1
+}
+
+want=$(fingerprint)
+if [[ "${1:-}" != "--force" && -x "$venv/bin/python" && -f "$stamp" && "$(cat "$stamp")" == "$want" ]]; then
+  echo "setup.sh: up to date ($venv)"
+  exit 0
+fi
+
+echo "setup.sh: [1/5] finding Python 3.11 (the ROS 2 wheels are built for CPython 3.11)"
+py=""
+for candidate in "${PYTHON:-}" python3.11 python3; do
+  [[ -n "$candidate" ]] || continue
+  if command -v "$candidate" >/dev/null 2>&1 && "$candidate" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then
+    py=$(command -v "$candidate"); break
+  fi
+done
+if [[ -z "$py" ]] && command -v apt-get >/dev/null 2>&1 && [[ $(id -u) == 0 ]]; then
+  echo "setup.sh: no Python 3.11 found; installing python3.11 with apt-get"
+  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3.11 python3.11-venv; } >/dev/null \
+    || fail "apt-get install python3.11" "install Python 3.11 and its venv module by hand, or set PYTHON=/path/to/python3.11"
+  py=$(command -v python3.11)
+fi
+[[ -n "$py" ]] || fail "find Python 3.11" "install Python 3.11 (Debian: apt-get install python3.11 python3.11-venv) or set PYTHON=/path/to/python3.11"
+
+echo "setup.sh: [2/5] creating the virtual environment $venv"
+if [[ ! -x "$venv/bin/python" ]]; then
+  "$py" -m venv "$venv" || fail "create venv" "install the venv module (Debian: apt-get install python3.11-venv), then rerun"
+fi
+pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
+
+echo "setup.sh: [3/5] upgrading pip, setuptools, wheel"
+"${pip[@]}" install -c "$here/constraints.txt" pip setuptools wheel \
+  || fail "upgrade pip/setuptools" "check that the package registry is reachable (pip config list), then rerun"
+
+echo "setup.sh: [4/5] installing the pinned dependencies (ROS 2 wheels, Pinocchio, numpy, scipy, mcap, ...)"
+"${pip[@]}" install -r "$here/requirements.txt" -c "$here/constraints.txt" \
+  || fail "install dependencies" "a package in raptor_bringup_scripts/requirements.txt could not be installed: read the pip error above; check the registry is reachable and the pin in constraints.txt exists"
+
+echo "setup.sh: [5/5] installing the seven packages in editable mode"
+editable=()
+for p in "${packages[@]}"; do editable+=(-e "$root/$p"); done
+"${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${editable[@]}" \
+  || fail "install the raptor packages" "read the pip error above: a setup.py of a raptor_* package is broken"
+
+"$venv/bin/python" -c 'import rclpy, pinocchio, mcap, serial, raptor_description' \
+  || fail "import check" "rclpy or Pinocchio does not import: rerun with --force; if it persists, delete .venv and rerun"
+echo "$want" > "$stamp"
+echo "setup.sh: done; activate with: source $venv/bin/activate"

@@ -1,0 +1,1 @@
+"""Sliding-mode tracking controllers, velocity observers and the smc_controller node."""

@@ -1,0 +1,58 @@
+"""The committed URDF is what the YAML generates, and Pinocchio reads it as the DH table says."""
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from raptor_description.config import load_config
+from raptor_description.dh import dh_fk
+from raptor_description.urdf_gen import TOOL_FRAME, load_urdf_text, urdf_from_config
+
+
+@pytest.fixture(scope='module')
+def cfg():
+    return load_config()
+
+
+@pytest.fixture(scope='module')
+def model():
+    return pin.buildModelFromXML(load_urdf_text())
+
+
+def test_committed_urdf_matches_yaml(cfg):
+    assert load_urdf_text() == urdf_from_config(cfg), \
+        'urdf/raptor.urdf drifted from config/raptor.yaml: run raptor_urdf_generate'
+
+
+def test_joint_and_frame_names(model):
+    assert list(model.names)[1:] == [f'raptor_joint{i}' for i in range(1, 7)]
+    assert model.existFrame('raptor_base') and model.existFrame(TOOL_FRAME)
+
+
+def test_fk_equals_dh_at_random_configurations(cfg, model):
+    data = model.createData()
+    tool = model.getFrameId(TOOL_FRAME)
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        pin.framesForwardKinematics(model, data, q)
+        np.testing.assert_allclose(data.oMf[tool].homogeneous, dh_fk(cfg, q), rtol=0, atol=1e-12)
+
+
+def test_flange_at_qinit(cfg, model):
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.array(cfg.initial_configuration))
+    np.testing.assert_allclose(data.oMf[model.getFrameId(TOOL_FRAME)].translation,
+                               [1.818, 0.0, 0.0], atol=1e-12)
+
+
+def test_inertials_reproduce_reference_values(cfg, model):
+    """SPEC.md section 1: diag D(qinit) and G(qinit) from the thesis model."""
+    data = model.createData()
+    q0 = np.array(cfg.initial_configuration)
+    d = pin.crba(model, data, q0)
+    np.testing.assert_allclose(np.diag(d), [58.22, 42.33, 5.607, 0.4444, 0.1628, 0.00524], rtol=2e-3)
+    g = pin.computeGeneralizedGravity(model, data, q0)
+    np.testing.assert_allclose(g, [0, 456.75, 120.50, 17.82, 0, 0], atol=0.01)
+    assert sum(model.inertias[i].mass for i in range(1, 7)) == pytest.approx(cfg.total_mass)
+    np.testing.assert_allclose(model.lowerPositionLimit, cfg.joints.position_lower)
+    np.testing.assert_allclose(model.effortLimit, cfg.joints.effort)

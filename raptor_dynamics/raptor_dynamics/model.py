@@ -1,0 +1,96 @@
+"""`RaptorModel`: the arm's kinematics and dynamics on Pinocchio (pure core).
+
+D(q) qdd + C(q, qd) qd + F(qd) + G(q) = tau (3.37). Units: rad, rad/s,
+rad/s^2, N m, m. Built from the generated URDF of `raptor_description`, so
+the kinematic tree of D, C and G is the one of the YAML.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from raptor_description.config import ArmConfig, load_config
+from raptor_description.urdf_gen import TOOL_FRAME, urdf_from_config
+
+N = 6
+
+
+def as_vector(name: str, value, n: int = N) -> np.ndarray:
+    """`value` as a finite float vector of length n, or ValueError naming `name`."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f'{name}: expected shape ({n},), got {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{name}: contains NaN or Inf')
+    return arr
+
+
+class RaptorModel:
+    """Rigid-body model of the Raptor arm; one instance owns one Pinocchio data."""
+
+    def __init__(self, cfg: ArmConfig) -> None:
+        self.cfg = cfg
+        self.model: pin.Model = pin.buildModelFromXML(urdf_from_config(cfg))
+        self.model.gravity.linear = np.array(cfg.gravity)
+        self.data: pin.Data = self.model.createData()
+        self.tool_id: int = self.model.getFrameId(TOOL_FRAME)
+        j = cfg.joints
+        self.joint_names: tuple[str, ...] = j.names
+        self.lower = np.array(j.position_lower)
+        self.upper = np.array(j.position_upper)
+        self.velocity_limit = np.array(j.velocity)
+        self.effort_limit = np.array(j.effort)
+        self.viscous_friction = np.array(j.viscous_friction)
+        self.q_init = np.array(cfg.initial_configuration)
+
+    @classmethod
+    def default(cls) -> 'RaptorModel':
+        """The model of the packaged `raptor.yaml` (thesis arm, in air)."""
+        return cls(load_config())
+
+    @classmethod
+    def from_config(cls, cfg: ArmConfig) -> 'RaptorModel':
+        """The model of a given configuration."""
+        return cls(cfg)
+
+    def fk(self, q) -> np.ndarray:
+        """4x4 homogeneous transform base -> flange (`raptor_tool`)."""
+        q = as_vector('q', q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tool_id].homogeneous.copy()
+
+    def jacobian(self, q) -> np.ndarray:
+        """6x6 geometric Jacobian of the flange in the base frame, linear rows first."""
+        q = as_vector('q', q)
+        return pin.computeFrameJacobian(self.model, self.data, q, self.tool_id,
+                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).copy()
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Inertia matrix D(q) [kg m^2], symmetric."""
+        q = as_vector('q', q)
+        d = pin.crba(self.model, self.data, q)
+        return np.triu(d) + np.triu(d, 1).T
+
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
+        """Coriolis/centrifugal matrix C(q, qd) (Christoffel form, dD/dt - 2C skew)."""
+        q, qd = as_vector('q', q), as_vector('qd', qd)
+        return pin.computeCoriolisMatrix(self.model, self.data, q, qd).copy()
+
+    def gravity(self, q) -> np.ndarray:
+        """Gravity torque G(q) = dP/dq [N m]."""
+        q = as_vector('q', q)
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def friction(self, qd) -> np.ndarray:
+        """Viscous joint friction F(qd) = B qd [N m] (7.7)."""
+        return self.viscous_friction * as_vector('qd', qd)
+
+    def forward_dynamics(self, q, qd, tau) -> np.ndarray:
+        """Joint accelerations qdd [rad/s^2] for applied torque tau, friction included."""
+        q, qd, tau = as_vector('q', q), as_vector('qd', qd), as_vector('tau', tau)
+        return pin.aba(self.model, self.data, q, qd, tau - self.friction(qd)).copy()
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """Torque tau [N m] that produces qdd at (q, qd), friction included."""
+        q, qd, qdd = as_vector('q', q), as_vector('qd', qd), as_vector('qdd', qdd)
+        return pin.rnea(self.model, self.data, q, qd, qdd) + self.friction(qd)
