@@ -23,6 +23,13 @@ fingerprint() {
   cat "${files[@]}" | sha256sum | cut -d' ' -f1
 }
 
+# One setup at a time per tree (tests and scripts may call this concurrently).
+lock="/tmp/raptor-setup-$(echo "$root" | sha256sum | cut -c1-12).lock"
+exec 9>"$lock"
+if command -v flock >/dev/null 2>&1; then
+  flock -w 900 9 || fail "wait for another setup.sh" "another setup.sh on this tree holds $lock for over 15 min: stop it, then rerun"
+fi
+
 want=$(fingerprint)
 if [[ "${1:-}" != "--force" && -x "$venv/bin/python" && -f "$stamp" && "$(cat "$stamp")" == "$want" ]]; then
   echo "setup.sh: up to date ($venv)"
