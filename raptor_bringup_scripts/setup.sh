@@ -57,19 +57,23 @@ if [[ ! -x "$venv/bin/python" ]]; then
   "$py" -m venv "$venv" || fail "create venv" "install the venv module (Debian: apt-get install python3.11-venv), then rerun"
 fi
 pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
+log="$venv/setup.log"
+: > "$log"
+# quiet: run a step with its output in $log; on failure show the log's tail
+quiet() { "$@" >>"$log" 2>&1 || { tail -n 40 "$log" >&2; return 1; }; }
 
 echo "setup.sh: [3/5] upgrading pip, setuptools, wheel"
-"${pip[@]}" install -c "$here/constraints.txt" pip setuptools wheel \
+quiet "${pip[@]}" install -c "$here/constraints.txt" pip setuptools wheel \
   || fail "upgrade pip/setuptools" "check that the package registry is reachable (pip config list), then rerun"
 
 echo "setup.sh: [4/5] installing the pinned dependencies (ROS 2 wheels, Pinocchio, numpy, scipy, mcap, ...)"
-"${pip[@]}" install -r "$here/requirements.txt" -c "$here/constraints.txt" \
+quiet "${pip[@]}" install -r "$here/requirements.txt" -c "$here/constraints.txt" \
   || fail "install dependencies" "a package in raptor_bringup_scripts/requirements.txt could not be installed: read the pip error above; check the registry is reachable and the pin in constraints.txt exists"
 
 echo "setup.sh: [5/5] installing the seven packages in editable mode"
 editable=()
 for p in "${packages[@]}"; do editable+=(-e "$root/$p"); done
-"${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${editable[@]}" \
+quiet "${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${editable[@]}" \
   || fail "install the raptor packages" "read the pip error above: a setup.py of a raptor_* package is broken"
 
 "$venv/bin/python" -c 'import rclpy, pinocchio, mcap, serial, raptor_description' \
