@@ -1,0 +1,45 @@
+# Raptor RS-485 frame format (the default; the real Kraft format is not public,
+# SPEC.md section 6). Everything the encoder/decoder knows comes from this file:
+# change a size, a scale or the CRC here, not in code.
+#
+# Frame on the wire (bytes, in order):
+#   sync (len(sync)) | address (1) | type (1) | sequence (1) | length (1) |
+#   payload (length) | crc (2)
+# The CRC covers address .. payload (not the sync bytes).
+# Multi-byte fields use `byte_order`; the CRC has its own byte order.
+# A field value in SI = raw integer * scale.
+
+sync: [0xA5, 0x5A]
+byte_order: big                 # payload fields: big | little
+crc:
+  preset: CCITT-FALSE           # CCITT-FALSE | MODBUS | XMODEM | KERMIT, or give poly/init/refin/refout/xorout
+  byte_order: big               # CRC bytes on the wire (MODBUS sends little)
+max_payload: 64                 # bytes; longer length fields are rejected at once
+
+addresses:
+  topside: 0x00                 # the master (rs485_driver)
+  arm: 0x01                     # the arm electronics (arm_emulator)
+
+messages:
+  # topside -> arm: a motion command. The arm applies the efforts until the next
+  # command; on a valve-driven arm the same six fields carry valve demands
+  # (then give scale 1/32767 and unit "1", full-scale = 1.0).
+  joint_command:
+    id: 0x10
+    fields:
+      - {name: effort, count: 6, bytes: 2, signed: true, scale: 0.1, unit: N m}
+  # arm -> topside: the answer to every command or heartbeat. Positions as
+  # encoder counts (18-bit encoder: 2 pi / 262144 rad per count), 3 bytes per sensor.
+  joint_telemetry:
+    id: 0x20
+    fields:
+      - {name: position, count: 6, bytes: 3, signed: true, scale: 2.396844981071314e-05, unit: rad}
+      - name: status
+        bytes: 2
+        flags: {brakes_on: 0, armed: 1, holding: 2, end_stop: 3, fault: 4}
+  # topside -> arm when no motion command is due (disarmed, or no fresh effort):
+  # the arm answers with telemetry and holds (zero effort, brakes on).
+  heartbeat:
+    id: 0x30
+    fields:
+      - {name: arm_state, bytes: 1, enum: {disarmed: 0, armed: 1}}
