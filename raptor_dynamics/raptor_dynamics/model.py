@@ -1,16 +1,26 @@
 """`RaptorModel`: the arm's kinematics and dynamics on Pinocchio (pure core).
 
 D(q) qdd + C(q, qd) qd + F(qd) + G(q) = tau (3.37). Units: rad, rad/s,
-rad/s^2, N m, m. Built from the generated URDF of `raptor_description`, so
+rad/s^2, N m, m, J. Built from the generated URDF of `raptor_description`, so
 the kinematic tree of D, C and G is the one of the YAML.
+
+Underwater (`cfg.water.enabled`, see `hydro.py`): G(q) is the restoring torque
+of gravity AND buoyancy (the gradient of their joint potential), so a
+controller's gravity compensation uses the net weight; the quadratic drag acts
+as external forces inside `forward_dynamics` / `inverse_dynamics` (and the
+plant), D and C stay those of the rigid arm (no added mass).
 """
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pinocchio as pin
 
 from raptor_description.config import ArmConfig, load_config
 from raptor_description.urdf_gen import TOOL_FRAME, urdf_from_config
+
+from raptor_dynamics.hydro import Hydrodynamics
 
 N = 6
 
@@ -42,6 +52,8 @@ class RaptorModel:
         self.effort_limit = np.array(j.effort)
         self.viscous_friction = np.array(j.viscous_friction)
         self.q_init = np.array(cfg.initial_configuration)
+        self.hydro: Hydrodynamics | None = Hydrodynamics(self.model, cfg) if cfg.water.enabled else None
+        self._zero = np.zeros(N)
 
     @classmethod
     def default(cls) -> 'RaptorModel':
@@ -77,9 +89,34 @@ class RaptorModel:
         return pin.computeCoriolisMatrix(self.model, self.data, q, qd).copy()
 
     def gravity(self, q) -> np.ndarray:
-        """Gravity torque G(q) = dP/dq [N m]."""
+        """Restoring torque G(q) = dP/dq [N m]: gravity, plus buoyancy when underwater."""
         q = as_vector('q', q)
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        if self.hydro is None:
+            return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        fb = self.hydro.buoyancy(self.model, self.data, q)
+        return pin.rnea(self.model, self.data, q, self._zero, self._zero, fb).copy()
+
+    def external_forces(self, q, qd) -> pin.StdVec_Force | None:
+        """Water forces (buoyancy + drag) per joint in local frames, or None in air."""
+        if self.hydro is None:
+            return None
+        q, qd = as_vector('q', q), as_vector('qd', qd)
+        return self.hydro.forces(self.model, self.data, q, qd)
+
+    def kinetic_energy(self, q, qd) -> float:
+        """Kinetic energy 1/2 qd^T D(q) qd [J]."""
+        q, qd = as_vector('q', q), as_vector('qd', qd)
+        return float(pin.computeKineticEnergy(self.model, self.data, q, qd))
+
+    def potential_energy(self, q) -> float:
+        """Potential energy P(q) [J] of gravity (and buoyancy underwater), zero at the base origin."""
+        q = as_vector('q', q)
+        p = float(pin.computePotentialEnergy(self.model, self.data, q))
+        return p if self.hydro is None else p + self.hydro.potential_energy(self.model, self.data, q)
+
+    def energy(self, q, qd) -> float:
+        """Total mechanical energy T + P [J]."""
+        return self.kinetic_energy(q, qd) + self.potential_energy(q)
 
     def friction(self, qd) -> np.ndarray:
         """Viscous joint friction F(qd) = B qd [N m] (7.7)."""
@@ -88,9 +125,27 @@ class RaptorModel:
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """Joint accelerations qdd [rad/s^2] for applied torque tau, friction included."""
         q, qd, tau = as_vector('q', q), as_vector('qd', qd), as_vector('tau', tau)
-        return pin.aba(self.model, self.data, q, qd, tau - self.friction(qd)).copy()
+        fext = self.external_forces(q, qd)
+        if fext is None:
+            return pin.aba(self.model, self.data, q, qd, tau - self.friction(qd)).copy()
+        return pin.aba(self.model, self.data, q, qd, tau - self.friction(qd), fext).copy()
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """Torque tau [N m] that produces qdd at (q, qd), friction included."""
         q, qd, qdd = as_vector('q', q), as_vector('qd', qd), as_vector('qdd', qdd)
-        return pin.rnea(self.model, self.data, q, qd, qdd) + self.friction(qd)
+        fext = self.external_forces(q, qd)
+        if fext is None:
+            return pin.rnea(self.model, self.data, q, qd, qdd) + self.friction(qd)
+        return pin.rnea(self.model, self.data, q, qd, qdd, fext) + self.friction(qd)
+
+
+def scaled_mass_config(cfg: ArmConfig, factor: float) -> ArmConfig:
+    """`cfg` with every link mass (hence its box inertia) times `factor` > 0.
+
+    For mass-error robustness tests; geometry, friction and displaced volumes
+    are unchanged.
+    """
+    if not (np.isfinite(factor) and factor > 0.0):
+        raise ValueError(f'factor: must be a finite positive number, got {factor}')
+    links = tuple(dataclasses.replace(link, mass=link.mass * factor) for link in cfg.links)
+    return dataclasses.replace(cfg, links=links)

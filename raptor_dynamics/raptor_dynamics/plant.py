@@ -1,0 +1,149 @@
+"""`FixedStepPlant`: the arm integrated at a fixed step, stable at 1 kHz and beyond.
+
+Scheme: IMEX BDF2 (SBDF2), one Pinocchio ABA per step. The stiff viscous
+friction (time constant ~1e-4 s at the wrist, SPEC.md 2) and q' = v are
+implicit (BDF2, L-stable); Coriolis, gravity and water forces are evaluated at
+the extrapolated state q* = 2 q_n - q_{n-1}, v* = 2 v_n - v_{n-1}; the torque
+is held over the step (zero-order hold). With c = 2h/3 and r = (4 v_n - v_{n-1})/3:
+
+    (D(q*) + c B) x = tau - B r - C(q*, v*) v* - G(q*)   (ABA with armature c B)
+    v+ = r + c x,   q+ = (4 q_n - q_{n-1})/3 + c v+
+
+i.e. (3 v+ - 4 v_n + v_{n-1}) / (2h) = D^-1 (tau - C v - G - B v+). The first
+step after a reset or an end-stop hit has no history and is the first-order
+member of the family: (D + h B) v+ = D v + h (tau - C v - G), q+ = q + h v+.
+Why not that semi-implicit Euler throughout: it is first order, 1.2e-3 rad off
+the Radau free fall at 1 kHz and its energy drifts by ~1 % of the kinetic
+energy over 10 s without friction (D depends on q, so explicit-velocity
+symplectic Euler is not symplectic here); SBDF2 is 1.4e-5 rad and ~2e-5.
+
+End stops (`end_stops=True`): a perfectly inelastic stop at each joint limit.
+When q+ leaves [lower, upper] it is clamped to the limit and the velocity
+component pointing further out is zeroed (the history restarts); a velocity
+back into the range is kept, so the arm leaves a stop as soon as it is pulled away.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from raptor_dynamics.model import RaptorModel, as_vector
+
+N = 6
+
+
+class FixedStepPlant:
+    """The arm's state (t, q, qd) advanced by fixed steps `dt` [s] under a held torque."""
+
+    def __init__(self, model: RaptorModel, dt: float = 1e-3, end_stops: bool = True,
+                 actuator_gain: float | np.ndarray = 1.0,
+                 disturbance: Callable[[float], np.ndarray] | None = None) -> None:
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f'dt: must be a finite positive step [s], got {dt}')
+        gain = np.broadcast_to(np.asarray(actuator_gain, dtype=float), (N,)).copy() \
+            if np.ndim(actuator_gain) == 0 else as_vector('actuator_gain', actuator_gain)
+        if not np.all(np.isfinite(gain)):
+            raise ValueError('actuator_gain: contains NaN or Inf')
+        self.model = model
+        self.dt = float(dt)
+        self.end_stops = bool(end_stops)
+        self.actuator_gain = gain
+        self.disturbance = disturbance
+        self._bdf = model.model.copy()
+        self._bdf.armature = self._bdf.armature + (2.0 * self.dt / 3.0) * model.viscous_friction
+        self._bdf_data = self._bdf.createData()
+        self._euler = model.model.copy()
+        self._euler.armature = self._euler.armature + self.dt * model.viscous_friction
+        self._euler_data = self._euler.createData()
+        self._prev: tuple[np.ndarray, np.ndarray] | None = None
+        self._b = model.viscous_friction.copy()
+        self._t = 0.0
+        self._steps = 0
+        self._t0 = 0.0
+        self._q = model.q_init.copy()
+        self._qd = np.zeros(N)
+        self._applied = np.zeros(N)
+
+    def reset(self, q, qd=None, t: float = 0.0) -> None:
+        """Set the state: q [rad], qd [rad/s] (default zero), time t [s]."""
+        q = as_vector('q', q)
+        qd = np.zeros(N) if qd is None else as_vector('qd', qd)
+        if not np.isfinite(t):
+            raise ValueError(f't: must be finite, got {t}')
+        self._q, self._qd = q.copy(), qd.copy()
+        self._t0, self._steps, self._t = float(t), 0, float(t)
+        self._applied = np.zeros(N)
+        self._prev = None
+
+    @property
+    def t(self) -> float:
+        """Plant time [s] (t0 + steps * dt, no accumulated rounding)."""
+        return self._t
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint positions [rad] (a copy)."""
+        return self._q.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Joint velocities [rad/s] (a copy)."""
+        return self._qd.copy()
+
+    @property
+    def applied_effort(self) -> np.ndarray:
+        """Torque applied in the last step: actuator_gain * tau_cmd + disturbance(t) [N m]."""
+        return self._applied.copy()
+
+    def step(self, tau_cmd) -> None:
+        """Advance one dt with tau_cmd [N m] held; the disturbance is sampled at the step start."""
+        self._step(as_vector('tau_cmd', tau_cmd))
+
+    def _step(self, tau_cmd: np.ndarray) -> None:
+        tau = self.actuator_gain * tau_cmd
+        if self.disturbance is not None:
+            tau = tau + self.disturbance(self._t)
+        self._applied = tau
+        q, v = self._q, self._qd
+        if self._prev is None:
+            h = self.dt
+            fext = self.model.external_forces(q, v)
+            args = (q, v, tau - self._b * v) if fext is None else (q, v, tau - self._b * v, fext)
+            v_new = v + h * pin.aba(self._euler, self._euler_data, *args)
+            q_new = q + h * v_new
+        else:
+            c = 2.0 * self.dt / 3.0
+            qp, vp = self._prev
+            qs, vs, r = 2.0 * q - qp, 2.0 * v - vp, (4.0 * v - vp) / 3.0
+            fext = self.model.external_forces(qs, vs)
+            args = (qs, vs, tau - self._b * r) if fext is None else (qs, vs, tau - self._b * r, fext)
+            v_new = r + c * pin.aba(self._bdf, self._bdf_data, *args)
+            q_new = (4.0 * q - qp) / 3.0 + c * v_new
+        self._prev = (q, v)
+        if self.end_stops:
+            q_new, v_new = self._stop(q_new, v_new)
+        self._q, self._qd = q_new, v_new
+        self._steps += 1
+        self._t = self._t0 + self._steps * self.dt
+
+    def advance(self, tau_cmd, duration: float) -> int:
+        """round(duration / dt) steps with tau_cmd held; returns the number of steps."""
+        if not (np.isfinite(duration) and duration >= 0.0):
+            raise ValueError(f'duration: must be finite and >= 0, got {duration}')
+        tau_cmd = as_vector('tau_cmd', tau_cmd)
+        n = int(round(duration / self.dt))
+        for _ in range(n):
+            self._step(tau_cmd)
+        return n
+
+    def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Inelastic end stops: clamp q to the limits, zero the velocity pointing outwards."""
+        lo, hi = self.model.lower, self.model.upper
+        below, above = q < lo, q > hi
+        if below.any() or above.any():
+            q = np.clip(q, lo, hi)
+            v = np.where((below & (v < 0.0)) | (above & (v > 0.0)), 0.0, v)
+            self._prev = None
+        return q, v
