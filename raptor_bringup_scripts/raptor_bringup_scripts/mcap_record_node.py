@@ -1,0 +1,187 @@
+"""mcap_record: records the graph's topics into one rosbag2-compatible MCAP file.
+
+Every `discovery_period` the graph is scanned; each new topic with at least one
+publisher (all topics, or those in `topics`, minus `exclude_topics`) gets a raw
+subscription whose QoS matches the publishers (reliable / transient local only
+when every publisher offers it, as rosbag2 does), and the serialized bytes go to
+the writer thread unchanged. Joint states are also turned into URDF link
+transforms (tf2_msgs/msg/TFMessage on `tf_topic`) for Foxglove. The chunk in
+progress is written every `flush_period` s; SIGINT/SIGTERM finish the file.
+Counts (received/written/dropped) go to /diagnostics and are printed at exit.
+"""
+from __future__ import annotations
+
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from raptor_description.config import load_config
+from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec, run_node
+from raptor_bringup_scripts.msg_definitions import TF_MESSAGE, message_class
+from raptor_bringup_scripts.qos_node import from_rclpy, to_rclpy
+from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter
+from raptor_bringup_scripts.rosbag2_qos import Qos, request_for_offers, to_yaml
+from raptor_bringup_scripts.tf_frames import TfEncoder, joint_vector, link_transforms
+
+SPECS = [
+    ParamSpec('output', '', 'MCAP file to write; empty: raptor_<UTC time>.mcap in the working directory.',
+              read_only=True),
+    ParamSpec('topics', Parameter.Type.STRING_ARRAY,
+              'Topics to record (relative names resolve in the node namespace); unset: all.', read_only=True),
+    ParamSpec('exclude_topics', Parameter.Type.STRING_ARRAY, 'Topics never recorded.', read_only=True),
+    ParamSpec('discovery_period', 0.5, 'Graph scan period for new topics [s].', min=0.05, max=10.0,
+              read_only=True),
+    ParamSpec('flush_period', 0.5, 'The chunk in progress is written at this period [s] (<= 1).',
+              min=0.05, max=1.0, read_only=True),
+    ParamSpec('chunk_size', 1048576, 'Uncompressed size at which a chunk is closed early [bytes].',
+              min=4096, max=1 << 28, read_only=True),
+    ParamSpec('queue_size', 200000, 'Messages buffered for the writer thread before dropping.',
+              min=100, max=10_000_000, read_only=True),
+    ParamSpec('qos_depth', 1000, 'KEEP_LAST depth of the recording subscriptions.', min=1, max=100000,
+              read_only=True),
+    ParamSpec('diagnostics_period', 1.0, 'Period of the /diagnostics report [s].', min=0.1, max=60.0,
+              read_only=True),
+    ParamSpec('tf_topic', '/tf', 'Topic of the FK transforms written from joint_states; empty: none.',
+              read_only=True),
+    ParamSpec('tf_source', 'joint_states', 'JointState topic the transforms are computed from.',
+              read_only=True),
+    ParamSpec('ros_distro', 'kilted', 'ros_distro written into the rosbag2 metadata.', read_only=True),
+]
+
+#: What the FK transform channel declares as offered QoS (a tf broadcaster's).
+TF_OFFER = Qos(history=1, depth=100, reliability=1, durability=2)
+
+
+class McapRecordNode(Node):
+    """Discovers topics and feeds their raw messages to a QueuedRecorder."""
+
+    def __init__(self) -> None:
+        super().__init__('mcap_record')
+        self.params = Params(self, SPECS)
+        out = self.params.output or datetime.now(timezone.utc).strftime('raptor_%Y%m%d_%H%M%S.mcap')
+        self.path = Path(out).resolve()
+        self.recorder = QueuedRecorder(Rosbag2McapWriter(self.path, self.params.chunk_size,
+                                                         self.params.ros_distro), self.params.queue_size)
+        self._wanted = self._names(self.params.topics)
+        self._excluded = self._names(self.params.exclude_topics)
+        self._subs: dict[str, object] = {}
+        self._skipped: set[str] = set()
+        self._tf_topic = self.params.tf_topic
+        self._tf_source = self._resolve(self.params.tf_source)
+        self._tf_rejected = 0
+        self._cfg = load_config()
+        self._tf = TfEncoder() if self._tf_topic else None
+        if self._tf_topic:
+            self.recorder.add_topic(self._tf_topic, TF_MESSAGE, to_yaml([TF_OFFER]))
+        self.diagnostics = DiagnosticsPublisher(self)
+        self._closed = False
+        self.create_timer(self.params.discovery_period, self._discover)
+        self.create_timer(self.params.flush_period, self.recorder.flush)
+        self.create_timer(self.params.diagnostics_period, self._report)
+        self.get_logger().info(f'recording to {self.path}')
+        self._discover()
+
+    def _resolve(self, name: str) -> str:
+        if name.startswith('/'):
+            return name
+        ns = self.get_namespace().rstrip('/')
+        return f'{ns}/{name}'
+
+    def _names(self, names: list[str] | None) -> set[str] | None:
+        return None if names is None else {self._resolve(n) for n in names if n}
+
+    def _discover(self) -> None:
+        for name, types in self.get_topic_names_and_types():
+            if name in self._subs or name in self._skipped or name == self._tf_topic:
+                continue
+            if (self._wanted is not None and name not in self._wanted) or (
+                    self._excluded is not None and name in self._excluded):
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue  # subscribers only so far: wait for a publisher to learn its QoS
+            self._subscribe(name, types, infos)
+
+    def _subscribe(self, name: str, types: list[str], infos: list) -> None:
+        type_name = types[0]
+        if len(types) > 1:
+            self.get_logger().warning(f'{name} has several types {types}; recording {type_name}')
+        try:
+            msg_type = message_class(type_name)
+        except (ImportError, AttributeError, ValueError) as exc:
+            self._skipped.add(name)
+            self.get_logger().warning(f'not recording {name}: type {type_name} is not installed ({exc})')
+            return
+        offers = [from_rclpy(i.qos_profile) for i in infos]
+        hashes = [i.topic_type_hash for i in infos if getattr(i.topic_type_hash, 'version', -1) == 1]
+        digest = f'RIHS01_{hashes[0].value.hex()}' if hashes else None
+        self.recorder.add_topic(name, type_name, to_yaml(offers), digest)
+        request = request_for_offers(offers, self.params.qos_depth)
+        is_tf_source = self._tf is not None and name == self._tf_source
+
+        def on_message(data: bytes, topic: str = name) -> None:
+            stamp = self.get_clock().now().nanoseconds
+            self.recorder.put(topic, stamp, data)
+            if is_tf_source:
+                self._write_tf(data, stamp)
+
+        self._subs[name] = self.create_subscription(msg_type, name, on_message, to_rclpy(request), raw=True)
+        self.get_logger().info(f'recording {name} [{type_name}] reliable={request.reliable} '
+                               f'transient_local={request.transient_local}')
+
+    def _write_tf(self, data: bytes, log_time_ns: int) -> None:
+        msg = deserialize_message(data, JointState)
+        try:
+            q = joint_vector(self._cfg.joints.names, list(msg.name), np.asarray(msg.position, dtype=float))
+            transforms = link_transforms(self._cfg, q)
+        except ValueError as exc:
+            self._tf_rejected += 1
+            self.get_logger().warning(f'no transforms for a joint_states message: {exc}',
+                                      throttle_duration_sec=5.0)
+            return
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.recorder.put(self._tf_topic, log_time_ns, self._tf.encode(transforms, stamp or log_time_ns))
+
+    def _counts(self) -> dict[str, int | str]:
+        s = self.recorder.stats
+        return {'received': s.received, 'written': s.written, 'dropped': s.dropped,
+                'topics': len(self._subs), 'tf_rejected': self._tf_rejected, 'file': str(self.path)}
+
+    def _report(self) -> None:
+        values = self._counts()
+        if self.recorder.error is not None:
+            self.diagnostics.publish(ERROR, f'writer stopped: {self.recorder.error}', values)
+        elif self.recorder.stats.dropped:
+            self.diagnostics.publish(WARN, 'messages dropped', values)
+        else:
+            self.diagnostics.publish(OK, 'recording', values)
+
+    def close(self) -> None:
+        """Finish the MCAP file (summary, rosbag2 metadata) and print the counts."""
+        if self._closed:
+            return
+        self._closed = True
+        for sub in self._subs.values():
+            self.destroy_subscription(sub)
+        t0 = time.monotonic()
+        stats = self.recorder.close()
+        summary = (f'mcap_record: {self.path}: received {stats.received}, written {stats.written}, '
+                   f'dropped {stats.dropped}, {len(self._subs)} topics, closed in {time.monotonic() - t0:.2f} s')
+        print(summary, flush=True)
+        for topic, count in sorted(stats.per_topic.items()):
+            print(f'  {topic}: {count}', flush=True)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point (`mcap_record --ros-args -p output:=run.mcap`)."""
+    run_node(McapRecordNode, args)
+
+
+if __name__ == '__main__':
+    main()

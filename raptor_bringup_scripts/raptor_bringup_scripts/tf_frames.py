@@ -1,0 +1,116 @@
+"""URDF link transforms from joint angles, as tf2_msgs/TFMessage CDR for the recorder.
+
+The tree is the one of raptor_description/urdf/raptor.urdf: raptor_base ->
+raptor_link1 .. raptor_link6 -> raptor_tool. URDF joint i has the origin
+Tz(d) Tx(a) Rx(alpha) of DH row i-1 (identity for joint 1) and turns about its
+z axis by q_i; the fixed tool joint carries DH row 6's fixed part. So composing
+the transforms gives the DH frames, and T(base->tool) equals `dh_fk(q)`.
+Pure numpy + mcap_ros2's CDR encoder; stamps are passed in.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from mcap_ros2._dynamic import serialize_dynamic
+
+from raptor_description.config import ArmConfig
+from raptor_description.dh import dh_fixed, rot_z
+from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME
+from raptor_bringup_scripts.msg_definitions import TF_MESSAGE, full_definition
+
+
+@dataclass(frozen=True)
+class FrameTransform:
+    """parent -> child: translation [m] and unit quaternion (x, y, z, w)."""
+
+    parent: str
+    child: str
+    translation: tuple[float, float, float]
+    rotation: tuple[float, float, float, float]
+
+
+def quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
+    """Unit quaternion (x, y, z, w) of a 3x3 rotation matrix (w >= 0)."""
+    m = r
+    trace = m[0, 0] + m[1, 1] + m[2, 2]
+    if trace > 0.0:
+        s = 2.0 * np.sqrt(trace + 1.0)
+        q = ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s)
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = (0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s)
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = ((m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s)
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = ((m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s)
+    v = np.array(q, dtype=float)
+    v /= np.linalg.norm(v)
+    if v[3] < 0.0:
+        v = -v
+    return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
+
+
+def joint_vector(joint_names: tuple[str, ...] | list[str], names: list[str], values: np.ndarray) -> np.ndarray:
+    """`values` (given for `names`) reordered to `joint_names`; ValueError if one is missing."""
+    values = np.asarray(values, dtype=float)
+    if len(names) != len(values):
+        raise ValueError(f'{len(names)} names but {len(values)} values')
+    index = {n: i for i, n in enumerate(names)}
+    missing = [j for j in joint_names if j not in index]
+    if missing:
+        raise ValueError(f'joints missing: {missing}')
+    return np.array([values[index[j]] for j in joint_names])
+
+
+def _frame(parent: str, child: str, t: np.ndarray) -> FrameTransform:
+    return FrameTransform(parent, child, (float(t[0, 3]), float(t[1, 3]), float(t[2, 3])), quaternion(t[:3, :3]))
+
+
+def link_transforms(cfg: ArmConfig, q: np.ndarray) -> list[FrameTransform]:
+    """The 7 URDF joint transforms (6 revolute + tool) at joint angles q [rad]."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (len(cfg.links),) or not np.all(np.isfinite(q)):
+        raise ValueError(f'q: expected {len(cfg.links)} finite joint angles, got {q!r}')
+    out = []
+    parent, origin = BASE_FRAME, np.eye(4)
+    for link, qi in zip(cfg.links, q):
+        out.append(_frame(parent, link.name, origin @ rot_z(float(qi))))
+        parent, origin = link.name, dh_fixed(link.dh)
+    out.append(_frame(parent, TOOL_FRAME, origin))
+    return out
+
+
+def compose(transforms: list[FrameTransform]) -> np.ndarray:
+    """4x4 product of a chain of transforms (first parent -> last child)."""
+    t = np.eye(4)
+    for f in transforms:
+        x, y, z, w = f.rotation
+        r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        step = np.eye(4)
+        step[:3, :3] = r
+        step[:3, 3] = f.translation
+        t = t @ step
+    return t
+
+
+class TfEncoder:
+    """CDR-encodes TFMessage (tf2_msgs/msg/TFMessage) from link transforms."""
+
+    def __init__(self) -> None:
+        self._encode = serialize_dynamic(TF_MESSAGE, full_definition(TF_MESSAGE))[TF_MESSAGE]
+
+    def encode(self, transforms: list[FrameTransform], stamp_ns: int) -> bytes:
+        """Serialized TFMessage with every transform stamped `stamp_ns` [ns]."""
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        msg = {'transforms': [
+            {'header': {'stamp': {'sec': sec, 'nanosec': nanosec}, 'frame_id': f.parent},
+             'child_frame_id': f.child,
+             'transform': {'translation': dict(zip('xyz', f.translation)),
+                           'rotation': dict(zip('xyzw', f.rotation))}}
+            for f in transforms]}
+        return self._encode(msg)
