@@ -1,0 +1,212 @@
+"""Joy (axes, buttons) -> twist mapping, its exact inverse, and the deadman gate (pure core).
+
+Semantics follow teleop_twist_joy plus the thesis' rotation button:
+- Enabled while `enable_button` is held, or always when `require_enable_button` is
+  false; `enable_turbo_button` held also enables and selects the `_turbo` scales.
+- Normal: linear[i] = scale_linear[i] * dz(axes[axis_linear[i]]);
+  angular[i] = scale_angular[i] * dz(axes[axis_angular[i]]) for mapped angular axes.
+- `rotation_button` held: the `axis_linear` axes drive angular[i] with the angular
+  scales and linear is zero (thesis 7.5); dedicated angular axes are ignored then.
+- dz is the smooth dead zone (7.15) with threshold `deadzone`. Axis or button -1 = unused.
+Twist order: linear x, y, z [m/s], angular x, y, z (roll, pitch, yaw) [rad/s].
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from raptor_teleop.deadzone import inverse_smooth_deadzone, smooth_deadzone
+
+Triple = tuple[float, float, float]
+IndexTriple = tuple[int, int, int]
+
+
+@dataclass(frozen=True)
+class JoyMapping:
+    """Axis/button indices and scales. Defaults: Logitech F310 in XInput mode (Linux xpad).
+
+    xpad axes: 0 left stick X, 1 left stick Y, 2 LT, 3 right stick X, 4 right stick Y,
+    5 RT, 6 d-pad X, 7 d-pad Y; buttons: 0 A, 1 B, 2 X, 3 Y, 4 LB, 5 RB, 6 Back,
+    7 Start, 8 Logitech, 9 left stick press, 10 right stick press. With joy_reader's
+    (and ROS joy's) sign convention, stick up and stick left read +1.
+    Defaults: left stick up/left -> +x/+y, right stick up -> +z, LB = deadman,
+    RB = rotation (same sticks -> roll/pitch/yaw), A = turbo.
+    """
+
+    axis_linear: IndexTriple = (1, 0, 4)
+    axis_angular: IndexTriple = (-1, -1, -1)
+    scale_linear: Triple = (0.1, 0.1, 0.1)
+    scale_linear_turbo: Triple = (0.25, 0.25, 0.25)
+    scale_angular: Triple = (0.3, 0.3, 0.3)
+    scale_angular_turbo: Triple = (0.6, 0.6, 0.6)
+    require_enable_button: bool = True
+    enable_button: int = 4
+    enable_turbo_button: int = 0
+    rotation_button: int = 5
+    deadzone: float = 0.1
+
+    def problem(self) -> str | None:
+        """Why this mapping is unusable (duplicate indices, bad scales), or None."""
+        if not 0.0 <= self.deadzone < 1.0:
+            return f'deadzone must be in [0, 1), got {self.deadzone}'
+        for name in ('scale_linear', 'scale_linear_turbo', 'scale_angular', 'scale_angular_turbo'):
+            if not all(math.isfinite(v) for v in getattr(self, name)):
+                return f'{name} must be finite'
+        axes = [a for a in (*self.axis_linear, *self.axis_angular) if a >= 0]
+        if len(axes) != len(set(axes)):
+            return f'an axis is mapped twice: axis_linear {self.axis_linear}, axis_angular {self.axis_angular}'
+        if any(a < -1 for a in (*self.axis_linear, *self.axis_angular)):
+            return 'axis indices must be >= -1 (-1 = unused)'
+        buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button) if b >= 0]
+        if len(buttons) != len(set(buttons)):
+            return 'enable_button, enable_turbo_button and rotation_button must differ'
+        if self.require_enable_button and self.enable_button < 0 and self.enable_turbo_button < 0:
+            return 'require_enable_button needs enable_button or enable_turbo_button'
+        return None
+
+    def axes_needed(self) -> int:
+        """Length an axes array must have for this mapping."""
+        return max((*self.axis_linear, *self.axis_angular)) + 1
+
+    def buttons_needed(self) -> int:
+        """Length a buttons array must have for this mapping."""
+        used = [self.enable_turbo_button, self.rotation_button]
+        if self.require_enable_button:
+            used.append(self.enable_button)
+        return max(used) + 1
+
+
+def _pressed(buttons: Sequence[int], index: int) -> bool:
+    return 0 <= index < len(buttons) and bool(buttons[index])
+
+
+def joy_problem(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) -> str | None:
+    """Why a Joy message cannot be mapped (too short, non-finite), or None."""
+    if len(axes) < m.axes_needed():
+        return f'joy has {len(axes)} axes, the mapping needs {m.axes_needed()}'
+    if len(buttons) < m.buttons_needed():
+        return f'joy has {len(buttons)} buttons, the mapping needs {m.buttons_needed()}'
+    if not all(math.isfinite(a) for a in axes):
+        return 'joy axes hold NaN or infinity'
+    return None
+
+
+def is_enabled(m: JoyMapping, buttons: Sequence[int]) -> bool:
+    """Deadman state: motion allowed."""
+    return (not m.require_enable_button or _pressed(buttons, m.enable_button)
+            or _pressed(buttons, m.enable_turbo_button))
+
+
+def map_joy(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) -> np.ndarray:
+    """Twist [6] for a valid Joy (check with joy_problem first); ignores the deadman."""
+    turbo = _pressed(buttons, m.enable_turbo_button)
+    lin_scale = np.asarray(m.scale_linear_turbo if turbo else m.scale_linear)
+    ang_scale = np.asarray(m.scale_angular_turbo if turbo else m.scale_angular)
+    def read(indices: IndexTriple) -> np.ndarray:
+        raw = np.array([axes[i] if i >= 0 else 0.0 for i in indices])
+        return smooth_deadzone(np.clip(raw, -1.0, 1.0), m.deadzone)
+    twist = np.zeros(6)
+    if _pressed(buttons, m.rotation_button):
+        twist[3:] = ang_scale * read(m.axis_linear)
+    else:
+        twist[:3] = lin_scale * read(m.axis_linear)
+        twist[3:] = ang_scale * read(m.axis_angular)
+    return twist
+
+
+@dataclass(frozen=True)
+class JoyCommand:
+    """A Joy message that maps to a twist: axes [-1..1], buttons 0/1, and what it could not carry."""
+
+    axes: tuple[float, ...]
+    buttons: tuple[int, ...]
+    dropped: float = 0.0     # largest twist component (m/s or rad/s) left out
+    clipped: float = 0.0     # largest excess over the reachable stick range (normalized)
+
+
+def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) -> JoyCommand:
+    """The Joy that map_joy turns into `twist` (normal scales, deadman held when enabled).
+
+    Exact for every twist the mapping can express. With no dedicated angular axes a
+    twist with both linear and angular parts is not expressible: the part with the
+    larger normalized size is kept (rotation button held for angular), the other
+    is reported in `dropped`. Stick demands beyond full deflection are clipped.
+    """
+    tw = np.asarray(twist, dtype=float)
+    axes = [0.0] * m.axes_needed()
+    buttons = [0] * m.buttons_needed()
+    if not enabled:
+        return JoyCommand(tuple(axes), tuple(buttons))
+    if m.require_enable_button:
+        buttons[m.enable_button] = 1
+    lin_scale, ang_scale = np.asarray(m.scale_linear), np.asarray(m.scale_angular)
+    lin_need, ang_need = _normalized(tw[:3], lin_scale), _normalized(tw[3:], ang_scale)
+    dropped = 0.0
+    targets: list[tuple[IndexTriple, np.ndarray]] = []
+    if all(a >= 0 for a in m.axis_angular) or not np.any(tw[3:]):
+        targets = [(m.axis_linear, lin_need), (m.axis_angular, ang_need)]
+    elif m.rotation_button >= 0 and (np.abs(ang_need).max() > np.abs(lin_need).max()):
+        buttons[m.rotation_button] = 1
+        targets = [(m.axis_linear, ang_need)]
+        dropped = float(np.abs(tw[:3]).max())
+    else:
+        targets = [(m.axis_linear, lin_need), (m.axis_angular, ang_need)]
+        lost = [abs(tw[3 + i]) for i, a in enumerate(m.axis_angular) if a < 0]
+        dropped = float(max(lost, default=0.0))
+    clipped = 0.0
+    for indices, need in targets:
+        reach = float(smooth_deadzone(1.0, m.deadzone))
+        for i, a in enumerate(indices):
+            if a < 0 or need[i] == 0.0:
+                continue
+            clipped = max(clipped, abs(need[i]) - reach)
+            axes[a] = float(inverse_smooth_deadzone(np.clip(need[i], -reach, reach), m.deadzone))
+    return JoyCommand(tuple(axes), tuple(buttons), dropped, max(clipped, 0.0))
+
+
+def _normalized(values: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """values / scale, 0 where the value is 0 (a zero scale cannot carry a nonzero value)."""
+    out = np.zeros(3)
+    for i, (v, s) in enumerate(zip(values, scale)):
+        if v != 0.0:
+            out[i] = v / s if s != 0.0 else math.copysign(math.inf, v)
+    return out
+
+
+@dataclass
+class DeadmanGate:
+    """Which Joy messages become twists: teleop_twist_joy's deadman plus a staleness timeout.
+
+    Times `now` [s] are passed in. While enabled every valid Joy gives its twist;
+    on release (or when no valid Joy arrived for `timeout` s) exactly one zero
+    twist is sent, then nothing until the next enabled Joy.
+    """
+
+    mapping: JoyMapping = field(default_factory=JoyMapping)
+    timeout: float = 0.5
+    active: bool = False
+    last_joy: float | None = None
+    stale: bool = False
+
+    def on_joy(self, now: float, axes: Sequence[float], buttons: Sequence[int]) -> np.ndarray | None:
+        """Twist to publish for a valid Joy received at `now`, or None (silence)."""
+        self.last_joy = now
+        self.stale = False
+        if is_enabled(self.mapping, buttons):
+            self.active = True
+            return map_joy(self.mapping, axes, buttons)
+        if self.active:
+            self.active = False
+            return np.zeros(6)
+        return None
+
+    def on_tick(self, now: float) -> np.ndarray | None:
+        """A zero twist when the Joy input went stale while active, else None."""
+        if self.active and self.last_joy is not None and now - self.last_joy > self.timeout:
+            self.active = False
+            self.stale = True
+            return np.zeros(6)
+        return None

@@ -1,0 +1,129 @@
+"""Joy -> twist mapping, its inverse and the deadman gate (pure core)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from raptor_teleop.deadzone import smooth_deadzone
+from raptor_teleop.joy_mapping import (DeadmanGate, JoyMapping, invert_twist, is_enabled,
+                                       joy_problem, map_joy)
+
+M = JoyMapping()
+AXES = [0.0] * 8
+BUTTONS = [0] * 11
+
+
+def joy(axes: dict[int, float] | None = None, pressed: tuple[int, ...] = ()) -> tuple[list, list]:
+    a, b = list(AXES), list(BUTTONS)
+    for i, v in (axes or {}).items():
+        a[i] = v
+    for i in pressed:
+        b[i] = 1
+    return a, b
+
+
+def test_default_mapping_is_valid_and_sized_for_a_gamepad() -> None:
+    assert M.problem() is None
+    assert M.axes_needed() == 5 and M.buttons_needed() == 6
+
+
+def test_sticks_drive_translation_with_dead_zone_and_scales() -> None:
+    a, b = joy({1: 0.8, 0: -0.5, 4: 0.05}, pressed=(M.enable_button,))
+    tw = map_joy(M, a, b)
+    np.testing.assert_allclose(tw[:3], [0.1 * smooth_deadzone(0.8, 0.1), -0.1 * smooth_deadzone(0.5, 0.1), 0.0])
+    np.testing.assert_array_equal(tw[3:], 0.0)
+
+
+def test_rotation_button_switches_the_same_sticks_to_rotation() -> None:
+    a, b = joy({1: 0.8, 0: -0.5, 4: 1.0}, pressed=(M.enable_button, M.rotation_button))
+    tw = map_joy(M, a, b)
+    np.testing.assert_array_equal(tw[:3], 0.0)
+    np.testing.assert_allclose(tw[3:], 0.3 * smooth_deadzone([0.8, -0.5, 1.0], 0.1))
+
+
+def test_turbo_scales_and_turbo_enables() -> None:
+    a, b = joy({1: 1.0}, pressed=(M.enable_turbo_button,))
+    assert is_enabled(M, b)
+    assert map_joy(M, a, b)[0] == pytest.approx(0.25 * smooth_deadzone(1.0, 0.1))
+
+
+def test_deadman_required_by_default() -> None:
+    assert not is_enabled(M, joy()[1])
+    assert is_enabled(JoyMapping(require_enable_button=False), joy()[1])
+
+
+def test_too_short_or_bad_joy_rejected_with_reason() -> None:
+    assert 'axes' in joy_problem(M, [0.0] * 4, BUTTONS)
+    assert 'needs 5' in joy_problem(M, [0.0] * 4, BUTTONS)
+    assert 'buttons' in joy_problem(M, AXES, [0] * 5)
+    assert 'NaN' in joy_problem(M, [float('nan')] + AXES[1:], BUTTONS)
+    assert joy_problem(M, AXES, BUTTONS) is None
+
+
+@pytest.mark.parametrize('kwargs, words', [
+    ({'axis_linear': (1, 1, 4)}, 'twice'),
+    ({'axis_angular': (1, -1, -1)}, 'twice'),
+    ({'rotation_button': 4}, 'differ'),
+    ({'deadzone': 1.0}, 'deadzone'),
+    ({'scale_linear': (float('nan'), 0.1, 0.1)}, 'finite'),
+    ({'require_enable_button': True, 'enable_button': -1, 'enable_turbo_button': -1}, 'enable'),
+])
+def test_bad_mappings_named(kwargs: dict, words: str) -> None:
+    assert words in JoyMapping(**kwargs).problem()
+
+
+twist_part = st.floats(min_value=-0.099, max_value=0.099, allow_nan=False)  # within full deflection
+
+
+@settings(max_examples=150)
+@given(v=st.lists(twist_part, min_size=3, max_size=3), rotate=st.booleans())
+def test_inverse_is_exact_for_expressible_twists(v: list[float], rotate: bool) -> None:
+    tw = np.zeros(6)
+    tw[3:] = 3 * np.asarray(v) if rotate else 0.0
+    tw[:3] = 0.0 if rotate else np.asarray(v)
+    cmd = invert_twist(M, tw)
+    assert cmd.dropped == 0.0 and cmd.clipped == 0.0
+    assert joy_problem(M, cmd.axes, cmd.buttons) is None and is_enabled(M, cmd.buttons)
+    np.testing.assert_allclose(map_joy(M, cmd.axes, cmd.buttons), tw, atol=1e-13)
+
+
+def test_inverse_with_dedicated_angular_axes_carries_both() -> None:
+    m = JoyMapping(axis_angular=(6, 7, 3))
+    tw = np.array([0.05, -0.02, 0.0, 0.1, 0.0, -0.2])
+    cmd = invert_twist(m, tw)
+    assert cmd.dropped == 0.0
+    np.testing.assert_allclose(map_joy(m, cmd.axes, cmd.buttons), tw, atol=1e-13)
+
+
+def test_inverse_reports_what_it_cannot_carry() -> None:
+    tw = np.array([0.05, 0.0, 0.0, 0.0, 0.001, 0.0])
+    cmd = invert_twist(M, tw)  # linear dominates: angular dropped
+    assert cmd.dropped == pytest.approx(0.001)
+    np.testing.assert_allclose(map_joy(M, cmd.axes, cmd.buttons), [0.05, 0, 0, 0, 0, 0], atol=1e-13)
+    cmd = invert_twist(M, [0.5, 0, 0, 0, 0, 0])  # 5x the stick's reach
+    assert cmd.clipped == pytest.approx(5.0 - smooth_deadzone(1.0, 0.1))
+    assert cmd.axes[1] == pytest.approx(1.0)
+    released = invert_twist(M, [0.05, 0, 0, 0, 0, 0], enabled=False)
+    assert not is_enabled(M, released.buttons) and not any(released.axes)
+
+
+def test_gate_one_zero_on_release_then_silence() -> None:
+    g = DeadmanGate(M, timeout=0.5)
+    assert g.on_joy(0.0, *joy({1: 0.5})) is None  # never enabled: silent
+    tw = g.on_joy(0.1, *joy({1: 0.5}, pressed=(4,)))
+    assert tw[0] > 0
+    np.testing.assert_array_equal(g.on_joy(0.2, *joy({1: 0.5})), np.zeros(6))
+    assert g.on_joy(0.3, *joy({1: 0.5})) is None
+    assert g.on_tick(5.0) is None
+
+
+def test_gate_stale_joy_gives_one_zero() -> None:
+    g = DeadmanGate(M, timeout=0.5)
+    g.on_joy(0.0, *joy({1: 0.5}, pressed=(4,)))
+    assert g.on_tick(0.4) is None
+    np.testing.assert_array_equal(g.on_tick(0.6), np.zeros(6))
+    assert g.stale
+    assert g.on_tick(0.7) is None
+    assert g.on_joy(0.8, *joy({1: 0.5}, pressed=(4,)))[0] > 0 and not g.stale
