@@ -1,0 +1,39 @@
+"""What every control law shares: its per-update report and torque saturation (pure core)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ControlInfo:
+    """One update of a law. Units: rad, rad/s, N m.
+
+    e: tracking error q - q_des; z: sliding variable qd - alpha;
+    tau_unsat: torque before limits; saturated: joints clipped to their limit;
+    sigma: the thesis' scalar switching gain (5.48), nan for laws without one.
+    """
+
+    e: np.ndarray
+    z: np.ndarray
+    tau_unsat: np.ndarray
+    saturated: np.ndarray
+    sigma: float = float('nan')
+
+
+def saturate(tau: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Clip tau to +-limit per joint; returns (clipped tau, boolean mask of clipped joints)."""
+    clipped = np.clip(tau, -limit, limit)
+    return clipped, clipped != tau
+
+
+def as_diagonal(name: str, value, n: int = 6) -> np.ndarray:
+    """A scalar or n-vector of positive gains as a float n-vector, or ValueError naming it."""
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy() if np.ndim(value) == 0 \
+        else np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f'{name}: expected a scalar or {n} values, got shape {arr.shape}')
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+        raise ValueError(f'{name}: every value must be finite and > 0, got {arr.tolist()}')
+    return arr
