@@ -1,0 +1,64 @@
+"""Limits stage applied to solver joint rates: singularity scale-down, velocity, acceleration, position.
+
+All rates in rad/s, positions in rad, dt in s. Scaling functions scale the
+whole vector (direction kept); only the position stage acts per joint.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def singularity_scale(condition: float, approaching: bool, lower: float, hard_stop: float) -> float:
+    """MoveIt-Servo-style factor in [0, 1] from the Jacobian condition number.
+
+    Moving away from the singularity (approaching False) is never scaled.
+    Approaching it: 1 below `lower`, a linear ramp to 0 between `lower` and
+    `hard_stop`, and 0 (halt) at or beyond `hard_stop`.
+    """
+    if not approaching or condition <= lower:
+        return 1.0
+    if condition >= hard_stop:
+        return 0.0
+    return 1.0 - (condition - lower) / (hard_stop - lower)
+
+
+def velocity_scale(qd: np.ndarray, limit: np.ndarray) -> float:
+    """Largest factor <= 1 that keeps every |qd_i| within limit_i."""
+    ratio = float(np.max(np.abs(qd) / limit))
+    return 1.0 / ratio if ratio > 1.0 else 1.0
+
+
+def limit_acceleration(qd: np.ndarray, qd_prev: np.ndarray, dt: float,
+                       accel_limit: float) -> tuple[np.ndarray, bool]:
+    """qd with the change from qd_prev scaled so that max |qdd_i| <= accel_limit [rad/s^2]."""
+    delta = qd - qd_prev
+    peak = float(np.max(np.abs(delta)))
+    step = accel_limit * dt
+    if peak <= step:
+        return qd, False
+    return qd_prev + delta * (step / peak), True
+
+
+def decelerate(qd: np.ndarray, dt: float, deceleration: float) -> np.ndarray:
+    """qd ramped towards zero by deceleration*dt on the fastest joint, direction kept."""
+    peak = float(np.max(np.abs(qd)))
+    if peak <= deceleration * dt:
+        return np.zeros_like(qd)
+    return qd * (1.0 - deceleration * dt / peak)
+
+
+def clamp_to_position_limits(q: np.ndarray, qd: np.ndarray, dt: float, lower: np.ndarray,
+                             upper: np.ndarray, deceleration: float) -> tuple[np.ndarray, bool]:
+    """Per-joint rates that keep q + qd dt inside [lower, upper].
+
+    Approaching a limit the rate towards it is at most sqrt(2 a d) (a =
+    deceleration, d = distance left), so the joint brakes with bounded
+    deceleration and stops at the limit; motion away is never limited. A joint
+    already outside its range may only move back in. Returns (qd, clamped).
+    """
+    up = np.maximum(upper - q, 0.0)
+    down = np.maximum(q - lower, 0.0)
+    hi = np.minimum(up / dt, np.sqrt(2.0 * deceleration * up))
+    lo = -np.minimum(down / dt, np.sqrt(2.0 * deceleration * down))
+    out = np.clip(qd, lo, hi)
+    return out, bool(np.any(out != qd))

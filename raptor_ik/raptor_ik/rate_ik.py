@@ -1,0 +1,227 @@
+"""`RateIK`: the rate-teleoperation IK stepper (pure core, dt passed in).
+
+Each `step(dt, twist, frame)`:
+1. FK + Jacobian of the commanded joints q (one Pinocchio pass, one SVD).
+2. Pose error e = [p_d - p, log(R_d R^T)] against the desired pose, which is the
+   integral of the commanded twist (base frame, or tool frame rotated by R).
+3. Operational-space velocity xd = v + K e (closed-loop CLIK: the joints track the
+   desired pose without drift) or xd = v (open loop, the thesis scheme).
+4. The selected solver (`solvers.METHODS`), then the limits stage when enabled:
+   singularity scale-down, velocity scaling, acceleration limit, position limits.
+5. q += qd dt; qdd is the low-pass filtered difference of qd.
+With no twist (stale input) the rates ramp to zero with bounded deceleration and
+the arm holds; the desired pose then follows the arm, so nothing is pulled back.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.linalg.lapack import dgesdd
+
+from raptor_dynamics.model import RaptorModel, as_vector
+from raptor_ik import limits, solvers
+from raptor_ik.kinematics import integrate_pose, pose_and_jacobian, pose_error, twist_to_base
+from raptor_ik.solvers import IKResult, Reason
+
+BASE_FRAME = 'raptor_base'
+TOOL_FRAME = 'raptor_tool'
+FRAMES = (BASE_FRAME, TOOL_FRAME)
+
+
+@dataclass
+class RateIKConfig:
+    """Settings of `RateIK` (units in brackets); `validate()` names the first bad field."""
+
+    method: str = 'dls'                  # one of solvers.METHODS
+    damping: float = 0.01                # DLS lambda
+    damping_max: float = 0.1             # adaptive DLS lambda_max
+    epsilon: float = 0.05                # adaptive DLS: damp when s_min < epsilon
+    transpose_gain: float = 0.0          # Jacobian transpose alpha; 0 = optimal step
+    nullspace_gain: float = 1.0          # pinv null-space gain on the joint-limit objective
+    closed_loop: bool = True             # CLIK (xd = v + K e) or open loop (xd = v)
+    position_gain: float = 100.0         # K for the position error [1/s]; keep K dt < 1
+    orientation_gain: float = 100.0      # K for the orientation error [1/s]
+    max_position_error: float = 0.02     # anti-windup: desired pose kept this close [m]
+    max_orientation_error: float = 0.1   # anti-windup [rad]
+    apply_limits: bool = True            # limits stage on/off
+    velocity_scale: float = 1.0          # fraction of the joint velocity limits used
+    acceleration_limit: float = 20.0     # max |qdd_i| of the commanded rates [rad/s^2]
+    stop_deceleration: float = 20.0      # ramp-down on stale input [rad/s^2]
+    limit_deceleration: float = 5.0      # braking towards a position limit [rad/s^2]
+    singularity_lower: float = 60.0      # condition number where scale-down starts
+    singularity_hard_stop: float = 200.0  # condition number where motion towards it stops
+    accel_filter_tau: float = 0.01       # low-pass time constant of qdd [s]
+
+    def validate(self) -> None:
+        """Raise ValueError when a setting is out of range or inconsistent."""
+        if self.method not in solvers.METHODS:
+            raise ValueError(f'method: {self.method!r} is not one of {solvers.METHODS}')
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not (np.isfinite(v) and v >= 0.0):
+                raise ValueError(f'{f.name}: {v} must be finite and >= 0')
+        for name in ('velocity_scale', 'acceleration_limit', 'stop_deceleration',
+                     'limit_deceleration', 'epsilon', 'singularity_lower'):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f'{name}: must be > 0')
+        if self.singularity_hard_stop <= self.singularity_lower:
+            raise ValueError('singularity_hard_stop must be greater than singularity_lower')
+
+
+@dataclass(slots=True)
+class IKStep:
+    """Output of one step: the setpoint (q [rad], qd [rad/s], qdd [rad/s^2]) and diagnostics.
+
+    error: pose error [m, rad] of the commanded joints before the step.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    result: IKResult
+    error: np.ndarray
+    stale: bool
+
+
+class RateIK:
+    """Integrates commanded twists into joint setpoints for one arm."""
+
+    def __init__(self, model: RaptorModel, config: RateIKConfig | None = None,
+                 q0: np.ndarray | None = None) -> None:
+        self.model = model
+        self.config = config or RateIKConfig()
+        self.config.validate()
+        self._lower, self._upper = model.lower, model.upper
+        self.resync(model.q_init if q0 is None else q0)
+
+    def set_config(self, config: RateIKConfig) -> None:
+        """Replace the settings (validated first; nothing changes when refused)."""
+        config.validate()
+        self.config = config
+
+    def resync(self, q: np.ndarray) -> None:
+        """Restart from configuration q (clipped into the joint limits): rates zero, desired = FK(q)."""
+        self._q = np.clip(as_vector('q', q), self._lower, self._upper)
+        self._qd = np.zeros(6)
+        self._qdd = np.zeros(6)
+        self._sync_desired = True
+        p, R, _ = pose_and_jacobian(self.model, self._q)
+        self._p_d, self._R_d = p.copy(), R.copy()
+
+    @property
+    def q(self) -> np.ndarray:
+        """Commanded joint positions [rad] (copy)."""
+        return self._q.copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Commanded joint rates [rad/s] (copy)."""
+        return self._qd.copy()
+
+    @property
+    def desired_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Desired flange position [m] and rotation matrix (copies)."""
+        return self._p_d.copy(), self._R_d.copy()
+
+    def step(self, dt: float, twist: np.ndarray | None, frame: str = BASE_FRAME) -> IKStep:
+        """Advance dt [s] with twist [v m/s, omega rad/s] in `frame`; None = stale input."""
+        if not dt > 0.0:
+            raise ValueError(f'dt: {dt} must be > 0')
+        if frame not in FRAMES:
+            raise ValueError(f'frame: {frame!r} is not one of {FRAMES}')
+        cfg = self.config
+        q = self._q
+        p, R, J = pose_and_jacobian(self.model, q)
+        if self._sync_desired:
+            self._p_d, self._R_d = p.copy(), R.copy()
+            self._sync_desired = False
+        svd = solvers.jacobian_svd(J)
+        if twist is None:
+            qd = limits.decelerate(self._qd, dt, cfg.stop_deceleration)
+            res = solvers.make_result(qd, svd[1], reason=Reason.STOPPING)
+            error = pose_error(self._p_d, self._R_d, p, R)
+            self._sync_desired = True
+        else:
+            v = as_vector('twist', twist)
+            if frame == TOOL_FRAME:
+                v = twist_to_base(v, R)
+            error = pose_error(self._p_d, self._R_d, p, R)
+            xd = v
+            if cfg.closed_loop:
+                error = self._anti_windup(error, p, R)
+                xd = v.copy()
+                xd[:3] += cfg.position_gain * error[:3]
+                xd[3:] += cfg.orientation_gain * error[3:]
+            self._p_d, self._R_d = integrate_pose(self._p_d, self._R_d, v, dt)
+            res = self._solve(J, xd, svd, q)
+            qd = res.qd
+            if not np.all(np.isfinite(qd)):
+                qd = np.zeros(6)
+                res.reason = Reason.SINGULAR
+            if cfg.apply_limits:
+                qd = self._limit(q, qd, res, dt)
+        if cfg.apply_limits or twist is None:
+            qd, clamped = limits.clamp_to_position_limits(q, qd, dt, self._lower, self._upper,
+                                                          cfg.limit_deceleration)
+            if clamped:
+                res.clamped = True
+                if res.reason is not Reason.STOPPING:
+                    res.reason = Reason.JOINT_LIMIT
+        res.qd = qd
+        a = dt / (cfg.accel_filter_tau + dt)
+        self._qdd = self._qdd + a * ((qd - self._qd) / dt - self._qdd)
+        self._qd = qd
+        self._q = q + qd * dt
+        return IKStep(q=self._q.copy(), qd=qd.copy(), qdd=self._qdd.copy(), result=res,
+                      error=error, stale=twist is None)
+
+    def _anti_windup(self, error: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Keep the desired pose within the configured error of the arm (no windup when limited)."""
+        cfg = self.config
+        ep, eo = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
+        if ep <= cfg.max_position_error and eo <= cfg.max_orientation_error:
+            return error
+        if ep > cfg.max_position_error:
+            error[:3] *= cfg.max_position_error / ep
+            self._p_d = p + error[:3]
+        if eo > cfg.max_orientation_error:
+            error[3:] *= cfg.max_orientation_error / eo
+            self._R_d = integrate_pose(p, R, np.concatenate((np.zeros(3), error[3:])), 1.0)[1]
+        return error
+
+    def _solve(self, J: np.ndarray, xd: np.ndarray, svd, q: np.ndarray) -> IKResult:
+        cfg = self.config
+        m = cfg.method
+        if m == 'dls':
+            return solvers.solve_dls(J, xd, damping=cfg.damping, svd=svd)
+        if m == 'adaptive_dls':
+            return solvers.solve_adaptive_dls(J, xd, epsilon=cfg.epsilon,
+                                              damping_max=cfg.damping_max, svd=svd)
+        if m == 'pinv':
+            return solvers.solve_pinv(J, xd, q=q, lower=self._lower, upper=self._upper,
+                                      nullspace_gain=cfg.nullspace_gain, svd=svd)
+        if m == 'transpose':
+            return solvers.solve_transpose(J, xd, gain=cfg.transpose_gain, svd=svd)
+        return solvers.solve_inverse(J, xd, svd=svd)
+
+    def _limit(self, q: np.ndarray, qd: np.ndarray, res: IKResult, dt: float) -> np.ndarray:
+        """Singularity scale-down, velocity scaling and acceleration limit (whole vector)."""
+        cfg = self.config
+        scale = 1.0
+        if res.condition > cfg.singularity_lower and np.any(qd != 0.0):
+            s = dgesdd(pose_and_jacobian(self.model, q + qd * dt)[2], compute_uv=0)[1]
+            predicted = float(s[0] / s[-1]) if s[-1] > 0.0 else float('inf')
+            scale = limits.singularity_scale(res.condition, predicted > res.condition,
+                                             cfg.singularity_lower, cfg.singularity_hard_stop)
+            if scale < 1.0:
+                res.reason = Reason.SINGULARITY_STOP if scale == 0.0 else Reason.SINGULARITY_SCALED
+        k = limits.velocity_scale(qd * scale, cfg.velocity_scale * self.model.velocity_limit)
+        if k < 1.0 and res.reason not in (Reason.SINGULARITY_STOP, Reason.SINGULARITY_SCALED):
+            res.reason = Reason.VELOCITY_LIMIT
+        scale *= k
+        qd = qd * scale
+        qd, accel_limited = limits.limit_acceleration(qd, self._qd, dt, cfg.acceleration_limit)
+        res.scale = scale
+        res.scaled = scale < 1.0 or accel_limited
+        return qd
