@@ -25,6 +25,7 @@ setup(
             'rs485_driver = raptor_driver.rs485_driver_node:main',
             'arm_emulator = raptor_driver.arm_emulator_node:main',
             'serial_sniffer = raptor_driver.serial_sniffer_node:main',
+            'link_simulator = raptor_driver.link_sim_cli:main',
         ],
     },
 )
