@@ -25,6 +25,7 @@ setup(
             'joy_reader = raptor_teleop.joy_reader_node:main',
             'joy_to_twist = raptor_teleop.joy_to_twist_node:main',
             'joy_script = raptor_teleop.joy_script_node:main',
+            'key_teleop = raptor_teleop.key_teleop_node:main',
         ],
     },
 )

@@ -1,0 +1,100 @@
+"""Node `joy_to_twist`: sensor_msgs/Joy on `joy` -> geometry_msgs/TwistStamped on `twist_cmd`.
+
+Mapping, dead zone and deadman live in `joy_mapping` (pure core). A Joy that the
+mapping cannot use (too few axes/buttons, NaN) is rejected, counted and logged.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import TwistStamped
+from rclpy.node import Node
+from sensor_msgs.msg import Joy
+
+from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_teleop.joy_mapping import DeadmanGate, joy_problem
+from raptor_teleop.messages import twist_stamped
+from raptor_teleop.teleop_params import FRAMES, MAPPING_PARAMS, mapping_from_values, mapping_problem
+
+
+class JoyToTwist(Node):
+    """Rate-mode teleop: every valid, enabled Joy gives one twist; one zero on release or stale input."""
+
+    def __init__(self) -> None:
+        super().__init__('joy_to_twist')
+        self.params = Params(self, [
+            *(ParamSpec(*p) for p in MAPPING_PARAMS),
+            ParamSpec('frame_id', 'raptor_base', 'Frame of the commanded twist.', choices=FRAMES),
+            ParamSpec('joy_timeout', 0.5, 'Joy older than this [s] while moving -> one zero twist.',
+                      min=0.01, max=10.0),
+            ParamSpec('diagnostics_period', 1.0, 'Period of /diagnostics [s].', min=0.1, max=60.0,
+                      read_only=True),
+        ], cross_check=mapping_problem, on_change=self._on_params)
+        self._gate = DeadmanGate(mapping_from_values(self.params.as_dict()), self.params.joy_timeout)
+        self._counts = {'received': 0, 'rejected': 0, 'published': 0, 'zero_on_release': 0, 'zero_on_stale': 0}
+        self._last_reason = ''
+        self._rejected_at_report = 0
+        self._pub = self.create_publisher(TwistStamped, 'twist_cmd', 10)
+        self.create_subscription(Joy, 'joy', self._on_joy, 10)
+        self.create_timer(0.02, self._on_tick)
+        self._diag = DiagnosticsPublisher(self)
+        self.create_timer(self.params.diagnostics_period, self._publish_diagnostics)
+        m = self._gate.mapping
+        self.get_logger().info(
+            f'joy -> {self._pub.topic_name} in {self.params.frame_id}: axes linear {m.axis_linear}, '
+            f'rotation button {m.rotation_button}, deadman {m.enable_button if m.require_enable_button else "off"}')
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_params(self, names: set[str]) -> None:
+        self._gate.mapping = mapping_from_values(self.params.as_dict())
+        self._gate.timeout = self.params.joy_timeout
+
+    def _on_joy(self, msg: Joy) -> None:
+        self._counts['received'] += 1
+        reason = joy_problem(self._gate.mapping, msg.axes, msg.buttons)
+        if reason:
+            self._counts['rejected'] += 1
+            self._last_reason = reason
+            self.get_logger().warning(f'joy rejected: {reason}', throttle_duration_sec=2.0)
+            return
+        was_active = self._gate.active
+        twist = self._gate.on_joy(self._now(), msg.axes, msg.buttons)
+        if twist is not None:
+            if was_active and not self._gate.active:
+                self._counts['zero_on_release'] += 1
+            self._publish(twist)
+
+    def _on_tick(self) -> None:
+        twist = self._gate.on_tick(self._now())
+        if twist is not None:
+            self._counts['zero_on_stale'] += 1
+            self.get_logger().warning(f'joy stale for more than {self._gate.timeout} s: zero twist sent')
+            self._publish(twist)
+
+    def _publish(self, twist: np.ndarray) -> None:
+        self._pub.publish(twist_stamped(twist, self.get_clock().now().to_msg(), self.params.frame_id))
+        self._counts['published'] += 1
+
+    def _publish_diagnostics(self) -> None:
+        values: dict[str, Any] = dict(self._counts)
+        values['state'] = 'stale' if self._gate.stale else ('enabled' if self._gate.active else 'idle')
+        values['last_rejection'] = self._last_reason
+        new_rejects = self._counts['rejected'] - self._rejected_at_report
+        self._rejected_at_report = self._counts['rejected']
+        if new_rejects and not self._counts['published']:
+            level, text = ERROR, f'every joy rejected: {self._last_reason}'
+        elif new_rejects:
+            level, text = WARN, f'{new_rejects} joy rejected: {self._last_reason}'
+        elif self._gate.stale:
+            level, text = WARN, 'joy input stale'
+        else:
+            level, text = OK, values['state']
+        self._diag.publish(level, text, values)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point."""
+    run_node(JoyToTwist, args)

@@ -1,0 +1,75 @@
+"""The joystick mapping as flat teleop_twist_joy-style parameters (pure; shared by two nodes).
+
+`joy_to_twist` and `joy_script` (output 'joy') declare the same names, so one
+params file keeps the mapping and its inverse consistent.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from raptor_teleop.joy_mapping import JoyMapping
+
+#: Frames a teleop twist may be expressed in.
+FRAMES = ('raptor_base', 'raptor_tool')
+LINEAR_KEYS = ('x', 'y', 'z')
+ANGULAR_KEYS = ('roll', 'pitch', 'yaw')
+
+_DEFAULT = JoyMapping()
+
+
+def _specs() -> list[tuple[str, Any, str, float | None, float | None]]:
+    out: list[tuple[str, Any, str, float | None, float | None]] = []
+    for i, k in enumerate(LINEAR_KEYS):
+        out.append((f'axis_linear.{k}', _DEFAULT.axis_linear[i],
+                    f'Joy axis for linear {k} (-1 = unused); with rotation_button held it drives angular {ANGULAR_KEYS[i]}.',
+                    -1, 63))
+    for i, k in enumerate(ANGULAR_KEYS):
+        out.append((f'axis_angular.{k}', _DEFAULT.axis_angular[i],
+                    f'Dedicated Joy axis for angular {k} (-1 = unused: rotation via rotation_button only).', -1, 63))
+    for group, keys, unit in (('scale_linear', LINEAR_KEYS, 'm/s'), ('scale_angular', ANGULAR_KEYS, 'rad/s')):
+        for suffix, what in (('', 'normal'), ('_turbo', 'turbo')):
+            values = getattr(_DEFAULT, group + suffix)
+            for i, k in enumerate(keys):
+                out.append((f'{group}{suffix}.{k}', float(values[i]),
+                            f'{what} scale for {k} [{unit} at full deflection]; negative flips the axis.',
+                            -10.0, 10.0))
+    out += [
+        ('require_enable_button', _DEFAULT.require_enable_button,
+         'Motion only while enable_button (deadman) or enable_turbo_button is held.', None, None),
+        ('enable_button', _DEFAULT.enable_button, 'Deadman button (default 4 = LB).', -1, 63),
+        ('enable_turbo_button', _DEFAULT.enable_turbo_button,
+         'Turbo button: enables and selects the _turbo scales (default 0 = A; -1 = none).', -1, 63),
+        ('rotation_button', _DEFAULT.rotation_button,
+         'While held, the axis_linear axes drive roll/pitch/yaw (default 5 = RB; -1 = none).', -1, 63),
+        ('deadzone', _DEFAULT.deadzone,
+         'Smooth dead zone threshold on normalized axes (thesis 7.15: 10 of 100 = 0.1).', 0.0, 0.95),
+    ]
+    return out
+
+
+#: (name, default, description, min, max) of every mapping parameter (ParamSpec's field order).
+MAPPING_PARAMS = tuple(_specs())
+
+
+def mapping_from_values(values: Mapping[str, Any]) -> JoyMapping:
+    """Build the JoyMapping from parameter values keyed by the names in MAPPING_PARAMS."""
+    def triple(group: str, keys: tuple[str, str, str], cast: type) -> tuple:
+        return tuple(cast(values[f'{group}.{k}']) for k in keys)
+    return JoyMapping(
+        axis_linear=triple('axis_linear', LINEAR_KEYS, int),
+        axis_angular=triple('axis_angular', ANGULAR_KEYS, int),
+        scale_linear=triple('scale_linear', LINEAR_KEYS, float),
+        scale_linear_turbo=triple('scale_linear_turbo', LINEAR_KEYS, float),
+        scale_angular=triple('scale_angular', ANGULAR_KEYS, float),
+        scale_angular_turbo=triple('scale_angular_turbo', ANGULAR_KEYS, float),
+        require_enable_button=bool(values['require_enable_button']),
+        enable_button=int(values['enable_button']),
+        enable_turbo_button=int(values['enable_turbo_button']),
+        rotation_button=int(values['rotation_button']),
+        deadzone=float(values['deadzone']),
+    )
+
+
+def mapping_problem(values: Mapping[str, Any]) -> str | None:
+    """Cross-check for Params: why these values make no usable mapping, or None."""
+    return mapping_from_values(values).problem()

@@ -1,0 +1,108 @@
+"""joy_to_twist as its own process: deadman, rotation button, stale joy, bad joy."""
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
+from sensor_msgs.msg import Joy
+
+from raptor_teleop.deadzone import smooth_deadzone
+from raptor_teleop.messages import twist_array
+
+NS = ['--ros-args', '-r', '__ns:=/raptor']
+
+
+def make_joy(axes: dict[int, float], pressed: tuple[int, ...], n_axes: int = 8) -> Joy:
+    msg = Joy()
+    msg.axes = [0.0] * n_axes
+    for i, v in axes.items():
+        msg.axes[i] = v
+    msg.buttons = [1 if i in pressed else 0 for i in range(11)]
+    return msg
+
+
+def start(ros, *params: str):
+    proc = ros.start(['joy_to_twist', *NS, *params])
+    got: list[TwistStamped] = []
+    ros.node.create_subscription(TwistStamped, '/raptor/twist_cmd', got.append, 50)
+    pub = ros.node.create_publisher(Joy, '/raptor/joy', 10)
+    ros.spin_until(lambda: pub.get_subscription_count() > 0 and
+                   ros.node.count_publishers('/raptor/twist_cmd') > 0, 20, 'joy_to_twist up')
+    ros.spin_for(0.5)  # let the twist_cmd subscription match
+    return proc, pub, got
+
+
+def test_deadman_release_gives_exactly_one_zero_then_silence(ros):
+    proc, pub, got = start(ros, '-p', 'joy_timeout:=5.0')
+    for _ in range(5):
+        pub.publish(make_joy({1: 0.8}, pressed=(4,)))
+        ros.spin_for(0.05)
+    ros.spin_until(lambda: len(got) >= 5, 10, 'five twists while enabled')
+    expected = 0.1 * float(smooth_deadzone(0.8, 0.1))
+    assert all(abs(m.twist.linear.x - expected) < 1e-6 for m in got)
+    assert got[0].header.frame_id == 'raptor_base'
+    n_enabled = len(got)
+    for _ in range(10):  # released: stick still pushed, deadman up
+        pub.publish(make_joy({1: 0.8}, pressed=()))
+        ros.spin_for(0.05)
+    ros.spin_for(1.0)
+    assert len(got) == n_enabled + 1, [twist_array(m) for m in got[n_enabled:]]
+    assert twist_array(got[-1]) == [0.0] * 6
+    assert proc.poll() is None
+
+
+def test_rotation_button_switches_mapping_and_tool_frame(ros):
+    proc, pub, got = start(ros, '-p', 'frame_id:=raptor_tool')
+    pub.publish(make_joy({1: 0.6, 0: -0.4, 4: 0.9}, pressed=(4,)))
+    ros.spin_until(lambda: len(got) >= 1, 10, 'translation twist')
+    pub.publish(make_joy({1: 0.6, 0: -0.4, 4: 0.9}, pressed=(4, 5)))
+    ros.spin_until(lambda: len(got) >= 2, 10, 'rotation twist')
+    dz = smooth_deadzone(np.array([0.6, -0.4, 0.9]), 0.1)
+    np.testing.assert_allclose(twist_array(got[0]), [*(0.1 * dz), 0, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(twist_array(got[1]), [0, 0, 0, *(0.3 * dz)], atol=1e-6)
+    assert got[1].header.frame_id == 'raptor_tool'
+
+
+def test_stale_joy_gives_zero_and_bad_joy_is_counted(ros):
+    diags: list[DiagnosticArray] = []
+    ros.node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    proc, pub, got = start(ros, '-p', 'joy_timeout:=0.3')
+    pub.publish(make_joy({1: 1.0}, pressed=(4,)))
+    ros.spin_until(lambda: len(got) >= 1, 10, 'moving twist')
+    assert got[0].twist.linear.x > 0.09
+    ros.spin_until(lambda: len(got) >= 2, 5, 'zero twist after the joy went stale')
+    assert twist_array(got[1]) == [0.0] * 6
+    ros.spin_for(0.6)
+    assert len(got) == 2
+    # Too few axes for the mapping (axis 4 needed): rejected, nothing published, counted.
+    pub.publish(make_joy({1: 1.0}, pressed=(4,), n_axes=3))
+    ros.spin_for(0.3)
+    assert len(got) == 2
+
+    def counted() -> bool:
+        for d in diags:
+            for s in d.status:
+                kv = {v.key: v.value for v in s.values}
+                if 'joy_to_twist' in s.name and kv.get('rejected') == '1':
+                    return 'needs 5' in kv['last_rejection']
+        return False
+    ros.spin_until(counted, 5, 'rejection counted on /diagnostics')
+    assert 'joy rejected: joy has 3 axes, the mapping needs 5' in ros.log(proc)
+
+
+def test_bad_mapping_parameter_is_refused(ros):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    proc, pub, got = start(ros)
+    cli = ros.node.create_client(SetParameters, '/raptor/joy_to_twist/set_parameters')
+    ros.spin_until(cli.service_is_ready, 10, 'set_parameters service')
+    req = SetParameters.Request(parameters=[Parameter(
+        name='rotation_button', value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=4))])
+    fut = cli.call_async(req)
+    ros.spin_until(fut.done, 10, 'set_parameters reply')
+    result = fut.result().results[0]
+    assert not result.successful and 'differ' in result.reason
+    # The old mapping still works: RB (5) rotates.
+    pub.publish(make_joy({1: 0.6}, pressed=(4, 5)))
+    ros.spin_until(lambda: got, 10, 'twist')
+    assert got[0].twist.angular.x > 0 and got[0].twist.linear.x == 0
