@@ -1,0 +1,186 @@
+"""mcap_replay: plays an MCAP file back onto its topics with the recorded timing and QoS.
+
+    mcap_replay FILE [--rate R] [--loop] [--topics T ...] [--exclude-topics T ...]
+                [--start-offset S] [--delay S] [--clock [HZ]] [--ros-args ...]
+
+Each topic gets a publisher of its recorded type with the recorded reliability
+and durability (a transient-local topic stays transient local) and the stored
+CDR bytes are published as they are. A playback thread sleeps until each
+message's due time (PlaybackClock); `~/pause`, `~/resume` and `~/toggle_paused`
+(std_srvs/Trigger) control it. With `--clock`, /clock carries the bag time.
+Topics whose type is not installed (e.g. tf2_msgs here) are skipped with a warning.
+The node exits when playback ends (never with --loop).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+
+from raptor_description.ros_node import run_node
+from raptor_bringup_scripts.msg_definitions import message_class
+from raptor_bringup_scripts.player import BagSource, PlaybackClock, select_topics
+from raptor_bringup_scripts.qos_node import to_rclpy
+from raptor_bringup_scripts.rosbag2_qos import offer_for_replay
+
+#: Longest sleep of the playback thread, so that pause/stop are seen quickly [s].
+MAX_SLEEP = 0.05
+#: Time the node stays up after the last message, for reliable delivery [s].
+LINGER = 0.5
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """Command-line options (ROS arguments already removed)."""
+    p = argparse.ArgumentParser(prog='mcap_replay', description='Play an MCAP file (rosbag2 ros2 profile).')
+    p.add_argument('file', help='MCAP file')
+    p.add_argument('--rate', type=float, default=1.0, help='playback rate (2 = twice as fast)')
+    p.add_argument('--loop', action='store_true', help='play again from the start when done')
+    p.add_argument('--topics', nargs='+', default=None, help='only these topics')
+    p.add_argument('--exclude-topics', nargs='+', default=None, help='never these topics')
+    p.add_argument('--start-offset', type=float, default=0.0, help='skip the first S seconds of the file')
+    p.add_argument('--delay', type=float, default=0.0, help='wait S seconds before playing')
+    p.add_argument('--clock', type=float, nargs='?', const=100.0, default=None, metavar='HZ',
+                   help='publish /clock with the bag time at HZ (default 100)')
+    p.add_argument('--start-paused', action='store_true', help='start paused (see ~/resume)')
+    args = p.parse_args(argv)
+    if not args.rate > 0.0:
+        p.error('--rate must be > 0')
+    if args.start_offset < 0.0 or args.delay < 0.0:
+        p.error('--start-offset and --delay must be >= 0')
+    if args.clock is not None and not args.clock > 0.0:
+        p.error('--clock rate must be > 0')
+    return args
+
+
+def topics_to_play(options: argparse.Namespace, source: BagSource) -> list[str]:
+    """The selected topics (ValueError for a name not in the file); /clock is left out with --clock."""
+    exclude = list(options.exclude_topics or [])
+    if options.clock is not None:
+        exclude.append('/clock')
+    return select_topics(source.topics, options.topics, exclude)
+
+
+class McapReplayNode(Node):
+    """Publishes the messages of a BagSource from a playback thread."""
+
+    def __init__(self, options: argparse.Namespace, source: BagSource) -> None:
+        super().__init__('mcap_replay')
+        self.options = options
+        self.source = source
+        if source.truncated:
+            self.get_logger().warning(source.warning)
+        self._pubs = {}
+        for name in topics_to_play(options, source):
+            topic = self.source.topics[name]
+            try:
+                msg_type = message_class(topic.type)
+            except (ImportError, AttributeError, ValueError):
+                self.get_logger().warning(f'skipping {name}: type {topic.type!r} is not installed')
+                continue
+            qos = offer_for_replay(list(topic.offered_qos))
+            self._pubs[name] = self.create_publisher(msg_type, name, to_rclpy(qos))
+            self.get_logger().info(f'{name} [{topic.type}] {topic.message_count} messages, '
+                                   f'reliable={qos.reliable} transient_local={qos.transient_local}')
+        self._clock_pub = (self.create_publisher(Clock, '/clock', QoSProfile(depth=10))
+                           if options.clock is not None else None)
+        self.published = 0
+        self._stop = threading.Event()
+        self.clock = PlaybackClock(options.rate, self._first_ns(),
+                                   time.monotonic() + options.delay, options.start_paused)
+        self.create_service(Trigger, '~/pause', self._on_pause)
+        self.create_service(Trigger, '~/resume', self._on_resume)
+        self.create_service(Trigger, '~/toggle_paused', self._on_toggle)
+        self._thread = threading.Thread(target=self._play, name='mcap_replay', daemon=True)
+        self._thread.start()
+
+    def _first_ns(self) -> int:
+        return self.source.start_ns + int(round(self.options.start_offset * 1e9))
+
+    def _on_pause(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        res.success = self.clock.pause(time.monotonic())
+        res.message = 'paused' if res.success else 'already paused'
+        return res
+
+    def _on_resume(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        res.success = self.clock.resume(time.monotonic())
+        res.message = 'playing' if res.success else 'not paused'
+        return res
+
+    def _on_toggle(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        res.success = True
+        res.message = 'paused' if self.clock.toggle(time.monotonic()) else 'playing'
+        return res
+
+    def _publish_clock(self) -> None:
+        sec, nanosec = divmod(self.clock.bag_time(time.monotonic()), 1_000_000_000)
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = int(sec), int(nanosec)
+        self._clock_pub.publish(msg)
+
+    def _wait_until_due(self, bag_ns: int) -> bool:
+        """Sleep until bag_ns is due (publishing /clock meanwhile); False when stopping."""
+        period = 1.0 / self.options.clock if self._clock_pub else MAX_SLEEP
+        next_tick = time.monotonic()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if self._clock_pub is not None and now >= next_tick:
+                self._publish_clock()
+                next_tick = now + period
+            due = self.clock.wall_time(bag_ns)
+            if due is not None and due <= now:
+                return True
+            wake = min(next_tick, now + MAX_SLEEP) if self._clock_pub else now + MAX_SLEEP
+            if due is not None:
+                wake = min(wake, due)
+            time.sleep(max(0.0, wake - now))
+        return False
+
+    def _play(self) -> None:
+        try:
+            while not self._stop.is_set():
+                for msg in self.source.messages(self._pubs, self._first_ns()):
+                    if not self._wait_until_due(msg.log_time_ns):
+                        return
+                    self._pubs[msg.topic].publish(msg.data)
+                    self.published += 1
+                if not self.options.loop or self._stop.is_set():
+                    break
+                self.clock = PlaybackClock(self.options.rate, self._first_ns(), time.monotonic(),
+                                           self.clock.paused)
+            self.get_logger().info(f'playback finished: {self.published} messages published')
+            time.sleep(LINGER)
+        except Exception as exc:  # noqa: BLE001 - reported, then the node exits
+            self.get_logger().error(f'playback failed: {type(exc).__name__}: {exc}')
+        finally:
+            if not self._stop.is_set():
+                self.context.try_shutdown()
+
+    def close(self) -> None:
+        """Stop the playback thread."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        print(f'mcap_replay: {self.published} messages published from {self.source.path}', flush=True)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point: argparse options plus optional --ros-args."""
+    argv = sys.argv if args is None else args
+    try:
+        options = parse_args(remove_ros_args(argv)[1:])
+        source = BagSource(options.file)
+        topics_to_play(options, source)  # unknown topic names fail here, before rclpy starts
+    except (FileNotFoundError, ValueError) as exc:
+        print(f'mcap_replay: error: {exc}', file=sys.stderr)
+        sys.exit(2)
+    run_node(lambda: McapReplayNode(options, source), argv)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,204 @@
+"""MCAP playback core: reading (intact or truncated files), topic selection, timing.
+
+`BagSource` opens an MCAP with the `ros2` profile (ours, rosbag2's, or one
+written by the `rosbags` library): topics with their type and recorded offered
+QoS, and the raw CDR messages in log-time order. A file without a readable
+summary (killed recorder) is read record by record up to its last intact chunk;
+`truncated` and `warning` say so.
+
+`PlaybackClock` maps bag time to wall time at a rate, with pause/resume; wall
+times are passed in (seconds, any monotonic origin), nothing reads a clock.
+"""
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+
+from raptor_bringup_scripts.rosbag2_qos import Qos, from_yaml
+
+
+@dataclass(frozen=True)
+class BagTopic:
+    """One recorded topic."""
+
+    name: str
+    type: str
+    offered_qos: tuple[Qos, ...]
+    message_count: int
+    definition: str = ''
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One recorded message: topic, log time [ns], serialized CDR bytes."""
+
+    topic: str
+    log_time_ns: int
+    data: bytes
+
+
+def _topic_info(channel: Channel, schema: Schema | None, count: int) -> BagTopic:
+    qos = tuple(from_yaml(channel.metadata.get('offered_qos_profiles', '')))
+    if schema is None:
+        return BagTopic(channel.topic, '', qos, count)
+    return BagTopic(channel.topic, schema.name, qos, count, schema.data.decode('utf-8', errors='replace'))
+
+
+class BagSource:
+    """Topics and messages of one MCAP file."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileNotFoundError(f'{self.path}: no such MCAP file')
+        self.truncated = False
+        self.warning = ''
+        self._recovered: list[BagMessage] | None = None
+        summary = None
+        try:
+            with open(self.path, 'rb') as f:
+                reader = make_reader(f)
+                if reader.get_header().profile != 'ros2':
+                    raise ValueError(f'{self.path}: MCAP profile is not ros2')
+                summary = reader.get_summary()
+        except (McapError, EOFError, OSError, ValueError, KeyError) as exc:
+            if isinstance(exc, ValueError) and 'profile' in str(exc):
+                raise
+            summary = None
+        if summary is not None and summary.statistics is not None:
+            counts = summary.statistics.channel_message_counts
+            self.topics = {c.topic: _topic_info(c, summary.schemas.get(c.schema_id), counts.get(cid, 0))
+                           for cid, c in summary.channels.items()}
+            self.start_ns = summary.statistics.message_start_time
+            self.end_ns = summary.statistics.message_end_time
+        else:
+            self._recover()
+
+    def _recover(self) -> None:
+        """Read a file without summary record by record, up to the last intact chunk."""
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        messages: list[BagMessage] = []
+        error = None
+        with open(self.path, 'rb') as f:
+            try:
+                for record in StreamReader(f, validate_crcs=True).records:
+                    if isinstance(record, Schema):
+                        schemas[record.id] = record
+                    elif isinstance(record, Channel):
+                        channels[record.id] = record
+                    elif isinstance(record, Message) and record.channel_id in channels:
+                        messages.append(BagMessage(channels[record.channel_id].topic, record.log_time,
+                                                   bytes(record.data)))
+            except Exception as exc:  # noqa: BLE001 - any decoding error ends the intact part
+                error = exc
+        messages.sort(key=lambda m: m.log_time_ns)
+        counts: dict[str, int] = {}
+        for m in messages:
+            counts[m.topic] = counts.get(m.topic, 0) + 1
+        self.topics = {c.topic: _topic_info(c, schemas.get(c.schema_id), counts.get(c.topic, 0))
+                       for c in channels.values()}
+        self._recovered = messages
+        self.start_ns = messages[0].log_time_ns if messages else 0
+        self.end_ns = messages[-1].log_time_ns if messages else 0
+        self.truncated = True
+        self.warning = (f'{self.path.name} has no summary (recorder killed?): playing the '
+                        f'{len(messages)} messages of its intact chunks'
+                        + (f'; reading stopped at: {type(error).__name__}: {error}' if error else ''))
+
+    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:
+        """Messages of `topics` (all if None) with log time >= start_ns, in log-time order."""
+        wanted = None if topics is None else set(topics)
+        if self._recovered is not None:
+            for m in self._recovered:
+                if (wanted is None or m.topic in wanted) and (start_ns is None or m.log_time_ns >= start_ns):
+                    yield m
+            return
+        with open(self.path, 'rb') as f:
+            reader = make_reader(f)
+            for _, channel, message in reader.iter_messages(topics=None if wanted is None else sorted(wanted),
+                                                             start_time=start_ns, log_time_order=True):
+                yield BagMessage(channel.topic, message.log_time, bytes(message.data))
+
+
+def read_all(path: str | Path) -> tuple[list[BagMessage], BagSource]:
+    """Every message of a (possibly truncated) MCAP file, in log-time order."""
+    source = BagSource(path)
+    return list(source.messages()), source
+
+
+def select_topics(available: Iterable[str], topics: Iterable[str] | None = None,
+                  exclude: Iterable[str] | None = None) -> list[str]:
+    """Sorted topics to play: `topics` (all if None) minus `exclude`; unknown names raise."""
+    available = set(available)
+    chosen = set(available) if not topics else set(topics)
+    unknown = chosen - available
+    if unknown:
+        raise ValueError(f'topics not in the file: {sorted(unknown)} (it has {sorted(available)})')
+    return sorted(chosen - set(exclude or ()))
+
+
+class PlaybackClock:
+    """Bag time <-> wall time at `rate`, with pause/resume (thread-safe).
+
+    wall(bag) = anchor_wall + (bag - anchor_bag) / rate; pausing freezes the bag
+    time, resuming re-anchors it at the resume instant.
+    """
+
+    def __init__(self, rate: float, bag_start_ns: int, wall_start_s: float, paused: bool = False) -> None:
+        if not rate > 0.0:
+            raise ValueError(f'rate must be > 0, got {rate}')
+        self.rate = float(rate)
+        self._anchor_bag = int(bag_start_ns)
+        self._anchor_wall = float(wall_start_s)
+        self._paused_at: float | None = wall_start_s if paused else None
+        self._lock = threading.Lock()
+
+    @property
+    def paused(self) -> bool:
+        """True while paused."""
+        return self._paused_at is not None
+
+    def bag_time(self, wall_s: float) -> int:
+        """Bag time [ns] shown at wall time `wall_s` (frozen while paused, never before the start)."""
+        with self._lock:
+            at = self._paused_at if self._paused_at is not None else wall_s
+            return self._anchor_bag + max(0, int(round((at - self._anchor_wall) * self.rate * 1e9)))
+
+    def wall_time(self, bag_ns: int) -> float | None:
+        """Wall time [s] at which bag time `bag_ns` is due; None while paused."""
+        with self._lock:
+            if self._paused_at is not None:
+                return None
+            return self._anchor_wall + (bag_ns - self._anchor_bag) / (self.rate * 1e9)
+
+    def pause(self, wall_s: float) -> bool:
+        """Pause at wall_s; False if already paused."""
+        with self._lock:
+            if self._paused_at is not None:
+                return False
+            self._paused_at = wall_s
+            return True
+
+    def resume(self, wall_s: float) -> bool:
+        """Resume at wall_s; False if not paused."""
+        with self._lock:
+            if self._paused_at is None:
+                return False
+            frozen = self._anchor_bag + max(0, int(round((self._paused_at - self._anchor_wall) * self.rate * 1e9)))
+            self._anchor_bag, self._anchor_wall, self._paused_at = frozen, wall_s, None
+            return True
+
+    def toggle(self, wall_s: float) -> bool:
+        """Pause if playing, resume if paused; returns the new paused state."""
+        if not self.pause(wall_s):
+            self.resume(wall_s)
+        return self.paused
+

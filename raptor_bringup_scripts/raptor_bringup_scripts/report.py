@@ -1,0 +1,353 @@
+"""raptor_report: plots and metrics of a recorded run (MCAP) for a control engineer.
+
+    raptor_report RUN.mcap [--out DIR] [--html] [--joint-states T] [--setpoint T]
+                  [--effort-cmd T] [--twist T]
+
+Reads joint_states (measured q, qd, effort), joint_setpoint (desired q, qd;
+every trajectory point at header.stamp + time_from_start), effort_cmd and
+twist_cmd, found by type and name unless given. Desired values are linearly
+interpolated at the joint_states times (header stamps when both topics carry
+them, log times otherwise); samples outside the setpoint span are left out.
+Writes PNGs (joint angles, velocities, efforts, tracking error, end-effector
+path: FK of measured vs FK of desired, and the twist-integrated path) and
+metrics.json (per-joint RMS/max error, end-effector error, rate/jitter per
+topic, duration); `--html` adds index.html. Truncated files are read up to
+their last intact chunk. No rclpy: messages are decoded with mcap_ros2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+from mcap_ros2._dynamic import generate_dynamic
+
+from raptor_description.config import ArmConfig, load_config
+from raptor_description.dh import dh_fk
+from raptor_bringup_scripts.player import BagSource
+from raptor_bringup_scripts.tf_frames import joint_vector
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402  (after selecting the Agg backend)
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
+MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
+TWIST = 'geometry_msgs/msg/TwistStamped'
+
+
+@dataclass
+class Series:
+    """Samples of one quantity: times [s] (common origin) and values [N, k]."""
+
+    t: np.ndarray
+    values: np.ndarray
+
+
+@dataclass
+class RunData:
+    """What the report needs from one recording (times in s from the first message)."""
+
+    measured_q: Series
+    measured_qd: Series
+    measured_effort: Series
+    desired_q: Series | None
+    desired_qd: Series | None
+    effort_cmd: Series | None
+    twist: Series | None
+    log_times: dict[str, np.ndarray]
+    uses_stamps: bool
+    duration: float
+    warning: str
+
+
+def _stamp(header) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def _find(source: BagSource, type_name: str, suffix: str, given: str | None) -> str | None:
+    if given:
+        if given not in source.topics:
+            raise ValueError(f'topic {given} is not in {source.path}')
+        return given
+    candidates = sorted(n for n, t in source.topics.items() if t.type == type_name and t.message_count)
+    preferred = [n for n in candidates if n.endswith(suffix)]
+    return (preferred or candidates or [None])[0]
+
+
+def _decoded(source: BagSource, topic: str) -> list[tuple[int, object]]:
+    info = source.topics[topic]
+    decode = generate_dynamic(info.type, info.definition)[info.type]
+    return [(m.log_time_ns, decode(m.data)) for m in source.messages([topic])]
+
+
+def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, setpoint: str | None = None,
+             effort_cmd: str | None = None, twist: str | None = None) -> RunData:
+    """Decode and align the run's topics (see the module docstring)."""
+    source = BagSource(path)
+    names = cfg.joints.names
+    js_topic = _find(source, JOINT_STATE, 'joint_states', joint_states)
+    if js_topic is None:
+        raise ValueError(f'{path}: no sensor_msgs/msg/JointState messages')
+    sp_topic = _find(source, TRAJECTORY, 'joint_setpoint', setpoint)
+    ec_topic = _find(source, MULTI_ARRAY, 'effort_cmd', effort_cmd)
+    tw_topic = _find(source, TWIST, 'twist_cmd', twist)
+
+    js = _decoded(source, js_topic)
+    sp = _decoded(source, sp_topic) if sp_topic else []
+    uses_stamps = all(_stamp(m.header) for _, m in js) and all(_stamp(m.header) for _, m in sp)
+    js_t = np.array([_stamp(m.header) if uses_stamps else t for t, m in js], dtype=np.int64)
+
+    def vec(msg, field: str) -> np.ndarray:
+        values = list(getattr(msg, field))
+        if not values:
+            return np.full(len(names), np.nan)
+        return joint_vector(names, list(msg.name), np.asarray(values, dtype=float))
+
+    q = np.array([vec(m, 'position') for _, m in js])
+    qd = np.array([vec(m, 'velocity') for _, m in js])
+    eff = np.array([vec(m, 'effort') for _, m in js])
+
+    sp_t, sp_q, sp_qd = [], [], []
+    for log_t, m in sp:
+        base = _stamp(m.header) if uses_stamps else log_t
+        for p in m.points:
+            offset = int(p.time_from_start.sec) * 1_000_000_000 + int(p.time_from_start.nanosec)
+            sp_t.append(base + offset)
+            sp_q.append(joint_vector(names, list(m.joint_names), np.asarray(p.positions, dtype=float)))
+            sp_qd.append(joint_vector(names, list(m.joint_names), np.asarray(p.velocities, dtype=float))
+                         if len(p.velocities) else np.zeros(len(names)))
+    origin = int(min([js_t[0], *sp_t[:1]]))
+
+    def series(t: list[int] | np.ndarray, v: list | np.ndarray) -> Series:
+        order = np.argsort(np.asarray(t), kind='stable')
+        return Series((np.asarray(t, dtype=np.int64)[order] - origin) / 1e9, np.asarray(v, dtype=float)[order])
+
+    effort_series = None
+    if ec_topic:
+        ec = _decoded(source, ec_topic)
+        # effort_cmd has no stamp: place it by log time relative to joint_states' log times.
+        shift = (js_t[0] - js[0][0]) if uses_stamps else 0
+        effort_series = series([t + shift for t, _ in ec], [list(m.data) for _, m in ec])
+    twist_series = None
+    if tw_topic:
+        tw = _decoded(source, tw_topic)
+        shift = (js_t[0] - js[0][0]) if uses_stamps else 0
+        twist_series = series([(_stamp(m.header) if uses_stamps and _stamp(m.header) else t + shift) for t, m in tw],
+                              [[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z] for _, m in tw])
+    log_times = {name: np.array([m.log_time_ns for m in source.messages([name])], dtype=np.int64)
+                 for name, info in source.topics.items() if info.message_count}
+    all_t = np.concatenate([v for v in log_times.values() if len(v)])
+    return RunData(series(js_t, q), series(js_t, qd), series(js_t, eff),
+                   series(sp_t, sp_q) if sp_t else None, series(sp_t, sp_qd) if sp_t else None,
+                   effort_series, twist_series, log_times, uses_stamps,
+                   float((all_t.max() - all_t.min()) / 1e9), source.warning)
+
+
+def interpolate_at(desired: Series, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Desired values linearly interpolated at times t, and the mask of t inside its span."""
+    inside = (t >= desired.t[0]) & (t <= desired.t[-1])
+    out = np.column_stack([np.interp(t, desired.t, desired.values[:, j]) for j in range(desired.values.shape[1])])
+    return out, inside
+
+
+def topic_timing(log_ns: np.ndarray) -> dict[str, float]:
+    """Rate [Hz], mean period and jitter (std, p99 |period - median|) [ms] of log times [ns]."""
+    if len(log_ns) < 2:
+        return {'count': int(len(log_ns))}
+    periods = np.diff(np.sort(log_ns)) / 1e6
+    span = (log_ns.max() - log_ns.min()) / 1e9
+    return {'count': int(len(log_ns)), 'rate_hz': float((len(log_ns) - 1) / span) if span > 0 else float('inf'),
+            'period_mean_ms': float(periods.mean()), 'period_std_ms': float(periods.std()),
+            'jitter_p99_ms': float(np.percentile(np.abs(periods - np.median(periods)), 99))}
+
+
+def ee_positions(cfg: ArmConfig, q: np.ndarray) -> np.ndarray:
+    """Tool positions [N, 3] by DH forward kinematics of joint angles [N, 6]."""
+    return np.array([dh_fk(cfg, qi)[:3, 3] for qi in q])
+
+
+def twist_path(twist: Series, start: np.ndarray) -> np.ndarray:
+    """Positions [N, 3] integrating the commanded linear velocity (trapezoid) from `start`."""
+    steps = 0.5 * (twist.values[1:] + twist.values[:-1]) * np.diff(twist.t)[:, None]
+    return start + np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
+
+
+def compute_metrics(run: RunData, cfg: ArmConfig) -> tuple[dict, dict]:
+    """metrics.json content and the arrays the plots use."""
+    names = cfg.joints.names
+    t = run.measured_q.t
+    metrics: dict = {'duration_s': run.duration, 'time_base': 'header.stamp' if run.uses_stamps else 'log_time',
+                     'joint_states_samples': int(len(t)), 'warning': run.warning,
+                     'topics': {k: topic_timing(v) for k, v in sorted(run.log_times.items())}}
+    arrays: dict = {'ee_measured': ee_positions(cfg, run.measured_q.values)}
+    if run.desired_q is not None:
+        q_d, inside = interpolate_at(run.desired_q, t)
+        qd_d, _ = interpolate_at(run.desired_qd, t)
+        err = run.measured_q.values - q_d
+        verr = run.measured_qd.values - qd_d
+        e, ve = err[inside], verr[inside]
+        metrics['tracking_samples'] = int(inside.sum())
+        metrics['joints'] = {n: {'rms_error_rad': float(np.sqrt(np.mean(e[:, j] ** 2))) if len(e) else None,
+                                 'max_error_rad': float(np.max(np.abs(e[:, j]))) if len(e) else None,
+                                 'rms_velocity_error_rad_s': float(np.sqrt(np.nanmean(ve[:, j] ** 2)))
+                                 if len(ve) else None}
+                             for j, n in enumerate(names)}
+        ee_d = ee_positions(cfg, q_d)
+        dist = np.linalg.norm(arrays['ee_measured'] - ee_d, axis=1)[inside]
+        metrics['end_effector'] = {'rms_position_error_m': float(np.sqrt(np.mean(dist ** 2))) if len(dist) else None,
+                                   'max_position_error_m': float(dist.max()) if len(dist) else None}
+        arrays.update(q_d=q_d, qd_d=qd_d, err=err, inside=inside, ee_desired=ee_d)
+    if run.twist is not None and len(run.twist.t) > 1:
+        start = arrays['ee_desired'][0] if 'ee_desired' in arrays else arrays['ee_measured'][0]
+        arrays['ee_twist'] = twist_path(run.twist, start)
+    return metrics, arrays
+
+
+def _joint_figure(path: Path, title: str, t: np.ndarray, measured: np.ndarray, desired: np.ndarray | None,
+                  names: tuple[str, ...], unit: str, t_desired: np.ndarray | None = None) -> None:
+    fig, axes = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
+    for j, ax in enumerate(axes.flat):
+        ax.plot(t, measured[:, j], label='measured', lw=1.2)
+        if desired is not None:
+            ax.plot(t if t_desired is None else t_desired, desired[:, j], '--', label='desired', lw=1.0)
+        ax.set_title(names[j])
+        ax.set_ylabel(unit)
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel('t [s]')
+    axes.flat[0].legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_plots(run: RunData, arrays: dict, cfg: ArmConfig, out: Path) -> list[Path]:
+    """The PNG figures; returns their paths."""
+    names = cfg.joints.names
+    t = run.measured_q.t
+    files = [out / 'joint_angles.png', out / 'joint_velocities.png', out / 'efforts.png']
+    _joint_figure(files[0], 'Joint angles: desired vs measured', t, run.measured_q.values,
+                  arrays.get('q_d'), names, 'rad')
+    _joint_figure(files[1], 'Joint velocities: desired vs measured', t, run.measured_qd.values,
+                  arrays.get('qd_d'), names, 'rad/s')
+    _joint_figure(files[2], 'Efforts: applied (joint_states) vs commanded (effort_cmd)', t,
+                  run.measured_effort.values, run.effort_cmd.values if run.effort_cmd else None, names, 'N m',
+                  run.effort_cmd.t if run.effort_cmd else None)
+    if 'err' in arrays:
+        path = out / 'tracking_error.png'
+        fig, ax = plt.subplots(figsize=(10, 5))
+        inside = arrays['inside']
+        for j, n in enumerate(names):
+            ax.plot(t[inside], arrays['err'][inside, j], label=n, lw=1.0)
+        ax.set_xlabel('t [s]')
+        ax.set_ylabel('q - q_desired [rad]')
+        ax.set_title('Joint tracking error')
+        ax.grid(True, alpha=0.3)
+        ax.legend(ncol=3)
+        fig.tight_layout()
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        files.append(path)
+    path = out / 'ee_path.png'
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5))
+    paths = [('measured (FK of joint_states)', arrays['ee_measured'], '-')]
+    if 'ee_desired' in arrays:
+        paths.append(('commanded (FK of joint_setpoint)', arrays['ee_desired'], '--'))
+    if 'ee_twist' in arrays:
+        paths.append(('twist_cmd integrated', arrays['ee_twist'], ':'))
+    for ax, (i, k) in zip(axes, [(0, 1), (0, 2), (1, 2)]):
+        for label, p, style in paths:
+            ax.plot(p[:, i], p[:, k], style, label=label)
+        ax.set_xlabel('xyz'[i] + ' [m]')
+        ax.set_ylabel('xyz'[k] + ' [m]')
+        ax.set_aspect('equal', adjustable='datalim')
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle('End-effector path in raptor_base')
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    files.append(path)
+    return files
+
+
+def write_html(out: Path, metrics: dict, images: list[Path]) -> Path:
+    """index.html with the figures and the metrics."""
+    rows = ''.join(f'<tr><td>{n}</td><td>{v["rms_error_rad"]:.5f}</td><td>{v["max_error_rad"]:.5f}</td></tr>'
+                   for n, v in metrics.get('joints', {}).items() if v['rms_error_rad'] is not None)
+    imgs = ''.join(f'<h2>{p.stem.replace("_", " ")}</h2><img src="{p.name}" style="max-width:100%">' for p in images)
+    html = (f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>Raptor run report</title></head><body>'
+            f'<h1>Raptor run report</h1><p>Duration {metrics["duration_s"]:.2f} s</p>'
+            f'<table border="1"><tr><th>joint</th><th>RMS error [rad]</th><th>max error [rad]</th></tr>{rows}</table>'
+            f'{imgs}<h2>metrics.json</h2><pre>{json.dumps(metrics, indent=2)}</pre></body></html>')
+    path = out / 'index.html'
+    path.write_text(html)
+    return path
+
+
+def make_report(path: str | Path, out: str | Path, html: bool = False, **topics: str | None) -> dict:
+    """Write the figures and metrics.json of one MCAP into `out`; returns the metrics."""
+    cfg = load_config()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = load_run(path, cfg, **topics)
+    metrics, arrays = compute_metrics(run, cfg)
+    metrics['source'] = str(Path(path).resolve())
+    images = write_plots(run, arrays, cfg, out)
+    metrics['figures'] = [p.name for p in images]
+    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
+    if html:
+        write_html(out, metrics, images)
+    return metrics
+
+
+def summary_lines(metrics: dict) -> list[str]:
+    """A short human summary (worst joint error, end-effector error, loop rates)."""
+    lines = [f'duration {metrics["duration_s"]:.2f} s, {metrics["joint_states_samples"]} joint_states samples']
+    joints = {n: v for n, v in metrics.get('joints', {}).items() if v['rms_error_rad'] is not None}
+    if joints:
+        worst = max(joints, key=lambda n: joints[n]['max_error_rad'])
+        ee = metrics['end_effector']
+        lines.append(f'tracking: worst joint {worst} RMS {joints[worst]["rms_error_rad"]:.4g} rad, '
+                     f'max {joints[worst]["max_error_rad"]:.4g} rad; end effector RMS '
+                     f'{ee["rms_position_error_m"]:.4g} m')
+    rates = [f'{k.rsplit("/", 1)[-1]} {v["rate_hz"]:.0f} Hz (p99 jitter {v["jitter_p99_ms"]:.2f} ms)'
+             for k, v in metrics['topics'].items() if 'rate_hz' in v and v['count'] > 10]
+    lines.append('rates: ' + ', '.join(rates))
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `raptor_report`."""
+    p = argparse.ArgumentParser(prog='raptor_report', description=__doc__.split('\n')[0])
+    p.add_argument('file', help='MCAP recording')
+    p.add_argument('--out', default=None, help='output directory (default out/report/<file stem>)')
+    p.add_argument('--html', action='store_true', help='also write index.html')
+    p.add_argument('--joint-states', default=None, help='JointState topic (default: found by name)')
+    p.add_argument('--setpoint', default=None, help='JointTrajectory setpoint topic')
+    p.add_argument('--effort-cmd', default=None, help='Float64MultiArray effort command topic')
+    p.add_argument('--twist', default=None, help='TwistStamped command topic')
+    args = p.parse_args(argv)
+    out = Path(args.out) if args.out else Path('out') / 'report' / Path(args.file).stem
+    try:
+        metrics = make_report(args.file, out, args.html, joint_states=args.joint_states,
+                              setpoint=args.setpoint, effort_cmd=args.effort_cmd, twist=args.twist)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f'raptor_report: error: {exc}', file=sys.stderr)
+        return 2
+    if metrics['warning']:
+        print(f'raptor_report: warning: {metrics["warning"]}', file=sys.stderr)
+    for line in summary_lines(metrics):
+        print(line)
+    print(f'report written to {out.resolve()}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
