@@ -27,6 +27,8 @@ from raptor_ik.solvers import IKResult, Reason
 BASE_FRAME = 'raptor_base'
 TOOL_FRAME = 'raptor_tool'
 FRAMES = (BASE_FRAME, TOOL_FRAME)
+#: Step [rad, largest joint] along the candidate rates used to tell whether they approach a singularity.
+SINGULARITY_PROBE = 1e-4
 
 
 @dataclass
@@ -35,7 +37,7 @@ class RateIKConfig:
 
     method: str = 'dls'                  # one of solvers.METHODS
     damping: float = 0.01                # DLS lambda
-    damping_max: float = 0.1             # adaptive DLS lambda_max
+    damping_max: float = 0.02            # adaptive DLS lambda_max
     epsilon: float = 0.05                # adaptive DLS: damp when s_min < epsilon
     transpose_gain: float = 0.0          # Jacobian transpose alpha; 0 = optimal step
     nullspace_gain: float = 1.0          # pinv null-space gain on the joint-limit objective
@@ -210,7 +212,8 @@ class RateIK:
         cfg = self.config
         scale = 1.0
         if res.condition > cfg.singularity_lower and np.any(qd != 0.0):
-            s = dgesdd(pose_and_jacobian(self.model, q + qd * dt)[2], compute_uv=0)[1]
+            probe = q + qd * (SINGULARITY_PROBE / float(np.max(np.abs(qd))))
+            s = dgesdd(pose_and_jacobian(self.model, probe)[2], compute_uv=0)[1]
             predicted = float(s[0] / s[-1]) if s[-1] > 0.0 else float('inf')
             scale = limits.singularity_scale(res.condition, predicted > res.condition,
                                              cfg.singularity_lower, cfg.singularity_hard_stop)
