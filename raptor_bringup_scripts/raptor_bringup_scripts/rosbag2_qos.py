@@ -17,7 +17,7 @@ RELIABILITY = {0: 'system_default', 1: 'reliable', 2: 'best_effort', 4: 'best_av
 DURABILITY = {0: 'system_default', 1: 'transient_local', 2: 'volatile', 4: 'best_available'}
 LIVELINESS = {0: 'system_default', 1: 'automatic', 3: 'manual_by_topic', 5: 'best_available'}
 UNKNOWN = {'history': 3, 'reliability': 3, 'durability': 3, 'liveliness': 4}
-#: RMW_DURATION_INFINITE = {9223372036854 s, 775807 ns}, i.e. 2**63 - 1 ns.
+#: RMW_DURATION_INFINITE = {9223372036 s, 854775807 ns}, i.e. 2**63 - 1 ns.
 INFINITE_NS = 2**63 - 1
 #: "infinite" as older RMWs (Foxy) wrote it; read back as infinite.
 _LEGACY_INFINITE = {(0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF)}
