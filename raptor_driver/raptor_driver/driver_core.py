@@ -1,0 +1,227 @@
+"""Topside driver logic (pure core): arming, effort gating, link supervision, polling.
+
+Time `now` [s, monotonic] is passed in. The node feeds it bytes and effort
+commands and writes the frames it returns; nothing here touches a port or ROS.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Sequence
+
+from raptor_driver.codec import FrameCodec, StreamDecoder
+from raptor_driver.schedule import PollSchedule
+from raptor_driver.transport import wire_time
+
+N_JOINTS = 6
+
+
+class LinkState(Enum):
+    """Link supervision state."""
+
+    WAITING = 'waiting for telemetry'
+    CONNECTED = 'connected'
+    LOST = 'link lost'
+
+
+@dataclass(frozen=True)
+class DriverConfig:
+    """Timing [s], effort limits [N m] and plausible position range [rad]."""
+
+    cycle_period: float = 0.01
+    response_timeout: float = 0.008
+    turnaround: float = 0.0005
+    link_timeout: float = 0.1
+    command_timeout: float = 0.1
+    effort_limit: tuple[float, ...] = (1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0)
+    position_lower: tuple[float, ...] = (-math.pi,) * N_JOINTS
+    position_upper: tuple[float, ...] = (math.pi,) * N_JOINTS
+
+
+def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
+    """Reason the timing cannot work at `baud` (None if it can)."""
+    spec = codec.spec
+    exchange = wire_time(spec.frame_len('joint_command') + spec.frame_len('joint_telemetry'), baud)
+    if cfg.response_timeout < exchange:
+        return (f'response_timeout {cfg.response_timeout * 1e3:.2f} ms is shorter than one command + '
+                f'telemetry exchange on the wire ({exchange * 1e3:.2f} ms at {baud} baud)')
+    if cfg.cycle_period < exchange + cfg.turnaround:
+        return (f'cycle period {cfg.cycle_period * 1e3:.2f} ms is shorter than the exchange '
+                f'({exchange * 1e3:.2f} ms at {baud} baud) plus turnaround')
+    if cfg.link_timeout <= cfg.cycle_period:
+        return 'link_timeout must be longer than one cycle'
+    if len(cfg.effort_limit) != N_JOINTS or not all(math.isfinite(x) and x > 0 for x in cfg.effort_limit):
+        return 'effort_limit needs 6 finite values > 0'
+    return None
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """A valid telemetry answer: time [s], positions [rad], status flag names, sequence."""
+
+    t: float
+    position: tuple[float, ...]
+    flags: frozenset[str]
+    seq: int
+
+
+@dataclass
+class DriverCounters:
+    """Rejections and traffic of the driver (decoder and schedule keep their own)."""
+
+    commands_sent: int = 0
+    heartbeats_sent: int = 0
+    efforts_refused: int = 0
+    telemetry_rejected: int = 0
+    link_losses: int = 0
+    last_refusal: str = ''
+
+
+@dataclass
+class DriverCore:
+    """The topside master: decides every frame it sends and which telemetry is valid."""
+
+    codec: FrameCodec
+    config: DriverConfig
+    t0: float = 0.0
+    counters: DriverCounters = field(default_factory=DriverCounters)
+
+    def __post_init__(self) -> None:
+        self.decoder = StreamDecoder(self.codec)
+        self.schedule = PollSchedule(self.config.cycle_period, self.config.response_timeout,
+                                     self.config.turnaround, self.t0)
+        self.link = LinkState.WAITING
+        self.armed = False
+        self._effort: tuple[float, ...] | None = None
+        self._effort_t = -math.inf
+        self._last_valid = -math.inf
+        self._recent: deque[float] = deque()
+        self._addr = self.codec.spec.addresses
+        self.last_telemetry: Telemetry | None = None
+        self._events: list[str] = []
+
+    # ---- inputs -------------------------------------------------------------
+    def set_effort(self, effort: Sequence[float], now: float) -> str | None:
+        """Store a new effort command [N m]; returns the reason if refused (then nothing is stored)."""
+        reason = self._effort_problem(effort)
+        if reason:
+            self.counters.efforts_refused += 1
+            self.counters.last_refusal = reason
+            return reason
+        self._effort = tuple(float(e) for e in effort)
+        self._effort_t = now
+        return None
+
+    def _effort_problem(self, effort: Sequence[float]) -> str | None:
+        if len(effort) != N_JOINTS:
+            return f'expected {N_JOINTS} efforts, got {len(effort)}'
+        for i, (e, lim) in enumerate(zip(effort, self.config.effort_limit)):
+            if not math.isfinite(e):
+                return f'effort[{i}] = {e} is not finite'
+            if abs(e) > lim:
+                return f'effort[{i}] = {e:.1f} N m outside the limit +-{lim:g}'
+        return None
+
+    def set_effort_limit(self, limit: Sequence[float]) -> None:
+        """New effort limits [N m] (a stored command outside them is dropped)."""
+        self.config = DriverConfig(**{**self.config.__dict__, 'effort_limit': tuple(limit)})
+        if self._effort is not None and self._effort_problem(self._effort):
+            self._effort = None
+
+    def request_arm(self, arm: bool, now: float) -> tuple[bool, str]:
+        """Arm (only with valid telemetry) or disarm; returns (success, message)."""
+        if not arm:
+            was = self.armed
+            self.armed = False
+            return True, 'disarmed' if was else 'already disarmed'
+        self.update(now)
+        if self.link is not LinkState.CONNECTED:
+            return False, f'refused: {self.link.value}'
+        self.armed = True
+        self._effort = None  # only a command received after arming moves the arm
+        return True, 'armed'
+
+    # ---- polling ------------------------------------------------------------
+    def poll(self, now: float) -> bytes | None:
+        """The frame to send now, or None if it is not time to send."""
+        if not self.schedule.due(now):
+            return None
+        seq = self.schedule.begin(now)
+        if self.armed and self._effort is not None and now - self._effort_t <= self.config.command_timeout:
+            self.counters.commands_sent += 1
+            return self.codec.encode('joint_command', {'effort': self._effort}, seq, self._addr['arm'])
+        self.counters.heartbeats_sent += 1
+        state = 'armed' if self.armed else 'disarmed'
+        return self.codec.encode('heartbeat', {'arm_state': state}, seq, self._addr['arm'])
+
+    def receive(self, data: bytes, now: float) -> list[Telemetry]:
+        """Decode bytes; returns the telemetry that answers the outstanding request."""
+        return self._accept(self.decoder.feed(data), now)
+
+    def _accept(self, frames: list, now: float) -> list[Telemetry]:
+        out = []
+        for f in frames:
+            if f.message != 'joint_telemetry' or f.address != self._addr['arm']:
+                self.counters.telemetry_rejected += 1
+                continue
+            if not self.schedule.response(now, f.seq):
+                continue
+            position = self.codec.value(f, 'position')
+            if not all(lo <= p <= hi for p, lo, hi in zip(position, self.config.position_lower,
+                                                          self.config.position_upper)):
+                self.counters.telemetry_rejected += 1
+                continue
+            tel = Telemetry(now, position, self.codec.value(f, 'status'), f.seq)
+            self._last_valid = now
+            self._recent.append(now)
+            if self.link is not LinkState.CONNECTED:
+                self._events.append('link recovered' if self.link is LinkState.LOST else 'link up')
+            self.link = LinkState.CONNECTED
+            self.last_telemetry = tel
+            out.append(tel)
+        return out
+
+    def update(self, now: float) -> list[str]:
+        """Advance timers; returns events since the last call ('link up', 'link lost', 'link recovered')."""
+        if self.schedule.check(now):
+            self._accept(self.decoder.drop_partial(), now)
+        events, self._events = self._events, []
+        if self.link is LinkState.CONNECTED and now - self._last_valid > self.config.link_timeout:
+            self.link = LinkState.LOST
+            self.armed = False
+            self.counters.link_losses += 1
+            events.append('link lost')
+        return events
+
+    def next_wake(self) -> float:
+        """When update()/poll() next has something to do."""
+        return self.schedule.next_event()
+
+    # ---- status -------------------------------------------------------------
+    def frame_rate(self, now: float, window: float = 1.0) -> float:
+        """Valid telemetry frames per second over the last `window` s."""
+        while self._recent and self._recent[0] < now - window:
+            self._recent.popleft()
+        return len(self._recent) / window
+
+    def since_valid(self, now: float) -> float:
+        """Seconds since the last valid telemetry (inf if none yet)."""
+        return now - self._last_valid
+
+    def status(self, now: float) -> dict[str, object]:
+        """Counters and state for /diagnostics."""
+        d, s, c = self.decoder.stats, self.schedule.stats, self.counters
+        return {
+            'link': self.link.value, 'armed': self.armed,
+            'frame_rate_hz': round(self.frame_rate(now), 1),
+            'crc_errors': d.crc_errors, 'header_errors': d.header_errors, 'resyncs': d.resyncs,
+            'bytes_discarded': d.bytes_discarded, 'frames_decoded': d.frames,
+            'polls': s.polls, 'responses': s.responses, 'timeouts': s.timeouts, 'stray_responses': s.stray,
+            'skipped_cycles': s.skipped_cycles, 'round_trip_ms': round(s.last_round_trip * 1e3, 3),
+            'commands_sent': c.commands_sent, 'heartbeats_sent': c.heartbeats_sent,
+            'efforts_refused': c.efforts_refused, 'telemetry_rejected': c.telemetry_rejected,
+            'link_losses': c.link_losses, 'since_valid_ms': round(min(self.since_valid(now), 1e9) * 1e3, 1),
+            'last_refusal': c.last_refusal,
+        }

@@ -1,0 +1,172 @@
+"""Node `rs485_driver`: the topside master of the RS-485 link to the arm.
+
+Sub `effort_cmd` (Float64MultiArray, 6 efforts [N m]); pub `joint_states`
+(positions only, as the arm reports them); service `~/arm` (std_srvs/SetBool);
+`/diagnostics`. Serial I/O runs in its own thread around the pure DriverCore;
+every core access holds one lock.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool
+
+from raptor_description.config import load_config
+from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_driver.codec import FrameCodec
+from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing
+from raptor_driver.frame_spec import FrameSpecError, load_frame_spec
+from raptor_driver.transport import SerialTransport
+
+
+def _spec_check(path: str) -> str | None:
+    try:
+        load_frame_spec(path or None)
+    except (OSError, FrameSpecError) as exc:
+        return f'frame_spec: {exc}'
+    return None
+
+
+class Rs485Driver(Node):
+    """Polls the arm over a serial port; arms only on request and with valid telemetry."""
+
+    def __init__(self) -> None:
+        super().__init__('rs485_driver')
+        arm_cfg = load_config()
+        self._names = list(arm_cfg.joints.names)
+        self._limits = (arm_cfg.joints.position_lower, arm_cfg.joints.position_upper)
+        self.params = Params(self, [
+            ParamSpec('port', '/dev/ttyUSB0', 'Serial device path or pyserial URL (loop://, a pty).',
+                      read_only=True),
+            ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
+            ParamSpec('rs485', False, 'Put a real tty in kernel RS-485 mode (RTS drives the transmitter).',
+                      read_only=True),
+            ParamSpec('frame_spec', '', 'Frame spec YAML; empty = the packaged config/frame_spec.yaml.',
+                      check=_spec_check, read_only=True),
+            ParamSpec('cycle_rate', 100.0, 'Poll cycles per second [Hz].', min=1.0, max=5000.0, read_only=True),
+            ParamSpec('response_timeout', 0.008, 'Wait for the telemetry answer after a request [s].',
+                      min=1e-4, max=1.0, read_only=True),
+            ParamSpec('turnaround', 0.0005, 'Quiet line after an exchange before the next request [s].',
+                      min=0.0, max=0.1, read_only=True),
+            ParamSpec('link_timeout', 0.1, 'No valid answer for this long = link lost, disarm [s].',
+                      min=0.005, max=10.0, read_only=True),
+            ParamSpec('command_timeout', 0.1, 'An effort_cmd older than this is not sent (hold) [s].',
+                      min=0.001, max=10.0, read_only=True),
+            ParamSpec('effort_limit', list(arm_cfg.joints.effort),
+                      'Per-joint |effort| limit [N m]; commands outside are refused.', min=0.0),
+            ParamSpec('position_margin', 0.5, 'Telemetry outside the joint limits by more than this '
+                      'is rejected as implausible [rad].', min=0.0, max=10.0, read_only=True),
+            ParamSpec('diagnostics_rate', 2.0, 'Periodic /diagnostics [Hz].', min=0.1, max=100.0,
+                      read_only=True),
+        ], cross_check=self._cross_check, on_change=self._on_change)
+        p = self.params
+        self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))
+        self._core = DriverCore(self._codec, self._config(p.as_dict()), t0=time.monotonic())
+        self._lock = threading.Lock()
+        self._diag_lock = threading.Lock()
+        self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
+        self._js_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self._diag = DiagnosticsPublisher(self)
+        self.create_subscription(Float64MultiArray, 'effort_cmd', self._on_effort, 10)
+        self.create_service(SetBool, '~/arm', self._on_arm)
+        self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
+        self._stop = threading.Event()
+        self._io = threading.Thread(target=self._io_loop, name='rs485_io', daemon=True)
+        self._io.start()
+        self.get_logger().info(f'polling {p.port} at {p.baud} baud, {p.cycle_rate:g} Hz; disarmed')
+
+    # ---- parameters ----------------------------------------------------------
+    def _config(self, v: dict) -> DriverConfig:
+        m = v['position_margin']
+        return DriverConfig(cycle_period=1.0 / v['cycle_rate'], response_timeout=v['response_timeout'],
+                            turnaround=v['turnaround'], link_timeout=v['link_timeout'],
+                            command_timeout=v['command_timeout'], effort_limit=tuple(v['effort_limit']),
+                            position_lower=tuple(x - m for x in self._limits[0]),
+                            position_upper=tuple(x + m for x in self._limits[1]))
+
+    def _cross_check(self, v: dict) -> str | None:
+        return check_timing(self._config(v), FrameCodec(load_frame_spec(v['frame_spec'] or None)), v['baud'])
+
+    def _on_change(self, names: set[str]) -> None:
+        if 'effort_limit' in names:
+            with self._lock:
+                self._core.set_effort_limit(self.params.effort_limit)
+
+    # ---- ROS callbacks (executor thread) -------------------------------------
+    def _on_effort(self, msg: Float64MultiArray) -> None:
+        with self._lock:
+            reason = self._core.set_effort(list(msg.data), time.monotonic())
+        if reason:
+            self.get_logger().warn(f'effort_cmd refused: {reason}', throttle_duration_sec=1.0)
+
+    def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        with self._lock:
+            response.success, response.message = self._core.request_arm(request.data, time.monotonic())
+        self.get_logger().info(f'~/arm {request.data}: {response.message}')
+        self._publish_diagnostics()
+        return response
+
+    def _publish_diagnostics(self) -> None:
+        with self._lock:
+            now = time.monotonic()
+            values = self._core.status(now)
+            link, armed = self._core.link, self._core.armed
+            since = self._core.since_valid(now)
+        if link is LinkState.LOST:
+            level, text = ERROR, f'link lost: no valid telemetry for {since * 1e3:.0f} ms; disarmed'
+        elif link is LinkState.WAITING:
+            level, text = WARN, 'waiting for telemetry; disarmed'
+        else:
+            level, text = OK, 'armed' if armed else 'connected, disarmed'
+        with self._diag_lock:
+            self._diag.publish(level, text, values)
+
+    # ---- serial I/O thread ----------------------------------------------------
+    def _io_loop(self) -> None:
+        core, lock, port = self._core, self._lock, self._transport
+        while not self._stop.is_set():
+            with lock:
+                frame = core.poll(time.monotonic())
+                wake = core.next_wake()
+            try:
+                if frame:
+                    port.write(frame)
+                data = port.read(min(max(0.0, wake - time.monotonic()), 0.05))
+            except OSError as exc:
+                self.get_logger().error(f'serial I/O on {self.params.port}: {exc}', throttle_duration_sec=1.0)
+                data = b''
+                self._stop.wait(0.01)
+            now = time.monotonic()
+            with lock:
+                telemetry = core.receive(data, now) if data else []
+                events = core.update(now)
+            for tel in telemetry:
+                msg = JointState(name=self._names, position=list(tel.position))
+                msg.header.stamp = self.get_clock().now().to_msg()
+                self._js_pub.publish(msg)
+            for event in events:
+                log = self.get_logger().error if event == 'link lost' else self.get_logger().info
+                log(f'{event} ({"disarmed" if not core.armed else "armed"})')
+                self._publish_diagnostics()
+
+    def close(self) -> None:
+        """Stop polling; tell the arm to hold (disarmed heartbeat); close the port."""
+        self._stop.set()
+        self._io.join(timeout=2.0)
+        try:
+            with self._lock:
+                frame = self._codec.encode('heartbeat', {'arm_state': 'disarmed'},
+                                           0, self._codec.spec.addresses['arm'])
+            self._transport.write(frame)
+            self._transport.close()
+        except OSError:
+            pass
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point."""
+    run_node(Rs485Driver, args)
