@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from raptor_control.law import ControlInfo, as_diagonal
+from raptor_control.law import ControlInfo, as_diagonal, saturate
 from raptor_dynamics.model import RaptorModel, as_vector
 
 
@@ -60,10 +60,15 @@ class ThesisGains:
 class ThesisSMC:
     """tau0 = -L z - sigma H psi(z) with the controller's own (possibly wrong) model."""
 
-    def __init__(self, model: RaptorModel, gains: ThesisGains | None = None) -> None:
+    def __init__(self, model: RaptorModel, gains: ThesisGains | None = None, effort_limit=None) -> None:
+        """effort_limit [N m]: None = the thesis law unlimited; else tau0 is clipped to +-limit."""
         self.model = model
         self.gains = gains or ThesisGains()
+        self.effort_limit = None if effort_limit is None else as_diagonal('effort_limit', effort_limit)
         self.last: ControlInfo | None = None
+
+    def reset(self) -> None:
+        """Nothing to forget: the law is static (for the same interface as DiscreteSMC)."""
 
     def update(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray:
         """Torque tau0 [N m] for the measured (q [rad], qd [rad/s]) and the desired trajectory."""
@@ -80,6 +85,7 @@ class ThesisSMC:
         sigma = np.sqrt(q.size) / (g.k0 * g.h0) * (
             g.P + np.linalg.norm(phi - m.coriolis_matrix(q, qd) @ alpha) + g.rho)
         tau0 = -g.L * z - sigma * g.H * psi
-        self.last = ControlInfo(e=e1, z=z, tau_unsat=tau0, saturated=np.zeros(q.size, bool),
-                                sigma=float(sigma))
-        return tau0
+        tau, saturated = (tau0, np.zeros(q.size, bool)) if self.effort_limit is None \
+            else saturate(tau0, self.effort_limit)
+        self.last = ControlInfo(e=e1, z=z, tau_unsat=tau0, saturated=saturated, sigma=float(sigma))
+        return tau

@@ -1,0 +1,18 @@
+# Defaults of the smc_controller node (also usable as --ros-args --params-file).
+# Units: s, rad, rad/s^2, N m. Gains of the discrete law follow its design rule
+# (raptor_control/README.md): omega_z = reaching_per_period / control_period.
+/**:
+  ros__parameters:
+    law: discrete                  # discrete | thesis (thesis: continuous-time only, diverges sampled)
+    control_period: 0.002          # [s] design period of the discrete law (500 Hz)
+    reaching_per_period: 0.3       # (lam_z + k/phi) * dt
+    k_switch: 5.0                  # [rad/s^2] switching amplitude
+    integral_limit: 0.05           # [rad s]
+    effort_limit: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]   # [N m], raptor.yaml limits
+    model_mass_factor: 1.0         # controller model masses x this (robustness runs)
+    setpoint_timeout: 0.5          # [s]
+    state_timeout: 0.05            # [s]
+    observer: filtered_difference  # filtered_difference | derivative_filter
+    observer_kappa: 0.5
+    observer_cutoff: 10.0          # [rad/s]
+    observer_jump_threshold: 0.2   # [rad]

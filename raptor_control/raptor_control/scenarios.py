@@ -1,0 +1,132 @@
+"""Batch runners of the control laws on the plant models, and their metrics (pure core).
+
+`run_sampled` is the lock-step reference of the node pair smc_controller +
+sim_plant (clock_mode lockstep): the plant integrates at its own step (1 kHz),
+the controller samples the plant state every `control_period`, and its torque
+is held (zero-order hold) until the next sample. A lock-step graph driven by the
+same desired trajectory reproduces it to rounding.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from raptor_control.discrete_smc import DiscreteSMC, design_gains
+from raptor_control.law import ControlInfo
+from raptor_control.observers import VelocityObserver
+from raptor_control.thesis_smc import ThesisSMC
+from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.plant import FixedStepPlant
+from raptor_dynamics.reference import simulate_reference
+
+#: desired(t) -> (q_des [rad], qd_des [rad/s], qdd_des [rad/s^2])
+Desired = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+class Law(Protocol):
+    """What the runners need of a control law."""
+
+    last: ControlInfo | None
+
+    def update(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class Run:
+    """Samples of one closed-loop run at the controller's instants: t [K] s; others [K, 6]."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_des: np.ndarray
+    qd_des: np.ndarray
+    tau_cmd: np.ndarray
+    saturated: np.ndarray
+
+
+def hold(q: np.ndarray) -> Desired:
+    """Desired trajectory that holds q [rad] at rest (the node's fallback without a setpoint)."""
+    q = np.array(q, dtype=float)
+    return lambda t: (q.copy(), np.zeros(6), np.zeros(6))
+
+
+def make_law(law: str, model: RaptorModel, control_period: float, k_switch: float = 5.0,
+             integral_limit: float = 0.05, per_period: float | None = None,
+             effort_limit=None) -> ThesisSMC | DiscreteSMC:
+    """The law the smc_controller node builds from its parameters ('thesis' or 'discrete')."""
+    if law == 'thesis':
+        return ThesisSMC(model, effort_limit=effort_limit)
+    if law == 'discrete':
+        kw = {} if per_period is None else {'per_period': per_period}
+        gains = design_gains(control_period, k=k_switch, integral_limit=integral_limit, **kw)
+        return DiscreteSMC(model, control_period, gains, effort_limit=effort_limit)
+    raise ValueError(f"law: must be 'thesis' or 'discrete', got {law!r}")
+
+
+def run_sampled(law: Law, plant: FixedStepPlant, desired: Desired, t_end: float,
+                control_period: float, observer: VelocityObserver | None = None,
+                progress: Callable[[float], None] | None = None,
+                diverged: float = 10.0) -> Run:
+    """Run law every control_period [s] on the plant's sampled state until plant.t >= t_end [s].
+
+    With an observer the law sees the observer's velocity from the sampled
+    positions instead of the plant's velocity. Stops early (returning what was
+    run) once the tracking error of a joint exceeds `diverged` [rad] or the
+    state is no longer finite.
+    """
+    steps = int(round(control_period / plant.dt))
+    if steps < 1 or abs(steps * plant.dt - control_period) > 1e-9:
+        raise ValueError(f'control_period {control_period} s is not a multiple of the plant step {plant.dt} s')
+    n = int(round(t_end / control_period))
+    rows: list[tuple] = []
+    for k in range(n):
+        t, q, qd = plant.t, plant.q, plant.qd
+        qd_seen = qd if observer is None else observer.update(q, control_period)
+        q_des, qd_des, qdd_des = desired(t)
+        tau = law.update(q, qd_seen, q_des, qd_des, qdd_des)
+        rows.append((t, q, qd, q_des, qd_des, tau, law.last.saturated))
+        if not np.all(np.isfinite(q)) or np.max(np.abs(q - q_des)) > diverged:
+            break
+        plant.advance(tau, control_period)
+        if progress is not None and k % max(1, n // 10) == 0:
+            progress(plant.t)
+    cols = list(zip(*rows))
+    return Run(*(np.array(c) for c in cols))
+
+
+def run_continuous(law: Law, plant_model: RaptorModel, desired: Desired, t_end: float,
+                   sample_period: float = 1e-3, actuator_gain: float = 1.0,
+                   disturbance=None, max_step: float = 0.05) -> Run:
+    """The law in continuous time on the Radau reference, sampled every sample_period [s]."""
+    def controller(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return law.update(q, qd, *desired(t))
+
+    t_eval = np.arange(int(round(t_end / sample_period)) + 1) * sample_period
+    q0 = desired(0.0)[0]
+    ref = simulate_reference(plant_model, controller, q0, np.zeros(6), t_end, t_eval=t_eval,
+                             actuator_gain=actuator_gain, disturbance=disturbance,
+                             rtol=1e-7, atol=1e-9, max_step=max_step)
+    des = [desired(t) for t in ref.t]
+    return Run(t=ref.t, q=ref.q, qd=ref.qd, q_des=np.array([d[0] for d in des]),
+               qd_des=np.array([d[1] for d in des]), tau_cmd=ref.tau_cmd,
+               saturated=np.zeros_like(ref.q, dtype=bool))
+
+
+def metrics(run: Run) -> dict:
+    """Per-joint RMS and max tracking error [rad], peak |tau| [N m], torque total variation per second
+    [N m/s] (sum of |tau_k+1 - tau_k| over the run / its duration), and the saturated-sample count."""
+    err = run.q - run.q_des
+    duration = float(run.t[-1] - run.t[0]) if len(run.t) > 1 else 0.0
+    tv = np.abs(np.diff(run.tau_cmd, axis=0)).sum(axis=0)
+    return {
+        'duration_s': duration,
+        'samples': int(len(run.t)),
+        'rms_error_rad': np.sqrt(np.mean(err**2, axis=0)).tolist(),
+        'max_error_rad': np.max(np.abs(err), axis=0).tolist(),
+        'rms_velocity_error_rad_s': np.sqrt(np.mean((run.qd - run.qd_des)**2, axis=0)).tolist(),
+        'peak_torque_Nm': np.max(np.abs(run.tau_cmd), axis=0).tolist(),
+        'torque_tv_per_s_Nm_s': (tv / duration if duration > 0 else tv * np.nan).tolist(),
+        'saturated_samples': np.sum(run.saturated, axis=0).astype(int).tolist(),
+    }

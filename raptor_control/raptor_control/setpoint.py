@@ -1,0 +1,106 @@
+"""Which desired trajectory the controller tracks at time t: setpoint rules (pure core).
+
+Rules (INTERFACES.md): a one-point setpoint is the desired state (missing
+velocities/accelerations are zero), valid until its receipt time (node clock) +
+`timeout`. A multi-point setpoint gives desired(t) = its last point with
+stamp + time_from_start <= t (zero-order hold, t = the joint-state stamp), valid
+until stamp + last time_from_start + `timeout`. The newest accepted setpoint
+replaces the previous one. Without a valid setpoint (none yet, stale, or a
+multi-point one that has not started) the controller holds the measured position
+latched at the moment it entered that mode, at zero velocity and acceleration.
+Times are in seconds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+HOLD = 'hold'
+SETPOINT = 'setpoint'
+TRAJECTORY = 'trajectory'
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point as received: positions and optional velocities/accelerations, time_from_start [s]."""
+
+    positions: Sequence[float]
+    velocities: Sequence[float]
+    accelerations: Sequence[float]
+    time_from_start: float
+
+
+@dataclass(frozen=True)
+class _Setpoint:
+    times: np.ndarray       # [P] s: stamp + time_from_start (one-point: unused)
+    q: np.ndarray           # [P, 6]
+    qd: np.ndarray
+    qdd: np.ndarray
+    valid_until: float      # s, on the node clock (one point) or on the state clock (several)
+
+
+class SetpointTracker:
+    """Validates setpoints against the joint order and limits and yields the desired state."""
+
+    def __init__(self, joint_names: Sequence[str], lower: np.ndarray, upper: np.ndarray,
+                 timeout: float) -> None:
+        self.joint_names = tuple(joint_names)
+        self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        self.timeout = float(timeout)
+        self.mode = HOLD
+        self._sp: _Setpoint | None = None
+        self._hold: np.ndarray | None = None
+
+    def accept(self, names: Sequence[str], points: Sequence[Point], stamp: float,
+               receipt: float) -> str | None:
+        """Take a setpoint (stamp and receipt time in s); returns the reason it was rejected, or None."""
+        names = tuple(names)
+        if sorted(names) != sorted(self.joint_names) or len(set(names)) != len(names):
+            return f'joint_names must be the six joints {list(self.joint_names)}, got {list(names)}'
+        if not points:
+            return 'no points'
+        order = [names.index(n) for n in self.joint_names]
+        rows = []
+        for i, p in enumerate(points):
+            row = []
+            for field, values, required in (('positions', p.positions, True),
+                                            ('velocities', p.velocities, False),
+                                            ('accelerations', p.accelerations, False)):
+                arr = np.asarray(values, dtype=float)
+                if arr.size == 0 and not required:
+                    arr = np.zeros(6)
+                elif arr.shape != (6,):
+                    return f'points[{i}].{field}: expected 6 values, got {arr.size}'
+                if not np.all(np.isfinite(arr)):
+                    return f'points[{i}].{field}: NaN or Inf'
+                row.append(arr[order])
+            if np.any(row[0] < self.lower) or np.any(row[0] > self.upper):
+                return f'points[{i}].positions: outside the joint limits'
+            rows.append(row)
+        tfs = np.array([p.time_from_start for p in points], dtype=float)
+        if not np.all(np.isfinite(tfs)) or np.any(np.diff(tfs) <= 0.0):
+            return 'time_from_start must be finite and strictly increasing'
+        q, qd, qdd = (np.array([r[j] for r in rows]) for j in range(3))
+        end = receipt if len(points) == 1 else stamp + tfs[-1]
+        self._sp = _Setpoint(times=stamp + tfs, q=q, qd=qd, qdd=qdd, valid_until=end + self.timeout)
+        return None
+
+    def desired(self, t: float, now: float, q_measured: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q_des, qd_des, qdd_des) at state time t and node-clock time now; updates `mode`."""
+        sp = self._sp
+        index = None
+        if sp is not None and len(sp.times) == 1:
+            if now <= sp.valid_until:
+                index, self.mode = 0, SETPOINT
+        elif sp is not None and t <= sp.valid_until:
+            started = np.nonzero(sp.times <= t)[0]
+            if started.size:
+                index, self.mode = int(started[-1]), TRAJECTORY
+        if index is not None:
+            return sp.q[index].copy(), sp.qd[index].copy(), sp.qdd[index].copy()
+        if self.mode != HOLD or self._hold is None:
+            self._hold = np.array(q_measured, dtype=float)
+            self.mode = HOLD
+        return self._hold.copy(), np.zeros(6), np.zeros(6)

@@ -1,0 +1,248 @@
+"""Node `smc_controller`: joint_states + joint_setpoint -> effort_cmd, once per new joint state.
+
+Subscribes `joint_states` (sensor_msgs/JointState) and `joint_setpoint`
+(trajectory_msgs/JointTrajectory); publishes `effort_cmd` (std_msgs/Float64MultiArray,
+N m in joint order), `~/sliding_variable` (Float64MultiArray, z [rad/s]) and
+`/diagnostics`. The maths lives in the law (`DiscreteSMC` / `ThesisSMC`), the
+observers and `SetpointTracker`; this node converts messages and watches inputs:
+
+- the controller time t is the joint-state stamp; a repeated stamp already
+  answered is a duplicate (counted, no command), an older one is counted and dropped;
+- joint states without velocities -> the velocity observer's estimate;
+- malformed joint states (names, lengths, NaN/Inf) or none for `state_timeout`
+  (steady clock, checked every 10 ms) -> no commands and ERROR on /diagnostics
+  until valid states arrive again (observer re-seeded then);
+- setpoints follow the rules of `raptor_control.setpoint` (stale -> hold the
+  position measured at that moment).
+"""
+from __future__ import annotations
+
+import time
+from typing import Any, Mapping
+
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from raptor_control.observers import DerivativeFilter, FilteredDifference, VelocityObserver
+from raptor_control.scenarios import make_law
+from raptor_control.setpoint import Point, SetpointTracker
+from raptor_description.config import load_config
+from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_dynamics.model import RaptorModel, scaled_mass_config
+
+_CFG = load_config()
+NAMES = tuple(_CFG.joints.names)
+WATCHDOG_PERIOD = 0.01  # [s] steady clock
+DIAGNOSTICS_EVERY = 10  # watchdog ticks between periodic /diagnostics (0.1 s)
+GAP_PERIODS = 5  # a stamp gap above this many control periods re-seeds the observer
+
+
+def _effort_ok(v: Any) -> str | None:
+    bad = [i for i, (x, lim) in enumerate(zip(v, _CFG.joints.effort)) if not 0.0 < x <= lim]
+    return f'effort_limit: joints {bad} must be in (0, the arm limit {list(_CFG.joints.effort)}]' if bad else None
+
+
+SPECS = [
+    ParamSpec('law', 'discrete', "Control law: 'discrete' (sampled-loop design) or 'thesis' "
+              '(continuous-time law of the thesis: diverges when sampled).', choices=('discrete', 'thesis')),
+    ParamSpec('control_period', 0.002, 'Design period of the discrete law and nominal sample period [s].',
+              min=1e-4, max=0.05),
+    ParamSpec('reaching_per_period', 0.3, 'Discrete law: reaching-loop pole per period, (lam_z + k/phi) dt.',
+              min=0.01, max=0.8),
+    ParamSpec('k_switch', 5.0, 'Discrete law: switching amplitude [rad/s^2] (times the sampled inertia).',
+              min=1e-3, max=1e3),
+    ParamSpec('integral_limit', 0.05, 'Discrete law: bound of the error integral per joint [rad s].',
+              min=1e-6, max=10.0),
+    ParamSpec('effort_limit', list(_CFG.joints.effort), 'Torque limit per joint [N m].', check=_effort_ok),
+    ParamSpec('model_mass_factor', 1.0, "Controller model's link masses times this (robustness runs).",
+              min=0.1, max=10.0, read_only=True),
+    ParamSpec('setpoint_timeout', 0.5, 'A setpoint is stale this long after it ends [s].', min=1e-3, max=60.0),
+    ParamSpec('state_timeout', 0.05, 'No joint_states for this long -> stop commanding, ERROR [s].',
+              min=0.02, max=5.0),
+    ParamSpec('observer', 'filtered_difference', 'Velocity observer used when joint_states carry none.',
+              choices=('filtered_difference', 'derivative_filter')),
+    ParamSpec('observer_kappa', 0.5, 'Filtered difference (8.1) weight kappa.', min=1e-3, max=1.0),
+    ParamSpec('observer_cutoff', 10.0, 'Derivative filter s/((s/wc)+1)^2 corner wc [rad/s].',
+              min=0.1, max=1e4),
+    ParamSpec('observer_jump_threshold', 0.2, 'A position step above this re-seeds the observer [rad].',
+              min=1e-4, max=6.3),
+]
+
+
+def _controller_model(mass_factor: float) -> RaptorModel:
+    return RaptorModel.from_config(scaled_mass_config(_CFG, mass_factor))
+
+
+def _build_law(model: RaptorModel, v: Mapping[str, Any]):
+    return make_law(v['law'], model, v['control_period'], k_switch=v['k_switch'],
+                    integral_limit=v['integral_limit'], per_period=v['reaching_per_period'],
+                    effort_limit=np.array(v['effort_limit'], dtype=float))
+
+
+def _build_observer(v: Mapping[str, Any]) -> VelocityObserver:
+    if v['observer'] == 'derivative_filter':
+        return DerivativeFilter(v['observer_cutoff'], v['observer_jump_threshold'])
+    return FilteredDifference(v['observer_kappa'], v['observer_jump_threshold'])
+
+
+def _stamp_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _check_state(msg: JointState) -> tuple[np.ndarray, np.ndarray | None, str | None]:
+    """(q, qd or None, reason): positions/velocities in joint order, or the reason it is malformed."""
+    names = list(msg.name)
+    if sorted(names) != sorted(NAMES) or len(set(names)) != len(names):
+        return np.zeros(6), None, f'joint names {names} are not the six joints'
+    order = [names.index(n) for n in NAMES]
+    q = np.asarray(msg.position, dtype=float)
+    if q.shape != (6,) or not np.all(np.isfinite(q)):
+        return q, None, f'position: expected 6 finite values, got {list(msg.position)}'
+    qd = np.asarray(msg.velocity, dtype=float)
+    if qd.size and (qd.shape != (6,) or not np.all(np.isfinite(qd))):
+        return q, None, f'velocity: expected 0 or 6 finite values, got {list(msg.velocity)}'
+    return q[order], (qd[order] if qd.size else None), None
+
+
+class SmcController(Node):
+    """The controller node: message conversion and input watchdogs around the pure law."""
+
+    def __init__(self) -> None:
+        super().__init__('smc_controller')
+        self.params = Params(self, SPECS, cross_check=self._cross_check, on_change=self._on_change)
+        v = self.params.as_dict()
+        factor = v['model_mass_factor']
+        self.model = _controller_model(factor)
+        self.law = _build_law(self.model, v)
+        self.observer = _build_observer(v)
+        self.setpoints = SetpointTracker(NAMES, self.model.lower, self.model.upper, v['setpoint_timeout'])
+        self.counts = {'commands': 0, 'duplicate_states': 0, 'out_of_order_states': 0,
+                       'malformed_states': 0, 'rejected_setpoints': 0, 'stale_events': 0,
+                       'saturated_commands': 0}
+        self.fault = ''
+        self._last_state_ns: int | None = None
+        self._answered_ns: int | None = None
+        self._last_receipt: float | None = None
+        self._mode = self.setpoints.mode
+        self._ticks = 0
+        self._cmd_pub = self.create_publisher(Float64MultiArray, 'effort_cmd', 10)
+        self._z_pub = self.create_publisher(Float64MultiArray, '~/sliding_variable', 10)
+        self._diag = DiagnosticsPublisher(self)
+        self.create_subscription(JointState, 'joint_states', self._on_state, 10)
+        self.create_subscription(JointTrajectory, 'joint_setpoint', self._on_setpoint, 10)
+        self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"smc_controller: law={v['law']}, control_period={v['control_period']} s, "
+                               f'model mass factor {factor}')
+
+    def _cross_check(self, v: Mapping[str, Any]) -> str | None:
+        model = getattr(self, 'model', None) or _controller_model(v['model_mass_factor'])
+        try:
+            _build_law(model, v)
+            _build_observer(v)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    def _on_change(self, names: set[str]) -> None:
+        v = self.params.as_dict()
+        if names & {'law', 'control_period', 'reaching_per_period', 'k_switch', 'integral_limit',
+                    'effort_limit'}:
+            self.law = _build_law(self.model, v)
+        if names & {'observer', 'observer_kappa', 'observer_cutoff', 'observer_jump_threshold'}:
+            self.observer = _build_observer(v)
+        self.setpoints.timeout = v['setpoint_timeout']
+        self.get_logger().info(f'parameters changed: {sorted(names)}')
+
+    def _set_fault(self, fault: str) -> None:
+        if fault and fault != self.fault:
+            self.get_logger().error(fault)
+            self.fault = fault
+            self._report()
+        elif not fault and self.fault:
+            self.get_logger().info(f'joint_states valid again after: {self.fault}')
+            self.fault = ''
+            self._report()
+
+    def _on_state(self, msg: JointState) -> None:
+        q, qd, reason = _check_state(msg)
+        if reason:
+            self.counts['malformed_states'] += 1
+            self._set_fault(f'malformed joint_states: {reason}')
+            return
+        stamp_ns = _stamp_ns(msg.header.stamp)
+        if stamp_ns == self._answered_ns:
+            self.counts['duplicate_states'] += 1
+            return
+        if self._last_state_ns is not None and stamp_ns < self._last_state_ns:
+            self.counts['out_of_order_states'] += 1
+            return
+        self._last_receipt = time.monotonic()
+        period = self.params.control_period
+        dt = None if self._last_state_ns is None else (stamp_ns - self._last_state_ns) * 1e-9
+        if self.fault or dt is None or dt <= 0.0 or dt > GAP_PERIODS * period:
+            self.observer.reset(q)
+            v_est = self.observer.v
+        else:
+            v_est = self.observer.update(q, dt)
+        self._last_state_ns = stamp_ns
+        t = stamp_ns * 1e-9
+        q_des, qd_des, qdd_des = self.setpoints.desired(t, self.get_clock().now().nanoseconds * 1e-9, q)
+        tau = self.law.update(q, v_est if qd is None else qd, q_des, qd_des, qdd_des)
+        if not np.all(np.isfinite(tau)):
+            self._set_fault('control law produced a non-finite torque')
+            return
+        self._set_fault('')
+        self._cmd_pub.publish(Float64MultiArray(data=tau.tolist()))
+        if self._cmd_pub.get_subscription_count() > 0:
+            self._answered_ns = stamp_ns
+        self.counts['commands'] += 1
+        self.counts['saturated_commands'] += int(self.law.last.saturated.any())
+        self._z_pub.publish(Float64MultiArray(data=self.law.last.z.tolist()))
+        if self.setpoints.mode != self._mode:
+            self._mode = self.setpoints.mode
+            self._report()
+
+    def _on_setpoint(self, msg: JointTrajectory) -> None:
+        points = [Point(p.positions, p.velocities, p.accelerations,
+                        p.time_from_start.sec + p.time_from_start.nanosec * 1e-9) for p in msg.points]
+        reason = self.setpoints.accept(msg.joint_names, points, _stamp_ns(msg.header.stamp) * 1e-9,
+                                       self.get_clock().now().nanoseconds * 1e-9)
+        if reason:
+            self.counts['rejected_setpoints'] += 1
+            self.get_logger().warning(f'joint_setpoint rejected: {reason}', throttle_duration_sec=1.0)
+
+    def _watchdog(self) -> None:
+        if self._last_receipt is not None and \
+                time.monotonic() - self._last_receipt > self.params.state_timeout and not self.fault:
+            self.counts['stale_events'] += 1
+            self._set_fault(f'stale joint_states: none for {self.params.state_timeout} s, commands stopped')
+        self._ticks += 1
+        if self._ticks % DIAGNOSTICS_EVERY == 0:
+            self._report()
+
+    def _report(self) -> None:
+        info = self.law.last
+        values: dict[str, Any] = {'law': self.params.law, 'mode': self.setpoints.mode,
+                                  'fault': self.fault or 'none', **self.counts,
+                                  'observer_jumps': self.observer.jumps}
+        if info is not None:
+            values.update(z=np.round(info.z, 6).tolist(), error=np.round(info.e, 6).tolist(),
+                          saturated=info.saturated.astype(int).tolist(), sigma=info.sigma)
+        if self.fault:
+            level, text = ERROR, self.fault
+        elif self._last_receipt is None:
+            level, text = WARN, 'waiting for joint_states'
+        elif info is not None and info.saturated.any():
+            level, text = WARN, f'torque saturated on joints {np.nonzero(info.saturated)[0].tolist()}'
+        else:
+            level, text = OK, f'tracking ({self.setpoints.mode})'
+        self._diag.publish(level, text, values)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point."""
+    run_node(SmcController, args)
