@@ -1,0 +1,160 @@
+"""mcap_record as its own process: the file reads back everywhere, QoS round-trips, SIGKILL loses <= 1 s."""
+import os
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from raptor_description.config import load_config
+from raptor_description.dh import dh_fk
+from raptor_description.ros_node import LATCHED_QOS
+from raptor_bringup_scripts.msg_definitions import full_definition, type_hash
+from raptor_bringup_scripts.player import read_all
+from raptor_bringup_scripts.rosbag2_qos import from_yaml
+from raptor_bringup_scripts.tf_frames import FrameTransform, compose
+
+JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
+
+
+def joint_state(ros, i: int) -> JointState:
+    msg = JointState(name=JOINTS, position=[0.01 * i + 0.1 * k for k in range(6)],
+                     velocity=[0.001 * i] * 6, effort=[float(i)] * 6)
+    msg.header.stamp = ros.node.get_clock().now().to_msg()
+    msg.header.frame_id = str(i)
+    return msg
+
+
+def start_recorder(ros, path: Path, *extra: str):
+    proc = ros.start(['mcap_record', '--ros-args', '-r', '__ns:=/raptor', '-p', f'output:={path}',
+                      '-p', 'discovery_period:=0.2', *extra])
+    ros.spin_until(lambda: ros.node.count_subscribers('/raptor/joint_states') > 0 or proc.poll() is not None,
+                   30, 'recorder subscribing to joint_states')
+    assert proc.poll() is None, ros.log(proc)
+    ros.spin_for(0.3)
+    return proc
+
+
+def publish_states(ros, pub, n: int, period: float) -> list[tuple[float, JointState]]:
+    sent = []
+    for i in range(n):
+        msg = joint_state(ros, i)
+        pub.publish(msg)
+        sent.append((time.time(), msg))
+        ros.spin_for(period)
+    return sent
+
+
+def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
+    path = tmp_path / 'run.mcap'
+    urdf = ros.node.create_publisher(String, '/raptor/robot_description', LATCHED_QOS)
+    urdf.publish(String(data='<robot name="kraft_raptor"/>'))  # before the recorder exists: latched
+    states = ros.node.create_publisher(JointState, '/raptor/joint_states', QoSProfile(depth=100))
+    poses = ros.node.create_publisher(PoseStamped, '/raptor/ee_pose', qos_profile_sensor_data)
+    proc = start_recorder(ros, path)
+    sent = publish_states(ros, states, 150, 0.005)
+    # A topic that appears while recording is picked up.
+    setpoints = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', QoSProfile(depth=100))
+    ros.spin_until(lambda: ros.node.count_subscribers('/raptor/joint_setpoint') > 0, 20, 'new topic picked up')
+    ros.spin_for(0.3)
+    trajectories = []
+    for i in range(20):
+        msg = JointTrajectory(joint_names=JOINTS, points=[JointTrajectoryPoint(positions=[0.02 * i] * 6)])
+        setpoints.publish(msg)
+        trajectories.append(msg)
+        poses.publish(PoseStamped())
+        ros.spin_for(0.01)
+    ros.spin_for(0.5)
+    assert ros.stop(proc) == 0, ros.log(proc)
+    log = ros.log(proc)
+    assert 'dropped 0' in log, log
+
+    # rosbags: every message deserializes; QoS metadata round-trips.
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        got = {}
+        raw = {}
+        for conn, _, data in reader.messages():
+            got.setdefault(conn.topic, []).append(reader.deserialize(data, conn.msgtype))
+            raw.setdefault(conn.topic, []).append(bytes(data))
+        conns = {c.topic: c for c in reader.connections}
+    assert [m.header.frame_id for m in got['/raptor/joint_states']] == [str(i) for i in range(150)]
+    # The stored CDR is the published serialization (same size; alignment padding bytes are unspecified).
+    assert [len(r) for r in raw['/raptor/joint_states']] == [len(serialize_message(m)) for _, m in sent]
+    assert [deserialize_message(r, JointState) for r in raw['/raptor/joint_states']] == [m for _, m in sent]
+    assert [list(m.points[0].positions) for m in got['/raptor/joint_setpoint']] == \
+        [list(t.points[0].positions) for t in trajectories]
+    assert [m.data for m in got['/raptor/robot_description']] == ['<robot name="kraft_raptor"/>']
+    assert len(got['/raptor/ee_pose']) >= 1
+    urdf_qos = conns['/raptor/robot_description'].ext.offered_qos_profiles[0]
+    assert urdf_qos.durability == QosDurability.TRANSIENT_LOCAL and urdf_qos.reliability == QosReliability.RELIABLE
+    assert conns['/raptor/ee_pose'].ext.offered_qos_profiles[0].reliability == QosReliability.BEST_EFFORT
+    assert conns['/raptor/joint_states'].ext.offered_qos_profiles[0].durability == QosDurability.VOLATILE
+
+    # mcap_ros2: every message decodes; format details as rosbag2 writes them.
+    with open(path, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        decoded = {}
+        for schema, channel, _, msg in reader.iter_decoded_messages():
+            decoded.setdefault(channel.topic, []).append(msg)
+        summary = reader.get_summary()
+        assert reader.get_header().profile == 'ros2'
+        (meta,) = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
+    assert {t: len(v) for t, v in decoded.items()} == {t: len(v) for t, v in got.items()}
+    np.testing.assert_array_equal([m.position for m in decoded['/raptor/joint_states']],
+                                  [m.position for _, m in sent])
+    assert all(ci.compression == 'zstd' and ci.message_index_offsets for ci in summary.chunk_indexes)
+    rclpy_hashes = {i.topic_type_hash.value.hex() for i in ros.node.get_publishers_info_by_topic('/raptor/joint_states')}
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        assert channel.message_encoding == 'cdr' and schema.encoding == 'ros2msg'
+        assert schema.data.decode() == full_definition(schema.name)
+        assert channel.metadata['topic_type_hash'] == type_hash(schema.name)
+        if channel.topic == '/raptor/joint_states':
+            assert channel.metadata['topic_type_hash'][len('RIHS01_'):] in rclpy_hashes
+        offered = from_yaml(channel.metadata['offered_qos_profiles'])
+        if channel.topic == '/raptor/robot_description':
+            assert offered[0].transient_local and offered[0].reliable
+    assert '\nMSG: std_msgs/Header\n' in full_definition('sensor_msgs/msg/JointState')
+    assert 'version: 9' in meta.metadata['serialized_metadata']
+
+    # /tf: one TFMessage per joint_states message, the FK of its positions.
+    cfg = load_config()
+    tfs = decoded['/tf']
+    assert len(tfs) == len(sent)
+    last = [FrameTransform(t.header.frame_id, t.child_frame_id,
+                           (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z),
+                           (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+                            t.transform.rotation.w)) for t in tfs[-1].transforms]
+    np.testing.assert_allclose(compose(last), dh_fk(cfg, np.array(sent[-1][1].position)), atol=1e-9)
+    assert tfs[-1].transforms[0].header.stamp.sec == sent[-1][1].header.stamp.sec
+
+
+def test_sigkill_keeps_every_message_older_than_one_second(ros, tmp_path):
+    path = tmp_path / 'killed.mcap'
+    states = ros.node.create_publisher(JointState, '/raptor/joint_states', QoSProfile(depth=100))
+    proc = start_recorder(ros, path)
+    sent = publish_states(ros, states, 600, 0.004)
+    killed_at = time.time()
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    messages, source = read_all(path)
+    assert source.truncated, 'a killed recorder leaves no summary'
+    frame_ids = [_frame_id(m.data) for m in messages if m.topic == '/raptor/joint_states']
+    old = [str(i) for i, (t, _) in enumerate(sent) if t < killed_at - 1.0]
+    assert len(old) > 200
+    assert set(old) <= set(frame_ids), f'missing: {sorted(set(old) - set(frame_ids), key=int)[:10]}'
+
+
+def _frame_id(data: bytes) -> str:
+    return deserialize_message(data, JointState).header.frame_id
