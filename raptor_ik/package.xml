@@ -9,6 +9,9 @@
 
   <exec_depend>raptor_description</exec_depend>
   <exec_depend>raptor_dynamics</exec_depend>
+  <exec_depend>raptor_teleop</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -111,6 +111,10 @@ class RateIK:
         p, R, _ = pose_and_jacobian(self.model, self._q)
         self._p_d, self._R_d = p.copy(), R.copy()
 
+    def deviation(self, q_measured: np.ndarray) -> float:
+        """Largest |measured - commanded| over the joints [rad]."""
+        return float(np.max(np.abs(q_measured - self._q)))
+
     @property
     def q(self) -> np.ndarray:
         """Commanded joint positions [rad] (copy)."""

@@ -1,0 +1,232 @@
+"""dls_ik: commanded twists -> joint setpoints at a fixed rate (thin rclpy shell around `RateIK`).
+
+Sub `twist_cmd` (geometry_msgs/TwistStamped, frame raptor_base or raptor_tool by
+header.frame_id, empty -> `default_frame`), `joint_states` (sensor_msgs/JointState).
+Pub `joint_setpoint` (trajectory_msgs/JointTrajectory, one point: positions,
+velocities, accelerations) every 1/`rate` s once the first joint_states has
+arrived, `/diagnostics` every cycle. Service `~/resync` (std_srvs/Trigger).
+A twist older than `twist_timeout` (receipt time, node clock) is stale: the rates
+ramp down and the arm holds.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import TwistStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from raptor_description.ros_node import (ERROR, OK, STALE, WARN, DiagnosticsPublisher, Params,
+                                         ParamSpec, run_node)
+from raptor_dynamics.model import RaptorModel
+from raptor_ik.rate_ik import FRAMES, RateIK, RateIKConfig
+from raptor_ik.solvers import METHODS, Reason
+
+_NEAR_SINGULAR = (Reason.NEAR_SINGULAR, Reason.SINGULAR, Reason.DAMPED,
+                  Reason.SINGULARITY_SCALED, Reason.SINGULARITY_STOP)
+
+#: RateIKConfig fields exposed as parameters (all but apply_limits: the node always limits).
+_CONFIG_SPECS = (
+    ParamSpec('method', 'dls', 'IK solver.', choices=METHODS),
+    ParamSpec('damping', 0.01, 'DLS damping lambda (4.16).', min=0.0, max=1.0),
+    ParamSpec('damping_max', 0.02, 'Adaptive DLS: largest lambda.', min=0.0, max=1.0),
+    ParamSpec('epsilon', 0.05, 'Adaptive DLS: damp when the smallest singular value is below this.',
+              min=1e-6, max=1.0),
+    ParamSpec('transpose_gain', 0.0, 'Jacobian-transpose gain alpha; 0 = optimal step.', min=0.0, max=1e3),
+    ParamSpec('nullspace_gain', 1.0, 'Pseudoinverse null-space gain on the joint-limit objective.',
+              min=0.0, max=1e3),
+    ParamSpec('closed_loop', True, 'CLIK: feed back the pose error (false = open loop, thesis scheme).'),
+    ParamSpec('position_gain', 100.0, 'CLIK position gain K [1/s]; K / rate must be <= 1.', min=0.0, max=1e4),
+    ParamSpec('orientation_gain', 100.0, 'CLIK orientation gain K [1/s]; K / rate must be <= 1.',
+              min=0.0, max=1e4),
+    ParamSpec('max_position_error', 0.02, 'Anti-windup: desired pose kept this close to the arm [m].',
+              min=0.0, max=1.0),
+    ParamSpec('max_orientation_error', 0.1, 'Anti-windup [rad].', min=0.0, max=math.pi),
+    ParamSpec('velocity_scale', 1.0, 'Fraction of the joint velocity limits used.', min=0.01, max=1.0),
+    ParamSpec('acceleration_limit', 20.0, 'Max joint acceleration of the setpoints [rad/s^2].',
+              min=0.1, max=1e3),
+    ParamSpec('stop_deceleration', 20.0, 'Ramp-down on stale input [rad/s^2].', min=0.1, max=1e3),
+    ParamSpec('limit_deceleration', 5.0, 'Braking towards a joint position limit [rad/s^2].',
+              min=0.1, max=1e3),
+    ParamSpec('singularity_lower', 60.0, 'Condition number where the singularity scale-down starts.',
+              min=1.0, max=1e8),
+    ParamSpec('singularity_hard_stop', 200.0, 'Condition number where motion towards a singularity stops.',
+              min=1.0, max=1e8),
+    ParamSpec('accel_filter_tau', 0.01, 'Low-pass time constant of the setpoint accelerations [s].',
+              min=0.0, max=1.0),
+)
+
+SPECS = _CONFIG_SPECS + (
+    ParamSpec('rate', 200.0, 'Setpoint rate [Hz].', min=1.0, max=2000.0),
+    ParamSpec('twist_timeout', 0.1, 'A twist older than this is stale [s].', min=0.001, max=10.0),
+    ParamSpec('default_frame', 'raptor_base', 'Frame of twists with an empty header.frame_id.',
+              choices=FRAMES),
+    ParamSpec('resync_threshold', 0.2,
+              'Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.',
+              min=0.0, max=10.0),
+)
+
+
+def config_from(values) -> RateIKConfig:
+    """The RateIKConfig of a parameter mapping (limits always on)."""
+    return RateIKConfig(apply_limits=True, **{s.name: values[s.name] for s in _CONFIG_SPECS})
+
+
+def cross_check(values) -> str | None:
+    """Reason a parameter set is refused as a whole, or None."""
+    try:
+        config_from(values).validate()
+    except ValueError as exc:
+        return str(exc)
+    for gain in ('position_gain', 'orientation_gain'):
+        if values[gain] > values['rate']:
+            return f'{gain} {values[gain]} / rate {values["rate"]} must be <= 1 (discrete loop stability)'
+    return None
+
+
+class DlsIkNode(Node):
+    """The ROS shell: parameters, message conversion, staleness, resync, diagnostics."""
+
+    def __init__(self) -> None:
+        super().__init__('dls_ik')
+        self.params = Params(self, SPECS, cross_check=cross_check, on_change=self._on_params)
+        self.model = RaptorModel.default()
+        self.joint_names = list(self.model.joint_names)
+        self.ik: RateIK | None = None
+        self.q_measured: np.ndarray | None = None
+        self.twist: np.ndarray | None = None
+        self.twist_frame = FRAMES[0]
+        self.twist_time_ns = 0
+        self.last_tick_ns: int | None = None
+        self.counts = {k: 0 for k in (
+            'cycles', 'setpoints', 'twists', 'twists_rejected_nonfinite', 'twists_rejected_frame',
+            'joint_states', 'joint_states_rejected', 'resyncs_requested', 'resyncs_automatic',
+            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles')}
+        self.diag = DiagnosticsPublisher(self)
+        self.pub = self.create_publisher(JointTrajectory, 'joint_setpoint', 10)
+        self.create_subscription(TwistStamped, 'twist_cmd', self._on_twist, 10)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
+        self.create_service(Trigger, '~/resync', self._on_resync)
+        self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
+
+    def _on_params(self, changed: set[str]) -> None:
+        if self.ik is not None:
+            self.ik.set_config(config_from(self.params.as_dict()))
+        if 'rate' in changed:
+            self.destroy_timer(self.timer)
+            self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _on_twist(self, msg: TwistStamped) -> None:
+        t = msg.twist
+        v = np.array([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z])
+        frame = msg.header.frame_id or self.params.default_frame
+        if not np.all(np.isfinite(v)):
+            self.counts['twists_rejected_nonfinite'] += 1
+            self.get_logger().warn('twist_cmd rejected: NaN/Inf', throttle_duration_sec=1.0)
+            return
+        if frame not in FRAMES:
+            self.counts['twists_rejected_frame'] += 1
+            self.get_logger().warn(f'twist_cmd rejected: unknown frame {frame!r}', throttle_duration_sec=1.0)
+            return
+        self.counts['twists'] += 1
+        self.twist, self.twist_frame, self.twist_time_ns = v, frame, self._now_ns()
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        index = {n: i for i, n in enumerate(msg.name)}
+        if (len(msg.name) != len(self.joint_names) or set(index) != set(self.joint_names)
+                or len(msg.position) != len(msg.name)):
+            self.counts['joint_states_rejected'] += 1
+            self.get_logger().warn('joint_states rejected: names/positions do not match the six joints',
+                                   throttle_duration_sec=1.0)
+            return
+        q = np.array([msg.position[index[n]] for n in self.joint_names])
+        if not np.all(np.isfinite(q)):
+            self.counts['joint_states_rejected'] += 1
+            self.get_logger().warn('joint_states rejected: NaN/Inf', throttle_duration_sec=1.0)
+            return
+        self.counts['joint_states'] += 1
+        self.q_measured = q
+        if self.ik is None:
+            self.ik = RateIK(self.model, config_from(self.params.as_dict()), q0=q)
+            self.get_logger().info(f'initialised from joint_states: {np.round(q, 4).tolist()}')
+
+    def _on_resync(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if self.ik is None or self.q_measured is None:
+            response.success, response.message = False, 'no joint_states received yet'
+            return response
+        self.ik.resync(self.q_measured)
+        self.counts['resyncs_requested'] += 1
+        response.success, response.message = True, 'resynced to the measured joints'
+        return response
+
+    def _tick(self) -> None:
+        now = self._now_ns()
+        period = 1.0 / self.params.rate
+        dt = period if self.last_tick_ns is None else (now - self.last_tick_ns) * 1e-9
+        self.last_tick_ns = now
+        self.counts['cycles'] += 1
+        if self.ik is None:
+            self.diag.publish(STALE, 'waiting for joint_states', self.counts)
+            return
+        if not dt > 0.0:
+            return
+        dt = min(dt, 2.0 * period)
+        threshold = self.params.resync_threshold
+        if threshold > 0.0 and self.ik.deviation(self.q_measured) > threshold:
+            self.ik.resync(self.q_measured)
+            self.counts['resyncs_automatic'] += 1
+            self.get_logger().warn('commanded joints deviated from joint_states: resynced',
+                                   throttle_duration_sec=1.0)
+        fresh = self.twist is not None and (now - self.twist_time_ns) * 1e-9 <= self.params.twist_timeout
+        step = self.ik.step(dt, self.twist if fresh else None, self.twist_frame)
+        self._publish(step)
+        self._report(step)
+
+    def _publish(self, step) -> None:
+        msg = JointTrajectory()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.joint_names = self.joint_names
+        msg.points = [JointTrajectoryPoint(positions=step.q.tolist(), velocities=step.qd.tolist(),
+                                           accelerations=step.qdd.tolist(),
+                                           time_from_start=Duration(sec=0, nanosec=0))]
+        self.pub.publish(msg)
+        self.counts['setpoints'] += 1
+
+    def _report(self, step) -> None:
+        res = step.result
+        if step.stale:
+            self.counts['stale_cycles'] += 1
+            level, message = STALE, 'stale input'
+        elif res.reason is Reason.SINGULAR:
+            level, message = ERROR, 'singular Jacobian'
+        elif res.reason in _NEAR_SINGULAR or res.condition > self.params.singularity_lower:
+            level, message = WARN, 'near singularity'
+        elif res.clamped:
+            level, message = WARN, 'at joint limit'
+        else:
+            level, message = OK, 'OK'
+        if message == 'near singularity' or res.reason is Reason.SINGULAR:
+            self.counts['singularity_cycles'] += 1
+        if res.clamped:
+            self.counts['joint_limit_cycles'] += 1
+        values = {'method': self.params.method, 'reason': res.reason.value,
+                  'condition': f'{res.condition:.4g}', 'sigma_min': f'{res.sigma_min:.4g}',
+                  'manipulability': f'{res.manipulability:.4g}', 'scale': f'{res.scale:.4g}',
+                  'clamped': res.clamped, **self.counts}
+        self.diag.publish(level, message, values)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script `dls_ik`."""
+    run_node(DlsIkNode, args)
+
+
+if __name__ == '__main__':
+    main()
