@@ -1,0 +1,120 @@
+"""Thesis section 7.4 as scenarios: qinit -> qfinal tracked by ThesisSMC and DiscreteSMC.
+
+    python -m raptor_control.tracking_scenario --out DIR [--rates 500 200]
+
+(a) ThesisSMC in continuous time (Radau reference), actuator gain K = 0.8 and the
+thesis disturbance 0.1 sin(t); (b) DiscreteSMC at each rate on the 1 kHz
+FixedStepPlant with the controller's model masses off by -20 %, 0, +20 %, same K
+and disturbance. Per run: <name>.json (metrics) and <name>_angles.png,
+<name>_velocities.png (desired vs actual, thesis figures 7.12-7.13); summary.json.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from raptor_control.scenarios import Run, make_law, metrics, run_continuous, run_sampled  # noqa: E402
+from raptor_control.trajectory import Q_FINAL, MinimumJerkMove  # noqa: E402
+from raptor_description.config import load_config  # noqa: E402
+from raptor_dynamics.disturbance import thesis_disturbance  # noqa: E402
+from raptor_dynamics.model import RaptorModel, scaled_mass_config  # noqa: E402
+from raptor_dynamics.plant import FixedStepPlant  # noqa: E402
+
+ACTUATOR_GAIN = 0.8  # K (7.14), not compensated by any law
+PLANT_DT = 1e-3
+
+
+def plot_run(run: Run, title: str, path_stem: Path) -> list[Path]:
+    """Desired vs actual joint angles and velocities (with their errors); returns the PNG paths."""
+    paths = []
+    for key, actual, desired, unit in (('angles', run.q, run.q_des, 'rad'),
+                                       ('velocities', run.qd, run.qd_des, 'rad/s')):
+        fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+        for j in range(6):
+            line, = top.plot(run.t, actual[:, j], label=f'joint {j + 1}')
+            top.plot(run.t, desired[:, j], '--', color=line.get_color(), linewidth=1)
+            bottom.plot(run.t, 1e3 * (actual[:, j] - desired[:, j]), color=line.get_color())
+        top.set_ylabel(f'{key[:-1] if key == "angles" else "velocity"} [{unit}]')
+        top.set_title(f'{title}: actual (solid) vs desired (dashed) joint {key}')
+        top.legend(ncol=3, fontsize=8)
+        bottom.set_ylabel(f'actual - desired [m{unit}]')
+        bottom.set_xlabel('t [s]')
+        for ax in (top, bottom):
+            ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        path = path_stem.with_name(f'{path_stem.name}_{key}.png')
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def run_all(out: Path, rates: list[float], mass_errors: list[float], move: float, settle: float) -> dict:
+    """Run every scenario, write JSON and PNG into out; returns the summary."""
+    out.mkdir(parents=True, exist_ok=True)
+    truth = RaptorModel.default()
+    desired = MinimumJerkMove(truth.q_init, Q_FINAL, move)
+    t_end = move + settle
+    summary: dict = {'trajectory': f'minimum-jerk qinit -> qfinal over {move} s, then {settle} s hold',
+                     'actuator_gain': ACTUATOR_GAIN, 'disturbance': '0.1 sin(t) N m on every joint',
+                     'runs': {}}
+
+    def record(name: str, run: Run, title: str, extra: dict, started: float) -> None:
+        m = {**extra, **metrics(run), 'wall_time_s': time.monotonic() - started}
+        (out / f'{name}.json').write_text(json.dumps(m, indent=2))
+        plot_run(run, title, out / name)
+        summary['runs'][name] = m
+        print(f'{name}: max RMS error {max(m["rms_error_rad"]):.2e} rad, '
+              f'max torque TV {max(m["torque_tv_per_s_Nm_s"]):.1f} N m/s ({m["wall_time_s"]:.1f} s)', flush=True)
+
+    started = time.monotonic()
+    print('thesis law, continuous time (Radau)...', flush=True)
+    run = run_continuous(make_law('thesis', RaptorModel.default(), PLANT_DT), truth, desired, t_end,
+                         actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
+    record('thesis_continuous', run, 'ThesisSMC, continuous time',
+           {'law': 'thesis', 'simulation': 'Radau reference, sampled at 1 kHz'}, started)
+    for rate in rates:
+        for err in mass_errors:
+            name = f'discrete_{rate:g}hz_mass{100 * err:+.0f}pct'
+            started = time.monotonic()
+            model = RaptorModel.from_config(scaled_mass_config(load_config(), 1.0 + err))
+            law = make_law('discrete', model, 1.0 / rate)
+            plant = FixedStepPlant(truth, PLANT_DT, actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
+            plant.reset(truth.q_init)
+            print(f'{name}...', flush=True)
+            run = run_sampled(law, plant, desired, t_end, 1.0 / rate,
+                              progress=lambda t: print(f'  t = {t:.1f} s', flush=True))
+            record(name, run, f'DiscreteSMC {rate:g} Hz, model mass {100 * err:+.0f} %',
+                   {'law': 'discrete', 'rate_hz': rate, 'model_mass_error': err,
+                    'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz, ZOH'}, started)
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command line entry."""
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--out', type=Path, default=Path('out/tracking_scenario'))
+    ap.add_argument('--rates', type=float, nargs='+', default=[500.0, 200.0], help='DiscreteSMC rates [Hz]')
+    ap.add_argument('--mass-errors', type=float, nargs='+', default=[-0.2, 0.0, 0.2],
+                    help='controller model mass error, fraction')
+    ap.add_argument('--move', type=float, default=10.0, help='duration of the move [s]')
+    ap.add_argument('--settle', type=float, default=2.0, help='hold after the move [s]')
+    a = ap.parse_args(argv)
+    for rate in a.rates:
+        ratio = 1.0 / (rate * PLANT_DT)
+        if rate <= 0 or abs(ratio - round(ratio)) > 1e-9:
+            ap.error(f'--rates: {rate} Hz is not an integer divisor of the plant rate {1 / PLANT_DT:g} Hz')
+    run_all(a.out, a.rates, a.mass_errors, a.move, a.settle)
+
+
+if __name__ == '__main__':
+    main()

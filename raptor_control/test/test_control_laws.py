@@ -1,0 +1,149 @@
+"""ThesisSMC and DiscreteSMC on the thesis' qinit -> qfinal move (K = 0.8, 0.1 sin t disturbance)."""
+import numpy as np
+import pytest
+
+from raptor_control.discrete_smc import DiscreteGains, DiscreteSMC, design_gains, sampled_inertia
+from raptor_control.scenarios import hold, make_law, metrics, run_continuous, run_sampled
+from raptor_control.thesis_smc import ThesisGains, ThesisSMC
+from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
+from raptor_description.config import load_config
+from raptor_dynamics.disturbance import thesis_disturbance
+from raptor_dynamics.model import RaptorModel, scaled_mass_config
+from raptor_dynamics.plant import FixedStepPlant
+
+K = 0.8
+MOVE = 10.0
+T_END = 12.0
+TRUTH = RaptorModel.default()
+DESIRED = MinimumJerkMove(TRUTH.q_init, Q_FINAL, MOVE)
+
+
+def plant() -> FixedStepPlant:
+    p = FixedStepPlant(TRUTH, 1e-3, actuator_gain=K, disturbance=thesis_disturbance)
+    p.reset(TRUTH.q_init)
+    return p
+
+
+def discrete_run(rate: float, mass_factor: float):
+    model = RaptorModel.from_config(scaled_mass_config(load_config(), mass_factor))
+    return run_sampled(make_law('discrete', model, 1.0 / rate), plant(), DESIRED, T_END, 1.0 / rate)
+
+
+@pytest.fixture(scope='module')
+def thesis_continuous():
+    run = run_continuous(ThesisSMC(RaptorModel.default()), TRUTH, DESIRED, T_END,
+                         actuator_gain=K, disturbance=thesis_disturbance)
+    return metrics(run)
+
+
+@pytest.fixture(scope='module')
+def thesis_sampled_1khz():
+    return run_sampled(ThesisSMC(RaptorModel.default()), plant(), DESIRED, 0.2, 1e-3)
+
+
+def test_thesis_law_tracks_in_continuous_time(thesis_continuous):
+    rms = np.array(thesis_continuous['rms_error_rad'])
+    print('ThesisSMC continuous RMS [rad]:', rms)
+    assert np.all(rms < 2e-3)
+    assert thesis_continuous['duration_s'] == pytest.approx(T_END)
+
+
+def test_thesis_law_sampled_at_1khz_diverges(thesis_sampled_1khz):
+    run = thesis_sampled_1khz
+    err = np.max(np.abs(run.q - run.q_des), axis=1)
+    torque = np.max(np.abs(run.tau_cmd), axis=1)
+    early = run.t <= 0.05
+    print(f'ThesisSMC at 1 kHz: error {err[early].max():.3g} rad, torque {torque[early].max():.3g} N m '
+          f'within 50 ms, stopped at t = {run.t[-1]:.3f} s')
+    assert err[0] < 1e-9 and err[early].max() > 0.1
+    assert torque[early].max() > 1e4
+    assert run.t[-1] < 0.2  # the runner stopped it: error above 10 rad or not finite
+
+
+@pytest.mark.parametrize('mass_factor', [0.8, 1.2])
+def test_discrete_law_500hz_robust_and_smooth(mass_factor, thesis_continuous, thesis_sampled_1khz):
+    m = metrics(discrete_run(500.0, mass_factor))
+    rms, tv = np.array(m['rms_error_rad']), np.array(m['torque_tv_per_s_Nm_s'])
+    print(f'DiscreteSMC 500 Hz, mass x{mass_factor}: RMS {rms}, TV {tv} N m/s')
+    assert np.all(rms < 2e-3)
+    # No chattering: never rougher than the thesis law in continuous time, whose torque is
+    # as smooth as the move itself (see README: a 100x lower TV than that is not physical).
+    assert np.all(tv <= 1.05 * np.array(thesis_continuous['torque_tv_per_s_Nm_s']) + 0.05)
+    # ... and orders of magnitude below the thesis law run at a real loop rate.
+    tv_sampled = metrics(thesis_sampled_1khz)['torque_tv_per_s_Nm_s']
+    assert np.all(100.0 * tv < np.array(tv_sampled))
+    assert sum(m['saturated_samples']) == 0
+
+
+@pytest.mark.parametrize('mass_factor', [0.8, 1.2])
+def test_discrete_law_200hz_stable(mass_factor):
+    run = discrete_run(200.0, mass_factor)
+    m = metrics(run)
+    print(f'DiscreteSMC 200 Hz, mass x{mass_factor}: RMS {m["rms_error_rad"]}, max {m["max_error_rad"]}')
+    assert run.t[-1] == pytest.approx(T_END - 1 / 200.0)
+    assert max(m['max_error_rad']) < 1e-2
+    assert np.max(np.abs(run.q[-1] - run.q_des[-1])) < 1e-4  # settled after the move
+
+
+def test_discrete_law_saturates_and_reports():
+    limit = np.array([50.0, 200.0, 50.0, 10.0, 5.0, 5.0])
+    law = DiscreteSMC(RaptorModel.default(), 0.002, effort_limit=limit)
+    q = TRUTH.q_init
+    tau = law.update(q, np.zeros(6), q, np.zeros(6), np.zeros(6))
+    assert np.all(np.abs(tau) <= limit)
+    assert law.last.saturated.tolist() == [False, True, True, True, False, False]
+    assert law.last.tau_unsat[1] == pytest.approx(TRUTH.gravity(q)[1], rel=1e-9)
+    before = law.integral.copy()
+    law.update(q - 0.01, np.zeros(6), q, np.zeros(6), np.zeros(6))
+    assert law.integral[1] == before[1] and law.integral[0] != before[0]  # anti-windup
+
+
+def test_discrete_law_holds_pose_and_integral_removes_the_k_error():
+    run = run_sampled(make_law('discrete', RaptorModel.default(), 0.002), plant(), hold(TRUTH.q_init), 3.0, 0.002)
+    err = np.max(np.abs(run.q - TRUTH.q_init), axis=1)
+    assert err.max() < 1e-3          # sag while the integral builds up the missing 20 % of gravity
+    assert err[-1] < 2e-5
+
+
+def test_design_rule_and_its_check():
+    for dt in (0.001, 0.002, 0.005):
+        g = design_gains(dt)
+        omega = g.lam_z + g.k / g.phi
+        assert np.allclose(omega * dt, 0.3) and np.allclose(g.lam, omega / 5)
+        assert np.allclose(g.k / g.phi, g.lam_z)
+        assert g.check(dt) is None
+    fast = design_gains(0.001)
+    assert 'exceeds' in fast.check(0.005)
+    with pytest.raises(ValueError, match='gains'):
+        DiscreteSMC(RaptorModel.default(), 0.005, fast)
+    with pytest.raises(ValueError, match='phi'):
+        DiscreteGains(lam=1.0, lam_z=1.0, k=1.0, phi=0.0, integral_limit=1.0)
+
+
+def test_sampled_inertia_limits():
+    d = TRUTH.mass_matrix(TRUTH.q_init)
+    b = TRUTH.viscous_friction
+    assert np.allclose(sampled_inertia(d, np.zeros(6), 0.002), d)
+    ds = sampled_inertia(d, b, 0.002)
+    assert ds[5, 5] == pytest.approx(b[5] * 0.002, rel=1e-6)    # wrist: friction-dominated, B dt
+    assert ds[1, 1] == pytest.approx(d[1, 1] + b[1] * 0.001, rel=1e-4)  # shoulder: D + B dt / 2
+    assert np.allclose(ds - np.diag(np.diag(ds)), d - np.diag(np.diag(d)))
+
+
+def test_thesis_law_matches_hand_computation():
+    model = RaptorModel.default()
+    law = ThesisSMC(model)
+    q, qd = TRUTH.q_init + 0.01, np.full(6, 0.02)
+    q_des, qd_des, qdd_des = TRUTH.q_init, np.full(6, 0.01), np.full(6, -0.1)
+    tau = law.update(q, qd, q_des, qd_des, qdd_des)
+    alpha = -10 * (q - q_des) + qd_des
+    z = qd - alpha
+    alpha_dot = -10 * (qd - qd_des) + qdd_des
+    phi = -50 * qd - model.gravity(q) - model.mass_matrix(q) @ alpha_dot
+    sigma = np.sqrt(6) / 0.75 * (10 + np.linalg.norm(phi - model.coriolis_matrix(q, qd) @ alpha) + 1)
+    assert np.allclose(tau, -2 * z - sigma * 2 * 1.1 * np.tanh(z / 0.1), rtol=1e-12)
+    assert law.last.sigma == pytest.approx(sigma) and np.allclose(law.last.z, z)
+    with pytest.raises(ValueError, match='h0'):
+        ThesisGains(H=1.0)
+    with pytest.raises(ValueError, match='qd_des'):
+        law.update(q, qd, q_des, [np.nan] * 6, qdd_des)

@@ -1,0 +1,65 @@
+"""Setpoint rules of the controller: one point, multi-point ZOH, staleness, hold, rejection."""
+import numpy as np
+import pytest
+
+from raptor_control.setpoint import HOLD, SETPOINT, TRAJECTORY, Point, SetpointTracker
+
+NAMES = [f'raptor_joint{i}' for i in range(1, 7)]
+LO, HI = -np.full(6, 2.0), np.full(6, 2.0)
+
+
+def tracker(timeout: float = 0.5) -> SetpointTracker:
+    return SetpointTracker(NAMES, LO, HI, timeout)
+
+
+def test_hold_first_measured_position_until_a_setpoint():
+    tr = tracker()
+    q0 = np.full(6, 0.3)
+    q, qd, qdd = tr.desired(0.0, 10.0, q0)
+    assert tr.mode == HOLD and np.allclose(q, q0) and not qd.any() and not qdd.any()
+    q, _, _ = tr.desired(0.1, 10.1, q0 + 0.1)  # latched, not following the measurement
+    assert np.allclose(q, q0)
+
+
+def test_one_point_reordered_valid_until_receipt_plus_timeout():
+    tr = tracker(0.5)
+    names = NAMES[::-1]
+    pos = np.arange(6) * 0.1
+    assert tr.accept(names, [Point(pos, [], [], 0.0)], stamp=0.0, receipt=100.0) is None
+    q, qd, qdd = tr.desired(5.0, 100.4, np.zeros(6))
+    assert tr.mode == SETPOINT and np.allclose(q, pos[::-1]) and not qd.any() and not qdd.any()
+    measured = np.full(6, 0.05)
+    q, _, _ = tr.desired(5.1, 100.51, measured)
+    assert tr.mode == HOLD and np.allclose(q, measured)
+
+
+def test_multi_point_zero_order_hold_on_state_time():
+    tr = tracker(0.2)
+    pts = [Point(np.full(6, 0.1 * i), np.full(6, 0.01 * i), np.full(6, 0.001 * i), 0.5 * i) for i in (1, 2, 3)]
+    assert tr.accept(NAMES, pts, stamp=10.0, receipt=0.0) is None
+    q, _, _ = tr.desired(10.4, 0.0, np.full(6, -0.1))
+    assert tr.mode == HOLD and np.allclose(q, -0.1)  # not started yet
+    for t, i in ((10.5, 1), (10.99, 1), (11.0, 2), (11.6, 3), (11.7, 3)):
+        q, qd, qdd = tr.desired(t, 0.0, np.zeros(6))
+        assert tr.mode == TRAJECTORY
+        assert np.allclose(q, 0.1 * i) and np.allclose(qd, 0.01 * i) and np.allclose(qdd, 0.001 * i)
+    q, _, _ = tr.desired(11.71, 0.0, np.full(6, 0.29))
+    assert tr.mode == HOLD and np.allclose(q, 0.29)
+
+
+@pytest.mark.parametrize('names, points, reason', [
+    (NAMES[:5], [Point(np.zeros(6), [], [], 0.0)], 'joint_names'),
+    (NAMES[:5] + ['raptor_joint1'], [Point(np.zeros(6), [], [], 0.0)], 'joint_names'),
+    (NAMES, [], 'no points'),
+    (NAMES, [Point(np.zeros(5), [], [], 0.0)], 'positions'),
+    (NAMES, [Point([np.nan] + [0.0] * 5, [], [], 0.0)], 'NaN'),
+    (NAMES, [Point(np.zeros(6), np.zeros(3), [], 0.0)], 'velocities'),
+    (NAMES, [Point(np.full(6, 2.5), [], [], 0.0)], 'limits'),
+    (NAMES, [Point(np.zeros(6), [], [], 1.0), Point(np.zeros(6), [], [], 1.0)], 'increasing'),
+])
+def test_rejected_setpoints_change_nothing(names, points, reason):
+    tr = tracker()
+    assert tr.accept(NAMES, [Point(np.full(6, 0.2), [], [], 0.0)], 0.0, 0.0) is None
+    assert reason in tr.accept(names, points, 0.0, 0.0)
+    q, _, _ = tr.desired(0.0, 0.1, np.zeros(6))
+    assert tr.mode == SETPOINT and np.allclose(q, 0.2)
