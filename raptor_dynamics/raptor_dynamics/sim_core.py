@@ -1,0 +1,89 @@
+"""Pure helpers of the `sim_plant` node: command checks, watchdog, real-time step schedule.
+
+No rclpy and no clock reads: times are passed in [s] (a monotonic clock in the node).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+N = 6
+
+
+def check_effort(values) -> tuple[np.ndarray | None, str | None]:
+    """(tau [N m], None) for six finite values, else (None, 'wrong_length' | 'non_finite')."""
+    arr = np.asarray(values, dtype=float).ravel()
+    if arr.shape != (N,):
+        return None, 'wrong_length'
+    if not np.all(np.isfinite(arr)):
+        return None, 'non_finite'
+    return arr, None
+
+
+class CommandWatchdog:
+    """Holds the last valid command; zero effort once it is older than `timeout` [s]."""
+
+    def __init__(self, timeout: float) -> None:
+        self.timeout = timeout
+        self._tau = np.zeros(N)
+        self._stamp: float | None = None
+        self.trips = 0
+        self._tripped = True
+
+    def accept(self, tau: np.ndarray, now: float) -> None:
+        """Store a valid command received at `now`."""
+        self._tau = tau
+        self._stamp = now
+        self._tripped = False
+
+    def received_any(self) -> bool:
+        """Whether a valid command has ever been accepted."""
+        return self._stamp is not None
+
+    def stale(self, now: float) -> bool:
+        """No valid command within `timeout` of `now` (or none yet)."""
+        return self._stamp is None or now - self._stamp > self.timeout
+
+    def command(self, now: float) -> np.ndarray:
+        """The effort to apply at `now`: the last command, or zeros when stale (trips counted)."""
+        if self.stale(now):
+            if not self._tripped:
+                self._tripped = True
+                self.trips += 1
+            return np.zeros(N)
+        return self._tau
+
+
+@dataclass
+class RealtimeSchedule:
+    """Plant steps of `dt` [s] due by wall time: step k is due at start + shift + k dt.
+
+    When the plant falls more than `max_lag` [s] behind, the excess steps are
+    dropped (counted) and `shift` grows, so the plant never tries to catch up
+    an unbounded backlog; plant time t maps to wall time start + shift + t.
+    """
+
+    dt: float
+    start: float
+    max_lag: float = 0.1
+    done: int = 0
+    dropped: int = 0
+
+    @property
+    def shift(self) -> float:
+        """Wall time lost to dropped steps [s]."""
+        return self.dropped * self.dt
+
+    def due(self, now: float) -> int:
+        """Number of steps to run now to stay in step with the wall clock."""
+        target = math.floor((now - self.start) / self.dt + 1e-9) - self.dropped
+        n = target - self.done
+        excess = n - max(1, int(round(self.max_lag / self.dt)))
+        if excess > 0:
+            self.dropped += excess
+            n -= excess
+        n = max(n, 0)
+        self.done += n
+        return n

@@ -1,0 +1,202 @@
+"""Node `sim_plant`: the simulated arm (FixedStepPlant) behind `effort_cmd` / `joint_states`.
+
+- realtime: a timer at `publish_rate` runs the plant steps due by the monotonic
+  clock (`integration_dt` each, so 1 kHz integration does not drift from wall
+  time) and publishes `joint_states` stamped with the plant time on the ROS clock
+  (start time + plant t). No valid command for `watchdog_timeout` -> zero effort, WARN.
+- lockstep: publishes `/clock`; re-publishes the t = 0 state every 0.1 s wall until
+  the first command, then every valid command advances exactly `control_period`
+  and publishes `/clock` and `joint_states` (stamp = new sim time).
+Commands of the wrong length or with NaN/Inf are rejected, counted and never applied.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any, Mapping
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from raptor_description.config import load_config
+from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_dynamics.disturbance import sine_disturbance
+from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.plant import FixedStepPlant
+from raptor_dynamics.sim_core import CommandWatchdog, RealtimeSchedule, check_effort
+
+_CFG = load_config()
+LOCKSTEP_REPUBLISH_PERIOD = 0.1  # [s] wall, t = 0 state until the first command
+DIAGNOSTICS_PERIOD = 1.0  # [s] wall
+
+
+def _within_limits(q: Any) -> str | None:
+    lo, hi = _CFG.joints.position_lower, _CFG.joints.position_upper
+    bad = [i for i, v in enumerate(q) if not lo[i] <= v <= hi[i]]
+    return f'initial_configuration: joints {bad} outside the joint limits' if bad else None
+
+
+def _cross_check(v: Mapping[str, Any]) -> str | None:
+    dt = v['integration_dt']
+    ratio = v['control_period'] / dt
+    if abs(ratio - round(ratio)) > 1e-6:
+        return f'control_period {v["control_period"]} is not a multiple of integration_dt {dt}'
+    if v['publish_rate'] * dt > 1.0 + 1e-9:
+        return f'publish_rate {v["publish_rate"]} Hz is above the integration rate {1.0 / dt} Hz'
+    return None
+
+
+SPECS = [
+    ParamSpec('publish_rate', 500.0, 'joint_states rate in realtime mode [Hz].', min=1.0, max=2000.0,
+              read_only=True),
+    ParamSpec('integration_dt', 0.001, 'Plant integration step [s].', min=1e-5, max=0.02, read_only=True),
+    ParamSpec('clock_mode', 'realtime', 'Wall-clock or lock-step simulation.',
+              choices=('realtime', 'lockstep'), read_only=True),
+    ParamSpec('control_period', 0.002, 'Lock-step: plant time advanced per effort_cmd [s].',
+              min=1e-5, max=1.0, read_only=True),
+    ParamSpec('watchdog_timeout', 0.1, 'No valid effort_cmd for this long -> zero effort [s].',
+              min=1e-3, max=10.0),
+    ParamSpec('initial_configuration', list(_CFG.initial_configuration), 'Initial joint angles [rad].',
+              check=_within_limits, read_only=True),
+    ParamSpec('actuator_gain', 1.0, 'Applied torque = gain * effort_cmd + disturbance.', min=0.0, max=10.0),
+    ParamSpec('disturbance_amplitude', 0.0, 'Disturbance amplitude on every joint [N m] (thesis: 0.1).',
+              min=-1e4, max=1e4),
+    ParamSpec('disturbance_frequency', 1.0, 'Disturbance angular frequency [rad/s].', min=0.0, max=1e4),
+    ParamSpec('end_stops', True, 'Inelastic mechanical stops at the joint limits.', read_only=True),
+    ParamSpec('underwater', False, 'Buoyancy and quadratic drag (raptor.yaml water section).',
+              read_only=True),
+]
+
+
+def _stamp(t: float) -> Time:
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+
+
+class SimPlant(Node):
+    """The plant node; all dynamics live in FixedStepPlant."""
+
+    def __init__(self) -> None:
+        super().__init__('sim_plant')
+        self.params = Params(self, SPECS, cross_check=_cross_check, on_change=self._on_change)
+        p = self.params
+        cfg = _CFG
+        if p.underwater:
+            cfg = dataclasses.replace(cfg, water=dataclasses.replace(cfg.water, enabled=True))
+        self.plant = FixedStepPlant(RaptorModel.from_config(cfg), dt=p.integration_dt,
+                                    end_stops=p.end_stops, actuator_gain=p.actuator_gain,
+                                    disturbance=self._disturbance())
+        self.plant.reset(np.array(p.initial_configuration, dtype=float))
+        self.names = list(cfg.joints.names)
+        self.lockstep = p.clock_mode == 'lockstep'
+        self.watchdog = CommandWatchdog(p.watchdog_timeout)
+        self.counts = {'commands_accepted': 0, 'rejected_wrong_length': 0, 'rejected_non_finite': 0,
+                       'joint_states_published': 0}
+        self._rejected_since_report = 0
+        self._js_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self._diag = DiagnosticsPublisher(self)
+        self.create_subscription(Float64MultiArray, 'effort_cmd', self._on_command, 10)
+        if self.lockstep:
+            self._clock_pub = self.create_publisher(Clock, '/clock', 10)
+            self._republish = self.create_timer(LOCKSTEP_REPUBLISH_PERIOD, self._publish_initial)
+            self._last_cmd_wall = time.monotonic()
+            self._publish_initial()
+        else:
+            self._epoch = self.get_clock().now().nanoseconds * 1e-9
+            self.schedule = RealtimeSchedule(p.integration_dt, time.monotonic())
+            self.create_timer(1.0 / p.publish_rate, self._tick)
+            self._publish_state(self._epoch)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._report)
+        self.get_logger().info(f'sim_plant: {p.clock_mode}, dt={p.integration_dt} s, '
+                               f'publish_rate={p.publish_rate} Hz, underwater={p.underwater}')
+
+    def _disturbance(self):
+        a = self.params.disturbance_amplitude
+        return sine_disturbance(a, self.params.disturbance_frequency) if a != 0.0 else None
+
+    def _on_change(self, names: set[str]) -> None:
+        self.watchdog.timeout = self.params.watchdog_timeout
+        self.plant.actuator_gain = np.full(6, float(self.params.actuator_gain))
+        self.plant.disturbance = self._disturbance()
+
+    def _on_command(self, msg: Float64MultiArray) -> None:
+        tau, reason = check_effort(msg.data)
+        if tau is None:
+            self.counts[f'rejected_{reason}'] += 1
+            self._rejected_since_report += 1
+            self.get_logger().warning(f'effort_cmd rejected ({reason}, {len(msg.data)} values)',
+                                      throttle_duration_sec=1.0)
+            return
+        self.counts['commands_accepted'] += 1
+        if self.lockstep:
+            if self._republish is not None:
+                self._republish.cancel()
+                self.destroy_timer(self._republish)
+                self._republish = None
+            self._last_cmd_wall = time.monotonic()
+            self.plant.advance(tau, self.params.control_period)
+            self._publish_clock()
+            self._publish_state(self.plant.t)
+        else:
+            self.watchdog.accept(tau, time.monotonic())
+
+    def _tick(self) -> None:
+        now = time.monotonic()
+        n = self.schedule.due(now)
+        if n == 0:
+            return
+        self.plant.advance(self.watchdog.command(now), n * self.plant.dt)
+        self._publish_state(self._epoch + self.schedule.shift + self.plant.t)
+
+    def _publish_initial(self) -> None:
+        self._publish_clock()
+        self._publish_state(self.plant.t)
+
+    def _publish_clock(self) -> None:
+        self._clock_pub.publish(Clock(clock=_stamp(self.plant.t)))
+
+    def _publish_state(self, stamp: float) -> None:
+        msg = JointState(name=self.names, position=self.plant.q.tolist(), velocity=self.plant.qd.tolist(),
+                         effort=self.plant.applied_effort.tolist())
+        msg.header.stamp = _stamp(stamp)
+        self._js_pub.publish(msg)
+        self.counts['joint_states_published'] += 1
+
+    def _report(self) -> None:
+        values: dict[str, Any] = {'clock_mode': self.params.clock_mode, 'plant_time': f'{self.plant.t:.6f}',
+                                  **self.counts,
+                                  'commands_rejected': self.counts['rejected_wrong_length']
+                                  + self.counts['rejected_non_finite']}
+        problems = []
+        if self._rejected_since_report:
+            problems.append(f'{self._rejected_since_report} malformed effort_cmd rejected')
+        if self.lockstep:
+            stalled = time.monotonic() - self._last_cmd_wall > self.params.watchdog_timeout
+            values['stalled'] = stalled
+            if stalled:
+                problems.append('lock-step stalled: no effort_cmd' if self.counts['commands_accepted']
+                                else 'lock-step waiting for the first effort_cmd')
+        else:
+            now = time.monotonic()
+            stale = self.watchdog.stale(now)
+            values.update(watchdog_stale=stale, watchdog_trips=self.watchdog.trips,
+                          dropped_steps=self.schedule.dropped)
+            if stale:
+                problems.append('watchdog: no valid effort_cmd, zero effort applied'
+                                if self.watchdog.received_any() else 'no effort_cmd yet, zero effort applied')
+        self._rejected_since_report = 0
+        self._diag.publish(WARN if problems else OK, '; '.join(problems) or 'running', values)
+
+    def close(self) -> None:
+        """Log the final counts."""
+        self.get_logger().info(f'sim_plant stopped at t={self.plant.t:.3f} s: {self.counts}')
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point."""
+    run_node(SimPlant, args)

@@ -1,0 +1,154 @@
+"""sim_plant as its own process: rates, watchdog, rejected commands, lock-step."""
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from raptor_description.ros_node import OK as OK_LEVEL
+from raptor_description.ros_node import WARN as WARN_LEVEL
+from raptor_description.ros_node import level_value
+from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.plant import FixedStepPlant
+
+NS = '/raptor'
+OK, WARN = level_value(OK_LEVEL), level_value(WARN_LEVEL)
+
+
+def stamp_s(msg: JointState) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def stamp_ns(t) -> int:
+    return t.sec * 1_000_000_000 + t.nanosec
+
+
+class Probe:
+    def __init__(self, ros):
+        self.ros = ros
+        self.states: list[tuple[float, JointState]] = []
+        self.diags: list[tuple[int, str, dict]] = []
+        self.clock: list[float] = []
+        ros.node.create_subscription(JointState, f'{NS}/joint_states',
+                                     lambda m: self.states.append((time.monotonic(), m)), 100)
+        ros.node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 10)
+        ros.node.create_subscription(Clock, '/clock',
+                                     lambda m: self.clock.append(stamp_ns(m.clock)), 100)
+        self.pub = ros.node.create_publisher(Float64MultiArray, f'{NS}/effort_cmd', 10)
+
+    def _diag(self, msg):
+        for s in msg.status:
+            if 'sim_plant' in s.name:
+                self.diags.append((level_value(s.level), s.message, {kv.key: kv.value for kv in s.values}))
+
+    def send(self, values):
+        self.pub.publish(Float64MultiArray(data=[float(v) for v in values]))
+
+    def send_until(self, values, predicate, timeout, what):
+        """Publish `values` at ~50 Hz until `predicate()` holds (bounded)."""
+        end = time.monotonic() + timeout
+        while not predicate():
+            assert time.monotonic() < end, f'timed out after {timeout} s waiting for {what}'
+            self.send(values)
+            self.ros.spin_for(0.02)
+
+    def wait_subscribed(self):
+        self.ros.spin_until(lambda: self.pub.get_subscription_count() > 0, 20, 'sim_plant subscribing effort_cmd')
+
+
+def start(ros, *params):
+    args = ['sim_plant', '--ros-args', '-r', f'__ns:={NS}']
+    for p in params:
+        args += ['-p', p]
+    return ros.start(args)
+
+
+def test_realtime_rate_watchdog_and_rejection(ros):
+    probe = Probe(ros)
+    proc = start(ros, 'publish_rate:=200.0', 'watchdog_timeout:=0.1')
+    probe.wait_subscribed()
+    ros.spin_until(lambda: len(probe.states) > 10, 20, 'first joint_states')
+    tau = [0, 0, 0, 0, 0, 5.0]
+    # Commands in at ~50 Hz for 2 s: joint states out at the configured rate.
+    probe.states.clear()
+    t0 = time.monotonic()
+    probe.send_until(tau, lambda: time.monotonic() - t0 > 2.0, 3, '2 s of commands')
+    wall = time.monotonic() - t0
+    n = len(probe.states)
+    assert 0.6 * 200 * wall <= n <= 1.3 * 200 * wall, f'{n} joint_states in {wall:.2f} s'
+    first, last = probe.states[0][1], probe.states[-1][1]
+    assert last.name == [f'raptor_joint{i}' for i in range(1, 7)]
+    # Integration keeps up with wall time (1 kHz steps, stamps = plant time on the ROS clock).
+    plant_elapsed = stamp_s(last) - stamp_s(first)
+    wall_elapsed = probe.states[-1][0] - probe.states[0][0]
+    assert abs(plant_elapsed - wall_elapsed) < 0.2 * wall_elapsed
+    assert np.allclose(last.effort, tau)
+    assert abs(last.velocity[5] - 5.0 / 50.0) < 0.01  # steady roll speed tau / b
+    # Malformed commands: rejected, counted, never applied.
+    for bad in ([1.0] * 5, [0, 0, float('nan'), 0, 0, 0], [0, float('inf'), 0, 0, 0, 0]):
+        probe.send(bad)
+        ros.spin_for(0.01)
+        probe.send(tau)
+    ros.spin_for(0.05)
+    assert all(np.all(np.isfinite(m.effort)) and len(m.effort) == 6 for _, m in probe.states)
+    probe.send_until(tau, lambda: any(d[2].get('rejected_non_finite') == '2'
+                                      and d[2].get('rejected_wrong_length') == '1' for d in probe.diags),
+                     5, 'rejections in /diagnostics')
+    assert any(d[0] == WARN and 'rejected' in d[1] for d in probe.diags)
+    # Stale command: zero effort within the timeout (plus scheduling slack) and a WARN.
+    trips_before = int(probe.diags[-1][2]['watchdog_trips'])
+    probe.states.clear()
+    stop_sending = time.monotonic()
+    ros.spin_until(lambda: probe.states and np.allclose(probe.states[-1][1].effort, 0.0), 2, 'zero effort')
+    assert probe.states[-1][0] - stop_sending < 0.1 + 0.15
+    ros.spin_until(lambda: any(d[0] == WARN and 'watchdog' in d[1] and int(d[2]['watchdog_trips']) > trips_before
+                               for d in probe.diags), 5, f'watchdog WARN; got {probe.diags[-3:]}')
+    # Commands again: OK once more.
+    probe.diags.clear()
+    probe.send_until(tau, lambda: any(d[0] == OK for d in probe.diags), 5, 'OK again')
+    assert proc.poll() is None, ros.log(proc)
+
+
+def test_lockstep_advances_exactly_one_control_period_per_command(ros):
+    probe = Probe(ros)
+    proc = start(ros, 'clock_mode:=lockstep', 'control_period:=0.002', 'disturbance_amplitude:=0.1')
+    probe.wait_subscribed()
+    # Before the first command: the t = 0 state is re-published every 0.1 s.
+    ros.spin_until(lambda: len(probe.states) >= 3, 10, 're-published initial state')
+    assert all(stamp_s(m) == 0.0 for _, m in probe.states)
+    model = RaptorModel.default()
+    np.testing.assert_allclose(probe.states[-1][1].position, model.q_init)
+    batch = FixedStepPlant(model, disturbance=lambda t: np.full(6, 0.1 * np.sin(t)))
+    batch.reset(model.q_init)
+    rng = np.random.default_rng(0)
+    for k in range(1, 51):
+        tau = rng.uniform(-20, 20, 6)
+        probe.states.clear()
+        probe.clock.clear()
+        probe.send(tau)
+        want = k * 2_000_000
+        ros.spin_until(lambda: want in probe.clock and any(stamp_ns(m.header.stamp) == want for _, m in probe.states),
+                       5, f'joint_states and /clock after command {k}')
+        # Only the new time (and, racing the first command, the re-published t = 0) is seen.
+        allowed = {want, 0} if k == 1 else {want}
+        assert set(probe.clock) <= allowed
+        assert {stamp_ns(m.header.stamp) for _, m in probe.states} <= allowed
+        msg = probe.states[-1][1]
+        batch.advance(tau, 0.002)
+        np.testing.assert_allclose(msg.position, batch.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(msg.effort, batch.applied_effort, rtol=0, atol=1e-12)
+    probe.send([1.0, 2.0])  # rejected: no advance
+    ros.spin_for(0.3)
+    assert stamp_ns(probe.states[-1][1].header.stamp) == 50 * 2_000_000
+    assert proc.poll() is None, ros.log(proc)
+
+
+def test_bad_parameters_are_refused(ros):
+    bad = start(ros, 'control_period:=0.0025')  # not a multiple of integration_dt
+    worse = start(ros, 'initial_configuration:=[0.0, 0.0, 0.0, 0.0, -1.57, 9.0]')
+    for proc, reason in ((bad, 'control_period'), (worse, 'initial_configuration')):
+        proc.wait(timeout=20)
+        assert proc.returncode != 0
+        assert reason in ros.log(proc)
