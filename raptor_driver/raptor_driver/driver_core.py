@@ -196,8 +196,11 @@ class DriverCore:
         return events
 
     def next_wake(self) -> float:
-        """When update()/poll() next has something to do."""
-        return self.schedule.next_event()
+        """When update()/poll() next has something to do (a poll, a timeout, a link loss)."""
+        wake = self.schedule.next_event()
+        if self.link is LinkState.CONNECTED:
+            wake = min(wake, self._last_valid + self.config.link_timeout + 1e-4)
+        return wake
 
     # ---- status -------------------------------------------------------------
     def frame_rate(self, now: float, window: float = 1.0) -> float:

@@ -216,6 +216,15 @@ def default_spec_path() -> Path:
     return share_file('raptor_driver', 'config', 'frame_spec.yaml')
 
 
+def frame_spec_problem(path: str) -> str | None:
+    """Why the spec at `path` ('' = packaged) cannot be loaded, or None (a parameter check)."""
+    try:
+        load_frame_spec(path or None)
+    except (OSError, FrameSpecError) as exc:
+        return f'frame_spec: {exc}'
+    return None
+
+
 def load_frame_spec(path: str | Path | None = None) -> FrameSpec:
     """Load and validate a frame spec YAML (default: the packaged one)."""
     path = Path(path) if path else default_spec_path()

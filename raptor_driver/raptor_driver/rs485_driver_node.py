@@ -10,7 +10,6 @@ from __future__ import annotations
 import threading
 import time
 
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
@@ -19,19 +18,12 @@ from raptor_description.config import load_config
 from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
 from raptor_driver.codec import FrameCodec
 from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing
-from raptor_driver.frame_spec import FrameSpecError, load_frame_spec
+from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
+from raptor_driver.serial_io_node import SerialIoNode
 from raptor_driver.transport import SerialTransport
 
 
-def _spec_check(path: str) -> str | None:
-    try:
-        load_frame_spec(path or None)
-    except (OSError, FrameSpecError) as exc:
-        return f'frame_spec: {exc}'
-    return None
-
-
-class Rs485Driver(Node):
+class Rs485Driver(SerialIoNode):
     """Polls the arm over a serial port; arms only on request and with valid telemetry."""
 
     def __init__(self) -> None:
@@ -46,7 +38,7 @@ class Rs485Driver(Node):
             ParamSpec('rs485', False, 'Put a real tty in kernel RS-485 mode (RTS drives the transmitter).',
                       read_only=True),
             ParamSpec('frame_spec', '', 'Frame spec YAML; empty = the packaged config/frame_spec.yaml.',
-                      check=_spec_check, read_only=True),
+                      check=frame_spec_problem, read_only=True),
             ParamSpec('cycle_rate', 100.0, 'Poll cycles per second [Hz].', min=1.0, max=5000.0, read_only=True),
             ParamSpec('response_timeout', 0.008, 'Wait for the telemetry answer after a request [s].',
                       min=1e-4, max=1.0, read_only=True),
@@ -74,9 +66,7 @@ class Rs485Driver(Node):
         self.create_subscription(Float64MultiArray, 'effort_cmd', self._on_effort, 10)
         self.create_service(SetBool, '~/arm', self._on_arm)
         self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
-        self._stop = threading.Event()
-        self._io = threading.Thread(target=self._io_loop, name='rs485_io', daemon=True)
-        self._io.start()
+        self.start_io()
         self.get_logger().info(f'polling {p.port} at {p.baud} baud, {p.cycle_rate:g} Hz; disarmed')
 
     # ---- parameters ----------------------------------------------------------
@@ -123,40 +113,48 @@ class Rs485Driver(Node):
         else:
             level, text = OK, 'armed' if armed else 'connected, disarmed'
         with self._diag_lock:
-            self._diag.publish(level, text, values)
+            try:
+                self._diag.publish(level, text, values)
+            except RuntimeError:
+                if self.context.ok():
+                    raise
 
     # ---- serial I/O thread ----------------------------------------------------
-    def _io_loop(self) -> None:
+    def io_step(self) -> None:
+        """Send what the schedule wants, read until its next event, publish valid telemetry."""
         core, lock, port = self._core, self._lock, self._transport
-        while not self._stop.is_set():
-            with lock:
-                frame = core.poll(time.monotonic())
-                wake = core.next_wake()
-            try:
-                if frame:
-                    port.write(frame)
-                data = port.read(min(max(0.0, wake - time.monotonic()), 0.05))
-            except OSError as exc:
-                self.get_logger().error(f'serial I/O on {self.params.port}: {exc}', throttle_duration_sec=1.0)
-                data = b''
-                self._stop.wait(0.01)
-            now = time.monotonic()
-            with lock:
-                telemetry = core.receive(data, now) if data else []
-                events = core.update(now)
-            for tel in telemetry:
-                msg = JointState(name=self._names, position=list(tel.position))
-                msg.header.stamp = self.get_clock().now().to_msg()
-                self._js_pub.publish(msg)
-            for event in events:
-                log = self.get_logger().error if event == 'link lost' else self.get_logger().info
-                log(f'{event} ({"disarmed" if not core.armed else "armed"})')
-                self._publish_diagnostics()
+        with lock:
+            frame = core.poll(time.monotonic())
+            wake = core.next_wake()
+        try:
+            if frame:
+                port.write(frame)
+            data = port.read(min(max(0.0, wake - time.monotonic()), 0.05))
+        except OSError as exc:
+            self.get_logger().error(f'serial I/O on {self.params.port}: {exc}', throttle_duration_sec=1.0)
+            data = b''
+            self._stop.wait(0.01)
+        now = time.monotonic()
+        with lock:
+            telemetry = core.receive(data, now) if data else []
+            events = core.update(now)
+        for tel in telemetry:
+            msg = JointState(name=self._names, position=list(tel.position))
+            msg.header.stamp = self.get_clock().now().to_msg()
+            self.publish(self._js_pub, msg)
+        for event in events:
+            if event == 'link lost':
+                with lock:
+                    st = core.status(now)
+                self.get_logger().error(f'{event}: disarmed (no valid telemetry for {st["since_valid_ms"]} ms, '
+                                        f'timeouts {st["timeouts"]}, CRC errors {st["crc_errors"]})')
+            else:
+                self.get_logger().info(f'{event} ({"armed" if core.armed else "disarmed"})')
+            self._publish_diagnostics()
 
     def close(self) -> None:
         """Stop polling; tell the arm to hold (disarmed heartbeat); close the port."""
-        self._stop.set()
-        self._io.join(timeout=2.0)
+        self.stop_io()
         try:
             with self._lock:
                 frame = self._codec.encode('heartbeat', {'arm_state': 'disarmed'},

@@ -1,0 +1,101 @@
+"""Node `arm_emulator`: the arm end of the RS-485 link, backed by the dynamics plant.
+
+Answers every joint_command / heartbeat on `port` with joint_telemetry (encoder
+counts). Publishes what it did, for hardware-in-the-loop checks:
+`~/sent_positions` (JointState: the positions each telemetry frame encodes) and
+`~/applied_effort` (Float64MultiArray: each command it applied), plus
+`/diagnostics`.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from raptor_description.config import load_config
+from raptor_description.ros_node import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_driver.codec import FrameCodec
+from raptor_driver.emulator_core import ArmEmulatorCore
+from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
+from raptor_driver.serial_io_node import SerialIoNode
+from raptor_driver.transport import SerialTransport
+from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.plant import FixedStepPlant
+
+
+class ArmEmulator(SerialIoNode):
+    """Serial I/O thread around ArmEmulatorCore; ROS only reports."""
+
+    def __init__(self) -> None:
+        super().__init__('arm_emulator')
+        cfg = load_config()
+        self._names = list(cfg.joints.names)
+        self.params = Params(self, [
+            ParamSpec('port', '/dev/ttyUSB1', 'Serial device path or pyserial URL.', read_only=True),
+            ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
+            ParamSpec('rs485', False, 'Kernel RS-485 mode on a real tty.', read_only=True),
+            ParamSpec('frame_spec', '', 'Frame spec YAML; empty = packaged.', check=frame_spec_problem, read_only=True),
+            ParamSpec('hold_timeout', 0.05, 'No command for this long = hold (zero effort, brakes on) [s].',
+                      min=0.001, max=10.0, read_only=True),
+            ParamSpec('integration_dt', 0.001, 'Plant step [s].', min=1e-5, max=0.01, read_only=True),
+            ParamSpec('initial_configuration', list(cfg.initial_configuration), 'Start positions [rad].',
+                      read_only=True),
+            ParamSpec('diagnostics_rate', 2.0, 'Periodic /diagnostics [Hz].', min=0.1, max=100.0, read_only=True),
+        ])
+        p = self.params
+        model = RaptorModel.from_config(cfg)
+        plant = FixedStepPlant(model, dt=p.integration_dt)
+        plant.reset(p.initial_configuration)
+        self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))
+        self._core = ArmEmulatorCore(self._codec, plant, p.hold_timeout, t0=time.monotonic())
+        self._lock = threading.Lock()
+        self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
+        self._pos_pub = self.create_publisher(JointState, '~/sent_positions', 50)
+        self._eff_pub = self.create_publisher(Float64MultiArray, '~/applied_effort', 50)
+        self._diag = DiagnosticsPublisher(self)
+        self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
+        self.start_io()
+        self.get_logger().info(f'arm emulator on {p.port} at {p.baud} baud (holding)')
+
+    def io_step(self) -> None:
+        """Read requests, answer them, report what was sent and applied."""
+        try:
+            data = self._transport.read(0.01)
+        except OSError as exc:
+            self.get_logger().error(f'serial read: {exc}', throttle_duration_sec=1.0)
+            self._stop.wait(0.01)
+            return
+        with self._lock:
+            replies = self._core.receive(data, time.monotonic())
+        for r in replies:
+            try:
+                self._transport.write(r.data)
+            except OSError as exc:
+                self.get_logger().error(f'serial write: {exc}', throttle_duration_sec=1.0)
+        for r in replies:
+            js = JointState(name=self._names, position=list(r.position))
+            js.header.stamp = self.get_clock().now().to_msg()
+            self.publish(self._pos_pub, js)
+            if r.effort is not None:
+                self.publish(self._eff_pub, Float64MultiArray(data=list(r.effort)))
+
+    def _publish_diagnostics(self) -> None:
+        with self._lock:
+            c, d = self._core.counters, self._core.decoder.stats
+            holding = self._core.holding
+            values = {'commands': c.commands, 'heartbeats': c.heartbeats, 'ignored': c.ignored,
+                      'holds': c.holds, 'crc_errors': d.crc_errors, 'header_errors': d.header_errors,
+                      'resyncs': d.resyncs, 'bytes_discarded': d.bytes_discarded, 'holding': holding}
+        self._diag.publish(OK, 'holding (brakes on)' if holding else 'moving', values)
+
+    def close(self) -> None:
+        """Stop the I/O thread and close the port."""
+        self.stop_io()
+        self._transport.close()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point."""
+    run_node(ArmEmulator, args)

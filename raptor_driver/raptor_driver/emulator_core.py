@@ -1,0 +1,115 @@
+"""Arm side of the link (pure core): answers frames with telemetry from a FixedStepPlant.
+
+Time `now` [s] is passed in; the plant is advanced in whole steps to follow it.
+A joint_command releases the brakes and holds its efforts (zero-order hold)
+until the next one. A heartbeat, or no command for `hold_timeout`, puts the arm
+in hold: zero effort, brakes on, the joints frozen where they are.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from raptor_driver.codec import FrameCodec, StreamDecoder
+from raptor_dynamics.plant import FixedStepPlant
+
+
+@dataclass(frozen=True)
+class Reply:
+    """One answered request: the telemetry bytes, the positions they encode [rad], the effort applied."""
+
+    data: bytes
+    position: tuple[float, ...]
+    effort: tuple[float, ...] | None
+
+
+@dataclass
+class EmulatorCounters:
+    """Requests answered by type, frames ignored, entries into hold."""
+
+    commands: int = 0
+    heartbeats: int = 0
+    ignored: int = 0
+    holds: int = 0
+
+
+@dataclass
+class ArmEmulatorCore:
+    """Decodes requests, drives the plant, encodes telemetry."""
+
+    codec: FrameCodec
+    plant: FixedStepPlant
+    hold_timeout: float = 0.05
+    t0: float = 0.0
+    counters: EmulatorCounters = field(default_factory=EmulatorCounters)
+
+    def __post_init__(self) -> None:
+        self.decoder = StreamDecoder(self.codec)
+        self._addr = self.codec.spec.addresses
+        self._pos_field = self.codec.spec.messages['joint_telemetry'].field('position')
+        self._lower, self._upper = self.plant.model.lower, self.plant.model.upper
+        self._tau = np.zeros(6)
+        self._t = self.t0
+        self._last_cmd = -np.inf
+        self.holding = True
+        self.armed = False
+
+    def receive(self, data: bytes, now: float) -> list[Reply]:
+        """Handle the bytes received by `now`; returns the replies to send, in order."""
+        self.update(now)
+        replies = []
+        for f in self.decoder.feed(data):
+            if f.address != self._addr['arm'] or f.message not in ('joint_command', 'heartbeat'):
+                self.counters.ignored += 1
+                continue
+            effort = None
+            if f.message == 'joint_command':
+                effort = self.codec.value(f, 'effort')
+                self._tau = np.array(effort)
+                self._last_cmd = now
+                self.holding = False
+                self.armed = True
+                self.counters.commands += 1
+            else:
+                self.armed = self.codec.value(f, 'arm_state') == 'armed'
+                self._hold()
+                self.counters.heartbeats += 1
+            replies.append(self._telemetry(f.seq, effort))
+        return replies
+
+    def update(self, now: float) -> None:
+        """Advance the plant to `now`; enter hold when commands stopped."""
+        if not self.holding and now - self._last_cmd > self.hold_timeout:
+            self._advance(self._last_cmd + self.hold_timeout)
+            self._hold()
+        self._advance(now)
+
+    def _advance(self, now: float) -> None:
+        if now <= self._t:
+            return
+        if self.holding:
+            self._t = now
+            return
+        n = self.plant.advance(self._tau, now - self._t)
+        self._t += n * self.plant.dt
+
+    def _hold(self) -> None:
+        if not self.holding:
+            self.counters.holds += 1
+        self.holding = True
+        self._tau = np.zeros(6)
+        self.plant.reset(self.plant.q, None, self.plant.t)
+
+    def _telemetry(self, seq: int, effort: tuple[float, ...] | None) -> Reply:
+        q = self.plant.q
+        counts = tuple(int(c) for c in np.rint(q / self._pos_field.scale))
+        flags = {'holding', 'brakes_on'} if self.holding else set()
+        if self.armed:
+            flags.add('armed')
+        if np.any(q <= self._lower + 1e-9) or np.any(q >= self._upper - 1e-9):
+            flags.add('end_stop')
+        status = sum(1 << self.codec.spec.messages['joint_telemetry'].field('status').flags[n] for n in flags)
+        data = self.codec.encode_raw('joint_telemetry', {'position': counts, 'status': status}, seq,
+                                     self._addr['arm'])
+        return Reply(data, tuple(c * self._pos_field.scale for c in counts), effort)

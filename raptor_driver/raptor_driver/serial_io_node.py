@@ -1,0 +1,52 @@
+"""Shared rclpy shell of the driver nodes: a serial I/O thread beside the executor."""
+from __future__ import annotations
+
+import sys
+import threading
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+
+
+class SerialIoNode(Node):
+    """A Node whose `io_step()` runs in a loop on its own thread until `close()`.
+
+    Publishing from that thread goes through `publish()`, which turns the error
+    of a publisher whose context is shutting down (SIGINT) into a clean stop.
+    """
+
+    def start_io(self) -> None:
+        """Start the I/O thread (call at the end of __init__).
+
+        The GIL switch interval is cut to 0.5 ms so that the I/O thread, woken by
+        its port, gets the interpreter back quickly from the executor thread.
+        """
+        sys.setswitchinterval(5e-4)
+        self._stop = threading.Event()
+        self._io = threading.Thread(target=self._io_run, name=f'{self.get_name()}_io', daemon=True)
+        self._io.start()
+
+    def io_step(self) -> None:
+        """One pass of the I/O loop (must block for a bounded time)."""
+        raise NotImplementedError
+
+    def _io_run(self) -> None:
+        while not self._stop.is_set():
+            self.io_step()
+
+    def publish(self, pub: Publisher, msg: Any) -> bool:
+        """Publish from the I/O thread; False (and stop) once the context is shut down."""
+        try:
+            pub.publish(msg)
+            return True
+        except RuntimeError:
+            if self.context.ok():
+                raise
+            self._stop.set()
+            return False
+
+    def stop_io(self) -> None:
+        """Stop and join the I/O thread."""
+        self._stop.set()
+        self._io.join(timeout=2.0)
