@@ -1,0 +1,191 @@
+"""dls_ik as its own process: twists in, setpoints out at the configured rate, stale stop, rejections."""
+from pathlib import Path
+
+import numpy as np
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from raptor_dynamics.model import RaptorModel
+from raptor_ik.dls_ik_node import SPECS
+
+YAML = Path(__file__).resolve().parents[1] / 'config' / 'dls_ik.yaml'
+MODEL = RaptorModel.default()
+NAMES = list(MODEL.joint_names)
+Q_WORK = [0.3, 0.5, -1.0, 0.4, -0.8, 0.2]
+
+
+class Graph:
+    """dls_ik plus probe publishers/subscribers in the test's ROS graph."""
+
+    def __init__(self, ros, *params: str) -> None:
+        self.ros = ros
+        args = ['dls_ik', '--ros-args', '-r', '__ns:=/raptor', '--params-file', str(YAML)]
+        for p in params:
+            args += ['-p', p]
+        self.proc = ros.start(args)
+        node = ros.node
+        self.setpoints: list[JointTrajectory] = []
+        self.diags: list = []
+        node.create_subscription(JointTrajectory, '/raptor/joint_setpoint', self.setpoints.append, 100)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
+        self.js = node.create_publisher(JointState, '/raptor/joint_states', 10)
+        self.tw = node.create_publisher(TwistStamped, '/raptor/twist_cmd', 10)
+        ros.spin_until(lambda: node.count_subscribers('/raptor/joint_states') > 0
+                       and node.count_subscribers('/raptor/twist_cmd') > 0
+                       and node.count_publishers('/raptor/joint_setpoint') > 0, 30, 'dls_ik up')
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if s.name.endswith('dls_ik'):
+                self.diags.append((s.message, {v.key: v.value for v in s.values}))
+
+    def publish_joints(self, q) -> None:
+        msg = JointState(name=NAMES, position=list(map(float, q)))
+        msg.header.stamp = self.ros.node.get_clock().now().to_msg()
+        self.js.publish(msg)
+
+    def publish_twist(self, v, frame='raptor_base') -> None:
+        msg = TwistStamped()
+        msg.header.stamp = self.ros.node.get_clock().now().to_msg()
+        msg.header.frame_id = frame
+        (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z,
+         msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z) = map(float, v)
+        self.tw.publish(msg)
+
+    def stream_twist(self, v, seconds, frame='raptor_base', hz=50.0) -> None:
+        for _ in range(int(seconds * hz)):
+            self.publish_twist(v, frame)
+            self.ros.spin_for(1.0 / hz)
+
+    def start_running(self, q=Q_WORK) -> None:
+        self.publish_joints(q)
+        self.ros.spin_until(lambda: self.setpoints, 10, 'first setpoint')
+
+    def last_counts(self) -> dict:
+        return self.diags[-1][1] if self.diags else {}
+
+
+def stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def test_setpoints_only_after_joint_states_then_at_the_configured_rate(ros):
+    g = Graph(ros, 'rate:=100.0', 'resync_threshold:=0.0')
+    ros.spin_until(lambda: g.diags, 10, 'diagnostics')
+    assert g.diags[-1][0] == 'waiting for joint_states' and not g.setpoints
+    g.start_running()
+    ros.spin_for(1.5)
+    msgs = list(g.setpoints)
+    assert len(msgs) > 50
+    periods = np.diff([stamp(m) for m in msgs])
+    assert abs(np.median(periods) - 0.01) < 0.001, np.median(periods)
+    m = msgs[-1]
+    assert list(m.joint_names) == NAMES and len(m.points) == 1
+    np.testing.assert_allclose(m.points[0].positions, Q_WORK, atol=1e-12)   # holds the measured q
+    assert len(m.points[0].velocities) == 6 and len(m.points[0].accelerations) == 6
+    assert g.diags[-1][0] == 'stale input'
+
+
+def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
+    g = Graph(ros, 'resync_threshold:=0.0')
+    g.start_running()
+    p0 = MODEL.fk(Q_WORK)[:3, 3]
+    g.stream_twist([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 1.0)
+    t_last = ros.node.get_clock().now().nanoseconds * 1e-9
+    moving = g.setpoints[-1].points[0]
+    assert np.abs(moving.velocities).max() > 0.01
+    ros.spin_for(0.6)
+    after = [m for m in g.setpoints if stamp(m) > t_last + 0.2]
+    assert len(after) > 50
+    for m in after:
+        assert not np.any(m.points[0].velocities)
+        np.testing.assert_array_equal(m.points[0].positions, after[0].points[0].positions)
+    dx = MODEL.fk(after[-1].points[0].positions)[:3, 3] - p0
+    assert -0.065 < dx[0] < -0.035 and abs(dx[1]) < 2e-3 and abs(dx[2]) < 2e-3
+    periods = np.diff([stamp(m) for m in g.setpoints])
+    assert abs(np.median(periods) - 0.005) < 0.001      # the default 200 Hz
+    assert int(g.last_counts()['twists']) >= 40
+
+
+def test_tool_frame_and_default_frame(ros):
+    g = Graph(ros, 'resync_threshold:=0.0', 'default_frame:=raptor_tool')
+    g.start_running()
+    T0 = MODEL.fk(Q_WORK)
+    g.stream_twist([0.0, 0.0, 0.04, 0.0, 0.0, 0.0], 1.0, frame='')   # empty frame -> raptor_tool
+    ros.spin_for(0.5)
+    d = MODEL.fk(g.setpoints[-1].points[0].positions)[:3, 3] - T0[:3, 3]
+    along = d @ T0[:3, 2]
+    assert 0.025 < along < 0.05 and np.linalg.norm(d - along * T0[:3, 2]) < 3e-3
+
+
+def test_nan_and_unknown_frame_twists_are_rejected_and_counted(ros):
+    g = Graph(ros, 'resync_threshold:=0.0')
+    g.start_running()
+    g.stream_twist([np.nan, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4)
+    g.stream_twist([0.05, 0.0, 0.0, 0.0, 0.0, np.inf], 0.2)
+    g.stream_twist([0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4, frame='world')
+    ros.spin_for(0.3)
+    c = g.last_counts()
+    assert int(c['twists_rejected_nonfinite']) >= 20 and int(c['twists_rejected_frame']) >= 10
+    assert int(c['twists']) == 0
+    for m in g.setpoints:
+        assert np.all(np.isfinite(m.points[0].positions))
+        np.testing.assert_allclose(m.points[0].positions, Q_WORK, atol=1e-12)
+    assert 'rejected' in ros.log(g.proc)
+
+
+def test_resync_service_and_automatic_resync(ros):
+    g = Graph(ros)                                   # default resync_threshold 0.2 rad
+    g.start_running()
+    g.stream_twist([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4)
+    ros.spin_for(0.3)                                # stale: stopped and holding
+    moved = np.array(g.setpoints[-1].points[0].positions)
+    assert np.abs(moved - Q_WORK).max() > 1e-3
+    cli = ros.node.create_client(Trigger, '/raptor/dls_ik/resync')
+    ros.spin_until(cli.service_is_ready, 10, 'resync service')
+    fut = cli.call_async(Trigger.Request())
+    ros.spin_until(fut.done, 10, 'resync reply')
+    assert fut.result().success
+    ros.spin_for(0.3)
+    np.testing.assert_allclose(g.setpoints[-1].points[0].positions, Q_WORK, atol=1e-12)
+    far = np.array(Q_WORK) + [0.5, 0, 0, 0, 0, 0]    # measured jumps 0.5 rad: automatic resync
+    g.publish_joints(far)
+    ros.spin_for(0.3)
+    np.testing.assert_allclose(g.setpoints[-1].points[0].positions, far, atol=1e-12)
+    c = g.last_counts()
+    assert c['resyncs_requested'] == '1' and int(c['resyncs_automatic']) >= 1
+    bad = JointState(name=NAMES[:5], position=[0.0] * 5)
+    g.js.publish(bad)
+    ros.spin_for(0.3)
+    assert int(g.last_counts()['joint_states_rejected']) >= 1
+
+
+def set_param(ros, name, value):
+    cli = ros.node.create_client(SetParameters, '/raptor/dls_ik/set_parameters')
+    ros.spin_until(cli.service_is_ready, 10, 'set_parameters service')
+    pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+    ros.spin_until(fut.done, 10, 'set_parameters reply')
+    return fut.result().results[0]
+
+
+def test_parameters_are_validated_on_set(ros):
+    Graph(ros)
+    r = set_param(ros, 'singularity_hard_stop', 10.0)
+    assert not r.successful and 'singularity_hard_stop' in r.reason
+    r = set_param(ros, 'position_gain', 500.0)
+    assert not r.successful and 'rate' in r.reason
+    r = set_param(ros, 'damping', -1.0)
+    assert not r.successful
+    assert set_param(ros, 'damping', 0.05).successful
+
+
+def test_default_yaml_matches_the_declared_defaults():
+    params = yaml.safe_load(YAML.read_text())['/**']['ros__parameters']
+    assert params == {s.name: s.default for s in SPECS}
