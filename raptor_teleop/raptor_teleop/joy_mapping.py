@@ -38,8 +38,8 @@ class JoyMapping:
 
     axis_linear: IndexTriple = (1, 0, 4)
     axis_angular: IndexTriple = (-1, -1, -1)
-    scale_linear: Triple = (0.1, 0.1, 0.1)
-    scale_linear_turbo: Triple = (0.25, 0.25, 0.25)
+    scale_linear: Triple = (0.2, 0.2, 0.2)
+    scale_linear_turbo: Triple = (0.4, 0.4, 0.4)
     scale_angular: Triple = (0.3, 0.3, 0.3)
     scale_angular_turbo: Triple = (0.6, 0.6, 0.6)
     require_enable_button: bool = True

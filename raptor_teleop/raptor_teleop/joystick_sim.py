@@ -228,3 +228,29 @@ def _positive(v: Any, key: str) -> float:
     if value <= 0:
         raise ValueError(f'{key}: must be positive, got {value}')
     return value
+
+
+@dataclass
+class ScriptPlayer:
+    """Which sample of a script to play on each tick; `loop` wraps to the start.
+
+    `next()` returns the index of the next of `samples` samples, or None once a
+    non-looping script is over. When looping, the last sample (t = duration) is
+    skipped so that the period is exactly the profile's duration.
+    """
+
+    samples: int
+    loop: bool = False
+    index: int = 0
+    cycles: int = 0
+
+    def next(self) -> int | None:
+        """Sample index for this tick, or None when finished."""
+        end = self.samples - 1 if self.loop else self.samples
+        if self.index >= end:
+            if not self.loop:
+                return None
+            self.index = 0
+            self.cycles += 1
+        self.index += 1
+        return self.index - 1

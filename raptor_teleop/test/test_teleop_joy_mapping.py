@@ -32,7 +32,8 @@ def test_default_mapping_is_valid_and_sized_for_a_gamepad() -> None:
 def test_sticks_drive_translation_with_dead_zone_and_scales() -> None:
     a, b = joy({1: 0.8, 0: -0.5, 4: 0.05}, pressed=(M.enable_button,))
     tw = map_joy(M, a, b)
-    np.testing.assert_allclose(tw[:3], [0.1 * smooth_deadzone(0.8, 0.1), -0.1 * smooth_deadzone(0.5, 0.1), 0.0])
+    s = M.scale_linear[0]
+    np.testing.assert_allclose(tw[:3], [s * smooth_deadzone(0.8, 0.1), -s * smooth_deadzone(0.5, 0.1), 0.0])
     np.testing.assert_array_equal(tw[3:], 0.0)
 
 
@@ -40,13 +41,14 @@ def test_rotation_button_switches_the_same_sticks_to_rotation() -> None:
     a, b = joy({1: 0.8, 0: -0.5, 4: 1.0}, pressed=(M.enable_button, M.rotation_button))
     tw = map_joy(M, a, b)
     np.testing.assert_array_equal(tw[:3], 0.0)
-    np.testing.assert_allclose(tw[3:], 0.3 * smooth_deadzone([0.8, -0.5, 1.0], 0.1))
+    np.testing.assert_allclose(tw[3:], M.scale_angular[0] * smooth_deadzone([0.8, -0.5, 1.0], 0.1))
 
 
 def test_turbo_scales_and_turbo_enables() -> None:
     a, b = joy({1: 1.0}, pressed=(M.enable_turbo_button,))
     assert is_enabled(M, b)
-    assert map_joy(M, a, b)[0] == pytest.approx(0.25 * smooth_deadzone(1.0, 0.1))
+    assert map_joy(M, a, b)[0] == pytest.approx(M.scale_linear_turbo[0] * smooth_deadzone(1.0, 0.1))
+    assert M.scale_linear_turbo[0] > M.scale_linear[0]
 
 
 def test_deadman_required_by_default() -> None:
@@ -74,14 +76,14 @@ def test_bad_mappings_named(kwargs: dict, words: str) -> None:
     assert words in JoyMapping(**kwargs).problem()
 
 
-twist_part = st.floats(min_value=-0.099, max_value=0.099, allow_nan=False)  # within full deflection
+twist_part = st.floats(min_value=-0.199, max_value=0.199, allow_nan=False)  # within full deflection
 
 
 @settings(max_examples=150)
 @given(v=st.lists(twist_part, min_size=3, max_size=3), rotate=st.booleans())
 def test_inverse_is_exact_for_expressible_twists(v: list[float], rotate: bool) -> None:
     tw = np.zeros(6)
-    tw[3:] = 3 * np.asarray(v) if rotate else 0.0
+    tw[3:] = 1.5 * np.asarray(v) if rotate else 0.0
     tw[:3] = 0.0 if rotate else np.asarray(v)
     cmd = invert_twist(M, tw)
     assert cmd.dropped == 0.0 and cmd.clipped == 0.0
@@ -102,7 +104,7 @@ def test_inverse_reports_what_it_cannot_carry() -> None:
     cmd = invert_twist(M, tw)  # linear dominates: angular dropped
     assert cmd.dropped == pytest.approx(0.001)
     np.testing.assert_allclose(map_joy(M, cmd.axes, cmd.buttons), [0.05, 0, 0, 0, 0, 0], atol=1e-13)
-    cmd = invert_twist(M, [0.5, 0, 0, 0, 0, 0])  # 5x the stick's reach
+    cmd = invert_twist(M, [5 * M.scale_linear[0], 0, 0, 0, 0, 0])  # 5x the stick's reach
     assert cmd.clipped == pytest.approx(5.0 - smooth_deadzone(1.0, 0.1))
     assert cmd.axes[1] == pytest.approx(1.0)
     released = invert_twist(M, [0.05, 0, 0, 0, 0, 0], enabled=False)

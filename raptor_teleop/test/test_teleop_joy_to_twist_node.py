@@ -7,9 +7,11 @@ from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Joy
 
 from raptor_teleop.deadzone import smooth_deadzone
+from raptor_teleop.joy_mapping import JoyMapping
 from raptor_teleop.messages import twist_array
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
+M = JoyMapping()  # the node's defaults
 
 
 def make_joy(axes: dict[int, float], pressed: tuple[int, ...], n_axes: int = 8) -> Joy:
@@ -38,7 +40,7 @@ def test_deadman_release_gives_exactly_one_zero_then_silence(ros):
         pub.publish(make_joy({1: 0.8}, pressed=(4,)))
         ros.spin_for(0.05)
     ros.spin_until(lambda: len(got) >= 5, 10, 'five twists while enabled')
-    expected = 0.1 * float(smooth_deadzone(0.8, 0.1))
+    expected = M.scale_linear[0] * float(smooth_deadzone(0.8, 0.1))
     assert all(abs(m.twist.linear.x - expected) < 1e-6 for m in got)
     assert got[0].header.frame_id == 'raptor_base'
     n_enabled = len(got)
@@ -58,8 +60,8 @@ def test_rotation_button_switches_mapping_and_tool_frame(ros):
     pub.publish(make_joy({1: 0.6, 0: -0.4, 4: 0.9}, pressed=(4, 5)))
     ros.spin_until(lambda: len(got) >= 2, 10, 'rotation twist')
     dz = smooth_deadzone(np.array([0.6, -0.4, 0.9]), 0.1)
-    np.testing.assert_allclose(twist_array(got[0]), [*(0.1 * dz), 0, 0, 0], atol=1e-6)
-    np.testing.assert_allclose(twist_array(got[1]), [0, 0, 0, *(0.3 * dz)], atol=1e-6)
+    np.testing.assert_allclose(twist_array(got[0]), [*(M.scale_linear[0] * dz), 0, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(twist_array(got[1]), [0, 0, 0, *(M.scale_angular[0] * dz)], atol=1e-6)
     assert got[1].header.frame_id == 'raptor_tool'
 
 
@@ -69,7 +71,7 @@ def test_stale_joy_gives_zero_and_bad_joy_is_counted(ros):
     proc, pub, got = start(ros, '-p', 'joy_timeout:=0.3')
     pub.publish(make_joy({1: 1.0}, pressed=(4,)))
     ros.spin_until(lambda: len(got) >= 1, 10, 'moving twist')
-    assert got[0].twist.linear.x > 0.09
+    assert got[0].twist.linear.x > 0.9 * M.scale_linear[0]
     ros.spin_until(lambda: len(got) >= 2, 5, 'zero twist after the joy went stale')
     assert twist_array(got[1]) == [0.0] * 6
     ros.spin_for(0.6)

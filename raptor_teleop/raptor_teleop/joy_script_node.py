@@ -1,0 +1,120 @@
+"""Node `joy_script`: the thesis' joystick simulator (appendix B) as `twist_cmd` or as `joy`.
+
+Plays a profile (packaged name or YAML path) shaped by the reference model, one
+sample per tick at `rate` Hz, after `wait_for_subscribers` matched and `start_delay` s. Output 'twist' publishes the
+shaped twists (raptor_base) on `twist_cmd`; output 'joy' publishes the Joy that
+joy_to_twist (same mapping parameters) turns into those twists, deadman held.
+When a non-looping profile ends: one exact zero twist (or one released Joy), then
+nothing more.
+"""
+from __future__ import annotations
+
+from geometry_msgs.msg import TwistStamped
+from rclpy.node import Node
+from sensor_msgs.msg import Joy
+
+from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_teleop.joy_mapping import JoyCommand, invert_twist
+from raptor_teleop.joystick_sim import ScriptPlayer, load_profile, shaped_twists
+from raptor_teleop.messages import joy_message, twist_stamped
+from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
+
+
+def _profile_problem(value: str) -> str | None:
+    try:
+        load_profile(value)
+    except (ValueError, OSError) as exc:
+        return f'profile: {exc}'
+    return None
+
+
+class JoyScript(Node):
+    """Publishes one profile sample per timer tick."""
+
+    def __init__(self) -> None:
+        super().__init__('joy_script')
+        self.params = Params(self, [
+            ParamSpec('profile', 'thesis', 'Packaged profile name (thesis, square, tool_roll) or a YAML path.',
+                      check=_profile_problem, read_only=True),
+            ParamSpec('output', 'twist', "'twist' -> twist_cmd, 'joy' -> joy (for joy_to_twist).",
+                      choices=('twist', 'joy'), read_only=True),
+            ParamSpec('rate', 50.0, 'Samples per second [Hz] (the profile is sampled at 1/rate).',
+                      min=1.0, max=1000.0, read_only=True),
+            ParamSpec('loop', False, 'Restart the profile when it ends.', read_only=True),
+            ParamSpec('start_delay', 1.0, 'Wait this long [s] before the first sample.', min=0.0, max=3600.0,
+                      read_only=True),
+            ParamSpec('wait_for_subscribers', 0, 'Before the start delay, wait until the output topic has this '
+                      'many subscribers (e.g. 1 for joy_to_twist).', min=0, max=100, read_only=True),
+            ParamSpec('joy_frame_id', 'joy', 'header.frame_id of Joy output.', read_only=True),
+            *(ParamSpec(*p, read_only=True) for p in MAPPING_PARAMS),
+        ], cross_check=mapping_problem)
+        p = self.params
+        self._profile = load_profile(p.profile)
+        _, self._twists = shaped_twists(self._profile, 1.0 / p.rate)
+        self._player = ScriptPlayer(len(self._twists), loop=p.loop)
+        self._joy = p.output == 'joy'
+        self._mapping = mapping_from_values(p.as_dict())
+        self._commands: list[JoyCommand] = []
+        if self._joy:
+            self._commands = [invert_twist(self._mapping, tw) for tw in self._twists]
+            self._report_inexpressible()
+        self._pub = (self.create_publisher(Joy, 'joy', 10) if self._joy
+                     else self.create_publisher(TwistStamped, 'twist_cmd', 10))
+        self._wait_ticks = int(round(p.start_delay * p.rate))
+        self._state = 'waiting'
+        self._published = 0
+        self._diag = DiagnosticsPublisher(self)
+        self.create_timer(1.0 / p.rate, self._tick)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(
+            f'profile {self._profile.name} ({self._profile.duration:g} s, {len(self._twists)} samples at '
+            f'{p.rate:g} Hz) -> {self._pub.topic_name} after {p.start_delay:g} s{" (loop)" if p.loop else ""}')
+
+    def _report_inexpressible(self) -> None:
+        dropped = max(c.dropped for c in self._commands)
+        clipped = max(c.clipped for c in self._commands)
+        if dropped > 0:
+            self.get_logger().warning(
+                f'profile {self._profile.name} commands linear and angular motion at once; the joy mapping '
+                f'carries one of them (rotation_button), dropping up to {dropped:.3g} (m/s or rad/s); '
+                'map axis_angular.* to carry both')
+        if clipped > 0:
+            self.get_logger().warning(
+                f'profile {self._profile.name} exceeds full stick deflection by up to {clipped:.3g} '
+                '(normalized): clipped; raise the scale_* parameters')
+
+    def _tick(self) -> None:
+        if self._state == 'finished':
+            return
+        if self._state == 'waiting' and self._pub.get_subscription_count() < self.params.wait_for_subscribers:
+            return
+        if self._wait_ticks > 0:
+            self._wait_ticks -= 1
+            return
+        self._state = 'playing'
+        index = self._player.next()
+        if index is None:
+            self._state = 'finished'
+            self.get_logger().info(f'profile {self._profile.name} finished: zero sent, publishing stopped')
+        stamp = self.get_clock().now().to_msg()
+        if self._joy:
+            cmd = self._commands[index] if index is not None else invert_twist(self._mapping, [0.0] * 6, False)
+            self._pub.publish(joy_message(cmd.axes, cmd.buttons, stamp, self.params.joy_frame_id))
+        else:
+            twist = self._twists[index] if index is not None else [0.0] * 6
+            self._pub.publish(twist_stamped(twist, stamp, 'raptor_base'))
+        self._published += 1
+
+    def _publish_diagnostics(self) -> None:
+        values = {'profile': self._profile.name, 'state': self._state, 'sample': self._player.index,
+                  'cycles': self._player.cycles, 'published': self._published, 'output': self.params.output}
+        if self._commands:
+            values['max_dropped'] = max(c.dropped for c in self._commands)
+            values['max_clipped'] = max(c.clipped for c in self._commands)
+        inexact = self._commands and (values['max_dropped'] > 0 or values['max_clipped'] > 0)
+        self._diag.publish(WARN if inexact else OK, self._state, values)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point."""
+    run_node(JoyScript, args)
