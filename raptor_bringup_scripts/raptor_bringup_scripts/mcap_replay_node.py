@@ -14,6 +14,7 @@ The node exits when playback ends (never with --loop).
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import threading
 import time
@@ -91,6 +92,7 @@ class McapReplayNode(Node):
         self._clock_pub = (self.create_publisher(Clock, '/clock', QoSProfile(depth=10))
                            if options.clock is not None else None)
         self.published = 0
+        self.lateness: list[float] = []  # publish time - due time [s]
         self._stop = threading.Event()
         self.clock = PlaybackClock(options.rate, self._first_ns(),
                                    time.monotonic() + options.delay, options.start_paused)
@@ -143,12 +145,16 @@ class McapReplayNode(Node):
         return False
 
     def _play(self) -> None:
+        gc.freeze()  # long-lived objects out of the collector's way: shorter pauses while playing
         try:
             while not self._stop.is_set():
                 for msg in self.source.messages(self._pubs, self._first_ns()):
                     if not self._wait_until_due(msg.log_time_ns):
                         return
                     self._pubs[msg.topic].publish(msg.data)
+                    due = self.clock.wall_time(msg.log_time_ns)
+                    if due is not None:
+                        self.lateness.append(time.monotonic() - due)
                     self.published += 1
                 if not self.options.loop or self._stop.is_set():
                     break
@@ -166,7 +172,10 @@ class McapReplayNode(Node):
         """Stop the playback thread."""
         self._stop.set()
         self._thread.join(timeout=2.0)
-        print(f'mcap_replay: {self.published} messages published from {self.source.path}', flush=True)
+        late = sorted(self.lateness) or [0.0]
+        print(f'mcap_replay: {self.published} messages published from {self.source.path}; lateness '
+              f'p50 {late[len(late) // 2] * 1e3:.3f} ms, p99 {late[int(0.99 * (len(late) - 1))] * 1e3:.3f} ms, '
+              f'max {late[-1] * 1e3:.3f} ms', flush=True)
 
 
 def main(args: list[str] | None = None) -> None:
