@@ -1,0 +1,118 @@
+"""rs485_driver + arm_emulator over the link simulator (BPM line, BER 1e-4), as processes.
+
+Closed loop through the link: the test turns joint_states into effort_cmd
+(gravity compensation + P). Checks: the loop keeps running, errors are counted,
+only positions the emulator really sent reach joint_states and only efforts
+really commanded reach the arm; pulling the link disarms within 100 ms and a
+new arm call is needed after recovery.
+"""
+import json
+import os
+import signal
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool
+
+from raptor_description.ros_node import ERROR, OK, level_value
+from raptor_dynamics.model import RaptorModel
+
+NS = ['--ros-args', '-r', '__ns:=/raptor']
+EFFORT_SCALE = 0.1  # joint_command effort step [N m] in the default frame spec
+
+
+def _call_arm(ros, client, on):
+    fut = client.call_async(SetBool.Request(data=on))
+    ros.spin_until(fut.done, 10, 'arm service answer')
+    return fut.result()
+
+
+def test_closed_loop_over_noisy_link_and_cable_pull(ros):
+    sim = ros.start(['link_simulator', '--baud', '115200', '--ber', '1e-4', '--seed', '11'])
+    ros.spin_until(lambda: '"port_a"' in ros.log(sim), 20, 'link_simulator ports')
+    ports = json.loads(next(ln for ln in ros.log(sim).splitlines() if '"port_a"' in ln))
+    emu = ros.start(['arm_emulator', *NS, '-p', f'port:={ports["port_b"]}', '-p', 'hold_timeout:=0.1'])
+    drv = ros.start(['rs485_driver', *NS, '-p', f'port:={ports["port_a"]}', '-p', 'cycle_rate:=50.0',
+                     '-p', 'response_timeout:=0.02', '-p', 'link_timeout:=0.1'])
+    model = RaptorModel.default()
+    q_hold = model.q_init + np.array([0.1, 0.05, -0.05, 0.0, 0.0, 0.0])
+    effort_pub = ros.node.create_publisher(Float64MultiArray, '/raptor/effort_cmd', 10)
+    js, sent_pos, applied, commanded, diags = [], set(), [], set(), []
+
+    def on_js(msg):
+        q = np.array(msg.position)
+        js.append(tuple(msg.position))
+        tau = np.clip(model.gravity(q) + 300.0 * (q_hold - q), -model.effort_limit, model.effort_limit)
+        commanded.add(tuple(int(round(t / EFFORT_SCALE)) for t in tau))
+        effort_pub.publish(Float64MultiArray(data=list(tau)))
+
+    ros.node.create_subscription(JointState, '/raptor/joint_states', on_js, 50)
+    ros.node.create_subscription(JointState, '/raptor/arm_emulator/sent_positions',
+                                 lambda m: sent_pos.add(tuple(m.position)), 200)
+    ros.node.create_subscription(Float64MultiArray, '/raptor/arm_emulator/applied_effort',
+                                 lambda m: applied.append(tuple(m.data)), 200)
+    ros.node.create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda m: diags.extend((m.header.stamp, s) for s in m.status if s.name == '/raptor/rs485_driver'), 50)
+    client = ros.node.create_client(SetBool, '/raptor/rs485_driver/arm')
+
+    def last_diag():
+        stamp, s = diags[-1]
+        return stamp, level_value(s.level), s.message, {kv.key: kv.value for kv in s.values}
+
+    ros.spin_until(lambda: len(js) > 10, 30, 'joint_states through the link')
+    ros.spin_until(client.service_is_ready, 10, 'arm service')
+    assert not applied, 'the arm moved before it was armed'
+    assert _call_arm(ros, client, True).success
+
+    # Closed loop through the noisy link for 5 s. On a loaded 2-core machine a
+    # process can stall past the 100 ms link timeout: the driver then disarms
+    # (correctly) and the test re-arms once it is connected again (counted).
+    rearms = 0
+    end = time.monotonic() + 5.0
+    while time.monotonic() < end:
+        ros.spin_for(0.05)
+        if diags and last_diag()[2] == 'connected, disarmed':
+            rearms += _call_arm(ros, client, True).success
+    print(f'link timeouts under load, re-armed {rearms} times')
+    ros.spin_for(0.3)  # let the emulator's reports catch up
+    for p in (sim, emu, drv):
+        assert p.poll() is None, ros.log(p)
+    assert len(js) > 150 and len(applied) > 50
+    assert set(js) <= sent_pos, 'a position reached joint_states that the arm never sent'
+    bad = [a for a in applied if tuple(int(round(x / EFFORT_SCALE)) for x in a) not in commanded]
+    assert not bad, f'the arm applied efforts nobody commanded: {bad[:3]}'
+    _, level, message, values = last_diag()
+    assert level == level_value(OK) and message in ('armed', 'connected, disarmed'), (message, values)
+    errors = sum(int(values[k]) for k in ('crc_errors', 'header_errors', 'timeouts'))
+    assert errors > 0 and float(values['frame_rate_hz']) > 20, values
+    # The arm followed: near q_hold (the loop really closed through the link).
+    assert np.abs(np.array(js[-1]) - q_hold).max() < 0.05
+
+    # Pull the cable.
+    n_diag = len(diags)
+    t_cut = time.time()
+    os.kill(sim.pid, signal.SIGUSR1)
+    ros.spin_until(lambda: any(level_value(s.level) == level_value(ERROR) for _, s in diags[n_diag:]), 5, 'link lost ERROR')
+    stamp, s = next((st, s) for st, s in diags[n_diag:] if level_value(s.level) == level_value(ERROR))
+    values = {kv.key: kv.value for kv in s.values}
+    assert values['armed'] == 'False' and values['link'] == 'link lost'
+    detect = stamp.sec + stamp.nanosec * 1e-9 - t_cut
+    print(f'disarmed {detect * 1e3:.1f} ms after the cut (since last valid frame {values["since_valid_ms"]} ms)')
+    assert float(values['since_valid_ms']) <= 100.0 + 5.0
+    assert detect <= 0.1 + 0.05
+
+    # Plug it back: connected but disarmed; the effort_cmd stream does not move the arm.
+    os.kill(sim.pid, signal.SIGUSR2)
+    ros.spin_until(lambda: last_diag()[2] == 'connected, disarmed', 10, 'recovery to connected, disarmed')
+    ros.spin_for(0.3)
+    n_applied, n_js = len(applied), len(js)
+    ros.spin_for(1.0)
+    assert len(js) > n_js + 20  # telemetry flows, the test keeps sending effort_cmd
+    assert len(applied) == n_applied, 'the arm moved after recovery without a new arm call'
+    assert _call_arm(ros, client, True).success
+    ros.spin_until(lambda: len(applied) > n_applied + 10, 10, 'efforts applied after re-arming')
+    assert _call_arm(ros, client, False).message == 'disarmed'
