@@ -56,6 +56,10 @@ def clamp_to_position_limits(q: np.ndarray, qd: np.ndarray, dt: float, lower: np
     deceleration and stops at the limit; motion away is never limited. A joint
     already outside its range may only move back in. Returns (qd, clamped).
     """
+    peak = float(np.abs(qd).max())
+    gap = min(float((upper - q).min()), float((q - lower).min()))
+    if gap > 0.0 and peak * dt <= gap and peak * peak <= 2.0 * deceleration * gap:
+        return qd, False                      # fast path: far from every limit
     up = np.maximum(upper - q, 0.0)
     down = np.maximum(q - lower, 0.0)
     hi = np.minimum(up / dt, np.sqrt(2.0 * deceleration * up))

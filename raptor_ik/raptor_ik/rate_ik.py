@@ -14,6 +14,7 @@ the arm holds; the desired pose then follows the arm, so nothing is pulled back.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -149,7 +150,9 @@ class RateIK:
             error = pose_error(self._p_d, self._R_d, p, R)
             self._sync_desired = True
         else:
-            v = as_vector('twist', twist)
+            v = np.asarray(twist, dtype=float)
+            if v.shape != (6,) or not math.isfinite(v.sum()):
+                v = as_vector('twist', twist)  # raises ValueError naming the problem
             if frame == TOOL_FRAME:
                 v = twist_to_base(v, R)
             error = pose_error(self._p_d, self._R_d, p, R)
@@ -162,7 +165,7 @@ class RateIK:
             self._p_d, self._R_d = integrate_pose(self._p_d, self._R_d, v, dt)
             res = self._solve(J, xd, svd, q)
             qd = res.qd
-            if not np.all(np.isfinite(qd)):
+            if not math.isfinite(qd.sum()):
                 qd = np.zeros(6)
                 res.reason = Reason.SINGULAR
             if cfg.apply_limits:

@@ -67,7 +67,7 @@ def make_result(qd: np.ndarray, s: np.ndarray, **kw) -> IKResult:
     """An IKResult for rates qd from the singular values s (descending)."""
     s_min = float(s[-1])
     cond = float(s[0] / s_min) if s_min > 0.0 else float('inf')
-    return IKResult(qd=qd, manipulability=float(np.prod(s)), sigma_min=s_min, condition=cond, **kw)
+    return IKResult(qd=qd, manipulability=float(s.prod()), sigma_min=s_min, condition=cond, **kw)
 
 
 def _filtered(svd, xd: np.ndarray, gains: np.ndarray) -> np.ndarray:

@@ -1,0 +1,105 @@
+"""Cost of one IK step (FK + Jacobian + solver, and the full RateIK.step) per method [us].
+
+    .venv/bin/python benchmarks/bench_ik.py [--repeat 7] [--number 5000]
+
+Target: < 30 us per step. Writes benchmarks/results/ik.json.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import timeit
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from raptor_dynamics.model import RaptorModel
+from raptor_ik import solvers
+from raptor_ik.kinematics import pose_and_jacobian
+from raptor_ik.rate_ik import RateIK, RateIKConfig
+
+Q = np.array([0.3, 0.5, -1.0, 0.4, -0.8, 0.2])          # a regular working configuration
+TWIST = np.array([-0.02, 0.01, 0.01, 0.02, 0.0, -0.02])  # small: stays regular for the whole run
+DT = 0.005
+
+
+def best_us(fn, number: int, repeat: int) -> float:
+    """Best-of-repeat mean time of one call [us]."""
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+
+
+def solver_steps(model: RaptorModel):
+    """One IK step per method: FK + Jacobian (one Pinocchio pass), one SVD, the solver."""
+    lo, hi = model.lower, model.upper
+
+    def make(solve):
+        def step():
+            _, _, J = pose_and_jacobian(model, Q)
+            return solve(J, TWIST, svd=solvers.jacobian_svd(J))
+        return step
+    return {
+        'inverse': make(solvers.solve_inverse),
+        'pinv': make(lambda J, x, svd: solvers.solve_pinv(J, x, q=Q, lower=lo, upper=hi, svd=svd)),
+        'transpose': make(solvers.solve_transpose),
+        'dls': make(lambda J, x, svd: solvers.solve_dls(J, x, damping=0.01, svd=svd)),
+        'adaptive_dls': make(solvers.solve_adaptive_dls),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Measure, print, write the JSON."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--repeat', type=int, default=7)
+    ap.add_argument('--number', type=int, default=5000)
+    ap.add_argument('--out', type=Path, default=Path(__file__).parent / 'results' / 'ik.json')
+    args = ap.parse_args(argv)
+    model = RaptorModel.default()
+    n, r = args.number, args.repeat
+    _, _, J = pose_and_jacobian(model, Q)
+    parts = {
+        'fk_and_jacobian': best_us(lambda: pose_and_jacobian(model, Q), n, r),
+        'svd_dgesdd': best_us(lambda: solvers.jacobian_svd(J), n, r),
+        'numpy_svd_for_comparison': best_us(lambda: np.linalg.svd(J), n, r),
+        'numpy_solve_for_comparison': best_us(lambda: np.linalg.solve(J, TWIST), n, r),
+    }
+    step = {name: best_us(fn, n, r) for name, fn in solver_steps(model).items()}
+    rate = {}
+    for method in solvers.METHODS:
+        for closed in (False, True):
+            cfg = replace(RateIKConfig(), method=method, closed_loop=closed)
+            ik = RateIK(model, cfg, q0=Q)
+            key = f'{method}_{"clik" if closed else "open_loop"}'
+            # resync keeps every timed step at the same regular configuration
+            rate[key] = best_us(lambda: ik.step(DT, TWIST), n // 5, r)
+            ik.resync(Q)
+    # near a singularity the limits stage probes one extra Jacobian + SVD
+    q_near = model.q_init.copy()
+    q_near[2] = -0.02
+    ik = RateIK(model, RateIKConfig(), q0=q_near)
+    near = best_us(lambda: (ik.resync(q_near), ik.step(DT, TWIST)), n // 5, r) - \
+        best_us(lambda: ik.resync(q_near), n // 5, r)
+    result = {
+        'target_us': 30.0,
+        'machine': {'python': platform.python_version(), 'processor': platform.processor() or platform.machine(),
+                    'numpy': np.__version__},
+        'components_us': parts,
+        'ik_step_us (fk+jacobian+svd+solver)': step,
+        'rate_ik_step_us (full stepper incl. pose error, limits)': rate,
+        'rate_ik_step_near_singularity_us (dls clik, probe active)': near,
+    }
+    for k, v in parts.items():
+        print(f'{k:34s} {v:7.2f} us')
+    for k, v in step.items():
+        print(f'ik step {k:26s} {v:7.2f} us')
+    for k, v in rate.items():
+        print(f'RateIK.step {k:22s} {v:7.2f} us')
+    print(f'RateIK.step near singularity (probe)  {near:7.2f} us')
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + '\n')
+    print(f'wrote {args.out}')
+
+
+if __name__ == '__main__':
+    main()
