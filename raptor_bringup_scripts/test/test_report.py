@@ -1,0 +1,106 @@
+"""raptor_report on a synthetic run with a known tracking error, rates and twist path."""
+import json
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import TwistStamped
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from raptor_bringup_scripts.recorder import Rosbag2McapWriter
+from raptor_bringup_scripts.report import Series, interpolate_at, main, make_report, topic_timing, twist_path
+from raptor_bringup_scripts.rosbag2_qos import Qos, to_yaml
+
+JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
+OFFSET = np.array([0.01, -0.02, 0.03, -0.004, 0.005, 0.0])  # measured - desired [rad]
+T0 = 1_000_000_000_000  # ns
+TWIST = np.array([0.05, -0.02, 0.01])  # m/s
+
+
+def desired(t: float) -> np.ndarray:
+    return 0.2 * np.sin(t + np.arange(6)) + np.array([0, 0.3, -0.5, 0, -1.2, 0])
+
+
+def stamp(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def write_run(path, seconds: float = 2.0) -> None:
+    w = Rosbag2McapWriter(path)
+    for topic, type_name in [('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
+                             ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
+                             ('/raptor/effort_cmd', 'std_msgs/msg/Float64MultiArray'),
+                             ('/raptor/twist_cmd', 'geometry_msgs/msg/TwistStamped')]:
+        w.add_topic(topic, type_name, to_yaml([Qos()]))
+    for k in range(int(seconds * 100) + 1):  # setpoints at 100 Hz, joint order reversed
+        ns = T0 + k * 10_000_000
+        msg = JointTrajectory(joint_names=JOINTS[::-1], points=[JointTrajectoryPoint(
+            positions=list(desired(k * 0.01)[::-1]), velocities=list((0.2 * np.cos(k * 0.01 + np.arange(6)))[::-1]),
+            time_from_start=Duration())])
+        msg.header.stamp = stamp(ns)
+        w.write('/raptor/joint_setpoint', ns + 300_000, serialize_message(msg))
+        tw = TwistStamped()
+        tw.header.stamp = stamp(ns)
+        tw.twist.linear.x, tw.twist.linear.y, tw.twist.linear.z = TWIST
+        w.write('/raptor/twist_cmd', ns + 200_000, serialize_message(tw))
+    for k in range(int(seconds * 500)):  # joint states at 500 Hz
+        ns = T0 + k * 2_000_000
+        t = k * 0.002
+        msg = JointState(name=JOINTS, position=list(desired(t) + OFFSET),
+                         velocity=list(0.2 * np.cos(t + np.arange(6))), effort=[float(k)] * 6)
+        msg.header.stamp = stamp(ns)
+        w.write('/raptor/joint_states', ns + 100_000, serialize_message(msg))
+        w.write('/raptor/effort_cmd', ns + 400_000, serialize_message(Float64MultiArray(data=[float(k)] * 6)))
+    w.close()
+
+
+def test_report_metrics_and_figures(tmp_path):
+    path = tmp_path / 'run.mcap'
+    write_run(path)
+    out = tmp_path / 'report'
+    metrics = make_report(path, out, html=True)
+    saved = json.loads((out / 'metrics.json').read_text())
+    assert saved['joints'] == metrics['joints']
+    assert metrics['time_base'] == 'header.stamp'
+    for j, name in enumerate(JOINTS):
+        assert metrics['joints'][name]['rms_error_rad'] == pytest.approx(abs(OFFSET[j]), abs=2e-5)
+        assert metrics['joints'][name]['max_error_rad'] == pytest.approx(abs(OFFSET[j]), abs=2e-5)
+        assert metrics['joints'][name]['rms_velocity_error_rad_s'] < 1e-4
+    assert metrics['end_effector']['rms_position_error_m'] > 0.005
+    js = metrics['topics']['/raptor/joint_states']
+    assert js['rate_hz'] == pytest.approx(500.0, rel=1e-6) and js['jitter_p99_ms'] == pytest.approx(0.0, abs=1e-6)
+    assert metrics['topics']['/raptor/joint_setpoint']['rate_hz'] == pytest.approx(100.0, rel=1e-6)
+    assert metrics['duration_s'] == pytest.approx(2.0, abs=0.01)
+    for name in ['joint_angles', 'joint_velocities', 'efforts', 'tracking_error', 'ee_path']:
+        png = out / f'{name}.png'
+        assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
+    assert 'tracking_error.png' in (out / 'index.html').read_text()
+
+
+def test_report_cli_and_errors(tmp_path, capsys):
+    path = tmp_path / 'run.mcap'
+    write_run(path, seconds=0.5)
+    assert main([str(path), '--out', str(tmp_path / 'r')]) == 0
+    printed = capsys.readouterr().out
+    assert 'tracking: worst joint raptor_joint3' in printed and 'joint_states 500 Hz' in printed
+    assert main([str(tmp_path / 'missing.mcap')]) == 2
+    assert main([str(path), '--setpoint', '/nope']) == 2
+
+
+def test_interpolation_and_timing_helpers():
+    d = Series(np.array([0.0, 1.0, 2.0]), np.array([[0.0], [2.0], [6.0]]))
+    values, inside = interpolate_at(d, np.array([-0.5, 0.5, 1.5, 2.5]))
+    np.testing.assert_allclose(values[1:3, 0], [1.0, 4.0])
+    assert inside.tolist() == [False, True, True, False]
+    timing = topic_timing(np.array([0, 10_000_000, 20_000_000, 35_000_000]))
+    assert timing['rate_hz'] == pytest.approx(3 / 0.035)
+    assert timing['jitter_p99_ms'] == pytest.approx(5.0, abs=0.1)
+
+
+def test_twist_path_integrates_linear_velocity():
+    t = np.linspace(0.0, 2.0, 201)
+    path = twist_path(Series(t, np.tile(TWIST, (len(t), 1))), np.array([1.0, 0.0, 0.5]))
+    np.testing.assert_allclose(path[-1], np.array([1.0, 0.0, 0.5]) + 2.0 * TWIST, atol=1e-12)
