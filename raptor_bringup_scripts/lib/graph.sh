@@ -1,0 +1,241 @@
+# Shared bash library of the graph scripts (sim.sh, hil.sh, record.sh, replay.sh).
+# Source it, then:
+#   graph_init OUT_DIR            set-up, ROS environment, OUT_DIR/logs, the stop trap
+#   graph_start [--last] NAME EXE [ARGS...]
+#                                 start venv entry point EXE as node NAME in $RAPTOR_NS,
+#                                 log to OUT_DIR/logs/NAME.log; --last: stopped after the others
+#   graph_wait_topics TIMEOUT TOPIC:pub|sub ...   wait until the graph has these endpoints
+#   graph_run DURATION            watch the nodes for DURATION s (0 = until Ctrl-C)
+#   graph_stop_all                stop every node (also done by the EXIT/INT/TERM trap)
+#
+# Environment (all optional):
+#   ROS_DOMAIN_ID                 kept when set; otherwise a free id in 1..100 is claimed
+#                                 with the same /tmp lock files as the test suite
+#   ROS_AUTOMATIC_DISCOVERY_RANGE default LOCALHOST (the graph stays on this machine)
+#   RAPTOR_NS                     namespace of the nodes, default /raptor
+#   RAPTOR_VENV                   virtual environment, default <repo>/.venv
+#   RAPTOR_STOP_TIMEOUT           seconds between SIGINT and SIGKILL, default 5
+#   RAPTOR_SKIP_SETUP=1           do not run setup.sh (it is fingerprinted and near-instant anyway)
+#
+# Each node runs in its own session and process group (setsid), so that Ctrl-C reaches only
+# the script, which then stops the nodes in order (recorder last); every node also gets
+# SIGTERM from the kernel if the script itself dies (setpriv --pdeathsig), so nothing is
+# left running even after a SIGKILL of the script.
+
+RAPTOR_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+RAPTOR_VENV=${RAPTOR_VENV:-$RAPTOR_ROOT/.venv}
+RAPTOR_NS=${RAPTOR_NS:-/raptor}
+RAPTOR_STOP_TIMEOUT=${RAPTOR_STOP_TIMEOUT:-5}
+GRAPH_LIB="$RAPTOR_ROOT/raptor_bringup_scripts/lib"
+GRAPH_OUT=""
+GRAPH_NAMES=()
+GRAPH_PIDS=()
+GRAPH_LAST=()
+GRAPH_PARAMS_FILES=()
+GRAPH_STOPPED=0
+
+graph_log() { echo "[$(basename "$0") $(date +%H:%M:%S)] $*" >&2; }
+
+graph_die() {
+  graph_log "ERROR: $*"
+  exit 1
+}
+
+# Free ROS domain id: lock /tmp/raptor_ros_domain_<id>.lock (shared with conftest.py).
+graph_claim_domain() {
+  local id fd
+  for id in $(shuf -i 1-100); do
+    exec {fd}>"/tmp/raptor_ros_domain_$id.lock"
+    if flock -n "$fd"; then
+      export ROS_DOMAIN_ID=$id
+      return 0
+    fi
+    exec {fd}>&-
+  done
+  graph_die "no free ROS_DOMAIN_ID in 1..100 (set ROS_DOMAIN_ID yourself)"
+}
+
+graph_env() {
+  export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+  [[ -n "${ROS_DOMAIN_ID:-}" ]] || graph_claim_domain
+  export PYTHONUNBUFFERED=1 RCUTILS_LOGGING_BUFFERED_STREAM=0
+  export RCUTILS_COLORIZED_OUTPUT=${RCUTILS_COLORIZED_OUTPUT:-0}
+}
+
+graph_setup() {
+  [[ "${RAPTOR_SKIP_SETUP:-0}" == 1 ]] && return 0
+  local out
+  if ! out=$(bash "$RAPTOR_ROOT/raptor_bringup_scripts/setup.sh" 2>&1); then
+    echo "$out" >&2
+    graph_die "raptor_bringup_scripts/setup.sh failed (output above)"
+  fi
+}
+
+graph_init() {
+  GRAPH_OUT=$1
+  mkdir -p "$GRAPH_OUT/logs"
+  GRAPH_OUT=$(cd "$GRAPH_OUT" && pwd)
+  trap graph_on_exit EXIT
+  trap 'graph_log "interrupted (SIGINT): stopping the graph"; exit 130' INT
+  trap 'graph_log "terminated (SIGTERM): stopping the graph"; exit 143' TERM
+  graph_setup
+  graph_env
+  graph_log "ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE namespace $RAPTOR_NS, logs in $GRAPH_OUT/logs"
+}
+
+graph_bin() {
+  local exe="$RAPTOR_VENV/bin/$1"
+  [[ -x "$exe" ]] || graph_die "$exe not found: run raptor_bringup_scripts/setup.sh"
+  echo "$exe"
+}
+
+graph_start() {
+  local last=0
+  if [[ "$1" == --last ]]; then last=1; shift; fi
+  local name=$1 exe
+  exe=$(graph_bin "$2")
+  shift 2
+  local ros=(--ros-args -r "__ns:=$RAPTOR_NS")
+  local f
+  for f in "${GRAPH_PARAMS_FILES[@]}"; do ros+=(--params-file "$f"); done
+  local log="$GRAPH_OUT/logs/$name.log"
+  echo "\$ $exe ${ros[*]} -- $*" >"$log"
+  setsid setpriv --pdeathsig TERM -- "$exe" "${ros[@]}" -- "$@" >>"$log" 2>&1 </dev/null &
+  GRAPH_NAMES+=("$name")
+  GRAPH_PIDS+=("$!")
+  ((last)) && GRAPH_LAST+=("$name")
+  graph_log "started $name (pid $!)"
+}
+
+graph_pid() {
+  local i
+  for i in "${!GRAPH_NAMES[@]}"; do
+    [[ "${GRAPH_NAMES[$i]}" == "$1" ]] && { echo "${GRAPH_PIDS[$i]}"; return 0; }
+  done
+  return 1
+}
+
+graph_alive() {
+  kill -0 "$1" 2>/dev/null && [[ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null)" != Z ]]
+}
+
+# The first node that is no longer running, as "name pid"; nothing when all run.
+graph_dead_node() {
+  local i
+  for i in "${!GRAPH_PIDS[@]}"; do
+    if ! graph_alive "${GRAPH_PIDS[$i]}"; then
+      echo "${GRAPH_NAMES[$i]} ${GRAPH_PIDS[$i]}"
+      return 0
+    fi
+  done
+}
+
+graph_report_death() {
+  local name=$1 pid=$2 rc=0
+  wait "$pid" 2>/dev/null || rc=$?
+  graph_log "node '$name' (pid $pid) died with exit code $rc; last lines of $GRAPH_OUT/logs/$name.log:"
+  tail -n 25 "$GRAPH_OUT/logs/$name.log" | sed 's/^/    | /' >&2
+  graph_die "node '$name' died"
+}
+
+graph_check_alive() {
+  local dead
+  dead=$(graph_dead_node)
+  [[ -z "$dead" ]] || graph_report_death $dead
+}
+
+# Wait until each TOPIC:pub / TOPIC:sub has an endpoint; fail if a node dies meanwhile.
+graph_wait_topics() {
+  local timeout=$1
+  shift
+  "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" wait --timeout "$timeout" "$@" \
+    >"$GRAPH_OUT/logs/graph_probe.log" 2>&1 &
+  local probe=$!
+  while graph_alive "$probe"; do
+    graph_check_alive
+    sleep 0.2
+  done
+  if ! wait "$probe"; then
+    graph_check_alive
+    cat "$GRAPH_OUT/logs/graph_probe.log" >&2
+    graph_die "the graph did not come up within $timeout s"
+  fi
+}
+
+# Watch the nodes for DURATION seconds (0 or empty: until Ctrl-C / SIGTERM).
+graph_run() {
+  local duration=${1:-0} start now
+  start=$(date +%s.%N)
+  while :; do
+    graph_check_alive
+    if [[ "$duration" != 0 ]]; then
+      now=$(date +%s.%N)
+      awk -v s="$start" -v n="$now" -v d="$duration" 'BEGIN { exit !(n - s >= d) }' && return 0
+    fi
+    sleep 0.2
+  done
+}
+
+# SIGINT the process groups of the given pids, wait, SIGKILL what is left.
+graph_stop_pids() {
+  local pid waited=0
+  for pid in "$@"; do kill -INT -- "-$pid" 2>/dev/null || kill -INT "$pid" 2>/dev/null || true; done
+  while ((waited < RAPTOR_STOP_TIMEOUT * 10)); do
+    local alive=0
+    for pid in "$@"; do graph_alive "$pid" && alive=1; done
+    ((alive)) || break
+    sleep 0.1
+    waited=$((waited + 1))
+  done
+  for pid in "$@"; do
+    if graph_alive "$pid"; then
+      graph_log "pid $pid ignored SIGINT for $RAPTOR_STOP_TIMEOUT s: SIGKILL"
+    fi
+    kill -KILL -- "-$pid" 2>/dev/null || true
+    wait "$pid" 2>/dev/null || true
+  done
+}
+
+graph_stop_all() {
+  ((GRAPH_STOPPED)) && return 0
+  GRAPH_STOPPED=1
+  ((${#GRAPH_PIDS[@]})) || return 0
+  local first=() last=() i
+  for i in "${!GRAPH_NAMES[@]}"; do
+    if [[ " ${GRAPH_LAST[*]} " == *" ${GRAPH_NAMES[$i]} "* ]]; then
+      last+=("${GRAPH_PIDS[$i]}")
+    else
+      first+=("${GRAPH_PIDS[$i]}")
+    fi
+  done
+  graph_log "stopping ${#first[@]} node(s), then ${#last[@]} last"
+  ((${#first[@]})) && graph_stop_pids "${first[@]}"
+  ((${#last[@]})) && graph_stop_pids "${last[@]}"
+  graph_log "all nodes stopped"
+}
+
+graph_on_exit() {
+  local rc=$?
+  trap - INT TERM
+  graph_stop_all
+  exit "$rc"
+}
+
+# Write a ROS parameters file for nodes in $RAPTOR_NS: graph_params FILE NODE KEY VALUE [NODE KEY VALUE ...]
+# VALUE is written as YAML (quote strings that YAML would read otherwise).
+graph_params() {
+  local file=$1
+  shift
+  : >"$file"
+  local node prev=""
+  while (($#)); do
+    node=$1
+    if [[ "$node" != "$prev" ]]; then
+      printf '%s/%s:\n  ros__parameters:\n' "$RAPTOR_NS" "$node" >>"$file"
+      prev=$node
+    fi
+    printf '    %s: %s\n' "$2" "$3" >>"$file"
+    shift 3
+  done
+  GRAPH_PARAMS_FILES=("$file" "${GRAPH_PARAMS_FILES[@]}")
+}

@@ -1,0 +1,81 @@
+"""Small graph probe for the bash scripts (there is no `ros2` CLI here).
+
+    graph_probe_node.py wait --timeout 30 /raptor/joint_states:pub /raptor/twist_cmd:sub
+        exits 0 once every topic has at least one publisher (pub) / subscriber (sub)
+    graph_probe_node.py setbool --timeout 10 /raptor/rs485_driver/arm true
+        calls a std_srvs/SetBool service, prints its answer, exits 0 when it succeeded
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from std_srvs.srv import SetBool
+
+
+def _wait(node: Node, timeout: float, endpoints: list[str]) -> int:
+    wanted = []
+    for item in endpoints:
+        topic, _, kind = item.rpartition(':')
+        if kind not in ('pub', 'sub') or not topic:
+            print(f'bad endpoint {item!r}: expected TOPIC:pub or TOPIC:sub', file=sys.stderr)
+            return 2
+        wanted.append((topic, kind))
+    end = time.monotonic() + timeout
+    missing = wanted
+    while time.monotonic() < end:
+        missing = [(t, k) for t, k in wanted
+                   if (node.count_publishers(t) if k == 'pub' else node.count_subscribers(t)) == 0]
+        if not missing:
+            print('graph up: ' + ' '.join(endpoints))
+            return 0
+        rclpy.spin_once(node, timeout_sec=0.1)
+    print('still missing after %.0f s: %s' % (timeout, ', '.join(f'{t} ({k})' for t, k in missing)),
+          file=sys.stderr)
+    return 1
+
+
+def _setbool(node: Node, timeout: float, service: str, value: bool) -> int:
+    client = node.create_client(SetBool, service)
+    if not client.wait_for_service(timeout_sec=timeout):
+        print(f'service {service} not available after {timeout} s', file=sys.stderr)
+        return 1
+    future = client.call_async(SetBool.Request(data=value))
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    if not future.done() or future.result() is None:
+        print(f'no answer from {service} within {timeout} s', file=sys.stderr)
+        return 1
+    res = future.result()
+    print(f'{service}({value}): success={res.success} message={res.message!r}')
+    return 0 if res.success else 1
+
+
+def main() -> int:
+    """Parse the command line, run one probe, return the exit code."""
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest='cmd', required=True)
+    w = sub.add_parser('wait', help='wait for publishers/subscribers')
+    w.add_argument('--timeout', type=float, default=30.0)
+    w.add_argument('endpoints', nargs='+', metavar='TOPIC:pub|sub')
+    s = sub.add_parser('setbool', help='call a std_srvs/SetBool service')
+    s.add_argument('--timeout', type=float, default=10.0)
+    s.add_argument('service')
+    s.add_argument('value', choices=['true', 'false'])
+    args = parser.parse_args()
+    rclpy.init()
+    node = rclpy.create_node(f'graph_probe_{os.getpid()}')
+    try:
+        if args.cmd == 'wait':
+            return _wait(node, args.timeout, args.endpoints)
+        return _setbool(node, args.timeout, args.service, args.value == 'true')
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
