@@ -129,3 +129,17 @@ def test_gate_stale_joy_gives_one_zero() -> None:
     assert g.stale
     assert g.on_tick(0.7) is None
     assert g.on_joy(0.8, *joy({1: 0.5}, pressed=(4,)))[0] > 0 and not g.stale
+
+
+def test_params_file_mapping_equals_the_code_defaults() -> None:
+    import yaml
+    from raptor_description.paths import share_file
+    from raptor_teleop.teleop_params import MAPPING_PARAMS
+    raw = yaml.safe_load(share_file('raptor_teleop', 'config', 'teleop.yaml').read_text())
+    flat: dict = {}
+    for key, value in raw['/**']['ros__parameters'].items():
+        if isinstance(value, dict):
+            flat.update({f'{key}.{k}': v for k, v in value.items()})
+        else:
+            flat[key] = value
+    assert flat == {name: default for name, default, *_ in MAPPING_PARAMS}

@@ -6,6 +6,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Joy
 
+from raptor_description.paths import share_file
 from raptor_teleop.deadzone import smooth_deadzone
 from raptor_teleop.joy_mapping import JoyMapping
 from raptor_teleop.messages import twist_array
@@ -35,7 +36,8 @@ def start(ros, *params: str):
 
 
 def test_deadman_release_gives_exactly_one_zero_then_silence(ros):
-    proc, pub, got = start(ros, '-p', 'joy_timeout:=5.0')
+    params_file = share_file('raptor_teleop', 'config', 'teleop.yaml')
+    proc, pub, got = start(ros, '--params-file', str(params_file))
     for _ in range(5):
         pub.publish(make_joy({1: 0.8}, pressed=(4,)))
         ros.spin_for(0.05)
