@@ -170,7 +170,9 @@ class DecoderStats:
 class StreamDecoder:
     """Finds frames in a byte stream; resynchronises after garbage or a cut frame.
 
-    The buffer never holds more than `2 * spec.max_frame_len` bytes: input is
+    A candidate frame that is still incomplete is abandoned as soon as a
+    complete frame with a valid CRC follows it in the buffer, so a valid frame
+    is decoded as soon as its last byte arrives, whatever came before. The buffer never holds more than `2 * spec.max_frame_len` bytes: input is
     consumed in slices of one maximal frame. A resync is one episode of lost sync
     (bytes discarded before the next valid frame).
     """
@@ -192,6 +194,11 @@ class StreamDecoder:
     def __len__(self) -> int:
         """Bytes buffered (an incomplete frame or a possible sync prefix)."""
         return len(self._buf)
+
+    @property
+    def buffered(self) -> bytes:
+        """A copy of the buffered bytes."""
+        return bytes(self._buf)
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[Frame]:
         """Append bytes; return every complete valid frame found, in order."""
@@ -227,6 +234,19 @@ class StreamDecoder:
             self.stats.resyncs += 1
             self._in_sync = False
 
+    def _later_frame(self) -> int:
+        """Offset of the first complete frame with a valid CRC after offset 0 (0 if none)."""
+        buf, s = self._buf, self._s
+        j = buf.find(self._sync, 1)
+        while j > 0 and len(buf) >= j + s + HEADER_LEN:
+            lens = self._lens.get(buf[j + s + 1])
+            if lens and buf[j + s + 3] == lens[0] and len(buf) >= j + lens[1]:
+                with memoryview(buf)[j:j + lens[1]] as frame:
+                    if self.codec.crc_ok(frame):
+                        return j
+            j = buf.find(self._sync, j + 1)
+        return 0
+
     def _parse(self, out: list[Frame]) -> None:
         buf, s = self._buf, self._s
         while buf:
@@ -248,6 +268,10 @@ class StreamDecoder:
                 continue
             n = lens[1]
             if len(buf) < n:
+                later = self._later_frame()
+                if later:  # a complete valid frame further on: the candidate was garbage
+                    self._discard(later)
+                    continue
                 return
             frame = memoryview(buf)[:n]
             ok = self.codec.crc_ok(frame)

@@ -57,13 +57,13 @@ def test_every_single_bit_error_rejected(case):
 def test_garbage_then_valid_frame_is_decoded(garbage, case, chunk):
     data = CODEC.encode_raw(*case)
     dec = StreamDecoder(CODEC)
-    stream = garbage + data + data  # the second copy is found even if garbage ate the first
+    stream = garbage + data
     got = dec.feed_iter(stream[i:i + chunk] for i in range(0, len(stream), chunk))
     expected = CODEC.decode(data)
     assert got and got[-1] == expected
     assert len(dec) <= dec.max_buffer
     if not garbage:
-        assert got == [expected, expected] and dec.stats.bytes_discarded == 0
+        assert got == [expected] and dec.stats.bytes_discarded == 0
 
 
 @given(frames, st.integers(1, 26))
@@ -71,9 +71,16 @@ def test_cut_frame_then_valid_frame(case, cut):
     data = CODEC.encode_raw(*case)
     cut = min(cut, len(data) - 1)
     dec = StreamDecoder(CODEC)
-    got = dec.feed(data[:cut] + data)
-    got += dec.drop_partial() if not got else []
-    assert got == [CODEC.decode(data)]
+    assert dec.feed(data[:cut] + data) == [CODEC.decode(data)]
+
+
+def test_drop_partial_releases_a_stalled_candidate():
+    dec = StreamDecoder(CODEC)
+    telemetry = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set()}, 1)
+    beat = CODEC.encode('heartbeat', {'arm_state': 'armed'}, 2)
+    assert dec.feed(telemetry[:10] + beat[:6]) == []  # a cut frame, then the start of another
+    assert dec.drop_partial() == [] and dec.buffered == beat[:6]
+    assert dec.feed(beat[6:]) == [CODEC.decode(beat)]
 
 
 def test_counters_and_values():
