@@ -54,6 +54,8 @@ SPECS = [
     ParamSpec('ros_distro', 'kilted', 'ros_distro written into the rosbag2 metadata.', read_only=True),
 ]
 
+#: Messages taken per subscription callback at most (bounded, so no topic starves the others).
+DRAIN_MAX = 200
 #: What the FK transform channel declares as offered QoS (a tf broadcaster's).
 TF_OFFER = Qos(history=1, depth=100, reliability=1, durability=2)
 
@@ -125,11 +127,23 @@ class McapRecordNode(Node):
         request = request_for_offers(offers, self.params.qos_depth)
         is_tf_source = self._tf is not None and name == self._tf_source
 
-        def on_message(data: bytes, topic: str = name) -> None:
+        def record(data: bytes) -> None:
             stamp = self.get_clock().now().nanoseconds
-            self.recorder.put(topic, stamp, data)
+            self.recorder.put(name, stamp, data)
             if is_tf_source:
                 self._write_tf(data, stamp)
+
+        def on_message(data: bytes) -> None:
+            record(data)
+            # Drain what else is queued with the executor's own take call: one executor
+            # round per message costs more than the recording itself.
+            sub = self._subs[name]
+            for _ in range(DRAIN_MAX):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    return
+                record(taken[0])
 
         self._subs[name] = self.create_subscription(msg_type, name, on_message, to_rclpy(request), raw=True)
         self.get_logger().info(f'recording {name} [{type_name}] reliable={request.reliable} '
