@@ -28,22 +28,27 @@ def smooth_deadzone(x: np.ndarray | float, d: float) -> np.ndarray:
     return np.where(ax > d, out, 0.0)
 
 
-def inverse_smooth_deadzone(y: np.ndarray | float, d: float, iterations: int = 80) -> np.ndarray:
-    """The x with smooth_deadzone(x, d) == y (0 for y == 0), by bisection.
+def inverse_smooth_deadzone(y: np.ndarray | float, d: float, iterations: int = 60) -> np.ndarray:
+    """The x with smooth_deadzone(x, d) == y (0 for y == 0), by Newton's method.
 
-    For y > 0 the solution lies in [max(d, y), y + d] because x - d <= f(x) <= x;
-    80 halvings reach float resolution.
+    For |y| > 0 the root lies in [max(d, |y|), |y| + d] (x - d <= f(x) <= x). f is
+    increasing and concave there, so Newton started at the left end max(d, |y|)
+    (where f <= |y|) climbs monotonically to the root without overshoot; it stops
+    when no iterate moves any more.
     """
     _check_threshold(d)
     y = np.asarray(y, dtype=float)
     if d == 0.0:
         return y.copy()
     ay = np.abs(y)
-    lo = np.maximum(d, ay)
-    hi = ay + d
+    x = np.maximum(d, ay)
+    w = d / 5.0
     for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        above = smooth_deadzone(mid, d) > ay
-        hi = np.where(above, mid, hi)
-        lo = np.where(above, lo, mid)
-    return np.where(ay > 0.0, np.sign(y) * 0.5 * (lo + hi), 0.0)
+        th = np.tanh((x - d) / w)
+        slope = 1.0 + (d / w) * (1.0 - th * th)
+        step = (ay - (x - d * (1.0 - th))) / slope
+        x_new = np.minimum(x + np.maximum(step, 0.0), ay + d)
+        if np.array_equal(x_new, x):
+            break
+        x = x_new
+    return np.where(ay > 0.0, np.sign(y) * x, 0.0)

@@ -156,14 +156,16 @@ def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) ->
         targets = [(m.axis_linear, lin_need), (m.axis_angular, ang_need)]
         lost = [abs(tw[3 + i]) for i, a in enumerate(m.axis_angular) if a < 0]
         dropped = float(max(lost, default=0.0))
+    reach = float(smooth_deadzone(1.0, m.deadzone))
     clipped = 0.0
     for indices, need in targets:
-        reach = float(smooth_deadzone(1.0, m.deadzone))
-        for i, a in enumerate(indices):
-            if a < 0 or need[i] == 0.0:
-                continue
-            clipped = max(clipped, abs(need[i]) - reach)
-            axes[a] = float(inverse_smooth_deadzone(np.clip(need[i], -reach, reach), m.deadzone))
+        used = [i for i, a in enumerate(indices) if a >= 0 and need[i] != 0.0]
+        if not used:
+            continue
+        clipped = max(clipped, float(np.max(np.abs(need[used]))) - reach)
+        values = inverse_smooth_deadzone(np.clip(need[used], -reach, reach), m.deadzone)
+        for i, v in zip(used, values):
+            axes[indices[i]] = float(v)
     return JoyCommand(tuple(axes), tuple(buttons), dropped, max(clipped, 0.0))
 
 
