@@ -1,10 +1,13 @@
 # Shared bash library of the graph scripts (sim.sh, hil.sh, record.sh, replay.sh).
 # Source it, then:
 #   graph_init OUT_DIR            set-up, ROS environment, OUT_DIR/logs, the stop trap
-#   graph_start [--last] NAME EXE [ARGS...]
-#                                 start venv entry point EXE as node NAME in $RAPTOR_NS,
-#                                 log to OUT_DIR/logs/NAME.log; --last: stopped after the others
-#   graph_wait_topics TIMEOUT TOPIC:pub|sub ...   wait until the graph has these endpoints
+#   graph_start [--last] [--plain] NAME EXE [ARGS...]
+#                                 start venv entry point EXE as node NAME in $RAPTOR_NS with the
+#                                 params files of graph_params (ROS arguments in ARGS go after
+#                                 their own --ros-args), log to OUT_DIR/logs/NAME.log;
+#                                 --last: stopped after the others; --plain: not a ROS node
+#   graph_wait_topics TIMEOUT TOPIC:pub|sub[:N] ...
+#                                 wait until each topic has >= N (default 1) publishers/subscribers
 #   graph_run DURATION            watch the nodes for DURATION s (0 = until Ctrl-C)
 #   graph_stop_all                stop every node (also done by the EXIT/INT/TERM trap)
 #
@@ -90,17 +93,26 @@ graph_bin() {
 }
 
 graph_start() {
-  local last=0
-  if [[ "$1" == --last ]]; then last=1; shift; fi
+  local last=0 plain=0
+  while [[ "$1" == --* ]]; do
+    case $1 in
+      --last) last=1 ;;
+      --plain) plain=1 ;;
+      *) graph_die "graph_start: unknown option $1" ;;
+    esac
+    shift
+  done
   local name=$1 exe
   exe=$(graph_bin "$2")
   shift 2
   local ros=(--ros-args -r "__ns:=$RAPTOR_NS")
   local f
   for f in "${GRAPH_PARAMS_FILES[@]}"; do ros+=(--params-file "$f"); done
+  ros+=(--)
+  ((plain)) && ros=()
   local log="$GRAPH_OUT/logs/$name.log"
-  echo "\$ $exe ${ros[*]} -- $*" >"$log"
-  setsid setpriv --pdeathsig TERM -- "$exe" "${ros[@]}" -- "$@" >>"$log" 2>&1 </dev/null &
+  echo "\$ $exe ${ros[*]} $*" >"$log"
+  setsid setpriv --pdeathsig TERM -- "$exe" "${ros[@]}" "$@" >>"$log" 2>&1 </dev/null &
   GRAPH_NAMES+=("$name")
   GRAPH_PIDS+=("$!")
   ((last)) && GRAPH_LAST+=("$name")
@@ -144,7 +156,7 @@ graph_check_alive() {
   [[ -z "$dead" ]] || graph_report_death $dead
 }
 
-# Wait until each TOPIC:pub / TOPIC:sub has an endpoint; fail if a node dies meanwhile.
+# Wait until each TOPIC:pub[:N] / TOPIC:sub[:N] has N endpoints; fail if a node dies meanwhile.
 graph_wait_topics() {
   local timeout=$1
   shift
@@ -176,11 +188,12 @@ graph_run() {
   done
 }
 
-# SIGINT the process groups of the given pids, wait, SIGKILL what is left.
+# graph_stop_pids TIMEOUT PID...: SIGINT their process groups, wait TIMEOUT s, SIGKILL what is left.
 graph_stop_pids() {
-  local pid waited=0
+  local timeout=$1 pid waited=0
+  shift
   for pid in "$@"; do kill -INT -- "-$pid" 2>/dev/null || kill -INT "$pid" 2>/dev/null || true; done
-  while ((waited < RAPTOR_STOP_TIMEOUT * 10)); do
+  while ((waited < timeout * 10)); do
     local alive=0
     for pid in "$@"; do graph_alive "$pid" && alive=1; done
     ((alive)) || break
@@ -189,7 +202,7 @@ graph_stop_pids() {
   done
   for pid in "$@"; do
     if graph_alive "$pid"; then
-      graph_log "pid $pid ignored SIGINT for $RAPTOR_STOP_TIMEOUT s: SIGKILL"
+      graph_log "pid $pid still running $timeout s after SIGINT: SIGKILL"
     fi
     kill -KILL -- "-$pid" 2>/dev/null || true
     wait "$pid" 2>/dev/null || true
@@ -209,8 +222,9 @@ graph_stop_all() {
     fi
   done
   graph_log "stopping ${#first[@]} node(s), then ${#last[@]} last"
-  ((${#first[@]})) && graph_stop_pids "${first[@]}"
-  ((${#last[@]})) && graph_stop_pids "${last[@]}"
+  # The last tier (the recorder) may have a file to finish: three times the time.
+  ((${#first[@]})) && graph_stop_pids "$RAPTOR_STOP_TIMEOUT" "${first[@]}"
+  ((${#last[@]})) && graph_stop_pids "$((3 * RAPTOR_STOP_TIMEOUT))" "${last[@]}"
   graph_log "all nodes stopped"
 }
 
@@ -238,4 +252,17 @@ graph_params() {
     shift 3
   done
   GRAPH_PARAMS_FILES=("$file" "${GRAPH_PARAMS_FILES[@]}")
+}
+
+# graph_wait_log NAME REGEX TIMEOUT: wait until NAME's log has a line matching REGEX; print it.
+graph_wait_log() {
+  local name=$1 regex=$2 timeout=$3 waited=0 line
+  while ((waited < timeout * 5)); do
+    line=$(grep -m1 -E "$regex" "$GRAPH_OUT/logs/$name.log" || true)
+    [[ -n "$line" ]] && { echo "$line"; return 0; }
+    graph_check_alive
+    sleep 0.2
+    waited=$((waited + 1))
+  done
+  graph_die "no line matching '$regex' in $GRAPH_OUT/logs/$name.log within $timeout s"
 }

@@ -1,7 +1,7 @@
 """Small graph probe for the bash scripts (there is no `ros2` CLI here).
 
-    graph_probe_node.py wait --timeout 30 /raptor/joint_states:pub /raptor/twist_cmd:sub
-        exits 0 once every topic has at least one publisher (pub) / subscriber (sub)
+    graph_probe_node.py wait --timeout 30 /raptor/joint_states:pub /raptor/twist_cmd:sub:2
+        exits 0 once every topic has at least N (default 1) publishers (pub) / subscribers (sub)
     graph_probe_node.py setbool --timeout 10 /raptor/rs485_driver/arm true
         calls a std_srvs/SetBool service, prints its answer, exits 0 when it succeeded
 """
@@ -20,22 +20,27 @@ from std_srvs.srv import SetBool
 def _wait(node: Node, timeout: float, endpoints: list[str]) -> int:
     wanted = []
     for item in endpoints:
-        topic, _, kind = item.rpartition(':')
-        if kind not in ('pub', 'sub') or not topic:
-            print(f'bad endpoint {item!r}: expected TOPIC:pub or TOPIC:sub', file=sys.stderr)
+        parts = item.split(':')
+        if len(parts) == 2:
+            parts.append('1')
+        if len(parts) != 3 or parts[1] not in ('pub', 'sub') or not parts[0] or not parts[2].isdigit():
+            print(f'bad endpoint {item!r}: expected TOPIC:pub[:N] or TOPIC:sub[:N]', file=sys.stderr)
             return 2
-        wanted.append((topic, kind))
+        wanted.append((parts[0], parts[1], int(parts[2])))
+
+    def count(topic: str, kind: str) -> int:
+        return node.count_publishers(topic) if kind == 'pub' else node.count_subscribers(topic)
+
     end = time.monotonic() + timeout
     missing = wanted
     while time.monotonic() < end:
-        missing = [(t, k) for t, k in wanted
-                   if (node.count_publishers(t) if k == 'pub' else node.count_subscribers(t)) == 0]
+        missing = [(t, k, n) for t, k, n in wanted if count(t, k) < n]
         if not missing:
             print('graph up: ' + ' '.join(endpoints))
             return 0
         rclpy.spin_once(node, timeout_sec=0.1)
-    print('still missing after %.0f s: %s' % (timeout, ', '.join(f'{t} ({k})' for t, k in missing)),
-          file=sys.stderr)
+    print('still missing after %.0f s: %s' % (timeout, ', '.join(
+        f'{t} ({count(t, k)} of {n} {k})' for t, k, n in missing)), file=sys.stderr)
     return 1
 
 
