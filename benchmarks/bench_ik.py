@@ -71,15 +71,13 @@ def main(argv: list[str] | None = None) -> None:
             cfg = replace(RateIKConfig(), method=method, closed_loop=closed)
             ik = RateIK(model, cfg, q0=Q)
             key = f'{method}_{"clik" if closed else "open_loop"}'
-            # resync keeps every timed step at the same regular configuration
-            rate[key] = best_us(lambda: ik.step(DT, TWIST), n // 5, r)
-            ik.resync(Q)
+            # alternating twists keep every timed step near the same regular configuration
+            rate[key] = best_us(lambda: (ik.step(DT, TWIST), ik.step(DT, -TWIST)), n // 2, r) / 2
     # near a singularity the limits stage probes one extra Jacobian + SVD
     q_near = model.q_init.copy()
     q_near[2] = -0.02
     ik = RateIK(model, RateIKConfig(), q0=q_near)
-    near = best_us(lambda: (ik.resync(q_near), ik.step(DT, TWIST)), n // 5, r) - \
-        best_us(lambda: ik.resync(q_near), n // 5, r)
+    near = best_us(lambda: (ik.step(DT, TWIST), ik.step(DT, -TWIST)), n // 2, r) / 2
     result = {
         'target_us': 30.0,
         'machine': {'python': platform.python_version(), 'processor': platform.processor() or platform.machine(),

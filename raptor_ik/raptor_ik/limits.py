@@ -24,7 +24,7 @@ def singularity_scale(condition: float, approaching: bool, lower: float, hard_st
 
 def velocity_scale(qd: np.ndarray, limit: np.ndarray) -> float:
     """Largest factor <= 1 that keeps every |qd_i| within limit_i."""
-    ratio = float(np.max(np.abs(qd) / limit))
+    ratio = float((np.abs(qd) / limit).max())
     return 1.0 / ratio if ratio > 1.0 else 1.0
 
 
@@ -32,7 +32,7 @@ def limit_acceleration(qd: np.ndarray, qd_prev: np.ndarray, dt: float,
                        accel_limit: float) -> tuple[np.ndarray, bool]:
     """qd with the change from qd_prev scaled so that max |qdd_i| <= accel_limit [rad/s^2]."""
     delta = qd - qd_prev
-    peak = float(np.max(np.abs(delta)))
+    peak = float(np.abs(delta).max())
     step = accel_limit * dt
     if peak <= step:
         return qd, False
@@ -41,7 +41,7 @@ def limit_acceleration(qd: np.ndarray, qd_prev: np.ndarray, dt: float,
 
 def decelerate(qd: np.ndarray, dt: float, deceleration: float) -> np.ndarray:
     """qd ramped towards zero by deceleration*dt on the fastest joint, direction kept."""
-    peak = float(np.max(np.abs(qd)))
+    peak = float(np.abs(qd).max())
     if peak <= deceleration * dt:
         return np.zeros_like(qd)
     return qd * (1.0 - deceleration * dt / peak)

@@ -93,15 +93,15 @@ class RateIK:
     def __init__(self, model: RaptorModel, config: RateIKConfig | None = None,
                  q0: np.ndarray | None = None) -> None:
         self.model = model
-        self.config = config or RateIKConfig()
-        self.config.validate()
+        self.set_config(config or RateIKConfig())
         self._lower, self._upper = model.lower, model.upper
         self.resync(model.q_init if q0 is None else q0)
 
     def set_config(self, config: RateIKConfig) -> None:
         """Replace the settings (validated first; nothing changes when refused)."""
         config.validate()
-        self.config = config
+        self._config = config
+        self._gain = np.repeat([config.position_gain, config.orientation_gain], 3)
 
     def resync(self, q: np.ndarray) -> None:
         """Restart from configuration q (clipped into the joint limits): rates zero, desired = FK(q)."""
@@ -112,9 +112,14 @@ class RateIK:
         p, R, _ = pose_and_jacobian(self.model, self._q)
         self._p_d, self._R_d = p.copy(), R.copy()
 
+    @property
+    def config(self) -> RateIKConfig:
+        """The current settings (replace them with `set_config`)."""
+        return self._config
+
     def deviation(self, q_measured: np.ndarray) -> float:
         """Largest |measured - commanded| over the joints [rad]."""
-        return float(np.max(np.abs(q_measured - self._q)))
+        return float(np.abs(q_measured - self._q).max())
 
     @property
     def q(self) -> np.ndarray:
@@ -159,9 +164,7 @@ class RateIK:
             xd = v
             if cfg.closed_loop:
                 error = self._anti_windup(error, p, R)
-                xd = v.copy()
-                xd[:3] += cfg.position_gain * error[:3]
-                xd[3:] += cfg.orientation_gain * error[3:]
+                xd = v + self._gain * error
             self._p_d, self._R_d = integrate_pose(self._p_d, self._R_d, v, dt)
             res = self._solve(J, xd, svd, q)
             qd = res.qd
@@ -188,9 +191,10 @@ class RateIK:
     def _anti_windup(self, error: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
         """Keep the desired pose within the configured error of the arm (no windup when limited)."""
         cfg = self.config
-        ep, eo = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
-        if ep <= cfg.max_position_error and eo <= cfg.max_orientation_error:
+        ep2, eo2 = float(error[:3] @ error[:3]), float(error[3:] @ error[3:])
+        if ep2 <= cfg.max_position_error ** 2 and eo2 <= cfg.max_orientation_error ** 2:
             return error
+        ep, eo = math.sqrt(ep2), math.sqrt(eo2)
         if ep > cfg.max_position_error:
             error[:3] *= cfg.max_position_error / ep
             self._p_d = p + error[:3]
@@ -219,7 +223,7 @@ class RateIK:
         cfg = self.config
         scale = 1.0
         if res.condition > cfg.singularity_lower and np.any(qd != 0.0):
-            probe = q + qd * (SINGULARITY_PROBE / float(np.max(np.abs(qd))))
+            probe = q + qd * (SINGULARITY_PROBE / float(np.abs(qd).max()))
             s = dgesdd(pose_and_jacobian(self.model, probe)[2], compute_uv=0)[1]
             predicted = float(s[0] / s[-1]) if s[-1] > 0.0 else float('inf')
             scale = limits.singularity_scale(res.condition, predicted > res.condition,
