@@ -1,14 +1,16 @@
-"""Underwater effects on each link as Pinocchio external forces (pure core).
+"""Underwater effects on each link (pure core): buoyancy and quadratic drag.
 
 - Buoyancy: rho V_i g upward, applied at the link's volume centre. The links are
   of uniform density in the YAML, so the volume centre is the centre of mass
-  (the inertia lever of the Pinocchio link).
+  (the inertia lever of the Pinocchio link). Its joint torque is the gravity
+  torque of the displaced water, computed exactly as G_air(q) - G_net(q) with a
+  copy of the model whose link masses are m_i - rho V_i.
 - Quadratic drag: f = -1/2 rho Cd_i A_i |v_n| v_n, v_n the velocity of the volume
   centre normal to the link's long axis, A_i = box width x link length
-  (`raptor_description/config/raptor.yaml`, `water`). Added mass is not modelled.
-
-Forces are returned per joint in the joint's local frame, as `pin.aba` and
-`pin.rnea` take them (`fext[0]` is the universe).
+  (`raptor_description/config/raptor.yaml`, `water`), applied at the volume
+  centres and mapped to joint torques through their Jacobians (the same as
+  Pinocchio `fext`, without building Force lists in Python). Added mass is not
+  modelled.
 """
 from __future__ import annotations
 
@@ -22,47 +24,50 @@ _AXES = {'x': np.array([1.0, 0.0, 0.0]), 'y': np.array([0.0, 1.0, 0.0]), 'z': np
 
 
 class Hydrodynamics:
-    """Buoyancy and drag of the six links for a Pinocchio model built from `cfg`."""
+    """Buoyancy and drag of the links of a Pinocchio model built from `cfg`."""
 
     def __init__(self, model: pin.Model, cfg: ArmConfig) -> None:
         w = cfg.water
-        g = np.array(cfg.gravity)
-        self.density = w.density
-        self.buoyancy_world = [-w.density * vol * g for vol in w.displaced_volume]
-        self.centre = [model.inertias[i + 1].lever.copy() for i in range(len(cfg.links))]
-        self.axis = [dh_fixed(link.dh)[:3, :3] @ _AXES[link.long_axis] for link in cfg.links]
+        n = len(cfg.links)
+        self.buoyancy_world = -w.density * np.outer(w.displaced_volume, cfg.gravity)  # [n, 3] N
+        self.net_mass = np.array([link.mass for link in cfg.links]) - w.density * np.array(w.displaced_volume)
+        self.net_model = model.copy()
+        for i in range(n):
+            inertia = model.inertias[i + 1]
+            self.net_model.inertias[i + 1] = pin.Inertia(float(self.net_mass[i]), inertia.lever, inertia.inertia)
+        self.net_data = self.net_model.createData()
+        # A private model copy with a frame at each link's volume centre, for the drag.
+        self._model = model.copy()
+        self._frames = [self._model.addFrame(pin.Frame(
+            f'volume_centre_{i + 1}', i + 1, pin.SE3(np.eye(3), model.inertias[i + 1].lever), pin.FrameType.OP_FRAME))
+            for i in range(n)]
+        self._data = self._model.createData()
+        self._jac = np.zeros((3 * n, model.nv))
+        self._axis = np.array([dh_fixed(link.dh)[:3, :3] @ _AXES[link.long_axis] for link in cfg.links])
         width = cfg.box_cross_section[0]
-        self.drag_gain = [0.5 * w.density * cd * width * link.length
-                          for cd, link in zip(w.drag_coefficient, cfg.links)]
-        self.net_mass = np.array([link.mass - w.density * vol
-                                  for link, vol in zip(cfg.links, w.displaced_volume)])
+        self.drag_gain = np.array([0.5 * w.density * cd * width * link.length
+                                   for cd, link in zip(w.drag_coefficient, cfg.links)])
 
-    def buoyancy(self, model: pin.Model, data: pin.Data, q: np.ndarray) -> pin.StdVec_Force:
-        """Buoyancy forces in the local joint frames at q (runs forward kinematics)."""
-        pin.forwardKinematics(model, data, q)
-        fext = pin.StdVec_Force()
-        fext.append(pin.Force.Zero())
-        for i, (fb, c) in enumerate(zip(self.buoyancy_world, self.centre)):
-            f = data.oMi[i + 1].rotation.T @ fb
-            fext.append(pin.Force(f, np.cross(c, f)))
-        return fext
+    def restoring_torque(self, q: np.ndarray) -> np.ndarray:
+        """Gravity plus buoyancy joint torque G(q) [N m] (gradient of `potential_energy`)."""
+        return pin.computeGeneralizedGravity(self.net_model, self.net_data, q).copy()
 
-    def forces(self, model: pin.Model, data: pin.Data, q: np.ndarray, qd: np.ndarray) -> pin.StdVec_Force:
-        """Buoyancy plus drag in the local joint frames at (q, qd)."""
-        pin.forwardKinematics(model, data, q, qd)
-        fext = pin.StdVec_Force()
-        fext.append(pin.Force.Zero())
-        for i, (fb, c, a, k) in enumerate(zip(self.buoyancy_world, self.centre, self.axis, self.drag_gain)):
-            f = data.oMi[i + 1].rotation.T @ fb
-            vel = data.v[i + 1]
-            vc = vel.linear + np.cross(vel.angular, c)
-            vn = vc - (vc @ a) * a
-            f = f - k * np.linalg.norm(vn) * vn
-            fext.append(pin.Force(f, np.cross(c, f)))
-        return fext
+    def potential_energy(self, q: np.ndarray) -> float:
+        """Potential of gravity and buoyancy [J], base origin as datum."""
+        return float(pin.computePotentialEnergy(self.net_model, self.net_data, q))
 
-    def potential_energy(self, model: pin.Model, data: pin.Data, q: np.ndarray) -> float:
-        """Potential of the buoyancy forces [J] (-sum f_b . c_world), base origin as datum."""
-        pin.forwardKinematics(model, data, q)
-        return -sum(float(fb @ data.oMi[i + 1].act(c))
-                    for i, (fb, c) in enumerate(zip(self.buoyancy_world, self.centre)))
+    def drag_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Joint torque of the drag at (q, qd) [N m]: sum_i Jc_i^T f_i.
+
+        Jc_i is the linear Jacobian of link i's volume centre in the link frame, so
+        this equals passing the forces to `pin.aba`/`pin.rnea` as `fext` (several
+        times cheaper than building pin.Force lists in Python).
+        """
+        pin.computeJointJacobians(self._model, self._data, q)
+        jac = self._jac
+        for i, fid in enumerate(self._frames):
+            jac[3 * i:3 * i + 3] = pin.getFrameJacobian(self._model, self._data, fid, pin.ReferenceFrame.LOCAL)[:3]
+        vc = (jac @ qd).reshape(-1, 3)                                            # [n, 3] link frames
+        vn = vc - (vc * self._axis).sum(axis=1)[:, None] * self._axis
+        f = -(self.drag_gain * np.sqrt((vn * vn).sum(axis=1)))[:, None] * vn
+        return jac.T @ f.ravel()

@@ -5,10 +5,10 @@ rad/s^2, N m, m, J. Built from the generated URDF of `raptor_description`, so
 the kinematic tree of D, C and G is the one of the YAML.
 
 Underwater (`cfg.water.enabled`, see `hydro.py`): G(q) is the restoring torque
-of gravity AND buoyancy (the gradient of their joint potential), so a
-controller's gravity compensation uses the net weight; the quadratic drag acts
-as external forces inside `forward_dynamics` / `inverse_dynamics` (and the
-plant), D and C stay those of the rigid arm (no added mass).
+of gravity AND buoyancy (the gradient of their joint potential, `potential_energy`
+includes buoyancy), so a controller's gravity compensation uses the net weight;
+the quadratic drag enters `forward_dynamics` / `inverse_dynamics` (and the
+plant) through `water_torque`; D and C stay those of the rigid arm (no added mass).
 """
 from __future__ import annotations
 
@@ -91,17 +91,17 @@ class RaptorModel:
     def gravity(self, q) -> np.ndarray:
         """Restoring torque G(q) = dP/dq [N m]: gravity, plus buoyancy when underwater."""
         q = as_vector('q', q)
-        if self.hydro is None:
-            return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
-        fb = self.hydro.buoyancy(self.model, self.data, q)
-        return pin.rnea(self.model, self.data, q, self._zero, self._zero, fb).copy()
+        if self.hydro is not None:
+            return self.hydro.restoring_torque(q)
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
-    def external_forces(self, q, qd) -> pin.StdVec_Force | None:
-        """Water forces (buoyancy + drag) per joint in local frames, or None in air."""
-        if self.hydro is None:
-            return None
+    def water_torque(self, q, qd) -> np.ndarray:
+        """Joint torque of the water [N m]: buoyancy plus drag (zeros in air)."""
         q, qd = as_vector('q', q), as_vector('qd', qd)
-        return self.hydro.forces(self.model, self.data, q, qd)
+        if self.hydro is None:
+            return np.zeros(N)
+        buoyancy = pin.computeGeneralizedGravity(self.model, self.data, q) - self.hydro.restoring_torque(q)
+        return buoyancy + self.hydro.drag_torque(q, qd)
 
     def kinetic_energy(self, q, qd) -> float:
         """Kinetic energy 1/2 qd^T D(q) qd [J]."""
@@ -111,8 +111,9 @@ class RaptorModel:
     def potential_energy(self, q) -> float:
         """Potential energy P(q) [J] of gravity (and buoyancy underwater), zero at the base origin."""
         q = as_vector('q', q)
-        p = float(pin.computePotentialEnergy(self.model, self.data, q))
-        return p if self.hydro is None else p + self.hydro.potential_energy(self.model, self.data, q)
+        if self.hydro is not None:
+            return self.hydro.potential_energy(q)
+        return float(pin.computePotentialEnergy(self.model, self.data, q))
 
     def energy(self, q, qd) -> float:
         """Total mechanical energy T + P [J]."""
@@ -125,18 +126,15 @@ class RaptorModel:
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """Joint accelerations qdd [rad/s^2] for applied torque tau, friction included."""
         q, qd, tau = as_vector('q', q), as_vector('qd', qd), as_vector('tau', tau)
-        fext = self.external_forces(q, qd)
-        if fext is None:
-            return pin.aba(self.model, self.data, q, qd, tau - self.friction(qd)).copy()
-        return pin.aba(self.model, self.data, q, qd, tau - self.friction(qd), fext).copy()
+        if self.hydro is not None:
+            tau = tau + self.water_torque(q, qd)
+        return pin.aba(self.model, self.data, q, qd, tau - self.friction(qd)).copy()
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """Torque tau [N m] that produces qdd at (q, qd), friction included."""
         q, qd, qdd = as_vector('q', q), as_vector('qd', qd), as_vector('qdd', qdd)
-        fext = self.external_forces(q, qd)
-        if fext is None:
-            return pin.rnea(self.model, self.data, q, qd, qdd) + self.friction(qd)
-        return pin.rnea(self.model, self.data, q, qd, qdd, fext) + self.friction(qd)
+        tau = pin.rnea(self.model, self.data, q, qd, qdd) + self.friction(qd)
+        return tau if self.hydro is None else tau - self.water_torque(q, qd)
 
 
 def scaled_mass_config(cfg: ArmConfig, factor: float) -> ArmConfig:

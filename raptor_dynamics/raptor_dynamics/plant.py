@@ -2,7 +2,7 @@
 
 Scheme: IMEX BDF2 (SBDF2), one Pinocchio ABA per step. The stiff viscous
 friction (time constant ~1e-4 s at the wrist, SPEC.md 2) and q' = v are
-implicit (BDF2, L-stable); Coriolis, gravity and water forces are evaluated at
+implicit (BDF2, L-stable); Coriolis, gravity, buoyancy and drag are evaluated at
 the extrapolated state q* = 2 q_n - q_{n-1}, v* = 2 v_n - v_{n-1}; the torque
 is held over the step (zero-order hold). With c = 2h/3 and r = (4 v_n - v_{n-1})/3:
 
@@ -32,6 +32,7 @@ import pinocchio as pin
 from raptor_dynamics.model import RaptorModel, as_vector
 
 N = 6
+_NONE = bytes(N)  # np.zeros(N, bool).tobytes()
 
 
 class FixedStepPlant:
@@ -57,13 +58,15 @@ class FixedStepPlant:
         self._euler = model.model.copy()
         self._euler.armature = self._euler.armature + self.dt * model.viscous_friction
         self._euler_data = self._euler.createData()
-        self._prev: tuple[np.ndarray, np.ndarray] | None = None
         self._b = model.viscous_friction.copy()
+        self._c = 2.0 * self.dt / 3.0
+        self._lo, self._hi = model.lower, model.upper
+        self._water = model.hydro is not None
         self._t = 0.0
         self._steps = 0
         self._t0 = 0.0
-        self._q = model.q_init.copy()
-        self._qd = np.zeros(N)
+        self._x = np.concatenate([model.q_init, np.zeros(N)])  # state [q, qd]
+        self._xp: np.ndarray | None = None  # previous state, None = no history
         self._applied = np.zeros(N)
 
     def reset(self, q, qd=None, t: float = 0.0) -> None:
@@ -72,10 +75,10 @@ class FixedStepPlant:
         qd = np.zeros(N) if qd is None else as_vector('qd', qd)
         if not np.isfinite(t):
             raise ValueError(f't: must be finite, got {t}')
-        self._q, self._qd = q.copy(), qd.copy()
+        self._x = np.concatenate([q, qd])
+        self._xp = None
         self._t0, self._steps, self._t = float(t), 0, float(t)
         self._applied = np.zeros(N)
-        self._prev = None
 
     @property
     def t(self) -> float:
@@ -85,12 +88,12 @@ class FixedStepPlant:
     @property
     def q(self) -> np.ndarray:
         """Joint positions [rad] (a copy)."""
-        return self._q.copy()
+        return self._x[:N].copy()
 
     @property
     def qd(self) -> np.ndarray:
         """Joint velocities [rad/s] (a copy)."""
-        return self._qd.copy()
+        return self._x[N:].copy()
 
     @property
     def applied_effort(self) -> np.ndarray:
@@ -99,32 +102,32 @@ class FixedStepPlant:
 
     def step(self, tau_cmd) -> None:
         """Advance one dt with tau_cmd [N m] held; the disturbance is sampled at the step start."""
-        self._step(as_vector('tau_cmd', tau_cmd))
+        self._step(self.actuator_gain * as_vector('tau_cmd', tau_cmd))
 
-    def _step(self, tau_cmd: np.ndarray) -> None:
-        tau = self.actuator_gain * tau_cmd
+    def _step(self, tau: np.ndarray) -> None:
+        """One step under the actuator torque `tau` (gain applied) plus the disturbance."""
         if self.disturbance is not None:
             tau = tau + self.disturbance(self._t)
         self._applied = tau
-        q, v = self._q, self._qd
-        if self._prev is None:
-            h = self.dt
-            fext = self.model.external_forces(q, v)
-            args = (q, v, tau - self._b * v) if fext is None else (q, v, tau - self._b * v, fext)
-            v_new = v + h * pin.aba(self._euler, self._euler_data, *args)
-            q_new = q + h * v_new
-        else:
-            c = 2.0 * self.dt / 3.0
-            qp, vp = self._prev
-            qs, vs, r = 2.0 * q - qp, 2.0 * v - vp, (4.0 * v - vp) / 3.0
-            fext = self.model.external_forces(qs, vs)
-            args = (qs, vs, tau - self._b * r) if fext is None else (qs, vs, tau - self._b * r, fext)
-            v_new = r + c * pin.aba(self._bdf, self._bdf_data, *args)
-            q_new = (4.0 * q - qp) / 3.0 + c * v_new
-        self._prev = (q, v)
-        if self.end_stops:
-            q_new, v_new = self._stop(q_new, v_new)
-        self._q, self._qd = q_new, v_new
+        x, xp = self._x, self._xp
+        if xp is None:  # first-order start: (D + h B) v+ = D v + h (tau - C v - G)
+            h, q, v = self.dt, x[:N], x[N:]
+            rhs = tau - self._b * v
+            if self._water:
+                rhs += self.model.water_torque(q, v)
+            v_new = v + h * pin.aba(self._euler, self._euler_data, q, v, rhs)
+            x_new = np.concatenate([q + h * v_new, v_new])
+        else:  # SBDF2
+            c, d = self._c, x - xp
+            xs = x + d                    # extrapolated state 2 x_n - x_{n-1}
+            x_new = x + d * (1.0 / 3.0)   # (4 x_n - x_{n-1}) / 3: [q part, r]
+            rhs = tau - self._b * x_new[N:]
+            if self._water:
+                rhs += self.model.water_torque(xs[:N], xs[N:])
+            x_new[N:] += c * pin.aba(self._bdf, self._bdf_data, xs[:N], xs[N:], rhs)
+            x_new[:N] += c * x_new[N:]
+        self._xp = x
+        self._x = self._stop(x_new) if self.end_stops else x_new
         self._steps += 1
         self._t = self._t0 + self._steps * self.dt
 
@@ -132,18 +135,20 @@ class FixedStepPlant:
         """round(duration / dt) steps with tau_cmd held; returns the number of steps."""
         if not (np.isfinite(duration) and duration >= 0.0):
             raise ValueError(f'duration: must be finite and >= 0, got {duration}')
-        tau_cmd = as_vector('tau_cmd', tau_cmd)
+        tau = self.actuator_gain * as_vector('tau_cmd', tau_cmd)
         n = int(round(duration / self.dt))
         for _ in range(n):
-            self._step(tau_cmd)
+            self._step(tau)
         return n
 
-    def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _stop(self, x: np.ndarray) -> np.ndarray:
         """Inelastic end stops: clamp q to the limits, zero the velocity pointing outwards."""
-        lo, hi = self.model.lower, self.model.upper
-        below, above = q < lo, q > hi
-        if below.any() or above.any():
-            q = np.clip(q, lo, hi)
-            v = np.where((below & (v < 0.0)) | (above & (v > 0.0)), 0.0, v)
-            self._prev = None
-        return q, v
+        q = x[:N]
+        below, above = np.less(q, self._lo), np.greater(q, self._hi)
+        if below.tobytes() == above.tobytes() == _NONE:  # inside the range (fast path)
+            return x
+        v = x[N:]
+        x = np.concatenate([np.clip(q, self._lo, self._hi),
+                            np.where((below & (v < 0.0)) | (above & (v > 0.0)), 0.0, v)])
+        self._xp = None
+        return x
