@@ -108,8 +108,10 @@ def main() -> int:
         s['mb_per_s'] = round(s['achieved_rate'] * s['message_bytes'] / 1e6, 3)
     result = {'load_average_1min_at_end': round(os.getloadavg()[0], 2), 'cpus': os.cpu_count(), 'steps': steps, 'recorder_log_tail': (tmp / 'recorder.log').read_text().strip().splitlines()[-1]}
     for kind in ('small', 'large'):
-        ok = [s for s in steps if s['kind'] == kind and s['lost'] == 0]
         first_loss = next((s for s in steps if s['kind'] == kind and s['lost'] > 0), None)
+        # Zero loss means every step up to this rate lost nothing.
+        ok = [s for s in steps if s['kind'] == kind and s['lost'] == 0
+              and (first_loss is None or s['target_rate'] < first_loss['target_rate'])]
         result[f'{kind}_max_zero_loss_msgs_per_s'] = max((s['msgs_per_s'] for s in ok), default=0.0)
         result[f'{kind}_max_zero_loss_mb_per_s'] = max((s['mb_per_s'] for s in ok), default=0.0)
         result[f'{kind}_loss_starts_at_msgs_per_s'] = first_loss['msgs_per_s'] if first_loss else None
