@@ -1,7 +1,9 @@
 """sim_plant as its own process: rates, watchdog, rejected commands, lock-step."""
 import time
+from pathlib import Path
 
 import numpy as np
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -12,8 +14,10 @@ from raptor_description.ros_node import WARN as WARN_LEVEL
 from raptor_description.ros_node import level_value
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
+from raptor_dynamics.sim_plant_node import SPECS
 
 NS = '/raptor'
+PARAMS_FILE = Path(__file__).resolve().parents[1] / 'config' / 'sim_plant.yaml'
 OK, WARN = level_value(OK_LEVEL), level_value(WARN_LEVEL)
 
 
@@ -58,8 +62,10 @@ class Probe:
         self.ros.spin_until(lambda: self.pub.get_subscription_count() > 0, 20, 'sim_plant subscribing effort_cmd')
 
 
-def start(ros, *params):
+def start(ros, *params, params_file=False):
     args = ['sim_plant', '--ros-args', '-r', f'__ns:={NS}']
+    if params_file:
+        args += ['--params-file', str(PARAMS_FILE)]
     for p in params:
         args += ['-p', p]
     return ros.start(args)
@@ -113,7 +119,7 @@ def test_realtime_rate_watchdog_and_rejection(ros):
 
 def test_lockstep_advances_exactly_one_control_period_per_command(ros):
     probe = Probe(ros)
-    proc = start(ros, 'clock_mode:=lockstep', 'control_period:=0.002', 'disturbance_amplitude:=0.1')
+    proc = start(ros, 'clock_mode:=lockstep', 'disturbance_amplitude:=0.1', params_file=True)
     probe.wait_subscribed()
     # Before the first command: the t = 0 state is re-published every 0.1 s.
     ros.spin_until(lambda: len(probe.states) >= 3, 10, 're-published initial state')
@@ -152,3 +158,8 @@ def test_bad_parameters_are_refused(ros):
         proc.wait(timeout=20)
         assert proc.returncode != 0
         assert reason in ros.log(proc)
+
+
+def test_default_yaml_holds_every_parameter_default():
+    values = yaml.safe_load(PARAMS_FILE.read_text())['/**']['ros__parameters']
+    assert values == {spec.name: spec.default for spec in SPECS}
