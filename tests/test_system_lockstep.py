@@ -1,0 +1,83 @@
+"""Lock-step system test: sim_plant (clock_mode lockstep) and smc_controller (use_sim_time) as
+separate processes, fed the control helper's batch scenario (minimum-jerk qinit -> qfinal) as ONE
+multi-point JointTrajectory, reproduce `raptor_control.scenarios.run_sampled` to 1e-6 rad, twice.
+
+Point k holds desired(k dt); it starts at k dt - dt/2 (point 0 at 0), so that the controller's
+zero-order hold picks point k at the state stamp k dt without a float tie at the boundary.
+"""
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from raptor_control.scenarios import make_law, run_sampled
+from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
+from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.plant import FixedStepPlant
+
+NS = ['--ros-args', '-r', '__ns:=/raptor']
+DT = 0.002          # controller period [s] (500 Hz), plant integrates at 1 kHz
+MOVE = 4.0          # minimum-jerk move [s] (the scenario's shape, shortened to bound the test time)
+T_END = MOVE + 0.5  # compared span [s]
+
+
+def _trajectory(desired: MinimumJerkMove, names: list[str]) -> JointTrajectory:
+    msg = JointTrajectory(joint_names=names)
+    msg.header.stamp = Time(sec=0, nanosec=0)
+    n = int(round(T_END / DT)) + 1
+    for k in range(n):
+        q, qd, qdd = desired(k * DT)
+        start_ns = 0 if k == 0 else int(round((k * DT - DT / 2) * 1e9))
+        msg.points.append(JointTrajectoryPoint(
+            positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
+            time_from_start=Duration(sec=start_ns // 1_000_000_000, nanosec=start_ns % 1_000_000_000)))
+    return msg
+
+
+def _run_graph(ros, trajectory: JointTrajectory) -> dict[int, np.ndarray]:
+    """One lock-step graph; returns q [rad] by control step index k (stamp / DT)."""
+    states: dict[int, np.ndarray] = {}
+
+    def on_state(msg: JointState) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        states[int(round(t / DT))] = np.array(msg.position)
+
+    qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
+    sub = ros.node.create_subscription(JointState, '/raptor/joint_states', on_state, qos)
+    pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
+    ctrl = ros.start(['smc_controller', *NS, '-p', 'use_sim_time:=true', '-p', f'control_period:={DT}'])
+    ros.spin_until(lambda: pub.get_subscription_count() > 0, 60, 'smc_controller subscribed to joint_setpoint')
+    pub.publish(trajectory)
+    ros.spin_for(1.0)  # reliable and matched: delivered well before the plant's first state
+    plant = ros.start(['sim_plant', *NS, '-p', 'clock_mode:=lockstep', '-p', f'control_period:={DT}'])
+    last = int(round(T_END / DT))
+    ros.spin_until(lambda: last in states, 150, f'lock-step time {T_END} s')
+    assert ctrl.poll() is None and plant.poll() is None, ros.log(ctrl) + ros.log(plant)
+    for proc in (plant, ctrl):
+        ros.stop(proc)
+    ros.node.destroy_subscription(sub)
+    ros.node.destroy_publisher(pub)
+    return states
+
+
+def test_lockstep_graph_reproduces_the_batch_runner_twice(ros):
+    truth = RaptorModel.default()
+    desired = MinimumJerkMove(truth.q_init, Q_FINAL, MOVE)
+    plant = FixedStepPlant(truth, 1e-3)
+    plant.reset(truth.q_init)
+    batch = run_sampled(make_law('discrete', RaptorModel.default(), DT), plant, desired, T_END, DT)
+    trajectory = _trajectory(desired, list(truth.joint_names))
+    runs = [_run_graph(ros, trajectory) for _ in range(2)]
+    for states in runs:
+        steps = [k for k in range(len(batch.t)) if k in states]
+        # The probe may miss a few states under load (publisher history depth 10); most must be seen.
+        assert len(steps) >= 0.5 * len(batch.t) and steps[-1] == len(batch.t) - 1, \
+            f'only {len(steps)} of {len(batch.t)} steps seen'
+        errors = np.array([np.max(np.abs(states[k] - batch.q[k])) for k in steps])
+        print(f'graph vs batch over {len(steps)} steps: max {errors.max():.3g} rad')
+        assert errors.max() < 1e-6, f'graph vs batch: max {errors.max():.3g} rad at step {steps[errors.argmax()]}'
+    # Not a trivial comparison: the arm really moved along the scenario.
+    assert np.max(np.abs(batch.q[-1] - truth.q_init)) > 0.5
+    common = sorted(set(runs[0]) & set(runs[1]))
+    assert max(np.max(np.abs(runs[0][k] - runs[1][k])) for k in common) < 1e-9
