@@ -53,7 +53,6 @@ class RaptorModel:
         self.viscous_friction = np.array(j.viscous_friction)
         self.q_init = np.array(cfg.initial_configuration)
         self.hydro: Hydrodynamics | None = Hydrodynamics(self.model, cfg) if cfg.water.enabled else None
-        self._zero = np.zeros(N)
 
     @classmethod
     def default(cls) -> 'RaptorModel':

@@ -151,3 +151,17 @@ def test_bad_input_raises_value_error_naming_the_argument(model, method, args, b
         call[-1] = value
         with pytest.raises(ValueError, match=rf'^{bad}:'):
             fn(*call)
+
+
+def test_underwater_forward_and_inverse_dynamics_are_consistent(model):
+    wet = RaptorModel.from_config(dataclasses.replace(
+        model.cfg, water=dataclasses.replace(model.cfg.water, enabled=True)))
+    rng = np.random.default_rng(5)
+    for q, qd in samples(model, 10):
+        tau = rng.uniform(-100, 100, 6)
+        qdd = wet.forward_dynamics(q, qd, tau)
+        np.testing.assert_allclose(wet.inverse_dynamics(q, qd, qdd), tau, atol=1e-9)
+        lhs = (wet.mass_matrix(q) @ qdd + wet.coriolis_matrix(q, qd) @ qd + wet.friction(qd) + wet.gravity(q))
+        drag = wet.water_torque(q, qd) - (model.gravity(q) - wet.gravity(q))
+        np.testing.assert_allclose(lhs, tau + drag, atol=1e-8)
+        assert drag @ qd < 0  # drag only dissipates
