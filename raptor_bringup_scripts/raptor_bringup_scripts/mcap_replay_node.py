@@ -94,6 +94,7 @@ class McapReplayNode(Node):
         self.published = 0
         self.lateness: list[float] = []  # publish time - due time [s]
         self._stop = threading.Event()
+        self._next_tick = 0.0  # monotonic time of the next /clock message [s]
         self.clock = PlaybackClock(options.rate, self._first_ns(),
                                    time.monotonic() + options.delay, options.start_paused)
         self.create_service(Trigger, '~/pause', self._on_pause)
@@ -128,17 +129,15 @@ class McapReplayNode(Node):
 
     def _wait_until_due(self, bag_ns: int) -> bool:
         """Sleep until bag_ns is due (publishing /clock meanwhile); False when stopping."""
-        period = 1.0 / self.options.clock if self._clock_pub else MAX_SLEEP
-        next_tick = time.monotonic()
         while not self._stop.is_set():
             now = time.monotonic()
-            if self._clock_pub is not None and now >= next_tick:
+            if self._clock_pub is not None and now >= self._next_tick:
                 self._publish_clock()
-                next_tick = now + period
+                self._next_tick = max(self._next_tick + 1.0 / self.options.clock, now)
             due = self.clock.wall_time(bag_ns)
             if due is not None and due <= now:
                 return True
-            wake = min(next_tick, now + MAX_SLEEP) if self._clock_pub else now + MAX_SLEEP
+            wake = min(self._next_tick, now + MAX_SLEEP) if self._clock_pub else now + MAX_SLEEP
             if due is not None:
                 wake = min(wake, due)
             time.sleep(max(0.0, wake - now))
@@ -147,7 +146,9 @@ class McapReplayNode(Node):
     def _play(self) -> None:
         gc.freeze()  # long-lived objects out of the collector's way: shorter pauses while playing
         try:
-            while not self._stop.is_set():
+            if not self._pubs:
+                self.get_logger().warning('no topic to play')
+            while self._pubs and not self._stop.is_set():
                 for msg in self.source.messages(self._pubs, self._first_ns()):
                     if not self._wait_until_due(msg.log_time_ns):
                         return

@@ -169,8 +169,10 @@ class PlaybackClock:
     def bag_time(self, wall_s: float) -> int:
         """Bag time [ns] shown at wall time `wall_s` (frozen while paused, never before the start)."""
         with self._lock:
-            at = self._paused_at if self._paused_at is not None else wall_s
-            return self._anchor_bag + max(0, int(round((at - self._anchor_wall) * self.rate * 1e9)))
+            return self._bag_at(self._paused_at if self._paused_at is not None else wall_s)
+
+    def _bag_at(self, wall_s: float) -> int:
+        return self._anchor_bag + max(0, int(round((wall_s - self._anchor_wall) * self.rate * 1e9)))
 
     def wall_time(self, bag_ns: int) -> float | None:
         """Wall time [s] at which bag time `bag_ns` is due; None while paused."""
@@ -192,8 +194,7 @@ class PlaybackClock:
         with self._lock:
             if self._paused_at is None:
                 return False
-            frozen = self._anchor_bag + max(0, int(round((self._paused_at - self._anchor_wall) * self.rate * 1e9)))
-            self._anchor_bag, self._anchor_wall, self._paused_at = frozen, wall_s, None
+            self._anchor_bag, self._anchor_wall, self._paused_at = self._bag_at(self._paused_at), wall_s, None
             return True
 
     def toggle(self, wall_s: float) -> bool:

@@ -121,7 +121,7 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
             sp_q.append(joint_vector(names, list(m.joint_names), np.asarray(p.positions, dtype=float)))
             sp_qd.append(joint_vector(names, list(m.joint_names), np.asarray(p.velocities, dtype=float))
                          if len(p.velocities) else np.zeros(len(names)))
-    origin = int(min([js_t[0], *sp_t[:1]]))
+    origin = int(min(js_t.min(), min(sp_t, default=js_t.min())))
 
     def series(t: list[int] | np.ndarray, v: list | np.ndarray) -> Series:
         order = np.argsort(np.asarray(t), kind='stable')

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.interfaces import Qos as RosbagsQos
 from rosbags.interfaces import QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -155,3 +156,25 @@ def test_truncated_file_plays_its_intact_chunks_with_a_warning(ros, tmp_path):
     assert player.wait(timeout=10) == 0, ros.log(player)
     assert [m.data for _, m in got] == [str(i) for i in range(20)]
     assert 'no summary' in ros.log(player)
+
+
+def test_rate_start_offset_loop_and_clock(ros, tmp_path):
+    path = tmp_path / 'ten.mcap'
+    writer = Rosbag2McapWriter(path)
+    writer.add_topic('/chatter', 'std_msgs/msg/String', to_yaml([Qos()]))
+    t0 = 5_000_000_000
+    for i in range(20):
+        writer.write('/chatter', t0 + i * 50_000_000, serialize_message(String(data=str(i))))
+    writer.close()
+    got = collector(ros, '/chatter', String)
+    clock = collector(ros, '/clock', Clock)
+    player = ros.start(['mcap_replay', str(path), '--rate', '2', '--start-offset', '0.5', '--loop',
+                        '--clock', '50', '--delay', '1.0'])
+    ros.spin_until(lambda: len(got) >= 25, 30, 'two loops')
+    assert ros.stop(player) == 0, ros.log(player)
+    assert [m.data for _, m in got[:15]] == [str(i) for i in range(10, 20)] + [str(i) for i in range(10, 15)]
+    dt = np.diff([t for t, _ in got[:10]])
+    assert abs(np.median(dt) - 0.025) < 2e-3  # 50 ms apart in the file, played at rate 2
+    stamps = [c.clock.sec + c.clock.nanosec * 1e-9 for _, c in clock]
+    assert stamps and min(stamps) >= 5.5 - 1e-9 and max(stamps) <= 5.95 + 0.05
+    assert 20 <= len(stamps) / (clock[-1][0] - clock[0][0]) <= 80  # about 50 Hz
