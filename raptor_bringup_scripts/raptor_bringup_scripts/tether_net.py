@@ -3,7 +3,11 @@
 Needs root and iproute2. `TetherNet(tag)` creates `raptor_top_<tag>` and
 `raptor_rov_<tag>` (tag = pid and domain id, so parallel runs never share a
 namespace), each with loopback and one end of the veth (10.231.0.1/30 topside,
-10.231.0.2/30 ROV); `close()` deletes both (the veth goes with them).
+10.231.0.2/30 ROV) and its own /etc/machine-id (through /etc/netns/<name>/, which
+`ip netns exec` mounts over /etc): Fast DDS derives its host identity from the
+machine id, and two participants that believe they share a host try loopback
+and shared-memory paths that do not cross namespaces, so that discovery fails
+at random. `close()` deletes both (the veth goes with them).
 `netem()` applies `tc netem` on both ends when the kernel has it and reports
 why not otherwise. No ROS here: processes are started through `prefix(side)`.
 """
@@ -11,15 +15,22 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
+import time
+import uuid
 import zlib
 from dataclasses import dataclass
+from pathlib import Path
 
 from raptor_bringup_scripts.tether_relay import TetherConditions
 
 TOPSIDE = 'top'
 ROV = 'rov'
 _ADDR = {TOPSIDE: '10.231.0.1', ROV: '10.231.0.2'}
+_NETNS_ETC = Path('/etc/netns')
+#: Wait after the veth is up before DDS participants start on it [s].
+SETTLE = 0.5
 _NAME_RE = re.compile(r'^raptor_(top|rov)_(\d+)_[0-9A-Za-z]+$')
 
 
@@ -51,6 +62,7 @@ def remove_stale() -> list[str]:
         m = _NAME_RE.match(name)
         if m and not os.path.exists(f'/proc/{m.group(2)}'):
             _ip('netns', 'del', name, check=False)
+            shutil.rmtree(_NETNS_ETC / name, ignore_errors=True)
             removed.append(name)
     return removed
 
@@ -82,15 +94,34 @@ class TetherNet:
                 _ip('netns', 'add', self.ns[side])
                 self._open = True
                 _ip('-n', self.ns[side], 'link', 'set', 'lo', 'up')
+                etc = _NETNS_ETC / self.ns[side]
+                etc.mkdir(parents=True, exist_ok=True)
+                (etc / 'machine-id').write_text(uuid.uuid4().hex + '\n')
             _ip('link', 'add', self.dev[TOPSIDE], 'netns', self.ns[TOPSIDE], 'type', 'veth',
                 'peer', 'name', self.dev[ROV], 'netns', self.ns[ROV])
             for side in (TOPSIDE, ROV):
                 _ip('-n', self.ns[side], 'addr', 'add', f'{self.addr[side]}/30', 'dev', self.dev[side])
                 _ip('-n', self.ns[side], 'link', 'set', self.dev[side], 'up')
+            self._wait_up()
         except (OSError, subprocess.SubprocessError):
             self.close()
             raise
         return self
+
+    def _wait_up(self, timeout: float = 5.0) -> None:
+        """Wait until both ends are operationally up, then `SETTLE` s more.
+
+        Measured here: participants started within ~0.1 s of the veth coming up
+        missed each other for 10 s and more in about half the runs; after a
+        0.5 s settle, 20 of 20 runs discovered each other within 2 s.
+        """
+        end = time.monotonic() + timeout
+        while not all('state UP' in _ip('-n', self.ns[s], '-o', 'link', 'show', 'dev', self.dev[s]).stdout
+                      for s in (TOPSIDE, ROV)):
+            if time.monotonic() > end:
+                raise subprocess.SubprocessError(f'veth {self.dev[TOPSIDE]} not up after {timeout} s')
+            time.sleep(0.05)
+        time.sleep(SETTLE)
 
     def __enter__(self) -> 'TetherNet':
         return self.open()
@@ -133,6 +164,7 @@ class TetherNet:
             return
         for side in (TOPSIDE, ROV):
             _ip('netns', 'del', self.ns[side], check=False)
+            shutil.rmtree(_NETNS_ETC / self.ns[side], ignore_errors=True)
         self._open = False
 
     def exists(self) -> bool:
