@@ -12,8 +12,10 @@
 #   graph_stop_all                stop every node (also done by the EXIT/INT/TERM trap)
 #
 # Environment (all optional):
-#   ROS_DOMAIN_ID                 kept when set; otherwise a free id in 1..100 is claimed
-#                                 with the same /tmp lock files as the test suite
+#   ROS_DOMAIN_ID                 kept when set; otherwise sim.sh/hil.sh claim a free id in 1..100
+#                                 (the same /tmp lock files as the test suite, so runs never
+#                                 share a graph) and record.sh/replay.sh use the ROS default 0
+#                                 (GRAPH_DOMAIN_DEFAULT=free|0 before graph_init selects this)
 #   ROS_AUTOMATIC_DISCOVERY_RANGE default LOCALHOST (the graph stays on this machine)
 #   RAPTOR_NS                     namespace of the nodes, default /raptor
 #   RAPTOR_VENV                   virtual environment, default <repo>/.venv
@@ -36,6 +38,7 @@ GRAPH_PIDS=()
 GRAPH_LAST=()
 GRAPH_PARAMS_FILES=()
 GRAPH_STOPPED=0
+GRAPH_DOMAIN_DEFAULT=${GRAPH_DOMAIN_DEFAULT:-free}
 
 graph_log() { echo "[$(basename "$0") $(date +%H:%M:%S)] $*" >&2; }
 
@@ -60,7 +63,9 @@ graph_claim_domain() {
 
 graph_env() {
   export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
-  [[ -n "${ROS_DOMAIN_ID:-}" ]] || graph_claim_domain
+  if [[ -z "${ROS_DOMAIN_ID:-}" ]]; then
+    if [[ "$GRAPH_DOMAIN_DEFAULT" == free ]]; then graph_claim_domain; else export ROS_DOMAIN_ID=$GRAPH_DOMAIN_DEFAULT; fi
+  fi
   export PYTHONUNBUFFERED=1 RCUTILS_LOGGING_BUFFERED_STREAM=0
   export RCUTILS_COLORIZED_OUTPUT=${RCUTILS_COLORIZED_OUTPUT:-0}
 }
@@ -84,6 +89,7 @@ graph_init() {
   graph_setup
   graph_env
   graph_log "ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE namespace $RAPTOR_NS, logs in $GRAPH_OUT/logs"
+  graph_log "(to join this graph from another shell: export ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
 }
 
 graph_bin() {
@@ -172,6 +178,20 @@ graph_wait_topics() {
     cat "$GRAPH_OUT/logs/graph_probe.log" >&2
     graph_die "the graph did not come up within $timeout s"
   fi
+}
+
+# graph_wait_exit NAME: wait until node NAME exits by itself (watching the others); its exit code.
+graph_wait_exit() {
+  local pid rc=0 i
+  pid=$(graph_pid "$1")
+  while graph_alive "$pid"; do
+    for i in "${!GRAPH_PIDS[@]}"; do
+      [[ "${GRAPH_PIDS[$i]}" == "$pid" ]] || graph_alive "${GRAPH_PIDS[$i]}" || graph_report_death "${GRAPH_NAMES[$i]}" "${GRAPH_PIDS[$i]}"
+    done
+    sleep 0.2
+  done
+  wait "$pid" || rc=$?
+  return "$rc"
 }
 
 # Watch the nodes for DURATION seconds (0 or empty: until Ctrl-C / SIGTERM).

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Record the graph's topics into one MCAP (rosbag2 layout) with mcap_record, until Ctrl-C
+# or --duration. Joins the graph of ROS_DOMAIN_ID (default 0; sim.sh prints its id).
+# Usage: raptor_bringup_scripts/record.sh [--output FILE] [--duration S] [--topics T...]
+#        [--exclude-topics T...] [--out DIR (logs, default out/record-<UTC time>)]
+# Topic names may be relative to /raptor (joint_states) or absolute (/diagnostics).
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+GRAPH_DOMAIN_DEFAULT=0
+source "$here/lib/graph.sh"
+
+usage() { sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; }
+out="" output="" duration=0 topics=() exclude=()
+while (($#)); do
+  case $1 in
+    --output) output=${2:?--output needs a file}; shift 2 ;;
+    --duration) duration=${2:?--duration needs seconds}; shift 2 ;;
+    --out) out=${2:?--out needs a directory}; shift 2 ;;
+    --topics) shift; while (($#)) && [[ "$1" != --* ]]; do topics+=("$1"); shift; done ;;
+    --exclude-topics) shift; while (($#)) && [[ "$1" != --* ]]; do exclude+=("$1"); shift; done ;;
+    -h | --help) usage; exit 0 ;;
+    *) usage >&2; graph_die "unknown option $1" ;;
+  esac
+done
+out=${out:-$RAPTOR_ROOT/out/record-$(date -u +%Y%m%d-%H%M%S)}
+graph_init "$out"
+output=$(realpath -m "${output:-$GRAPH_OUT/run.mcap}")
+list() { local IFS=,; echo "[$*]"; }
+args=(--ros-args -p "output:=$output")
+((${#topics[@]})) && args+=(-p "topics:=$(list "${topics[@]}")")
+((${#exclude[@]})) && args+=(-p "exclude_topics:=$(list "${exclude[@]}")")
+graph_start --last mcap_record mcap_record "${args[@]}"
+graph_log "recording to $output ($([[ "$duration" == 0 ]] && echo 'until Ctrl-C' || echo "for $duration s"))"
+graph_run "$duration"
+graph_stop_all
+tail -n 40 "$GRAPH_OUT/logs/mcap_record.log" | grep -v '^\$' >&2 || true
+echo "MCAP: $output"

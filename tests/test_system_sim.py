@@ -1,0 +1,71 @@
+"""System test of the main job: `raptor_bringup_scripts/sim.sh` for a short run.
+
+All nodes come up (sim.sh exits 0 only if none died), the arm follows the scripted
+thesis joystick (the measured end-effector path ends where the integrated twist_cmd
+path ends), the MCAP holds every topic of the graph, and raptor_report's tracking
+error is within the live bound documented in raptor_bringup_scripts/README.md.
+"""
+import json
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from raptor_bringup_scripts.player import BagSource
+from raptor_bringup_scripts.report import ee_positions, load_run, twist_path
+from raptor_description.config import load_config
+
+ROOT = Path(__file__).resolve().parents[1]
+SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'
+DURATION = 16  # s after the joystick starts: the thesis profile lasts 10 s after a 1 s delay
+
+#: Live-graph bounds (raptor_bringup_scripts/README.md, "Graph scripts"). The batch DiscreteSMC
+#: bound at 500 Hz is 2e-3 rad RMS; the live graph adds the IK's 200 Hz sampling, message hops
+#: and scheduling jitter on 2 shared cores, so it is looser, yet a broken or unstable loop
+#: (errors of 0.1-4 rad) fails it by far.
+LIVE_RMS_BOUND = 0.02     # rad, per joint
+LIVE_EE_END_BOUND = 0.02  # m, final measured tool position vs the integrated commanded twist
+EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
+                   '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf'}
+NODES = ('mcap_record', 'robot_description_publisher', 'smc_controller', 'dls_ik', 'joy_to_twist',
+         'sim_plant', 'joy_script')
+
+
+def test_sim_sh_runs_the_whole_graph(procs, tmp_path):
+    out = tmp_path / 'sim'
+    proc = procs.start([str(SIM), '--duration', str(DURATION), '--out', str(out)], name='sim.sh')
+    try:
+        rc = proc.wait(timeout=180)
+    except subprocess.TimeoutExpired:
+        raise AssertionError('sim.sh did not finish within 180 s') from None
+    log = procs.log(proc)
+    assert rc == 0, log
+    for node in NODES:
+        assert f'started {node} ' in log, f'{node} was not started:\n{log}'
+        assert (out / 'logs' / f'{node}.log').is_file()
+    assert 'tracking: worst joint' in log and 'rates: ' in log, log
+
+    source = BagSource(out / 'run.mcap')
+    counts = {name: info.message_count for name, info in source.topics.items()}
+    missing = {t for t in EXPECTED_TOPICS if not counts.get(t)}
+    assert not missing, f'topics missing from the MCAP: {missing}; recorded: {counts}'
+    # The loop ran at its rate for the whole run (500 Hz joint_states, one command each).
+    assert counts['/raptor/joint_states'] > 0.5 * 500 * DURATION, counts
+    assert counts['/raptor/effort_cmd'] > 0.5 * counts['/raptor/joint_states'], counts
+
+    metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    rms = {n: v['rms_error_rad'] for n, v in metrics['joints'].items()}
+    print('live tracking RMS per joint [rad]:', rms, 'end effector:', metrics['end_effector'])
+    assert max(rms.values()) < LIVE_RMS_BOUND, rms
+
+    # The arm followed the scripted joystick: its tool ends where the commanded twists lead.
+    cfg = load_config()
+    run = load_run(out / 'run.mcap', cfg)
+    measured = ee_positions(cfg, run.measured_q.values)
+    start = int(np.searchsorted(run.measured_q.t, run.twist.t[0]))
+    commanded = twist_path(run.twist, measured[start])
+    moved = np.linalg.norm(commanded[-1] - commanded[0])
+    end_error = np.linalg.norm(measured[-1] - commanded[-1])
+    print(f'tool moved {moved:.3f} m as commanded; final position error {end_error * 1e3:.1f} mm')
+    assert moved > 0.5, 'the thesis profile moves the tool about 1.1 m'
+    assert end_error < LIVE_EE_END_BOUND
