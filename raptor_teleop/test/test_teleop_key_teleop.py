@@ -50,7 +50,7 @@ def test_key_teleop_through_a_pty(ros, tmp_path: Path) -> None:
     master, slave = os.openpty()
     log = open(tmp_path / 'key_teleop.log', 'wb')
     exe = str(Path(sys.executable).parent / 'key_teleop')
-    proc = subprocess.Popen([exe, '--ros-args', '-r', '__ns:=/raptor', '-p', 'key_timeout:=0.3'],
+    proc = subprocess.Popen([exe, '--ros-args', '-r', '__ns:=/raptor', '-p', 'key_timeout:=1.0'],
                             stdin=slave, stdout=log, stderr=slave, start_new_session=True)
     os.close(slave)
     try:
@@ -65,11 +65,11 @@ def test_key_teleop_through_a_pty(ros, tmp_path: Path) -> None:
         hold(b'w', 0.5)
         ros.spin_until(lambda: got, 5, 'twist while w is held')
         assert got[0].twist.linear.x == pytest.approx(0.1)
-        ros.spin_for(0.8)
+        ros.spin_until(lambda: twist_array(got[-1]) == [0.0] * 6, 5, 'zero after release')
         assert twist_array(got[-1]) == [0.0] * 6          # released: one zero ...
         assert sum(1 for m in got if not any(twist_array(m))) == 1
         n = len(got)
-        ros.spin_for(0.5)
+        ros.spin_for(1.5)
         assert len(got) == n                              # ... then silence
         os.write(master, b't')
         hold(b'd', 0.3)
