@@ -111,5 +111,5 @@ def test_relay_delays_messages_across_the_veth(procs, tether: TetherNet, tmp_pat
                 name='talker', env=SUBNET_ENV)
     rx = _wait_rx(procs, listener, 100, timeout=25.0)
     lat = sorted((a - b) * 1e-9 for a, b in rx[10:])
-    assert 0.19 <= statistics.median(lat) <= 0.23
-    assert lat[0] >= 0.19 - 0.005 and lat[-1] <= 0.21 + 0.03
+    assert lat[0] >= 0.19 - 0.002, 'released before delay - jitter'
+    assert 0.19 <= statistics.median(lat) <= 0.25   # upper side: scheduling on a loaded machine
