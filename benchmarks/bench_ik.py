@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import time
 import timeit
 from dataclasses import replace
 from pathlib import Path
@@ -26,8 +27,8 @@ DT = 0.005
 
 
 def best_us(fn, number: int, repeat: int) -> float:
-    """Best-of-repeat mean time of one call [us]."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+    """Best-of-repeat mean CPU time of one call [us] (process CPU time: robust to other load)."""
+    return min(timeit.repeat(fn, number=number, repeat=repeat, timer=time.process_time)) / number * 1e6
 
 
 def solver_steps(model: RaptorModel):
@@ -51,8 +52,8 @@ def solver_steps(model: RaptorModel):
 def main(argv: list[str] | None = None) -> None:
     """Measure, print, write the JSON."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--repeat', type=int, default=7)
-    ap.add_argument('--number', type=int, default=5000)
+    ap.add_argument('--repeat', type=int, default=30)
+    ap.add_argument('--number', type=int, default=1000)
     ap.add_argument('--out', type=Path, default=Path(__file__).parent / 'results' / 'ik.json')
     args = ap.parse_args(argv)
     model = RaptorModel.default()
@@ -80,6 +81,7 @@ def main(argv: list[str] | None = None) -> None:
     near = best_us(lambda: (ik.step(DT, TWIST), ik.step(DT, -TWIST)), n // 2, r) / 2
     result = {
         'target_us': 30.0,
+        'timer': f'process CPU time, best of {r} x {n} calls',
         'machine': {'python': platform.python_version(), 'processor': platform.processor() or platform.machine(),
                     'numpy': np.__version__},
         'components_us': parts,

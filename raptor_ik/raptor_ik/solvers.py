@@ -115,21 +115,21 @@ def solve_pinv(J: np.ndarray, xd: np.ndarray, *, q: np.ndarray | None = None,
     along the self-motion directions only.
     """
     svd = svd or jacobian_svd(J)
-    u, s, vt = svd
+    _, s, vt = svd
+    if s[-1] > rcond * s[0]:                  # full rank: J+ = J^-1, empty null space
+        res = make_result(_filtered(svd, xd, 1.0 / s), s)
+        if res.condition > NEAR_SINGULAR_CONDITION:
+            res.reason = Reason.NEAR_SINGULAR
+        return res
     keep = s > rcond * s[0]
     inv = np.where(keep, 1.0 / np.where(keep, s, 1.0), 0.0)
     qd = _filtered(svd, xd, inv)
     if b is None and q is not None and lower is not None and upper is not None:
         b = joint_limit_gradient(q, lower, upper)
-    if b is not None and nullspace_gain != 0.0 and not keep.all():
+    if b is not None and nullspace_gain != 0.0:
         null = vt[~keep]
         qd = qd + nullspace_gain * (null.T @ (null @ b))
-    res = make_result(qd, s)
-    if not keep.all():
-        res.reason = Reason.SINGULAR
-    elif res.condition > NEAR_SINGULAR_CONDITION:
-        res.reason = Reason.NEAR_SINGULAR
-    return res
+    return make_result(qd, s, reason=Reason.SINGULAR)
 
 
 def solve_transpose(J: np.ndarray, xd: np.ndarray, *, gain: float = 0.0, svd=None) -> IKResult:
