@@ -40,6 +40,23 @@ def collector(ros, topic: str, msg_type, qos=None) -> list[tuple[float, object]]
     return got
 
 
+def trigger(ros, service: str) -> Trigger.Response:
+    """Call a std_srvs/Trigger service of the player."""
+    client = ros.node.create_client(Trigger, service)
+    ros.spin_until(client.service_is_ready, 20, service)
+    future = client.call_async(Trigger.Request())
+    ros.spin_until(future.done, 10, f'{service} response')
+    ros.node.destroy_client(client)
+    return future.result()
+
+
+def start_when_matched(ros, topic: str, player: str) -> None:
+    """Resume a player started with --start-paused once its publisher reached our subscription."""
+    ros.spin_until(lambda: ros.node.count_publishers(topic) > 0, 30, f'player publisher on {topic}')
+    ros.spin_for(0.5)  # endpoint matching follows graph discovery
+    assert trigger(ros, f'{player}/resume').success
+
+
 def record_irregular_run(ros, path: Path, n: int) -> None:
     """Record n joint_states published at irregular 3..30 ms intervals with mcap_record."""
     rec = ros.start(['mcap_record', '--ros-args', '-r', '__ns:=/raptor', '-p', f'output:={path}',
@@ -67,8 +84,9 @@ def test_replay_reproduces_sequence_and_timing_of_a_recorded_run(ros, tmp_path):
     # Let the recorder's endpoints vanish from the graph before the player publishes the same topic.
     ros.spin_for(0.5)
     got = collector(ros, '/raptor/joint_states', JointState)
-    player = ros.start(['mcap_replay', str(path), '--topics', '/raptor/joint_states', '--delay', '1.5',
+    player = ros.start(['mcap_replay', str(path), '--topics', '/raptor/joint_states', '--start-paused',
                         '--ros-args', '-r', '__ns:=/raptor'])
+    start_when_matched(ros, '/raptor/joint_states', '/raptor/mcap_replay')
     ros.spin_until(lambda: len(got) >= n or player.poll() is not None, 30, 'replayed messages')
     ros.spin_for(0.2)
     assert [m.header.frame_id for _, m in got] == [deserialize_message(r.data, JointState).header.frame_id
@@ -109,27 +127,22 @@ def test_replays_a_rosbags_written_file_keeping_transient_local_and_pauses(ros, 
                          typestore.serialize_cdr(string(data=f'msg {i}'), 'std_msgs/msg/String'))
     (mcap_file,) = bag.glob('*.mcap')
     got = collector(ros, '/chatter', String)
-    player = ros.start(['mcap_replay', str(mcap_file), '--delay', '1.0'])
+    player = ros.start(['mcap_replay', str(mcap_file), '--start-paused'])
+    start_when_matched(ros, '/chatter', '/mcap_replay')
     ros.spin_until(lambda: len(got) >= 5, 30, 'first replayed messages')
     # A late subscriber still gets the transient-local message.
     late = collector(ros, '/latched', String, LATCHED_QOS)
     ros.spin_until(lambda: late, 10, 'latched message for a late subscriber')
     assert late[0][1].data == 'latched-urdf'
     # Pause: nothing arrives; resume: the rest arrives, in order.
-    client = ros.node.create_client(Trigger, '/mcap_replay/pause')
-    resume = ros.node.create_client(Trigger, '/mcap_replay/resume')
-    ros.spin_until(lambda: client.service_is_ready() and resume.service_is_ready(), 10, 'pause services')
-    future = client.call_async(Trigger.Request())
-    ros.spin_until(future.done, 10, 'pause response')
-    assert future.result().success
+    assert trigger(ros, '/mcap_replay/pause').success
     ros.spin_for(0.2)
     count = len(got)
     ros.spin_for(0.8)
     assert len(got) == count, 'messages arrived while paused'
     assert count < 40
-    future = resume.call_async(Trigger.Request())
-    ros.spin_until(future.done, 10, 'resume response')
-    assert future.result().success
+    assert not trigger(ros, '/mcap_replay/pause').success  # already paused
+    assert trigger(ros, '/mcap_replay/resume').success
     ros.spin_until(lambda: len(got) >= 40, 20, 'the rest after resume')
     assert [m.data for _, m in got] == [f'msg {i}' for i in range(40)]
     assert player.wait(timeout=10) == 0, ros.log(player)
