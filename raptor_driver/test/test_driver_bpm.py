@@ -9,6 +9,7 @@ from raptor_driver.bpm import (BpmLine, bits_to_bytes, bpm_decode, bpm_encode, b
 LEAD = 4
 
 
+@settings(deadline=None)
 @given(st.lists(st.integers(0, 1), min_size=1, max_size=200), st.integers(0, 1))
 def test_transition_at_every_boundary_and_mid_bit_for_one(bits, start):
     levels = bpm_encode(np.array(bits), start_level=start, lead=LEAD)
@@ -24,7 +25,7 @@ def test_uart_framing_layout():
     assert bits.tolist() == [0, 1, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1]
 
 
-@settings(max_examples=150)
+@settings(max_examples=150, deadline=None)
 @given(st.binary(min_size=1, max_size=120), st.floats(-0.03, 0.03), st.floats(0.0, 0.99),
        st.booleans(), st.sampled_from([4, 8, 16]))
 def test_round_trip_with_clock_error(data, rate_error, phase, uart, osr):

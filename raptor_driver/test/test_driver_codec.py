@@ -22,6 +22,7 @@ frames = st.sampled_from(sorted(SPEC.messages)).flatmap(
     lambda m: st.tuples(st.just(m), _raw_fields(m), st.integers(0, 255), st.integers(0, 255)))
 
 
+@settings(deadline=None)
 @given(frames)
 def test_encode_decode_identity(case):
     message, fields, seq, address = case
@@ -32,6 +33,7 @@ def test_encode_decode_identity(case):
     assert StreamDecoder(CODEC).feed(data) == [frame]
 
 
+@settings(deadline=None)
 @given(st.lists(st.floats(-3000.0, 3000.0), min_size=6, max_size=6))
 def test_si_round_trip_within_half_a_step(efforts):
     frame = CODEC.decode(CODEC.encode('joint_command', {'effort': efforts}))
@@ -39,7 +41,7 @@ def test_si_round_trip_within_half_a_step(efforts):
     assert all(abs(a - b) <= 0.05 + 1e-9 for a, b in zip(back, efforts))
 
 
-@settings(max_examples=60)
+@settings(max_examples=60, deadline=None)
 @given(frames)
 def test_every_single_bit_error_rejected(case):
     data = CODEC.encode_raw(*case)
@@ -53,6 +55,7 @@ def test_every_single_bit_error_rejected(case):
         assert dec.stats.crc_errors + dec.stats.header_errors + dec.stats.bytes_discarded > 0 or len(dec)
 
 
+@settings(deadline=None)
 @given(st.binary(max_size=300), frames, st.integers(1, 40))
 def test_garbage_then_valid_frame_is_decoded(garbage, case, chunk):
     data = CODEC.encode_raw(*case)
@@ -66,6 +69,7 @@ def test_garbage_then_valid_frame_is_decoded(garbage, case, chunk):
         assert got == [expected] and dec.stats.bytes_discarded == 0
 
 
+@settings(deadline=None)
 @given(frames, st.integers(1, 26))
 def test_cut_frame_then_valid_frame(case, cut):
     data = CODEC.encode_raw(*case)

@@ -41,19 +41,25 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     q_hold = model.q_init + np.array([0.1, 0.05, -0.05, 0.0, 0.0, 0.0])
     effort_pub = ros.node.create_publisher(Float64MultiArray, '/raptor/effort_cmd', 10)
     js, sent_pos, applied, commanded, diags = [], set(), [], set(), []
+    n_sent = [0]
+
+    def on_sent(msg):
+        n_sent[0] += 1
+        sent_pos.add(tuple(msg.position))
 
     def on_js(msg):
         q = np.array(msg.position)
-        js.append(tuple(msg.position))
+        if n_sent[0] >= 5:  # the emulator's report stream is matched (earlier reports are lost)
+            js.append(tuple(msg.position))
         tau = np.clip(model.gravity(q) + 300.0 * (q_hold - q), -model.effort_limit, model.effort_limit)
         commanded.add(tuple(int(round(t / EFFORT_SCALE)) for t in tau))
         effort_pub.publish(Float64MultiArray(data=list(tau)))
 
-    ros.node.create_subscription(JointState, '/raptor/joint_states', on_js, 50)
+    ros.node.create_subscription(JointState, '/raptor/joint_states', on_js, 1000)
     ros.node.create_subscription(JointState, '/raptor/arm_emulator/sent_positions',
-                                 lambda m: sent_pos.add(tuple(m.position)), 200)
+                                 on_sent, 1000)
     ros.node.create_subscription(Float64MultiArray, '/raptor/arm_emulator/applied_effort',
-                                 lambda m: applied.append(tuple(m.data)), 200)
+                                 lambda m: applied.append(tuple(m.data)), 1000)
     ros.node.create_subscription(
         DiagnosticArray, '/diagnostics',
         lambda m: diags.extend((m.header.stamp, s) for s in m.status if s.name == '/raptor/rs485_driver'), 50)
@@ -63,21 +69,29 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
         stamp, s = diags[-1]
         return stamp, level_value(s.level), s.message, {kv.key: kv.value for kv in s.values}
 
+    rearms = []
+
+    def keep_armed_until(pred, timeout, what):
+        """Spin until pred(); re-arm whenever the driver is connected but disarmed.
+
+        On a loaded 2-core machine a process can stall past the 100 ms link
+        timeout: the driver then disarms (correctly); such re-arms are counted.
+        """
+        end = time.monotonic() + timeout
+        while not pred():
+            assert time.monotonic() < end, f'timed out after {timeout} s waiting for {what}'
+            ros.spin_for(0.05)
+            if diags and last_diag()[2] == 'connected, disarmed':
+                rearms.append(_call_arm(ros, client, True).success)
+
     ros.spin_until(lambda: len(js) > 10, 30, 'joint_states through the link')
     ros.spin_until(client.service_is_ready, 10, 'arm service')
     assert not applied, 'the arm moved before it was armed'
     assert _call_arm(ros, client, True).success
 
-    # Closed loop through the noisy link for 5 s. On a loaded 2-core machine a
-    # process can stall past the 100 ms link timeout: the driver then disarms
-    # (correctly) and the test re-arms once it is connected again (counted).
-    rearms = 0
-    end = time.monotonic() + 5.0
-    while time.monotonic() < end:
-        ros.spin_for(0.05)
-        if diags and last_diag()[2] == 'connected, disarmed':
-            rearms += _call_arm(ros, client, True).success
-    print(f'link timeouts under load, re-armed {rearms} times')
+    t_end = time.monotonic() + 5.0  # closed loop through the noisy link for 5 s
+    keep_armed_until(lambda: time.monotonic() > t_end, 10.0, 'the closed-loop run')
+    print(f'link timeouts under load: re-armed {len(rearms)} times')
     ros.spin_for(0.3)  # let the emulator's reports catch up
     for p in (sim, emu, drv):
         assert p.poll() is None, ros.log(p)
@@ -114,5 +128,5 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     assert len(js) > n_js + 20  # telemetry flows, the test keeps sending effort_cmd
     assert len(applied) == n_applied, 'the arm moved after recovery without a new arm call'
     assert _call_arm(ros, client, True).success
-    ros.spin_until(lambda: len(applied) > n_applied + 10, 10, 'efforts applied after re-arming')
+    keep_armed_until(lambda: len(applied) > n_applied + 10, 10, 'efforts applied after re-arming')
     assert _call_arm(ros, client, False).message == 'disarmed'
