@@ -134,7 +134,10 @@ def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) ->
     twist with both linear and angular parts is not expressible: the part with the
     larger normalized size is kept (rotation button held for angular), the other
     is reported in `dropped`. Stick demands beyond full deflection are clipped.
+    Raises ValueError for a deadman mapping without an enable_button (turbo only).
     """
+    if m.require_enable_button and m.enable_button < 0:
+        raise ValueError('invert_twist needs enable_button >= 0 when require_enable_button is set')
     tw = np.asarray(twist, dtype=float)
     axes = [0.0] * m.axes_needed()
     buttons = [0] * m.buttons_needed()
@@ -145,7 +148,7 @@ def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) ->
     lin_scale, ang_scale = np.asarray(m.scale_linear), np.asarray(m.scale_angular)
     lin_need, ang_need = _normalized(tw[:3], lin_scale), _normalized(tw[3:], ang_scale)
     dropped = 0.0
-    targets: list[tuple[IndexTriple, np.ndarray]] = []
+    targets: list[tuple[IndexTriple, np.ndarray]]
     if all(a >= 0 for a in m.axis_angular) or not np.any(tw[3:]):
         targets = [(m.axis_linear, lin_need), (m.axis_angular, ang_need)]
     elif m.rotation_button >= 0 and (np.abs(ang_need).max() > np.abs(lin_need).max()):

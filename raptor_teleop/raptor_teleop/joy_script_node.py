@@ -9,6 +9,8 @@ nothing more.
 """
 from __future__ import annotations
 
+from typing import Any, Mapping
+
 from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
@@ -18,6 +20,15 @@ from raptor_teleop.joy_mapping import JoyCommand, invert_twist
 from raptor_teleop.joystick_sim import ScriptPlayer, load_profile, shaped_twists
 from raptor_teleop.messages import joy_message, twist_stamped
 from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
+
+
+def _params_problem(values: Mapping[str, Any]) -> str | None:
+    """The mapping must be usable, and invertible when the output is joy."""
+    reason = mapping_problem(values)
+    if reason is None and values['output'] == 'joy' and values['require_enable_button'] \
+            and values['enable_button'] < 0:
+        reason = 'output joy needs an enable_button (>= 0) to hold as the deadman'
+    return reason
 
 
 def _profile_problem(value: str) -> str | None:
@@ -47,7 +58,7 @@ class JoyScript(Node):
                       'many subscribers (e.g. 1 for joy_to_twist).', min=0, max=100, read_only=True),
             ParamSpec('joy_frame_id', 'joy', 'header.frame_id of Joy output.', read_only=True),
             *(ParamSpec(*p, read_only=True) for p in MAPPING_PARAMS),
-        ], cross_check=mapping_problem)
+        ], cross_check=_params_problem)
         p = self.params
         self._profile = load_profile(p.profile)
         _, self._twists = shaped_twists(self._profile, 1.0 / p.rate)

@@ -107,6 +107,8 @@ def test_inverse_reports_what_it_cannot_carry() -> None:
     cmd = invert_twist(M, [5 * M.scale_linear[0], 0, 0, 0, 0, 0])  # 5x the stick's reach
     assert cmd.clipped == pytest.approx(5.0 - smooth_deadzone(1.0, 0.1))
     assert cmd.axes[1] == pytest.approx(1.0)
+    with pytest.raises(ValueError, match='enable_button'):
+        invert_twist(JoyMapping(enable_button=-1), [0.05, 0, 0, 0, 0, 0])
     released = invert_twist(M, [0.05, 0, 0, 0, 0, 0], enabled=False)
     assert not is_enabled(M, released.buttons) and not any(released.axes)
 
