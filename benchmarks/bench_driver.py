@@ -166,10 +166,11 @@ def bench_poll(baud: int, seconds: float, line_code: bool, paced: bool = True) -
     assert core.request_arm(True, time.monotonic())[0], 'no telemetry from the emulator'
     run(time.monotonic() + 0.5)  # warm up
     round_trips.clear()
-    s0 = core.schedule.stats.responses, core.counters.commands_sent, time.monotonic()
+    s0 = core.schedule.stats.responses, core.counters.commands_sent, time.monotonic(), core.schedule.stats.timeouts
     run(time.monotonic() + seconds)
     s = core.schedule.stats
     responses, commands, t1 = s.responses - s0[0], core.counters.commands_sent - s0[1], time.monotonic()
+    timeouts = s.timeouts - s0[3]
     stop.set()
     emu.join(5)
     if sim_proc:
@@ -182,11 +183,11 @@ def bench_poll(baud: int, seconds: float, line_code: bool, paced: bool = True) -
         return {'baud': baud, 'paced': False, 'overhead_cycle_ms': round(achieved * 1e3, 4),
                 'wire_limit_cycle_ms': round(limit * 1e3, 4),
                 'efficiency_if_not_overlapped': round(limit / (limit + achieved), 3),
-                'responses': responses, 'timeouts': s.timeouts, **rtt}
+                'responses': responses, 'timeouts': timeouts, **rtt}
     return {'baud': baud, 'paced': True, 'line_code': line_code, 'wire_limit_cycle_ms': round(limit * 1e3, 4),
             'wire_limit_hz': round(1 / limit, 1), 'achieved_cycle_ms': round(achieved * 1e3, 4),
             'achieved_hz': round(1 / achieved, 1), 'efficiency': round(limit / achieved, 3),
-            'commands_sent': commands, 'responses': responses, 'timeouts': s.timeouts, **rtt}
+            'commands_sent': commands, 'responses': responses, 'timeouts': timeouts, **rtt}
 
 
 def _run_sim(baud: int, line_code: bool, ports: mp.Queue, stop: mp.Event) -> None:
