@@ -52,11 +52,12 @@ chain_parse() {
 }
 
 # Recorder first (it is stopped last), then everything that waits for joint_states.
+# Arguments: extra NODE PARAM VALUE triplets for OUT/params.yaml (one node's together).
 chain_start_front() {
   graph_init "$CHAIN_OUT"
   local joy_node=(joy_script profile "'$CHAIN_PROFILE'" joy_script output joy joy_script wait_for_subscribers 2)
   [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "'$CHAIN_JOYSTICK'")
-  graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" "${joy_node[@]}"
+  graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" "${joy_node[@]}" "$@"
   GRAPH_PARAMS_FILES+=("${CHAIN_USER_PARAMS[@]}")
   graph_start --last mcap_record mcap_record
   graph_start robot_description_publisher robot_description_publisher

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Hardware-in-the-loop without the arm: the teleoperation graph of sim.sh with the RS-485
+# driver instead of sim_plant. rs485_driver (topside) and arm_emulator (the arm side, backed
+# by the dynamics plant) talk the frame protocol over the driver package's link simulator
+# (two ptys joined through the Bi-Phase Mark line model, with bit errors); joint_states are
+# positions only, so smc_controller runs its velocity observer at the driver's cycle rate.
+# The driver starts disarmed; this script arms it through ~/arm once telemetry flows.
+# Usage: raptor_bringup_scripts/hil.sh [--baud B] [--ber P] [--cycle-rate HZ]
+#        [sim.sh options: --duration S --out DIR --joystick DEV --profile NAME --params-file F --no-report]
+#   --baud B        line rate [bit/s] (default 115200)
+#   --ber P         half-bit symbol error probability on the line (default 1e-4)
+#   --cycle-rate HZ driver poll rate = controller rate (default 100)
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+source "$here/lib/graph.sh"
+source "$here/lib/chain.sh"
+
+baud=115200 ber=1e-4 cycle=100 rest=()
+while (($#)); do
+  case $1 in
+    --baud) baud=${2:?--baud needs a value}; shift 2 ;;
+    --ber) ber=${2:?--ber needs a value}; shift 2 ;;
+    --cycle-rate) cycle=${2:?--cycle-rate needs a value}; shift 2 ;;
+    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) rest+=("$1"); shift ;;
+  esac
+done
+chain_parse hil "${rest[@]}"
+period=$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')
+[[ "$cycle" == *.* ]] || cycle="$cycle.0"  # a ROS double parameter
+# The controller's design period follows the driver's cycle (positions-only joint_states).
+chain_start_front smc_controller control_period "$period"
+
+graph_start --plain link_simulator link_simulator --baud "$baud" --ber "$ber"
+ports=$(graph_wait_log link_simulator '"port_a"' 20)
+port_a=$(sed -E 's/.*"port_a": *"([^"]+)".*/\1/' <<<"$ports")
+port_b=$(sed -E 's/.*"port_b": *"([^"]+)".*/\1/' <<<"$ports")
+graph_log "link simulator: topside $port_a, arm $port_b ($baud baud, BER $ber)"
+graph_start arm_emulator arm_emulator --ros-args -p "port:=$port_b" -p "baud:=$baud"
+graph_start rs485_driver rs485_driver --ros-args -p "port:=$port_a" -p "baud:=$baud" -p "cycle_rate:=$cycle"
+graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub"
+
+# Arm once telemetry is valid (the driver refuses before); retry for up to 20 s.
+armed=0
+for _ in $(seq 20); do
+  if "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" setbool --timeout 5 \
+      "$RAPTOR_NS/rs485_driver/arm" true >>"$GRAPH_OUT/logs/arm_call.log" 2>&1; then
+    armed=1
+    break
+  fi
+  graph_check_alive
+  sleep 1
+done
+((armed)) || graph_die "rs485_driver refused to arm for 20 s (see $GRAPH_OUT/logs/arm_call.log, rs485_driver.log)"
+graph_log "driver armed: $(tail -n 1 "$GRAPH_OUT/logs/arm_call.log")"
+
+chain_start_input
+graph_run "$CHAIN_DURATION"
+chain_finish
