@@ -164,7 +164,8 @@ class McapReplayNode(Node):
             self.get_logger().info(f'playback finished: {self.published} messages published')
             time.sleep(LINGER)
         except Exception as exc:  # noqa: BLE001 - reported, then the node exits
-            self.get_logger().error(f'playback failed: {type(exc).__name__}: {exc}')
+            if self.context.ok():  # else: shut down by a signal while publishing, nothing failed
+                self.get_logger().error(f'playback failed: {type(exc).__name__}: {exc}')
         finally:
             if not self._stop.is_set():
                 self.context.try_shutdown()
