@@ -61,12 +61,7 @@ class ArmEmulator(SerialIoNode):
 
     def io_step(self) -> None:
         """Read requests, answer them, report what was sent and applied."""
-        try:
-            data = self._transport.read(0.01)
-        except OSError as exc:
-            self.get_logger().error(f'serial read: {exc}', throttle_duration_sec=1.0)
-            self._stop.wait(0.01)
-            return
+        data = self.read_port(self._transport, 0.01)
         with self._lock:
             replies = self._core.receive(data, time.monotonic())
         for r in replies:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Sequence
 
@@ -126,7 +126,7 @@ class DriverCore:
 
     def set_effort_limit(self, limit: Sequence[float]) -> None:
         """New effort limits [N m] (a stored command outside them is dropped)."""
-        self.config = DriverConfig(**{**self.config.__dict__, 'effort_limit': tuple(limit)})
+        self.config = replace(self.config, effort_limit=tuple(limit))
         if self._effort is not None and self._effort_problem(self._effort):
             self._effort = None
 

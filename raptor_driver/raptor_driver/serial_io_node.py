@@ -8,6 +8,8 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
+from raptor_driver.transport import SerialTransport
+
 
 class SerialIoNode(Node):
     """A Node whose `io_step()` runs in a loop on its own thread until `close()`.
@@ -34,6 +36,15 @@ class SerialIoNode(Node):
     def _io_run(self) -> None:
         while not self._stop.is_set():
             self.io_step()
+
+    def read_port(self, transport: SerialTransport, timeout: float) -> bytes:
+        """Bytes arriving within `timeout` s; b'' (logged, after a short pause) on an I/O error."""
+        try:
+            return transport.read(timeout)
+        except OSError as exc:
+            self.get_logger().error(f'serial read on {transport.url}: {exc}', throttle_duration_sec=1.0)
+            self._stop.wait(0.02)
+            return b''
 
     def publish(self, pub: Publisher, msg: Any) -> bool:
         """Publish from the I/O thread; False (and stop) once the context is shut down."""

@@ -46,12 +46,7 @@ class SerialSniffer(SerialIoNode):
 
     def io_step(self) -> None:
         """Read what arrives within 20 ms and record it."""
-        try:
-            data = self._transport.read(0.02)
-        except OSError as exc:
-            self.get_logger().error(f'serial read: {exc}', throttle_duration_sec=1.0)
-            self._stop.wait(0.05)
-            return
+        data = self.read_port(self._transport, 0.02)
         with self._lock:
             if data:
                 self._recorder.add_chunk(data, time.time_ns())
