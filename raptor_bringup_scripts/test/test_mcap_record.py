@@ -126,6 +126,9 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
         if channel.topic == '/raptor/robot_description':
             assert offered[0].transient_local and offered[0].reliable
     assert '\nMSG: std_msgs/Header\n' in full_definition('sensor_msgs/msg/JointState')
+    # The recorder reports its counts on /diagnostics (recorded too).
+    own = [st for d in decoded['/diagnostics'] for st in d.status if st.name == '/raptor/mcap_record']
+    assert own and {kv.key for kv in own[-1].values} >= {'received', 'written', 'dropped'}
     assert 'version: 9' in meta.metadata['serialized_metadata']
 
     # /tf: one TFMessage per joint_states message, the FK of its positions.
@@ -158,3 +161,17 @@ def test_sigkill_keeps_every_message_older_than_one_second(ros, tmp_path):
 
 def _frame_id(data: bytes) -> str:
     return deserialize_message(data, JointState).header.frame_id
+
+
+def test_sigterm_finishes_the_file(ros, tmp_path):
+    path = tmp_path / 'term.mcap'
+    states = ros.node.create_publisher(JointState, '/raptor/joint_states', QoSProfile(depth=100))
+    proc = start_recorder(ros, path, '-p', 'topics:=[joint_states]')
+    publish_states(ros, states, 50, 0.005)
+    ros.spin_for(0.3)
+    os.killpg(proc.pid, signal.SIGTERM)
+    assert proc.wait(timeout=20) == 0, ros.log(proc)
+    messages, source = read_all(path)
+    assert not source.truncated
+    assert set(source.topics) == {'/raptor/joint_states', '/tf'}  # `topics` limits the recording
+    assert [_frame_id(m.data) for m in messages if m.topic == '/raptor/joint_states'] == [str(i) for i in range(50)]
