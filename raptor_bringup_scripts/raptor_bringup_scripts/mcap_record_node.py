@@ -54,6 +54,7 @@ SPECS = [
     ParamSpec('ros_distro', 'kilted', 'ros_distro written into the rosbag2 metadata.', read_only=True),
 ]
 
+JOINT_STATE = 'sensor_msgs/msg/JointState'
 #: Messages taken per subscription callback at most (bounded, so no topic starves the others).
 DRAIN_MAX = 200
 #: What the FK transform channel declares as offered QoS (a tf broadcaster's).
@@ -125,7 +126,7 @@ class McapRecordNode(Node):
         digest = f'RIHS01_{hashes[0].value.hex()}' if hashes else None
         self.recorder.add_topic(name, type_name, to_yaml(offers), digest)
         request = request_for_offers(offers, self.params.qos_depth)
-        is_tf_source = self._tf is not None and name == self._tf_source
+        is_tf_source = self._tf is not None and name == self._tf_source and type_name == JOINT_STATE
 
         def record(data: bytes) -> None:
             stamp = self.get_clock().now().nanoseconds
