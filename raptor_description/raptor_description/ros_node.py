@@ -189,6 +189,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # SIGINT/SIGTERM shut the context down under a running callback, whose publish then
+        # fails (RCLError "context is invalid"): that is the requested exit, not a failure.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             close = getattr(node, 'close', None)
