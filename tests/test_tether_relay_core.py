@@ -103,3 +103,31 @@ def test_parse_route() -> None:
                      ('sensor_msgs/msg/JointState a a', 'loop')]:
         with pytest.raises(ValueError, match=why):
             parse_route(bad)
+
+
+def test_rate_limit_keeps_one_message_per_interval() -> None:
+    line: DelayLine[int] = DelayLine(TetherConditions(delay=0.01), min_interval=0.01)
+    accepted = [k for k in range(500) if line.push(k * 0.002, k)]   # 500 Hz in, 100 Hz out
+    assert accepted == list(range(0, 500, 5))
+    assert line.stats.throttled == 400 and line.stats.dropped == 0
+
+
+def test_route_rate_limit_field() -> None:
+    r = parse_route('sensor_msgs/msg/JointState joint_states topside/joint_states 100')
+    assert r.max_rate == 100.0 and r.min_interval == pytest.approx(0.01)
+    assert parse_route('sensor_msgs/msg/JointState a b').min_interval == 0.0
+    for bad in ('sensor_msgs/msg/JointState a b fast', 'sensor_msgs/msg/JointState a b -1',
+                'sensor_msgs/msg/JointState a b nan'):
+        with pytest.raises(ValueError, match='max_rate'):
+            parse_route(bad)
+    with pytest.raises(ValueError, match='min_interval'):
+        DelayLine(TetherConditions(), min_interval=-1.0)
+
+
+def test_rate_limit_mean_rate_holds_with_jittery_input() -> None:
+    import random
+    rng = random.Random(2)
+    line: DelayLine[int] = DelayLine(TetherConditions(), min_interval=0.01)
+    times = [k * 0.002 + rng.uniform(-5e-4, 5e-4) for k in range(5000)]   # 10 s at ~500 Hz
+    accepted = sum(line.push(t, k) for k, t in enumerate(times))
+    assert 995 <= accepted <= 1001

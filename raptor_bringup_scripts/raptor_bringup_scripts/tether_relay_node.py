@@ -20,7 +20,7 @@ from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpe
 
 DEFAULT_ROUTES = [
     'trajectory_msgs/msg/JointTrajectory topside/joint_setpoint joint_setpoint',
-    'sensor_msgs/msg/JointState joint_states topside/joint_states',
+    'sensor_msgs/msg/JointState joint_states topside/joint_states 100',
 ]
 
 #: Accepts reliable and best-effort publishers alike.
@@ -53,7 +53,8 @@ class TetherRelay(Node):
     def __init__(self) -> None:
         super().__init__('tether_relay')
         self.params = Params(self, [
-            ParamSpec('routes', DEFAULT_ROUTES, 'Topics carried: "pkg/msg/Type src dst" each.',
+            ParamSpec('routes', DEFAULT_ROUTES,
+                      'Topics carried: "pkg/msg/Type src dst [max_rate_hz]" each (telemetry rate limit).',
                       check=_routes_ok, fixed_length=False, read_only=True),
             ParamSpec('delay', 0.0, 'One-way delay [s].', min=0.0, max=10.0, read_only=True),
             ParamSpec('jitter', 0.0, 'Uniform jitter +- [s] on the delay.', min=0.0, max=1.0, read_only=True),
@@ -70,7 +71,7 @@ class TetherRelay(Node):
         for i, text in enumerate(p.routes):
             route = parse_route(text)
             cls = _message_class(route.msg_type)
-            line: DelayLine[bytes] = DelayLine(conditions, seed=p.seed + i)
+            line: DelayLine[bytes] = DelayLine(conditions, seed=p.seed + i, min_interval=route.min_interval)
             pub = self.create_publisher(cls, route.dst, _PUB_QOS)
             self.create_subscription(cls, route.src, lambda data, ln=line: ln.push(self._now(), data),
                                      _SUB_QOS, raw=True)
@@ -95,8 +96,8 @@ class TetherRelay(Node):
         values: dict[str, Any] = {}
         for route, line, _ in self._lines:
             s = line.stats
-            values.update({f'{route.src} received': s.received, f'{route.src} dropped': s.dropped,
-                           f'{route.src} forwarded': s.released})
+            values.update({f'{route.src} received': s.received, f'{route.src} throttled': s.throttled,
+                           f'{route.src} dropped': s.dropped, f'{route.src} forwarded': s.released})
         silent = [r.src for r, ln, _ in self._lines if ln.stats.received == 0]
         level, text = (WARN, 'no messages yet on ' + ', '.join(silent)) if silent else (OK, 'relaying')
         self._diag.publish(level, text, values)

@@ -1,0 +1,32 @@
+# Shared part of topside.sh and rov.sh (two hosts joined by a tether). Source after graph.sh.
+#   TETHER_PEER=IP; tether_env    DDS across hosts: discovery range SUBNET unless set, the peer
+#                                 added to ROS_STATIC_PEERS, Fast DDS over UDPv4 unless set
+#   tether_usage_common           help text of the options and environment both scripts share
+#   tether_number OPTION VALUE    die unless VALUE is a non-negative decimal number
+#   TETHER_PARAMS                 the tether tuning (config/tether.yaml), given to every node
+
+TETHER_PEER=""
+TETHER_PARAMS="$RAPTOR_ROOT/raptor_bringup_scripts/config/tether.yaml"
+
+tether_usage_common() {
+  cat <<'EOT'
+  --peer IP         the other host's address, added to ROS_STATIC_PEERS (unicast discovery,
+                    for links that do not pass multicast); without it: multicast on the subnet
+  Environment: the same ROS_DOMAIN_ID on both hosts; ROS_AUTOMATIC_DISCOVERY_RANGE defaults
+  to SUBNET here (set LOCALHOST to run both scripts on one machine);
+  FASTDDS_BUILTIN_TRANSPORTS defaults to UDPv4.
+EOT
+}
+
+tether_env() {
+  export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-SUBNET}
+  export FASTDDS_BUILTIN_TRANSPORTS=${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}
+  if [[ -n "$TETHER_PEER" ]]; then
+    [[ "$TETHER_PEER" =~ ^[0-9A-Za-z.:-]+$ ]] || graph_die "--peer: '$TETHER_PEER' is not a host address"
+    export ROS_STATIC_PEERS="${ROS_STATIC_PEERS:+$ROS_STATIC_PEERS;}$TETHER_PEER"
+  fi
+}
+
+tether_number() {
+  [[ "$2" =~ ^[0-9]+\.?[0-9]*$|^\.[0-9]+$ ]] || graph_die "$1: '$2' is not a non-negative number"
+}

@@ -1,0 +1,100 @@
+#!/usr/bin/env bash
+# The ROV's host of a two-host system: smc_controller and the arm side, sim_plant (default) or
+# rs485_driver on a serial port (--plant rs485 --port DEV, armed once telemetry is valid), and
+# mcap_record of the ROV view (joint_states, joint_setpoint, effort_cmd, /diagnostics)
+# -> OUT/run.mcap, then raptor_report -> OUT/report. The control loop closes here: the
+# setpoints come down the tether from topside.sh, the torques stay on this host. A setpoint
+# older than smc_controller's setpoint_timeout (config/tether.yaml) -> the arm holds.
+# Runs --duration seconds once up (default 0: until Ctrl-C or SIGTERM, which end the run
+# normally: MCAP closed, report written); any node dying is an error.
+# Usage: raptor_bringup_scripts/rov.sh [--duration S] [--out DIR] [--params-file F]... [--peer IP]
+#   [--plant sim|rs485] [--port DEV] [--baud B] [--cycle-rate HZ] [--no-report]
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+source "$here/lib/graph.sh"
+source "$here/lib/chain.sh"
+source "$here/lib/tether.sh"
+
+usage() {
+  sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'
+  cat <<'EOT'
+  --duration S      run S seconds once the ROV graph is up (0, the default: until Ctrl-C)
+  --out DIR         output directory (default out/rov-<UTC time>): run.mcap, report/, logs/
+  --params-file F   extra ROS parameters file for every node (repeatable; overrides tether.yaml)
+  --plant P         sim (sim_plant, default) or rs485 (rs485_driver on --port)
+  --port DEV        serial device of the arm for --plant rs485 (default /dev/ttyUSB0)
+  --baud B          line rate for --plant rs485 (default 115200)
+  --cycle-rate HZ   rs485_driver poll rate = controller rate (default 100)
+  --no-report       skip raptor_report at the end
+EOT
+  tether_usage_common
+}
+
+duration=0 out="" plant=sim port=/dev/ttyUSB0 baud=115200 cycle=100 report=1 user_params=()
+while (($#)); do
+  case $1 in
+    --duration) duration=${2:?--duration needs seconds}; tether_number "$1" "$duration"; shift 2 ;;
+    --out) out=${2:?--out needs a directory}; shift 2 ;;
+    --params-file) user_params+=("$(realpath "${2:?--params-file needs a file}")"); shift 2 ;;
+    --peer) TETHER_PEER=${2:?--peer needs an address}; shift 2 ;;
+    --plant) plant=${2:?--plant needs sim or rs485}; shift 2
+      [[ "$plant" == sim || "$plant" == rs485 ]] || graph_die "--plant: '$plant' is not sim or rs485" ;;
+    --port) port=${2:?--port needs a device}; shift 2 ;;
+    --baud) baud=${2:?--baud needs a value}; tether_number "$1" "$baud"; shift 2 ;;
+    --cycle-rate) cycle=${2:?--cycle-rate needs a value}; tether_number "$1" "$cycle"; shift 2 ;;
+    --no-report) report=0; shift ;;
+    -h | --help) usage; exit 0 ;;
+    *) usage >&2; graph_die "unknown option $1" ;;
+  esac
+done
+for f in ${user_params[@]+"${user_params[@]}"}; do [[ -f "$f" ]] || graph_die "--params-file $f: no such file"; done
+tether_env
+graph_init "${out:-$RAPTOR_ROOT/out/rov-$(date -u +%Y%m%d-%H%M%S)}"
+
+controller=()
+if [[ "$plant" == rs485 ]]; then
+  [[ "$cycle" == *.* ]] || cycle="$cycle.0"  # a ROS double parameter
+  # Positions-only joint_states at the driver's cycle: the controller's design period follows.
+  controller=(smc_controller control_period "$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')")
+fi
+graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" \
+  mcap_record topics "[joint_states, joint_setpoint, effort_cmd, /diagnostics, robot_description]" \
+  ${controller[@]+"${controller[@]}"}
+GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${user_params[@]+"${user_params[@]}"})
+
+graph_start --last mcap_record mcap_record
+graph_start smc_controller smc_controller
+graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/joint_setpoint:sub:2"
+if [[ "$plant" == sim ]]; then
+  graph_start sim_plant sim_plant
+  graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"
+else
+  graph_start rs485_driver rs485_driver --ros-args -p "port:=$port" -p "baud:=$baud" -p "cycle_rate:=$cycle"
+  graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"
+  armed=0
+  for _ in $(seq 20); do
+    if "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" setbool --timeout 5 \
+        "$RAPTOR_NS/rs485_driver/arm" true >>"$GRAPH_OUT/logs/arm_call.log" 2>&1; then
+      armed=1
+      break
+    fi
+    graph_check_alive
+    sleep 1
+  done
+  ((armed)) || graph_die "rs485_driver refused to arm for 20 s (see $GRAPH_OUT/logs/arm_call.log)"
+fi
+graph_log "ROV up ($plant): running for $duration s (0 = until Ctrl-C); setpoints expected from the topside"
+# The ROV usually runs until it is stopped: Ctrl-C / SIGTERM end the run normally here
+# (recorder closed, report written) instead of aborting it.
+stop_requested=0
+trap 'graph_log "stop requested: finishing the run"; stop_requested=1' INT TERM
+start=$SECONDS
+while ((!stop_requested)); do
+  graph_check_alive
+  [[ "$duration" != 0 ]] && awk -v e=$((SECONDS - start)) -v d="$duration" 'BEGIN { exit !(e >= d) }' && break
+  sleep 0.2
+done
+trap 'graph_log "interrupted (SIGINT): stopping the graph"; exit 130' INT
+trap 'graph_log "terminated (SIGTERM): stopping the graph"; exit 143' TERM
+CHAIN_REPORT=$report
+chain_finish
