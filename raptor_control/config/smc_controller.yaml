@@ -11,6 +11,7 @@
     effort_limit: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]   # [N m], raptor.yaml limits
     model_mass_factor: 1.0         # controller model masses x this (robustness runs)
     setpoint_timeout: 0.5          # [s]
+    hold_recapture: 0.05           # [rad] arm this far off the held pose -> hold where it is
     state_timeout: 0.05            # [s]
     observer: filtered_difference  # filtered_difference | derivative_filter
     observer_kappa: 0.5

@@ -29,9 +29,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
-from raptor_control.law import ControlInfo, as_diagonal, saturate
-from raptor_dynamics.model import RaptorModel, as_vector
+from raptor_control.law import ControlInfo, as_diagonal, checked_inputs, saturate
+from raptor_dynamics.model import RaptorModel
 
 #: Reaching-loop pole per period, c = omega_z dt (design rule).
 REACHING_PER_PERIOD = 0.3
@@ -76,15 +77,18 @@ def design_gains(dt: float, k: float = 5.0, integral_limit: float = 0.05,
                          phi=2.0 * k / omega, integral_limit=integral_limit)
 
 
+def inertia_ratio(d_diag: np.ndarray, friction: np.ndarray, dt: float) -> np.ndarray:
+    """x / (1 - exp(-x)) with x = B_i dt / D_ii: sampled-data over continuous inertia (1 where B_i = 0)."""
+    x = friction * dt / d_diag
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(x > 0.0, x / -np.expm1(-x), 1.0)
+
+
 def sampled_inertia(d: np.ndarray, friction: np.ndarray, dt: float) -> np.ndarray:
     """D with each D_ii replaced by B_i dt / (1 - exp(-B_i dt / D_ii)) [kg m^2] (ZOH, see module doc)."""
-    dii = np.diag(d)
-    x = friction * dt / dii
-    ratio = np.ones_like(dii)
-    pos = x > 0.0
-    ratio[pos] = x[pos] / -np.expm1(-x[pos])
     ds = d.copy()
-    ds[np.diag_indices_from(ds)] = dii * ratio
+    idx = np.diag_indices_from(ds)
+    ds[idx] = d[idx] * inertia_ratio(d[idx], friction, dt)
     return ds
 
 
@@ -103,6 +107,9 @@ class DiscreteSMC:
             raise ValueError(f'gains: {reason}')
         self.effort_limit = as_diagonal('effort_limit', model.effort_limit if effort_limit is None
                                         else effort_limit)
+        self._b = model.viscous_friction.copy()
+        self._two_lam, self._lam2 = 2.0 * self.gains.lam, self.gains.lam**2
+        self._upper = np.triu(np.ones((6, 6)))
         self.integral = np.zeros(6)
         self._saturated = np.zeros(6, bool)
         self.last: ControlInfo | None = None
@@ -112,22 +119,32 @@ class DiscreteSMC:
         self.integral = np.zeros(6)
         self._saturated = np.zeros(6, bool)
 
-    def update(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray:
-        """Torque [N m] to hold over the next period for measured (q, qd) and desired trajectory."""
-        q, qd = as_vector('q', q), as_vector('qd', qd)
-        q_des, qd_des, qdd_des = (as_vector('q_des', q_des), as_vector('qd_des', qd_des),
-                                  as_vector('qdd_des', qdd_des))
+    def update(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
+        """Torque [N m] to hold over the next period for measured (q, qd) and desired trajectory.
+
+        `period` [s]: the actual sample interval when it differs from the design dt (a slow or
+        jittery loop). Longer than dt, it is used for the integral and the sampled inertia and the
+        reaching gains lam_z, k are scaled by dt / period, so (lam_z + k/phi) period stays at its
+        design value; shorter, the design gains are kept (more margin).
+        """
+        q, qd, q_des, qd_des, qdd_des = checked_inputs(q, qd, q_des, qd_des, qdd_des)
         g, m = self.gains, self.model
+        h = self.dt if period is None or period <= self.dt else float(period)
+        slow = self.dt / h
         e = q - q_des
-        free = ~self._saturated
-        self.integral[free] = np.clip(self.integral[free] + e[free] * self.dt,
-                                      -g.integral_limit[free], g.integral_limit[free])
-        alpha = qd_des - 2.0 * g.lam * e - g.lam**2 * self.integral
+        stepped = np.minimum(np.maximum(self.integral + e * h, -g.integral_limit), g.integral_limit)
+        self.integral = np.where(self._saturated, self.integral, stepped)
+        alpha = qd_des - self._two_lam * e - self._lam2 * self.integral
         z = qd - alpha
-        alpha_dot = qdd_des - 2.0 * g.lam * (qd - qd_des) - g.lam**2 * e
-        ds = sampled_inertia(m.mass_matrix(q), m.viscous_friction, self.dt)
-        accel = alpha_dot - g.lam_z * z - g.k * np.clip(z / g.phi, -1.0, 1.0)
-        tau_unsat = ds @ accel + m.coriolis_matrix(q, qd) @ alpha + m.friction(qd) + m.gravity(q)
+        alpha_dot = qdd_des - self._two_lam * (qd - qd_des) - self._lam2 * e
+        accel = alpha_dot - slow * (g.lam_z * z + g.k * np.minimum(np.maximum(z / g.phi, -1.0), 1.0))
+        upper = pin.crba(m.model, m.data, q) * self._upper  # D(q): Pinocchio fills the upper triangle
+        d_diag = upper.diagonal()
+        # Ds accel, Ds = D off the diagonal and D_ii * ratio_i on it (sampled_inertia): U + U^T counts
+        # the diagonal twice.
+        ds_accel = upper @ accel + accel @ upper + d_diag * (inertia_ratio(d_diag, self._b, h) - 2.0) * accel
+        tau_unsat = (ds_accel + pin.computeCoriolisMatrix(m.model, m.data, q, qd) @ alpha + self._b * qd
+                     + pin.computeGeneralizedGravity(m.model, m.data, q))
         tau, self._saturated = saturate(tau_unsat, self.effort_limit)
-        self.last = ControlInfo(e=e, z=z, tau_unsat=tau_unsat, saturated=self._saturated.copy())
+        self.last = ControlInfo(e=e, z=z, tau_unsat=tau_unsat, saturated=self._saturated)
         return tau

@@ -5,6 +5,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from raptor_dynamics.model import as_vector
+
+_INPUT_NAMES = ('q', 'qd', 'q_des', 'qd_des', 'qdd_des')
+
 
 @dataclass(frozen=True)
 class ControlInfo:
@@ -24,7 +28,7 @@ class ControlInfo:
 
 def saturate(tau: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Clip tau to +-limit per joint; returns (clipped tau, boolean mask of clipped joints)."""
-    clipped = np.clip(tau, -limit, limit)
+    clipped = np.minimum(np.maximum(tau, -limit), limit)
     return clipped, clipped != tau
 
 
@@ -36,4 +40,17 @@ def as_diagonal(name: str, value, n: int = 6) -> np.ndarray:
         raise ValueError(f'{name}: expected a scalar or {n} values, got shape {arr.shape}')
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
         raise ValueError(f'{name}: every value must be finite and > 0, got {arr.tolist()}')
+    return arr
+
+
+def checked_inputs(*values) -> np.ndarray:
+    """The five law inputs (q, qd, q_des, qd_des, qdd_des) as a (5, 6) float array; ValueError naming
+    the first bad one (wrong shape, NaN or Inf)."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except ValueError:
+        arr = None
+    if arr is None or arr.shape != (5, 6) or not np.isfinite(arr).all():
+        for name, value in zip(_INPUT_NAMES, values):
+            as_vector(name, value)
     return arr

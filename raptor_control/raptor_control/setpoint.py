@@ -8,7 +8,10 @@ until stamp + last time_from_start + `timeout`. The newest accepted setpoint
 replaces the previous one. Without a valid setpoint (none yet, stale, or a
 multi-point one that has not started) the controller holds the measured position
 latched at the moment it entered that mode, at zero velocity and acceleration.
-Times are in seconds.
+If, while holding, the arm is found more than `recapture` [rad] from the held
+position on some joint (it was moved by something else: a plant that connected
+late, a collision), the hold is re-latched at the measurement instead of pulling
+the arm back at full torque. Times are in seconds.
 """
 from __future__ import annotations
 
@@ -45,10 +48,12 @@ class SetpointTracker:
     """Validates setpoints against the joint order and limits and yields the desired state."""
 
     def __init__(self, joint_names: Sequence[str], lower: np.ndarray, upper: np.ndarray,
-                 timeout: float) -> None:
+                 timeout: float, recapture: float = 0.05) -> None:
         self.joint_names = tuple(joint_names)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
         self.timeout = float(timeout)
+        self.recapture = float(recapture)
+        self.recaptures = 0
         self.mode = HOLD
         self._sp: _Setpoint | None = None
         self._hold: np.ndarray | None = None
@@ -103,4 +108,7 @@ class SetpointTracker:
         if self.mode != HOLD or self._hold is None:
             self._hold = np.array(q_measured, dtype=float)
             self.mode = HOLD
+        elif np.max(np.abs(q_measured - self._hold)) > self.recapture:
+            self._hold = np.array(q_measured, dtype=float)
+            self.recaptures += 1
         return self._hold.copy(), np.zeros(6), np.zeros(6)

@@ -9,11 +9,16 @@ observers and `SetpointTracker`; this node converts messages and watches inputs:
 - the controller time t is the joint-state stamp; a repeated stamp already
   answered is a duplicate (counted, no command), an older one is counted and dropped;
 - joint states without velocities -> the velocity observer's estimate;
+- the discrete law is told the actual stamp interval (a slow or jittery plant:
+  its reaching gains are scaled down so that they stay stable at that period);
 - malformed joint states (names, lengths, NaN/Inf) or none for `state_timeout`
   (steady clock, checked every 10 ms) -> no commands and ERROR on /diagnostics
   until valid states arrive again (observer re-seeded then);
 - setpoints follow the rules of `raptor_control.setpoint` (stale -> hold the
-  position measured at that moment).
+  position measured at that moment, re-latched when the arm is found more than
+  `hold_recapture` away from it); a stamp answered while `effort_cmd` has no
+  subscriber is not yet a duplicate (a lock-step plant re-sends its first state
+  until a command arrives).
 """
 from __future__ import annotations
 
@@ -27,6 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
+from raptor_control.discrete_smc import DiscreteSMC
 from raptor_control.observers import DerivativeFilter, FilteredDifference, VelocityObserver
 from raptor_control.scenarios import make_law
 from raptor_control.setpoint import Point, SetpointTracker
@@ -61,6 +67,8 @@ SPECS = [
     ParamSpec('model_mass_factor', 1.0, "Controller model's link masses times this (robustness runs).",
               min=0.1, max=10.0, read_only=True),
     ParamSpec('setpoint_timeout', 0.5, 'A setpoint is stale this long after it ends [s].', min=1e-3, max=60.0),
+    ParamSpec('hold_recapture', 0.05, 'Holding and the arm this far off the held pose -> hold here [rad].',
+              min=1e-3, max=6.3),
     ParamSpec('state_timeout', 0.05, 'No joint_states for this long -> stop commanding, ERROR [s].',
               min=0.02, max=5.0),
     ParamSpec('observer', 'filtered_difference', 'Velocity observer used when joint_states carry none.',
@@ -119,7 +127,8 @@ class SmcController(Node):
         self.model = _controller_model(factor)
         self.law = _build_law(self.model, v)
         self.observer = _build_observer(v)
-        self.setpoints = SetpointTracker(NAMES, self.model.lower, self.model.upper, v['setpoint_timeout'])
+        self.setpoints = SetpointTracker(NAMES, self.model.lower, self.model.upper, v['setpoint_timeout'],
+                                         v['hold_recapture'])
         self.counts = {'commands': 0, 'duplicate_states': 0, 'out_of_order_states': 0,
                        'malformed_states': 0, 'rejected_setpoints': 0, 'stale_events': 0,
                        'saturated_commands': 0}
@@ -127,12 +136,14 @@ class SmcController(Node):
         self._last_state_ns: int | None = None
         self._answered_ns: int | None = None
         self._last_receipt: float | None = None
+        self._observer_fed = False
         self._mode = self.setpoints.mode
         self._ticks = 0
         self._cmd_pub = self.create_publisher(Float64MultiArray, 'effort_cmd', 10)
         self._z_pub = self.create_publisher(Float64MultiArray, '~/sliding_variable', 10)
         self._diag = DiagnosticsPublisher(self)
-        self.create_subscription(JointState, 'joint_states', self._on_state, 10)
+        # Depth 1: a controller that fell behind answers the newest state, never a backlog of old ones.
+        self.create_subscription(JointState, 'joint_states', self._on_state, 1)
         self.create_subscription(JointTrajectory, 'joint_setpoint', self._on_setpoint, 10)
         self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"smc_controller: law={v['law']}, control_period={v['control_period']} s, "
@@ -154,7 +165,9 @@ class SmcController(Node):
             self.law = _build_law(self.model, v)
         if names & {'observer', 'observer_kappa', 'observer_cutoff', 'observer_jump_threshold'}:
             self.observer = _build_observer(v)
+            self._observer_fed = False
         self.setpoints.timeout = v['setpoint_timeout']
+        self.setpoints.recapture = v['hold_recapture']
         self.get_logger().info(f'parameters changed: {sorted(names)}')
 
     def _set_fault(self, fault: str) -> None:
@@ -183,15 +196,20 @@ class SmcController(Node):
         self._last_receipt = time.monotonic()
         period = self.params.control_period
         dt = None if self._last_state_ns is None else (stamp_ns - self._last_state_ns) * 1e-9
-        if self.fault or dt is None or dt <= 0.0 or dt > GAP_PERIODS * period:
+        if qd is not None:
+            self._observer_fed = False
+        elif self._observer_fed and not self.fault and dt is not None and 0.0 < dt <= GAP_PERIODS * period:
+            qd = self.observer.update(q, dt)
+        else:  # first position-only sample, after a gap or a fault: re-seed at rest
             self.observer.reset(q)
-            v_est = self.observer.v
-        else:
-            v_est = self.observer.update(q, dt)
+            qd, self._observer_fed = self.observer.v, True
         self._last_state_ns = stamp_ns
         t = stamp_ns * 1e-9
         q_des, qd_des, qdd_des = self.setpoints.desired(t, self.get_clock().now().nanoseconds * 1e-9, q)
-        tau = self.law.update(q, v_est if qd is None else qd, q_des, qd_des, qdd_des)
+        if isinstance(self.law, DiscreteSMC) and dt is not None and 0.0 < dt <= GAP_PERIODS * period:
+            tau = self.law.update(q, qd, q_des, qd_des, qdd_des, period=dt)
+        else:
+            tau = self.law.update(q, qd, q_des, qd_des, qdd_des)
         if not np.all(np.isfinite(tau)):
             self._set_fault('control law produced a non-finite torque')
             return
@@ -228,7 +246,8 @@ class SmcController(Node):
         info = self.law.last
         values: dict[str, Any] = {'law': self.params.law, 'mode': self.setpoints.mode,
                                   'fault': self.fault or 'none', **self.counts,
-                                  'observer_jumps': self.observer.jumps}
+                                  'observer_jumps': self.observer.jumps,
+                                  'hold_recaptures': self.setpoints.recaptures}
         if info is not None:
             values.update(z=np.round(info.z, 6).tolist(), error=np.round(info.e, 6).tolist(),
                           saturated=info.saturated.astype(int).tolist(), sigma=info.sigma)

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from raptor_control.law import ControlInfo, as_diagonal, saturate
-from raptor_dynamics.model import RaptorModel, as_vector
+from raptor_control.law import ControlInfo, as_diagonal, checked_inputs, saturate
+from raptor_dynamics.model import RaptorModel
 
 
 def _six(value: float) -> np.ndarray:
@@ -72,9 +72,7 @@ class ThesisSMC:
 
     def update(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray:
         """Torque tau0 [N m] for the measured (q [rad], qd [rad/s]) and the desired trajectory."""
-        q, qd = as_vector('q', q), as_vector('qd', qd)
-        q_des, qd_des, qdd_des = (as_vector('q_des', q_des), as_vector('qd_des', qd_des),
-                                  as_vector('qdd_des', qdd_des))
+        q, qd, q_des, qd_des, qdd_des = checked_inputs(q, qd, q_des, qd_des, qdd_des)
         g, m = self.gains, self.model
         e1 = q - q_des
         alpha = -g.A * e1 + qd_des

@@ -63,3 +63,13 @@ def test_rejected_setpoints_change_nothing(names, points, reason):
     assert reason in tr.accept(names, points, 0.0, 0.0)
     q, _, _ = tr.desired(0.0, 0.1, np.zeros(6))
     assert tr.mode == SETPOINT and np.allclose(q, 0.2)
+
+
+def test_hold_recaptures_when_the_arm_was_moved_away():
+    tr = tracker()
+    tr.desired(0.0, 0.0, np.zeros(6))
+    q, _, _ = tr.desired(0.1, 0.1, np.full(6, 0.04))
+    assert np.allclose(q, 0.0) and tr.recaptures == 0
+    moved = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
+    q, _, _ = tr.desired(0.2, 0.2, moved)
+    assert np.allclose(q, moved) and tr.recaptures == 1 and tr.mode == HOLD

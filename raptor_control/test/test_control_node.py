@@ -1,0 +1,230 @@
+"""smc_controller as its own process: against sim_plant, against a probe plant, in lock-step."""
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from raptor_control.scenarios import hold, make_law, run_sampled
+from raptor_description.ros_node import ERROR as _ERROR
+from raptor_description.ros_node import level_value
+from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.plant import FixedStepPlant
+
+NAMES = [f'raptor_joint{i}' for i in range(1, 7)]
+Q_INIT = RaptorModel.default().q_init
+ERROR = level_value(_ERROR)
+DEPTH = 10000  # a lock-step plant can outrun the probe: keep every message
+
+
+class Probe:
+    """Records joint_states, effort_cmd and the controller's diagnostics with probe-clock arrival times."""
+
+    def __init__(self, ros, ns='/raptor'):
+        self.ros, self.ns = ros, ns
+        self.states, self.efforts, self.diags = [], [], []
+        n = ros.node
+        n.create_subscription(JointState, f'{ns}/joint_states',
+                              lambda m: self.states.append((time.monotonic(), m)), DEPTH)
+        n.create_subscription(Float64MultiArray, f'{ns}/effort_cmd',
+                              lambda m: self.efforts.append((time.monotonic(), m)), DEPTH)
+        n.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
+        self.setpoint_pub = n.create_publisher(JointTrajectory, f'{ns}/joint_setpoint', 10)
+
+    def _diag(self, msg):
+        """(probe arrival time, level, message, values, controller stamp [s])."""
+        for s in msg.status:
+            if s.name == f'{self.ns}/smc_controller':
+                self.diags.append((time.monotonic(), level_value(s.level), s.message,
+                                   {kv.key: kv.value for kv in s.values}, stamp_s(msg)))
+
+    def send_setpoint(self, q, qd=()):
+        msg = JointTrajectory(joint_names=NAMES)
+        msg.points = [JointTrajectoryPoint(positions=list(q), velocities=list(qd))]
+        self.setpoint_pub.publish(msg)
+
+    def q(self):
+        return np.array(self.states[-1][1].position)
+
+
+def stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def start_controller(ros, *params, ns='/raptor'):
+    args = ['smc_controller', '--ros-args', '-r', f'__ns:={ns}']
+    for p in params:
+        args += ['-p', p]
+    return ros.start(args)
+
+
+def test_malformed_duplicate_and_position_only_states(ros):
+    probe = Probe(ros, '/probe_plant')
+    ctrl = start_controller(ros, ns='/probe_plant')
+    pub = ros.node.create_publisher(JointState, '/probe_plant/joint_states', 10)
+    ros.spin_until(lambda: pub.get_subscription_count() > 1, 20, 'controller subscribed')
+
+    def send(k, q, velocity=(), names=NAMES):
+        msg = JointState(name=list(names), position=list(q), velocity=list(velocity))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 100 + k // 500, (k % 500) * 2_000_000
+        pub.publish(msg)
+        ros.spin_for(0.02)
+
+    k = 0
+    while not probe.efforts:  # until discovery has matched effort_cmd both ways
+        assert k < 500, 'no effort_cmd'
+        send(k, Q_INIT)
+        k += 1
+    ros.spin_for(0.2)
+    n0 = len(probe.efforts)
+    for k in range(k, k + 20):  # position only -> the observer's velocity is used; one command each
+        send(k, Q_INIT)
+        ros.spin_until(lambda: len(probe.efforts) == n0 + 1, 2, 'the command for this state')
+        n0 += 1
+    n0 -= 20
+    send(k, Q_INIT)  # duplicate stamp: no command
+    send(k + 1, [np.nan] + list(Q_INIT[1:]))  # malformed: no command, ERROR
+    ros.spin_until(lambda: probe.diags and probe.diags[-1][1] == ERROR, 3, 'ERROR for malformed state')
+    assert 'malformed' in probe.diags[-1][2]
+    send(k + 2, Q_INIT, velocity=[0.0] * 5)  # wrong velocity length
+    send(k + 3, Q_INIT, names=NAMES[::-1][:5] + ['bogus'])
+    ros.spin_for(0.2)
+    assert len(probe.efforts) == n0 + 20
+    send(k + 4, Q_INIT, velocity=[0.0] * 6)  # valid again: commands resume
+    ros.spin_until(lambda: len(probe.efforts) == n0 + 21, 3, 'command after recovery')
+    ros.spin_until(lambda: probe.diags[-1][3]['malformed_states'] == '3', 3, 'counters')
+    values = probe.diags[-1][3]
+    assert values['duplicate_states'] == '1' and values['out_of_order_states'] == '0'
+    assert np.all(np.isfinite(probe.efforts[-1][1].data)) and len(probe.efforts[-1][1].data) == 6
+    # Gains and limits are validated on set: a refused request changes nothing.
+    client = ros.node.create_client(SetParameters, '/probe_plant/smc_controller/set_parameters')
+    assert client.wait_for_service(timeout_sec=5.0)
+
+    def set_param(name, value, kind):
+        pv = ParameterValue(type=kind)
+        setattr(pv, {ParameterType.PARAMETER_DOUBLE: 'double_value', ParameterType.PARAMETER_STRING:
+                     'string_value', ParameterType.PARAMETER_DOUBLE_ARRAY: 'double_array_value'}[kind], value)
+        future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+        ros.spin_until(future.done, 5, f'set {name}')
+        return future.result().results[0]
+
+    assert not set_param('reaching_per_period', 0.95, ParameterType.PARAMETER_DOUBLE).successful
+    assert not set_param('law', 'pid', ParameterType.PARAMETER_STRING).successful
+    refused = set_param('effort_limit', [1e4] * 6, ParameterType.PARAMETER_DOUBLE_ARRAY)
+    assert not refused.successful and 'effort_limit' in refused.reason
+    assert set_param('k_switch', 2.0, ParameterType.PARAMETER_DOUBLE).successful
+    assert ctrl.poll() is None, ros.log(ctrl)
+
+
+def test_stale_setpoint_and_stale_states_with_a_probe_plant(ros):
+    """Wall-clock rules: setpoint stale -> hold within 0.1 s; no joint_states -> ERROR within 0.1 s."""
+    probe = Probe(ros, '/probe_plant')
+    ctrl = start_controller(ros, 'setpoint_timeout:=0.2', ns='/probe_plant')
+    pub = ros.node.create_publisher(JointState, '/probe_plant/joint_states', 10)
+    ros.spin_until(lambda: pub.get_subscription_count() > 1, 20, 'controller subscribed')
+    q_meas = Q_INIT + 0.01
+
+    def send_state():
+        msg = JointState(name=NAMES, position=list(q_meas), velocity=[0.0] * 6)
+        msg.header.stamp = ros.node.get_clock().now().to_msg()
+        pub.publish(msg)
+
+    timer = ros.node.create_timer(0.01, send_state)
+    ros.spin_until(lambda: probe.efforts and probe.diags and probe.diags[-1][1] != ERROR, 10, 'commands')
+    target = Q_INIT + 0.2
+    probe.send_setpoint(target)
+    ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'setpoint', 5, 'setpoint mode')
+    ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'hold', 5, 'hold')
+    # Stamps of the controller's own transition reports (its clock, free of the probe's delays):
+    # the first joint state after the setpoint's receipt -> 'setpoint', the first after expiry -> 'hold'.
+    modes = [(d[4], d[3]['mode']) for d in probe.diags]
+    entered = next(t for t, m in modes if m == 'setpoint')
+    held = next(t for t, m in modes if m == 'hold' and t > entered)
+    assert held - entered < 0.2 + 0.1
+    # In hold the error is measured against the position latched then: zero here.
+    ros.spin_until(lambda: probe.diags[-1][3]['error'] == str([0.0] * 6), 2, 'zero hold error')
+    ros.node.destroy_timer(timer)
+    ros.spin_until(lambda: probe.diags[-1][1] == ERROR, 2, 'ERROR on stale joint_states')
+    last_state = max(stamp_s(m) for _, m in probe.states)
+    error_at = next(d[4] for d in probe.diags if d[1] == ERROR and d[4] > last_state)
+    assert 'stale' in probe.diags[-1][2]
+    assert error_at - last_state < 0.1  # 0.05 s timeout checked every 10 ms
+    ros.spin_for(0.3)
+    n_efforts = len(probe.efforts)
+    ros.spin_for(0.3)
+    assert len(probe.efforts) == n_efforts  # no command without a new joint state
+    assert probe.diags[-1][1] == ERROR and ctrl.poll() is None, ros.log(ctrl)
+
+
+def test_lockstep_closed_loop_with_sim_plant(ros):
+    """Lock-step (deterministic whatever the machine load): hold, track a setpoint stream, stale rules."""
+    probe = Probe(ros)
+    plant = ros.start(['sim_plant', '--ros-args', '-r', '__ns:=/raptor', '-p', 'clock_mode:=lockstep',
+                       '-p', 'actuator_gain:=0.8'])
+    ctrl = start_controller(ros, 'use_sim_time:=true', 'setpoint_timeout:=0.2')
+    sim_time = lambda: stamp_s(probe.states[-1][1]) if probe.states else 0.0  # noqa: E731
+    ros.spin_until(lambda: sim_time() >= 0.6, 60, '0.6 s of lock-step time')
+    # 1. Holds the initial pose (no setpoint yet; K = 0.8 uncompensated) and is the batch runner's
+    # loop to rounding.
+    plant_model = FixedStepPlant(RaptorModel.default(), 1e-3, actuator_gain=0.8)
+    plant_model.reset(Q_INIT)
+    run = run_sampled(make_law('discrete', RaptorModel.default(), 0.002), plant_model, hold(Q_INIT), 0.6, 0.002)
+    graph = {round(stamp_s(m) / 0.002): np.array(m.position) for _, m in probe.states}
+    compared = [np.max(np.abs(graph[k] - run.q[k])) for k in range(len(run.t)) if k in graph]
+    assert len(compared) > 250 and max(compared) < 1e-6
+    assert np.max(np.abs(run.q - Q_INIT)) > 1e-7  # not a trivial comparison
+    assert np.max(np.abs(probe.q() - Q_INIT)) < 1e-3
+    # 2. Tracks a stream of multi-point setpoints: every 0.2 s (sim) one message of 50 points 20 ms
+    # apart (1 s ahead, so the probe may lag the lock-step plant by up to 1 s).
+    amp, w = np.array([0.1, 0.05, -0.05, 0.1, 0.1, 0.1]), 2.0
+    t0 = sim_time()
+    desired = lambda t: Q_INIT + amp * np.sin(w * (t - t0))  # noqa: E731
+    next_send, errors = t0, []
+    while sim_time() < t0 + 1.2:
+        if sim_time() >= next_send:
+            start = sim_time()
+            msg = JointTrajectory(joint_names=NAMES)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(start), int(round((start % 1) * 1e9))
+            for i in range(50):
+                tp = start + 0.02 * i
+                pt = JointTrajectoryPoint(positions=list(desired(tp)),
+                                          velocities=list(amp * w * np.cos(w * (tp - t0))))
+                pt.time_from_start.nanosec = 20_000_000 * i
+                msg.points.append(pt)
+            probe.setpoint_pub.publish(msg)
+            next_send, stream_end = start + 0.2, start + 0.98
+        ros.spin_for(0.005)
+        m = probe.states[-1][1]
+        if stamp_s(m) > t0 + 0.4:
+            errors.append(np.abs(np.array(m.position) - desired(stamp_s(m))))
+    assert probe.diags[-1][3]['mode'] == 'trajectory'
+    print('stream tracking: max error per joint [rad]', np.max(errors, axis=0))
+    assert len(errors) > 50 and np.max(errors) < 0.01
+    # 3. Stale setpoint -> hold within 0.1 s (sim time, the controller's stamp of its report) of the
+    # expiry at stream_end + setpoint_timeout (0.2 s); the arm then stays put.
+    ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'hold', 30, 'hold after the stale setpoint')
+    last_tracking = max(i for i, d in enumerate(probe.diags) if d[3]['mode'] == 'trajectory')
+    held = next(d[4] for d in probe.diags[last_tracking:] if d[3]['mode'] == 'hold')
+    assert 0.0 <= held - (stream_end + 0.2) < 0.1
+    q_hold, t_hold = probe.q(), sim_time()
+    ros.spin_until(lambda: sim_time() > t_hold + 0.3, 30, '0.3 s of hold')
+    assert np.max(np.abs(probe.q() - q_hold)) < 2e-3
+    assert probe.diags[-1][1] != ERROR and ctrl.poll() is None
+    # 4. Plant gone (killed, the probe keeps spinning) -> stale joint states: commands stop, ERROR in 0.1 s.
+    os.killpg(plant.pid, signal.SIGKILL)
+    ros.spin_until(lambda: probe.diags[-1][1] == ERROR, 5.0, 'ERROR on stale joint_states')
+    last_state = probe.states[-1][0]
+    error_at = next(d[0] for d in probe.diags if d[1] == ERROR)
+    assert 'stale' in probe.diags[-1][2] and error_at - last_state < 0.1
+    ros.spin_for(0.3)
+    n_efforts = len(probe.efforts)
+    ros.spin_for(0.3)
+    assert len(probe.efforts) == n_efforts  # no command without a new joint state
+    assert probe.diags[-1][1] == ERROR and ctrl.poll() is None, ros.log(ctrl)
