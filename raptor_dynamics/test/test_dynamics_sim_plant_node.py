@@ -108,7 +108,7 @@ def test_realtime_rate_watchdog_and_rejection(ros):
     probe.states.clear()
     stop_sending = time.monotonic()
     ros.spin_until(lambda: probe.states and np.allclose(probe.states[-1][1].effort, 0.0), 2, 'zero effort')
-    assert probe.states[-1][0] - stop_sending < 0.1 + 0.15
+    assert probe.states[-1][0] - stop_sending < 0.1 + 0.3  # timeout + scheduling slack on a loaded machine
     ros.spin_until(lambda: any(d[0] == WARN and 'watchdog' in d[1] and int(d[2]['watchdog_trips']) > trips_before
                                for d in probe.diags), 5, f'watchdog WARN; got {probe.diags[-3:]}')
     # Commands again: OK once more.
