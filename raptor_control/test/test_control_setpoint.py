@@ -17,8 +17,10 @@ def test_hold_first_measured_position_until_a_setpoint():
     q0 = np.full(6, 0.3)
     q, qd, qdd = tr.desired(0.0, 10.0, q0)
     assert tr.mode == HOLD and np.allclose(q, q0) and not qd.any() and not qdd.any()
-    q, _, _ = tr.desired(0.1, 10.1, q0 + 0.1)  # latched, not following the measurement
-    assert np.allclose(q, q0)
+    # Latched, not following the measurement (a drift within hold_recapture = 0.05 rad; beyond
+    # that the hold is re-latched, see test_hold_recaptures_when_the_arm_was_moved_away).
+    q, _, _ = tr.desired(0.1, 10.1, q0 + 0.04)
+    assert np.allclose(q, q0) and tr.recaptures == 0
 
 
 def test_one_point_reordered_valid_until_receipt_plus_timeout():
