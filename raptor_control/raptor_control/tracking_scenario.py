@@ -3,7 +3,8 @@
     python -m raptor_control.tracking_scenario --out DIR [--rates 500 200]
 
 (a) ThesisSMC in continuous time (Radau reference), actuator gain K = 0.8 and the
-thesis disturbance 0.1 sin(t); (b) DiscreteSMC at each rate on the 1 kHz
+thesis disturbance 0.1 sin(t); (a') the same law sampled at 1 kHz on the FixedStepPlant
+for 0.2 s (it diverges within milliseconds onto the end stops); (b) DiscreteSMC at each rate on the 1 kHz
 FixedStepPlant with the controller's model masses off by -20 %, 0, +20 %, same K
 and disturbance. Per run: <name>.json (metrics) and <name>_angles.png,
 <name>_velocities.png (desired vs actual, thesis figures 7.12-7.13); summary.json.
@@ -30,6 +31,7 @@ from raptor_dynamics.plant import FixedStepPlant  # noqa: E402
 
 ACTUATOR_GAIN = 0.8  # K (7.14), not compensated by any law
 PLANT_DT = 1e-3
+THESIS_SAMPLED_T_END = 0.2  # [s] the sampled thesis law has diverged long before
 
 
 def plot_run(run: Run, title: str, path_stem: Path) -> list[Path]:
@@ -57,6 +59,15 @@ def plot_run(run: Run, title: str, path_stem: Path) -> list[Path]:
     return paths
 
 
+def ideal_torque(truth: RaptorModel, desired, t_end: float) -> dict:
+    """Peak and total variation per second of the command that tracks `desired` exactly,
+    (inverse dynamics - disturbance) / K at 1 kHz: the floor under any law's torque TV."""
+    t = np.arange(int(round(t_end / PLANT_DT)) + 1) * PLANT_DT
+    tau = np.array([(truth.inverse_dynamics(*desired(tk)) - thesis_disturbance(tk)) / ACTUATOR_GAIN for tk in t])
+    return {'peak_torque_Nm': np.max(np.abs(tau), axis=0).tolist(),
+            'torque_tv_per_s_Nm_s': (np.abs(np.diff(tau, axis=0)).sum(axis=0) / t_end).tolist()}
+
+
 def run_all(out: Path, rates: list[float], mass_errors: list[float], move: float, settle: float) -> dict:
     """Run every scenario, write JSON and PNG into out; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
@@ -75,12 +86,24 @@ def run_all(out: Path, rates: list[float], mass_errors: list[float], move: float
         print(f'{name}: max RMS error {max(m["rms_error_rad"]):.2e} rad, '
               f'max torque TV {max(m["torque_tv_per_s_Nm_s"]):.1f} N m/s ({m["wall_time_s"]:.1f} s)', flush=True)
 
+    summary['ideal_torque'] = ideal_torque(truth, desired, t_end)
     started = time.monotonic()
     print('thesis law, continuous time (Radau)...', flush=True)
     run = run_continuous(make_law('thesis', RaptorModel.default(), PLANT_DT), truth, desired, t_end,
                          actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
     record('thesis_continuous', run, 'ThesisSMC, continuous time',
            {'law': 'thesis', 'simulation': 'Radau reference, sampled at 1 kHz'}, started)
+    started = time.monotonic()
+    print('thesis law, sampled at 1 kHz...', flush=True)
+    plant = FixedStepPlant(truth, PLANT_DT, actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
+    plant.reset(truth.q_init)
+    run = run_sampled(make_law('thesis', RaptorModel.default(), PLANT_DT), plant, desired,
+                      THESIS_SAMPLED_T_END, PLANT_DT)
+    record('thesis_sampled_1000hz', run, 'ThesisSMC sampled at 1 kHz (diverges)',
+           {'law': 'thesis', 'rate_hz': 1000.0,
+            'error_above_0.1rad_at_s': float(run.t[np.argmax(np.max(np.abs(run.q - run.q_des), axis=1) > 0.1)]),
+            'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz with end stops, ZOH'},
+           started)
     for rate in rates:
         for err in mass_errors:
             name = f'discrete_{rate:g}hz_mass{100 * err:+.0f}pct'

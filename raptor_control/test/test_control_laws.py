@@ -57,7 +57,7 @@ def test_thesis_law_sampled_at_1khz_diverges(thesis_sampled_1khz):
           f'within 50 ms, stopped at t = {run.t[-1]:.3f} s')
     assert err[0] < 1e-9 and err[early].max() > 0.1
     assert torque[early].max() > 1e4
-    assert run.t[-1] < 0.2  # the runner stopped it: error above 10 rad or not finite
+    assert err[-1] > 1.0  # not a transient: still radians off at 0.2 s, pinned against the end stops
 
 
 @pytest.mark.parametrize('mass_factor', [0.8, 1.2])
