@@ -168,9 +168,15 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     probe = Probe(ros)
     plant = ros.start(['sim_plant', '--ros-args', '-r', '__ns:=/raptor', '-p', 'clock_mode:=lockstep',
                        '-p', 'actuator_gain:=0.8'])
+    # Nothing paces the lock-step pair but its CPU, and discovery is slow on a loaded machine: the probe
+    # must see the plant before the controller starts it (the t = 0 state is re-sent until then), and
+    # the controller's endpoints before it sends setpoints or reads diagnostics (else they are lost).
+    ros.spin_until(lambda: probe.states, 30, "the plant's t = 0 state")
     ctrl = start_controller(ros, 'use_sim_time:=true', 'setpoint_timeout:=0.2')
     sim_time = lambda: stamp_s(probe.states[-1][1]) if probe.states else 0.0  # noqa: E731
     ros.spin_until(lambda: sim_time() >= 0.6, 60, '0.6 s of lock-step time')
+    ros.spin_until(lambda: probe.setpoint_pub.get_subscription_count() > 0 and probe.diags and probe.efforts,
+                   30, "the controller's setpoint subscription, diagnostics and effort_cmd")
     # 1. Holds the initial pose (no setpoint yet; K = 0.8 uncompensated) and is the batch runner's
     # loop to rounding.
     plant_model = FixedStepPlant(RaptorModel.default(), 1e-3, actuator_gain=0.8)
