@@ -24,7 +24,8 @@ usage() {
   --plant P         sim (sim_plant, default) or rs485 (rs485_driver on --port)
   --port DEV        serial device of the arm for --plant rs485 (default /dev/ttyUSB0)
   --baud B          line rate for --plant rs485 (default 115200)
-  --cycle-rate HZ   rs485_driver poll rate = controller rate (default 100)
+  --cycle-rate HZ   joint_states rate (rs485_driver poll or sim_plant publish) = controller
+                    rate (default 100, the arm's RS-485 cycle)
   --no-report       skip raptor_report at the end
 EOT
   tether_usage_common
@@ -51,20 +52,23 @@ for f in ${user_params[@]+"${user_params[@]}"}; do [[ -f "$f" ]] || graph_die "-
 tether_env
 graph_init "${out:-$RAPTOR_ROOT/out/rov-$(date -u +%Y%m%d-%H%M%S)}"
 
-controller=()
-if [[ "$plant" == rs485 ]]; then
-  [[ "$cycle" == *.* ]] || cycle="$cycle.0"  # a ROS double parameter
-  # Positions-only joint_states at the driver's cycle: the controller's design period follows.
-  controller=(smc_controller control_period "$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')")
-fi
+[[ "$cycle" == *.* ]] || cycle="$cycle.0"  # a ROS double parameter
+# joint_states at the arm's cycle (the driver's poll rate, or sim_plant's publish rate): the
+# controller's design period follows. The sim runs at the real arm's 100 Hz by default: a
+# 500 Hz Python loop sharing a loaded machine with the topside's nodes (two hosts on one
+# machine in the tests) gets a fraction of its rate and the discrete law loses stability.
+controller=(smc_controller control_period "$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')")
+[[ "$plant" == sim ]] && controller+=(sim_plant publish_rate "$cycle")
 graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" \
   mcap_record topics "[joint_states, joint_setpoint, effort_cmd, /diagnostics, robot_description]" \
-  ${controller[@]+"${controller[@]}"}
+  "${controller[@]}"
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${user_params[@]+"${user_params[@]}"})
 
 graph_start --last mcap_record mcap_record
 graph_start smc_controller smc_controller
-graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/joint_setpoint:sub:2"
+# Local endpoints only (the recorder subscribes to a topic once it has a publisher): the ROV
+# comes up and holds without the topside, which may start before or after it.
+graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_states:sub" "$RAPTOR_NS/joint_setpoint:sub"
 if [[ "$plant" == sim ]]; then
   graph_start sim_plant sim_plant
   graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"
@@ -92,7 +96,9 @@ start=$SECONDS
 while ((!stop_requested)); do
   graph_check_alive
   [[ "$duration" != 0 ]] && awk -v e=$((SECONDS - start)) -v d="$duration" 'BEGIN { exit !(e >= d) }' && break
-  sleep 0.2
+  # A Ctrl-C reaches the whole process group: this sleep dies of it too, which must not end
+  # the script under `set -e` before the recorder is closed and the report written.
+  sleep 0.2 || true
 done
 trap 'graph_log "interrupted (SIGINT): stopping the graph"; exit 130' INT
 trap 'graph_log "terminated (SIGTERM): stopping the graph"; exit 143' TERM
