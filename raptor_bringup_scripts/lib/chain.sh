@@ -59,7 +59,7 @@ chain_start_front() {
   [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "'$CHAIN_JOYSTICK'")
   graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" "${joy_node[@]}" "$@"
   GRAPH_PARAMS_FILES+=("${CHAIN_USER_PARAMS[@]}")
-  graph_start --last mcap_record mcap_record
+  graph_start --last --nice 10 mcap_record mcap_record
   graph_start robot_description_publisher robot_description_publisher
   graph_start smc_controller smc_controller
   graph_start dls_ik dls_ik

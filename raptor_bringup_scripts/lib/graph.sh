@@ -1,11 +1,13 @@
 # Shared bash library of the graph scripts (sim.sh, hil.sh, record.sh, replay.sh).
 # Source it, then:
 #   graph_init OUT_DIR            set-up, ROS environment, OUT_DIR/logs, the stop trap
-#   graph_start [--last] [--plain] NAME EXE [ARGS...]
+#   graph_start [--last] [--plain] [--nice N] NAME EXE [ARGS...]
 #                                 start venv entry point EXE as node NAME in $RAPTOR_NS with the
 #                                 params files of graph_params (ROS arguments in ARGS go after
 #                                 their own --ros-args), log to OUT_DIR/logs/NAME.log;
-#                                 --last: stopped after the others; --plain: not a ROS node
+#                                 --last: stopped after the others; --plain: not a ROS node;
+#                                 --nice N: lower CPU priority (nice N), for nodes outside the
+#                                 control loop, so that the loop wins when the cores are busy
 #   graph_wait_topics TIMEOUT TOPIC:pub|sub[:N] ...
 #                                 wait until each topic has >= N (default 1) publishers/subscribers
 #   graph_run DURATION            watch the nodes for DURATION s (0 = until Ctrl-C)
@@ -99,11 +101,12 @@ graph_bin() {
 }
 
 graph_start() {
-  local last=0 plain=0
+  local last=0 plain=0 nice=0
   while [[ "$1" == --* ]]; do
     case $1 in
       --last) last=1 ;;
       --plain) plain=1 ;;
+      --nice) nice=${2:?graph_start --nice needs a value}; shift ;;
       *) graph_die "graph_start: unknown option $1" ;;
     esac
     shift
@@ -118,7 +121,7 @@ graph_start() {
   ((plain)) && ros=()
   local log="$GRAPH_OUT/logs/$name.log"
   echo "\$ $exe ${ros[*]} $*" >"$log"
-  setsid setpriv --pdeathsig TERM -- "$exe" "${ros[@]}" "$@" >>"$log" 2>&1 </dev/null &
+  setsid setpriv --pdeathsig TERM -- nice -n "$nice" "$exe" "${ros[@]}" "$@" >>"$log" 2>&1 </dev/null &
   GRAPH_NAMES+=("$name")
   GRAPH_PIDS+=("$!")
   ((last)) && GRAPH_LAST+=("$name")
