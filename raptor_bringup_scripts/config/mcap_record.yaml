@@ -12,4 +12,5 @@
     diagnostics_period: 1.0    # s
     tf_topic: /tf              # FK transforms (tf2_msgs/msg/TFMessage); '' disables
     tf_source: joint_states    # JointState topic the transforms are computed from
+    tf_rate: 50.0              # Hz of joint_states time at most (Foxglove animation); 0: every message
     ros_distro: kilted

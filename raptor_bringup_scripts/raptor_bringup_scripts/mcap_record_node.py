@@ -27,7 +27,7 @@ from raptor_bringup_scripts.msg_definitions import TF_MESSAGE, message_class
 from raptor_bringup_scripts.qos_node import from_rclpy, to_rclpy
 from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter
 from raptor_bringup_scripts.rosbag2_qos import Qos, request_for_offers, to_yaml
-from raptor_bringup_scripts.tf_frames import TfEncoder, joint_vector, link_transforms
+from raptor_bringup_scripts.tf_frames import RateGate, TfEncoder, joint_vector, link_transforms
 
 SPECS = [
     ParamSpec('output', '', 'MCAP file to write; empty: raptor_<UTC time>.mcap in the working directory.',
@@ -51,6 +51,8 @@ SPECS = [
               read_only=True),
     ParamSpec('tf_source', 'joint_states', 'JointState topic the transforms are computed from.',
               read_only=True),
+    ParamSpec('tf_rate', 50.0, 'At most this many transforms per second of joint_states time [Hz]; '
+              '0: one per joint_states message.', min=0.0, max=10000.0, read_only=True),
     ParamSpec('ros_distro', 'kilted', 'ros_distro written into the rosbag2 metadata.', read_only=True),
 ]
 
@@ -80,6 +82,7 @@ class McapRecordNode(Node):
         self._tf_rejected = 0
         self._cfg = load_config()
         self._tf = TfEncoder() if self._tf_topic else None
+        self._tf_gate = RateGate(1.0 / self.params.tf_rate if self.params.tf_rate > 0 else 0.0)
         if self._tf_topic:
             self.recorder.add_topic(self._tf_topic, TF_MESSAGE, to_yaml([TF_OFFER]))
         self.diagnostics = DiagnosticsPublisher(self)
@@ -152,16 +155,17 @@ class McapRecordNode(Node):
 
     def _write_tf(self, data: bytes, log_time_ns: int) -> None:
         msg = deserialize_message(data, JointState)
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec or log_time_ns
         try:
             q = joint_vector(self._cfg.joints.names, list(msg.name), np.asarray(msg.position, dtype=float))
-            transforms = link_transforms(self._cfg, q)
+            transforms = link_transforms(self._cfg, q) if self._tf_gate.due(stamp) else None
         except ValueError as exc:
             self._tf_rejected += 1
             self.get_logger().warning(f'no transforms for a joint_states message: {exc}',
                                       throttle_duration_sec=5.0)
             return
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.recorder.put(self._tf_topic, log_time_ns, self._tf.encode(transforms, stamp or log_time_ns))
+        if transforms is not None:
+            self.recorder.put(self._tf_topic, log_time_ns, self._tf.encode(transforms, stamp))
 
     def _counts(self) -> dict[str, int | str]:
         s = self.recorder.stats

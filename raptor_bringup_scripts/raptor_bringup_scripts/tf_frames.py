@@ -98,6 +98,28 @@ def compose(transforms: list[FrameTransform]) -> np.ndarray:
     return t
 
 
+class RateGate:
+    """Passes at most one event per `period` [s] of event time; period 0 passes every event.
+
+    Event times are the joint_states stamps [ns]; a time earlier than the last passed one
+    (a restarted source, a replayed bag) passes and restarts the gate.
+    """
+
+    def __init__(self, period: float) -> None:
+        if not period >= 0.0:
+            raise ValueError(f'period: {period} is not a non-negative number of seconds')
+        self._period_ns = int(round(period * 1e9))
+        self._last_ns: int | None = None
+
+    def due(self, t_ns: int) -> bool:
+        """True when an event at t_ns [ns] passes (and is then the last passed one)."""
+        last = self._last_ns
+        if last is not None and last <= t_ns < last + self._period_ns:
+            return False
+        self._last_ns = t_ns
+        return True
+
+
 class TfEncoder:
     """CDR-encodes TFMessage (tf2_msgs/msg/TFMessage) from link transforms."""
 

@@ -18,7 +18,7 @@ from raptor_bringup_scripts.player import BagSource, PlaybackClock, read_all, se
 from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter
 from raptor_bringup_scripts.rosbag2_qos import (INFINITE_NS, Qos, from_yaml, offer_for_replay,
                                                 request_for_offers, to_yaml)
-from raptor_bringup_scripts.tf_frames import TfEncoder, compose, joint_vector, link_transforms
+from raptor_bringup_scripts.tf_frames import RateGate, TfEncoder, compose, joint_vector, link_transforms
 
 #: tf2_msgs/msg/TFMessage hash as reported by `ros2 topic info -v /tf` on Jazzy/Kilted.
 TF_MESSAGE_HASH = 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087'
@@ -197,6 +197,17 @@ def test_link_transforms_compose_to_dh_fk_and_encode():
     assert decoded.transforms[6].child_frame_id == 'raptor_tool'
     with pytest.raises(ValueError):
         link_transforms(cfg, np.array([0.0, np.nan, 0, 0, 0, 0]))
+
+
+def test_rate_gate_passes_one_event_per_period_and_restarts_on_a_step_back():
+    gate = RateGate(0.02)  # 50 Hz
+    stamps = [k * 2_000_000 for k in range(100)]  # 500 Hz for 0.2 s
+    passed = [t for t in stamps if gate.due(t)]
+    assert passed == stamps[::10]
+    assert gate.due(0)  # a replayed or restarted source
+    assert [t for t in (5, 6, 7) if RateGate(0.0).due(t)] == [5, 6, 7]
+    with pytest.raises(ValueError, match='period'):
+        RateGate(float('nan'))
 
 
 def test_joint_vector_reorders_and_rejects_missing():

@@ -62,7 +62,7 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
     urdf.publish(String(data='<robot name="kraft_raptor"/>'))  # before the recorder exists: latched
     states = ros.node.create_publisher(JointState, '/raptor/joint_states', QoSProfile(depth=100))
     poses = ros.node.create_publisher(PoseStamped, '/raptor/ee_pose', qos_profile_sensor_data)
-    proc = start_recorder(ros, path)
+    proc = start_recorder(ros, path, '-p', 'tf_rate:=0.0')  # one transform per joint_states
     sent = publish_states(ros, states, 150, 0.005)
     # A topic that appears while recording is picked up.
     setpoints = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', QoSProfile(depth=100))
