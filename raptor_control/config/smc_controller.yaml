@@ -17,3 +17,4 @@
     observer_kappa: 0.5
     observer_cutoff: 10.0          # [rad/s]
     observer_jump_threshold: 0.2   # [rad]
+    sliding_variable_every: 10     # ~/sliding_variable with every N-th command

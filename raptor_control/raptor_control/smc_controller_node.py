@@ -2,7 +2,8 @@
 
 Subscribes `joint_states` (sensor_msgs/JointState) and `joint_setpoint`
 (trajectory_msgs/JointTrajectory); publishes `effort_cmd` (std_msgs/Float64MultiArray,
-N m in joint order), `~/sliding_variable` (Float64MultiArray, z [rad/s]) and
+N m in joint order), `~/sliding_variable` (Float64MultiArray, z [rad/s], with every
+`sliding_variable_every`-th command) and
 `/diagnostics`. The maths lives in the law (`DiscreteSMC` / `ThesisSMC`), the
 observers and `SetpointTracker`; this node converts messages and watches inputs:
 
@@ -78,6 +79,8 @@ SPECS = [
               min=0.1, max=1e4),
     ParamSpec('observer_jump_threshold', 0.2, 'A position step above this re-seeds the observer [rad].',
               min=1e-4, max=6.3),
+    ParamSpec('sliding_variable_every', 10, 'Publish ~/sliding_variable with every N-th command '
+              '(10: 50 Hz at 500 Hz; each message costs the loop CPU).', min=1, max=100000),
 ]
 
 
@@ -219,7 +222,8 @@ class SmcController(Node):
             self._answered_ns = stamp_ns
         self.counts['commands'] += 1
         self.counts['saturated_commands'] += int(self.law.last.saturated.any())
-        self._z_pub.publish(Float64MultiArray(data=self.law.last.z.tolist()))
+        if self.counts['commands'] % self.params.sliding_variable_every == 0:
+            self._z_pub.publish(Float64MultiArray(data=self.law.last.z.tolist()))
         if self.setpoints.mode != self._mode:
             self._mode = self.setpoints.mode
             self._report()
