@@ -93,13 +93,16 @@ graph_log "ROV up ($plant): running for $duration s (0 = until Ctrl-C); setpoint
 stop_requested=0
 trap 'graph_log "stop requested: finishing the run"; stop_requested=1' INT TERM
 start=$SECONDS
+# A Ctrl-C reaches the whole process group: a child of this loop (sleep, awk, a command
+# substitution) dying of it must not end the script under `set -e` before the recorder is
+# closed and the report written.
+set +e
 while ((!stop_requested)); do
   graph_check_alive
   [[ "$duration" != 0 ]] && awk -v e=$((SECONDS - start)) -v d="$duration" 'BEGIN { exit !(e >= d) }' && break
-  # A Ctrl-C reaches the whole process group: this sleep dies of it too, which must not end
-  # the script under `set -e` before the recorder is closed and the report written.
-  sleep 0.2 || true
+  sleep 0.2
 done
+set -e
 trap 'graph_log "interrupted (SIGINT): stopping the graph"; exit 130' INT
 trap 'graph_log "terminated (SIGTERM): stopping the graph"; exit 143' TERM
 CHAIN_REPORT=$report
