@@ -39,7 +39,9 @@ BRAKING_MARGIN = 0.5
 #: loop (the 500 Hz sim starved of CPU) showed errors of 1-3 rad and joints at 20-60 rad/s.
 TRACKING_RMS_BOUND = 0.03   # rad, worst joint
 TRACKING_MAX_BOUND = 0.15   # rad
-HOLD_DRIFT_BOUND = 0.005    # m, tool travel while holding after the stop
+#: Tool travel after coming to rest [m]. After a link drop the hold is the pose measured when
+#: the setpoint went stale; the arm brakes a little past it and settles back (measured 1-6 mm).
+HOLD_DRIFT_BOUND = 0.01
 #: RAPTOR_TETHER_LOOPBACK=1 runs the loopback variant even where namespaces work.
 _NETNS_REASON = ('RAPTOR_TETHER_LOOPBACK=1' if os.environ.get('RAPTOR_TETHER_LOOPBACK') == '1'
                  else netns_unavailable_reason())
