@@ -43,6 +43,12 @@ TETHER_YAML = SCRIPTS / 'config' / 'tether.yaml'
 #: Across namespaces: discovery on the veth's subnet, data over UDP (see test_tether_netns.py).
 SUBNET_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 LOOPBACK_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+#: The sim arm's start pose [rad]: the default one (straight and horizontal) with shoulder and
+#: elbow bent by 0.05 rad, as the arm settles when the plant starts before the controller
+#: holds it (dls_ik initialised at -0.01..-0.06 rad in most runs). The exact default pose is
+#: singular: held there exactly (it happened in a run without relay delay), dls_ik did not
+#: move the arm at all.
+START_CONFIGURATION = (0.0, -0.05, 0.05, 0.0, -1.5707963267948966, 0.0)
 #: Scheduling priority of the topside's processes (nice) when both hosts share one machine.
 TOPSIDE_NICE = 10
 #: A joint is at rest below this speed [rad/s] (the sim's hold chatter stays well below it).
@@ -193,8 +199,12 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
     log(f'tether: delay {conditions.delay * 1e3:g} ms, jitter {conditions.jitter * 1e3:g} ms, '
         f'loss {conditions.loss * 100:g} % through {run.how}' + ''.join(f'; {n}' for n in notes))
 
+    out.mkdir(parents=True, exist_ok=True)
+    start_pose = out / 'rov_start.yaml'
+    start_pose.write_text(yaml.safe_dump({'/**/sim_plant': {'ros__parameters': {
+        'initial_configuration': list(START_CONFIGURATION)}}}))
     rov = launcher.start([*rov_prefix, str(SCRIPTS / 'rov.sh'), '--out', str(out / 'rov'), '--no-report',
-                          *rov_peer], name='rov.sh', env=env)
+                          '--params-file', str(start_pose), *rov_peer], name='rov.sh', env=env)
     # Two hosts on one machine share its CPU: the topside (the pilot's computer on a vessel)
     # runs at a lower priority so that its nodes do not starve the ROV's control loop.
     nice = [shutil.which('nice') or '/usr/bin/nice', '-n', str(TOPSIDE_NICE)]

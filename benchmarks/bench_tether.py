@@ -1,0 +1,107 @@
+"""Tether delay vs tracking and stop: topside.sh and rov.sh across a tether at 0, 50 and 200 ms.
+
+    .venv/bin/python benchmarks/bench_tether.py [--delays 0 0.05 0.2] [--loopback]
+
+The scenario of tests/test_tether_system.py (raptor_bringup_scripts.tether_scenario):
+two network namespaces joined by a veth (root; loopback with --loopback or where
+namespaces cannot be made), the scripted tether profile (a steady ~0.13 m/s move,
+deadman released while moving), jitter 10 ms and 1 % loss where the delay is > 0,
+applied with tc netem when the kernel has it, through tether_relay otherwise. Per
+delay: ROV-side tracking error (measured vs the setpoints it received, worst joint
+RMS and max, rad), the setpoint lag and the end-effector lag (s), and the stop
+after the deadman release: tool travel (m) and time until every joint is below
+0.05 rad/s (s). One run per delay on a shared 2-core machine: the load average at
+the start is recorded. Writes benchmarks/results/tether.json.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from raptor_bringup_scripts.tether_net import TetherNet, netns_unavailable_reason, remove_stale
+from raptor_bringup_scripts.tether_relay import TetherConditions
+from raptor_bringup_scripts.tether_scenario import (LocalProcesses, analyse, load_recording, run_scenario,
+                                                     stop_bound, tether_tuning)
+from raptor_description.config import load_config
+
+BRAKING_MARGIN = 0.5  # s, as in tests/test_tether_system.py
+
+
+def _domain() -> None:
+    """A ROS domain of its own (the test suite's lock files), unless ROS_DOMAIN_ID is set."""
+    if 'ROS_DOMAIN_ID' in os.environ:
+        return
+    import fcntl
+    for domain in range(101, 0, -1)[1:]:
+        f = open(f'/tmp/raptor_ros_domain_{domain}.lock', 'w')  # noqa: SIM115 (held for the run)
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        globals()['_DOMAIN_LOCK'] = f
+        os.environ['ROS_DOMAIN_ID'] = str(domain)
+        return
+    sys.exit('no free ROS_DOMAIN_ID')
+
+
+def main() -> None:
+    """Run each delay, print a table, write the JSON."""
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--delays', type=float, nargs='+', default=[0.0, 0.05, 0.2])
+    ap.add_argument('--loopback', action='store_true', help='both scripts on loopback (relay) even as root')
+    ap.add_argument('--out', type=Path, default=Path(__file__).parent / 'results' / 'tether.json')
+    a = ap.parse_args()
+    _domain()
+    os.environ.pop('ROS_STATIC_PEERS', None)
+    reason = 'requested (--loopback)' if a.loopback else netns_unavailable_reason()
+    cfg = load_config()
+    results: dict = {'machine': platform.processor() or platform.machine(), 'python': platform.python_version(),
+                     'load_average_1min_at_start': os.getloadavg()[0], 'cpus': os.cpu_count(),
+                     'hosts': f'loopback ({reason})' if reason else 'two network namespaces joined by a veth',
+                     'tuning': tether_tuning(), 'runs': []}
+    t_all = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix='bench_tether_') as tmp:
+        for i, delay in enumerate(a.delays):
+            cond = TetherConditions(delay, 0.01 if delay > 0 else 0.0, 0.01 if delay > 0 else 0.0)
+            procs = LocalProcesses(Path(tmp) / f'logs{i}')
+            net = None
+            try:
+                if not reason:
+                    remove_stale()
+                    net = TetherNet(f'{os.getpid()}_{i}').open()
+                run = run_scenario(Path(tmp) / f'run{i}', procs, cond, net, log=lambda s: print(s, flush=True))
+            finally:
+                procs.stop_all()
+                if net is not None:
+                    net.close()
+            m = analyse(load_recording(run.topside_mcap, run.rov_mcap, cfg), cfg)
+            bound = stop_bound(cond, m['max_commanded_joint_speed_rad_s'], BRAKING_MARGIN)['release']
+            row = {'delay_s': delay, 'jitter_s': cond.jitter, 'loss': cond.loss, 'tether': run.how,
+                   'wall_s': round(run.wall_s, 1), 'stop_time_bound_s': bound, **m}
+            results['runs'].append(row)
+            print(f'delay {delay * 1e3:4.0f} ms: tracking RMS {m["tracking_rms_rad"]:.4f} rad (max '
+                  f'{m["tracking_max_rad"]:.4f}), setpoint lag {m["setpoint_lag_s"]["median"] * 1e3:.0f} ms, '
+                  f'tool lag {m["ee_lag_s"] * 1e3:.0f} ms, stop {m["stop_distance_m"] * 1e3:.1f} mm in '
+                  f'{m["stop_time_s"]} s (bound {bound:.2f} s)', flush=True)
+    results['total_wall_s'] = round(time.monotonic() - t_all, 1)
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text(json.dumps(results, indent=2) + '\n')
+    print('\n| delay [ms] | tracking RMS [rad] | tracking max [rad] | tool lag [ms] | stop distance [mm] '
+          '| stop time [s] |')
+    print('|---|---|---|---|---|---|')
+    for r in results['runs']:
+        st = f'{r["stop_time_s"]:.2f}' if r['stop_time_s'] is not None else 'no stop'
+        print(f'| {r["delay_s"] * 1e3:.0f} | {r["tracking_rms_rad"]:.4f} | {r["tracking_max_rad"]:.4f} | '
+              f'{r["ee_lag_s"] * 1e3:.0f} | {r["stop_distance_m"] * 1e3:.1f} | {st} |')
+    print(f'written {a.out}')
+
+
+if __name__ == '__main__':
+    main()
