@@ -6,7 +6,7 @@ discovery on the subnet and Fast DDS over UDPv4, each given the other's address
 (--peer). Tether conditions of the issue (200 ms delay, 10 ms jitter, 1 % loss)
 with `tc netem` when the kernel has it, otherwise through topside.sh's tether_relay;
 where namespaces cannot be made (or with RAPTOR_TETHER_LOOPBACK=1), both scripts run
-on loopback with the relay and the link drop is the topside stopped. The test output
+on loopback with the relay and the link drop is the relay killed. The test output
 says which. Never skipped.
 
 Checked from the two MCAPs (raptor_bringup_scripts.tether_scenario.analyse):
@@ -110,7 +110,7 @@ def test_tether_200ms_follows_and_stops_after_the_deadman_release(tether, procs,
 
 def test_tether_link_drop_holds_within_setpoint_timeout(tether, procs, tmp_path) -> None:
     cfg = load_config()
-    run = run_scenario(tmp_path / 'run', procs, CONDITIONS, tether, drop_after=2.5, hold_after=1.0)
+    run = run_scenario(tmp_path / 'run', procs, CONDITIONS, tether, drop_after=1.5, hold_after=1.0)
     print(f'tether made with: {run.how}; link drop: {run.drop}; {run.wall_s:.0f} s')
     m = analyse(load_recording(run.topside_mcap, run.rov_mcap, cfg), cfg, drop_wall=run.drop_wall)
     _show(m)

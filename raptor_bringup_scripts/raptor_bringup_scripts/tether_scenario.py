@@ -6,7 +6,7 @@ joystick of config/tether_profile.yaml (a steady move, the deadman released whil
 moving), under tether conditions applied with `tc netem` when the kernel has it and
 through topside.sh's tether_relay otherwise; without namespaces both scripts run on
 loopback with the relay. Optionally the link drops mid-move (veth down, or the
-topside killed). `analyse` reads both recordings (no rclpy).
+relay killed). `analyse` reads both recordings (no rclpy).
 
 Time base: header stamps. Every process runs on one machine (namespaces share the
 clock), so a setpoint's stamp (dls_ik, topside) and the ROV's joint_states stamps
@@ -17,6 +17,7 @@ machine it may see them late, which only lengthens the measured lag).
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -50,7 +51,7 @@ LOOPBACK_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 #: move the arm at all.
 START_CONFIGURATION = (0.0, -0.05, 0.05, 0.0, -1.5707963267948966, 0.0)
 #: Scheduling priority of the topside's processes (nice) when both hosts share one machine.
-TOPSIDE_NICE = 10
+TOPSIDE_NICE = 5
 #: A joint is at rest below this speed [rad/s] (the sim's hold chatter stays well below it).
 REST_SPEED = 0.05
 
@@ -119,7 +120,7 @@ class ScenarioRun:
     rov_mcap: Path
     conditions: TetherConditions
     how: str                        # 'netem', 'relay (netns)', 'relay (loopback)', 'none (netns)', ...
-    drop: str | None = None         # 'veth down' / 'topside killed' when the link was dropped
+    drop: str | None = None         # 'veth down' / 'tether_relay killed' when the link was dropped
     drop_wall: float | None = None  # time.time() of the drop
     wall_s: float = 0.0
     notes: list[str] = field(default_factory=list)
@@ -136,37 +137,43 @@ def _wait_log(launcher: Launcher, proc: subprocess.Popen, text: str, timeout: fl
         time.sleep(0.1)
 
 
-def _wait_move(topside_mcap: Path, top: subprocess.Popen, timeout: float) -> float:
-    """Wall time (time.time()) of the first nonzero twist in the topside's recording, read
-    while it is written (the recorder flushes every 0.5 s; a truncated file reads up to its
-    last intact chunk)."""
+def _wait_twist(topside_mcap: Path, top: subprocess.Popen, timeout: float, release: bool = False) -> float:
+    """Stamp (time.time() base) of the first nonzero twist in the topside's recording, or with
+    `release` of the first zero twist after one (the deadman released), read while the file
+    is written (the recorder flushes every 0.5 s; a truncated file reads up to its last
+    intact chunk)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if top.poll() is not None:
-            raise RuntimeError(f'topside.sh exited ({top.returncode}) before the move started')
+            raise RuntimeError(f'topside.sh exited ({top.returncode}) before the '
+                               + ('release' if release else 'move'))
         try:
             source = BagSource(topside_mcap)
+            moved = False
             if '/raptor/twist_cmd' in source.topics:
                 for _, msg in _decoded(source, '/raptor/twist_cmd'):
                     v = msg.twist.linear
-                    if abs(v.x) + abs(v.y) + abs(v.z) > 0.0:
+                    nonzero = abs(v.x) + abs(v.y) + abs(v.z) > 0.0
+                    if nonzero and not release or moved and not nonzero:
                         return _stamp(msg.header)
+                    moved = moved or nonzero
         except Exception:  # noqa: BLE001 (a file being written: try again)
             pass
         time.sleep(0.5)
-    raise TimeoutError(f'no move in {topside_mcap} within {timeout:.0f} s')
+    raise TimeoutError(f'no {"release" if release else "move"} in {topside_mcap} within {timeout:.0f} s')
 
 
 def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, net: TetherNet | None,
-                 *, drop_after: float | None = None, topside_duration: float = 12.5, hold_after: float = 1.5,
+                 *, drop_after: float | None = None, stop_window: float = 2.0, hold_after: float = 1.5,
                  seed: int = 1, timeout: float = 150.0, log: Callable[[str], None] = print) -> ScenarioRun:
     """Run rov.sh and topside.sh once (see the module docstring); returns the recordings.
 
-    `drop_after`: seconds after the move starts (first nonzero twist, read from the topside's
-    recording) at which the link drops (veth down with `net`, the topside stopped
-    without); the ROV is then watched holding for `hold_after` + 1 s. The move starts about 3 s after the
-    joystick (it waits for its subscribers, then 1 s, then the profile's 0.5 s) and the
-    deadman is released 7 s later, so the default topside duration leaves ~2.5 s of stop.
+    topside.sh runs until stopped: without `drop_after` until `stop_window` s after the
+    deadman release (read from the topside's recording: the joystick's start and pace
+    depend on the machine's load); with it, the link drops `drop_after` s after the move
+    starts (first nonzero twist) by veth down with `net`, tether_relay killed without,
+    and the ROV is watched holding for `hold_after` + 1 s. The ROV then runs `hold_after` s
+    more before it is stopped.
     Every wait is bounded by `timeout` s in all.
     """
     t_start = time.monotonic()
@@ -208,30 +215,40 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
     # Two hosts on one machine share its CPU: the topside (the pilot's computer on a vessel)
     # runs at a lower priority so that its nodes do not starve the ROV's control loop.
     nice = [shutil.which('nice') or '/usr/bin/nice', '-n', str(TOPSIDE_NICE)]
-    top = launcher.start([*top_prefix, *nice, str(SCRIPTS / 'topside.sh'), '--duration', f'{topside_duration:g}',
+    top = launcher.start([*top_prefix, *nice, str(SCRIPTS / 'topside.sh'), '--duration', '0',
                           '--out', str(out / 'top'), '--profile', str(PROFILE), *top_peer, *relay_args],
                          name='topside.sh', env=env)
     remaining = lambda: max(1.0, timeout - (time.monotonic() - t_start))  # noqa: E731
     _wait_log(launcher, top, 'topside up', remaining(), 'topside.sh')
     if drop_after is not None:
-        moved = _wait_move(run.topside_mcap, top, remaining())
+        moved = _wait_twist(run.topside_mcap, top, remaining())
         time.sleep(max(0.0, moved + drop_after - time.time()))
         run.drop_wall = time.time()
         if net is not None:
             net.set_link(False)
             run.drop = 'veth down'
         else:
-            stop(top, timeout=30.0)
-            run.drop = 'topside stopped'
+            # Loopback: the relay is the tether; SIGKILL it (its own process group).
+            found = re.search(r'started tether_relay \(pid (\d+)\)', launcher.log(top))
+            if found is None:
+                raise RuntimeError('no tether_relay in the topside to drop the link with')
+            os.killpg(int(found.group(1)), signal.SIGKILL)
+            run.drop = 'tether_relay killed'
         log(f'link dropped ({run.drop}) {run.drop_wall - moved:.2f} s after the move started')
         time.sleep(hold_after + 1.0)
         stop(top, timeout=30.0)     # the ROV has been holding; nothing more to see topside
+    else:
+        # The joystick's start and pace depend on the load: watch for the release, then
+        # leave `stop_window` s for the stop before ending the topside (Ctrl-C).
+        released = _wait_twist(run.topside_mcap, top, remaining(), release=True)
+        time.sleep(max(0.0, released + stop_window - time.time()))
+        if top.poll() is not None:
+            raise RuntimeError(f'topside.sh ended early ({top.returncode}):\n' + launcher.log(top)[-3000:])
+        stop(top, timeout=30.0)
     try:
-        rc = top.wait(timeout=remaining())
+        top.wait(timeout=remaining())
     except subprocess.TimeoutExpired:
         raise TimeoutError('topside.sh did not finish:\n' + launcher.log(top)[-3000:]) from None
-    if run.drop is None and rc != 0:
-        raise RuntimeError(f'topside.sh failed ({rc}):\n' + launcher.log(top)[-3000:])
     if rov.poll() is not None:
         raise RuntimeError(f'rov.sh ended early ({rov.returncode}):\n' + launcher.log(rov)[-3000:])
     time.sleep(hold_after)
