@@ -44,12 +44,12 @@ TETHER_YAML = SCRIPTS / 'config' / 'tether.yaml'
 #: Across namespaces: discovery on the veth's subnet, data over UDP (see test_tether_netns.py).
 SUBNET_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 LOOPBACK_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-#: The sim arm's start pose [rad]: the default one (straight and horizontal) with shoulder and
-#: elbow bent by 0.05 rad, as the arm settles when the plant starts before the controller
-#: holds it (dls_ik initialised at -0.01..-0.06 rad in most runs). The exact default pose is
-#: singular: held there exactly (it happened in a run without relay delay), dls_ik did not
-#: move the arm at all.
-START_CONFIGURATION = (0.0, -0.05, 0.05, 0.0, -1.5707963267948966, 0.0)
+#: The sim arm's start pose [rad]: hanging. Held alone, the sim arm sinks from any raised
+#: pose to about this one (the hold re-latches while it falls: hold_recapture), so the
+#: scenario starts there; from this pose the tether move runs its 0.7 m clear of the joint
+#: limits (from q2 = -1.70 it met joint 2's limit after ~0.3 m). The default start (straight
+#: and horizontal) is singular: held there exactly, dls_ik does not move the arm at all.
+START_CONFIGURATION = (0.0, -1.88, -0.2, -0.02, -1.5707963267948966, 0.0)
 #: Scheduling priority of the topside's processes (nice) when both hosts share one machine.
 TOPSIDE_NICE = 5
 #: A joint is at rest below this speed [rad/s] (the sim's hold chatter stays well below it).
@@ -212,13 +212,16 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
         'initial_configuration': list(START_CONFIGURATION)}}}))
     rov = launcher.start([*rov_prefix, str(SCRIPTS / 'rov.sh'), '--out', str(out / 'rov'), '--no-report',
                           '--params-file', str(start_pose), *rov_peer], name='rov.sh', env=env)
+    remaining = lambda: max(1.0, timeout - (time.monotonic() - t_start))  # noqa: E731
+    # The ROV first, holding, then the topside: started together, the topside's start-up
+    # (six Python processes) starved the ROV's loop on 2 cores into oscillating episodes.
+    _wait_log(launcher, rov, 'ROV up', remaining(), 'rov.sh')
     # Two hosts on one machine share its CPU: the topside (the pilot's computer on a vessel)
     # runs at a lower priority so that its nodes do not starve the ROV's control loop.
     nice = [shutil.which('nice') or '/usr/bin/nice', '-n', str(TOPSIDE_NICE)]
     top = launcher.start([*top_prefix, *nice, str(SCRIPTS / 'topside.sh'), '--duration', '0',
                           '--out', str(out / 'top'), '--profile', str(PROFILE), *top_peer, *relay_args],
                          name='topside.sh', env=env)
-    remaining = lambda: max(1.0, timeout - (time.monotonic() - t_start))  # noqa: E731
     _wait_log(launcher, top, 'topside up', remaining(), 'topside.sh')
     if drop_after is not None:
         moved = _wait_twist(run.topside_mcap, top, remaining())
