@@ -10,7 +10,8 @@ applied with tc netem when the kernel has it, through tether_relay otherwise. Pe
 delay: ROV-side tracking error (measured vs the setpoints it received, worst joint
 RMS and max, rad), the setpoint lag and the end-effector lag (s), and the stop
 after the deadman release: tool travel (m) and time until every joint is below
-0.05 rad/s (s). One run per delay on a shared 2-core machine: the load average at
+0.05 rad/s (s). One counted run per delay (a run whose tool met a joint limit
+early is repeated, see MIN_TRAVEL) on a shared 2-core machine: the load average at
 the start is recorded. Writes benchmarks/results/tether.json.
 """
 from __future__ import annotations
@@ -31,6 +32,11 @@ from raptor_bringup_scripts.tether_scenario import (LocalProcesses, analyse, loa
 from raptor_description.config import load_config
 
 BRAKING_MARGIN = 0.5  # s, as in tests/test_tether_system.py
+#: A run counts when the tool moved this far [m] of the ~0.73 m commanded: the sim arm's start
+#: pose varies (it sinks while held before the pilot moves), and from some poses joint 2 meets
+#: its limit early; such a run is repeated (up to MAX_ATTEMPTS, each attempt's travel recorded).
+MIN_TRAVEL = 0.5
+MAX_ATTEMPTS = 3
 
 
 def _domain() -> None:
@@ -70,20 +76,29 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix='bench_tether_') as tmp:
         for i, delay in enumerate(a.delays):
             cond = TetherConditions(delay, 0.01 if delay > 0 else 0.0, 0.01 if delay > 0 else 0.0)
-            procs = LocalProcesses(Path(tmp) / f'logs{i}')
-            net = None
-            try:
-                if not reason:
-                    remove_stale()
-                    net = TetherNet(f'{os.getpid()}_{i}').open()
-                run = run_scenario(Path(tmp) / f'run{i}', procs, cond, net, log=lambda s: print(s, flush=True))
-            finally:
-                procs.stop_all()
-                if net is not None:
-                    net.close()
-            m = analyse(load_recording(run.topside_mcap, run.rov_mcap, cfg), cfg)
+            attempts = []
+            for attempt in range(MAX_ATTEMPTS):
+                procs = LocalProcesses(Path(tmp) / f'logs{i}_{attempt}')
+                net = None
+                try:
+                    if not reason:
+                        remove_stale()
+                        net = TetherNet(f'{os.getpid()}_{i}{attempt}').open()
+                    run = run_scenario(Path(tmp) / f'run{i}_{attempt}', procs, cond, net,
+                                       log=lambda s: print(s, flush=True))
+                finally:
+                    procs.stop_all()
+                    if net is not None:
+                        net.close()
+                m = analyse(load_recording(run.topside_mcap, run.rov_mcap, cfg), cfg)
+                attempts.append(round(m['measured_travel_m'], 3))
+                if m['measured_travel_m'] >= MIN_TRAVEL:
+                    break
+                print(f'  the tool moved {m["measured_travel_m"]:.3f} m of {m["commanded_travel_m"]:.3f} m '
+                      '(a joint limit before the release): run again', flush=True)
             bound = stop_bound(cond, m['max_commanded_joint_speed_rad_s'], BRAKING_MARGIN)['release']
             row = {'delay_s': delay, 'jitter_s': cond.jitter, 'loss': cond.loss, 'tether': run.how,
+                   'attempts_travel_m': attempts,
                    'wall_s': round(run.wall_s, 1), 'stop_time_bound_s': bound, **m}
             results['runs'].append(row)
             print(f'delay {delay * 1e3:4.0f} ms: tracking RMS {m["tracking_rms_rad"]:.4f} rad (max '
