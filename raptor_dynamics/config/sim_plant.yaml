@@ -11,4 +11,5 @@
     disturbance_amplitude: 0.0   # [N m] on every joint (thesis: 0.1)
     disturbance_frequency: 1.0   # [rad/s]
     end_stops: true              # inelastic stops at the joint limits
+    brake_until_first_command: true  # realtime: joints held until the first valid effort_cmd
     underwater: false            # buoyancy + quadratic drag

@@ -68,6 +68,9 @@ SPECS = [
               min=-1e4, max=1e4),
     ParamSpec('disturbance_frequency', 1.0, 'Disturbance angular frequency [rad/s].', min=0.0, max=1e4),
     ParamSpec('end_stops', True, 'Inelastic mechanical stops at the joint limits.', read_only=True),
+    ParamSpec('brake_until_first_command', True, 'Realtime: joints held (brakes on, as a hydraulic arm '
+              'with closed valves) until the first valid effort_cmd, so the arm does not fall while '
+              'the controller starts and discovers the plant.', read_only=True),
     ParamSpec('underwater', False, 'Buoyancy and quadratic drag (raptor.yaml water section).',
               read_only=True),
 ]
@@ -150,7 +153,10 @@ class SimPlant(Node):
         n = self.schedule.due(now)
         if n == 0:
             return
-        self.plant.advance(self.watchdog.command(now), n * self.plant.dt)
+        if self.params.brake_until_first_command and not self.watchdog.received_any():
+            self.plant.reset(self.plant.q, None, t=self.plant.t + n * self.plant.dt)  # brakes on
+        else:
+            self.plant.advance(self.watchdog.command(now), n * self.plant.dt)
         self._publish_state(self._epoch + self.schedule.shift + self.plant.t)
 
     def _publish_initial(self) -> None:
@@ -187,8 +193,12 @@ class SimPlant(Node):
             values.update(watchdog_stale=stale, watchdog_trips=self.watchdog.trips,
                           dropped_steps=self.schedule.dropped)
             if stale:
-                problems.append('watchdog: no valid effort_cmd, zero effort applied'
-                                if self.watchdog.received_any() else 'no effort_cmd yet, zero effort applied')
+                if self.watchdog.received_any():
+                    problems.append('watchdog: no valid effort_cmd, zero effort applied')
+                elif self.params.brake_until_first_command:
+                    problems.append('no effort_cmd yet, brakes on')
+                else:
+                    problems.append('no effort_cmd yet, zero effort applied')
         self._rejected_since_report = 0
         self._diag.publish(WARN if problems else OK, '; '.join(problems) or 'running', values)
 

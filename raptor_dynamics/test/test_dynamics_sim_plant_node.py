@@ -117,6 +117,27 @@ def test_realtime_rate_watchdog_and_rejection(ros):
     assert proc.poll() is None, ros.log(proc)
 
 
+def test_realtime_brakes_hold_the_arm_until_the_first_command(ros):
+    """No effort_cmd yet: joints held at the initial configuration while time runs (brakes on,
+    WARN 'brakes on'); without the brake the arm falls under gravity in the same 0.5 s."""
+    q0 = np.array(RaptorModel.default().q_init)
+    probe = Probe(ros)
+    for brake in (True, False):
+        proc = start(ros, f'brake_until_first_command:={str(brake).lower()}')
+        ros.spin_until(lambda: len(probe.states) > 1 and
+                       stamp_s(probe.states[-1][1]) - stamp_s(probe.states[0][1]) > 0.5, 20, '0.5 s of joint_states')
+        drift = np.max(np.abs(np.array(probe.states[-1][1].position) - q0))
+        print(f'brake {brake}: drift {drift:.3g} rad after 0.5 s without commands')
+        if brake:
+            assert drift == 0.0 and np.allclose(probe.states[-1][1].velocity, 0.0)
+            ros.spin_until(lambda: any(d[0] == WARN and 'brakes on' in d[1] for d in probe.diags), 5,
+                           'WARN brakes on')
+        else:
+            assert drift > 0.05  # falls: 0.5 s of gravity on the damped shoulder and elbow
+        ros.stop(proc)
+        probe.states.clear()
+
+
 def test_lockstep_advances_exactly_one_control_period_per_command(ros):
     probe = Probe(ros)
     proc = start(ros, 'clock_mode:=lockstep', 'disturbance_amplitude:=0.1', params_file=True)
