@@ -1,11 +1,12 @@
 # Defaults of the smc_controller node (also usable as --ros-args --params-file).
 # Units: s, rad, rad/s^2, N m. Gains of the discrete law follow its design rule
-# (raptor_control/README.md): omega_z = reaching_per_period / control_period.
+# (raptor_control/README.md): omega_z = min(reaching_per_period / control_period, 0.5 / loop_delay).
 /**:
   ros__parameters:
     law: discrete                  # discrete | thesis (thesis: continuous-time only, diverges sampled)
     control_period: 0.002          # [s] design period of the discrete law (500 Hz)
     reaching_per_period: 0.3       # (lam_z + k/phi) * dt
+    loop_delay: 0.0                # [s] state -> torque delay the gains tolerate (0: no cap; sim.sh: 0.02)
     k_switch: 5.0                  # [rad/s^2] switching amplitude
     integral_limit: 0.05           # [rad s]
     effort_limit: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]   # [N m], raptor.yaml limits

@@ -22,7 +22,14 @@ Design rule (`design_gains`), against the period dt:
 - half of omega_z linear (lam_z = omega_z / 2), half from the switching term,
   so the boundary layer is phi = k / (omega_z / 2) = 2 k dt / c: the switching
   term never changes by more than c / 2 of its range in one period, it stays
-  continuous at dt instead of chattering.
+  continuous at dt instead of chattering;
+- against a loop delay tau_d (state sampled -> torque applied: message hops and
+  scheduling between separate processes), omega_z is capped at
+  DELAY_MARGIN / tau_d = 0.5 / tau_d. The cap is what keeps a live graph stable:
+  measured on the fixed-step plant with the torque applied tau_d late,
+  omega_z tau_d up to about 0.8 tracks (errors ~1e-3 rad) and 1.5 is unstable
+  (c = 0.3 at 500 Hz, omega_z = 150/s, diverges with tau_d = 20 ms; test
+  `test_loop_delay_cap_keeps_a_delayed_loop_stable`).
 """
 from __future__ import annotations
 
@@ -38,6 +45,8 @@ from raptor_dynamics.model import RaptorModel
 REACHING_PER_PERIOD = 0.3
 #: omega_z / lam: separation between reaching loop and tracking-error loop.
 SURFACE_SEPARATION = 5.0
+#: Largest omega_z * loop delay of the design rule (about 0.8 is the stability edge).
+DELAY_MARGIN = 0.5
 #: Maximum omega_z dt accepted by `DiscreteGains.check` (z pole at 1 - 0.8 = 0.2, still monotone).
 MAX_REACHING_PER_PERIOD = 0.8
 
@@ -68,11 +77,16 @@ class DiscreteGains:
 
 
 def design_gains(dt: float, k: float = 5.0, integral_limit: float = 0.05,
-                 per_period: float = REACHING_PER_PERIOD) -> DiscreteGains:
-    """Gains by the design rule of this module for period dt [s] and switching amplitude k [rad/s^2]."""
+                 per_period: float = REACHING_PER_PERIOD, loop_delay: float = 0.0) -> DiscreteGains:
+    """Gains by the design rule of this module for period dt [s], switching amplitude k [rad/s^2]
+    and a loop delay [s] to tolerate (0: none, the period alone sets the bandwidth)."""
     if not dt > 0.0:
         raise ValueError(f'dt: must be > 0 s, got {dt}')
+    if not loop_delay >= 0.0:
+        raise ValueError(f'loop_delay: must be >= 0 s, got {loop_delay}')
     omega = per_period / dt
+    if loop_delay > 0.0:
+        omega = min(omega, DELAY_MARGIN / loop_delay)
     return DiscreteGains(lam=omega / SURFACE_SEPARATION, lam_z=omega / 2.0, k=k,
                          phi=2.0 * k / omega, integral_limit=integral_limit)
 

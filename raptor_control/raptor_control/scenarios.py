@@ -8,6 +8,7 @@ same desired trajectory reproduces it to rounding.
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
@@ -54,13 +55,14 @@ def hold(q: np.ndarray) -> Desired:
 
 def make_law(law: str, model: RaptorModel, control_period: float, k_switch: float = 5.0,
              integral_limit: float = 0.05, per_period: float | None = None,
-             effort_limit=None) -> ThesisSMC | DiscreteSMC:
+             effort_limit=None, loop_delay: float = 0.0) -> ThesisSMC | DiscreteSMC:
     """The law the smc_controller node builds from its parameters ('thesis' or 'discrete')."""
     if law == 'thesis':
         return ThesisSMC(model, effort_limit=effort_limit)
     if law == 'discrete':
         kw = {} if per_period is None else {'per_period': per_period}
-        gains = design_gains(control_period, k=k_switch, integral_limit=integral_limit, **kw)
+        gains = design_gains(control_period, k=k_switch, integral_limit=integral_limit,
+                             loop_delay=loop_delay, **kw)
         return DiscreteSMC(model, control_period, gains, effort_limit=effort_limit)
     raise ValueError(f"law: must be 'thesis' or 'discrete', got {law!r}")
 
@@ -68,19 +70,27 @@ def make_law(law: str, model: RaptorModel, control_period: float, k_switch: floa
 def run_sampled(law: Law, plant: FixedStepPlant, desired: Desired, t_end: float,
                 control_period: float, observer: VelocityObserver | None = None,
                 progress: Callable[[float], None] | None = None,
-                diverged: float = 10.0) -> Run:
+                diverged: float = 10.0, loop_delay: float = 0.0) -> Run:
     """Run law every control_period [s] on the plant's sampled state until plant.t >= t_end [s].
 
     With an observer the law sees the observer's velocity from the sampled
-    positions instead of the plant's velocity. Stops early (returning what was
-    run) once the tracking error of a joint exceeds `diverged` [rad] or the
-    state is no longer finite.
+    positions instead of the plant's velocity. With `loop_delay` [s, a multiple of
+    the plant step] each torque reaches the plant that long after its sample (the
+    previous one is held meanwhile; the first sample's torque until then), as
+    message hops between processes do. Stops early (returning what was run) once
+    the tracking error of a joint exceeds `diverged` [rad] or the state is no
+    longer finite.
     """
     steps = int(round(control_period / plant.dt))
     if steps < 1 or abs(steps * plant.dt - control_period) > 1e-9:
         raise ValueError(f'control_period {control_period} s is not a multiple of the plant step {plant.dt} s')
+    lag = int(round(loop_delay / plant.dt))
+    if lag < 0 or abs(lag * plant.dt - loop_delay) > 1e-9:
+        raise ValueError(f'loop_delay {loop_delay} s is not a non-negative multiple of the plant step {plant.dt} s')
     n = int(round(t_end / control_period))
     rows: list[tuple] = []
+    pending: deque[tuple[int, np.ndarray]] = deque()  # (plant step it applies from, torque)
+    held = None
     for k in range(n):
         t, q, qd = plant.t, plant.q, plant.qd
         qd_seen = qd if observer is None else observer.update(q, control_period)
@@ -89,7 +99,15 @@ def run_sampled(law: Law, plant: FixedStepPlant, desired: Desired, t_end: float,
         rows.append((t, q, qd, q_des, qd_des, tau, law.last.saturated))
         if not np.all(np.isfinite(q)) or np.max(np.abs(q - q_des)) > diverged:
             break
-        plant.advance(tau, control_period)
+        if lag == 0:
+            plant.advance(tau, control_period)
+        else:
+            pending.append((k * steps + lag, tau))
+            held = tau if held is None else held
+            for step in range(k * steps, (k + 1) * steps):
+                while pending and pending[0][0] <= step:
+                    held = pending.popleft()[1]
+                plant.advance(held, plant.dt)
         if progress is not None and k % max(1, n // 10) == 0:
             progress(plant.t)
     cols = list(zip(*rows))

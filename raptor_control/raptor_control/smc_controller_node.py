@@ -60,6 +60,8 @@ SPECS = [
               min=1e-4, max=0.05),
     ParamSpec('reaching_per_period', 0.3, 'Discrete law: reaching-loop pole per period, (lam_z + k/phi) dt.',
               min=0.01, max=0.8),
+    ParamSpec('loop_delay', 0.0, 'Discrete law: loop delay the gains tolerate (state -> torque applied) [s]; '
+              'caps the reaching rate at 0.5 / loop_delay. 0: no cap.', min=0.0, max=1.0),
     ParamSpec('k_switch', 5.0, 'Discrete law: switching amplitude [rad/s^2] (times the sampled inertia).',
               min=1e-3, max=1e3),
     ParamSpec('integral_limit', 0.05, 'Discrete law: bound of the error integral per joint [rad s].',
@@ -91,7 +93,7 @@ def _controller_model(mass_factor: float) -> RaptorModel:
 def _build_law(model: RaptorModel, v: Mapping[str, Any]):
     return make_law(v['law'], model, v['control_period'], k_switch=v['k_switch'],
                     integral_limit=v['integral_limit'], per_period=v['reaching_per_period'],
-                    effort_limit=np.array(v['effort_limit'], dtype=float))
+                    effort_limit=np.array(v['effort_limit'], dtype=float), loop_delay=v['loop_delay'])
 
 
 def _build_observer(v: Mapping[str, Any]) -> VelocityObserver:
@@ -163,8 +165,8 @@ class SmcController(Node):
 
     def _on_change(self, names: set[str]) -> None:
         v = self.params.as_dict()
-        if names & {'law', 'control_period', 'reaching_per_period', 'k_switch', 'integral_limit',
-                    'effort_limit'}:
+        if names & {'law', 'control_period', 'reaching_per_period', 'loop_delay', 'k_switch',
+                    'integral_limit', 'effort_limit'}:
             self.law = _build_law(self.model, v)
         if names & {'observer', 'observer_kappa', 'observer_cutoff', 'observer_jump_threshold'}:
             self.observer = _build_observer(v)

@@ -120,6 +120,28 @@ def test_design_rule_and_its_check():
         DiscreteGains(lam=1.0, lam_z=1.0, k=1.0, phi=0.0, integral_limit=1.0)
 
 
+def test_loop_delay_cap_keeps_a_delayed_loop_stable():
+    """A torque applied 20 ms after its sample (hops and scheduling of a loaded live graph):
+    the 500 Hz design without the cap (omega_z tau_d = 3) diverges; with loop_delay = 20 ms
+    (omega_z = 25/s, as sim.sh sets it) it tracks the first 3 s of the move; its error here is
+    mostly the uncompensated K = 0.8, which the slower integral removes later."""
+    delay, t_end = 0.02, 3.0
+    assert design_gains(0.002, loop_delay=delay).lam_z + 5.0 / design_gains(0.002, loop_delay=delay).phi \
+        == pytest.approx(0.5 / delay)
+    uncapped = run_sampled(make_law('discrete', TRUTH, 0.002), plant(), DESIRED, t_end, 0.002,
+                           diverged=1.0, loop_delay=delay)
+    capped = run_sampled(make_law('discrete', TRUTH, 0.002, loop_delay=delay), plant(), DESIRED, t_end, 0.002,
+                         diverged=1.0, loop_delay=delay)
+    err_uncapped = np.max(np.abs(uncapped.q - uncapped.q_des))
+    err_capped = np.max(np.abs(capped.q - capped.q_des))
+    print(f'20 ms loop delay: max error {err_uncapped:.3g} rad uncapped (to t = {uncapped.t[-1]:.2f} s), '
+          f'{err_capped:.3g} rad capped')
+    assert err_uncapped > 0.1
+    assert capped.t[-1] == pytest.approx(t_end - 0.002) and err_capped < 0.03
+    with pytest.raises(ValueError, match='loop_delay'):
+        design_gains(0.002, loop_delay=-1.0)
+
+
 def test_sampled_inertia_limits():
     d = TRUTH.mass_matrix(TRUTH.q_init)
     b = TRUTH.viscous_friction
