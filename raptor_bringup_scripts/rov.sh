@@ -57,14 +57,14 @@ graph_init "${out:-$RAPTOR_ROOT/out/rov-$(date -u +%Y%m%d-%H%M%S)}"
 # controller's design period follows. The sim runs at the real arm's 100 Hz by default: a
 # 500 Hz Python loop sharing a loaded machine with the topside's nodes (two hosts on one
 # machine in the tests) gets a fraction of its rate and the discrete law loses stability.
-controller=(smc_controller control_period "$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')")
+controller=(smc_controller control_period "$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')" smc_controller loop_delay 0.02)
 [[ "$plant" == sim ]] && controller+=(sim_plant publish_rate "$cycle")
 graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" \
   mcap_record topics "[joint_states, joint_setpoint, effort_cmd, /diagnostics, robot_description]" \
   "${controller[@]}"
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${user_params[@]+"${user_params[@]}"})
 
-graph_start --last mcap_record mcap_record
+graph_start --last --nice 10 mcap_record mcap_record
 graph_start smc_controller smc_controller
 # Local endpoints only (the recorder subscribes to a topic once it has a publisher): the ROV
 # comes up and holds without the topside, which may start before or after it.

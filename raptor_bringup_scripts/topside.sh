@@ -59,7 +59,7 @@ graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'"
 # Tether tuning first: the user's --params-file entries override it.
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${CHAIN_USER_PARAMS[@]+"${CHAIN_USER_PARAMS[@]}"})
 
-graph_start --last mcap_record mcap_record
+graph_start --last --nice 10 mcap_record mcap_record
 graph_start robot_description_publisher robot_description_publisher
 ((${#relay[@]})) && graph_start tether_relay tether_relay
 graph_start dls_ik dls_ik --ros-args -r "joint_setpoint:=$setpoint" -r "joint_states:=$states"
