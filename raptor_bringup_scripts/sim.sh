@@ -13,7 +13,9 @@ source "$here/lib/graph.sh"
 source "$here/lib/chain.sh"
 
 chain_parse sim "$@"
-chain_start_front
+# A stall of the shared cores must not drop the simulated arm: the plant keeps the last command
+# for 0.25 s (default 0.1 s) before it zeroes the effort.
+chain_start_front sim_plant watchdog_timeout 0.25
 graph_start sim_plant sim_plant
 chain_start_input
 graph_run "$CHAIN_DURATION"
