@@ -44,12 +44,12 @@ TETHER_YAML = SCRIPTS / 'config' / 'tether.yaml'
 #: Across namespaces: discovery on the veth's subnet, data over UDP (see test_tether_netns.py).
 SUBNET_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 LOOPBACK_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-#: The sim arm's start pose [rad]: hanging. Held alone, the sim arm sinks from any raised
-#: pose to about this one (the hold re-latches while it falls: hold_recapture), so the
-#: scenario starts there; from this pose the tether move runs its 0.7 m clear of the joint
-#: limits (from q2 = -1.70 it met joint 2's limit after ~0.3 m). The default start (straight
-#: and horizontal) is singular: held there exactly, dls_ik does not move the arm at all.
-START_CONFIGURATION = (0.0, -1.88, -0.2, -0.02, -1.5707963267948966, 0.0)
+#: The sim arm's start pose [rad]: shoulder lowered, elbow bent. sim_plant holds it (brakes)
+#: until the controller's first command. From here the tether move (0.8 m in 6.5 s) is clear of
+#: the joint limits and of singularities (batch IK from it: the whole commanded travel; from
+#: q2 = -1.88, near joint 2's limit, or from the default straight pose, which is singular,
+#: dls_ik moves the tool less than 0.2 m).
+START_CONFIGURATION = (0.0, -1.2, -0.5, -0.02, -1.5707963267948966, 0.0)
 #: Scheduling priority of the topside's processes (nice) when both hosts share one machine.
 TOPSIDE_NICE = 5
 #: A joint is at rest below this speed [rad/s] (the sim's hold chatter stays well below it).
