@@ -60,6 +60,9 @@ _CONFIG_SPECS = (
               min=0.0, max=1.0),
 )
 
+#: Longest tick interval integrated after a stall [s]; the rest of a longer stall is dropped.
+MAX_CATCH_UP = 0.1
+
 SPECS = _CONFIG_SPECS + (
     ParamSpec('rate', 200.0, 'Setpoint rate [Hz].', min=1.0, max=2000.0),
     ParamSpec('twist_timeout', 0.1, 'A twist older than this is stale [s].', min=0.001, max=10.0),
@@ -105,7 +108,8 @@ class DlsIkNode(Node):
         self.counts = {k: 0 for k in (
             'cycles', 'setpoints', 'twists', 'twists_rejected_nonfinite', 'twists_rejected_frame',
             'joint_states', 'joint_states_rejected', 'resyncs_requested', 'resyncs_automatic',
-            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles')}
+            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles', 'catch_up_steps',
+            'dropped_time_ms')}
         self.diag = DiagnosticsPublisher(self)
         self.pub = self.create_publisher(JointTrajectory, 'joint_setpoint', 10)
         self.create_subscription(TwistStamped, 'twist_cmd', self._on_twist, 10)
@@ -177,7 +181,12 @@ class DlsIkNode(Node):
             return
         if not dt > 0.0:
             return
-        dt = min(dt, 2.0 * period)
+        # A late tick (stalled process) catches up in sub-steps of at most one period, so the
+        # commanded motion is not lost and the closed-loop gain never sees gain * dt > 1;
+        # beyond MAX_CATCH_UP the stall is dropped (counted).
+        if dt > MAX_CATCH_UP:
+            self.counts['dropped_time_ms'] += int(round((dt - MAX_CATCH_UP) * 1e3))
+            dt = MAX_CATCH_UP
         threshold = self.params.resync_threshold
         if threshold > 0.0 and self.ik.deviation(self.q_measured) > threshold:
             self.ik.resync(self.q_measured)
@@ -185,7 +194,11 @@ class DlsIkNode(Node):
             self.get_logger().warn('commanded joints deviated from joint_states: resynced',
                                    throttle_duration_sec=1.0)
         fresh = self.twist is not None and (now - self.twist_time_ns) * 1e-9 <= self.params.twist_timeout
-        step = self.ik.step(dt, self.twist if fresh else None, self.twist_frame)
+        twist = self.twist if fresh else None
+        n = max(1, math.ceil(dt / period - 1e-9))
+        for _ in range(n):
+            step = self.ik.step(dt / n, twist, self.twist_frame)
+        self.counts['catch_up_steps'] += n - 1
         self._publish(step)
         self._report(step)
 
