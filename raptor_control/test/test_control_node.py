@@ -187,25 +187,28 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     assert len(compared) > 250 and max(compared) < 1e-6
     assert np.max(np.abs(run.q - Q_INIT)) > 1e-7  # not a trivial comparison
     assert np.max(np.abs(probe.q() - Q_INIT)) < 1e-3
-    # 2. Tracks a stream of multi-point setpoints: every 0.2 s (sim) one message of 50 points 20 ms
-    # apart (1 s ahead, so the probe may lag the lock-step plant by up to 1 s).
+    # 2. Tracks a stream of multi-point setpoints: every 0.2 s (sim) one message of 250 points 20 ms
+    # apart (5 s ahead: the lock-step pair runs faster than real time and a busy probe may lag it by seconds).
     amp, w = np.array([0.1, 0.05, -0.05, 0.1, 0.1, 0.1]), 2.0
-    t0 = sim_time()
-    desired = lambda t: Q_INIT + amp * np.sin(w * (t - t0))  # noqa: E731
-    next_send, errors = t0, []
+    # The sine starts 2 s (sim) after the probe's view of the time: the controller, ahead of the
+    # probe by up to that much, gets it before it starts instead of a step into a running sine.
+    t0 = sim_time() + 2.0
+    desired = lambda t: Q_INIT + amp * np.sin(w * max(t - t0, 0.0))  # noqa: E731
+    velocity = lambda t: amp * w * np.cos(w * (t - t0)) if t >= t0 else np.zeros(6)  # noqa: E731
+    next_send, errors = sim_time(), []
     while sim_time() < t0 + 1.2:
         if sim_time() >= next_send:
             start = sim_time()
             msg = JointTrajectory(joint_names=NAMES)
             msg.header.stamp.sec, msg.header.stamp.nanosec = int(start), int(round((start % 1) * 1e9))
-            for i in range(50):
+            for i in range(250):
                 tp = start + 0.02 * i
                 pt = JointTrajectoryPoint(positions=list(desired(tp)),
-                                          velocities=list(amp * w * np.cos(w * (tp - t0))))
-                pt.time_from_start.nanosec = 20_000_000 * i
+                                          velocities=list(velocity(tp)))
+                pt.time_from_start.sec, pt.time_from_start.nanosec = divmod(20_000_000 * i, 1_000_000_000)
                 msg.points.append(pt)
             probe.setpoint_pub.publish(msg)
-            next_send, stream_end = start + 0.2, start + 0.98
+            next_send, stream_end = start + 0.2, start + 4.98
         ros.spin_for(0.005)
         m = probe.states[-1][1]
         if stamp_s(m) > t0 + 0.4:
@@ -219,9 +222,13 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     last_tracking = max(i for i, d in enumerate(probe.diags) if d[3]['mode'] == 'trajectory')
     held = next(d[4] for d in probe.diags[last_tracking:] if d[3]['mode'] == 'hold')
     assert 0.0 <= held - (stream_end + 0.2) < 0.1
+    # The probe may lag the pair: judge the hold from states stamped after it began (+0.1 s to settle).
+    ros.spin_until(lambda: sim_time() > held + 0.1, 30, 'states after the hold began')
     q_hold, t_hold = probe.q(), sim_time()
     ros.spin_until(lambda: sim_time() > t_hold + 0.3, 30, '0.3 s of hold')
-    assert np.max(np.abs(probe.q() - q_hold)) < 2e-3
+    # The hold latched an arm moving at up to 0.2 rad/s: its overshoot (v / lam ~ 7 mrad at
+    # lam = 30/s) settles back; what is left to see is a few mrad, not a drift away.
+    assert np.max(np.abs(probe.q() - q_hold)) < 5e-3
     assert probe.diags[-1][1] != ERROR and ctrl.poll() is None
     # 4. Plant gone (killed, the probe keeps spinning) -> stale joint states: commands stop, ERROR in 0.1 s.
     os.killpg(plant.pid, signal.SIGKILL)
