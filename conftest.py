@@ -8,10 +8,7 @@
 """
 from __future__ import annotations
 
-import fcntl
 import os
-import random
-import signal
 import subprocess
 import sys
 import time
@@ -20,30 +17,12 @@ from typing import Callable, Iterator
 
 import pytest
 
-_DOMAIN_LOCK = None
-
-
-def _claim_domain_id() -> int:
-    """Lock /tmp/raptor_ros_domain_<id>.lock for a free id in 1..100."""
-    global _DOMAIN_LOCK
-    ids = list(range(1, 101))
-    random.shuffle(ids)
-    for domain in ids:
-        f = open(f'/tmp/raptor_ros_domain_{domain}.lock', 'w')
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        _DOMAIN_LOCK = f
-        return domain
-    raise RuntimeError('no free ROS_DOMAIN_ID in 1..100 (100 test runs at once?)')
-
+from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
 
 def pytest_configure(config: pytest.Config) -> None:
     """Isolate this run's ROS graph before anything imports rclpy."""
     if 'RAPTOR_TEST_DOMAIN_ID' not in os.environ:
-        os.environ['RAPTOR_TEST_DOMAIN_ID'] = str(_claim_domain_id())
+        os.environ['RAPTOR_TEST_DOMAIN_ID'] = str(claim_domain_id())
     os.environ['ROS_DOMAIN_ID'] = os.environ['RAPTOR_TEST_DOMAIN_ID']
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
@@ -90,16 +69,7 @@ class ProcessSet:
 
     def stop(self, proc: subprocess.Popen, timeout: float = 5.0) -> int:
         """SIGINT the process group, SIGKILL after `timeout` s; returns the exit code."""
-        if proc.poll() is None:
-            try:
-                os.killpg(proc.pid, signal.SIGINT)
-                proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=timeout)
-            except ProcessLookupError:
-                pass
-        return proc.wait(timeout=timeout)
+        return stop_process_group(proc, timeout)
 
     def stop_all(self) -> None:
         """Stop every process this set started (reverse order)."""

@@ -26,10 +26,8 @@ counts (received / written / dropped) for this run, plus benchmarks/results/reco
 from __future__ import annotations
 
 import argparse
-import fcntl
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -37,28 +35,14 @@ import tempfile
 import time
 from pathlib import Path
 
+from raptor_bringup_scripts.process_group import claim_domain_id
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 NODES = ('sim_plant', 'smc_controller', 'dls_ik', 'joy_to_twist', 'mcap_record')
 JOY_RATE = 50.0      # Hz, as a gamepad with autorepeat
 ENABLE_BUTTON = 4    # raptor_teleop default deadman (LB)
 X_AXIS = 1           # raptor_teleop default axis_linear.x
-_LOCK = None
-
-
-def claim_domain() -> int:
-    """A free ROS_DOMAIN_ID in 1..100, locked with the test suite's /tmp lock files."""
-    global _LOCK
-    for domain in random.sample(range(1, 101), 100):
-        f = open(f'/tmp/raptor_ros_domain_{domain}.lock', 'w')
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        _LOCK = f
-        return domain
-    raise RuntimeError('no free ROS_DOMAIN_ID in 1..100')
 
 
 def cpu_seconds(pid: int) -> float:
@@ -168,7 +152,7 @@ def first_after(events: list, t0: float, predicate) -> float | None:
 def run(args: argparse.Namespace) -> dict:
     """Start the graph, play the steps, measure; returns the results."""
     import numpy as np
-    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID') or str(claim_domain()),
+    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID') or str(claim_domain_id()),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     tmp = Path(tempfile.mkdtemp(prefix='bench_latency_'))

@@ -31,6 +31,7 @@ import yaml
 from mcap_ros2._dynamic import generate_dynamic
 
 from raptor_bringup_scripts.player import BagSource
+from raptor_bringup_scripts.process_group import stop_process_group
 from raptor_bringup_scripts.report import Series, ee_positions, twist_path
 from raptor_bringup_scripts.tether_net import ROV, TOPSIDE, TetherNet
 from raptor_bringup_scripts.tether_relay import TetherConditions
@@ -90,18 +91,9 @@ class LocalProcesses:
             stop(proc)
 
 
-def stop(proc: subprocess.Popen, timeout: float = 60.0) -> int | None:
+def stop(proc: subprocess.Popen, timeout: float = 60.0) -> int:
     """SIGINT the process group (Ctrl-C: the scripts finish their recordings), SIGKILL after timeout."""
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGINT)
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
-        except ProcessLookupError:
-            pass
-    return proc.poll()
+    return stop_process_group(proc, timeout, kill_timeout=10.0)
 
 
 def tether_tuning() -> dict[str, float]:
