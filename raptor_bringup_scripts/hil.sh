@@ -40,19 +40,7 @@ graph_start arm_emulator arm_emulator --ros-args -p "port:=$port_b" -p "baud:=$b
 graph_start rs485_driver rs485_driver --ros-args -p "port:=$port_a" -p "baud:=$baud" -p "cycle_rate:=$cycle"
 graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub"
 
-# Arm once telemetry is valid (the driver refuses before); retry for up to 20 s.
-armed=0
-for _ in $(seq 20); do
-  if "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" setbool --timeout 5 \
-      "$RAPTOR_NS/rs485_driver/arm" true >>"$GRAPH_OUT/logs/arm_call.log" 2>&1; then
-    armed=1
-    break
-  fi
-  graph_check_alive
-  sleep 1
-done
-((armed)) || graph_die "rs485_driver refused to arm for 20 s (see $GRAPH_OUT/logs/arm_call.log, rs485_driver.log)"
-graph_log "driver armed: $(tail -n 1 "$GRAPH_OUT/logs/arm_call.log")"
+graph_arm_driver
 
 chain_start_input
 graph_run "$CHAIN_DURATION"

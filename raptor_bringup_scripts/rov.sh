@@ -75,17 +75,7 @@ if [[ "$plant" == sim ]]; then
 else
   graph_start rs485_driver rs485_driver --ros-args -p "port:=$port" -p "baud:=$baud" -p "cycle_rate:=$cycle"
   graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"
-  armed=0
-  for _ in $(seq 20); do
-    if "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" setbool --timeout 5 \
-        "$RAPTOR_NS/rs485_driver/arm" true >>"$GRAPH_OUT/logs/arm_call.log" 2>&1; then
-      armed=1
-      break
-    fi
-    graph_check_alive
-    sleep 1
-  done
-  ((armed)) || graph_die "rs485_driver refused to arm for 20 s (see $GRAPH_OUT/logs/arm_call.log)"
+  graph_arm_driver
 fi
 graph_log "ROV up ($plant): running for $duration s (0 = until Ctrl-C); setpoints expected from the topside"
 # The ROV usually runs until it is stopped: Ctrl-C / SIGTERM end the run normally here

@@ -12,6 +12,7 @@
 #                                 wait until each topic has >= N (default 1) publishers/subscribers
 #   graph_run DURATION            watch the nodes for DURATION s (0 = until Ctrl-C)
 #   graph_stop_all                stop every node (also done by the EXIT/INT/TERM trap)
+#   graph_arm_driver              arm rs485_driver via ~/arm once telemetry is valid (20 s), or die
 #
 # Environment (all optional):
 #   ROS_DOMAIN_ID                 kept when set; otherwise sim.sh/hil.sh claim a free id in 1..100
@@ -275,6 +276,22 @@ graph_params() {
     shift 3
   done
   GRAPH_PARAMS_FILES=("$file" "${GRAPH_PARAMS_FILES[@]}")
+}
+
+# graph_arm_driver: arm rs485_driver through its ~/arm service once telemetry is valid (the
+# driver refuses before); retry every second for up to 20 s, fail if it never accepts.
+graph_arm_driver() {
+  local _
+  for _ in $(seq 20); do
+    if "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" setbool --timeout 5 \
+        "$RAPTOR_NS/rs485_driver/arm" true >>"$GRAPH_OUT/logs/arm_call.log" 2>&1; then
+      graph_log "driver armed: $(tail -n 1 "$GRAPH_OUT/logs/arm_call.log")"
+      return 0
+    fi
+    graph_check_alive
+    sleep 1
+  done
+  graph_die "rs485_driver refused to arm for 20 s (see $GRAPH_OUT/logs/arm_call.log, rs485_driver.log)"
 }
 
 # graph_wait_log NAME REGEX TIMEOUT: wait until NAME's log has a line matching REGEX; print it.
