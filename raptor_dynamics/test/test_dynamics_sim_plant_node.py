@@ -123,13 +123,20 @@ def test_realtime_brakes_hold_the_arm_until_the_first_command(ros):
     q0 = np.array(RaptorModel.default().q_init)
     probe = Probe(ros)
     for brake in (True, False):
+        started = time.time()  # plant stamps are this process's epoch (system clock) + plant time
+
+        def this_run() -> list[JointState]:
+            """States of the current process only: late deliveries from the previous one are older."""
+            return [m for _, m in probe.states if stamp_s(m) >= started]
+
         proc = start(ros, f'brake_until_first_command:={str(brake).lower()}')
-        ros.spin_until(lambda: len(probe.states) > 1 and
-                       stamp_s(probe.states[-1][1]) - stamp_s(probe.states[0][1]) > 0.5, 20, '0.5 s of joint_states')
-        drift = np.max(np.abs(np.array(probe.states[-1][1].position) - q0))
+        ros.spin_until(lambda: len(run := this_run()) > 1 and stamp_s(run[-1]) - stamp_s(run[0]) > 0.5, 20,
+                       '0.5 s of joint_states')
+        last = this_run()[-1]
+        drift = np.max(np.abs(np.array(last.position) - q0))
         print(f'brake {brake}: drift {drift:.3g} rad after 0.5 s without commands')
         if brake:
-            assert drift == 0.0 and np.allclose(probe.states[-1][1].velocity, 0.0)
+            assert drift == 0.0 and np.allclose(last.velocity, 0.0)
             ros.spin_until(lambda: any(d[0] == WARN and 'brakes on' in d[1] for d in probe.diags), 5,
                            'WARN brakes on')
         else:
