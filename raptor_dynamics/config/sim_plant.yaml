@@ -5,11 +5,11 @@
     integration_dt: 0.001        # plant step [s] (1 kHz)
     clock_mode: realtime         # realtime | lockstep
     control_period: 0.002        # lock-step: plant time per effort_cmd [s]
-    watchdog_timeout: 0.1        # no valid effort_cmd for this long -> zero effort [s]
+    watchdog_timeout: 0.1        # no valid effort_cmd for this long -> stale_action [s]
     initial_configuration: [0.0, 0.0, 0.0, 0.0, -1.5707963267948966, 0.0]  # qinit [rad]
     actuator_gain: 1.0           # applied = gain * effort_cmd + disturbance
     disturbance_amplitude: 0.0   # [N m] on every joint (thesis: 0.1)
     disturbance_frequency: 1.0   # [rad/s]
     end_stops: true              # inelastic stops at the joint limits
-    brake_until_first_command: true  # realtime: joints held until the first valid effort_cmd
+    stale_action: brake          # realtime, no valid effort_cmd (none yet or stale): brake | zero_effort
     underwater: false            # buoyancy + quadratic drag

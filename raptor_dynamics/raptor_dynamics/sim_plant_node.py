@@ -3,7 +3,8 @@
 - realtime: a timer at `publish_rate` runs the plant steps due by the monotonic
   clock (`integration_dt` each, so 1 kHz integration does not drift from wall
   time) and publishes `joint_states` stamped with the plant time on the ROS clock
-  (start time + plant t). No valid command for `watchdog_timeout` -> zero effort, WARN.
+  (start time + plant t). No valid command yet, or none for `watchdog_timeout` ->
+  `stale_action` (brake: joints held; zero_effort: the arm moves freely), WARN.
 - lockstep: publishes `/clock`; re-publishes the t = 0 state every 0.1 s wall until
   the first command, then every valid command advances exactly `control_period`
   and publishes `/clock` and `joint_states` (stamp = new sim time).
@@ -59,7 +60,7 @@ SPECS = [
               choices=('realtime', 'lockstep'), read_only=True),
     ParamSpec('control_period', 0.002, 'Lock-step: plant time advanced per effort_cmd [s].',
               min=1e-5, max=1.0, read_only=True),
-    ParamSpec('watchdog_timeout', 0.1, 'No valid effort_cmd for this long -> zero effort [s].',
+    ParamSpec('watchdog_timeout', 0.1, 'No valid effort_cmd for this long -> stale_action [s].',
               min=1e-3, max=10.0),
     ParamSpec('initial_configuration', list(_CFG.initial_configuration), 'Initial joint angles [rad].',
               check=_within_limits, read_only=True),
@@ -68,9 +69,11 @@ SPECS = [
               min=-1e4, max=1e4),
     ParamSpec('disturbance_frequency', 1.0, 'Disturbance angular frequency [rad/s].', min=0.0, max=1e4),
     ParamSpec('end_stops', True, 'Inelastic mechanical stops at the joint limits.', read_only=True),
-    ParamSpec('brake_until_first_command', True, 'Realtime: joints held (brakes on, as a hydraulic arm '
-              'with closed valves) until the first valid effort_cmd, so the arm does not fall while '
-              'the controller starts and discovers the plant.', read_only=True),
+    ParamSpec('stale_action', 'brake', 'Realtime, no valid effort_cmd (none yet, or none for '
+              'watchdog_timeout): brake = joints held where they are (brakes on, as a hydraulic arm with '
+              'closed valves, so the arm neither falls while the controller starts nor when its commands '
+              'stall); zero_effort = the arm moves under gravity alone (the torque-plant view).',
+              choices=('brake', 'zero_effort')),
     ParamSpec('underwater', False, 'Buoyancy and quadratic drag (raptor.yaml water section).',
               read_only=True),
 ]
@@ -153,10 +156,11 @@ class SimPlant(Node):
         n = self.schedule.due(now)
         if n == 0:
             return
-        if self.params.brake_until_first_command and not self.watchdog.received_any():
+        tau = self.watchdog.command(now)  # zeros when stale (trip counted)
+        if self.params.stale_action == 'brake' and self.watchdog.stale(now):
             self.plant.reset(self.plant.q, None, t=self.plant.t + n * self.plant.dt)  # brakes on
         else:
-            self.plant.advance(self.watchdog.command(now), n * self.plant.dt)
+            self.plant.advance(tau, n * self.plant.dt)
         self._publish_state(self._epoch + self.schedule.shift + self.plant.t)
 
     def _publish_initial(self) -> None:
@@ -193,12 +197,9 @@ class SimPlant(Node):
             values.update(watchdog_stale=stale, watchdog_trips=self.watchdog.trips,
                           dropped_steps=self.schedule.dropped)
             if stale:
-                if self.watchdog.received_any():
-                    problems.append('watchdog: no valid effort_cmd, zero effort applied')
-                elif self.params.brake_until_first_command:
-                    problems.append('no effort_cmd yet, brakes on')
-                else:
-                    problems.append('no effort_cmd yet, zero effort applied')
+                action = 'brakes on' if self.params.stale_action == 'brake' else 'zero effort applied'
+                problems.append(f'watchdog: no valid effort_cmd, {action}' if self.watchdog.received_any()
+                                else f'no effort_cmd yet, {action}')
         self._rejected_since_report = 0
         self._diag.publish(WARN if problems else OK, '; '.join(problems) or 'running', values)
 

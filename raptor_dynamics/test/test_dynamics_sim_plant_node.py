@@ -117,28 +117,44 @@ def test_realtime_rate_watchdog_and_rejection(ros):
     assert proc.poll() is None, ros.log(proc)
 
 
-def test_realtime_brakes_hold_the_arm_until_the_first_command(ros):
-    """No effort_cmd yet: joints held at the initial configuration while time runs (brakes on,
-    WARN 'brakes on'); without the brake the arm falls under gravity in the same 0.5 s."""
+def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
+    """No effort_cmd yet: with stale_action brake the joints are held at the initial configuration
+    while time runs (WARN 'brakes on'); with zero_effort the arm falls under gravity in the same 0.5 s.
+    After commands stop (a stalled controller) the watchdog brakes the moving arm where it is."""
     q0 = np.array(RaptorModel.default().q_init)
     probe = Probe(ros)
-    for brake in (True, False):
+    for action in ('brake', 'zero_effort'):
         started = time.time()  # plant stamps are this process's epoch (system clock) + plant time
 
-        def this_run() -> list[JointState]:
-            """States of the current process only: late deliveries from the previous one are older."""
-            return [m for _, m in probe.states if stamp_s(m) >= started]
+        def this_run(since: float = started) -> list[JointState]:
+            """States of the current process stamped from `since` on (late deliveries of the previous one are older)."""
+            return [m for _, m in probe.states if stamp_s(m) >= since]
 
-        proc = start(ros, f'brake_until_first_command:={str(brake).lower()}')
-        ros.spin_until(lambda: len(run := this_run()) > 1 and stamp_s(run[-1]) - stamp_s(run[0]) > 0.5, 20,
-                       '0.5 s of joint_states')
-        last = this_run()[-1]
+        def spin_plant_time(since: float, seconds: float, what: str) -> JointState:
+            ros.spin_until(lambda: len(run := this_run(since)) > 1 and stamp_s(run[-1]) - stamp_s(run[0]) > seconds,
+                           20, what)
+            return this_run(since)[-1]
+
+        proc = start(ros, f'stale_action:={action}', 'watchdog_timeout:=0.1')
+        last = spin_plant_time(started, 0.5, '0.5 s of joint_states')
         drift = np.max(np.abs(np.array(last.position) - q0))
-        print(f'brake {brake}: drift {drift:.3g} rad after 0.5 s without commands')
-        if brake:
+        print(f'{action}: drift {drift:.3g} rad after 0.5 s without commands')
+        if action == 'brake':
             assert drift == 0.0 and np.allclose(last.velocity, 0.0)
-            ros.spin_until(lambda: any(d[0] == WARN and 'brakes on' in d[1] for d in probe.diags), 5,
-                           'WARN brakes on')
+            ros.spin_until(lambda: any(d[0] == WARN and 'no effort_cmd yet, brakes on' in d[1] for d in probe.diags),
+                           5, 'WARN brakes on')
+            # Zero-effort commands release the brakes: the arm moves; then the commands stop.
+            probe.wait_subscribed()
+            probe.send_until([0.0] * 6, lambda: np.max(np.abs(np.array(this_run()[-1].position) - q0)) > 0.02,
+                             10, 'the arm moving once commands arrive')
+            stalled = time.time()
+            braked = spin_plant_time(stalled + 0.1 + 0.3, 0.3, '0.3 s of joint_states after the watchdog')
+            held = this_run(stalled + 0.1 + 0.3)
+            spread = np.max(np.ptp([m.position for m in held], axis=0))
+            print(f'brake after a stall: {len(held)} states, position spread {spread:.3g} rad')
+            assert spread == 0.0 and np.allclose(braked.velocity, 0.0) and np.allclose(braked.effort, 0.0)
+            ros.spin_until(lambda: any(d[0] == WARN and 'watchdog: no valid effort_cmd, brakes on' in d[1]
+                                       for d in probe.diags), 5, 'WARN watchdog brakes on')
         else:
             assert drift > 0.05  # falls: 0.5 s of gravity on the damped shoulder and elbow
         ros.stop(proc)
