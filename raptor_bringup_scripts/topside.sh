@@ -66,7 +66,8 @@ graph_start dls_ik dls_ik --ros-args -r "joint_setpoint:=$setpoint" -r "joint_st
 graph_start joy_to_twist joy_to_twist
 graph_log "waiting for the ROV (sim_plant or rs485_driver, smc_controller) across the tether"
 graph_wait_topics 90 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/joint_setpoint:sub" \
-  "$RAPTOR_NS/$setpoint:pub" "$RAPTOR_NS/$states:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"
+  "$RAPTOR_NS/$setpoint:pub" "$RAPTOR_NS/$states:sub:2" "$RAPTOR_NS/twist_cmd:sub:2" \
+  diag:dls_ik:joint_states:1 diag:dls_ik:twist_publishers:1
 if [[ -n "$CHAIN_JOYSTICK" ]]; then graph_start joy_reader joy_reader; else graph_start joy_script joy_script; fi
 graph_log "topside up: running for $CHAIN_DURATION s (0 = until Ctrl-C)"
 graph_run "$CHAIN_DURATION"

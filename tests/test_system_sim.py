@@ -11,6 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.report import ee_positions, load_run, twist_path
 from raptor_description.config import load_config
@@ -27,12 +30,27 @@ LIVE_RMS_BOUND = 0.02     # rad, per joint
 #: m, final measured tool position vs the integrated commanded twist (1.1 m of travel): dls_ik
 #: ramps down on a twist older than 0.1 s, so a stall of the joystick chain on a loaded machine
 #: loses a little of the commanded motion (measured 0.3-21 mm); a tool that does not follow
-#: the joystick misses by decimetres.
+#: the joystick misses by decimetres. On top of it, dls_ik drops (and counts) the part of a
+#: stall of its own beyond 0.1 s rather than jumping the setpoint: that motion is allowed for
+#: at the top commanded speed, and the dropped time itself is bounded.
 LIVE_EE_END_BOUND = 0.05
+MAX_DROPPED_S = 1.0
 EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
                    '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf'}
 NODES = ('mcap_record', 'robot_description_publisher', 'smc_controller', 'dls_ik', 'joy_to_twist',
          'sim_plant', 'joy_script')
+
+
+def last_status_values(mcap: Path, name_suffix: str) -> dict[str, str]:
+    """The values of the last /diagnostics status whose name ends with `name_suffix`."""
+    values: dict[str, str] = {}
+    with open(mcap, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, _, msg in reader.iter_decoded_messages(topics=['/diagnostics']):
+            for status in msg.status:
+                if status.name.endswith(name_suffix):
+                    values = {kv.key: kv.value for kv in status.values}
+    return values
 
 
 def test_sim_sh_runs_the_whole_graph(procs, tmp_path):
@@ -70,6 +88,10 @@ def test_sim_sh_runs_the_whole_graph(procs, tmp_path):
     commanded = twist_path(run.twist, measured[start])
     moved = np.linalg.norm(commanded[-1] - commanded[0])
     end_error = np.linalg.norm(measured[-1] - commanded[-1])
-    print(f'tool moved {moved:.3f} m as commanded; final position error {end_error * 1e3:.1f} mm')
+    dropped = int(last_status_values(out / 'run.mcap', 'dls_ik')['dropped_time_ms']) * 1e-3
+    allowance = dropped * np.max(np.linalg.norm(run.twist.values, axis=1))
+    print(f'tool moved {moved:.3f} m as commanded; final position error {end_error * 1e3:.1f} mm; '
+          f'dls_ik dropped {dropped:.3f} s of stalls (allowance {allowance * 1e3:.1f} mm)')
     assert moved > 0.5, 'the thesis profile moves the tool about 1.1 m'
-    assert end_error < LIVE_EE_END_BOUND
+    assert dropped < MAX_DROPPED_S
+    assert end_error < LIVE_EE_END_BOUND + allowance

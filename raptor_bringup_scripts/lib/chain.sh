@@ -71,10 +71,14 @@ chain_start_front() {
     "$RAPTOR_NS/twist_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/robot_description:pub"
 }
 
-# After the plant side is up: wait until the recorder holds the loop's topics, then the joystick.
+# After the plant side is up: wait until the recorder holds the loop's topics and the chain
+# carries data (dls_ik has joint_states and a matched twist publisher, smc_controller commands),
+# then the joystick: on a loaded machine discovery can take seconds, and a profile started
+# earlier would be lost in part.
 chain_start_input() {
   graph_wait_topics 30 "$RAPTOR_NS/joint_states:sub:3" "$RAPTOR_NS/effort_cmd:sub:2" \
-    "$RAPTOR_NS/joint_setpoint:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"
+    "$RAPTOR_NS/joint_setpoint:sub:2" "$RAPTOR_NS/twist_cmd:sub:2" \
+    diag:dls_ik:joint_states:1 diag:dls_ik:twist_publishers:1 diag:smc_controller:commands:1
   if [[ -n "$CHAIN_JOYSTICK" ]]; then
     graph_start joy_reader joy_reader
   else

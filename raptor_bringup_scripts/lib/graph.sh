@@ -8,8 +8,9 @@
 #                                 --last: stopped after the others; --plain: not a ROS node;
 #                                 --nice N: lower CPU priority (nice N), for nodes outside the
 #                                 control loop, so that the loop wins when the cores are busy
-#   graph_wait_topics TIMEOUT TOPIC:pub|sub[:N] ...
+#   graph_wait_topics TIMEOUT TOPIC:pub|sub[:N] | diag:NAME:KEY:N ...
 #                                 wait until each topic has >= N (default 1) publishers/subscribers
+#                                 and each /diagnostics status NAME has the integer value KEY >= N
 #   graph_run DURATION            watch the nodes for DURATION s (0 = until Ctrl-C)
 #   graph_stop_all                stop every node (also done by the EXIT/INT/TERM trap)
 #   graph_arm_driver              arm rs485_driver via ~/arm once telemetry is valid (20 s), or die
@@ -166,7 +167,8 @@ graph_check_alive() {
   [[ -z "$dead" ]] || graph_report_death $dead
 }
 
-# Wait until each TOPIC:pub[:N] / TOPIC:sub[:N] has N endpoints; fail if a node dies meanwhile.
+# Wait until each TOPIC:pub[:N] / TOPIC:sub[:N] has N endpoints and each diag:NAME:KEY:N holds;
+# fail if a node dies meanwhile.
 graph_wait_topics() {
   local timeout=$1
   shift

@@ -1,7 +1,10 @@
 """Small graph probe for the bash scripts (there is no `ros2` CLI here).
 
-    graph_probe_node.py wait --timeout 30 /raptor/joint_states:pub /raptor/twist_cmd:sub:2
+    graph_probe_node.py wait --timeout 30 /raptor/joint_states:pub /raptor/twist_cmd:sub:2 \
+                                          diag:dls_ik:twist_publishers:1
         exits 0 once every topic has at least N (default 1) publishers (pub) / subscribers (sub)
+        and every diag:NAME:KEY:N holds: a /diagnostics status whose name ends with NAME has
+        the integer value KEY >= N (a node's own view: data flows, not only endpoints exist)
     graph_probe_node.py setbool --timeout 10 /raptor/rs485_driver/arm true
         calls a std_srvs/SetBool service, prints its answer, exits 0 when it succeeded
 """
@@ -13,22 +16,51 @@ import sys
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_srvs.srv import SetBool
+
+
+def _parse(item: str) -> tuple[str, str, int] | None:
+    """TOPIC:pub|sub[:N] -> (topic, kind, N); diag:NAME:KEY:N -> ('NAME:KEY', 'diag', N)."""
+    parts = item.split(':')
+    if parts[0] == 'diag':
+        if len(parts) == 4 and parts[1] and parts[2] and parts[3].isdigit():
+            return f'{parts[1]}:{parts[2]}', 'diag', int(parts[3])
+        return None
+    if len(parts) == 2:
+        parts.append('1')
+    if len(parts) != 3 or parts[1] not in ('pub', 'sub') or not parts[0] or not parts[2].isdigit():
+        return None
+    return parts[0], parts[1], int(parts[2])
 
 
 def _wait(node: Node, timeout: float, endpoints: list[str]) -> int:
     wanted = []
     for item in endpoints:
-        parts = item.split(':')
-        if len(parts) == 2:
-            parts.append('1')
-        if len(parts) != 3 or parts[1] not in ('pub', 'sub') or not parts[0] or not parts[2].isdigit():
-            print(f'bad endpoint {item!r}: expected TOPIC:pub[:N] or TOPIC:sub[:N]', file=sys.stderr)
+        spec = _parse(item)
+        if spec is None:
+            print(f'bad condition {item!r}: expected TOPIC:pub[:N], TOPIC:sub[:N] or diag:NAME:KEY:N',
+                  file=sys.stderr)
             return 2
-        wanted.append((parts[0], parts[1], int(parts[2])))
+        wanted.append(spec)
+    diag_values: dict[str, int] = {}  # 'NAME:KEY' -> latest value
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            for name_key in (w[0] for w in wanted if w[1] == 'diag'):
+                name, key = name_key.split(':')
+                if status.name.endswith(name):
+                    for kv in status.values:
+                        if kv.key == key and kv.value.lstrip('-').isdigit():
+                            diag_values[name_key] = int(kv.value)
+
+    if any(kind == 'diag' for _, kind, _ in wanted):
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
 
     def count(topic: str, kind: str) -> int:
+        if kind == 'diag':
+            return diag_values.get(topic, -1)
         return node.count_publishers(topic) if kind == 'pub' else node.count_subscribers(topic)
 
     end = time.monotonic() + timeout
@@ -39,8 +71,12 @@ def _wait(node: Node, timeout: float, endpoints: list[str]) -> int:
             print('graph up: ' + ' '.join(endpoints))
             return 0
         rclpy.spin_once(node, timeout_sec=0.1)
+    def have(topic: str, kind: str) -> str:
+        value = count(topic, kind)
+        return f'{value} of' if value >= 0 else 'no status yet, need'
+
     print('still missing after %.0f s: %s' % (timeout, ', '.join(
-        f'{t} ({count(t, k)} of {n} {k})' for t, k, n in missing)), file=sys.stderr)
+        f'{t} ({have(t, k)} {n} {k})' for t, k, n in missing)), file=sys.stderr)
     return 1
 
 
@@ -63,9 +99,9 @@ def main() -> int:
     """Parse the command line, run one probe, return the exit code."""
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest='cmd', required=True)
-    w = sub.add_parser('wait', help='wait for publishers/subscribers')
+    w = sub.add_parser('wait', help='wait for publishers/subscribers and diagnostics values')
     w.add_argument('--timeout', type=float, default=30.0)
-    w.add_argument('endpoints', nargs='+', metavar='TOPIC:pub|sub')
+    w.add_argument('endpoints', nargs='+', metavar='TOPIC:pub|sub[:N] | diag:NAME:KEY:N')
     s = sub.add_parser('setbool', help='call a std_srvs/SetBool service')
     s.add_argument('--timeout', type=float, default=10.0)
     s.add_argument('service')

@@ -112,7 +112,7 @@ class DlsIkNode(Node):
             'dropped_time_ms')}
         self.diag = DiagnosticsPublisher(self)
         self.pub = self.create_publisher(JointTrajectory, 'joint_setpoint', 10)
-        self.create_subscription(TwistStamped, 'twist_cmd', self._on_twist, 10)
+        self.twist_sub = self.create_subscription(TwistStamped, 'twist_cmd', self._on_twist, 10)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
         self.create_service(Trigger, '~/resync', self._on_resync)
         self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
@@ -177,7 +177,7 @@ class DlsIkNode(Node):
         self.last_tick_ns = now
         self.counts['cycles'] += 1
         if self.ik is None:
-            self.diag.publish(STALE, 'waiting for joint_states', self.counts)
+            self.diag.publish(STALE, 'waiting for joint_states', self._values())
             return
         if not dt > 0.0:
             return
@@ -232,8 +232,12 @@ class DlsIkNode(Node):
         values = {'method': self.params.method, 'reason': res.reason.value,
                   'condition': f'{res.condition:.4g}', 'sigma_min': f'{res.sigma_min:.4g}',
                   'manipulability': f'{res.manipulability:.4g}', 'scale': f'{res.scale:.4g}',
-                  'clamped': res.clamped, **self.counts}
+                  'clamped': res.clamped, **self._values()}
         self.diag.publish(level, message, values)
+
+    def _values(self) -> dict:
+        """Counters plus the matched twist publishers (scripts wait for >= 1 before the joystick)."""
+        return {**self.counts, 'twist_publishers': self.twist_sub.get_publisher_count()}
 
 
 def main(args: list[str] | None = None) -> None:

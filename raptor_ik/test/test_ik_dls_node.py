@@ -79,6 +79,8 @@ def test_setpoints_only_after_joint_states_then_at_the_configured_rate(ros):
     g = Graph(ros, 'rate:=100.0', 'resync_threshold:=0.0')
     ros.spin_until(lambda: g.diags, 10, 'diagnostics')
     assert g.diags[-1][0] == 'waiting for joint_states' and not g.setpoints
+    # The probe's twist publisher is matched (the scripts wait for this before the joystick).
+    ros.spin_until(lambda: g.diags[-1][1].get('twist_publishers') == '1', 10, 'twist_publishers 1')
     g.start_running()
     ros.spin_for(1.5)
     msgs = list(g.setpoints)
