@@ -28,7 +28,8 @@ import pytest
 
 from raptor_bringup_scripts.tether_net import TetherNet, netns_unavailable_reason, remove_stale
 from raptor_bringup_scripts.tether_relay import TetherConditions
-from raptor_bringup_scripts.tether_scenario import analyse, load_recording, run_scenario, stop_bound, tether_tuning
+from raptor_bringup_scripts.tether_scenario import (SETTLE_S, analyse, load_recording, run_scenario, stop_bound,
+                                                    tether_tuning)
 from raptor_description.config import load_config
 
 CONDITIONS = TetherConditions(delay=0.2, jitter=0.01, loss=0.01)
@@ -39,8 +40,9 @@ BRAKING_MARGIN = 0.5
 #: loop (the 500 Hz sim starved of CPU) showed errors of 1-3 rad and joints at 20-60 rad/s.
 TRACKING_RMS_BOUND = 0.03   # rad, worst joint
 TRACKING_MAX_BOUND = 0.15   # rad
-#: Tool travel after coming to rest [m]. After a link drop the hold is the pose measured when
-#: the setpoint went stale; the arm brakes a little past it and settles back (measured 1-6 mm).
+#: Tool travel while held, from SETTLE_S after coming to rest to the end [m] (creep). After a
+#: link drop the hold is the pose measured when the setpoint went stale; the arm brakes a little
+#: past it and settles back within SETTLE_S.
 HOLD_DRIFT_BOUND = 0.01
 #: RAPTOR_TETHER_LOOPBACK=1 runs the loopback variant even where namespaces work.
 _NETNS_REASON = ('RAPTOR_TETHER_LOOPBACK=1' if os.environ.get('RAPTOR_TETHER_LOOPBACK') == '1'
@@ -94,7 +96,7 @@ def test_tether_200ms_follows_and_stops_after_the_deadman_release(tether, procs,
     ratio = m['measured_travel_m'] / m['setpoint_travel_m']
     assert 0.9 <= ratio <= 1.1, f'tool moved {m["measured_travel_m"]:.3f} m of {m["setpoint_travel_m"]:.3f} m'
     # ... and those follow the pilot's twists: less on a loaded machine, where dls_ik (topside,
-    # low priority here) misses cycles and integrates at most two periods per cycle.
+    # low priority here) drops the part of a stall beyond 0.1 s.
     ratio = m['measured_travel_m'] / m['commanded_travel_m']
     assert 0.7 <= ratio <= 1.1, f'tool moved {m["measured_travel_m"]:.3f} m of {m["commanded_travel_m"]:.3f} m'
 
@@ -105,7 +107,7 @@ def test_tether_200ms_follows_and_stops_after_the_deadman_release(tether, procs,
           f'tool travel {m["stop_distance_m"] * 1e3:.1f} mm')
     assert m['stop_time_s'] <= bound
     assert m['stop_distance_m'] <= m['commanded_ee_speed_m_s'] * bound
-    assert m['drift_after_stop_m'] < HOLD_DRIFT_BOUND and m['rov_hold_after_stop_s'] > 0.5
+    assert m['drift_after_stop_m'] < HOLD_DRIFT_BOUND and m['rov_hold_after_stop_s'] > SETTLE_S + 0.5
 
 
 def test_tether_link_drop_holds_within_setpoint_timeout(tether, procs, tmp_path) -> None:
@@ -123,4 +125,4 @@ def test_tether_link_drop_holds_within_setpoint_timeout(tether, procs, tmp_path)
           f'tool travel {m["stop_distance_m"] * 1e3:.1f} mm')
     assert m['stop_time_s'] is not None and m['stop_time_s'] <= bound
     assert m['stop_distance_m'] <= m['commanded_ee_speed_m_s'] * bound
-    assert m['drift_after_stop_m'] < HOLD_DRIFT_BOUND and m['rov_hold_after_stop_s'] > 0.5
+    assert m['drift_after_stop_m'] < HOLD_DRIFT_BOUND and m['rov_hold_after_stop_s'] > SETTLE_S + 0.5

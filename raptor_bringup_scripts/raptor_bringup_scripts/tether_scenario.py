@@ -55,6 +55,10 @@ START_CONFIGURATION = (0.0, -1.2, -0.5, -0.02, -1.5707963267948966, 0.0)
 TOPSIDE_NICE = 5
 #: A joint is at rest below this speed [rad/s] (the sim's hold chatter stays well below it).
 REST_SPEED = 0.05
+#: After coming to rest, the tool still converges on the held pose for about this long [s]
+#: (the tracking lag of the move closing exponentially: up to ~10 mm below REST_SPEED); the stop
+#: distance counts it, the hold drift (creep) is measured after it.
+SETTLE_S = 0.5
 
 
 class Launcher(Protocol):
@@ -430,9 +434,10 @@ def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = N
     rest = _at_rest_from(rec.js_t, rec.qd, t_stop_event)
     m['stop_time_s'] = None if rest is None else rest - t_stop_event
     i_ev = int(np.searchsorted(rec.js_t, t_stop_event))
-    i_rest = len(ee) - 1 if rest is None else int(np.searchsorted(rec.js_t, rest))
-    m['stop_distance_m'] = float(np.linalg.norm(ee[i_rest] - ee[i_ev]))
-    m['drift_after_stop_m'] = float(np.linalg.norm(ee[-1] - ee[i_rest]))
+    settled = rec.js_t[-1] if rest is None else rest + SETTLE_S
+    i_settled = min(int(np.searchsorted(rec.js_t, settled)), len(ee) - 1)
+    m['stop_distance_m'] = float(np.linalg.norm(ee[i_settled] - ee[i_ev]))
+    m['drift_after_stop_m'] = float(np.linalg.norm(ee[-1] - ee[i_settled]))
     m['rov_hold_after_stop_s'] = float(rec.js_t[-1] - (rest if rest is not None else rec.js_t[-1]))
     return m
 
