@@ -71,6 +71,7 @@ def _wait(node: Node, timeout: float, endpoints: list[str]) -> int:
             print('graph up: ' + ' '.join(endpoints))
             return 0
         rclpy.spin_once(node, timeout_sec=0.1)
+
     def have(topic: str, kind: str) -> str:
         value = count(topic, kind)
         return f'{value} of' if value >= 0 else 'no status yet, need'
