@@ -42,6 +42,7 @@ GRAPH_PIDS=()
 GRAPH_LAST=()
 GRAPH_PARAMS_FILES=()
 GRAPH_STOPPED=0
+GRAPH_PROBE_PID=""
 GRAPH_DOMAIN_DEFAULT=${GRAPH_DOMAIN_DEFAULT:-free}
 
 graph_log() { echo "[$(basename "$0") $(date +%H:%M:%S)] $*" >&2; }
@@ -172,13 +173,15 @@ graph_check_alive() {
 graph_wait_topics() {
   local timeout=$1
   shift
-  "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" wait --timeout "$timeout" "$@" \
-    >"$GRAPH_OUT/logs/graph_probe.log" 2>&1 &
+  setpriv --pdeathsig TERM -- "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" wait \
+    --timeout "$timeout" "$@" >"$GRAPH_OUT/logs/graph_probe.log" 2>&1 &
   local probe=$!
+  GRAPH_PROBE_PID=$probe  # stopped by graph_on_exit if a node dies while we wait
   while graph_alive "$probe"; do
     graph_check_alive
     sleep 0.2
   done
+  GRAPH_PROBE_PID=""
   if ! wait "$probe"; then
     graph_check_alive
     cat "$GRAPH_OUT/logs/graph_probe.log" >&2
@@ -257,6 +260,7 @@ graph_stop_all() {
 graph_on_exit() {
   local rc=$?
   trap - INT TERM
+  [[ -n "$GRAPH_PROBE_PID" ]] && kill "$GRAPH_PROBE_PID" 2>/dev/null
   graph_stop_all
   exit "$rc"
 }
