@@ -1,0 +1,77 @@
+"""How `sim.sh` ends when it does not run to its duration: a node dying at start-up, or Ctrl-C.
+
+Both must stop every process the script started (nodes and its graph probe, found by their
+open files in the run's output folder) and, for Ctrl-C, leave a finished MCAP.
+"""
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from raptor_bringup_scripts.player import BagSource
+
+ROOT = Path(__file__).resolve().parents[1]
+SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'
+
+
+def processes_using(folder: Path) -> list[str]:
+    """`pid cmdline` of every process with an open file (its logs, the MCAP) under `folder`."""
+    found = []
+    for proc in Path('/proc').iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            targets = [os.readlink(fd) for fd in (proc / 'fd').iterdir()]
+            cmdline = (proc / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+        except OSError:  # gone meanwhile, or not ours to read
+            continue
+        if any(t.startswith(str(folder)) for t in targets):
+            found.append(f'{proc.name} {cmdline}')
+    return found
+
+
+def wait_for(predicate, timeout: float, what: str) -> None:
+    end = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < end, f'timed out after {timeout} s waiting for {what}'
+        time.sleep(0.2)
+
+
+def test_a_node_dying_at_start_up_stops_the_run_with_an_error(procs, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    rate: -5.0\n')  # dls_ik refuses it and exits
+    out = tmp_path / 'sim'
+    proc = procs.start([str(SIM), '--duration', '10', '--out', str(out), '--params-file', str(bad)],
+                       name='sim.sh')
+    rc = proc.wait(timeout=120)
+    log = procs.log(proc)
+    assert rc == 1, log
+    assert "node 'dls_ik' died" in log and 'rate out of range' in (out / 'logs' / 'dls_ik.log').read_text()
+    assert 'all nodes stopped' in log, log
+    wait_for(lambda: not processes_using(out), 5, f'no process left: {processes_using(out)}')
+
+
+def test_ctrl_c_stops_every_node_and_finishes_the_recording(procs, tmp_path):
+    out = tmp_path / 'sim'
+    proc = procs.start([str(SIM), '--duration', '0', '--out', str(out), '--no-report'], name='sim.sh')
+    wait_for(lambda: 'graph up: running until Ctrl-C' in procs.log(proc) or proc.poll() is not None, 120,
+             'graph up')
+    assert proc.poll() is None, procs.log(proc)
+    started = {int(pid) for pid in re.findall(r'started \w+ \(pid (\d+)\)', procs.log(proc))}
+    assert len(started) >= 7, procs.log(proc)
+    time.sleep(2.0)  # some of the run in the MCAP
+    os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
+    try:
+        rc = proc.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        raise AssertionError('sim.sh did not stop within 60 s of Ctrl-C') from None
+    log = procs.log(proc)
+    assert rc == 130 and 'interrupted (SIGINT)' in log and 'all nodes stopped' in log, log
+    wait_for(lambda: not processes_using(out), 5, f'no process left: {processes_using(out)}')
+    alive = [pid for pid in started if Path(f'/proc/{pid}').exists()]
+    assert not alive, f'started processes still running: {alive}'
+    source = BagSource(out / 'run.mcap')  # finished: summary and index read without recovery
+    assert not source.truncated and not source.warning, source.warning
+    assert source.topics['/raptor/joint_states'].message_count > 500
