@@ -7,6 +7,8 @@ when every publisher offers it, as rosbag2 does), and the serialized bytes go to
 the writer thread unchanged. Joint states are also turned into URDF link
 transforms (tf2_msgs/msg/TFMessage on `tf_topic`) for Foxglove. The chunk in
 progress is written every `flush_period` s; SIGINT/SIGTERM finish the file.
+The executor pauses `batch_period` s after each callback, so that one wake-up takes
+everything that arrived meanwhile (each executor round costs ~0.3 ms of Python).
 Counts (received/written/dropped) go to /diagnostics and are printed at exit.
 """
 from __future__ import annotations
@@ -16,6 +18,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
@@ -54,6 +57,9 @@ SPECS = [
     ParamSpec('tf_rate', 50.0, 'At most this many transforms per second of joint_states time [Hz]; '
               '0: one per joint_states message.', min=0.0, max=10000.0, read_only=True),
     ParamSpec('ros_distro', 'kilted', 'ros_distro written into the rosbag2 metadata.', read_only=True),
+    ParamSpec('batch_period', 0.005, 'Pause after each callback [s]: messages are taken in batches '
+              '(about half the CPU at 1.5k msgs/s), log times up to a few pauses late; 0: none.',
+              min=0.0, max=0.05, read_only=True),
 ]
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -61,6 +67,21 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 DRAIN_MAX = 200
 #: What the FK transform channel declares as offered QoS (a tf broadcaster's).
 TF_OFFER = Qos(history=1, depth=100, reliability=1, durability=2)
+
+
+class BatchingExecutor(SingleThreadedExecutor):
+    """Single-threaded executor that sleeps `pause` [s] after every callback it runs."""
+
+    def __init__(self, pause: float) -> None:
+        super().__init__()
+        self.pause = pause
+
+    def spin(self) -> None:
+        """Spin until the context shuts down (SIGINT/SIGTERM)."""
+        while self.context.ok():
+            self.spin_once()
+            if self.pause > 0.0:
+                time.sleep(self.pause)
 
 
 class McapRecordNode(Node):
@@ -199,7 +220,7 @@ class McapRecordNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point (`mcap_record --ros-args -p output:=run.mcap`)."""
-    run_node(McapRecordNode, args)
+    run_node(McapRecordNode, args, executor_factory=lambda node: BatchingExecutor(node.params.batch_period))
 
 
 if __name__ == '__main__':

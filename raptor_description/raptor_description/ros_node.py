@@ -174,17 +174,18 @@ def level_value(level: Any) -> int:
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None,
-             executor_factory: Callable[[], rclpy.executors.Executor] | None = None) -> None:
+             executor_factory: Callable[[Node], rclpy.executors.Executor] | None = None) -> None:
     """Init rclpy, spin the node until SIGINT/SIGTERM, then shut down cleanly.
 
     A node may define `close()` for work that must finish before exit (flush a
-    file, zero an actuator); it runs on every exit path.
+    file, zero an actuator); it runs on every exit path. `executor_factory(node)`
+    replaces the default SingleThreadedExecutor.
     """
     rclpy.init(args=args)
     node = None
     try:
         node = factory()
-        executor = executor_factory() if executor_factory else rclpy.executors.SingleThreadedExecutor()
+        executor = executor_factory(node) if executor_factory else rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
