@@ -3,7 +3,10 @@
     .venv/bin/python benchmarks/bench_latency.py [--steps 60] [--out benchmarks/results/latency.json]
 
 Graph: sim_plant (real time), smc_controller, dls_ik, joy_to_twist and mcap_record, each its own
-process in /raptor (ROS_DOMAIN_ID claimed like the tests); this process plays the joystick.
+process in /raptor (ROS_DOMAIN_ID claimed like the tests); this process plays the joystick. The arm
+starts from the tether scenario's START_CONFIGURATION, clear of singularities: from the thesis'
+stretched qinit dls_ik scales the first rates of an x step down to almost nothing, and the
+figure would time the singularity handling instead of the graph.
 
 Latency, Joy -> effort_cmd. The benchmark publishes Joy at 50 Hz with the deadman held. The arm
 holds still (zero stick); once the commanded efforts have been steady for 0.3 s (every joint
@@ -36,6 +39,7 @@ import time
 from pathlib import Path
 
 from raptor_bringup_scripts.process_group import claim_domain_id
+from raptor_bringup_scripts.tether_scenario import START_CONFIGURATION
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -156,7 +160,9 @@ def run(args: argparse.Namespace) -> dict:
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     tmp = Path(tempfile.mkdtemp(prefix='bench_latency_'))
-    extra = {'mcap_record': ['-p', f'output:={tmp / "bench.mcap"}']}
+    start = ','.join(repr(float(q)) for q in START_CONFIGURATION)
+    extra = {'mcap_record': ['-p', f'output:={tmp / "bench.mcap"}'],
+             'sim_plant': ['-p', f'initial_configuration:=[{start}]']}
     procs: dict[str, subprocess.Popen] = {}
     for name in NODES:
         log = open(tmp / f'{name}.log', 'wb')
