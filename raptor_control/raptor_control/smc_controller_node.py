@@ -38,7 +38,8 @@ from raptor_control.observers import DerivativeFilter, FilteredDifference, Veloc
 from raptor_control.scenarios import make_law
 from raptor_control.setpoint import Point, SetpointTracker
 from raptor_description.config import load_config
-from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
+                                         lean_subscription, run_node)
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
 
 _CFG = load_config()
@@ -144,12 +145,12 @@ class SmcController(Node):
         self._observer_fed = False
         self._mode = self.setpoints.mode
         self._ticks = 0
-        self._cmd_pub = self.create_publisher(Float64MultiArray, 'effort_cmd', 10)
-        self._z_pub = self.create_publisher(Float64MultiArray, '~/sliding_variable', 10)
+        self._cmd_pub = lean_publisher(self, Float64MultiArray, 'effort_cmd', 10)
+        self._z_pub = lean_publisher(self, Float64MultiArray, '~/sliding_variable', 10)
         self._diag = DiagnosticsPublisher(self)
         # Depth 1: a controller that fell behind answers the newest state, never a backlog of old ones.
-        self.create_subscription(JointState, 'joint_states', self._on_state, 1)
-        self.create_subscription(JointTrajectory, 'joint_setpoint', self._on_setpoint, 10)
+        lean_subscription(self, JointState, 'joint_states', self._on_state, 1)
+        lean_subscription(self, JointTrajectory, 'joint_setpoint', self._on_setpoint, 10)
         self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"smc_controller: law={v['law']}, control_period={v['control_period']} s, "
                                f'model mass factor {factor}')

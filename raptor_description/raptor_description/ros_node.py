@@ -14,6 +14,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -26,6 +27,24 @@ STALE = DiagnosticStatus.STALE
 #: QoS for the URDF: late joiners get the last message (as robot_state_publisher).
 LATCHED_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          reliability=ReliabilityPolicy.RELIABLE)
+
+
+def lean_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile | int):
+    """A publisher without QoS event handlers, for the control loop's topics.
+
+    rclpy gives every endpoint default handlers (incompatible QoS / type), which the
+    executor adds to every wait round: about a fifth of a 500 Hz node's CPU. The
+    loop's QoS is fixed in code; the other side of an incompatible pairing still warns.
+    """
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
+def lean_subscription(node: Node, msg_type: type, topic: str, callback: Callable[[Any], None],
+                      qos: QoSProfile | int):
+    """A subscription without QoS event handlers (see `lean_publisher`)."""
+    return node.create_subscription(msg_type, topic, callback, qos,
+                                    event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
 
 
 @dataclass(frozen=True)
@@ -156,7 +175,7 @@ class DiagnosticsPublisher:
     def __init__(self, node: Node, hardware_id: str = 'kraft_raptor') -> None:
         self._node = node
         self._hw = hardware_id
-        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._pub = lean_publisher(node, DiagnosticArray, '/diagnostics', 10)
 
     def publish(self, level: int, message: str, values: Mapping[str, Any] | None = None,
                 name: str | None = None) -> None:

@@ -15,7 +15,8 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from raptor_description.config import load_config
-from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
+                                         lean_subscription, run_node)
 from raptor_driver.codec import FrameCodec
 from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
@@ -61,9 +62,9 @@ class Rs485Driver(SerialIoNode):
         self._lock = threading.Lock()
         self._diag_lock = threading.Lock()
         self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
-        self._js_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self._js_pub = lean_publisher(self, JointState, 'joint_states', 10)
         self._diag = DiagnosticsPublisher(self)
-        self.create_subscription(Float64MultiArray, 'effort_cmd', self._on_effort, 10)
+        lean_subscription(self, Float64MultiArray, 'effort_cmd', self._on_effort, 10)
         self.create_service(SetBool, '~/arm', self._on_arm)
         self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
         self.start_io()

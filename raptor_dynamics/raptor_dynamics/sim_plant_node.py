@@ -25,7 +25,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from raptor_description.config import load_config
-from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros_node import (OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
+                                         lean_subscription, run_node)
 from raptor_dynamics.disturbance import sine_disturbance
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
@@ -104,11 +105,11 @@ class SimPlant(Node):
         self.counts = {'commands_accepted': 0, 'rejected_wrong_length': 0, 'rejected_non_finite': 0,
                        'joint_states_published': 0}
         self._rejected_since_report = 0
-        self._js_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self._js_pub = lean_publisher(self, JointState, 'joint_states', 10)
         self._diag = DiagnosticsPublisher(self)
-        self.create_subscription(Float64MultiArray, 'effort_cmd', self._on_command, 10)
+        lean_subscription(self, Float64MultiArray, 'effort_cmd', self._on_command, 10)
         if self.lockstep:
-            self._clock_pub = self.create_publisher(Clock, '/clock', 10)
+            self._clock_pub = lean_publisher(self, Clock, '/clock', 10)
             self._republish = self.create_timer(LOCKSTEP_REPUBLISH_PERIOD, self._publish_initial)
             self._last_cmd_wall = time.monotonic()
             self._publish_initial()

@@ -21,7 +21,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.ros_node import (ERROR, OK, STALE, WARN, DiagnosticsPublisher, Params,
-                                         ParamSpec, run_node)
+                                         ParamSpec, lean_publisher, lean_subscription, run_node)
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.rate_ik import FRAMES, RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
@@ -111,9 +111,9 @@ class DlsIkNode(Node):
             'stale_cycles', 'singularity_cycles', 'joint_limit_cycles', 'catch_up_steps',
             'dropped_time_ms')}
         self.diag = DiagnosticsPublisher(self)
-        self.pub = self.create_publisher(JointTrajectory, 'joint_setpoint', 10)
-        self.twist_sub = self.create_subscription(TwistStamped, 'twist_cmd', self._on_twist, 10)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_states, 10)
+        self.pub = lean_publisher(self, JointTrajectory, 'joint_setpoint', 10)
+        self.twist_sub = lean_subscription(self, TwistStamped, 'twist_cmd', self._on_twist, 10)
+        lean_subscription(self, JointState, 'joint_states', self._on_joint_states, 10)
         self.create_service(Trigger, '~/resync', self._on_resync)
         self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
 

@@ -12,7 +12,8 @@ from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
+                                         lean_subscription, run_node)
 from raptor_teleop.joy_mapping import DeadmanGate, joy_problem
 from raptor_teleop.messages import twist_stamped
 from raptor_teleop.teleop_params import FRAMES, MAPPING_PARAMS, mapping_from_values, mapping_problem
@@ -35,8 +36,8 @@ class JoyToTwist(Node):
         self._counts = {'received': 0, 'rejected': 0, 'published': 0, 'zero_on_release': 0, 'zero_on_stale': 0}
         self._last_reason = ''
         self._rejected_at_report = 0
-        self._pub = self.create_publisher(TwistStamped, 'twist_cmd', 10)
-        self.create_subscription(Joy, 'joy', self._on_joy, 10)
+        self._pub = lean_publisher(self, TwistStamped, 'twist_cmd', 10)
+        lean_subscription(self, Joy, 'joy', self._on_joy, 10)
         self.create_timer(0.02, self._on_tick)
         self._diag = DiagnosticsPublisher(self)
         self.create_timer(self.params.diagnostics_period, self._publish_diagnostics)
