@@ -7,8 +7,10 @@ when every publisher offers it, as rosbag2 does), and the serialized bytes go to
 the writer thread unchanged. Joint states are also turned into URDF link
 transforms (tf2_msgs/msg/TFMessage on `tf_topic`) for Foxglove. The chunk in
 progress is written every `flush_period` s; SIGINT/SIGTERM finish the file.
-The executor pauses `batch_period` s after each callback, so that one wake-up takes
-everything that arrived meanwhile (each executor round costs ~0.3 ms of Python).
+The subscriptions are polled, not spun: every `poll_period` s the node takes what
+each one holds (an executor round per message costs ~0.3 ms of Python, about half a
+core at 1.5k msgs/s). Log time is the middleware's receipt time of each message and
+publish time its source time, so neither depends on the polling.
 Counts (received/written/dropped) go to /diagnostics and are printed at exit.
 """
 from __future__ import annotations
@@ -18,7 +20,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.callback_groups import CallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
@@ -57,31 +59,32 @@ SPECS = [
     ParamSpec('tf_rate', 50.0, 'At most this many transforms per second of joint_states time [Hz]; '
               '0: one per joint_states message.', min=0.0, max=10000.0, read_only=True),
     ParamSpec('ros_distro', 'kilted', 'ros_distro written into the rosbag2 metadata.', read_only=True),
-    ParamSpec('batch_period', 0.005, 'Pause after each callback [s]: messages are taken in batches '
-              '(about half the CPU at 1.5k msgs/s), log times up to a few pauses late; 0: none.',
-              min=0.0, max=0.05, read_only=True),
+    ParamSpec('poll_period', 0.005, 'Every topic\'s queued messages are taken at this period [s] '
+              '(log times are receipt times, independent of it); at most qos_depth per topic wait.',
+              min=0.001, max=0.1, read_only=True),
 ]
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
-#: Messages taken per subscription callback at most (bounded, so no topic starves the others).
+#: Messages taken per topic and poll at most (bounded, so no topic starves the others).
 DRAIN_MAX = 200
 #: What the FK transform channel declares as offered QoS (a tf broadcaster's).
 TF_OFFER = Qos(history=1, depth=100, reliability=1, durability=2)
 
 
-class BatchingExecutor(SingleThreadedExecutor):
-    """Single-threaded executor that sleeps `pause` [s] after every callback it runs."""
+class PolledGroup(CallbackGroup):
+    """Callback group the executor never runs: its subscriptions are left out of the wait
+    set, and the node takes their messages itself (McapRecordNode._poll)."""
 
-    def __init__(self, pause: float) -> None:
-        super().__init__()
-        self.pause = pause
+    def can_execute(self, entity) -> bool:
+        """Never: the executor skips these entities."""
+        return False
 
-    def spin(self) -> None:
-        """Spin until the context shuts down (SIGINT/SIGTERM)."""
-        while self.context.ok():
-            self.spin_once()
-            if self.pause > 0.0:
-                time.sleep(self.pause)
+    def beginning_execution(self, entity) -> bool:
+        """Never starts (see can_execute)."""
+        return False
+
+    def ending_execution(self, entity) -> None:
+        """Nothing to release."""
 
 
 class McapRecordNode(Node):
@@ -97,6 +100,8 @@ class McapRecordNode(Node):
         self._wanted = self._names(self.params.topics)
         self._excluded = self._names(self.params.exclude_topics)
         self._subs: dict[str, object] = {}
+        self._record: dict[str, object] = {}  # topic -> record(data, log_time_ns, publish_time_ns)
+        self._polled = PolledGroup()
         self._skipped: set[str] = set()
         self._tf_topic = self.params.tf_topic
         self._tf_source = self._resolve(self.params.tf_source)
@@ -110,6 +115,7 @@ class McapRecordNode(Node):
         self._closed = False
         self.create_timer(self.params.discovery_period, self._discover)
         self.create_timer(self.params.flush_period, self.recorder.flush)
+        self.create_timer(self.params.poll_period, self._poll)
         self.create_timer(self.params.diagnostics_period, self._report)
         self.get_logger().info(f'recording to {self.path}')
         self._discover()
@@ -152,27 +158,32 @@ class McapRecordNode(Node):
         request = request_for_offers(offers, self.params.qos_depth)
         is_tf_source = self._tf is not None and name == self._tf_source and type_name == JOINT_STATE
 
-        def record(data: bytes) -> None:
-            stamp = self.get_clock().now().nanoseconds
-            self.recorder.put(name, stamp, data)
+        def record(data: bytes, log_time_ns: int, publish_time_ns: int | None) -> None:
+            self.recorder.put(name, log_time_ns, data, publish_time_ns)
             if is_tf_source:
-                self._write_tf(data, stamp)
+                self._write_tf(data, log_time_ns)
 
-        def on_message(data: bytes) -> None:
-            record(data)
-            # Drain what else is queued with the executor's own take call: one executor
-            # round per message costs more than the recording itself.
-            sub = self._subs[name]
+        def on_message(data: bytes) -> None:  # only if an executor ran the polled group after all
+            record(data, self.get_clock().now().nanoseconds, None)
+
+        self._record[name] = record
+        self._subs[name] = self.create_subscription(msg_type, name, on_message, to_rclpy(request), raw=True,
+                                                    callback_group=self._polled)
+        self.get_logger().info(f'recording {name} [{type_name}] reliable={request.reliable} '
+                               f'transient_local={request.transient_local}')
+
+    def _poll(self) -> None:
+        """Take what every subscription holds (at most DRAIN_MAX each), with receipt times."""
+        for name, sub in self._subs.items():
+            record = self._record[name]
             for _ in range(DRAIN_MAX):
                 with sub.handle:
                     taken = sub.handle.take_message(sub.msg_type, True)
                 if taken is None:
-                    return
-                record(taken[0])
-
-        self._subs[name] = self.create_subscription(msg_type, name, on_message, to_rclpy(request), raw=True)
-        self.get_logger().info(f'recording {name} [{type_name}] reliable={request.reliable} '
-                               f'transient_local={request.transient_local}')
+                    break
+                data, info = taken
+                record(data, info.get('received_timestamp') or self.get_clock().now().nanoseconds,
+                       info.get('source_timestamp') or None)
 
     def _write_tf(self, data: bytes, log_time_ns: int) -> None:
         msg = deserialize_message(data, JointState)
@@ -207,6 +218,7 @@ class McapRecordNode(Node):
         if self._closed:
             return
         self._closed = True
+        self._poll()  # what arrived since the last poll
         for sub in self._subs.values():
             self.destroy_subscription(sub)
         t0 = time.monotonic()
@@ -220,7 +232,7 @@ class McapRecordNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point (`mcap_record --ros-args -p output:=run.mcap`)."""
-    run_node(McapRecordNode, args, executor_factory=lambda node: BatchingExecutor(node.params.batch_period))
+    run_node(McapRecordNode, args)
 
 
 if __name__ == '__main__':

@@ -192,19 +192,17 @@ def level_value(level: Any) -> int:
     return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None,
-             executor_factory: Callable[[Node], rclpy.executors.Executor] | None = None) -> None:
+def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
     """Init rclpy, spin the node until SIGINT/SIGTERM, then shut down cleanly.
 
     A node may define `close()` for work that must finish before exit (flush a
-    file, zero an actuator); it runs on every exit path. `executor_factory(node)`
-    replaces the default SingleThreadedExecutor.
+    file, zero an actuator); it runs on every exit path.
     """
     rclpy.init(args=args)
     node = None
     try:
         node = factory()
-        executor = executor_factory(node) if executor_factory else rclpy.executors.SingleThreadedExecutor()
+        executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
