@@ -10,7 +10,6 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 

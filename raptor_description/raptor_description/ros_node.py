@@ -17,7 +17,9 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 OK = DiagnosticStatus.OK
 WARN = DiagnosticStatus.WARN
@@ -29,7 +31,7 @@ LATCHED_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          reliability=ReliabilityPolicy.RELIABLE)
 
 
-def lean_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile | int):
+def lean_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile | int) -> Publisher:
     """A publisher without QoS event handlers, for the control loop's topics.
 
     rclpy gives every endpoint default handlers (incompatible QoS / type), which the
@@ -41,7 +43,7 @@ def lean_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile | int
 
 
 def lean_subscription(node: Node, msg_type: type, topic: str, callback: Callable[[Any], None],
-                      qos: QoSProfile | int):
+                      qos: QoSProfile | int) -> Subscription:
     """A subscription without QoS event handlers (see `lean_publisher`)."""
     return node.create_subscription(msg_type, topic, callback, qos,
                                     event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
