@@ -10,10 +10,8 @@ benchmarks/results/control.json.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -23,15 +21,12 @@ from raptor_control.scenarios import make_law
 from raptor_description.config import load_config
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
 
+from bench_common import best_us, write_results
+
 Q = np.array([0.3, -0.5, 0.8, 0.4, -1.0, 0.2])
 QD = np.array([0.2, -0.3, 0.4, 0.5, -0.6, 0.7])
 Q_DES, QD_DES, QDD_DES = Q + 0.01, QD - 0.02, np.full(6, 0.1)
 TARGET_DISCRETE_US = 50.0
-
-
-def best_us(fn, number: int, repeat: int) -> float:
-    """Best-of-repeat mean time of one call [us]."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
 
 
 def main() -> None:
@@ -62,9 +57,7 @@ def main() -> None:
         print(f'{key:28s} {value:8.1f} us')
     print(f'(load average {load:.2f} at start; DiscreteSMC target {TARGET_DISCRETE_US} us: '
           f'{"met" if results["discrete_meets_target"] else "NOT met"})')
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps(results, indent=2) + '\n')
-    print(f'wrote {a.out}')
+    write_results(a.out, results)
 
 
 if __name__ == '__main__':

@@ -32,6 +32,8 @@ from raptor_driver.fuzz import random_frame
 from raptor_driver.link_sim import LinkSimulator
 from raptor_driver.transport import SerialTransport, wire_time
 
+from bench_common import write_results
+
 
 def _rate(fn, n: int) -> float:
     t0 = time.perf_counter()
@@ -217,9 +219,7 @@ def main() -> None:
         print(json.dumps(r), flush=True)
         result['poll'].append(r)
     result['machine']['load_avg_1min_end'] = round(os.getloadavg()[0], 2)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2) + '\n')
-    print(f'wrote {args.out}')
+    write_results(args.out, result)
 
 
 if __name__ == '__main__':

@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import platform
 import time
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -23,16 +21,13 @@ import pinocchio as pin
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 
+from bench_common import best_us, write_results
+
 Q = np.array([0.3, -0.5, 0.8, 0.4, -1.0, 0.2])
 QD = np.array([0.2, -0.3, 0.4, 0.5, -0.6, 0.7])
 TAU = np.array([10.0, 300.0, 100.0, 10.0, 1.0, 0.5])
 SIM_SECONDS = 10.0
 CONTROL_PERIOD = 0.002  # the batch runs advance() per control period, as the control scenarios do
-
-
-def best_us(fn, number: int, repeat: int) -> float:
-    """Best-of-repeat mean time of one call [us]."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
 
 
 def water_model(model: RaptorModel) -> RaptorModel:
@@ -117,9 +112,7 @@ def main(argv: list[str] | None = None) -> None:
     for name in results['model_method_us']['air']:
         print(f"  {name:18s} {results['model_method_us']['air'][name]:8.2f} us"
               f"   underwater {results['model_method_us']['underwater'][name]:8.2f} us")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(results, indent=2) + '\n', encoding='utf-8')
-    print(f'wrote {args.out}')
+    write_results(args.out, results)
 
 
 if __name__ == '__main__':

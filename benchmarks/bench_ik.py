@@ -7,11 +7,10 @@ Target: < 30 us per step. Writes benchmarks/results/ik.json.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
-import timeit
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -21,14 +20,13 @@ from raptor_ik import solvers
 from raptor_ik.kinematics import pose_and_jacobian
 from raptor_ik.rate_ik import RateIK, RateIKConfig
 
+from bench_common import best_us, write_results
+
 Q = np.array([0.3, 0.5, -1.0, 0.4, -0.8, 0.2])          # a regular working configuration
 TWIST = np.array([-0.02, 0.01, 0.01, 0.02, 0.0, -0.02])  # small: stays regular for the whole run
 DT = 0.005
-
-
-def best_us(fn, number: int, repeat: int) -> float:
-    """Best-of-repeat mean CPU time of one call [us] (process CPU time: robust to other load)."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat, timer=time.process_time)) / number * 1e6
+#: Timing on the process's CPU clock, so that other processes' load does not count.
+cpu_us = partial(best_us, timer=time.process_time)
 
 
 def solver_steps(model: RaptorModel):
@@ -60,12 +58,12 @@ def main(argv: list[str] | None = None) -> None:
     n, r = args.number, args.repeat
     _, _, J = pose_and_jacobian(model, Q)
     parts = {
-        'fk_and_jacobian': best_us(lambda: pose_and_jacobian(model, Q), n, r),
-        'svd_dgesdd': best_us(lambda: solvers.jacobian_svd(J), n, r),
-        'numpy_svd_for_comparison': best_us(lambda: np.linalg.svd(J), n, r),
-        'numpy_solve_for_comparison': best_us(lambda: np.linalg.solve(J, TWIST), n, r),
+        'fk_and_jacobian': cpu_us(lambda: pose_and_jacobian(model, Q), n, r),
+        'svd_dgesdd': cpu_us(lambda: solvers.jacobian_svd(J), n, r),
+        'numpy_svd_for_comparison': cpu_us(lambda: np.linalg.svd(J), n, r),
+        'numpy_solve_for_comparison': cpu_us(lambda: np.linalg.solve(J, TWIST), n, r),
     }
-    step = {name: best_us(fn, n, r) for name, fn in solver_steps(model).items()}
+    step = {name: cpu_us(fn, n, r) for name, fn in solver_steps(model).items()}
     rate = {}
     for method in solvers.METHODS:
         for closed in (False, True):
@@ -73,12 +71,12 @@ def main(argv: list[str] | None = None) -> None:
             ik = RateIK(model, cfg, q0=Q)
             key = f'{method}_{"clik" if closed else "open_loop"}'
             # alternating twists keep every timed step near the same regular configuration
-            rate[key] = best_us(lambda: (ik.step(DT, TWIST), ik.step(DT, -TWIST)), n // 2, r) / 2
+            rate[key] = cpu_us(lambda: (ik.step(DT, TWIST), ik.step(DT, -TWIST)), n // 2, r) / 2
     # near a singularity the limits stage probes one extra Jacobian + SVD
     q_near = model.q_init.copy()
     q_near[2] = -0.02
     ik = RateIK(model, RateIKConfig(), q0=q_near)
-    near = best_us(lambda: (ik.step(DT, TWIST), ik.step(DT, -TWIST)), n // 2, r) / 2
+    near = cpu_us(lambda: (ik.step(DT, TWIST), ik.step(DT, -TWIST)), n // 2, r) / 2
     result = {
         'target_us': 30.0,
         'timer': f'process CPU time, best of {r} x {n} calls',
@@ -96,9 +94,7 @@ def main(argv: list[str] | None = None) -> None:
     for k, v in rate.items():
         print(f'RateIK.step {k:22s} {v:7.2f} us')
     print(f'RateIK.step near singularity (probe)  {near:7.2f} us')
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2) + '\n')
-    print(f'wrote {args.out}')
+    write_results(args.out, result)
 
 
 if __name__ == '__main__':

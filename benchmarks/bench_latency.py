@@ -29,7 +29,6 @@ counts (received / written / dropped) for this run, plus benchmarks/results/reco
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import subprocess
@@ -40,6 +39,8 @@ from pathlib import Path
 
 from raptor_bringup_scripts.process_group import claim_domain_id
 from raptor_bringup_scripts.tether_scenario import START_CONFIGURATION
+
+from bench_common import write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -276,9 +277,7 @@ def main() -> int:
     print(f'recorder: {results["recorder_this_run"]}')
     print(f'load average at the end: {results["machine"]["load_average_1min_at_end"]:.2f} on '
           f'{results["machine"]["cpus"]} CPUs')
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(results, indent=2) + '\n')
-    print(f'wrote {args.out}')
+    write_results(args.out, results)
     return 0
 
 

@@ -16,7 +16,6 @@ process, so the top rates are also bounded by how fast rclpy can publish.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import subprocess
@@ -36,6 +35,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from raptor_bringup_scripts.player import read_all  # noqa: E402
+
+from bench_common import write_results  # noqa: E402
 
 SMALL_RATES = [1000, 2000, 3000, 4000, 6000, 8000, 12000, 16000]
 LARGE_RATES = [50, 100, 200, 300, 400, 600, 800]
@@ -123,9 +124,7 @@ def main() -> int:
         print(f'{kind}: zero loss up to {result[f"{kind}_max_zero_loss_msgs_per_s"]:.0f} msgs/s '
               f'({result[f"{kind}_max_zero_loss_mb_per_s"]:.2f} MB/s); loss starts at '
               f'{result[f"{kind}_loss_starts_at_msgs_per_s"]} msgs/s')
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(result, indent=2) + '\n')
-    print(f'written {args.out}')
+    write_results(args.out, result)
     return 0
 
 

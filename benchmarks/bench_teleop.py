@@ -10,14 +10,12 @@ Writes benchmarks/results/teleop.json.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import signal
 import subprocess
 import sys
 import time
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -34,13 +32,10 @@ from raptor_teleop.deadzone import inverse_smooth_deadzone, smooth_deadzone  # n
 from raptor_teleop.joy_mapping import JoyMapping, invert_twist, joy_problem, map_joy  # noqa: E402
 from raptor_teleop.joystick_sim import load_profile, shaped_twists  # noqa: E402
 
+from bench_common import best_us, write_results  # noqa: E402
+
 AXES = [0.0, 0.3, 0.0, 0.0, -0.6, 0.0, 0.0, 0.0]
 BUTTONS = [0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0]
-
-
-def best_us(fn, number: int, repeat: int) -> float:
-    """Best-of-repeat mean time of one call [us]."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
 
 
 def core_figures(number: int, repeat: int) -> dict[str, float]:
@@ -122,9 +117,7 @@ def main() -> None:
         print(f'  {k:36s} {v:10.3f}' if isinstance(v, float) else f'  {k:36s} {v:10d}')
     result = {'figures': figures, 'load_average': os.getloadavg(), 'machine': platform.machine(),
               'python': platform.python_version(), 'command': 'benchmarks/bench_teleop.py'}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2) + '\n')
-    print(f'wrote {args.out}')
+    write_results(args.out, result)
 
 
 if __name__ == '__main__':

@@ -17,7 +17,6 @@ the start is recorded. Writes benchmarks/results/tether.json.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -30,6 +29,8 @@ from raptor_bringup_scripts.tether_relay import TetherConditions
 from raptor_bringup_scripts.tether_scenario import (LocalProcesses, analyse, load_recording, run_scenario,
                                                      stop_bound, tether_tuning)
 from raptor_description.config import load_config
+
+from bench_common import write_results
 
 BRAKING_MARGIN = 0.5  # s, as in tests/test_tether_system.py
 #: A run counts when the tool moved this far [m] of the ~0.73 m commanded: the sim arm's start
@@ -106,8 +107,6 @@ def main() -> None:
                   f'tool lag {m["ee_lag_s"] * 1e3:.0f} ms, stop {m["stop_distance_m"] * 1e3:.1f} mm in '
                   f'{m["stop_time_s"]} s (bound {bound:.2f} s)', flush=True)
     results['total_wall_s'] = round(time.monotonic() - t_all, 1)
-    a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps(results, indent=2) + '\n')
     print('\n| delay [ms] | tracking RMS [rad] | tracking max [rad] | tool lag [ms] | stop distance [mm] '
           '| stop time [s] |')
     print('|---|---|---|---|---|---|')
@@ -115,7 +114,7 @@ def main() -> None:
         st = f'{r["stop_time_s"]:.2f}' if r['stop_time_s'] is not None else 'no stop'
         print(f'| {r["delay_s"] * 1e3:.0f} | {r["tracking_rms_rad"]:.4f} | {r["tracking_max_rad"]:.4f} | '
               f'{r["ee_lag_s"] * 1e3:.0f} | {r["stop_distance_m"] * 1e3:.1f} | {st} |')
-    print(f'written {a.out}')
+    write_results(a.out, results)
 
 
 if __name__ == '__main__':

@@ -23,6 +23,8 @@ from raptor_driver.codec import FrameCodec, StreamDecoder
 from raptor_driver.frame_spec import load_frame_spec
 from raptor_driver.fuzz import FuzzTally, check_input, fuzz_input
 
+from bench_common import write_results
+
 
 def main() -> None:
     """Run the fuzz loop, print progress, write the JSON summary."""
@@ -56,8 +58,7 @@ def main() -> None:
     print(json.dumps(result, indent=2))
     for f in failures:
         print(f)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2) + '\n')
+    write_results(args.out, result)
     raise SystemExit(1 if failures else 0)
 
 
