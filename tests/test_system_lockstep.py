@@ -20,6 +20,7 @@ NS = ['--ros-args', '-r', '__ns:=/raptor']
 DT = 0.002          # controller period [s] (500 Hz), plant integrates at 1 kHz
 MOVE = 4.0          # minimum-jerk move [s] (the scenario's shape, shortened to bound the test time)
 T_END = MOVE + 0.5  # compared span [s]
+END_SLACK_STEPS = 10  # the compared states must reach within this many steps (20 ms) of T_END
 
 
 def _trajectory(desired: MinimumJerkMove, names: list[str]) -> JointTrajectory:
@@ -52,7 +53,8 @@ def _run_graph(ros, trajectory: JointTrajectory) -> dict[int, np.ndarray]:
     ros.spin_for(1.0)  # reliable and matched: delivered well before the plant's first state
     plant = ros.start(['sim_plant', *NS, '-p', 'clock_mode:=lockstep', '-p', f'control_period:={DT}'])
     last = int(round(T_END / DT))
-    ros.spin_until(lambda: last in states, 150, f'lock-step time {T_END} s')
+    # Any state at or past the end: the probe can miss single states (below), so not the exact one.
+    ros.spin_until(lambda: states and max(states) >= last, 150, f'lock-step time {T_END} s')
     assert ctrl.poll() is None and plant.poll() is None, ros.log(ctrl) + ros.log(plant)
     for proc in (plant, ctrl):
         ros.stop(proc)
@@ -71,9 +73,10 @@ def test_lockstep_graph_reproduces_the_batch_runner_twice(ros):
     runs = [_run_graph(ros, trajectory) for _ in range(2)]
     for states in runs:
         steps = [k for k in range(len(batch.t)) if k in states]
-        # The probe may miss a few states under load (publisher history depth 10); most must be seen.
-        assert len(steps) >= 0.5 * len(batch.t) and steps[-1] == len(batch.t) - 1, \
-            f'only {len(steps)} of {len(batch.t)} steps seen'
+        # The probe may miss a few states under load (publisher history depth 10: the lock-step pair
+        # can outrun this process), so the very last one too; most must be seen, up to the end.
+        assert len(steps) >= 0.5 * len(batch.t) and steps[-1] >= len(batch.t) - 1 - END_SLACK_STEPS, \
+            f'only {len(steps)} of {len(batch.t)} steps seen, the last at {steps[-1]}'
         errors = np.array([np.max(np.abs(states[k] - batch.q[k])) for k in steps])
         print(f'graph vs batch over {len(steps)} steps: max {errors.max():.3g} rad')
         assert errors.max() < 1e-6, f'graph vs batch: max {errors.max():.3g} rad at step {steps[errors.argmax()]}'
