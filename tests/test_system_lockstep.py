@@ -51,7 +51,9 @@ def _run_graph(ros, trajectory: JointTrajectory) -> dict[int, np.ndarray]:
     ros.spin_until(lambda: pub.get_subscription_count() > 0, 60, 'smc_controller subscribed to joint_setpoint')
     pub.publish(trajectory)
     ros.spin_for(1.0)  # reliable and matched: delivered well before the plant's first state
-    plant = ros.start(['sim_plant', *NS, '-p', 'clock_mode:=lockstep', '-p', f'control_period:={DT}'])
+    # The run starts once both the controller and this probe are matched to joint_states.
+    plant = ros.start(['sim_plant', *NS, '-p', 'clock_mode:=lockstep', '-p', f'control_period:={DT}',
+                       '-p', 'lockstep_wait_for_subscribers:=2'])
     last = int(round(T_END / DT))
     # Any state at or past the end: the probe can miss single states (below), so not the exact one.
     ros.spin_until(lambda: states and max(states) >= last, 150, f'lock-step time {T_END} s')

@@ -12,4 +12,5 @@
     disturbance_frequency: 1.0   # [rad/s]
     end_stops: true              # inelastic stops at the joint limits
     stale_action: brake          # realtime, no valid effort_cmd (none yet or stale): brake | zero_effort
+    lockstep_wait_for_subscribers: 0  # lockstep: t = 0 held back until this many joint_states subscribers
     underwater: false            # buoyancy + quadratic drag

@@ -6,7 +6,8 @@
   (start time + plant t). No valid command yet, or none for `watchdog_timeout` ->
   `stale_action` (brake: joints held; zero_effort: the arm moves freely), WARN.
 - lockstep: publishes `/clock`; re-publishes the t = 0 state every 0.1 s wall until
-  the first command, then every valid command advances exactly `control_period`
+  the first command (once `lockstep_wait_for_subscribers` subscriptions are matched),
+  then every valid command advances exactly `control_period`
   and publishes `/clock` and `joint_states` (stamp = new sim time).
 Commands of the wrong length or with NaN/Inf are rejected, counted and never applied.
 """
@@ -75,6 +76,9 @@ SPECS = [
               'closed valves, so the arm neither falls while the controller starts nor when its commands '
               'stall); zero_effort = the arm moves under gravity alone (the torque-plant view).',
               choices=('brake', 'zero_effort')),
+    ParamSpec('lockstep_wait_for_subscribers', 0, 'Lock-step: the t = 0 state is held back until '
+              'joint_states has this many matched subscriptions (e.g. controller + recorder), so that '
+              'none of them misses the start of the run; 0: no wait.', min=0, max=100, read_only=True),
     ParamSpec('underwater', False, 'Buoyancy and quadratic drag (raptor.yaml water section).',
               read_only=True),
 ]
@@ -165,6 +169,8 @@ class SimPlant(Node):
         self._publish_state(self._epoch + self.schedule.shift + self.plant.t)
 
     def _publish_initial(self) -> None:
+        if self._js_pub.get_subscription_count() < self.params.lockstep_wait_for_subscribers:
+            return  # the run starts once everyone listening is matched
         self._publish_clock()
         self._publish_state(self.plant.t)
 

@@ -161,6 +161,22 @@ def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
         probe.states.clear()
 
 
+def test_lockstep_holds_the_start_back_until_enough_subscribers_are_matched(ros):
+    """lockstep_wait_for_subscribers 2: with only the probe listening no state comes out; a
+    second subscription (a controller, a recorder) starts the t = 0 re-publishing."""
+    probe = Probe(ros)
+    proc = start(ros, 'clock_mode:=lockstep', 'lockstep_wait_for_subscribers:=2')
+    probe.wait_subscribed()
+    ros.spin_until(lambda: probe.pub.get_subscription_count() > 0 and probe.diags, 20, 'the plant up')
+    ros.spin_for(1.0)  # ten re-publish periods
+    assert not probe.states, f'{len(probe.states)} states before the second subscriber'
+    second = ros.node.create_subscription(JointState, f'{NS}/joint_states', lambda m: None, 10)
+    ros.spin_until(lambda: len(probe.states) >= 2, 20, 'the t = 0 state once two are matched')
+    assert all(stamp_s(m) == 0.0 for _, m in probe.states)
+    ros.node.destroy_subscription(second)
+    assert proc.poll() is None, ros.log(proc)
+
+
 def test_lockstep_advances_exactly_one_control_period_per_command(ros):
     probe = Probe(ros)
     proc = start(ros, 'clock_mode:=lockstep', 'disturbance_amplitude:=0.1', params_file=True)
