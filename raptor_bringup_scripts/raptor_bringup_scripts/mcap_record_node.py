@@ -8,9 +8,10 @@ the writer thread unchanged. Joint states are also turned into URDF link
 transforms (tf2_msgs/msg/TFMessage on `tf_topic`) for Foxglove. The chunk in
 progress is written every `flush_period` s; SIGINT/SIGTERM finish the file.
 The subscriptions are polled, not spun: every `poll_period` s the node takes what
-each one holds (an executor round per message costs ~0.3 ms of Python, about half a
-core at 1.5k msgs/s). Log time is the middleware's receipt time of each message and
-publish time its source time, so neither depends on the polling.
+each one holds (an executor round per message costs ~0.3 ms of Python: bench_latency's
+recorder took 49 % of a core that way, 25 % polled). Log time is the middleware's
+receipt time of each message and publish time its source time, so neither depends
+on the polling.
 Counts (received/written/dropped) go to /diagnostics and are printed at exit.
 """
 from __future__ import annotations

@@ -35,8 +35,9 @@ def lean_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile | int
     """A publisher without QoS event handlers, for the control loop's topics.
 
     rclpy gives every endpoint default handlers (incompatible QoS / type), which the
-    executor adds to every wait round: about a fifth of a 500 Hz node's CPU. The
-    loop's QoS is fixed in code; the other side of an incompatible pairing still warns.
+    executor adds to every wait round (bench_latency: about a tenth of smc_controller's
+    CPU per command). The loop's QoS is fixed in code; the other side of an incompatible
+    pairing still warns.
     """
     return node.create_publisher(msg_type, topic, qos,
                                  event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
