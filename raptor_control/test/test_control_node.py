@@ -195,7 +195,7 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     t0 = sim_time() + 2.0
     desired = lambda t: Q_INIT + amp * np.sin(w * max(t - t0, 0.0))  # noqa: E731
     velocity = lambda t: amp * w * np.cos(w * (t - t0)) if t >= t0 else np.zeros(6)  # noqa: E731
-    next_send, errors = sim_time(), []
+    next_send = sim_time()
     while sim_time() < t0 + 1.2:
         if sim_time() >= next_send:
             start = sim_time()
@@ -210,12 +210,13 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
             probe.setpoint_pub.publish(msg)
             next_send, stream_end = start + 0.2, start + 4.98
         ros.spin_for(0.005)
-        m = probe.states[-1][1]
-        if stamp_s(m) > t0 + 0.4:
-            errors.append(np.abs(np.array(m.position) - desired(stamp_s(m))))
+    # Judged on every state received in the window, not on the probe's loop turns: the pair may run
+    # sim time several times faster than the probe loops.
+    errors = [np.abs(np.array(m.position) - desired(stamp_s(m)))
+              for _, m in probe.states if t0 + 0.4 < stamp_s(m) <= t0 + 1.2]
     assert probe.diags[-1][3]['mode'] == 'trajectory'
-    print('stream tracking: max error per joint [rad]', np.max(errors, axis=0))
-    assert len(errors) > 50 and np.max(errors) < 0.01
+    print(f'stream tracking: {len(errors)} states, max error per joint [rad]', np.max(errors, axis=0))
+    assert len(errors) > 200 and np.max(errors) < 0.01
     # 3. Stale setpoint -> hold within 0.1 s (sim time, the controller's stamp of its report) of the
     # expiry at stream_end + setpoint_timeout (0.2 s); the arm then stays put.
     ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'hold', 30, 'hold after the stale setpoint')
