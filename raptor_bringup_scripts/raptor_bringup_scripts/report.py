@@ -177,6 +177,12 @@ def twist_path(twist: Series, start: np.ndarray) -> np.ndarray:
     return start + np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
 
 
+def rms_of_finite(x: np.ndarray) -> float | None:
+    """RMS over the finite samples; None when there are none (joint states without velocities)."""
+    finite = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(finite ** 2))) if len(finite) else None
+
+
 def compute_metrics(run: RunData, cfg: ArmConfig) -> tuple[dict, dict]:
     """metrics.json content and the arrays the plots use."""
     names = cfg.joints.names
@@ -194,8 +200,7 @@ def compute_metrics(run: RunData, cfg: ArmConfig) -> tuple[dict, dict]:
         metrics['tracking_samples'] = int(inside.sum())
         metrics['joints'] = {n: {'rms_error_rad': float(np.sqrt(np.mean(e[:, j] ** 2))) if len(e) else None,
                                  'max_error_rad': float(np.max(np.abs(e[:, j]))) if len(e) else None,
-                                 'rms_velocity_error_rad_s': float(np.sqrt(np.nanmean(ve[:, j] ** 2)))
-                                 if len(ve) else None}
+                                 'rms_velocity_error_rad_s': rms_of_finite(ve[:, j])}
                              for j, n in enumerate(names)}
         ee_d = ee_positions(cfg, q_d)
         dist = np.linalg.norm(arrays['ee_measured'] - ee_d, axis=1)[inside]

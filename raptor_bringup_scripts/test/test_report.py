@@ -1,5 +1,6 @@
 """raptor_report on a synthetic run with a known tracking error, rates and twist path."""
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -28,7 +29,7 @@ def stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def write_run(path, seconds: float = 2.0) -> None:
+def write_run(path, seconds: float = 2.0, velocities: bool = True) -> None:
     w = Rosbag2McapWriter(path)
     for topic, type_name in [('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
                              ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
@@ -50,7 +51,8 @@ def write_run(path, seconds: float = 2.0) -> None:
         ns = T0 + k * 2_000_000
         t = k * 0.002
         msg = JointState(name=JOINTS, position=list(desired(t) + OFFSET),
-                         velocity=list(0.2 * np.cos(t + np.arange(6))), effort=[float(k)] * 6)
+                         velocity=list(0.2 * np.cos(t + np.arange(6))) if velocities else [],
+                         effort=[float(k)] * 6)
         msg.header.stamp = stamp(ns)
         w.write('/raptor/joint_states', ns + 100_000, serialize_message(msg))
         w.write('/raptor/effort_cmd', ns + 400_000, serialize_message(Float64MultiArray(data=[float(k)] * 6)))
@@ -78,6 +80,22 @@ def test_report_metrics_and_figures(tmp_path):
         png = out / f'{name}.png'
         assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
     assert 'tracking_error.png' in (out / 'index.html').read_text()
+
+
+def test_report_without_measured_velocities(tmp_path):
+    """Position-only joint states (rs485_driver): velocity error null, metrics.json strict JSON, no warning."""
+    path = tmp_path / 'run.mcap'
+    write_run(path, seconds=0.5, velocities=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        metrics = make_report(path, tmp_path / 'report')
+
+    def refuse(constant):
+        raise ValueError(f'{constant} in metrics.json')
+    saved = json.loads((tmp_path / 'report' / 'metrics.json').read_text(), parse_constant=refuse)
+    for j, name in enumerate(JOINTS):
+        assert saved['joints'][name]['rms_velocity_error_rad_s'] is None
+        assert metrics['joints'][name]['rms_error_rad'] == pytest.approx(abs(OFFSET[j]), abs=2e-5)
 
 
 def test_report_cli_and_errors(tmp_path, capsys):
