@@ -233,7 +233,7 @@ class McapRecordNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point (`mcap_record --ros-args -p output:=run.mcap`)."""
-    run_node(McapRecordNode, args)
+    run_node(McapRecordNode, args, events=False)  # PolledGroup needs an executor that honours can_execute
 
 
 if __name__ == '__main__':

@@ -7,6 +7,7 @@ with `run_node`. No maths lives here.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -195,19 +196,53 @@ def level_value(level: Any) -> int:
     return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
+def events_executor_class() -> type | None:
+    """rclpy's EventsExecutor (rclpy.experimental, Jazzy >= 7.1.4), or None.
+
+    None when this rclpy has none, or when `RAPTOR_EXECUTOR=single` asks for rclpy's
+    SingleThreadedExecutor (for comparison, or if the events executor misbehaves).
+    """
+    if os.environ.get('RAPTOR_EXECUTOR', 'events') == 'single':
+        return None
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return None
+    return EventsExecutor
+
+
+def spin_node(node: Node, events: bool = True) -> None:
+    """Spin `node` until shutdown: on the EventsExecutor when `events` and available.
+
+    The EventsExecutor runs the wait and the dispatch in C++; in the live graph it cut
+    Joy -> effort_cmd p99 from 84 to 32 ms and raised the loop rates (bench_latency,
+    one run each). Its `spin()` in the Kilted 9.1.2 wheel fires no timer and holds a
+    core, so it is driven by `spin_once` in a loop, which works.
+    """
+    events_class = events_executor_class() if events else None
+    if events_class is None:
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+        return
+    executor = events_class()
+    executor.add_node(node)
+    while rclpy.ok():
+        executor.spin_once(timeout_sec=0.1)
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, events: bool = True) -> None:
     """Init rclpy, spin the node until SIGINT/SIGTERM, then shut down cleanly.
 
     A node may define `close()` for work that must finish before exit (flush a
-    file, zero an actuator); it runs on every exit path.
+    file, zero an actuator); it runs on every exit path. `events=False` keeps
+    rclpy's SingleThreadedExecutor (a node that relies on callback groups).
     """
     rclpy.init(args=args)
     node = None
     try:
         node = factory()
-        executor = rclpy.executors.SingleThreadedExecutor()
-        executor.add_node(node)
-        executor.spin()
+        spin_node(node, events)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
