@@ -1,6 +1,7 @@
 """End-to-end latency and loop timing of the live graph (separate processes), as sim.sh runs it.
 
-    .venv/bin/python benchmarks/bench_latency.py [--steps 60] [--out benchmarks/results/latency.json]
+    .venv/bin/python benchmarks/bench_latency.py [--steps 60] [--executor events|single]
+        [--out benchmarks/results/latency.json]
 
 Graph: sim_plant (real time), smc_controller, dls_ik, joy_to_twist and mcap_record, each its own
 process in /raptor (ROS_DOMAIN_ID claimed like the tests); this process plays the joystick. The arm
@@ -24,7 +25,9 @@ at publish) and effort_cmd receipt times (it carries no stamp) over the whole ru
 the p99 of |period - nominal period|. CPU share of each node: utime + stime from /proc/<pid>/stat
 over the measured window, as a fraction of one core. Recorder throughput: the recorder's own
 counts (received / written / dropped) for this run, plus benchmarks/results/recorder.json
-(bench_recorder.py) for its limit.
+(bench_recorder.py) for its limit. `--executor single` runs the nodes on rclpy's
+SingleThreadedExecutor instead of the EventsExecutor (RAPTOR_EXECUTOR, see ros_node.run_node;
+mcap_record is always on the former), for comparison.
 """
 from __future__ import annotations
 
@@ -158,7 +161,7 @@ def run(args: argparse.Namespace) -> dict:
     """Start the graph, play the steps, measure; returns the results."""
     import numpy as np
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID') or str(claim_domain_id()),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1', RAPTOR_EXECUTOR=args.executor)
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
     tmp = Path(tempfile.mkdtemp(prefix='bench_latency_'))
     start = ','.join(repr(float(q)) for q in START_CONFIGURATION)
@@ -226,6 +229,7 @@ def run(args: argparse.Namespace) -> dict:
                for k in ('twist', 'setpoint', 'effort')}
         results = {
             'machine': {'cpus': os.cpu_count(), 'load_average_1min_at_end': os.getloadavg()[0]},
+            'executor': args.executor,
             'steps': len(steps), 'skipped_not_quiet': skipped, 'missed': sum(s['effort'] is None for s in steps),
             'threshold_Nm': args.threshold, 'quiet_band_Nm': args.quiet,
             'latency_ms': {'joy_to_twist_cmd': lat['twist'], 'joy_to_joint_setpoint': lat['setpoint'],
@@ -262,6 +266,8 @@ def main() -> int:
     ap.add_argument('--steps', type=int, default=60, help='joystick steps to time')
     ap.add_argument('--threshold', type=float, default=1.0, help='effort change that marks the response [N m]')
     ap.add_argument('--quiet', type=float, default=0.1, help='steady band before a step [N m]')
+    ap.add_argument('--executor', choices=('events', 'single'), default='events',
+                    help="the nodes' executor (RAPTOR_EXECUTOR)")
     ap.add_argument('--out', type=Path, default=ROOT / 'benchmarks' / 'results' / 'latency.json')
     args = ap.parse_args()
     results = run(args)
