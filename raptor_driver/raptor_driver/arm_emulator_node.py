@@ -15,11 +15,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from raptor_description.config import load_config
-from raptor_description.ros_node import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros_node import OK, DiagnosticsPublisher, ParamSpec, Params
 from raptor_driver.codec import FrameCodec
 from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
-from raptor_driver.serial_io_node import SerialIoNode
+from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
 from raptor_driver.transport import SerialTransport
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
@@ -93,4 +93,4 @@ class ArmEmulator(SerialIoNode):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point."""
-    run_node(ArmEmulator, args)
+    run_serial_io_node(ArmEmulator, args)

@@ -16,11 +16,11 @@ from std_srvs.srv import SetBool
 
 from raptor_description.config import load_config
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
-                                         lean_subscription, run_node)
+                                         lean_subscription)
 from raptor_driver.codec import FrameCodec
 from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
-from raptor_driver.serial_io_node import SerialIoNode
+from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
 from raptor_driver.transport import SerialTransport
 
 
@@ -168,4 +168,4 @@ class Rs485Driver(SerialIoNode):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point."""
-    run_node(Rs485Driver, args)
+    run_serial_io_node(Rs485Driver, args)

@@ -3,12 +3,24 @@ from __future__ import annotations
 
 import sys
 import threading
-from typing import Any
+from typing import Any, Callable
 
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
+from raptor_description.ros_node import run_node
 from raptor_driver.transport import SerialTransport
+
+
+def run_serial_io_node(factory: Callable[[], 'SerialIoNode'], args: list[str] | None = None) -> None:
+    """`run_node` on rclpy's SingleThreadedExecutor, the one the I/O thread was tuned beside.
+
+    With every node of hil.sh on the EventsExecutor, 2 of 3 runs lost the link (then
+    disarmed), against 0 of 4 with every node on the SingleThreadedExecutor; with only the
+    driver nodes on it, 1 of 3 (stalls of the shared machine, see hil.sh's link_timeout).
+    The driver nodes run at the RS-485 cycle (100 Hz), where the executor's cost is small.
+    """
+    run_node(factory, args, events=False)
 
 
 class SerialIoNode(Node):

@@ -9,10 +9,10 @@ from __future__ import annotations
 import threading
 import time
 
-from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params
 from raptor_driver.codec import FrameCodec
 from raptor_driver.frame_spec import default_spec_path, frame_spec_problem, load_frame_spec
-from raptor_driver.serial_io_node import SerialIoNode
+from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
 from raptor_driver.sniffer_core import SnifferRecorder
 from raptor_driver.transport import SerialTransport, wire_time
 
@@ -72,4 +72,4 @@ class SerialSniffer(SerialIoNode):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point."""
-    run_node(SerialSniffer, args)
+    run_serial_io_node(SerialSniffer, args)
