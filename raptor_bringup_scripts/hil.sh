@@ -29,7 +29,10 @@ chain_parse hil "${rest[@]}"
 period=$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')
 [[ "$cycle" == *.* ]] || cycle="$cycle.0"  # a ROS double parameter
 # The controller's design period follows the driver's cycle (positions-only joint_states).
-chain_start_front smc_controller control_period "$period"
+# link_timeout 0.3 s (the node's default, for the real arm, is 0.1 s): here the line and the
+# arm are Python processes on the same shared cores, and a 100 ms stall of one of them is
+# not a link fault (with 0.1 s, 3 of 10 runs on this 2-core machine disarmed mid-run).
+chain_start_front smc_controller control_period "$period" rs485_driver link_timeout 0.3
 
 graph_start --plain link_simulator link_simulator --baud "$baud" --ber "$ber"
 ports=$(graph_wait_log link_simulator '"port_a"' 20)
