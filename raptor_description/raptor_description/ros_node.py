@@ -214,10 +214,10 @@ def events_executor_class() -> type | None:
 def spin_node(node: Node, events: bool = True) -> None:
     """Spin `node` until shutdown: on the EventsExecutor when `events` and available.
 
-    The EventsExecutor runs the wait and the dispatch in C++; in the live graph it cut
-    Joy -> effort_cmd p99 from 84 to 32 ms and raised the loop rates (bench_latency,
-    one run each). Its `spin()` in the Kilted 9.1.2 wheel fires no timer and holds a
-    core, so it is driven by `spin_once` in a loop, which works.
+    The EventsExecutor runs the wait and the dispatch in C++: in bench_latency it took
+    about a quarter off each loop node's CPU and Joy -> effort_cmd p99 from 45 to 26 ms
+    (raptor_bringup_scripts/README.md). Its `spin()` in the Kilted 9.1.2 wheel fires no
+    timer and holds a core, so it is driven by `spin_once` in a loop, which works.
     """
     events_class = events_executor_class() if events else None
     if events_class is None:
