@@ -156,11 +156,21 @@ def test_stale_setpoint_and_stale_states_with_a_probe_plant(ros):
     error_at = next(d[4] for d in probe.diags if d[1] == ERROR and d[4] > last_state)
     assert 'stale' in probe.diags[-1][2]
     assert error_at - last_state < 0.1  # 0.05 s timeout checked every 10 ms
-    ros.spin_for(0.3)
+    assert_commands_stopped(ros, probe)
+    assert probe.diags[-1][1] == ERROR and ctrl.poll() is None, ros.log(ctrl)
+
+
+def assert_commands_stopped(ros, probe: Probe) -> None:
+    """No command without a new joint state: effort_cmd goes quiet and stays quiet.
+
+    The probe may still be draining commands sent before the joint states stopped (a lock-step
+    pair runs ahead of it, seconds on a loaded machine), so it first waits up to 5 s for 0.3 s
+    without one; a controller that kept commanding never gets there.
+    """
+    ros.spin_until(lambda: time.monotonic() - probe.efforts[-1][0] > 0.3, 5.0, 'effort_cmd to stop')
     n_efforts = len(probe.efforts)
     ros.spin_for(0.3)
-    assert len(probe.efforts) == n_efforts  # no command without a new joint state
-    assert probe.diags[-1][1] == ERROR and ctrl.poll() is None, ros.log(ctrl)
+    assert len(probe.efforts) == n_efforts
 
 
 def test_lockstep_closed_loop_with_sim_plant(ros):
@@ -237,8 +247,5 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     last_state = probe.states[-1][0]
     error_at = next(d[0] for d in probe.diags if d[1] == ERROR)
     assert 'stale' in probe.diags[-1][2] and error_at - last_state < 0.1
-    ros.spin_for(0.3)
-    n_efforts = len(probe.efforts)
-    ros.spin_for(0.3)
-    assert len(probe.efforts) == n_efforts  # no command without a new joint state
+    assert_commands_stopped(ros, probe)
     assert probe.diags[-1][1] == ERROR and ctrl.poll() is None, ros.log(ctrl)
