@@ -7,7 +7,6 @@ disarm), it polls at about its cycle rate, the arm moves with the joystick and t
 setpoints within a live bound.
 """
 import json
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +14,8 @@ import numpy as np
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.report import ee_positions, load_run
 from raptor_description.config import load_config
-from test_system_sim import last_status_values
+
+from graph_script_run import last_status_values, run_graph_script
 
 ROOT = Path(__file__).resolve().parents[1]
 HIL = ROOT / 'raptor_bringup_scripts' / 'hil.sh'
@@ -34,15 +34,7 @@ NODES = ('link_simulator', 'arm_emulator', 'rs485_driver', 'smc_controller', 'dl
 
 def test_hil_sh_runs_the_graph_over_the_rs485_link(procs, tmp_path):
     out = tmp_path / 'hil'
-    proc = procs.start([str(HIL), '--duration', str(DURATION), '--out', str(out)], name='hil.sh')
-    try:
-        rc = proc.wait(timeout=180)
-    except subprocess.TimeoutExpired:
-        raise AssertionError('hil.sh did not finish within 180 s') from None
-    log = procs.log(proc)
-    assert rc == 0, log
-    for node in NODES:
-        assert f'started {node} ' in log, f'{node} was not started:\n{log}'
+    run_graph_script(procs, HIL, DURATION, out, NODES)
 
     driver = last_status_values(out / 'run.mcap', '/rs485_driver')
     print('rs485_driver at the end:', driver)

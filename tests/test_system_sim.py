@@ -6,16 +6,15 @@ path ends), the MCAP holds every topic of the graph, and raptor_report's trackin
 error is within the live bound documented in raptor_bringup_scripts/README.md.
 """
 import json
-import subprocess
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.report import ee_positions, load_run, twist_path
 from raptor_description.config import load_config
+
+from graph_script_run import last_status_values, run_graph_script
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'
@@ -40,30 +39,9 @@ NODES = ('mcap_record', 'robot_description_publisher', 'smc_controller', 'dls_ik
          'sim_plant', 'joy_script')
 
 
-def last_status_values(mcap: Path, name_suffix: str) -> dict[str, str]:
-    """The values of the last /diagnostics status whose name ends with `name_suffix`."""
-    values: dict[str, str] = {}
-    with open(mcap, 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _, _, _, msg in reader.iter_decoded_messages(topics=['/diagnostics']):
-            for status in msg.status:
-                if status.name.endswith(name_suffix):
-                    values = {kv.key: kv.value for kv in status.values}
-    return values
-
-
 def test_sim_sh_runs_the_whole_graph(procs, tmp_path):
     out = tmp_path / 'sim'
-    proc = procs.start([str(SIM), '--duration', str(DURATION), '--out', str(out)], name='sim.sh')
-    try:
-        rc = proc.wait(timeout=180)
-    except subprocess.TimeoutExpired:
-        raise AssertionError('sim.sh did not finish within 180 s') from None
-    log = procs.log(proc)
-    assert rc == 0, log
-    for node in NODES:
-        assert f'started {node} ' in log, f'{node} was not started:\n{log}'
-        assert (out / 'logs' / f'{node}.log').is_file()
+    log = run_graph_script(procs, SIM, DURATION, out, NODES)
     assert 'tracking: worst joint' in log and 'rates: ' in log, log
 
     source = BagSource(out / 'run.mcap')
