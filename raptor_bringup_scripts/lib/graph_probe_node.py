@@ -45,17 +45,17 @@ def _wait(node: Node, timeout: float, endpoints: list[str]) -> int:
             return 2
         wanted.append(spec)
     diag_values: dict[str, int] = {}  # 'NAME:KEY' -> latest value
+    diag_wanted = [(name_key, *name_key.split(':')) for name_key, kind, _ in wanted if kind == 'diag']
 
     def on_diag(msg: DiagnosticArray) -> None:
         for status in msg.status:
-            for name_key in (w[0] for w in wanted if w[1] == 'diag'):
-                name, key = name_key.split(':')
+            for name_key, name, key in diag_wanted:
                 if status.name.endswith(name):
                     for kv in status.values:
                         if kv.key == key and kv.value.lstrip('-').isdigit():
                             diag_values[name_key] = int(kv.value)
 
-    if any(kind == 'diag' for _, kind, _ in wanted):
+    if diag_wanted:
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
 
     def count(topic: str, kind: str) -> int:
