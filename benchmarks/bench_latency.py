@@ -1,62 +1,76 @@
-"""End-to-end latency and loop timing of the live graph (separate processes), as sim.sh runs it.
+"""The live graph on this machine: tracking, loop rates, CPU and latency, per layout and load.
 
-    .venv/bin/python benchmarks/bench_latency.py [--steps 60] [--executor events|single]
-        [--out benchmarks/results/latency.json]
+    .venv/bin/python benchmarks/bench_latency.py [--layouts separate composed] [--loads idle hog]
+        [--rate 100] [--steps 30] [--executor events|single] [--out benchmarks/results/latency.json]
 
-Graph: sim_plant (real time), smc_controller, dls_ik, joy_to_twist and mcap_record, each its own
-process in /raptor (ROS_DOMAIN_ID claimed like the tests); this process plays the joystick. The arm
-starts from the tether scenario's START_CONFIGURATION, clear of singularities: from the thesis'
-stretched qinit dls_ik scales the first rates of an x step down to almost nothing, and the
-figure would time the singularity handling instead of the graph.
+For every layout (separate: each node its own process; composed: every node but the recorder
+in one process, `sim.sh --composed`) and load (idle; hog: one busy process started and stopped
+by the benchmark, a one-core CPU hog beside the graph):
 
-Latency, Joy -> effort_cmd. The benchmark publishes Joy at 50 Hz with the deadman held. The arm
-holds still (zero stick); once the commanded efforts have been steady for 0.3 s (every joint
-within `--quiet` N m of their median), one Joy message moves the x stick to +-1 (full scale,
-alternating directions so the arm stays near qinit) and stays there for 0.3 s, then zero again.
-The latency of a step is the receipt time (in this process) of the first effort_cmd that differs
-from the pre-step median by more than `--threshold` N m (10x the quiet band), minus the publish
-time of the step's Joy message: at rest nothing else changes the efforts, so the first such
-command is caused by the step. The same is recorded for the first twist_cmd with a non-zero
-linear x and the first joint_setpoint with a non-zero velocity, which splits the latency per hop.
-Both times come from this process's monotonic clock, so no clocks are compared across processes.
+1. Profile run: `sim.sh --duration 20` on the thesis joystick profile, as a user runs it. Its
+   exit code and FAILED lines, worst-joint RMS (metrics.json), the loop rates each node measured
+   of itself, sim_plant's watchdog trips, and the CPU of every graph process over a 10 s window
+   that starts 3 s after the profile starts (utime + stime from /proc, as a fraction of a core).
+2. Step run: the loop nodes and the recorder started directly (the same layout), the arm at the
+   tether scenario's START_CONFIGURATION (clear of singularities, so the figure times the graph,
+   not the singularity handling); this process plays Joy at 50 Hz with the deadman held. Once the
+   commanded efforts have been steady for 0.3 s (every joint within `--quiet` N m of their
+   median), one Joy moves the x stick to +-1 for 0.3 s. The latency of a step is the receipt time
+   (here) of the first effort_cmd that differs from the pre-step median by more than
+   `--threshold` N m, minus the publish time of the step's Joy; the first twist_cmd with a
+   non-zero x and the first joint_setpoint with a non-zero velocity split it per hop. One
+   monotonic clock, so no clocks are compared across processes. Loop timing from joint_states
+   and joint_setpoint header stamps and effort_cmd receipt times; CPU per process.
+3. Floor: a minimal rclpy pair in the same run and load (one node publishes a JointState from a
+   timer at the loop rate, the other answers each with a Float64MultiArray, both on the same
+   executor as the nodes): its CPU per cycle, and each loop node's CPU per cycle as a ratio to
+   it (composed: the process's CPU per cycle over three loop nodes' worth of floor).
 
-Loop timing: joint_states header stamps (plant time), joint_setpoint header stamps (dls_ik clock
-at publish) and effort_cmd receipt times (it carries no stamp) over the whole run: mean rate and
-the p99 of |period - nominal period|. CPU share of each node: utime + stime from /proc/<pid>/stat
-over the measured window, as a fraction of one core. Recorder throughput: the recorder's own
-counts (received / written / dropped) for this run, plus benchmarks/results/recorder.json
-(bench_recorder.py) for its limit. `--executor single` runs the nodes on rclpy's
-SingleThreadedExecutor instead of the EventsExecutor (RAPTOR_EXECUTOR, see ros_node.run_node;
-mcap_record is always on the former), for comparison.
+`--executor single` runs the nodes on rclpy's SingleThreadedExecutor (RAPTOR_EXECUTOR).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
-import signal
+import re
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from raptor_bringup_scripts.process_group import claim_domain_id
+from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
 from raptor_bringup_scripts.tether_scenario import START_CONFIGURATION
 
 from bench_common import write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
-NODES = ('sim_plant', 'smc_controller', 'dls_ik', 'joy_to_twist', 'mcap_record')
+SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'
+LOOP_NODES = ('sim_plant', 'smc_controller', 'dls_ik')
+STEP_NODES = (*LOOP_NODES, 'joy_to_twist')
 JOY_RATE = 50.0      # Hz, as a gamepad with autorepeat
 ENABLE_BUTTON = 4    # raptor_teleop default deadman (LB)
 X_AXIS = 1           # raptor_teleop default axis_linear.x
+CPU_DELAY = 3.0      # [s] after the profile starts, the CPU window opens
+CPU_WINDOW = 10.0    # [s]
+FLOOR_WINDOW = 10.0  # [s]
 
 
 def cpu_seconds(pid: int) -> float:
     """utime + stime of a process [s]."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def cpu_shares(pids: dict[str, int], window: float) -> dict[str, float]:
+    """Each process's CPU over the next `window` s, as a fraction of one core."""
+    c0 = {n: cpu_seconds(p) for n, p in pids.items()}
+    t0 = time.monotonic()
+    time.sleep(window)
+    wall = time.monotonic() - t0
+    return {n: (cpu_seconds(p) - c0[n]) / wall for n, p in pids.items()}
 
 
 def percentiles(values: list[float], scale: float = 1.0) -> dict:
@@ -79,6 +93,118 @@ def timing(times_s: list[float], nominal_period: float) -> dict:
     return {'count': int(len(t)), 'rate_hz': float((len(t) - 1) / (t[-1] - t[0])),
             'nominal_hz': 1.0 / nominal_period,
             'period_error_ms': percentiles(list(np.abs(periods - nominal_period)), 1e3)}
+
+
+class Hog:
+    """A one-core CPU hog (a busy Python loop) for the duration of a `with` block."""
+
+    def __enter__(self) -> 'Hog':
+        self.proc = subprocess.Popen([sys.executable, '-c', 'while True: pass'], start_new_session=True)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        stop_process_group(self.proc, 2.0)
+
+
+def graph_env(executor: str) -> dict[str, str]:
+    """The environment of one graph: its own domain id, localhost discovery, the executor."""
+    return dict(os.environ, ROS_DOMAIN_ID=str(claim_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                PYTHONUNBUFFERED='1', RAPTOR_EXECUTOR=executor)
+
+
+def last_status_values(mcap: Path, name_suffix: str) -> dict[str, str]:
+    """The values of the last /diagnostics status whose name ends with `name_suffix`."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    values: dict[str, str] = {}
+    with open(mcap, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, _, msg in reader.iter_decoded_messages(topics=['/diagnostics']):
+            for status in msg.status:
+                if status.name.endswith(name_suffix):
+                    values = {kv.key: kv.value for kv in status.values}
+    return values
+
+
+def profile_run(layout: str, rate: float, executor: str, tmp: Path) -> dict:
+    """sim.sh on the thesis profile; its outcome, tracking, loop rates and CPU per process."""
+    out = tmp / f'sim_{layout}'
+    log_path = tmp / f'sim_{layout}.log'
+    cmd = [str(SIM), '--duration', '20', '--out', str(out), '--rate', str(rate)]
+    cmd += ['--composed'] if layout == 'composed' else []
+    env = graph_env(executor)
+    with open(log_path, 'w') as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+    cpu: dict[str, float] = {}
+    try:
+        deadline = time.monotonic() + 180
+        while 'started: running' not in log_path.read_text():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f'sim.sh ended or hung before the profile started:\n{log_path.read_text()[-3000:]}')
+            time.sleep(0.2)
+        pids = {m.group(1): int(m.group(2)) for m in re.finditer(r'started (\S+) \(pid (\d+)\)', log_path.read_text())}
+        time.sleep(CPU_DELAY)
+        cpu = cpu_shares(pids, CPU_WINDOW)
+        rc = proc.wait(timeout=240)
+    finally:
+        if proc.poll() is None:
+            stop_process_group(proc, 30.0)
+    text = log_path.read_text()
+    result: dict = {'exit_code': rc, 'failed': re.findall(r'FAILED: (.*)', text),
+                    'cpu_share_of_one_core': cpu, 'cpu_total': sum(cpu.values())}
+    metrics_file = out / 'report' / 'metrics.json'
+    if metrics_file.exists():
+        metrics = json.loads(metrics_file.read_text())
+        rms = {n: v['rms_error_rad'] for n, v in metrics.get('joints', {}).items()}
+        result.update(worst_joint_rms_rad=max(rms.values()) if rms else None,
+                      loops=metrics['outcome']['loops'], tool_path=metrics['outcome']['tool_path'])
+        plant = last_status_values(out / 'run.mcap', '/sim_plant')
+        result['sim_plant_watchdog_trips'] = int(plant.get('watchdog_trips', -1))
+    return result
+
+
+def floor_role(role: str, rate: float) -> None:
+    """One side of the minimal pair (run in its own process): 'pub' or 'echo'."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from raptor_description.ros_node import lean_publisher, lean_subscription, run_nodes
+
+    def make():
+        node = rclpy.create_node(f'floor_{role}')
+        if role == 'pub':
+            pub = lean_publisher(node, JointState, 'floor_state', 10)
+            lean_subscription(node, Float64MultiArray, 'floor_cmd', lambda m: None, 1)
+            names = [f'j{i}' for i in range(6)]
+
+            def tick():
+                msg = JointState(name=names, position=[0.0] * 6, velocity=[0.0] * 6, effort=[0.0] * 6)
+                msg.header.stamp = node.get_clock().now().to_msg()
+                pub.publish(msg)
+            node.create_timer(1.0 / rate, tick)
+        else:
+            pub = lean_publisher(node, Float64MultiArray, 'floor_cmd', 10)
+            lean_subscription(node, JointState, 'floor_state',
+                              lambda m: pub.publish(Float64MultiArray(data=list(m.position))), 1)
+        return node
+    run_nodes([make])
+
+
+def floor_run(rate: float, executor: str) -> dict:
+    """CPU per cycle of each side of the minimal pair at `rate` [us]."""
+    env = graph_env(executor)
+    procs = {role: subprocess.Popen([sys.executable, __file__, '--floor-role', role, '--rate', str(rate)],
+                                    env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.STDOUT) for role in ('pub', 'echo')}
+    try:
+        time.sleep(4.0)  # imports, discovery
+        shares = cpu_shares({r: p.pid for r, p in procs.items()}, FLOOR_WINDOW)
+    finally:
+        for p in procs.values():
+            stop_process_group(p, 5.0)
+    per_cycle = {r: share / rate * 1e6 for r, share in shares.items()}
+    return {'cpu_share_of_one_core': shares, 'cpu_us_per_cycle': per_cycle,
+            'mean_us_per_cycle': sum(per_cycle.values()) / 2}
 
 
 class Bench:
@@ -157,33 +283,37 @@ def first_after(events: list, t0: float, predicate) -> float | None:
     return next((e[0] for e in events if e[0] > t0 and predicate(e)), None)
 
 
-def run(args: argparse.Namespace) -> dict:
-    """Start the graph, play the steps, measure; returns the results."""
+def step_run(layout: str, rate: float, args: argparse.Namespace, tmp: Path) -> dict:
+    """The loop nodes and the recorder started directly; Joy steps timed end to end."""
     import numpy as np
-    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID') or str(claim_domain_id()),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1', RAPTOR_EXECUTOR=args.executor)
+    env = graph_env(args.executor)
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
-    tmp = Path(tempfile.mkdtemp(prefix='bench_latency_'))
     start = ','.join(repr(float(q)) for q in START_CONFIGURATION)
-    extra = {'mcap_record': ['-p', f'output:={tmp / "bench.mcap"}'],
-             'sim_plant': ['-p', f'initial_configuration:=[{start}]']}
+    params = tmp / f'steps_{layout}.yaml'
+    params.write_text(
+        f'/raptor/sim_plant:\n  ros__parameters:\n    publish_rate: {rate}\n    initial_configuration: [{start}]\n'
+        f'/raptor/smc_controller:\n  ros__parameters:\n    control_period: {1.0 / rate}\n    loop_delay: 0.02\n'
+        f'/raptor/dls_ik:\n  ros__parameters:\n    rate: {rate}\n'
+        f'/raptor/mcap_record:\n  ros__parameters:\n    output: {tmp / f"steps_{layout}.mcap"}\n')
+    ros = ['--ros-args', '-r', '__ns:=/raptor', '--params-file', str(params)]
+    commands = {'mcap_record': ['nice', '-n', '10', str(BIN / 'mcap_record'), *ros]}
+    if layout == 'composed':
+        commands['composed'] = [str(BIN / 'raptor_composed'), *STEP_NODES, *ros]
+    else:
+        commands.update({n: [str(BIN / n), *ros] for n in STEP_NODES})
     procs: dict[str, subprocess.Popen] = {}
-    for name in NODES:
-        log = open(tmp / f'{name}.log', 'wb')
-        procs[name] = subprocess.Popen([str(BIN / name), '--ros-args', '-r', '__ns:=/raptor',
-                                        *extra.get(name, [])], stdout=log, stderr=subprocess.STDOUT,
-                                       env=env, start_new_session=True)
+    for name, cmd in commands.items():
+        log = open(tmp / f'steps_{layout}_{name}.log', 'wb')
+        procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     bench = Bench()
-    results: dict = {}
     try:
-        print(f'graph started (logs in {tmp}); waiting for it to settle ...', flush=True)
-        deadline = time.monotonic() + 60
-        while len(bench.efforts) < 500 or not bench.setpoints:
+        deadline = time.monotonic() + 90
+        while len(bench.efforts) < 3 * rate or not bench.setpoints:
             if time.monotonic() > deadline:
-                raise RuntimeError(f'graph not up after 60 s (efforts {len(bench.efforts)}); logs in {tmp}')
+                raise RuntimeError(f'graph not up after 90 s (efforts {len(bench.efforts)}); logs in {tmp}')
             for name, p in procs.items():
                 if p.poll() is not None:
-                    raise RuntimeError(f'{name} died: {(tmp / f"{name}.log").read_text()[-2000:]}')
+                    raise RuntimeError(f'{name} died: {(tmp / f"steps_{layout}_{name}.log").read_text()[-2000:]}')
             bench.spin_for(0.1)
         bench.spin_for(2.0)
         cpu0 = {n: cpu_seconds(p.pid) for n, p in procs.items()}
@@ -199,8 +329,6 @@ def run(args: argparse.Namespace) -> dict:
                 waited += 0.1
                 baseline = bench.quiet(0.3, args.quiet)
             if baseline is None:
-                recent = np.array([e for t, e in bench.efforts[-150:]])
-                print(f'not steady: spread per joint {np.ptp(recent, axis=0).round(3).tolist()} N m', flush=True)
                 skipped += 1
                 if skipped > args.steps:
                     raise RuntimeError('the efforts never became steady: is the loop stable?')
@@ -219,70 +347,102 @@ def run(args: argparse.Namespace) -> dict:
                           'setpoint': None if t_sp is None else t_sp - t0,
                           'effort': None if t_eff is None else t_eff - t0})
             direction = -direction
-            if len(steps) % 10 == 0:
-                eff = [s['effort'] for s in steps if s['effort'] is not None]
-                print(f'{len(steps)}/{args.steps} steps, Joy -> effort_cmd p50 {np.median(eff) * 1e3:.2f} ms',
-                      flush=True)
         wall = time.monotonic() - wall0
         cpu = {n: (cpu_seconds(p.pid) - cpu0[n]) / wall for n, p in procs.items()}
         lat = {k: percentiles([s[k] for s in steps if s[k] is not None], 1e3)
                for k in ('twist', 'setpoint', 'effort')}
         results = {
-            'machine': {'cpus': os.cpu_count(), 'load_average_1min_at_end': os.getloadavg()[0]},
-            'executor': args.executor,
             'steps': len(steps), 'skipped_not_quiet': skipped, 'missed': sum(s['effort'] is None for s in steps),
-            'threshold_Nm': args.threshold, 'quiet_band_Nm': args.quiet,
             'latency_ms': {'joy_to_twist_cmd': lat['twist'], 'joy_to_joint_setpoint': lat['setpoint'],
                            'joy_to_effort_cmd': lat['effort']},
             'loops': {
-                'sim_plant joint_states (header stamps)': timing(bench.states[n_states0:], 1 / 500),
-                'dls_ik joint_setpoint (header stamps)': timing([s[1] for s in bench.setpoints[n_setpoints0:]], 1 / 200),
-                'smc_controller effort_cmd (receipt times)': timing([e[0] for e in bench.efforts[n_efforts0:]], 1 / 500),
+                'sim_plant joint_states (header stamps)': timing(bench.states[n_states0:], 1 / rate),
+                'dls_ik joint_setpoint (header stamps)': timing([s[1] for s in bench.setpoints[n_setpoints0:]],
+                                                                1 / rate),
+                'smc_controller effort_cmd (receipt times)': timing([e[0] for e in bench.efforts[n_efforts0:]],
+                                                                    1 / rate),
             },
-            'cpu_share_of_one_core': cpu,
-            'window_s': wall,
+            'cpu_share_of_one_core': cpu, 'window_s': wall,
         }
     finally:
         bench.close()
-        for name, p in reversed(list(procs.items())):
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-        for name, p in procs.items():
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-    counts = [ln for ln in (tmp / 'mcap_record.log').read_text().splitlines() if 'received' in ln]
+        for p in procs.values():
+            stop_process_group(p, 15.0)
+    counts = [ln for ln in (tmp / f'steps_{layout}_mcap_record.log').read_text().splitlines() if 'received' in ln]
     results['recorder_this_run'] = counts[-1] if counts else 'no counts printed'
-    recorder = ROOT / 'benchmarks' / 'results' / 'recorder.json'
-    if recorder.exists():
-        results['recorder_benchmark'] = 'see benchmarks/results/recorder.json (bench_recorder.py)'
     return results
 
 
+def cpu_ratios(cpu: dict[str, float], rate: float, floor_us: float) -> dict[str, float]:
+    """CPU per loop cycle of each loop process over the floor pair's per-node figure."""
+    ratios = {n: cpu[n] / rate * 1e6 / floor_us for n in LOOP_NODES if n in cpu}
+    if 'composed' in cpu:
+        ratios['composed (3 loop nodes)'] = cpu['composed'] / rate * 1e6 / (len(LOOP_NODES) * floor_us)
+    return ratios
+
+
+def summary_lines(name: str, r: dict) -> list[str]:
+    """What a person reads of one configuration."""
+    p, s = r['profile'], r['steps']
+    loops = ', '.join(f'{n} {v["median_hz"]:.1f} Hz (min {v["min_hz"]:.0f})' for n, v in p.get('loops', {}).items())
+    lat = s['latency_ms']['joy_to_effort_cmd']
+    return [f'== {name}',
+            f'  sim.sh exit {p["exit_code"]}{" FAILED: " + "; ".join(p["failed"]) if p["failed"] else ""}; '
+            f'worst-joint RMS {p.get("worst_joint_rms_rad", float("nan")):.5f} rad; watchdog trips '
+            f'{p.get("sim_plant_watchdog_trips")}',
+            f'  loops as measured by the nodes: {loops}',
+            f'  CPU, whole graph: {p["cpu_total"]:.0%} of a core (' +
+            ', '.join(f'{k} {v:.0%}' for k, v in p['cpu_share_of_one_core'].items()) + ')',
+            f'  Joy -> effort_cmd p50 {lat.get("p50", float("nan")):.1f} ms, p99 {lat.get("p99", float("nan")):.1f} ms '
+            f'({lat["count"]} steps)',
+            '  CPU per cycle / floor pair: ' + ', '.join(f'{k} {v:.2f}' for k, v in r['cpu_ratio_to_floor'].items())]
+
+
 def main() -> int:
-    """Parse options, run, print and save."""
+    """Parse options, run every configuration, print and save."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--steps', type=int, default=60, help='joystick steps to time')
+    ap.add_argument('--layouts', nargs='+', choices=('separate', 'composed'), default=['separate', 'composed'])
+    ap.add_argument('--loads', nargs='+', choices=('idle', 'hog'), default=['idle', 'hog'])
+    ap.add_argument('--rate', type=float, default=100.0, help='the loop rate [Hz] (sim.sh --rate)')
+    ap.add_argument('--steps', type=int, default=30, help='joystick steps to time per configuration')
     ap.add_argument('--threshold', type=float, default=1.0, help='effort change that marks the response [N m]')
     ap.add_argument('--quiet', type=float, default=0.1, help='steady band before a step [N m]')
     ap.add_argument('--executor', choices=('events', 'single'), default='events',
                     help="the nodes' executor (RAPTOR_EXECUTOR)")
     ap.add_argument('--out', type=Path, default=ROOT / 'benchmarks' / 'results' / 'latency.json')
+    ap.add_argument('--floor-role', choices=('pub', 'echo'), help=argparse.SUPPRESS)
     args = ap.parse_args()
-    results = run(args)
-    lat = results['latency_ms']
-    for k, v in lat.items():
-        print(f'{k}: p50 {v.get("p50", float("nan")):.2f} ms, p99 {v.get("p99", float("nan")):.2f} ms, '
-              f'max {v.get("max", float("nan")):.2f} ms ({v["count"]} steps)')
-    for k, v in results['loops'].items():
-        if 'rate_hz' in v:
-            print(f'{k}: {v["rate_hz"]:.1f} Hz (nominal {v["nominal_hz"]:.0f}), period error p99 '
-                  f'{v["period_error_ms"]["p99"]:.3f} ms')
-    print('CPU share of one core: ' + ', '.join(f'{k} {v:.0%}' for k, v in results['cpu_share_of_one_core'].items()))
-    print(f'recorder: {results["recorder_this_run"]}')
-    print(f'load average at the end: {results["machine"]["load_average_1min_at_end"]:.2f} on '
-          f'{results["machine"]["cpus"]} CPUs')
+    if args.floor_role:
+        floor_role(args.floor_role, args.rate)
+        return 0
+    tmp = Path(tempfile.mkdtemp(prefix='bench_latency_'))
+    for load in args.loads:
+        (tmp / load).mkdir()
+    print(f'logs and runs in {tmp}', flush=True)
+    results: dict = {'machine': {'cpus': os.cpu_count(), 'load_average_1min_at_start': os.getloadavg()[0]},
+                     'rate_hz': args.rate, 'executor': args.executor, 'configurations': {}}
+    for load in args.loads:
+        hog = Hog() if load == 'hog' else None
+        if hog:
+            hog.__enter__()
+        try:
+            floor = floor_run(args.rate, args.executor)
+            print(f'[{load}] floor pair: {floor["mean_us_per_cycle"]:.0f} us per cycle per node', flush=True)
+            for layout in args.layouts:
+                name = f'{layout}, {load}'
+                print(f'[{name}] profile run (sim.sh) ...', flush=True)
+                profile = profile_run(layout, args.rate, args.executor, tmp / load)
+                print(f'[{name}] step run ...', flush=True)
+                steps = step_run(layout, args.rate, args, tmp / load)
+                r = {'profile': profile, 'steps': steps, 'floor': floor,
+                     'cpu_ratio_to_floor': cpu_ratios(profile['cpu_share_of_one_core'], args.rate,
+                                                      floor['mean_us_per_cycle'])}
+                results['configurations'][name] = r
+                print('\n'.join(summary_lines(name, r)), flush=True)
+        finally:
+            if hog:
+                hog.__exit__(None, None, None)
+    results['machine']['load_average_1min_at_end'] = os.getloadavg()[0]
     write_results(args.out, results)
     return 0
 

@@ -6,33 +6,42 @@
 # positions only, so smc_controller runs its velocity observer at the driver's cycle rate.
 # The driver starts disarmed; this script arms it through ~/arm once telemetry flows.
 # Usage: raptor_bringup_scripts/hil.sh [--baud B] [--ber P] [--cycle-rate HZ]
-#        [sim.sh options: --duration S --out DIR --joystick DEV --profile NAME --params-file F --no-report]
+#        [sim.sh options: --duration S --out DIR --joystick DEV --profile NAME --separate
+#         --params-file F --no-report]
 #   --baud B        line rate [bit/s] (default 115200)
 #   --ber P         half-bit symbol error probability on the line (default 1e-4)
-#   --cycle-rate HZ driver poll rate = controller rate (default 100)
+#   --cycle-rate HZ driver poll rate = the loop rate (sim.sh's --rate; default 100)
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/lib/graph.sh"
 source "$here/lib/chain.sh"
 
-baud=115200 ber=1e-4 cycle=100 rest=()
+baud=115200 ber=1e-4 rest=()
 while (($#)); do
   case $1 in
     --baud) baud=${2:?--baud needs a value}; shift 2 ;;
     --ber) ber=${2:?--ber needs a value}; shift 2 ;;
-    --cycle-rate) cycle=${2:?--cycle-rate needs a value}; shift 2 ;;
+    --cycle-rate | --rate) rest+=(--rate "${2:?$1 needs a value}"); shift 2 ;;
     -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) rest+=("$1"); shift ;;
   esac
 done
-chain_parse hil "${rest[@]}"
-period=$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')
-[[ "$cycle" == *.* ]] || cycle="$cycle.0"  # a ROS double parameter
-# The controller's design period follows the driver's cycle (positions-only joint_states).
+[[ "$baud" =~ ^[0-9]+$ ]] || graph_die "--baud: '$baud' is not a whole number of bit/s"
+[[ "$ber" =~ ^[0-9]*\.?[0-9]+([eE]-?[0-9]+)?$ ]] && awk -v p="$ber" 'BEGIN { exit !(p >= 0 && p < 1) }' \
+  || graph_die "--ber: '$ber' is not a probability in [0, 1)"
+chain_parse hil ${rest[@]+"${rest[@]}"}
+# The line and the arm stand in for hardware with its own electronics, and the serial I/O passes
+# through the kernel's pty work: the teleoperation chain runs at a lower CPU priority than
+# these, so that it does not delay the arm's answers past the driver's response_timeout.
+CHAIN_NICE=5
+# The loop rate (--rate) is the driver's cycle and the controller's design period.
 # link_timeout 0.3 s (the node's default, for the real arm, is 0.1 s): here the line and the
 # arm are Python processes on the same shared cores, and a 100 ms stall of one of them is
 # not a link fault (with 0.1 s, 3 of 10 runs on this 2-core machine disarmed mid-run).
-chain_start_front smc_controller control_period "$period" rs485_driver link_timeout 0.3
+# response_timeout: 90 % of the cycle (the node's default, 8 ms, is for the real arm): the
+# simulated line and arm answer in wire time plus the scheduling of three Python processes.
+chain_start_front rs485_driver link_timeout 0.3 rs485_driver response_timeout \
+  "$(awk -v r="$CHAIN_RATE" 'BEGIN { printf "%.6f", 0.9 / r }')"
 
 graph_start --plain link_simulator link_simulator --baud "$baud" --ber "$ber"
 ports=$(graph_wait_log link_simulator '"port_a"' 20)
@@ -40,11 +49,11 @@ port_a=$(sed -E 's/.*"port_a": *"([^"]+)".*/\1/' <<<"$ports")
 port_b=$(sed -E 's/.*"port_b": *"([^"]+)".*/\1/' <<<"$ports")
 graph_log "link simulator: topside $port_a, arm $port_b ($baud baud, BER $ber)"
 graph_start arm_emulator arm_emulator --ros-args -p "port:=$port_b" -p "baud:=$baud"
-graph_start rs485_driver rs485_driver --ros-args -p "port:=$port_a" -p "baud:=$baud" -p "cycle_rate:=$cycle"
+graph_start rs485_driver rs485_driver --ros-args -p "port:=$port_a" -p "baud:=$baud"
 graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub"
 
 graph_arm_driver
 
 chain_start_input
-graph_run "$CHAIN_DURATION"
+chain_run
 chain_finish

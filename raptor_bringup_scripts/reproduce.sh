@@ -3,7 +3,7 @@
 #   freefall  model verification, thesis 7.2   (python -m raptor_dynamics.freefall_scenario)
 #   ik        IK methods on the simulated joystick path and through singularities, thesis 7.3
 #             (python -m raptor_ik.ik_scenario)
-#   tracking  ThesisSMC (continuous) and DiscreteSMC at 500/200 Hz, +-20 % mass, K = 0.8 and the
+#   tracking  ThesisSMC (continuous) and DiscreteSMC at the 100 Hz loop, +-20 % mass, K = 0.8 and the
 #             disturbance, thesis 7.4 (python -m raptor_control.tracking_scenario)
 #   sim       the live graph (sim.sh) on the thesis joystick profile: MCAP + report
 #   all       all of the above (default)

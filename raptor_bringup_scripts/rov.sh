@@ -65,14 +65,16 @@ graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'"
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${user_params[@]+"${user_params[@]}"})
 
 graph_start --last --nice 10 mcap_record mcap_record
-graph_start smc_controller smc_controller
 # Local endpoints only (the recorder subscribes to a topic once it has a publisher): the ROV
 # comes up and holds without the topside, which may start before or after it.
-graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_states:sub" "$RAPTOR_NS/joint_setpoint:sub"
 if [[ "$plant" == sim ]]; then
-  graph_start sim_plant sim_plant
-  graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"
+  # The loop in one process: controller and simulated arm (raptor_composed).
+  graph_start composed raptor_composed smc_controller sim_plant
+  graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_setpoint:sub" \
+    "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"
 else
+  graph_start smc_controller smc_controller
+  graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_states:sub" "$RAPTOR_NS/joint_setpoint:sub"
   graph_start rs485_driver rs485_driver --ros-args -p "port:=$port" -p "baud:=$baud" -p "cycle_rate:=$cycle"
   graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"
   graph_arm_driver
@@ -96,4 +98,5 @@ set -e
 trap 'graph_log "interrupted (SIGINT): stopping the graph"; exit 130' INT
 trap 'graph_log "terminated (SIGTERM): stopping the graph"; exit 143' TERM
 CHAIN_REPORT=$report
+CHAIN_EXPECT_MOTION=0  # the profile runs on the topside, which checks the motion
 chain_finish

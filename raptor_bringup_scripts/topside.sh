@@ -42,6 +42,7 @@ while (($#)); do
   esac
 done
 chain_parse topside ${rest[@]+"${rest[@]}"}
+CHAIN_COMPOSED=0  # the topside starts its nodes itself, each its own process
 tether_env
 graph_init "$CHAIN_OUT"
 
@@ -60,16 +61,15 @@ graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'"
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${CHAIN_USER_PARAMS[@]+"${CHAIN_USER_PARAMS[@]}"})
 
 graph_start --last --nice 10 mcap_record mcap_record
-graph_start robot_description_publisher robot_description_publisher
 ((${#relay[@]})) && graph_start tether_relay tether_relay
-graph_start dls_ik dls_ik --ros-args -r "joint_setpoint:=$setpoint" -r "joint_states:=$states"
-graph_start joy_to_twist joy_to_twist
+# One process for the topside chain (fewer participants to discover across the tether too).
+graph_start composed raptor_composed robot_description_publisher dls_ik joy_to_twist \
+  --ros-args -r "joint_setpoint:=$setpoint" -r "joint_states:=$states"
 graph_log "waiting for the ROV (sim_plant or rs485_driver, smc_controller) across the tether"
 graph_wait_topics 90 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/joint_setpoint:sub" \
-  "$RAPTOR_NS/$setpoint:pub" "$RAPTOR_NS/$states:sub:2" "$RAPTOR_NS/twist_cmd:sub:2" \
-  diag:dls_ik:joint_states:1 diag:dls_ik:twist_publishers:1
+  "$RAPTOR_NS/$setpoint:pub" "$RAPTOR_NS/$states:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"
 if [[ -n "$CHAIN_JOYSTICK" ]]; then graph_start joy_reader joy_reader; else graph_start joy_script joy_script; fi
-graph_log "topside up: running for $CHAIN_DURATION s (0 = until Ctrl-C)"
-graph_run "$CHAIN_DURATION"
+graph_log "topside up: the chain is matched to the ROV, starting the joystick"
+chain_run
 CHAIN_REPORT=0
 chain_finish

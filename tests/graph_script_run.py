@@ -7,12 +7,13 @@ from mcap_ros2.decoder import DecoderFactory
 
 
 def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tuple[str, ...],
-                     timeout: float = 180.0) -> str:
-    """Run `script --duration D --out OUT` to its end; check exit 0 and that every node started.
+                     timeout: float = 180.0, extra: tuple[str, ...] = ()) -> str:
+    """Run `script --duration D --out OUT [extra]` to its end; check exit 0 and that every node
+    (process) started.
 
-    Returns the script's log. The script exits 0 only if no node died.
+    Returns the script's log. The script exits 0 only if no node died and the run did its job.
     """
-    proc = procs.start([str(script), '--duration', str(duration), '--out', str(out)], name=script.name)
+    proc = procs.start([str(script), '--duration', str(duration), '--out', str(out), *extra], name=script.name)
     try:
         rc = proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:

@@ -41,10 +41,10 @@ def wait_for(predicate, timeout: float, what: str) -> None:
 
 def test_a_node_dying_at_start_up_stops_the_run_with_an_error(procs, tmp_path):
     bad = tmp_path / 'bad.yaml'
-    bad.write_text('/**:\n  ros__parameters:\n    rate: -5.0\n')  # dls_ik refuses it and exits
+    bad.write_text('/raptor/dls_ik:\n  ros__parameters:\n    rate: -5.0\n')  # dls_ik refuses it and exits
     out = tmp_path / 'sim'
-    proc = procs.start([str(SIM), '--duration', '10', '--out', str(out), '--params-file', str(bad)],
-                       name='sim.sh')
+    proc = procs.start([str(SIM), '--duration', '10', '--out', str(out), '--params-file', str(bad),
+                        '--separate'], name='sim.sh')
     rc = proc.wait(timeout=120)
     log = procs.log(proc)
     assert rc == 1, log
@@ -56,11 +56,11 @@ def test_a_node_dying_at_start_up_stops_the_run_with_an_error(procs, tmp_path):
 def test_ctrl_c_stops_every_node_and_finishes_the_recording(procs, tmp_path):
     out = tmp_path / 'sim'
     proc = procs.start([str(SIM), '--duration', '0', '--out', str(out), '--no-report'], name='sim.sh')
-    wait_for(lambda: 'graph up: running until Ctrl-C' in procs.log(proc) or proc.poll() is not None, 120,
-             'graph up')
+    wait_for(lambda: 'started: running for 0 s' in procs.log(proc) or proc.poll() is not None, 120,
+             'the profile started')
     assert proc.poll() is None, procs.log(proc)
     started = {int(pid) for pid in re.findall(r'started \w+ \(pid (\d+)\)', procs.log(proc))}
-    assert len(started) >= 7, procs.log(proc)
+    assert len(started) >= 2, procs.log(proc)  # the recorder and the composed graph
     time.sleep(2.0)  # some of the run in the MCAP
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
     try:
@@ -74,4 +74,4 @@ def test_ctrl_c_stops_every_node_and_finishes_the_recording(procs, tmp_path):
     assert not alive, f'started processes still running: {alive}'
     source = BagSource(out / 'run.mcap')  # finished: summary and index read without recovery
     assert not source.truncated and not source.warning, source.warning
-    assert source.topics['/raptor/joint_states'].message_count > 500
+    assert source.topics['/raptor/joint_states'].message_count > 200  # 2 s and more at 100 Hz

@@ -1,14 +1,17 @@
 """System test of the main job: `raptor_bringup_scripts/sim.sh` for a short run.
 
-All nodes come up (sim.sh exits 0 only if none died), the arm follows the scripted
-thesis joystick (the measured end-effector path ends where the integrated twist_cmd
-path ends), the MCAP holds every topic of the graph, and raptor_report's tracking
-error is within the live bound documented in raptor_bringup_scripts/README.md.
+Composed (the default) and as separate processes: all nodes come up and sim.sh exits 0 (no
+node died, the profile ran to its end, the tool followed it, no loop below 80 % of its rate
+for more than 1 s), the arm follows the scripted thesis joystick (the measured end-effector
+path ends where the integrated twist_cmd path ends), the MCAP holds every topic of the graph,
+and raptor_report's tracking error is within the live bound documented in
+raptor_bringup_scripts/README.md. A run whose arm cannot follow the joystick exits 1 and says so.
 """
 import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.report import ee_positions, load_run, twist_path
@@ -35,21 +38,26 @@ LIVE_EE_END_BOUND = 0.05
 MAX_DROPPED_S = 1.0
 EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
                    '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf'}
-NODES = ('mcap_record', 'robot_description_publisher', 'smc_controller', 'dls_ik', 'joy_to_twist',
-         'sim_plant', 'joy_script')
+#: The processes of each layout (composed: every node but the recorder in one).
+NODES = {'composed': ('mcap_record', 'composed'),
+         'separate': ('mcap_record', 'robot_description_publisher', 'smc_controller', 'dls_ik', 'joy_to_twist',
+                      'sim_plant', 'joy_script')}
 
 
-def test_sim_sh_runs_the_whole_graph(procs, tmp_path):
+@pytest.mark.parametrize('layout', ['composed', 'separate'])
+def test_sim_sh_runs_the_whole_graph(procs, tmp_path, layout):
     out = tmp_path / 'sim'
-    log = run_graph_script(procs, SIM, DURATION, out, NODES)
-    assert 'tracking: worst joint' in log and 'rates: ' in log, log
+    log = run_graph_script(procs, SIM, DURATION, out, NODES[layout], extra=(f'--{layout}',))
+    assert 'tracking: worst joint' in log and 'rates: ' in log and 'FAILED' not in log, log
+    for node in ('sim_plant', 'smc_controller', 'dls_ik'):
+        assert f'{node} ' in log.split('loops (as each node measured itself):')[1].splitlines()[0], log
 
     source = BagSource(out / 'run.mcap')
     counts = {name: info.message_count for name, info in source.topics.items()}
     missing = {t for t in EXPECTED_TOPICS if not counts.get(t)}
     assert not missing, f'topics missing from the MCAP: {missing}; recorded: {counts}'
-    # The loop ran at its rate for the whole run (500 Hz joint_states, one command each).
-    assert counts['/raptor/joint_states'] > 0.5 * 500 * DURATION, counts
+    # The loop ran at its rate for the whole run (100 Hz joint_states, one command each).
+    assert counts['/raptor/joint_states'] > 0.5 * 100 * DURATION, counts
     assert counts['/raptor/effort_cmd'] > 0.5 * counts['/raptor/joint_states'], counts
 
     metrics = json.loads((out / 'report' / 'metrics.json').read_text())
@@ -72,3 +80,16 @@ def test_sim_sh_runs_the_whole_graph(procs, tmp_path):
     assert moved > 0.5, 'the thesis profile moves the tool about 1.1 m'
     assert dropped < MAX_DROPPED_S
     assert end_error < LIVE_EE_END_BOUND + allowance
+
+
+def test_sim_sh_fails_loudly_when_the_arm_does_not_follow_the_joystick(procs, tmp_path):
+    slow = tmp_path / 'slow.yaml'  # joint rates capped at 1 % of the limits: the tool barely moves
+    slow.write_text('/raptor/dls_ik:\n  ros__parameters:\n    velocity_scale: 0.01\n')
+    out = tmp_path / 'sim'
+    proc = procs.start([str(SIM), '--duration', '12', '--out', str(out), '--params-file', str(slow),
+                        '--no-report'], name='sim.sh')
+    rc = proc.wait(timeout=180)
+    log = procs.log(proc)
+    assert rc == 1, log
+    assert 'FAILED: the tool moved' in log and 'the run did not do its job' in log, log
+    assert 'all nodes stopped' in log

@@ -14,4 +14,4 @@
     tf_source: joint_states    # JointState topic the transforms are computed from
     tf_rate: 50.0              # Hz of joint_states time at most (Foxglove animation); 0: every message
     ros_distro: kilted
-    poll_period: 0.005         # s, queued messages of every topic taken this often (log time = receipt time)
+    poll_period: 0.02          # s, queued messages of every topic taken this often (log time = receipt time)

@@ -4,12 +4,12 @@
 /**/smc_controller:
   ros__parameters:
     # A one-point setpoint is valid this long after its receipt on the ROV [s]. dls_ik
-    # sends 200 per second, so 0.25 s bridges jitter and ~50 lost messages in a row;
+    # sends 100 per second, so 0.25 s bridges jitter and ~25 lost messages in a row;
     # once it passes (link dropped, topside dead) the arm holds the pose measured then.
     setpoint_timeout: 0.25
 /**/dls_ik:
   ros__parameters:
-    rate: 200.0
+    rate: 100.0                # the loop rate (rov.sh --cycle-rate)
     # The joystick and dls_ik are both topside: twists do not cross the tether.
     twist_timeout: 0.15        # a twist older than this is stale [s] -> ramp down
     stop_deceleration: 5.0     # ramp-down of the joint rates on stale input [rad/s^2]

@@ -3,9 +3,17 @@
 # joystick (joy_script or joy_reader), and the end of a run (stop, report, summary).
 # Source after graph.sh. Order of a script:
 #   chain_parse KIND "$@"; chain_start_front; <start the plant side>; chain_start_input;
-#   graph_run "$CHAIN_DURATION"; chain_finish
+#   chain_run; chain_finish
+# A run fails (exit 1, the reason in the summary) when a node dies, the scripted profile does
+# not start or not run to its end, the tool moves less than half of what the profile commands,
+# or a loop node runs below 80 % of its nominal rate for more than 1 s (raptor_report --check).
 
 CHAIN_DURATION=""
+CHAIN_RATE=100
+CHAIN_COMPOSED=1  # the chain's nodes in one process (raptor_composed); 0: one process each
+CHAIN_NICE=0  # CPU priority (nice) of the chain's nodes
+CHAIN_EXPECT_MOTION=1  # the report checks that the tool followed the scripted profile
+CHAIN_PROFILE_BOUND=60  # [s] longest wait for the profile to start, and to end after --duration
 CHAIN_OUT=""
 CHAIN_JOYSTICK=""
 CHAIN_PROFILE=thesis
@@ -15,15 +23,21 @@ CHAIN_USER_PARAMS=()
 chain_usage() {
   cat <<EOF
 usage: $(basename "$0") [--duration SECONDS] [--out DIR] [--joystick /dev/input/jsN] [--profile NAME]
-                        [--params-file FILE]... [--no-report]
+                        [--rate HZ] [--composed | --separate] [--params-file FILE]... [--no-report]
 
-  --duration S      run S seconds after the joystick starts (0: until Ctrl-C);
-                    default 15 with the scripted joystick (the thesis profile lasts ~11 s), 0 with --joystick
+  --duration S      run S seconds from the moment the scripted profile starts publishing, and
+                    at least until it has ended (0: until Ctrl-C); default 15 with the scripted
+                    joystick (the thesis profile lasts ~11 s), 0 with --joystick
+  --rate HZ         the state/command loop rate: joint_states, effort_cmd and joint_setpoint
+                    (default 100, the arm's RS-485 cycle; 50..250)
+  --composed        the chain's nodes (and sim.sh's sim_plant) in one process, raptor_composed
+                    (the default); the recorder and the RS-485 nodes keep their own processes
+  --separate        every node in its own process
   --out DIR         output directory (default out/$1-<UTC time> in the repo): run.mcap, report/, logs/, params.yaml
   --joystick DEV    a real gamepad through joy_reader instead of the scripted joy_script
   --profile NAME    joy_script profile: thesis (default), square, tool_roll, or a YAML path
   --params-file F   extra ROS parameters file for every node (keys /raptor/<node>; repeatable)
-  --no-report       skip raptor_report at the end
+  --no-report       no plots at the end (the run's checks and metrics.json still run)
 EOF
 }
 
@@ -36,13 +50,26 @@ chain_parse() {
       --out) CHAIN_OUT=${2:?--out needs a value}; shift 2 ;;
       --joystick) CHAIN_JOYSTICK=${2:?--joystick needs a device}; shift 2 ;;
       --profile) CHAIN_PROFILE=${2:?--profile needs a name}; shift 2 ;;
+      --rate) CHAIN_RATE=${2:?--rate needs a value}; shift 2 ;;
+      --composed) CHAIN_COMPOSED=1; shift ;;
+      --separate) CHAIN_COMPOSED=0; shift ;;
       --params-file) CHAIN_USER_PARAMS+=("$(realpath "${2:?--params-file needs a file}")"); shift 2 ;;
       --no-report) CHAIN_REPORT=0; shift ;;
       -h | --help) chain_usage "$kind"; exit 0 ;;
       *) chain_usage "$kind" >&2; graph_die "unknown option $1" ;;
     esac
   done
-  [[ "$CHAIN_DURATION" =~ ^[0-9]*\.?[0-9]*$ ]] || graph_die "--duration: '$CHAIN_DURATION' is not a number of seconds"
+  [[ "$CHAIN_DURATION" =~ ^[0-9]+\.?[0-9]*$|^\.[0-9]+$|^$ ]] \
+    || graph_die "--duration: '$CHAIN_DURATION' is not a number of seconds"
+  [[ "$CHAIN_RATE" =~ ^[0-9]+\.?[0-9]*$ ]] && awk -v r="$CHAIN_RATE" 'BEGIN { exit !(r >= 50 && r <= 250) }' \
+    || graph_die "--rate: '$CHAIN_RATE' is not a loop rate in 50..250 Hz"
+  [[ "$CHAIN_RATE" == *.* ]] || CHAIN_RATE="$CHAIN_RATE.0"  # a ROS double parameter
+  if [[ -z "$CHAIN_JOYSTICK" && "$CHAIN_PROFILE" != */* && "$CHAIN_PROFILE" != *.yaml ]]; then
+    local known=" thesis square tool_roll "
+    [[ "$known" == *" $CHAIN_PROFILE "* ]] || graph_die "--profile: '$CHAIN_PROFILE' is not one of thesis, square, tool_roll or a YAML path"
+  elif [[ -z "$CHAIN_JOYSTICK" && ! -f "$CHAIN_PROFILE" ]]; then
+    graph_die "--profile $CHAIN_PROFILE: no such file"
+  fi
   if [[ -z "$CHAIN_DURATION" ]]; then
     if [[ -n "$CHAIN_JOYSTICK" ]]; then CHAIN_DURATION=0; else CHAIN_DURATION=15; fi
   fi
@@ -51,60 +78,105 @@ chain_parse() {
   for f in "${CHAIN_USER_PARAMS[@]}"; do [[ -f "$f" ]] || graph_die "--params-file $f: no such file"; done
 }
 
+# The loop rate as the nodes' parameters (NODE KEY VALUE triplets for graph_params).
+chain_rate_params() {
+  local period
+  period=$(awk -v r="$CHAIN_RATE" 'BEGIN { printf "%.6f", 1.0 / r }')
+  echo sim_plant publish_rate "$CHAIN_RATE" smc_controller control_period "$period" \
+    dls_ik rate "$CHAIN_RATE" rs485_driver cycle_rate "$CHAIN_RATE"
+}
+
 # Recorder first (it is stopped last), then everything that waits for joint_states.
 # Arguments: extra NODE PARAM VALUE triplets for OUT/params.yaml (one node's together).
+# Composed (the default), the chain's nodes start later, in one process, with the joystick
+# (chain_start_input); the recorder stays its own niced process.
 chain_start_front() {
   graph_init "$CHAIN_OUT"
   local joy_node=(joy_script profile "'$CHAIN_PROFILE'" joy_script output joy joy_script wait_for_subscribers 2)
   [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "'$CHAIN_JOYSTICK'")
   # The controller's gains tolerate 20 ms between a joint state and its torque: separate
   # processes on shared cores (raptor_control/README.md, loop_delay).
+  # shellcheck disable=SC2046
   graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" "${joy_node[@]}" \
-    smc_controller loop_delay 0.02 "$@"
-  GRAPH_PARAMS_FILES+=("${CHAIN_USER_PARAMS[@]}")
+    smc_controller loop_delay 0.02 $(chain_rate_params) "$@"
+  GRAPH_PARAMS_FILES+=(${CHAIN_USER_PARAMS[@]+"${CHAIN_USER_PARAMS[@]}"})
   graph_start --last --nice 10 mcap_record mcap_record
-  graph_start robot_description_publisher robot_description_publisher
-  graph_start smc_controller smc_controller
-  graph_start dls_ik dls_ik
-  graph_start joy_to_twist joy_to_twist
+  ((CHAIN_COMPOSED)) && return 0
+  local n
+  for n in robot_description_publisher smc_controller dls_ik joy_to_twist; do graph_start --nice "$CHAIN_NICE" "$n" "$n"; done
   graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_setpoint:pub" \
     "$RAPTOR_NS/twist_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/robot_description:pub"
 }
 
-# After the plant side is up: wait until the recorder holds the loop's topics and the chain
-# carries data (dls_ik has joint_states and a matched twist publisher, smc_controller commands),
-# then the joystick: on a loaded machine discovery can take seconds, and a profile started
-# earlier would be lost in part.
-chain_start_input() {
-  graph_wait_topics 30 "$RAPTOR_NS/joint_states:sub:3" "$RAPTOR_NS/effort_cmd:sub:2" \
-    "$RAPTOR_NS/joint_setpoint:sub:2" "$RAPTOR_NS/twist_cmd:sub:2" \
-    diag:dls_ik:joint_states:1 diag:dls_ik:twist_publishers:1 diag:smc_controller:commands:1
-  if [[ -n "$CHAIN_JOYSTICK" ]]; then
-    graph_start joy_reader joy_reader
-  else
-    graph_start joy_script joy_script
-  fi
-  if [[ "$CHAIN_DURATION" == 0 ]]; then
-    graph_log "graph up: running until Ctrl-C"
-  else
-    graph_log "graph up: running for $CHAIN_DURATION s (Ctrl-C stops earlier)"
-  fi
+# sim.sh's plant: sim_plant as its own process (separate), or part of the composed process.
+chain_start_plant() {
+  ((CHAIN_COMPOSED)) || graph_start sim_plant sim_plant
 }
 
-# Stop every node (recorder last), report on the MCAP, print where things are and a summary.
+# After the plant side is up: wait until every loop topic has its publishers and subscribers
+# (the recorder's among them), then the joystick: on a loaded machine discovery can take
+# seconds, and a profile started earlier would be lost in part. joy_script itself waits for
+# its joy subscribers (joy_to_twist, the recorder) and then its start delay.
+chain_start_input() {
+  local input=joy_script
+  [[ -n "$CHAIN_JOYSTICK" ]] && input=joy_reader
+  if ((CHAIN_COMPOSED)); then
+    local plant=()
+    [[ "$(basename "$0")" == sim.sh ]] && plant=(sim_plant)
+    graph_start --nice "$CHAIN_NICE" composed raptor_composed robot_description_publisher smc_controller dls_ik joy_to_twist \
+      ${plant[@]+"${plant[@]}"} "$input"
+  fi
+  graph_wait_topics 60 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:pub" \
+    "$RAPTOR_NS/joint_setpoint:pub" "$RAPTOR_NS/twist_cmd:pub" \
+    "$RAPTOR_NS/joint_states:sub:3" "$RAPTOR_NS/effort_cmd:sub:2" \
+    "$RAPTOR_NS/joint_setpoint:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"
+  ((CHAIN_COMPOSED)) || graph_start --nice "$CHAIN_NICE" "$input" "$input"
+}
+
+# The log that holds joy_script's lines (its own, or the composed process's).
+chain_input_log() {
+  if ((CHAIN_COMPOSED)); then echo composed; else echo joy_script; fi
+}
+
+# Run the graph: with the scripted profile, wait (bounded) for it to start publishing, run
+# --duration s from then, and wait (bounded) for the profile to end; with a gamepad, run
+# --duration s (0: until Ctrl-C). Dies when a node dies or the profile does not end.
+chain_run() {
+  if [[ -n "$CHAIN_JOYSTICK" ]]; then
+    if [[ "$CHAIN_DURATION" == 0 ]]; then graph_log "graph up: running until Ctrl-C"
+    else graph_log "graph up: running for $CHAIN_DURATION s (Ctrl-C stops earlier)"; fi
+    graph_run "$CHAIN_DURATION"
+    return 0
+  fi
+  local log
+  log=$(chain_input_log)
+  graph_poll_log "$log" 'profile .* started' "$CHAIN_PROFILE_BOUND" >/dev/null \
+    || graph_die "the scripted profile did not start publishing within $CHAIN_PROFILE_BOUND s"
+  graph_log "profile $CHAIN_PROFILE started: running for $CHAIN_DURATION s (Ctrl-C stops earlier)"
+  graph_run "$CHAIN_DURATION"
+  if ! grep -q -E 'profile .* finished' "$GRAPH_OUT/logs/$log.log"; then
+    graph_log "waiting up to $CHAIN_PROFILE_BOUND s for the profile to end"
+    graph_poll_log "$log" 'profile .* finished' "$CHAIN_PROFILE_BOUND" >/dev/null \
+      || graph_die "the profile did not run to its end within $CHAIN_PROFILE_BOUND s after --duration"
+  fi
+  graph_log "profile $CHAIN_PROFILE finished"
+}
+
+# Stop every node (recorder last), report on the MCAP (plots unless --no-report), print where
+# things are and a summary; exit 1 with the reasons when the run's checks failed.
 chain_finish() {
   graph_stop_all
   local mcap="$GRAPH_OUT/run.mcap"
   [[ -s "$mcap" ]] || graph_die "the recorder wrote no $mcap (see $GRAPH_OUT/logs/mcap_record.log)"
   echo "MCAP:   $mcap"
-  if ((CHAIN_REPORT)); then
-    local summary
-    summary=$("$(graph_bin raptor_report)" "$mcap" --out "$GRAPH_OUT/report" 2> >(tee "$GRAPH_OUT/logs/raptor_report.err" >&2)) \
-      || graph_die "raptor_report failed on $mcap"
-    echo "report: $GRAPH_OUT/report (metrics.json and PNGs)"
-    echo "logs:   $GRAPH_OUT/logs"
-    grep -v '^report written' <<<"$summary"
-  else
-    echo "logs:   $GRAPH_OUT/logs"
-  fi
+  local checks=(--check) summary rc=0
+  [[ -z "$CHAIN_JOYSTICK" ]] && ((CHAIN_EXPECT_MOTION)) && checks+=(--expect-motion 0.5)
+  ((CHAIN_REPORT)) || checks+=(--no-plots)
+  summary=$("$(graph_bin raptor_report)" "$mcap" --out "$GRAPH_OUT/report" "${checks[@]}" \
+    2> >(tee "$GRAPH_OUT/logs/raptor_report.err" >&2)) || rc=$?
+  ((rc == 0 || rc == 3)) || graph_die "raptor_report failed on $mcap (exit $rc)"
+  echo "report: $GRAPH_OUT/report (metrics.json$( ((CHAIN_REPORT)) && echo ' and PNGs'))"
+  echo "logs:   $GRAPH_OUT/logs"
+  grep -v '^report written' <<<"$summary"
+  ((rc == 0)) || graph_die "the run did not do its job (FAILED lines above)"
 }

@@ -8,9 +8,8 @@
 #                                 --last: stopped after the others; --plain: not a ROS node;
 #                                 --nice N: lower CPU priority (nice N), for nodes outside the
 #                                 control loop, so that the loop wins when the cores are busy
-#   graph_wait_topics TIMEOUT TOPIC:pub|sub[:N] | diag:NAME:KEY:N ...
+#   graph_wait_topics TIMEOUT TOPIC:pub|sub[:N] ...
 #                                 wait until each topic has >= N (default 1) publishers/subscribers
-#                                 and each /diagnostics status NAME has the integer value KEY >= N
 #   graph_run DURATION            watch the nodes for DURATION s (0 = until Ctrl-C)
 #   graph_stop_all                stop every node (also done by the EXIT/INT/TERM trap)
 #   graph_arm_driver              arm rs485_driver via ~/arm once telemetry is valid (20 s), or die
@@ -168,25 +167,37 @@ graph_check_alive() {
   [[ -z "$dead" ]] || graph_report_death $dead
 }
 
-# Wait until each TOPIC:pub[:N] / TOPIC:sub[:N] has N endpoints and each diag:NAME:KEY:N holds;
-# fail if a node dies meanwhile.
+# Wait until each TOPIC:pub[:N] / TOPIC:sub[:N] has N endpoints; fail if a node dies meanwhile.
+# A probe that crashes (killed by a signal: rclpy has been seen to segfault in discovery) is
+# reported and started again for the time that is left.
 graph_wait_topics() {
   local timeout=$1
   shift
-  setpriv --pdeathsig TERM -- "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" wait \
-    --timeout "$timeout" "$@" >"$GRAPH_OUT/logs/graph_probe.log" 2>&1 &
-  local probe=$!
-  GRAPH_PROBE_PID=$probe  # stopped by graph_on_exit if a node dies while we wait
-  while graph_alive "$probe"; do
+  local end=$((SECONDS + ${timeout%.*})) rc left
+  while :; do
+    left=$((end - SECONDS))
+    ((left > 0)) || left=1
+    setpriv --pdeathsig TERM -- "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" wait \
+      --timeout "$left" "$@" >>"$GRAPH_OUT/logs/graph_probe.log" 2>&1 &
+    local probe=$!
+    GRAPH_PROBE_PID=$probe  # stopped by graph_on_exit if a node dies while we wait
+    while graph_alive "$probe"; do
+      graph_check_alive
+      sleep 0.2
+    done
+    GRAPH_PROBE_PID=""
+    rc=0
+    wait "$probe" || rc=$?
+    ((rc == 0)) && return 0
     graph_check_alive
-    sleep 0.2
-  done
-  GRAPH_PROBE_PID=""
-  if ! wait "$probe"; then
-    graph_check_alive
-    cat "$GRAPH_OUT/logs/graph_probe.log" >&2
+    if ((rc > 128 && SECONDS < end)); then
+      graph_log "WARNING: the graph probe crashed (signal $((rc - 128))); probing again (log: $GRAPH_OUT/logs/graph_probe.log)"
+      echo "graph probe crashed: signal $((rc - 128))" >>"$GRAPH_OUT/logs/probe_crashes.log"
+      continue
+    fi
+    tail -n 5 "$GRAPH_OUT/logs/graph_probe.log" >&2
     graph_die "the graph did not come up within $timeout s"
-  fi
+  done
 }
 
 # graph_wait_exit NAME: wait until node NAME exits by itself (watching the others); its exit code.
@@ -270,18 +281,19 @@ graph_on_exit() {
 graph_params() {
   local file=$1
   shift
-  : >"$file"
-  local node prev=""
+  local -A block=()
+  local order=() node
   while (($#)); do
     node=$1
-    if [[ "$node" != "$prev" ]]; then
-      printf '%s/%s:\n  ros__parameters:\n' "$RAPTOR_NS" "$node" >>"$file"
-      prev=$node
-    fi
-    printf '    %s: %s\n' "$2" "$3" >>"$file"
+    [[ -n "${block[$node]+x}" ]] || { order+=("$node"); block[$node]=""; }
+    block[$node]+=$(printf '    %s: %s' "$2" "$3")$'\n'
     shift 3
   done
-  GRAPH_PARAMS_FILES=("$file" "${GRAPH_PARAMS_FILES[@]}")
+  : >"$file"
+  for node in ${order[@]+"${order[@]}"}; do
+    printf '%s/%s:\n  ros__parameters:\n%s' "$RAPTOR_NS" "$node" "${block[$node]}" >>"$file"
+  done
+  GRAPH_PARAMS_FILES=("$file" ${GRAPH_PARAMS_FILES[@]+"${GRAPH_PARAMS_FILES[@]}"})
 }
 
 # graph_arm_driver: arm rs485_driver through its ~/arm service once telemetry is valid (the
@@ -300,8 +312,9 @@ graph_arm_driver() {
   graph_die "rs485_driver refused to arm for 20 s (see $GRAPH_OUT/logs/arm_call.log, rs485_driver.log)"
 }
 
-# graph_wait_log NAME REGEX TIMEOUT: wait until NAME's log has a line matching REGEX; print it.
-graph_wait_log() {
+# graph_poll_log NAME REGEX TIMEOUT: wait until NAME's log has a line matching REGEX; print it;
+# return 1 after TIMEOUT s (dies when a node dies meanwhile).
+graph_poll_log() {
   local name=$1 regex=$2 timeout=$3 waited=0 line
   while ((waited < timeout * 5)); do
     line=$(grep -m1 -E "$regex" "$GRAPH_OUT/logs/$name.log" || true)
@@ -310,5 +323,10 @@ graph_wait_log() {
     sleep 0.2
     waited=$((waited + 1))
   done
-  graph_die "no line matching '$regex' in $GRAPH_OUT/logs/$name.log within $timeout s"
+  return 1
+}
+
+# graph_wait_log NAME REGEX TIMEOUT: graph_poll_log, dying on the timeout.
+graph_wait_log() {
+  graph_poll_log "$@" || graph_die "no line matching '$2' in $GRAPH_OUT/logs/$1.log within $3 s"
 }

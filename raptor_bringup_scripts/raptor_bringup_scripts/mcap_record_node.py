@@ -8,8 +8,8 @@ the writer thread unchanged. Joint states are also turned into URDF link
 transforms (tf2_msgs/msg/TFMessage on `tf_topic`) for Foxglove. The chunk in
 progress is written every `flush_period` s; SIGINT/SIGTERM finish the file.
 The subscriptions are polled, not spun: every `poll_period` s the node takes what
-each one holds (an executor round per message costs ~0.3 ms of Python: bench_latency's
-recorder took 49 % of a core that way, 25 % polled). Log time is the middleware's
+each one holds (an executor round per message costs far more Python than a take;
+bench_latency measures the recorder's CPU). Log time is the middleware's
 receipt time of each message and publish time its source time, so neither depends
 on the polling.
 Counts (received/written/dropped) go to /diagnostics and are printed at exit.
@@ -60,7 +60,7 @@ SPECS = [
     ParamSpec('tf_rate', 50.0, 'At most this many transforms per second of joint_states time [Hz]; '
               '0: one per joint_states message.', min=0.0, max=10000.0, read_only=True),
     ParamSpec('ros_distro', 'kilted', 'ros_distro written into the rosbag2 metadata.', read_only=True),
-    ParamSpec('poll_period', 0.005, 'Every topic\'s queued messages are taken at this period [s] '
+    ParamSpec('poll_period', 0.02, 'Every topic\'s queued messages are taken at this period [s] '
               '(log times are receipt times, independent of it); at most qos_depth per topic wait.',
               min=0.001, max=0.1, read_only=True),
 ]

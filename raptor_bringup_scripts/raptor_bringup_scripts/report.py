@@ -1,7 +1,7 @@
 """raptor_report: plots and metrics of a recorded run (MCAP) for a control engineer.
 
-    raptor_report RUN.mcap [--out DIR] [--html] [--joint-states T] [--setpoint T]
-                  [--effort-cmd T] [--twist T]
+    raptor_report RUN.mcap [--out DIR] [--html] [--no-plots] [--check] [--expect-motion F]
+                  [--joint-states T] [--setpoint T] [--effort-cmd T] [--twist T]
 
 Reads joint_states (measured q, qd, effort), joint_setpoint (desired q, qd;
 every trajectory point at header.stamp + time_from_start), effort_cmd and
@@ -11,8 +11,12 @@ them, log times otherwise); samples outside the setpoint span are left out.
 Writes PNGs (joint angles, velocities, efforts, tracking error, end-effector
 path: FK of measured vs FK of desired, and the twist-integrated path) and
 metrics.json (per-joint RMS/max error, end-effector error, rate/jitter per
-topic, duration); `--html` adds index.html. Truncated files are read up to
-their last intact chunk. No rclpy: messages are decoded with mcap_ros2.
+topic, duration, each loop node's timing from its /diagnostics, the tool's path
+against the commanded one); `--html` adds index.html. `--check` exits 3 when the run
+did not do its job: a loop node below 80 % of its nominal rate for more than 1 s, or,
+with `--expect-motion F`, a tool that moved less than F of the commanded path.
+Truncated files are read up to their last intact chunk. No rclpy: messages are
+decoded with mcap_ros2.
 """
 from __future__ import annotations
 
@@ -29,6 +33,7 @@ from mcap_ros2._dynamic import generate_dynamic
 from raptor_description.config import ArmConfig, load_config
 from raptor_description.dh import dh_fk
 from raptor_bringup_scripts.player import BagSource
+from raptor_bringup_scripts.run_checks import commanded_path, loop_reports, measured_path, motion_problem
 from raptor_bringup_scripts.tf_frames import joint_vector
 
 matplotlib.use('Agg')
@@ -38,6 +43,7 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 TWIST = 'geometry_msgs/msg/TwistStamped'
+DIAGNOSTICS = 'diagnostic_msgs/msg/DiagnosticArray'
 
 
 @dataclass
@@ -59,6 +65,8 @@ class RunData:
     desired_qd: Series | None
     effort_cmd: Series | None
     twist: Series | None
+    twist_in_tool_frame: np.ndarray | None
+    loop_samples: dict[str, list[tuple[float, dict[str, str]]]]
     log_times: dict[str, np.ndarray]
     uses_stamps: bool
     duration: float
@@ -133,19 +141,47 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
         # effort_cmd has no stamp: place it by log time relative to joint_states' log times.
         shift = (js_t[0] - js[0][0]) if uses_stamps else 0
         effort_series = series([t + shift for t, _ in ec], [list(m.data) for _, m in ec])
-    twist_series = None
+    twist_series, twist_tool = None, None
     if tw_topic:
         tw = _decoded(source, tw_topic)
         shift = (js_t[0] - js[0][0]) if uses_stamps else 0
         twist_series = series([(_stamp(m.header) if uses_stamps and _stamp(m.header) else t + shift) for t, m in tw],
-                              [[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z] for _, m in tw])
+                              [[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
+                                m.twist.angular.x, m.twist.angular.y, m.twist.angular.z] for _, m in tw])
+        order = np.argsort([(_stamp(m.header) if uses_stamps and _stamp(m.header) else t + shift) for t, m in tw],
+                           kind='stable')
+        twist_tool = np.array([m.header.frame_id == 'raptor_tool' for _, m in tw], dtype=bool)[order]
     log_times = {name: np.array([m.log_time_ns for m in source.messages([name])], dtype=np.int64)
                  for name, info in source.topics.items() if info.message_count}
     all_t = np.concatenate([v for v in log_times.values() if len(v)])
+    diag_topic = _find(source, DIAGNOSTICS, '/diagnostics', None)
+    loops = _loop_samples(_decoded(source, diag_topic), int(all_t.min())) if diag_topic else {}
     return RunData(series(js_t, q), series(js_t, qd), series(js_t, eff),
                    series(sp_t, sp_q) if sp_t else None, series(sp_t, sp_qd) if sp_t else None,
-                   effort_series, twist_series, log_times, uses_stamps,
+                   effort_series, twist_series, twist_tool, loops, log_times, uses_stamps,
                    float((all_t.max() - all_t.min()) / 1e9), source.warning)
+
+
+def _loop_samples(diagnostics: list[tuple[int, object]], origin_ns: int) -> dict[str, list[tuple[float, dict]]]:
+    """Per reporting node (last name part): (log time [s] from origin, key/values) of loop reports."""
+    out: dict[str, list[tuple[float, dict]]] = {}
+    for log_t, msg in diagnostics:
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if 'loop_rate_hz' in values:
+                out.setdefault(status.name.rsplit('/', 1)[-1], []).append(((log_t - origin_ns) / 1e9, values))
+    return out
+
+
+def _first_log_time(run: RunData, suffixes: tuple[str, ...]) -> float:
+    """Log time [s from the first message] of the first message on a topic ending with one of
+    `suffixes` (the first that has messages), or 0."""
+    origin = min(int(v.min()) for v in run.log_times.values() if len(v))
+    for suffix in suffixes:
+        for name, times in sorted(run.log_times.items()):
+            if name.endswith(suffix) and len(times):
+                return float((int(times.min()) - origin) / 1e9)
+    return 0.0
 
 
 def interpolate_at(desired: Series, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -166,14 +202,20 @@ def topic_timing(log_ns: np.ndarray) -> dict[str, float]:
             'jitter_p99_ms': float(np.percentile(np.abs(periods - np.median(periods)), 99))}
 
 
+def ee_poses(cfg: ArmConfig, q: np.ndarray) -> np.ndarray:
+    """Tool poses [N, 4, 4] by DH forward kinematics of joint angles [N, 6]."""
+    return np.array([dh_fk(cfg, qi) for qi in q]).reshape(-1, 4, 4)
+
+
 def ee_positions(cfg: ArmConfig, q: np.ndarray) -> np.ndarray:
     """Tool positions [N, 3] by DH forward kinematics of joint angles [N, 6]."""
-    return np.array([dh_fk(cfg, qi)[:3, 3] for qi in q])
+    return ee_poses(cfg, q)[:, :3, 3]
 
 
 def twist_path(twist: Series, start: np.ndarray) -> np.ndarray:
     """Positions [N, 3] integrating the commanded linear velocity (trapezoid) from `start`."""
-    steps = 0.5 * (twist.values[1:] + twist.values[:-1]) * np.diff(twist.t)[:, None]
+    v = twist.values[:, :3]
+    steps = 0.5 * (v[1:] + v[:-1]) * np.diff(twist.t)[:, None]
     return start + np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
 
 
@@ -183,14 +225,37 @@ def rms_of_finite(x: np.ndarray) -> float | None:
     return float(np.sqrt(np.mean(finite ** 2))) if len(finite) else None
 
 
-def compute_metrics(run: RunData, cfg: ArmConfig) -> tuple[dict, dict]:
-    """metrics.json content and the arrays the plots use."""
+def compute_metrics(run: RunData, cfg: ArmConfig, expect_motion: float | None = None) -> tuple[dict, dict]:
+    """metrics.json content and the arrays the plots use.
+
+    `outcome.failures` lists why the run did not do its job: a loop node below 80 % of its
+    rate for more than 1 s, and (with `expect_motion` F) a tool path below F of the command.
+    """
     names = cfg.joints.names
     t = run.measured_q.t
     metrics: dict = {'duration_s': run.duration, 'time_base': 'header.stamp' if run.uses_stamps else 'log_time',
                      'joint_states_samples': int(len(t)), 'warning': run.warning,
                      'topics': {k: topic_timing(v) for k, v in sorted(run.log_times.items())}}
-    arrays: dict = {'ee_measured': ee_positions(cfg, run.measured_q.values)}
+    poses = ee_poses(cfg, run.measured_q.values)
+    arrays: dict = {'ee_measured': poses[:, :3, 3]}
+    failures: list[str] = []
+    # Loops are judged while the run is driven: from the first command on (start-up aside).
+    first_command = _first_log_time(run, ('twist_cmd', 'joint_setpoint'))
+    loops = loop_reports(run.loop_samples, run.duration, first_command)
+    failures += [p for p in (lp.problem() for lp in loops) if p]
+    commanded = commanded_path(run.twist.t, run.twist.values) if run.twist is not None else (0.0, 0.0)
+    measured = (measured_path(t, poses, run.twist.t, run.twist.values, run.twist_in_tool_frame)
+                if run.twist is not None else measured_path(t, poses))
+    if expect_motion is not None:
+        problem = motion_problem(commanded, measured, expect_motion)
+        failures += [problem] if problem else []
+    metrics['outcome'] = {
+        'loops': {lp.node: {'nominal_hz': lp.nominal_hz, 'median_hz': lp.median_hz, 'min_hz': lp.min_hz,
+                            'worst_period_ms': lp.worst_period_ms, 'longest_low_s': lp.longest_low_s,
+                            'reports': lp.reports} for lp in loops},
+        'tool_path': {'commanded_m': commanded[0], 'commanded_rad': commanded[1],
+                      'measured_m': measured[0], 'measured_rad': measured[1]},
+        'expect_motion': expect_motion, 'failures': failures}
     if run.desired_q is not None:
         q_d, inside = interpolate_at(run.desired_q, t)
         qd_d, _ = interpolate_at(run.desired_qd, t)
@@ -296,18 +361,19 @@ def write_html(out: Path, metrics: dict, images: list[Path]) -> Path:
     return path
 
 
-def make_report(path: str | Path, out: str | Path, html: bool = False, **topics: str | None) -> dict:
+def make_report(path: str | Path, out: str | Path, html: bool = False, plots: bool = True,
+                expect_motion: float | None = None, **topics: str | None) -> dict:
     """Write the figures and metrics.json of one MCAP into `out`; returns the metrics."""
     cfg = load_config()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     run = load_run(path, cfg, **topics)
-    metrics, arrays = compute_metrics(run, cfg)
+    metrics, arrays = compute_metrics(run, cfg, expect_motion)
     metrics['source'] = str(Path(path).resolve())
-    images = write_plots(run, arrays, cfg, out)
+    images = write_plots(run, arrays, cfg, out) if plots else []
     metrics['figures'] = [p.name for p in images]
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
-    if html:
+    if html and plots:
         write_html(out, metrics, images)
     return metrics
 
@@ -325,6 +391,15 @@ def summary_lines(metrics: dict) -> list[str]:
     rates = [f'{k.rsplit("/", 1)[-1]} {v["rate_hz"]:.0f} Hz (p99 jitter {v["jitter_p99_ms"]:.2f} ms)'
              for k, v in metrics['topics'].items() if 'rate_hz' in v and v['count'] > 10]
     lines.append('rates: ' + ', '.join(rates))
+    outcome = metrics['outcome']
+    loops = [f'{n} {v["median_hz"]:.1f} Hz of {v["nominal_hz"]:.0f} (min {v["min_hz"]:.1f}, worst period '
+             f'{v["worst_period_ms"]:.0f} ms)' for n, v in outcome['loops'].items()]
+    lines.append('loops (as each node measured itself): ' + (', '.join(loops) or 'none reported'))
+    path = outcome['tool_path']
+    lines.append(f'tool path: {path["measured_m"]:.3f} m along the commanded direction, '
+                 f'{path["measured_rad"]:.3f} rad turned; {path["commanded_m"]:.3f} m, '
+                 f'{path["commanded_rad"]:.3f} rad commanded')
+    lines += [f'FAILED: {f}' for f in outcome['failures']]
     return lines
 
 
@@ -334,15 +409,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('file', help='MCAP recording')
     p.add_argument('--out', default=None, help='output directory (default out/report/<file stem>)')
     p.add_argument('--html', action='store_true', help='also write index.html')
+    p.add_argument('--no-plots', action='store_true', help='metrics.json and the summary only')
+    p.add_argument('--check', action='store_true', help='exit 3 when the run did not do its job (FAILED lines)')
+    p.add_argument('--expect-motion', type=float, default=None, metavar='F',
+                   help='fail when the tool moved less than F (0..1) of the path twist_cmd commanded')
     p.add_argument('--joint-states', default=None, help='JointState topic (default: found by name)')
     p.add_argument('--setpoint', default=None, help='JointTrajectory setpoint topic')
     p.add_argument('--effort-cmd', default=None, help='Float64MultiArray effort command topic')
     p.add_argument('--twist', default=None, help='TwistStamped command topic')
     args = p.parse_args(argv)
+    if args.expect_motion is not None and not 0.0 < args.expect_motion <= 1.0:
+        p.error(f'--expect-motion: {args.expect_motion} is not a fraction in (0, 1]')
     out = Path(args.out) if args.out else Path('out') / 'report' / Path(args.file).stem
     try:
-        metrics = make_report(args.file, out, args.html, joint_states=args.joint_states,
-                              setpoint=args.setpoint, effort_cmd=args.effort_cmd, twist=args.twist)
+        metrics = make_report(args.file, out, args.html, not args.no_plots, args.expect_motion,
+                              joint_states=args.joint_states, setpoint=args.setpoint,
+                              effort_cmd=args.effort_cmd, twist=args.twist)
     except (FileNotFoundError, ValueError) as exc:
         print(f'raptor_report: error: {exc}', file=sys.stderr)
         return 2
@@ -351,7 +433,7 @@ def main(argv: list[str] | None = None) -> int:
     for line in summary_lines(metrics):
         print(line)
     print(f'report written to {out.resolve()}')
-    return 0
+    return 3 if args.check and metrics['outcome']['failures'] else 0
 
 
 if __name__ == '__main__':

@@ -4,7 +4,7 @@
 /**:
   ros__parameters:
     law: discrete                  # discrete | thesis (thesis: continuous-time only, diverges sampled)
-    control_period: 0.002          # [s] design period of the discrete law (500 Hz)
+    control_period: 0.01           # [s] design period of the discrete law (100 Hz, the loop rate)
     reaching_per_period: 0.3       # (lam_z + k/phi) * dt
     loop_delay: 0.0                # [s] state -> torque delay the gains tolerate (0: no cap; sim.sh: 0.02)
     k_switch: 5.0                  # [rad/s^2] switching amplitude

@@ -38,14 +38,15 @@ from raptor_control.observers import DerivativeFilter, FilteredDifference, Veloc
 from raptor_control.scenarios import make_law
 from raptor_control.setpoint import Point, SetpointTracker
 from raptor_description.config import load_config
+from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
-                                         lean_subscription, run_node)
+                                         lean_subscription, run_node, with_loop_status)
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
 
 _CFG = load_config()
 NAMES = tuple(_CFG.joints.names)
 WATCHDOG_PERIOD = 0.01  # [s] steady clock
-DIAGNOSTICS_EVERY = 10  # watchdog ticks between periodic /diagnostics (0.1 s)
+DIAGNOSTICS_EVERY = 50  # watchdog ticks between periodic /diagnostics (0.5 s)
 GAP_PERIODS = 5  # a stamp gap above this many control periods re-seeds the observer
 
 
@@ -57,7 +58,7 @@ def _effort_ok(v: Any) -> str | None:
 SPECS = [
     ParamSpec('law', 'discrete', "Control law: 'discrete' (sampled-loop design) or 'thesis' "
               '(continuous-time law of the thesis: diverges when sampled).', choices=('discrete', 'thesis')),
-    ParamSpec('control_period', 0.002, 'Design period of the discrete law and nominal sample period [s].',
+    ParamSpec('control_period', 0.01, 'Design period of the discrete law and nominal sample period [s].',
               min=1e-4, max=0.05),
     ParamSpec('reaching_per_period', 0.3, 'Discrete law: reaching-loop pole per period, (lam_z + k/phi) dt.',
               min=0.01, max=0.8),
@@ -83,7 +84,7 @@ SPECS = [
     ParamSpec('observer_jump_threshold', 0.2, 'A position step above this re-seeds the observer [rad].',
               min=1e-4, max=6.3),
     ParamSpec('sliding_variable_every', 10, 'Publish ~/sliding_variable with every N-th command '
-              '(10: 50 Hz at 500 Hz; each message costs the loop CPU).', min=1, max=100000),
+              '(each message costs the loop CPU).', min=1, max=100000),
 ]
 
 
@@ -145,6 +146,9 @@ class SmcController(Node):
         self._observer_fed = False
         self._mode = self.setpoints.mode
         self._ticks = 0
+        self.loop = LoopMonitor(1.0 / v['control_period'])
+        # On simulated time (lock-step) the wall-clock rate says nothing about the loop.
+        self._watch_rate = not self.get_parameter('use_sim_time').value
         self._cmd_pub = lean_publisher(self, Float64MultiArray, 'effort_cmd', 10)
         self._z_pub = lean_publisher(self, Float64MultiArray, '~/sliding_variable', 10)
         self._diag = DiagnosticsPublisher(self)
@@ -172,6 +176,8 @@ class SmcController(Node):
         if names & {'observer', 'observer_kappa', 'observer_cutoff', 'observer_jump_threshold'}:
             self.observer = _build_observer(v)
             self._observer_fed = False
+        if 'control_period' in names:
+            self.loop = LoopMonitor(1.0 / v['control_period'])
         self.setpoints.timeout = v['setpoint_timeout']
         self.setpoints.recapture = v['hold_recapture']
         self.get_logger().info(f'parameters changed: {sorted(names)}')
@@ -224,12 +230,13 @@ class SmcController(Node):
         if self._cmd_pub.get_subscription_count() > 0:
             self._answered_ns = stamp_ns
         self.counts['commands'] += 1
+        self.loop.tick(self._last_receipt)
         self.counts['saturated_commands'] += int(self.law.last.saturated.any())
         if self.counts['commands'] % self.params.sliding_variable_every == 0:
             self._z_pub.publish(Float64MultiArray(data=self.law.last.z.tolist()))
         if self.setpoints.mode != self._mode:
             self._mode = self.setpoints.mode
-            self._report()
+            self._report(force=True)
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
         points = [Point(p.positions, p.velocities, p.accelerations,
@@ -249,7 +256,8 @@ class SmcController(Node):
         if self._ticks % DIAGNOSTICS_EVERY == 0:
             self._report()
 
-    def _report(self) -> None:
+    def _report(self, force: bool = False) -> None:
+        """/diagnostics: throttled, or at once when `force` (a change of mode)."""
         info = self.law.last
         values: dict[str, Any] = {'law': self.params.law, 'mode': self.setpoints.mode,
                                   'fault': self.fault or 'none', **self.counts,
@@ -266,7 +274,9 @@ class SmcController(Node):
             level, text = WARN, f'torque saturated on joints {np.nonzero(info.saturated)[0].tolist()}'
         else:
             level, text = OK, f'tracking ({self.setpoints.mode})'
-        self._diag.publish(level, text, values)
+        if self._last_receipt is not None and self._watch_rate:
+            level, text, values = with_loop_status(level, text, values, self.loop.status(time.monotonic()))
+        self._diag.publish(level, text, values, force=force)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -1,6 +1,6 @@
 """Thesis section 7.4 as scenarios: qinit -> qfinal tracked by ThesisSMC and DiscreteSMC.
 
-    python -m raptor_control.tracking_scenario --out DIR [--rates 500 200]
+    python -m raptor_control.tracking_scenario --out DIR [--rates 100 200 500]
 
 (a) ThesisSMC in continuous time (Radau reference), actuator gain K = 0.8 and the
 thesis disturbance 0.1 sin(t); (a') the same law sampled at 1 kHz on the FixedStepPlant
@@ -126,7 +126,8 @@ def main(argv: list[str] | None = None) -> None:
     """Command line entry."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--out', type=Path, default=Path('out/tracking_scenario'))
-    ap.add_argument('--rates', type=float, nargs='+', default=[500.0, 200.0], help='DiscreteSMC rates [Hz]')
+    ap.add_argument('--rates', type=float, nargs='+', default=[100.0], help='DiscreteSMC rates [Hz] '
+                    '(default: the live loop rate)')
     ap.add_argument('--mass-errors', type=float, nargs='+', default=[-0.2, 0.0, 0.2],
                     help='controller model mass error, fraction')
     ap.add_argument('--move', type=float, default=10.0, help='duration of the move [s]')

@@ -191,12 +191,14 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     # loop to rounding.
     plant_model = FixedStepPlant(RaptorModel.default(), 1e-3, actuator_gain=0.8)
     plant_model.reset(Q_INIT)
-    run = run_sampled(make_law('discrete', RaptorModel.default(), 0.002), plant_model, hold(Q_INIT), 0.6, 0.002)
-    graph = {round(stamp_s(m) / 0.002): np.array(m.position) for _, m in probe.states}
+    period = 0.01  # both nodes' default control_period (the 100 Hz loop)
+    run = run_sampled(make_law('discrete', RaptorModel.default(), period), plant_model, hold(Q_INIT), 0.6, period)
+    graph = {round(stamp_s(m) / period): np.array(m.position) for _, m in probe.states}
     compared = [np.max(np.abs(graph[k] - run.q[k])) for k in range(len(run.t)) if k in graph]
-    assert len(compared) > 250 and max(compared) < 1e-6
+    assert len(compared) > 50 and max(compared) < 1e-6
     assert np.max(np.abs(run.q - Q_INIT)) > 1e-7  # not a trivial comparison
-    assert np.max(np.abs(probe.q() - Q_INIT)) < 1e-3
+    # K = 0.8 uncompensated: at 100 Hz the integral takes the 20 % shortfall out within the run.
+    assert np.max(np.abs(probe.q() - Q_INIT)) < 5e-3
     # 2. Tracks a stream of multi-point setpoints: every 0.2 s (sim) one message of 250 points 20 ms
     # apart (5 s ahead: the lock-step pair runs faster than real time and a busy probe may lag it by seconds).
     amp, w = np.array([0.1, 0.05, -0.05, 0.1, 0.1, 0.1]), 2.0
@@ -226,7 +228,9 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
               for _, m in probe.states if t0 + 0.4 < stamp_s(m) <= t0 + 1.2]
     assert probe.diags[-1][3]['mode'] == 'trajectory'
     print(f'stream tracking: {len(errors)} states, max error per joint [rad]', np.max(errors, axis=0))
-    assert len(errors) > 200 and np.max(errors) < 0.01
+    # 80 states in the window at 100 Hz; the 100 Hz design with K = 0.8 follows this 0.2 rad/s sine
+    # within about 11 mrad (a diverging or stalled loop misses it by tenths of a rad).
+    assert len(errors) > 40 and np.max(errors) < 0.02
     # 3. Stale setpoint -> hold within 0.1 s (sim time, the controller's stamp of its report) of the
     # expiry at stream_end + setpoint_timeout (0.2 s); the arm then stays put.
     ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'hold', 30, 'hold after the stale setpoint')

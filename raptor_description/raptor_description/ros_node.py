@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
@@ -21,6 +22,8 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
+
+from raptor_description.loop_monitor import LoopStatus
 
 OK = DiagnosticStatus.OK
 WARN = DiagnosticStatus.WARN
@@ -174,21 +177,46 @@ def diagnostic_status(name: str, hardware_id: str, level: int, message: str,
 
 
 class DiagnosticsPublisher:
-    """Publishes one node's status on the absolute `/diagnostics` topic."""
+    """Publishes one node's status on the absolute `/diagnostics` topic, rate-limited.
 
-    def __init__(self, node: Node, hardware_id: str = 'kraft_raptor') -> None:
+    A status is published at most once per `min_period` s (per status name), and at
+    once when its level changes; calls in between are dropped. `due(level)` tells a
+    caller whether a publish would go out, so that it can skip building the values.
+    """
+
+    def __init__(self, node: Node, hardware_id: str = 'kraft_raptor', min_period: float = 0.5) -> None:
         self._node = node
         self._hw = hardware_id
+        self._min_period = min_period
+        self._last: dict[str | None, tuple[float, int]] = {}  # name -> (monotonic time, level)
         self._pub = lean_publisher(node, DiagnosticArray, '/diagnostics', 10)
 
+    def due(self, level: int, name: str | None = None) -> bool:
+        """Whether a status of this level would be published now."""
+        last = self._last.get(name)
+        return last is None or last[1] != level_value(level) or time.monotonic() - last[0] >= self._min_period
+
     def publish(self, level: int, message: str, values: Mapping[str, Any] | None = None,
-                name: str | None = None) -> None:
-        """Publish a single status named after the node (or `name`)."""
+                name: str | None = None, force: bool = False) -> bool:
+        """Publish a single status named after the node (or `name`) when due (or `force`)."""
+        if not (force or self.due(level, name)):
+            return False
+        self._last[name] = (time.monotonic(), level_value(level))
         status = diagnostic_status(name or self._node.get_fully_qualified_name(), self._hw,
                                    level, message, values)
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self._node.get_clock().now().to_msg()
         self._pub.publish(msg)
+        return True
+
+
+def with_loop_status(level: int, message: str, values: dict[str, Any],
+                     loop: LoopStatus) -> tuple[int, str, dict[str, Any]]:
+    """A node's status with its loop timing added: values, and the worse of the two levels."""
+    values.update(loop.values())
+    if loop.level > level_value(level):
+        return loop.level, f'{loop.problem()}; {message}', values
+    return level, message, values
 
 
 def level_value(level: Any) -> int:
@@ -211,38 +239,44 @@ def events_executor_class() -> type | None:
     return EventsExecutor
 
 
-def spin_node(node: Node, events: bool = True) -> None:
-    """Spin `node` until shutdown: on the EventsExecutor when `events` and available.
+def spin_nodes(nodes: Sequence[Node], events: bool = True) -> None:
+    """Spin `nodes` on one executor until shutdown: the EventsExecutor when `events` and available.
 
-    The EventsExecutor runs the wait and the dispatch in C++: in bench_latency it took
-    about a quarter off each loop node's CPU and Joy -> effort_cmd p99 from 45 to 26 ms
-    (raptor_bringup_scripts/README.md). Its `spin()` in the Kilted 9.1.2 wheel fires no
-    timer and holds a core, so it is driven by `spin_once` in a loop, which works.
+    The EventsExecutor runs the wait and the dispatch in C++ (bench_latency compares the two).
+    Its `spin()` fires no timer and holds a core in these wheels, so it is driven by
+    `spin_once` in a loop, which works.
     """
     events_class = events_executor_class() if events else None
-    if events_class is None:
-        executor = rclpy.executors.SingleThreadedExecutor()
+    executor = rclpy.executors.SingleThreadedExecutor() if events_class is None else events_class()
+    for node in nodes:
         executor.add_node(node)
+    if events_class is None:
         executor.spin()
         return
-    executor = events_class()
-    executor.add_node(node)
     while rclpy.ok():
         executor.spin_once(timeout_sec=0.1)
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None, events: bool = True) -> None:
-    """Init rclpy, spin the node until SIGINT/SIGTERM, then shut down cleanly.
+def spin_node(node: Node, events: bool = True) -> None:
+    """Spin one node until shutdown (see `spin_nodes`)."""
+    spin_nodes([node], events)
 
-    A node may define `close()` for work that must finish before exit (flush a
-    file, zero an actuator); it runs on every exit path. `events=False` keeps
-    rclpy's SingleThreadedExecutor (a node that relies on callback groups).
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None,
+              events: bool = True) -> None:
+    """Init rclpy, create the nodes, spin them on one executor until SIGINT/SIGTERM, shut down.
+
+    One node is a ROS 2 executable; several are a composition (one process, one executor,
+    as ros2's component container). A node may define `close()` for work that must finish
+    before exit (flush a file, zero an actuator); it runs on every exit path. `events=False`
+    keeps rclpy's SingleThreadedExecutor (a node that relies on callback groups).
     """
     rclpy.init(args=args)
-    node = None
+    nodes: list[Node] = []
     try:
-        node = factory()
-        spin_node(node, events)
+        for factory in factories:
+            nodes.append(factory())
+        spin_nodes(nodes, events)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
@@ -251,9 +285,14 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, events:
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             close = getattr(node, 'close', None)
             if callable(close):
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, events: bool = True) -> None:
+    """Run one node as its own executable (see `run_nodes`)."""
+    run_nodes([factory], args, events)

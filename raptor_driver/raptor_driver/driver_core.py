@@ -221,7 +221,7 @@ class DriverCore:
             'frame_rate_hz': round(self.frame_rate(now), 1),
             'crc_errors': d.crc_errors, 'header_errors': d.header_errors, 'resyncs': d.resyncs,
             'bytes_discarded': d.bytes_discarded, 'frames_decoded': d.frames,
-            'polls': s.polls, 'responses': s.responses, 'timeouts': s.timeouts, 'stray_responses': s.stray,
+            'polls': s.polls, 'responses': s.responses, 'timeouts': s.timeouts, 'stray_responses': s.stray, 'late_responses': s.late,
             'skipped_cycles': s.skipped_cycles, 'round_trip_ms': round(s.last_round_trip * 1e3, 3),
             'commands_sent': c.commands_sent, 'heartbeats_sent': c.heartbeats_sent,
             'efforts_refused': c.efforts_refused, 'telemetry_rejected': c.telemetry_rejected,

@@ -15,8 +15,9 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
 from raptor_description.config import load_config
+from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
-                                         lean_subscription)
+                                         lean_subscription, with_loop_status)
 from raptor_driver.codec import FrameCodec
 from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
@@ -61,6 +62,7 @@ class Rs485Driver(SerialIoNode):
         self._core = DriverCore(self._codec, self._config(p.as_dict()), t0=time.monotonic())
         self._lock = threading.Lock()
         self._diag_lock = threading.Lock()
+        self._loop = LoopMonitor(p.cycle_rate)  # telemetry answers per second
         self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
         self._js_pub = lean_publisher(self, JointState, 'joint_states', 10)
         self._diag = DiagnosticsPublisher(self)
@@ -107,12 +109,14 @@ class Rs485Driver(SerialIoNode):
             values = self._core.status(now)
             link, armed = self._core.link, self._core.armed
             since = self._core.since_valid(now)
+            loop = self._loop.status(now)
         if link is LinkState.LOST:
             level, text = ERROR, f'link lost: no valid telemetry for {since * 1e3:.0f} ms; disarmed'
         elif link is LinkState.WAITING:
             level, text = WARN, 'waiting for telemetry; disarmed'
         else:
             level, text = OK, 'armed' if armed else 'connected, disarmed'
+        level, text, values = with_loop_status(level, text, values, loop)
         with self._diag_lock:
             try:
                 self._diag.publish(level, text, values)
@@ -139,6 +143,8 @@ class Rs485Driver(SerialIoNode):
         with lock:
             telemetry = core.receive(data, now) if data else []
             events = core.update(now)
+            for _ in telemetry:
+                self._loop.tick(now)
         for tel in telemetry:
             msg = JointState(name=self._names, position=list(tel.position))
             msg.header.stamp = self.get_clock().now().to_msg()

@@ -3,7 +3,10 @@
 One cycle: send a request, wait for the response with the same sequence number
 up to `response_timeout`, keep the line quiet for `turnaround`, then wait for
 the next cycle start (`cycle_period` after the previous one; a late cycle is
-skipped rather than bunched).
+skipped rather than bunched). The timeout is the master's decision, taken in
+`check`: a matching response that the master reads after the deadline but before
+it has given up (its own wake-up was late, the answer waited in the port's buffer)
+still answers the request, and is counted as late.
 """
 from __future__ import annotations
 
@@ -27,6 +30,7 @@ class ScheduleStats:
     responses: int = 0
     timeouts: int = 0
     stray: int = 0
+    late: int = 0
     skipped_cycles: int = 0
     last_round_trip: float = float('nan')
 
@@ -71,12 +75,13 @@ class PollSchedule:
         return self._seq
 
     def response(self, now: float, seq: int) -> bool:
-        """A response arrived; True if it answers the outstanding request in time."""
-        self.check(now)
+        """A response was read; True if it answers the outstanding request (see the module doc)."""
         if self.state is not PollState.WAITING or seq != self.outstanding:
+            self.check(now)
             self.stats.stray += 1
             return False
         self.stats.responses += 1
+        self.stats.late += int(now >= self._deadline)
         self.stats.last_round_trip = now - self._sent_at
         self._end_exchange(now)
         return True

@@ -56,3 +56,14 @@ def test_sequence_wraps_and_late_cycles_are_skipped():
 def test_bad_config_refused():
     with pytest.raises(ValueError):
         PollSchedule(0.0, 0.001, 0.0)
+
+
+def test_answer_read_after_the_deadline_before_the_master_gave_up_is_late_not_lost():
+    s = PollSchedule(cycle_period=0.01, response_timeout=0.004, turnaround=0.001)
+    assert s.due(0.0)
+    seq = s.begin(0.0)
+    assert s.response(0.0045, seq)  # no check() in between: the master had not timed it out
+    assert (s.stats.responses, s.stats.late, s.stats.timeouts, s.stats.stray) == (1, 1, 0, 0)
+    assert s.due(0.01)
+    seq = s.begin(0.01)
+    assert s.response(0.012, seq) and s.stats.late == 1  # in time

@@ -1,10 +1,10 @@
 # Defaults of the sim_plant node (raptor_dynamics); usable with --ros-args --params-file.
 /**:
   ros__parameters:
-    publish_rate: 500.0          # joint_states rate in realtime mode [Hz]
+    publish_rate: 100.0          # joint_states rate in realtime mode [Hz] (the loop rate)
     integration_dt: 0.001        # plant step [s] (1 kHz)
     clock_mode: realtime         # realtime | lockstep
-    control_period: 0.002        # lock-step: plant time per effort_cmd [s]
+    control_period: 0.01         # lock-step: plant time per effort_cmd [s]
     watchdog_timeout: 0.1        # no valid effort_cmd for this long -> stale_action [s]
     initial_configuration: [0.0, 0.0, 0.0, 0.0, -1.5707963267948966, 0.0]  # qinit [rad]
     actuator_gain: 1.0           # applied = gain * effort_cmd + disturbance

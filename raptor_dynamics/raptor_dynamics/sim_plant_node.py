@@ -26,8 +26,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from raptor_description.config import load_config
+from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
-                                         lean_subscription, run_node)
+                                         lean_subscription, run_node, with_loop_status)
 from raptor_dynamics.disturbance import sine_disturbance
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
@@ -35,7 +36,7 @@ from raptor_dynamics.sim_core import CommandWatchdog, RealtimeSchedule, check_ef
 
 _CFG = load_config()
 LOCKSTEP_REPUBLISH_PERIOD = 0.1  # [s] wall, t = 0 state until the first command
-DIAGNOSTICS_PERIOD = 1.0  # [s] wall
+DIAGNOSTICS_PERIOD = 0.5  # [s] wall
 
 
 def _within_limits(q: Any) -> str | None:
@@ -55,12 +56,12 @@ def _cross_check(v: Mapping[str, Any]) -> str | None:
 
 
 SPECS = [
-    ParamSpec('publish_rate', 500.0, 'joint_states rate in realtime mode [Hz].', min=1.0, max=2000.0,
+    ParamSpec('publish_rate', 100.0, 'joint_states rate in realtime mode [Hz].', min=1.0, max=2000.0,
               read_only=True),
     ParamSpec('integration_dt', 0.001, 'Plant integration step [s].', min=1e-5, max=0.02, read_only=True),
     ParamSpec('clock_mode', 'realtime', 'Wall-clock or lock-step simulation.',
               choices=('realtime', 'lockstep'), read_only=True),
-    ParamSpec('control_period', 0.002, 'Lock-step: plant time advanced per effort_cmd [s].',
+    ParamSpec('control_period', 0.01, 'Lock-step: plant time advanced per effort_cmd [s].',
               min=1e-5, max=1.0, read_only=True),
     ParamSpec('watchdog_timeout', 0.1, 'No valid effort_cmd for this long -> stale_action [s].',
               min=1e-3, max=10.0),
@@ -120,6 +121,7 @@ class SimPlant(Node):
         else:
             self._epoch = self.get_clock().now().nanoseconds * 1e-9
             self.schedule = RealtimeSchedule(p.integration_dt, time.monotonic())
+            self.loop = LoopMonitor(p.publish_rate)
             self.create_timer(1.0 / p.publish_rate, self._tick)
             self._publish_state(self._epoch)
         self.create_timer(DIAGNOSTICS_PERIOD, self._report)
@@ -167,6 +169,7 @@ class SimPlant(Node):
         else:
             self.plant.advance(tau, n * self.plant.dt)
         self._publish_state(self._epoch + self.schedule.shift + self.plant.t)
+        self.loop.tick(now)
 
     def _publish_initial(self) -> None:
         if self._js_pub.get_subscription_count() < self.params.lockstep_wait_for_subscribers:
@@ -208,7 +211,10 @@ class SimPlant(Node):
                 problems.append(f'watchdog: no valid effort_cmd, {action}' if self.watchdog.received_any()
                                 else f'no effort_cmd yet, {action}')
         self._rejected_since_report = 0
-        self._diag.publish(WARN if problems else OK, '; '.join(problems) or 'running', values)
+        level, text = WARN if problems else OK, '; '.join(problems) or 'running'
+        if not self.lockstep:
+            level, text, values = with_loop_status(level, text, values, self.loop.status(time.monotonic()))
+        self._diag.publish(level, text, values)
 
     def close(self) -> None:
         """Log the final counts."""

@@ -194,7 +194,7 @@ def test_lockstep_advances_exactly_one_control_period_per_command(ros):
         probe.states.clear()
         probe.clock.clear()
         probe.send(tau)
-        want = k * 2_000_000
+        want = k * 10_000_000  # control_period default 0.01 s
         ros.spin_until(lambda: want in probe.clock and any(stamp_ns(m.header.stamp) == want for _, m in probe.states),
                        5, f'joint_states and /clock after command {k}')
         # Only the new time (and, racing the first command, the re-published t = 0) is seen.
@@ -202,12 +202,12 @@ def test_lockstep_advances_exactly_one_control_period_per_command(ros):
         assert set(probe.clock) <= allowed
         assert {stamp_ns(m.header.stamp) for _, m in probe.states} <= allowed
         msg = probe.states[-1][1]
-        batch.advance(tau, 0.002)
+        batch.advance(tau, 0.01)
         np.testing.assert_allclose(msg.position, batch.q, rtol=0, atol=1e-12)
         np.testing.assert_allclose(msg.effort, batch.applied_effort, rtol=0, atol=1e-12)
     probe.send([1.0, 2.0])  # rejected: no advance
     ros.spin_for(0.3)
-    assert stamp_ns(probe.states[-1][1].header.stamp) == 50 * 2_000_000
+    assert stamp_ns(probe.states[-1][1].header.stamp) == 50 * 10_000_000
     assert proc.poll() is None, ros.log(proc)
 
 

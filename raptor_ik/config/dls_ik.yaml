@@ -8,8 +8,8 @@
     transpose_gain: 0.0  # Jacobian-transpose gain alpha; 0 = optimal step.
     nullspace_gain: 1.0  # Pseudoinverse null-space gain on the joint-limit objective.
     closed_loop: true  # CLIK: feed back the pose error (false = open loop, thesis scheme).
-    position_gain: 100.0  # CLIK position gain K [1/s]; K / rate must be <= 1.
-    orientation_gain: 100.0  # CLIK orientation gain K [1/s]; K / rate must be <= 1.
+    position_gain: 50.0  # CLIK position gain K [1/s]; K / rate must be <= 1.
+    orientation_gain: 50.0  # CLIK orientation gain K [1/s]; K / rate must be <= 1.
     max_position_error: 0.02  # Anti-windup: desired pose kept this close to the arm [m].
     max_orientation_error: 0.1  # Anti-windup [rad].
     velocity_scale: 1.0  # Fraction of the joint velocity limits used.
@@ -19,7 +19,7 @@
     singularity_lower: 60.0  # Condition number where the singularity scale-down starts.
     singularity_hard_stop: 200.0  # Condition number where motion towards a singularity stops.
     accel_filter_tau: 0.01  # Low-pass time constant of the setpoint accelerations [s].
-    rate: 200.0  # Setpoint rate [Hz].
+    rate: 100.0  # Setpoint rate [Hz] (the loop rate, or a divisor of it).
     twist_timeout: 0.1  # A twist older than this is stale [s].
     default_frame: 'raptor_base'  # Frame of twists with an empty header.frame_id.
     resync_threshold: 0.2  # Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.

@@ -4,13 +4,14 @@ Sub `twist_cmd` (geometry_msgs/TwistStamped, frame raptor_base or raptor_tool by
 header.frame_id, empty -> `default_frame`), `joint_states` (sensor_msgs/JointState).
 Pub `joint_setpoint` (trajectory_msgs/JointTrajectory, one point: positions,
 velocities, accelerations) every 1/`rate` s once the first joint_states has
-arrived, `/diagnostics` every cycle. Service `~/resync` (std_srvs/Trigger).
+arrived, `/diagnostics` at most twice a second (and on a change of level). Service `~/resync` (std_srvs/Trigger).
 A twist older than `twist_timeout` (receipt time, node clock) is stale: the rates
 ramp down and the arm holds.
 """
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 from builtin_interfaces.msg import Duration
@@ -20,8 +21,10 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from raptor_description.ros_node import (ERROR, OK, STALE, WARN, DiagnosticsPublisher, Params,
-                                         ParamSpec, lean_publisher, lean_subscription, run_node)
+from raptor_description.loop_monitor import LoopMonitor
+from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec,
+                                         level_value, lean_publisher, lean_subscription, run_node,
+                                         with_loop_status)
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.rate_ik import FRAMES, RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
@@ -40,8 +43,8 @@ _CONFIG_SPECS = (
     ParamSpec('nullspace_gain', 1.0, 'Pseudoinverse null-space gain on the joint-limit objective.',
               min=0.0, max=1e3),
     ParamSpec('closed_loop', True, 'CLIK: feed back the pose error (false = open loop, thesis scheme).'),
-    ParamSpec('position_gain', 100.0, 'CLIK position gain K [1/s]; K / rate must be <= 1.', min=0.0, max=1e4),
-    ParamSpec('orientation_gain', 100.0, 'CLIK orientation gain K [1/s]; K / rate must be <= 1.',
+    ParamSpec('position_gain', 50.0, 'CLIK position gain K [1/s]; K / rate must be <= 1.', min=0.0, max=1e4),
+    ParamSpec('orientation_gain', 50.0, 'CLIK orientation gain K [1/s]; K / rate must be <= 1.',
               min=0.0, max=1e4),
     ParamSpec('max_position_error', 0.02, 'Anti-windup: desired pose kept this close to the arm [m].',
               min=0.0, max=1.0),
@@ -62,9 +65,11 @@ _CONFIG_SPECS = (
 
 #: Longest tick interval integrated after a stall [s]; the rest of a longer stall is dropped.
 MAX_CATCH_UP = 0.1
+#: Period of the loop-timing evaluation (and so of the periodic /diagnostics) [s].
+LOOP_STATUS_PERIOD = 0.5
 
 SPECS = _CONFIG_SPECS + (
-    ParamSpec('rate', 200.0, 'Setpoint rate [Hz].', min=1.0, max=2000.0),
+    ParamSpec('rate', 100.0, 'Setpoint rate [Hz] (the loop rate, or a divisor of it).', min=1.0, max=2000.0),
     ParamSpec('twist_timeout', 0.1, 'A twist older than this is stale [s].', min=0.001, max=10.0),
     ParamSpec('default_frame', 'raptor_base', 'Frame of twists with an empty header.frame_id.',
               choices=FRAMES),
@@ -116,6 +121,12 @@ class DlsIkNode(Node):
         lean_subscription(self, JointState, 'joint_states', self._on_joint_states, 10)
         self.create_service(Trigger, '~/resync', self._on_resync)
         self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
+        self.loop = LoopMonitor(self.params.rate)
+        self.loop_status = self.loop.status(self._now_ns() * 1e-9)
+        self.create_timer(LOOP_STATUS_PERIOD, self._update_loop_status)
+
+    def _update_loop_status(self) -> None:
+        self.loop_status = self.loop.status(self._now_ns() * 1e-9)
 
     def _on_params(self, changed: set[str]) -> None:
         if self.ik is not None:
@@ -123,6 +134,7 @@ class DlsIkNode(Node):
         if 'rate' in changed:
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
+            self.loop = LoopMonitor(self.params.rate)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -176,8 +188,9 @@ class DlsIkNode(Node):
         dt = period if self.last_tick_ns is None else (now - self.last_tick_ns) * 1e-9
         self.last_tick_ns = now
         self.counts['cycles'] += 1
+        self.loop.tick(now * 1e-9)
         if self.ik is None:
-            self.diag.publish(STALE, 'waiting for joint_states', self._values())
+            self._publish_status(WARN, 'waiting for joint_states', self._values)
             return
         if not dt > 0.0:
             return
@@ -216,7 +229,7 @@ class DlsIkNode(Node):
         res = step.result
         if step.stale:
             self.counts['stale_cycles'] += 1
-            level, message = STALE, 'stale input'
+            level, message = OK, 'idle: no fresh twist_cmd, holding'
         elif res.reason is Reason.SINGULAR:
             level, message = ERROR, 'singular Jacobian'
         elif res.reason in _NEAR_SINGULAR or res.condition > self.params.singularity_lower:
@@ -225,15 +238,24 @@ class DlsIkNode(Node):
             level, message = WARN, 'at joint limit'
         else:
             level, message = OK, 'OK'
-        if message == 'near singularity' or res.reason is Reason.SINGULAR:
+        if not step.stale and (res.reason in _NEAR_SINGULAR or res.condition > self.params.singularity_lower):
             self.counts['singularity_cycles'] += 1
         if res.clamped:
             self.counts['joint_limit_cycles'] += 1
-        values = {'method': self.params.method, 'reason': res.reason.value,
-                  'condition': f'{res.condition:.4g}', 'sigma_min': f'{res.sigma_min:.4g}',
-                  'manipulability': f'{res.manipulability:.4g}', 'scale': f'{res.scale:.4g}',
-                  'clamped': res.clamped, **self._values()}
-        self.diag.publish(level, message, values)
+
+        def values() -> dict:
+            return {'method': self.params.method, 'reason': res.reason.value,
+                    'condition': f'{res.condition:.4g}', 'sigma_min': f'{res.sigma_min:.4g}',
+                    'manipulability': f'{res.manipulability:.4g}', 'scale': f'{res.scale:.4g}',
+                    'clamped': res.clamped, **self._values()}
+        self._publish_status(level, message, values)
+
+    def _publish_status(self, level: int, message: str, values: Callable[[], dict]) -> None:
+        """Publish the status (values built only then) when the diagnostics are due."""
+        loop = self.loop_status
+        if not self.diag.due(max(level_value(level), loop.level)):
+            return
+        self.diag.publish(*with_loop_status(level, message, values(), loop))
 
     def _values(self) -> dict:
         """Counters plus the matched twist publishers (scripts wait for >= 1 before the joystick)."""

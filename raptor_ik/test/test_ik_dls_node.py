@@ -91,7 +91,7 @@ def test_setpoints_only_after_joint_states_then_at_the_configured_rate(ros):
     assert list(m.joint_names) == NAMES and len(m.points) == 1
     np.testing.assert_allclose(m.points[0].positions, Q_WORK, atol=1e-12)   # holds the measured q
     assert len(m.points[0].velocities) == 6 and len(m.points[0].accelerations) == 6
-    assert g.diags[-1][0] == 'stale input'
+    assert g.diags[-1][0] == 'idle: no fresh twist_cmd, holding'
 
 
 def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
@@ -104,14 +104,14 @@ def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
     assert np.abs(moving.velocities).max() > 0.01
     ros.spin_for(0.6)
     after = [m for m in g.setpoints if stamp(m) > t_last + 0.2]
-    assert len(after) > 50
+    assert len(after) > 25  # 0.4 s at the 100 Hz default rate
     for m in after:
         assert not np.any(m.points[0].velocities)
         np.testing.assert_array_equal(m.points[0].positions, after[0].points[0].positions)
     dx = MODEL.fk(after[-1].points[0].positions)[:3, 3] - p0
     assert -0.065 < dx[0] < -0.035 and abs(dx[1]) < 2e-3 and abs(dx[2]) < 2e-3
     periods = np.diff([stamp(m) for m in g.setpoints])
-    assert abs(np.median(periods) - 0.005) < 0.001      # the default 200 Hz
+    assert abs(np.median(periods) - 0.01) < 0.001       # the default 100 Hz
     assert int(g.last_counts()['twists']) >= 40
 
 
@@ -160,12 +160,12 @@ def test_resync_service_and_automatic_resync(ros):
     g.publish_joints(far)
     ros.spin_for(0.3)
     np.testing.assert_allclose(g.setpoints[-1].points[0].positions, far, atol=1e-12)
-    c = g.last_counts()
-    assert c['resyncs_requested'] == '1' and int(c['resyncs_automatic']) >= 1
+    # /diagnostics come twice a second: wait for the report that holds the counts.
+    ros.spin_until(lambda: int(g.last_counts().get('resyncs_automatic', 0)) >= 1, 3, 'automatic resync count')
+    assert g.last_counts()['resyncs_requested'] == '1'
     bad = JointState(name=NAMES[:5], position=[0.0] * 5)
     g.js.publish(bad)
-    ros.spin_for(0.3)
-    assert int(g.last_counts()['joint_states_rejected']) >= 1
+    ros.spin_until(lambda: int(g.last_counts().get('joint_states_rejected', 0)) >= 1, 3, 'rejection count')
 
 
 def set_param(ros, name, value):

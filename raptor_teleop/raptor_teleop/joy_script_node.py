@@ -4,8 +4,9 @@ Plays a profile (packaged name or YAML path) shaped by the reference model, one
 sample per tick at `rate` Hz, after `wait_for_subscribers` matched and `start_delay` s. Output 'twist' publishes the
 shaped twists (raptor_base) on `twist_cmd`; output 'joy' publishes the Joy that
 joy_to_twist (same mapping parameters) turns into those twists, deadman held.
-When a non-looping profile ends: one exact zero twist (or one released Joy), then
-nothing more.
+Logs 'profile NAME started' with the first sample and, when a non-looping profile ends,
+'profile NAME finished' after one exact zero twist (or one released Joy), then publishes
+nothing more (the graph scripts time a run from these lines).
 """
 from __future__ import annotations
 
@@ -102,6 +103,8 @@ class JoyScript(Node):
         if self._wait_ticks > 0:
             self._wait_ticks -= 1
             return
+        if self._state == 'waiting':
+            self.get_logger().info(f'profile {self._profile.name} started: publishing on {self._pub.topic_name}')
         self._state = 'playing'
         index = self._player.next()
         if index is None:
