@@ -34,6 +34,7 @@ import argparse
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -99,11 +100,14 @@ class Hog:
     """A one-core CPU hog (a busy Python loop) for the duration of a `with` block."""
 
     def __enter__(self) -> 'Hog':
-        self.proc = subprocess.Popen([sys.executable, '-c', 'while True: pass'], start_new_session=True)
+        # Killed with this process too (pdeathsig), even if the benchmark itself is killed.
+        self.proc = subprocess.Popen(['setpriv', '--pdeathsig', 'KILL', '--', sys.executable, '-c', 'while True: pass'],
+                                     start_new_session=True)
         return self
 
     def __exit__(self, *exc) -> None:
-        stop_process_group(self.proc, 2.0)
+        os.killpg(self.proc.pid, signal.SIGKILL)  # nothing to clean up; SIGINT may be ignored
+        self.proc.wait(timeout=10.0)
 
 
 def graph_env(executor: str) -> dict[str, str]:
@@ -131,7 +135,7 @@ def profile_run(layout: str, rate: float, executor: str, tmp: Path) -> dict:
     out = tmp / f'sim_{layout}'
     log_path = tmp / f'sim_{layout}.log'
     cmd = [str(SIM), '--duration', '20', '--out', str(out), '--rate', str(rate)]
-    cmd += ['--composed'] if layout == 'composed' else []
+    cmd += ['--composed'] if layout == 'composed' else ['--separate']
     env = graph_env(executor)
     with open(log_path, 'w') as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)

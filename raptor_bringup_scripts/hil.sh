@@ -29,6 +29,9 @@ done
 [[ "$baud" =~ ^[0-9]+$ ]] || graph_die "--baud: '$baud' is not a whole number of bit/s"
 [[ "$ber" =~ ^[0-9]*\.?[0-9]+([eE]-?[0-9]+)?$ ]] && awk -v p="$ber" 'BEGIN { exit !(p >= 0 && p < 1) }' \
   || graph_die "--ber: '$ber' is not a probability in [0, 1)"
+# The chain composed by default: it leaves the simulated line and arm more of the cores
+# (docs/live_graph.md); --separate overrides it.
+CHAIN_COMPOSED=1
 chain_parse hil ${rest[@]+"${rest[@]}"}
 # The line and the arm stand in for hardware with its own electronics, and the serial I/O passes
 # through the kernel's pty work: the teleoperation chain runs at a lower CPU priority than

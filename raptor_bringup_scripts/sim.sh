@@ -3,7 +3,7 @@
 #   robot_description_publisher, joy_script (profile thesis, as Joy messages so that
 #   joy_to_twist runs too) or joy_reader (--joystick), joy_to_twist, dls_ik,
 #   smc_controller, sim_plant (real time, 1 kHz integration, joint_states at the loop rate),
-#   all in one process (raptor_composed; --separate: one process each), and mcap_record
+#   each its own process (--composed: all in one, raptor_composed), and mcap_record
 #   (every topic) -> OUT/run.mcap, then raptor_report -> OUT/report.
 # Runs for --duration seconds from the start of the profile (and until it ends) or until
 # Ctrl-C; exits 1 with the reason when a node dies or the run did not do its job.

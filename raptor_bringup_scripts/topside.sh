@@ -42,7 +42,7 @@ while (($#)); do
   esac
 done
 chain_parse topside ${rest[@]+"${rest[@]}"}
-CHAIN_COMPOSED=0  # the topside starts its nodes itself, each its own process
+CHAIN_COMPOSED=0  # the topside starts its chain itself (composed, below), not through chain.sh
 tether_env
 graph_init "$CHAIN_OUT"
 

@@ -60,7 +60,7 @@ def test_ctrl_c_stops_every_node_and_finishes_the_recording(procs, tmp_path):
              'the profile started')
     assert proc.poll() is None, procs.log(proc)
     started = {int(pid) for pid in re.findall(r'started \w+ \(pid (\d+)\)', procs.log(proc))}
-    assert len(started) >= 2, procs.log(proc)  # the recorder and the composed graph
+    assert len(started) >= 7, procs.log(proc)
     time.sleep(2.0)  # some of the run in the MCAP
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
     try:

@@ -2,7 +2,8 @@
 
 rs485_driver and arm_emulator talk over the link simulator with bit errors (BER) for a
 short run of the thesis joystick profile: hil.sh exits 0 (no node died, the profile ran to its
-end, the tool followed it, no loop below 80 % of its rate for more than 1 s), the driver stays
+end, the tool followed it, no loop below 80 % of its rate for more than 1 s; a failure on the
+loop rate alone is accepted and printed: graph_script_run), the driver stays
 armed with the link up for the whole run (no link loss, so no disarm), it polls at about its
 cycle rate, the arm moves with the joystick and tracks the setpoints within a live bound.
 

@@ -10,7 +10,9 @@
 
 CHAIN_DURATION=""
 CHAIN_RATE=100
-CHAIN_COMPOSED=1  # the chain's nodes in one process (raptor_composed); 0: one process each
+# 1: the chain's nodes in one process (raptor_composed); 0: one process each. sim.sh's default
+# is 0 (beside a CPU hog one process cannot hold the loop's rate: docs/live_graph.md), hil.sh's 1.
+CHAIN_COMPOSED=0
 CHAIN_NICE=0  # CPU priority (nice) of the chain's nodes
 CHAIN_EXPECT_MOTION=1  # the report checks that the tool followed the scripted profile
 CHAIN_PROFILE_BOUND=60  # [s] longest wait for the profile to start, and to end after --duration
@@ -31,8 +33,8 @@ usage: $(basename "$0") [--duration SECONDS] [--out DIR] [--joystick /dev/input/
   --rate HZ         the state/command loop rate: joint_states, effort_cmd and joint_setpoint
                     (default 100, the arm's RS-485 cycle; 50..250)
   --composed        the chain's nodes (and sim.sh's sim_plant) in one process, raptor_composed
-                    (the default); the recorder and the RS-485 nodes keep their own processes
-  --separate        every node in its own process
+                    (hil.sh's default); the recorder and the RS-485 nodes keep their own processes
+  --separate        every node in its own process (sim.sh's default)
   --out DIR         output directory (default out/$1-<UTC time> in the repo): run.mcap, report/, logs/, params.yaml
   --joystick DEV    a real gamepad through joy_reader instead of the scripted joy_script
   --profile NAME    joy_script profile: thesis (default), square, tool_roll, or a YAML path
@@ -88,7 +90,7 @@ chain_rate_params() {
 
 # Recorder first (it is stopped last), then everything that waits for joint_states.
 # Arguments: extra NODE PARAM VALUE triplets for OUT/params.yaml (one node's together).
-# Composed (the default), the chain's nodes start later, in one process, with the joystick
+# Composed, the chain's nodes start later, in one process, with the joystick
 # (chain_start_input); the recorder stays its own niced process.
 chain_start_front() {
   graph_init "$CHAIN_OUT"

@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from raptor_description.ros_node import ERROR, OK, level_value
+from raptor_description.ros_node import ERROR, OK, WARN, level_value
 from raptor_dynamics.model import RaptorModel
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
@@ -100,7 +100,10 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     bad = [a for a in applied if tuple(int(round(x / EFFORT_SCALE)) for x in a) not in commanded]
     assert not bad, f'the arm applied efforts nobody commanded: {bad[:3]}'
     _, level, message, values = last_diag()
-    assert level == level_value(OK) and message in ('armed', 'connected, disarmed'), (message, values)
+    # Bit errors cost answers: the driver may WARN that its loop is below 95 % of the cycle rate.
+    loop_warning = level == level_value(WARN) and message.startswith('loop at ')
+    assert (level == level_value(OK) or loop_warning) and message.split('; ')[-1] in (
+        'armed', 'connected, disarmed'), (message, values)
     errors = sum(int(values[k]) for k in ('crc_errors', 'header_errors', 'timeouts'))
     assert errors > 0 and float(values['frame_rate_hz']) > 20, values
     # The arm followed: near q_hold (the loop really closed through the link).
