@@ -1,4 +1,5 @@
 """dls_ik as its own process: twists in, setpoints out at the configured rate, stale stop, rejections."""
+import time
 from pathlib import Path
 
 import numpy as np
@@ -58,10 +59,13 @@ class Graph:
          msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z) = map(float, v)
         self.tw.publish(msg)
 
-    def stream_twist(self, v, seconds, frame='raptor_base', hz=50.0) -> None:
+    def stream_twist(self, v, seconds, frame='raptor_base', hz=50.0) -> float:
+        """Publish v at hz for `seconds` worth of messages; the wall time it took [s]."""
+        t0 = time.monotonic()
         for _ in range(int(seconds * hz)):
             self.publish_twist(v, frame)
             self.ros.spin_for(1.0 / hz)
+        return time.monotonic() - t0
 
     def start_running(self, q=Q_WORK) -> None:
         self.publish_joints(q)
@@ -119,11 +123,12 @@ def test_tool_frame_and_default_frame(ros):
     g = Graph(ros, 'resync_threshold:=0.0', 'default_frame:=raptor_tool')
     g.start_running()
     T0 = MODEL.fk(Q_WORK)
-    g.stream_twist([0.0, 0.0, 0.04, 0.0, 0.0, 0.0], 1.0, frame='')   # empty frame -> raptor_tool
+    streamed = g.stream_twist([0.0, 0.0, 0.04, 0.0, 0.0, 0.0], 1.0, frame='')   # empty frame -> raptor_tool
     ros.spin_for(0.5)
     d = MODEL.fk(g.setpoints[-1].points[0].positions)[:3, 3] - T0[:3, 3]
     along = d @ T0[:3, 2]
-    assert 0.025 < along < 0.05 and np.linalg.norm(d - along * T0[:3, 2]) < 3e-3
+    # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s twist_timeout.
+    assert 0.025 < along < 0.04 * (streamed + 0.1) + 1e-3 and np.linalg.norm(d - along * T0[:3, 2]) < 3e-3
 
 
 def test_nan_and_unknown_frame_twists_are_rejected_and_counted(ros):
