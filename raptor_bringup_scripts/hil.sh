@@ -38,12 +38,12 @@ chain_parse hil ${rest[@]+"${rest[@]}"}
 # these, so that it does not delay the arm's answers past the driver's response_timeout.
 CHAIN_NICE=5
 # The loop rate (--rate) is the driver's cycle and the controller's design period.
-# link_timeout 0.3 s (the node's default, for the real arm, is 0.1 s): here the line and the
-# arm are Python processes on the same shared cores, and a 100 ms stall of one of them is
-# not a link fault (with 0.1 s, 3 of 10 runs on this 2-core machine disarmed mid-run).
+# link_timeout 0.5 s (the node's default, for the real arm, is 0.1 s): here the line and the
+# arm are Python processes on the same shared cores, and a stall of one of them of a few
+# hundred ms is not a link fault (docs/live_graph.md).
 # response_timeout: 90 % of the cycle (the node's default, 8 ms, is for the real arm): the
 # simulated line and arm answer in wire time plus the scheduling of three Python processes.
-chain_start_front rs485_driver link_timeout 0.3 rs485_driver response_timeout \
+chain_start_front rs485_driver link_timeout 0.5 rs485_driver response_timeout \
   "$(awk -v r="$CHAIN_RATE" 'BEGIN { printf "%.6f", 0.9 / r }')"
 
 graph_start --plain link_simulator link_simulator --baud "$baud" --ber "$ber"

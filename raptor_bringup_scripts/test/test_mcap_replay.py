@@ -36,7 +36,7 @@ from raptor_bringup_scripts.recorder import Rosbag2McapWriter
 from raptor_bringup_scripts.rosbag2_qos import Qos, to_yaml
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
-PLAYBACKS = 3
+PLAYBACKS = 5
 
 
 def collector(ros, topic: str, msg_type, qos=None) -> list[tuple[float, object]]:
