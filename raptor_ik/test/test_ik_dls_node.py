@@ -102,7 +102,7 @@ def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
     g = Graph(ros, 'resync_threshold:=0.0')
     g.start_running()
     p0 = MODEL.fk(Q_WORK)[:3, 3]
-    g.stream_twist([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 1.0)
+    streamed = g.stream_twist([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 1.0)
     t_last = ros.node.get_clock().now().nanoseconds * 1e-9
     moving = g.setpoints[-1].points[0]
     assert np.abs(moving.velocities).max() > 0.01
@@ -113,7 +113,8 @@ def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
         assert not np.any(m.points[0].velocities)
         np.testing.assert_array_equal(m.points[0].positions, after[0].points[0].positions)
     dx = MODEL.fk(after[-1].points[0].positions)[:3, 3] - p0
-    assert -0.065 < dx[0] < -0.035 and abs(dx[1]) < 2e-3 and abs(dx[2]) < 2e-3
+    # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s twist_timeout.
+    assert -0.05 * (streamed + 0.1) - 1e-3 < dx[0] < -0.035 and abs(dx[1]) < 2e-3 and abs(dx[2]) < 2e-3
     periods = np.diff([stamp(m) for m in g.setpoints])
     assert abs(np.median(periods) - 0.01) < 0.001       # the default 100 Hz
     assert int(g.last_counts()['twists']) >= 40
