@@ -21,6 +21,7 @@ def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tup
     try:
         rc = proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
+        procs.stop(proc)
         raise AssertionError(f'{script.name} did not finish within {timeout} s') from None
     log = procs.log(proc)
     failed = re.findall(r'FAILED: (.*)', log)
