@@ -42,6 +42,7 @@ import time
 from pathlib import Path
 
 from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
+from raptor_bringup_scripts.report import last_status_values
 from raptor_bringup_scripts.tether_scenario import START_CONFIGURATION
 
 from bench_common import write_results
@@ -114,20 +115,6 @@ def graph_env(executor: str) -> dict[str, str]:
     """The environment of one graph: its own domain id, localhost discovery, the executor."""
     return dict(os.environ, ROS_DOMAIN_ID=str(claim_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                 PYTHONUNBUFFERED='1', RAPTOR_EXECUTOR=executor)
-
-
-def last_status_values(mcap: Path, name_suffix: str) -> dict[str, str]:
-    """The values of the last /diagnostics status whose name ends with `name_suffix`."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    values: dict[str, str] = {}
-    with open(mcap, 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _, _, _, msg in reader.iter_decoded_messages(topics=['/diagnostics']):
-            for status in msg.status:
-                if status.name.endswith(name_suffix):
-                    values = {kv.key: kv.value for kv in status.values}
-    return values
 
 
 def profile_run(layout: str, rate: float, executor: str, tmp: Path) -> dict:

@@ -23,7 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'mcap_record = raptor_bringup_scripts.mcap_record_node:main',
-            'raptor_composed = raptor_bringup_scripts.composed:main',
+            'raptor_composed = raptor_bringup_scripts.composed_node:main',
             'mcap_replay = raptor_bringup_scripts.mcap_replay_node:main',
             'raptor_report = raptor_bringup_scripts.report:main',
             'tether_relay = raptor_bringup_scripts.tether_relay_node:main',

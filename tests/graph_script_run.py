@@ -3,8 +3,7 @@ import re
 import subprocess
 from pathlib import Path
 
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
+from raptor_bringup_scripts.report import last_status_values  # noqa: F401 (for the system tests)
 
 
 def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tuple[str, ...],
@@ -33,15 +32,3 @@ def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tup
         assert f'started {node} ' in log, f'{node} was not started:\n{log}'
         assert (out / 'logs' / f'{node}.log').is_file()
     return log
-
-
-def last_status_values(mcap: Path, name_suffix: str) -> dict[str, str]:
-    """The values of the last /diagnostics status whose name ends with `name_suffix`."""
-    values: dict[str, str] = {}
-    with open(mcap, 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _, _, _, msg in reader.iter_decoded_messages(topics=['/diagnostics']):
-            for status in msg.status:
-                if status.name.endswith(name_suffix):
-                    values = {kv.key: kv.value for kv in status.values}
-    return values

@@ -28,7 +28,9 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
+from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
+from mcap_ros2.decoder import DecoderFactory
 
 from raptor_description.config import ArmConfig, load_config
 from raptor_description.dh import dh_fk
@@ -182,6 +184,18 @@ def _first_log_time(run: RunData, suffixes: tuple[str, ...]) -> float:
             if name.endswith(suffix) and len(times):
                 return float((int(times.min()) - origin) / 1e9)
     return 0.0
+
+
+def last_status_values(mcap: str | Path, name_suffix: str) -> dict[str, str]:
+    """The key/values of the last /diagnostics status whose name ends with `name_suffix` ({} if none)."""
+    values: dict[str, str] = {}
+    with open(mcap, 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, _, msg in reader.iter_decoded_messages(topics=['/diagnostics']):
+            for status in msg.status:
+                if status.name.endswith(name_suffix):
+                    values = {kv.key: kv.value for kv in status.values}
+    return values
 
 
 def interpolate_at(desired: Series, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
