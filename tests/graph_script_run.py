@@ -1,9 +1,9 @@
 """Helpers of the system tests that run a graph script (sim.sh, hil.sh) and read its MCAP."""
-import re
 import subprocess
 from pathlib import Path
 
 from raptor_bringup_scripts.report import last_status_values  # noqa: F401 (for the system tests)
+from raptor_bringup_scripts.run_checks import loop_rate_failures
 
 
 def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tuple[str, ...],
@@ -23,11 +23,10 @@ def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tup
         procs.stop(proc)
         raise AssertionError(f'{script.name} did not finish within {timeout} s') from None
     log = procs.log(proc)
-    failed = re.findall(r'FAILED: (.*)', log)
-    loop_only = bool(failed) and all(' ran below ' in f for f in failed)
-    assert rc == 0 or (rc == 1 and loop_only), log
-    if failed:
-        print(f'{script.name}: loop-rate FAILED lines on this machine (accepted by the system test): {failed}')
+    slow_loops = loop_rate_failures(log)
+    assert rc == 0 or (rc == 1 and slow_loops), log
+    if slow_loops:
+        print(f'{script.name}: loop-rate FAILED lines on this machine (accepted by the system test): {slow_loops}')
     for node in nodes:
         assert f'started {node} ' in log, f'{node} was not started:\n{log}'
         assert (out / 'logs' / f'{node}.log').is_file()

@@ -4,6 +4,7 @@ Pure numpy on arrays the report has decoded: times in s, positions in m, angles 
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -143,3 +144,10 @@ def loop_reports(samples: dict[str, list[tuple[float, dict[str, str]]]], end: fl
                               max(float(v['loop_worst_period_ms']) for _, v in rows),
                               longest_low_stretch(t, rates < ERROR_FRACTION * nominal), len(rows)))
     return out
+
+
+def loop_rate_failures(script_log: str) -> list[str]:
+    """The FAILED lines of a graph script's summary, when every one of them is a loop-rate one
+    (LoopReport.problem); [] when there are none or any other check failed."""
+    failed = re.findall(r'FAILED: (.*)', script_log)
+    return failed if failed and all(' ran below ' in f for f in failed) else []

@@ -33,10 +33,11 @@ from mcap_ros2._dynamic import generate_dynamic
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.process_group import stop_process_group
 from raptor_bringup_scripts.report import Series, ee_positions, twist_path
+from raptor_bringup_scripts.run_checks import loop_rate_failures
 from raptor_bringup_scripts.tether_net import ROV, TOPSIDE, TetherNet
 from raptor_bringup_scripts.tether_relay import TetherConditions
-from raptor_description.config import ArmConfig
 from raptor_bringup_scripts.tf_frames import joint_vector
+from raptor_description.config import ArmConfig
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / 'raptor_bringup_scripts'
@@ -131,12 +132,6 @@ def _wait_log(launcher: Launcher, proc: subprocess.Popen, text: str, timeout: fl
         if time.monotonic() > end:
             raise TimeoutError(f'no "{text}" from {what} within {timeout} s:\n' + launcher.log(proc)[-3000:])
         time.sleep(0.1)
-
-
-def _loop_rate_failures(script_log: str) -> list[str]:
-    """The FAILED lines of a graph script's summary when every one of them is a loop-rate one."""
-    failed = re.findall(r'FAILED: (.*)', script_log)
-    return failed if failed and all('ran below' in f for f in failed) else []
 
 
 def _wait_file(path: Path, text: str, timeout: float, launcher: Launcher, proc: subprocess.Popen,
@@ -274,7 +269,7 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
         raise RuntimeError(f'rov.sh ended early ({rov.returncode}):\n' + launcher.log(rov)[-3000:])
     time.sleep(hold_after)
     rc = stop(rov, timeout=remaining())
-    loop_dips = _loop_rate_failures(launcher.log(rov))
+    loop_dips = loop_rate_failures(launcher.log(rov))
     if rc == 1 and loop_dips:
         # Both "hosts" share this machine's two cores: the ROV's loop dips below its rate while the
         # topside runs. rov.sh fails on that, as it must; the scenario judges the tether and

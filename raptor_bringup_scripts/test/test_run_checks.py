@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from raptor_bringup_scripts.run_checks import (commanded_path, loop_reports, measured_path,
-                                               motion_problem)
+from raptor_bringup_scripts.run_checks import (commanded_path, loop_rate_failures, loop_reports,
+                                               measured_path, motion_problem)
 
 
 def poses_along(p: np.ndarray) -> np.ndarray:
@@ -67,3 +67,11 @@ def test_loop_reports_fail_a_long_low_stretch_and_ignore_the_shutdown_tail():
     assert reports['good'].problem() is None and reports['tail'].problem() is None
     assert 'below 80%' in reports['low'].problem() and reports['low'].min_hz == 50.0
     assert '100.0 Hz of 100' in reports['good'].line()
+
+
+def test_loop_rate_failures_only_when_every_failed_line_is_a_loop_rate_one():
+    slow = 'FAILED: rs485_driver ran below 80% of its 50 Hz for 6.0 s (more than 1 s)\n'
+    other = 'FAILED: the tool did not follow the command: 0.01 m of 1.1 m\n'
+    assert loop_rate_failures('ok\n' + slow) == [slow[8:-1]]
+    assert loop_rate_failures(slow + other) == []
+    assert loop_rate_failures('duration 18 s\n') == []
