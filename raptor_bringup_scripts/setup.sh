@@ -52,7 +52,26 @@ if [[ -z "$py" ]] && command -v apt-get >/dev/null 2>&1 && [[ $(id -u) == 0 ]]; 
 fi
 [[ -n "$py" ]] || fail "find Python 3.11" "install Python 3.11 (Debian: apt-get install python3.11 python3.11-venv) or set PYTHON=/path/to/python3.11"
 
+# ROS wheels that constraints.txt does not pin (another distribution, e.g. a Kilted venv of an
+# earlier version of this repo) would stay beside the pinned ones: such a venv is rebuilt.
+foreign_ros() {
+  "$venv/bin/python" - "$here/constraints.txt" <<'PY'
+import importlib.metadata as md, sys
+pins = {l.split('==')[0].lower().replace('_', '-'): l.split('==')[1].strip()
+        for l in open(sys.argv[1]) if '==' in l and not l.startswith('#')}
+print(' '.join(sorted(f'{d.name}=={d.version}' for d in md.distributions()
+                      if d.name.lower().startswith('ros-') and pins.get(d.name.lower().replace('_', '-')) != d.version)))
+PY
+}
+
 echo "setup.sh: [2/5] creating the virtual environment $venv"
+if [[ -x "$venv/bin/python" ]]; then
+  foreign=$(foreign_ros) || foreign="(unreadable)"
+  if [[ -n "$foreign" ]]; then
+    echo "setup.sh: $venv holds ROS wheels that constraints.txt does not pin ($(wc -w <<<"$foreign") of them, e.g. ${foreign%% *}): recreating it"
+    rm -rf "$venv"
+  fi
+fi
 if [[ ! -x "$venv/bin/python" ]]; then
   "$py" -m venv "$venv" || fail "create venv" "install the venv module (Debian: apt-get install python3.11-venv), then rerun"
 fi

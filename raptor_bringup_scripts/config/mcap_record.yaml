@@ -13,5 +13,5 @@
     tf_topic: /tf              # FK transforms (tf2_msgs/msg/TFMessage); '' disables
     tf_source: joint_states    # JointState topic the transforms are computed from
     tf_rate: 50.0              # Hz of joint_states time at most (Foxglove animation); 0: every message
-    ros_distro: kilted
+    ros_distro: jazzy
     poll_period: 0.02          # s, queued messages of every topic taken this often (log time = receipt time)

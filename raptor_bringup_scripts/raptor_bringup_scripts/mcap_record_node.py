@@ -59,7 +59,7 @@ SPECS = [
               read_only=True),
     ParamSpec('tf_rate', 50.0, 'At most this many transforms per second of joint_states time [Hz]; '
               '0: one per joint_states message.', min=0.0, max=10000.0, read_only=True),
-    ParamSpec('ros_distro', 'kilted', 'ros_distro written into the rosbag2 metadata.', read_only=True),
+    ParamSpec('ros_distro', 'jazzy', 'ros_distro written into the rosbag2 metadata.', read_only=True),
     ParamSpec('poll_period', 0.02, 'Every topic\'s queued messages are taken at this period [s] '
               '(log times are receipt times, independent of it); at most qos_depth per topic wait.',
               min=0.001, max=0.1, read_only=True),

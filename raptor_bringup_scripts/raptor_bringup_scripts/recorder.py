@@ -45,7 +45,7 @@ class TopicInfo:
 class Rosbag2McapWriter:
     """Single-threaded MCAP writer producing rosbag2-compatible files."""
 
-    def __init__(self, path: str | Path, chunk_size: int = 1024 * 1024, ros_distro: str = 'kilted') -> None:
+    def __init__(self, path: str | Path, chunk_size: int = 1024 * 1024, ros_distro: str = 'jazzy') -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._stream: BinaryIO = open(self.path, 'wb')

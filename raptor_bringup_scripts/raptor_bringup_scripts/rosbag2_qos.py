@@ -1,6 +1,6 @@
 """QoS profiles as rosbag2 stores them (`offered_qos_profiles` YAML, format version 9).
 
-rosbag2 (Jazzy/Kilted) writes a YAML list, one entry per publisher, with the
+rosbag2 (Jazzy) writes a YAML list, one entry per publisher, with the
 policies as rmw strings (`keep_last`, `reliable`, `transient_local`, ...) and
 durations as {sec, nsec}; format version 8 and older used the rmw enum integers.
 Both are read. Pure Python: the nodes convert to and from rclpy's QoSProfile.

@@ -20,7 +20,7 @@ from raptor_bringup_scripts.rosbag2_qos import (INFINITE_NS, Qos, from_yaml, off
                                                 request_for_offers, to_yaml)
 from raptor_bringup_scripts.tf_frames import RateGate, TfEncoder, compose, joint_vector, link_transforms
 
-#: tf2_msgs/msg/TFMessage hash as reported by `ros2 topic info -v /tf` on Jazzy/Kilted.
+#: tf2_msgs/msg/TFMessage hash as reported by `ros2 topic info -v /tf` on Jazzy.
 TF_MESSAGE_HASH = 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087'
 
 
