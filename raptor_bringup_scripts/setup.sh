@@ -4,6 +4,11 @@
 # installed in editable mode. Idempotent: a second run on a set-up tree only
 # checks a fingerprint and exits. Usage: raptor_bringup_scripts/setup.sh [--force]
 set -euo pipefail
+case "${1:-}" in
+  "" | --force) ;;
+  -h | --help) sed -n '2,5p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+  *) echo "setup.sh: unknown option '$1' (usage: setup.sh [--force])" >&2; exit 2 ;;
+esac
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 here="$root/raptor_bringup_scripts"

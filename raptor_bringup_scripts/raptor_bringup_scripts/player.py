@@ -20,6 +20,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
+from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 
 from raptor_bringup_scripts.rosbag2_qos import Qos, from_yaml
 
@@ -58,6 +59,9 @@ class BagSource:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f'{self.path}: no such MCAP file')
+        with open(self.path, 'rb') as f:
+            if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+                raise ValueError(f'{self.path}: not an MCAP file (it does not start with the MCAP magic bytes)')
         self.truncated = False
         self.warning = ''
         self._recovered: list[BagMessage] | None = None

@@ -25,6 +25,7 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import matplotlib
 import numpy as np
@@ -293,12 +294,13 @@ def compute_metrics(run: RunData, cfg: ArmConfig, expect_motion: float | None = 
 
 
 def _joint_figure(path: Path, title: str, t: np.ndarray, measured: np.ndarray, desired: np.ndarray | None,
-                  names: tuple[str, ...], unit: str, t_desired: np.ndarray | None = None) -> None:
+                  names: tuple[str, ...], unit: str, t_desired: np.ndarray | None = None,
+                  labels: tuple[str, str] = ('measured', 'desired')) -> None:
     fig, axes = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
     for j, ax in enumerate(axes.flat):
-        ax.plot(t, measured[:, j], label='measured', lw=1.2)
+        ax.plot(t, measured[:, j], label=labels[0], lw=1.2)
         if desired is not None:
-            ax.plot(t if t_desired is None else t_desired, desired[:, j], '--', label='desired', lw=1.0)
+            ax.plot(t if t_desired is None else t_desired, desired[:, j], '--', label=labels[1], lw=1.0)
         ax.set_title(names[j])
         ax.set_ylabel(unit)
         ax.grid(True, alpha=0.3)
@@ -322,7 +324,7 @@ def write_plots(run: RunData, arrays: dict, cfg: ArmConfig, out: Path) -> list[P
                   arrays.get('qd_d'), names, 'rad/s')
     _joint_figure(files[2], 'Efforts: applied (joint_states) vs commanded (effort_cmd)', t,
                   run.measured_effort.values, run.effort_cmd.values if run.effort_cmd else None, names, 'N m',
-                  run.effort_cmd.t if run.effort_cmd else None)
+                  run.effort_cmd.t if run.effort_cmd else None, labels=('applied', 'commanded'))
     if 'err' in arrays:
         path = out / 'tracking_error.png'
         fig, ax = plt.subplots(figsize=(10, 5))
@@ -376,18 +378,25 @@ def write_html(out: Path, metrics: dict, images: list[Path]) -> Path:
 
 
 def make_report(path: str | Path, out: str | Path, html: bool = False, plots: bool = True,
-                expect_motion: float | None = None, **topics: str | None) -> dict:
-    """Write the figures and metrics.json of one MCAP into `out`; returns the metrics."""
+                expect_motion: float | None = None, progress: Callable[[str], None] = lambda _: None,
+                **topics: str | None) -> dict:
+    """Write the figures and metrics.json of one MCAP into `out`; returns the metrics.
+    `progress` is told each step as it starts (the command prints it on stderr)."""
     cfg = load_config()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    progress(f'reading {path}')
     run = load_run(path, cfg, **topics)
+    progress(f'{len(run.measured_q.t)} joint_states samples over {run.duration:.1f} s: computing the metrics')
     metrics, arrays = compute_metrics(run, cfg, expect_motion)
     metrics['source'] = str(Path(path).resolve())
+    if plots:
+        progress(f'drawing the figures into {out}')
     images = write_plots(run, arrays, cfg, out) if plots else []
     metrics['figures'] = [p.name for p in images]
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
     if html and plots:
+        progress('writing index.html')
         write_html(out, metrics, images)
     return metrics
 
@@ -437,6 +446,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out) if args.out else Path('out') / 'report' / Path(args.file).stem
     try:
         metrics = make_report(args.file, out, args.html, not args.no_plots, args.expect_motion,
+                              progress=lambda step: print(f'raptor_report: {step}', file=sys.stderr, flush=True),
                               joint_states=args.joint_states, setpoint=args.setpoint,
                               effort_cmd=args.effort_cmd, twist=args.twist)
     except (FileNotFoundError, ValueError) as exc:

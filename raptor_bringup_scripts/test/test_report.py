@@ -106,6 +106,11 @@ def test_report_cli_and_errors(tmp_path, capsys):
     assert 'tracking: worst joint raptor_joint3' in printed and 'joint_states 500 Hz' in printed
     assert main([str(tmp_path / 'missing.mcap')]) == 2
     assert main([str(path), '--setpoint', '/nope']) == 2
+    capsys.readouterr()
+    text = tmp_path / 'notes.mcap'
+    text.write_text('not a recording\n')
+    assert main([str(text)]) == 2
+    assert f'raptor_report: error: {text}: not an MCAP file' in capsys.readouterr().err
 
 
 def test_interpolation_and_timing_helpers():

@@ -10,8 +10,9 @@ initial_configuration: [0.0, 0.0, 0.0, 0.0, -1.5707963267948966, 0.0]  # qinit [
 
 # Standard (Spong) DH: A_i = Rz(theta_i + theta_offset) Tz(d) Tx(a) Rx(alpha).
 # com: centre of mass in DH frame i [m]; long_axis: box long side in frame i;
-# length: box length L_i [m]. Link 6's centre of mass is L5 + L6/2 from the
-# wrist along z5 (3.45); d6 beyond L5 + L6 is massless tool length.
+# length: box length L_i [m]; colour: RGBA in [0, 1] of its URDF visual. Link 6's centre
+# of mass is L5 + L6/2 from the wrist along z5 (3.45); d6 beyond L5 + L6 is massless tool
+# length. The URDF draws each link as its box (visual and collision geometry).
 links:
   - name: raptor_link1
     dh: {a: 0.153, alpha: 1.5707963267948966, d: 0.0, theta_offset: 0.0}
@@ -19,36 +20,42 @@ links:
     length: 0.153
     long_axis: x
     com: [-0.0765, 0.0, 0.0]
+    colour: [0.25, 0.25, 0.27, 1.0]
   - name: raptor_link2
     dh: {a: 0.663, alpha: 0.0, d: 0.0, theta_offset: 0.0}
     mass: 31.90
     length: 0.663
     long_axis: x
     com: [-0.3315, 0.0, 0.0]
+    colour: [0.95, 0.70, 0.10, 1.0]
   - name: raptor_link3
     dh: {a: 0.401, alpha: 0.0, d: 0.0, theta_offset: 0.0}
     mass: 19.30
     length: 0.401
     long_axis: x
     com: [-0.2005, 0.0, 0.0]
+    colour: [0.95, 0.70, 0.10, 1.0]
   - name: raptor_link4
     dh: {a: 0.121, alpha: 1.5707963267948966, d: 0.0, theta_offset: 0.0}
     mass: 13.30
     length: 0.121
     long_axis: x
     com: [-0.0605, 0.0, 0.0]
+    colour: [0.25, 0.25, 0.27, 1.0]
   - name: raptor_link5
     dh: {a: 0.0, alpha: -1.5707963267948966, d: 0.0, theta_offset: 0.0}
     mass: 1.20
     length: 0.179
     long_axis: z
     com: [0.0, 0.0, 0.0895]
+    colour: [0.55, 0.56, 0.58, 1.0]
   - name: raptor_link6
     dh: {a: 0.0, alpha: 0.0, d: 0.480, theta_offset: 0.0}
     mass: 1.95
     length: 0.179
     long_axis: z
     com: [0.0, 0.0, -0.2115]
+    colour: [0.78, 0.79, 0.80, 1.0]
 
 # Joints raptor_joint1..6 in order. Estimates, not Kraft figures:
 # - position: +-120 deg azimuth, +-110 deg shoulder, +-150 deg elbow,

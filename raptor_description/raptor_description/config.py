@@ -31,6 +31,9 @@ class DH:
     theta_offset: float
 
 
+DEFAULT_COLOUR = (0.6, 0.6, 0.6, 1.0)  # RGBA in [0, 1] of a link without `colour`
+
+
 @dataclass(frozen=True)
 class LinkConfig:
     """One link: DH row, box mass properties (kg, m) in its DH frame."""
@@ -41,6 +44,7 @@ class LinkConfig:
     length: float
     long_axis: str
     com: tuple[float, float, float]
+    colour: tuple[float, float, float, float] = DEFAULT_COLOUR
 
 
 @dataclass(frozen=True)
@@ -129,8 +133,13 @@ def _parse_link(raw: Any, key: str) -> LinkConfig:
     name = _get(m, 'name', key)
     if not isinstance(name, str) or not name:
         raise ConfigError(f'{key}.name: expected a non-empty string')
+    colour = DEFAULT_COLOUR
+    if 'colour' in m:
+        colour = _floats(m['colour'], f'{key}.colour', 4)
+        if not all(0.0 <= c <= 1.0 for c in colour):
+            raise ConfigError(f'{key}.colour: expected RGBA values in [0, 1], got {list(colour)}')
     return LinkConfig(name=name, dh=dh, mass=mass, length=length, long_axis=axis,
-                      com=_floats(_get(m, 'com', key), f'{key}.com', 3))
+                      com=_floats(_get(m, 'com', key), f'{key}.com', 3), colour=colour)
 
 
 def _parse_joints(m: Mapping[str, Any]) -> JointConfig:

@@ -4,7 +4,9 @@ URDF joint i rotates about z of DH frame i-1, so each URDF link frame is
 DH frame i-1 turned by q_i; the fixed rest of A_i (Tz(d) Tx(a) Rx(alpha))
 becomes the origin of the next joint, and of the fixed joint to `raptor_tool`
 (the flange, DH frame 6). Inertials are homogeneous boxes (3.40) expressed in
-DH frame i and mapped into the URDF link frame.
+DH frame i and mapped into the URDF link frame; the same box (the cross-section by
+the link length, centred on the centre of mass) is each link's visual and
+collision geometry, in the link's colour.
 """
 from __future__ import annotations
 
@@ -30,6 +32,12 @@ def box_inertia(link: LinkConfig, section: tuple[float, float]) -> np.ndarray:
               link.mass * (c * c + link.length ** 2) / 12.0)
     axes = {'x': (long_, *across), 'y': (across[0], long_, across[1]), 'z': (*across, long_)}
     return np.diag(axes[link.long_axis])
+
+
+def box_size(link: LinkConfig, section: tuple[float, float]) -> tuple[float, float, float]:
+    """Edge lengths [m] of the link's box along x, y, z of DH frame i."""
+    b, c = section
+    return {'x': (link.length, b, c), 'y': (b, link.length, c), 'z': (b, c, link.length)}[link.long_axis]
 
 
 def _rpy(r: np.ndarray) -> tuple[float, float, float]:
@@ -64,6 +72,9 @@ def urdf_from_config(cfg: ArmConfig) -> str:
         fixed = dh_fixed(link.dh)
         com = fixed @ np.array([*link.com, 1.0])
         inertia = fixed[:3, :3] @ box_inertia(link, cfg.box_cross_section) @ fixed[:3, :3].T
+        box_pose = fixed.copy()
+        box_pose[:3, 3] = com[:3]
+        box = f'<geometry><box size="{_fmt(box_size(link, cfg.box_cross_section))}"/></geometry>'
         out += [f'  <joint name="{j.names[i]}" type="revolute">',
                 f'    <parent link="{parent}"/>',
                 f'    <child link="{link.name}"/>',
@@ -81,6 +92,15 @@ def urdf_from_config(cfg: ArmConfig) -> str:
                 f' ixz="{inertia[0, 2]:.17g}" iyy="{inertia[1, 1]:.17g}"'
                 f' iyz="{inertia[1, 2]:.17g}" izz="{inertia[2, 2]:.17g}"/>',
                 '    </inertial>',
+                '    <visual>',
+                f'      {_origin(box_pose)}',
+                f'      {box}',
+                f'      <material name="{link.name}_colour"><color rgba="{_fmt(link.colour)}"/></material>',
+                '    </visual>',
+                '    <collision>',
+                f'      {_origin(box_pose)}',
+                f'      {box}',
+                '    </collision>',
                 '  </link>']
         parent = link.name
         joint_origin = fixed

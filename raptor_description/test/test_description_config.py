@@ -53,3 +53,11 @@ def test_other_invalid_values(raw, path, value, pattern):
     node[path[-1]] = value
     with pytest.raises(ConfigError, match=pattern):
         parse_config(bad)
+
+
+def test_link_colour_is_checked_and_optional(raw):
+    raw['links'][1]['colour'] = [1.0, 0.5, 2.0, 1.0]
+    with pytest.raises(ConfigError, match=r'links\[1\]\.colour: expected RGBA values in \[0, 1\]'):
+        parse_config(raw)
+    del raw['links'][1]['colour']
+    assert parse_config(raw).links[1].colour == (0.6, 0.6, 0.6, 1.0)

@@ -4,7 +4,7 @@ import pinocchio as pin
 import pytest
 
 from raptor_description.config import load_config
-from raptor_description.dh import dh_fk
+from raptor_description.dh import dh_fk, dh_frames
 from raptor_description.urdf_gen import TOOL_FRAME, load_urdf_text, urdf_from_config
 
 
@@ -56,3 +56,38 @@ def test_inertials_reproduce_reference_values(cfg, model):
     assert sum(model.inertias[i].mass for i in range(1, 7)) == pytest.approx(cfg.total_mass)
     np.testing.assert_allclose(model.lowerPositionLimit, cfg.joints.position_lower)
     np.testing.assert_allclose(model.effortLimit, cfg.joints.effort)
+
+
+def test_every_moving_link_draws_as_its_box_in_its_colour(cfg):
+    """Read with the standard library's XML parser, not with the generator or Pinocchio."""
+    import xml.etree.ElementTree as ET
+
+    robot = ET.fromstring(load_urdf_text())
+    moving = [j.find('child').get('link') for j in robot.findall('joint') if j.get('type') == 'revolute']
+    assert moving == [link.name for link in cfg.links]
+    links = {link.get('name'): link for link in robot.findall('link')}
+    section = sorted(cfg.box_cross_section)
+    for link_cfg in cfg.links:
+        link = links[link_cfg.name]
+        for tag in ('visual', 'collision'):
+            elements = link.findall(tag)
+            assert len(elements) == 1, f'{link_cfg.name}: {len(elements)} <{tag}> elements'
+            size = sorted(float(v) for v in elements[0].find('geometry/box').get('size').split())
+            assert size == pytest.approx(sorted([*section, link_cfg.length])), (link_cfg.name, tag, size)
+            origin = [float(v) for v in elements[0].find('origin').get('xyz').split()]
+            inertial = [float(v) for v in link.find('inertial/origin').get('xyz').split()]
+            assert origin == pytest.approx(inertial), f'{link_cfg.name}: the box is not centred on the centre of mass'
+        rgba = [float(v) for v in link.find('visual/material/color').get('rgba').split()]
+        assert rgba == pytest.approx(list(link_cfg.colour)) and len(rgba) == 4
+
+
+def test_pinocchio_builds_the_collision_boxes_and_they_follow_the_arm(cfg, model):
+    geom = pin.buildGeomFromUrdfString(model, load_urdf_text(), pin.GeometryType.COLLISION)
+    assert [g.parentJoint for g in geom.geometryObjects] == [1, 2, 3, 4, 5, 6]
+    data, gdata = model.createData(), pin.GeometryData(geom)
+    q = np.array([0.3, -0.4, 0.8, 0.2, -1.0, 0.5])
+    pin.updateGeometryPlacements(model, data, geom, gdata, q)
+    # The box centre of link i is its centre of mass: compare with the DH chain.
+    for i, link in enumerate(cfg.links):
+        com_world = dh_frames(cfg, q)[i] @ np.array([*link.com, 1.0])
+        np.testing.assert_allclose(gdata.oMg[i].translation, com_world[:3], atol=1e-12)

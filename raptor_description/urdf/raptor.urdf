@@ -16,6 +16,15 @@
       <mass value="7.3200000000000003"/>
       <inertia ixx="0.019677380000000001" ixy="0" ixz="0" iyy="0.024118180000000003" iyz="9.0020526345827278e-35" izz="0.024118180000000003"/>
     </inertial>
+    <visual>
+      <origin xyz="0.076499999999999999 0 0" rpy="1.5707963267948966 -0 0"/>
+      <geometry><box size="0.153 0.127 0.127"/></geometry>
+      <material name="raptor_link1_colour"><color rgba="0.25 0.25 0.27000000000000002 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.076499999999999999 0 0" rpy="1.5707963267948966 -0 0"/>
+      <geometry><box size="0.153 0.127 0.127"/></geometry>
+    </collision>
   </link>
   <joint name="raptor_joint2" type="revolute">
     <parent link="raptor_link1"/>
@@ -31,6 +40,15 @@
       <mass value="31.899999999999999"/>
       <inertia ixx="0.085752516666666667" ixy="0" ixz="0" iyy="1.2113971833333335" iyz="0" izz="1.2113971833333335"/>
     </inertial>
+    <visual>
+      <origin xyz="0.33150000000000002 0 0" rpy="0 -0 0"/>
+      <geometry><box size="0.66300000000000003 0.127 0.127"/></geometry>
+      <material name="raptor_link2_colour"><color rgba="0.94999999999999996 0.69999999999999996 0.10000000000000001 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.33150000000000002 0 0" rpy="0 -0 0"/>
+      <geometry><box size="0.66300000000000003 0.127 0.127"/></geometry>
+    </collision>
   </link>
   <joint name="raptor_joint3" type="revolute">
     <parent link="raptor_link2"/>
@@ -46,6 +64,15 @@
       <mass value="19.300000000000001"/>
       <inertia ixx="0.051881616666666679" ixy="0" ixz="0" iyy="0.28456241666666676" iyz="0" izz="0.28456241666666676"/>
     </inertial>
+    <visual>
+      <origin xyz="0.20050000000000001 0 0" rpy="0 -0 0"/>
+      <geometry><box size="0.40100000000000002 0.127 0.127"/></geometry>
+      <material name="raptor_link3_colour"><color rgba="0.94999999999999996 0.69999999999999996 0.10000000000000001 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.20050000000000001 0 0" rpy="0 -0 0"/>
+      <geometry><box size="0.40100000000000002 0.127 0.127"/></geometry>
+    </collision>
   </link>
   <joint name="raptor_joint4" type="revolute">
     <parent link="raptor_link3"/>
@@ -61,6 +88,15 @@
       <mass value="13.300000000000001"/>
       <inertia ixx="0.035752616666666674" ixy="0" ixz="0" iyy="0.034103416666666671" iyz="7.4531007664678789e-35" izz="0.034103416666666671"/>
     </inertial>
+    <visual>
+      <origin xyz="0.060499999999999998 0 0" rpy="1.5707963267948966 -0 0"/>
+      <geometry><box size="0.121 0.127 0.127"/></geometry>
+      <material name="raptor_link4_colour"><color rgba="0.25 0.25 0.27000000000000002 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0.060499999999999998 0 0" rpy="1.5707963267948966 -0 0"/>
+      <geometry><box size="0.121 0.127 0.127"/></geometry>
+    </collision>
   </link>
   <joint name="raptor_joint5" type="revolute">
     <parent link="raptor_link4"/>
@@ -76,6 +112,15 @@
       <mass value="1.2"/>
       <inertia ixx="0.0048170000000000001" ixy="0" ixz="0" iyy="0.0032258000000000005" iyz="-9.7432899340163376e-20" izz="0.0048170000000000001"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0.089499999999999996 5.480294426184405e-18" rpy="-1.5707963267948966 -0 0"/>
+      <geometry><box size="0.127 0.127 0.17899999999999999"/></geometry>
+      <material name="raptor_link5_colour"><color rgba="0.55000000000000004 0.56000000000000005 0.57999999999999996 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0 0.089499999999999996 5.480294426184405e-18" rpy="-1.5707963267948966 -0 0"/>
+      <geometry><box size="0.127 0.127 0.17899999999999999"/></geometry>
+    </collision>
   </link>
   <joint name="raptor_joint6" type="revolute">
     <parent link="raptor_link5"/>
@@ -91,6 +136,15 @@
       <mass value="1.95"/>
       <inertia ixx="0.0078276249999999995" ixy="0" ixz="0" iyy="0.0078276249999999995" iyz="0" izz="0.0052419250000000006"/>
     </inertial>
+    <visual>
+      <origin xyz="0 0 0.26849999999999996" rpy="0 -0 0"/>
+      <geometry><box size="0.127 0.127 0.17899999999999999"/></geometry>
+      <material name="raptor_link6_colour"><color rgba="0.78000000000000003 0.79000000000000004 0.80000000000000004 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0.26849999999999996" rpy="0 -0 0"/>
+      <geometry><box size="0.127 0.127 0.17899999999999999"/></geometry>
+    </collision>
   </link>
   <joint name="raptor_tool_joint" type="fixed">
     <parent link="raptor_link6"/>

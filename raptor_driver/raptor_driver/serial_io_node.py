@@ -3,13 +3,14 @@ from __future__ import annotations
 
 import sys
 import threading
+from pathlib import Path
 from typing import Any, Callable
 
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
 from raptor_description.ros_node import run_node
-from raptor_driver.transport import SerialTransport
+from raptor_driver.transport import PortOpenError, SerialTransport
 
 
 def run_serial_io_node(factory: Callable[[], 'SerialIoNode'], args: list[str] | None = None) -> None:
@@ -19,8 +20,13 @@ def run_serial_io_node(factory: Callable[[], 'SerialIoNode'], args: list[str] | 
     disarmed), against 0 of 4 with every node on the SingleThreadedExecutor; with only the
     driver nodes on it, 1 of 3 (stalls of the shared machine, see hil.sh's link_timeout).
     The driver nodes run at the RS-485 cycle (100 Hz), where the executor's cost is small.
+    A port that does not open is one line on stderr and exit code 1.
     """
-    run_node(factory, args, events=False)
+    try:
+        run_node(factory, args, events=False)
+    except PortOpenError as exc:
+        print(f'{Path(sys.argv[0]).name}: error: {exc}', file=sys.stderr)
+        sys.exit(1)
 
 
 class SerialIoNode(Node):

@@ -18,6 +18,10 @@ def wire_time(n_bytes: int, baud: int) -> float:
     return n_bytes * BITS_PER_BYTE / baud
 
 
+class PortOpenError(OSError):
+    """The serial port could not be opened (missing device, no permission, bad URL, no RS-485)."""
+
+
 class SerialTransport:
     """A byte pipe over one pyserial port.
 
@@ -31,7 +35,7 @@ class SerialTransport:
         try:
             self.port = serial.serial_for_url(url, baudrate=baud, timeout=0.002, write_timeout=1.0)
         except (serial.SerialException, ValueError) as exc:
-            raise OSError(f'cannot open serial port {url!r}: {exc}') from exc
+            raise PortOpenError(f'cannot open serial port {url!r}: {exc}') from exc
         self.url = url
         self.baud = baud
         if rs485:
@@ -41,7 +45,7 @@ class SerialTransport:
                                                      delay_before_rx=rs485_delay_before_rx)
             except (ValueError, OSError, NotImplementedError, serial.SerialException) as exc:
                 self.port.close()
-                raise OSError(f'{url!r} does not support RS-485 mode: {exc}') from exc
+                raise PortOpenError(f'{url!r} does not support RS-485 mode: {exc}') from exc
         try:
             self._fd: int | None = self.port.fileno()
         except (io.UnsupportedOperation, AttributeError):

@@ -1,0 +1,40 @@
+"""The graph scripts refuse bad arguments and inputs with one clear line and a non-zero exit."""
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / 'raptor_bringup_scripts'
+
+
+def _run(procs, args: list[str], timeout: float = 60.0) -> tuple[int, str]:
+    proc = procs.start(args, name=Path(args[0]).name)
+    rc = proc.wait(timeout=timeout)
+    return rc, procs.log(proc)
+
+
+def test_replay_of_a_file_that_is_not_mcap_fails_and_says_so(procs, tmp_path):
+    notes = tmp_path / 'notes.mcap'
+    notes.write_text('not a recording\n')
+    rc, log = _run(procs, [str(SCRIPTS / 'replay.sh'), str(notes), '--out', str(tmp_path / 'out')])
+    assert rc != 0, log
+    assert 'not an MCAP file' in log, log
+    assert 'Traceback' not in log, log
+
+
+@pytest.mark.parametrize('script,args,reason', [
+    ('record.sh', ['--duration', 'abc'], "--duration: 'abc' is not a number of seconds"),
+    ('hil.sh', ['--ber', 'abc'], "--ber: 'abc' is not a probability"),
+    ('sim.sh', ['--profile', 'nosuch'], 'nosuch'),
+])
+def test_bad_arguments_are_refused_before_any_node_starts(procs, tmp_path, script, args, reason):
+    rc, log = _run(procs, [str(SCRIPTS / script), *args, '--out', str(tmp_path / 'out')])
+    assert rc != 0, log
+    assert reason in log, log
+    assert 'started ' not in log, log
+
+
+def test_setup_help_prints_usage_without_setting_up(procs):
+    rc, log = _run(procs, [str(SCRIPTS / 'setup.sh'), '--help'])
+    assert rc == 0 and 'Usage: raptor_bringup_scripts/setup.sh [--force]' in log, log
+    assert '[1/5]' not in log and 'up to date' not in log, log
