@@ -14,13 +14,14 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import Any, Iterable, Iterator
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
+from mcap_ros2.decoder import DecoderFactory
 
 from raptor_bringup_scripts.rosbag2_qos import Qos, from_yaml
 
@@ -116,6 +117,16 @@ class BagSource:
         self.warning = (f'{self.path.name} has no summary (recorder killed?): playing the '
                         f'{len(messages)} messages of its intact chunks'
                         + (f'; reading stopped at: {type(error).__name__}: {error}' if error else ''))
+
+    def decoded(self, topic: str) -> list[tuple[int, Any]]:
+        """(log time [ns], decoded message) of every message of `topic`, with mcap_ros2's public
+        decoder for the topic's recorded schema (attributes as in the .msg)."""
+        info = self.topics[topic]
+        schema = Schema(id=1, name=info.type, encoding='ros2msg', data=info.definition.encode('utf-8'))
+        decode = DecoderFactory().decoder_for('cdr', schema)
+        if decode is None:
+            raise ValueError(f'{self.path}: {topic} ({info.type}) cannot be decoded')
+        return [(m.log_time_ns, decode(m.data)) for m in self.messages([topic])]
 
     def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:
         """Messages of `topics` (all if None) with log time >= start_ns, in log-time order."""

@@ -30,7 +30,6 @@ from typing import Callable
 import matplotlib
 import numpy as np
 from mcap.reader import make_reader
-from mcap_ros2._dynamic import generate_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
 from raptor_description.config import ArmConfig, load_config
@@ -90,11 +89,6 @@ def _find(source: BagSource, type_name: str, suffix: str, given: str | None) -> 
     return (preferred or candidates or [None])[0]
 
 
-def _decoded(source: BagSource, topic: str) -> list[tuple[int, object]]:
-    info = source.topics[topic]
-    decode = generate_dynamic(info.type, info.definition)[info.type]
-    return [(m.log_time_ns, decode(m.data)) for m in source.messages([topic])]
-
 
 def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, setpoint: str | None = None,
              effort_cmd: str | None = None, twist: str | None = None) -> RunData:
@@ -108,8 +102,8 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
     ec_topic = _find(source, MULTI_ARRAY, 'effort_cmd', effort_cmd)
     tw_topic = _find(source, TWIST, 'twist_cmd', twist)
 
-    js = _decoded(source, js_topic)
-    sp = _decoded(source, sp_topic) if sp_topic else []
+    js = source.decoded(js_topic)
+    sp = source.decoded(sp_topic) if sp_topic else []
     uses_stamps = all(_stamp(m.header) for _, m in js) and all(_stamp(m.header) for _, m in sp)
     js_t = np.array([_stamp(m.header) if uses_stamps else t for t, m in js], dtype=np.int64)
 
@@ -140,13 +134,13 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
 
     effort_series = None
     if ec_topic:
-        ec = _decoded(source, ec_topic)
+        ec = source.decoded(ec_topic)
         # effort_cmd has no stamp: place it by log time relative to joint_states' log times.
         shift = (js_t[0] - js[0][0]) if uses_stamps else 0
         effort_series = series([t + shift for t, _ in ec], [list(m.data) for _, m in ec])
     twist_series, twist_tool = None, None
     if tw_topic:
-        tw = _decoded(source, tw_topic)
+        tw = source.decoded(tw_topic)
         shift = (js_t[0] - js[0][0]) if uses_stamps else 0
         twist_series = series([(_stamp(m.header) if uses_stamps and _stamp(m.header) else t + shift) for t, m in tw],
                               [[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
@@ -158,7 +152,7 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
                  for name, info in source.topics.items() if info.message_count}
     all_t = np.concatenate([v for v in log_times.values() if len(v)])
     diag_topic = _find(source, DIAGNOSTICS, '/diagnostics', None)
-    loops = _loop_samples(_decoded(source, diag_topic), int(all_t.min())) if diag_topic else {}
+    loops = _loop_samples(source.decoded(diag_topic), int(all_t.min())) if diag_topic else {}
     return RunData(series(js_t, q), series(js_t, qd), series(js_t, eff),
                    series(sp_t, sp_q) if sp_t else None, series(sp_t, sp_qd) if sp_t else None,
                    effort_series, twist_series, twist_tool, loops, log_times, uses_stamps,

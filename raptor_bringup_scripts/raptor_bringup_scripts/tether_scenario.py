@@ -28,7 +28,6 @@ from typing import Callable, Protocol
 
 import numpy as np
 import yaml
-from mcap_ros2._dynamic import generate_dynamic
 
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.process_group import stop_process_group
@@ -161,7 +160,7 @@ def _wait_twist(topside_mcap: Path, top: subprocess.Popen, timeout: float, relea
             source = BagSource(topside_mcap)
             moved = False
             if '/raptor/twist_cmd' in source.topics:
-                for _, msg in _decoded(source, '/raptor/twist_cmd'):
+                for _, msg in source.decoded('/raptor/twist_cmd'):
                     v = msg.twist.linear
                     nonzero = abs(v.x) + abs(v.y) + abs(v.z) > 0.0
                     if nonzero and not release or moved and not nonzero:
@@ -291,11 +290,6 @@ def _stamp(header) -> float:
     return int(header.stamp.sec) + int(header.stamp.nanosec) * 1e-9
 
 
-def _decoded(source: BagSource, topic: str) -> list[tuple[int, object]]:
-    info = source.topics[topic]
-    decode = generate_dynamic(info.type, info.definition)[info.type]
-    return [(m.log_time_ns, decode(m.data)) for m in source.messages([topic])]
-
 
 def _topic(source: BagSource, *names: str) -> str:
     for name in names:
@@ -325,10 +319,10 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
     """Decode the topside's setpoints and twists and the ROV's joint states and setpoints."""
     names = cfg.joints.names
     top, rov = BagSource(top_mcap), BagSource(rov_mcap)
-    js = _decoded(rov, _topic(rov, '/raptor/joint_states'))
-    sp = _decoded(rov, _topic(rov, '/raptor/joint_setpoint'))
-    tsp = _decoded(top, _topic(top, '/raptor/topside/joint_setpoint', '/raptor/joint_setpoint'))
-    tw = _decoded(top, _topic(top, '/raptor/twist_cmd'))
+    js = rov.decoded(_topic(rov, '/raptor/joint_states'))
+    sp = rov.decoded(_topic(rov, '/raptor/joint_setpoint'))
+    tsp = top.decoded(_topic(top, '/raptor/topside/joint_setpoint', '/raptor/joint_setpoint'))
+    tw = top.decoded(_topic(top, '/raptor/twist_cmd'))
     t0 = min(_stamp(m.header) for _, m in tsp)
 
     def joints(msg, values) -> np.ndarray:

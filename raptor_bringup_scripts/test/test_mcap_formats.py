@@ -8,7 +8,8 @@ import pytest
 import yaml
 from hypothesis import given, settings, strategies as st
 from mcap.reader import make_reader
-from mcap_ros2._dynamic import generate_dynamic
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
 from rosbags.typesys import get_types_from_msg
 
 from raptor_description.config import load_config
@@ -22,6 +23,12 @@ from raptor_bringup_scripts.tf_frames import RateGate, TfEncoder, compose, joint
 
 #: tf2_msgs/msg/TFMessage hash as reported by `ros2 topic info -v /tf` on Jazzy.
 TF_MESSAGE_HASH = 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087'
+
+
+def _decoder(type_name: str):
+    """mcap_ros2's public CDR decoder for the schema text that msg_definitions gives."""
+    schema = Schema(id=1, name=type_name, encoding='ros2msg', data=md.full_definition(type_name).encode())
+    return DecoderFactory().decoder_for('cdr', schema)
 
 
 def test_full_definition_has_every_dependency_once_in_rosbag2_layout():
@@ -41,7 +48,7 @@ def test_full_definition_has_every_dependency_once_in_rosbag2_layout():
                                        'diagnostic_msgs/msg/DiagnosticArray', md.TF_MESSAGE])
 def test_definitions_parse_in_mcap_ros2_and_rosbags(type_name):
     text = md.full_definition(type_name)
-    assert type_name in generate_dynamic(type_name, text)
+    assert _decoder(type_name) is not None
     assert type_name in get_types_from_msg(text, type_name)
 
 
@@ -191,8 +198,7 @@ def test_link_transforms_compose_to_dh_fk_and_encode():
         assert [f.child for f in frames] == [*(f'raptor_link{i}' for i in range(1, 7)), 'raptor_tool']
         assert frames[0].parent == 'raptor_base'
         np.testing.assert_allclose(compose(frames), dh_fk(cfg, q), atol=1e-12)
-    decoded = generate_dynamic(md.TF_MESSAGE, md.full_definition(md.TF_MESSAGE))[md.TF_MESSAGE](
-        TfEncoder().encode(frames, 5_000_000_123))
+    decoded = _decoder(md.TF_MESSAGE)(TfEncoder().encode(frames, 5_000_000_123))
     assert decoded.transforms[3].header.stamp.sec == 5 and decoded.transforms[3].header.stamp.nanosec == 123
     assert decoded.transforms[6].child_frame_id == 'raptor_tool'
     with pytest.raises(ValueError):
