@@ -20,7 +20,7 @@ by the benchmark, a one-core CPU hog beside the graph):
    `--threshold` N m, minus the publish time of the step's Joy; the first twist_cmd with a
    non-zero x and the first joint_setpoint with a non-zero velocity split it per hop. One
    monotonic clock, so no clocks are compared across processes. Loop timing from joint_states
-   and joint_setpoint header stamps and effort_cmd receipt times; CPU per process.
+   header stamps and joint_setpoint and effort_cmd receipt times; CPU per process.
 3. Floor: a minimal rclpy pair in the same run and load (one node publishes a JointState from a
    timer at the loop rate, the other answers each with a Float64MultiArray, both on the same
    executor as the nodes): its CPU per cycle, and each loop node's CPU per cycle as a ratio to
@@ -215,7 +215,7 @@ class Bench:
         self.joy_pub = self.node.create_publisher(Joy, '/raptor/joy', 10)
         self.efforts: list[tuple[float, list[float]]] = []
         self.twists: list[tuple[float, float]] = []
-        self.setpoints: list[tuple[float, float, float]] = []  # receipt, stamp, max |qd|
+        self.setpoints: list[tuple[float, float]] = []  # receipt, max |qd|
         self.states: list[float] = []  # stamps
         now = time.monotonic
         self.node.create_subscription(Float64MultiArray, '/raptor/effort_cmd',
@@ -224,8 +224,7 @@ class Bench:
                                       lambda m: self.twists.append((now(), m.twist.linear.x)), qos)
         self.node.create_subscription(
             JointTrajectory, '/raptor/joint_setpoint',
-            lambda m: self.setpoints.append((now(), m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
-                                             max(abs(v) for v in m.points[0].velocities))), qos)
+            lambda m: self.setpoints.append((now(), max(abs(v) for v in m.points[0].velocities))), qos)
         self.node.create_subscription(
             JointState, '/raptor/joint_states',
             lambda m: self.states.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), qos)
@@ -333,7 +332,7 @@ def step_run(layout: str, rate: float, args: argparse.Namespace, tmp: Path) -> d
             base = np.array(baseline)
             t_eff = first_after(bench.efforts, t0, lambda e: np.max(np.abs(np.array(e[1]) - base)) > args.threshold)
             t_tw = first_after(bench.twists, t0, lambda e: abs(e[1]) > 1e-9)
-            t_sp = first_after(bench.setpoints, t0, lambda e: e[2] > 1e-9)
+            t_sp = first_after(bench.setpoints, t0, lambda e: e[1] > 1e-9)
             steps.append({'twist': None if t_tw is None else t_tw - t0,
                           'setpoint': None if t_sp is None else t_sp - t0,
                           'effort': None if t_eff is None else t_eff - t0})
@@ -348,7 +347,7 @@ def step_run(layout: str, rate: float, args: argparse.Namespace, tmp: Path) -> d
                            'joy_to_effort_cmd': lat['effort']},
             'loops': {
                 'sim_plant joint_states (header stamps)': timing(bench.states[n_states0:], 1 / rate),
-                'dls_ik joint_setpoint (header stamps)': timing([s[1] for s in bench.setpoints[n_setpoints0:]],
+                'dls_ik joint_setpoint (receipt times)': timing([s[0] for s in bench.setpoints[n_setpoints0:]],
                                                                 1 / rate),
                 'smc_controller effort_cmd (receipt times)': timing([e[0] for e in bench.efforts[n_efforts0:]],
                                                                     1 / rate),

@@ -118,7 +118,7 @@ def test_tether_link_drop_holds_within_setpoint_timeout(tether, procs, tmp_path)
     _show(m)
     _common_checks(m)
     assert m['release_s'] is None or m['release_s'] > m['drop_s'], 'the deadman was released before the drop'
-    assert m['last_setpoint_stamp_s'] <= m['drop_s'] + 0.01, 'setpoints sent after the drop reached the ROV'
+    assert m['last_setpoint_sent_s'] <= m['drop_s'] + 0.01, 'setpoints sent after the drop reached the ROV'
     bound = stop_bound(CONDITIONS, m['max_commanded_joint_speed_rad_s'], BRAKING_MARGIN)['link_drop']
     print(f'held {m["stop_time_s"]} s after the drop (configured bound {bound:.3f} s: delay + jitter + '
           f'setpoint_timeout {tether_tuning()["setpoint_timeout"]} s + braking), '

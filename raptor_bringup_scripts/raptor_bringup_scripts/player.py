@@ -39,11 +39,13 @@ class BagTopic:
 
 @dataclass(frozen=True)
 class BagMessage:
-    """One recorded message: topic, log time [ns], serialized CDR bytes."""
+    """One recorded message: topic, log time [ns], serialized CDR bytes, publish time [ns]
+    (the sender's source timestamp when the recorder had it, else the log time)."""
 
     topic: str
     log_time_ns: int
     data: bytes
+    publish_time_ns: int = 0
 
 
 def _topic_info(channel: Channel, schema: Schema | None, count: int) -> BagTopic:
@@ -101,7 +103,7 @@ class BagSource:
                         channels[record.id] = record
                     elif isinstance(record, Message) and record.channel_id in channels:
                         messages.append(BagMessage(channels[record.channel_id].topic, record.log_time,
-                                                   bytes(record.data)))
+                                                   bytes(record.data), record.publish_time))
             except Exception as exc:  # noqa: BLE001 - any decoding error ends the intact part
                 error = exc
         messages.sort(key=lambda m: m.log_time_ns)
@@ -140,7 +142,7 @@ class BagSource:
             reader = make_reader(f)
             for _, channel, message in reader.iter_messages(topics=None if wanted is None else sorted(wanted),
                                                              start_time=start_ns, log_time_order=True):
-                yield BagMessage(channel.topic, message.log_time, bytes(message.data))
+                yield BagMessage(channel.topic, message.log_time, bytes(message.data), message.publish_time)
 
 
 def read_all(path: str | Path) -> tuple[list[BagMessage], BagSource]:

@@ -3,11 +3,12 @@
     raptor_report RUN.mcap [--out DIR] [--html] [--no-plots] [--check] [--expect-motion F]
                   [--joint-states T] [--setpoint T] [--effort-cmd T] [--twist T]
 
-Reads joint_states (measured q, qd, effort), joint_setpoint (desired q, qd;
-every trajectory point at header.stamp + time_from_start), effort_cmd and
+Reads joint_states (measured q, qd, effort), joint_setpoint (desired q, qd: a
+one-point setpoint from its stamp on, or from its receipt when the stamp is zero;
+each point of a multi-point one at that start + time_from_start), effort_cmd and
 twist_cmd, found by type and name unless given. Desired values are linearly
-interpolated at the joint_states times (header stamps when both topics carry
-them, log times otherwise); samples outside the setpoint span are left out.
+interpolated at the joint_states times (their header stamps when they carry them,
+log times otherwise); samples outside the setpoint span are left out.
 Writes PNGs (joint angles, velocities, efforts, tracking error, end-effector
 path: FK of measured vs FK of desired, and the twist-integrated path) and
 metrics.json (per-joint RMS/max error, end-effector error, rate/jitter per
@@ -104,8 +105,10 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
 
     js = source.decoded(js_topic)
     sp = source.decoded(sp_topic) if sp_topic else []
-    uses_stamps = all(_stamp(m.header) for _, m in js) and all(_stamp(m.header) for _, m in sp)
+    uses_stamps = all(_stamp(m.header) for _, m in js)
     js_t = np.array([_stamp(m.header) if uses_stamps else t for t, m in js], dtype=np.int64)
+    # Messages without a stamp are placed by log time relative to joint_states' log times.
+    shift = (js_t[0] - js[0][0]) if uses_stamps else 0
 
     def vec(msg, field: str) -> np.ndarray:
         values = list(getattr(msg, field))
@@ -119,10 +122,13 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
 
     sp_t, sp_q, sp_qd = [], [], []
     for log_t, m in sp:
-        base = _stamp(m.header) if uses_stamps else log_t
+        # Stamp zero: the trajectory starts on receipt. One point is the desired state from its
+        # receipt on (smc_controller's rule), whatever its time_from_start; several points are
+        # a trajectory, each point at base + time_from_start.
+        base = _stamp(m.header) if uses_stamps and _stamp(m.header) else log_t + shift
         for p in m.points:
             offset = int(p.time_from_start.sec) * 1_000_000_000 + int(p.time_from_start.nanosec)
-            sp_t.append(base + offset)
+            sp_t.append(base + (offset if len(m.points) > 1 else 0))
             sp_q.append(joint_vector(names, list(m.joint_names), np.asarray(p.positions, dtype=float)))
             sp_qd.append(joint_vector(names, list(m.joint_names), np.asarray(p.velocities, dtype=float))
                          if len(p.velocities) else np.zeros(len(names)))
@@ -135,13 +141,10 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
     effort_series = None
     if ec_topic:
         ec = source.decoded(ec_topic)
-        # effort_cmd has no stamp: place it by log time relative to joint_states' log times.
-        shift = (js_t[0] - js[0][0]) if uses_stamps else 0
         effort_series = series([t + shift for t, _ in ec], [list(m.data) for _, m in ec])
     twist_series, twist_tool = None, None
     if tw_topic:
         tw = source.decoded(tw_topic)
-        shift = (js_t[0] - js[0][0]) if uses_stamps else 0
         twist_series = series([(_stamp(m.header) if uses_stamps and _stamp(m.header) else t + shift) for t, m in tw],
                               [[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
                                 m.twist.angular.x, m.twist.angular.y, m.twist.angular.z] for _, m in tw])

@@ -8,11 +8,12 @@ through topside.sh's tether_relay otherwise; without namespaces both scripts run
 loopback with the relay. Optionally the link drops mid-move (veth down, or the
 relay killed). `analyse` reads both recordings (no rclpy).
 
-Time base: header stamps. Every process runs on one machine (namespaces share the
-clock), so a setpoint's stamp (dls_ik, topside) and the ROV's joint_states stamps
-(sim_plant) are comparable. Recorder log times are used only for the setpoints'
-arrival on the ROV (the recorder receives them with the controller; on a loaded
-machine it may see them late, which only lengthens the measured lag).
+Time base: one clock. Every process runs on one machine (namespaces share the
+clock), so header stamps (twist_cmd, the ROV's joint_states) and recorder log times
+are comparable. Setpoints carry no stamp (start on receipt): a setpoint's send time is
+its publish time in the topside recording (dls_ik's source timestamp), and its arrival the
+ROV recorder's log time of the same bytes (the recorder receives with the controller; on
+a loaded machine it may see them late, which only lengthens the measured lag).
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import shutil
 import signal
 import subprocess
 import time
+from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Protocol
@@ -306,12 +308,14 @@ class TetherRecording:
     js_t: np.ndarray          # ROV joint_states
     q: np.ndarray
     qd: np.ndarray
-    sp_t: np.ndarray          # setpoints the ROV received: stamp
+    sp_t: np.ndarray          # setpoints the ROV received: their send time
     sp_arrival: np.ndarray    # ... and ROV recorder log time
+    sp_unique: np.ndarray     # bool: its bytes were sent once (its send time is not a pairing guess)
     sp_q: np.ndarray
-    top_sp_t: np.ndarray      # setpoints the topside published (stamp)
+    top_sp_t: np.ndarray      # setpoints the topside published: send time (topside log time)
     top_sp_q: np.ndarray
     top_sp_qd: np.ndarray
+    top_sp_carried: np.ndarray  # bool: it reached the ROV
     twist: Series             # topside twist_cmd (stamps)
 
 
@@ -320,32 +324,76 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
     names = cfg.joints.names
     top, rov = BagSource(top_mcap), BagSource(rov_mcap)
     js = rov.decoded(_topic(rov, '/raptor/joint_states'))
-    sp = rov.decoded(_topic(rov, '/raptor/joint_setpoint'))
-    tsp = top.decoded(_topic(top, '/raptor/topside/joint_setpoint', '/raptor/joint_setpoint'))
+    sp = _setpoints(rov, _topic(rov, '/raptor/joint_setpoint'), sent=False)
+    tsp = _setpoints(top, _topic(top, '/raptor/topside/joint_setpoint', '/raptor/joint_setpoint'), sent=True)
     tw = top.decoded(_topic(top, '/raptor/twist_cmd'))
-    t0 = min(_stamp(m.header) for _, m in tsp)
+    t0 = tsp[0][0]
 
     def joints(msg, values) -> np.ndarray:
         return joint_vector(names, list(msg.joint_names if hasattr(msg, 'joint_names') else msg.name),
                             np.asarray(values, dtype=float))
 
     js.sort(key=lambda x: _stamp(x[1].header))
-    sp.sort(key=lambda x: _stamp(x[1].header))
-    tsp.sort(key=lambda x: _stamp(x[1].header))
     tw.sort(key=lambda x: _stamp(x[1].header))
+    sent, carried = _match_sent(tsp, sp)
+    copies = Counter(data for _, data, _ in tsp)
+    received = [(t_sent, arrival, m, copies[data] == 1)
+                for t_sent, (arrival, data, m) in zip(sent, sp) if t_sent is not None]
+    received.sort(key=lambda x: x[0])
     return TetherRecording(
         t0=t0,
         js_t=np.array([_stamp(m.header) - t0 for _, m in js]),
         q=np.array([joints(m, m.position) for _, m in js]),
         qd=np.array([joints(m, m.velocity) for _, m in js]),
-        sp_t=np.array([_stamp(m.header) - t0 for _, m in sp]),
-        sp_arrival=np.array([lt * 1e-9 - t0 for lt, _ in sp]),
-        sp_q=np.array([joints(m, m.points[0].positions) for _, m in sp]),
-        top_sp_t=np.array([_stamp(m.header) - t0 for _, m in tsp]),
-        top_sp_q=np.array([joints(m, m.points[0].positions) for _, m in tsp]),
-        top_sp_qd=np.array([joints(m, m.points[0].velocities) for _, m in tsp]),
+        sp_t=np.array([r[0] - t0 for r in received]),
+        sp_arrival=np.array([r[1] - t0 for r in received]),
+        sp_unique=np.array([r[3] for r in received], dtype=bool),
+        sp_q=np.array([joints(r[2], r[2].points[0].positions) for r in received]),
+        top_sp_t=np.array([t - t0 for t, _, _ in tsp]),
+        top_sp_q=np.array([joints(m, m.points[0].positions) for _, _, m in tsp]),
+        top_sp_qd=np.array([joints(m, m.points[0].velocities) for _, _, m in tsp]),
+        top_sp_carried=carried,
         twist=Series(np.array([_stamp(m.header) - t0 for _, m in tw]),
                      np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z] for _, m in tw])))
+
+
+def _setpoints(source: BagSource, topic: str, sent: bool) -> list[tuple[float, bytes, object]]:
+    """(time [s], CDR bytes, decoded message) of each setpoint, in time order: with `sent`, the
+    publisher's time (the recorded publish time, the sender's source timestamp), otherwise
+    the recorder's log time (its arrival)."""
+    raw = list(source.messages([topic]))
+    out = [((r.publish_time_ns if sent and r.publish_time_ns else r.log_time_ns) * 1e-9, r.data, m)
+           for r, (_, m) in zip(raw, source.decoded(topic))]
+    return sorted(out, key=lambda x: x[0])
+
+
+def _match_sent(sent: list[tuple[float, bytes, object]],
+                received: list[tuple[float, bytes, object]]) -> tuple[list[float | None], np.ndarray]:
+    """Pair each received setpoint with the sent one of the same bytes (the relay forwards them
+    unchanged). Bytes sent once pair at once; a held arm repeats identical setpoints, and each of
+    those pairs with the unpaired copy sent closest to its arrival minus the median lag of the
+    unique ones. Returns each received one's send time (None: no sent copy) and, per sent one,
+    whether it arrived."""
+    copies: dict[bytes, list[int]] = defaultdict(list)
+    for i, (_, data, _) in enumerate(sent):
+        copies[data].append(i)
+    carried = np.zeros(len(sent), dtype=bool)
+    times: list[float | None] = [None] * len(received)
+    unique_lags = []
+    for k, (arrival, data, _) in enumerate(received):
+        if len(copies.get(data, ())) == 1 and not carried[copies[data][0]]:
+            i = copies[data][0]
+            carried[i] = True
+            times[k] = sent[i][0]
+            unique_lags.append(arrival - sent[i][0])
+    lag = float(np.median(unique_lags)) if unique_lags else 0.0
+    for k, (arrival, data, _) in enumerate(received):
+        free = [i for i in copies.get(data, ()) if not carried[i]] if times[k] is None else []
+        if free:
+            i = min(free, key=lambda j: abs(sent[j][0] - (arrival - lag)))
+            carried[i] = True
+            times[k] = sent[i][0]
+    return times, carried
 
 
 def _interp(t_src: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -381,8 +429,9 @@ def _at_rest_from(t: np.ndarray, qd: np.ndarray, after: float, hold: float = 0.3
 def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = None) -> dict:
     """Metrics of one run: lag, ROV tracking, the commanded move, the stop (release or link drop)."""
     m: dict = {}
-    # Setpoint lag: each setpoint's arrival on the ROV (recorder log time) minus its stamp.
-    lag = rec.sp_arrival - rec.sp_t
+    # Setpoint lag: each setpoint's arrival on the ROV (recorder log time) minus its send time,
+    # over the setpoints whose bytes were sent once (the moving ones).
+    lag = (rec.sp_arrival - rec.sp_t)[rec.sp_unique]
     m['setpoints_published'] = int(len(rec.top_sp_t))
     m['setpoints_received'] = int(len(rec.sp_t))
     m['setpoint_lag_s'] = {'median': float(np.median(lag)), 'p05': float(np.percentile(lag, 5)),
@@ -401,15 +450,15 @@ def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = N
     if drop_wall is not None:
         t_stop_event = min(drop_wall - rec.t0, t_end_cmd)
         m['drop_s'] = drop_wall - rec.t0
-        m['last_setpoint_stamp_s'] = t_end_cmd
+        m['last_setpoint_sent_s'] = t_end_cmd
         m['last_setpoint_arrival_s'] = float(rec.sp_arrival[-1])
     else:
         t_stop_event = t_release if t_release is not None else t_end_cmd
     m['stop_event_s'] = t_stop_event
 
-    # Carried: setpoints stamped during the move that reached the ROV (1 - loss, about).
+    # Carried: setpoints sent during the move that reached the ROV (1 - loss, about).
     during = (rec.top_sp_t >= t_move) & (rec.top_sp_t <= t_stop_event - 0.5)
-    got = np.isin(np.round(rec.top_sp_t[during] * 1e6), np.round(rec.sp_t * 1e6))
+    got = rec.top_sp_carried[during]
     m['carried_fraction'] = float(got.mean()) if len(got) else float('nan')
     m['commanded_ee_speed_m_s'] = float(np.linalg.norm(rec.twist.values, axis=1).max())
 

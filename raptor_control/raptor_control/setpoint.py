@@ -1,10 +1,12 @@
 """Which desired trajectory the controller tracks at time t: setpoint rules (pure core).
 
 Rules (INTERFACES.md): a one-point setpoint is the desired state (missing
-velocities/accelerations are zero), valid until its receipt time (node clock) +
-`timeout`. A multi-point setpoint gives desired(t) = its last point with
-stamp + time_from_start <= t (zero-order hold, t = the joint-state stamp), valid
-until stamp + last time_from_start + `timeout`. The newest accepted setpoint
+velocities/accelerations are zero) from its receipt on, whatever its stamp and
+time_from_start, valid until its receipt time (node clock) + `timeout`. A
+multi-point setpoint gives desired(t) = its last point with
+start + time_from_start <= t (zero-order hold, t = the joint-state stamp), valid
+until start + last time_from_start + `timeout`; start is its header stamp, or its
+receipt time when the stamp is zero (as a joint_trajectory_controller reads it). The newest accepted setpoint
 replaces the previous one. Without a valid setpoint (none yet, stale, or a
 multi-point one that has not started) the controller holds the measured position
 latched at the moment it entered that mode, at zero velocity and acceleration.
@@ -37,7 +39,7 @@ class Point:
 
 @dataclass(frozen=True)
 class _Setpoint:
-    times: np.ndarray       # [P] s: stamp + time_from_start (one-point: unused)
+    times: np.ndarray       # [P] s: start + time_from_start (one-point: unused)
     q: np.ndarray           # [P, 6]
     qd: np.ndarray
     qdd: np.ndarray
@@ -88,8 +90,9 @@ class SetpointTracker:
         if not np.all(np.isfinite(tfs)) or np.any(np.diff(tfs) <= 0.0):
             return 'time_from_start must be finite and strictly increasing'
         q, qd, qdd = (np.array([r[j] for r in rows]) for j in range(3))
-        end = receipt if len(points) == 1 else stamp + tfs[-1]
-        self._sp = _Setpoint(times=stamp + tfs, q=q, qd=qd, qdd=qdd, valid_until=end + self.timeout)
+        start = stamp if stamp > 0.0 else receipt
+        end = receipt if len(points) == 1 else start + tfs[-1]
+        self._sp = _Setpoint(times=start + tfs, q=q, qd=qd, qdd=qdd, valid_until=end + self.timeout)
         return None
 
     def desired(self, t: float, now: float, q_measured: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -35,6 +35,29 @@ def test_one_point_reordered_valid_until_receipt_plus_timeout():
     assert tr.mode == HOLD and np.allclose(q, measured)
 
 
+@pytest.mark.parametrize('stamp,time_from_start', [(0.0, 0.01), (99.99, 0.0)])
+def test_one_point_in_either_form_is_the_desired_state_from_receipt(stamp, time_from_start):
+    """dls_ik's form (stamp zero: start on receipt, reached one IK period later, as a
+    joint_trajectory_controller accepts it) and the stamped form with time_from_start zero."""
+    tr = tracker(0.5)
+    pos, vel = np.full(6, 0.2), np.full(6, 0.1)
+    assert tr.accept(NAMES, [Point(pos, vel, [], time_from_start)], stamp=stamp, receipt=100.0) is None
+    q, qd, _ = tr.desired(5.0, 100.0, np.zeros(6))
+    assert tr.mode == SETPOINT and np.allclose(q, pos) and np.allclose(qd, vel)
+    tr.desired(5.0, 100.51, np.zeros(6))
+    assert tr.mode == HOLD
+
+
+def test_multi_point_with_stamp_zero_starts_on_receipt():
+    tr = tracker(0.2)
+    pts = [Point(np.full(6, 0.1 * i), [], [], 0.5 * i) for i in (1, 2)]
+    assert tr.accept(NAMES, pts, stamp=0.0, receipt=50.0) is None
+    assert np.allclose(tr.desired(50.6, 50.6, np.zeros(6))[0], 0.1) and tr.mode == TRAJECTORY
+    assert np.allclose(tr.desired(51.1, 51.1, np.zeros(6))[0], 0.2)
+    tr.desired(51.3, 51.3, np.zeros(6))
+    assert tr.mode == HOLD
+
+
 def test_multi_point_zero_order_hold_on_state_time():
     tr = tracker(0.2)
     pts = [Point(np.full(6, 0.1 * i), np.full(6, 0.01 * i), np.full(6, 0.001 * i), 0.5 * i) for i in (1, 2, 3)]

@@ -216,12 +216,14 @@ class DlsIkNode(Node):
         self._report(step)
 
     def _publish(self, step) -> None:
+        """One point, reached one IK period after receipt (header stamp zero: start on receipt),
+        the form a ros2_controllers joint_trajectory_controller accepts."""
         msg = JointTrajectory()
-        msg.header.stamp = self.get_clock().now().to_msg()
         msg.joint_names = self.joint_names
+        sec, nanosec = divmod(round(1e9 / self.params.rate), 1_000_000_000)
         msg.points = [JointTrajectoryPoint(positions=step.q.tolist(), velocities=step.qd.tolist(),
                                            accelerations=step.qdd.tolist(),
-                                           time_from_start=Duration(sec=0, nanosec=0))]
+                                           time_from_start=Duration(sec=sec, nanosec=nanosec))]
         self.pub.publish(msg)
         self.counts['setpoints'] += 1
 

@@ -32,14 +32,23 @@ class Graph:
         self.proc = ros.start(args)
         node = ros.node
         self.setpoints: list[JointTrajectory] = []
+        self._sent: dict[int, float] = {}  # id(setpoint) -> its publisher's source timestamp [s]
         self.diags: list = []
-        node.create_subscription(JointTrajectory, '/raptor/joint_setpoint', self.setpoints.append, 100)
+        node.create_subscription(JointTrajectory, '/raptor/joint_setpoint', self._on_setpoint, 100)
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
         self.js = node.create_publisher(JointState, '/raptor/joint_states', 10)
         self.tw = node.create_publisher(TwistStamped, '/raptor/twist_cmd', 10)
         ros.spin_until(lambda: node.count_subscribers('/raptor/joint_states') > 0
                        and node.count_subscribers('/raptor/twist_cmd') > 0
                        and node.count_publishers('/raptor/joint_setpoint') > 0, 30, 'dls_ik up')
+
+    def _on_setpoint(self, msg: JointTrajectory, info) -> None:
+        self._sent[id(msg)] = info['source_timestamp'] * 1e-9
+        self.setpoints.append(msg)
+
+    def sent(self, msg: JointTrajectory) -> float:
+        """When dls_ik published `msg` (the middleware's source timestamp, system clock) [s]."""
+        return self._sent[id(msg)]
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
@@ -75,10 +84,6 @@ class Graph:
         return self.diags[-1][1] if self.diags else {}
 
 
-def stamp(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
 def test_setpoints_only_after_joint_states_then_at_the_configured_rate(ros):
     g = Graph(ros, 'rate:=100.0', 'resync_threshold:=0.0')
     ros.spin_until(lambda: g.diags, 10, 'diagnostics')
@@ -89,12 +94,15 @@ def test_setpoints_only_after_joint_states_then_at_the_configured_rate(ros):
     ros.spin_for(1.5)
     msgs = list(g.setpoints)
     assert len(msgs) > 50
-    periods = np.diff([stamp(m) for m in msgs])
+    periods = np.diff([g.sent(m) for m in msgs])
     assert abs(np.median(periods) - 0.01) < 0.001, np.median(periods)
     m = msgs[-1]
     assert list(m.joint_names) == NAMES and len(m.points) == 1
     np.testing.assert_allclose(m.points[0].positions, Q_WORK, atol=1e-12)   # holds the measured q
     assert len(m.points[0].velocities) == 6 and len(m.points[0].accelerations) == 6
+    # The form a joint_trajectory_controller accepts: start on receipt, reached one period later.
+    assert (m.header.stamp.sec, m.header.stamp.nanosec) == (0, 0)
+    assert (m.points[0].time_from_start.sec, m.points[0].time_from_start.nanosec) == (0, 10_000_000)
     assert g.diags[-1][0] == 'idle: no fresh twist_cmd, holding'
 
 
@@ -107,7 +115,7 @@ def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
     moving = g.setpoints[-1].points[0]
     assert np.abs(moving.velocities).max() > 0.01
     ros.spin_for(0.6)
-    after = [m for m in g.setpoints if stamp(m) > t_last + 0.2]
+    after = [m for m in g.setpoints if g.sent(m) > t_last + 0.2]
     assert len(after) > 25  # 0.4 s at the 100 Hz default rate
     for m in after:
         assert not np.any(m.points[0].velocities)
@@ -115,7 +123,7 @@ def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
     dx = MODEL.fk(after[-1].points[0].positions)[:3, 3] - p0
     # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s twist_timeout.
     assert -0.05 * (streamed + 0.1) - 1e-3 < dx[0] < -0.035 and abs(dx[1]) < 2e-3 and abs(dx[2]) < 2e-3
-    periods = np.diff([stamp(m) for m in g.setpoints])
+    periods = np.diff([g.sent(m) for m in g.setpoints])
     assert abs(np.median(periods) - 0.01) < 0.001       # the default 100 Hz
     assert int(g.last_counts()['twists']) >= 40
 
