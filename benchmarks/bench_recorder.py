@@ -65,7 +65,7 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix='bench_recorder_'))
     mcap = tmp / 'bench.mcap'
     rec = subprocess.Popen([str(Path(sys.executable).parent / 'mcap_record'), '--ros-args',
-                            '-p', f'output:={mcap}', '-p', 'discovery_period:=0.1', '-p', "tf_topic:=''"],
+                            '-p', f'output:={mcap}', '-p', 'discovery_period:=0.1'],
                            stdout=open(tmp / 'recorder.log', 'wb'), stderr=subprocess.STDOUT, start_new_session=True)
     rclpy.init()
     node = rclpy.create_node('bench_recorder')

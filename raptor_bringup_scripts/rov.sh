@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The ROV's host of a two-host system: smc_controller and the arm side, sim_plant (default) or
 # rs485_driver on a serial port (--plant rs485 --port DEV, armed once telemetry is valid), and
-# mcap_record of the ROV view (joint_states, joint_setpoint, effort_cmd, /diagnostics)
-# -> OUT/run.mcap, then raptor_report -> OUT/report. The control loop closes here: the
+# state_publisher (/tf), mcap_record of the ROV view (joint_states, joint_setpoint, effort_cmd,
+# /diagnostics, /tf) -> OUT/run.mcap, then raptor_report -> OUT/report. The control loop closes here: the
 # setpoints come down the tether from topside.sh, the torques stay on this host. A setpoint
 # older than smc_controller's setpoint_timeout (config/tether.yaml) -> the arm holds.
 # Runs --duration seconds once up (default 0: until Ctrl-C or SIGTERM, which end the run
@@ -60,7 +60,7 @@ graph_init "${out:-$RAPTOR_ROOT/out/rov-$(date -u +%Y%m%d-%H%M%S)}"
 controller=(smc_controller control_period "$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')" smc_controller loop_delay 0.02)
 [[ "$plant" == sim ]] && controller+=(sim_plant publish_rate "$cycle")
 graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" \
-  mcap_record topics "[joint_states, joint_setpoint, effort_cmd, /diagnostics, robot_description]" \
+  mcap_record topics "[joint_states, joint_setpoint, effort_cmd, /diagnostics, robot_description, /tf, /tf_static]" \
   "${controller[@]}"
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${user_params[@]+"${user_params[@]}"})
 
@@ -68,12 +68,13 @@ graph_start --last --nice 10 mcap_record mcap_record
 # Local endpoints only (the recorder subscribes to a topic once it has a publisher): the ROV
 # comes up and holds without the topside, which may start before or after it.
 if [[ "$plant" == sim ]]; then
-  # The loop in one process: controller and simulated arm (raptor_composed).
-  graph_start composed raptor_composed smc_controller sim_plant
+  # The loop in one process: controller, simulated arm and /tf (raptor_composed).
+  graph_start composed raptor_composed smc_controller sim_plant state_publisher
   graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_setpoint:sub" \
     "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"
 else
   graph_start smc_controller smc_controller
+  graph_start state_publisher state_publisher
   graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_states:sub" "$RAPTOR_NS/joint_setpoint:sub"
   graph_start rs485_driver rs485_driver --ros-args -p "port:=$port" -p "baud:=$baud" -p "cycle_rate:=$cycle"
   graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:sub:2"

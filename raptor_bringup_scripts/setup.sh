@@ -23,7 +23,8 @@ fail() {
 }
 
 fingerprint() {
-  local files=("$here/requirements.txt" "$here/constraints.txt" "$here/setup.sh")
+  local files=("$here/requirements.txt" "$here/constraints.txt" "$here/setup.sh"
+    "$here/interfaces/tf2_msgs/CMakeLists.txt" "$here/interfaces/tf2_msgs/package.xml" "$here/interfaces/tf2_msgs/msg/TFMessage.msg")
   for p in "${packages[@]}"; do files+=("$root/$p/setup.py" "$root/$p/setup.cfg" "$root/$p/package.xml"); done
   cat "${files[@]}" | sha256sum | cut -d' ' -f1
 }
@@ -86,21 +87,39 @@ log="$venv/setup.log"
 # quiet: run a step with its output in $log; on failure show the log's tail
 quiet() { "$@" >>"$log" 2>&1 || { tail -n 40 "$log" >&2; return 1; }; }
 
-echo "setup.sh: [3/5] upgrading pip, setuptools, wheel"
+echo "setup.sh: [3/6] upgrading pip, setuptools, wheel"
 quiet "${pip[@]}" install -c "$here/constraints.txt" pip setuptools wheel \
   || fail "upgrade pip/setuptools" "check that the package registry is reachable (pip config list), then rerun"
 
-echo "setup.sh: [4/5] installing the pinned dependencies (ROS 2 wheels, Pinocchio, numpy, scipy, mcap, ...)"
+echo "setup.sh: [4/6] installing the pinned dependencies (ROS 2 wheels, Pinocchio, numpy, scipy, mcap, ...)"
 quiet "${pip[@]}" install -r "$here/requirements.txt" -c "$here/constraints.txt" \
   || fail "install dependencies" "a package in raptor_bringup_scripts/requirements.txt could not be installed: read the pip error above; check the registry is reachable and the pin in constraints.txt exists"
 
-echo "setup.sh: [5/5] installing the seven packages in editable mode"
+echo "setup.sh: [5/6] building tf2_msgs/TFMessage into the venv (no wheel on the registry; CMake, a C++ compiler)"
+if ! command -v cmake >/dev/null 2>&1 || ! command -v c++ >/dev/null 2>&1; then
+  if command -v apt-get >/dev/null 2>&1 && [[ $(id -u) == 0 ]]; then
+    echo "setup.sh: installing cmake and g++ with apt-get"
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq cmake g++ make; } >>"$log" 2>&1 \
+      || fail "apt-get install cmake g++" "install cmake, make and a C++ compiler by hand (Debian: apt-get install cmake g++ make), then rerun"
+  else
+    fail "find cmake and a C++ compiler" "install cmake, make and a C++ compiler (Debian: apt-get install cmake g++ make), then rerun"
+  fi
+fi
+build="$venv/build/tf2_msgs"
+rm -rf "$build"
+interfaces_env=(env "PATH=$venv/bin:$PATH" "AMENT_PREFIX_PATH=$venv")
+quiet "${interfaces_env[@]}" cmake -S "$here/interfaces/tf2_msgs" -B "$build" -DCMAKE_PREFIX_PATH="$venv" \
+  -DCMAKE_INSTALL_PREFIX="$venv" -DPython3_EXECUTABLE="$venv/bin/python" -DBUILD_TESTING=OFF \
+  && quiet "${interfaces_env[@]}" cmake --build "$build" -j2 && quiet "${interfaces_env[@]}" cmake --install "$build" \
+  || fail "build tf2_msgs" "read the CMake error above ($log); the build wheels of requirements.txt must be installed (rerun with --force)"
+
+echo "setup.sh: [6/6] installing the seven packages in editable mode"
 editable=()
 for p in "${packages[@]}"; do editable+=(-e "$root/$p"); done
 quiet "${pip[@]}" install --no-deps --no-build-isolation --config-settings editable_mode=compat "${editable[@]}" \
   || fail "install the raptor packages" "read the pip error above: a setup.py of a raptor_* package is broken"
 
-"$venv/bin/python" -c 'import rclpy, pinocchio, mcap, serial, raptor_description' \
-  || fail "import check" "rclpy or Pinocchio does not import: rerun with --force; if it persists, delete .venv and rerun"
+"$venv/bin/python" -c 'import rclpy, pinocchio, mcap, serial, raptor_description, tf2_msgs.msg' \
+  || fail "import check" "rclpy, Pinocchio or tf2_msgs does not import: rerun with --force; if it persists, delete .venv and rerun"
 echo "$want" > "$stamp"
 echo "setup.sh: done; activate with: source $venv/bin/activate"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The pilot's host of a two-host system: joystick (joy_script, or joy_reader with --joystick),
-# joy_to_twist, dls_ik, robot_description_publisher, and mcap_record of the topside view
-# (joy, twist_cmd, joint_setpoint, joint_states, /diagnostics) -> OUT/run.mcap.
+# joy_to_twist, dls_ik, robot_description_publisher, state_publisher (/tf), and mcap_record of
+# the topside view (joy, twist_cmd, joint_setpoint, joint_states, /diagnostics, /tf) -> OUT/run.mcap.
 # Only joint setpoints go down the tether and joint states come up: the control loop closes
 # on the ROV (rov.sh). With --tether-delay the topside also runs tether_relay, which carries
 # those two topics with that delay, jitter and loss (a stand-in for tc netem); the topside
@@ -55,15 +55,15 @@ fi
 joy_node=(joy_script profile "'$CHAIN_PROFILE'" joy_script output joy joy_script wait_for_subscribers 2)
 [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "'$CHAIN_JOYSTICK'")
 graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" \
-  mcap_record topics "[joy, twist_cmd, $setpoint, $states, robot_description, /diagnostics]" \
-  mcap_record tf_source "'$states'" "${joy_node[@]}" ${relay[@]+"${relay[@]}"}
+  mcap_record topics "[joy, twist_cmd, $setpoint, $states, robot_description, /diagnostics, /tf, /tf_static]" \
+  "${joy_node[@]}" ${relay[@]+"${relay[@]}"}
 # Tether tuning first: the user's --params-file entries override it.
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${CHAIN_USER_PARAMS[@]+"${CHAIN_USER_PARAMS[@]}"})
 
 graph_start --last --nice 10 mcap_record mcap_record
 ((${#relay[@]})) && graph_start tether_relay tether_relay
 # One process for the topside chain (fewer participants to discover across the tether too).
-graph_start composed raptor_composed robot_description_publisher dls_ik joy_to_twist \
+graph_start composed raptor_composed robot_description_publisher state_publisher dls_ik joy_to_twist \
   --ros-args -r "joint_setpoint:=$setpoint" -r "joint_states:=$states"
 graph_log "waiting for the ROV (sim_plant or rs485_driver, smc_controller) across the tether"
 graph_wait_topics 90 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/joint_setpoint:sub" \

@@ -19,11 +19,12 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Kraft Raptor arm parameters (single YAML source of truth), generated URDF, and the robot_description publisher.',
+    description='Kraft Raptor arm parameters (single YAML source of truth), generated URDF, the robot_description publisher and the /tf state publisher.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'robot_description_publisher = raptor_description.robot_description_node:main',
+            'state_publisher = raptor_description.state_publisher_node:main',
             'raptor_urdf_generate = raptor_description.urdf_gen:main',
         ],
     },

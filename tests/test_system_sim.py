@@ -38,11 +38,11 @@ LIVE_RMS_BOUND = 0.02     # rad, per joint
 LIVE_EE_END_BOUND = 0.05
 MAX_DROPPED_S = 1.0
 EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
-                   '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf'}
+                   '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf', '/tf_static'}
 #: The processes of each layout (composed: every node but the recorder in one).
 NODES = {'composed': ('mcap_record', 'composed'),
-         'separate': ('mcap_record', 'robot_description_publisher', 'smc_controller', 'dls_ik', 'joy_to_twist',
-                      'sim_plant', 'joy_script')}
+         'separate': ('mcap_record', 'robot_description_publisher', 'state_publisher', 'smc_controller', 'dls_ik',
+                      'joy_to_twist', 'sim_plant', 'joy_script')}
 
 
 @pytest.mark.parametrize('layout', ['separate', 'composed'])

@@ -10,8 +10,5 @@
     queue_size: 200000         # messages buffered for the writer thread before dropping
     qos_depth: 1000            # KEEP_LAST depth of the recording subscriptions
     diagnostics_period: 1.0    # s
-    tf_topic: /tf              # FK transforms (tf2_msgs/msg/TFMessage); '' disables
-    tf_source: joint_states    # JointState topic the transforms are computed from
-    tf_rate: 50.0              # Hz of joint_states time at most (Foxglove animation); 0: every message
     ros_distro: jazzy
     poll_period: 0.02          # s, queued messages of every topic taken this often (log time = receipt time)

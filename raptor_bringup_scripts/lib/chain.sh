@@ -105,7 +105,7 @@ chain_start_front() {
   graph_start --last --nice 10 mcap_record mcap_record
   ((CHAIN_COMPOSED)) && return 0
   local n
-  for n in robot_description_publisher smc_controller dls_ik joy_to_twist; do graph_start --nice "$CHAIN_NICE" "$n" "$n"; done
+  for n in robot_description_publisher state_publisher smc_controller dls_ik joy_to_twist; do graph_start --nice "$CHAIN_NICE" "$n" "$n"; done
   graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_setpoint:pub" \
     "$RAPTOR_NS/twist_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/robot_description:pub"
 }
@@ -125,7 +125,7 @@ chain_start_input() {
   if ((CHAIN_COMPOSED)); then
     local plant=()
     [[ "$(basename "$0")" == sim.sh ]] && plant=(sim_plant)
-    graph_start --nice "$CHAIN_NICE" composed raptor_composed robot_description_publisher smc_controller dls_ik joy_to_twist \
+    graph_start --nice "$CHAIN_NICE" composed raptor_composed robot_description_publisher state_publisher smc_controller dls_ik joy_to_twist \
       ${plant[@]+"${plant[@]}"} "$input"
   fi
   graph_wait_topics 60 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:pub" \

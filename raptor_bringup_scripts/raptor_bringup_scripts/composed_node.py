@@ -18,6 +18,7 @@ from rclpy.utilities import remove_ros_args
 from raptor_control.smc_controller_node import SmcController
 from raptor_description.robot_description_node import RobotDescriptionPublisher
 from raptor_description.ros_node import run_nodes
+from raptor_description.state_publisher_node import StatePublisher
 from raptor_dynamics.sim_plant_node import SimPlant
 from raptor_ik.dls_ik_node import DlsIkNode
 from raptor_teleop.joy_reader_node import JoyReader
@@ -27,6 +28,7 @@ from raptor_teleop.joy_to_twist_node import JoyToTwist
 #: The nodes that can share a process (the recorder and the serial-I/O nodes keep their own).
 NODES: dict[str, Callable[[], Node]] = {
     'robot_description_publisher': RobotDescriptionPublisher,
+    'state_publisher': StatePublisher,
     'sim_plant': SimPlant,
     'smc_controller': SmcController,
     'dls_ik': DlsIkNode,

@@ -4,9 +4,8 @@ Every `discovery_period` the graph is scanned; each new topic with at least one
 publisher (all topics, or those in `topics`, minus `exclude_topics`) gets a raw
 subscription whose QoS matches the publishers (reliable / transient local only
 when every publisher offers it, as rosbag2 does), and the serialized bytes go to
-the writer thread unchanged. Joint states are also turned into URDF link
-transforms (tf2_msgs/msg/TFMessage on `tf_topic`) for Foxglove. The chunk in
-progress is written every `flush_period` s; SIGINT/SIGTERM finish the file.
+the writer thread unchanged (`/tf` and `/tf_static` from state_publisher as any other
+topic). The chunk in progress is written every `flush_period` s; SIGINT/SIGTERM finish the file.
 The subscriptions are polled, not spun: every `poll_period` s the node takes what
 each one holds (an executor round per message costs far more Python than a take;
 bench_latency measures the recorder's CPU). Log time is the middleware's
@@ -20,20 +19,15 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
 from rclpy.callback_groups import CallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
 
-from raptor_description.config import load_config
 from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec, run_node
-from raptor_bringup_scripts.msg_definitions import TF_MESSAGE, message_class
+from raptor_bringup_scripts.msg_definitions import message_class
 from raptor_bringup_scripts.qos_node import from_rclpy, to_rclpy
 from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter
-from raptor_bringup_scripts.rosbag2_qos import Qos, request_for_offers, to_yaml
-from raptor_bringup_scripts.tf_frames import RateGate, TfEncoder, joint_vector, link_transforms
+from raptor_bringup_scripts.rosbag2_qos import request_for_offers, to_yaml
 
 SPECS = [
     ParamSpec('output', '', 'MCAP file to write; empty: raptor_<UTC time>.mcap in the working directory.',
@@ -53,23 +47,14 @@ SPECS = [
               read_only=True),
     ParamSpec('diagnostics_period', 1.0, 'Period of the /diagnostics report [s].', min=0.1, max=60.0,
               read_only=True),
-    ParamSpec('tf_topic', '/tf', 'Topic of the FK transforms written from joint_states; empty: none.',
-              read_only=True),
-    ParamSpec('tf_source', 'joint_states', 'JointState topic the transforms are computed from.',
-              read_only=True),
-    ParamSpec('tf_rate', 50.0, 'At most this many transforms per second of joint_states time [Hz]; '
-              '0: one per joint_states message.', min=0.0, max=10000.0, read_only=True),
     ParamSpec('ros_distro', 'jazzy', 'ros_distro written into the rosbag2 metadata.', read_only=True),
     ParamSpec('poll_period', 0.02, 'Every topic\'s queued messages are taken at this period [s] '
               '(log times are receipt times, independent of it); at most qos_depth per topic wait.',
               min=0.001, max=0.1, read_only=True),
 ]
 
-JOINT_STATE = 'sensor_msgs/msg/JointState'
 #: Messages taken per topic and poll at most (bounded, so no topic starves the others).
 DRAIN_MAX = 200
-#: What the FK transform channel declares as offered QoS (a tf broadcaster's).
-TF_OFFER = Qos(history=1, depth=100, reliability=1, durability=2)
 
 
 class PolledGroup(CallbackGroup):
@@ -104,14 +89,6 @@ class McapRecordNode(Node):
         self._record: dict[str, object] = {}  # topic -> record(data, log_time_ns, publish_time_ns)
         self._polled = PolledGroup()
         self._skipped: set[str] = set()
-        self._tf_topic = self.params.tf_topic
-        self._tf_source = self._resolve(self.params.tf_source)
-        self._tf_rejected = 0
-        self._cfg = load_config()
-        self._tf = TfEncoder() if self._tf_topic else None
-        self._tf_gate = RateGate(1.0 / self.params.tf_rate if self.params.tf_rate > 0 else 0.0)
-        if self._tf_topic:
-            self.recorder.add_topic(self._tf_topic, TF_MESSAGE, to_yaml([TF_OFFER]))
         self.diagnostics = DiagnosticsPublisher(self)
         self._closed = False
         self.create_timer(self.params.discovery_period, self._discover)
@@ -132,7 +109,7 @@ class McapRecordNode(Node):
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            if name in self._subs or name in self._skipped or name == self._tf_topic:
+            if name in self._subs or name in self._skipped:
                 continue
             if (self._wanted is not None and name not in self._wanted) or (
                     self._excluded is not None and name in self._excluded):
@@ -157,12 +134,9 @@ class McapRecordNode(Node):
         digest = f'RIHS01_{hashes[0].value.hex()}' if hashes else None
         self.recorder.add_topic(name, type_name, to_yaml(offers), digest)
         request = request_for_offers(offers, self.params.qos_depth)
-        is_tf_source = self._tf is not None and name == self._tf_source and type_name == JOINT_STATE
 
         def record(data: bytes, log_time_ns: int, publish_time_ns: int | None) -> None:
             self.recorder.put(name, log_time_ns, data, publish_time_ns)
-            if is_tf_source:
-                self._write_tf(data, log_time_ns)
 
         def on_message(data: bytes) -> None:  # only if an executor ran the polled group after all
             record(data, self.get_clock().now().nanoseconds, None)
@@ -186,24 +160,10 @@ class McapRecordNode(Node):
                 record(data, info.get('received_timestamp') or self.get_clock().now().nanoseconds,
                        info.get('source_timestamp') or None)
 
-    def _write_tf(self, data: bytes, log_time_ns: int) -> None:
-        msg = deserialize_message(data, JointState)
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec or log_time_ns
-        try:
-            q = joint_vector(self._cfg.joints.names, list(msg.name), np.asarray(msg.position, dtype=float))
-            transforms = link_transforms(self._cfg, q) if self._tf_gate.due(stamp) else None
-        except ValueError as exc:
-            self._tf_rejected += 1
-            self.get_logger().warning(f'no transforms for a joint_states message: {exc}',
-                                      throttle_duration_sec=5.0)
-            return
-        if transforms is not None:
-            self.recorder.put(self._tf_topic, log_time_ns, self._tf.encode(transforms, stamp))
-
     def _counts(self) -> dict[str, int | str]:
         s = self.recorder.stats
         return {'received': s.received, 'written': s.written, 'dropped': s.dropped,
-                'topics': len(self._subs), 'tf_rejected': self._tf_rejected, 'file': str(self.path)}
+                'topics': len(self._subs), 'file': str(self.path)}
 
     def _report(self) -> None:
         values = self._counts()

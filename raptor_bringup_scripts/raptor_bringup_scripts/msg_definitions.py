@@ -8,9 +8,7 @@
   install their share/ folders there).
 - `type_hash(type_name)`: the RIHS01 type-description hash, read from the
   `share/<pkg>/msg/<Type>.json` file rosidl generates next to the .msg.
-- `tf2_msgs/msg/TFMessage` (no wheel installable here): its .msg text is held
-  below and its hash is computed with the RIHS01 algorithm from the installed
-  geometry_msgs/TransformStamped description.
+  (tf2_msgs, which has no wheel, is built into the venv by setup.sh with its .json.)
 """
 from __future__ import annotations
 
@@ -25,14 +23,11 @@ from pathlib import Path
 
 SEPARATOR = '=' * 80
 TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
-TF_MESSAGE_TEXT = 'geometry_msgs/TransformStamped[] transforms\n'
 
 _PRIMITIVES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
                          'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'})
 # A field's type at the start of a line: "pkg/Type[] name" or "Type name".
 _FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
-#: type_id of an unbounded sequence of nested messages (type_description_interfaces/FieldType).
-_NESTED_UNBOUNDED_SEQUENCE = 145
 
 
 class DefinitionNotFound(LookupError):
@@ -66,9 +61,7 @@ def _interface_file(type_name: str, suffix: str) -> Path:
 
 
 def msg_text(type_name: str) -> str:
-    """The .msg text of one type (TFMessage from the copy held here)."""
-    if split_type(type_name) == split_type(TF_MESSAGE):
-        return TF_MESSAGE_TEXT
+    """The .msg text of one type."""
     return _interface_file(type_name, '.msg').read_text()
 
 
@@ -114,23 +107,7 @@ def rihs01(description: dict) -> str:
 
 def type_description(type_name: str) -> dict:
     """The installed type description (type_description_msg of the rosidl .json)."""
-    pkg, ns, name = split_type(type_name)
-    if (pkg, ns, name) == split_type(TF_MESSAGE):
-        return tf_message_description()
     return json.loads(_interface_file(type_name, '.json').read_text())['type_description_msg']
-
-
-def tf_message_description() -> dict:
-    """Type description of tf2_msgs/msg/TFMessage built from geometry_msgs/TransformStamped."""
-    stamped = type_description('geometry_msgs/msg/TransformStamped')
-    field_type = {'type_id': _NESTED_UNBOUNDED_SEQUENCE, 'capacity': 0, 'string_capacity': 0,
-                  'nested_type_name': 'geometry_msgs/msg/TransformStamped'}
-    refs = [stamped['type_description'], *stamped['referenced_type_descriptions']]
-    return {
-        'type_description': {'type_name': TF_MESSAGE,
-                             'fields': [{'name': 'transforms', 'type': field_type, 'default_value': ''}]},
-        'referenced_type_descriptions': sorted(refs, key=lambda td: td['type_name']),
-    }
 
 
 @lru_cache(maxsize=None)

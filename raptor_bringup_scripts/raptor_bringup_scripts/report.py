@@ -35,9 +35,9 @@ from mcap_ros2.decoder import DecoderFactory
 
 from raptor_description.config import ArmConfig, load_config
 from raptor_description.dh import dh_fk
+from raptor_description.tf_tree import joint_vector
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.run_checks import commanded_path, loop_reports, measured_path, motion_problem
-from raptor_bringup_scripts.tf_frames import joint_vector
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (after selecting the Agg backend)

@@ -37,8 +37,8 @@ from raptor_bringup_scripts.report import Series, ee_positions, twist_path
 from raptor_bringup_scripts.run_checks import loop_rate_failures
 from raptor_bringup_scripts.tether_net import ROV, TOPSIDE, TetherNet
 from raptor_bringup_scripts.tether_relay import TetherConditions
-from raptor_bringup_scripts.tf_frames import joint_vector
 from raptor_description.config import ArmConfig
+from raptor_description.tf_tree import joint_vector
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / 'raptor_bringup_scripts'

@@ -3,7 +3,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
 from hypothesis import given, settings, strategies as st
@@ -12,14 +11,11 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.typesys import get_types_from_msg
 
-from raptor_description.config import load_config
-from raptor_description.dh import dh_fk
 from raptor_bringup_scripts import msg_definitions as md
 from raptor_bringup_scripts.player import BagSource, PlaybackClock, read_all, select_topics
 from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter
 from raptor_bringup_scripts.rosbag2_qos import (INFINITE_NS, Qos, from_yaml, offer_for_replay,
                                                 request_for_offers, to_yaml)
-from raptor_bringup_scripts.tf_frames import RateGate, TfEncoder, compose, joint_vector, link_transforms
 
 #: tf2_msgs/msg/TFMessage hash as reported by `ros2 topic info -v /tf` on Jazzy.
 TF_MESSAGE_HASH = 'RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087'
@@ -187,40 +183,6 @@ def test_select_topics():
     assert select_topics(['/a', '/b'], ['/b'], None) == ['/b']
     with pytest.raises(ValueError, match='/x'):
         select_topics(['/a'], ['/x'])
-
-
-def test_link_transforms_compose_to_dh_fk_and_encode():
-    cfg = load_config()
-    rng = np.random.default_rng(3)
-    for _ in range(20):
-        q = rng.uniform(-2.0, 2.0, 6)
-        frames = link_transforms(cfg, q)
-        assert [f.child for f in frames] == [*(f'raptor_link{i}' for i in range(1, 7)), 'raptor_tool']
-        assert frames[0].parent == 'raptor_base'
-        np.testing.assert_allclose(compose(frames), dh_fk(cfg, q), atol=1e-12)
-    decoded = _decoder(md.TF_MESSAGE)(TfEncoder().encode(frames, 5_000_000_123))
-    assert decoded.transforms[3].header.stamp.sec == 5 and decoded.transforms[3].header.stamp.nanosec == 123
-    assert decoded.transforms[6].child_frame_id == 'raptor_tool'
-    with pytest.raises(ValueError):
-        link_transforms(cfg, np.array([0.0, np.nan, 0, 0, 0, 0]))
-
-
-def test_rate_gate_passes_one_event_per_period_and_restarts_on_a_step_back():
-    gate = RateGate(0.02)  # 50 Hz
-    stamps = [k * 2_000_000 for k in range(100)]  # 500 Hz for 0.2 s
-    passed = [t for t in stamps if gate.due(t)]
-    assert passed == stamps[::10]
-    assert gate.due(0)  # a replayed or restarted source
-    assert [t for t in (5, 6, 7) if RateGate(0.0).due(t)] == [5, 6, 7]
-    with pytest.raises(ValueError, match='period'):
-        RateGate(float('nan'))
-
-
-def test_joint_vector_reorders_and_rejects_missing():
-    names = ('j1', 'j2', 'j3')
-    np.testing.assert_array_equal(joint_vector(names, ['j3', 'j1', 'j2'], [3.0, 1.0, 2.0]), [1.0, 2.0, 3.0])
-    with pytest.raises(ValueError, match='j3'):
-        joint_vector(names, ['j1', 'j2'], [1.0, 2.0])
 
 
 def test_bag_source_rejects_non_ros2_profile(tmp_path):

@@ -20,10 +20,10 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from raptor_description.config import load_config
 from raptor_description.dh import dh_fk
 from raptor_description.ros_node import LATCHED_QOS
+from raptor_description.tf_tree import FrameTransform, compose
 from raptor_bringup_scripts.msg_definitions import full_definition, type_hash
 from raptor_bringup_scripts.player import read_all
 from raptor_bringup_scripts.rosbag2_qos import from_yaml
-from raptor_bringup_scripts.tf_frames import FrameTransform, compose
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
 
@@ -62,7 +62,10 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
     urdf.publish(String(data='<robot name="kraft_raptor"/>'))  # before the recorder exists: latched
     states = ros.node.create_publisher(JointState, '/raptor/joint_states', QoSProfile(depth=100))
     poses = ros.node.create_publisher(PoseStamped, '/raptor/ee_pose', qos_profile_sensor_data)
-    proc = start_recorder(ros, path, '-p', 'tf_rate:=0.0')  # one transform per joint_states
+    tf = ros.start(['state_publisher', '--ros-args', '-r', '__ns:=/raptor', '-p', 'max_rate:=0.0'])
+    ros.spin_until(lambda: ros.node.count_publishers('/tf') > 0 or tf.poll() is not None, 30, 'state_publisher up')
+    proc = start_recorder(ros, path)
+    ros.spin_until(lambda: ros.node.count_subscribers('/tf') > 0, 20, 'recorder subscribing to /tf')
     sent = publish_states(ros, states, 150, 0.005)
     # A topic that appears while recording is picked up.
     setpoints = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', QoSProfile(depth=100))
@@ -123,7 +126,7 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
         if channel.topic == '/raptor/joint_states':
             assert channel.metadata['topic_type_hash'][len('RIHS01_'):] in rclpy_hashes
         offered = from_yaml(channel.metadata['offered_qos_profiles'])
-        if channel.topic == '/raptor/robot_description':
+        if channel.topic in ('/raptor/robot_description', '/tf_static'):
             assert offered[0].transient_local and offered[0].reliable
     assert '\nMSG: std_msgs/Header\n' in full_definition('sensor_msgs/msg/JointState')
     # The recorder reports its counts on /diagnostics (recorded too).
@@ -131,15 +134,21 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
     assert own and {kv.key for kv in own[-1].values} >= {'received', 'written', 'dropped'}
     assert 'version: 9' in meta.metadata['serialized_metadata']
 
-    # /tf: one TFMessage per joint_states message, the FK of its positions.
+    # /tf from state_publisher, recorded as any topic: one TFMessage per joint_states message (the
+    # recorder may join /tf a discovery period after joint_states), the FK of its positions.
     cfg = load_config()
     tfs = decoded['/tf']
-    assert len(tfs) == len(sent)
-    last = [FrameTransform(t.header.frame_id, t.child_frame_id,
-                           (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z),
-                           (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
-                            t.transform.rotation.w)) for t in tfs[-1].transforms]
-    np.testing.assert_allclose(compose(last), dh_fk(cfg, np.array(sent[-1][1].position)), atol=1e-9)
+    assert len(sent) - 20 <= len(tfs) <= len(sent)
+    def frames(msg) -> list[FrameTransform]:
+        return [FrameTransform(t.header.frame_id, t.child_frame_id,
+                               (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z),
+                               (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z,
+                                t.transform.rotation.w)) for t in msg.transforms]
+    # /tf_static: the tool's fixed joint, latched (a replay hands it to late joiners too).
+    (static,) = decoded['/tf_static']
+    assert [(t.header.frame_id, t.child_frame_id) for t in static.transforms] == [('raptor_link6', 'raptor_tool')]
+    np.testing.assert_allclose(compose(frames(tfs[-1]) + frames(static)),
+                               dh_fk(cfg, np.array(sent[-1][1].position)), atol=1e-9)
     assert tfs[-1].transforms[0].header.stamp.sec == sent[-1][1].header.stamp.sec
 
 
@@ -173,5 +182,5 @@ def test_sigterm_finishes_the_file(ros, tmp_path):
     assert proc.wait(timeout=20) == 0, ros.log(proc)
     messages, source = read_all(path)
     assert not source.truncated
-    assert set(source.topics) == {'/raptor/joint_states', '/tf'}  # `topics` limits the recording
+    assert set(source.topics) == {'/raptor/joint_states'}  # `topics` limits the recording
     assert [_frame_id(m.data) for m in messages if m.topic == '/raptor/joint_states'] == [str(i) for i in range(50)]

@@ -66,7 +66,7 @@ def start_when_matched(ros, topic: str, player: str) -> None:
 def record_irregular_run(ros, path: Path, n: int) -> None:
     """Record n joint_states published at irregular 3..30 ms intervals with mcap_record."""
     rec = ros.start(['mcap_record', '--ros-args', '-r', '__ns:=/raptor', '-p', f'output:={path}',
-                     '-p', 'discovery_period:=0.2', '-p', 'topics:=[joint_states]', '-p', "tf_topic:=''"])
+                     '-p', 'discovery_period:=0.2', '-p', 'topics:=[joint_states]'])
     pub = ros.node.create_publisher(JointState, '/raptor/joint_states', QoSProfile(depth=100))
     ros.spin_until(lambda: ros.node.count_subscribers('/raptor/joint_states') > 0, 30, 'recorder')
     ros.spin_for(0.3)

@@ -1,23 +1,21 @@
-"""URDF link transforms from joint angles, as tf2_msgs/TFMessage CDR for the recorder.
+"""The arm's transform tree from joint angles (pure numpy), for /tf and the offline tools.
 
 The tree is the one of raptor_description/urdf/raptor.urdf: raptor_base ->
 raptor_link1 .. raptor_link6 -> raptor_tool. URDF joint i has the origin
 Tz(d) Tx(a) Rx(alpha) of DH row i-1 (identity for joint 1) and turns about its
 z axis by q_i; the fixed tool joint carries DH row 6's fixed part. So composing
 the transforms gives the DH frames, and T(base->tool) equals `dh_fk(q)`.
-Pure numpy + the rosbags Jazzy typestore's CDR serializer; stamps are passed in.
+Also: joint values picked by name (`joint_vector`) and a rate gate on event times.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
 from raptor_description.config import ArmConfig
 from raptor_description.dh import dh_fixed, rot_z
 from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME
-from raptor_bringup_scripts.msg_definitions import TF_MESSAGE
 
 
 @dataclass(frozen=True)
@@ -118,26 +116,3 @@ class RateGate:
             return False
         self._last_ns = t_ns
         return True
-
-
-class TfEncoder:
-    """CDR-encodes TFMessage (tf2_msgs/msg/TFMessage) from link transforms."""
-
-    def __init__(self) -> None:
-        self._store = get_typestore(Stores.ROS2_JAZZY)
-        t = self._store.types
-        self._tf, self._stamped = t[TF_MESSAGE], t['geometry_msgs/msg/TransformStamped']
-        self._header, self._time = t['std_msgs/msg/Header'], t['builtin_interfaces/msg/Time']
-        self._transform, self._vector = t['geometry_msgs/msg/Transform'], t['geometry_msgs/msg/Vector3']
-        self._quaternion = t['geometry_msgs/msg/Quaternion']
-
-    def encode(self, transforms: list[FrameTransform], stamp_ns: int) -> bytes:
-        """Serialized TFMessage with every transform stamped `stamp_ns` [ns]."""
-        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-        stamp = self._time(sec=sec, nanosec=nanosec)
-        msg = self._tf(transforms=[
-            self._stamped(header=self._header(stamp=stamp, frame_id=f.parent), child_frame_id=f.child,
-                          transform=self._transform(translation=self._vector(*map(float, f.translation)),
-                                                    rotation=self._quaternion(*map(float, f.rotation))))
-            for f in transforms])
-        return bytes(self._store.serialize_cdr(msg, TF_MESSAGE))
