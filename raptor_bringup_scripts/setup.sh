@@ -42,7 +42,7 @@ if [[ "${1:-}" != "--force" && -x "$venv/bin/python" && -f "$stamp" && "$(cat "$
   exit 0
 fi
 
-echo "setup.sh: [1/5] finding Python 3.11 (the ROS 2 wheels are built for CPython 3.11)"
+echo "setup.sh: [1/6] finding Python 3.11 (the ROS 2 wheels are built for CPython 3.11)"
 py=""
 for candidate in "${PYTHON:-}" python3.11 python3; do
   [[ -n "$candidate" ]] || continue
@@ -70,7 +70,7 @@ print(' '.join(sorted(f'{d.name}=={d.version}' for d in md.distributions()
 PY
 }
 
-echo "setup.sh: [2/5] creating the virtual environment $venv"
+echo "setup.sh: [2/6] creating the virtual environment $venv"
 if [[ -x "$venv/bin/python" ]]; then
   foreign=$(foreign_ros) || foreign="(unreadable)"
   if [[ -n "$foreign" ]]; then

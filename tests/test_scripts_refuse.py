@@ -37,4 +37,4 @@ def test_bad_arguments_are_refused_before_any_node_starts(procs, tmp_path, scrip
 def test_setup_help_prints_usage_without_setting_up(procs):
     rc, log = _run(procs, [str(SCRIPTS / 'setup.sh'), '--help'])
     assert rc == 0 and 'Usage: raptor_bringup_scripts/setup.sh [--force]' in log, log
-    assert '[1/5]' not in log and 'up to date' not in log, log
+    assert '[1/6]' not in log and 'up to date' not in log, log
