@@ -183,14 +183,15 @@ class SmcController(Node):
         self.get_logger().info(f'parameters changed: {sorted(names)}')
 
     def _set_fault(self, fault: str) -> None:
+        """A new fault, or its end, is published at once (also within the diagnostics' rate limit)."""
         if fault and fault != self.fault:
             self.get_logger().error(fault)
             self.fault = fault
-            self._report()
+            self._report(force=True)
         elif not fault and self.fault:
             self.get_logger().info(f'joint_states valid again after: {self.fault}')
             self.fault = ''
-            self._report()
+            self._report(force=True)
 
     def _on_state(self, msg: JointState) -> None:
         q, qd, reason = _check_state(msg)

@@ -210,11 +210,12 @@ class SimPlant(Node):
                 action = 'brakes on' if self.params.stale_action == 'brake' else 'zero effort applied'
                 problems.append(f'watchdog: no valid effort_cmd, {action}' if self.watchdog.received_any()
                                 else f'no effort_cmd yet, {action}')
-        self._rejected_since_report = 0
         level, text = WARN if problems else OK, '; '.join(problems) or 'running'
         if not self.lockstep:
             level, text, values = with_loop_status(level, text, values, self.loop.status(time.monotonic()))
-        self._diag.publish(level, text, values)
+        # Rejections go out at once, and are counted towards the next status until one is published.
+        if self._diag.publish(level, text, values, force=bool(self._rejected_since_report)):
+            self._rejected_since_report = 0
 
     def close(self) -> None:
         """Log the final counts."""
