@@ -90,7 +90,6 @@ def _find(source: BagSource, type_name: str, suffix: str, given: str | None) -> 
     return (preferred or candidates or [None])[0]
 
 
-
 def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, setpoint: str | None = None,
              effort_cmd: str | None = None, twist: str | None = None) -> RunData:
     """Decode and align the run's topics (see the module docstring)."""

@@ -292,7 +292,6 @@ def _stamp(header) -> float:
     return int(header.stamp.sec) + int(header.stamp.nanosec) * 1e-9
 
 
-
 def _topic(source: BagSource, *names: str) -> str:
     for name in names:
         if name in source.topics and source.topics[name].message_count:
