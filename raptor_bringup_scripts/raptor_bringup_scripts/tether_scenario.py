@@ -311,7 +311,7 @@ class TetherRecording:
     sp_arrival: np.ndarray    # ... and ROV recorder log time
     sp_unique: np.ndarray     # bool: its bytes were sent once (its send time is not a pairing guess)
     sp_q: np.ndarray
-    top_sp_t: np.ndarray      # setpoints the topside published: send time (topside log time)
+    top_sp_t: np.ndarray      # setpoints the topside published: send time (their recorded publish time)
     top_sp_q: np.ndarray
     top_sp_qd: np.ndarray
     top_sp_carried: np.ndarray  # bool: it reached the ROV
