@@ -23,7 +23,7 @@ while (($#)); do
   esac
 done
 [[ "$duration" =~ ^[0-9]+(\.[0-9]+)?$ ]] || graph_die "--duration: '$duration' is not a number of seconds (0 = until Ctrl-C)"
-out=${out:-$RAPTOR_ROOT/out/record-$(date -u +%Y%m%d-%H%M%S)}
+out=${out:-$RAPTOR_OUT_BASE/record-$(date -u +%Y%m%d-%H%M%S)}
 graph_init "$out"
 output=$(realpath -m "${output:-$GRAPH_OUT/run.mcap}")
 list() { local IFS=,; echo "[$*]"; }

@@ -23,7 +23,7 @@ while (($#)); do
     *) passed+=("$1"); shift ;;
   esac
 done
-out=${out:-$RAPTOR_ROOT/out/replay-$(date -u +%Y%m%d-%H%M%S)}
+out=${out:-$RAPTOR_OUT_BASE/replay-$(date -u +%Y%m%d-%H%M%S)}
 graph_init "$out"
 graph_start mcap_replay mcap_replay "$file" "${passed[@]}"
 graph_log "playing $file (logs: $GRAPH_OUT/logs/mcap_replay.log)"

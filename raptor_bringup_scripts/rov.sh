@@ -50,7 +50,7 @@ while (($#)); do
 done
 for f in ${user_params[@]+"${user_params[@]}"}; do [[ -f "$f" ]] || graph_die "--params-file $f: no such file"; done
 tether_env
-graph_init "${out:-$RAPTOR_ROOT/out/rov-$(date -u +%Y%m%d-%H%M%S)}"
+graph_init "${out:-$RAPTOR_OUT_BASE/rov-$(date -u +%Y%m%d-%H%M%S)}"
 
 [[ "$cycle" == *.* ]] || cycle="$cycle.0"  # a ROS double parameter
 # joint_states at the arm's cycle (the driver's poll rate, or sim_plant's publish rate): the

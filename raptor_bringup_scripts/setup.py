@@ -4,6 +4,7 @@ from glob import glob
 from setuptools import find_packages, setup
 
 package_name = 'raptor_bringup_scripts'
+GRAPH_SCRIPTS = ('sim', 'hil', 'topside', 'rov', 'record', 'replay')
 
 setup(
     name=package_name,
@@ -13,6 +14,10 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        # The graph scripts and their library: `source install/setup.bash`, then run
+        # install/share/raptor_bringup_scripts/sim.sh (lib/graph.sh finds the installed nodes).
+        ('share/' + package_name, [f'{name}.sh' for name in GRAPH_SCRIPTS]),
+        ('share/' + package_name + '/lib', glob('lib/*.sh') + glob('lib/*.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

@@ -75,7 +75,7 @@ chain_parse() {
   if [[ -z "$CHAIN_DURATION" ]]; then
     if [[ -n "$CHAIN_JOYSTICK" ]]; then CHAIN_DURATION=0; else CHAIN_DURATION=15; fi
   fi
-  CHAIN_OUT=${CHAIN_OUT:-$RAPTOR_ROOT/out/$kind-$(date -u +%Y%m%d-%H%M%S)}
+  CHAIN_OUT=${CHAIN_OUT:-$RAPTOR_OUT_BASE/$kind-$(date -u +%Y%m%d-%H%M%S)}
   local f
   for f in "${CHAIN_USER_PARAMS[@]}"; do [[ -f "$f" ]] || graph_die "--params-file $f: no such file"; done
 }

@@ -30,11 +30,18 @@
 # SIGTERM from the kernel if the script itself dies (setpriv --pdeathsig), so nothing is
 # left running even after a SIGKILL of the script.
 
+# Two layouts: the repo (its .venv, set up by setup.sh) or a colcon install tree, where the
+# scripts sit in <prefix>/share/raptor_bringup_scripts and the executables in
+# <prefix>/lib/<package>/ (found through AMENT_PREFIX_PATH; source install/setup.bash first).
+# Either way RAPTOR_ROOT/raptor_bringup_scripts holds the scripts, lib/ and config/.
 RAPTOR_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+if [[ -f "$RAPTOR_ROOT/raptor_bringup_scripts/setup.sh" ]]; then RAPTOR_INSTALLED=0; else RAPTOR_INSTALLED=1; fi
 RAPTOR_VENV=${RAPTOR_VENV:-$RAPTOR_ROOT/.venv}
 RAPTOR_NS=${RAPTOR_NS:-/raptor}
 RAPTOR_STOP_TIMEOUT=${RAPTOR_STOP_TIMEOUT:-5}
 GRAPH_LIB="$RAPTOR_ROOT/raptor_bringup_scripts/lib"
+# Output directories: beside the repo, or in the working directory of an installed script.
+if ((RAPTOR_INSTALLED)); then RAPTOR_OUT_BASE=$PWD/out; else RAPTOR_OUT_BASE=$RAPTOR_ROOT/out; fi
 GRAPH_OUT=""
 GRAPH_NAMES=()
 GRAPH_PIDS=()
@@ -76,6 +83,7 @@ graph_env() {
 
 graph_setup() {
   [[ "${RAPTOR_SKIP_SETUP:-0}" == 1 ]] && return 0
+  ((RAPTOR_INSTALLED)) && return 0  # colcon built and installed everything
   local out
   if ! out=$(bash "$RAPTOR_ROOT/raptor_bringup_scripts/setup.sh" 2>&1); then
     echo "$out" >&2
@@ -94,12 +102,29 @@ graph_init() {
   graph_env
   graph_log "ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE namespace $RAPTOR_NS, logs in $GRAPH_OUT/logs"
   graph_log "(to join this graph from another shell: export ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
+  if ((RAPTOR_INSTALLED)); then graph_log "nodes from the install tree (${AMENT_PREFIX_PATH:-AMENT_PREFIX_PATH unset: source install/setup.bash})"
+  else graph_log "nodes from $RAPTOR_VENV"; fi
 }
 
 graph_bin() {
+  if ((RAPTOR_INSTALLED)); then
+    local prefix exe
+    local IFS=:
+    for prefix in ${AMENT_PREFIX_PATH:-}; do
+      for exe in "$prefix"/lib/*/"$1"; do
+        [[ -x "$exe" && -f "$exe" ]] && { echo "$exe"; return 0; }
+      done
+    done
+    graph_die "$1 not found under lib/*/ of AMENT_PREFIX_PATH (source the install tree's setup.bash)"
+  fi
   local exe="$RAPTOR_VENV/bin/$1"
   [[ -x "$exe" ]] || graph_die "$exe not found: run raptor_bringup_scripts/setup.sh"
   echo "$exe"
+}
+
+# The Python of the nodes: the repo's venv, or the one on PATH for an install tree.
+graph_python() {
+  if ((RAPTOR_INSTALLED)); then command -v python3; else echo "$RAPTOR_VENV/bin/python"; fi
 }
 
 graph_start() {
@@ -177,7 +202,7 @@ graph_wait_topics() {
   while :; do
     left=$((end - SECONDS))
     ((left > 0)) || left=1
-    setpriv --pdeathsig TERM -- "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" wait \
+    setpriv --pdeathsig TERM -- "$(graph_python)" "$GRAPH_LIB/graph_probe_node.py" wait \
       --timeout "$left" "$@" >>"$GRAPH_OUT/logs/graph_probe.log" 2>&1 &
     local probe=$!
     GRAPH_PROBE_PID=$probe  # stopped by graph_on_exit if a node dies while we wait
@@ -301,7 +326,7 @@ graph_params() {
 graph_arm_driver() {
   local _
   for _ in $(seq 20); do
-    if "$RAPTOR_VENV/bin/python" "$GRAPH_LIB/graph_probe_node.py" setbool --timeout 5 \
+    if "$(graph_python)" "$GRAPH_LIB/graph_probe_node.py" setbool --timeout 5 \
         "$RAPTOR_NS/rs485_driver/arm" true >>"$GRAPH_OUT/logs/arm_call.log" 2>&1; then
       graph_log "driver armed: $(tail -n 1 "$GRAPH_OUT/logs/arm_call.log")"
       return 0
