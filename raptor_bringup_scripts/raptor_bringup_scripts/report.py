@@ -36,6 +36,7 @@ from mcap_ros2.decoder import DecoderFactory
 from raptor_description.config import ArmConfig, load_config
 from raptor_description.dh import dh_fk
 from raptor_description.tf_tree import joint_vector
+from raptor_description.time_msgs import to_ns
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.run_checks import commanded_path, loop_reports, measured_path, motion_problem
 
@@ -76,10 +77,6 @@ class RunData:
     warning: str
 
 
-def _stamp(header) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
-
-
 def _find(source: BagSource, type_name: str, suffix: str, given: str | None) -> str | None:
     if given:
         if given not in source.topics:
@@ -104,8 +101,8 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
 
     js = source.decoded(js_topic)
     sp = source.decoded(sp_topic) if sp_topic else []
-    uses_stamps = all(_stamp(m.header) for _, m in js)
-    js_t = np.array([_stamp(m.header) if uses_stamps else t for t, m in js], dtype=np.int64)
+    uses_stamps = all(to_ns(m.header.stamp) for _, m in js)
+    js_t = np.array([to_ns(m.header.stamp) if uses_stamps else t for t, m in js], dtype=np.int64)
     # Messages without a stamp are placed by log time relative to joint_states' log times.
     shift = (js_t[0] - js[0][0]) if uses_stamps else 0
 
@@ -124,9 +121,9 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
         # Stamp zero: the trajectory starts on receipt. One point is the desired state from its
         # receipt on (smc_controller's rule), whatever its time_from_start; several points are
         # a trajectory, each point at base + time_from_start.
-        base = _stamp(m.header) if uses_stamps and _stamp(m.header) else log_t + shift
+        base = to_ns(m.header.stamp) if uses_stamps and to_ns(m.header.stamp) else log_t + shift
         for p in m.points:
-            offset = int(p.time_from_start.sec) * 1_000_000_000 + int(p.time_from_start.nanosec)
+            offset = to_ns(p.time_from_start)
             sp_t.append(base + (offset if len(m.points) > 1 else 0))
             sp_q.append(joint_vector(names, list(m.joint_names), np.asarray(p.positions, dtype=float)))
             sp_qd.append(joint_vector(names, list(m.joint_names), np.asarray(p.velocities, dtype=float))
@@ -144,11 +141,11 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
     twist_series, twist_tool = None, None
     if tw_topic:
         tw = source.decoded(tw_topic)
-        twist_series = series([(_stamp(m.header) if uses_stamps and _stamp(m.header) else t + shift) for t, m in tw],
+        tw_t = [to_ns(m.header.stamp) if uses_stamps and to_ns(m.header.stamp) else t + shift for t, m in tw]
+        twist_series = series(tw_t,
                               [[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
                                 m.twist.angular.x, m.twist.angular.y, m.twist.angular.z] for _, m in tw])
-        order = np.argsort([(_stamp(m.header) if uses_stamps and _stamp(m.header) else t + shift) for t, m in tw],
-                           kind='stable')
+        order = np.argsort(tw_t, kind='stable')
         twist_tool = np.array([m.header.frame_id == 'raptor_tool' for _, m in tw], dtype=bool)[order]
     log_times = {name: np.array([m.log_time_ns for m in source.messages([name])], dtype=np.int64)
                  for name, info in source.topics.items() if info.message_count}

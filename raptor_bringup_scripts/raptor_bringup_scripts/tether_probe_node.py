@@ -18,6 +18,8 @@ import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from raptor_description.time_msgs import to_ns
+
 
 def _talk(node: Node, topic: str, rate: float, duration: float) -> None:
     pub = node.create_publisher(JointState, topic, 10)
@@ -33,7 +35,7 @@ def _talk(node: Node, topic: str, rate: float, duration: float) -> None:
 
 def _listen(node: Node, topic: str, duration: float) -> None:
     def on_msg(msg: JointState) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = to_ns(msg.header.stamp)
         print(f'rx {time.time_ns()} {stamp}', flush=True)
     node.create_subscription(JointState, topic, on_msg, 10)
     end = time.monotonic() + duration

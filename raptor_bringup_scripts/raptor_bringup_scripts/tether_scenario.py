@@ -39,6 +39,7 @@ from raptor_bringup_scripts.tether_net import ROV, TOPSIDE, TetherNet
 from raptor_bringup_scripts.tether_relay import TetherConditions
 from raptor_description.config import ArmConfig
 from raptor_description.tf_tree import joint_vector
+from raptor_description.time_msgs import to_s
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / 'raptor_bringup_scripts'
@@ -166,7 +167,7 @@ def _wait_twist(topside_mcap: Path, top: subprocess.Popen, timeout: float, relea
                     v = msg.twist.linear
                     nonzero = abs(v.x) + abs(v.y) + abs(v.z) > 0.0
                     if nonzero and not release or moved and not nonzero:
-                        return _stamp(msg.header)
+                        return to_s(msg.header.stamp)
                     moved = moved or nonzero
         except Exception:  # noqa: BLE001 (a file being written: try again)
             pass
@@ -288,10 +289,6 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
 
 # ----------------------------------------------------------------------------- analysis
 
-def _stamp(header) -> float:
-    return int(header.stamp.sec) + int(header.stamp.nanosec) * 1e-9
-
-
 def _topic(source: BagSource, *names: str) -> str:
     for name in names:
         if name in source.topics and source.topics[name].message_count:
@@ -332,8 +329,8 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
         return joint_vector(names, list(msg.joint_names if hasattr(msg, 'joint_names') else msg.name),
                             np.asarray(values, dtype=float))
 
-    js.sort(key=lambda x: _stamp(x[1].header))
-    tw.sort(key=lambda x: _stamp(x[1].header))
+    js.sort(key=lambda x: to_s(x[1].header.stamp))
+    tw.sort(key=lambda x: to_s(x[1].header.stamp))
     sent, carried = _match_sent(tsp, sp)
     copies = Counter(data for _, data, _ in tsp)
     received = [(t_sent, arrival, m, copies[data] == 1)
@@ -341,7 +338,7 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
     received.sort(key=lambda x: x[0])
     return TetherRecording(
         t0=t0,
-        js_t=np.array([_stamp(m.header) - t0 for _, m in js]),
+        js_t=np.array([to_s(m.header.stamp) - t0 for _, m in js]),
         q=np.array([joints(m, m.position) for _, m in js]),
         qd=np.array([joints(m, m.velocity) for _, m in js]),
         sp_t=np.array([r[0] - t0 for r in received]),
@@ -352,7 +349,7 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
         top_sp_q=np.array([joints(m, m.points[0].positions) for _, _, m in tsp]),
         top_sp_qd=np.array([joints(m, m.points[0].velocities) for _, _, m in tsp]),
         top_sp_carried=carried,
-        twist=Series(np.array([_stamp(m.header) - t0 for _, m in tw]),
+        twist=Series(np.array([to_s(m.header.stamp) - t0 for _, m in tw]),
                      np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z] for _, m in tw])))
 
 

@@ -41,6 +41,7 @@ from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node, with_loop_status)
+from raptor_description.time_msgs import to_ns, to_s
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
 
 _CFG = load_config()
@@ -102,10 +103,6 @@ def _build_observer(v: Mapping[str, Any]) -> VelocityObserver:
     if v['observer'] == 'derivative_filter':
         return DerivativeFilter(v['observer_cutoff'], v['observer_jump_threshold'])
     return FilteredDifference(v['observer_kappa'], v['observer_jump_threshold'])
-
-
-def _stamp_ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def _check_state(msg: JointState) -> tuple[np.ndarray, np.ndarray | None, str | None]:
@@ -199,7 +196,7 @@ class SmcController(Node):
             self.counts['malformed_states'] += 1
             self._set_fault(f'malformed joint_states: {reason}')
             return
-        stamp_ns = _stamp_ns(msg.header.stamp)
+        stamp_ns = to_ns(msg.header.stamp)
         if stamp_ns == self._answered_ns:
             self.counts['duplicate_states'] += 1
             return
@@ -241,8 +238,8 @@ class SmcController(Node):
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
         points = [Point(p.positions, p.velocities, p.accelerations,
-                        p.time_from_start.sec + p.time_from_start.nanosec * 1e-9) for p in msg.points]
-        reason = self.setpoints.accept(msg.joint_names, points, _stamp_ns(msg.header.stamp) * 1e-9,
+                        to_s(p.time_from_start)) for p in msg.points]
+        reason = self.setpoints.accept(msg.joint_names, points, to_s(msg.header.stamp),
                                        self.get_clock().now().nanoseconds * 1e-9)
         if reason:
             self.counts['rejected_setpoints'] += 1

@@ -18,6 +18,7 @@ from tf2_msgs.msg import TFMessage
 from raptor_description.config import load_config
 from raptor_description.ros_node import ParamSpec, Params, lean_publisher, lean_subscription, run_node
 from raptor_description.tf_tree import FrameTransform, RateGate, joint_vector, link_transforms
+from raptor_description.time_msgs import to_ns
 
 #: As tf2_ros's static broadcaster: every late joiner gets the fixed transforms.
 TF_STATIC_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -68,10 +69,10 @@ class StatePublisher(Node):
                                         throttle_duration_sec=1.0)
             return
         stamp = msg.header.stamp
-        t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        t_ns = to_ns(stamp)
         if t_ns == 0:
             stamp = self.get_clock().now().to_msg()
-            t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+            t_ns = to_ns(stamp)
         if self._gate.due(t_ns):
             self._tf.publish(TFMessage(transforms=[transform_msg(f, stamp) for f in frames[:-1]]))
 

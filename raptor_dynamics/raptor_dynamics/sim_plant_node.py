@@ -14,7 +14,6 @@ Commands of the wrong length or with NaN/Inf are rejected, counted and never app
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from typing import Any, Mapping
 
@@ -29,6 +28,7 @@ from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node, with_loop_status)
+from raptor_description.time_msgs import from_s
 from raptor_dynamics.disturbance import sine_disturbance
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
@@ -86,8 +86,8 @@ SPECS = [
 
 
 def _stamp(t: float) -> Time:
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+    sec, nanosec = from_s(t)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 class SimPlant(Node):

@@ -25,6 +25,7 @@ from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec,
                                          level_value, lean_publisher, lean_subscription, run_node,
                                          with_loop_status)
+from raptor_description.time_msgs import from_ns
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.rate_ik import FRAMES, RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
@@ -220,7 +221,7 @@ class DlsIkNode(Node):
         the form a ros2_controllers joint_trajectory_controller accepts."""
         msg = JointTrajectory()
         msg.joint_names = self.joint_names
-        sec, nanosec = divmod(round(1e9 / self.params.rate), 1_000_000_000)
+        sec, nanosec = from_ns(round(1e9 / self.params.rate))
         msg.points = [JointTrajectoryPoint(positions=step.q.tolist(), velocities=step.qd.tolist(),
                                            accelerations=step.qdd.tolist(),
                                            time_from_start=Duration(sec=sec, nanosec=nanosec))]
