@@ -16,6 +16,8 @@ CHAIN_COMPOSED=0
 CHAIN_NICE=0  # CPU priority (nice) of the chain's nodes
 CHAIN_EXPECT_MOTION=1  # the report checks that the tool followed the scripted profile
 CHAIN_PROFILE_BOUND=60  # [s] longest wait for the profile to start, and to end after --duration
+# The teleoperation chain's nodes (composed, sim.sh adds sim_plant to them; the joystick starts last).
+CHAIN_NODES=(robot_description_publisher state_publisher smc_controller dls_ik joy_to_twist)
 CHAIN_OUT=""
 CHAIN_JOYSTICK=""
 CHAIN_PROFILE=thesis
@@ -105,7 +107,7 @@ chain_start_front() {
   graph_start --last --nice 10 mcap_record mcap_record
   ((CHAIN_COMPOSED)) && return 0
   local n
-  for n in robot_description_publisher state_publisher smc_controller dls_ik joy_to_twist; do graph_start --nice "$CHAIN_NICE" "$n" "$n"; done
+  for n in "${CHAIN_NODES[@]}"; do graph_start --nice "$CHAIN_NICE" "$n" "$n"; done
   graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_setpoint:pub" \
     "$RAPTOR_NS/twist_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/robot_description:pub"
 }
@@ -125,7 +127,7 @@ chain_start_input() {
   if ((CHAIN_COMPOSED)); then
     local plant=()
     [[ "$(basename "$0")" == sim.sh ]] && plant=(sim_plant)
-    graph_start --nice "$CHAIN_NICE" composed raptor_composed robot_description_publisher state_publisher smc_controller dls_ik joy_to_twist \
+    graph_start --nice "$CHAIN_NICE" composed raptor_composed "${CHAIN_NODES[@]}" \
       ${plant[@]+"${plant[@]}"} "$input"
   fi
   graph_wait_topics 60 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:pub" \

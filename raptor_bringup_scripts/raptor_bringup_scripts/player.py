@@ -14,7 +14,7 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any, Callable, Iterable, Iterator
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -120,14 +120,18 @@ class BagSource:
                         f'{len(messages)} messages of its intact chunks'
                         + (f'; reading stopped at: {type(error).__name__}: {error}' if error else ''))
 
-    def decoded(self, topic: str) -> list[tuple[int, Any]]:
-        """(log time [ns], decoded message) of every message of `topic`, with mcap_ros2's public
-        decoder for the topic's recorded schema (attributes as in the .msg)."""
+    def decoder(self, topic: str) -> Callable[[bytes], Any]:
+        """mcap_ros2's public CDR decoder for the topic's recorded schema (attributes as in the .msg)."""
         info = self.topics[topic]
         schema = Schema(id=1, name=info.type, encoding='ros2msg', data=info.definition.encode('utf-8'))
         decode = DecoderFactory().decoder_for('cdr', schema)
         if decode is None:
             raise ValueError(f'{self.path}: {topic} ({info.type}) cannot be decoded')
+        return decode
+
+    def decoded(self, topic: str) -> list[tuple[int, Any]]:
+        """(log time [ns], decoded message) of every message of `topic`."""
+        decode = self.decoder(topic)
         return [(m.log_time_ns, decode(m.data)) for m in self.messages([topic])]
 
     def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:

@@ -23,7 +23,7 @@ import shutil
 import signal
 import subprocess
 import time
-from collections import Counter, defaultdict
+from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Protocol
@@ -331,10 +331,9 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
 
     js.sort(key=lambda x: to_s(x[1].header.stamp))
     tw.sort(key=lambda x: to_s(x[1].header.stamp))
-    sent, carried = _match_sent(tsp, sp)
-    copies = Counter(data for _, data, _ in tsp)
-    received = [(t_sent, arrival, m, copies[data] == 1)
-                for t_sent, (arrival, data, m) in zip(sent, sp) if t_sent is not None]
+    sent, unique, carried = _match_sent(tsp, sp)
+    received = [(t_sent, arrival, m, once)
+                for t_sent, once, (arrival, _, m) in zip(sent, unique, sp) if t_sent is not None]
     received.sort(key=lambda x: x[0])
     return TetherRecording(
         t0=t0,
@@ -357,19 +356,19 @@ def _setpoints(source: BagSource, topic: str, sent: bool) -> list[tuple[float, b
     """(time [s], CDR bytes, decoded message) of each setpoint, in time order: with `sent`, the
     publisher's time (the recorded publish time, the sender's source timestamp), otherwise
     the recorder's log time (its arrival)."""
-    raw = list(source.messages([topic]))
-    out = [((r.publish_time_ns if sent and r.publish_time_ns else r.log_time_ns) * 1e-9, r.data, m)
-           for r, (_, m) in zip(raw, source.decoded(topic))]
+    decode = source.decoder(topic)
+    out = [((r.publish_time_ns if sent and r.publish_time_ns else r.log_time_ns) * 1e-9, r.data, decode(r.data))
+           for r in source.messages([topic])]
     return sorted(out, key=lambda x: x[0])
 
 
-def _match_sent(sent: list[tuple[float, bytes, object]],
-                received: list[tuple[float, bytes, object]]) -> tuple[list[float | None], np.ndarray]:
+def _match_sent(sent: list[tuple[float, bytes, object]], received: list[tuple[float, bytes, object]]
+                ) -> tuple[list[float | None], list[bool], np.ndarray]:
     """Pair each received setpoint with the sent one of the same bytes (the relay forwards them
     unchanged). Bytes sent once pair at once; a held arm repeats identical setpoints, and each of
     those pairs with the unpaired copy sent closest to its arrival minus the median lag of the
-    unique ones. Returns each received one's send time (None: no sent copy) and, per sent one,
-    whether it arrived."""
+    unique ones. Returns each received one's send time (None: no sent copy) and whether its
+    bytes were sent once, and, per sent one, whether it arrived."""
     copies: dict[bytes, list[int]] = defaultdict(list)
     for i, (_, data, _) in enumerate(sent):
         copies[data].append(i)
@@ -389,7 +388,8 @@ def _match_sent(sent: list[tuple[float, bytes, object]],
             i = min(free, key=lambda j: abs(sent[j][0] - (arrival - lag)))
             carried[i] = True
             times[k] = sent[i][0]
-    return times, carried
+    unique = [len(copies.get(data, ())) == 1 for _, data, _ in received]
+    return times, unique, carried
 
 
 def _interp(t_src: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:

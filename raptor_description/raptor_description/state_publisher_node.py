@@ -62,18 +62,20 @@ class StatePublisher(Node):
     def _on_joint_states(self, msg: JointState) -> None:
         try:
             q = joint_vector(self._names, list(msg.name), np.asarray(msg.position, dtype=float))
-            frames = link_transforms(self._cfg, q)
+            if not np.all(np.isfinite(q)):
+                raise ValueError(f'non-finite positions {q.tolist()}')
         except ValueError as exc:
             self.rejected += 1
             self.get_logger().warn(f'joint_states rejected ({self.rejected} so far): {exc}',
-                                        throttle_duration_sec=1.0)
+                                   throttle_duration_sec=1.0)
             return
         stamp = msg.header.stamp
         t_ns = to_ns(stamp)
         if t_ns == 0:
             stamp = self.get_clock().now().to_msg()
             t_ns = to_ns(stamp)
-        if self._gate.due(t_ns):
+        if self._gate.due(t_ns):  # the kinematics only for the messages that are published
+            frames = link_transforms(self._cfg, q)
             self._tf.publish(TFMessage(transforms=[transform_msg(f, stamp) for f in frames[:-1]]))
 
 
