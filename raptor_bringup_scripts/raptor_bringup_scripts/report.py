@@ -35,7 +35,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from raptor_description.config import ArmConfig, load_config
 from raptor_description.dh import dh_fk
-from raptor_description.tf_tree import joint_vector
+from raptor_description.joint_order import joint_vector
 from raptor_description.time_msgs import to_ns
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.run_checks import commanded_path, loop_reports, measured_path, motion_problem
@@ -110,7 +110,7 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
         values = list(getattr(msg, field))
         if not values:
             return np.full(len(names), np.nan)
-        return joint_vector(names, list(msg.name), np.asarray(values, dtype=float))
+        return joint_vector(names, msg.name, values, field, finite=False)
 
     q = np.array([vec(m, 'position') for _, m in js])
     qd = np.array([vec(m, 'velocity') for _, m in js])

@@ -38,7 +38,7 @@ from raptor_bringup_scripts.run_checks import loop_rate_failures
 from raptor_bringup_scripts.tether_net import ROV, TOPSIDE, TetherNet
 from raptor_bringup_scripts.tether_relay import TetherConditions
 from raptor_description.config import ArmConfig
-from raptor_description.tf_tree import joint_vector
+from raptor_description.joint_order import joint_vector
 from raptor_description.time_msgs import to_s
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -326,8 +326,7 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
     t0 = tsp[0][0]
 
     def joints(msg, values) -> np.ndarray:
-        return joint_vector(names, list(msg.joint_names if hasattr(msg, 'joint_names') else msg.name),
-                            np.asarray(values, dtype=float))
+        return joint_vector(names, msg.joint_names if hasattr(msg, 'joint_names') else msg.name, values)
 
     js.sort(key=lambda x: to_s(x[1].header.stamp))
     tw.sort(key=lambda x: to_s(x[1].header.stamp))

@@ -11,6 +11,7 @@
     integral_limit: 0.05           # [rad s]
     effort_limit: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]   # [N m], raptor.yaml limits
     model_mass_factor: 1.0         # controller model masses x this (robustness runs)
+    setpoint_acceleration_limit: 100.0  # a setpoint point beyond this |acceleration| is refused [rad/s^2]
     setpoint_timeout: 0.5          # [s]
     hold_recapture: 0.05           # [rad] arm this far off the held pose -> hold where it is
     state_timeout: 0.05            # [s]
@@ -18,4 +19,5 @@
     observer_kappa: 0.5
     observer_cutoff: 10.0          # [rad/s]
     observer_jump_threshold: 0.2   # [rad]
+    revise_acceleration: 2.0       # a setpoint changing the acceleration by more than this [rad/s^2] is answered at once
     sliding_variable_every: 10     # ~/sliding_variable with every N-th command

@@ -1,7 +1,8 @@
 """A sliding-mode tracking law designed for a sampled loop of period dt (pure core).
 
     e = q - q_des,  I = integral of e dt (frozen on saturated joints, clamped to +-integral_limit)
-    alpha = qd_des - 2 lam e - lam^2 I               (surface: e'' + 2 lam e' + lam^2 e = 0 on z = 0)
+    alpha = qd_des - 2 lam e - lam^2 I               (surface: e'' + 2 lam e' + lam^2 e = 0 on z = 0),
+            clipped to the joint velocity limits (then alpha_dot = 0 and I frozen on that joint)
     z = qd - alpha
     alpha_dot = qdd_des - 2 lam (qd - qd_des) - lam^2 e
     tau = Ds(q) (alpha_dot - lam_z z - k sat(z / phi)) + C(q, qd) alpha + F(qd) + G(q)
@@ -122,16 +123,25 @@ class DiscreteSMC:
         self.effort_limit = as_diagonal('effort_limit', model.effort_limit if effort_limit is None
                                         else effort_limit)
         self._b = model.viscous_friction.copy()
+        self.velocity_limit = model.velocity_limit.copy()
         self._two_lam, self._lam2 = 2.0 * self.gains.lam, self.gains.lam**2
         self._upper = np.triu(np.ones((6, 6)))
         self.integral = np.zeros(6)
         self._saturated = np.zeros(6, bool)
+        self._before_last = (self.integral, self._saturated)
         self.last: ControlInfo | None = None
 
     def reset(self) -> None:
         """Forget the error integral (after a jump of the setpoint or a gap in the measurements)."""
         self.integral = np.zeros(6)
         self._saturated = np.zeros(6, bool)
+        self._before_last = (self.integral, self._saturated)
+
+    def revise(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
+        """The last update again, from the state the law had before it, with a new desired trajectory
+        (a setpoint that arrived after the command for this sample went out) [N m]."""
+        self.integral, self._saturated = self._before_last
+        return self.update(q, qd, q_des, qd_des, qdd_des, period)
 
     def update(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
         """Torque [N m] to hold over the next period for measured (q, qd) and desired trajectory.
@@ -142,6 +152,7 @@ class DiscreteSMC:
         design value; shorter, the design gains are kept (more margin).
         """
         q, qd, q_des, qd_des, qdd_des = checked_inputs(q, qd, q_des, qd_des, qdd_des)
+        self._before_last = (self.integral, self._saturated)
         g, m = self.gains, self.model
         h = self.dt if period is None or period <= self.dt else float(period)
         slow = self.dt / h
@@ -149,8 +160,15 @@ class DiscreteSMC:
         stepped = np.minimum(np.maximum(self.integral + e * h, -g.integral_limit), g.integral_limit)
         self.integral = np.where(self._saturated, self.integral, stepped)
         alpha = qd_des - self._two_lam * e - self._lam2 * self.integral
-        z = qd - alpha
         alpha_dot = qdd_des - self._two_lam * (qd - qd_des) - self._lam2 * e
+        # The reference velocity stays within the joint velocity limits: a far setpoint (a step,
+        # a resync) is approached at the limit speed, not at whatever the error asks for.
+        limited = np.abs(alpha) > self.velocity_limit
+        if limited.any():
+            alpha = np.where(limited, np.sign(alpha) * self.velocity_limit, alpha)
+            alpha_dot = np.where(limited, 0.0, alpha_dot)
+            self.integral = np.where(limited, self._before_last[0], self.integral)
+        z = qd - alpha
         accel = alpha_dot - slow * (g.lam_z * z + g.k * np.minimum(np.maximum(z / g.phi, -1.0), 1.0))
         upper = pin.crba(m.model, m.data, q) * self._upper  # D(q): Pinocchio fills the upper triangle
         d_diag = upper.diagonal()

@@ -1,6 +1,7 @@
 """Which desired trajectory the controller tracks at time t: setpoint rules (pure core).
 
-Rules (INTERFACES.md): a one-point setpoint is the desired state (missing
+Rules (INTERFACES.md): a point outside the joint position, velocity or acceleration limits is
+refused (the whole setpoint). A one-point setpoint is the desired state (missing
 velocities/accelerations are zero) from its receipt on, whatever its stamp and
 time_from_start, valid until its receipt time (node clock) + `timeout`. A
 multi-point setpoint gives desired(t) = its last point with
@@ -21,6 +22,8 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
+
+from raptor_description.joint_order import joint_vector
 
 HOLD = 'hold'
 SETPOINT = 'setpoint'
@@ -50,9 +53,14 @@ class SetpointTracker:
     """Validates setpoints against the joint order and limits and yields the desired state."""
 
     def __init__(self, joint_names: Sequence[str], lower: np.ndarray, upper: np.ndarray,
-                 timeout: float, recapture: float = 0.05) -> None:
+                 velocity_limit: np.ndarray, acceleration_limit: float, timeout: float,
+                 recapture: float = 0.05) -> None:
+        """Position limits [rad], velocity limits [rad/s] per joint and one acceleration bound
+        [rad/s^2]: a point beyond any of them is refused."""
         self.joint_names = tuple(joint_names)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        self.velocity_limit = np.asarray(velocity_limit, float)
+        self.acceleration_limit = float(acceleration_limit)
         self.timeout = float(timeout)
         self.recapture = float(recapture)
         self.recaptures = 0
@@ -63,28 +71,23 @@ class SetpointTracker:
     def accept(self, names: Sequence[str], points: Sequence[Point], stamp: float,
                receipt: float) -> str | None:
         """Take a setpoint (stamp and receipt time in s); returns the reason it was rejected, or None."""
-        names = tuple(names)
-        if sorted(names) != sorted(self.joint_names) or len(set(names)) != len(names):
-            return f'joint_names must be the six joints {list(self.joint_names)}, got {list(names)}'
         if not points:
             return 'no points'
-        order = [names.index(n) for n in self.joint_names]
         rows = []
         for i, p in enumerate(points):
-            row = []
-            for field, values, required in (('positions', p.positions, True),
-                                            ('velocities', p.velocities, False),
-                                            ('accelerations', p.accelerations, False)):
-                arr = np.asarray(values, dtype=float)
-                if arr.size == 0 and not required:
-                    arr = np.zeros(6)
-                elif arr.shape != (6,):
-                    return f'points[{i}].{field}: expected 6 values, got {arr.size}'
-                if not np.all(np.isfinite(arr)):
-                    return f'points[{i}].{field}: NaN or Inf'
-                row.append(arr[order])
+            try:
+                row = [joint_vector(self.joint_names, names, values, f'points[{i}].{field}')
+                       if len(values) or field == 'positions' else np.zeros(len(self.joint_names))
+                       for field, values in (('positions', p.positions), ('velocities', p.velocities),
+                                             ('accelerations', p.accelerations))]
+            except ValueError as exc:
+                return str(exc)
             if np.any(row[0] < self.lower) or np.any(row[0] > self.upper):
                 return f'points[{i}].positions: outside the joint limits'
+            if np.any(np.abs(row[1]) > self.velocity_limit):
+                return f'points[{i}].velocities: beyond the joint velocity limits {self.velocity_limit.tolist()} rad/s'
+            if np.any(np.abs(row[2]) > self.acceleration_limit):
+                return f'points[{i}].accelerations: beyond {self.acceleration_limit:g} rad/s^2'
             rows.append(row)
         tfs = np.array([p.time_from_start for p in points], dtype=float)
         if not np.all(np.isfinite(tfs)) or np.any(np.diff(tfs) <= 0.0):

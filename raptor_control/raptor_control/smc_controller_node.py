@@ -4,14 +4,9 @@ Subscribes `joint_states` (sensor_msgs/JointState) and `joint_setpoint`
 (trajectory_msgs/JointTrajectory); publishes `effort_cmd` (std_msgs/Float64MultiArray,
 N m in joint order), `~/sliding_variable` (Float64MultiArray, z [rad/s], with every
 `sliding_variable_every`-th command) and
-`/diagnostics`. The maths lives in the law (`DiscreteSMC` / `ThesisSMC`), the
-observers and `SetpointTracker`; this node converts messages and watches inputs:
+`/diagnostics`. The loop (stamps, observer, law, revised commands) is
+`raptor_control.controller_core`; this node converts messages and watches inputs:
 
-- the controller time t is the joint-state stamp; a repeated stamp already
-  answered is a duplicate (counted, no command), an older one is counted and dropped;
-- joint states without velocities -> the velocity observer's estimate;
-- the discrete law is told the actual stamp interval (a slow or jittery plant:
-  its reaching gains are scaled down so that they stay stable at that period);
 - malformed joint states (names, lengths, NaN/Inf) or none for `state_timeout`
   (steady clock, checked every 10 ms) -> no commands and ERROR on /diagnostics
   until valid states arrive again (observer re-seeded then);
@@ -33,11 +28,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from raptor_control.discrete_smc import DiscreteSMC
+from raptor_control.controller_core import ControllerCore
 from raptor_control.observers import DerivativeFilter, FilteredDifference, VelocityObserver
 from raptor_control.scenarios import make_law
 from raptor_control.setpoint import Point, SetpointTracker
 from raptor_description.config import load_config
+from raptor_description.joint_order import joint_vector
 from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node, with_loop_status)
@@ -48,7 +44,6 @@ _CFG = load_config()
 NAMES = tuple(_CFG.joints.names)
 WATCHDOG_PERIOD = 0.01  # [s] steady clock
 DIAGNOSTICS_EVERY = 50  # watchdog ticks between periodic /diagnostics (0.5 s)
-GAP_PERIODS = 5  # a stamp gap above this many control periods re-seeds the observer
 
 
 def _effort_ok(v: Any) -> str | None:
@@ -72,6 +67,8 @@ SPECS = [
     ParamSpec('effort_limit', list(_CFG.joints.effort), 'Torque limit per joint [N m].', check=_effort_ok),
     ParamSpec('model_mass_factor', 1.0, "Controller model's link masses times this (robustness runs).",
               min=0.1, max=10.0, read_only=True),
+    ParamSpec('setpoint_acceleration_limit', 100.0, 'A setpoint point with a larger |acceleration| is refused '
+              '[rad/s^2] (positions and velocities: the arm limits).', min=1.0, max=1e4),
     ParamSpec('setpoint_timeout', 0.5, 'A setpoint is stale this long after it ends [s].', min=1e-3, max=60.0),
     ParamSpec('hold_recapture', 0.05, 'Holding and the arm this far off the held pose -> hold here [rad].',
               min=1e-3, max=6.3),
@@ -84,6 +81,9 @@ SPECS = [
               min=0.1, max=1e4),
     ParamSpec('observer_jump_threshold', 0.2, 'A position step above this re-seeds the observer [rad].',
               min=1e-4, max=6.3),
+    ParamSpec('revise_acceleration', 2.0, 'A setpoint whose acceleration differs from the last command\'s by '
+              'more than this is answered at once, for the last joint state [rad/s^2]; 0 = at the next state. '
+              'Off on simulated time (a lock-step plant steps on every command).', min=0.0, max=1e4),
     ParamSpec('sliding_variable_every', 10, 'Publish ~/sliding_variable with every N-th command '
               '(each message costs the loop CPU).', min=1, max=100000),
 ]
@@ -105,19 +105,11 @@ def _build_observer(v: Mapping[str, Any]) -> VelocityObserver:
     return FilteredDifference(v['observer_kappa'], v['observer_jump_threshold'])
 
 
-def _check_state(msg: JointState) -> tuple[np.ndarray, np.ndarray | None, str | None]:
-    """(q, qd or None, reason): positions/velocities in joint order, or the reason it is malformed."""
-    names = list(msg.name)
-    if sorted(names) != sorted(NAMES) or len(set(names)) != len(names):
-        return np.zeros(6), None, f'joint names {names} are not the six joints'
-    order = [names.index(n) for n in NAMES]
-    q = np.asarray(msg.position, dtype=float)
-    if q.shape != (6,) or not np.all(np.isfinite(q)):
-        return q, None, f'position: expected 6 finite values, got {list(msg.position)}'
-    qd = np.asarray(msg.velocity, dtype=float)
-    if qd.size and (qd.shape != (6,) or not np.all(np.isfinite(qd))):
-        return q, None, f'velocity: expected 0 or 6 finite values, got {list(msg.velocity)}'
-    return q[order], (qd[order] if qd.size else None), None
+def _check_state(msg: JointState) -> tuple[np.ndarray, np.ndarray | None]:
+    """(q, qd or None) in joint order; ValueError naming the problem of a malformed message."""
+    q = joint_vector(NAMES, msg.name, msg.position, 'position')
+    qd = joint_vector(NAMES, msg.name, msg.velocity, 'velocity') if len(msg.velocity) else None
+    return q, qd
 
 
 class SmcController(Node):
@@ -129,23 +121,20 @@ class SmcController(Node):
         v = self.params.as_dict()
         factor = v['model_mass_factor']
         self.model = _controller_model(factor)
-        self.law = _build_law(self.model, v)
-        self.observer = _build_observer(v)
-        self.setpoints = SetpointTracker(NAMES, self.model.lower, self.model.upper, v['setpoint_timeout'],
-                                         v['hold_recapture'])
-        self.counts = {'commands': 0, 'duplicate_states': 0, 'out_of_order_states': 0,
-                       'malformed_states': 0, 'rejected_setpoints': 0, 'stale_events': 0,
-                       'saturated_commands': 0}
+        self.setpoints = SetpointTracker(NAMES, self.model.lower, self.model.upper, self.model.velocity_limit,
+                                         v['setpoint_acceleration_limit'], v['setpoint_timeout'], v['hold_recapture'])
+        # On simulated time (lock-step) the wall-clock rate says nothing about the loop, and every
+        # command steps the plant: no revised commands.
+        self._realtime = not self.get_parameter('use_sim_time').value
+        self.core = ControllerCore(_build_law(self.model, v), _build_observer(v), self.setpoints,
+                                   v['control_period'], v['revise_acceleration'] if self._realtime else 0.0)
+        self.counts = {'commands': 0, 'revised_commands': 0, 'malformed_states': 0, 'rejected_setpoints': 0,
+                       'stale_events': 0, 'saturated_commands': 0}
         self.fault = ''
-        self._last_state_ns: int | None = None
-        self._answered_ns: int | None = None
         self._last_receipt: float | None = None
-        self._observer_fed = False
         self._mode = self.setpoints.mode
         self._ticks = 0
         self.loop = LoopMonitor(1.0 / v['control_period'])
-        # On simulated time (lock-step) the wall-clock rate says nothing about the loop.
-        self._watch_rate = not self.get_parameter('use_sim_time').value
         self._cmd_pub = lean_publisher(self, Float64MultiArray, 'effort_cmd', 10)
         self._z_pub = lean_publisher(self, Float64MultiArray, '~/sliding_variable', 10)
         self._diag = DiagnosticsPublisher(self)
@@ -169,13 +158,17 @@ class SmcController(Node):
         v = self.params.as_dict()
         if names & {'law', 'control_period', 'reaching_per_period', 'loop_delay', 'k_switch',
                     'integral_limit', 'effort_limit'}:
-            self.law = _build_law(self.model, v)
+            self.core.law = _build_law(self.model, v)
         if names & {'observer', 'observer_kappa', 'observer_cutoff', 'observer_jump_threshold'}:
-            self.observer = _build_observer(v)
-            self._observer_fed = False
+            self.core.observer = _build_observer(v)
+            self.core.reset_observer()
         if 'control_period' in names:
+            self.core.period = v['control_period']
             self.loop = LoopMonitor(1.0 / v['control_period'])
+        if self._realtime:
+            self.core.revise_acceleration = v['revise_acceleration']
         self.setpoints.timeout = v['setpoint_timeout']
+        self.setpoints.acceleration_limit = v['setpoint_acceleration_limit']
         self.setpoints.recapture = v['hold_recapture']
         self.get_logger().info(f'parameters changed: {sorted(names)}')
 
@@ -184,6 +177,7 @@ class SmcController(Node):
         if fault and fault != self.fault:
             self.get_logger().error(fault)
             self.fault = fault
+            self.core.reset_observer()
             self._report(force=True)
         elif not fault and self.fault:
             self.get_logger().info(f'joint_states valid again after: {self.fault}')
@@ -191,47 +185,24 @@ class SmcController(Node):
             self._report(force=True)
 
     def _on_state(self, msg: JointState) -> None:
-        q, qd, reason = _check_state(msg)
-        if reason:
+        try:
+            q, qd = _check_state(msg)
+        except ValueError as exc:
             self.counts['malformed_states'] += 1
-            self._set_fault(f'malformed joint_states: {reason}')
+            self._set_fault(f'malformed joint_states: {exc}')
             return
         stamp_ns = to_ns(msg.header.stamp)
-        if stamp_ns == self._answered_ns:
-            self.counts['duplicate_states'] += 1
-            return
-        if self._last_state_ns is not None and stamp_ns < self._last_state_ns:
-            self.counts['out_of_order_states'] += 1
+        tau = self.core.on_state(stamp_ns, q, qd, self._now())
+        if tau is None:
             return
         self._last_receipt = time.monotonic()
-        period = self.params.control_period
-        dt = None if self._last_state_ns is None else (stamp_ns - self._last_state_ns) * 1e-9
-        if qd is not None:
-            self._observer_fed = False
-        elif self._observer_fed and not self.fault and dt is not None and 0.0 < dt <= GAP_PERIODS * period:
-            qd = self.observer.update(q, dt)
-        else:  # first position-only sample, after a gap or a fault: re-seed at rest
-            self.observer.reset(q)
-            qd, self._observer_fed = self.observer.v, True
-        self._last_state_ns = stamp_ns
-        t = stamp_ns * 1e-9
-        q_des, qd_des, qdd_des = self.setpoints.desired(t, self.get_clock().now().nanoseconds * 1e-9, q)
-        if isinstance(self.law, DiscreteSMC) and dt is not None and 0.0 < dt <= GAP_PERIODS * period:
-            tau = self.law.update(q, qd, q_des, qd_des, qdd_des, period=dt)
-        else:
-            tau = self.law.update(q, qd, q_des, qd_des, qdd_des)
-        if not np.all(np.isfinite(tau)):
-            self._set_fault('control law produced a non-finite torque')
-            return
-        self._set_fault('')
-        self._cmd_pub.publish(Float64MultiArray(data=tau.tolist()))
-        if self._cmd_pub.get_subscription_count() > 0:
-            self._answered_ns = stamp_ns
-        self.counts['commands'] += 1
-        self.loop.tick(self._last_receipt)
-        self.counts['saturated_commands'] += int(self.law.last.saturated.any())
-        if self.counts['commands'] % self.params.sliding_variable_every == 0:
-            self._z_pub.publish(Float64MultiArray(data=self.law.last.z.tolist()))
+        if self._send(tau):
+            if self._cmd_pub.get_subscription_count() > 0:
+                self.core.answered(stamp_ns)
+            self.counts['commands'] += 1
+            self.loop.tick(self._last_receipt)
+            if self.counts['commands'] % self.params.sliding_variable_every == 0:
+                self._z_pub.publish(Float64MultiArray(data=self.core.law.last.z.tolist()))
         if self.setpoints.mode != self._mode:
             self._mode = self.setpoints.mode
             self._report(force=True)
@@ -239,11 +210,29 @@ class SmcController(Node):
     def _on_setpoint(self, msg: JointTrajectory) -> None:
         points = [Point(p.positions, p.velocities, p.accelerations,
                         to_s(p.time_from_start)) for p in msg.points]
-        reason = self.setpoints.accept(msg.joint_names, points, to_s(msg.header.stamp),
-                                       self.get_clock().now().nanoseconds * 1e-9)
+        now = self._now()
+        reason = self.setpoints.accept(msg.joint_names, points, to_s(msg.header.stamp), now)
         if reason:
             self.counts['rejected_setpoints'] += 1
             self.get_logger().warning(f'joint_setpoint rejected: {reason}', throttle_duration_sec=1.0)
+            return
+        if not self.fault:
+            tau = self.core.on_setpoint(now)
+            if tau is not None and self._send(tau):
+                self.counts['revised_commands'] += 1
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _send(self, tau: np.ndarray) -> bool:
+        """Publish a torque [N m]; a non-finite one is a fault, never sent. Whether it was sent."""
+        if not np.all(np.isfinite(tau)):
+            self._set_fault('control law produced a non-finite torque')
+            return False
+        self._set_fault('')
+        self._cmd_pub.publish(Float64MultiArray(data=tau.tolist()))
+        self.counts['saturated_commands'] += int(self.core.law.last.saturated.any())
+        return True
 
     def _watchdog(self) -> None:
         if self._last_receipt is not None and \
@@ -256,10 +245,10 @@ class SmcController(Node):
 
     def _report(self, force: bool = False) -> None:
         """/diagnostics: throttled, or at once when `force` (a change of mode)."""
-        info = self.law.last
+        info = self.core.law.last
         values: dict[str, Any] = {'law': self.params.law, 'mode': self.setpoints.mode,
-                                  'fault': self.fault or 'none', **self.counts,
-                                  'observer_jumps': self.observer.jumps,
+                                  'fault': self.fault or 'none', **self.core.counts, **self.counts,
+                                  'observer_jumps': self.core.observer.jumps,
                                   'hold_recaptures': self.setpoints.recaptures}
         if info is not None:
             values.update(z=np.round(info.z, 6).tolist(), error=np.round(info.e, 6).tolist(),
@@ -272,7 +261,7 @@ class SmcController(Node):
             level, text = WARN, f'torque saturated on joints {np.nonzero(info.saturated)[0].tolist()}'
         else:
             level, text = OK, f'tracking ({self.setpoints.mode})'
-        if self._last_receipt is not None and self._watch_rate:
+        if self._last_receipt is not None and self._realtime:
             level, text, values = with_loop_status(level, text, values, self.loop.status(time.monotonic()))
         self._diag.publish(level, text, values, force=force)
 

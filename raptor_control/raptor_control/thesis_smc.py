@@ -70,8 +70,13 @@ class ThesisSMC:
     def reset(self) -> None:
         """Nothing to forget: the law is static (for the same interface as DiscreteSMC)."""
 
-    def update(self, q, qd, q_des, qd_des, qdd_des) -> np.ndarray:
-        """Torque tau0 [N m] for the measured (q [rad], qd [rad/s]) and the desired trajectory."""
+    def revise(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
+        """The last update with a new desired trajectory: the law is static, so an update [N m]."""
+        return self.update(q, qd, q_des, qd_des, qdd_des)
+
+    def update(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
+        """Torque tau0 [N m] for the measured (q [rad], qd [rad/s]) and the desired trajectory;
+        `period` is not used (a continuous-time law, the same interface as DiscreteSMC)."""
         q, qd, q_des, qd_des, qdd_des = checked_inputs(q, qd, q_des, qd_des, qdd_des)
         g, m = self.gains, self.model
         e1 = q - q_des

@@ -169,3 +169,18 @@ def test_thesis_law_matches_hand_computation():
         ThesisGains(H=1.0)
     with pytest.raises(ValueError, match='qd_des'):
         law.update(q, qd, q_des, [np.nan] * 6, qdd_des)
+
+
+@pytest.mark.parametrize('joint, step', [(0, 1.5), (2, -1.0), (5, 2.5)])
+def test_discrete_law_approaches_a_far_setpoint_within_the_velocity_limit(joint, step):
+    """A setpoint step (or a resync) far from the arm: the joint runs there at no more than its
+    velocity limit (10 % margin for the reaching transient), and arrives."""
+    target = TRUTH.q_init.copy()
+    target[joint] += step
+    p = FixedStepPlant(TRUTH, 1e-3)
+    p.reset(TRUTH.q_init)
+    run = run_sampled(make_law('discrete', TRUTH, 0.01, loop_delay=0.02), p, hold(target), 5.0, 0.01)
+    limit = TRUTH.velocity_limit
+    assert np.max(np.abs(run.qd[:, joint])) <= 1.1 * limit[joint]
+    assert np.max(np.abs(run.qd[:, joint])) >= 0.9 * limit[joint]  # it does use the speed it has
+    assert abs(run.q[-1, joint] - target[joint]) < 0.01

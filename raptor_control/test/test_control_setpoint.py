@@ -9,7 +9,7 @@ LO, HI = -np.full(6, 2.0), np.full(6, 2.0)
 
 
 def tracker(timeout: float = 0.5) -> SetpointTracker:
-    return SetpointTracker(NAMES, LO, HI, timeout)
+    return SetpointTracker(NAMES, LO, HI, np.full(6, 1.0), 50.0, timeout)
 
 
 def test_hold_first_measured_position_until_a_setpoint():
@@ -73,13 +73,17 @@ def test_multi_point_zero_order_hold_on_state_time():
 
 
 @pytest.mark.parametrize('names, points, reason', [
-    (NAMES[:5], [Point(np.zeros(6), [], [], 0.0)], 'joint_names'),
-    (NAMES[:5] + ['raptor_joint1'], [Point(np.zeros(6), [], [], 0.0)], 'joint_names'),
+    (NAMES[:5], [Point(np.zeros(6), [], [], 0.0)], '5 names but 6 values'),
+    (NAMES[:5], [Point(np.zeros(5), [], [], 0.0)], "joints missing: ['raptor_joint6']"),
+    (NAMES[:5] + ['raptor_joint1'], [Point(np.zeros(6), [], [], 0.0)], 'given twice'),
     (NAMES, [], 'no points'),
     (NAMES, [Point(np.zeros(5), [], [], 0.0)], 'positions'),
     (NAMES, [Point([np.nan] + [0.0] * 5, [], [], 0.0)], 'NaN'),
     (NAMES, [Point(np.zeros(6), np.zeros(3), [], 0.0)], 'velocities'),
     (NAMES, [Point(np.full(6, 2.5), [], [], 0.0)], 'limits'),
+    (NAMES, [Point(np.zeros(6), np.full(6, 1e300), [], 0.0)], 'velocity limits'),
+    (NAMES, [Point(np.zeros(6), [0, 0, 1.01, 0, 0, 0], [], 0.0)], 'velocity limits'),
+    (NAMES, [Point(np.zeros(6), [], [0, 0, 0, 0, 0, -1e6], 0.0)], 'accelerations: beyond 50'),
     (NAMES, [Point(np.zeros(6), [], [], 1.0), Point(np.zeros(6), [], [], 1.0)], 'increasing'),
 ])
 def test_rejected_setpoints_change_nothing(names, points, reason):
@@ -98,3 +102,10 @@ def test_hold_recaptures_when_the_arm_was_moved_away():
     moved = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
     q, _, _ = tr.desired(0.2, 0.2, moved)
     assert np.allclose(q, moved) and tr.recaptures == 1 and tr.mode == HOLD
+
+
+def test_other_joints_in_a_setpoint_are_ignored():
+    tr = tracker()
+    assert tr.accept(['raptor_jaw', *NAMES], [Point([0.05, *np.full(6, 0.2)], [], [], 0.0)], 0.0, 0.0) is None
+    q, _, _ = tr.desired(0.0, 0.1, np.zeros(6))
+    assert np.allclose(q, 0.2)

@@ -17,7 +17,8 @@ from tf2_msgs.msg import TFMessage
 
 from raptor_description.config import load_config
 from raptor_description.ros_node import ParamSpec, Params, lean_publisher, lean_subscription, run_node
-from raptor_description.tf_tree import FrameTransform, RateGate, joint_vector, link_transforms
+from raptor_description.joint_order import joint_vector
+from raptor_description.tf_tree import FrameTransform, RateGate, link_transforms
 from raptor_description.time_msgs import to_ns
 
 #: As tf2_ros's static broadcaster: every late joiner gets the fixed transforms.
@@ -61,9 +62,7 @@ class StatePublisher(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:
-            q = joint_vector(self._names, list(msg.name), np.asarray(msg.position, dtype=float))
-            if not np.all(np.isfinite(q)):
-                raise ValueError(f'non-finite positions {q.tolist()}')
+            q = joint_vector(self._names, msg.name, msg.position, 'position')
         except ValueError as exc:
             self.rejected += 1
             self.get_logger().warn(f'joint_states rejected ({self.rejected} so far): {exc}',

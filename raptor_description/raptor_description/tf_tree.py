@@ -5,7 +5,7 @@ raptor_link1 .. raptor_link6 -> raptor_tool. URDF joint i has the origin
 Tz(d) Tx(a) Rx(alpha) of DH row i-1 (identity for joint 1) and turns about its
 z axis by q_i; the fixed tool joint carries DH row 6's fixed part. So composing
 the transforms gives the DH frames, and T(base->tool) equals `dh_fk(q)`.
-Also: joint values picked by name (`joint_vector`) and a rate gate on event times.
+Also: a rate gate on event times.
 """
 from __future__ import annotations
 
@@ -49,18 +49,6 @@ def quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
     if v[3] < 0.0:
         v = -v
     return (float(v[0]), float(v[1]), float(v[2]), float(v[3]))
-
-
-def joint_vector(joint_names: tuple[str, ...] | list[str], names: list[str], values: np.ndarray) -> np.ndarray:
-    """`values` (given for `names`) reordered to `joint_names`; ValueError if one is missing."""
-    values = np.asarray(values, dtype=float)
-    if len(names) != len(values):
-        raise ValueError(f'{len(names)} names but {len(values)} values')
-    index = {n: i for i, n in enumerate(names)}
-    missing = [j for j in joint_names if j not in index]
-    if missing:
-        raise ValueError(f'joints missing: {missing}')
-    return np.array([values[index[j]] for j in joint_names])
 
 
 def _frame(parent: str, child: str, t: np.ndarray) -> FrameTransform:

@@ -4,7 +4,7 @@ import pytest
 
 from raptor_description.config import load_config
 from raptor_description.dh import dh_fk
-from raptor_description.tf_tree import RateGate, compose, joint_vector, link_transforms
+from raptor_description.tf_tree import RateGate, compose, link_transforms
 
 
 def test_link_transforms_compose_to_dh_fk():
@@ -29,10 +29,3 @@ def test_rate_gate_passes_one_event_per_period_and_restarts_on_a_step_back():
     assert [t for t in (5, 6, 7) if RateGate(0.0).due(t)] == [5, 6, 7]
     with pytest.raises(ValueError, match='period'):
         RateGate(float('nan'))
-
-
-def test_joint_vector_reorders_and_rejects_missing():
-    names = ('j1', 'j2', 'j3')
-    np.testing.assert_array_equal(joint_vector(names, ['j3', 'j1', 'j2'], [3.0, 1.0, 2.0]), [1.0, 2.0, 3.0])
-    with pytest.raises(ValueError, match='j3'):
-        joint_vector(names, ['j1', 'j2'], [1.0, 2.0])

@@ -12,13 +12,16 @@ import numpy as np
 N = 6
 
 
-def check_effort(values) -> tuple[np.ndarray | None, str | None]:
-    """(tau [N m], None) for six finite values, else (None, 'wrong_length' | 'non_finite')."""
+def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | None]:
+    """(tau [N m], None) for six finite values within +-limit [N m] per joint, else
+    (None, 'wrong_length' | 'non_finite' | 'above_limit')."""
     arr = np.asarray(values, dtype=float).ravel()
     if arr.shape != (N,):
         return None, 'wrong_length'
     if not np.all(np.isfinite(arr)):
         return None, 'non_finite'
+    if np.any(np.abs(arr) > limit):
+        return None, 'above_limit'
     return arr, None
 
 

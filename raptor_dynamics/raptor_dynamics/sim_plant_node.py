@@ -9,7 +9,8 @@
   the first command (once `lockstep_wait_for_subscribers` subscriptions are matched),
   then every valid command advances exactly `control_period`
   and publishes `/clock` and `joint_states` (stamp = new sim time).
-Commands of the wrong length or with NaN/Inf are rejected, counted and never applied.
+Commands of the wrong length, with NaN/Inf or beyond the arm's effort limits are rejected, counted and
+never applied.
 """
 from __future__ import annotations
 
@@ -108,7 +109,8 @@ class SimPlant(Node):
         self.lockstep = p.clock_mode == 'lockstep'
         self.watchdog = CommandWatchdog(p.watchdog_timeout)
         self.counts = {'commands_accepted': 0, 'rejected_wrong_length': 0, 'rejected_non_finite': 0,
-                       'joint_states_published': 0}
+                       'rejected_above_limit': 0, 'joint_states_published': 0}
+        self._effort_limit = np.array(cfg.joints.effort, dtype=float)
         self._rejected_since_report = 0
         self._js_pub = lean_publisher(self, JointState, 'joint_states', 10)
         self._diag = DiagnosticsPublisher(self)
@@ -138,12 +140,13 @@ class SimPlant(Node):
         self.plant.disturbance = self._disturbance()
 
     def _on_command(self, msg: Float64MultiArray) -> None:
-        tau, reason = check_effort(msg.data)
+        tau, reason = check_effort(msg.data, self._effort_limit)
         if tau is None:
             self.counts[f'rejected_{reason}'] += 1
             self._rejected_since_report += 1
-            self.get_logger().warning(f'effort_cmd rejected ({reason}, {len(msg.data)} values)',
-                                      throttle_duration_sec=1.0)
+            detail = f'{len(msg.data)} values' if reason == 'wrong_length' else \
+                f'limits +-{self._effort_limit.tolist()} N m, got {list(msg.data)}'
+            self.get_logger().warning(f'effort_cmd rejected ({reason}: {detail})', throttle_duration_sec=1.0)
             return
         self.counts['commands_accepted'] += 1
         if self.lockstep:
@@ -191,10 +194,10 @@ class SimPlant(Node):
         values: dict[str, Any] = {'clock_mode': self.params.clock_mode, 'plant_time': f'{self.plant.t:.6f}',
                                   **self.counts,
                                   'commands_rejected': self.counts['rejected_wrong_length']
-                                  + self.counts['rejected_non_finite']}
+                                  + self.counts['rejected_non_finite'] + self.counts['rejected_above_limit']}
         problems = []
         if self._rejected_since_report:
-            problems.append(f'{self._rejected_since_report} malformed effort_cmd rejected')
+            problems.append(f'{self._rejected_since_report} malformed or out-of-limit effort_cmd rejected')
         if self.lockstep:
             stalled = time.monotonic() - self._last_cmd_wall > self.params.watchdog_timeout
             values['stalled'] = stalled

@@ -5,12 +5,15 @@ from raptor_dynamics.sim_core import CommandWatchdog, RealtimeSchedule, check_ef
 
 
 def test_check_effort():
-    tau, reason = check_effort([1, 2, 3, 4, 5, 6])
-    assert reason is None and tau.tolist() == [1, 2, 3, 4, 5, 6]
-    assert check_effort([1.0] * 5) == (None, 'wrong_length')
-    assert check_effort([]) == (None, 'wrong_length')
-    assert check_effort([0, 0, 0, float('nan'), 0, 0]) == (None, 'non_finite')
-    assert check_effort([0, 0, 0, 0, 0, float('-inf')]) == (None, 'non_finite')
+    limit = np.array([10.0, 10.0, 10.0, 1.0, 1.0, 1.0])
+    tau, reason = check_effort([1, 2, 3, 0.5, 0.5, -1.0], limit)
+    assert reason is None and tau.tolist() == [1, 2, 3, 0.5, 0.5, -1.0]
+    assert check_effort([1.0] * 5, limit) == (None, 'wrong_length')
+    assert check_effort([], limit) == (None, 'wrong_length')
+    assert check_effort([0, 0, 0, float('nan'), 0, 0], limit) == (None, 'non_finite')
+    assert check_effort([0, 0, 0, 0, 0, float('-inf')], limit) == (None, 'non_finite')
+    assert check_effort([0, 0, 0, 0, 0, 1.01], limit) == (None, 'above_limit')
+    assert check_effort([1e300, 0, 0, 0, 0, 0], limit) == (None, 'above_limit')
 
 
 def test_watchdog_zeroes_stale_command_and_counts_trips():

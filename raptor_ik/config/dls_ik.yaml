@@ -21,5 +21,8 @@
     accel_filter_tau: 0.01  # Low-pass time constant of the setpoint accelerations [s].
     rate: 100.0  # Setpoint rate [Hz] (the loop rate, or a divisor of it).
     twist_timeout: 0.1  # A twist older than this is stale [s].
+    max_linear_speed: 2.0  # A twist faster than this is refused [m/s].
+    max_angular_speed: 4.0  # A twist turning faster than this is refused [rad/s].
     default_frame: 'raptor_base'  # Frame of twists with an empty header.frame_id.
+    revise_twist: 0.02  # A twist that changes the command by more than this [m/s, rad/s] is applied at once; 0 = at the next tick.
     resync_threshold: 0.2  # Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.

@@ -1,4 +1,4 @@
-"""dls_ik: commanded twists -> joint setpoints at a fixed rate (thin rclpy shell around `RateIK`).
+"""dls_ik: commanded twists -> joint setpoints at a fixed rate (thin rclpy shell around `IKLoop`).
 
 Sub `twist_cmd` (geometry_msgs/TwistStamped, frame raptor_base or raptor_tool by
 header.frame_id, empty -> `default_frame`), `joint_states` (sensor_msgs/JointState).
@@ -6,7 +6,8 @@ Pub `joint_setpoint` (trajectory_msgs/JointTrajectory, one point: positions,
 velocities, accelerations) every 1/`rate` s once the first joint_states has
 arrived, `/diagnostics` at most twice a second (and on a change of level). Service `~/resync` (std_srvs/Trigger).
 A twist older than `twist_timeout` (receipt time, node clock) is stale: the rates
-ramp down and the arm holds.
+ramp down and the arm holds. A twist that changes the command by more than `revise_twist`
+is applied at once: the current period's setpoint is recomputed and sent again (`IKLoop`).
 """
 from __future__ import annotations
 
@@ -21,12 +22,14 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from raptor_description.joint_order import joint_vector
 from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec,
                                          level_value, lean_publisher, lean_subscription, run_node,
                                          with_loop_status)
 from raptor_description.time_msgs import from_ns
 from raptor_dynamics.model import RaptorModel
+from raptor_ik.ik_loop import IKLoop
 from raptor_ik.rate_ik import FRAMES, RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
 
@@ -64,16 +67,20 @@ _CONFIG_SPECS = (
               min=0.0, max=1.0),
 )
 
-#: Longest tick interval integrated after a stall [s]; the rest of a longer stall is dropped.
-MAX_CATCH_UP = 0.1
 #: Period of the loop-timing evaluation (and so of the periodic /diagnostics) [s].
 LOOP_STATUS_PERIOD = 0.5
 
 SPECS = _CONFIG_SPECS + (
     ParamSpec('rate', 100.0, 'Setpoint rate [Hz] (the loop rate, or a divisor of it).', min=1.0, max=2000.0),
     ParamSpec('twist_timeout', 0.1, 'A twist older than this is stale [s].', min=0.001, max=10.0),
+    ParamSpec('max_linear_speed', 2.0, 'A twist faster than this is refused [m/s] (the arm cannot follow: '
+              'about its joint speed limits times its reach).', min=0.01, max=10.0),
+    ParamSpec('max_angular_speed', 4.0, 'A twist turning faster than this is refused [rad/s].', min=0.01, max=20.0),
     ParamSpec('default_frame', 'raptor_base', 'Frame of twists with an empty header.frame_id.',
               choices=FRAMES),
+    ParamSpec('revise_twist', 0.02, 'A twist that changes the command by more than this on a component '
+              '[m/s, rad/s] is applied at once: the current period\'s setpoint is recomputed and sent again; '
+              '0 = at the next tick.', min=0.0, max=100.0),
     ParamSpec('resync_threshold', 0.2,
               'Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.',
               min=0.0, max=10.0),
@@ -105,17 +112,15 @@ class DlsIkNode(Node):
         self.params = Params(self, SPECS, cross_check=cross_check, on_change=self._on_params)
         self.model = RaptorModel.default()
         self.joint_names = list(self.model.joint_names)
-        self.ik: RateIK | None = None
+        p = self.params
+        self.ik_loop = IKLoop(None, p.rate, p.twist_timeout, p.resync_threshold, p.revise_twist)
         self.q_measured: np.ndarray | None = None
-        self.twist: np.ndarray | None = None
-        self.twist_frame = FRAMES[0]
-        self.twist_time_ns = 0
-        self.last_tick_ns: int | None = None
         self.counts = {k: 0 for k in (
             'cycles', 'setpoints', 'twists', 'twists_rejected_nonfinite', 'twists_rejected_frame',
-            'joint_states', 'joint_states_rejected', 'resyncs_requested', 'resyncs_automatic',
-            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles', 'catch_up_steps',
-            'dropped_time_ms')}
+            'twists_rejected_speed',
+            'joint_states', 'joint_states_rejected', 'resyncs_requested',
+            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles')}
+        self._resyncs_logged = 0
         self.diag = DiagnosticsPublisher(self)
         self.pub = lean_publisher(self, JointTrajectory, 'joint_setpoint', 10)
         self.twist_sub = lean_subscription(self, TwistStamped, 'twist_cmd', self._on_twist, 10)
@@ -130,8 +135,11 @@ class DlsIkNode(Node):
         self.loop_status = self.loop.status(self._now_ns() * 1e-9)
 
     def _on_params(self, changed: set[str]) -> None:
-        if self.ik is not None:
-            self.ik.set_config(config_from(self.params.as_dict()))
+        p, loop = self.params, self.ik_loop
+        if loop.ik is not None:
+            loop.ik.set_config(config_from(p.as_dict()))
+        loop.rate, loop.twist_timeout = p.rate, p.twist_timeout
+        loop.resync_threshold, loop.revise_twist = p.resync_threshold, p.revise_twist
         if 'rate' in changed:
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
@@ -152,76 +160,63 @@ class DlsIkNode(Node):
             self.counts['twists_rejected_frame'] += 1
             self.get_logger().warn(f'twist_cmd rejected: unknown frame {frame!r}', throttle_duration_sec=1.0)
             return
+        p = self.params
+        if np.linalg.norm(v[:3]) > p.max_linear_speed or np.linalg.norm(v[3:]) > p.max_angular_speed:
+            self.counts['twists_rejected_speed'] += 1
+            self.get_logger().warn(f'twist_cmd rejected: beyond {p.max_linear_speed} m/s or {p.max_angular_speed} '
+                                   f'rad/s: {v.tolist()}', throttle_duration_sec=1.0)
+            return
         self.counts['twists'] += 1
-        self.twist, self.twist_frame, self.twist_time_ns = v, frame, self._now_ns()
+        now = self._now_ns() * 1e-9
+        if self.ik_loop.set_twist(v, frame, now):
+            step, remaining = self.ik_loop.revise(now)
+            self._publish(step, remaining)
 
     def _on_joint_states(self, msg: JointState) -> None:
-        index = {n: i for i, n in enumerate(msg.name)}
-        if (len(msg.name) != len(self.joint_names) or set(index) != set(self.joint_names)
-                or len(msg.position) != len(msg.name)):
+        try:
+            q = joint_vector(self.joint_names, msg.name, msg.position, 'position')
+        except ValueError as exc:
             self.counts['joint_states_rejected'] += 1
-            self.get_logger().warn('joint_states rejected: names/positions do not match the six joints',
-                                   throttle_duration_sec=1.0)
-            return
-        q = np.array([msg.position[index[n]] for n in self.joint_names])
-        if not np.all(np.isfinite(q)):
-            self.counts['joint_states_rejected'] += 1
-            self.get_logger().warn('joint_states rejected: NaN/Inf', throttle_duration_sec=1.0)
+            self.get_logger().warn(f'joint_states rejected: {exc}', throttle_duration_sec=1.0)
             return
         self.counts['joint_states'] += 1
         self.q_measured = q
-        if self.ik is None:
-            self.ik = RateIK(self.model, config_from(self.params.as_dict()), q0=q)
+        if self.ik_loop.ik is None:
+            self.ik_loop.ik = RateIK(self.model, config_from(self.params.as_dict()), q0=q)
             self.get_logger().info(f'initialised from joint_states: {np.round(q, 4).tolist()}')
 
     def _on_resync(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        if self.ik is None or self.q_measured is None:
+        if self.ik_loop.ik is None or self.q_measured is None:
             response.success, response.message = False, 'no joint_states received yet'
             return response
-        self.ik.resync(self.q_measured)
+        self.ik_loop.ik.resync(self.q_measured)
         self.counts['resyncs_requested'] += 1
         response.success, response.message = True, 'resynced to the measured joints'
         return response
 
     def _tick(self) -> None:
-        now = self._now_ns()
-        period = 1.0 / self.params.rate
-        dt = period if self.last_tick_ns is None else (now - self.last_tick_ns) * 1e-9
-        self.last_tick_ns = now
+        now = self._now_ns() * 1e-9
         self.counts['cycles'] += 1
-        self.loop.tick(now * 1e-9)
-        if self.ik is None:
+        self.loop.tick(now)
+        if self.ik_loop.ik is None:
             self._publish_status(WARN, 'waiting for joint_states', self._values)
             return
-        if not dt > 0.0:
+        step = self.ik_loop.tick(now, self.q_measured)
+        if step is None:
             return
-        # A late tick (stalled process) catches up in sub-steps of at most one period, so the
-        # commanded motion is not lost and the closed-loop gain never sees gain * dt > 1;
-        # beyond MAX_CATCH_UP the stall is dropped (counted).
-        if dt > MAX_CATCH_UP:
-            self.counts['dropped_time_ms'] += int(round((dt - MAX_CATCH_UP) * 1e3))
-            dt = MAX_CATCH_UP
-        threshold = self.params.resync_threshold
-        if threshold > 0.0 and self.ik.deviation(self.q_measured) > threshold:
-            self.ik.resync(self.q_measured)
-            self.counts['resyncs_automatic'] += 1
+        if self.ik_loop.counts['resyncs_automatic'] > self._resyncs_logged:
+            self._resyncs_logged = self.ik_loop.counts['resyncs_automatic']
             self.get_logger().warn('commanded joints deviated from joint_states: resynced',
                                    throttle_duration_sec=1.0)
-        fresh = self.twist is not None and (now - self.twist_time_ns) * 1e-9 <= self.params.twist_timeout
-        twist = self.twist if fresh else None
-        n = max(1, math.ceil(dt / period - 1e-9))
-        for _ in range(n):
-            step = self.ik.step(dt / n, twist, self.twist_frame)
-        self.counts['catch_up_steps'] += n - 1
-        self._publish(step)
+        self._publish(step, 1.0 / self.params.rate)
         self._report(step)
 
-    def _publish(self, step) -> None:
-        """One point, reached one IK period after receipt (header stamp zero: start on receipt),
+    def _publish(self, step, reach_in: float) -> None:
+        """One point, reached `reach_in` s after receipt (header stamp zero: start on receipt),
         the form a ros2_controllers joint_trajectory_controller accepts."""
         msg = JointTrajectory()
         msg.joint_names = self.joint_names
-        sec, nanosec = from_ns(round(1e9 / self.params.rate))
+        sec, nanosec = from_ns(round(reach_in * 1e9))
         msg.points = [JointTrajectoryPoint(positions=step.q.tolist(), velocities=step.qd.tolist(),
                                            accelerations=step.qdd.tolist(),
                                            time_from_start=Duration(sec=sec, nanosec=nanosec))]
@@ -262,7 +257,7 @@ class DlsIkNode(Node):
 
     def _values(self) -> dict:
         """Counters plus the matched twist publishers (scripts wait for >= 1 before the joystick)."""
-        return {**self.counts, 'twist_publishers': self.twist_sub.get_publisher_count()}
+        return {**self.counts, **self.ik_loop.counts, 'twist_publishers': self.twist_sub.get_publisher_count()}
 
 
 def main(args: list[str] | None = None) -> None:

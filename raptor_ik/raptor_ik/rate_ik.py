@@ -111,6 +111,15 @@ class RateIK:
         self._sync_desired = True
         p, R, _ = pose_and_jacobian(self.model, self._q)
         self._p_d, self._R_d = p.copy(), R.copy()
+        self._before_step = self._state()
+
+    def _state(self) -> tuple:
+        return self._q, self._qd, self._qdd, self._p_d, self._R_d, self._sync_desired
+
+    def revise(self, dt: float, twist: np.ndarray | None, frame: str = BASE_FRAME) -> IKStep:
+        """The last step again, from the state before it, with another twist (one that arrived after it)."""
+        self._q, self._qd, self._qdd, self._p_d, self._R_d, self._sync_desired = self._before_step
+        return self.step(dt, twist, frame)
 
     @property
     def config(self) -> RateIKConfig:
@@ -143,6 +152,7 @@ class RateIK:
         if frame not in FRAMES:
             raise ValueError(f'frame: {frame!r} is not one of {FRAMES}')
         cfg = self.config
+        self._before_step = self._state()
         q = self._q
         p, R, J = pose_and_jacobian(self.model, q)
         if self._sync_desired:

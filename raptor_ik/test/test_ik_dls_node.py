@@ -140,15 +140,18 @@ def test_tool_frame_and_default_frame(ros):
     assert 0.025 < along < 0.04 * (streamed + 0.1) + 1e-3 and np.linalg.norm(d - along * T0[:3, 2]) < 3e-3
 
 
-def test_nan_and_unknown_frame_twists_are_rejected_and_counted(ros):
+def test_nan_unknown_frame_and_absurd_twists_are_rejected_and_counted(ros):
     g = Graph(ros, 'resync_threshold:=0.0')
     g.start_running()
     g.stream_twist([np.nan, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4)
     g.stream_twist([0.05, 0.0, 0.0, 0.0, 0.0, np.inf], 0.2)
     g.stream_twist([0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4, frame='world')
+    g.stream_twist([0.0, 0.0, 0.0, 1e300, 0.0, 0.0], 0.2)
+    g.stream_twist([2.5, 0.0, 0.0, 0.0, 0.0, 0.0], 0.2)
     ros.spin_for(0.3)
     c = g.last_counts()
     assert int(c['twists_rejected_nonfinite']) >= 20 and int(c['twists_rejected_frame']) >= 10
+    assert int(c['twists_rejected_speed']) >= 10
     assert int(c['twists']) == 0
     for m in g.setpoints:
         assert np.all(np.isfinite(m.points[0].positions))

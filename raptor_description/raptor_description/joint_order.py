@@ -1,0 +1,29 @@
+"""Joint values picked by name: the one rule for every JointState / JointTrajectory consumer (pure numpy).
+
+A message may list its joints in any order and may carry other joints as well (another arm, a jaw):
+the consumer picks the ones it drives by name. Refused, with the reason: a name given twice, a
+value count that is not the name count, a missing joint, NaN or Inf (unless `finite=False`).
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+
+def joint_vector(joint_names: Sequence[str], names: Sequence[str], values: Sequence[float],
+                 field: str = 'values', finite: bool = True) -> np.ndarray:
+    """`values` (given for `names`) in the order of `joint_names`; ValueError naming `field` and the problem."""
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 1 or len(names) != len(values):
+        raise ValueError(f'{field}: {len(names)} names but {values.size} values')
+    index = {n: i for i, n in enumerate(names)}
+    if len(index) != len(names):
+        raise ValueError(f'{field}: joint names given twice in {list(names)}')
+    missing = [j for j in joint_names if j not in index]
+    if missing:
+        raise ValueError(f'{field}: joints missing: {missing} (got {list(names)})')
+    out = values[[index[j] for j in joint_names]]
+    if finite and not np.all(np.isfinite(out)):
+        raise ValueError(f'{field}: NaN or Inf in {out.tolist()}')
+    return out

@@ -1,0 +1,94 @@
+"""The dls_ik loop around `RateIK`: staleness, catch-up, automatic resync, revised setpoints (pure core).
+
+`tick(now, q_measured)` once per period (times in s on the node clock):
+- the twist is fresh for `twist_timeout` after its receipt; a stale one steps with no twist (ramp down,
+  hold);
+- a late tick (stalled process) catches up in sub-steps of at most one period, so the commanded
+  motion is not lost and the closed-loop gain never sees gain * dt > 1; beyond MAX_CATCH_UP the
+  stall is dropped (counted in ms);
+- the commanded joints deviating from the measured ones by more than `resync_threshold` on a joint
+  resynchronise the IK to the measurement (0: never).
+`set_twist(...)` returns whether the twist changes the command by more than `revise_twist` on a
+component (m/s, rad/s; 0: never): then `revise(now)` recomputes the current period's step with it
+at once, from the state before that step, instead of waiting for the next tick.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from raptor_ik.rate_ik import BASE_FRAME, IKStep, RateIK
+
+#: Longest tick interval integrated after a stall [s]; the rest of a longer stall is dropped.
+MAX_CATCH_UP = 0.1
+
+
+class IKLoop:
+    """One dls_ik loop: its RateIK, the latest twist and the timing of its ticks."""
+
+    def __init__(self, ik: RateIK | None, rate: float, twist_timeout: float, resync_threshold: float,
+                 revise_twist: float = 0.0) -> None:
+        """rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s];
+        `ik` may be set later (the first joint state): until then ticks give no step."""
+        self.ik = ik
+        self.rate = float(rate)
+        self.twist_timeout = float(twist_timeout)
+        self.resync_threshold = float(resync_threshold)
+        self.revise_twist = float(revise_twist)
+        self.counts = {'catch_up_steps': 0, 'dropped_time_ms': 0, 'resyncs_automatic': 0, 'revised_setpoints': 0}
+        self._twist: np.ndarray | None = None
+        self._frame = BASE_FRAME
+        self._twist_time = -math.inf
+        self._last_tick: float | None = None
+        self._last_dt = 0.0
+        self._used: np.ndarray | None = None  # the twist of the last step (None: stale)
+        self._used_frame = BASE_FRAME
+
+    def set_twist(self, twist: np.ndarray, frame: str, now: float) -> bool:
+        """Take a twist received at now [s]; whether it changes the current step enough to revise it."""
+        self._twist, self._frame, self._twist_time = twist, frame, now
+        if (not self.revise_twist > 0.0 or self.ik is None or self._last_tick is None
+                or now - self._last_tick >= 1.0 / self.rate):
+            return False
+        before = np.zeros(6) if self._used is None else self._used
+        change = float(np.max(np.abs(twist - before)))
+        if frame != self._used_frame and self._used is not None:
+            change = max(change, float(np.max(np.abs(twist))), float(np.max(np.abs(before))))
+        return change > self.revise_twist
+
+    def _fresh_twist(self, now: float) -> np.ndarray | None:
+        return self._twist if now - self._twist_time <= self.twist_timeout else None
+
+    def tick(self, now: float, q_measured: np.ndarray) -> IKStep | None:
+        """The step of this period, or None before the IK exists or when no time has passed since the last tick."""
+        if self.ik is None:
+            return None
+        period = 1.0 / self.rate
+        dt = period if self._last_tick is None else now - self._last_tick
+        if not dt > 0.0:
+            return None
+        self._last_tick = now
+        if dt > MAX_CATCH_UP:
+            self.counts['dropped_time_ms'] += int(round((dt - MAX_CATCH_UP) * 1e3))
+            dt = MAX_CATCH_UP
+        if self.resync_threshold > 0.0 and self.ik.deviation(q_measured) > self.resync_threshold:
+            self.ik.resync(q_measured)
+            self.counts['resyncs_automatic'] += 1
+        twist = self._fresh_twist(now)
+        n = max(1, math.ceil(dt / period - 1e-9))
+        for _ in range(n):
+            step = self.ik.step(dt / n, twist, self._frame)
+        self.counts['catch_up_steps'] += n - 1
+        self._last_dt = dt / n
+        self._used, self._used_frame = twist, self._frame
+        return step
+
+    def revise(self, now: float) -> tuple[IKStep, float]:
+        """The current period's step again with the newest twist, and the time [s] left until that
+        period ends (when the revised setpoint is to be reached)."""
+        twist = self._fresh_twist(now)
+        step = self.ik.revise(self._last_dt, twist, self._frame)
+        self._used, self._used_frame = twist, self._frame
+        self.counts['revised_setpoints'] += 1
+        return step, max(1e-3, self._last_tick + 1.0 / self.rate - now)

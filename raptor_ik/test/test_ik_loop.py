@@ -1,0 +1,85 @@
+import numpy as np
+import pytest
+
+from raptor_dynamics.model import RaptorModel
+from raptor_ik.ik_loop import MAX_CATCH_UP, IKLoop
+from raptor_ik.rate_ik import RateIK
+
+RATE = 100.0
+#: Clear of singularities and joint limits.
+Q0 = np.array([0.0, -1.2, -0.5, -0.02, -np.pi / 2, 0.0])
+X = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+@pytest.fixture
+def model() -> RaptorModel:
+    return RaptorModel.default()
+
+
+def make_loop(model: RaptorModel, revise: float = 0.02, resync: float = 0.2) -> IKLoop:
+    return IKLoop(RateIK(model, q0=Q0), RATE, twist_timeout=0.1, resync_threshold=resync, revise_twist=revise)
+
+
+def test_no_step_before_the_ik_exists():
+    loop = IKLoop(None, RATE, 0.1, 0.2, 0.02)
+    assert loop.tick(0.0, Q0) is None
+    assert loop.set_twist(X, 'raptor_base', 0.0) is False
+
+
+def test_a_stale_twist_holds_and_a_fresh_one_moves(model):
+    loop = make_loop(model)
+    loop.set_twist(X, 'raptor_base', 0.0)
+    assert not loop.tick(0.01, Q0).stale
+    assert loop.tick(0.2, Q0).stale
+
+
+def test_a_late_tick_catches_up_in_periods_and_drops_what_is_beyond_the_cap(model):
+    loop = make_loop(model, resync=0.0)
+    loop.tick(0.0, Q0)
+    loop.tick(0.035, Q0)
+    assert loop.counts['catch_up_steps'] == 3
+    loop.tick(0.035 + MAX_CATCH_UP + 0.05, Q0)
+    assert loop.counts['dropped_time_ms'] == 50
+
+
+def test_a_deviating_arm_resyncs_the_ik(model):
+    loop = make_loop(model)
+    loop.tick(0.0, Q0)
+    step = loop.tick(0.01, Q0 + np.array([0.3, 0, 0, 0, 0, 0]))
+    assert loop.counts['resyncs_automatic'] == 1
+    assert step.q[0] == pytest.approx(0.3, abs=1e-3)
+
+
+def test_a_changed_twist_revises_the_current_step_as_if_it_had_been_there(model):
+    loop, reference = make_loop(model), make_loop(model)
+    loop.tick(0.0, Q0)
+    reference.tick(0.0, Q0)
+    loop.tick(0.01, Q0)  # stale: no twist yet
+    assert loop.set_twist(X, 'raptor_base', 0.012)
+    revised, remaining = loop.revise(0.012)
+    reference.set_twist(X, 'raptor_base', 0.0)
+    expected = reference.tick(0.01, Q0)
+    np.testing.assert_allclose(revised.q, expected.q)
+    np.testing.assert_allclose(revised.qd, expected.qd)
+    assert np.max(np.abs(revised.qd)) > 0.0
+    assert remaining == pytest.approx(0.008)
+    assert loop.counts['revised_setpoints'] == 1
+
+
+def test_small_changes_late_twists_and_revise_zero_wait_for_the_tick(model):
+    loop = make_loop(model)
+    loop.set_twist(X, 'raptor_base', 0.0)
+    loop.tick(0.0, Q0)
+    assert not loop.set_twist(X + 0.01, 'raptor_base', 0.001)   # below revise_twist
+    assert loop.set_twist(-X, 'raptor_base', 0.002)              # a reversal
+    assert not loop.set_twist(-X, 'raptor_base', 0.0105)         # the tick is due anyway
+    off = make_loop(model, revise=0.0)
+    off.tick(0.0, Q0)
+    assert not off.set_twist(X, 'raptor_base', 0.001)
+
+
+def test_a_change_of_frame_revises(model):
+    loop = make_loop(model)
+    loop.set_twist(X, 'raptor_base', 0.0)
+    loop.tick(0.0, Q0)
+    assert loop.set_twist(X, 'raptor_tool', 0.001)
