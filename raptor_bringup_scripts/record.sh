@@ -7,6 +7,7 @@
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 GRAPH_DOMAIN_DEFAULT=0
+GRAPH_NETWORK=inherit
 source "$here/lib/graph.sh"
 
 usage() { sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; }

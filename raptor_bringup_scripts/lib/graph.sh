@@ -19,7 +19,11 @@
 #                                 (the same /tmp lock files as the test suite, so runs never
 #                                 share a graph) and record.sh/replay.sh use the ROS default 0
 #                                 (GRAPH_DOMAIN_DEFAULT=free|0 before graph_init selects this)
-#   ROS_AUTOMATIC_DISCOVERY_RANGE default LOCALHOST (the graph stays on this machine)
+#   ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST, and ROS_STATIC_PEERS unset, whatever the shell holds:
+#                                 a simulated or emulated graph (sim.sh, hil.sh) never reaches
+#                                 another host. Scripts that join or span hosts set
+#                                 GRAPH_NETWORK=inherit (record.sh, replay.sh: default LOCALHOST)
+#                                 or vehicle (topside.sh, rov.sh: lib/tether.sh) before graph_init.
 #   RAPTOR_NS                     namespace of the nodes, default /raptor
 #   RAPTOR_VENV                   virtual environment, default <repo>/.venv
 #   RAPTOR_STOP_TIMEOUT           seconds between SIGINT and SIGKILL, default 5
@@ -73,7 +77,15 @@ graph_claim_domain() {
 }
 
 graph_env() {
-  export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+  if [[ "${GRAPH_NETWORK:-local}" == local ]]; then
+    if [[ -n "${ROS_STATIC_PEERS:-}" || "${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" != LOCALHOST ]]; then
+      graph_log "this graph stays on this machine: ignoring ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-} ROS_STATIC_PEERS=${ROS_STATIC_PEERS:-}"
+    fi
+    unset ROS_STATIC_PEERS
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+  else
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+  fi
   if [[ -z "${ROS_DOMAIN_ID:-}" ]]; then
     if [[ "$GRAPH_DOMAIN_DEFAULT" == free ]]; then graph_claim_domain; else export ROS_DOMAIN_ID=$GRAPH_DOMAIN_DEFAULT; fi
   fi
