@@ -233,6 +233,21 @@ def rms_of_finite(x: np.ndarray) -> float | None:
     return float(np.sqrt(np.mean(finite ** 2))) if len(finite) else None
 
 
+def joint_speed(t: np.ndarray, q: np.ndarray, qd: np.ndarray, limit: np.ndarray,
+                names: tuple[str, ...]) -> dict:
+    """Measured joint speeds (sample times t [s]) against the velocity limits [rad/s]: the worst fraction of its limit per
+    joint and the samples with any joint over its limit. Position-only joint states (a driver's
+    telemetry) are differentiated."""
+    if len(t) < 2:
+        return {'fraction_of_limit': {}, 'worst_joint': None, 'worst_fraction': None, 'samples_over_limit': 0}
+    speed = np.where(np.isfinite(qd), qd, np.gradient(q, np.asarray(t, dtype=float), axis=0))
+    fraction = np.abs(speed) / limit
+    worst = np.nanmax(fraction, axis=0)
+    j = int(np.nanargmax(worst))
+    return {'fraction_of_limit': {n: float(worst[i]) for i, n in enumerate(names)}, 'worst_joint': names[j],
+            'worst_fraction': float(worst[j]), 'samples_over_limit': int(np.sum(np.any(fraction > 1.0, axis=1)))}
+
+
 def compute_metrics(run: RunData, cfg: ArmConfig, expect_motion: float | None = None) -> tuple[dict, dict]:
     """metrics.json content and the arrays the plots use.
 
@@ -264,6 +279,8 @@ def compute_metrics(run: RunData, cfg: ArmConfig, expect_motion: float | None = 
         'tool_path': {'commanded_m': commanded[0], 'commanded_rad': commanded[1],
                       'measured_m': measured[0], 'measured_rad': measured[1]},
         'expect_motion': expect_motion, 'failures': failures}
+    metrics['joint_speed'] = joint_speed(t, run.measured_q.values, run.measured_qd.values,
+                                         np.asarray(cfg.joints.velocity, dtype=float), names)
     if run.desired_q is not None:
         q_d, inside = interpolate_at(run.desired_q, t)
         qd_d, _ = interpolate_at(run.desired_qd, t)
@@ -411,6 +428,10 @@ def summary_lines(metrics: dict) -> list[str]:
     loops = [f'{n} {v["median_hz"]:.1f} Hz of {v["nominal_hz"]:.0f} (min {v["min_hz"]:.1f}, worst period '
              f'{v["worst_period_ms"]:.0f} ms)' for n, v in outcome['loops'].items()]
     lines.append('loops (as each node measured itself): ' + (', '.join(loops) or 'none reported'))
+    speed = metrics['joint_speed']
+    if speed['worst_joint']:
+        lines.append(f'joint speed: worst {speed["worst_joint"]} at {speed["worst_fraction"]:.2f} of its limit, '
+                     f'{speed["samples_over_limit"]} samples with a joint over its limit')
     path = outcome['tool_path']
     lines.append(f'tool path: {path["measured_m"]:.3f} m along the commanded direction, '
                  f'{path["measured_rad"]:.3f} rad turned; {path["commanded_m"]:.3f} m, '

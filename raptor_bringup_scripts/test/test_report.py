@@ -12,7 +12,8 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_bringup_scripts.recorder import Rosbag2McapWriter
-from raptor_bringup_scripts.report import Series, interpolate_at, main, make_report, topic_timing, twist_path
+from raptor_bringup_scripts.report import (Series, interpolate_at, joint_speed, main, make_report, topic_timing,
+                                           twist_path)
 from raptor_bringup_scripts.rosbag2_qos import Qos, to_yaml
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
@@ -76,6 +77,9 @@ def test_report_metrics_and_figures(tmp_path):
     assert js['rate_hz'] == pytest.approx(500.0, rel=1e-6) and js['jitter_p99_ms'] == pytest.approx(0.0, abs=1e-6)
     assert metrics['topics']['/raptor/joint_setpoint']['rate_hz'] == pytest.approx(100.0, rel=1e-6)
     assert metrics['duration_s'] == pytest.approx(2.0, abs=0.01)
+    speed = metrics['joint_speed']
+    assert speed['worst_joint'] == 'raptor_joint1' and speed['worst_fraction'] == pytest.approx(0.2, abs=1e-3)
+    assert speed['samples_over_limit'] == 0
     for name in ['joint_angles', 'joint_velocities', 'efforts', 'tracking_error', 'ee_path']:
         png = out / f'{name}.png'
         assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
@@ -96,6 +100,17 @@ def test_report_without_measured_velocities(tmp_path):
     for j, name in enumerate(JOINTS):
         assert saved['joints'][name]['rms_velocity_error_rad_s'] is None
         assert metrics['joints'][name]['rms_error_rad'] == pytest.approx(abs(OFFSET[j]), abs=2e-5)
+    # Speeds from the positions: 0.2 rad/s at most on joint 1 (limit 1 rad/s).
+    assert saved['joint_speed']['worst_fraction'] == pytest.approx(0.2, abs=2e-3)
+
+
+def test_joint_speed_counts_samples_over_a_limit():
+    t = np.arange(5) * 0.01
+    qd = np.zeros((5, 2))
+    qd[1, 0], qd[3, 1], qd[4, 1] = 1.5, -2.5, 1.0
+    speed = joint_speed(t, np.zeros((5, 2)), qd, np.array([1.0, 2.0]), ('a', 'b'))
+    assert speed['fraction_of_limit'] == {'a': 1.5, 'b': 1.25}
+    assert speed['worst_joint'] == 'a' and speed['samples_over_limit'] == 2
 
 
 def test_report_cli_and_errors(tmp_path, capsys):

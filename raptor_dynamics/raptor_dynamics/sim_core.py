@@ -12,17 +12,21 @@ import numpy as np
 N = 6
 
 
+#: An effort beyond this many times the arm's limit is refused as absurd; below it, it is saturated.
+SANITY_FACTOR = 10.0
+
+
 def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | None]:
-    """(tau [N m], None) for six finite values within +-limit [N m] per joint, else
-    (None, 'wrong_length' | 'non_finite' | 'above_limit')."""
+    """(tau [N m] saturated at +-limit per joint, None) for six finite values within SANITY_FACTOR
+    times the limit, else (None, 'wrong_length' | 'non_finite' | 'absurd')."""
     arr = np.asarray(values, dtype=float).ravel()
     if arr.shape != (N,):
         return None, 'wrong_length'
     if not np.all(np.isfinite(arr)):
         return None, 'non_finite'
-    if np.any(np.abs(arr) > limit):
-        return None, 'above_limit'
-    return arr, None
+    if np.any(np.abs(arr) > SANITY_FACTOR * limit):
+        return None, 'absurd'
+    return np.minimum(np.maximum(arr, -limit), limit), None
 
 
 class CommandWatchdog:

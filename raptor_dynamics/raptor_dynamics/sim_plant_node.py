@@ -9,8 +9,8 @@
   the first command (once `lockstep_wait_for_subscribers` subscriptions are matched),
   then every valid command advances exactly `control_period`
   and publishes `/clock` and `joint_states` (stamp = new sim time).
-Commands of the wrong length, with NaN/Inf or beyond the arm's effort limits are rejected, counted and
-never applied.
+Commands of the wrong length, with NaN/Inf or beyond 10 times the arm's effort limits are rejected,
+counted and never applied; commands beyond the limits are saturated at them and counted.
 """
 from __future__ import annotations
 
@@ -109,7 +109,7 @@ class SimPlant(Node):
         self.lockstep = p.clock_mode == 'lockstep'
         self.watchdog = CommandWatchdog(p.watchdog_timeout)
         self.counts = {'commands_accepted': 0, 'rejected_wrong_length': 0, 'rejected_non_finite': 0,
-                       'rejected_above_limit': 0, 'joint_states_published': 0}
+                       'rejected_absurd': 0, 'saturated_commands': 0, 'joint_states_published': 0}
         self._effort_limit = np.array(cfg.joints.effort, dtype=float)
         self._rejected_since_report = 0
         self._js_pub = lean_publisher(self, JointState, 'joint_states', 10)
@@ -141,6 +141,10 @@ class SimPlant(Node):
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         tau, reason = check_effort(msg.data, self._effort_limit)
+        if tau is not None and np.any(tau != np.asarray(msg.data)):
+            self.counts['saturated_commands'] += 1
+            self.get_logger().warning(f'effort_cmd saturated at the limits +-{self._effort_limit.tolist()} N m: '
+                                      f'{list(msg.data)}', throttle_duration_sec=1.0)
         if tau is None:
             self.counts[f'rejected_{reason}'] += 1
             self._rejected_since_report += 1
@@ -194,10 +198,10 @@ class SimPlant(Node):
         values: dict[str, Any] = {'clock_mode': self.params.clock_mode, 'plant_time': f'{self.plant.t:.6f}',
                                   **self.counts,
                                   'commands_rejected': self.counts['rejected_wrong_length']
-                                  + self.counts['rejected_non_finite'] + self.counts['rejected_above_limit']}
+                                  + self.counts['rejected_non_finite'] + self.counts['rejected_absurd']}
         problems = []
         if self._rejected_since_report:
-            problems.append(f'{self._rejected_since_report} malformed or out-of-limit effort_cmd rejected')
+            problems.append(f'{self._rejected_since_report} malformed or absurd effort_cmd rejected')
         if self.lockstep:
             stalled = time.monotonic() - self._last_cmd_wall > self.params.watchdog_timeout
             values['stalled'] = stalled

@@ -92,9 +92,9 @@ def test_realtime_rate_watchdog_and_rejection(ros):
     assert abs(plant_elapsed - wall_elapsed) < 0.2 * wall_elapsed
     assert np.allclose(last.effort, tau)
     assert abs(last.velocity[5] - 5.0 / 50.0) < 0.01  # steady roll speed tau / b
-    # Malformed or out-of-limit commands: rejected, counted, never applied.
+    # Malformed or absurd commands: rejected, counted, never applied; beyond the limit: saturated.
     for bad in ([1.0] * 5, [0, 0, float('nan'), 0, 0, 0], [0, float('inf'), 0, 0, 0, 0],
-                [0, 4400.0, 0, 0, 0, 0], [1e300, 0, 0, 0, 0, 0]):
+                [0, 44000.0, 0, 0, 0, 0], [1e300, 0, 0, 0, 0, 0], [0, 4400.0, 0, 0, 0, 0]):
         probe.send(bad)
         ros.spin_for(0.01)
         probe.send(tau)
@@ -103,10 +103,11 @@ def test_realtime_rate_watchdog_and_rejection(ros):
     assert max(abs(e) for _, m in probe.states for e in m.effort) <= 2200.0
     probe.send_until(tau, lambda: any(d[2].get('rejected_non_finite') == '2'
                                       and d[2].get('rejected_wrong_length') == '1'
-                                      and d[2].get('rejected_above_limit') == '2' for d in probe.diags),
+                                      and d[2].get('rejected_absurd') == '2'
+                                      and d[2].get('saturated_commands') == '1' for d in probe.diags),
                      5, 'rejections in /diagnostics')
     # WARN, or ERROR with the loop-rate problem first when this machine is loaded
-    assert any(d[0] >= WARN and 'out-of-limit effort_cmd rejected' in d[1] for d in probe.diags)
+    assert any(d[0] >= WARN and 'absurd effort_cmd rejected' in d[1] for d in probe.diags)
     # Stale command: zero effort within the timeout (plus scheduling slack) and a WARN.
     trips_before = int(probe.diags[-1][2]['watchdog_trips'])
     probe.states.clear()

@@ -195,6 +195,9 @@ class RateIK:
         self._qdd = self._qdd + a * ((qd - self._qd) / dt - self._qdd)
         self._qd = qd
         self._q = q + qd * dt
+        if not (math.isfinite(self._q.sum() + self._qdd.sum() + self._p_d.sum() + self._R_d.sum())):
+            self._q, self._qd, self._qdd, self._p_d, self._R_d, self._sync_desired = self._before_step
+            raise ValueError(f'twist: {twist!r} gives a non-finite state; the step is undone')
         return IKStep(q=self._q.copy(), qd=qd.copy(), qdd=self._qdd.copy(), result=res,
                       error=error, stale=twist is None)
 

@@ -164,3 +164,15 @@ def test_bad_inputs_and_settings_are_refused():
     with pytest.raises(ValueError, match='hard_stop'):
         ik.set_config(RateIKConfig(singularity_lower=50.0, singularity_hard_stop=40.0))
     assert ik.config.singularity_lower == RateIKConfig().singularity_lower
+
+
+def test_an_absurd_twist_is_refused_and_leaves_the_state_finite():
+    ik = RateIK(RaptorModel.default(), q0=np.array([0.0, -1.2, -0.5, -0.02, -np.pi / 2, 0.0]))
+    q0 = ik.q
+    for _ in range(3):
+        with pytest.raises(ValueError, match='non-finite state'):
+            ik.step(0.01, np.array([0.0, 0.0, 0.0, 1e300, 1e300, 1e300]))
+    np.testing.assert_array_equal(ik.q, q0)
+    step = ik.step(0.01, np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    assert np.all(np.isfinite(step.q)) and step.result.reason.value != 'singular'
+    assert np.max(np.abs(step.qd)) > 0.0
