@@ -59,7 +59,7 @@ graph_init "${out:-$RAPTOR_OUT_BASE/rov-$(date -u +%Y%m%d-%H%M%S)}"
 # machine in the tests) gets a fraction of its rate and the discrete law loses stability.
 controller=(smc_controller control_period "$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')" smc_controller loop_delay 0.02)
 [[ "$plant" == sim ]] && controller+=(sim_plant publish_rate "$cycle")
-graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" \
+graph_params "$GRAPH_OUT/params.yaml" mcap_record output "$GRAPH_OUT/run.mcap" \
   mcap_record topics "[joint_states, joint_setpoint, effort_cmd, /diagnostics, robot_description, /tf, /tf_static]" \
   "${controller[@]}"
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${user_params[@]+"${user_params[@]}"})

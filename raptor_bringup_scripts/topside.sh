@@ -52,9 +52,9 @@ if [[ -n "$delay" ]]; then
   setpoint=topside/joint_setpoint states=topside/joint_states
   relay=(tether_relay delay "$delay" tether_relay jitter "$jitter" tether_relay loss "$loss" tether_relay seed "$seed")
 fi
-joy_node=(joy_script profile "'$CHAIN_PROFILE'" joy_script output joy joy_script wait_for_subscribers 2)
-[[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "'$CHAIN_JOYSTICK'")
-graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" \
+joy_node=(joy_script profile "$CHAIN_PROFILE" joy_script output joy joy_script wait_for_subscribers 2)
+[[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "$CHAIN_JOYSTICK")
+graph_params "$GRAPH_OUT/params.yaml" mcap_record output "$GRAPH_OUT/run.mcap" \
   mcap_record topics "[joy, twist_cmd, $setpoint, $states, robot_description, /diagnostics, /tf, /tf_static]" \
   "${joy_node[@]}" ${relay[@]+"${relay[@]}"}
 # Tether tuning first: the user's --params-file entries override it.

@@ -35,3 +35,32 @@ def test_vehicle_and_joining_scripts_keep_the_shell_network(network):
     values, _ = graph_env(network, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', ROS_STATIC_PEERS='10.9.8.7')
     assert values == ['SUBNET', '10.9.8.7']
     assert graph_env(network)[0] == ['LOCALHOST', 'unset']
+
+
+def graph_params(*triplets: str) -> dict:
+    """The parameters file that lib/graph.sh's graph_params writes for these NODE KEY VALUE triplets."""
+    import tempfile
+
+    import yaml
+    with tempfile.TemporaryDirectory() as tmp:
+        file = Path(tmp) / 'params.yaml'
+        args = ' '.join(f'"${{{i + 1}}}"' for i in range(len(triplets)))
+        subprocess.run(['bash', '-c', f'source "{GRAPH_SH}"; graph_params "{file}" {args}', 'bash', *triplets],
+                       check=True, timeout=30, capture_output=True)
+        return yaml.safe_load(file.read_text())
+
+
+def test_graph_params_types_numbers_and_lists_and_keeps_every_other_value_a_string():
+    nasty = ["/tmp/it's here/run.mcap", 'thesis\n/raptor/sim_plant:\n  ros__parameters:\n    end_stops: false',
+             '{initial_configuration: [1, 2]}', 'a: b', "'quoted'"]
+    doc = graph_params('mcap_record', 'output', nasty[0], 'joy_script', 'profile', nasty[1],
+                       'joy_script', 'other', nasty[2], 'joy_script', 'colon', nasty[3], 'joy_script', 'q', nasty[4],
+                       'sim_plant', 'publish_rate', '100', 'smc_controller', 'control_period', '0.010000',
+                       'smc_controller', 'flag', 'true', 'mcap_record', 'topics', '[joint_states, /tf]')
+    assert set(doc) == {'/raptor/mcap_record', '/raptor/joy_script', '/raptor/sim_plant', '/raptor/smc_controller'}
+    joy = doc['/raptor/joy_script']['ros__parameters']
+    assert [joy['profile'], joy['other'], joy['colon'], joy['q']] == nasty[1:]
+    rec = doc['/raptor/mcap_record']['ros__parameters']
+    assert rec == {'output': nasty[0], 'topics': ['joint_states', '/tf']}
+    assert doc['/raptor/sim_plant']['ros__parameters'] == {'publish_rate': 100}
+    assert doc['/raptor/smc_controller']['ros__parameters'] == {'control_period': 0.01, 'flag': True}

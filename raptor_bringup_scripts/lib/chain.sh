@@ -96,12 +96,12 @@ chain_rate_params() {
 # (chain_start_input); the recorder stays its own niced process.
 chain_start_front() {
   graph_init "$CHAIN_OUT"
-  local joy_node=(joy_script profile "'$CHAIN_PROFILE'" joy_script output joy joy_script wait_for_subscribers 2)
-  [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "'$CHAIN_JOYSTICK'")
+  local joy_node=(joy_script profile "$CHAIN_PROFILE" joy_script output joy joy_script wait_for_subscribers 2)
+  [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "$CHAIN_JOYSTICK")
   # The controller's gains tolerate 20 ms between a joint state and its torque: separate
   # processes on shared cores (raptor_control/README.md, loop_delay).
   # shellcheck disable=SC2046
-  graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" "${joy_node[@]}" \
+  graph_params "$GRAPH_OUT/params.yaml" mcap_record output "$GRAPH_OUT/run.mcap" "${joy_node[@]}" \
     smc_controller loop_delay 0.02 $(chain_rate_params) "$@"
   GRAPH_PARAMS_FILES+=(${CHAIN_USER_PARAMS[@]+"${CHAIN_USER_PARAMS[@]}"})
   graph_start --last --nice 10 mcap_record mcap_record

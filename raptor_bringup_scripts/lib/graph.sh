@@ -314,22 +314,11 @@ graph_on_exit() {
 }
 
 # Write a ROS parameters file for nodes in $RAPTOR_NS: graph_params FILE NODE KEY VALUE [NODE KEY VALUE ...]
-# VALUE is written as YAML (quote strings that YAML would read otherwise).
+# (lib/params_yaml.py: numbers, booleans and [lists] typed, anything else a string, never YAML syntax)
 graph_params() {
   local file=$1
   shift
-  local -A block=()
-  local order=() node
-  while (($#)); do
-    node=$1
-    [[ -n "${block[$node]+x}" ]] || { order+=("$node"); block[$node]=""; }
-    block[$node]+=$(printf '    %s: %s' "$2" "$3")$'\n'
-    shift 3
-  done
-  : >"$file"
-  for node in ${order[@]+"${order[@]}"}; do
-    printf '%s/%s:\n  ros__parameters:\n%s' "$RAPTOR_NS" "$node" "${block[$node]}" >>"$file"
-  done
+  "$(graph_python)" "$GRAPH_LIB/params_yaml.py" "$file" "$RAPTOR_NS" "$@" || graph_die "could not write $file"
   GRAPH_PARAMS_FILES=("$file" ${GRAPH_PARAMS_FILES[@]+"${GRAPH_PARAMS_FILES[@]}"})
 }
 
