@@ -31,6 +31,7 @@ setup(
             'raptor_composed = raptor_bringup_scripts.composed_node:main',
             'mcap_replay = raptor_bringup_scripts.mcap_replay_node:main',
             'raptor_report = raptor_bringup_scripts.report:main',
+            'raptor_bag_repair = raptor_bringup_scripts.bag_repair:main',
             'tether_relay = raptor_bringup_scripts.tether_relay_node:main',
         ],
     },

@@ -35,6 +35,7 @@ class BagTopic:
     offered_qos: tuple[Qos, ...]
     message_count: int
     definition: str = ''
+    type_hash: str = ''
 
 
 @dataclass(frozen=True)
@@ -50,9 +51,10 @@ class BagMessage:
 
 def _topic_info(channel: Channel, schema: Schema | None, count: int) -> BagTopic:
     qos = tuple(from_yaml(channel.metadata.get('offered_qos_profiles', '')))
+    digest = channel.metadata.get('topic_type_hash', '')
     if schema is None:
-        return BagTopic(channel.topic, '', qos, count)
-    return BagTopic(channel.topic, schema.name, qos, count, schema.data.decode('utf-8', errors='replace'))
+        return BagTopic(channel.topic, '', qos, count, type_hash=digest)
+    return BagTopic(channel.topic, schema.name, qos, count, schema.data.decode('utf-8', errors='replace'), digest)
 
 
 class BagSource:
@@ -118,7 +120,8 @@ class BagSource:
         self.truncated = True
         self.warning = (f'{self.path.name} has no summary (recorder killed?): playing the '
                         f'{len(messages)} messages of its intact chunks'
-                        + (f'; reading stopped at: {type(error).__name__}: {error}' if error else ''))
+                        + (f'; reading stopped at: {type(error).__name__}: {error}' if error else '')
+                        + f'; for other readers: raptor_bag_repair {self.path.name} --out FIXED.mcap')
 
     def decoder(self, topic: str) -> Callable[[bytes], Any]:
         """mcap_ros2's public CDR decoder for the topic's recorded schema (attributes as in the .msg)."""

@@ -60,13 +60,15 @@ class Rosbag2McapWriter:
         self._closed = False
 
     def add_topic(self, name: str, type_name: str, offered_qos_profiles: str,
-                  topic_type_hash: str | None = None) -> int:
-        """Register a topic once (schema with the full definition); returns its channel id."""
+                  topic_type_hash: str | None = None, definition: str | None = None) -> int:
+        """Register a topic once (schema with the full definition: the installed type's, or
+        `definition` as another recording holds it); returns its channel id."""
         if name in self.topics:
             return self.topics[name].channel_id
         if type_name not in self._schemas:
+            text = full_definition(type_name) if definition is None else definition
             self._schemas[type_name] = self._writer.register_schema(
-                name=type_name, encoding='ros2msg', data=full_definition(type_name).encode())
+                name=type_name, encoding='ros2msg', data=text.encode())
         digest = topic_type_hash if topic_type_hash else type_hash(type_name)
         channel = self._writer.register_channel(
             topic=name, message_encoding='cdr', schema_id=self._schemas[type_name],
