@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
         'target_real_time_factor': 200.0,
         'model_method_us': {'air': method_costs(air, n, r), 'underwater': method_costs(wet, n // 5, r)},
     }
-    print(f"load average at start: {load[0]:.2f} (1 min) on {os.cpu_count()} CPUs")
+    print(f'load average at start: {load[0]:.2f} (1 min) on {os.cpu_count()} CPUs')
     print(f"raw pin.aba: {results['raw_pinocchio_aba_us']:.2f} us")
     for env in ('air', 'underwater'):
         b = results['batch_1khz'][env]

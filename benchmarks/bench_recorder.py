@@ -107,7 +107,8 @@ def main() -> int:
         s['lost'] = s['published'] - s['recorded']
         s['msgs_per_s'] = s['achieved_rate']
         s['mb_per_s'] = round(s['achieved_rate'] * s['message_bytes'] / 1e6, 3)
-    result = {'load_average_1min_at_end': round(os.getloadavg()[0], 2), 'cpus': os.cpu_count(), 'steps': steps, 'recorder_log_tail': (tmp / 'recorder.log').read_text().strip().splitlines()[-1]}
+    result = {'load_average_1min_at_end': round(os.getloadavg()[0], 2), 'cpus': os.cpu_count(), 'steps': steps,
+              'recorder_log_tail': (tmp / 'recorder.log').read_text().strip().splitlines()[-1]}
     for kind in ('small', 'large'):
         first_loss = next((s for s in steps if s['kind'] == kind and s['lost'] > 0), None)
         # Zero loss means every step up to this rate lost nothing.

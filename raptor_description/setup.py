@@ -19,7 +19,8 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Kraft Raptor arm parameters (single YAML source of truth), generated URDF, the robot_description publisher and the /tf state publisher.',
+    description=('Kraft Raptor arm parameters (single YAML source of truth), generated URDF, '
+                 'the robot_description publisher and the /tf state publisher.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -18,7 +18,8 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='RS-485 frame protocol, Bi-Phase Mark line code, serial transport, driver, arm emulator and sniffer nodes.',
+    description=('RS-485 frame protocol, Bi-Phase Mark line code, serial transport, driver, '
+                 'arm emulator and sniffer nodes.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -18,7 +18,8 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant and the sim_plant node.',
+    description=('Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant '
+                 'and the sim_plant node.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -18,7 +18,8 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Forward kinematics, Jacobians and inverse-kinematics solvers for rate teleoperation, and the dls_ik node.',
+    description=('Forward kinematics, Jacobians and inverse-kinematics solvers for rate teleoperation, '
+                 'and the dls_ik node.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -24,7 +24,8 @@ ROSDEP_KEYS = {
     'mcap': 'python3-mcap-pip', 'mcap_ros2': 'python3-mcap-ros2-support-pip', 'rosbags': 'python3-rosbags-pip',
 }
 #: Test-only helper modules of this repo (conftest.py, a test folder's own modules), not packages.
-LOCAL_TEST_MODULES = {'conftest'} | {f.stem for f in ROOT.glob('*/test/*.py')} | {f.stem for f in ROOT.glob('tests/*.py')}
+LOCAL_TEST_MODULES = ({'conftest'} | {f.stem for f in ROOT.glob('*/test/*.py')}
+                      | {f.stem for f in ROOT.glob('tests/*.py')})
 
 
 def _imports(files: list[Path]) -> set[str]:

@@ -3,10 +3,11 @@
 As separate processes (the default) and composed: all nodes come up and sim.sh exits 0 (no
 node died, the profile ran to its end, the tool followed it, no loop below 80 % of its rate
 for more than 1 s; a failure on the loop rate alone is accepted and printed, as the rate on a
-shared test machine is the benchmarks' to judge: graph_script_run), the arm follows the scripted thesis joystick (the measured end-effector
-path ends where the integrated twist_cmd path ends), the MCAP holds every topic of the graph,
-and raptor_report's tracking error is within the live bound documented in
-raptor_bringup_scripts/README.md. A run whose arm cannot follow the joystick exits 1 and says so.
+shared test machine is the benchmarks' to judge: graph_script_run), the arm follows the
+scripted thesis joystick (the measured end-effector path ends where the integrated twist_cmd
+path ends), the MCAP holds every topic of the graph, and raptor_report's tracking error is
+within the live bound documented in raptor_bringup_scripts/README.md. A run whose arm cannot
+follow the joystick exits 1 and says so.
 """
 import json
 from pathlib import Path

@@ -48,7 +48,7 @@ SPECS = [
     ParamSpec('diagnostics_period', 1.0, 'Period of the /diagnostics report [s].', min=0.1, max=60.0,
               read_only=True),
     ParamSpec('ros_distro', 'jazzy', 'ros_distro written into the rosbag2 metadata.', read_only=True),
-    ParamSpec('poll_period', 0.02, 'Every topic\'s queued messages are taken at this period [s] '
+    ParamSpec('poll_period', 0.02, "Every topic's queued messages are taken at this period [s] "
               '(log times are receipt times, independent of it); at most qos_depth per topic wait.',
               min=0.001, max=0.1, read_only=True),
 ]

@@ -235,8 +235,8 @@ def rms_of_finite(x: np.ndarray) -> float | None:
 
 def joint_speed(t: np.ndarray, q: np.ndarray, qd: np.ndarray, limit: np.ndarray,
                 names: tuple[str, ...]) -> dict:
-    """Measured joint speeds (sample times t [s]) against the velocity limits [rad/s]: the worst fraction of its limit per
-    joint and the samples with any joint over its limit. Position-only joint states (a driver's
+    """Measured joint speeds (sample times t [s]) against the velocity limits [rad/s]: the worst fraction
+    of its limit per joint and the samples with any joint over its limit. Position-only joint states (a driver's
     telemetry) are differentiated."""
     if len(t) < 2:
         return {'fraction_of_limit': {}, 'worst_joint': None, 'worst_fraction': None, 'samples_over_limit': 0}

@@ -117,7 +117,8 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
     np.testing.assert_array_equal([m.position for m in decoded['/raptor/joint_states']],
                                   [m.position for _, m in sent])
     assert all(ci.compression == 'zstd' and ci.message_index_offsets for ci in summary.chunk_indexes)
-    rclpy_hashes = {i.topic_type_hash.value.hex() for i in ros.node.get_publishers_info_by_topic('/raptor/joint_states')}
+    infos = ros.node.get_publishers_info_by_topic('/raptor/joint_states')
+    rclpy_hashes = {i.topic_type_hash.value.hex() for i in infos}
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
         assert channel.message_encoding == 'cdr' and schema.encoding == 'ros2msg'

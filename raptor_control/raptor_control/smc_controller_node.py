@@ -81,7 +81,7 @@ SPECS = [
               min=0.1, max=1e4),
     ParamSpec('observer_jump_threshold', 0.2, 'A position step above this re-seeds the observer [rad].',
               min=1e-4, max=6.3),
-    ParamSpec('revise_acceleration', 2.0, 'A setpoint whose acceleration differs from the last command\'s by '
+    ParamSpec('revise_acceleration', 2.0, "A setpoint whose acceleration differs from the last command's by "
               'more than this is answered at once, for the last joint state [rad/s^2]; 0 = at the next state. '
               'Off on simulated time (a lock-step plant steps on every command).', min=0.0, max=1e4),
     ParamSpec('sliding_variable_every', 10, 'Publish ~/sliding_variable with every N-th command '

@@ -172,8 +172,9 @@ class StreamDecoder:
 
     A candidate frame that is still incomplete is abandoned as soon as a
     complete frame with a valid CRC follows it in the buffer, so a valid frame
-    is decoded as soon as its last byte arrives, whatever came before. The buffer never holds more than `2 * spec.max_frame_len` bytes: input is
-    consumed in slices of one maximal frame. A resync is one episode of lost sync
+    is decoded as soon as its last byte arrives, whatever came before. The buffer
+    never holds more than `2 * spec.max_frame_len` bytes: input is consumed in
+    slices of one maximal frame. A resync is one episode of lost sync
     (bytes discarded before the next valid frame).
     """
 

@@ -7,10 +7,10 @@ from functools import cached_property
 
 #: Named CRC-16 variants (check value of b'123456789' in the comment).
 PRESETS: dict[str, dict[str, int | bool]] = {
-    'CCITT-FALSE': dict(poly=0x1021, init=0xFFFF, refin=False, refout=False, xorout=0x0000),  # 0x29B1
-    'XMODEM': dict(poly=0x1021, init=0x0000, refin=False, refout=False, xorout=0x0000),       # 0x31C3
-    'KERMIT': dict(poly=0x1021, init=0x0000, refin=True, refout=True, xorout=0x0000),         # 0x2189
-    'MODBUS': dict(poly=0x8005, init=0xFFFF, refin=True, refout=True, xorout=0x0000),         # 0x4B37
+    'CCITT-FALSE': {'poly': 0x1021, 'init': 0xFFFF, 'refin': False, 'refout': False, 'xorout': 0x0000},  # 0x29B1
+    'XMODEM': {'poly': 0x1021, 'init': 0x0000, 'refin': False, 'refout': False, 'xorout': 0x0000},       # 0x31C3
+    'KERMIT': {'poly': 0x1021, 'init': 0x0000, 'refin': True, 'refout': True, 'xorout': 0x0000},         # 0x2189
+    'MODBUS': {'poly': 0x8005, 'init': 0xFFFF, 'refin': True, 'refout': True, 'xorout': 0x0000},         # 0x4B37
 }
 
 

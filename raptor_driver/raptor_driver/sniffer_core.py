@@ -93,7 +93,7 @@ class SnifferRecorder:
         self.codec = codec
         self.decoder = StreamDecoder(codec)
         self.framer = GapFramer(int(gap_s * 1e9))
-        self.counts = {topic: 0 for topic in _SCHEMAS}
+        self.counts = dict.fromkeys(_SCHEMAS, 0)
         self._last_t = 0
         self._closed = False
 

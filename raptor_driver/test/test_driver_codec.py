@@ -97,7 +97,8 @@ def test_counters_and_values():
     assert dec.stats.crc_errors == 1 and dec.stats.resyncs == 1 and dec.stats.frames == 1
     assert dec.stats.bytes_discarded == 3 + len(bad)
     assert CODEC.value(got[0], 'status') == frozenset({'brakes_on'})
-    assert all(abs(p - 0.5) < SPEC.messages['joint_telemetry'].field('position').scale for p in CODEC.value(got[0], 'position'))
+    scale = SPEC.messages['joint_telemetry'].field('position').scale
+    assert all(abs(p - 0.5) < scale for p in CODEC.value(got[0], 'position'))
 
 
 @pytest.mark.parametrize('values, match', [

@@ -113,7 +113,8 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     n_diag = len(diags)
     t_cut = time.time()
     os.kill(sim.pid, signal.SIGUSR1)
-    ros.spin_until(lambda: any(level_value(s.level) == level_value(ERROR) for _, s in diags[n_diag:]), 5, 'link lost ERROR')
+    ros.spin_until(lambda: any(level_value(s.level) == level_value(ERROR) for _, s in diags[n_diag:]), 5,
+                   'link lost ERROR')
     stamp, s = next((st, s) for st, s in diags[n_diag:] if level_value(s.level) == level_value(ERROR))
     values = {kv.key: kv.value for kv in s.values}
     assert values['armed'] == 'False' and values['link'] == 'link lost'

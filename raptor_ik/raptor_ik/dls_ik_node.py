@@ -79,7 +79,7 @@ SPECS = _CONFIG_SPECS + (
     ParamSpec('default_frame', 'raptor_base', 'Frame of twists with an empty header.frame_id.',
               choices=FRAMES),
     ParamSpec('revise_twist', 0.02, 'A twist that changes the command by more than this on a component '
-              '[m/s, rad/s] is applied at once: the current period\'s setpoint is recomputed and sent again; '
+              "[m/s, rad/s] is applied at once: the current period's setpoint is recomputed and sent again; "
               '0 = at the next tick.', min=0.0, max=100.0),
     ParamSpec('resync_threshold', 0.2,
               'Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.',
@@ -115,11 +115,10 @@ class DlsIkNode(Node):
         p = self.params
         self.ik_loop = IKLoop(None, p.rate, p.twist_timeout, p.resync_threshold, p.revise_twist)
         self.q_measured: np.ndarray | None = None
-        self.counts = {k: 0 for k in (
+        self.counts = dict.fromkeys((
             'cycles', 'setpoints', 'twists', 'twists_rejected_nonfinite', 'twists_rejected_frame',
-            'twists_rejected_speed',
-            'joint_states', 'joint_states_rejected', 'resyncs_requested',
-            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles')}
+            'twists_rejected_speed', 'joint_states', 'joint_states_rejected', 'resyncs_requested',
+            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles'), 0)
         self._resyncs_logged = 0
         self.diag = DiagnosticsPublisher(self)
         self.pub = lean_publisher(self, JointTrajectory, 'joint_setpoint', 10)

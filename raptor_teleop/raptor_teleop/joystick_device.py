@@ -177,7 +177,7 @@ class JoystickReader:
             self._last_publish = now
             return out
         self.events += len(events)
-        changed = any([self.state.apply(ev) for ev in events])
+        changed = any([self.state.apply(ev) for ev in events])  # noqa: C419 (apply every event)
         repeat_due = (self.autorepeat_rate > 0 and self.state.held()
                       and now - self._last_publish >= 1.0 / self.autorepeat_rate)
         if changed or repeat_due:

@@ -21,7 +21,8 @@ def _specs() -> list[tuple[str, Any, str, float | None, float | None]]:
     out: list[tuple[str, Any, str, float | None, float | None]] = []
     for i, k in enumerate(LINEAR_KEYS):
         out.append((f'axis_linear.{k}', _DEFAULT.axis_linear[i],
-                    f'Joy axis for linear {k} (-1 = unused); with rotation_button held it drives angular {ANGULAR_KEYS[i]}.',
+                    f'Joy axis for linear {k} (-1 = unused); with rotation_button held it drives '
+                    f'angular {ANGULAR_KEYS[i]}.',
                     -1, 63))
     for i, k in enumerate(ANGULAR_KEYS):
         out.append((f'axis_angular.{k}', _DEFAULT.axis_angular[i],
