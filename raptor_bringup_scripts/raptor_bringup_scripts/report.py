@@ -37,6 +37,7 @@ from raptor_description.config import ArmConfig, load_config
 from raptor_description.dh import dh_fk
 from raptor_description.joint_order import joint_vector
 from raptor_description.time_msgs import to_ns
+from raptor_description.urdf_gen import TOOL_FRAME
 from raptor_bringup_scripts.player import BagSource
 from raptor_bringup_scripts.run_checks import commanded_path, loop_reports, measured_path, motion_problem
 
@@ -146,7 +147,7 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
                               [[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z,
                                 m.twist.angular.x, m.twist.angular.y, m.twist.angular.z] for _, m in tw])
         order = np.argsort(tw_t, kind='stable')
-        twist_tool = np.array([m.header.frame_id == 'raptor_tool' for _, m in tw], dtype=bool)[order]
+        twist_tool = np.array([m.header.frame_id == TOOL_FRAME for _, m in tw], dtype=bool)[order]
     log_times = {name: np.array([m.log_time_ns for m in source.messages([name])], dtype=np.int64)
                  for name, info in source.topics.items() if info.message_count}
     all_t = np.concatenate([v for v in log_times.values() if len(v)])

@@ -22,6 +22,8 @@ from raptor_description.paths import share_file
 
 BASE_FRAME = 'raptor_base'
 TOOL_FRAME = 'raptor_tool'
+#: The frames a commanded twist may be given in (TwistStamped header.frame_id).
+TWIST_FRAMES = (BASE_FRAME, TOOL_FRAME)
 
 
 def box_inertia(link: LinkConfig, section: tuple[float, float]) -> np.ndarray:

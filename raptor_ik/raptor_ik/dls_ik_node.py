@@ -28,9 +28,10 @@ from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, 
                                          level_value, lean_publisher, lean_subscription, run_node,
                                          with_loop_status)
 from raptor_description.time_msgs import from_ns
+from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.ik_loop import IKLoop
-from raptor_ik.rate_ik import FRAMES, RateIK, RateIKConfig
+from raptor_ik.rate_ik import RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
 
 _NEAR_SINGULAR = (Reason.NEAR_SINGULAR, Reason.SINGULAR, Reason.DAMPED,
@@ -76,8 +77,8 @@ SPECS = _CONFIG_SPECS + (
     ParamSpec('max_linear_speed', 2.0, 'A twist faster than this is refused [m/s] (the arm cannot follow: '
               'about its joint speed limits times its reach).', min=0.01, max=10.0),
     ParamSpec('max_angular_speed', 4.0, 'A twist turning faster than this is refused [rad/s].', min=0.01, max=20.0),
-    ParamSpec('default_frame', 'raptor_base', 'Frame of twists with an empty header.frame_id.',
-              choices=FRAMES),
+    ParamSpec('default_frame', BASE_FRAME, 'Frame of twists with an empty header.frame_id.',
+              choices=TWIST_FRAMES),
     ParamSpec('revise_twist', 0.02, 'A twist that changes the command by more than this on a component '
               "[m/s, rad/s] is applied at once: the current period's setpoint is recomputed and sent again; "
               '0 = at the next tick.', min=0.0, max=100.0),
@@ -155,7 +156,7 @@ class DlsIkNode(Node):
             self.counts['twists_rejected_nonfinite'] += 1
             self.get_logger().warn('twist_cmd rejected: NaN/Inf', throttle_duration_sec=1.0)
             return
-        if frame not in FRAMES:
+        if frame not in TWIST_FRAMES:
             self.counts['twists_rejected_frame'] += 1
             self.get_logger().warn(f'twist_cmd rejected: unknown frame {frame!r}', throttle_duration_sec=1.0)
             return

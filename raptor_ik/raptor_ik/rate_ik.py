@@ -20,14 +20,12 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg.lapack import dgesdd
 
+from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel, as_vector
 from raptor_ik import limits, solvers
 from raptor_ik.kinematics import integrate_pose, pose_and_jacobian, pose_error, twist_to_base
 from raptor_ik.solvers import IKResult, Reason
 
-BASE_FRAME = 'raptor_base'
-TOOL_FRAME = 'raptor_tool'
-FRAMES = (BASE_FRAME, TOOL_FRAME)
 #: Step [rad, largest joint] along the candidate rates used to tell whether they approach a singularity.
 SINGULARITY_PROBE = 1e-4
 
@@ -149,8 +147,8 @@ class RateIK:
         """Advance dt [s] with twist [v m/s, omega rad/s] in `frame`; None = stale input."""
         if not dt > 0.0:
             raise ValueError(f'dt: {dt} must be > 0')
-        if frame not in FRAMES:
-            raise ValueError(f'frame: {frame!r} is not one of {FRAMES}')
+        if frame not in TWIST_FRAMES:
+            raise ValueError(f'frame: {frame!r} is not one of {TWIST_FRAMES}')
         cfg = self.config
         self._before_step = self._state()
         q = self._q

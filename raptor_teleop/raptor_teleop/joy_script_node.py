@@ -17,6 +17,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
 from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.urdf_gen import BASE_FRAME
 from raptor_teleop.joy_mapping import JoyCommand, invert_twist
 from raptor_teleop.joystick_sim import ScriptPlayer, load_profile, shaped_twists
 from raptor_teleop.messages import joy_message, twist_stamped
@@ -116,7 +117,7 @@ class JoyScript(Node):
             self._pub.publish(joy_message(cmd.axes, cmd.buttons, stamp, self.params.joy_frame_id))
         else:
             twist = self._twists[index] if index is not None else [0.0] * 6
-            self._pub.publish(twist_stamped(twist, stamp, 'raptor_base'))
+            self._pub.publish(twist_stamped(twist, stamp, BASE_FRAME))
         self._published += 1
 
     def _publish_diagnostics(self) -> None:

@@ -14,9 +14,10 @@ from sensor_msgs.msg import Joy
 
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node)
+from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_teleop.joy_mapping import DeadmanGate, joy_problem
 from raptor_teleop.messages import twist_stamped
-from raptor_teleop.teleop_params import FRAMES, MAPPING_PARAMS, mapping_from_values, mapping_problem
+from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
 
 
 class JoyToTwist(Node):
@@ -26,7 +27,7 @@ class JoyToTwist(Node):
         super().__init__('joy_to_twist')
         self.params = Params(self, [
             *(ParamSpec(*p) for p in MAPPING_PARAMS),
-            ParamSpec('frame_id', 'raptor_base', 'Frame of the commanded twist.', choices=FRAMES),
+            ParamSpec('frame_id', BASE_FRAME, 'Frame of the commanded twist.', choices=TWIST_FRAMES),
             ParamSpec('joy_timeout', 0.5, 'Joy older than this [s] while moving -> one zero twist.',
                       min=0.01, max=10.0),
             ParamSpec('diagnostics_period', 1.0, 'Period of /diagnostics [s].', min=0.1, max=60.0,

@@ -17,9 +17,9 @@ from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 
 from raptor_description.ros_node import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_teleop.keyboard import HELP, KeyTeleop
 from raptor_teleop.messages import twist_stamped
-from raptor_teleop.teleop_params import FRAMES
 
 
 class KeyTeleopNode(Node):
@@ -33,7 +33,7 @@ class KeyTeleopNode(Node):
             ParamSpec('key_timeout', 0.6, 'No key for this long [s] -> one zero twist (longer than the '
                       "terminal's auto-repeat delay, typically 0.25-0.6 s).", min=0.05, max=5.0),
             ParamSpec('rate', 20.0, 'Publish rate while a key is held [Hz].', min=1.0, max=200.0, read_only=True),
-            ParamSpec('frame_id', 'raptor_base', 'Frame of the commanded twist.', choices=FRAMES),
+            ParamSpec('frame_id', BASE_FRAME, 'Frame of the commanded twist.', choices=TWIST_FRAMES),
         ], on_change=self._on_params)
         self._keys = KeyTeleop(self.params.linear_speed, self.params.angular_speed, self.params.key_timeout)
         self._fd = sys.stdin.fileno()

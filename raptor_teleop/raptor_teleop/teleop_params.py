@@ -9,8 +9,6 @@ from typing import Any, Mapping
 
 from raptor_teleop.joy_mapping import JoyMapping
 
-#: Frames a teleop twist may be expressed in.
-FRAMES = ('raptor_base', 'raptor_tool')
 LINEAR_KEYS = ('x', 'y', 'z')
 ANGULAR_KEYS = ('roll', 'pitch', 'yaw')
 
