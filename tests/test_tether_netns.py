@@ -113,3 +113,32 @@ def test_relay_delays_messages_across_the_veth(procs, tether: TetherNet, tmp_pat
     lat = sorted((a - b) * 1e-9 for a, b in rx[10:])
     assert lat[0] >= 0.19 - 0.002, 'released before delay - jitter'
     assert 0.19 <= statistics.median(lat) <= 0.25   # upper side: scheduling on a loaded machine
+
+
+def test_sim_sh_reaches_no_other_host_whatever_the_shell_holds(procs, tether: TetherNet, tmp_path: Path) -> None:
+    """sim.sh on the 'topside' with SUBNET discovery and the other host as a static peer exported in
+    its shell, the same domain id: a listener on the 'ROV' hears the talker of the same shell settings
+    (the link works), and not one of sim.sh's joint_states."""
+    ip = shutil.which('ip')
+    assert ip
+    shell = {**SUBNET_ENV, 'ROS_STATIC_PEERS': tether.peer_addr(TOPSIDE)}
+    listener = procs.start([ip, *tether.prefix(ROV)[1:], *PROBE, 'listen', '--topic', '/raptor/joint_states',
+                            '--duration', '240'], name='listener', env=shell)
+    talker = procs.start([ip, *tether.prefix(TOPSIDE)[1:], *PROBE, 'talk', '--topic', '/raptor/joint_states',
+                          '--rate', '50', '--duration', '60'], name='talker', env=shell)
+    _wait_rx(procs, listener, 25, timeout=30.0)
+    procs.stop(talker)
+    time.sleep(1.0)
+    heard = len(_rx_lines(procs.log(listener)))
+    sim = Path(__file__).resolve().parents[1] / 'raptor_bringup_scripts' / 'sim.sh'
+    run = procs.start([ip, *tether.prefix(TOPSIDE)[1:], 'bash', str(sim), '--duration', '5', '--no-report',
+                       '--out', str(tmp_path / 'sim')], name='sim', env=shell)
+    try:
+        run.wait(timeout=240)
+    except subprocess.TimeoutExpired:
+        pytest.fail('sim.sh did not end within 240 s')
+    log = procs.log(run)
+    assert run.returncode == 0 or 'loop-rate' in log or 'below 80 %' in log, log[-3000:]
+    assert 'ignoring ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET' in log
+    assert (tmp_path / 'sim' / 'run.mcap').stat().st_size > 10_000, 'sim.sh recorded nothing: it did not run'
+    assert len(_rx_lines(procs.log(listener))) == heard, "sim.sh's joint_states reached the other host"
