@@ -17,6 +17,11 @@ from typing import Callable, Iterator
 
 import pytest
 
+# Single-threaded OpenBLAS: the suite's small dense problems (identification, excitation) are
+# 10-30x slower with threads spinning against each other and the nodes on two shared cores.
+# Set before any test module imports numpy; node processes inherit it.
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
+
 from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -11,6 +11,7 @@
     integral_limit: 0.05           # [rad s]
     effort_limit: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]   # [N m], raptor.yaml limits
     model_mass_factor: 1.0         # controller model masses x this (robustness runs)
+    model_file: ''                 # identified overlay (raptor_identify) or arm YAML; '' = raptor.yaml
     setpoint_timeout: 0.5          # [s]
     hold_recapture: 0.05           # [rad] arm this far off the held pose -> hold where it is
     state_timeout: 0.05            # [s]

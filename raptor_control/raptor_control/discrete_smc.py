@@ -5,6 +5,7 @@
     z = qd - alpha
     alpha_dot = qdd_des - 2 lam (qd - qd_des) - lam^2 e
     tau = Ds(q) (alpha_dot - lam_z z - k sat(z / phi)) + C(q, qd) alpha + F(qd) + G(q)
+    (F = B qd, plus Coulomb Fc tanh(qd / COULOMB_VELOCITY) when the model has it)
 
 from the controller's own (possibly wrong) model, clipped to the effort limits.
 Ds is the *sampled-data inertia*: D(q) with each diagonal term D_ii replaced by
@@ -39,7 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from raptor_control.law import ControlInfo, as_diagonal, checked_inputs, saturate
-from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.model import COULOMB_VELOCITY, RaptorModel
 
 #: Reaching-loop pole per period, c = omega_z dt (design rule).
 REACHING_PER_PERIOD = 0.3
@@ -122,6 +123,7 @@ class DiscreteSMC:
         self.effort_limit = as_diagonal('effort_limit', model.effort_limit if effort_limit is None
                                         else effort_limit)
         self._b = model.viscous_friction.copy()
+        self._fc = model.coulomb_friction.copy() if model.coulomb_friction.any() else None
         self._two_lam, self._lam2 = 2.0 * self.gains.lam, self.gains.lam**2
         self._upper = np.triu(np.ones((6, 6)))
         self.integral = np.zeros(6)
@@ -159,6 +161,8 @@ class DiscreteSMC:
         ds_accel = upper @ accel + accel @ upper + d_diag * (inertia_ratio(d_diag, self._b, h) - 2.0) * accel
         tau_unsat = (ds_accel + pin.computeCoriolisMatrix(m.model, m.data, q, qd) @ alpha + self._b * qd
                      + pin.computeGeneralizedGravity(m.model, m.data, q))
+        if self._fc is not None:  # Coulomb friction of an identified model
+            tau_unsat += self._fc * np.tanh(qd / COULOMB_VELOCITY)
         tau, self._saturated = saturate(tau_unsat, self.effort_limit)
         self.last = ControlInfo(e=e, z=z, tau_unsat=tau_unsat, saturated=self._saturated)
         return tau

@@ -43,6 +43,7 @@ from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, 
                                          lean_subscription, run_node, with_loop_status)
 from raptor_description.time_msgs import to_ns, to_s
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
+from raptor_dynamics.overlay import model_file_problem, resolve_model_file
 
 _CFG = load_config()
 NAMES = tuple(_CFG.joints.names)
@@ -72,6 +73,9 @@ SPECS = [
     ParamSpec('effort_limit', list(_CFG.joints.effort), 'Torque limit per joint [N m].', check=_effort_ok),
     ParamSpec('model_mass_factor', 1.0, "Controller model's link masses times this (robustness runs).",
               min=0.1, max=10.0, read_only=True),
+    ParamSpec('model_file', '', "Controller model: an identified overlay (raptor_identify) or a whole arm YAML; "
+              "'' = raptor.yaml. model_mass_factor scales the masses of raptor.yaml's boxes, not of an overlay.",
+              check=model_file_problem, read_only=True),
     ParamSpec('setpoint_timeout', 0.5, 'A setpoint is stale this long after it ends [s].', min=1e-3, max=60.0),
     ParamSpec('hold_recapture', 0.05, 'Holding and the arm this far off the held pose -> hold here [rad].',
               min=1e-3, max=6.3),
@@ -89,8 +93,9 @@ SPECS = [
 ]
 
 
-def _controller_model(mass_factor: float) -> RaptorModel:
-    return RaptorModel.from_config(scaled_mass_config(_CFG, mass_factor))
+def _controller_model(mass_factor: float, model_file: str = '') -> RaptorModel:
+    cfg, overlay = resolve_model_file(model_file, _CFG)
+    return RaptorModel.from_config(scaled_mass_config(cfg, mass_factor), overlay)
 
 
 def _build_law(model: RaptorModel, v: Mapping[str, Any]):
@@ -128,7 +133,7 @@ class SmcController(Node):
         self.params = Params(self, SPECS, cross_check=self._cross_check, on_change=self._on_change)
         v = self.params.as_dict()
         factor = v['model_mass_factor']
-        self.model = _controller_model(factor)
+        self.model = _controller_model(factor, v['model_file'])
         self.law = _build_law(self.model, v)
         self.observer = _build_observer(v)
         self.setpoints = SetpointTracker(NAMES, self.model.lower, self.model.upper, v['setpoint_timeout'],

@@ -21,7 +21,7 @@ from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
 from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
 from raptor_driver.transport import SerialTransport
-from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.overlay import load_model, model_file_problem
 from raptor_dynamics.plant import FixedStepPlant
 
 
@@ -43,9 +43,11 @@ class ArmEmulator(SerialIoNode):
             ParamSpec('initial_configuration', list(cfg.initial_configuration), 'Start positions [rad].',
                       read_only=True),
             ParamSpec('diagnostics_rate', 2.0, 'Periodic /diagnostics [Hz].', min=0.1, max=100.0, read_only=True),
+            ParamSpec('model_file', '', "The emulated arm: an identified overlay (raptor_identify) or a whole arm "
+                      "YAML; '' = raptor.yaml.", check=model_file_problem, read_only=True),
         ])
         p = self.params
-        model = RaptorModel.from_config(cfg)
+        model = load_model(p.model_file, cfg)
         plant = FixedStepPlant(model, dt=p.integration_dt)
         plant.reset(p.initial_configuration)
         self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))

@@ -14,3 +14,4 @@
     stale_action: brake          # realtime, no valid effort_cmd (none yet or stale): brake | zero_effort
     lockstep_wait_for_subscribers: 0  # lockstep: t = 0 held back until this many joint_states subscribers
     underwater: false            # buoyancy + quadratic drag
+    model_file: ''               # the simulated arm: identified overlay or arm YAML; '' = raptor.yaml

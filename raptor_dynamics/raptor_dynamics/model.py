@@ -23,6 +23,8 @@ from raptor_description.urdf_gen import TOOL_FRAME, urdf_from_config
 from raptor_dynamics.hydro import Hydrodynamics
 
 N = 6
+#: [rad/s] Coulomb friction is Fc tanh(qd / COULOMB_VELOCITY): within 1 % of Fc sign(qd) above 0.026 rad/s.
+COULOMB_VELOCITY = 0.01
 
 
 def as_vector(name: str, value, n: int = N) -> np.ndarray:
@@ -38,10 +40,16 @@ def as_vector(name: str, value, n: int = N) -> np.ndarray:
 class RaptorModel:
     """Rigid-body model of the Raptor arm; one instance owns one Pinocchio data."""
 
-    def __init__(self, cfg: ArmConfig) -> None:
+    def __init__(self, cfg: ArmConfig, overlay=None) -> None:
+        from raptor_dynamics.overlay import as_overlay  # overlay imports this module
         self.cfg = cfg
+        self.overlay = as_overlay(overlay, cfg) if overlay is not None else None
         self.model: pin.Model = pin.buildModelFromXML(urdf_from_config(cfg))
         self.model.gravity.linear = np.array(cfg.gravity)
+        self.viscous_friction = np.array(cfg.joints.viscous_friction)
+        self.coulomb_friction = np.zeros(N)
+        if self.overlay is not None:
+            self.overlay.apply(self)
         self.data: pin.Data = self.model.createData()
         self.tool_id: int = self.model.getFrameId(TOOL_FRAME)
         j = cfg.joints
@@ -50,7 +58,6 @@ class RaptorModel:
         self.upper = np.array(j.position_upper)
         self.velocity_limit = np.array(j.velocity)
         self.effort_limit = np.array(j.effort)
-        self.viscous_friction = np.array(j.viscous_friction)
         self.q_init = np.array(cfg.initial_configuration)
         self.hydro: Hydrodynamics | None = Hydrodynamics(self.model, cfg) if cfg.water.enabled else None
 
@@ -60,9 +67,15 @@ class RaptorModel:
         return cls(load_config())
 
     @classmethod
-    def from_config(cls, cfg: ArmConfig) -> 'RaptorModel':
-        """The model of a given configuration."""
-        return cls(cfg)
+    def from_config(cls, cfg: ArmConfig, overlay=None) -> 'RaptorModel':
+        """The model of a given configuration, with an identified overlay applied (`overlay.py`:
+        a `ModelOverlay`, its YAML mapping or the path of an overlay file; None: none)."""
+        return cls(cfg, overlay)
+
+    def dynamic_parameters(self) -> np.ndarray:
+        """The 60 inertial parameters, per link [m, m c, I about the joint frame origin
+        (xx, xy, yy, xz, yz, zz)] in Pinocchio's order (`computeJointTorqueRegressor` columns)."""
+        return np.concatenate([self.model.inertias[i].toDynamicParameters() for i in range(1, N + 1)])
 
     def fk(self, q) -> np.ndarray:
         """4x4 homogeneous transform base -> flange (`raptor_tool`)."""
@@ -119,8 +132,11 @@ class RaptorModel:
         return self.kinetic_energy(q, qd) + self.potential_energy(q)
 
     def friction(self, qd) -> np.ndarray:
-        """Viscous joint friction F(qd) = B qd [N m] (7.7)."""
-        return self.viscous_friction * as_vector('qd', qd)
+        """Joint friction F(qd) = B qd (7.7) + Fc tanh(qd / COULOMB_VELOCITY) [N m]."""
+        qd = as_vector('qd', qd)
+        if not self.coulomb_friction.any():
+            return self.viscous_friction * qd
+        return self.viscous_friction * qd + self.coulomb_friction * np.tanh(qd / COULOMB_VELOCITY)
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """Joint accelerations qdd [rad/s^2] for applied torque tau, friction included."""

@@ -17,6 +17,12 @@ the Radau free fall at 1 kHz and its energy drifts by ~1 % of the kinetic
 energy over 10 s without friction (D depends on q, so explicit-velocity
 symplectic Euler is not symplectic here); SBDF2 is 1.4e-5 rad and ~2e-5.
 
+Coulomb friction f(v) = Fc tanh(v / COULOMB_VELOCITY) (an identified overlay) is
+linearly implicit: linearised at v_n, f(v+) ~ f(v_n) + s (v+ - v_n) with
+s = f'(v_n), so B + s takes B's place in the armature of that step and
+f(v_n) - s v_n goes to the right-hand side; without it the steep tanh at rest
+would be unstable at 1 ms. Models without Coulomb friction take the path above unchanged.
+
 End stops (`end_stops=True`): a perfectly inelastic stop at each joint limit.
 When q+ leaves [lower, upper] it is clamped to the limit and the velocity
 component pointing further out is zeroed (the history restarts); a velocity
@@ -29,7 +35,7 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from raptor_dynamics.model import RaptorModel, as_vector
+from raptor_dynamics.model import COULOMB_VELOCITY, RaptorModel, as_vector
 
 N = 6
 _NONE = bytes(N)  # np.zeros(N, bool).tobytes()
@@ -59,6 +65,9 @@ class FixedStepPlant:
         self._euler.armature = self._euler.armature + self.dt * model.viscous_friction
         self._euler_data = self._euler.createData()
         self._b = model.viscous_friction.copy()
+        self._fc = model.coulomb_friction.copy() if model.coulomb_friction.any() else None
+        self._bdf_armature = model.model.armature.copy()  # the rigid arm's own (zero here)
+        self._euler_armature = model.model.armature.copy()
         self._c = 2.0 * self.dt / 3.0
         self._lo, self._hi = model.lower, model.upper
         self._water = model.hydro is not None
@@ -110,6 +119,8 @@ class FixedStepPlant:
             tau = tau + self.disturbance(self._t)
         self._applied = tau
         x, xp = self._x, self._xp
+        if self._fc is not None:
+            return self._step_coulomb(tau, x, xp)
         if xp is None:  # first-order start: (D + h B) v+ = D v + h (tau - C v - G)
             h, q, v = self.dt, x[:N], x[N:]
             rhs = tau - self._b * v
@@ -126,10 +137,40 @@ class FixedStepPlant:
                 rhs += self.model.water_torque(xs[:N], xs[N:])
             x_new[N:] += c * pin.aba(self._bdf, self._bdf_data, xs[:N], xs[N:], rhs)
             x_new[:N] += c * x_new[N:]
+        self._finish(x, x_new)
+
+    def _finish(self, x: np.ndarray, x_new: np.ndarray) -> None:
         self._xp = x
         self._x = self._stop(x_new) if self.end_stops else x_new
         self._steps += 1
         self._t = self._t0 + self._steps * self.dt
+
+    def _step_coulomb(self, tau: np.ndarray, x: np.ndarray, xp: np.ndarray | None) -> None:
+        """The step with Coulomb friction linearised at v_n (module doc); same scheme otherwise."""
+        v_n = x[N:]
+        th = np.tanh(v_n / COULOMB_VELOCITY)
+        f0 = self._fc * th
+        s = self._fc * (1.0 - th * th) / COULOMB_VELOCITY
+        if xp is None:  # (D + h (B + s)) a = tau - C v - G - B v - f0
+            h, q = self.dt, x[:N]
+            self._euler.armature = self._euler_armature + h * (self._b + s)
+            rhs = tau - self._b * v_n - f0
+            if self._water:
+                rhs += self.model.water_torque(q, v_n)
+            v_new = v_n + h * pin.aba(self._euler, self._euler_data, q, v_n, rhs)
+            x_new = np.concatenate([q + h * v_new, v_new])
+        else:  # (D + c (B + s)) x = tau - C v* - G - (B + s) r - f0 + s v_n
+            c, d = self._c, x - xp
+            xs = x + d
+            x_new = x + d * (1.0 / 3.0)
+            bs = self._b + s
+            self._bdf.armature = self._bdf_armature + c * bs
+            rhs = tau - bs * x_new[N:] - f0 + s * v_n
+            if self._water:
+                rhs += self.model.water_torque(xs[:N], xs[N:])
+            x_new[N:] += c * pin.aba(self._bdf, self._bdf_data, xs[:N], xs[N:], rhs)
+            x_new[:N] += c * x_new[N:]
+        self._finish(x, x_new)
 
     def advance(self, tau_cmd, duration: float) -> int:
         """round(duration / dt) steps with tau_cmd held; returns the number of steps."""

@@ -31,6 +31,7 @@ from raptor_description.ros_node import (OK, WARN, DiagnosticsPublisher, ParamSp
 from raptor_description.time_msgs import from_s
 from raptor_dynamics.disturbance import sine_disturbance
 from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.overlay import model_file_problem, resolve_model_file
 from raptor_dynamics.plant import FixedStepPlant
 from raptor_dynamics.sim_core import CommandWatchdog, RealtimeSchedule, check_effort
 
@@ -82,6 +83,8 @@ SPECS = [
               'none of them misses the start of the run; 0: no wait.', min=0, max=100, read_only=True),
     ParamSpec('underwater', False, 'Buoyancy and quadratic drag (raptor.yaml water section).',
               read_only=True),
+    ParamSpec('model_file', '', "The simulated ('true') arm: an identified overlay (raptor_identify) applied to "
+              "raptor.yaml, or a whole arm YAML; '' = raptor.yaml.", check=model_file_problem, read_only=True),
 ]
 
 
@@ -97,10 +100,10 @@ class SimPlant(Node):
         super().__init__('sim_plant')
         self.params = Params(self, SPECS, cross_check=_cross_check, on_change=self._on_change)
         p = self.params
-        cfg = _CFG
+        cfg, overlay = resolve_model_file(p.model_file, _CFG)
         if p.underwater:
             cfg = dataclasses.replace(cfg, water=dataclasses.replace(cfg.water, enabled=True))
-        self.plant = FixedStepPlant(RaptorModel.from_config(cfg), dt=p.integration_dt,
+        self.plant = FixedStepPlant(RaptorModel.from_config(cfg, overlay), dt=p.integration_dt,
                                     end_stops=p.end_stops, actuator_gain=p.actuator_gain,
                                     disturbance=self._disturbance())
         self.plant.reset(np.array(p.initial_configuration, dtype=float))
@@ -126,7 +129,8 @@ class SimPlant(Node):
             self._publish_state(self._epoch)
         self.create_timer(DIAGNOSTICS_PERIOD, self._report)
         self.get_logger().info(f'sim_plant: {p.clock_mode}, dt={p.integration_dt} s, '
-                               f'publish_rate={p.publish_rate} Hz, underwater={p.underwater}')
+                               f'publish_rate={p.publish_rate} Hz, underwater={p.underwater}'
+                               + (f', model {p.model_file}' if p.model_file else ''))
 
     def _disturbance(self):
         a = self.params.disturbance_amplitude
