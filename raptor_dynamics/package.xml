@@ -3,7 +3,7 @@
 <package format="3">
   <name>raptor_dynamics</name>
   <version>0.1.0</version>
-  <description>Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant and the sim_plant node.</description>
+  <description>Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant, the sim_plant node, and identification of the arm from recorded runs (excitation, raptor_identify).</description>
   <maintainer email="raptor-stack@users.noreply.github.com">Raptor stack maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,14 +13,17 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>diagnostic_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -18,11 +18,14 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant and the sim_plant node.',
+    description='Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant, the sim_plant node, and identification of the arm from recorded runs (excitation, raptor_identify).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'sim_plant = raptor_dynamics.sim_plant_node:main',
+            'excitation_player = raptor_dynamics.excitation_player_node:main',
+            'raptor_identify = raptor_dynamics.identify_cli:main',
+            'raptor_excitation = raptor_dynamics.excitation:main',
         ],
     },
 )
