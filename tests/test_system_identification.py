@@ -86,8 +86,9 @@ def lockstep_run(ros, tmp: Path, setpoint: JointTrajectory, t_end: float, plant_
             ros.node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
                 0, m.clock.sec + m.clock.nanosec * 1e-9), 10)]
     pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
+    model_arg = ['-p', f'model_file:={controller_model}'] if controller_model else []
     procs = [ros.start(['smc_controller', *NS, '-p', 'use_sim_time:=true', '-p', f'control_period:={DT}',
-                        '-p', f'model_file:={controller_model}'])]
+                        *model_arg])]
     waiting = 2  # controller + this probe
     if record is not None:
         procs.append(ros.start(['mcap_record', *NS, '-p', f'output:={record}', '-p',
@@ -155,7 +156,8 @@ def test_hidden_arm_identified_from_a_recorded_lockstep_run(ros, tmp_path):
     off = torque_shares(rows, tau[fitted], base, beta - beta_true)
     print(f'{"base parameter":<60} {"true":>11} {"identified":>11} {"error":>8} {"torque share":>12}')
     for n, bt, b, e, s in zip(names, beta_true, beta, err, shares):
-        print(f'{n[:60]:<60} {bt:11.5g} {b:11.5g} {100 * e:7.3f}% {100 * s:11.3f}%')
+        shown = f'{100 * e:7.3f}%' if abs(bt) > 1e-12 else '   (0) '  # a combination that is 0 for box links
+        print(f'{n[:60]:<60} {bt:11.5g} {b:11.5g} {shown} {100 * s:11.3f}%')
     assert carried.sum() >= 15
     assert np.max(err[carried]) < 0.02, [(n, e) for n, e, c in zip(names, err, carried) if c and e >= 0.02]
     assert np.max(off[~carried]) < 0.002
