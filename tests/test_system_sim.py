@@ -94,3 +94,23 @@ def test_sim_sh_fails_loudly_when_the_arm_does_not_follow_the_joystick(procs, tm
     assert rc == 1, log
     assert 'FAILED: the tool moved' in log and 'the run did not do its job' in log, log
     assert 'all nodes stopped' in log
+
+
+def test_sim_sh_plays_the_excitation_and_identifies_the_arm(procs, tmp_path):
+    """`--profile excitation`: excitation_player drives joint_setpoint (no dls_ik), the run is
+    recorded, and raptor_identify finds the simulated arm (raptor.yaml) from it."""
+    import yaml
+    out = tmp_path / 'sim'
+    log = run_graph_script(procs, SIM, 30, out, ('mcap_record', 'robot_description_publisher', 'state_publisher',
+                                                 'smc_controller', 'sim_plant', 'excitation_player'),
+                           timeout=300.0, extra=('--profile', 'excitation'))
+    assert 'started dls_ik ' not in log and 'identified: ' in log, log
+    metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    rms = {n: v['rms_error_rad'] for n, v in metrics['joints'].items()}
+    print('excitation tracking RMS per joint [rad]:', rms)
+    assert max(rms.values()) < LIVE_RMS_BOUND, rms
+    overlay = yaml.safe_load((out / 'report' / 'identified.yaml').read_text())
+    viscous = [j['viscous'] for j in overlay['joints'].values()]
+    print('identified viscous friction:', viscous, overlay['identification']['validation_relative_rms'])
+    np.testing.assert_allclose(viscous, load_config().joints.viscous_friction, rtol=0.05)
+    assert (out / 'report' / 'identified.png').is_file()

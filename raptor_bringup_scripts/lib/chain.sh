@@ -23,6 +23,9 @@ CHAIN_JOYSTICK=""
 CHAIN_PROFILE=thesis
 CHAIN_REPORT=1
 CHAIN_USER_PARAMS=()
+# --profile excitation: joint space, excitation_player publishes joint_setpoint itself (no
+# joy_to_twist, no dls_ik), and raptor_identify runs on the recording after the report.
+CHAIN_EXCITATION=0
 
 chain_usage() {
   cat <<EOF
@@ -39,7 +42,10 @@ usage: $(basename "$0") [--duration SECONDS] [--out DIR] [--joystick /dev/input/
   --separate        every node in its own process (sim.sh's default)
   --out DIR         output directory (default out/$1-<UTC time> in the repo): run.mcap, report/, logs/, params.yaml
   --joystick DEV    a real gamepad through joy_reader instead of the scripted joy_script
-  --profile NAME    joy_script profile: thesis (default), square, tool_roll, or a YAML path
+  --profile NAME    joy_script profile: thesis (default), square, tool_roll, or a YAML path;
+                    excitation: the identification trajectory in joint space (excitation_player,
+                    3 periods of raptor_dynamics/config/excitation.yaml, ~30 s; bypasses dls_ik),
+                    then raptor_identify on the recording -> OUT/report/identified.yaml and .png
   --params-file F   extra ROS parameters file for every node (keys /raptor/<node>; repeatable)
   --no-report       no plots at the end (the run's checks and metrics.json still run)
 EOF
@@ -69,13 +75,18 @@ chain_parse() {
     || graph_die "--rate: '$CHAIN_RATE' is not a loop rate in 50..250 Hz"
   [[ "$CHAIN_RATE" == *.* ]] || CHAIN_RATE="$CHAIN_RATE.0"  # a ROS double parameter
   if [[ -z "$CHAIN_JOYSTICK" && "$CHAIN_PROFILE" != */* && "$CHAIN_PROFILE" != *.yaml ]]; then
-    local known=" thesis square tool_roll "
-    [[ "$known" == *" $CHAIN_PROFILE "* ]] || graph_die "--profile: '$CHAIN_PROFILE' is not one of thesis, square, tool_roll or a YAML path"
+    local known=" thesis square tool_roll excitation "
+    [[ "$known" == *" $CHAIN_PROFILE "* ]] || graph_die "--profile: '$CHAIN_PROFILE' is not one of thesis, square, tool_roll, excitation or a YAML path"
   elif [[ -z "$CHAIN_JOYSTICK" && ! -f "$CHAIN_PROFILE" ]]; then
     graph_die "--profile $CHAIN_PROFILE: no such file"
   fi
+  if [[ -z "$CHAIN_JOYSTICK" && "$CHAIN_PROFILE" == excitation ]]; then
+    CHAIN_EXCITATION=1
+    CHAIN_EXPECT_MOTION=0  # no tool path is commanded: the joints follow the trajectory
+    CHAIN_NODES=(robot_description_publisher state_publisher smc_controller)
+  fi
   if [[ -z "$CHAIN_DURATION" ]]; then
-    if [[ -n "$CHAIN_JOYSTICK" ]]; then CHAIN_DURATION=0; else CHAIN_DURATION=15; fi
+    if [[ -n "$CHAIN_JOYSTICK" ]]; then CHAIN_DURATION=0; elif ((CHAIN_EXCITATION)); then CHAIN_DURATION=30; else CHAIN_DURATION=15; fi
   fi
   CHAIN_OUT=${CHAIN_OUT:-$RAPTOR_OUT_BASE/$kind-$(date -u +%Y%m%d-%H%M%S)}
   local f
@@ -98,6 +109,7 @@ chain_start_front() {
   graph_init "$CHAIN_OUT"
   local joy_node=(joy_script profile "'$CHAIN_PROFILE'" joy_script output joy joy_script wait_for_subscribers 2)
   [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "'$CHAIN_JOYSTICK'")
+  ((CHAIN_EXCITATION)) && joy_node=(excitation_player wait_for_subscribers 2)  # controller + recorder
   # The controller's gains tolerate 20 ms between a joint state and its torque: separate
   # processes on shared cores (raptor_control/README.md, loop_delay).
   # shellcheck disable=SC2046
@@ -108,6 +120,10 @@ chain_start_front() {
   ((CHAIN_COMPOSED)) && return 0
   local n
   for n in "${CHAIN_NODES[@]}"; do graph_start --nice "$CHAIN_NICE" "$n" "$n"; done
+  if ((CHAIN_EXCITATION)); then
+    graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/robot_description:pub"
+    return 0
+  fi
   graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_setpoint:pub" \
     "$RAPTOR_NS/twist_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/robot_description:pub"
 }
@@ -124,11 +140,18 @@ chain_start_plant() {
 chain_start_input() {
   local input=joy_script
   [[ -n "$CHAIN_JOYSTICK" ]] && input=joy_reader
+  ((CHAIN_EXCITATION)) && input=excitation_player
   if ((CHAIN_COMPOSED)); then
     local plant=()
     [[ "$(basename "$0")" == sim.sh ]] && plant=(sim_plant)
     graph_start --nice "$CHAIN_NICE" composed raptor_composed "${CHAIN_NODES[@]}" \
       ${plant[@]+"${plant[@]}"} "$input"
+  fi
+  if ((CHAIN_EXCITATION)); then
+    graph_wait_topics 60 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:pub" \
+      "$RAPTOR_NS/joint_states:sub:3" "$RAPTOR_NS/effort_cmd:sub:2"
+    ((CHAIN_COMPOSED)) || graph_start --nice "$CHAIN_NICE" "$input" "$input"
+    return 0
   fi
   graph_wait_topics 60 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:pub" \
     "$RAPTOR_NS/joint_setpoint:pub" "$RAPTOR_NS/twist_cmd:pub" \
@@ -139,7 +162,7 @@ chain_start_input() {
 
 # The log that holds joy_script's lines (its own, or the composed process's).
 chain_input_log() {
-  if ((CHAIN_COMPOSED)); then echo composed; else echo joy_script; fi
+  if ((CHAIN_COMPOSED)); then echo composed; elif ((CHAIN_EXCITATION)); then echo excitation_player; else echo joy_script; fi
 }
 
 # Run the graph: with the scripted profile, wait (bounded) for it to start publishing, run
@@ -180,6 +203,18 @@ chain_finish() {
     2> >(tee "$GRAPH_OUT/logs/raptor_report.err" >&2)) || rc=$?
   ((rc == 0 || rc == 3)) || graph_die "raptor_report failed on $mcap (exit $rc)"
   echo "report: $GRAPH_OUT/report (metrics.json$( ((CHAIN_REPORT)) && echo ' and PNGs'))"
+  if ((CHAIN_EXCITATION)); then
+    # Identification from the run just recorded (its own errors: too short, poor excitation).
+    local ident=(--out "$GRAPH_OUT/report/identified.yaml")
+    ((CHAIN_REPORT)) || ident+=(--no-plot)
+    if "$(graph_bin raptor_identify)" "$mcap" "${ident[@]}" >"$GRAPH_OUT/report/identification.txt" \
+        2>"$GRAPH_OUT/logs/raptor_identify.err"; then
+      echo "identified: $GRAPH_OUT/report/identified.yaml ($(grep -E '^validation torque' "$GRAPH_OUT/report/identification.txt"))"
+    else
+      cat "$GRAPH_OUT/logs/raptor_identify.err" >&2
+      rc=1
+    fi
+  fi
   echo "logs:   $GRAPH_OUT/logs"
   grep -v '^report written' <<<"$summary"
   ((rc == 0)) || graph_die "the run did not do its job (FAILED lines above)"

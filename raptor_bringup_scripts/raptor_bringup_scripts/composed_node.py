@@ -19,6 +19,7 @@ from raptor_control.smc_controller_node import SmcController
 from raptor_description.robot_description_node import RobotDescriptionPublisher
 from raptor_description.ros_node import run_nodes
 from raptor_description.state_publisher_node import StatePublisher
+from raptor_dynamics.excitation_player_node import ExcitationPlayer
 from raptor_dynamics.sim_plant_node import SimPlant
 from raptor_ik.dls_ik_node import DlsIkNode
 from raptor_teleop.joy_reader_node import JoyReader
@@ -35,6 +36,7 @@ NODES: dict[str, Callable[[], Node]] = {
     'joy_to_twist': JoyToTwist,
     'joy_script': JoyScript,
     'joy_reader': JoyReader,
+    'excitation_player': ExcitationPlayer,
 }
 
 
