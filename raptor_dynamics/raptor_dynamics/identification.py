@@ -21,8 +21,8 @@ inertia 50x the true one).
 
 **Base parameters** (`base_parameters`): QR with column pivoting of the torque regressor
 stacked over random states; the r independent columns are kept and the others are folded in,
-beta = pi_independent + K pi_dependent (Gautier). r = 46 for this arm with friction (36 + 12 - 2:
-the two unmoved Coulomb... see `BaseParameters.names`).
+beta = pi_independent + K pi_dependent (Gautier). r = 48 for this arm: 36 rigid-body
+combinations and the 6 viscous and 6 Coulomb coefficients (`BaseParameters.names`).
 
 **Fit** (`identify`): ordinary least squares, then weighted least squares with each joint's
 rows divided by its residual standard deviation (Gautier & Poignet); the covariance of beta
