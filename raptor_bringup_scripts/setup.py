@@ -13,7 +13,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.json')),
         # The graph scripts and their library: `source install/setup.bash`, then run
         # install/share/raptor_bringup_scripts/sim.sh (lib/graph.sh finds the installed nodes).
         ('share/' + package_name, [f'{name}.sh' for name in GRAPH_SCRIPTS]),
@@ -32,6 +32,7 @@ setup(
             'mcap_replay = raptor_bringup_scripts.mcap_replay_node:main',
             'raptor_report = raptor_bringup_scripts.report:main',
             'tether_relay = raptor_bringup_scripts.tether_relay_node:main',
+            'live_view = raptor_bringup_scripts.live_view_node:main',
         ],
     },
 )

@@ -22,6 +22,7 @@ ROSDEP_KEYS = {
     'matplotlib': 'python3-matplotlib', 'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
     'packaging': 'python3-packaging', 'pinocchio': 'pinocchio',
     'mcap': 'python3-mcap-pip', 'mcap_ros2': 'python3-mcap-ros2-support-pip', 'rosbags': 'python3-rosbags-pip',
+    'foxglove': 'python3-foxglove-sdk-pip', 'websockets': 'python3-websockets',
 }
 #: Test-only helper modules of this repo (conftest.py, a test folder's own modules), not packages.
 LOCAL_TEST_MODULES = {'conftest'} | {f.stem for f in ROOT.glob('*/test/*.py')} | {f.stem for f in ROOT.glob('tests/*.py')}
