@@ -7,7 +7,7 @@
 # The driver starts disarmed; this script arms it through ~/arm once telemetry flows.
 # Usage: raptor_bringup_scripts/hil.sh [--baud B] [--ber P] [--cycle-rate HZ]
 #        [sim.sh options: --duration S --out DIR --joystick DEV --profile NAME --separate
-#         --params-file F --no-report]
+#         --params-file F --no-report --no-live-view --live-view-control]
 #   --baud B        line rate [bit/s] (default 115200)
 #   --ber P         half-bit symbol error probability on the line (default 1e-4)
 #   --cycle-rate HZ driver poll rate = the loop rate (sim.sh's --rate; default 100)

@@ -4,12 +4,13 @@
 #   joy_to_twist runs too) or joy_reader (--joystick), joy_to_twist, dls_ik,
 #   smc_controller, sim_plant (real time, 1 kHz integration, joint_states at the loop rate),
 #   each its own process (--composed: all in one, raptor_composed), and mcap_record
-#   (every topic) -> OUT/run.mcap, then raptor_report -> OUT/report.
+#   (every topic) -> OUT/run.mcap, then raptor_report -> OUT/report; live_view serves the graph
+#   to Foxglove on ws://127.0.0.1:8765 (or the next free port; --no-live-view: not started).
 # Runs for --duration seconds from the start of the profile (and until it ends) or until
 # Ctrl-C; exits 1 with the reason when a node dies or the run did not do its job.
 # Usage: raptor_bringup_scripts/sim.sh [--duration S] [--out DIR] [--joystick /dev/input/jsN]
 #        [--profile NAME] [--rate HZ] [--composed | --separate] [--params-file FILE]... [--no-report]
-#        (--help for details)
+#        [--no-live-view | --live-view-control] (--help for details)
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/lib/graph.sh"

@@ -6,8 +6,9 @@
 # on the ROV (rov.sh). With --tether-delay the topside also runs tether_relay, which carries
 # those two topics with that delay, jitter and loss (a stand-in for tc netem); the topside
 # nodes then use topside/joint_setpoint and topside/joint_states.
+# live_view (unless --no-live-view) serves the topside's graph to Foxglove, as in sim.sh.
 # Waits for the ROV, then runs --duration seconds after the joystick starts (0: until Ctrl-C);
-# any node dying stops the run with an error.
+# any node dying stops the run with an error (live_view: the run goes on and fails at its end).
 # Usage: raptor_bringup_scripts/topside.sh [--duration S] [--out DIR] [--joystick DEV] [--profile P]
 #   [--params-file F]... [--peer IP] [--tether-delay S [--tether-jitter S] [--tether-loss P] [--tether-seed N]]
 set -euo pipefail
@@ -56,11 +57,12 @@ joy_node=(joy_script profile "'$CHAIN_PROFILE'" joy_script output joy joy_script
 [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "'$CHAIN_JOYSTICK'")
 graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" \
   mcap_record topics "[joy, twist_cmd, $setpoint, $states, robot_description, /diagnostics, /tf, /tf_static]" \
-  "${joy_node[@]}" ${relay[@]+"${relay[@]}"}
+  "${joy_node[@]}" ${relay[@]+"${relay[@]}"} $(chain_live_view_params)
 # Tether tuning first: the user's --params-file entries override it.
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${CHAIN_USER_PARAMS[@]+"${CHAIN_USER_PARAMS[@]}"})
 
 graph_start --last --nice 10 mcap_record mcap_record
+chain_live_view_start
 ((${#relay[@]})) && graph_start tether_relay tether_relay
 # One process for the topside chain (fewer participants to discover across the tether too).
 graph_start composed raptor_composed robot_description_publisher state_publisher dls_ik joy_to_twist \
@@ -68,6 +70,7 @@ graph_start composed raptor_composed robot_description_publisher state_publisher
 graph_log "waiting for the ROV (sim_plant or rs485_driver, smc_controller) across the tether"
 graph_wait_topics 90 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/joint_setpoint:sub" \
   "$RAPTOR_NS/$setpoint:pub" "$RAPTOR_NS/$states:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"
+chain_live_view_url
 if [[ -n "$CHAIN_JOYSTICK" ]]; then graph_start joy_reader joy_reader; else graph_start joy_script joy_script; fi
 graph_log "topside up: the chain is matched to the ROV, starting the joystick"
 chain_run

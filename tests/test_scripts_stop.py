@@ -1,4 +1,5 @@
-"""How `sim.sh` ends when it does not run to its duration: a node dying at start-up, or Ctrl-C.
+"""How `sim.sh` ends when it does not run to its duration: a node dying at start-up, or Ctrl-C;
+and how a run judges live_view dying under it (the graph goes on, the run fails at its end).
 
 Both must stop every process the script started (nodes and its graph probe, found by their
 open files in the run's output folder) and, for Ctrl-C, leave a finished MCAP.
@@ -75,3 +76,25 @@ def test_ctrl_c_stops_every_node_and_finishes_the_recording(procs, tmp_path):
     source = BagSource(out / 'run.mcap')  # finished: summary and index read without recovery
     assert not source.truncated and not source.warning, source.warning
     assert source.topics['/raptor/joint_states'].message_count > 200  # 2 s and more at 100 Hz
+
+
+def test_a_dead_live_view_is_reported_at_once_and_fails_the_run_at_its_end(procs, tmp_path):
+    out = tmp_path / 'sim'
+    proc = procs.start([str(SIM), '--duration', '6', '--out', str(out), '--no-report'], name='sim.sh')
+    wait_for(lambda: re.search(r'profile \S+ started', procs.log(proc)) or proc.poll() is not None, 120,
+             'the profile started')
+    log = procs.log(proc)
+    assert proc.poll() is None and 'live view: ws://127.0.0.1:' in log, log
+    live_view = int(re.search(r'started live_view \(pid (\d+)\)', log).group(1))
+    os.kill(live_view, signal.SIGKILL)
+    wait_for(lambda: "WARNING: node 'live_view'" in procs.log(proc) or proc.poll() is not None, 10,
+             'the warning about live_view')
+    assert proc.poll() is None, procs.log(proc)  # the graph goes on without it
+    rc = proc.wait(timeout=120)
+    log = procs.log(proc)
+    assert rc == 1, log
+    assert 'died with exit code 137' in log and 'the graph goes on without it' in log, log
+    assert 'tracking: worst joint' in log, log  # the run ran to its end and was reported
+    assert re.search(r'^live view: ws://127\.0\.0\.1:\d+ DIED \(exit 137', log, re.M), log
+    assert 'FAILED: live_view died during the run' in log and 'all nodes stopped' in log, log
+    wait_for(lambda: not processes_using(out), 5, f'no process left: {processes_using(out)}')

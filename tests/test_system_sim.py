@@ -9,6 +9,7 @@ and raptor_report's tracking error is within the live bound documented in
 raptor_bringup_scripts/README.md. A run whose arm cannot follow the joystick exits 1 and says so.
 """
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -40,9 +41,9 @@ MAX_DROPPED_S = 1.0
 EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
                    '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf', '/tf_static'}
 #: The processes of each layout (composed: every node but the recorder in one).
-NODES = {'composed': ('mcap_record', 'composed'),
-         'separate': ('mcap_record', 'robot_description_publisher', 'state_publisher', 'smc_controller', 'dls_ik',
-                      'joy_to_twist', 'sim_plant', 'joy_script')}
+NODES = {'composed': ('mcap_record', 'live_view', 'composed'),
+         'separate': ('mcap_record', 'live_view', 'robot_description_publisher', 'state_publisher', 'smc_controller',
+                      'dls_ik', 'joy_to_twist', 'sim_plant', 'joy_script')}
 
 
 @pytest.mark.parametrize('layout', ['separate', 'composed'])
@@ -50,6 +51,8 @@ def test_sim_sh_runs_the_whole_graph(procs, tmp_path, layout):
     out = tmp_path / 'sim'
     log = run_graph_script(procs, SIM, DURATION, out, NODES[layout], extra=(f'--{layout}',))
     assert 'tracking: worst joint' in log and 'rates: ' in log, log
+    assert re.search(r'^live view: ws://127\.0\.0\.1:\d+$', log, re.M), log  # the summary's line
+    assert 'stopped; channels' in (out / 'logs' / 'live_view.log').read_text()  # a clean stop
     for node in ('sim_plant', 'smc_controller', 'dls_ik'):
         assert f'{node} ' in log.split('loops (as each node measured itself):')[1].splitlines()[0], log
 
@@ -88,9 +91,10 @@ def test_sim_sh_fails_loudly_when_the_arm_does_not_follow_the_joystick(procs, tm
     slow.write_text('/raptor/dls_ik:\n  ros__parameters:\n    velocity_scale: 0.01\n')
     out = tmp_path / 'sim'
     proc = procs.start([str(SIM), '--duration', '12', '--out', str(out), '--params-file', str(slow),
-                        '--no-report'], name='sim.sh')
+                        '--no-report', '--no-live-view'], name='sim.sh')
     rc = proc.wait(timeout=180)
     log = procs.log(proc)
     assert rc == 1, log
     assert 'FAILED: the tool moved' in log and 'the run did not do its job' in log, log
+    assert 'live view: off (--no-live-view)' in log and 'started live_view' not in log, log
     assert 'all nodes stopped' in log

@@ -7,6 +7,8 @@
 # A run fails (exit 1, the reason in the summary) when a node dies, the scripted profile does
 # not start or not run to its end, the tool moves less than half of what the profile commands,
 # or a loop node runs below 80 % of its nominal rate for more than 1 s (raptor_report --check).
+# live_view (the Foxglove WebSocket bridge, unless --no-live-view) is an optional node: its
+# death does not stop the graph, but it fails the run at the end (chain_finish).
 
 CHAIN_DURATION=""
 CHAIN_RATE=100
@@ -23,11 +25,15 @@ CHAIN_JOYSTICK=""
 CHAIN_PROFILE=thesis
 CHAIN_REPORT=1
 CHAIN_USER_PARAMS=()
+CHAIN_LIVE_VIEW=1          # start live_view (--no-live-view: not)
+CHAIN_LIVE_VIEW_CONTROL=0  # --live-view-control: clients may publish twist_cmd/joy and set parameters
+CHAIN_LIVE_VIEW_URL=""
 
 chain_usage() {
   cat <<EOF
 usage: $(basename "$0") [--duration SECONDS] [--out DIR] [--joystick /dev/input/jsN] [--profile NAME]
                         [--rate HZ] [--composed | --separate] [--params-file FILE]... [--no-report]
+                        [--no-live-view | --live-view-control]
 
   --duration S      run S seconds from the moment the scripted profile starts publishing, and
                     at least until it has ended (0: until Ctrl-C); default 15 with the scripted
@@ -42,6 +48,11 @@ usage: $(basename "$0") [--duration SECONDS] [--out DIR] [--joystick /dev/input/
   --profile NAME    joy_script profile: thesis (default), square, tool_roll, or a YAML path
   --params-file F   extra ROS parameters file for every node (keys /raptor/<node>; repeatable)
   --no-report       no plots at the end (the run's checks and metrics.json still run)
+  --no-live-view    do not start live_view, the Foxglove WebSocket bridge (by default it serves
+                    the graph on ws://127.0.0.1:8765, or the next free port: printed in the log
+                    and the summary; its parameters, e.g. host, in a --params-file as /raptor/live_view)
+  --live-view-control  let Foxglove clients publish twist_cmd and joy and set the nodes'
+                    parameters through live_view (off by default: they only watch)
 EOF
 }
 
@@ -59,6 +70,8 @@ chain_parse() {
       --separate) CHAIN_COMPOSED=0; shift ;;
       --params-file) CHAIN_USER_PARAMS+=("$(realpath "${2:?--params-file needs a file}")"); shift 2 ;;
       --no-report) CHAIN_REPORT=0; shift ;;
+      --no-live-view) CHAIN_LIVE_VIEW=0; shift ;;
+      --live-view-control) CHAIN_LIVE_VIEW_CONTROL=1; shift ;;
       -h | --help) chain_usage "$kind"; exit 0 ;;
       *) chain_usage "$kind" >&2; graph_die "unknown option $1" ;;
     esac
@@ -80,6 +93,48 @@ chain_parse() {
   CHAIN_OUT=${CHAIN_OUT:-$RAPTOR_OUT_BASE/$kind-$(date -u +%Y%m%d-%H%M%S)}
   local f
   for f in "${CHAIN_USER_PARAMS[@]}"; do [[ -f "$f" ]] || graph_die "--params-file $f: no such file"; done
+  ((CHAIN_LIVE_VIEW || !CHAIN_LIVE_VIEW_CONTROL)) || graph_die "--live-view-control and --no-live-view contradict each other"
+}
+
+# live_view's parameters (NODE KEY VALUE triplets for graph_params).
+chain_live_view_params() {
+  ((CHAIN_LIVE_VIEW)) || return 0
+  echo live_view port 8765
+  ((CHAIN_LIVE_VIEW_CONTROL)) && echo live_view client_publish true live_view parameters "'write'"
+  return 0
+}
+
+# Start live_view (optional, niced: outside the loop), unless --no-live-view.
+chain_live_view_start() {
+  ((CHAIN_LIVE_VIEW)) || return 0
+  graph_start --optional --nice 10 live_view live_view
+}
+
+# Wait (bounded) for live_view's address in its log, and say it; a live_view that does not
+# come up is reported (graph_check_optional), not waited for.
+chain_live_view_url() {
+  ((CHAIN_LIVE_VIEW)) || return 0
+  local line
+  if line=$(graph_poll_log live_view 'live view: ws://' 30); then
+    CHAIN_LIVE_VIEW_URL=$(grep -o 'ws://[^ ]*' <<<"$line")
+    graph_log "live view: $CHAIN_LIVE_VIEW_URL (Foxglove: Open connection > Foxglove WebSocket; layout raptor_bringup_scripts/config/foxglove_layout.json)"
+  else
+    graph_check_optional
+    graph_log "WARNING: live_view did not report its address within 30 s (see $GRAPH_OUT/logs/live_view.log)"
+  fi
+}
+
+# The summary's live-view line.
+chain_live_view_summary() {
+  local dead
+  if ((!CHAIN_LIVE_VIEW)); then echo "live view: off (--no-live-view)"; return 0; fi
+  for dead in ${GRAPH_OPTIONAL_DEAD[@]+"${GRAPH_OPTIONAL_DEAD[@]}"}; do
+    if [[ "$dead" == "live_view "* ]]; then
+      echo "live view: ${CHAIN_LIVE_VIEW_URL:-(no address)} DIED (exit ${dead#live_view }; see $GRAPH_OUT/logs/live_view.log)"
+      return 0
+    fi
+  done
+  echo "live view: ${CHAIN_LIVE_VIEW_URL:-(no address reported; see $GRAPH_OUT/logs/live_view.log)}"
 }
 
 # The loop rate as the nodes' parameters (NODE KEY VALUE triplets for graph_params).
@@ -102,9 +157,10 @@ chain_start_front() {
   # processes on shared cores (raptor_control/README.md, loop_delay).
   # shellcheck disable=SC2046
   graph_params "$GRAPH_OUT/params.yaml" mcap_record output "'$GRAPH_OUT/run.mcap'" "${joy_node[@]}" \
-    smc_controller loop_delay 0.02 $(chain_rate_params) "$@"
+    smc_controller loop_delay 0.02 $(chain_rate_params) $(chain_live_view_params) "$@"
   GRAPH_PARAMS_FILES+=(${CHAIN_USER_PARAMS[@]+"${CHAIN_USER_PARAMS[@]}"})
   graph_start --last --nice 10 mcap_record mcap_record
+  chain_live_view_start
   ((CHAIN_COMPOSED)) && return 0
   local n
   for n in "${CHAIN_NODES[@]}"; do graph_start --nice "$CHAIN_NICE" "$n" "$n"; done
@@ -134,6 +190,7 @@ chain_start_input() {
     "$RAPTOR_NS/joint_setpoint:pub" "$RAPTOR_NS/twist_cmd:pub" \
     "$RAPTOR_NS/joint_states:sub:3" "$RAPTOR_NS/effort_cmd:sub:2" \
     "$RAPTOR_NS/joint_setpoint:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"
+  chain_live_view_url
   ((CHAIN_COMPOSED)) || graph_start --nice "$CHAIN_NICE" "$input" "$input"
 }
 
@@ -167,8 +224,9 @@ chain_run() {
 }
 
 # Stop every node (recorder last), report on the MCAP (plots unless --no-report), print where
-# things are and a summary; exit 1 with the reasons when the run's checks failed.
+# things are and a summary; exit 1 with the reasons when the run's checks failed or live_view died.
 chain_finish() {
+  graph_check_optional
   graph_stop_all
   local mcap="$GRAPH_OUT/run.mcap"
   [[ -s "$mcap" ]] || graph_die "the recorder wrote no $mcap (see $GRAPH_OUT/logs/mcap_record.log)"
@@ -181,6 +239,11 @@ chain_finish() {
   ((rc == 0 || rc == 3)) || graph_die "raptor_report failed on $mcap (exit $rc)"
   echo "report: $GRAPH_OUT/report (metrics.json$( ((CHAIN_REPORT)) && echo ' and PNGs'))"
   echo "logs:   $GRAPH_OUT/logs"
+  chain_live_view_summary
   grep -v '^report written' <<<"$summary"
+  local live_dead
+  live_dead=$(chain_live_view_summary | grep -c DIED || true)
+  ((live_dead == 0)) || echo "FAILED: live_view died during the run (the graph went on without it)"
   ((rc == 0)) || graph_die "the run did not do its job (FAILED lines above)"
+  ((live_dead == 0)) || graph_die "live_view died during the run (see $GRAPH_OUT/logs/live_view.log)"
 }

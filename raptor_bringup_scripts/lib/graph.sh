@@ -1,13 +1,16 @@
 # Shared bash library of the graph scripts (sim.sh, hil.sh, record.sh, replay.sh).
 # Source it, then:
 #   graph_init OUT_DIR            set-up, ROS environment, OUT_DIR/logs, the stop trap
-#   graph_start [--last] [--plain] [--nice N] NAME EXE [ARGS...]
+#   graph_start [--last] [--plain] [--optional] [--nice N] NAME EXE [ARGS...]
 #                                 start venv entry point EXE as node NAME in $RAPTOR_NS with the
 #                                 params files of graph_params (ROS arguments in ARGS go after
 #                                 their own --ros-args), log to OUT_DIR/logs/NAME.log;
 #                                 --last: stopped after the others; --plain: not a ROS node;
 #                                 --nice N: lower CPU priority (nice N), for nodes outside the
-#                                 control loop, so that the loop wins when the cores are busy
+#                                 control loop, so that the loop wins when the cores are busy;
+#                                 --optional: its death does not stop the graph (live_view): it
+#                                 is reported at once (WARNING and its log's tail) and kept in
+#                                 GRAPH_OPTIONAL_DEAD for the script to judge at the end
 #   graph_wait_topics TIMEOUT TOPIC:pub|sub[:N] ...
 #                                 wait until each topic has >= N (default 1) publishers/subscribers
 #   graph_run DURATION            watch the nodes for DURATION s (0 = until Ctrl-C)
@@ -46,6 +49,8 @@ GRAPH_OUT=""
 GRAPH_NAMES=()
 GRAPH_PIDS=()
 GRAPH_LAST=()
+GRAPH_OPTIONAL=()
+GRAPH_OPTIONAL_DEAD=()  # "name exit-code" of each optional node that died
 GRAPH_PARAMS_FILES=()
 GRAPH_STOPPED=0
 GRAPH_PROBE_PID=""
@@ -128,11 +133,12 @@ graph_python() {
 }
 
 graph_start() {
-  local last=0 plain=0 nice=0
+  local last=0 plain=0 nice=0 optional=0
   while [[ "$1" == --* ]]; do
     case $1 in
       --last) last=1 ;;
       --plain) plain=1 ;;
+      --optional) optional=1 ;;
       --nice) nice=${2:?graph_start --nice needs a value}; shift ;;
       *) graph_die "graph_start: unknown option $1" ;;
     esac
@@ -152,8 +158,11 @@ graph_start() {
   GRAPH_NAMES+=("$name")
   GRAPH_PIDS+=("$!")
   ((last)) && GRAPH_LAST+=("$name")
+  ((optional)) && GRAPH_OPTIONAL+=("$name")
   graph_log "started $name (pid $!)"
 }
+
+graph_optional() { [[ " ${GRAPH_OPTIONAL[*]} " == *" $1 "* ]]; }
 
 graph_pid() {
   local i
@@ -167,10 +176,11 @@ graph_alive() {
   kill -0 "$1" 2>/dev/null && [[ "$(awk '{print $3}' "/proc/$1/stat" 2>/dev/null)" != Z ]]
 }
 
-# The first node that is no longer running, as "name pid"; nothing when all run.
+# The first node (not --optional) that is no longer running, as "name pid"; nothing when all run.
 graph_dead_node() {
   local i
   for i in "${!GRAPH_PIDS[@]}"; do
+    graph_optional "${GRAPH_NAMES[$i]}" && continue
     if ! graph_alive "${GRAPH_PIDS[$i]}"; then
       echo "${GRAPH_NAMES[$i]} ${GRAPH_PIDS[$i]}"
       return 0
@@ -186,8 +196,29 @@ graph_report_death() {
   graph_die "node '$name' died"
 }
 
+# Optional nodes that died since the last look: a WARNING with their log's tail, once each,
+# and GRAPH_OPTIONAL_DEAD; the graph goes on. (In a subshell it does nothing: the main shell
+# keeps the record.)
+graph_check_optional() {
+  ((BASH_SUBSHELL == 0)) || return 0
+  local i name pid rc
+  for i in "${!GRAPH_PIDS[@]}"; do
+    name=${GRAPH_NAMES[$i]} pid=${GRAPH_PIDS[$i]}
+    graph_optional "$name" || continue
+    [[ " ${GRAPH_OPTIONAL_DEAD[*]+${GRAPH_OPTIONAL_DEAD[*]}} " == *" $name "* ]] && continue
+    graph_alive "$pid" && continue
+    rc=0
+    wait "$pid" 2>/dev/null || rc=$?
+    GRAPH_OPTIONAL_DEAD+=("$name $rc")
+    graph_log "WARNING: node '$name' (pid $pid) died with exit code $rc; the graph goes on without it, and the run will fail at its end. Last lines of $GRAPH_OUT/logs/$name.log:"
+    tail -n 25 "$GRAPH_OUT/logs/$name.log" | sed 's/^/    | /' >&2
+  done
+  return 0
+}
+
 graph_check_alive() {
   local dead
+  graph_check_optional
   dead=$(graph_dead_node)
   [[ -z "$dead" ]] || graph_report_death $dead
 }
@@ -230,7 +261,9 @@ graph_wait_exit() {
   local pid rc=0 i
   pid=$(graph_pid "$1")
   while graph_alive "$pid"; do
+    graph_check_optional
     for i in "${!GRAPH_PIDS[@]}"; do
+      graph_optional "${GRAPH_NAMES[$i]}" && continue
       [[ "${GRAPH_PIDS[$i]}" == "$pid" ]] || graph_alive "${GRAPH_PIDS[$i]}" || graph_report_death "${GRAPH_NAMES[$i]}" "${GRAPH_PIDS[$i]}"
     done
     sleep 0.2

@@ -80,3 +80,29 @@ def test_parameter_names_and_values():
     pv = ParameterValue(type=kind)
     setattr(pv, lv.field_name(kind), value)
     assert lv.from_ros(pv) == (lv.DOUBLE, 0.25)
+
+
+def test_the_foxglove_layout_shows_topics_the_graph_publishes():
+    import json
+    import re
+    from pathlib import Path
+
+    from raptor_bringup_scripts.msg_definitions import message_class
+    layout = json.loads((Path(__file__).parents[1] / 'config' / 'foxglove_layout.json').read_text())
+    panels = layout['configById']
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node['first']) + leaves(node['second'])
+    assert sorted(leaves(layout['layout'])) == sorted(panels)
+    types = {'/raptor/joint_states': 'sensor_msgs/msg/JointState',
+             '/raptor/joint_setpoint': 'trajectory_msgs/msg/JointTrajectory',
+             '/raptor/effort_cmd': 'std_msgs/msg/Float64MultiArray'}
+    paths = [p['value'] for name, cfg in panels.items() if name.startswith('Plot!') for p in cfg['paths']]
+    assert len(paths) == 18
+    for path in paths:
+        topic, first_field = re.match(r'(/[\w/]+)\.(\w+)', path).groups()
+        assert first_field in message_class(types[topic]).get_fields_and_field_types(), path
+    urdf = panels['3D!raptor']['layers']['raptor-urdf']
+    assert (urdf['layerId'], urdf['sourceType'], urdf['topic']) == ('foxglove.Urdf', 'topic', '/raptor/robot_description')
+    assert panels['3D!raptor']['followTf'] == 'raptor_base'
+    assert panels['DiagnosticSummary!raptor']['topicToRender'] == '/diagnostics'
