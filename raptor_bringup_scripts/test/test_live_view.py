@@ -18,6 +18,9 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from geometry_msgs.msg import TwistStamped
+from rcl_interfaces.msg import Parameter as RosParameter
+from rcl_interfaces.msg import ParameterValue
+from rcl_interfaces.srv import SetParameters
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
@@ -172,6 +175,7 @@ def test_joint_states_stream_only_while_a_client_subscribes(ros, client_factory)
                    'live_view dropping its joint_states subscription')
 
     # The URDF is latched: a second client subscribing later still gets it.
+    ros.spin_until(lambda: '/raptor/robot_description' in client.channels, 20, 'robot_description advertised')
     urdf = client.channels['/raptor/robot_description']
     client.send({'op': 'subscribe', 'subscriptions': [{'id': 7, 'channelId': urdf['id']}]})
     later = client_factory(port)
@@ -255,6 +259,16 @@ def test_client_twist_reaches_twist_cmd_when_enabled(ros, client_factory):
     client.send({'op': 'setParameters', 'id': 's1', 'parameters': [{'name': name, 'value': True}]})
     answer = client.op(ros, 'parameterValues', 20, lambda op: op.get('id') == 's1')
     assert answer['parameters'] == [{'name': name, 'value': True}]
+    # A change made in ROS (not by the client) reaches a client subscribed to the parameter.
+    client.send({'op': 'subscribeParameterUpdates', 'parameterNames': [name]})
+    ros.spin_for(0.5)
+    setter = ros.node.create_client(SetParameters, '/raptor/robot_description_publisher/set_parameters')
+    assert setter.wait_for_service(timeout_sec=10)
+    future = setter.call_async(SetParameters.Request(parameters=[
+        RosParameter(name='use_sim_time', value=ParameterValue(type=1, bool_value=False))]))
+    ros.spin_until(future.done, 10, 'set_parameters from the test')
+    update = client.op(ros, 'parameterValues', 20, lambda op: 'id' not in op)
+    assert update['parameters'] == [{'name': name, 'value': False}]
     read_only = '/raptor/robot_description_publisher.urdf_path'
     client.send({'op': 'setParameters', 'id': 's2', 'parameters': [{'name': read_only, 'value': '/x'}]})
     answer = client.op(ros, 'parameterValues', 20, lambda op: op.get('id') == 's2')
