@@ -38,12 +38,13 @@ def normalize_type(name: str) -> str:
 
 @dataclass
 class TopicChannel:
-    """One ROS topic advertised as a WebSocket channel."""
+    """One ROS topic advertised as a WebSocket channel (`present`: it has a publisher now)."""
 
     topic: str
     type_name: str
     channel_id: int | None = None
     clients: set[int] = field(default_factory=set)
+    present: bool = True
 
 
 class ChannelBook:
@@ -52,6 +53,9 @@ class ChannelBook:
     The caller creates the SDK channel for each topic that `update` returns as added and
     tells the book its id (`bind`); `subscribe`/`unsubscribe` then return the topic when
     its ROS subscription is to be created (first client) or destroyed (last client).
+    A channel is never closed (foxglove-sdk 0.30's Channel.close can deadlock against a
+    client's subscribe in flight): a topic that loses its publishers stays advertised,
+    absent, with its clients, and is subscribed again when it comes back with its type.
     """
 
     def __init__(self, wanted: set[str] | None = None, excluded: set[str] | None = None) -> None:
@@ -64,26 +68,37 @@ class ChannelBook:
         """Whether a topic may be advertised at all (topics / exclude_topics)."""
         return (self.wanted is None or topic in self.wanted) and topic not in self.excluded
 
-    def update(self, published: dict[str, str]) -> tuple[list[tuple[str, str]], list[str]]:
+    def update(self, published: dict[str, str]) -> tuple[list[tuple[str, str]], list[str], list[str]]:
         """Compare with the topics that have a publisher now ({topic: type}).
 
-        Returns (added [(topic, type)], removed [topic]); a topic whose type changed is in
-        both. Added topics are in the book (unbound) at return, removed ones are gone.
+        Returns (added [(topic, type)]: new channels to create; gone [topic]: present topics
+        that lost their publishers or changed type; back [topic]: absent topics published
+        again with their type). A topic that changed type is in gone and then in added (its
+        old channel is left to the caller, unbound).
         """
-        removed = [t for t, ch in self.topics.items()
-                   if published.get(t) != ch.type_name]
-        for t in removed:
-            self._forget(t)
+        gone = [t for t, ch in self.topics.items() if ch.present and published.get(t) != ch.type_name]
+        for t in gone:
+            self.topics[t].present = False
+        for t in [t for t, ch in self.topics.items() if not ch.present and t in published
+                  and published[t] != ch.type_name]:
+            self._forget(t)  # another type now: a new channel
+        back = [t for t, ch in self.topics.items() if not ch.present and published.get(t) == ch.type_name]
+        for t in back:
+            self.topics[t].present = True
         added = [(t, ty) for t, ty in sorted(published.items())
                  if t not in self.topics and self.eligible(t)]
         for t, ty in added:
             self.topics[t] = TopicChannel(t, ty)
-        return added, removed
+        return added, gone, back
 
     def bind(self, topic: str, channel_id: int) -> None:
         """Record the SDK channel id of a topic."""
         self.topics[topic].channel_id = channel_id
         self._by_channel[channel_id] = topic
+
+    def forget(self, topic: str) -> None:
+        """Drop a topic that could not be advertised."""
+        self._forget(topic)
 
     def _forget(self, topic: str) -> None:
         ch = self.topics.pop(topic)
@@ -91,33 +106,33 @@ class ChannelBook:
             self._by_channel.pop(ch.channel_id, None)
 
     def topic_of(self, channel_id: int) -> str | None:
-        """The topic of a channel id (None when unknown or removed)."""
+        """The topic of a channel id (None when unknown or retyped)."""
         return self._by_channel.get(channel_id)
 
     def subscribe(self, client_id: int, channel_id: int) -> str | None:
-        """A client subscribed: the topic when it is the channel's first subscriber."""
+        """A client subscribed: the topic when it is the first subscriber of a present topic."""
         topic = self._by_channel.get(channel_id)
         if topic is None:
             return None
-        clients = self.topics[topic].clients
-        first = not clients
-        clients.add(client_id)
-        return topic if first else None
+        ch = self.topics[topic]
+        first = not ch.clients
+        ch.clients.add(client_id)
+        return topic if first and ch.present else None
 
     def unsubscribe(self, client_id: int, channel_id: int) -> str | None:
-        """A client unsubscribed (or left): the topic when no subscriber is left."""
+        """A client unsubscribed (or left): the topic when no subscriber is left (and it is present)."""
         topic = self._by_channel.get(channel_id)
         if topic is None:
             return None
-        clients = self.topics[topic].clients
-        if client_id not in clients:
+        ch = self.topics[topic]
+        if client_id not in ch.clients:
             return None
-        clients.discard(client_id)
-        return None if clients else topic
+        ch.clients.discard(client_id)
+        return None if ch.clients or not ch.present else topic
 
     def subscribed(self) -> list[str]:
-        """Topics with at least one subscribed client."""
-        return [t for t, ch in self.topics.items() if ch.clients]
+        """Present topics with at least one subscribed client (those to subscribe in ROS)."""
+        return [t for t, ch in self.topics.items() if ch.clients and ch.present]
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import queue
 import threading
 import time
+import traceback
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -170,6 +171,7 @@ class LiveViewNode(Node):
         self._wake = self.create_guard_condition(self._drain)
         self._polled = PolledGroup()
         self._channels: dict[str, Channel] = {}
+        self._retyped: list[Channel] = []  # channels of topics that changed type (kept, see ChannelBook)
         self._subs: dict[str, object] = {}
         self._latched: dict[str, deque] = {}  # transient-local topic -> its last messages
         self._poll_timer = None
@@ -181,7 +183,7 @@ class LiveViewNode(Node):
         self._param_events = None
         self._skipped: set[str] = set()
         self.counts = {'forwarded': 0, 'client_published': 0, 'client_refused': 0, 'client_dropped': 0,
-                       'client_malformed': 0, 'parameter_requests': 0}
+                       'client_malformed': 0, 'parameter_requests': 0, 'errors': 0}
         self.diagnostics = DiagnosticsPublisher(self)
         self.fx = foxglove.Context()
         self.server = self._start_server()
@@ -237,7 +239,13 @@ class LiveViewNode(Node):
             if kind == 'message':
                 with self._lock:
                     self._pending_messages -= 1
-            getattr(self, f'_on_{kind}')(*args)
+            try:
+                getattr(self, f'_on_{kind}')(*args)
+            except Exception:  # noqa: BLE001 - one client's request must not end the viewer
+                self.counts['errors'] += 1
+                self.get_logger().error(f'handling {kind} {args[:2]} failed:\n{traceback.format_exc()}')
+                if kind == 'param_job':
+                    args[0].done.set()
 
     # -- topics -> channels ------------------------------------------------------------------
     def _discover(self) -> None:
@@ -250,18 +258,23 @@ class LiveViewNode(Node):
                 published[name] = types[0]
         for key, (topic, encoding, schema) in list(self._retry.items()):
             self._on_advertise(*key, topic, encoding, schema, graph)
-        added, removed = self.book.update(published)
-        for topic in removed:
+        added, gone, back = self.book.update(published)
+        for topic in gone:
             self._unsubscribe_ros(topic)
-            self._channels.pop(topic).close()
-            self.get_logger().info(f'channel closed: {topic}')
+            self.get_logger().info(f'{topic} has no publisher any more (its channel stays advertised)')
+        for topic in back:
+            self.get_logger().info(f'{topic} is published again')
+            if self.book.topics[topic].clients:
+                self._subscribe_ros(topic)
         for topic, type_name in added:
+            if topic in self._channels:  # it changed type: its old channel stays, unbound (never closed)
+                self._retyped.append(self._channels.pop(topic))
             try:
                 message_class(type_name)
                 definition = full_definition(type_name)
             except (ImportError, AttributeError, LookupError, ValueError) as exc:
                 self._skipped.add(topic)
-                self.book.topics.pop(topic, None)
+                self.book.forget(topic)
                 self.get_logger().warning(f'not offering {topic}: type {type_name} unavailable ({exc})')
                 continue
             channel = Channel(topic, schema=Schema(name=type_name, encoding='ros2msg', data=definition.encode()),
@@ -515,8 +528,11 @@ class LiveViewNode(Node):
 
     def _report(self) -> None:
         refused = self.counts['client_refused'] + self.counts['client_malformed'] + self.counts['client_dropped']
-        self.diagnostics.publish(WARN if refused else OK,
-                                 'client messages refused' if refused else 'serving', self._values())
+        if self.counts['errors']:
+            self.diagnostics.publish(WARN, 'errors handling client requests (see the log)', self._values())
+        else:
+            self.diagnostics.publish(WARN if refused else OK,
+                                     'client messages refused' if refused else 'serving', self._values())
 
     def close(self) -> None:
         """Stop the WebSocket server and print the counts."""

@@ -9,11 +9,11 @@ JS = 'sensor_msgs/msg/JointState'
 
 def test_a_topic_is_subscribed_from_the_first_client_to_the_last():
     book = lv.ChannelBook()
-    added, removed = book.update({'/raptor/joint_states': JS, '/tf': 'tf2_msgs/msg/TFMessage'})
-    assert added == [('/raptor/joint_states', JS), ('/tf', 'tf2_msgs/msg/TFMessage')] and removed == []
+    added, gone, back = book.update({'/raptor/joint_states': JS, '/tf': 'tf2_msgs/msg/TFMessage'})
+    assert added == [('/raptor/joint_states', JS), ('/tf', 'tf2_msgs/msg/TFMessage')] and gone == back == []
     book.bind('/raptor/joint_states', 1)
     book.bind('/tf', 2)
-    assert book.update({'/raptor/joint_states': JS, '/tf': 'tf2_msgs/msg/TFMessage'}) == ([], [])
+    assert book.update({'/raptor/joint_states': JS, '/tf': 'tf2_msgs/msg/TFMessage'}) == ([], [], [])
     assert book.subscribe(10, 1) == '/raptor/joint_states'  # first client: subscribe in ROS
     assert book.subscribe(11, 1) is None
     assert book.subscribe(10, 1) is None  # the same client again
@@ -25,17 +25,23 @@ def test_a_topic_is_subscribed_from_the_first_client_to_the_last():
     assert book.subscribe(10, 99) is None and book.unsubscribe(10, 99) is None  # unknown channel
 
 
-def test_vanished_and_retyped_topics_are_removed_and_readvertised():
+def test_a_vanished_topic_keeps_its_channel_and_clients_and_a_retyped_one_gets_a_new_channel():
     book = lv.ChannelBook(excluded={'/rosout'})
     book.update({'/a': JS, '/rosout': 'rcl_interfaces/msg/Log'})
     assert list(book.topics) == ['/a']
     book.bind('/a', 1)
-    book.subscribe(5, 1)
-    assert book.update({'/a': 'std_msgs/msg/String'}) == ([('/a', 'std_msgs/msg/String')], ['/a'])
-    assert book.topic_of(1) is None and book.subscribe(5, 1) is None  # the old channel is gone
-    assert book.update({}) == ([], ['/a'])
+    assert book.subscribe(5, 1) == '/a'
+    assert book.update({}) == ([], ['/a'], [])  # gone: unsubscribe in ROS, the channel stays
+    assert book.subscribed() == [] and book.topic_of(1) == '/a'
+    assert book.subscribe(6, 1) is None and book.unsubscribe(6, 1) is None  # absent: nothing in ROS
+    assert book.update({'/a': JS}) == ([], [], ['/a'])  # back, with client 5 still subscribed
+    assert book.subscribed() == ['/a']
+    assert book.update({'/a': 'std_msgs/msg/String'}) == ([('/a', 'std_msgs/msg/String')], ['/a'], [])
+    assert book.topic_of(1) is None and book.subscribe(5, 1) is None  # the old channel is unbound
+    book.bind('/a', 2)
+    assert book.subscribe(5, 2) == '/a'
     only = lv.ChannelBook(wanted={'/b'})
-    assert only.update({'/a': JS, '/b': JS}) == ([('/b', JS)], [])
+    assert only.update({'/a': JS, '/b': JS}) == ([('/b', JS)], [], [])
 
 
 def test_client_publishing_policy():
