@@ -431,11 +431,8 @@ class LiveViewNode(Node):
         return sorted(set(nodes))
 
     def _call(self, job: _ParamJob, node: str, srv: type, suffix: str, request, then) -> None:
-        """Call a node's parameter service; `then(response)` on the answer (None if absent)."""
+        """Call a node's parameter service once it is there (bounded); `then(response)` on the answer."""
         client = self._param_client(node, srv, suffix)
-        if not client.service_is_ready():
-            job.errors.append(f'{node} has no {suffix} service')
-            return
         job.start()
         deadline = time.monotonic() + self.params.parameter_timeout
 
@@ -447,7 +444,25 @@ class LiveViewNode(Node):
                     job.errors.append(f'{node}/{suffix}: {exc}')
             job.finish()
 
-        client.call_async(request).add_done_callback(done)
+        def attempt() -> None:
+            if client.service_is_ready():
+                client.call_async(request).add_done_callback(done)
+            elif time.monotonic() > deadline:
+                job.errors.append(f'{node} has no {suffix} service')
+                job.finish()
+            else:  # a client just made, or a node just started: not discovered yet
+                self._later(0.05, attempt)
+
+        attempt()
+
+    def _later(self, delay: float, fn) -> None:
+        """Run `fn` once, `delay` s from now, on the executor."""
+        timer = None
+
+        def fire() -> None:
+            self.destroy_timer(timer)
+            fn()
+        timer = self.create_timer(delay, fire)
 
     def _on_param_job(self, job: _ParamJob) -> None:
         self.counts['parameter_requests'] += 1
