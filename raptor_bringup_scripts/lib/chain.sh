@@ -124,10 +124,11 @@ chain_live_view_url() {
   fi
 }
 
-# The summary's live-view line.
+# The summary's live-view line (none from a script that never starts live_view: rov.sh).
 chain_live_view_summary() {
   local dead
   if ((!CHAIN_LIVE_VIEW)); then echo "live view: off (--no-live-view)"; return 0; fi
+  graph_pid live_view >/dev/null || return 0
   for dead in ${GRAPH_OPTIONAL_DEAD[@]+"${GRAPH_OPTIONAL_DEAD[@]}"}; do
     if [[ "$dead" == "live_view "* ]]; then
       echo "live view: ${CHAIN_LIVE_VIEW_URL:-(no address)} DIED (exit ${dead#live_view }; see $GRAPH_OUT/logs/live_view.log)"
