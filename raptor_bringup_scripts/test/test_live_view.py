@@ -10,6 +10,7 @@ import contextlib
 import json
 import queue
 import re
+import socket
 import struct
 import threading
 import time
@@ -111,8 +112,8 @@ def client_factory():
         c.close()
 
 
-def start_live_view(ros, *params: str) -> tuple[object, int]:
-    args = ['live_view', '--ros-args', '-r', '__ns:=/raptor', '-p', 'port:=0', '-p', 'discovery_period:=0.2']
+def start_live_view(ros, *params: str, port: int = 0) -> tuple[object, int]:
+    args = ['live_view', '--ros-args', '-r', '__ns:=/raptor', '-p', f'port:={port}', '-p', 'discovery_period:=0.2']
     for p in params:
         args += ['-p', p]
     proc = ros.start(args)
@@ -280,3 +281,13 @@ def test_client_twist_reaches_twist_cmd_when_enabled(ros, client_factory):
     assert ros.stop(proc) == 0, ros.log(proc)
     log = ros.log(proc)
     assert 'client_published 1' in log and 'client_malformed 1' in log and 'client_refused 1' in log, log
+
+
+def test_a_taken_port_moves_live_view_to_the_next_free_one(ros):
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        proc, got = start_live_view(ros, port=port)
+        assert port < got <= port + 20, ros.log(proc)
+        assert ros.stop(proc) == 0, ros.log(proc)
