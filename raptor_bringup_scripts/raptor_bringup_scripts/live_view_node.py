@@ -7,7 +7,8 @@ channel, with a raw subscription whose CDR bytes go to the clients unchanged, so
 live_view costs a graph scan a second. The subscriptions are polled every `poll_period` s
 (as mcap_record's): best effort for volatile topics (no acknowledgements asked of the loop's
 publishers), reliable and transient local for latched ones (the URDF, /tf_static), whose
-last messages are sent again when another client subscribes.
+last messages are sent again when another client subscribes. Channels are never closed
+(see `live_view.ChannelBook`): a topic without publishers stays advertised.
 
 Clients may publish (`client_publish`, off by default) only into `publish_topics`
 (twist_cmd, joy), only CDR of the topic's type (or geometry_msgs/Twist into twist_cmd, as
