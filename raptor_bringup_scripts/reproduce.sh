@@ -5,26 +5,28 @@
 #             (python -m raptor_ik.ik_scenario)
 #   tracking  ThesisSMC (continuous) and DiscreteSMC at the 100 Hz loop, +-20 % mass, K = 0.8 and the
 #             disturbance, thesis 7.4 (python -m raptor_control.tracking_scenario)
+#   keep_out  the tool driven at each keep-out volume and at the arm's own base: approach, stop at
+#             the margin, slide along, leave (python -m raptor_ik.keep_out_scenario)
 #   sim       the live graph (sim.sh) on the thesis joystick profile: MCAP + report
 #   all       all of the above (default)
-# Usage: raptor_bringup_scripts/reproduce.sh [freefall|ik|tracking|sim|all]... [--out DIR]
+# Usage: raptor_bringup_scripts/reproduce.sh [freefall|ik|tracking|keep_out|sim|all]... [--out DIR]
 # Default DIR: out/reproduce-<UTC time>; each scenario writes DIR/<scenario>/ and DIR/<scenario>.log.
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 root=$(cd "$here/.." && pwd)
-usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
 
 out="" picked=()
 while (($#)); do
   case $1 in
     --out) out=${2:?--out needs a directory}; shift 2 ;;
-    freefall | ik | tracking | sim) picked+=("$1"); shift ;;
-    all) picked+=(freefall ik tracking sim); shift ;;
+    freefall | ik | tracking | keep_out | sim) picked+=("$1"); shift ;;
+    all) picked+=(freefall ik tracking keep_out sim); shift ;;
     -h | --help) usage; exit 0 ;;
     *) usage >&2; echo "reproduce.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
-((${#picked[@]})) || picked=(freefall ik tracking sim)
+((${#picked[@]})) || picked=(freefall ik tracking keep_out sim)
 out=${out:-$root/out/reproduce-$(date -u +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
@@ -49,6 +51,7 @@ for s in "${picked[@]}"; do
     freefall) run freefall "$py" -m raptor_dynamics.freefall_scenario --out "$out/freefall" ;;
     ik) run ik "$py" -m raptor_ik.ik_scenario --out "$out/ik" ;;
     tracking) run tracking "$py" -m raptor_control.tracking_scenario --out "$out/tracking" ;;
+    keep_out) run keep_out "$py" -m raptor_ik.keep_out_scenario --out "$out/keep_out" ;;
     sim) run sim "$here/sim.sh" --out "$out/sim" ;;
   esac
 done

@@ -4,7 +4,7 @@ The imports of `<pkg>/<pkg>/*.py` must be the package's exec dependencies (`exec
 `depend`), and those of `<pkg>/test/*.py` beyond them its `test_depend`s. Standard-library
 modules and the package itself are left out. Libraries that Debian packages carry go by their
 Debian rosdep key (python3-numpy); those only on the package registry by the `-pip` rosdep
-convention (python3-mcap-pip); Pinocchio by the ROS package it is on a Jazzy install.
+convention (python3-mcap-pip); Pinocchio and coal (hpp-fcl) by the ROS packages they are on a Jazzy install.
 """
 import ast
 import sys
@@ -20,7 +20,7 @@ PACKAGES = ('raptor_description', 'raptor_dynamics', 'raptor_ik', 'raptor_contro
 ROSDEP_KEYS = {
     'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml', 'serial': 'python3-serial',
     'matplotlib': 'python3-matplotlib', 'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
-    'packaging': 'python3-packaging', 'pinocchio': 'pinocchio',
+    'packaging': 'python3-packaging', 'pinocchio': 'pinocchio', 'coal': 'coal',
     'mcap': 'python3-mcap-pip', 'mcap_ros2': 'python3-mcap-ros2-support-pip', 'rosbags': 'python3-rosbags-pip',
 }
 #: Test-only helper modules of this repo (conftest.py, a test folder's own modules), not packages.

@@ -38,7 +38,8 @@ LIVE_RMS_BOUND = 0.02     # rad, per joint
 LIVE_EE_END_BOUND = 0.05
 MAX_DROPPED_S = 1.0
 EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
-                   '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf', '/tf_static'}
+                   '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf', '/tf_static',
+                   '/raptor/keep_out_markers', '/raptor/keep_out_clearance'}
 #: The processes of each layout (composed: every node but the recorder in one).
 NODES = {'composed': ('mcap_record', 'composed'),
          'separate': ('mcap_record', 'robot_description_publisher', 'state_publisher', 'smc_controller', 'dls_ik',
@@ -65,6 +66,10 @@ def test_sim_sh_runs_the_whole_graph(procs, tmp_path, layout):
     rms = {n: v['rms_error_rad'] for n, v in metrics['joints'].items()}
     print('live tracking RMS per joint [rad]:', rms, 'end effector:', metrics['end_effector'])
     assert max(rms.values()) < LIVE_RMS_BOUND, rms
+    # The keep-out volumes were recorded (latched, once) and the thesis path keeps clear of them.
+    assert counts['/raptor/keep_out_markers'] == 1, counts
+    assert metrics['keep_out']['min_distance_m'] > metrics['keep_out']['slowdown_distance_m'] - 0.03, metrics['keep_out']
+    assert 'keep_out_clearance.png' in metrics['figures']
 
     # The arm followed the scripted joystick: its tool ends where the commanded twists lead.
     cfg = load_config()

@@ -6,14 +6,15 @@
 Reads joint_states (measured q, qd, effort), joint_setpoint (desired q, qd: a
 one-point setpoint from its stamp on, or from its receipt when the stamp is zero;
 each point of a multi-point one at that start + time_from_start), effort_cmd and
-twist_cmd, found by type and name unless given. Desired values are linearly
+twist_cmd, found by type and name unless given, and dls_ik's keep_out_clearance (the
+closest pair of links and keep-out volumes or links, and its distance) when recorded. Desired values are linearly
 interpolated at the joint_states times (their header stamps when they carry them,
 log times otherwise); samples outside the setpoint span are left out.
 Writes PNGs (joint angles, velocities, efforts, tracking error, end-effector
-path: FK of measured vs FK of desired, and the twist-integrated path) and
-metrics.json (per-joint RMS/max error, end-effector error, rate/jitter per
-topic, duration, each loop node's timing from its /diagnostics, the tool's path
-against the commanded one); `--html` adds index.html. `--check` exits 3 when the run
+path: FK of measured vs FK of desired, and the twist-integrated path; the closest
+keep-out distance over time) and metrics.json (per-joint RMS/max error, end-effector
+error, rate/jitter per topic, duration, each loop node's timing from its /diagnostics,
+the tool's path against the commanded one, the smallest keep-out distance); `--html` adds index.html. `--check` exits 3 when the run
 did not do its job: a loop node below 80 % of its nominal rate for more than 1 s, or,
 with `--expect-motion F`, a tool that moved less than F of the commanded path.
 Truncated files are read up to their last intact chunk. No rclpy: messages are
@@ -72,9 +73,43 @@ class RunData:
     twist_in_tool_frame: np.ndarray | None
     loop_samples: dict[str, list[tuple[float, dict[str, str]]]]
     log_times: dict[str, np.ndarray]
+    clearance: Clearance | None
     uses_stamps: bool
     duration: float
     warning: str
+
+
+@dataclass
+class Clearance:
+    """dls_ik's keep_out_clearance: times [s], closest distance [m], its pair, whether the
+    keep-out stage slowed the arm, and the margin and slow-down distance [m]."""
+
+    t: np.ndarray
+    distance: np.ndarray
+    pairs: list[str]
+    limited: np.ndarray
+    margin: float
+    slowdown: float
+
+
+def _clearance(messages: list[tuple[int, object]], uses_stamps: bool, shift: int) -> Clearance | None:
+    """The keep-out series of the DiagnosticArray messages of keep_out_clearance (absolute ns times)."""
+    t, d, pairs, limited, margin, slowdown = [], [], [], [], float('nan'), float('nan')
+    for log_t, msg in messages:
+        for status in msg.status:
+            v = {kv.key: kv.value for kv in status.values}
+            if 'distance' not in v or v['distance'] == 'inf':
+                continue
+            t.append(to_ns(msg.header.stamp) if uses_stamps and to_ns(msg.header.stamp) else log_t + shift)
+            d.append(float(v['distance']))
+            pairs.append(f'{v.get("link", "?")} - {v.get("obstacle", "?")}')
+            limited.append(v.get('limited') == 'true')
+            margin, slowdown = float(v.get('safety_margin', 'nan')), float(v.get('slowdown_distance', 'nan'))
+    if not t:
+        return None
+    order = np.argsort(np.asarray(t, dtype=np.int64), kind='stable')
+    return Clearance(np.asarray(t, dtype=np.int64)[order], np.asarray(d)[order], [pairs[i] for i in order],
+                     np.asarray(limited, dtype=bool)[order], margin, slowdown)
 
 
 def _find(source: BagSource, type_name: str, suffix: str, given: str | None) -> str | None:
@@ -152,9 +187,14 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
     all_t = np.concatenate([v for v in log_times.values() if len(v)])
     diag_topic = _find(source, DIAGNOSTICS, '/diagnostics', None)
     loops = _loop_samples(source.decoded(diag_topic), int(all_t.min())) if diag_topic else {}
+    ko_topics = sorted(n for n, info in source.topics.items()
+                       if n.endswith('keep_out_clearance') and info.type == DIAGNOSTICS and info.message_count)
+    clearance = _clearance(source.decoded(ko_topics[0]), uses_stamps, shift) if ko_topics else None
+    if clearance is not None:
+        clearance.t = (clearance.t - origin) / 1e9
     return RunData(series(js_t, q), series(js_t, qd), series(js_t, eff),
                    series(sp_t, sp_q) if sp_t else None, series(sp_t, sp_qd) if sp_t else None,
-                   effort_series, twist_series, twist_tool, loops, log_times, uses_stamps,
+                   effort_series, twist_series, twist_tool, loops, log_times, clearance, uses_stamps,
                    float((all_t.max() - all_t.min()) / 1e9), source.warning)
 
 
@@ -283,7 +323,21 @@ def compute_metrics(run: RunData, cfg: ArmConfig, expect_motion: float | None = 
     if run.twist is not None and len(run.twist.t) > 1:
         start = arrays['ee_desired'][0] if 'ee_desired' in arrays else arrays['ee_measured'][0]
         arrays['ee_twist'] = twist_path(run.twist, start)
+    if run.clearance is not None:
+        metrics['keep_out'] = keep_out_metrics(run.clearance)
     return metrics, arrays
+
+
+def keep_out_metrics(c: Clearance) -> dict:
+    """The smallest keep-out distance [m], when and of which pair, and how long the arm was near."""
+    k = int(np.argmin(c.distance))
+    dt = np.diff(c.t, append=c.t[-1])
+    return {'samples': int(len(c.t)), 'min_distance_m': float(c.distance[k]), 'min_at_s': float(c.t[k]),
+            'closest_pair_at_min': c.pairs[k], 'safety_margin_m': c.margin, 'slowdown_distance_m': c.slowdown,
+            'inside_margin_samples': int(np.sum(c.distance < c.margin)),
+            'within_slowdown_s': float(dt[c.distance < c.slowdown].sum()),
+            'slowed_s': float(dt[c.limited].sum()),
+            'closest_pairs': sorted(set(c.pairs))}
 
 
 def _joint_figure(path: Path, title: str, t: np.ndarray, measured: np.ndarray, desired: np.ndarray | None,
@@ -353,7 +407,36 @@ def write_plots(run: RunData, arrays: dict, cfg: ArmConfig, out: Path) -> list[P
     fig.savefig(path, dpi=90)
     plt.close(fig)
     files.append(path)
+    if run.clearance is not None:
+        files.append(_clearance_figure(run.clearance, out / 'keep_out_clearance.png'))
     return files
+
+
+def _clearance_figure(c: Clearance, path: Path) -> Path:
+    """The closest keep-out distance over time, one colour per closest pair, margin and slow-down lines."""
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    ax.plot(c.t, c.distance, color='0.6', lw=0.8)
+    for i, pair in enumerate(sorted(set(c.pairs))):
+        mask = np.array([p == pair for p in c.pairs])
+        ax.plot(c.t[mask], c.distance[mask], '.', ms=2.5, color=f'C{i % 10}', label=pair)
+    if c.limited.any():
+        ax.fill_between(c.t, 0, 1, where=c.limited, transform=ax.get_xaxis_transform(), color='orange',
+                        alpha=0.15, step='post', label='slowed by the keep-out stage')
+    ax.axhline(c.margin, color='r', ls='--', lw=1, label=f'safety margin {c.margin:g} m')
+    ax.axhline(c.slowdown, color='orange', ls=':', lw=1, label=f'slow-down distance {c.slowdown:g} m')
+    k = int(np.argmin(c.distance))
+    ax.annotate(f'min {c.distance[k]:.3f} m\n{c.pairs[k]}', (c.t[k], c.distance[k]), xytext=(10, 25),
+                textcoords='offset points', fontsize=8, arrowprops={'arrowstyle': '->', 'lw': 0.8})
+    ax.set_ylim(0.0, max(float(c.distance.max()) * 1.1, c.slowdown * 1.5))
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('distance [m]')
+    ax.set_title('Keep-out: closest distance between the arm and its vehicle or itself (dls_ik)')
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc='upper right', markerscale=4)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def write_html(out: Path, metrics: dict, images: list[Path]) -> Path:
@@ -415,6 +498,10 @@ def summary_lines(metrics: dict) -> list[str]:
     lines.append(f'tool path: {path["measured_m"]:.3f} m along the commanded direction, '
                  f'{path["measured_rad"]:.3f} rad turned; {path["commanded_m"]:.3f} m, '
                  f'{path["commanded_rad"]:.3f} rad commanded')
+    ko = metrics.get('keep_out')
+    if ko:
+        lines.append(f'keep-out: closest {ko["min_distance_m"]:.3f} m ({ko["closest_pair_at_min"]}) at '
+                     f'{ko["min_at_s"]:.1f} s, margin {ko["safety_margin_m"]:g} m; slowed {ko["slowed_s"]:.1f} s')
     lines += [f'FAILED: {f}' for f in outcome['failures']]
     return lines
 

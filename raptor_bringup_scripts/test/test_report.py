@@ -5,6 +5,7 @@ import warnings
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
@@ -29,12 +30,20 @@ def stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def write_run(path, seconds: float = 2.0, velocities: bool = True) -> None:
+def clearance_distance(t: float) -> float:
+    """The synthetic closest keep-out distance [m]: down to 0.06 m at t = 1 s, and back."""
+    return 0.06 + 0.3 * abs(t - 1.0)
+
+
+def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bool = False) -> None:
     w = Rosbag2McapWriter(path)
-    for topic, type_name in [('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
-                             ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
-                             ('/raptor/effort_cmd', 'std_msgs/msg/Float64MultiArray'),
-                             ('/raptor/twist_cmd', 'geometry_msgs/msg/TwistStamped')]:
+    topics = [('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
+              ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
+              ('/raptor/effort_cmd', 'std_msgs/msg/Float64MultiArray'),
+              ('/raptor/twist_cmd', 'geometry_msgs/msg/TwistStamped')]
+    if clearance:
+        topics.append(('/raptor/keep_out_clearance', 'diagnostic_msgs/msg/DiagnosticArray'))
+    for topic, type_name in topics:
         w.add_topic(topic, type_name, to_yaml([Qos()]))
     for k in range(int(seconds * 100) + 1):  # setpoints at 100 Hz, joint order reversed
         ns = T0 + k * 10_000_000
@@ -47,6 +56,16 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True) -> None:
         tw.header.stamp = stamp(ns)
         tw.twist.linear.x, tw.twist.linear.y, tw.twist.linear.z = TWIST
         w.write('/raptor/twist_cmd', ns + 200_000, serialize_message(tw))
+        if clearance:
+            d = clearance_distance(k * 0.01)
+            pair = ('raptor_tool', 'camera') if k * 0.01 < 1.5 else ('raptor_link6', 'raptor_link4')
+            ka = DiagnosticArray(status=[DiagnosticStatus(name='/raptor/dls_ik: keep_out', values=[
+                KeyValue(key='link', value=pair[0]), KeyValue(key='obstacle', value=pair[1]),
+                KeyValue(key='distance', value=f'{d:.6f}'), KeyValue(key='safety_margin', value='0.05'),
+                KeyValue(key='slowdown_distance', value='0.15'),
+                KeyValue(key='limited', value=str(d < 0.15).lower())])])
+            ka.header.stamp = stamp(ns)
+            w.write('/raptor/keep_out_clearance', ns + 250_000, serialize_message(ka))
     for k in range(int(seconds * 500)):  # joint states at 500 Hz
         ns = T0 + k * 2_000_000
         t = k * 0.002
@@ -80,6 +99,28 @@ def test_report_metrics_and_figures(tmp_path):
         png = out / f'{name}.png'
         assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n', name
     assert 'tracking_error.png' in (out / 'index.html').read_text()
+
+
+def test_report_draws_the_keep_out_distance_over_time(tmp_path):
+    path = tmp_path / 'run.mcap'
+    write_run(path, clearance=True)
+    out = tmp_path / 'report'
+    metrics = make_report(path, out)
+    ko = json.loads((out / 'metrics.json').read_text())['keep_out']
+    assert ko['samples'] == 201 and ko['min_distance_m'] == pytest.approx(0.06)
+    assert ko['min_at_s'] == pytest.approx(1.0, abs=0.011)
+    assert ko['closest_pair_at_min'] == 'raptor_tool - camera'
+    assert ko['closest_pairs'] == ['raptor_link6 - raptor_link4', 'raptor_tool - camera']
+    assert ko['safety_margin_m'] == 0.05 and ko['inside_margin_samples'] == 0
+    assert ko['slowed_s'] == pytest.approx(0.6, abs=0.03) and ko['within_slowdown_s'] == pytest.approx(0.6, abs=0.03)
+    assert 'keep_out_clearance.png' in metrics['figures'] and (out / 'keep_out_clearance.png').stat().st_size > 10_000
+    from raptor_bringup_scripts.report import summary_lines
+    assert any(line.startswith('keep-out: closest 0.060 m (raptor_tool - camera) at 1.0 s')
+               for line in summary_lines(metrics))
+    # Without the topic, no entry and no figure.
+    write_run(tmp_path / 'plain.mcap')
+    plain = make_report(tmp_path / 'plain.mcap', tmp_path / 'plain')
+    assert 'keep_out' not in plain and 'keep_out_clearance.png' not in plain['figures']
 
 
 def test_report_without_measured_velocities(tmp_path):

@@ -19,7 +19,11 @@
     singularity_lower: 60.0  # Condition number where the singularity scale-down starts.
     singularity_hard_stop: 200.0  # Condition number where motion towards a singularity stops.
     accel_filter_tau: 0.01  # Low-pass time constant of the setpoint accelerations [s].
+    safety_margin: 0.05  # Keep-out: smallest distance of a link to a volume or another link [m].
+    slowdown_distance: 0.15  # Keep-out: approach slowed from this distance on [m]; > safety_margin.
+    approach_speed: 0.2  # Keep-out: closing speed let through at slowdown_distance [m/s].
     rate: 100.0  # Setpoint rate [Hz] (the loop rate, or a divisor of it).
     twist_timeout: 0.1  # A twist older than this is stale [s].
     default_frame: 'raptor_base'  # Frame of twists with an empty header.frame_id.
     resync_threshold: 0.2  # Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.
+    keep_out_file: ''  # Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.

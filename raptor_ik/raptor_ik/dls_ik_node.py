@@ -5,6 +5,10 @@ header.frame_id, empty -> `default_frame`), `joint_states` (sensor_msgs/JointSta
 Pub `joint_setpoint` (trajectory_msgs/JointTrajectory, one point: positions,
 velocities, accelerations) every 1/`rate` s once the first joint_states has
 arrived, `/diagnostics` at most twice a second (and on a change of level). Service `~/resync` (std_srvs/Trigger).
+Keep-out (`keep_out_file`, `safety_margin`, `slowdown_distance`): the volumes latched on
+`keep_out_markers` (visualization_msgs/MarkerArray), the closest pair on `keep_out_clearance`
+(diagnostic_msgs/DiagnosticArray, every step within `slowdown_distance`, 10 Hz otherwise;
+`keep_out_msgs`); a bad file stops the node.
 A twist older than `twist_timeout` (receipt time, node clock) is stale: the rates
 ramp down and the arm holds.
 """
@@ -20,13 +24,16 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import MarkerArray
 
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec,
-                                         level_value, lean_publisher, lean_subscription, run_node,
-                                         with_loop_status)
+from raptor_description.ros_node import (ERROR, LATCHED_QOS, OK, WARN, DiagnosticsPublisher, Params,
+                                         ParamSpec, level_value, lean_publisher, lean_subscription,
+                                         run_node, with_loop_status)
 from raptor_description.time_msgs import from_ns
 from raptor_dynamics.model import RaptorModel
+from raptor_ik.keep_out import KeepOut, KeepOutError, load_keep_out
+from raptor_ik.keep_out_msgs import ClearancePublisher, volume_markers
 from raptor_ik.rate_ik import FRAMES, RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
 
@@ -62,6 +69,12 @@ _CONFIG_SPECS = (
               min=1.0, max=1e8),
     ParamSpec('accel_filter_tau', 0.01, 'Low-pass time constant of the setpoint accelerations [s].',
               min=0.0, max=1.0),
+    ParamSpec('safety_margin', 0.05, 'Keep-out: smallest distance of a link to a volume or another link [m].',
+              min=0.0, max=1.0),
+    ParamSpec('slowdown_distance', 0.15, 'Keep-out: approach slowed from this distance on [m]; > safety_margin.',
+              min=0.001, max=2.0),
+    ParamSpec('approach_speed', 0.2, 'Keep-out: closing speed let through at slowdown_distance [m/s].',
+              min=0.001, max=10.0),
 )
 
 #: Longest tick interval integrated after a stall [s]; the rest of a longer stall is dropped.
@@ -77,6 +90,8 @@ SPECS = _CONFIG_SPECS + (
     ParamSpec('resync_threshold', 0.2,
               'Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.',
               min=0.0, max=10.0),
+    ParamSpec('keep_out_file', '', 'Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.',
+              read_only=True),
 )
 
 
@@ -114,9 +129,17 @@ class DlsIkNode(Node):
         self.counts = {k: 0 for k in (
             'cycles', 'setpoints', 'twists', 'twists_rejected_nonfinite', 'twists_rejected_frame',
             'joint_states', 'joint_states_rejected', 'resyncs_requested', 'resyncs_automatic',
-            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles', 'catch_up_steps',
+            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles', 'keep_out_cycles', 'catch_up_steps',
             'dropped_time_ms')}
+        try:
+            volumes = load_keep_out(self.params.keep_out_file or None)
+            self.keep_out = KeepOut(self.model, volumes)
+        except KeepOutError as exc:
+            self.get_logger().fatal(f'keep_out_file: {exc}')
+            raise
         self.diag = DiagnosticsPublisher(self)
+        self.create_publisher(MarkerArray, 'keep_out_markers', LATCHED_QOS).publish(volume_markers(volumes))
+        self.clearance = ClearancePublisher(self)
         self.pub = lean_publisher(self, JointTrajectory, 'joint_setpoint', 10)
         self.twist_sub = lean_subscription(self, TwistStamped, 'twist_cmd', self._on_twist, 10)
         lean_subscription(self, JointState, 'joint_states', self._on_joint_states, 10)
@@ -171,7 +194,7 @@ class DlsIkNode(Node):
         self.counts['joint_states'] += 1
         self.q_measured = q
         if self.ik is None:
-            self.ik = RateIK(self.model, config_from(self.params.as_dict()), q0=q)
+            self.ik = RateIK(self.model, config_from(self.params.as_dict()), q0=q, keep_out=self.keep_out)
             self.get_logger().info(f'initialised from joint_states: {np.round(q, 4).tolist()}')
 
     def _on_resync(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -230,6 +253,10 @@ class DlsIkNode(Node):
 
     def _report(self, step) -> None:
         res = step.result
+        clear = step.clearance
+        if clear is not None:
+            self.clearance.publish(clear, self.params.safety_margin, self.params.slowdown_distance)
+            self.counts['keep_out_cycles'] += clear.limited
         if step.stale:
             self.counts['stale_cycles'] += 1
             level, message = OK, 'idle: no fresh twist_cmd, holding'
@@ -237,6 +264,9 @@ class DlsIkNode(Node):
             level, message = ERROR, 'singular Jacobian'
         elif res.reason in _NEAR_SINGULAR or res.condition > self.params.singularity_lower:
             level, message = WARN, 'near singularity'
+        elif res.reason is Reason.KEEP_OUT:
+            c = clear.closest
+            level, message = WARN, f'slowed near keep-out: {c.name_a} - {c.name_b} {c.distance:.3f} m'
         elif res.clamped:
             level, message = WARN, 'at joint limit'
         else:
@@ -250,7 +280,7 @@ class DlsIkNode(Node):
             return {'method': self.params.method, 'reason': res.reason.value,
                     'condition': f'{res.condition:.4g}', 'sigma_min': f'{res.sigma_min:.4g}',
                     'manipulability': f'{res.manipulability:.4g}', 'scale': f'{res.scale:.4g}',
-                    'clamped': res.clamped, **self._values()}
+                    'clamped': res.clamped, **self._keep_out_values(clear), **self._values()}
         self._publish_status(level, message, values)
 
     def _publish_status(self, level: int, message: str, values: Callable[[], dict]) -> None:
@@ -259,6 +289,13 @@ class DlsIkNode(Node):
         if not self.diag.due(max(level_value(level), loop.level)):
             return
         self.diag.publish(*with_loop_status(level, message, values(), loop))
+
+    @staticmethod
+    def _keep_out_values(clear) -> dict:
+        c = clear.closest if clear is not None else None
+        if c is None:
+            return {}
+        return {'keep_out_closest': f'{c.name_a} - {c.name_b}', 'keep_out_distance': f'{c.distance:.4f}'}
 
     def _values(self) -> dict:
         """Counters plus the matched twist publishers (scripts wait for >= 1 before the joystick)."""

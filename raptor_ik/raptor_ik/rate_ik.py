@@ -8,7 +8,12 @@ Each `step(dt, twist, frame)`:
    desired pose without drift) or xd = v (open loop, the thesis scheme).
 4. The selected solver (`solvers.METHODS`), then the limits stage when enabled:
    singularity scale-down, velocity scaling, acceleration limit, position limits.
-5. q += qd dt; qdd is the low-pass filtered difference of qd.
+5. With a `KeepOut` given, the keep-out stage last, whatever the method and also on
+   stale input (`avoidance`): the closing speed of every pair closer than
+   `slowdown_distance` (links against volumes, non-adjacent links against each other)
+   is scaled down to zero at `safety_margin` (`approach_speed`: see `avoidance`);
+   motion away or along stays free.
+6. q += qd dt; qdd is the low-pass filtered difference of qd.
 With no twist (stale input) the rates ramp to zero with bounded deceleration and
 the arm holds; the desired pose then follows the arm, so nothing is pulled back.
 """
@@ -21,7 +26,9 @@ import numpy as np
 from scipy.linalg.lapack import dgesdd
 
 from raptor_dynamics.model import RaptorModel, as_vector
-from raptor_ik import limits, solvers
+from raptor_ik import avoidance, limits, solvers
+from raptor_ik.avoidance import Clearance
+from raptor_ik.keep_out import KeepOut
 from raptor_ik.kinematics import integrate_pose, pose_and_jacobian, pose_error, twist_to_base
 from raptor_ik.solvers import IKResult, Reason
 
@@ -55,6 +62,9 @@ class RateIKConfig:
     singularity_lower: float = 60.0      # condition number where scale-down starts
     singularity_hard_stop: float = 200.0  # condition number where motion towards it stops
     accel_filter_tau: float = 0.01       # low-pass time constant of qdd [s]
+    safety_margin: float = 0.05          # keep-out: closest allowed distance of any pair [m]
+    slowdown_distance: float = 0.15      # keep-out: approach scaled down from this distance [m]
+    approach_speed: float = 0.2          # keep-out: closing speed let through at slowdown_distance [m/s]
 
     def validate(self) -> None:
         """Raise ValueError when a setting is out of range or inconsistent."""
@@ -65,11 +75,13 @@ class RateIKConfig:
             if isinstance(v, float) and not (np.isfinite(v) and v >= 0.0):
                 raise ValueError(f'{f.name}: {v} must be finite and >= 0')
         for name in ('velocity_scale', 'acceleration_limit', 'stop_deceleration',
-                     'limit_deceleration', 'epsilon', 'singularity_lower'):
+                     'limit_deceleration', 'epsilon', 'singularity_lower', 'approach_speed'):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f'{name}: must be > 0')
         if self.singularity_hard_stop <= self.singularity_lower:
             raise ValueError('singularity_hard_stop must be greater than singularity_lower')
+        if self.slowdown_distance <= self.safety_margin:
+            raise ValueError('slowdown_distance must be greater than safety_margin')
 
 
 @dataclass(slots=True)
@@ -77,6 +89,7 @@ class IKStep:
     """Output of one step: the setpoint (q [rad], qd [rad/s], qdd [rad/s^2]) and diagnostics.
 
     error: pose error [m, rad] of the commanded joints before the step.
+    clearance: what the keep-out stage saw (None without a KeepOut).
     """
 
     q: np.ndarray
@@ -85,14 +98,16 @@ class IKStep:
     result: IKResult
     error: np.ndarray
     stale: bool
+    clearance: Clearance | None = None
 
 
 class RateIK:
     """Integrates commanded twists into joint setpoints for one arm."""
 
     def __init__(self, model: RaptorModel, config: RateIKConfig | None = None,
-                 q0: np.ndarray | None = None) -> None:
+                 q0: np.ndarray | None = None, keep_out: KeepOut | None = None) -> None:
         self.model = model
+        self._keep_out = avoidance.KeepOutStage(keep_out) if keep_out is not None else None
         self.set_config(config or RateIKConfig())
         self._lower, self._upper = model.lower, model.upper
         self.resync(model.q_init if q0 is None else q0)
@@ -180,13 +195,46 @@ class RateIK:
                 res.clamped = True
                 if res.reason is not Reason.STOPPING:
                     res.reason = Reason.JOINT_LIMIT
+        clearance = None
+        if self._keep_out is not None:
+            qd, clearance = self._avoid(q, qd, dt, svd, res, cfg.apply_limits or twist is None,
+                                        recover=twist is not None)
         res.qd = qd
         a = dt / (cfg.accel_filter_tau + dt)
         self._qdd = self._qdd + a * ((qd - self._qd) / dt - self._qdd)
         self._qd = qd
         self._q = q + qd * dt
         return IKStep(q=self._q.copy(), qd=qd.copy(), qdd=self._qdd.copy(), result=res,
-                      error=error, stale=twist is None)
+                      error=error, stale=twist is None, clearance=clearance)
+
+    def _avoid(self, q: np.ndarray, qd: np.ndarray, dt: float, svd, res: IKResult,
+               limited: bool, recover: bool) -> tuple[np.ndarray, Clearance]:
+        """The keep-out stage (`avoidance`): qd within every closing-speed bound.
+
+        `limited`: qd has been through the velocity and position limits, and the result is
+        put through them again (a result they would push over a bound is replaced by qd
+        scaled down, which meets every limit and every bound). `recover`: a pair inside the
+        margin is pushed out (slowly) rather than held.
+        """
+        cfg = self.config
+        A, b, clearance = self._keep_out.bounds(q, qd, dt, cfg.safety_margin, cfg.slowdown_distance,
+                                               cfg.approach_speed, recover)
+        if A is None or avoidance.satisfied(A, b, qd):
+            return qd, clearance
+        out = avoidance.project(A, b, qd, avoidance.task_metric_inverse(svd))
+        if out is None:
+            out = avoidance.scale_into(A, b, qd)
+        elif limited:
+            out = out * limits.velocity_scale(out, cfg.velocity_scale * self.model.velocity_limit)
+            out, _ = limits.clamp_to_position_limits(q, out, dt, self._lower, self._upper,
+                                                     cfg.limit_deceleration)
+            if not avoidance.satisfied(A, b, out):
+                out = avoidance.scale_into(A, b, qd)
+        clearance.limited = True
+        res.scaled = True
+        if res.reason is not Reason.STOPPING:
+            res.reason = Reason.KEEP_OUT
+        return out, clearance
 
     def _anti_windup(self, error: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
         """Keep the desired pose within the configured error of the arm (no windup when limited)."""

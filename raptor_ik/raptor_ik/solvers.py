@@ -31,6 +31,7 @@ class Reason(str, enum.Enum):
     SINGULARITY_STOP = 'singularity_stop'        # hard stop at the condition-number limit
     VELOCITY_LIMIT = 'velocity_limit'            # rates scaled to the joint velocity limits
     JOINT_LIMIT = 'joint_limit'                  # motion into a position limit blocked
+    KEEP_OUT = 'keep_out'                        # approach to a keep-out volume or a link slowed
     STOPPING = 'stopping'                        # stale input: decelerating / holding
 
 
