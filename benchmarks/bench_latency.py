@@ -43,7 +43,7 @@ from pathlib import Path
 
 from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
 from raptor_bringup_scripts.report import last_status_values
-from raptor_bringup_scripts.tether_scenario import START_CONFIGURATION
+from raptor_bringup_scripts.tether_scenario import NO_KEEP_OUT, START_CONFIGURATION
 
 from bench_common import write_results
 
@@ -283,7 +283,7 @@ def step_run(layout: str, rate: float, args: argparse.Namespace, tmp: Path) -> d
     params.write_text(
         f'/raptor/sim_plant:\n  ros__parameters:\n    publish_rate: {rate}\n    initial_configuration: [{start}]\n'
         f'/raptor/smc_controller:\n  ros__parameters:\n    control_period: {1.0 / rate}\n    loop_delay: 0.02\n'
-        f'/raptor/dls_ik:\n  ros__parameters:\n    rate: {rate}\n'
+        f'/raptor/dls_ik:\n  ros__parameters:\n    rate: {rate}\n    keep_out_file: {NO_KEEP_OUT}\n'
         f'/raptor/mcap_record:\n  ros__parameters:\n    output: {tmp / f"steps_{layout}.mcap"}\n')
     ros = ['--ros-args', '-r', '__ns:=/raptor', '--params-file', str(params)]
     commands = {'mcap_record': ['nice', '-n', '10', str(BIN / 'mcap_record'), *ros]}

@@ -45,6 +45,8 @@ ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / 'raptor_bringup_scripts'
 PROFILE = SCRIPTS / 'config' / 'tether_profile.yaml'
 TETHER_YAML = SCRIPTS / 'config' / 'tether.yaml'
+#: No keep-out volumes (START_CONFIGURATION is inside the default vehicle's volumes).
+NO_KEEP_OUT = SCRIPTS / 'config' / 'keep_out_none.yaml'
 #: Across namespaces: discovery on the veth's subnet, data over UDP (see test_tether_netns.py).
 SUBNET_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 LOOPBACK_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
@@ -222,6 +224,8 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
     start_pose = out / 'rov_start.yaml'
     start_pose.write_text(yaml.safe_dump({'/**/sim_plant': {'ros__parameters': {
         'initial_configuration': list(START_CONFIGURATION)}}}))
+    top_params = out / 'top_keep_out.yaml'
+    top_params.write_text(yaml.safe_dump({'/**/dls_ik': {'ros__parameters': {'keep_out_file': str(NO_KEEP_OUT)}}}))
     remaining = lambda: max(1.0, timeout - (time.monotonic() - t_start))  # noqa: E731
     # Two hosts on one machine share its CPU: the topside (the pilot's computer on a vessel)
     # runs at a lower priority so that its nodes do not starve the ROV's control loop, and it
@@ -230,7 +234,8 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
     # subscribes to twist_cmd), and the topside's joystick once the ROV is matched.
     nice = [shutil.which('nice') or '/usr/bin/nice', '-n', str(TOPSIDE_NICE)]
     top = launcher.start([*top_prefix, *nice, str(SCRIPTS / 'topside.sh'), '--duration', '0',
-                          '--out', str(out / 'top'), '--profile', str(PROFILE), *top_peer, *relay_args],
+                          '--out', str(out / 'top'), '--profile', str(PROFILE), '--params-file', str(top_params),
+                          *top_peer, *relay_args],
                          name='topside.sh', env=env)
     _wait_file(out / 'top' / 'logs' / 'mcap_record.log', 'recording /raptor/twist_cmd', remaining(),
                launcher, top, 'topside.sh')
