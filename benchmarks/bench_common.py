@@ -1,7 +1,8 @@
-"""Shared by the benchmark scripts: call timing and the results file the READMEs cite."""
+"""Shared by the benchmark scripts: call timing, process CPU and the results file the READMEs cite."""
 from __future__ import annotations
 
 import json
+import os
 import time
 import timeit
 from pathlib import Path
@@ -20,3 +21,18 @@ def write_results(path: str | Path, results: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(results, indent=2) + '\n', encoding='utf-8')
     print(f'wrote {path}')
+
+
+def cpu_seconds(pid: int) -> float:
+    """utime + stime of a process [s]."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def cpu_shares(pids: dict[str, int], window: float) -> dict[str, float]:
+    """Each process's CPU over the next `window` s, as a fraction of one core."""
+    c0 = {n: cpu_seconds(p) for n, p in pids.items()}
+    t0 = time.monotonic()
+    time.sleep(window)
+    wall = time.monotonic() - t0
+    return {n: (cpu_seconds(p) - c0[n]) / wall for n, p in pids.items()}

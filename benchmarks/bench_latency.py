@@ -45,7 +45,7 @@ from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_g
 from raptor_bringup_scripts.report import last_status_values
 from raptor_bringup_scripts.tether_scenario import NO_KEEP_OUT, START_CONFIGURATION
 
-from bench_common import write_results
+from bench_common import cpu_seconds, cpu_shares, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -58,21 +58,6 @@ X_AXIS = 1           # raptor_teleop default axis_linear.x
 CPU_DELAY = 3.0      # [s] after the profile starts, the CPU window opens
 CPU_WINDOW = 10.0    # [s]
 FLOOR_WINDOW = 10.0  # [s]
-
-
-def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process [s]."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def cpu_shares(pids: dict[str, int], window: float) -> dict[str, float]:
-    """Each process's CPU over the next `window` s, as a fraction of one core."""
-    c0 = {n: cpu_seconds(p) for n, p in pids.items()}
-    t0 = time.monotonic()
-    time.sleep(window)
-    wall = time.monotonic() - t0
-    return {n: (cpu_seconds(p) - c0[n]) / wall for n, p in pids.items()}
 
 
 def percentiles(values: list[float], scale: float = 1.0) -> dict:

@@ -31,26 +31,16 @@ from pathlib import Path
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from bench_common import write_results
+from bench_common import cpu_shares, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'
 WATCHED = ('live_view', 'sim_plant', 'smc_controller', 'dls_ik', 'mcap_record')
 
 
-def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process [s]."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def cpu_shares(pids: dict[str, int], window: float) -> dict[str, float]:
-    """Each process's CPU over the next `window` s, as a fraction of one core."""
-    c0 = {n: cpu_seconds(p) for n, p in pids.items()}
-    t0 = time.monotonic()
-    time.sleep(window)
-    wall = time.monotonic() - t0
-    return {n: round((cpu_seconds(p) - c0[n]) / wall, 4) for n, p in pids.items()}
+def rounded_shares(pids: dict[str, int], window: float) -> dict[str, float]:
+    """`cpu_shares`, rounded to 1e-4 of a core."""
+    return {n: round(v, 4) for n, v in cpu_shares(pids, window).items()}
 
 
 def wait_line(path: Path, pattern: str, timeout: float, proc: subprocess.Popen) -> re.Match:
@@ -119,13 +109,13 @@ def main() -> None:
         text = err.read_text()
         pids = {n: int(re.search(rf'started {n} \(pid (\d+)\)', text).group(1)) for n in WATCHED}
         time.sleep(2.0)
-        idle = cpu_shares(pids, args.window)
+        idle = rounded_shares(pids, args.window)
         client = Client(url)
         time.sleep(2.0)  # advertise, subscribe, ROS subscriptions matched
         f0, b0 = sum(client.frames.values()), client.bytes
         c0 = Counter(client.frames)
         t0 = time.monotonic()
-        subscribed = cpu_shares(pids, args.window)
+        subscribed = rounded_shares(pids, args.window)
         wall = time.monotonic() - t0
         rates = {t: round((n - c0[t]) / wall, 1) for t, n in sorted(client.frames.items())}
         frames = sum(client.frames.values()) - f0
@@ -133,7 +123,7 @@ def main() -> None:
         channels = len(client.channels)
         client.close()
         time.sleep(2.0)
-        idle_after = cpu_shares(pids, args.window)
+        idle_after = rounded_shares(pids, args.window)
         rc = proc.wait(timeout=duration + 300)
     finally:
         if proc.poll() is None:
