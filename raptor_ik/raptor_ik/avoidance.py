@@ -14,8 +14,12 @@ across the short wrist, 0.13-0.18 m apart, are not slowed while they close slowl
 second term keeps the predicted step d - c dt at least (1 - gamma) of the way outside the
 margin (gamma = `STEP_FRACTION`). The margin is taken `MARGIN_BUFFER` further out, and
 inside it a commanded step must open the gap (b_k < 0, at most `RECOVERY_SPEED`), which
-undoes the second-order drift of a contact held for long. Motion away (c <= 0) and motion
-parallel to the obstacle (c = 0) satisfy every other bound and are left as they are.
+undoes the second-order drift of a contact held for long. A pair that already overlaps
+(d <= 0: the arm started inside a volume, or a volume was placed around it) is held at its
+depth instead (b_k = 0, to first order): pushing every overlapping link out at once is often beyond the
+joint limits, and would freeze the arm, while holding the depth leaves the pilot every
+motion that does not go deeper, so the arm can be driven out. Motion away (c <= 0) and
+motion parallel to the obstacle (c = 0) satisfy every other bound and are left as they are.
 
 When a bound is violated, the rates are replaced by the nearest rates (in the metric
 J^T J + mu I: nearest in tool motion, so the tool slides along the obstacle) that satisfy
@@ -70,7 +74,8 @@ def approach_bounds(d: np.ndarray, closing: np.ndarray, dt: float, margin: float
     """b_k [m/s]: the largest closing speed allowed for each pair (module docstring).
 
     The margin is taken MARGIN_BUFFER further out. Inside it b_k < 0 (the step must open
-    the gap, at most RECOVERY_SPEED) when `recover`, else 0 (hold the distance). Plain
+    the gap, at most RECOVERY_SPEED) when `recover` and the pair does not overlap (d > 0),
+    else 0 (hold the distance). Plain
     Python on the few pairs near (numpy costs more per call on such small arrays).
     """
     m = margin + MARGIN_BUFFER
@@ -79,7 +84,7 @@ def approach_bounds(d: np.ndarray, closing: np.ndarray, dt: float, margin: float
     for dk, ck in zip(d.tolist(), closing.tolist()):
         gap = dk - m
         if gap < 0.0:
-            out.append(-min(RECOVERY_SPEED, STEP_FRACTION * -gap / dt) if recover else 0.0)
+            out.append(-min(RECOVERY_SPEED, STEP_FRACTION * -gap / dt) if recover and dk > 0.0 else 0.0)
         else:
             out.append(min(min(gap / span, 1.0) * max(ck, approach_speed), STEP_FRACTION * gap / dt))
     return np.array(out)

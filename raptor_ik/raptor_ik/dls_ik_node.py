@@ -252,8 +252,13 @@ class DlsIkNode(Node):
         if clear is not None:
             self.clearance.publish(clear, self.params.safety_margin, self.params.slowdown_distance)
             self.counts['keep_out_cycles'] += clear.limited
+        overlap = clear.closest if clear is not None else None
         if step.stale:
             self.counts['stale_cycles'] += 1
+        if overlap is not None and overlap.distance <= 0.0:
+            level, message = ERROR, (f'inside keep-out: {overlap.name_a} - {overlap.name_b} overlap by '
+                                     f'{-overlap.distance:.3f} m; only motion that goes no deeper')
+        elif step.stale:
             level, message = OK, 'idle: no fresh twist_cmd, holding'
         elif res.reason is Reason.SINGULAR:
             level, message = ERROR, 'singular Jacobian'

@@ -8,8 +8,8 @@
   (values `link`, `obstacle`, `distance` [m]), the margin and slow-down distance, how many
   pairs are within it and whether the keep-out stage changed the rates. Level OK beyond
   the slow-down distance, WARN within it, ERROR inside the margin. dls_ik publishes it on
-  `keep_out_clearance` (`ClearancePublisher`: every step while the closest pair is within
-  the slow-down distance, at 10 Hz otherwise; raptor_report plots `distance` over time).
+  `keep_out_clearance` (`ClearancePublisher`: every step while the keep-out stage acts, at
+  once on a change of level, at 10 Hz otherwise; raptor_report plots `distance` over time).
 """
 from __future__ import annotations
 
@@ -102,9 +102,15 @@ def clearance_array(name: str, clearance: Clearance, margin: float, slowdown: fl
 
 
 class ClearancePublisher:
-    """`clearance_array` on `topic`: every step while the closest pair is within the slow-down
-    distance (or the keep-out stage acted), at most every `idle_period` s otherwise, so that
-    the minimum is never missed and a far arm costs the loop little."""
+    """`clearance_array` on `topic`: every step while the keep-out stage acts (`limited`), at
+    once on a change of level, and at most every `idle_period` s otherwise.
+
+    A pair the stage does not slow closes at most at `approach_speed` s(d) (`avoidance`),
+    so between two messages its distance falls by at most that times `idle_period`, less
+    the nearer it is to the margin: the recorded minimum is close to the true one, while
+    pairs that sit within the slow-down distance by construction (the wrist's link 4 and
+    link 6) do not cost a message per step.
+    """
 
     def __init__(self, node, topic: str = 'keep_out_clearance', idle_period: float = 0.1) -> None:
         self._node = node
@@ -112,15 +118,16 @@ class ClearancePublisher:
         self._name = f'{node.get_fully_qualified_name()}: keep_out'
         self._idle_period = idle_period
         self._last = -float('inf')
+        self._level: int | None = None
 
     def publish(self, clearance: Clearance, margin: float, slowdown: float) -> bool:
         """Publish the step's state when due; whether it was published."""
         now = time.monotonic()
         c = clearance.closest
-        close = clearance.limited or (c is not None and c.distance < slowdown)
-        if not close and now - self._last < self._idle_period:
+        level = clearance_level(c.distance, margin, slowdown) if c is not None else OK
+        if not clearance.limited and level == self._level and now - self._last < self._idle_period:
             return False
-        self._last = now
+        self._last, self._level = now, level
         self._pub.publish(clearance_array(self._name, clearance, margin, slowdown,
                                           self._node.get_clock().now().to_msg()))
         return True

@@ -301,6 +301,27 @@ def test_stale_input_never_coasts_into_the_margin(keep_out):
     assert any(s.result.reason is Reason.STOPPING and s.clearance.limited for s in steps)
 
 
+def test_an_arm_that_starts_inside_a_volume_can_move_but_goes_no_deeper(keep_out):
+    """Links deep in the tool tray and below the skid plane, the thesis profile commanded:
+    motion that goes no deeper is let through (the arm does not freeze), and no overlapping
+    pair gets deeper than the second-order drift, no other pair enters the margin."""
+    from raptor_ik.ik_scenario import thesis_twists
+    q0 = np.array([0.0, -1.2, -0.5, -0.02, -math.pi / 2, 0.0])
+    probe = KeepOut(MODEL, keep_out.volumes)
+    d0 = probe.distances(q0)
+    inside = d0 <= 0.0
+    assert inside.sum() >= 3
+    ik = RateIK(MODEL, scenario.NODE_CONFIG, q0=q0, keep_out=keep_out)
+    worst = d0.copy()
+    for v in thesis_twists(0.01)[1]:
+        step = ik.step(0.01, v)
+        worst = np.minimum(worst, probe.distances(ik.q))
+    assert np.abs(ik.q - q0).max() > 1.0
+    assert np.all(worst[inside] >= d0[inside] - 0.01)   # held to first order: a few mm of drift
+    assert worst[~inside].min() >= MARGIN - 1e-3
+    assert step.clearance.closest.distance < 0.0
+
+
 def test_clearance_is_reported_and_the_reason_is_keep_out(runs):
     run = runs['half_space']
     assert run.limited.any()

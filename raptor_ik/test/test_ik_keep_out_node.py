@@ -1,4 +1,5 @@
 """dls_ik's keep-out: the latched volume markers, the clearance state, /diagnostics, a bad file."""
+import math
 import time
 from pathlib import Path
 
@@ -11,7 +12,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
-from raptor_description.ros_node import OK, WARN, level_value
+from raptor_description.ros_node import ERROR, OK, WARN, level_value
 from raptor_dynamics.model import RaptorModel
 from raptor_ik import keep_out_scenario as scenario
 from raptor_ik.keep_out import KeepOut, load_keep_out
@@ -92,3 +93,19 @@ def test_a_bad_keep_out_file_stops_the_node_naming_the_entry_and_the_field(ros, 
         time.sleep(0.1)
     assert proc.returncode not in (None, 0)
     assert f"{bad}: keep_out[1] 'camera': radius: must be > 0 m, got -0.07" in ros.log(proc)
+
+
+def test_an_arm_inside_a_volume_is_an_error_on_diagnostics(ros):
+    _start(ros, 'resync_threshold:=0.0')
+    node = ros.node
+    diags = []
+    node.create_subscription(DiagnosticArray, '/diagnostics',
+                             lambda m: diags.extend(s for s in m.status if s.name.endswith('dls_ik')), 100)
+    js = node.create_publisher(JointState, '/raptor/joint_states', 10)
+    ros.spin_until(lambda: node.count_subscribers('/raptor/joint_states') > 0, 30, 'dls_ik up')
+    inside = [0.0, -1.2, -0.5, -0.02, -math.pi / 2, 0.0]   # links in the tool tray, below the skid plane
+    ros.spin_until(lambda: js.publish(JointState(name=NAMES, position=inside)) or any(
+        s.message.startswith('inside keep-out: raptor_tool - skid_plane overlap by 0.6') for s in diags),
+        20, 'ERROR inside keep-out')
+    error = next(s for s in diags if s.message.startswith('inside keep-out'))
+    assert level_value(error.level) == level_value(ERROR)
