@@ -496,6 +496,16 @@ def make_report(path: str | Path, out: str | Path, html: bool = False, plots: bo
     return metrics
 
 
+def topic_rate_text(name: str, timing: dict, duration: float) -> str:
+    """'name R Hz (p99 jitter J ms)'; for a topic that spans under half the run [s] 'name R Hz
+    for S s (...)', or 'name N msgs in S s' for a burst (under 1 s of it)."""
+    span = (timing['count'] - 1) / timing['rate_hz']
+    if span < min(1.0, 0.5 * duration):
+        return f'{name} {timing["count"]} msgs in {span:.2f} s'
+    during = f' for {span:.1f} s' if span < 0.5 * duration else ''
+    return f'{name} {timing["rate_hz"]:.0f} Hz{during} (p99 jitter {timing["jitter_p99_ms"]:.2f} ms)'
+
+
 def summary_lines(metrics: dict) -> list[str]:
     """A short human summary (worst joint error, end-effector error, loop rates)."""
     lines = [f'duration {metrics["duration_s"]:.2f} s, {metrics["joint_states_samples"]} joint_states samples']
@@ -506,9 +516,8 @@ def summary_lines(metrics: dict) -> list[str]:
         lines.append(f'tracking: worst joint {worst} RMS {joints[worst]["rms_error_rad"]:.4g} rad, '
                      f'max {joints[worst]["max_error_rad"]:.4g} rad; end effector RMS '
                      f'{ee["rms_position_error_m"]:.4g} m')
-    rates = [f'{k.rsplit("/", 1)[-1]} {v["rate_hz"]:.0f} Hz (p99 jitter {v["jitter_p99_ms"]:.2f} ms)'
-             for k, v in metrics['topics'].items() if 'rate_hz' in v and v['count'] > 10]
-    lines.append('rates: ' + ', '.join(rates))
+    lines.append('rates: ' + ', '.join(topic_rate_text(k.rsplit('/', 1)[-1], v, metrics['duration_s'])
+                                       for k, v in metrics['topics'].items() if v['count'] > 10))
     outcome = metrics['outcome']
     loops = [f'{n} {v["median_hz"]:.1f} Hz of {v["nominal_hz"]:.0f} (min {v["min_hz"]:.1f}, worst period '
              f'{v["worst_period_ms"]:.0f} ms)' for n, v in outcome['loops'].items()]

@@ -183,3 +183,13 @@ def test_twist_path_integrates_linear_velocity():
     t = np.linspace(0.0, 2.0, 201)
     path = twist_path(Series(t, np.tile(TWIST, (len(t), 1))), np.array([1.0, 0.0, 0.5]))
     np.testing.assert_allclose(path[-1], np.array([1.0, 0.0, 0.5]) + 2.0 * TWIST, atol=1e-12)
+
+
+def test_a_burst_is_counted_not_given_a_rate():
+    from raptor_bringup_scripts.report import topic_rate_text, topic_timing
+    steady = topic_timing(np.arange(0, 20_000_000_000, 10_000_000))      # 100 Hz over 20 s
+    assert topic_rate_text('joint_states', steady, 20.0).startswith('joint_states 100 Hz (p99 jitter')
+    part = topic_timing(np.arange(0, 5_000_000_000, 20_000_000))         # 50 Hz for 5 s of 20
+    assert topic_rate_text('joy', part, 20.0).startswith('joy 50 Hz for 5.0 s (')
+    burst = topic_timing(np.arange(0, 140_000_000, 5_000_000))           # 28 in 0.14 s
+    assert topic_rate_text('parameter_events', burst, 20.0) == 'parameter_events 28 msgs in 0.14 s'
