@@ -6,6 +6,7 @@ with `run_node`. No maths lives here.
 """
 from __future__ import annotations
 
+import gc
 import math
 import os
 import time
@@ -270,12 +271,17 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     as ros2's component container). A node may define `close()` for work that must finish
     before exit (flush a file, zero an actuator); it runs on every exit path. `events=False`
     keeps rclpy's SingleThreadedExecutor (a node that relies on callback groups).
+
+    Once the nodes are built, everything allocated so far (modules, models, messages types)
+    is moved out of the garbage collector's reach (`gc.freeze`), so that a full collection in
+    the loop scans only what the loop allocates (`benchmarks/bench_gc.py`).
     """
     rclpy.init(args=args)
     nodes: list[Node] = []
     try:
         for factory in factories:
             nodes.append(factory())
+        gc.freeze()
         spin_nodes(nodes, events)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
