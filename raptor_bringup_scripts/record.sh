@@ -2,21 +2,23 @@
 # Record the graph's topics into one MCAP (rosbag2 layout) with mcap_record, until Ctrl-C
 # or --duration. Joins the graph of ROS_DOMAIN_ID (default 0; sim.sh prints its id).
 # Usage: raptor_bringup_scripts/record.sh [--output FILE] [--duration S] [--topics T...]
-#        [--exclude-topics T...] [--out DIR (logs, default out/record-<UTC time>)]
-# Topic names may be relative to /raptor (joint_states) or absolute (/diagnostics).
+#        [--exclude-topics T...] [--out DIR (logs, default out/record-<UTC time>)] [--network inherit]
+# Topic names may be relative to /raptor (joint_states) or absolute (/diagnostics). Discovery stays
+# on this machine unless --network inherit keeps the shell's ROS_AUTOMATIC_DISCOVERY_RANGE and
+# ROS_STATIC_PEERS (to record a vehicle's graph from another host).
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 GRAPH_DOMAIN_DEFAULT=0
-GRAPH_NETWORK=inherit
 source "$here/lib/graph.sh"
 
-usage() { sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; }
 out="" output="" duration=0 topics=() exclude=()
 while (($#)); do
   case $1 in
     --output) output=${2:?--output needs a file}; shift 2 ;;
     --duration) duration=${2:?--duration needs seconds}; shift 2 ;;
     --out) out=${2:?--out needs a directory}; shift 2 ;;
+    --network) graph_network_option "${2:-}"; shift 2 ;;
     --topics) shift; while (($#)) && [[ "$1" != --* ]]; do topics+=("$1"); shift; done ;;
     --exclude-topics) shift; while (($#)) && [[ "$1" != --* ]]; do exclude+=("$1"); shift; done ;;
     -h | --help) usage; exit 0 ;;

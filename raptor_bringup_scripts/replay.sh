@@ -4,14 +4,15 @@
 # Joins the graph of ROS_DOMAIN_ID (default 0). Returns when playback ends (or Ctrl-C).
 # Usage: raptor_bringup_scripts/replay.sh FILE [--rate R] [--loop] [--topics T...]
 #        [--exclude-topics T...] [--start-offset S] [--delay S] [--clock [HZ]] [--start-paused]
-#        [--out DIR (logs, default out/replay-<UTC time>)]
+#        [--out DIR (logs, default out/replay-<UTC time>)] [--network inherit]
+# Discovery stays on this machine (a replayed effort_cmd never reaches a real arm) unless
+# --network inherit keeps the shell's ROS_AUTOMATIC_DISCOVERY_RANGE and ROS_STATIC_PEERS.
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 GRAPH_DOMAIN_DEFAULT=0
-GRAPH_NETWORK=inherit
 source "$here/lib/graph.sh"
 
-usage() { sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; }
 (($#)) || { usage >&2; exit 2; }
 case $1 in -h | --help) usage; exit 0 ;; esac
 file=$(realpath "$1") || graph_die "no such file: $1"
@@ -21,6 +22,7 @@ out="" passed=()
 while (($#)); do
   case $1 in
     --out) out=${2:?--out needs a directory}; shift 2 ;;
+    --network) graph_network_option "${2:-}"; shift 2 ;;
     *) passed+=("$1"); shift ;;
   esac
 done

@@ -64,3 +64,33 @@ def test_graph_params_types_numbers_and_lists_and_keeps_every_other_value_a_stri
     assert rec == {'output': nasty[0], 'topics': ['joint_states', '/tf']}
     assert doc['/raptor/sim_plant']['ros__parameters'] == {'publish_rate': 100}
     assert doc['/raptor/smc_controller']['ros__parameters'] == {'control_period': 0.01, 'flag': True}
+
+
+def _isolation(network: str | None, **env: str) -> str:
+    script = (f'source "{GRAPH_SH}"; {"graph_network_option " + network + "; " if network else ""}'
+              'export ROS_DOMAIN_ID=77; graph_env 2>/dev/null; graph_isolation')
+    base = {k: v for k, v in os.environ.items() if not k.startswith('ROS_')}
+    return subprocess.run(['bash', '-c', script], env={**base, **env}, capture_output=True, text=True,
+                          timeout=20, check=True).stdout.strip()
+
+
+def test_the_isolation_line_says_how_far_discovery_reaches():
+    shell = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': '10.9.8.7'}
+    assert _isolation(None, **shell) == 'ROS_DOMAIN_ID=77, discovery on this machine only (LOCALHOST, no static peers)'
+    assert _isolation('local', **shell) == _isolation(None)
+    assert _isolation('inherit', **shell) == ('ROS_DOMAIN_ID=77, discovery beyond this machine '
+                                              '(ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, ROS_STATIC_PEERS=10.9.8.7)')
+
+
+@pytest.mark.parametrize('script', ['record.sh', 'replay.sh'])
+def test_record_and_replay_stay_local_unless_told_and_refuse_a_bad_network(script, tmp_path):
+    """They source graph.sh without GRAPH_NETWORK (sealed by default); --network takes only local|inherit."""
+    text = (GRAPH_SH.parents[1] / script).read_text()
+    assert 'GRAPH_NETWORK=' not in text and '--network) graph_network_option' in text
+    args = [str(tmp_path / 'none.mcap')] if script == 'replay.sh' else []
+    touch = tmp_path / 'none.mcap'
+    touch.write_bytes(b'')
+    out = subprocess.run(['bash', str(GRAPH_SH.parents[1] / script), *args, '--network', 'subnet',
+                          '--out', str(tmp_path / 'o')], capture_output=True, text=True, timeout=120,
+                         env={**os.environ, 'RAPTOR_SKIP_SETUP': '1'})
+    assert out.returncode != 0 and "--network: 'subnet' is not local or inherit" in out.stderr, out.stderr

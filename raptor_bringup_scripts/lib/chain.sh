@@ -275,6 +275,7 @@ chain_finish() {
     fi
   fi
   echo "logs:   $GRAPH_OUT/logs"
+  echo "graph:  $(graph_isolation)"
   chain_live_view_summary
   grep -v '^report written' <<<"$summary"
   local live_dead

@@ -24,9 +24,10 @@
 #                                 (GRAPH_DOMAIN_DEFAULT=free|0 before graph_init selects this)
 #   ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST, and ROS_STATIC_PEERS unset, whatever the shell holds:
 #                                 a simulated or emulated graph (sim.sh, hil.sh) never reaches
-#                                 another host. Scripts that join or span hosts set
-#                                 GRAPH_NETWORK=inherit (record.sh, replay.sh: default LOCALHOST)
-#                                 or vehicle (topside.sh, rov.sh: lib/tether.sh) before graph_init.
+#                                 another host. record.sh and replay.sh too, unless given
+#                                 --network inherit (GRAPH_NETWORK=inherit: the shell's settings);
+#                                 topside.sh and rov.sh set GRAPH_NETWORK=vehicle (lib/tether.sh)
+#                                 before graph_init: only the peers they are given.
 #   RAPTOR_NS                     namespace of the nodes, default /raptor
 #   RAPTOR_VENV                   virtual environment, default <repo>/.venv
 #   RAPTOR_STOP_TIMEOUT           seconds between SIGINT and SIGKILL, default 5
@@ -98,6 +99,25 @@ graph_env() {
   export RCUTILS_COLORIZED_OUTPUT=${RCUTILS_COLORIZED_OUTPUT:-0}
 }
 
+# graph_network_option VALUE: record.sh's and replay.sh's --network (local: this machine only;
+# inherit: the shell's ROS_AUTOMATIC_DISCOVERY_RANGE and ROS_STATIC_PEERS).
+graph_network_option() {
+  case $1 in
+    local | inherit) GRAPH_NETWORK=$1 ;;
+    *) graph_die "--network: '$1' is not local or inherit" ;;
+  esac
+}
+
+# graph_isolation: one line that says which graph this is and how far its discovery reaches.
+graph_isolation() {
+  if [[ "$ROS_AUTOMATIC_DISCOVERY_RANGE" == LOCALHOST && -z "${ROS_STATIC_PEERS:-}" ]]; then
+    echo "ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery on this machine only (LOCALHOST, no static peers)"
+  else
+    echo "ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery beyond this machine" \
+      "(ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE, ROS_STATIC_PEERS=${ROS_STATIC_PEERS:-})"
+  fi
+}
+
 graph_setup() {
   [[ "${RAPTOR_SKIP_SETUP:-0}" == 1 ]] && return 0
   ((RAPTOR_INSTALLED)) && return 0  # colcon built and installed everything
@@ -117,7 +137,7 @@ graph_init() {
   trap 'graph_log "terminated (SIGTERM): stopping the graph"; exit 143' TERM
   graph_setup
   graph_env
-  graph_log "ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE namespace $RAPTOR_NS, logs in $GRAPH_OUT/logs"
+  graph_log "$(graph_isolation); namespace $RAPTOR_NS, logs in $GRAPH_OUT/logs"
   graph_log "(to join this graph from another shell: export ROS_DOMAIN_ID=$ROS_DOMAIN_ID)"
   if ((RAPTOR_INSTALLED)); then graph_log "nodes from the install tree (${AMENT_PREFIX_PATH:-AMENT_PREFIX_PATH unset: source install/setup.bash})"
   else graph_log "nodes from $RAPTOR_VENV"; fi
