@@ -91,6 +91,7 @@ class McapRecordNode(Node):
         self._skipped: set[str] = set()
         self.diagnostics = DiagnosticsPublisher(self)
         self._closed = False
+        self._error_reported = False
         self.create_timer(self.params.discovery_period, self._discover)
         self.create_timer(self.params.flush_period, self.recorder.flush)
         self.create_timer(self.params.poll_period, self._poll)
@@ -149,6 +150,11 @@ class McapRecordNode(Node):
 
     def _poll(self) -> None:
         """Take what every subscription holds (at most DRAIN_MAX each), with receipt times."""
+        if self.recorder.error is not None and not self._error_reported:
+            self._error_reported = True
+            self.get_logger().error(f'writing {self.path} failed: {self.recorder.error}; recording stopped, '
+                                    'every message from now on is dropped and counted')
+            self._report()
         for name, sub in self._subs.items():
             record = self._record[name]
             for _ in range(DRAIN_MAX):
@@ -184,8 +190,10 @@ class McapRecordNode(Node):
             self.destroy_subscription(sub)
         t0 = time.monotonic()
         stats = self.recorder.close()
+        failed = f'; WRITING FAILED: {self.recorder.error}' if self.recorder.error is not None else ''
         summary = (f'mcap_record: {self.path}: received {stats.received}, written {stats.written}, '
-                   f'dropped {stats.dropped}, {len(self._subs)} topics, closed in {time.monotonic() - t0:.2f} s')
+                   f'dropped {stats.dropped}, {len(self._subs)} topics, closed in {time.monotonic() - t0:.2f} s'
+                   f'{failed}')
         print(summary, flush=True)
         for topic, count in sorted(stats.per_topic.items()):
             print(f'  {topic}: {count}', flush=True)

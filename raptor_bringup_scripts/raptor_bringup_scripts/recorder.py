@@ -9,7 +9,10 @@ zstd-compressed chunks with message indexes, summary with statistics, and the
 `QueuedRecorder` runs the writer in its own thread behind a bounded queue, so a
 subscription callback only enqueues; a full queue drops (and counts) the
 message. `flush()` requests are queued too: the chunk in progress is closed and
-written, so a killed process loses only what arrived after the last flush.
+written, so a killed process loses only what arrived after the last flush. When
+the writer fails (a full disk), writing stops: from then on every message is
+dropped and counted at once, so memory stays bounded and received = written +
+dropped holds exactly.
 Times are nanoseconds passed in by the caller; nothing here reads a clock.
 """
 from __future__ import annotations
@@ -45,10 +48,13 @@ class TopicInfo:
 class Rosbag2McapWriter:
     """Single-threaded MCAP writer producing rosbag2-compatible files."""
 
-    def __init__(self, path: str | Path, chunk_size: int = 1024 * 1024, ros_distro: str = 'jazzy') -> None:
+    def __init__(self, path: str | Path, chunk_size: int = 1024 * 1024, ros_distro: str = 'jazzy',
+                 stream: BinaryIO | None = None) -> None:
+        """Write to `path` (created, with its folder), or to `stream` (named `path` in the metadata)."""
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._stream: BinaryIO = open(self.path, 'wb')
+        if stream is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._stream: BinaryIO = open(self.path, 'wb') if stream is None else stream
         self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.ZSTD,
                               index_types=IndexType.ALL)
         self._writer.start(profile=PROFILE, library=LIBRARY)
@@ -58,6 +64,8 @@ class Rosbag2McapWriter:
         self._start_ns: int | None = None
         self._end_ns = 0
         self._closed = False
+        #: Messages written since the last successful flush (lost if the file cannot take them).
+        self.unflushed = 0
 
     def add_topic(self, name: str, type_name: str, offered_qos_profiles: str,
                   topic_type_hash: str | None = None, definition: str | None = None) -> int:
@@ -83,12 +91,14 @@ class Rosbag2McapWriter:
                                  publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
                                  sequence=info.count)
         info.count += 1
+        self.unflushed += 1
         self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
         self._end_ns = max(self._end_ns, log_time_ns)
 
     def flush(self) -> None:
         """Close the chunk in progress and push it to the file (survives a kill)."""
         self._writer.flush()
+        self.unflushed = 0
 
     def bag_metadata(self) -> dict:
         """The rosbag2_bagfile_information mapping (format version 9)."""
@@ -159,13 +169,21 @@ class QueuedRecorder:
 
     def add_topic(self, name: str, type_name: str, offered_qos_profiles: str,
                   topic_type_hash: str | None = None) -> None:
-        """Register a topic (done under the writer lock, before its first message)."""
+        """Register a topic (done under the writer lock, before its first message); none after a failure."""
+        if self._error is not None:
+            return
         with self._lock:
-            self.writer.add_topic(name, type_name, offered_qos_profiles, topic_type_hash)
+            try:
+                self.writer.add_topic(name, type_name, offered_qos_profiles, topic_type_hash)
+            except OSError as exc:
+                self._error = exc
 
     def put(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> bool:
-        """Enqueue one message; False (and counted as dropped) when the queue is full."""
+        """Enqueue one message; False (and counted as dropped) when the queue is full or the writer failed."""
         self.stats.received += 1
+        if self._error is not None:
+            self.stats.dropped += 1
+            return False
         try:
             self._queue.put_nowait((topic, log_time_ns, data, publish_time_ns))
             return True
@@ -185,6 +203,9 @@ class QueuedRecorder:
             item = self._queue.get()
             if item is None:
                 return
+            if self._error is not None:
+                self.stats.dropped += item is not _FLUSH  # drained, not written: the writer failed
+                continue
             try:
                 with self._lock:
                     if item is _FLUSH:
@@ -195,14 +216,21 @@ class QueuedRecorder:
                         self.stats.per_topic[item[0]] = self.stats.per_topic.get(item[0], 0) + 1
             except Exception as exc:  # noqa: BLE001 - reported by the node, writing stops
                 self._error = exc
-                self.stats.dropped += 1 + self._queue.qsize()
-                return
+                # What was written since the last flush never reached the file: dropped, not written.
+                self.stats.written -= self.writer.unflushed
+                self.stats.dropped += self.writer.unflushed + (item is not _FLUSH)
 
     def close(self, timeout: float = 30.0) -> RecorderStats:
-        """Drain the queue, finish the file; returns the final counts."""
+        """Drain the queue, finish the file (not after a writer failure); returns the final counts."""
         if self._thread.is_alive():
             self._queue.put(None)
             self._thread.join(timeout)
-        with self._lock:
-            self.writer.close()
+        if self._error is None:
+            with self._lock:
+                try:
+                    self.writer.close()
+                except OSError as exc:
+                    self._error = exc
+                    self.stats.written -= self.writer.unflushed
+                    self.stats.dropped += self.writer.unflushed
         return self.stats

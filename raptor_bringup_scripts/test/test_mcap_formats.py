@@ -1,6 +1,9 @@
 """Pure cores of the recorder/replay: definitions, hashes, QoS YAML, writer, reader, clock, FK frames."""
+import errno
+import io
 import json
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -163,6 +166,53 @@ def test_queued_recorder_counts_and_drops(tmp_path):
     stats = rec.close()
     assert (stats.received, stats.written, stats.dropped) == (50, 50, 0)
     assert len(read_all(tmp_path / 'q.mcap')[0]) == 50
+
+
+class _FullDisk(io.RawIOBase):
+    """A file that takes `room` bytes, then fails as a full disk does (ENOSPC)."""
+
+    def __init__(self, room: int) -> None:
+        self.room, self.position, self.data = room, 0, bytearray()
+
+    def writable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, offset: int, whence: int = io.SEEK_SET) -> int:
+        assert (offset, whence) == (0, io.SEEK_CUR)   # tell() only
+        return self.position
+
+    def write(self, b) -> int:
+        if len(b) > self.room:
+            raise OSError(errno.ENOSPC, 'No space left on device')
+        self.room -= len(b)
+        self.position += len(b)
+        self.data += b
+        return len(b)
+
+
+def test_a_full_disk_stops_writing_drops_and_counts_exactly(tmp_path):
+    raw = _FullDisk(20_000)
+    disk = io.BufferedWriter(raw)
+    rec = QueuedRecorder(Rosbag2McapWriter('full.mcap', chunk_size=4096, stream=disk), max_queue=100)
+    rec.add_topic('/a', 'std_msgs/msg/String', to_yaml([Qos()]))
+    payload = bytes(range(256)) * 4
+    accepted = 0
+    for i in range(3000):
+        accepted += rec.put('/a', i, payload)
+        if i % 50 == 0:
+            rec.flush()
+            time.sleep(0.001)   # let the writer thread keep up, so that only the disk drops
+    stats = rec.close()
+    assert isinstance(rec.error, OSError) and rec.error.errno == errno.ENOSPC
+    assert stats.received == 3000 and stats.received == stats.written + stats.dropped
+    assert 0 < stats.written < 1000 and stats.dropped > 2000
+    (tmp_path / 'full.mcap').write_bytes(raw.data)   # what reached the disk: exactly the messages counted written
+    assert len(read_all(tmp_path / 'full.mcap')[0]) == stats.written
+    assert accepted < 3000   # after the failure, put refuses at once: nothing piles up in memory
+    rec.add_topic('/b', 'std_msgs/msg/String', to_yaml([Qos()]))   # no exception after the failure
 
 
 def test_playback_clock_rate_and_pause():

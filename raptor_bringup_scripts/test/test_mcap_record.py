@@ -66,11 +66,12 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
     ros.spin_until(lambda: ros.node.count_publishers('/tf') > 0 or tf.poll() is not None, 30, 'state_publisher up')
     proc = start_recorder(ros, path)
     ros.spin_until(lambda: ros.node.count_subscribers('/tf') > 0, 20, 'recorder subscribing to /tf')
+    # Matched (not only discovered) by state_publisher and the recorder: nothing sent is lost to discovery.
+    ros.spin_until(lambda: states.get_subscription_count() >= 2, 20, 'joint_states matched by the recorder')
     sent = publish_states(ros, states, 150, 0.005)
     # A topic that appears while recording is picked up.
     setpoints = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', QoSProfile(depth=100))
-    ros.spin_until(lambda: ros.node.count_subscribers('/raptor/joint_setpoint') > 0, 20, 'new topic picked up')
-    ros.spin_for(0.3)
+    ros.spin_until(lambda: setpoints.get_subscription_count() > 0, 20, 'new topic picked up and matched')
     trajectories = []
     for i in range(20):
         msg = JointTrajectory(joint_names=JOINTS, points=[JointTrajectoryPoint(positions=[0.02 * i] * 6)])
@@ -185,3 +186,23 @@ def test_sigterm_finishes_the_file(ros, tmp_path):
     assert not source.truncated
     assert set(source.topics) == {'/raptor/joint_states'}  # `topics` limits the recording
     assert [_frame_id(m.data) for m in messages if m.topic == '/raptor/joint_states'] == [str(i) for i in range(50)]
+
+
+def test_a_full_disk_is_an_error_at_once_and_every_message_is_counted(ros):
+    """/dev/full takes no byte (ENOSPC): the recorder says so in its log and on /diagnostics
+    within a flush period, keeps running (the graph goes on), and its counts add up at exit."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    diags = []
+    ros.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.extend(
+        s for s in m.status if s.name.endswith('mcap_record')), 100)
+    pub = ros.node.create_publisher(JointState, '/raptor/joint_states', 10)
+    proc = start_recorder(ros, Path('/dev/full'), '-p', 'flush_period:=0.1', '-p', 'chunk_size:=4096')
+    publish_states(ros, pub, 100, 0.02)
+    ros.spin_until(lambda: 'writing /dev/full failed' in ros.log(proc), 10, 'the ERROR log line')
+    ros.spin_until(lambda: any(s.message.startswith('writer stopped') for s in diags), 10, 'ERROR on /diagnostics')
+    assert proc.poll() is None   # still running
+    assert ros.stop(proc) == 0, ros.log(proc)
+    line = next(x for x in ros.log(proc).splitlines() if x.startswith('mcap_record: /dev/full'))
+    received, written, dropped = (int(line.split(f'{k} ')[1].split(',')[0]) for k in ('received', 'written', 'dropped'))
+    assert received >= 100 and written == 0 and dropped == received, line   # /dev/full took nothing
+    assert 'WRITING FAILED' in line and 'No space left on device' in line
