@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Play an MCAP (ours, rosbag2's or rosbags') back onto its topics with mcap_replay: recorded
-# timing and QoS; pause/resume/toggle as std_srvs services on /raptor/mcap_replay/*.
+# Play an MCAP (ours, rosbag2's or rosbags'; one file or a split bag directory) back onto its
+# topics with mcap_replay: recorded timing and QoS; pause/resume/toggle as std_srvs services on /raptor/mcap_replay/*.
 # Joins the graph of ROS_DOMAIN_ID (default 0). Returns when playback ends (or Ctrl-C).
 # Usage: raptor_bringup_scripts/replay.sh FILE [--rate R] [--loop] [--topics T...]
 #        [--exclude-topics T...] [--start-offset S] [--delay S] [--clock [HZ]] [--start-paused]
@@ -16,7 +16,7 @@ usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; }
 (($#)) || { usage >&2; exit 2; }
 case $1 in -h | --help) usage; exit 0 ;; esac
 file=$(realpath "$1") || graph_die "no such file: $1"
-[[ -f "$file" ]] || graph_die "no such file: $1"
+[[ -f "$file" || -f "$file/metadata.yaml" ]] || graph_die "no such file or bag directory: $1"
 shift
 out="" passed=()
 while (($#)); do

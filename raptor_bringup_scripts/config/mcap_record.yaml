@@ -4,6 +4,7 @@
 /**:
   ros__parameters:
     output: ''                 # '' -> raptor_<UTC time>.mcap in the working directory
+    max_file_duration: 0.0     # s; > 0: a rosbag2 bag directory (output), a new file every this many s
     discovery_period: 0.5      # s, graph scan for new topics
     flush_period: 0.5          # s, chunk in progress written at least this often (<= 1 s)
     chunk_size: 1048576        # bytes, a chunk is also closed when it reaches this size

@@ -1,4 +1,4 @@
-"""mcap_record: records the graph's topics into one rosbag2-compatible MCAP file.
+"""mcap_record: records the graph's topics into one rosbag2-compatible MCAP file (or a split bag directory).
 
 Every `discovery_period` the graph is scanned; each new topic with at least one
 publisher (all topics, or those in `topics`, minus `exclude_topics`) gets a raw
@@ -26,12 +26,14 @@ from rclpy.parameter import Parameter
 from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec, run_node
 from raptor_bringup_scripts.msg_definitions import message_class
 from raptor_bringup_scripts.qos_node import from_rclpy, to_rclpy
-from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter
+from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter, SplitBagWriter
 from raptor_bringup_scripts.rosbag2_qos import request_for_offers, to_yaml
 
 SPECS = [
-    ParamSpec('output', '', 'MCAP file to write; empty: raptor_<UTC time>.mcap in the working directory.',
-              read_only=True),
+    ParamSpec('output', '', 'MCAP file to write (a bag directory with max_file_duration); empty: '
+              'raptor_<UTC time>.mcap (raptor_<UTC time>/) in the working directory.', read_only=True),
+    ParamSpec('max_file_duration', 0.0, 'Split into files of this many seconds of log time each, in a '
+              'rosbag2 bag directory with metadata.yaml [s]; 0: one file.', min=0.0, max=86400.0, read_only=True),
     ParamSpec('topics', Parameter.Type.STRING_ARRAY,
               'Topics to record (relative names resolve in the node namespace); unset: all.', read_only=True),
     ParamSpec('exclude_topics', Parameter.Type.STRING_ARRAY, 'Topics never recorded.', read_only=True),
@@ -79,10 +81,13 @@ class McapRecordNode(Node):
     def __init__(self) -> None:
         super().__init__('mcap_record')
         self.params = Params(self, SPECS)
-        out = self.params.output or datetime.now(timezone.utc).strftime('raptor_%Y%m%d_%H%M%S.mcap')
+        p = self.params
+        split = p.max_file_duration > 0.0
+        out = p.output or datetime.now(timezone.utc).strftime('raptor_%Y%m%d_%H%M%S' + ('' if split else '.mcap'))
         self.path = Path(out).resolve()
-        self.recorder = QueuedRecorder(Rosbag2McapWriter(self.path, self.params.chunk_size,
-                                                         self.params.ros_distro), self.params.queue_size)
+        writer = (SplitBagWriter(self.path, p.max_file_duration, p.chunk_size, p.ros_distro) if split
+                  else Rosbag2McapWriter(self.path, p.chunk_size, p.ros_distro))
+        self.recorder = QueuedRecorder(writer, p.queue_size)
         self._wanted = self._names(self.params.topics)
         self._excluded = self._names(self.params.exclude_topics)
         self._subs: dict[str, object] = {}
@@ -96,7 +101,8 @@ class McapRecordNode(Node):
         self.create_timer(self.params.flush_period, self.recorder.flush)
         self.create_timer(self.params.poll_period, self._poll)
         self.create_timer(self.params.diagnostics_period, self._report)
-        self.get_logger().info(f'recording to {self.path}')
+        self.get_logger().info(f'recording to {self.path}' + (
+            f' (a bag directory, a new file every {p.max_file_duration:g} s)' if split else ''))
         self._discover()
 
     def _resolve(self, name: str) -> str:

@@ -1,4 +1,4 @@
-"""mcap_replay: plays an MCAP file back onto its topics with the recorded timing and QoS.
+"""mcap_replay: plays an MCAP file (or a split bag directory) back onto its topics with the recorded timing and QoS.
 
     mcap_replay FILE [--rate R] [--loop] [--topics T ...] [--exclude-topics T ...]
                 [--start-offset S] [--delay S] [--clock [HZ]] [--ros-args ...]
@@ -27,7 +27,7 @@ from std_srvs.srv import Trigger
 
 from raptor_description.ros_node import run_node
 from raptor_bringup_scripts.msg_definitions import message_class
-from raptor_bringup_scripts.player import BagSource, PlaybackClock, select_topics
+from raptor_bringup_scripts.player import BagSource, PlaybackClock, SplitBagSource, open_bag, select_topics
 from raptor_bringup_scripts.qos_node import to_rclpy
 from raptor_bringup_scripts.rosbag2_qos import offer_for_replay
 
@@ -40,7 +40,7 @@ LINGER = 0.5
 def parse_args(argv: list[str]) -> argparse.Namespace:
     """Command-line options (ROS arguments already removed)."""
     p = argparse.ArgumentParser(prog='mcap_replay', description='Play an MCAP file (rosbag2 ros2 profile).')
-    p.add_argument('file', help='MCAP file')
+    p.add_argument('file', help='MCAP file, or a bag directory (metadata.yaml and its MCAP files)')
     p.add_argument('--rate', type=float, default=1.0, help='playback rate (2 = twice as fast)')
     p.add_argument('--loop', action='store_true', help='play again from the start when done')
     p.add_argument('--topics', nargs='+', default=None, help='only these topics')
@@ -60,7 +60,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     return args
 
 
-def topics_to_play(options: argparse.Namespace, source: BagSource) -> list[str]:
+def topics_to_play(options: argparse.Namespace, source: BagSource | SplitBagSource) -> list[str]:
     """The selected topics (ValueError for a name not in the file); /clock is left out with --clock."""
     exclude = list(options.exclude_topics or [])
     if options.clock is not None:
@@ -71,7 +71,7 @@ def topics_to_play(options: argparse.Namespace, source: BagSource) -> list[str]:
 class McapReplayNode(Node):
     """Publishes the messages of a BagSource from a playback thread."""
 
-    def __init__(self, options: argparse.Namespace, source: BagSource) -> None:
+    def __init__(self, options: argparse.Namespace, source: BagSource | SplitBagSource) -> None:
         super().__init__('mcap_replay')
         self.options = options
         self.source = source
@@ -185,7 +185,7 @@ def main(args: list[str] | None = None) -> None:
     argv = sys.argv if args is None else args
     try:
         options = parse_args(remove_ros_args(argv)[1:])
-        source = BagSource(options.file)
+        source = open_bag(options.file)
         topics_to_play(options, source)  # unknown topic names fail here, before rclpy starts
     except (FileNotFoundError, ValueError) as exc:
         print(f'mcap_replay: error: {exc}', file=sys.stderr)

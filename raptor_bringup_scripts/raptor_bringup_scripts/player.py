@@ -6,13 +6,18 @@ QoS, and the raw CDR messages in log-time order. A file without a readable
 summary (killed recorder) is read record by record up to its last intact chunk;
 `truncated` and `warning` say so.
 
+`SplitBagSource` reads a bag directory in rosbag2's layout (metadata.yaml
+listing MCAP files, as `mcap_record -p max_file_duration:=S` or rosbag2 write
+it) as one source; `open_bag(path)` takes either.
+
 `PlaybackClock` maps bag time to wall time at a rate, with pause/resume; wall
 times are passed in (seconds, any monotonic origin), nothing reads a clock.
 """
 from __future__ import annotations
 
+import heapq
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
@@ -22,6 +27,7 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 from mcap_ros2.decoder import DecoderFactory
+import yaml
 
 from raptor_bringup_scripts.rosbag2_qos import Qos, from_yaml
 
@@ -152,9 +158,59 @@ class BagSource:
                 yield BagMessage(channel.topic, message.log_time, bytes(message.data), message.publish_time)
 
 
-def read_all(path: str | Path) -> tuple[list[BagMessage], BagSource]:
-    """Every message of a (possibly truncated) MCAP file, in log-time order."""
-    source = BagSource(path)
+class SplitBagSource:
+    """The MCAP files listed in a bag directory's metadata.yaml, read as one `BagSource`."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        meta_file = self.path / 'metadata.yaml'
+        try:
+            meta = yaml.safe_load(meta_file.read_text())['rosbag2_bagfile_information']
+            names = list(meta['relative_file_paths'])
+        except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+            raise ValueError(f'{self.path}: not a bag directory (metadata.yaml: {exc})') from None
+        if meta.get('storage_identifier', 'mcap') != 'mcap':
+            raise ValueError(f"{meta_file}: storage {meta['storage_identifier']!r}: only mcap files are read")
+        if not names:
+            raise ValueError(f'{meta_file}: lists no files')
+        self.parts = [BagSource(self.path / Path(name).name) for name in names]
+        self.topics: dict[str, BagTopic] = {}
+        for part in self.parts:
+            for name, info in part.topics.items():
+                known = self.topics.get(name)
+                self.topics[name] = info if known is None else replace(
+                    known, message_count=known.message_count + info.message_count)
+        counted = [p for p in self.parts if any(t.message_count for t in p.topics.values())] or self.parts
+        self.start_ns = min(p.start_ns for p in counted)
+        self.end_ns = max(p.end_ns for p in counted)
+        self.truncated = any(p.truncated for p in self.parts)
+        self.warning = '; '.join(p.warning for p in self.parts if p.warning)
+
+    def decoder(self, topic: str) -> Callable[[bytes], Any]:
+        """The topic's CDR decoder (from the first file that holds it)."""
+        return next(p for p in self.parts if topic in p.topics).decoder(topic)
+
+    def decoded(self, topic: str) -> list[tuple[int, Any]]:
+        """(log time [ns], decoded message) of every message of `topic`."""
+        decode = self.decoder(topic)
+        return [(m.log_time_ns, decode(m.data)) for m in self.messages([topic])]
+
+    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:
+        """Messages of every file, merged in log-time order (`BagSource.messages`)."""
+        return heapq.merge(*(p.messages(topics, start_ns) for p in self.parts), key=lambda m: m.log_time_ns)
+
+
+def open_bag(path: str | Path) -> BagSource | SplitBagSource:
+    """A bag directory (or its metadata.yaml) as a SplitBagSource, an MCAP file as a BagSource."""
+    path = Path(path)
+    if path.name == 'metadata.yaml':
+        path = path.parent
+    return SplitBagSource(path) if path.is_dir() else BagSource(path)
+
+
+def read_all(path: str | Path) -> tuple[list[BagMessage], BagSource | SplitBagSource]:
+    """Every message of a (possibly truncated) MCAP file or bag directory, in log-time order."""
+    source = open_bag(path)
     return list(source.messages()), source
 
 

@@ -6,6 +6,12 @@ encoding `cdr` and metadata `offered_qos_profiles` + `topic_type_hash`,
 zstd-compressed chunks with message indexes, summary with statistics, and the
 `rosbag2` metadata record (the bag's metadata.yaml content, format version 9).
 
+`SplitBagWriter` writes the same files in rosbag2's bag-directory layout, a new
+one every `max_duration` s of log time (rosbag2's `--max-bag-duration`):
+`<dir>/<dir name>_<i>.mcap`, each a complete recording of its span, and
+`<dir>/metadata.yaml` listing them (rewritten when a file is opened and at the
+close, so a killed recorder leaves a directory that lists every file it made).
+
 `QueuedRecorder` runs the writer in its own thread behind a bounded queue, so a
 subscription callback only enqueues; a full queue drops (and counts) the
 message. `flush()` requests are queued too: the chunk in progress is closed and
@@ -137,6 +143,105 @@ class Rosbag2McapWriter:
         self._stream.close()
 
 
+def merged_metadata(parts: list[dict], ros_distro: str) -> dict:
+    """One rosbag2_bagfile_information mapping over the `bag_metadata()` of several files."""
+    files = [f for part in parts for f in part['files']]
+    start = min((f['starting_time']['nanoseconds_since_epoch'] for f in files if f['message_count']), default=0)
+    end = max((f['starting_time']['nanoseconds_since_epoch'] + f['duration']['nanoseconds']
+               for f in files if f['message_count']), default=start)
+    topics: dict[str, dict] = {}
+    for part in parts:
+        for t in part['topics_with_message_count']:
+            name = t['topic_metadata']['name']
+            if name in topics:
+                topics[name]['message_count'] += t['message_count']
+            else:
+                topics[name] = {'topic_metadata': t['topic_metadata'], 'message_count': t['message_count']}
+    return {**parts[0], 'duration': {'nanoseconds': end - start},
+            'starting_time': {'nanoseconds_since_epoch': start},
+            'message_count': sum(f['message_count'] for f in files),
+            'topics_with_message_count': list(topics.values()),
+            'relative_file_paths': [f['path'] for f in files], 'files': files, 'ros_distro': ros_distro}
+
+
+class SplitBagWriter:
+    """Rosbag2McapWriter files of at most `max_duration` s of log time each, in a bag
+    directory with rosbag2's metadata.yaml (the module docstring); the same interface."""
+
+    def __init__(self, directory: str | Path, max_duration: float, chunk_size: int = 1024 * 1024,
+                 ros_distro: str = 'jazzy') -> None:
+        if not max_duration > 0.0:
+            raise ValueError(f'max_duration: {max_duration} s must be > 0')
+        self.path = Path(directory)
+        self.path.mkdir(parents=True, exist_ok=True)
+        self._max_ns = round(max_duration * 1e9)
+        self._chunk_size, self._distro = chunk_size, ros_distro
+        self._topics: list[tuple] = []
+        self._done: list[dict] = []
+        self._current: Rosbag2McapWriter | None = None
+        self._file_start_ns = 0
+
+    @property
+    def unflushed(self) -> int:
+        """Messages written to the current file since its last successful flush."""
+        return self._current.unflushed if self._current is not None else 0
+
+    @property
+    def files(self) -> list[Path]:
+        """The files made so far, the current one last."""
+        return [self.path / f['path'] for part in self._parts() for f in part['files']]
+
+    def add_topic(self, name: str, type_name: str, offered_qos_profiles: str,
+                  topic_type_hash: str | None = None, definition: str | None = None) -> None:
+        """Register a topic in the current file and in every later one."""
+        args = (name, type_name, offered_qos_profiles, topic_type_hash, definition)
+        if name not in {t[0] for t in self._topics}:
+            self._topics.append(args)
+        if self._current is not None:
+            self._current.add_topic(*args)
+
+    def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
+        """Append one message; a new file first when the current one spans `max_duration`."""
+        if self._current is None or log_time_ns - self._file_start_ns >= self._max_ns:
+            self._open_next(log_time_ns)
+        self._current.write(topic, log_time_ns, data, publish_time_ns)
+
+    def _open_next(self, log_time_ns: int) -> None:
+        if self._current is not None:
+            self._current.close()
+            self._done.append(self._current.bag_metadata())
+        name = f'{self.path.name}_{len(self._done)}.mcap'
+        self._current = Rosbag2McapWriter(self.path / name, self._chunk_size, self._distro)
+        self._file_start_ns = log_time_ns
+        for args in self._topics:
+            self._current.add_topic(*args)
+        self._write_metadata()
+
+    def _parts(self) -> list[dict]:
+        return self._done + ([self._current.bag_metadata()] if self._current is not None else [])
+
+    def _write_metadata(self) -> None:
+        parts = self._parts()
+        if parts:
+            doc = {'rosbag2_bagfile_information': merged_metadata(parts, self._distro)}
+            (self.path / 'metadata.yaml').write_text(yaml.safe_dump(doc, sort_keys=False))
+
+    def bag_metadata(self) -> dict:
+        """The rosbag2_bagfile_information mapping over every file so far."""
+        return merged_metadata(self._parts(), self._distro)
+
+    def flush(self) -> None:
+        """Close the chunk in progress of the current file and push it to the disk."""
+        if self._current is not None:
+            self._current.flush()
+
+    def close(self) -> None:
+        """Finish the current file and write the final metadata.yaml."""
+        if self._current is not None:
+            self._current.close()
+        self._write_metadata()
+
+
 @dataclass
 class RecorderStats:
     """Message counts of a QueuedRecorder."""
@@ -153,7 +258,7 @@ _FLUSH = object()
 class QueuedRecorder:
     """A Rosbag2McapWriter fed through a bounded queue by a writer thread."""
 
-    def __init__(self, writer: Rosbag2McapWriter, max_queue: int = 100_000) -> None:
+    def __init__(self, writer: Rosbag2McapWriter | SplitBagWriter, max_queue: int = 100_000) -> None:
         self.writer = writer
         self.stats = RecorderStats()
         self._queue: queue.Queue = queue.Queue(maxsize=max_queue)

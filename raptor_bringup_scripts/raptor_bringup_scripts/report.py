@@ -40,7 +40,7 @@ from raptor_description.dh import dh_fk
 from raptor_description.joint_order import joint_vector
 from raptor_description.time_msgs import to_ns
 from raptor_description.urdf_gen import TOOL_FRAME
-from raptor_bringup_scripts.player import BagSource
+from raptor_bringup_scripts.player import BagSource, SplitBagSource, open_bag
 from raptor_bringup_scripts.run_checks import commanded_path, loop_reports, measured_path, motion_problem
 
 matplotlib.use('Agg')
@@ -114,7 +114,7 @@ def _clearance(messages: list[tuple[int, object]], uses_stamps: bool, shift: int
                      np.asarray(limited, dtype=bool)[order], margin, slowdown)
 
 
-def _find(source: BagSource, type_name: str, suffix: str, given: str | None) -> str | None:
+def _find(source: BagSource | SplitBagSource, type_name: str, suffix: str, given: str | None) -> str | None:
     if given:
         if given not in source.topics:
             raise ValueError(f'topic {given} is not in {source.path}')
@@ -127,7 +127,7 @@ def _find(source: BagSource, type_name: str, suffix: str, given: str | None) -> 
 def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, setpoint: str | None = None,
              effort_cmd: str | None = None, twist: str | None = None) -> RunData:
     """Decode and align the run's topics (see the module docstring)."""
-    source = BagSource(path)
+    source = open_bag(path)
     names = cfg.joints.names
     js_topic = _find(source, JOINT_STATE, 'joint_states', joint_states)
     if js_topic is None:

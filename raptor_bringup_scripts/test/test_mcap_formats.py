@@ -244,3 +244,53 @@ def test_bag_source_rejects_non_ros2_profile(tmp_path):
         w.finish()
     with pytest.raises(ValueError, match='ros2'):
         BagSource(path)
+
+
+def test_split_bag_has_a_file_per_span_and_reads_as_one_everywhere(tmp_path):
+    from rosbags.highlevel import AnyReader
+    from raptor_bringup_scripts.player import open_bag
+    from raptor_bringup_scripts.recorder import SplitBagWriter
+    bag = tmp_path / 'dive'
+    rec = QueuedRecorder(SplitBagWriter(bag, max_duration=1.0, chunk_size=4096), max_queue=10_000)
+    rec.add_topic('/a', 'std_msgs/msg/String', to_yaml([Qos()]))
+    rec.add_topic('/b', 'std_msgs/msg/String', to_yaml([Qos()]))
+    sent = []
+    for i in range(350):                                   # 3.5 s at 100 Hz, two topics
+        topic = '/a' if i % 2 else '/b'
+        data = b'\x00\x01\x00\x00' + (4).to_bytes(4, 'little') + f'{i:03d}'.encode() + b'\x00'
+        rec.put(topic, 10**12 + i * 10_000_000, data)
+        sent.append((topic, 10**12 + i * 10_000_000, data))
+    stats = rec.close()
+    assert (stats.received, stats.written, stats.dropped) == (350, 350, 0)
+    files = sorted(bag.glob('*.mcap'))
+    assert [f.name for f in files] == [f'dive_{i}.mcap' for i in range(4)]
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['relative_file_paths'] == [f.name for f in files] and meta['message_count'] == 350
+    assert [f['message_count'] for f in meta['files']] == [100, 100, 100, 50]
+    assert {t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']} == \
+        {'/a': 175, '/b': 175}
+    # Each file is a complete recording of its span (its own summary), and the directory reads as one:
+    for f in files:
+        assert not BagSource(f).truncated
+    source = open_bag(bag)
+    assert [(m.topic, m.log_time_ns, m.data) for m in source.messages()] == sent
+    assert source.topics['/a'].message_count == 175 and source.end_ns - source.start_ns == 3_490_000_000
+    with AnyReader([bag]) as reader:                         # rosbags reads the bag directory
+        assert reader.message_count == 350
+        assert [t for _, t, _ in reader.messages()] == [t for _, t, _ in sent]
+
+
+def test_a_killed_split_recording_lists_every_file_it_made(tmp_path):
+    from raptor_bringup_scripts.player import open_bag
+    from raptor_bringup_scripts.recorder import SplitBagWriter
+    bag = tmp_path / 'cut'
+    writer = SplitBagWriter(bag, max_duration=1.0, chunk_size=4096)
+    writer.add_topic('/a', 'std_msgs/msg/String', to_yaml([Qos()]))
+    for i in range(250):
+        writer.write('/a', i * 10_000_000, b'\x00\x01\x00\x00\x01\x00\x00\x00\x00')
+    writer.flush()                                            # then killed: the last file has no summary
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['relative_file_paths'] == ['cut_0.mcap', 'cut_1.mcap', 'cut_2.mcap']
+    source = open_bag(bag / 'metadata.yaml')
+    assert source.truncated and 'cut_2.mcap has no summary' in source.warning
+    assert len(list(source.messages())) == 250

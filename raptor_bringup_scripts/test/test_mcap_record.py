@@ -206,3 +206,19 @@ def test_a_full_disk_is_an_error_at_once_and_every_message_is_counted(ros):
     received, written, dropped = (int(line.split(f'{k} ')[1].split(',')[0]) for k in ('received', 'written', 'dropped'))
     assert received >= 100 and written == 0 and dropped == received, line   # /dev/full took nothing
     assert 'WRITING FAILED' in line and 'No space left on device' in line
+
+
+def test_a_split_recording_is_a_bag_directory_that_rosbags_reads(ros, tmp_path):
+    bag = tmp_path / 'dive'
+    pub = ros.node.create_publisher(JointState, '/raptor/joint_states', QoSProfile(depth=100))
+    proc = start_recorder(ros, bag, '-p', 'max_file_duration:=0.5')
+    ros.spin_until(lambda: pub.get_subscription_count() > 0, 20, 'joint_states matched by the recorder')
+    sent = publish_states(ros, pub, 80, 0.02)                # about 1.6 s
+    ros.spin_for(0.3)
+    assert ros.stop(proc) == 0, ros.log(proc)
+    files = sorted(bag.glob('dive_*.mcap'))
+    assert len(files) >= 3, files
+    with AnyReader([bag]) as reader:
+        got = [deserialize_message(raw, JointState) for c, _, raw in reader.messages()
+               if c.topic == '/raptor/joint_states']
+    assert [m.header.frame_id for m in got] == [m.header.frame_id for _, m in sent]
