@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from raptor_control.observers import DerivativeFilter, FilteredDifference
-from raptor_control.scenarios import make_law
+from raptor_control.law import make_law
 from raptor_description.config import load_config
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
 

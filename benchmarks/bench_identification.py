@@ -29,7 +29,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from raptor_control.scenarios import make_law, run_sampled  # noqa: E402
+from raptor_control.law import make_law  # noqa: E402
+from raptor_control.scenarios import run_sampled  # noqa: E402
 from raptor_control.trajectory import Q_FINAL, MinimumJerkMove  # noqa: E402
 from raptor_dynamics.excitation import _Basis, check_limits, default_excitation_path, load_trajectory  # noqa: E402
 from raptor_dynamics.identification import perturbed_overlay  # noqa: E402

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 import yaml
 
-from raptor_control.scenarios import make_law, run_sampled
+from raptor_control.law import make_law
+from raptor_control.scenarios import run_sampled
 from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
 from raptor_dynamics import identify_cli
 from raptor_dynamics.excitation import default_excitation_path, load_trajectory

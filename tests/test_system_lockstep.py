@@ -11,7 +11,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from raptor_control.scenarios import make_law, run_sampled
+from raptor_control.law import make_law
+from raptor_control.scenarios import run_sampled
 from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant

@@ -14,10 +14,8 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from raptor_control.discrete_smc import DiscreteSMC, design_gains
 from raptor_control.law import ControlInfo
 from raptor_control.observers import VelocityObserver
-from raptor_control.thesis_smc import ThesisSMC
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 from raptor_dynamics.reference import simulate_reference
@@ -51,20 +49,6 @@ def hold(q: np.ndarray) -> Desired:
     """Desired trajectory that holds q [rad] at rest (the node's fallback without a setpoint)."""
     q = np.array(q, dtype=float)
     return lambda t: (q.copy(), np.zeros(6), np.zeros(6))
-
-
-def make_law(law: str, model: RaptorModel, control_period: float, k_switch: float = 5.0,
-             integral_limit: float = 0.05, per_period: float | None = None,
-             effort_limit=None, loop_delay: float = 0.0) -> ThesisSMC | DiscreteSMC:
-    """The law the smc_controller node builds from its parameters ('thesis' or 'discrete')."""
-    if law == 'thesis':
-        return ThesisSMC(model, effort_limit=effort_limit)
-    if law == 'discrete':
-        kw = {} if per_period is None else {'per_period': per_period}
-        gains = design_gains(control_period, k=k_switch, integral_limit=integral_limit,
-                             loop_delay=loop_delay, **kw)
-        return DiscreteSMC(model, control_period, gains, effort_limit=effort_limit)
-    raise ValueError(f"law: must be 'thesis' or 'discrete', got {law!r}")
 
 
 def run_sampled(law: Law, plant: FixedStepPlant, desired: Desired, t_end: float,

@@ -30,7 +30,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from raptor_control.controller_core import ControllerCore
 from raptor_control.observers import DerivativeFilter, FilteredDifference, VelocityObserver
-from raptor_control.scenarios import make_law
+from raptor_control.law import make_law
 from raptor_control.setpoint import Point, SetpointTracker
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector

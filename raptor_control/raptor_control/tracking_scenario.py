@@ -22,7 +22,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from raptor_control.scenarios import Run, make_law, metrics, run_continuous, run_sampled  # noqa: E402
+from raptor_control.law import make_law  # noqa: E402
+from raptor_control.scenarios import Run, metrics, run_continuous, run_sampled  # noqa: E402
 from raptor_control.trajectory import Q_FINAL, MinimumJerkMove  # noqa: E402
 from raptor_description.config import load_config  # noqa: E402
 from raptor_dynamics.disturbance import thesis_disturbance  # noqa: E402

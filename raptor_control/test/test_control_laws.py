@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from raptor_control.discrete_smc import DiscreteGains, DiscreteSMC, design_gains, sampled_inertia
-from raptor_control.scenarios import hold, make_law, metrics, run_continuous, run_sampled
+from raptor_control.law import make_law
+from raptor_control.scenarios import hold, metrics, run_continuous, run_sampled
 from raptor_control.thesis_smc import ThesisGains, ThesisSMC
 from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
 from raptor_description.config import load_config

@@ -11,7 +11,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from raptor_control.scenarios import hold, make_law, run_sampled
+from raptor_control.law import make_law
+from raptor_control.scenarios import hold, run_sampled
 from raptor_description.ros_node import ERROR as _ERROR
 from raptor_description.ros_node import level_value
 from raptor_dynamics.model import RaptorModel
