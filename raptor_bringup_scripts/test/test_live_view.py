@@ -210,7 +210,8 @@ def test_joint_states_stream_only_while_a_client_subscribes(ros, client_factory)
     ros.spin_for(1.5)
     assert got == [] and ros.node.count_publishers('/raptor/twist_cmd') == 0
     assert proc.poll() is None and describer.poll() is None, ros.log(proc)
-    assert ros.stop(proc) == 0, ros.log(proc)
+    rc = ros.stop(proc)
+    assert rc == 0, f'exit {rc}\n{ros.log(proc)}'
     assert 'stopped;' in ros.log(proc)
 
 
@@ -278,7 +279,8 @@ def test_client_twist_reaches_twist_cmd_when_enabled(ros, client_factory):
     client.send({'op': 'unadvertise', 'channelIds': [1, 2]})
     ros.spin_until(lambda: ros.node.count_publishers('/raptor/twist_cmd') == 0, 20, 'twist_cmd publisher removed')
     assert describer.poll() is None
-    assert ros.stop(proc) == 0, ros.log(proc)
+    rc = ros.stop(proc)
+    assert rc == 0, f'exit {rc}\n{ros.log(proc)}'
     log = ros.log(proc)
     assert 'client_published 1' in log and 'client_malformed 1' in log and 'client_refused 1' in log, log
 
@@ -290,4 +292,5 @@ def test_a_taken_port_moves_live_view_to_the_next_free_one(ros):
         port = taken.getsockname()[1]
         proc, got = start_live_view(ros, port=port)
         assert port < got <= port + 20, ros.log(proc)
-        assert ros.stop(proc) == 0, ros.log(proc)
+        rc = ros.stop(proc)
+        assert rc == 0, f'exit {rc}\n{ros.log(proc)}'
