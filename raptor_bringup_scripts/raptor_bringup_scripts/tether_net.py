@@ -109,11 +109,9 @@ class TetherNet:
         return self
 
     def _wait_up(self, timeout: float = 5.0) -> None:
-        """Wait until both ends are operationally up, then `SETTLE` s more.
-
-        Measured here: participants started within ~0.1 s of the veth coming up
-        missed each other for 10 s and more in about half the runs; after a
-        0.5 s settle, 20 of 20 runs discovered each other within 2 s.
+        """Wait until both ends are operationally up, then `SETTLE` s more: DDS participants
+        started right after the veth comes up can miss each other for many seconds
+        (docs/live_graph.md, "Two hosts on one machine").
         """
         end = time.monotonic() + timeout
         while not all('state UP' in _ip('-n', self.ns[s], '-o', 'link', 'show', 'dev', self.dev[s]).stdout

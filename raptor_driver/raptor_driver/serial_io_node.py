@@ -14,13 +14,9 @@ from raptor_driver.transport import PortOpenError, SerialTransport
 
 
 def run_serial_io_node(factory: Callable[[], 'SerialIoNode'], args: list[str] | None = None) -> None:
-    """`run_node` on rclpy's SingleThreadedExecutor, the one the I/O thread was tuned beside.
-
-    With every node of hil.sh on the EventsExecutor, 2 of 3 runs lost the link (then
-    disarmed), against 0 of 4 with every node on the SingleThreadedExecutor; with only the
-    driver nodes on it, 1 of 3 (stalls of the shared machine, see hil.sh's link_timeout).
-    The driver nodes run at the RS-485 cycle (100 Hz), where the executor's cost is small.
-    A port that does not open is one line on stderr and exit code 1.
+    """`run_node` on rclpy's SingleThreadedExecutor, the one the I/O thread was tuned beside
+    (docs/live_graph.md, "hil.sh on this machine"). A port that does not open is one line on
+    stderr and exit code 1.
     """
     try:
         run_node(factory, args, events=False)

@@ -15,11 +15,11 @@
   returns the closest pair exactly and, with witness points and normals, every pair
   within `within` metres.
 
-Computing every pair costs about 40 us, reading each result from Python 2 us more; so a
-pair is computed only when its distance may have fallen to `within` (or to the closest
-found): its last distance minus a Lipschitz bound of the joint motion since (no point of a
-link moves further than `lever` m per rad of any joint, over the 1-norm path length of the
-queried configurations). Units: m, rad; every frame is raptor_base.
+Computing every pair and reading each result from Python is the expensive part of a step
+(`benchmarks/bench_keep_out.py` times both ways, `keep_out.json`). So a pair is computed only
+when its distance may have fallen to `within` (or to the closest found): its last distance
+minus a Lipschitz bound of the joint motion since (no point of a link moves further than
+`lever` m per rad of any joint, over the 1-norm path length of the queried configurations). Units: m, rad; every frame is raptor_base.
 """
 from __future__ import annotations
 
