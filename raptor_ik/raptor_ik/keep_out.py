@@ -19,7 +19,8 @@ Computing every pair and reading each result from Python is the expensive part o
 (`benchmarks/bench_keep_out.py` times both ways, `keep_out.json`). So a pair is computed only
 when its distance may have fallen to `within` (or to the closest found): its last distance
 minus a Lipschitz bound of the joint motion since (no point of a link moves further than
-`lever` m per rad of any joint, over the 1-norm path length of the queried configurations). Units: m, rad; every frame is raptor_base.
+`lever` m per rad of any joint, over the 1-norm path length of the queried configurations).
+Units: m, rad; every frame is raptor_base.
 """
 from __future__ import annotations
 
