@@ -24,7 +24,9 @@ by the benchmark, a one-core CPU hog beside the graph):
 3. Floor: a minimal rclpy pair in the same run and load (one node publishes a JointState from a
    timer at the loop rate, the other answers each with a Float64MultiArray, both on the same
    executor as the nodes): its CPU per cycle, and each loop node's CPU per cycle as a ratio to
-   it (composed: the process's CPU per cycle over three loop nodes' worth of floor).
+   it (composed: the process's CPU per cycle over three loop nodes' worth of floor). Then the
+   pair again with FANOUT_LISTENERS more processes subscribed to its JointState: what a
+   publisher pays per subscriber (sim_plant's joint_states has five, the floor's one).
 
 `--executor single` runs the nodes on rclpy's SingleThreadedExecutor (RAPTOR_EXECUTOR).
 """
@@ -58,6 +60,9 @@ X_AXIS = 1           # raptor_teleop default axis_linear.x
 CPU_DELAY = 3.0      # [s] after the profile starts, the CPU window opens
 CPU_WINDOW = 10.0    # [s]
 FLOOR_WINDOW = 10.0  # [s]
+#: Extra subscribers of the floor's JointState in the fan-out run (sim_plant's joint_states has
+#: smc_controller, dls_ik, state_publisher, the recorder and live_view).
+FANOUT_LISTENERS = 4
 
 
 def percentiles(values: list[float], scale: float = 1.0) -> dict:
@@ -140,7 +145,8 @@ def profile_run(layout: str, rate: float, executor: str, tmp: Path) -> dict:
 
 
 def floor_role(role: str, rate: float) -> None:
-    """One side of the minimal pair (run in its own process): 'pub' or 'echo'."""
+    """One side of the minimal pair (run in its own process): 'pub' or 'echo'; or 'listen', a
+    subscriber of the pair's JointState that does nothing with it (the fan-out run)."""
     import rclpy
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
@@ -158,29 +164,42 @@ def floor_role(role: str, rate: float) -> None:
                 msg.header.stamp = node.get_clock().now().to_msg()
                 pub.publish(msg)
             node.create_timer(1.0 / rate, tick)
-        else:
+        elif role == 'echo':
             pub = lean_publisher(node, Float64MultiArray, 'floor_cmd', 10)
             lean_subscription(node, JointState, 'floor_state',
                               lambda m: pub.publish(Float64MultiArray(data=list(m.position))), 1)
+        else:
+            lean_subscription(node, JointState, 'floor_state', lambda m: None, 1)
         return node
     run_nodes([make])
 
 
-def floor_run(rate: float, executor: str) -> dict:
-    """CPU per cycle of each side of the minimal pair at `rate` [us]."""
+def floor_processes(rate: float, executor: str, listeners: int = 0) -> dict[str, float]:
+    """CPU share of one core of the pair's processes ('pub', 'echo', 'listen0'...) over FLOOR_WINDOW."""
     env = graph_env(executor)
-    procs = {role: subprocess.Popen([sys.executable, __file__, '--floor-role', role, '--rate', str(rate)],
-                                    env=env, start_new_session=True, stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.STDOUT) for role in ('pub', 'echo')}
+    roles = ['pub', 'echo'] + [f'listen{i}' for i in range(listeners)]
+    procs = {role: subprocess.Popen([sys.executable, __file__, '--floor-role', role.rstrip('0123456789'),
+                                     '--rate', str(rate)], env=env, start_new_session=True,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT) for role in roles}
     try:
-        time.sleep(4.0)  # imports, discovery
-        shares = cpu_shares({r: p.pid for r, p in procs.items()}, FLOOR_WINDOW)
+        time.sleep(4.0 + listeners)  # imports, discovery
+        return cpu_shares({r: p.pid for r, p in procs.items()}, FLOOR_WINDOW)
     finally:
         for p in procs.values():
             stop_process_group(p, 5.0)
+
+
+def floor_run(rate: float, executor: str) -> dict:
+    """CPU per cycle of each side of the minimal pair at `rate` [us]; and of its publisher when
+    FANOUT_LISTENERS more processes subscribe to its JointState, as several nodes do to joint_states."""
+    shares = floor_processes(rate, executor)
     per_cycle = {r: share / rate * 1e6 for r, share in shares.items()}
+    fanned = floor_processes(rate, executor, FANOUT_LISTENERS)
     return {'cpu_share_of_one_core': shares, 'cpu_us_per_cycle': per_cycle,
-            'mean_us_per_cycle': sum(per_cycle.values()) / 2}
+            'mean_us_per_cycle': sum(per_cycle.values()) / 2,
+            'fanout': {'subscribers': FANOUT_LISTENERS + 1, 'pub_us_per_cycle': fanned['pub'] / rate * 1e6,
+                       'listener_us_per_cycle': min(v for k, v in fanned.items() if k.startswith('listen'))
+                       / rate * 1e6}}
 
 
 class Bench:
@@ -385,7 +404,7 @@ def main() -> int:
     ap.add_argument('--executor', choices=('events', 'single'), default='events',
                     help="the nodes' executor (RAPTOR_EXECUTOR)")
     ap.add_argument('--out', type=Path, default=ROOT / 'benchmarks' / 'results' / 'latency.json')
-    ap.add_argument('--floor-role', choices=('pub', 'echo'), help=argparse.SUPPRESS)
+    ap.add_argument('--floor-role', choices=('pub', 'echo', 'listen'), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.floor_role:
         floor_role(args.floor_role, args.rate)
@@ -402,7 +421,10 @@ def main() -> int:
             hog.__enter__()
         try:
             floor = floor_run(args.rate, args.executor)
-            print(f'[{load}] floor pair: {floor["mean_us_per_cycle"]:.0f} us per cycle per node', flush=True)
+            fan = floor['fanout']
+            print(f'[{load}] floor pair: {floor["mean_us_per_cycle"]:.0f} us per cycle per node; its publisher '
+                  f'{floor["cpu_us_per_cycle"]["pub"]:.0f} us with 1 subscriber, {fan["pub_us_per_cycle"]:.0f} us '
+                  f'with {fan["subscribers"]}', flush=True)
             for layout in args.layouts:
                 name = f'{layout}, {load}'
                 print(f'[{name}] profile run (sim.sh) ...', flush=True)
