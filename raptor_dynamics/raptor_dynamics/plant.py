@@ -109,6 +109,13 @@ class FixedStepPlant:
         """Torque applied in the last step: actuator_gain * tau_cmd + disturbance(t) [N m]."""
         return self._applied.copy()
 
+    def set_actuator_damping(self, damping) -> None:
+        """Viscous damping [N m s/rad] per joint added to the friction from the next step on, treated
+        implicitly like it (an actuator's own speed-dependent loss, e.g. a valve's flow-pressure slope)."""
+        self._b = self.model.viscous_friction + as_vector('damping', damping)
+        self._bdf.armature = self._bdf_armature + self._c * self._b
+        self._euler.armature = self._euler_armature + self.dt * self._b
+
     def step(self, tau_cmd) -> None:
         """Advance one dt with tau_cmd [N m] held; the disturbance is sampled at the step start."""
         self._step(self.actuator_gain * as_vector('tau_cmd', tau_cmd))
