@@ -485,6 +485,9 @@ def make_report(path: str | Path, out: str | Path, html: bool = False, plots: bo
     progress(f'{len(run.measured_q.t)} joint_states samples over {run.duration:.1f} s: computing the metrics')
     metrics, arrays = compute_metrics(run, cfg, expect_motion)
     metrics['source'] = str(Path(path).resolve())
+    plant = last_status_values(path, '/sim_plant')
+    if 'actuator' in plant:
+        metrics['actuator'] = {'kind': plant['actuator'], 'relief_hits': int(plant.get('relief_hits', 0))}
     if plots:
         progress(f'drawing the figures into {out}')
     images = write_plots(run, arrays, cfg, out) if plots else []
@@ -534,6 +537,10 @@ def summary_lines(metrics: dict) -> list[str]:
     if ko:
         lines.append(f'keep-out: closest {ko["min_distance_m"]:.3f} m ({ko["closest_pair_at_min"]}) at '
                      f'{ko["min_at_s"]:.1f} s, margin {ko["safety_margin_m"]:g} m; slowed {ko["slowed_s"]:.1f} s')
+    actuator = metrics.get('actuator')
+    if actuator:
+        lines.append('actuator: ideal torque source' if actuator['kind'] == 'ideal' else
+                     f'actuator: {actuator["kind"]} valves, {actuator["relief_hits"]} joint-steps at the relief torque')
     lines += [f'FAILED: {f}' for f in outcome['failures']]
     return lines
 

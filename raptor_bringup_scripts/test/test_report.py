@@ -36,7 +36,8 @@ def clearance_distance(t: float) -> float:
     return 0.06 + 0.3 * abs(t - 1.0)
 
 
-def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bool = False) -> None:
+def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bool = False,
+              plant_status: dict | None = None) -> None:
     w = Rosbag2McapWriter(path)
     topics = [('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
               ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
@@ -44,8 +45,14 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bo
               ('/raptor/twist_cmd', 'geometry_msgs/msg/TwistStamped')]
     if clearance:
         topics.append(('/raptor/keep_out_clearance', 'diagnostic_msgs/msg/DiagnosticArray'))
+    if plant_status is not None:
+        topics.append(('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'))
     for topic, type_name in topics:
         w.add_topic(topic, type_name, to_yaml([Qos()]))
+    if plant_status is not None:
+        diag = DiagnosticArray(status=[DiagnosticStatus(name='/raptor/sim_plant', values=[
+            KeyValue(key=k, value=v) for k, v in plant_status.items()])])
+        w.write('/diagnostics', T0 + 500_000_000, serialize_message(diag))
     for k in range(int(seconds * 100) + 1):  # setpoints at 100 Hz, joint order reversed
         ns = T0 + k * 10_000_000
         msg = JointTrajectory(joint_names=JOINTS[::-1], points=[JointTrajectoryPoint(
@@ -125,6 +132,16 @@ def test_report_draws_the_keep_out_distance_over_time(tmp_path):
     write_run(tmp_path / 'plain.mcap')
     plain = make_report(tmp_path / 'plain.mcap', tmp_path / 'plain')
     assert 'keep_out' not in plain and 'keep_out_clearance.png' not in plain['figures']
+
+
+def test_report_names_the_plant_actuator_from_sim_plant_diagnostics(tmp_path):
+    from raptor_bringup_scripts.report import summary_lines
+    write_run(tmp_path / 'hyd.mcap', seconds=0.5, plant_status={'actuator': 'hydraulic', 'relief_hits': '12'})
+    metrics = make_report(tmp_path / 'hyd.mcap', tmp_path / 'hyd', plots=False)
+    assert metrics['actuator'] == {'kind': 'hydraulic', 'relief_hits': 12}
+    assert 'actuator: hydraulic valves, 12 joint-steps at the relief torque' in summary_lines(metrics)
+    write_run(tmp_path / 'none.mcap', seconds=0.5)  # no sim_plant (hil.sh): no entry
+    assert 'actuator' not in make_report(tmp_path / 'none.mcap', tmp_path / 'none', plots=False)
 
 
 def test_report_without_measured_velocities(tmp_path):

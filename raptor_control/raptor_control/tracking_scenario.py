@@ -6,7 +6,11 @@
 thesis disturbance 0.1 sin(t); (a') the same law sampled at 1 kHz on the FixedStepPlant
 for 0.2 s (it diverges within milliseconds onto the end stops); (b) DiscreteSMC at each rate on the 1 kHz
 FixedStepPlant with the controller's model masses off by -20 %, 0, +20 %, same K
-and disturbance. Per run: <name>.json (metrics) and <name>_angles.png,
+and disturbance; `--actuators` (default all three): `ideal` the torque source above, `hydraulic` the
+same DiscreteSMC on the HydraulicPlant (raptor_dynamics/hydraulics.py, config/hydraulics.yaml: valve
+dead band, spool lag, flow and relief limits between the torque command and the arm), `hydraulic_aware`
+there too with the valves' flow-pressure slope added to the controller model's viscous friction.
+Per run: <name>.json (metrics) and <name>_angles.png,
 <name>_velocities.png (desired vs actual, thesis figures 7.12-7.13); summary.json.
 """
 from __future__ import annotations
@@ -26,6 +30,7 @@ from raptor_control.scenarios import Run, make_law, metrics, run_continuous, run
 from raptor_control.trajectory import Q_FINAL, MinimumJerkMove  # noqa: E402
 from raptor_description.config import load_config  # noqa: E402
 from raptor_dynamics.disturbance import thesis_disturbance  # noqa: E402
+from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics, valve_aware_config  # noqa: E402
 from raptor_dynamics.model import RaptorModel, scaled_mass_config  # noqa: E402
 from raptor_dynamics.plant import FixedStepPlant  # noqa: E402
 
@@ -68,7 +73,19 @@ def ideal_torque(truth: RaptorModel, desired, t_end: float) -> dict:
             'torque_tv_per_s_Nm_s': (np.abs(np.diff(tau, axis=0)).sum(axis=0) / t_end).tolist()}
 
 
-def run_all(out: Path, rates: list[float], mass_errors: list[float], move: float, settle: float) -> dict:
+def make_plant(truth: RaptorModel, actuator: str) -> FixedStepPlant | HydraulicPlant:
+    """The 1 kHz plant with K and the thesis disturbance: the ideal torque source or the hydraulic valves."""
+    if actuator.startswith('hydraulic'):
+        plant = HydraulicPlant(truth, load_hydraulics(truth.cfg), PLANT_DT, actuator_gain=ACTUATOR_GAIN,
+                               disturbance=thesis_disturbance)
+    else:
+        plant = FixedStepPlant(truth, PLANT_DT, actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
+    plant.reset(truth.q_init)
+    return plant
+
+
+def run_all(out: Path, rates: list[float], mass_errors: list[float], move: float, settle: float,
+            actuators: tuple[str, ...] = ('ideal',)) -> dict:
     """Run every scenario, write JSON and PNG into out; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
     truth = RaptorModel.default()
@@ -104,20 +121,27 @@ def run_all(out: Path, rates: list[float], mass_errors: list[float], move: float
             'error_above_0.1rad_at_s': float(run.t[np.argmax(np.max(np.abs(run.q - run.q_des), axis=1) > 0.1)]),
             'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz with end stops, ZOH'},
            started)
-    for rate in rates:
-        for err in mass_errors:
-            name = f'discrete_{rate:g}hz_mass{100 * err:+.0f}pct'
-            started = time.monotonic()
-            model = RaptorModel.from_config(scaled_mass_config(load_config(), 1.0 + err))
-            law = make_law('discrete', model, 1.0 / rate)
-            plant = FixedStepPlant(truth, PLANT_DT, actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
-            plant.reset(truth.q_init)
-            print(f'{name}...', flush=True)
-            run = run_sampled(law, plant, desired, t_end, 1.0 / rate,
-                              progress=lambda t: print(f'  t = {t:.1f} s', flush=True))
-            record(name, run, f'DiscreteSMC {rate:g} Hz, model mass {100 * err:+.0f} %',
-                   {'law': 'discrete', 'rate_hz': rate, 'model_mass_error': err,
-                    'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz, ZOH'}, started)
+    for actuator, rate, err in ((a, r, e) for a in actuators for r in rates for e in mass_errors):
+        suffix = '' if actuator == 'ideal' else f'_{actuator}'
+        name = f'discrete_{rate:g}hz_mass{100 * err:+.0f}pct{suffix}'
+        started = time.monotonic()
+        cfg = scaled_mass_config(load_config(), 1.0 + err)
+        if actuator == 'hydraulic_aware':
+            cfg = valve_aware_config(cfg, load_hydraulics(cfg))
+        model = RaptorModel.from_config(cfg)
+        law = make_law('discrete', model, 1.0 / rate)
+        plant = make_plant(truth, actuator)
+        print(f'{name}...', flush=True)
+        run = run_sampled(law, plant, desired, t_end, 1.0 / rate,
+                          progress=lambda t: print(f'  t = {t:.1f} s', flush=True))
+        extra = {'law': 'discrete', 'rate_hz': rate, 'model_mass_error': err, 'actuator': actuator,
+                 'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz, ZOH'
+                 + (', through the hydraulic valves' if suffix else '')}
+        if suffix:
+            extra['relief_hits'] = plant.valves.relief_hits
+        record(name, run, f'DiscreteSMC {rate:g} Hz, model mass {100 * err:+.0f} %'
+               + {'ideal': '', 'hydraulic': ', hydraulic valves',
+                  'hydraulic_aware': ', hydraulic valves, slope in the model'}[actuator], extra, started)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     return summary
 
@@ -132,12 +156,16 @@ def main(argv: list[str] | None = None) -> None:
                     help='controller model mass error, fraction')
     ap.add_argument('--move', type=float, default=10.0, help='duration of the move [s]')
     ap.add_argument('--settle', type=float, default=2.0, help='hold after the move [s]')
+    ap.add_argument('--actuators', nargs='+', choices=('ideal', 'hydraulic', 'hydraulic_aware'),
+                    default=['ideal', 'hydraulic', 'hydraulic_aware'],
+                    help='DiscreteSMC runs on the ideal torque source, on the hydraulic valves, and there with '
+                    'the valve slope in the controller model')
     a = ap.parse_args(argv)
     for rate in a.rates:
         ratio = 1.0 / (rate * PLANT_DT)
         if rate <= 0 or abs(ratio - round(ratio)) > 1e-9:
             ap.error(f'--rates: {rate} Hz is not an integer divisor of the plant rate {1 / PLANT_DT:g} Hz')
-    run_all(a.out, a.rates, a.mass_errors, a.move, a.settle)
+    run_all(a.out, a.rates, a.mass_errors, a.move, a.settle, tuple(a.actuators))
 
 
 if __name__ == '__main__':

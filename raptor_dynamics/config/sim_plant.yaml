@@ -14,4 +14,6 @@
     stale_action: brake          # realtime, no valid effort_cmd (none yet or stale): brake | zero_effort
     lockstep_wait_for_subscribers: 0  # lockstep: t = 0 held back until this many joint_states subscribers
     underwater: false            # buoyancy + quadratic drag
+    actuator: ideal              # ideal (effort_cmd = torque) | hydraulic (effort_cmd drives the valve model)
+    hydraulics_file: ''          # valve parameters for actuator hydraulic; '' = config/hydraulics.yaml
     model_file: ''               # the simulated arm: identified overlay or arm YAML; '' = raptor.yaml

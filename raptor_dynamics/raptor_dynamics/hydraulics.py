@@ -26,6 +26,7 @@ Units: rad, rad/s, N m, s.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +35,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 import yaml
 
-from raptor_description.config import ArmConfig
+from raptor_description.config import ArmConfig, load_config
 from raptor_dynamics.model import RaptorModel, as_vector
 from raptor_dynamics.plant import FixedStepPlant
 
@@ -105,6 +106,24 @@ def load_hydraulics(cfg: ArmConfig, path: str | Path | None = None) -> Hydraulic
     """Parameters from a YAML file (default: the packaged hydraulics.yaml)."""
     with open(path or default_hydraulics_path(), encoding='utf-8') as f:
         return hydraulics_from_mapping(yaml.safe_load(f) or {}, cfg)
+
+
+def valve_aware_config(cfg: ArmConfig, params: HydraulicParams) -> ArmConfig:
+    """The arm as a torque-commanding controller should model it behind these valves: the valve's
+    flow-pressure slope tau_relief / v_max [N m s/rad] added to each joint's viscous friction."""
+    viscous = tuple((np.asarray(cfg.joints.viscous_friction) + params.damping).tolist())
+    return dataclasses.replace(cfg, joints=dataclasses.replace(cfg.joints, viscous_friction=viscous))
+
+
+def hydraulics_file_problem(value: str) -> str | None:
+    """The reason a node's `hydraulics_file` parameter is refused, or None ('' = the packaged file)."""
+    if not value:
+        return None
+    try:
+        load_hydraulics(load_config(), value)
+    except (ValueError, OSError, yaml.YAMLError) as exc:
+        return f'hydraulics_file: {exc}'
+    return None
 
 
 def apply_dead_band(u: np.ndarray, dead_band: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ counted and never applied; commands beyond the limits are saturated at them and 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from typing import Any, Mapping
 
@@ -31,6 +32,7 @@ from raptor_description.ros_node import (OK, WARN, DiagnosticsPublisher, ParamSp
                                          lean_subscription, run_node, with_loop_status)
 from raptor_description.time_msgs import from_s
 from raptor_dynamics.disturbance import sine_disturbance
+from raptor_dynamics.hydraulics import HydraulicPlant, hydraulics_file_problem, load_hydraulics
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.overlay import model_file_problem, resolve_model_file
 from raptor_dynamics.plant import FixedStepPlant
@@ -84,6 +86,12 @@ SPECS = [
               'none of them misses the start of the run; 0: no wait.', min=0, max=100, read_only=True),
     ParamSpec('underwater', False, 'Buoyancy and quadratic drag (raptor.yaml water section).',
               read_only=True),
+    ParamSpec('actuator', 'ideal', 'ideal = effort_cmd is the joint torque (times actuator_gain); hydraulic = '
+              'it drives the valve model (raptor_dynamics/hydraulics.py: dead band, spool lag, flow and relief '
+              'limits), valve command = actuator_gain * effort_cmd / relief torque.',
+              choices=('ideal', 'hydraulic'), read_only=True),
+    ParamSpec('hydraulics_file', '', "Valve parameters of actuator:=hydraulic; '' = the packaged "
+              'config/hydraulics.yaml.', check=hydraulics_file_problem, read_only=True),
     ParamSpec('model_file', '', "The simulated ('true') arm: an identified overlay (raptor_identify) applied to "
               "raptor.yaml, or a whole arm YAML; '' = raptor.yaml.", check=model_file_problem, read_only=True),
 ]
@@ -104,9 +112,12 @@ class SimPlant(Node):
         cfg, overlay = resolve_model_file(p.model_file, _CFG)
         if p.underwater:
             cfg = dataclasses.replace(cfg, water=dataclasses.replace(cfg.water, enabled=True))
-        self.plant = FixedStepPlant(RaptorModel.from_config(cfg, overlay), dt=p.integration_dt,
-                                    end_stops=p.end_stops, actuator_gain=p.actuator_gain,
-                                    disturbance=self._disturbance())
+        plant_class = FixedStepPlant
+        if p.actuator == 'hydraulic':
+            plant_class = functools.partial(HydraulicPlant, params=load_hydraulics(cfg, p.hydraulics_file or None))
+        self.plant = plant_class(RaptorModel.from_config(cfg, overlay), dt=p.integration_dt,
+                                 end_stops=p.end_stops, actuator_gain=p.actuator_gain,
+                                 disturbance=self._disturbance())
         self.plant.reset(np.array(p.initial_configuration, dtype=float))
         self.names = list(cfg.joints.names)
         self.lockstep = p.clock_mode == 'lockstep'
@@ -131,7 +142,7 @@ class SimPlant(Node):
             self._publish_state(self._epoch)
         self.create_timer(DIAGNOSTICS_PERIOD, self._report)
         self.get_logger().info(f'sim_plant: {p.clock_mode}, dt={p.integration_dt} s, '
-                               f'publish_rate={p.publish_rate} Hz, underwater={p.underwater}'
+                               f'publish_rate={p.publish_rate} Hz, underwater={p.underwater}, actuator={p.actuator}'
                                + (f', model {p.model_file}' if p.model_file else ''))
 
     def _disturbance(self):
@@ -200,10 +211,12 @@ class SimPlant(Node):
 
     def _report(self) -> None:
         values: dict[str, Any] = {'clock_mode': self.params.clock_mode, 'plant_time': f'{self.plant.t:.6f}',
-                                  **self.counts,
+                                  'actuator': self.params.actuator, **self.counts,
                                   'commands_rejected': self.counts['rejected_wrong_length']
                                   + self.counts['rejected_non_finite'] + self.counts['rejected_absurd']}
         problems = []
+        if isinstance(self.plant, HydraulicPlant):
+            values['relief_hits'] = self.plant.valves.relief_hits
         if self._rejected_since_report:
             problems.append(f'{self._rejected_since_report} malformed or absurd effort_cmd rejected')
         if self.lockstep:

@@ -12,6 +12,7 @@ from std_msgs.msg import Float64MultiArray
 from raptor_description.ros_node import OK as OK_LEVEL
 from raptor_description.ros_node import WARN as WARN_LEVEL
 from raptor_description.ros_node import level_value
+from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 from raptor_dynamics.sim_plant_node import SPECS
@@ -213,6 +214,41 @@ def test_lockstep_advances_exactly_one_control_period_per_command(ros):
     probe.send([1.0, 2.0])  # rejected: no advance
     ros.spin_for(0.3)
     assert stamp_ns(probe.states[-1][1].header.stamp) == 50 * 10_000_000
+    assert proc.poll() is None, ros.log(proc)
+
+
+def test_lockstep_hydraulic_actuator_matches_the_batch_valve_model(ros, tmp_path):
+    probe = Probe(ros)
+    proc = start(ros, 'clock_mode:=lockstep', 'actuator:=hydraulic', params_file=True)
+    probe.wait_subscribed()
+    ros.spin_until(lambda: len(probe.states) >= 1, 10, 'initial state')
+    model = RaptorModel.default()
+    batch = HydraulicPlant(model, load_hydraulics(model.cfg))
+    batch.reset(model.q_init)
+    ideal = FixedStepPlant(model)
+    ideal.reset(model.q_init)
+    tau = np.array([600.0, 1200.0, 400.0, 100.0, 60.0, 60.0])  # above the dead band on every joint
+    for k in range(1, 31):
+        probe.states.clear()
+        probe.send(tau)
+        want = k * 10_000_000
+        ros.spin_until(lambda: any(stamp_ns(m.header.stamp) == want for _, m in probe.states), 5,
+                       f'joint_states after command {k}')
+        msg = next(m for _, m in probe.states if stamp_ns(m.header.stamp) == want)
+        batch.advance(tau, 0.01)
+        ideal.advance(tau, 0.01)
+        np.testing.assert_allclose(msg.position, batch.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(msg.effort, batch.applied_effort, rtol=0, atol=1e-12)
+    # The valves are not the torque source: lagged, damped by the flow limit.
+    assert np.abs(batch.q - ideal.q).max() > 1e-3
+    ros.spin_until(lambda: any(v.get('actuator') == 'hydraulic' and 'relief_hits' in v for _, _, v in probe.diags),
+                   5, 'diagnostics with the hydraulic actuator')
+    bad_file = tmp_path / 'bad.yaml'
+    bad_file.write_text('dead_band: 0.9\n')
+    refused = start(ros, 'actuator:=hydraulic', f'hydraulics_file:={bad_file}')
+    refused.wait(timeout=20)
+    assert refused.returncode != 0
+    assert 'dead_band' in ros.log(refused)
     assert proc.poll() is None, ros.log(proc)
 
 
