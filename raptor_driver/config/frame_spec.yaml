@@ -28,6 +28,12 @@ messages:
     id: 0x10
     fields:
       - {name: effort, count: 6, bytes: 2, signed: true, scale: 0.1, unit: N m}
+  # topside -> arm in position mode (rs485_driver command_mode position): the joint positions the
+  # arm's own servo electronics hold until the next command; same encoding as the telemetry.
+  joint_position_command:
+    id: 0x11
+    fields:
+      - {name: position, count: 6, bytes: 3, signed: true, scale: 2.396844981071314e-05, unit: rad}
   # arm -> topside: the answer to every command or heartbeat. Positions as
   # encoder counts (18-bit encoder: 2 pi / 262144 rad per count), 3 bytes per sensor.
   joint_telemetry:

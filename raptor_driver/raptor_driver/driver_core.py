@@ -28,7 +28,8 @@ class LinkState(Enum):
 
 @dataclass(frozen=True)
 class DriverConfig:
-    """Timing [s], effort limits [N m] and plausible position range [rad]."""
+    """Timing [s], effort limits [N m], plausible position range [rad]; command_mode 'effort' |
+    'position' (joint_position_command frames), setpoints refused outside setpoint_lower/upper [rad]."""
 
     cycle_period: float = 0.01
     response_timeout: float = 0.008
@@ -38,12 +39,20 @@ class DriverConfig:
     effort_limit: tuple[float, ...] = (1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0)
     position_lower: tuple[float, ...] = (-math.pi,) * N_JOINTS
     position_upper: tuple[float, ...] = (math.pi,) * N_JOINTS
+    command_mode: str = 'effort'
+    setpoint_lower: tuple[float, ...] = (-math.pi,) * N_JOINTS
+    setpoint_upper: tuple[float, ...] = (math.pi,) * N_JOINTS
 
 
 def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
     """Reason the timing cannot work at `baud` (None if it can)."""
     spec = codec.spec
-    exchange = wire_time(spec.frame_len('joint_command') + spec.frame_len('joint_telemetry'), baud)
+    if cfg.command_mode not in ('effort', 'position'):
+        return f"command_mode must be 'effort' or 'position', got {cfg.command_mode!r}"
+    command = 'joint_position_command' if cfg.command_mode == 'position' else 'joint_command'
+    if command not in spec.messages:
+        return f'the frame spec has no {command} message (needed by command_mode {cfg.command_mode})'
+    exchange = wire_time(spec.frame_len(command) + spec.frame_len('joint_telemetry'), baud)
     if cfg.response_timeout < exchange:
         return (f'response_timeout {cfg.response_timeout * 1e3:.2f} ms is shorter than one command + '
                 f'telemetry exchange on the wire ({exchange * 1e3:.2f} ms at {baud} baud)')
@@ -74,6 +83,9 @@ class DriverCounters:
     commands_sent: int = 0
     heartbeats_sent: int = 0
     efforts_refused: int = 0
+    position_commands_sent: int = 0
+    hold_commands_sent: int = 0
+    setpoints_refused: int = 0
     telemetry_rejected: int = 0
     link_losses: int = 0
     last_refusal: str = ''
@@ -96,6 +108,9 @@ class DriverCore:
         self.armed = False
         self._effort: tuple[float, ...] | None = None
         self._effort_t = -math.inf
+        self._setpoint: tuple[float, ...] | None = None
+        self._setpoint_t = -math.inf
+        self._hold: tuple[float, ...] | None = None  # position sent while the setpoint is stale
         self._last_valid = -math.inf
         self._recent: deque[float] = deque()
         self._addr = self.codec.spec.addresses
@@ -124,6 +139,32 @@ class DriverCore:
                 return f'effort[{i}] = {e:.1f} N m outside the limit +-{lim:g}'
         return None
 
+    def set_setpoint(self, position: Sequence[float], now: float) -> str | None:
+        """Store a new position setpoint [rad] (position mode); returns the reason if refused (then
+        nothing is stored; `refuse_setpoint` counts refusals found before this call)."""
+        reason = self._setpoint_problem(position)
+        if reason:
+            return self.refuse_setpoint(reason)
+        self._setpoint = tuple(float(p) for p in position)
+        self._setpoint_t = now
+        return None
+
+    def refuse_setpoint(self, reason: str) -> str:
+        """Count a refused setpoint (e.g. a message the node could not read); returns the reason."""
+        self.counters.setpoints_refused += 1
+        self.counters.last_refusal = reason
+        return reason
+
+    def _setpoint_problem(self, position: Sequence[float]) -> str | None:
+        if len(position) != N_JOINTS:
+            return f'expected {N_JOINTS} positions, got {len(position)}'
+        for i, (p, lo, hi) in enumerate(zip(position, self.config.setpoint_lower, self.config.setpoint_upper)):
+            if not math.isfinite(p):
+                return f'position[{i}] = {p} is not finite'
+            if not lo <= p <= hi:
+                return f'position[{i}] = {p:.4f} rad outside the joint limits [{lo:g}, {hi:g}]'
+        return None
+
     def set_effort_limit(self, limit: Sequence[float]) -> None:
         """New effort limits [N m] (a stored command outside them is dropped)."""
         self.config = replace(self.config, effort_limit=tuple(limit))
@@ -141,6 +182,7 @@ class DriverCore:
             return False, f'refused: {self.link.value}'
         self.armed = True
         self._effort = None  # only a command received after arming moves the arm
+        self._setpoint, self._hold = None, None
         return True, 'armed'
 
     # ---- polling ------------------------------------------------------------
@@ -149,12 +191,27 @@ class DriverCore:
         if not self.schedule.due(now):
             return None
         seq = self.schedule.begin(now)
+        if self.armed and self.config.command_mode == 'position':
+            return self._position_frame(now, seq)
         if self.armed and self._effort is not None and now - self._effort_t <= self.config.command_timeout:
             self.counters.commands_sent += 1
             return self.codec.encode('joint_command', {'effort': self._effort}, seq, self._addr['arm'])
         self.counters.heartbeats_sent += 1
         state = 'armed' if self.armed else 'disarmed'
         return self.codec.encode('heartbeat', {'arm_state': state}, seq, self._addr['arm'])
+
+    def _position_frame(self, now: float, seq: int) -> bytes:
+        """The fresh setpoint, or (stale or none since arming) the position measured when it went stale."""
+        if self._setpoint is not None and now - self._setpoint_t <= self.config.command_timeout:
+            self._hold = None
+            self.counters.position_commands_sent += 1
+            position = self._setpoint
+        else:
+            if self._hold is None:
+                self._hold = self.last_telemetry.position  # armed implies valid telemetry
+            self.counters.hold_commands_sent += 1
+            position = self._hold
+        return self.codec.encode('joint_position_command', {'position': position}, seq, self._addr['arm'])
 
     def receive(self, data: bytes, now: float) -> list[Telemetry]:
         """Decode bytes; returns the telemetry that answers the outstanding request."""
@@ -225,7 +282,9 @@ class DriverCore:
             'late_responses': s.late,
             'skipped_cycles': s.skipped_cycles, 'round_trip_ms': round(s.last_round_trip * 1e3, 3),
             'commands_sent': c.commands_sent, 'heartbeats_sent': c.heartbeats_sent,
-            'efforts_refused': c.efforts_refused, 'telemetry_rejected': c.telemetry_rejected,
+            'efforts_refused': c.efforts_refused, 'command_mode': self.config.command_mode,
+            'position_commands_sent': c.position_commands_sent, 'hold_commands_sent': c.hold_commands_sent,
+            'setpoints_refused': c.setpoints_refused, 'telemetry_rejected': c.telemetry_rejected,
             'link_losses': c.link_losses, 'since_valid_ms': round(min(self.since_valid(now), 1e9) * 1e3, 1),
             'last_refusal': c.last_refusal,
         }

@@ -2,8 +2,11 @@
 
 Time `now` [s] is passed in; the plant is advanced in whole steps to follow it.
 A joint_command releases the brakes and holds its efforts (zero-order hold)
-until the next one. A heartbeat, or no command for `hold_timeout`, puts the arm
-in hold: zero effort, brakes on, the joints frozen where they are.
+until the next one. A joint_position_command (position mode) releases them and
+hands its positions, clipped to the joint limits, to the arm's own hydraulic
+position servo (`servo`, a HydraulicPlant on the same plant) until the next one.
+A heartbeat, or no command for `hold_timeout`, puts the arm in hold: zero
+effort, brakes on, the joints frozen where they are.
 """
 from __future__ import annotations
 
@@ -12,16 +15,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from raptor_driver.codec import FrameCodec, StreamDecoder
+from raptor_dynamics.hydraulics import HydraulicPlant
 from raptor_dynamics.plant import FixedStepPlant
 
 
 @dataclass(frozen=True)
 class Reply:
-    """One answered request: the telemetry bytes, the positions they encode [rad], the effort applied."""
+    """One answered request: the telemetry bytes, the positions they encode [rad], the effort applied
+    [N m] or the position setpoint handed to the servo [rad] (None for a heartbeat)."""
 
     data: bytes
     position: tuple[float, ...]
     effort: tuple[float, ...] | None
+    setpoint: tuple[float, ...] | None = None
 
 
 @dataclass
@@ -29,6 +35,7 @@ class EmulatorCounters:
     """Requests answered by type, frames ignored, entries into hold."""
 
     commands: int = 0
+    position_commands: int = 0
     heartbeats: int = 0
     ignored: int = 0
     holds: int = 0
@@ -43,13 +50,17 @@ class ArmEmulatorCore:
     hold_timeout: float = 0.05
     t0: float = 0.0
     counters: EmulatorCounters = field(default_factory=EmulatorCounters)
+    servo: HydraulicPlant | None = None
 
     def __post_init__(self) -> None:
+        if self.servo is not None and self.servo.plant is not self.plant:
+            raise ValueError('servo: must drive the emulator plant (HydraulicPlant.plant is plant)')
         self.decoder = StreamDecoder(self.codec)
         self._addr = self.codec.spec.addresses
         self._pos_field = self.codec.spec.messages['joint_telemetry'].field('position')
         self._lower, self._upper = self.plant.model.lower, self.plant.model.upper
         self._tau = np.zeros(6)
+        self._q_set: np.ndarray | None = None  # position mode while not None
         self._t = self.t0
         self._last_cmd = -np.inf
         self.holding = True
@@ -60,23 +71,35 @@ class ArmEmulatorCore:
         self.update(now)
         replies = []
         for f in self.decoder.feed(data):
-            if f.address != self._addr['arm'] or f.message not in ('joint_command', 'heartbeat'):
+            known = ('joint_command', 'heartbeat') + (('joint_position_command',) if self.servo else ())
+            if f.address != self._addr['arm'] or f.message not in known:
                 self.counters.ignored += 1
                 continue
-            effort = None
+            effort = setpoint = None
             if f.message == 'joint_command':
                 effort = self.codec.value(f, 'effort')
+                if self._q_set is not None:
+                    self.servo.release()
+                    self._q_set = None
                 self._tau = np.array(effort)
-                self._last_cmd = now
-                self.holding = False
-                self.armed = True
+                self._start(now)
                 self.counters.commands += 1
+            elif f.message == 'joint_position_command':
+                self._q_set = np.clip(self.codec.value(f, 'position'), self._lower, self._upper)
+                setpoint = tuple(self._q_set.tolist())
+                self._start(now)
+                self.counters.position_commands += 1
             else:
                 self.armed = self.codec.value(f, 'arm_state') == 'armed'
                 self._hold()
                 self.counters.heartbeats += 1
-            replies.append(self._telemetry(f.seq, effort))
+            replies.append(self._telemetry(f.seq, effort, setpoint))
         return replies
+
+    def _start(self, now: float) -> None:
+        self._last_cmd = now
+        self.holding = False
+        self.armed = True
 
     def update(self, now: float) -> None:
         """Advance the plant to `now`; enter hold when commands stopped."""
@@ -91,7 +114,10 @@ class ArmEmulatorCore:
         if self.holding:
             self._t = now
             return
-        n = self.plant.advance(self._tau, now - self._t)
+        if self._q_set is not None:
+            n = self.servo.advance_position(self._q_set, now - self._t)
+        else:
+            n = self.plant.advance(self._tau, now - self._t)
         self._t += n * self.plant.dt
 
     def _hold(self) -> None:
@@ -100,8 +126,10 @@ class ArmEmulatorCore:
         self.holding = True
         self._tau = np.zeros(6)
         self.plant.reset(self.plant.q, None, self.plant.t)
+        if self.servo is not None:
+            self.servo.valves.reset()  # valves closed
 
-    def _telemetry(self, seq: int, effort: tuple[float, ...] | None) -> Reply:
+    def _telemetry(self, seq: int, effort: tuple[float, ...] | None, setpoint: tuple[float, ...] | None) -> Reply:
         q = self.plant.q
         counts = tuple(int(c) for c in np.rint(q / self._pos_field.scale))
         flags = {'holding', 'brakes_on'} if self.holding else set()
@@ -112,4 +140,4 @@ class ArmEmulatorCore:
         status = sum(1 << self.codec.spec.messages['joint_telemetry'].field('status').flags[n] for n in flags)
         data = self.codec.encode_raw('joint_telemetry', {'position': counts, 'status': status}, seq,
                                      self._addr['arm'])
-        return Reply(data, tuple(c * self._pos_field.scale for c in counts), effort)
+        return Reply(data, tuple(c * self._pos_field.scale for c in counts), effort, setpoint)

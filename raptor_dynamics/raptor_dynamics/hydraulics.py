@@ -219,6 +219,13 @@ class HydraulicPlant:
         """Torque at the joints in the last step: the valves' net torque + disturbance [N m]."""
         return self._applied.copy()
 
+    def release(self) -> None:
+        """Take the valves off the plant (its damping back to the friction alone, spools centred), so that
+        the same FixedStepPlant can be driven as a torque source."""
+        self.plant.set_actuator_damping(np.zeros(N))
+        self._damping = np.zeros(N)
+        self.valves.reset()
+
     def _valve_step(self, u: np.ndarray) -> None:
         drive, damping, _ = self.valves.update(u, self.plant.qd)
         if damping.tobytes() != self._damping.tobytes():

@@ -1,0 +1,157 @@
+"""Position mode (command_mode position): the driver core's setpoint frames and the emulator's servo,
+frame by frame between the two cores (the line itself: test_driver_hil.py)."""
+import math
+
+import numpy as np
+import pytest
+
+from raptor_driver.codec import FrameCodec
+from raptor_driver.driver_core import DriverConfig, DriverCore, check_timing
+from raptor_driver.emulator_core import ArmEmulatorCore
+from raptor_driver.frame_spec import load_frame_spec
+from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics
+from raptor_dynamics.model import RaptorModel
+
+CODEC = FrameCodec(load_frame_spec())
+MODEL = RaptorModel.default()
+CFG = DriverConfig(cycle_period=0.01, response_timeout=0.005, turnaround=0.0005, link_timeout=0.1,
+                   command_mode='position', setpoint_lower=tuple(MODEL.lower), setpoint_upper=tuple(MODEL.upper))
+
+
+class Pair:
+    """DriverCore and ArmEmulatorCore (hydraulic servo) joined without a line, cycle by cycle."""
+
+    def __init__(self):
+        self.driver = DriverCore(CODEC, CFG)
+        servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
+        servo.reset(MODEL.q_init)
+        self.arm = ArmEmulatorCore(CODEC, servo.plant, hold_timeout=0.05, servo=servo)
+        self.t = 0.0
+        self.sent = []
+
+    def cycle(self, answer=True):
+        frame = self.driver.poll(self.t)
+        assert frame is not None
+        self.sent.append(CODEC.decode(frame))
+        if answer:
+            for r in self.arm.receive(frame, self.t + 0.001):
+                self.driver.receive(r.data, self.t + 0.002)
+        else:
+            self.arm.update(self.t + 0.001)
+        self.driver.update(self.t + 0.009)
+        self.t += 0.01
+
+    def run(self, seconds, setpoint=None, answer=True):
+        for _ in range(int(round(seconds / 0.01))):
+            if setpoint is not None:
+                assert self.driver.set_setpoint(setpoint(self.t), self.t) is None
+            self.cycle(answer)
+
+    @property
+    def q(self):
+        return self.arm.plant.q
+
+
+HYD = load_hydraulics(MODEL.cfg)
+#: The P servo's static offset under gravity at qinit, (G / relief + dead band) / gain [rad]: how far the
+#: loaded joints sag when the brakes release into a hold at the measured position.
+SAG = (np.abs(MODEL.gravity(MODEL.q_init)) / HYD.relief_torque + HYD.dead_band) / HYD.servo_gain
+
+
+def ramp(t):
+    return MODEL.q_init + 0.1 * np.sin(0.5 * t) * np.array([1.0, 1.0, -1.0, 1.0, 1.0, 1.0])
+
+
+def test_timing_and_spec_checks_name_the_position_frame():
+    assert check_timing(CFG, CODEC, 115200) is None
+    bad = DriverConfig(command_mode='torque')
+    assert 'command_mode' in check_timing(bad, CODEC, 115200)
+
+
+def test_disarmed_sends_heartbeats_and_the_arm_does_not_move():
+    pair = Pair()
+    pair.run(0.5, setpoint=lambda t: MODEL.q_init + 0.3)
+    assert {f.message for f in pair.sent} == {'heartbeat'}
+    assert pair.q.tolist() == MODEL.q_init.tolist()
+    assert pair.arm.counters.position_commands == 0
+
+
+def test_armed_arm_follows_the_setpoint_stream_then_holds_when_it_goes_stale():
+    pair = Pair()
+    pair.run(0.05)
+    assert pair.driver.request_arm(True, pair.t) == (True, 'armed')
+    pair.run(0.3)  # armed, no setpoint since arming: hold where it is
+    assert {f.message for f in pair.sent[-30:]} == {'joint_position_command'}
+    assert np.all(np.abs(pair.q - MODEL.q_init) < 1.2 * SAG + 1e-6)
+    pair.run(6.0, setpoint=ramp)
+    err = pair.q - ramp(pair.t)
+    assert np.abs(err).max() < 0.02, err  # P servo: lag ~ speed / (gain v_max) plus the gravity offset
+    assert pair.driver.counters.position_commands_sent >= 590
+    # The setpoints stop: after command_timeout the driver sends the position measured then.
+    pair.run(0.2)
+    hold = CODEC.value(pair.sent[-1], 'position')
+    assert pair.driver.counters.hold_commands_sent > 0
+    measured = pair.driver.last_telemetry.position
+    pair.run(2.0)
+    assert CODEC.value(pair.sent[-1], 'position') == pytest.approx(hold, abs=1e-12)  # latched, not chasing
+    assert np.abs(pair.q - np.array(hold)).max() < 1e-2
+    assert np.abs(np.array(measured) - np.array(hold)).max() < 0.02
+
+
+def test_after_a_link_loss_the_arm_holds_until_re_armed():
+    pair = Pair()
+    pair.run(0.05)
+    pair.driver.request_arm(True, pair.t)
+    target = MODEL.q_init + np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
+    pair.run(0.5, setpoint=lambda t: target)
+    pair.run(0.3, setpoint=lambda t: target, answer=False)  # no answers: link lost, disarmed
+    assert not pair.driver.armed and pair.driver.counters.link_losses == 1
+    frozen = pair.q
+    pair.run(1.0, setpoint=lambda t: target)  # telemetry again, setpoints keep coming: still disarmed
+    assert {f.message for f in pair.sent[-100:]} == {'heartbeat'}
+    assert pair.arm.holding
+    assert np.abs(pair.q - frozen).max() == 0.0
+    assert pair.driver.request_arm(True, pair.t)[0]
+    pair.run(2.0, setpoint=lambda t: target)
+    assert abs(pair.q[0] - target[0]) < 2e-3
+
+
+@pytest.mark.parametrize('setpoint, match', [
+    ([0.0] * 5, 'expected 6'),
+    ([math.nan] + [0.0] * 5, 'not finite'),
+    ([0.0] * 5 + [math.inf], 'not finite'),
+    ([3.0] + [0.0] * 5, 'outside the joint limits'),  # joint 1 is +-2.09 rad
+])
+def test_malformed_setpoints_are_refused_counted_and_never_sent(setpoint, match):
+    pair = Pair()
+    pair.run(0.05)
+    pair.driver.request_arm(True, pair.t)
+    pair.run(0.05)
+    for k in range(20):
+        assert match in pair.driver.set_setpoint(setpoint, pair.t)
+        pair.cycle()
+    assert pair.driver.counters.setpoints_refused == 20
+    assert pair.driver.counters.position_commands_sent == 0  # only holds went out
+    assert np.all(np.abs(pair.q - MODEL.q_init) < 1.2 * SAG + 1e-6)
+
+
+def test_emulator_without_a_servo_ignores_position_commands():
+    servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
+    servo.reset(MODEL.q_init)
+    arm = ArmEmulatorCore(CODEC, servo.plant)
+    replies = arm.receive(CODEC.encode('joint_position_command', {'position': MODEL.q_init + 0.1}, 1), 0.0)
+    assert replies == [] and arm.counters.ignored == 1
+    with pytest.raises(ValueError, match='servo'):
+        ArmEmulatorCore(CODEC, HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg)).plant, servo=servo)
+
+
+def test_emulator_switches_back_to_effort_without_the_valve_damping():
+    servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
+    servo.reset(MODEL.q_init)
+    arm = ArmEmulatorCore(CODEC, servo.plant, servo=servo)
+    arm.receive(CODEC.encode('joint_position_command', {'position': MODEL.q_init}, 1), 0.0)
+    arm.update(0.02)
+    tau = MODEL.gravity(arm.plant.q)
+    replies = arm.receive(CODEC.encode('joint_command', {'effort': tau}, 2), 0.02)
+    assert replies[0].effort is not None and arm.counters.position_commands == 1
+    assert arm.plant._b.tolist() == MODEL.viscous_friction.tolist()
