@@ -1,10 +1,12 @@
 """Node `arm_emulator`: the arm end of the RS-485 link, backed by the dynamics plant.
 
-Answers every joint_command / heartbeat on `port` with joint_telemetry (encoder
-counts). Publishes what it did, for hardware-in-the-loop checks:
-`~/sent_positions` (JointState: the positions each telemetry frame encodes) and
-`~/applied_effort` (Float64MultiArray: each command it applied), plus
-`/diagnostics`.
+Answers every joint_command / joint_position_command / heartbeat on `port` with
+joint_telemetry (encoder counts); position commands drive the arm's hydraulic
+position servo (raptor_dynamics/hydraulics.py, `hydraulics_file`). Publishes what
+it did, for hardware-in-the-loop checks: `~/sent_positions` (JointState: the
+positions each telemetry frame encodes), `~/applied_effort` (Float64MultiArray:
+each effort command it applied), `~/applied_setpoint` (JointState: each position
+command handed to the servo), plus `/diagnostics`.
 """
 from __future__ import annotations
 
@@ -21,8 +23,8 @@ from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
 from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
 from raptor_driver.transport import SerialTransport
+from raptor_dynamics.hydraulics import HydraulicPlant, hydraulics_file_problem, load_hydraulics
 from raptor_dynamics.overlay import load_model, model_file_problem
-from raptor_dynamics.plant import FixedStepPlant
 
 
 class ArmEmulator(SerialIoNode):
@@ -45,17 +47,20 @@ class ArmEmulator(SerialIoNode):
             ParamSpec('diagnostics_rate', 2.0, 'Periodic /diagnostics [Hz].', min=0.1, max=100.0, read_only=True),
             ParamSpec('model_file', '', "The emulated arm: an identified overlay (raptor_identify) or a whole arm "
                       "YAML; '' = raptor.yaml.", check=model_file_problem, read_only=True),
+            ParamSpec('hydraulics_file', '', "The arm's valves and position servo (position commands); '' = "
+                      'raptor_dynamics config/hydraulics.yaml.', check=hydraulics_file_problem, read_only=True),
         ])
         p = self.params
         model = load_model(p.model_file, cfg)
-        plant = FixedStepPlant(model, dt=p.integration_dt)
-        plant.reset(p.initial_configuration)
+        servo = HydraulicPlant(model, load_hydraulics(model.cfg, p.hydraulics_file or None), dt=p.integration_dt)
+        servo.reset(p.initial_configuration)
         self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))
-        self._core = ArmEmulatorCore(self._codec, plant, p.hold_timeout, t0=time.monotonic())
+        self._core = ArmEmulatorCore(self._codec, servo.plant, p.hold_timeout, t0=time.monotonic(), servo=servo)
         self._lock = threading.Lock()
         self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
         self._pos_pub = self.create_publisher(JointState, '~/sent_positions', 1000)
         self._eff_pub = self.create_publisher(Float64MultiArray, '~/applied_effort', 1000)
+        self._set_pub = self.create_publisher(JointState, '~/applied_setpoint', 1000)
         self._diag = DiagnosticsPublisher(self)
         self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
         self.start_io()
@@ -77,12 +82,18 @@ class ArmEmulator(SerialIoNode):
             self.publish(self._pos_pub, js)
             if r.effort is not None:
                 self.publish(self._eff_pub, Float64MultiArray(data=list(r.effort)))
+            if r.setpoint is not None:
+                sp = JointState(name=self._names, position=list(r.setpoint))
+                sp.header.stamp = js.header.stamp
+                self.publish(self._set_pub, sp)
 
     def _publish_diagnostics(self) -> None:
         with self._lock:
             c, d = self._core.counters, self._core.decoder.stats
             holding = self._core.holding
-            values = {'commands': c.commands, 'heartbeats': c.heartbeats, 'ignored': c.ignored,
+            values = {'commands': c.commands, 'position_commands': c.position_commands,
+                      'relief_hits': self._core.servo.valves.relief_hits, 'heartbeats': c.heartbeats,
+                      'ignored': c.ignored,
                       'holds': c.holds, 'crc_errors': d.crc_errors, 'header_errors': d.header_errors,
                       'resyncs': d.resyncs, 'bytes_discarded': d.bytes_discarded, 'holding': holding}
         self._diag.publish(OK, 'holding (brakes on)' if holding else 'moving', values)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field, replace
 from enum import Enum
 from typing import Sequence
 
+from raptor_description.joint_order import joint_vector
 from raptor_driver.codec import FrameCodec, StreamDecoder
 from raptor_driver.schedule import PollSchedule
 from raptor_driver.transport import wire_time
@@ -64,6 +65,18 @@ def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
     if len(cfg.effort_limit) != N_JOINTS or not all(math.isfinite(x) and x > 0 for x in cfg.effort_limit):
         return 'effort_limit needs 6 finite values > 0'
     return None
+
+
+def read_setpoint(joint_names: Sequence[str], names: Sequence[str],
+                  points: Sequence[Sequence[float]]) -> tuple[tuple[float, ...] | None, str | None]:
+    """The positions [rad] of a one-point joint_setpoint, picked by name (other joints ignored), or
+    (None, reason): not exactly one point, names and values that do not match, a joint missing."""
+    if len(points) != 1:
+        return None, f'expected 1 trajectory point, got {len(points)}'
+    try:
+        return tuple(joint_vector(joint_names, names, points[0], 'points[0].positions', finite=False)), None
+    except ValueError as exc:
+        return None, str(exc)
 
 
 @dataclass(frozen=True)

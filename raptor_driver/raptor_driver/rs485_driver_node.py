@@ -1,6 +1,7 @@
 """Node `rs485_driver`: the topside master of the RS-485 link to the arm.
 
-Sub `effort_cmd` (Float64MultiArray, 6 efforts [N m]); pub `joint_states`
+Sub `effort_cmd` (Float64MultiArray, 6 efforts [N m]), or with `command_mode` position
+`joint_setpoint` (trajectory_msgs/JointTrajectory, one point, joints by name); pub `joint_states`
 (positions only, as the arm reports them); service `~/arm` (std_srvs/SetBool);
 `/diagnostics`. Serial I/O runs in its own thread around the pure DriverCore;
 every core access holds one lock.
@@ -13,13 +14,14 @@ import time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
+from trajectory_msgs.msg import JointTrajectory
 
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, with_loop_status)
 from raptor_driver.codec import FrameCodec
-from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing
+from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing, read_setpoint
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
 from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
 from raptor_driver.transport import SerialTransport
@@ -56,6 +58,10 @@ class Rs485Driver(SerialIoNode):
                       'is rejected as implausible [rad].', min=0.0, max=10.0, read_only=True),
             ParamSpec('diagnostics_rate', 2.0, 'Periodic /diagnostics [Hz].', min=0.1, max=100.0,
                       read_only=True),
+            ParamSpec('command_mode', 'effort', 'effort: effort_cmd -> joint_command frames; position: '
+                      'joint_setpoint -> joint_position_command frames (the arm servos its joints; stale '
+                      'setpoint = the position measured then), refused beyond the joint limits.',
+                      choices=('effort', 'position'), read_only=True),
         ], cross_check=self._cross_check, on_change=self._on_change)
         p = self.params
         self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))
@@ -66,11 +72,15 @@ class Rs485Driver(SerialIoNode):
         self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
         self._js_pub = lean_publisher(self, JointState, 'joint_states', 10)
         self._diag = DiagnosticsPublisher(self)
-        lean_subscription(self, Float64MultiArray, 'effort_cmd', self._on_effort, 10)
+        if p.command_mode == 'position':
+            lean_subscription(self, JointTrajectory, 'joint_setpoint', self._on_setpoint, 10)
+        else:
+            lean_subscription(self, Float64MultiArray, 'effort_cmd', self._on_effort, 10)
         self.create_service(SetBool, '~/arm', self._on_arm)
         self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
         self.start_io()
-        self.get_logger().info(f'polling {p.port} at {p.baud} baud, {p.cycle_rate:g} Hz; disarmed')
+        self.get_logger().info(f'polling {p.port} at {p.baud} baud, {p.cycle_rate:g} Hz, {p.command_mode} mode; '
+                               'disarmed')
 
     # ---- parameters ----------------------------------------------------------
     def _config(self, v: dict) -> DriverConfig:
@@ -79,7 +89,9 @@ class Rs485Driver(SerialIoNode):
                             turnaround=v['turnaround'], link_timeout=v['link_timeout'],
                             command_timeout=v['command_timeout'], effort_limit=tuple(v['effort_limit']),
                             position_lower=tuple(x - m for x in self._limits[0]),
-                            position_upper=tuple(x + m for x in self._limits[1]))
+                            position_upper=tuple(x + m for x in self._limits[1]),
+                            command_mode=v['command_mode'], setpoint_lower=tuple(self._limits[0]),
+                            setpoint_upper=tuple(self._limits[1]))
 
     def _cross_check(self, v: dict) -> str | None:
         return check_timing(self._config(v), FrameCodec(load_frame_spec(v['frame_spec'] or None)), v['baud'])
@@ -95,6 +107,14 @@ class Rs485Driver(SerialIoNode):
             reason = self._core.set_effort(list(msg.data), time.monotonic())
         if reason:
             self.get_logger().warn(f'effort_cmd refused: {reason}', throttle_duration_sec=1.0)
+
+    def _on_setpoint(self, msg: JointTrajectory) -> None:
+        positions, reason = read_setpoint(self._names, msg.joint_names, [p.positions for p in msg.points])
+        with self._lock:
+            now = time.monotonic()
+            reason = self._core.refuse_setpoint(reason) if reason else self._core.set_setpoint(positions, now)
+        if reason:
+            self.get_logger().warn(f'joint_setpoint refused: {reason}', throttle_duration_sec=1.0)
 
     def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         with self._lock:
