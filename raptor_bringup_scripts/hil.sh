@@ -5,24 +5,29 @@
 # (two ptys joined through the Bi-Phase Mark line model, with bit errors); joint_states are
 # positions only, so smc_controller runs its velocity observer at the driver's cycle rate.
 # The driver starts disarmed; this script arms it through ~/arm once telemetry flows.
-# Usage: raptor_bringup_scripts/hil.sh [--baud B] [--ber P] [--cycle-rate HZ]
+# --mode position: no smc_controller; the driver sends dls_ik's joint_setpoint as position
+# frames and the arm emulator's own hydraulic servo (raptor_dynamics/hydraulics.py) follows them.
+# Usage: raptor_bringup_scripts/hil.sh [--mode effort|position] [--baud B] [--ber P] [--cycle-rate HZ]
 #        [sim.sh options: --duration S --out DIR --joystick DEV --profile NAME --separate
 #         --params-file F --no-report --no-live-view --live-view-control]
 #   --baud B        line rate [bit/s] (default 115200)
 #   --ber P         half-bit symbol error probability on the line (default 1e-4)
 #   --cycle-rate HZ driver poll rate = the loop rate (sim.sh's --rate; default 100)
+#   --mode M        effort (default: smc_controller -> effort_cmd -> joint_command frames) or
+#                   position (joint_setpoint -> joint_position_command frames, no controller)
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/lib/graph.sh"
 source "$here/lib/chain.sh"
 
-baud=115200 ber=1e-4 rest=()
+baud=115200 ber=1e-4 mode=effort rest=()
 while (($#)); do
   case $1 in
     --baud) baud=${2:?--baud needs a value}; shift 2 ;;
     --ber) ber=${2:?--ber needs a value}; shift 2 ;;
+    --mode) mode=${2:?--mode needs effort or position}; shift 2 ;;
     --cycle-rate | --rate) rest+=(--rate "${2:?$1 needs a value}"); shift 2 ;;
-    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) rest+=("$1"); shift ;;
   esac
 done
@@ -33,6 +38,11 @@ done
 # (docs/live_graph.md); --separate overrides it.
 CHAIN_COMPOSED=1
 chain_parse hil ${rest[@]+"${rest[@]}"}
+case $mode in
+  effort) ;;
+  position) chain_position_mode ;;
+  *) graph_die "--mode: '$mode' is not effort or position" ;;
+esac
 # The line and the arm stand in for hardware with its own electronics, and the serial I/O passes
 # through the kernel's pty work: the teleoperation chain runs at a lower CPU priority than
 # these, so that it does not delay the arm's answers past the driver's response_timeout.
@@ -44,7 +54,7 @@ CHAIN_NICE=5
 # response_timeout: 90 % of the cycle (the node's default, 8 ms, is for the real arm): the
 # simulated line and arm answer in wire time plus the scheduling of three Python processes.
 chain_start_front rs485_driver link_timeout 0.5 rs485_driver response_timeout \
-  "$(awk -v r="$CHAIN_RATE" 'BEGIN { printf "%.6f", 0.9 / r }')"
+  "$(awk -v r="$CHAIN_RATE" 'BEGIN { printf "%.6f", 0.9 / r }')" rs485_driver command_mode "$mode"
 
 graph_start --plain link_simulator link_simulator --baud "$baud" --ber "$ber"
 ports=$(graph_wait_log link_simulator '"port_a"' 20)

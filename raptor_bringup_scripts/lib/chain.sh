@@ -31,6 +31,9 @@ CHAIN_EXCITATION=0
 CHAIN_LIVE_VIEW=1          # start live_view (--no-live-view: not)
 CHAIN_LIVE_VIEW_CONTROL=0  # --live-view-control: clients may publish twist_cmd/joy and set parameters
 CHAIN_LIVE_VIEW_URL=""
+# 0: smc_controller turns joint_setpoint into effort_cmd; 1 (hil.sh --mode position): no controller,
+# the driver sends joint_setpoint to the arm's own servo (chain_position_mode).
+CHAIN_POSITION_MODE=0
 
 chain_usage() {
   cat <<EOF
@@ -149,6 +152,18 @@ chain_live_view_summary() {
   echo "live view: ${CHAIN_LIVE_VIEW_URL:-(no address reported; see $GRAPH_OUT/logs/live_view.log)}"
 }
 
+# Position mode: the chain without smc_controller and without effort_cmd.
+chain_position_mode() {
+  ((CHAIN_EXCITATION)) && graph_die "--mode position: --profile excitation publishes multi-point setpoints, which the driver refuses in position mode"
+  CHAIN_POSITION_MODE=1
+  CHAIN_NODES=(robot_description_publisher state_publisher dls_ik joy_to_twist)
+}
+
+# graph_wait_topics entries for effort_cmd: its publisher and N subscribers (none in position mode).
+chain_effort_waits() {
+  ((CHAIN_POSITION_MODE)) || echo "$RAPTOR_NS/effort_cmd:pub $RAPTOR_NS/effort_cmd:sub:$1"
+}
+
 # The loop rate as the nodes' parameters (NODE KEY VALUE triplets for graph_params).
 chain_rate_params() {
   local period
@@ -181,7 +196,8 @@ chain_start_front() {
     graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/robot_description:pub"
     return 0
   fi
-  graph_wait_topics 60 "$RAPTOR_NS/effort_cmd:pub" "$RAPTOR_NS/joint_setpoint:pub" \
+  # shellcheck disable=SC2046
+  graph_wait_topics 60 $( ((CHAIN_POSITION_MODE)) || echo "$RAPTOR_NS/effort_cmd:pub") "$RAPTOR_NS/joint_setpoint:pub" \
     "$RAPTOR_NS/twist_cmd:pub" "$RAPTOR_NS/joint_states:sub:2" "$RAPTOR_NS/robot_description:pub"
 }
 
@@ -210,9 +226,10 @@ chain_start_input() {
     ((CHAIN_COMPOSED)) || graph_start --nice "$CHAIN_NICE" "$input" "$input"
     return 0
   fi
-  graph_wait_topics 60 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/effort_cmd:pub" \
+  # shellcheck disable=SC2046
+  graph_wait_topics 60 "$RAPTOR_NS/joint_states:pub" $(chain_effort_waits 2) \
     "$RAPTOR_NS/joint_setpoint:pub" "$RAPTOR_NS/twist_cmd:pub" \
-    "$RAPTOR_NS/joint_states:sub:3" "$RAPTOR_NS/effort_cmd:sub:2" \
+    "$RAPTOR_NS/joint_states:sub:3" \
     "$RAPTOR_NS/joint_setpoint:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"
   chain_live_view_url
   ((CHAIN_COMPOSED)) || graph_start --nice "$CHAIN_NICE" "$input" "$input"

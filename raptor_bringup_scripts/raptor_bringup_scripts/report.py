@@ -488,6 +488,12 @@ def make_report(path: str | Path, out: str | Path, html: bool = False, plots: bo
     plant = last_status_values(path, '/sim_plant')
     if 'actuator' in plant:
         metrics['actuator'] = {'kind': plant['actuator'], 'relief_hits': int(plant.get('relief_hits', 0))}
+    driver = last_status_values(path, '/rs485_driver')
+    if 'command_mode' in driver:
+        metrics['link'] = {'command_mode': driver['command_mode'],
+                           **{k: int(driver[k]) for k in ('commands_sent', 'position_commands_sent',
+                                                          'hold_commands_sent', 'efforts_refused',
+                                                          'setpoints_refused', 'link_losses')}}
     if plots:
         progress(f'drawing the figures into {out}')
     images = write_plots(run, arrays, cfg, out) if plots else []
@@ -541,6 +547,12 @@ def summary_lines(metrics: dict) -> list[str]:
     if actuator:
         lines.append('actuator: ideal torque source' if actuator['kind'] == 'ideal' else
                      f'actuator: {actuator["kind"]} valves, {actuator["relief_hits"]} joint-steps at the relief torque')
+    link = metrics.get('link')
+    if link:
+        sent, refused = (('position_commands_sent', 'setpoints_refused') if link['command_mode'] == 'position'
+                         else ('commands_sent', 'efforts_refused'))
+        lines.append(f'link: {link["command_mode"]} mode, {link[sent]} commands sent, '
+                     f'{link["hold_commands_sent"]} holds, {link[refused]} refused, {link["link_losses"]} link losses')
     lines += [f'FAILED: {f}' for f in outcome['failures']]
     return lines
 

@@ -37,7 +37,7 @@ def clearance_distance(t: float) -> float:
 
 
 def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bool = False,
-              plant_status: dict | None = None) -> None:
+              plant_status: dict | None = None, status_name: str = '/raptor/sim_plant') -> None:
     w = Rosbag2McapWriter(path)
     topics = [('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
               ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
@@ -50,7 +50,7 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bo
     for topic, type_name in topics:
         w.add_topic(topic, type_name, to_yaml([Qos()]))
     if plant_status is not None:
-        diag = DiagnosticArray(status=[DiagnosticStatus(name='/raptor/sim_plant', values=[
+        diag = DiagnosticArray(status=[DiagnosticStatus(name=status_name, values=[
             KeyValue(key=k, value=v) for k, v in plant_status.items()])])
         w.write('/diagnostics', T0 + 500_000_000, serialize_message(diag))
     for k in range(int(seconds * 100) + 1):  # setpoints at 100 Hz, joint order reversed
@@ -134,14 +134,21 @@ def test_report_draws_the_keep_out_distance_over_time(tmp_path):
     assert 'keep_out' not in plain and 'keep_out_clearance.png' not in plain['figures']
 
 
-def test_report_names_the_plant_actuator_from_sim_plant_diagnostics(tmp_path):
+def test_report_names_the_plant_actuator_and_the_link_mode_from_diagnostics(tmp_path):
     from raptor_bringup_scripts.report import summary_lines
     write_run(tmp_path / 'hyd.mcap', seconds=0.5, plant_status={'actuator': 'hydraulic', 'relief_hits': '12'})
     metrics = make_report(tmp_path / 'hyd.mcap', tmp_path / 'hyd', plots=False)
     assert metrics['actuator'] == {'kind': 'hydraulic', 'relief_hits': 12}
     assert 'actuator: hydraulic valves, 12 joint-steps at the relief torque' in summary_lines(metrics)
-    write_run(tmp_path / 'none.mcap', seconds=0.5)  # no sim_plant (hil.sh): no entry
-    assert 'actuator' not in make_report(tmp_path / 'none.mcap', tmp_path / 'none', plots=False)
+    driver = {'command_mode': 'position', 'commands_sent': '0', 'position_commands_sent': '900',
+              'hold_commands_sent': '40', 'efforts_refused': '0', 'setpoints_refused': '3', 'link_losses': '0'}
+    write_run(tmp_path / 'pos.mcap', seconds=0.5, plant_status=driver, status_name='/raptor/rs485_driver')
+    metrics = make_report(tmp_path / 'pos.mcap', tmp_path / 'pos', plots=False)
+    assert metrics['link']['setpoints_refused'] == 3 and 'actuator' not in metrics
+    assert 'link: position mode, 900 commands sent, 40 holds, 3 refused, 0 link losses' in summary_lines(metrics)
+    write_run(tmp_path / 'none.mcap', seconds=0.5)  # neither node: no entries
+    none = make_report(tmp_path / 'none.mcap', tmp_path / 'none', plots=False)
+    assert 'actuator' not in none and 'link' not in none
 
 
 def test_report_without_measured_velocities(tmp_path):
