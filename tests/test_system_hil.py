@@ -93,3 +93,45 @@ def test_hil_sh_runs_the_graph_over_the_rs485_link(procs, tmp_path):
             print(f'hil.sh attempt {attempt} of {ATTEMPTS} failed: {str(exc)[-1500:]}')
             if attempt == ATTEMPTS:
                 raise
+
+
+#: rad: position mode through the arm's hydraulic servo (no controller); measured 7.1 mrad at 100 Hz
+#: and BER 1e-4 (benchmarks/results/hil_modes.json); a disarmed arm gave 0.055 rad (above).
+POSITION_RMS_BOUND = 0.03
+
+
+def check_hil_position_run(procs, out) -> None:
+    """One `hil.sh --mode position` run: the driver sends position frames, no effort_cmd exists."""
+    log = run_graph_script(procs, HIL, DURATION, out, NODES, timeout=120.0,
+                           extra=('--mode', 'position', '--rate', str(CYCLE_HZ), '--ber', str(BER)))
+    slow = bool(loop_rate_failures(log))
+    driver = last_status_values(out / 'run.mcap', '/rs485_driver')
+    print('rs485_driver at the end:', driver)
+    assert driver['command_mode'] == 'position' and driver['commands_sent'] == '0', driver
+    assert driver['link_losses'] == '0' and driver['armed'] == 'True', driver
+    assert int(driver['position_commands_sent']) > 0.3 * CYCLE_HZ * DURATION, driver
+    assert driver['setpoints_refused'] == '0', driver
+    counts = {name: info.message_count for name, info in BagSource(out / 'run.mcap').topics.items()}
+    assert '/raptor/effort_cmd' not in counts, counts  # no smc_controller in the graph
+    cfg = load_config()
+    ee = ee_positions(cfg, load_run(out / 'run.mcap', cfg).measured_q.values)
+    travel = float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1)))
+    metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    rms = {n: v['rms_error_rad'] for n, v in metrics['joints'].items()}
+    bound = SLOW_LOOP_RMS_BOUND if slow else POSITION_RMS_BOUND
+    print(f'position mode: tool travel {travel:.3f} m; tracking RMS per joint [rad]: {rms} (bound {bound})')
+    assert travel > MIN_TRAVEL_M
+    assert max(rms.values()) < bound, rms
+
+
+@pytest.mark.timeout(ATTEMPTS * 130 + 30)
+def test_hil_sh_position_mode_runs_without_a_controller(procs, tmp_path):
+    """As above, `hil.sh --mode position`: joystick -> dls_ik -> rs485_driver -> line -> the arm's servo."""
+    for attempt in range(1, ATTEMPTS + 1):
+        try:
+            check_hil_position_run(procs, tmp_path / f'hilpos{attempt}')
+            return
+        except AssertionError as exc:
+            print(f'hil.sh --mode position attempt {attempt} of {ATTEMPTS} failed: {str(exc)[-1500:]}')
+            if attempt == ATTEMPTS:
+                raise

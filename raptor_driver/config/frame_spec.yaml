@@ -29,11 +29,13 @@ messages:
     fields:
       - {name: effort, count: 6, bytes: 2, signed: true, scale: 0.1, unit: N m}
   # topside -> arm in position mode (rs485_driver command_mode position): the joint positions the
-  # arm's own servo electronics hold until the next command; same encoding as the telemetry.
+  # arm's own servo electronics hold until the next command (same encoding as the telemetry), and
+  # the setpoint's joint speeds as the servo's feed-forward (0 when holding).
   joint_position_command:
     id: 0x11
     fields:
       - {name: position, count: 6, bytes: 3, signed: true, scale: 2.396844981071314e-05, unit: rad}
+      - {name: velocity, count: 6, bytes: 2, signed: true, scale: 0.0001, unit: rad/s}
   # arm -> topside: the answer to every command or heartbeat. Positions as
   # encoder counts (18-bit encoder: 2 pi / 262144 rad per count), 3 bytes per sensor.
   joint_telemetry:

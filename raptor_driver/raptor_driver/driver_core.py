@@ -30,7 +30,8 @@ class LinkState(Enum):
 @dataclass(frozen=True)
 class DriverConfig:
     """Timing [s], effort limits [N m], plausible position range [rad]; command_mode 'effort' |
-    'position' (joint_position_command frames), setpoints refused outside setpoint_lower/upper [rad]."""
+    'position' (joint_position_command frames), setpoints refused outside setpoint_lower/upper [rad] or
+    with a speed beyond velocity_limit [rad/s]."""
 
     cycle_period: float = 0.01
     response_timeout: float = 0.008
@@ -43,6 +44,7 @@ class DriverConfig:
     command_mode: str = 'effort'
     setpoint_lower: tuple[float, ...] = (-math.pi,) * N_JOINTS
     setpoint_upper: tuple[float, ...] = (math.pi,) * N_JOINTS
+    velocity_limit: tuple[float, ...] = (1.0, 1.0, 1.2, 1.5, 1.5, 2.0)
 
 
 def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
@@ -67,16 +69,24 @@ def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
     return None
 
 
+Setpoint = tuple[tuple[float, ...], tuple[float, ...] | None]
+
+
 def read_setpoint(joint_names: Sequence[str], names: Sequence[str],
-                  points: Sequence[Sequence[float]]) -> tuple[tuple[float, ...] | None, str | None]:
-    """The positions [rad] of a one-point joint_setpoint, picked by name (other joints ignored), or
+                  points: Sequence[tuple[Sequence[float], Sequence[float]]]) -> tuple[Setpoint | None, str | None]:
+    """((positions [rad], velocities [rad/s] or None if the point has none), None) of a one-point
+    joint_setpoint given as [(positions, velocities)], picked by name (other joints ignored), or
     (None, reason): not exactly one point, names and values that do not match, a joint missing."""
     if len(points) != 1:
         return None, f'expected 1 trajectory point, got {len(points)}'
+    positions, velocities = points[0]
     try:
-        return tuple(joint_vector(joint_names, names, points[0], 'points[0].positions', finite=False)), None
+        q = tuple(joint_vector(joint_names, names, positions, 'points[0].positions', finite=False))
+        qd = tuple(joint_vector(joint_names, names, velocities, 'points[0].velocities', finite=False)) \
+            if len(velocities) else None
     except ValueError as exc:
         return None, str(exc)
+    return (q, qd), None
 
 
 @dataclass(frozen=True)
@@ -122,6 +132,7 @@ class DriverCore:
         self._effort: tuple[float, ...] | None = None
         self._effort_t = -math.inf
         self._setpoint: tuple[float, ...] | None = None
+        self._setpoint_qd: tuple[float, ...] = (0.0,) * N_JOINTS
         self._setpoint_t = -math.inf
         self._hold: tuple[float, ...] | None = None  # position sent while the setpoint is stale
         self._last_valid = -math.inf
@@ -152,14 +163,29 @@ class DriverCore:
                 return f'effort[{i}] = {e:.1f} N m outside the limit +-{lim:g}'
         return None
 
-    def set_setpoint(self, position: Sequence[float], now: float) -> str | None:
-        """Store a new position setpoint [rad] (position mode); returns the reason if refused (then
-        nothing is stored; `refuse_setpoint` counts refusals found before this call)."""
-        reason = self._setpoint_problem(position)
+    def set_setpoint(self, position: Sequence[float], now: float,
+                     velocity: Sequence[float] | None = None) -> str | None:
+        """Store a new position setpoint [rad] with its joint speeds [rad/s] (feed-forward; None = 0), for
+        position mode; returns the reason if refused (then nothing is stored; `refuse_setpoint` counts
+        refusals found before this call)."""
+        reason = self._setpoint_problem(position) or self._velocity_problem(velocity)
         if reason:
             return self.refuse_setpoint(reason)
         self._setpoint = tuple(float(p) for p in position)
+        self._setpoint_qd = (0.0,) * N_JOINTS if velocity is None else tuple(float(v) for v in velocity)
         self._setpoint_t = now
+        return None
+
+    def _velocity_problem(self, velocity: Sequence[float] | None) -> str | None:
+        if velocity is None:
+            return None
+        if len(velocity) != N_JOINTS:
+            return f'expected {N_JOINTS} velocities, got {len(velocity)}'
+        for i, (v, lim) in enumerate(zip(velocity, self.config.velocity_limit)):
+            if not math.isfinite(v):
+                return f'velocity[{i}] = {v} is not finite'
+            if abs(v) > lim * (1.0 + 1e-9):
+                return f'velocity[{i}] = {v:.4f} rad/s outside the limit +-{lim:g}'
         return None
 
     def refuse_setpoint(self, reason: str) -> str:
@@ -218,13 +244,14 @@ class DriverCore:
         if self._setpoint is not None and now - self._setpoint_t <= self.config.command_timeout:
             self._hold = None
             self.counters.position_commands_sent += 1
-            position = self._setpoint
+            position, velocity = self._setpoint, self._setpoint_qd
         else:
             if self._hold is None:
                 self._hold = self.last_telemetry.position  # armed implies valid telemetry
             self.counters.hold_commands_sent += 1
-            position = self._hold
-        return self.codec.encode('joint_position_command', {'position': position}, seq, self._addr['arm'])
+            position, velocity = self._hold, (0.0,) * N_JOINTS
+        return self.codec.encode('joint_position_command', {'position': position, 'velocity': velocity}, seq,
+                                 self._addr['arm'])
 
     def receive(self, data: bytes, now: float) -> list[Telemetry]:
         """Decode bytes; returns the telemetry that answers the outstanding request."""

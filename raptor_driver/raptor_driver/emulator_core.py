@@ -3,8 +3,8 @@
 Time `now` [s] is passed in; the plant is advanced in whole steps to follow it.
 A joint_command releases the brakes and holds its efforts (zero-order hold)
 until the next one. A joint_position_command (position mode) releases them and
-hands its positions, clipped to the joint limits, to the arm's own hydraulic
-position servo (`servo`, a HydraulicPlant on the same plant) until the next one.
+hands its positions and speeds (feed-forward), clipped to the joint limits, to the
+arm's own hydraulic position servo (`servo`, a HydraulicPlant on the same plant) until the next one.
 A heartbeat, or no command for `hold_timeout`, puts the arm in hold: zero
 effort, brakes on, the joints frozen where they are.
 """
@@ -61,6 +61,7 @@ class ArmEmulatorCore:
         self._lower, self._upper = self.plant.model.lower, self.plant.model.upper
         self._tau = np.zeros(6)
         self._q_set: np.ndarray | None = None  # position mode while not None
+        self._qd_set = np.zeros(6)
         self._t = self.t0
         self._last_cmd = -np.inf
         self.holding = True
@@ -86,6 +87,8 @@ class ArmEmulatorCore:
                 self.counters.commands += 1
             elif f.message == 'joint_position_command':
                 self._q_set = np.clip(self.codec.value(f, 'position'), self._lower, self._upper)
+                limit = self.plant.model.velocity_limit
+                self._qd_set = np.clip(self.codec.value(f, 'velocity'), -limit, limit)
                 setpoint = tuple(self._q_set.tolist())
                 self._start(now)
                 self.counters.position_commands += 1
@@ -115,7 +118,7 @@ class ArmEmulatorCore:
             self._t = now
             return
         if self._q_set is not None:
-            n = self.servo.advance_position(self._q_set, now - self._t)
+            n = self.servo.advance_position(self._q_set, now - self._t, self._qd_set)
         else:
             n = self.plant.advance(self._tau, now - self._t)
         self._t += n * self.plant.dt

@@ -35,6 +35,7 @@ class Rs485Driver(SerialIoNode):
         arm_cfg = load_config()
         self._names = list(arm_cfg.joints.names)
         self._limits = (arm_cfg.joints.position_lower, arm_cfg.joints.position_upper)
+        self._velocity_limit = tuple(arm_cfg.joints.velocity)
         self.params = Params(self, [
             ParamSpec('port', '/dev/ttyUSB0', 'Serial device path or pyserial URL (loop://, a pty).',
                       read_only=True),
@@ -91,7 +92,7 @@ class Rs485Driver(SerialIoNode):
                             position_lower=tuple(x - m for x in self._limits[0]),
                             position_upper=tuple(x + m for x in self._limits[1]),
                             command_mode=v['command_mode'], setpoint_lower=tuple(self._limits[0]),
-                            setpoint_upper=tuple(self._limits[1]))
+                            setpoint_upper=tuple(self._limits[1]), velocity_limit=self._velocity_limit)
 
     def _cross_check(self, v: dict) -> str | None:
         return check_timing(self._config(v), FrameCodec(load_frame_spec(v['frame_spec'] or None)), v['baud'])
@@ -109,10 +110,12 @@ class Rs485Driver(SerialIoNode):
             self.get_logger().warn(f'effort_cmd refused: {reason}', throttle_duration_sec=1.0)
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
-        positions, reason = read_setpoint(self._names, msg.joint_names, [p.positions for p in msg.points])
+        setpoint, reason = read_setpoint(self._names, msg.joint_names,
+                                         [(p.positions, p.velocities) for p in msg.points])
         with self._lock:
             now = time.monotonic()
-            reason = self._core.refuse_setpoint(reason) if reason else self._core.set_setpoint(positions, now)
+            reason = self._core.refuse_setpoint(reason) if reason else self._core.set_setpoint(setpoint[0], now,
+                                                                                               setpoint[1])
         if reason:
             self.get_logger().warn(f'joint_setpoint refused: {reason}', throttle_duration_sec=1.0)
 

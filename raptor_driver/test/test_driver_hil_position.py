@@ -43,6 +43,8 @@ def test_position_mode_over_the_noisy_link(ros):
     pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
     js, applied, diags = [], [], []
     ros.node.create_subscription(JointState, '/raptor/joint_states', lambda m: js.append(np.array(m.position)), 1000)
+    sent = []
+    ros.node.create_subscription(JointState, '/raptor/arm_emulator/sent_positions', sent.append, 1000)
     ros.node.create_subscription(JointState, '/raptor/arm_emulator/applied_setpoint',
                                  lambda m: applied.append(np.array(m.position)), 1000)
     ros.node.create_subscription(
@@ -73,6 +75,10 @@ def test_position_mode_over_the_noisy_link(ros):
                 arm(True)  # a stall of a process on the loaded cores past link_timeout (counted by the driver)
 
     ros.spin_until(lambda: len(js) > 10, 30, 'joint_states through the link')
+    # The emulator's report publishers are matched (its reports before that are lost to the test).
+    ros.spin_until(lambda: len(sent) > 5 and pub.get_subscription_count() > 0, 20, "the emulator's reports")
+    ros.spin_until(lambda: ros.node.count_publishers('/raptor/arm_emulator/applied_setpoint') > 0, 20,
+                   'the applied_setpoint publisher')
     ros.spin_until(client.service_is_ready, 10, 'arm service')
     # Disarmed: the setpoint stream does not reach the arm.
     stream(lambda: setpoint(target), 1.0)
@@ -101,8 +107,19 @@ def test_position_mode_over_the_noisy_link(ros):
     assert during, 'the armed driver stopped sending holds'
     assert all(np.abs(a - bad_q).max() > 0.29 for a in during), 'a malformed setpoint reached the arm'
     # Stale: hold, the same latched position every cycle, the arm stays.
-    assert np.ptp(np.array(during[-20:]), axis=0).max() == 0.0
-    assert np.abs(js[-1] - target).max() < 0.015
+    n_hold = len(applied)
+    end = time.monotonic() + 20
+    while len(applied) < n_hold + 30:
+        assert time.monotonic() < end, 'no holds reached the arm'
+        ros.spin_for(0.1)
+        if diags[-1].message.endswith('connected, disarmed'):
+            arm(True)  # a stall past link_timeout: the hold is then the position measured at re-arming
+            n_hold = len(applied)
+    holds = np.array(applied[n_hold:n_hold + 30])
+    assert np.ptp(holds, axis=0).max() == 0.0, holds
+    # At the hold within the servo's gravity offset (6 mrad at the shoulder), near the last target.
+    assert np.abs(js[-1] - holds[0]).max() < 0.01
+    assert np.abs(js[-1] - target).max() < 0.05
     # Pull the cable: link lost, disarmed; plugged back, the stream does not move the arm until re-armed.
     os.kill(sim.pid, signal.SIGUSR1)
     ros.spin_until(lambda: values()['link'] == 'link lost', 5, 'link lost')

@@ -14,7 +14,7 @@ from raptor_dynamics.model import RaptorModel
 
 CODEC = FrameCodec(load_frame_spec())
 MODEL = RaptorModel.default()
-CFG = DriverConfig(cycle_period=0.01, response_timeout=0.005, turnaround=0.0005, link_timeout=0.1,
+CFG = DriverConfig(cycle_period=0.01, response_timeout=0.007, turnaround=0.0005, link_timeout=0.1,
                    command_mode='position', setpoint_lower=tuple(MODEL.lower), setpoint_upper=tuple(MODEL.upper))
 
 
@@ -41,10 +41,11 @@ class Pair:
         self.driver.update(self.t + 0.009)
         self.t += 0.01
 
-    def run(self, seconds, setpoint=None, answer=True):
+    def run(self, seconds, setpoint=None, answer=True, velocity=None):
         for _ in range(int(round(seconds / 0.01))):
             if setpoint is not None:
-                assert self.driver.set_setpoint(setpoint(self.t), self.t) is None
+                qd = None if velocity is None else velocity(self.t)
+                assert self.driver.set_setpoint(setpoint(self.t), self.t, qd) is None
             self.cycle(answer)
 
     @property
@@ -58,8 +59,15 @@ HYD = load_hydraulics(MODEL.cfg)
 SAG = (np.abs(MODEL.gravity(MODEL.q_init)) / HYD.relief_torque + HYD.dead_band) / HYD.servo_gain
 
 
+DIRECTION = np.array([1.0, 1.0, -1.0, 1.0, 1.0, 1.0])
+
+
 def ramp(t):
-    return MODEL.q_init + 0.1 * np.sin(0.5 * t) * np.array([1.0, 1.0, -1.0, 1.0, 1.0, 1.0])
+    return MODEL.q_init + 0.3 * np.sin(2.0 * t) * DIRECTION
+
+
+def ramp_speed(t):
+    return 0.6 * np.cos(2.0 * t) * DIRECTION
 
 
 def test_timing_and_spec_checks_name_the_position_frame():
@@ -83,14 +91,21 @@ def test_armed_arm_follows_the_setpoint_stream_then_holds_when_it_goes_stale():
     pair.run(0.3)  # armed, no setpoint since arming: hold where it is
     assert {f.message for f in pair.sent[-30:]} == {'joint_position_command'}
     assert np.all(np.abs(pair.q - MODEL.q_init) < 1.2 * SAG + 1e-6)
-    pair.run(6.0, setpoint=ramp)
-    err = pair.q - ramp(pair.t)
-    assert np.abs(err).max() < 0.02, err  # P servo: lag ~ speed / (gain v_max) plus the gravity offset
+    pair.run(3.0, setpoint=ramp)
+    lag = np.abs(pair.q - ramp(pair.t)).max()
+    assert lag < 0.03  # P servo without feed-forward: lag ~ speed / (gain v_max) plus the gravity offset
+    errors = []
+    for _ in range(300):  # with the setpoint's speeds sent along: the lag goes
+        pair.run(0.01, setpoint=ramp, velocity=ramp_speed)
+        errors.append(np.abs(pair.q - ramp(pair.t)).max())
+    assert max(errors[100:]) < 0.6 * lag
     assert pair.driver.counters.position_commands_sent >= 590
+    assert np.abs(CODEC.value(pair.sent[-1], 'velocity') - ramp_speed(pair.t - 0.01)).max() < 1e-4
     # The setpoints stop: after command_timeout the driver sends the position measured then.
     pair.run(0.2)
     hold = CODEC.value(pair.sent[-1], 'position')
     assert pair.driver.counters.hold_commands_sent > 0
+    assert CODEC.value(pair.sent[-1], 'velocity') == (0.0,) * 6
     measured = pair.driver.last_telemetry.position
     pair.run(2.0)
     assert CODEC.value(pair.sent[-1], 'position') == pytest.approx(hold, abs=1e-12)  # latched, not chasing
@@ -135,11 +150,35 @@ def test_malformed_setpoints_are_refused_counted_and_never_sent(setpoint, match)
     assert np.all(np.abs(pair.q - MODEL.q_init) < 1.2 * SAG + 1e-6)
 
 
+@pytest.mark.parametrize('velocity, match', [
+    ([0.0] * 5, 'expected 6 velocities'), ([math.nan] + [0.0] * 5, 'not finite'),
+    ([0.0] * 5 + [2.5], 'velocity[5] = 2.5000 rad/s outside the limit +-2'),  # joint 6: 2 rad/s
+])
+def test_setpoints_with_bad_speeds_are_refused(velocity, match):
+    pair = Pair()
+    pair.run(0.05)
+    pair.driver.request_arm(True, pair.t)
+    assert match in pair.driver.set_setpoint(MODEL.q_init + 0.1, pair.t, velocity)
+    pair.cycle()
+    assert pair.driver.counters.setpoints_refused == 1 and pair.driver.counters.position_commands_sent == 0
+
+
+def test_read_setpoint_picks_by_name_and_names_the_problem():
+    from raptor_driver.driver_core import read_setpoint
+    names = list(MODEL.joint_names)
+    (q, qd), reason = read_setpoint(names, names[::-1] + ['raptor_jaw'], [(list(range(7)), [])])
+    assert reason is None and q == (5.0, 4.0, 3.0, 2.0, 1.0, 0.0) and qd is None
+    assert read_setpoint(names, names, [([0.0] * 6, [0.0] * 6)] * 2) == (None, 'expected 1 trajectory point, got 2')
+    assert 'joints missing' in read_setpoint(names, names[:5], [([0.0] * 5, [])])[1]
+    assert 'velocities' in read_setpoint(names, names, [([0.0] * 6, [0.0] * 5)])[1]
+
+
 def test_emulator_without_a_servo_ignores_position_commands():
     servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
     servo.reset(MODEL.q_init)
     arm = ArmEmulatorCore(CODEC, servo.plant)
-    replies = arm.receive(CODEC.encode('joint_position_command', {'position': MODEL.q_init + 0.1}, 1), 0.0)
+    frame = CODEC.encode('joint_position_command', {'position': MODEL.q_init + 0.1, 'velocity': [0.0] * 6}, 1)
+    replies = arm.receive(frame, 0.0)
     assert replies == [] and arm.counters.ignored == 1
     with pytest.raises(ValueError, match='servo'):
         ArmEmulatorCore(CODEC, HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg)).plant, servo=servo)
@@ -149,7 +188,7 @@ def test_emulator_switches_back_to_effort_without_the_valve_damping():
     servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
     servo.reset(MODEL.q_init)
     arm = ArmEmulatorCore(CODEC, servo.plant, servo=servo)
-    arm.receive(CODEC.encode('joint_position_command', {'position': MODEL.q_init}, 1), 0.0)
+    arm.receive(CODEC.encode('joint_position_command', {'position': MODEL.q_init, 'velocity': [0.0] * 6}, 1), 0.0)
     arm.update(0.02)
     tau = MODEL.gravity(arm.plant.q)
     replies = arm.receive(CODEC.encode('joint_command', {'effort': tau}, 2), 0.02)
