@@ -11,7 +11,6 @@ import signal
 import time
 
 import numpy as np
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
@@ -27,7 +26,8 @@ def setpoint(q, names=None, points=1):
     """A dls_ik-style setpoint: joints listed in reverse with a gripper entry (picked by name)."""
     names = names if names is not None else NAMES[::-1] + ['raptor_jaw']
     values = list(q)[::-1] + [0.0] if len(names) == 7 else list(q)
-    pt = JointTrajectoryPoint(positions=[float(v) for v in values], time_from_start=Duration(nanosec=10_000_000))
+    pt = JointTrajectoryPoint(positions=[float(v) for v in values])
+    pt.time_from_start.nanosec = 10_000_000
     return JointTrajectory(joint_names=names, points=[pt] * points)
 
 
