@@ -89,11 +89,14 @@ def hydraulics_from_mapping(raw: Mapping[str, Any], cfg: ArmConfig) -> Hydraulic
     unknown = set(raw) - {'relief_torque', 'max_speed', 'dead_band', 'servo_gain', 'spool_time_constant'}
     if unknown:
         raise ValueError(f'hydraulics: unknown keys {sorted(unknown)}')
-    return HydraulicParams(relief_torque=_per_joint(raw, 'relief_torque', cfg.joints.effort),
-                           max_speed=_per_joint(raw, 'max_speed', cfg.joints.velocity),
-                           dead_band=_per_joint(raw, 'dead_band', 0.03),
-                           servo_gain=_per_joint(raw, 'servo_gain', 20.0),
-                           spool_time_constant=float(raw.get('spool_time_constant', 0.015)))
+    try:
+        return HydraulicParams(relief_torque=_per_joint(raw, 'relief_torque', cfg.joints.effort),
+                               max_speed=_per_joint(raw, 'max_speed', cfg.joints.velocity),
+                               dead_band=_per_joint(raw, 'dead_band', 0.03),
+                               servo_gain=_per_joint(raw, 'servo_gain', 40.0),
+                               spool_time_constant=float(raw.get('spool_time_constant', 0.015)))
+    except TypeError as exc:  # a list or mapping where a number belongs
+        raise ValueError(f'hydraulics: {exc}') from None
 
 
 def default_hydraulics_path() -> Path:

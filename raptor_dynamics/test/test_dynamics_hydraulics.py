@@ -42,7 +42,8 @@ def test_packaged_defaults_take_relief_and_speed_from_the_arm(params):
 @pytest.mark.parametrize('raw, message', [
     ({'dead_band': 0.6}, 'dead_band'), ({'max_speed': [1.0] * 5}, 'max_speed'),
     ({'relief_torque': -1.0}, 'relief_torque'), ({'spool_time_constant': 0.0}, 'spool_time_constant'),
-    ({'servo_gain': float('nan')}, 'servo_gain'), ({'relief': 1.0}, 'unknown keys')])
+    ({'servo_gain': float('nan')}, 'servo_gain'), ({'relief': 1.0}, 'unknown keys'),
+    ({'spool_time_constant': [0.01]}, 'hydraulics'), ({'dead_band': 'small'}, 'could not convert')])
 def test_bad_parameters_are_refused_with_their_name(raw, message):
     with pytest.raises(ValueError, match=message):
         hydraulics_from_mapping(raw, CFG)
