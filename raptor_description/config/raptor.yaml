@@ -73,6 +73,24 @@ joints:
   effort: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]
   viscous_friction: [50.0, 50.0, 50.0, 50.0, 50.0, 50.0]
 
+# The jaw (the gripper, thesis 3.5): a hydraulic prismatic function commanded by rate on
+# gripper_cmd (-1 close .. +1 open, 0 stop). Estimates, not Kraft figures: opening 0 (closed)
+# .. 0.20 m, 0.1 m/s at full command, the valve's first-order time constant 0.1 s, grip force
+# 1000 N. joint_states carries the opening [m] as `name`. The URDF draws the moving jaw as a
+# box of `size` [m] (tool x, y, z) of `mass` [kg] on a prismatic joint along the tool x axis,
+# the box reaching from the flange along the tool z axis; its mass is not in the arm dynamics.
+jaw:
+  name: raptor_jaw
+  position_lower: 0.0
+  position_upper: 0.20
+  velocity: 0.1
+  effort: 1000.0
+  time_constant: 0.1
+  initial_opening: 0.0
+  size: [0.03, 0.08, 0.20]
+  mass: 2.0
+  colour: [0.78, 0.79, 0.80, 1.0]
+
 # Underwater effects, off by default so that the thesis (in-air) model is the default.
 # Displaced volumes are m_i / 2481 kg/m^3 (one mean arm density), so that the net
 # weight in water is 75 kg - 1025 kg/m^3 * 0.0302 m^3 = 44 kg, the public figure;

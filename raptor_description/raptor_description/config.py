@@ -60,6 +60,23 @@ class JointConfig:
 
 
 @dataclass(frozen=True)
+class JawConfig:
+    """The jaw (gripper): joint name, opening limits [m], full-command speed [m/s], grip force [N],
+    valve time constant [s], initial opening [m], and its URDF box: size [m], mass [kg], colour."""
+
+    name: str
+    position_lower: float
+    position_upper: float
+    velocity: float
+    effort: float
+    time_constant: float
+    initial_opening: float
+    size: tuple[float, float, float]
+    mass: float
+    colour: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
 class WaterConfig:
     """Underwater effects: density (kg/m^3), displaced volume per link (m^3), drag Cd."""
 
@@ -78,6 +95,7 @@ class ArmConfig:
     initial_configuration: tuple[float, ...]
     links: tuple[LinkConfig, ...]
     joints: JointConfig
+    jaw: JawConfig
     water: WaterConfig
 
     @property
@@ -107,6 +125,7 @@ def parse_config(raw: Any) -> ArmConfig:
         raise ConfigError(f'links: expected a list of {N_JOINTS} links')
     links = tuple(_parse_link(item, f'links[{i}]') for i, item in enumerate(links_raw))
     joints = _parse_joints(_mapping(_get(root, 'joints', ''), 'joints'))
+    jaw = _parse_jaw(_mapping(_get(root, 'jaw', ''), 'jaw'), joints.names)
     water = _parse_water(_mapping(_get(root, 'water', ''), 'water'))
     gravity = _floats(_get(root, 'gravity', ''), 'gravity', 3)
     section = _floats(_get(root, 'box_cross_section', ''), 'box_cross_section', 2)
@@ -117,7 +136,7 @@ def parse_config(raw: Any) -> ArmConfig:
         if not joints.position_lower[i] <= v <= joints.position_upper[i]:
             raise ConfigError(f'initial_configuration[{i}]: {v} is outside the joint limits')
     return ArmConfig(gravity=gravity, box_cross_section=section, initial_configuration=q0,
-                     links=links, joints=joints, water=water)
+                     links=links, joints=joints, jaw=jaw, water=water)
 
 
 def _parse_link(raw: Any, key: str) -> LinkConfig:
@@ -158,6 +177,28 @@ def _parse_joints(m: Mapping[str, Any]) -> JointConfig:
         if vals['viscous_friction'][i] < 0.0:
             raise ConfigError(f'joints.viscous_friction[{i}]: must be >= 0')
     return JointConfig(names=tuple(names), **vals)
+
+
+def _parse_jaw(m: Mapping[str, Any], arm_joints: tuple[str, ...]) -> JawConfig:
+    name = _get(m, 'name', 'jaw')
+    if not isinstance(name, str) or not name or name in arm_joints:
+        raise ConfigError(f'jaw.name: expected a non-empty string that is not an arm joint, got {name!r}')
+    v = {k: _float(_get(m, k, 'jaw'), f'jaw.{k}') for k in
+         ('position_lower', 'position_upper', 'velocity', 'effort', 'time_constant', 'initial_opening', 'mass')}
+    if v['position_lower'] >= v['position_upper']:
+        raise ConfigError(f'jaw.position_lower: {v["position_lower"]} is not below jaw.position_upper = '
+                          f'{v["position_upper"]} (inverted limit)')
+    for k in ('velocity', 'effort', 'time_constant', 'mass'):
+        _positive(v[k], f'jaw.{k}')
+    if not v['position_lower'] <= v['initial_opening'] <= v['position_upper']:
+        raise ConfigError(f'jaw.initial_opening: {v["initial_opening"]} is outside the jaw limits')
+    size = _floats(_get(m, 'size', 'jaw'), 'jaw.size', 3)
+    for i, s in enumerate(size):
+        _positive(s, f'jaw.size[{i}]')
+    colour = _floats(_get(m, 'colour', 'jaw'), 'jaw.colour', 4)
+    if not all(0.0 <= c <= 1.0 for c in colour):
+        raise ConfigError(f'jaw.colour: expected RGBA values in [0, 1], got {list(colour)}')
+    return JawConfig(name=name, size=size, colour=colour, **v)
 
 
 def _parse_water(m: Mapping[str, Any]) -> WaterConfig:

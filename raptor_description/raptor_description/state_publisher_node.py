@@ -1,7 +1,8 @@
 """Node `state_publisher`: what robot_state_publisher does, for this arm.
 
 Sub `joint_states` (the six arm joints picked by name); pub `/tf` (tf2_msgs/TFMessage:
-raptor_base -> raptor_link1 .. raptor_link6, stamped with the joint_states stamp, at most
+raptor_base -> raptor_link1 .. raptor_link6, and raptor_tool -> raptor_jaw_link when joint_states carries
+the jaw, stamped with the joint_states stamp, at most
 `max_rate` per second) and, once at start, `/tf_static` (transient local: raptor_link6 ->
 raptor_tool). A joint_states message without the six joints or with non-finite positions
 is rejected, counted and logged (throttled); nothing is published for it.
@@ -18,7 +19,7 @@ from tf2_msgs.msg import TFMessage
 from raptor_description.config import load_config
 from raptor_description.ros_node import ParamSpec, Params, lean_publisher, lean_subscription, run_node
 from raptor_description.joint_order import joint_vector
-from raptor_description.tf_tree import FrameTransform, RateGate, link_transforms
+from raptor_description.tf_tree import FrameTransform, RateGate, jaw_transform, link_transforms
 from raptor_description.time_msgs import to_ns
 
 #: As tf2_ros's static broadcaster: every late joiner gets the fixed transforms.
@@ -74,8 +75,21 @@ class StatePublisher(Node):
             stamp = self.get_clock().now().to_msg()
             t_ns = to_ns(stamp)
         if self._gate.due(t_ns):  # the kinematics only for the messages that are published
-            frames = link_transforms(self._cfg, q)
-            self._tf.publish(TFMessage(transforms=[transform_msg(f, stamp) for f in frames[:-1]]))
+            frames = link_transforms(self._cfg, q)[:-1]
+            jaw = self._jaw(msg)
+            if jaw is not None:
+                frames.append(jaw)
+            self._tf.publish(TFMessage(transforms=[transform_msg(f, stamp) for f in frames]))
+
+    def _jaw(self, msg: JointState) -> FrameTransform | None:
+        """The jaw's transform when the message carries a finite opening, else None."""
+        if self._cfg.jaw.name not in msg.name:
+            return None
+        try:
+            opening = joint_vector((self._cfg.jaw.name,), msg.name, msg.position, 'position')[0]
+        except ValueError:
+            return None
+        return jaw_transform(self._cfg, float(opening))
 
 
 def main(args: list[str] | None = None) -> None:

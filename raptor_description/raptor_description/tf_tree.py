@@ -3,19 +3,21 @@
 The tree is the one of raptor_description/urdf/raptor.urdf: raptor_base ->
 raptor_link1 .. raptor_link6 -> raptor_tool. URDF joint i has the origin
 Tz(d) Tx(a) Rx(alpha) of DH row i-1 (identity for joint 1) and turns about its
-z axis by q_i; the fixed tool joint carries DH row 6's fixed part. So composing
+z axis by q_i; the fixed tool joint carries DH row 6's fixed part; the jaw's link slides
+along the tool x axis by the opening. So composing
 the transforms gives the DH frames, and T(base->tool) equals `dh_fk(q)`.
 Also: a rate gate on event times.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from raptor_description.config import ArmConfig
 from raptor_description.dh import dh_fixed, rot_z
-from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME
+from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME, jaw_link
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,13 @@ def link_transforms(cfg: ArmConfig, q: np.ndarray) -> list[FrameTransform]:
         parent, origin = link.name, dh_fixed(link.dh)
     out.append(_frame(parent, TOOL_FRAME, origin))
     return out
+
+
+def jaw_transform(cfg: ArmConfig, opening: float) -> FrameTransform:
+    """raptor_tool -> the jaw's link at `opening` [m] (the URDF's prismatic joint, tool x axis)."""
+    if not math.isfinite(opening):
+        raise ValueError(f'jaw opening: expected a finite number of metres, got {opening!r}')
+    return FrameTransform(TOOL_FRAME, jaw_link(cfg), (float(opening), 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
 
 
 def compose(transforms: list[FrameTransform]) -> np.ndarray:

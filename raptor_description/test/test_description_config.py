@@ -61,3 +61,20 @@ def test_link_colour_is_checked_and_optional(raw):
         parse_config(raw)
     del raw['links'][1]['colour']
     assert parse_config(raw).links[1].colour == (0.6, 0.6, 0.6, 1.0)
+
+
+def test_jaw_limits_and_name_are_checked(raw):
+    cfg = parse_config(raw)
+    assert cfg.jaw.name == 'raptor_jaw' and cfg.jaw.position_lower < cfg.jaw.position_upper
+    for key, value, message in (('position_upper', -0.1, r'jaw\.position_lower: .* \(inverted limit\)'),
+                                ('velocity', 0.0, r'jaw\.velocity: must be > 0'),
+                                ('initial_opening', 0.5, r'jaw\.initial_opening: .* outside the jaw limits'),
+                                ('name', 'raptor_joint3', r'jaw\.name: .* not an arm joint'),
+                                ('time_constant', float('nan'), r'jaw\.time_constant: expected a finite number')):
+        bad = copy.deepcopy(raw)
+        bad['jaw'][key] = value
+        with pytest.raises(ConfigError, match=message):
+            parse_config(bad)
+    del raw['jaw']
+    with pytest.raises(ConfigError, match='jaw: missing key'):
+        parse_config(raw)

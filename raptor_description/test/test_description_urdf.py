@@ -5,7 +5,7 @@ import pytest
 
 from raptor_description.config import load_config
 from raptor_description.dh import dh_fk, dh_frames
-from raptor_description.urdf_gen import TOOL_FRAME, load_urdf_text, urdf_from_config
+from raptor_description.urdf_gen import TOOL_FRAME, jaw_link, load_urdf_text, urdf_from_config
 
 
 @pytest.fixture(scope='module')
@@ -23,9 +23,36 @@ def test_committed_urdf_matches_yaml(cfg):
         'urdf/raptor.urdf drifted from config/raptor.yaml: run raptor_urdf_generate'
 
 
+def with_jaw(q, opening=0.0):
+    """The committed URDF's configuration: the six arm joints, then the jaw opening [m]."""
+    return np.append(np.asarray(q, dtype=float), opening)
+
+
 def test_joint_and_frame_names(model):
-    assert list(model.names)[1:] == [f'raptor_joint{i}' for i in range(1, 7)]
+    assert list(model.names)[1:] == [f'raptor_joint{i}' for i in range(1, 7)] + ['raptor_jaw']
     assert model.existFrame('raptor_base') and model.existFrame(TOOL_FRAME)
+
+
+def test_jaw_is_a_prismatic_joint_along_the_tool_x_axis_within_its_limits(cfg, model):
+    jaw = model.getJointId(cfg.jaw.name)
+    assert model.parents[jaw] == 6
+    np.testing.assert_allclose([model.lowerPositionLimit[6], model.upperPositionLimit[6]],
+                               [cfg.jaw.position_lower, cfg.jaw.position_upper])
+    assert model.velocityLimit[6] == pytest.approx(cfg.jaw.velocity)
+    data = model.createData()
+    q = np.array([0.3, -0.4, 0.8, 0.2, -1.0, 0.5])
+    pin.framesForwardKinematics(model, data, with_jaw(q, 0.0))
+    closed = data.oMf[model.getFrameId(jaw_link(cfg))].translation.copy()
+    pin.framesForwardKinematics(model, data, with_jaw(q, 0.15))
+    opened = data.oMf[model.getFrameId(jaw_link(cfg))].translation
+    tool = dh_fk(cfg, q)
+    np.testing.assert_allclose(closed, tool[:3, 3], atol=1e-12)
+    np.testing.assert_allclose(opened - closed, 0.15 * tool[:3, 0], atol=1e-12)
+
+
+def test_the_dynamics_urdf_has_the_six_arm_joints_only(cfg):
+    arm = pin.buildModelFromXML(urdf_from_config(cfg, jaw=False))
+    assert list(arm.names)[1:] == list(cfg.joints.names)
 
 
 def test_fk_equals_dh_at_random_configurations(cfg, model):
@@ -34,19 +61,20 @@ def test_fk_equals_dh_at_random_configurations(cfg, model):
     rng = np.random.default_rng(1)
     for _ in range(200):
         q = rng.uniform(-np.pi, np.pi, 6)
-        pin.framesForwardKinematics(model, data, q)
+        pin.framesForwardKinematics(model, data, with_jaw(q))
         np.testing.assert_allclose(data.oMf[tool].homogeneous, dh_fk(cfg, q), rtol=0, atol=1e-12)
 
 
 def test_flange_at_qinit(cfg, model):
     data = model.createData()
-    pin.framesForwardKinematics(model, data, np.array(cfg.initial_configuration))
+    pin.framesForwardKinematics(model, data, with_jaw(cfg.initial_configuration))
     np.testing.assert_allclose(data.oMf[model.getFrameId(TOOL_FRAME)].translation,
                                [1.818, 0.0, 0.0], atol=1e-12)
 
 
-def test_inertials_reproduce_reference_values(cfg, model):
-    """SPEC.md section 1: diag D(qinit) and G(qinit) from the thesis model."""
+def test_inertials_reproduce_reference_values(cfg):
+    """SPEC.md section 1: diag D(qinit) and G(qinit) from the thesis model (the arm without its jaw)."""
+    model = pin.buildModelFromXML(urdf_from_config(cfg, jaw=False))
     data = model.createData()
     q0 = np.array(cfg.initial_configuration)
     d = pin.crba(model, data, q0)
@@ -83,10 +111,10 @@ def test_every_moving_link_draws_as_its_box_in_its_colour(cfg):
 
 def test_pinocchio_builds_the_collision_boxes_and_they_follow_the_arm(cfg, model):
     geom = pin.buildGeomFromUrdfString(model, load_urdf_text(), pin.GeometryType.COLLISION)
-    assert [g.parentJoint for g in geom.geometryObjects] == [1, 2, 3, 4, 5, 6]
+    assert [g.parentJoint for g in geom.geometryObjects] == [1, 2, 3, 4, 5, 6, 7]
     data, gdata = model.createData(), pin.GeometryData(geom)
     q = np.array([0.3, -0.4, 0.8, 0.2, -1.0, 0.5])
-    pin.updateGeometryPlacements(model, data, geom, gdata, q)
+    pin.updateGeometryPlacements(model, data, geom, gdata, with_jaw(q))
     # The box centre of link i is its centre of mass: compare with the DH chain.
     for i, link in enumerate(cfg.links):
         com_world = dh_frames(cfg, q)[i] @ np.array([*link.com, 1.0])

@@ -39,8 +39,10 @@ def test_joint_states_become_tf_and_the_tool_is_latched(ros):
     ros.spin_until(lambda: tfs, 10, '/tf')
     assert len(tfs) == 1, 'a rejected joint_states message was turned into /tf'
     frames = _frames(tfs[0])
-    assert [f.child for f in frames] == [f'raptor_link{i}' for i in range(1, 7)]
+    assert [f.child for f in frames] == [f'raptor_link{i}' for i in range(1, 7)] + ['raptor_jaw_link']
     assert all((t.header.stamp.sec, t.header.stamp.nanosec) == (1234, 5678) for t in tfs[0].transforms)
+    jaw = frames.pop()  # the jaw slides along the tool x axis by its opening
+    assert (jaw.parent, jaw.translation, jaw.rotation) == ('raptor_tool', (0.05, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
 
     static: list[TFMessage] = []
     ros.node.create_subscription(TFMessage, '/tf_static', static.append, TF_STATIC_QOS)  # a late joiner

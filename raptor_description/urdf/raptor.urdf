@@ -152,4 +152,27 @@
     <origin xyz="0 0 0.47999999999999998" rpy="0 -0 0"/>
   </joint>
   <link name="raptor_tool"/>
+  <joint name="raptor_jaw" type="prismatic">
+    <parent link="raptor_tool"/>
+    <child link="raptor_jaw_link"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.20000000000000001" velocity="0.10000000000000001" effort="1000"/>
+  </joint>
+  <link name="raptor_jaw_link">
+    <inertial>
+      <origin xyz="0 0 0.10000000000000001" rpy="0 0 0"/>
+      <mass value="2"/>
+      <inertia ixx="0.0077333333333333351" ixy="0" ixz="0" iyy="0.0068166666666666671" iyz="0" izz="0.0012166666666666667"/>
+    </inertial>
+    <visual>
+      <origin xyz="0 0 0.10000000000000001" rpy="0 0 0"/>
+      <geometry><box size="0.029999999999999999 0.080000000000000002 0.20000000000000001"/></geometry>
+      <material name="raptor_jaw_link_colour"><color rgba="0.78000000000000003 0.79000000000000004 0.80000000000000004 1"/></material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0.10000000000000001" rpy="0 0 0"/>
+      <geometry><box size="0.029999999999999999 0.080000000000000002 0.20000000000000001"/></geometry>
+    </collision>
+  </link>
 </robot>

@@ -6,6 +6,7 @@
     clock_mode: realtime         # realtime | lockstep
     control_period: 0.01         # lock-step: plant time per effort_cmd [s]
     watchdog_timeout: 0.1        # no valid effort_cmd for this long -> stale_action [s]
+    gripper_timeout: 0.2         # no valid gripper_cmd for this long -> the jaw stops [s]
     initial_configuration: [0.0, 0.0, 0.0, 0.0, -1.5707963267948966, 0.0]  # qinit [rad]
     actuator_gain: 1.0           # applied = gain * effort_cmd + disturbance
     disturbance_amplitude: 0.0   # [N m] on every joint (thesis: 0.1)

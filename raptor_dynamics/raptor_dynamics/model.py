@@ -44,7 +44,7 @@ class RaptorModel:
         from raptor_dynamics.overlay import as_overlay  # overlay imports this module
         self.cfg = cfg
         self.overlay = as_overlay(overlay, cfg) if overlay is not None else None
-        self.model: pin.Model = pin.buildModelFromXML(urdf_from_config(cfg))
+        self.model: pin.Model = pin.buildModelFromXML(urdf_from_config(cfg, jaw=False))
         self.model.gravity.linear = np.array(cfg.gravity)
         self.viscous_friction = np.array(cfg.joints.viscous_friction)
         self.coulomb_friction = np.zeros(N)

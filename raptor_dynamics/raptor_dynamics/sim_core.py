@@ -1,4 +1,4 @@
-"""Pure helpers of the `sim_plant` node: command checks, watchdog, real-time step schedule.
+"""Pure helpers of the `sim_plant` node: command checks, watchdog, the jaw, real-time step schedule.
 
 No rclpy and no clock reads: times are passed in [s] (a monotonic clock in the node).
 """
@@ -29,12 +29,52 @@ def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | No
     return np.minimum(np.maximum(arr, -limit), limit), None
 
 
-class CommandWatchdog:
-    """Holds the last valid command; zero effort once it is older than `timeout` [s]."""
+def check_gripper(value: float) -> tuple[float | None, str | None]:
+    """(command, None) for a finite gripper_cmd in [-1, 1] (-1 close, +1 open), else
+    (None, 'non_finite' | 'out_of_range')."""
+    u = float(value)
+    if not math.isfinite(u):
+        return None, 'non_finite'
+    if not -1.0 <= u <= 1.0:
+        return None, 'out_of_range'
+    return u, None
 
-    def __init__(self, timeout: float) -> None:
+
+@dataclass
+class Jaw:
+    """The jaw as a first-order rate actuator: the speed [m/s] follows command * `max_speed` with
+    `time_constant` [s]; the opening [m] stops (speed 0) at `lower` / `upper`, and under a zero
+    command once the speed has decayed below STOP_SPEED (the valve's dead band)."""
+
+    STOP_SPEED = 1e-5  # [m/s]
+
+    lower: float
+    upper: float
+    max_speed: float
+    time_constant: float
+    opening: float
+    speed: float = 0.0
+
+    def advance(self, command: float, dt: float) -> None:
+        """Integrate `dt` [s] exactly under a constant command in [-1, 1]."""
+        target = command * self.max_speed
+        decay = math.exp(-dt / self.time_constant)
+        opening = self.opening + target * dt + (self.speed - target) * self.time_constant * (1.0 - decay)
+        self.speed = target + (self.speed - target) * decay
+        if command == 0.0 and abs(self.speed) < self.STOP_SPEED:
+            self.speed = 0.0
+        if opening <= self.lower or opening >= self.upper:
+            opening, self.speed = min(max(opening, self.lower), self.upper), 0.0
+        self.opening = opening
+
+
+class CommandWatchdog:
+    """Holds the last valid command (`size` values); zeros once it is older than `timeout` [s]."""
+
+    def __init__(self, timeout: float, size: int = N) -> None:
         self.timeout = timeout
-        self._tau = np.zeros(N)
+        self._size = size
+        self._tau = np.zeros(size)
         self._stamp: float | None = None
         self.trips = 0
         self._tripped = True
@@ -59,7 +99,7 @@ class CommandWatchdog:
             if not self._tripped:
                 self._tripped = True
                 self.trips += 1
-            return np.zeros(N)
+            return np.zeros(self._size)
         return self._tau
 
 

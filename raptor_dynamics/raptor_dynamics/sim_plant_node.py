@@ -11,6 +11,10 @@
   and publishes `/clock` and `joint_states` (stamp = new sim time).
 Commands of the wrong length, with NaN/Inf or beyond 10 times the arm's effort limits are rejected,
 counted and never applied; commands beyond the limits are saturated at them and counted.
+The jaw: `gripper_cmd` (std_msgs/Float64, -1 close .. +1 open) drives a first-order rate model
+(raptor.yaml `jaw`) that stops at its limits; no valid gripper_cmd for `gripper_timeout` -> 0 (stop).
+NaN/Inf or a value outside [-1, 1] is rejected and counted. joint_states carries the jaw's
+opening [m] and speed [m/s] as the seventh entry (effort 0: no grip-force model).
 """
 from __future__ import annotations
 
@@ -23,7 +27,7 @@ from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
@@ -34,7 +38,7 @@ from raptor_dynamics.disturbance import sine_disturbance
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.overlay import model_file_problem, resolve_model_file
 from raptor_dynamics.plant import FixedStepPlant
-from raptor_dynamics.sim_core import CommandWatchdog, RealtimeSchedule, check_effort
+from raptor_dynamics.sim_core import CommandWatchdog, Jaw, RealtimeSchedule, check_effort, check_gripper
 
 _CFG = load_config()
 LOCKSTEP_REPUBLISH_PERIOD = 0.1  # [s] wall, t = 0 state until the first command
@@ -66,6 +70,8 @@ SPECS = [
     ParamSpec('control_period', 0.01, 'Lock-step: plant time advanced per effort_cmd [s].',
               min=1e-5, max=1.0, read_only=True),
     ParamSpec('watchdog_timeout', 0.1, 'No valid effort_cmd for this long -> stale_action [s].',
+              min=1e-3, max=10.0),
+    ParamSpec('gripper_timeout', 0.2, 'No valid gripper_cmd for this long -> the jaw stops [s].',
               min=1e-3, max=10.0),
     ParamSpec('initial_configuration', list(_CFG.initial_configuration), 'Initial joint angles [rad].',
               check=_within_limits, read_only=True),
@@ -108,16 +114,22 @@ class SimPlant(Node):
                                     end_stops=p.end_stops, actuator_gain=p.actuator_gain,
                                     disturbance=self._disturbance())
         self.plant.reset(np.array(p.initial_configuration, dtype=float))
-        self.names = list(cfg.joints.names)
+        self.names = [*cfg.joints.names, cfg.jaw.name]
+        self.jaw = Jaw(cfg.jaw.position_lower, cfg.jaw.position_upper, cfg.jaw.velocity, cfg.jaw.time_constant,
+                       cfg.jaw.initial_opening)
+        self.gripper_watchdog = CommandWatchdog(p.gripper_timeout, size=1)
         self.lockstep = p.clock_mode == 'lockstep'
         self.watchdog = CommandWatchdog(p.watchdog_timeout)
         self.counts = {'commands_accepted': 0, 'rejected_wrong_length': 0, 'rejected_non_finite': 0,
-                       'rejected_absurd': 0, 'saturated_commands': 0, 'joint_states_published': 0}
+                       'rejected_absurd': 0, 'saturated_commands': 0, 'joint_states_published': 0,
+                       'gripper_accepted': 0, 'gripper_rejected_non_finite': 0, 'gripper_rejected_out_of_range': 0}
         self._effort_limit = np.array(cfg.joints.effort, dtype=float)
         self._rejected_since_report = 0
+        self._gripper_rejected_since_report = 0
         self._js_pub = lean_publisher(self, JointState, 'joint_states', 10)
         self._diag = DiagnosticsPublisher(self)
         lean_subscription(self, Float64MultiArray, 'effort_cmd', self._on_command, 10)
+        lean_subscription(self, Float64, 'gripper_cmd', self._on_gripper, 10)
         if self.lockstep:
             self._clock_pub = lean_publisher(self, Clock, '/clock', 10)
             self._republish = self.create_timer(LOCKSTEP_REPUBLISH_PERIOD, self._publish_initial)
@@ -140,8 +152,23 @@ class SimPlant(Node):
 
     def _on_change(self, names: set[str]) -> None:
         self.watchdog.timeout = self.params.watchdog_timeout
+        self.gripper_watchdog.timeout = self.params.gripper_timeout
         self.plant.actuator_gain = np.full(6, float(self.params.actuator_gain))
         self.plant.disturbance = self._disturbance()
+
+    def _on_gripper(self, msg: Float64) -> None:
+        u, reason = check_gripper(msg.data)
+        if u is None:
+            self.counts[f'gripper_rejected_{reason}'] += 1
+            self._gripper_rejected_since_report += 1
+            self.get_logger().warning(f'gripper_cmd rejected ({reason}: expected -1..+1, got {msg.data})',
+                                      throttle_duration_sec=1.0)
+            return
+        self.counts['gripper_accepted'] += 1
+        self.gripper_watchdog.accept(np.array([u]), time.monotonic())
+
+    def _advance_jaw(self, dt: float) -> None:
+        self.jaw.advance(float(self.gripper_watchdog.command(time.monotonic())[0]), dt)
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         tau, reason = check_effort(msg.data, self._effort_limit)
@@ -164,6 +191,7 @@ class SimPlant(Node):
                 self._republish = None
             self._last_cmd_wall = time.monotonic()
             self.plant.advance(tau, self.params.control_period)
+            self._advance_jaw(self.params.control_period)
             self._publish_clock()
             self._publish_state(self.plant.t)
         else:
@@ -179,6 +207,7 @@ class SimPlant(Node):
             self.plant.reset(self.plant.q, None, t=self.plant.t + n * self.plant.dt)  # brakes on
         else:
             self.plant.advance(tau, n * self.plant.dt)
+        self._advance_jaw(n * self.plant.dt)
         self._publish_state(self._epoch + self.schedule.shift + self.plant.t)
         self.loop.tick(now)
 
@@ -192,8 +221,9 @@ class SimPlant(Node):
         self._clock_pub.publish(Clock(clock=_stamp(self.plant.t)))
 
     def _publish_state(self, stamp: float) -> None:
-        msg = JointState(name=self.names, position=self.plant.q.tolist(), velocity=self.plant.qd.tolist(),
-                         effort=self.plant.applied_effort.tolist())
+        msg = JointState(name=self.names, position=[*self.plant.q.tolist(), self.jaw.opening],
+                         velocity=[*self.plant.qd.tolist(), self.jaw.speed],
+                         effort=[*self.plant.applied_effort.tolist(), 0.0])
         msg.header.stamp = _stamp(stamp)
         self._js_pub.publish(msg)
         self.counts['joint_states_published'] += 1
@@ -202,10 +232,14 @@ class SimPlant(Node):
         values: dict[str, Any] = {'clock_mode': self.params.clock_mode, 'plant_time': f'{self.plant.t:.6f}',
                                   **self.counts,
                                   'commands_rejected': self.counts['rejected_wrong_length']
-                                  + self.counts['rejected_non_finite'] + self.counts['rejected_absurd']}
+                                  + self.counts['rejected_non_finite'] + self.counts['rejected_absurd'],
+                                  'jaw_opening': f'{self.jaw.opening:.4f}',
+                                  'gripper_stale': self.gripper_watchdog.stale(time.monotonic())}
         problems = []
         if self._rejected_since_report:
             problems.append(f'{self._rejected_since_report} malformed or absurd effort_cmd rejected')
+        if self._gripper_rejected_since_report:
+            problems.append(f'{self._gripper_rejected_since_report} non-finite or out-of-range gripper_cmd rejected')
         if self.lockstep:
             stalled = time.monotonic() - self._last_cmd_wall > self.params.watchdog_timeout
             values['stalled'] = stalled
@@ -225,8 +259,10 @@ class SimPlant(Node):
         if not self.lockstep:
             level, text, values = with_loop_status(level, text, values, self.loop.status(time.monotonic()))
         # Rejections go out at once, and are counted towards the next status until one is published.
-        if self._diag.publish(level, text, values, force=bool(self._rejected_since_report)):
-            self._rejected_since_report = 0
+        if self._diag.publish(level, text, values,
+                              force=bool(self._rejected_since_report or self._gripper_rejected_since_report)):
+            self._rejected_since_report = self._gripper_rejected_since_report = 0
+        self._gripper_rejected_since_report = 0
 
     def close(self) -> None:
         """Log the final counts."""

@@ -1,7 +1,10 @@
 """Pure helpers of sim_plant: command check, watchdog, real-time schedule."""
-import numpy as np
+import math
 
-from raptor_dynamics.sim_core import CommandWatchdog, RealtimeSchedule, check_effort
+import numpy as np
+import pytest
+
+from raptor_dynamics.sim_core import CommandWatchdog, Jaw, RealtimeSchedule, check_effort, check_gripper
 
 
 def test_check_effort():
@@ -50,3 +53,40 @@ def test_schedule_keeps_step_with_the_clock_and_drops_a_backlog():
     assert n == 100 and s.dropped == int((0.0021 + 999 * 0.00173 + 1.0) / 0.001) - before - 100
     assert s.shift == s.dropped * 0.001
     assert s.due(10.0021 + 999 * 0.00173 + 1.0 + 0.005) == 5
+
+
+def test_check_gripper_takes_finite_commands_in_minus_one_to_one():
+    assert check_gripper(-1.0) == (-1.0, None) and check_gripper(0.25) == (0.25, None)
+    assert check_gripper(float('nan')) == (None, 'non_finite')
+    assert check_gripper(float('-inf')) == (None, 'non_finite')
+    assert check_gripper(1.0001) == (None, 'out_of_range')
+    assert check_gripper(-1e9) == (None, 'out_of_range')
+
+
+def test_jaw_is_first_order_and_stops_at_its_limits():
+    jaw = Jaw(lower=0.0, upper=0.2, max_speed=0.1, time_constant=0.1, opening=0.05)
+    for _ in range(1000):  # 1 s of +0.5 in 1 ms steps
+        jaw.advance(0.5, 0.001)
+    # exact first-order response: x(t) = x0 + v (t - T (1 - e^(-t/T)))
+    assert jaw.opening == pytest.approx(0.05 + 0.05 * (1.0 - 0.1 * (1.0 - math.exp(-10.0))), abs=1e-12)
+    assert jaw.speed == pytest.approx(0.05 * (1.0 - math.exp(-10.0)), abs=1e-12)
+    one_step = Jaw(lower=0.0, upper=0.2, max_speed=0.1, time_constant=0.1, opening=0.05)
+    one_step.advance(0.5, 1.0)
+    assert one_step.opening == pytest.approx(jaw.opening, abs=1e-12)  # independent of the step
+    for _ in range(5000):
+        jaw.advance(1.0, 0.001)
+    assert jaw.opening == 0.2 and jaw.speed == 0.0
+    jaw.advance(0.0, 0.5)
+    assert jaw.opening == 0.2 and jaw.speed == 0.0
+    for _ in range(5000):
+        jaw.advance(-1.0, 0.001)
+    assert jaw.opening == 0.0 and jaw.speed == 0.0
+    jaw.advance(-1.0, 0.01)
+    assert jaw.opening == 0.0
+
+
+def test_watchdog_of_one_value_for_the_gripper():
+    w = CommandWatchdog(0.2, size=1)
+    assert w.command(0.0).tolist() == [0.0]
+    w.accept(np.array([1.0]), 1.0)
+    assert w.command(1.19).tolist() == [1.0] and w.command(1.21).tolist() == [0.0]

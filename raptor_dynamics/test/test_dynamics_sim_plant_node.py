@@ -3,15 +3,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 
 from raptor_description.ros_node import OK as OK_LEVEL
 from raptor_description.ros_node import WARN as WARN_LEVEL
 from raptor_description.ros_node import level_value
+from raptor_description.config import load_config
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 from raptor_dynamics.sim_plant_node import SPECS
@@ -85,12 +87,12 @@ def test_realtime_rate_watchdog_and_rejection(ros):
     n = len(probe.states)
     assert 0.6 * 200 * wall <= n <= 1.3 * 200 * wall, f'{n} joint_states in {wall:.2f} s'
     first, last = probe.states[0][1], probe.states[-1][1]
-    assert last.name == [f'raptor_joint{i}' for i in range(1, 7)]
+    assert last.name == [f'raptor_joint{i}' for i in range(1, 7)] + ['raptor_jaw']
     # Integration keeps up with wall time (1 kHz steps, stamps = plant time on the ROS clock).
     plant_elapsed = stamp_s(last) - stamp_s(first)
     wall_elapsed = probe.states[-1][0] - probe.states[0][0]
     assert abs(plant_elapsed - wall_elapsed) < 0.2 * wall_elapsed
-    assert np.allclose(last.effort, tau)
+    assert np.allclose(last.effort[:6], tau)
     assert abs(last.velocity[5] - 5.0 / 50.0) < 0.01  # steady roll speed tau / b
     # Malformed or absurd commands: rejected, counted, never applied; beyond the limit: saturated.
     for bad in ([1.0] * 5, [0, 0, float('nan'), 0, 0, 0], [0, float('inf'), 0, 0, 0, 0],
@@ -99,7 +101,7 @@ def test_realtime_rate_watchdog_and_rejection(ros):
         ros.spin_for(0.01)
         probe.send(tau)
     ros.spin_for(0.05)
-    assert all(np.all(np.isfinite(m.effort)) and len(m.effort) == 6 for _, m in probe.states)
+    assert all(np.all(np.isfinite(m.effort)) and len(m.effort) == 7 for _, m in probe.states)
     assert max(abs(e) for _, m in probe.states for e in m.effort) <= 2200.0
     probe.send_until(tau, lambda: any(d[2].get('rejected_non_finite') == '2'
                                       and d[2].get('rejected_wrong_length') == '1'
@@ -142,7 +144,7 @@ def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
 
         proc = start(ros, f'stale_action:={action}', 'watchdog_timeout:=0.1')
         last = spin_plant_time(started, 0.5, '0.5 s of joint_states')
-        drift = np.max(np.abs(np.array(last.position) - q0))
+        drift = np.max(np.abs(np.array(last.position[:6]) - q0))
         print(f'{action}: drift {drift:.3g} rad after 0.5 s without commands')
         if action == 'brake':
             assert drift == 0.0 and np.allclose(last.velocity, 0.0)
@@ -150,12 +152,12 @@ def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
                            5, 'WARN brakes on')
             # Zero-effort commands release the brakes: the arm moves; then the commands stop.
             probe.wait_subscribed()
-            probe.send_until([0.0] * 6, lambda: np.max(np.abs(np.array(this_run()[-1].position) - q0)) > 0.02,
+            probe.send_until([0.0] * 6, lambda: np.max(np.abs(np.array(this_run()[-1].position[:6]) - q0)) > 0.02,
                              10, 'the arm moving once commands arrive')
             stalled = time.time()
             braked = spin_plant_time(stalled + 0.1 + 0.3, 0.3, '0.3 s of joint_states after the watchdog')
             held = this_run(stalled + 0.1 + 0.3)
-            spread = np.max(np.ptp([m.position for m in held], axis=0))
+            spread = np.max(np.ptp([m.position[:6] for m in held], axis=0))
             print(f'brake after a stall: {len(held)} states, position spread {spread:.3g} rad')
             assert spread == 0.0 and np.allclose(braked.velocity, 0.0) and np.allclose(braked.effort, 0.0)
             ros.spin_until(lambda: any(d[0] == WARN and 'watchdog: no valid effort_cmd, brakes on' in d[1]
@@ -190,7 +192,7 @@ def test_lockstep_advances_exactly_one_control_period_per_command(ros):
     ros.spin_until(lambda: len(probe.states) >= 3, 10, 're-published initial state')
     assert all(stamp_s(m) == 0.0 for _, m in probe.states)
     model = RaptorModel.default()
-    np.testing.assert_allclose(probe.states[-1][1].position, model.q_init)
+    np.testing.assert_allclose(probe.states[-1][1].position[:6], model.q_init)
     batch = FixedStepPlant(model, disturbance=lambda t: np.full(6, 0.1 * np.sin(t)))
     batch.reset(model.q_init)
     rng = np.random.default_rng(0)
@@ -208,8 +210,8 @@ def test_lockstep_advances_exactly_one_control_period_per_command(ros):
         assert {stamp_ns(m.header.stamp) for _, m in probe.states} <= allowed
         msg = probe.states[-1][1]
         batch.advance(tau, 0.01)
-        np.testing.assert_allclose(msg.position, batch.q, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(msg.effort, batch.applied_effort, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(msg.position[:6], batch.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(msg.effort[:6], batch.applied_effort, rtol=0, atol=1e-12)
     probe.send([1.0, 2.0])  # rejected: no advance
     ros.spin_for(0.3)
     assert stamp_ns(probe.states[-1][1].header.stamp) == 50 * 10_000_000
@@ -228,3 +230,60 @@ def test_bad_parameters_are_refused(ros):
 def test_default_yaml_holds_every_parameter_default():
     values = yaml.safe_load(PARAMS_FILE.read_text())['/**']['ros__parameters']
     assert values == {spec.name: spec.default for spec in SPECS}
+
+
+def test_jaw_opens_closes_stops_at_its_limits_and_when_the_command_goes_stale(ros):
+    """gripper_cmd +1 opens the jaw at its speed up to the upper limit, -1 closes it down to the lower;
+    commands stop -> the jaw stops within gripper_timeout; NaN and out-of-range commands never move it."""
+    jaw = load_config().jaw
+    probe = Probe(ros)
+    grip = ros.node.create_publisher(Float64, f'{NS}/gripper_cmd', 10)
+    start(ros, 'publish_rate:=100.0')
+    probe.wait_subscribed()
+    ros.spin_until(lambda: grip.get_subscription_count() > 0 and probe.states, 20, 'sim_plant subscribing gripper_cmd')
+
+    def opening() -> float:
+        m = probe.states[-1][1]
+        return m.position[m.name.index(jaw.name)]
+
+    def drive(u: float, predicate, timeout: float, what: str) -> None:
+        end = time.monotonic() + timeout
+        while not predicate():
+            assert time.monotonic() < end, f'timed out after {timeout} s waiting for {what}: opening {opening()}'
+            grip.publish(Float64(data=u))
+            ros.spin_for(0.02)
+
+    assert opening() == pytest.approx(jaw.initial_opening)
+    t0 = time.monotonic()
+    drive(1.0, lambda: opening() > 0.5 * jaw.position_upper, 10, 'half open')
+    rate = (opening() - jaw.initial_opening) / (time.monotonic() - t0)
+    assert 0.4 * jaw.velocity < rate <= 1.05 * jaw.velocity, f'opened at {rate} m/s'
+    drive(1.0, lambda: opening() >= jaw.position_upper, 10, 'fully open')
+    probe.states.clear()
+    drive(1.0, lambda: len(probe.states) > 30, 5, 'held open')
+    assert max(m.position[6] for _, m in probe.states) == pytest.approx(jaw.position_upper)  # stops at its limit
+    assert probe.states[-1][1].velocity[6] == 0.0
+    drive(-1.0, lambda: opening() < 0.7 * jaw.position_upper, 10, 'closing')
+    # Stale: no more commands -> the jaw stops within gripper_timeout (plus slack).
+    stopped_sending = time.monotonic()
+    ros.spin_until(lambda: probe.states[-1][1].velocity[6] == 0.0 or opening() <= jaw.position_lower,
+                   3, 'the jaw stopping')
+    ros.spin_for(0.3)
+    probe.states.clear()
+    ros.spin_until(lambda: len(probe.states) > 20, 5, 'joint_states while stale')
+    still = [m.position[6] for _, m in probe.states]
+    assert max(still) - min(still) < 1e-9, f'the jaw moved on a stale command: {still[:3]}..{still[-3:]}'
+    assert time.monotonic() - stopped_sending > 0.2
+    # Bad commands: refused and counted, the jaw does not move.
+    held = opening()
+    for bad in (float('nan'), float('inf'), 1.5, -1e9):
+        grip.publish(Float64(data=bad))
+        ros.spin_for(0.02)
+    ros.spin_until(lambda: any(d[2].get('gripper_rejected_non_finite') == '2'
+                               and d[2].get('gripper_rejected_out_of_range') == '2' for d in probe.diags),
+                   5, 'gripper rejections on /diagnostics')
+    assert opening() == pytest.approx(held, abs=1e-12)
+    drive(-1.0, lambda: opening() <= jaw.position_lower, 10, 'fully closed')
+    probe.states.clear()
+    drive(-1.0, lambda: len(probe.states) > 30, 5, 'held closed')
+    assert min(m.position[6] for _, m in probe.states) == pytest.approx(jaw.position_lower)

@@ -226,7 +226,8 @@ class KeepOut:
         self.data = self.model.createData()
         self.volumes = tuple(volumes)
         cfg = model.cfg
-        gm = pin.buildGeomFromUrdfString(self.model, urdf_from_config(cfg), pin.GeometryType.COLLISION)
+        gm = pin.buildGeomFromUrdfString(self.model, urdf_from_config(cfg, jaw=False),
+                                          pin.GeometryType.COLLISION)
         names = [g.name.rsplit('_', 1)[0] if g.name.endswith('_0') else g.name for g in gm.geometryObjects]
         tool = self._tool_box(model)
         if tool is not None:
