@@ -2,6 +2,7 @@
 # raptor_teleop.joystick_sim.load_profile / shaped_twists and the joy_script node.
 # Each segment holds a constant stick command on [start, end) [s]: linear [m/s]
 # and angular [rad/s], both in raptor_base (angular = base-frame angular velocity).
+# `gripper` segments (optional) hold the jaw open or closed on [start, end) [s], unshaped.
 # The commands are shaped per axis by the reference model below (Fossen: first-order
 # low-pass cascaded with a mass-damper-spring, unity DC gain); the thesis gives no
 # numbers, so T = 0.2 s, omega = 4 rad/s, zeta = 1 (critically damped) are chosen.
@@ -25,6 +26,11 @@ profiles:
         end: 7.0
         linear: [-0.091547283407, 0.138419145684, 0.037918713782]
         angular: [3.757804623672e-06, 3.527571280919e-04, 3.084046575395e-05]
+    # The jaw once, so that every recording of this profile has it: open for 0.8 s (about
+    # 0.07 m at 0.1 m/s), then close for 1.2 s (back to closed: it stops at its limit).
+    gripper:
+      - {start: 7.5, end: 8.3, action: open}
+      - {start: 8.3, end: 9.5, action: close}
 
   square:
     description: >-

@@ -14,6 +14,8 @@
     enable_button: 4          # LB: deadman
     enable_turbo_button: 0    # A
     rotation_button: 5        # RB: sticks -> roll/pitch/yaw
+    jaw_open_button: 1        # B: the jaw opens (gripper_cmd +1) while held with the deadman
+    jaw_close_button: 2       # X: the jaw closes (gripper_cmd -1) while held with the deadman
     deadzone: 0.1             # thesis (7.15): 10 of 100
 
 /**/joy_to_twist:

@@ -8,6 +8,8 @@ Semantics follow teleop_twist_joy plus the thesis' rotation button:
 - `rotation_button` held: the `axis_linear` axes drive angular[i] with the angular
   scales and linear is zero (thesis 7.5); dedicated angular axes are ignored then.
 - dz is the smooth dead zone (7.15) with threshold `deadzone`. Axis or button -1 = unused.
+- The jaw: `jaw_open_button` held gives gripper_cmd +1, `jaw_close_button` -1 (both or neither: 0),
+  only while enabled (`JawGate`: one 0 on release, then silence).
 Twist order: linear x, y, z [m/s], angular x, y, z (roll, pitch, yaw) [rad/s].
 """
 from __future__ import annotations
@@ -33,7 +35,7 @@ class JoyMapping:
     7 Start, 8 Logitech, 9 left stick press, 10 right stick press. With joy_reader's
     (and ROS joy's) sign convention, stick up and stick left read +1.
     Defaults: left stick up/left -> +x/+y, right stick up -> +z, LB = deadman,
-    RB = rotation (same sticks -> roll/pitch/yaw), A = turbo.
+    RB = rotation (same sticks -> roll/pitch/yaw), A = turbo, B = open the jaw, X = close it.
     """
 
     axis_linear: IndexTriple = (1, 0, 4)
@@ -47,6 +49,8 @@ class JoyMapping:
     enable_turbo_button: int = 0
     rotation_button: int = 5
     deadzone: float = 0.1
+    jaw_open_button: int = 1
+    jaw_close_button: int = 2
 
     def problem(self) -> str | None:
         """Why this mapping is unusable (duplicate indices, bad scales), or None."""
@@ -60,9 +64,11 @@ class JoyMapping:
             return f'an axis is mapped twice: axis_linear {self.axis_linear}, axis_angular {self.axis_angular}'
         if any(a < -1 for a in (*self.axis_linear, *self.axis_angular)):
             return 'axis indices must be >= -1 (-1 = unused)'
-        buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button) if b >= 0]
+        buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button,
+                               self.jaw_open_button, self.jaw_close_button) if b >= 0]
         if len(buttons) != len(set(buttons)):
-            return 'enable_button, enable_turbo_button and rotation_button must differ'
+            return ('enable_button, enable_turbo_button, rotation_button, jaw_open_button and jaw_close_button '
+                    'must differ')
         if self.require_enable_button and self.enable_button < 0 and self.enable_turbo_button < 0:
             return 'require_enable_button needs enable_button or enable_turbo_button'
         return None
@@ -73,7 +79,7 @@ class JoyMapping:
 
     def buttons_needed(self) -> int:
         """Length a buttons array must have for this mapping."""
-        used = [self.enable_turbo_button, self.rotation_button]
+        used = [self.enable_turbo_button, self.rotation_button, self.jaw_open_button, self.jaw_close_button]
         if self.require_enable_button:
             used.append(self.enable_button)
         return max(used) + 1
@@ -214,4 +220,55 @@ class DeadmanGate:
             self.active = False
             self.stale = True
             return np.zeros(6)
+        return None
+
+
+def jaw_command(m: JoyMapping, buttons: Sequence[int]) -> float:
+    """gripper_cmd of the jaw buttons (ignores the deadman): +1 open, -1 close, 0 neither or both."""
+    return float(_pressed(buttons, m.jaw_open_button)) - float(_pressed(buttons, m.jaw_close_button))
+
+
+def with_jaw(m: JoyMapping, joy: JoyCommand, command: float) -> JoyCommand:
+    """`joy` with the jaw button of `command` (+1 open, -1 close, 0 none) held."""
+    if command == 0.0:
+        return joy
+    button = m.jaw_open_button if command > 0 else m.jaw_close_button
+    if button < 0:
+        raise ValueError(f'the mapping has no jaw {"open" if command > 0 else "close"} button')
+    buttons = list(joy.buttons)
+    buttons[button] = 1
+    return JoyCommand(joy.axes, tuple(buttons), joy.dropped, joy.clipped)
+
+
+@dataclass
+class JawGate:
+    """Which Joy messages become gripper_cmd: the jaw buttons, only while the deadman is held.
+
+    While enabled and a jaw button is held every valid Joy gives its command (+1 or -1); when the
+    buttons or the deadman are released, or no valid Joy arrived for `timeout` s, exactly one 0,
+    then nothing until a jaw button is held again.
+    """
+
+    mapping: JoyMapping = field(default_factory=JoyMapping)
+    timeout: float = 0.5
+    active: bool = False
+    last_joy: float | None = None
+
+    def on_joy(self, now: float, buttons: Sequence[int]) -> float | None:
+        """gripper_cmd to publish for a valid Joy received at `now`, or None (silence)."""
+        self.last_joy = now
+        command = jaw_command(self.mapping, buttons) if is_enabled(self.mapping, buttons) else 0.0
+        if command != 0.0:
+            self.active = True
+            return command
+        if self.active:
+            self.active = False
+            return 0.0
+        return None
+
+    def on_tick(self, now: float) -> float | None:
+        """0 when the Joy input went stale while the jaw moved, else None."""
+        if self.active and self.last_joy is not None and now - self.last_joy > self.timeout:
+            self.active = False
+            return 0.0
         return None

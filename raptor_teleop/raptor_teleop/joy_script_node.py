@@ -2,8 +2,9 @@
 
 Plays a profile (packaged name or YAML path) shaped by the reference model, one
 sample per tick at `rate` Hz, after `wait_for_subscribers` matched and `start_delay` s. Output 'twist' publishes the
-shaped twists (raptor_base) on `twist_cmd`; output 'joy' publishes the Joy that
-joy_to_twist (same mapping parameters) turns into those twists, deadman held.
+shaped twists (raptor_base) on `twist_cmd` and the profile's jaw commands on `gripper_cmd` (while
+the jaw moves, one 0 after); output 'joy' publishes the Joy that joy_to_twist (same mapping parameters)
+turns into those twists, deadman held, and the jaw buttons held during the profile's gripper segments.
 Logs 'profile NAME started' with the first sample and, when a non-looping profile ends,
 'profile NAME finished' after one exact zero twist (or one released Joy), then publishes
 nothing more (the graph scripts time a run from these lines).
@@ -15,11 +16,12 @@ from typing import Any, Mapping
 from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
+from std_msgs.msg import Float64
 
 from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
 from raptor_description.urdf_gen import BASE_FRAME
-from raptor_teleop.joy_mapping import JoyCommand, invert_twist
-from raptor_teleop.joystick_sim import ScriptPlayer, load_profile, shaped_twists
+from raptor_teleop.joy_mapping import JoyCommand, invert_twist, with_jaw
+from raptor_teleop.joystick_sim import ScriptPlayer, gripper_commands, load_profile, shaped_twists
 from raptor_teleop.messages import joy_message, twist_stamped
 from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
 
@@ -30,6 +32,11 @@ def _params_problem(values: Mapping[str, Any]) -> str | None:
     if reason is None and values['output'] == 'joy' and values['require_enable_button'] \
             and values['enable_button'] < 0:
         reason = 'output joy needs an enable_button (>= 0) to hold as the deadman'
+    if reason is None and values['output'] == 'joy' and (values['jaw_open_button'] < 0
+                                                          or values['jaw_close_button'] < 0):
+        gripper = load_profile(values['profile']).gripper if _profile_problem(values['profile']) is None else ()
+        if gripper:
+            reason = 'output joy: the profile works the jaw, so jaw_open_button and jaw_close_button must be >= 0'
     return reason
 
 
@@ -64,15 +71,20 @@ class JoyScript(Node):
         p = self.params
         self._profile = load_profile(p.profile)
         _, self._twists = shaped_twists(self._profile, 1.0 / p.rate)
+        self._gripper = gripper_commands(self._profile, 1.0 / p.rate)
         self._player = ScriptPlayer(len(self._twists), loop=p.loop)
         self._joy = p.output == 'joy'
         self._mapping = mapping_from_values(p.as_dict())
         self._commands: list[JoyCommand] = []
         if self._joy:
-            self._commands = [invert_twist(self._mapping, tw) for tw in self._twists]
+            self._commands = [with_jaw(self._mapping, invert_twist(self._mapping, tw), g)
+                              for tw, g in zip(self._twists, self._gripper)]
             self._report_inexpressible()
         self._pub = (self.create_publisher(Joy, 'joy', 10) if self._joy
                      else self.create_publisher(TwistStamped, 'twist_cmd', 10))
+        self._gripper_pub = None if self._joy or not self._profile.gripper else \
+            self.create_publisher(Float64, 'gripper_cmd', 10)
+        self._last_gripper = 0.0
         self._wait_ticks = int(round(p.start_delay * p.rate))
         self._state = 'waiting'
         self._published = 0
@@ -118,7 +130,14 @@ class JoyScript(Node):
         else:
             twist = self._twists[index] if index is not None else [0.0] * 6
             self._pub.publish(twist_stamped(twist, stamp, BASE_FRAME))
+            self._publish_gripper(float(self._gripper[index]) if index is not None else 0.0)
         self._published += 1
+
+    def _publish_gripper(self, command: float) -> None:
+        """gripper_cmd while the jaw moves, and one 0 when it stops."""
+        if self._gripper_pub is not None and (command != 0.0 or self._last_gripper != 0.0):
+            self._gripper_pub.publish(Float64(data=command))
+        self._last_gripper = command
 
     def _publish_diagnostics(self) -> None:
         values = {'profile': self._profile.name, 'state': self._state, 'sample': self._player.index,

@@ -1,6 +1,7 @@
-"""Node `joy_to_twist`: sensor_msgs/Joy on `joy` -> geometry_msgs/TwistStamped on `twist_cmd`.
+"""Node `joy_to_twist`: sensor_msgs/Joy on `joy` -> geometry_msgs/TwistStamped on `twist_cmd`, and the
+jaw buttons -> std_msgs/Float64 on `gripper_cmd` (+1 open, -1 close; one 0 on release; deadman held).
 
-Mapping, dead zone and deadman live in `joy_mapping` (pure core). A Joy that the
+Mapping, dead zone, deadman and jaw gate live in `joy_mapping` (pure core). A Joy that the
 mapping cannot use (too few axes/buttons, NaN) is rejected, counted and logged.
 """
 from __future__ import annotations
@@ -11,11 +12,12 @@ import numpy as np
 from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
+from std_msgs.msg import Float64
 
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node)
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
-from raptor_teleop.joy_mapping import DeadmanGate, joy_problem
+from raptor_teleop.joy_mapping import DeadmanGate, JawGate, joy_problem
 from raptor_teleop.messages import twist_stamped
 from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
 
@@ -34,10 +36,14 @@ class JoyToTwist(Node):
                       read_only=True),
         ], cross_check=mapping_problem, on_change=self._on_params)
         self._gate = DeadmanGate(mapping_from_values(self.params.as_dict()), self.params.joy_timeout)
-        self._counts = {'received': 0, 'rejected': 0, 'published': 0, 'zero_on_release': 0, 'zero_on_stale': 0}
+        self._jaw = JawGate(self._gate.mapping, self.params.joy_timeout)
+        self._counts = {'received': 0, 'rejected': 0, 'published': 0, 'zero_on_release': 0, 'zero_on_stale': 0,
+                        'gripper_published': 0}
+        self._jaw_state = 'still'
         self._last_reason = ''
         self._rejected_at_report = 0
         self._pub = lean_publisher(self, TwistStamped, 'twist_cmd', 10)
+        self._gripper_pub = lean_publisher(self, Float64, 'gripper_cmd', 10)
         lean_subscription(self, Joy, 'joy', self._on_joy, 10)
         self.create_timer(0.02, self._on_tick)
         self._diag = DiagnosticsPublisher(self)
@@ -45,7 +51,8 @@ class JoyToTwist(Node):
         m = self._gate.mapping
         self.get_logger().info(
             f'joy -> {self._pub.topic_name} in {self.params.frame_id}: axes linear {m.axis_linear}, '
-            f'rotation button {m.rotation_button}, deadman {m.enable_button if m.require_enable_button else "off"}')
+            f'rotation button {m.rotation_button}, deadman {m.enable_button if m.require_enable_button else "off"}, '
+            f'jaw open/close buttons {m.jaw_open_button}/{m.jaw_close_button} -> {self._gripper_pub.topic_name}')
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -53,6 +60,7 @@ class JoyToTwist(Node):
     def _on_params(self, names: set[str]) -> None:
         self._gate.mapping = mapping_from_values(self.params.as_dict())
         self._gate.timeout = self.params.joy_timeout
+        self._jaw.mapping, self._jaw.timeout = self._gate.mapping, self.params.joy_timeout
 
     def _on_joy(self, msg: Joy) -> None:
         self._counts['received'] += 1
@@ -68,8 +76,17 @@ class JoyToTwist(Node):
             if was_active and not self._gate.active:
                 self._counts['zero_on_release'] += 1
             self._publish(twist)
+        self._publish_gripper(self._jaw.on_joy(self._now(), msg.buttons))
+
+    def _publish_gripper(self, command: float | None) -> None:
+        if command is None:
+            return
+        self._gripper_pub.publish(Float64(data=command))
+        self._counts['gripper_published'] += 1
+        self._jaw_state = {1.0: 'opening', -1.0: 'closing'}.get(command, 'still')
 
     def _on_tick(self) -> None:
+        self._publish_gripper(self._jaw.on_tick(self._now()))
         twist = self._gate.on_tick(self._now())
         if twist is not None:
             self._counts['zero_on_stale'] += 1
@@ -84,6 +101,7 @@ class JoyToTwist(Node):
         values: dict[str, Any] = dict(self._counts)
         values['state'] = 'stale' if self._gate.stale else ('enabled' if self._gate.active else 'idle')
         values['last_rejection'] = self._last_reason
+        values['jaw'] = self._jaw_state
         new_rejects = self._counts['rejected'] - self._rejected_at_report
         self._rejected_at_report = self._counts['rejected']
         if new_rejects and not self._counts['published']:

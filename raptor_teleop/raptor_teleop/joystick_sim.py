@@ -8,7 +8,9 @@ mass-damper-spring, per axis,
 unity DC gain, so once the output has settled the integral of the shaped twist
 equals the integral of the raw step commands. A profile is a list of segments
 (start/end time [s] and a constant twist) in `raptor_base`: linear x, y, z [m/s]
-then angular x, y, z [rad/s]. Pure numpy/scipy core (no rclpy, no clock).
+then angular x, y, z [rad/s]. A profile may also work the jaw: `gripper` segments hold
+`open` (+1) or `close` (-1) on [start, end), unshaped (a button). Pure numpy/scipy core
+(no rclpy, no clock).
 """
 from __future__ import annotations
 
@@ -79,15 +81,34 @@ class Segment:
     twist: tuple[float, ...]
 
 
+#: gripper command of each `gripper` segment action (gripper_cmd: -1 close .. +1 open).
+GRIPPER_ACTIONS = {'open': 1.0, 'close': -1.0}
+
+
+@dataclass(frozen=True)
+class GripperSegment:
+    """The jaw held opening (+1) or closing (-1) on [start, end) [s]."""
+
+    start: float
+    end: float
+    command: float
+
+
 @dataclass(frozen=True)
 class Profile:
-    """A named joystick script: segments shaped by `model`, sampled on [0, duration] [s]."""
+    """A named joystick script: segments shaped by `model`, sampled on [0, duration] [s], and
+    the jaw's `gripper` segments."""
 
     name: str
     description: str
     duration: float
     segments: tuple[Segment, ...]
     model: ReferenceModel
+    gripper: tuple[GripperSegment, ...] = ()
+
+    def gripper_command(self, t: float) -> float:
+        """The jaw command at t [s]: +1 open, -1 close, 0 none."""
+        return next((g.command for g in self.gripper if g.start <= t < g.end), 0.0)
 
     def command(self, t: float) -> np.ndarray:
         """Raw (unshaped) stick command at time t [s]: the sum of active segments."""
@@ -193,8 +214,34 @@ def parse_profile(name: str, raw: Any, model_defaults: Mapping[str, Any]) -> Pro
     if not isinstance(segs, list) or not segs:
         raise ValueError(f'profile {name}.segments: expected a non-empty list')
     segments = tuple(_parse_segment(s, f'profile {name}.segments[{i}]', duration) for i, s in enumerate(segs))
+    grip = raw.get('gripper', [])
+    if not isinstance(grip, list):
+        raise ValueError(f'profile {name}.gripper: expected a list')
+    gripper = tuple(_parse_gripper(g, f'profile {name}.gripper[{i}]', duration) for i, g in enumerate(grip))
+    ordered = sorted(gripper, key=lambda g: g.start)
+    for a, b in zip(ordered, ordered[1:]):
+        if b.start < a.end:
+            raise ValueError(f'profile {name}.gripper: segments [{a.start}, {a.end}) and [{b.start}, {b.end}) overlap')
     return Profile(name=name, description=str(raw.get('description', '')), duration=duration,
-                   segments=segments, model=model)
+                   segments=segments, model=model, gripper=gripper)
+
+
+def gripper_commands(profile: Profile, dt: float) -> np.ndarray:
+    """The jaw command [N] at the sample times of `shaped_twists(profile, dt)`."""
+    n = int(round(profile.duration / dt))
+    return np.array([profile.gripper_command(k * dt) for k in range(n + 1)])
+
+
+def _parse_gripper(raw: Any, key: str, duration: float) -> GripperSegment:
+    if not isinstance(raw, Mapping):
+        raise ValueError(f'{key}: expected a mapping')
+    start, end = _finite(raw.get('start'), f'{key}.start'), _finite(raw.get('end'), f'{key}.end')
+    if not 0.0 <= start < end <= duration:
+        raise ValueError(f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}')
+    action = raw.get('action')
+    if action not in GRIPPER_ACTIONS:
+        raise ValueError(f'{key}.action: expected one of {sorted(GRIPPER_ACTIONS)}, got {action!r}')
+    return GripperSegment(start=start, end=end, command=GRIPPER_ACTIONS[action])
 
 
 def _parse_segment(raw: Any, key: str, duration: float) -> Segment:

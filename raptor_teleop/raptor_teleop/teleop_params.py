@@ -40,6 +40,10 @@ def _specs() -> list[tuple[str, Any, str, float | None, float | None]]:
          'Turbo button: enables and selects the _turbo scales (default 0 = A; -1 = none).', -1, 63),
         ('rotation_button', _DEFAULT.rotation_button,
          'While held, the axis_linear axes drive roll/pitch/yaw (default 5 = RB; -1 = none).', -1, 63),
+        ('jaw_open_button', _DEFAULT.jaw_open_button,
+         'Held with the deadman: gripper_cmd +1, the jaw opens (default 1 = B; -1 = none).', -1, 63),
+        ('jaw_close_button', _DEFAULT.jaw_close_button,
+         'Held with the deadman: gripper_cmd -1, the jaw closes (default 2 = X; -1 = none).', -1, 63),
         ('deadzone', _DEFAULT.deadzone,
          'Smooth dead zone threshold on normalized axes (thesis 7.15: 10 of 100 = 0.1).', 0.0, 0.95),
     ]
@@ -66,6 +70,8 @@ def mapping_from_values(values: Mapping[str, Any]) -> JoyMapping:
         enable_turbo_button=int(values['enable_turbo_button']),
         rotation_button=int(values['rotation_button']),
         deadzone=float(values['deadzone']),
+        jaw_open_button=int(values['jaw_open_button']),
+        jaw_close_button=int(values['jaw_close_button']),
     )
 
 

@@ -7,8 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from raptor_teleop.deadzone import smooth_deadzone
-from raptor_teleop.joy_mapping import (DeadmanGate, JoyMapping, invert_twist, is_enabled,
-                                       joy_problem, map_joy)
+from raptor_teleop.joy_mapping import (DeadmanGate, JawGate, JoyMapping, invert_twist, is_enabled,
+                                       jaw_command, joy_problem, map_joy, with_jaw)
+from raptor_teleop.joystick_sim import gripper_commands, load_profile, parse_profile
 
 M = JoyMapping()
 AXES = [0.0] * 8
@@ -145,3 +146,54 @@ def test_params_file_mapping_equals_the_code_defaults() -> None:
         else:
             flat[key] = value
     assert flat == {name: default for name, default, *_ in MAPPING_PARAMS}
+
+
+def test_jaw_buttons_map_to_open_close_and_need_distinct_buttons() -> None:
+    assert jaw_command(M, joy(pressed=(M.jaw_open_button,))[1]) == 1.0
+    assert jaw_command(M, joy(pressed=(M.jaw_close_button,))[1]) == -1.0
+    assert jaw_command(M, joy(pressed=(M.jaw_open_button, M.jaw_close_button))[1]) == 0.0
+    assert 'must differ' in JoyMapping(jaw_open_button=M.enable_button).problem()
+    assert 'must differ' in JoyMapping(jaw_close_button=M.jaw_open_button).problem()
+    assert JoyMapping(jaw_close_button=9).buttons_needed() == 10
+
+
+def test_jaw_gate_moves_only_with_the_deadman_and_stops_once() -> None:
+    g = JawGate(M, timeout=0.5)
+    opening = joy(pressed=(M.enable_button, M.jaw_open_button))[1]
+    assert g.on_joy(0.0, joy(pressed=(M.jaw_open_button,))[1]) is None  # no deadman: silence
+    assert g.on_joy(0.1, opening) == 1.0 and g.on_joy(0.2, opening) == 1.0
+    assert g.on_joy(0.3, joy(pressed=(M.jaw_open_button,))[1]) == 0.0  # deadman released
+    assert g.on_joy(0.4, joy(pressed=(M.jaw_open_button,))[1]) is None
+    assert g.on_joy(0.5, joy(pressed=(M.enable_button, M.jaw_close_button))[1]) == -1.0
+    assert g.on_tick(0.9) is None and g.on_tick(1.01) == 0.0 and g.on_tick(1.5) is None  # stale: one stop
+
+
+def test_with_jaw_holds_the_button_of_the_command() -> None:
+    base = invert_twist(M, [0.1, 0, 0, 0, 0, 0])
+    assert with_jaw(M, base, 0.0) == base
+    opened = with_jaw(M, base, 1.0)
+    assert opened.axes == base.axes and opened.buttons[M.jaw_open_button] == 1
+    assert jaw_command(M, with_jaw(M, base, -1.0).buttons) == -1.0
+    with pytest.raises(ValueError, match='no jaw open button'):
+        with_jaw(JoyMapping(jaw_open_button=-1), base, 1.0)
+
+
+def test_the_thesis_profile_opens_and_closes_the_jaw_once() -> None:
+    profile = load_profile('thesis')
+    g = gripper_commands(profile, 0.02)
+    assert len(g) == int(round(profile.duration / 0.02)) + 1
+    changes = [float(v) for i, v in enumerate(g) if i == 0 or v != g[i - 1]]
+    assert changes == [0.0, 1.0, -1.0, 0.0]
+    assert g[int(7.4 / 0.02)] == 0.0 and g[int(7.6 / 0.02)] == 1.0 and g[int(9.0 / 0.02)] == -1.0
+
+
+def test_gripper_segments_are_checked() -> None:
+    body = {'duration': 5.0, 'segments': [{'start': 0.0, 'end': 1.0, 'linear': [0.1, 0, 0]}]}
+    with pytest.raises(ValueError, match=r'gripper\[0\]\.action: expected one of'):
+        parse_profile('p', {**body, 'gripper': [{'start': 1, 'end': 2, 'action': 'squeeze'}]}, {})
+    with pytest.raises(ValueError, match='overlap'):
+        parse_profile('p', {**body, 'gripper': [{'start': 1, 'end': 2, 'action': 'open'},
+                                                {'start': 1.5, 'end': 3, 'action': 'close'}]}, {})
+    with pytest.raises(ValueError, match='need 0 <= start < end <= duration'):
+        parse_profile('p', {**body, 'gripper': [{'start': 4, 'end': 6, 'action': 'open'}]}, {})
+    assert parse_profile('p', body, {}).gripper == ()

@@ -6,8 +6,9 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Joy
+from std_msgs.msg import Float64
 
-from raptor_teleop.joystick_sim import ScriptPlayer, load_profile, shaped_twists
+from raptor_teleop.joystick_sim import ScriptPlayer, gripper_commands, load_profile, shaped_twists
 from raptor_teleop.messages import twist_array
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
@@ -84,3 +85,28 @@ def test_joy_output_with_angular_axes_reproduces_mixed_motion(ros, tmp_path: Pat
         '  - {start: 0.5, end: 1.0, angular: [0.1, 0.0, -0.25]}\n', mapping)
     assert not any(j.buttons[5] for j in joys)
     assert np.abs(expected[:, 0]).max() > 0.05 and np.abs(expected[:, 5]).max() > 0.1
+
+
+def test_joy_output_works_the_jaw_through_joy_to_twist(ros, tmp_path: Path) -> None:
+    """The profile's gripper segments hold the jaw buttons; joy_to_twist turns them into gripper_cmd."""
+    grip = collect(ros, '/raptor/gripper_cmd', Float64)
+    profile = ('duration: 2.0\nsegments:\n  - {start: 0.1, end: 0.5, linear: [0.1, 0.0, 0.0]}\n'
+               'gripper:\n  - {start: 0.6, end: 1.0, action: open}\n  - {start: 1.0, end: 1.4, action: close}\n')
+    joys, _, _ = play_as_joy(ros, tmp_path, profile, [])
+    expected = gripper_commands(load_profile(tmp_path / 'short.yaml'), 1.0 / 50.0)
+    assert [j.buttons[1] - j.buttons[2] for j in joys[:-1]] == [int(g) for g in expected]
+    values = [m.data for m in grip]
+    assert values == [1.0] * int((expected == 1.0).sum()) + [-1.0] * int((expected == -1.0).sum()) + [0.0], values
+
+
+def test_twist_output_publishes_the_profiles_jaw_commands(ros, tmp_path: Path) -> None:
+    f = tmp_path / 'jaw.yaml'
+    f.write_text('duration: 1.0\nsegments:\n  - {start: 0.1, end: 0.3, linear: [0.1, 0.0, 0.0]}\n'
+                 'gripper:\n  - {start: 0.4, end: 0.6, action: close}\n')
+    grip = collect(ros, '/raptor/gripper_cmd', Float64)
+    collect(ros, '/raptor/twist_cmd')
+    proc = ros.start(['joy_script', *NS, '-p', f'profile:={f}', '-p', 'rate:=50.0', '-p', 'start_delay:=1.0',
+                      '-p', 'wait_for_subscribers:=1'])
+    ros.spin_until(lambda: 'finished' in ros.log(proc), 30, 'profile played')
+    ros.spin_for(0.5)
+    assert [m.data for m in grip] == [-1.0] * 10 + [0.0]

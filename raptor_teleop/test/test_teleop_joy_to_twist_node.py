@@ -5,6 +5,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Joy
+from std_msgs.msg import Float64
 
 from raptor_description.paths import share_file
 from raptor_teleop.deadzone import smooth_deadzone
@@ -110,3 +111,38 @@ def test_bad_mapping_parameter_is_refused(ros):
     pub.publish(make_joy({1: 0.6}, pressed=(4, 5)))
     ros.spin_until(lambda: got, 10, 'twist')
     assert got[0].twist.angular.x > 0 and got[0].twist.linear.x == 0
+
+
+def test_jaw_buttons_give_gripper_cmd_only_with_the_deadman(ros):
+    """B (open) and X (close) held with the deadman: +1 / -1 on gripper_cmd for every Joy; released
+    (button or deadman): exactly one 0, then silence; without the deadman the buttons do nothing."""
+    proc, pub, _ = start(ros)
+    grip: list[float] = []
+    ros.node.create_subscription(Float64, '/raptor/gripper_cmd', lambda m: grip.append(m.data), 50)
+    ros.spin_until(lambda: ros.node.count_publishers('/raptor/gripper_cmd') > 0, 10, 'gripper_cmd publisher')
+    ros.spin_for(0.5)
+
+    def send(pressed: tuple[int, ...], n: int = 5) -> None:
+        for _ in range(n):
+            pub.publish(make_joy({}, pressed=pressed))
+            ros.spin_for(0.05)
+        ros.spin_for(0.3)
+
+    send((M.jaw_open_button,))  # no deadman: nothing
+    assert grip == []
+    send((M.enable_button, M.jaw_open_button))
+    assert len(grip) >= 4 and set(grip) == {1.0}, grip
+    grip.clear()
+    send((M.jaw_open_button,))  # deadman released, button still held: one stop, then silence
+    assert grip == [0.0], grip
+    grip.clear()
+    send((M.enable_button, M.jaw_close_button))
+    assert len(grip) >= 4 and set(grip) == {-1.0}, grip
+    grip.clear()
+    send((M.enable_button,))  # button released, deadman held: one stop
+    assert grip == [0.0], grip
+    grip.clear()
+    send((M.enable_button, M.jaw_close_button), n=2)
+    ros.spin_for(1.0)  # the joy goes stale while the jaw closes: one stop
+    assert grip[-1] == 0.0 and grip.count(0.0) == 1 and set(grip[:-1]) == {-1.0}, grip
+    assert proc.poll() is None, ros.log(proc)
