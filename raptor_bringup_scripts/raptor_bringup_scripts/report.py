@@ -6,18 +6,20 @@
 Reads joint_states (measured q, qd, effort), joint_setpoint (desired q, qd: a
 one-point setpoint from its stamp on, or from its receipt when the stamp is zero;
 each point of a multi-point one at that start + time_from_start), effort_cmd and
-twist_cmd, found by type and name unless given, and dls_ik's keep_out_clearance (the
+twist_cmd, found by type and name unless given, the jaw (its opening in joint_states and the
+gripper_cmd commands) when recorded, and dls_ik's keep_out_clearance (the
 closest pair of links and keep-out volumes or links, and its distance) when recorded. Desired values are linearly
 interpolated at the joint_states times (their header stamps when they carry them,
 log times otherwise); samples outside the setpoint span are left out.
 Writes PNGs (joint angles, velocities, efforts, tracking error, end-effector
 path: FK of measured vs FK of desired, and the twist-integrated path; the closest
-keep-out distance over time) and metrics.json (per-joint RMS/max error, end-effector
+keep-out distance over time; the jaw's opening and command) and metrics.json (per-joint RMS/max error, end-effector
 error, rate/jitter per topic, duration, each loop node's timing from its /diagnostics,
 the tool's path against the commanded one, the smallest keep-out distance, each joint's worst
-speed against its limit); `--html` adds index.html. `--check` exits 3 when the run did not
-do its job: a loop node below 80 % of its nominal rate for more than 1 s, or,
-with `--expect-motion F`, a tool that moved less than F of the commanded path.
+speed against its limit, the jaw's range of opening and its commands); `--html` adds index.html.
+`--check` exits 3 when the run did not do its job: a loop node below 80 % of its nominal rate
+for more than 1 s, a jaw that gripper_cmd opened or closed but that moved less than 1 mm in
+joint_states, or, with `--expect-motion F`, a tool that moved less than F of the commanded path.
 Truncated files are read up to their last intact chunk. No rclpy: messages are
 decoded with mcap_ros2.
 """
@@ -51,6 +53,8 @@ TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
 TWIST = 'geometry_msgs/msg/TwistStamped'
 DIAGNOSTICS = 'diagnostic_msgs/msg/DiagnosticArray'
+FLOAT64 = 'std_msgs/msg/Float64'
+JAW_MIN_TRAVEL = 1e-3  # [m] a commanded jaw that moved less did not do its job
 
 
 @dataclass
@@ -79,6 +83,8 @@ class RunData:
     uses_stamps: bool
     duration: float
     warning: str
+    jaw: Series | None = None           # opening [m] (values [N, 1]) from joint_states
+    gripper_cmd: Series | None = None   # -1 close .. +1 open (values [N, 1])
 
 
 @dataclass
@@ -194,10 +200,16 @@ def load_run(path: str | Path, cfg: ArmConfig, joint_states: str | None = None, 
     clearance = _clearance(source.decoded(ko_topics[0]), uses_stamps, shift) if ko_topics else None
     if clearance is not None:
         clearance.t = (clearance.t - origin) / 1e9
+    jaw_t = [t for t, (_, m) in zip(js_t, js) if cfg.jaw.name in m.name]
+    jaw = series(jaw_t, [[joint_vector((cfg.jaw.name,), m.name, m.position, 'position', finite=False)[0]]
+                         for _, m in js if cfg.jaw.name in m.name]) if jaw_t else None
+    gc_topic = _find(source, FLOAT64, 'gripper_cmd', None)
+    gc = [(t, m) for t, m in source.decoded(gc_topic)] if gc_topic and gc_topic.endswith('gripper_cmd') else []
+    gripper = series([t + shift for t, _ in gc], [[m.data] for _, m in gc]) if gc else None
     return RunData(series(js_t, q), series(js_t, qd), series(js_t, eff),
                    series(sp_t, sp_q) if sp_t else None, series(sp_t, sp_qd) if sp_t else None,
                    effort_series, twist_series, twist_tool, loops, log_times, clearance, uses_stamps,
-                   float((all_t.max() - all_t.min()) / 1e9), source.warning)
+                   float((all_t.max() - all_t.min()) / 1e9), source.warning, jaw, gripper)
 
 
 def _loop_samples(diagnostics: list[tuple[int, object]], origin_ns: int) -> dict[str, list[tuple[float, dict]]]:
@@ -344,7 +356,30 @@ def compute_metrics(run: RunData, cfg: ArmConfig, expect_motion: float | None = 
         arrays['ee_twist'] = twist_path(run.twist, start)
     if run.clearance is not None:
         metrics['keep_out'] = keep_out_metrics(run.clearance)
+    if run.jaw is not None or run.gripper_cmd is not None:
+        jaw = metrics['jaw'] = jaw_metrics(run.jaw, run.gripper_cmd)
+        moves = jaw['open_commands'] + jaw['close_commands']
+        if jaw['in_joint_states'] and moves and jaw['travel_m'] < JAW_MIN_TRAVEL:
+            failures.append(f'the jaw did not move: {moves} gripper_cmd opened or closed it, it travelled '
+                            f'{jaw["travel_m"] * 1e3:.2f} mm')
     return metrics, arrays
+
+
+def jaw_metrics(jaw: Series | None, gripper_cmd: Series | None) -> dict:
+    """The jaw's opening [m] (range, start, end, the distance it travelled) and its gripper_cmd counts."""
+    out: dict = {'in_joint_states': jaw is not None}
+    if jaw is not None:
+        x = jaw.values[:, 0]
+        finite = x[np.isfinite(x)]
+        out.update(samples=int(len(x)), min_opening_m=float(finite.min()) if len(finite) else None,
+                   max_opening_m=float(finite.max()) if len(finite) else None,
+                   first_opening_m=float(finite[0]) if len(finite) else None,
+                   last_opening_m=float(finite[-1]) if len(finite) else None,
+                   travel_m=float(np.abs(np.diff(finite)).sum()) if len(finite) > 1 else 0.0)
+    u = gripper_cmd.values[:, 0] if gripper_cmd is not None else np.zeros(0)
+    out.update(gripper_cmd_count=int(len(u)), open_commands=int(np.sum(u > 0)), close_commands=int(np.sum(u < 0)),
+               stop_commands=int(np.sum(u == 0)))
+    return out
 
 
 def keep_out_metrics(c: Clearance) -> dict:
@@ -428,7 +463,33 @@ def write_plots(run: RunData, arrays: dict, cfg: ArmConfig, out: Path) -> list[P
     files.append(path)
     if run.clearance is not None:
         files.append(_clearance_figure(run.clearance, out / 'keep_out_clearance.png'))
+    if run.jaw is not None or run.gripper_cmd is not None:
+        files.append(_jaw_figure(run.jaw, run.gripper_cmd, cfg, out / 'jaw.png'))
     return files
+
+
+def _jaw_figure(jaw: Series | None, gripper_cmd: Series | None, cfg: ArmConfig, path: Path) -> Path:
+    """The jaw's opening (joint_states) and gripper_cmd over time, with the jaw's limits."""
+    fig, ax = plt.subplots(figsize=(10, 4))
+    if jaw is not None:
+        ax.plot(jaw.t, jaw.values[:, 0] * 1e3, label='opening (joint_states)')
+    for limit in (cfg.jaw.position_lower, cfg.jaw.position_upper):
+        ax.axhline(limit * 1e3, color='0.5', ls=':', lw=1)
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('opening [mm]')
+    ax.grid(True, alpha=0.3)
+    if gripper_cmd is not None:
+        cmd = ax.twinx()
+        cmd.step(gripper_cmd.t, gripper_cmd.values[:, 0], 'C1', where='post', lw=1, label='gripper_cmd')
+        cmd.set_ylim(-1.2, 1.2)
+        cmd.set_ylabel('gripper_cmd (-1 close, +1 open)')
+        cmd.legend(loc='upper right', fontsize=8)
+    ax.legend(loc='upper left', fontsize=8)
+    ax.set_title('The jaw: opening and command' + ('' if jaw is not None else ' (the opening is not in joint_states)'))
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def _clearance_figure(c: Clearance, path: Path) -> Path:
@@ -534,6 +595,16 @@ def summary_lines(metrics: dict) -> list[str]:
     if ko:
         lines.append(f'keep-out: closest {ko["min_distance_m"]:.3f} m ({ko["closest_pair_at_min"]}) at '
                      f'{ko["min_at_s"]:.1f} s, margin {ko["safety_margin_m"]:g} m; slowed {ko["slowed_s"]:.1f} s')
+    jaw = metrics.get('jaw')
+    if jaw:
+        cmds = (f'{jaw["gripper_cmd_count"]} gripper_cmd ({jaw["open_commands"]} open, '
+                f'{jaw["close_commands"]} close, {jaw["stop_commands"]} stop)')
+        if jaw['in_joint_states'] and jaw['max_opening_m'] is not None:
+            lines.append(f'jaw: opening {jaw["min_opening_m"] * 1e3:.1f} .. {jaw["max_opening_m"] * 1e3:.1f} mm, '
+                         f'{jaw["first_opening_m"] * 1e3:.1f} -> {jaw["last_opening_m"] * 1e3:.1f} mm, travel '
+                         f'{jaw["travel_m"] * 1e3:.1f} mm; {cmds}')
+        else:
+            lines.append(f'jaw: not in joint_states; {cmds}')
     lines += [f'FAILED: {f}' for f in outcome['failures']]
     return lines
 

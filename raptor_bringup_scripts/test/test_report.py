@@ -9,7 +9,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_bringup_scripts.recorder import Rosbag2McapWriter
@@ -36,7 +36,14 @@ def clearance_distance(t: float) -> float:
     return 0.06 + 0.3 * abs(t - 1.0)
 
 
-def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bool = False) -> None:
+def jaw_opening(t: float) -> float:
+    """The synthetic jaw [m]: opens at 0.1 m/s on [0.5, 1.0) s, closes on [1.0, 1.5) s."""
+    return 0.1 * max(0.0, 0.5 - abs(t - 1.0))
+
+
+def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bool = False,
+              jaw: str = '') -> None:
+    """jaw: '' none, 'moving' (in joint_states and commanded), 'stuck' (commanded, never moves)."""
     w = Rosbag2McapWriter(path)
     topics = [('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
               ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
@@ -44,6 +51,8 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bo
               ('/raptor/twist_cmd', 'geometry_msgs/msg/TwistStamped')]
     if clearance:
         topics.append(('/raptor/keep_out_clearance', 'diagnostic_msgs/msg/DiagnosticArray'))
+    if jaw:
+        topics.append(('/raptor/gripper_cmd', 'std_msgs/msg/Float64'))
     for topic, type_name in topics:
         w.add_topic(topic, type_name, to_yaml([Qos()]))
     for k in range(int(seconds * 100) + 1):  # setpoints at 100 Hz, joint order reversed
@@ -57,6 +66,9 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bo
         tw.header.stamp = stamp(ns)
         tw.twist.linear.x, tw.twist.linear.y, tw.twist.linear.z = TWIST
         w.write('/raptor/twist_cmd', ns + 200_000, serialize_message(tw))
+        if jaw and 50 <= k <= 150:  # gripper_cmd at 100 Hz while the jaw moves, one 0 after
+            u = 0.0 if k == 150 else (1.0 if k < 100 else -1.0)
+            w.write('/raptor/gripper_cmd', ns + 150_000, serialize_message(Float64(data=u)))
         if clearance:
             d = clearance_distance(k * 0.01)
             pair = ('raptor_tool', 'camera') if k * 0.01 < 1.5 else ('raptor_link6', 'raptor_link4')
@@ -73,6 +85,11 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bo
         msg = JointState(name=JOINTS, position=list(desired(t) + OFFSET),
                          velocity=list(0.2 * np.cos(t + np.arange(6))) if velocities else [],
                          effort=[float(k)] * 6)
+        if jaw:
+            msg.name = [*msg.name, 'raptor_jaw']
+            msg.position = [*msg.position, jaw_opening(t) if jaw == 'moving' else 0.0]
+            msg.velocity = [*msg.velocity, 0.0] if velocities else []
+            msg.effort = [*msg.effort, 0.0]
         msg.header.stamp = stamp(ns)
         w.write('/raptor/joint_states', ns + 100_000, serialize_message(msg))
         w.write('/raptor/effort_cmd', ns + 400_000, serialize_message(Float64MultiArray(data=[float(k)] * 6)))
@@ -193,3 +210,29 @@ def test_a_burst_is_counted_not_given_a_rate():
     assert topic_rate_text('joy', part, 20.0).startswith('joy 50 Hz for 5.0 s (')
     burst = topic_timing(np.arange(0, 140_000_000, 5_000_000))           # 28 in 0.14 s
     assert topic_rate_text('parameter_events', burst, 20.0) == 'parameter_events 28 msgs in 0.14 s'
+
+
+def test_report_shows_the_jaw_and_fails_a_jaw_that_did_not_move(tmp_path):
+    from raptor_bringup_scripts.report import summary_lines
+    write_run(tmp_path / 'jaw.mcap', jaw='moving')
+    metrics = make_report(tmp_path / 'jaw.mcap', tmp_path / 'jaw')
+    jaw = json.loads((tmp_path / 'jaw' / 'metrics.json').read_text())['jaw']
+    assert jaw['in_joint_states'] and jaw['samples'] == 1000
+    assert jaw['max_opening_m'] == pytest.approx(0.05, abs=2e-4) and jaw['min_opening_m'] == 0.0
+    assert jaw['travel_m'] == pytest.approx(0.1, abs=5e-4) and jaw['last_opening_m'] == 0.0
+    assert (jaw['open_commands'], jaw['close_commands'], jaw['stop_commands']) == (50, 50, 1)
+    assert 'jaw.png' in metrics['figures'] and (tmp_path / 'jaw' / 'jaw.png').stat().st_size > 10_000
+    assert metrics['outcome']['failures'] == []
+    assert any(line.startswith('jaw: opening 0.0 .. 50.0 mm, 0.0 -> 0.0 mm, travel 100.0 mm; 101 gripper_cmd')
+               for line in summary_lines(metrics)), summary_lines(metrics)
+    write_run(tmp_path / 'stuck.mcap', jaw='stuck')
+    stuck = make_report(tmp_path / 'stuck.mcap', tmp_path / 'stuck', plots=False)
+    assert stuck['outcome']['failures'] == ['the jaw did not move: 100 gripper_cmd opened or closed it, '
+                                            'it travelled 0.00 mm']
+    assert 'jaw' not in make_report(write_plain(tmp_path), tmp_path / 'p', plots=False)  # no jaw, no entry
+
+
+def write_plain(tmp_path):
+    path = tmp_path / 'plain.mcap'
+    write_run(path)
+    return path

@@ -20,6 +20,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.config import load_config
+from raptor_description.joint_order import joint_vector
 from raptor_description.ros_node import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
 from raptor_description.time_msgs import from_ns
 from raptor_dynamics.excitation import default_excitation_path, load_trajectory
@@ -95,11 +96,9 @@ class ExcitationPlayer(Node):
 
     def _on_state(self, msg: JointState) -> None:
         try:
-            order = [list(msg.name).index(n) for n in NAMES]
+            self._q = joint_vector(NAMES, msg.name, msg.position, 'position')
         except ValueError:
-            return
-        if len(msg.position) == len(msg.name):
-            self._q = np.asarray(msg.position, float)[order]
+            return  # not the arm's six joints (or non-finite): wait for one that is
 
     def _tick(self) -> None:
         p = self.params

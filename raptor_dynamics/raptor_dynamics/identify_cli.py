@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from raptor_description.config import ConfigError
+from raptor_description.joint_order import joint_vector
 from raptor_dynamics.identification import (IdentificationError, Identification, identify)
 from raptor_dynamics.overlay import resolve_model_file, write_overlay
 from raptor_dynamics.model import RaptorModel
@@ -91,17 +92,13 @@ def read_run(path: str | Path, joint_names, states_topic: str = DEFAULT_STATES,
                 pub = message.publish_time or message.log_time
                 if channel.topic == st:
                     try:
-                        order = [list(msg.name).index(n) for n in names]
+                        pos = joint_vector(names, msg.name, msg.position, 'position', finite=False)
                     except ValueError:
-                        continue  # not the arm's six joints
-                    pos = np.asarray(msg.position, float)
-                    vel = np.asarray(msg.velocity, float)
-                    if pos.size != len(msg.name):
-                        continue
+                        continue  # not the arm's six joints (a jaw or other joints may come with them)
                     t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-                    q.append(pos[order])
-                    if vel.size == len(msg.name):
-                        qd.append(vel[order])
+                    q.append(pos)
+                    if len(msg.velocity) == len(msg.name):
+                        qd.append(joint_vector(names, msg.name, msg.velocity, 'velocity', finite=False))
                     else:
                         has_velocity = False
                     spub.append(pub)
