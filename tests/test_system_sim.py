@@ -46,7 +46,7 @@ MAX_DROPPED_S = 1.0
 SLOW_SAMPLES_FRACTION, SLOW_RMS_BOUND = 0.2, 0.08
 EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
                    '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf', '/tf_static',
-                   '/raptor/keep_out_markers', '/raptor/keep_out_clearance'}
+                   '/raptor/keep_out_markers', '/raptor/keep_out_clearance', '/raptor/gripper_cmd'}
 #: The processes of each layout (composed: every node but the recorder in one).
 NODES = {'composed': ('mcap_record', 'live_view', 'composed'),
          'separate': ('mcap_record', 'live_view', 'robot_description_publisher', 'state_publisher', 'smc_controller',
@@ -81,6 +81,12 @@ def test_sim_sh_runs_the_whole_graph(procs, tmp_path, layout):
     keep_out = metrics['keep_out']
     assert keep_out['min_distance_m'] > keep_out['slowdown_distance_m'] - 0.03, keep_out
     assert 'keep_out_clearance.png' in metrics['figures']
+    # The thesis profile works the jaw once (B then X through joy_to_twist): it opened and closed in sim_plant.
+    jaw = metrics['jaw']
+    print('jaw:', jaw)
+    assert jaw['in_joint_states'] and jaw['open_commands'] > 10 and jaw['close_commands'] > 10, jaw
+    assert jaw['max_opening_m'] > 0.03 and jaw['last_opening_m'] < 0.005, jaw
+    assert 'jaw.png' in metrics['figures'] and re.search(r'^jaw: opening ', log, re.M), log
 
     # The arm followed the scripted joystick: its tool ends where the commanded twists lead.
     cfg = load_config()
