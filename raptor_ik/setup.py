@@ -19,11 +19,12 @@ setup(
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
     description=('Forward kinematics, Jacobians and inverse-kinematics solvers for rate teleoperation, '
-                 'and the dls_ik node.'),
+                 'and the dls_ik and pose_mover nodes.'),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'dls_ik = raptor_ik.dls_ik_node:main',
+            'pose_mover = raptor_ik.pose_mover_node:main',
         ],
     },
 )

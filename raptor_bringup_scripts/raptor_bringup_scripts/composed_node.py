@@ -22,6 +22,7 @@ from raptor_description.state_publisher_node import StatePublisher
 from raptor_dynamics.excitation_player_node import ExcitationPlayer
 from raptor_dynamics.sim_plant_node import SimPlant
 from raptor_ik.dls_ik_node import DlsIkNode
+from raptor_ik.pose_mover_node import PoseMoverNode
 from raptor_teleop.joy_reader_node import JoyReader
 from raptor_teleop.joy_script_node import JoyScript
 from raptor_teleop.joy_to_twist_node import JoyToTwist
@@ -33,6 +34,7 @@ NODES: dict[str, Callable[[], Node]] = {
     'sim_plant': SimPlant,
     'smc_controller': SmcController,
     'dls_ik': DlsIkNode,
+    'pose_mover': PoseMoverNode,
     'joy_to_twist': JoyToTwist,
     'joy_script': JoyScript,
     'joy_reader': JoyReader,

@@ -12,6 +12,9 @@ Keep-out (`keep_out_file`, `safety_margin`, `slowdown_distance`): the volumes la
 A twist older than `twist_timeout` (receipt time, node clock) is stale: the rates
 ramp down and the arm holds. A twist that changes the command by more than `revise_twist`
 is applied at once: the current period's setpoint is recomputed and sent again (`IKLoop`).
+Yields to pose_mover (sub `pose_mover/state`, std_msgs/String; `PoseMoverGate`): while it waits
+for the arm to stop, twists are ignored (counted `twists_ignored_pose_mover`) and the rates ramp
+down; while it moves the arm, no setpoints are sent; afterwards the IK resyncs to joint_states.
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import MarkerArray
@@ -38,6 +42,7 @@ from raptor_dynamics.model import RaptorModel
 from raptor_ik.ik_loop import IKLoop
 from raptor_ik.keep_out import KeepOut, KeepOutError, load_keep_out
 from raptor_ik.keep_out_msgs import ClearancePublisher, volume_markers
+from raptor_ik.pose_mover_gate import STOPPING, TELEOP, YIELD, PoseMoverGate
 from raptor_ik.rate_ik import RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
 
@@ -134,7 +139,10 @@ class DlsIkNode(Node):
         self.counts = dict.fromkeys((
             'cycles', 'setpoints', 'twists', 'twists_rejected_nonfinite', 'twists_rejected_frame',
             'twists_rejected_speed', 'joint_states', 'joint_states_rejected', 'resyncs_requested',
-            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles', 'keep_out_cycles'), 0)
+            'stale_cycles', 'singularity_cycles', 'joint_limit_cycles', 'keep_out_cycles',
+            'twists_ignored_pose_mover', 'pose_mover_cycles', 'pose_mover_resyncs'), 0)
+        self.pose_mover = PoseMoverGate()
+        self.mode = TELEOP
         self._resyncs_logged = 0
         try:
             volumes = load_keep_out(self.params.keep_out_file or None)
@@ -149,6 +157,8 @@ class DlsIkNode(Node):
         self.twist_sub = lean_subscription(self, TwistStamped, 'twist_cmd', self._on_twist, 10)
         lean_subscription(self, JointState, 'joint_states', self._on_joint_states, 10)
         self.create_service(Trigger, '~/resync', self._on_resync)
+        self.create_subscription(String, 'pose_mover/state',
+                                 lambda m: self.pose_mover.on_state(m.data, self._now_ns() * 1e-9), LATCHED_QOS)
         self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
         self.loop = LoopMonitor(self.params.rate)
         self.loop_status = self.loop.status(self._now_ns() * 1e-9)
@@ -189,8 +199,11 @@ class DlsIkNode(Node):
             self.get_logger().warn(f'twist_cmd rejected: beyond {p.max_linear_speed} m/s or {p.max_angular_speed} '
                                    f'rad/s: {v.tolist()}', throttle_duration_sec=1.0)
             return
-        self.counts['twists'] += 1
         now = self._now_ns() * 1e-9
+        if self.mode != TELEOP:
+            self.counts['twists_ignored_pose_mover'] += 1
+            return
+        self.counts['twists'] += 1
         if self.ik_loop.set_twist(v, frame, now):
             step, remaining = self.ik_loop.revise(now)
             self._publish(step, remaining)
@@ -224,6 +237,17 @@ class DlsIkNode(Node):
         if self.ik_loop.ik is None:
             self._publish_status(WARN, 'waiting for joint_states', self._values)
             return
+        self.mode, resumed = self.pose_mover.update(now)
+        if resumed:
+            self.ik_loop.ik.resync(self.q_measured)
+            self.counts['pose_mover_resyncs'] += 1
+        if self.mode == YIELD:
+            self.ik_loop.skip(now)
+            self.counts['pose_mover_cycles'] += 1
+            self._publish_status(OK, f'yielding to pose_mover: {self.pose_mover.state}', self._values)
+            return
+        if self.mode == STOPPING:
+            self.ik_loop.drop_twist()
         step = self.ik_loop.tick(now, self.q_measured)
         if step is None:
             return
@@ -299,7 +323,8 @@ class DlsIkNode(Node):
 
     def _values(self) -> dict:
         """Counters plus the matched twist publishers (scripts wait for >= 1 before the joystick)."""
-        return {**self.counts, **self.ik_loop.counts, 'twist_publishers': self.twist_sub.get_publisher_count()}
+        return {**self.counts, **self.ik_loop.counts, 'twist_publishers': self.twist_sub.get_publisher_count(),
+                'mode': self.mode, 'pose_mover_lost': self.pose_mover.lost}
 
 
 def main(args: list[str] | None = None) -> None:

@@ -8,6 +8,7 @@
   stall is dropped (counted in ms);
 - the commanded joints deviating from the measured ones by more than `resync_threshold` on a joint
   resynchronise the IK to the measurement (0: never).
+`drop_twist()` forgets the twist, `skip(now)` marks a tick another node commands (pose_mover).
 `set_twist(...)` returns whether the twist changes the command by more than `revise_twist` on a
 component (m/s, rad/s; 0: never): then `revise(now)` recomputes the current period's step with it
 at once, from the state before that step, instead of waiting for the next tick.
@@ -56,6 +57,16 @@ class IKLoop:
         if frame != self._used_frame and self._used is not None:
             change = max(change, float(np.max(np.abs(twist))), float(np.max(np.abs(before))))
         return change > self.revise_twist
+
+    def drop_twist(self) -> None:
+        """Forget the latest twist: the next ticks step with none (ramp down, hold)."""
+        self._twist = None
+
+    def skip(self, now: float) -> None:
+        """A tick at now [s] that another node commands instead (no step, no catch-up later)."""
+        self._twist, self._used = None, None
+        if self._last_tick is not None:
+            self._last_tick = now
 
     def _fresh_twist(self, now: float) -> np.ndarray | None:
         return self._twist if now - self._twist_time <= self.twist_timeout else None
