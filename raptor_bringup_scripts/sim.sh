@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job: the whole teleoperation graph on the simulated arm, in namespace /raptor.
 #   robot_description_publisher, state_publisher (/tf), joy_script (profile thesis, as Joy messages so that
-#   joy_to_twist runs too) or joy_reader (--joystick), joy_to_twist, dls_ik,
+#   joy_to_twist runs too) or joy_reader (--joystick), joy_to_twist, dls_ik, pose_mover (stow/deploy),
 #   smc_controller, sim_plant (real time, 1 kHz integration, joint_states at the loop rate),
 #   each its own process (--composed: all in one, raptor_composed), and mcap_record
 #   (every topic) -> OUT/run.mcap, then raptor_report -> OUT/report; live_view serves the graph

@@ -46,11 +46,12 @@ MAX_DROPPED_S = 1.0
 SLOW_SAMPLES_FRACTION, SLOW_RMS_BOUND = 0.2, 0.08
 EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
                    '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf', '/tf_static',
-                   '/raptor/keep_out_markers', '/raptor/keep_out_clearance', '/raptor/gripper_cmd'}
+                   '/raptor/keep_out_markers', '/raptor/keep_out_clearance', '/raptor/gripper_cmd',
+                   '/raptor/pose_mover/state'}
 #: The processes of each layout (composed: every node but the recorder in one).
 NODES = {'composed': ('mcap_record', 'live_view', 'composed'),
          'separate': ('mcap_record', 'live_view', 'robot_description_publisher', 'state_publisher', 'smc_controller',
-                      'dls_ik', 'joy_to_twist', 'sim_plant', 'joy_script')}
+                      'dls_ik', 'pose_mover', 'joy_to_twist', 'sim_plant', 'joy_script')}
 
 
 @pytest.mark.parametrize('layout', ['separate', 'composed'])

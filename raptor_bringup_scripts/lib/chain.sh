@@ -1,5 +1,5 @@
 # The part of the teleoperation graph that sim.sh and hil.sh share: options, the
-# recorder, robot_description_publisher, smc_controller, dls_ik, joy_to_twist, the
+# recorder, robot_description_publisher, smc_controller, dls_ik, pose_mover, joy_to_twist, the
 # joystick (joy_script or joy_reader), and the end of a run (stop, report, summary).
 # Source after graph.sh. Order of a script:
 #   chain_parse KIND "$@"; chain_start_front; <start the plant side>; chain_start_input;
@@ -19,7 +19,7 @@ CHAIN_NICE=0  # CPU priority (nice) of the chain's nodes
 CHAIN_EXPECT_MOTION=1  # the report checks that the tool followed the scripted profile
 CHAIN_PROFILE_BOUND=60  # [s] longest wait for the profile to start, and to end after --duration
 # The teleoperation chain's nodes (composed, sim.sh adds sim_plant to them; the joystick starts last).
-CHAIN_NODES=(robot_description_publisher state_publisher smc_controller dls_ik joy_to_twist)
+CHAIN_NODES=(robot_description_publisher state_publisher smc_controller dls_ik pose_mover joy_to_twist)
 CHAIN_OUT=""
 CHAIN_JOYSTICK=""
 CHAIN_PROFILE=thesis

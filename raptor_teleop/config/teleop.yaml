@@ -16,6 +16,7 @@
     rotation_button: 5        # RB: sticks -> roll/pitch/yaw
     jaw_open_button: 1        # B: the jaw opens (gripper_cmd +1) while held with the deadman
     jaw_close_button: 2       # X: the jaw closes (gripper_cmd -1) while held with the deadman
+    stow_buttons: [6, 7]      # Back + Start with the deadman: pose_mover stows the arm
     deadzone: 0.1             # thesis (7.15): 10 of 100
 
 /**/joy_to_twist:

@@ -10,6 +10,8 @@ Semantics follow teleop_twist_joy plus the thesis' rotation button:
 - dz is the smooth dead zone (7.15) with threshold `deadzone`. Axis or button -1 = unused.
 - The jaw: `jaw_open_button` held gives gripper_cmd +1, `jaw_close_button` -1 (both or neither: 0),
   only while enabled (`JawGate`: one 0 on release, then silence).
+- `stow_buttons` (two) pressed together while enabled ask pose_mover for stow, once per press
+  (`StowCombo`).
 Twist order: linear x, y, z [m/s], angular x, y, z (roll, pitch, yaw) [rad/s].
 """
 from __future__ import annotations
@@ -51,6 +53,7 @@ class JoyMapping:
     deadzone: float = 0.1
     jaw_open_button: int = 1
     jaw_close_button: int = 2
+    stow_buttons: tuple[int, int] = (6, 7)
 
     def problem(self) -> str | None:
         """Why this mapping is unusable (duplicate indices, bad scales), or None."""
@@ -65,10 +68,12 @@ class JoyMapping:
         if any(a < -1 for a in (*self.axis_linear, *self.axis_angular)):
             return 'axis indices must be >= -1 (-1 = unused)'
         buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button,
-                               self.jaw_open_button, self.jaw_close_button) if b >= 0]
+                               self.jaw_open_button, self.jaw_close_button, *self.stow_buttons) if b >= 0]
         if len(buttons) != len(set(buttons)):
-            return ('enable_button, enable_turbo_button, rotation_button, jaw_open_button and jaw_close_button '
-                    'must differ')
+            return ('enable_button, enable_turbo_button, rotation_button, jaw_open_button, jaw_close_button and '
+                    'stow_buttons must differ')
+        if len(self.stow_buttons) != 2 or (min(self.stow_buttons) < 0 <= max(self.stow_buttons)):
+            return f'stow_buttons: two buttons, or -1 -1 for none; got {list(self.stow_buttons)}'
         if self.require_enable_button and self.enable_button < 0 and self.enable_turbo_button < 0:
             return 'require_enable_button needs enable_button or enable_turbo_button'
         return None
@@ -79,7 +84,8 @@ class JoyMapping:
 
     def buttons_needed(self) -> int:
         """Length a buttons array must have for this mapping."""
-        used = [self.enable_turbo_button, self.rotation_button, self.jaw_open_button, self.jaw_close_button]
+        used = [self.enable_turbo_button, self.rotation_button, self.jaw_open_button, self.jaw_close_button,
+                *self.stow_buttons]
         if self.require_enable_button:
             used.append(self.enable_button)
         return max(used) + 1
@@ -272,3 +278,20 @@ class JawGate:
             self.active = False
             return 0.0
         return None
+
+
+@dataclass
+class StowCombo:
+    """The stow request: both `stow_buttons` pressed while enabled, once per press (rising edge)."""
+
+    mapping: JoyMapping = field(default_factory=JoyMapping)
+    held: bool = False
+
+    def on_joy(self, buttons: Sequence[int]) -> bool:
+        """Whether this valid Joy asks for stow."""
+        m = self.mapping
+        combo = (min(m.stow_buttons) >= 0 and is_enabled(m, buttons)
+                 and all(_pressed(buttons, b) for b in m.stow_buttons))
+        request = combo and not self.held
+        self.held = combo
+        return request

@@ -1,5 +1,7 @@
 """Node `joy_to_twist`: sensor_msgs/Joy on `joy` -> geometry_msgs/TwistStamped on `twist_cmd`, and the
 jaw buttons -> std_msgs/Float64 on `gripper_cmd` (+1 open, -1 close; one 0 on release; deadman held).
+The stow buttons pressed together with the deadman call `pose_mover/stow` (std_srvs/Trigger); the deadman
+released (or the joy stale) calls `pose_mover/abort`, so that a pose move stops when the pilot lets go.
 
 Mapping, dead zone, deadman and jaw gate live in `joy_mapping` (pure core). A Joy that the
 mapping cannot use (too few axes/buttons, NaN) is rejected, counted and logged.
@@ -13,11 +15,12 @@ from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node)
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
-from raptor_teleop.joy_mapping import DeadmanGate, JawGate, joy_problem
+from raptor_teleop.joy_mapping import DeadmanGate, JawGate, StowCombo, joy_problem
 from raptor_teleop.messages import twist_stamped
 from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
 
@@ -37,8 +40,10 @@ class JoyToTwist(Node):
         ], cross_check=mapping_problem, on_change=self._on_params)
         self._gate = DeadmanGate(mapping_from_values(self.params.as_dict()), self.params.joy_timeout)
         self._jaw = JawGate(self._gate.mapping, self.params.joy_timeout)
+        self._stow = StowCombo(self._gate.mapping)
         self._counts = {'received': 0, 'rejected': 0, 'published': 0, 'zero_on_release': 0, 'zero_on_stale': 0,
-                        'gripper_published': 0}
+                        'gripper_published': 0, 'stow_requests': 0, 'pose_aborts_requested': 0}
+        self._pose_clients = {n: self.create_client(Trigger, f'pose_mover/{n}') for n in ('stow', 'abort')}
         self._jaw_state = 'still'
         self._last_reason = ''
         self._rejected_at_report = 0
@@ -61,6 +66,7 @@ class JoyToTwist(Node):
         self._gate.mapping = mapping_from_values(self.params.as_dict())
         self._gate.timeout = self.params.joy_timeout
         self._jaw.mapping, self._jaw.timeout = self._gate.mapping, self.params.joy_timeout
+        self._stow.mapping = self._gate.mapping
 
     def _on_joy(self, msg: Joy) -> None:
         self._counts['received'] += 1
@@ -75,8 +81,23 @@ class JoyToTwist(Node):
         if twist is not None:
             if was_active and not self._gate.active:
                 self._counts['zero_on_release'] += 1
+                self._call_pose_mover('abort')
             self._publish(twist)
         self._publish_gripper(self._jaw.on_joy(self._now(), msg.buttons))
+        if self._stow.on_joy(msg.buttons):
+            self._call_pose_mover('stow')
+
+    def _call_pose_mover(self, name: str) -> None:
+        """pose_mover/NAME, not waited for; the reply is logged. A missing pose_mover: a warning on a stow."""
+        client = self._pose_clients[name]
+        if not client.service_is_ready():
+            if name == 'stow':
+                self.get_logger().warning(f'stow buttons pressed but {client.srv_name} is not available')
+            return
+        self._counts['stow_requests' if name == 'stow' else 'pose_aborts_requested'] += 1
+        future = client.call_async(Trigger.Request())
+        future.add_done_callback(lambda f: self.get_logger().info(
+            f'{client.srv_name}: {f.result().message}' if f.result() is not None else f'{client.srv_name} failed'))
 
     def _publish_gripper(self, command: float | None) -> None:
         if command is None:
@@ -90,6 +111,7 @@ class JoyToTwist(Node):
         twist = self._gate.on_tick(self._now())
         if twist is not None:
             self._counts['zero_on_stale'] += 1
+            self._call_pose_mover('abort')
             self.get_logger().warning(f'joy stale for more than {self._gate.timeout} s: zero twist sent')
             self._publish(twist)
 

@@ -44,6 +44,9 @@ def _specs() -> list[tuple[str, Any, str, float | None, float | None]]:
          'Held with the deadman: gripper_cmd +1, the jaw opens (default 1 = B; -1 = none).', -1, 63),
         ('jaw_close_button', _DEFAULT.jaw_close_button,
          'Held with the deadman: gripper_cmd -1, the jaw closes (default 2 = X; -1 = none).', -1, 63),
+        ('stow_buttons', list(_DEFAULT.stow_buttons),
+         'Two buttons pressed together with the deadman: pose_mover moves the arm to stow '
+         '(default 6 7 = Back + Start; -1 -1 = none).', -1, 63),
         ('deadzone', _DEFAULT.deadzone,
          'Smooth dead zone threshold on normalized axes (thesis 7.15: 10 of 100 = 0.1).', 0.0, 0.95),
     ]
@@ -72,6 +75,7 @@ def mapping_from_values(values: Mapping[str, Any]) -> JoyMapping:
         deadzone=float(values['deadzone']),
         jaw_open_button=int(values['jaw_open_button']),
         jaw_close_button=int(values['jaw_close_button']),
+        stow_buttons=tuple(int(b) for b in values['stow_buttons']),
     )
 
 

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from raptor_teleop.deadzone import smooth_deadzone
-from raptor_teleop.joy_mapping import (DeadmanGate, JawGate, JoyMapping, invert_twist, is_enabled,
+from raptor_teleop.joy_mapping import (DeadmanGate, JawGate, JoyMapping, StowCombo, invert_twist, is_enabled,
                                        jaw_command, joy_problem, map_joy, with_jaw)
 from raptor_teleop.joystick_sim import gripper_commands, load_profile, parse_profile
 
@@ -27,7 +27,7 @@ def joy(axes: dict[int, float] | None = None, pressed: tuple[int, ...] = ()) -> 
 
 def test_default_mapping_is_valid_and_sized_for_a_gamepad() -> None:
     assert M.problem() is None
-    assert M.axes_needed() == 5 and M.buttons_needed() == 6
+    assert M.axes_needed() == 5 and M.buttons_needed() == 8
 
 
 def test_sticks_drive_translation_with_dead_zone_and_scales() -> None:
@@ -197,3 +197,15 @@ def test_gripper_segments_are_checked() -> None:
     with pytest.raises(ValueError, match='need 0 <= start < end <= duration'):
         parse_profile('p', {**body, 'gripper': [{'start': 4, 'end': 6, 'action': 'open'}]}, {})
     assert parse_profile('p', body, {}).gripper == ()
+
+
+def test_stow_combo_asks_once_per_press_and_only_with_the_deadman() -> None:
+    combo = StowCombo(M)
+    both = (M.enable_button, *M.stow_buttons)
+    assert not combo.on_joy(joy(pressed=M.stow_buttons)[1])  # no deadman
+    assert combo.on_joy(joy(pressed=both)[1]) and not combo.on_joy(joy(pressed=both)[1])  # once per press
+    assert not combo.on_joy(joy(pressed=(M.enable_button, M.stow_buttons[0]))[1])  # one of the two: released
+    assert combo.on_joy(joy(pressed=both)[1])
+    assert not StowCombo(JoyMapping(stow_buttons=(-1, -1))).on_joy(joy(pressed=both)[1])
+    assert 'stow_buttons: two buttons' in JoyMapping(stow_buttons=(6, -1)).problem()
+    assert 'must differ' in JoyMapping(stow_buttons=(6, 4)).problem()

@@ -6,6 +6,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 from raptor_description.paths import share_file
 from raptor_teleop.deadzone import smooth_deadzone
@@ -145,4 +146,30 @@ def test_jaw_buttons_give_gripper_cmd_only_with_the_deadman(ros):
     send((M.enable_button, M.jaw_close_button), n=2)
     ros.spin_for(1.0)  # the joy goes stale while the jaw closes: one stop
     assert grip[-1] == 0.0 and grip.count(0.0) == 1 and set(grip[:-1]) == {-1.0}, grip
+    assert proc.poll() is None, ros.log(proc)
+
+
+def test_stow_buttons_call_pose_mover_and_releasing_the_deadman_aborts(ros):
+    """A stand-in pose_mover (this test's services) sees one stow per press of Back + Start with the
+    deadman, and one abort when the deadman is released."""
+    calls: list[str] = []
+
+    def service(name):
+        def handle(request, response):
+            calls.append(name)
+            response.success, response.message = True, name
+            return response
+        return ros.node.create_service(Trigger, f'/raptor/pose_mover/{name}', handle)
+
+    services = [service('stow'), service('abort')]
+    proc, pub, _ = start(ros)
+    ros.spin_for(1.0)  # the clients find the services
+    held = (M.enable_button, *M.stow_buttons)
+    for pressed in (M.stow_buttons, held, held, held, (M.enable_button,), held, ()):
+        pub.publish(make_joy({}, pressed=pressed))
+        ros.spin_for(0.2)
+    ros.spin_until(lambda: len(calls) >= 3, 5, f'pose_mover calls; got {calls}')
+    ros.spin_for(0.3)
+    assert calls == ['stow', 'stow', 'abort'], calls
+    assert 'pose_mover/stow: stow' in ros.log(proc) and services
     assert proc.poll() is None, ros.log(proc)
