@@ -12,6 +12,9 @@ Keep-out (`keep_out_file`, `safety_margin`, `slowdown_distance`): the volumes la
 A twist older than `twist_timeout` (receipt time, node clock) is stale: the rates
 ramp down and the arm holds. A twist that changes the command by more than `revise_twist`
 is applied at once: the current period's setpoint is recomputed and sent again (`IKLoop`).
+Joint jog: sub `joint_jog` (sensor_msgs/JointState: names and velocities [rad/s] of the joints to
+move, the others 0; `joint_jog.jog_rates` refuses and counts bad ones): while fresh (`twist_timeout`)
+and newer than the twist, the rates go through the same limits and keep-out stages (`RateIK.step_joints`).
 Yields to pose_mover (sub `pose_mover/state`, std_msgs/String; `PoseMoverGate`): while it waits
 for the arm to stop, twists are ignored (counted `twists_ignored_pose_mover`) and the rates ramp
 down; while it moves the arm, no setpoints are sent; afterwards the IK resyncs to joint_states.
@@ -40,6 +43,7 @@ from raptor_description.time_msgs import from_ns
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.ik_loop import IKLoop
+from raptor_ik.joint_jog import jog_rates
 from raptor_ik.keep_out import KeepOut, KeepOutError, load_keep_out
 from raptor_ik.keep_out_msgs import ClearancePublisher, volume_markers
 from raptor_ik.pose_mover_gate import STOPPING, TELEOP, YIELD, PoseMoverGate
@@ -140,7 +144,7 @@ class DlsIkNode(Node):
             'cycles', 'setpoints', 'twists', 'twists_rejected_nonfinite', 'twists_rejected_frame',
             'twists_rejected_speed', 'joint_states', 'joint_states_rejected', 'resyncs_requested',
             'stale_cycles', 'singularity_cycles', 'joint_limit_cycles', 'keep_out_cycles',
-            'twists_ignored_pose_mover', 'pose_mover_cycles', 'pose_mover_resyncs'), 0)
+            'twists_ignored_pose_mover', 'pose_mover_cycles', 'pose_mover_resyncs', 'jogs', 'jogs_rejected'), 0)
         self.pose_mover = PoseMoverGate()
         self.mode = TELEOP
         self._resyncs_logged = 0
@@ -156,6 +160,7 @@ class DlsIkNode(Node):
         self.pub = lean_publisher(self, JointTrajectory, 'joint_setpoint', 10)
         self.twist_sub = lean_subscription(self, TwistStamped, 'twist_cmd', self._on_twist, 10)
         lean_subscription(self, JointState, 'joint_states', self._on_joint_states, 10)
+        lean_subscription(self, JointState, 'joint_jog', self._on_jog, 10)
         self.create_service(Trigger, '~/resync', self._on_resync)
         self.create_subscription(String, 'pose_mover/state',
                                  lambda m: self.pose_mover.on_state(m.data, self._now_ns() * 1e-9), LATCHED_QOS)
@@ -207,6 +212,19 @@ class DlsIkNode(Node):
         if self.ik_loop.set_twist(v, frame, now):
             step, remaining = self.ik_loop.revise(now)
             self._publish(step, remaining)
+
+    def _on_jog(self, msg: JointState) -> None:
+        try:
+            rates = jog_rates(self.joint_names, msg.name, msg.velocity, self.model.velocity_limit)
+        except ValueError as exc:
+            self.counts['jogs_rejected'] += 1
+            self.get_logger().warn(f'rejected: {exc}', throttle_duration_sec=1.0)
+            return
+        if self.mode != TELEOP:
+            self.counts['twists_ignored_pose_mover'] += 1
+            return
+        self.counts['jogs'] += 1
+        self.ik_loop.set_jog(rates, self._now_ns() * 1e-9)
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:

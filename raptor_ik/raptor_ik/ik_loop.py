@@ -8,7 +8,9 @@
   stall is dropped (counted in ms);
 - the commanded joints deviating from the measured ones by more than `resync_threshold` on a joint
   resynchronise the IK to the measurement (0: never).
-`drop_twist()` forgets the twist, `skip(now)` marks a tick another node commands (pose_mover).
+`set_jog(rates, now)` takes joint rates (joint jog): while fresh (`twist_timeout`) and newer than the
+twist, ticks step them (`RateIK.step_joints`) instead of the twist. `drop_twist()` forgets both,
+`skip(now)` marks a tick another node commands (pose_mover).
 `set_twist(...)` returns whether the twist changes the command by more than `revise_twist` on a
 component (m/s, rad/s; 0: never): then `revise(now)` recomputes the current period's step with it
 at once, from the state before that step, instead of waiting for the next tick.
@@ -45,6 +47,8 @@ class IKLoop:
         self._last_dt = 0.0
         self._used: np.ndarray | None = None  # the twist of the last step (None: stale)
         self._used_frame = BASE_FRAME
+        self._jog: np.ndarray | None = None
+        self._jog_time = -math.inf
 
     def set_twist(self, twist: np.ndarray, frame: str, now: float) -> bool:
         """Take a twist received at now [s]; whether it changes the current step enough to revise it."""
@@ -58,13 +62,22 @@ class IKLoop:
             change = max(change, float(np.max(np.abs(twist))), float(np.max(np.abs(before))))
         return change > self.revise_twist
 
+    def set_jog(self, rates: np.ndarray, now: float) -> None:
+        """Take joint rates [rad/s] received at now [s]."""
+        self._jog, self._jog_time = rates, now
+
+    def _fresh_jog(self, now: float) -> np.ndarray | None:
+        if self._jog is None or now - self._jog_time > self.twist_timeout or self._jog_time < self._twist_time:
+            return None
+        return self._jog
+
     def drop_twist(self) -> None:
-        """Forget the latest twist: the next ticks step with none (ramp down, hold)."""
-        self._twist = None
+        """Forget the latest twist and joint rates: the next ticks step with none (ramp down, hold)."""
+        self._twist = self._jog = None
 
     def skip(self, now: float) -> None:
         """A tick at now [s] that another node commands instead (no step, no catch-up later)."""
-        self._twist, self._used = None, None
+        self._twist, self._used, self._jog = None, None, None
         if self._last_tick is not None:
             self._last_tick = now
 
@@ -86,10 +99,12 @@ class IKLoop:
         if self.resync_threshold > 0.0 and self.ik.deviation(q_measured) > self.resync_threshold:
             self.ik.resync(q_measured)
             self.counts['resyncs_automatic'] += 1
-        twist = self._fresh_twist(now)
+        twist, jog = self._fresh_twist(now), self._fresh_jog(now)
         n = max(1, math.ceil(dt / period - 1e-9))
         for _ in range(n):
-            step = self.ik.step(dt / n, twist, self._frame)
+            step = self.ik.step_joints(dt / n, jog) if jog is not None else self.ik.step(dt / n, twist, self._frame)
+        if jog is not None:
+            twist = None  # a twist arriving now revises from a step without one
         self.counts['catch_up_steps'] += n - 1
         self._last_dt = dt / n
         self._used, self._used_frame = twist, self._frame

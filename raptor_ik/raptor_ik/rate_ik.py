@@ -218,6 +218,38 @@ class RateIK:
         return IKStep(q=self._q.copy(), qd=qd.copy(), qdd=self._qdd.copy(), result=res,
                       error=error, stale=twist is None, clearance=clearance)
 
+    def step_joints(self, dt: float, rates: np.ndarray) -> IKStep:
+        """Advance dt [s] with commanded joint rates [rad/s] (joint jog) through the same velocity,
+        acceleration, position-limit and keep-out stages as a twist; the desired pose then follows the arm."""
+        if not dt > 0.0:
+            raise ValueError(f'dt: {dt} must be > 0')
+        cfg = self.config
+        qd = as_vector('joint rates', rates)
+        self._before_step = self._state()
+        q = self._q
+        p, R, J = pose_and_jacobian(self.model, q)
+        svd = solvers.jacobian_svd(J)
+        res = solvers.make_result(qd, svd[1])
+        k = limits.velocity_scale(qd, cfg.velocity_scale * self.model.velocity_limit)
+        if k < 1.0:
+            res.reason = Reason.VELOCITY_LIMIT
+        qd, accel_limited = limits.limit_acceleration(qd * k, self._qd, dt, cfg.acceleration_limit)
+        res.scale, res.scaled = k, k < 1.0 or accel_limited
+        qd, clamped = limits.clamp_to_position_limits(q, qd, dt, self._lower, self._upper, cfg.limit_deceleration)
+        if clamped:
+            res.clamped, res.reason = True, Reason.JOINT_LIMIT
+        clearance = None
+        if self._keep_out is not None:
+            qd, clearance = self._avoid(q, qd, dt, svd, res, True, recover=True)
+        res.qd = qd
+        a = dt / (cfg.accel_filter_tau + dt)
+        self._qdd = self._qdd + a * ((qd - self._qd) / dt - self._qdd)
+        self._qd = qd
+        self._q = q + qd * dt
+        self._sync_desired = True
+        return IKStep(q=self._q.copy(), qd=qd.copy(), qdd=self._qdd.copy(), result=res,
+                      error=np.zeros(6), stale=False, clearance=clearance)
+
     def _avoid(self, q: np.ndarray, qd: np.ndarray, dt: float, svd, res: IKResult,
                limited: bool, recover: bool) -> tuple[np.ndarray, Clearance]:
         """The keep-out stage (`avoidance`): qd within every closing-speed bound.

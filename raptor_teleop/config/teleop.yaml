@@ -17,6 +17,10 @@
     jaw_open_button: 1        # B: the jaw opens (gripper_cmd +1) while held with the deadman
     jaw_close_button: 2       # X: the jaw closes (gripper_cmd -1) while held with the deadman
     stow_buttons: [6, 7]      # Back + Start with the deadman: pose_mover stows the arm
+    mode_button: 3            # Y: Cartesian rate mode <-> joint mode
+    joint_select_button: 5    # RB in joint mode: the next joint
+    axis_jog: 1               # joint mode: left stick up/down drives the selected joint
+    scale_jog: 0.5            # rad/s at full deflection
     deadzone: 0.1             # thesis (7.15): 10 of 100
 
 /**/joy_to_twist:

@@ -12,6 +12,10 @@ Semantics follow teleop_twist_joy plus the thesis' rotation button:
   only while enabled (`JawGate`: one 0 on release, then silence).
 - `stow_buttons` (two) pressed together while enabled ask pose_mover for stow, once per press
   (`StowCombo`).
+- Joint mode (`JogMode`): `mode_button` toggles between Cartesian rate mode and joint mode; in
+  joint mode `joint_select_button` (by default the rotation button, which has no use there)
+  cycles the selected joint and `axis_jog` drives it at `scale_jog` * dz(axis) rad/s (`JogGate`:
+  while enabled, one 0 on release or stale input).
 Twist order: linear x, y, z [m/s], angular x, y, z (roll, pitch, yaw) [rad/s].
 """
 from __future__ import annotations
@@ -54,6 +58,10 @@ class JoyMapping:
     jaw_open_button: int = 1
     jaw_close_button: int = 2
     stow_buttons: tuple[int, int] = (6, 7)
+    mode_button: int = 3
+    joint_select_button: int = 5
+    axis_jog: int = 1
+    scale_jog: float = 0.5
 
     def problem(self) -> str | None:
         """Why this mapping is unusable (duplicate indices, bad scales), or None."""
@@ -68,10 +76,15 @@ class JoyMapping:
         if any(a < -1 for a in (*self.axis_linear, *self.axis_angular)):
             return 'axis indices must be >= -1 (-1 = unused)'
         buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button,
-                               self.jaw_open_button, self.jaw_close_button, *self.stow_buttons) if b >= 0]
+                               self.jaw_open_button, self.jaw_close_button, *self.stow_buttons,
+                               self.mode_button) if b >= 0]
         if len(buttons) != len(set(buttons)):
-            return ('enable_button, enable_turbo_button, rotation_button, jaw_open_button, jaw_close_button and '
-                    'stow_buttons must differ')
+            return ('enable_button, enable_turbo_button, rotation_button, jaw_open_button, jaw_close_button, '
+                    'stow_buttons and mode_button must differ')
+        if self.joint_select_button >= 0 and self.joint_select_button in set(buttons) - {self.rotation_button}:
+            return 'joint_select_button may share only the rotation_button (unused in joint mode)'
+        if not math.isfinite(self.scale_jog) or self.axis_jog < -1:
+            return f'scale_jog must be finite and axis_jog >= -1, got {self.scale_jog}, {self.axis_jog}'
         if len(self.stow_buttons) != 2 or (min(self.stow_buttons) < 0 <= max(self.stow_buttons)):
             return f'stow_buttons: two buttons, or -1 -1 for none; got {list(self.stow_buttons)}'
         if self.require_enable_button and self.enable_button < 0 and self.enable_turbo_button < 0:
@@ -80,12 +93,12 @@ class JoyMapping:
 
     def axes_needed(self) -> int:
         """Length an axes array must have for this mapping."""
-        return max((*self.axis_linear, *self.axis_angular)) + 1
+        return max((*self.axis_linear, *self.axis_angular, self.axis_jog)) + 1
 
     def buttons_needed(self) -> int:
         """Length a buttons array must have for this mapping."""
         used = [self.enable_turbo_button, self.rotation_button, self.jaw_open_button, self.jaw_close_button,
-                *self.stow_buttons]
+                *self.stow_buttons, self.mode_button, self.joint_select_button]
         if self.require_enable_button:
             used.append(self.enable_button)
         return max(used) + 1
@@ -295,3 +308,74 @@ class StowCombo:
         request = combo and not self.held
         self.held = combo
         return request
+
+
+@dataclass
+class JogMode:
+    """Cartesian or joint mode and the selected joint (index into `joint_names`), from button presses."""
+
+    mapping: JoyMapping = field(default_factory=JoyMapping)
+    joint_names: tuple[str, ...] = tuple(f'raptor_joint{i}' for i in range(1, 7))
+    joint_mode: bool = False
+    joint: int = 0
+    _held: tuple[bool, bool] = (False, False)
+
+    @property
+    def mode(self) -> str:
+        """'joint' or 'cartesian'."""
+        return 'joint' if self.joint_mode else 'cartesian'
+
+    @property
+    def joint_name(self) -> str:
+        """The selected joint."""
+        return self.joint_names[self.joint]
+
+    def on_buttons(self, buttons: Sequence[int]) -> bool:
+        """Apply the mode and select presses (rising edges) of a valid Joy; whether the mode changed."""
+        m = self.mapping
+        pressed = (_pressed(buttons, m.mode_button), _pressed(buttons, m.joint_select_button))
+        toggled = pressed[0] and not self._held[0]
+        if toggled:
+            self.joint_mode = not self.joint_mode
+        elif self.joint_mode and pressed[1] and not self._held[1]:
+            self.joint = (self.joint + 1) % len(self.joint_names)
+        self._held = pressed
+        return toggled
+
+    def rate(self, axes: Sequence[float]) -> float:
+        """The selected joint's rate [rad/s] for a valid Joy (ignores the deadman)."""
+        m = self.mapping
+        if m.axis_jog < 0:
+            return 0.0
+        return float(m.scale_jog * smooth_deadzone(float(np.clip(axes[m.axis_jog], -1.0, 1.0)), m.deadzone))
+
+
+@dataclass
+class JogGate:
+    """Which Joy messages become joint_jog: every valid enabled one in joint mode; exactly one 0 on
+    release, on leaving joint mode or when no valid Joy arrived for `timeout` s; then silence."""
+
+    timeout: float = 0.5
+    active: bool = False
+    last_joy: float | None = None
+
+    def on_joy(self, now: float, enabled: bool, rate: float) -> float | None:
+        """The rate to publish for a valid Joy in joint mode at `now`, or None."""
+        self.last_joy = now
+        if enabled:
+            self.active = True
+            return rate
+        return self.stop()
+
+    def stop(self) -> float | None:
+        """0 when jogging (then silence), else None."""
+        if self.active:
+            self.active = False
+            return 0.0
+        return None
+
+    def on_tick(self, now: float) -> float | None:
+        """0 when the Joy input went stale while jogging, else None."""
+        if self.active and self.last_joy is not None and now - self.last_joy > self.timeout:
+            return self.stop()
+        return None

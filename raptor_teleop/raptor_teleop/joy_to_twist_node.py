@@ -2,6 +2,9 @@
 jaw buttons -> std_msgs/Float64 on `gripper_cmd` (+1 open, -1 close; one 0 on release; deadman held).
 The stow buttons pressed together with the deadman call `pose_mover/stow` (std_srvs/Trigger); the deadman
 released (or the joy stale) calls `pose_mover/abort`, so that a pose move stops when the pilot lets go.
+Joint mode (`mode_button`): the jog axis drives the selected joint (`joint_select_button` cycles it) on
+`joint_jog` (sensor_msgs/JointState: one name and its velocity [rad/s]) for dls_ik, deadman held, one 0 on
+release; no twists meanwhile. Mode and joint are on /diagnostics.
 
 Mapping, dead zone, deadman and jaw gate live in `joy_mapping` (pure core). A Joy that the
 mapping cannot use (too few axes/buttons, NaN) is rejected, counted and logged.
@@ -13,14 +16,15 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
-from sensor_msgs.msg import Joy
+from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node)
+from raptor_description.config import load_config
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
-from raptor_teleop.joy_mapping import DeadmanGate, JawGate, StowCombo, joy_problem
+from raptor_teleop.joy_mapping import DeadmanGate, JawGate, JogGate, JogMode, StowCombo, is_enabled, joy_problem
 from raptor_teleop.messages import twist_stamped
 from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
 
@@ -41,14 +45,17 @@ class JoyToTwist(Node):
         self._gate = DeadmanGate(mapping_from_values(self.params.as_dict()), self.params.joy_timeout)
         self._jaw = JawGate(self._gate.mapping, self.params.joy_timeout)
         self._stow = StowCombo(self._gate.mapping)
+        self._mode = JogMode(self._gate.mapping, load_config().joints.names)
+        self._jog = JogGate(self.params.joy_timeout)
         self._counts = {'received': 0, 'rejected': 0, 'published': 0, 'zero_on_release': 0, 'zero_on_stale': 0,
-                        'gripper_published': 0, 'stow_requests': 0, 'pose_aborts_requested': 0}
+                        'gripper_published': 0, 'stow_requests': 0, 'pose_aborts_requested': 0, 'jogs_published': 0}
         self._pose_clients = {n: self.create_client(Trigger, f'pose_mover/{n}') for n in ('stow', 'abort')}
         self._jaw_state = 'still'
         self._last_reason = ''
         self._rejected_at_report = 0
         self._pub = lean_publisher(self, TwistStamped, 'twist_cmd', 10)
         self._gripper_pub = lean_publisher(self, Float64, 'gripper_cmd', 10)
+        self._jog_pub = lean_publisher(self, JointState, 'joint_jog', 10)
         lean_subscription(self, Joy, 'joy', self._on_joy, 10)
         self.create_timer(0.02, self._on_tick)
         self._diag = DiagnosticsPublisher(self)
@@ -66,7 +73,8 @@ class JoyToTwist(Node):
         self._gate.mapping = mapping_from_values(self.params.as_dict())
         self._gate.timeout = self.params.joy_timeout
         self._jaw.mapping, self._jaw.timeout = self._gate.mapping, self.params.joy_timeout
-        self._stow.mapping = self._gate.mapping
+        self._stow.mapping = self._mode.mapping = self._gate.mapping
+        self._jog.timeout = self.params.joy_timeout
 
     def _on_joy(self, msg: Joy) -> None:
         self._counts['received'] += 1
@@ -76,8 +84,24 @@ class JoyToTwist(Node):
             self._last_reason = reason
             self.get_logger().warning(f'joy rejected: {reason}', throttle_duration_sec=2.0)
             return
-        was_active = self._gate.active
-        twist = self._gate.on_joy(self._now(), msg.axes, msg.buttons)
+        now = self._now()
+        if self._mode.on_buttons(msg.buttons):  # a mode change stops what the other mode drove
+            self.get_logger().info(f'mode: {self._mode.mode}' + (f', {self._mode.joint_name}'
+                                                                 if self._mode.joint_mode else ''))
+            if self._gate.active:
+                self._gate.active = False
+                self._publish(np.zeros(6))
+            self._publish_jog(self._jog.stop())
+        if self._mode.joint_mode:
+            enabled = is_enabled(self._gate.mapping, msg.buttons)
+            if self._jog.active and not enabled:
+                self._call_pose_mover('abort')
+            self._publish_jog(self._jog.on_joy(now, enabled, self._mode.rate(msg.axes)))
+            self._gate.last_joy = now
+            twist = None
+        else:
+            was_active = self._gate.active
+            twist = self._gate.on_joy(now, msg.axes, msg.buttons)
         if twist is not None:
             if was_active and not self._gate.active:
                 self._counts['zero_on_release'] += 1
@@ -99,6 +123,12 @@ class JoyToTwist(Node):
         future.add_done_callback(lambda f: self.get_logger().info(
             f'{client.srv_name}: {f.result().message}' if f.result() is not None else f'{client.srv_name} failed'))
 
+    def _publish_jog(self, rate: float | None) -> None:
+        if rate is None:
+            return
+        self._jog_pub.publish(JointState(name=[self._mode.joint_name], velocity=[rate]))
+        self._counts['jogs_published'] += 1
+
     def _publish_gripper(self, command: float | None) -> None:
         if command is None:
             return
@@ -108,6 +138,10 @@ class JoyToTwist(Node):
 
     def _on_tick(self) -> None:
         self._publish_gripper(self._jaw.on_tick(self._now()))
+        jog = self._jog.on_tick(self._now())
+        if jog is not None:
+            self._publish_jog(jog)
+            self._call_pose_mover('abort')
         twist = self._gate.on_tick(self._now())
         if twist is not None:
             self._counts['zero_on_stale'] += 1
@@ -121,9 +155,12 @@ class JoyToTwist(Node):
 
     def _publish_diagnostics(self) -> None:
         values: dict[str, Any] = dict(self._counts)
-        values['state'] = 'stale' if self._gate.stale else ('enabled' if self._gate.active else 'idle')
+        values['state'] = 'stale' if self._gate.stale else ('enabled' if self._gate.active or self._jog.active
+                                                            else 'idle')
         values['last_rejection'] = self._last_reason
         values['jaw'] = self._jaw_state
+        values['mode'] = self._mode.mode
+        values['joint'] = self._mode.joint_name if self._mode.joint_mode else ''
         new_rejects = self._counts['rejected'] - self._rejected_at_report
         self._rejected_at_report = self._counts['rejected']
         if new_rejects and not self._counts['published']:
@@ -133,7 +170,7 @@ class JoyToTwist(Node):
         elif self._gate.stale:
             level, text = WARN, 'joy input stale'
         else:
-            level, text = OK, values['state']
+            level, text = OK, values['state'] + (f', joint mode: {values["joint"]}' if self._mode.joint_mode else '')
         self._diag.publish(level, text, values)
 
 

@@ -47,6 +47,14 @@ def _specs() -> list[tuple[str, Any, str, float | None, float | None]]:
         ('stow_buttons', list(_DEFAULT.stow_buttons),
          'Two buttons pressed together with the deadman: pose_mover moves the arm to stow '
          '(default 6 7 = Back + Start; -1 -1 = none).', -1, 63),
+        ('mode_button', _DEFAULT.mode_button,
+         'Toggles Cartesian rate mode and joint mode (default 3 = Y; -1 = Cartesian only).', -1, 63),
+        ('joint_select_button', _DEFAULT.joint_select_button,
+         'Joint mode: selects the next joint (default 5 = RB, the rotation button; -1 = none).', -1, 63),
+        ('axis_jog', _DEFAULT.axis_jog, 'Joint mode: the axis that drives the selected joint (default 1, '
+         'left stick up/down).', -1, 63),
+        ('scale_jog', _DEFAULT.scale_jog, 'Joint mode: the joint rate at full deflection [rad/s] (dls_ik '
+         'limits it to the joint velocity limits).', -10.0, 10.0),
         ('deadzone', _DEFAULT.deadzone,
          'Smooth dead zone threshold on normalized axes (thesis 7.15: 10 of 100 = 0.1).', 0.0, 0.95),
     ]
@@ -76,6 +84,10 @@ def mapping_from_values(values: Mapping[str, Any]) -> JoyMapping:
         jaw_open_button=int(values['jaw_open_button']),
         jaw_close_button=int(values['jaw_close_button']),
         stow_buttons=tuple(int(b) for b in values['stow_buttons']),
+        mode_button=int(values['mode_button']),
+        joint_select_button=int(values['joint_select_button']),
+        axis_jog=int(values['axis_jog']),
+        scale_jog=float(values['scale_jog']),
     )
 
 

@@ -7,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from raptor_teleop.deadzone import smooth_deadzone
-from raptor_teleop.joy_mapping import (DeadmanGate, JawGate, JoyMapping, StowCombo, invert_twist, is_enabled,
+from raptor_teleop.joy_mapping import (DeadmanGate, JawGate, JogGate, JogMode, JoyMapping, StowCombo, invert_twist,
+                                       is_enabled,
                                        jaw_command, joy_problem, map_joy, with_jaw)
 from raptor_teleop.joystick_sim import gripper_commands, load_profile, parse_profile
 
@@ -209,3 +210,35 @@ def test_stow_combo_asks_once_per_press_and_only_with_the_deadman() -> None:
     assert not StowCombo(JoyMapping(stow_buttons=(-1, -1))).on_joy(joy(pressed=both)[1])
     assert 'stow_buttons: two buttons' in JoyMapping(stow_buttons=(6, -1)).problem()
     assert 'must differ' in JoyMapping(stow_buttons=(6, 4)).problem()
+
+
+def test_jog_mode_toggles_on_the_mode_button_and_cycles_the_joint_in_joint_mode() -> None:
+    mode = JogMode(M)
+    assert mode.mode == 'cartesian'
+    assert not mode.on_buttons(joy(pressed=(M.joint_select_button,))[1]) and mode.joint == 0  # Cartesian: RB rotates
+    assert mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'joint'
+    assert not mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'joint'  # held: once
+    select = joy(pressed=(M.joint_select_button,))[1]
+    joints = []
+    for buttons in (select, select, joy()[1], select):  # press, hold, release, press
+        mode.on_buttons(buttons)
+        joints.append(mode.joint)
+    assert joints == [1, 1, 1, 2]
+    assert mode.joint_name == 'raptor_joint3'
+    assert mode.rate(joy({M.axis_jog: 1.0})[0]) == pytest.approx(M.scale_jog * smooth_deadzone(1.0, 0.1))
+    assert mode.rate(joy({M.axis_jog: 0.05})[0]) == 0.0  # dead zone
+    mode.on_buttons(joy()[1])
+    assert mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'cartesian'
+    assert 'may share only the rotation_button' in JoyMapping(joint_select_button=M.enable_button).problem()
+    assert 'must differ' in JoyMapping(mode_button=M.jaw_open_button).problem()
+
+
+def test_jog_gate_sends_rates_while_enabled_and_one_zero_after() -> None:
+    g = JogGate(timeout=0.5)
+    assert g.on_joy(0.0, False, 0.3) is None
+    assert g.on_joy(0.1, True, 0.3) == 0.3 and g.on_joy(0.2, True, -0.1) == -0.1
+    assert g.on_joy(0.3, False, 0.3) == 0.0 and g.on_joy(0.4, False, 0.3) is None
+    g.on_joy(0.5, True, 0.2)
+    assert g.on_tick(0.9) is None and g.on_tick(1.1) == 0.0 and g.on_tick(1.2) is None
+    g.on_joy(2.0, True, 0.2)
+    assert g.stop() == 0.0 and g.stop() is None

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
-from sensor_msgs.msg import Joy
+from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
@@ -172,4 +172,41 @@ def test_stow_buttons_call_pose_mover_and_releasing_the_deadman_aborts(ros):
     ros.spin_for(0.3)
     assert calls == ['stow', 'stow', 'abort'], calls
     assert 'pose_mover/stow: stow' in ros.log(proc) and services
+    assert proc.poll() is None, ros.log(proc)
+
+
+def test_joint_mode_jogs_the_selected_joint_and_reports_mode_and_joint(ros):
+    """Y switches to joint mode (a zero twist first), the left stick then drives raptor_joint1 on joint_jog,
+    RB selects raptor_joint2; releasing the deadman sends one zero; mode and joint are on /diagnostics."""
+    proc, pub, got = start(ros, '-p', 'diagnostics_period:=0.2')
+    jogs: list[JointState] = []
+    diags: list[dict] = []
+    ros.node.create_subscription(JointState, '/raptor/joint_jog', jogs.append, 50)
+    ros.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.extend(
+        {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith('joy_to_twist')), 50)
+    ros.spin_until(lambda: ros.node.count_publishers('/raptor/joint_jog') > 0, 10, 'joint_jog publisher')
+    ros.spin_for(0.5)
+
+    def send(axes, pressed, n=3):
+        for _ in range(n):
+            pub.publish(make_joy(axes, pressed=pressed))
+            ros.spin_for(0.05)
+        ros.spin_for(0.2)
+
+    send({1: 0.8}, (M.enable_button,))  # Cartesian: twists
+    n_twists = len(got)
+    assert n_twists >= 3 and got[-1].twist.linear.x > 0.1
+    send({1: 0.8}, (M.enable_button, M.mode_button), n=1)  # joint mode: one zero twist, then jogs
+    send({1: 0.8}, (M.enable_button,))
+    assert twist_array(got[n_twists]) == [0.0] * 6 and len(got) == n_twists + 1
+    rate = M.scale_jog * float(smooth_deadzone(0.8, 0.1))
+    assert jogs and all(list(j.name) == ['raptor_joint1'] and abs(j.velocity[0] - rate) < 1e-6 for j in jogs)
+    send({1: -0.8}, (M.enable_button, M.joint_select_button), n=1)
+    send({1: -0.8}, (M.enable_button,))
+    assert list(jogs[-1].name) == ['raptor_joint2'] and abs(jogs[-1].velocity[0] + rate) < 1e-6
+    n_jogs = len(jogs)
+    send({1: -0.8}, ())  # deadman released: one zero
+    assert len(jogs) == n_jogs + 1 and jogs[-1].velocity[0] == 0.0
+    ros.spin_until(lambda: diags and diags[-1].get('mode') == 'joint' and diags[-1].get('joint') == 'raptor_joint2',
+                   5, f'mode and joint on /diagnostics; got {diags[-1:]}')
     assert proc.poll() is None, ros.log(proc)
