@@ -30,3 +30,5 @@
     revise_twist: 0.02  # A twist that changes the command by more than this [m/s, rad/s] is applied at once; 0 = at the next tick.
     resync_threshold: 0.2  # Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.
     keep_out_file: ''  # Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.
+    camera_frame: 'camera'  # Name of the camera's frame, a third frame for twist_cmd.
+    camera_pose: [0.45, -0.55, -0.2, 0.0, 0.5235987755982988, 0.0]  # The camera in raptor_base: x, y, z [m], roll, pitch, yaw [rad] (x along the view, z up).

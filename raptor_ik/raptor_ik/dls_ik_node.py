@@ -1,7 +1,8 @@
 """dls_ik: commanded twists -> joint setpoints at a fixed rate (thin rclpy shell around `IKLoop`).
 
-Sub `twist_cmd` (geometry_msgs/TwistStamped, frame raptor_base or raptor_tool by
-header.frame_id, empty -> `default_frame`), `joint_states` (sensor_msgs/JointState).
+Sub `twist_cmd` (geometry_msgs/TwistStamped, frame raptor_base, raptor_tool or `camera_frame` by
+header.frame_id, empty -> `default_frame`; a camera twist is rotated into raptor_base by
+`camera_pose`, `twist_frames`; the camera's pose is latched on /tf_static), `joint_states` (sensor_msgs/JointState).
 Pub `joint_setpoint` (trajectory_msgs/JointTrajectory, one point: positions,
 velocities, accelerations) every 1/`rate` s once the first joint_states has
 arrived, `/diagnostics` at most twice a second (and on a change of level). Service `~/resync` (std_srvs/Trigger).
@@ -26,10 +27,11 @@ from typing import Callable
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from geometry_msgs.msg import TwistStamped
+from geometry_msgs.msg import TransformStamped, TwistStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import MarkerArray
@@ -39,6 +41,7 @@ from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.ros_node import (ERROR, LATCHED_QOS, OK, WARN, DiagnosticsPublisher, Params,
                                          ParamSpec, level_value, lean_publisher, lean_subscription,
                                          run_node, with_loop_status)
+from raptor_description.tf_tree import quaternion
 from raptor_description.time_msgs import from_ns
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel
@@ -49,6 +52,7 @@ from raptor_ik.keep_out_msgs import ClearancePublisher, volume_markers
 from raptor_ik.pose_mover_gate import STOPPING, TELEOP, YIELD, PoseMoverGate
 from raptor_ik.rate_ik import RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
+from raptor_ik.twist_frames import CameraFrame, camera_problem, twist_for_ik
 
 _NEAR_SINGULAR = (Reason.NEAR_SINGULAR, Reason.SINGULAR, Reason.DAMPED,
                   Reason.SINGULARITY_SCALED, Reason.SINGULARITY_STOP)
@@ -109,6 +113,11 @@ SPECS = _CONFIG_SPECS + (
               min=0.0, max=10.0),
     ParamSpec('keep_out_file', '', 'Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.',
               read_only=True),
+    ParamSpec('camera_frame', 'camera', "Name of the camera's frame, a third frame for twist_cmd.", read_only=True),
+    ParamSpec('camera_pose', [0.45, -0.55, -0.2, 0.0, 0.5235987755982988, 0.0],
+              'The camera in raptor_base: x, y, z [m], roll, pitch, yaw [rad] (URDF rpy; x along the view, '
+              'z up). Default: the camera housing of keep_out.yaml, looking forward and 30 deg down.',
+              read_only=True),
 )
 
 
@@ -126,7 +135,7 @@ def cross_check(values) -> str | None:
     for gain in ('position_gain', 'orientation_gain'):
         if values[gain] > values['rate']:
             return f'{gain} {values[gain]} / rate {values["rate"]} must be <= 1 (discrete loop stability)'
-    return None
+    return camera_problem(values['camera_frame'], list(values['camera_pose']))
 
 
 class DlsIkNode(Node):
@@ -157,6 +166,9 @@ class DlsIkNode(Node):
         self.diag = DiagnosticsPublisher(self)
         self.create_publisher(MarkerArray, 'keep_out_markers', LATCHED_QOS).publish(volume_markers(volumes))
         self.clearance = ClearancePublisher(self)
+        pose = [float(v) for v in p.camera_pose]
+        self.camera = CameraFrame(p.camera_frame, tuple(pose[:3]), tuple(pose[3:]))
+        self._publish_camera_frame()
         self.pub = lean_publisher(self, JointTrajectory, 'joint_setpoint', 10)
         self.twist_sub = lean_subscription(self, TwistStamped, 'twist_cmd', self._on_twist, 10)
         lean_subscription(self, JointState, 'joint_states', self._on_joint_states, 10)
@@ -194,9 +206,11 @@ class DlsIkNode(Node):
             self.counts['twists_rejected_nonfinite'] += 1
             self.get_logger().warn('twist_cmd rejected: NaN/Inf', throttle_duration_sec=1.0)
             return
-        if frame not in TWIST_FRAMES:
+        try:
+            v, frame = twist_for_ik(v, frame, self.camera)
+        except ValueError as exc:
             self.counts['twists_rejected_frame'] += 1
-            self.get_logger().warn(f'twist_cmd rejected: unknown frame {frame!r}', throttle_duration_sec=1.0)
+            self.get_logger().warn(f'twist_cmd rejected: {exc}', throttle_duration_sec=1.0)
             return
         p = self.params
         if np.linalg.norm(v[:3]) > p.max_linear_speed or np.linalg.norm(v[3:]) > p.max_angular_speed:
@@ -225,6 +239,17 @@ class DlsIkNode(Node):
             return
         self.counts['jogs'] += 1
         self.ik_loop.set_jog(rates, self._now_ns() * 1e-9)
+
+    def _publish_camera_frame(self) -> None:
+        """raptor_base -> the camera on /tf_static (latched), so that viewers show where it looks from."""
+        t = TransformStamped()
+        t.header.stamp = self.get_clock().now().to_msg()
+        t.header.frame_id, t.child_frame_id = BASE_FRAME, self.camera.name
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = self.camera.xyz
+        r = t.transform.rotation
+        r.x, r.y, r.z, r.w = quaternion(self.camera.rotation)
+        self._tf_static = self.create_publisher(TFMessage, '/tf_static', LATCHED_QOS)
+        self._tf_static.publish(TFMessage(transforms=[t]))
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:

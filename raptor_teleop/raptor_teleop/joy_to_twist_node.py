@@ -29,6 +29,10 @@ from raptor_teleop.messages import twist_stamped
 from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
 
 
+def _frame_problem(frame: str) -> str | None:
+    return None if frame and not any(c.isspace() for c in frame) else f'frame_id: {frame!r} is not a frame name'
+
+
 class JoyToTwist(Node):
     """Rate-mode teleop: every valid, enabled Joy gives one twist; one zero on release or stale input."""
 
@@ -36,7 +40,8 @@ class JoyToTwist(Node):
         super().__init__('joy_to_twist')
         self.params = Params(self, [
             *(ParamSpec(*p) for p in MAPPING_PARAMS),
-            ParamSpec('frame_id', BASE_FRAME, 'Frame of the commanded twist.', choices=TWIST_FRAMES),
+            ParamSpec('frame_id', BASE_FRAME, f'Frame of the commanded twist: {", ".join(TWIST_FRAMES)} or the '
+                      "camera's frame of dls_ik (camera_frame, default camera).", check=_frame_problem),
             ParamSpec('joy_timeout', 0.5, 'Joy older than this [s] while moving -> one zero twist.',
                       min=0.01, max=10.0),
             ParamSpec('diagnostics_period', 1.0, 'Period of /diagnostics [s].', min=0.1, max=60.0,
