@@ -8,6 +8,14 @@ Semantics follow teleop_twist_joy plus the thesis' rotation button:
 - `rotation_button` held: the `axis_linear` axes drive angular[i] with the angular
   scales and linear is zero (thesis 7.5); dedicated angular axes are ignored then.
 - dz is the smooth dead zone (7.15) with threshold `deadzone`. Axis or button -1 = unused.
+- The jaw: `jaw_open_button` held gives gripper_cmd +1, `jaw_close_button` -1 (both or neither: 0),
+  only while enabled (`JawGate`: one 0 on release, then silence).
+- `stow_buttons` (two) pressed together while enabled ask pose_mover for stow, once per press
+  (`StowCombo`).
+- Joint mode (`JogMode`): `mode_button` toggles between Cartesian rate mode and joint mode; in
+  joint mode `joint_select_button` (by default the rotation button, which has no use there)
+  cycles the selected joint and `axis_jog` drives it at `scale_jog` * dz(axis) rad/s (`JogGate`:
+  while enabled, one 0 on release or stale input).
 Twist order: linear x, y, z [m/s], angular x, y, z (roll, pitch, yaw) [rad/s].
 """
 from __future__ import annotations
@@ -33,7 +41,7 @@ class JoyMapping:
     7 Start, 8 Logitech, 9 left stick press, 10 right stick press. With joy_reader's
     (and ROS joy's) sign convention, stick up and stick left read +1.
     Defaults: left stick up/left -> +x/+y, right stick up -> +z, LB = deadman,
-    RB = rotation (same sticks -> roll/pitch/yaw), A = turbo.
+    RB = rotation (same sticks -> roll/pitch/yaw), A = turbo, B = open the jaw, X = close it.
     """
 
     axis_linear: IndexTriple = (1, 0, 4)
@@ -47,6 +55,13 @@ class JoyMapping:
     enable_turbo_button: int = 0
     rotation_button: int = 5
     deadzone: float = 0.1
+    jaw_open_button: int = 1
+    jaw_close_button: int = 2
+    stow_buttons: tuple[int, int] = (6, 7)
+    mode_button: int = 3
+    joint_select_button: int = 5
+    axis_jog: int = 1
+    scale_jog: float = 0.5
 
     def problem(self) -> str | None:
         """Why this mapping is unusable (duplicate indices, bad scales), or None."""
@@ -60,20 +75,30 @@ class JoyMapping:
             return f'an axis is mapped twice: axis_linear {self.axis_linear}, axis_angular {self.axis_angular}'
         if any(a < -1 for a in (*self.axis_linear, *self.axis_angular)):
             return 'axis indices must be >= -1 (-1 = unused)'
-        buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button) if b >= 0]
+        buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button,
+                               self.jaw_open_button, self.jaw_close_button, *self.stow_buttons,
+                               self.mode_button) if b >= 0]
         if len(buttons) != len(set(buttons)):
-            return 'enable_button, enable_turbo_button and rotation_button must differ'
+            return ('enable_button, enable_turbo_button, rotation_button, jaw_open_button, jaw_close_button, '
+                    'stow_buttons and mode_button must differ')
+        if self.joint_select_button >= 0 and self.joint_select_button in set(buttons) - {self.rotation_button}:
+            return 'joint_select_button may share only the rotation_button (unused in joint mode)'
+        if not math.isfinite(self.scale_jog) or self.axis_jog < -1:
+            return f'scale_jog must be finite and axis_jog >= -1, got {self.scale_jog}, {self.axis_jog}'
+        if len(self.stow_buttons) != 2 or (min(self.stow_buttons) < 0 <= max(self.stow_buttons)):
+            return f'stow_buttons: two buttons, or -1 -1 for none; got {list(self.stow_buttons)}'
         if self.require_enable_button and self.enable_button < 0 and self.enable_turbo_button < 0:
             return 'require_enable_button needs enable_button or enable_turbo_button'
         return None
 
     def axes_needed(self) -> int:
         """Length an axes array must have for this mapping."""
-        return max((*self.axis_linear, *self.axis_angular)) + 1
+        return max((*self.axis_linear, *self.axis_angular, self.axis_jog)) + 1
 
     def buttons_needed(self) -> int:
         """Length a buttons array must have for this mapping."""
-        used = [self.enable_turbo_button, self.rotation_button]
+        used = [self.enable_turbo_button, self.rotation_button, self.jaw_open_button, self.jaw_close_button,
+                *self.stow_buttons, self.mode_button, self.joint_select_button]
         if self.require_enable_button:
             used.append(self.enable_button)
         return max(used) + 1
@@ -214,4 +239,143 @@ class DeadmanGate:
             self.active = False
             self.stale = True
             return np.zeros(6)
+        return None
+
+
+def jaw_command(m: JoyMapping, buttons: Sequence[int]) -> float:
+    """gripper_cmd of the jaw buttons (ignores the deadman): +1 open, -1 close, 0 neither or both."""
+    return float(_pressed(buttons, m.jaw_open_button)) - float(_pressed(buttons, m.jaw_close_button))
+
+
+def with_jaw(m: JoyMapping, joy: JoyCommand, command: float) -> JoyCommand:
+    """`joy` with the jaw button of `command` (+1 open, -1 close, 0 none) held."""
+    if command == 0.0:
+        return joy
+    button = m.jaw_open_button if command > 0 else m.jaw_close_button
+    if button < 0:
+        raise ValueError(f'the mapping has no jaw {"open" if command > 0 else "close"} button')
+    buttons = list(joy.buttons)
+    buttons[button] = 1
+    return JoyCommand(joy.axes, tuple(buttons), joy.dropped, joy.clipped)
+
+
+@dataclass
+class JawGate:
+    """Which Joy messages become gripper_cmd: the jaw buttons, only while the deadman is held.
+
+    While enabled and a jaw button is held every valid Joy gives its command (+1 or -1); when the
+    buttons or the deadman are released, or no valid Joy arrived for `timeout` s, exactly one 0,
+    then nothing until a jaw button is held again.
+    """
+
+    mapping: JoyMapping = field(default_factory=JoyMapping)
+    timeout: float = 0.5
+    active: bool = False
+    last_joy: float | None = None
+
+    def on_joy(self, now: float, buttons: Sequence[int]) -> float | None:
+        """gripper_cmd to publish for a valid Joy received at `now`, or None (silence)."""
+        self.last_joy = now
+        command = jaw_command(self.mapping, buttons) if is_enabled(self.mapping, buttons) else 0.0
+        if command != 0.0:
+            self.active = True
+            return command
+        if self.active:
+            self.active = False
+            return 0.0
+        return None
+
+    def on_tick(self, now: float) -> float | None:
+        """0 when the Joy input went stale while the jaw moved, else None."""
+        if self.active and self.last_joy is not None and now - self.last_joy > self.timeout:
+            self.active = False
+            return 0.0
+        return None
+
+
+@dataclass
+class StowCombo:
+    """The stow request: both `stow_buttons` pressed while enabled, once per press (rising edge)."""
+
+    mapping: JoyMapping = field(default_factory=JoyMapping)
+    held: bool = False
+
+    def on_joy(self, buttons: Sequence[int]) -> bool:
+        """Whether this valid Joy asks for stow."""
+        m = self.mapping
+        combo = (min(m.stow_buttons) >= 0 and is_enabled(m, buttons)
+                 and all(_pressed(buttons, b) for b in m.stow_buttons))
+        request = combo and not self.held
+        self.held = combo
+        return request
+
+
+@dataclass
+class JogMode:
+    """Cartesian or joint mode and the selected joint (index into `joint_names`), from button presses."""
+
+    mapping: JoyMapping = field(default_factory=JoyMapping)
+    joint_names: tuple[str, ...] = tuple(f'raptor_joint{i}' for i in range(1, 7))
+    joint_mode: bool = False
+    joint: int = 0
+    _held: tuple[bool, bool] = (False, False)
+
+    @property
+    def mode(self) -> str:
+        """'joint' or 'cartesian'."""
+        return 'joint' if self.joint_mode else 'cartesian'
+
+    @property
+    def joint_name(self) -> str:
+        """The selected joint."""
+        return self.joint_names[self.joint]
+
+    def on_buttons(self, buttons: Sequence[int]) -> bool:
+        """Apply the mode and select presses (rising edges) of a valid Joy; whether the mode changed."""
+        m = self.mapping
+        pressed = (_pressed(buttons, m.mode_button), _pressed(buttons, m.joint_select_button))
+        toggled = pressed[0] and not self._held[0]
+        if toggled:
+            self.joint_mode = not self.joint_mode
+        elif self.joint_mode and pressed[1] and not self._held[1]:
+            self.joint = (self.joint + 1) % len(self.joint_names)
+        self._held = pressed
+        return toggled
+
+    def rate(self, axes: Sequence[float]) -> float:
+        """The selected joint's rate [rad/s] for a valid Joy (ignores the deadman)."""
+        m = self.mapping
+        if m.axis_jog < 0:
+            return 0.0
+        return float(m.scale_jog * smooth_deadzone(float(np.clip(axes[m.axis_jog], -1.0, 1.0)), m.deadzone))
+
+
+@dataclass
+class JogGate:
+    """Which Joy messages become joint_jog: every valid enabled one in joint mode; exactly one 0 on
+    release, on leaving joint mode or when no valid Joy arrived for `timeout` s; then silence."""
+
+    timeout: float = 0.5
+    active: bool = False
+    last_joy: float | None = None
+
+    def on_joy(self, now: float, enabled: bool, rate: float) -> float | None:
+        """The rate to publish for a valid Joy in joint mode at `now`, or None."""
+        self.last_joy = now
+        if enabled:
+            self.active = True
+            return rate
+        return self.stop()
+
+    def stop(self) -> float | None:
+        """0 when jogging (then silence), else None."""
+        if self.active:
+            self.active = False
+            return 0.0
+        return None
+
+    def on_tick(self, now: float) -> float | None:
+        """0 when the Joy input went stale while jogging, else None."""
+        if self.active and self.last_joy is not None and now - self.last_joy > self.timeout:
+            return self.stop()
         return None

@@ -7,8 +7,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from raptor_teleop.deadzone import smooth_deadzone
-from raptor_teleop.joy_mapping import (DeadmanGate, JoyMapping, invert_twist, is_enabled,
-                                       joy_problem, map_joy)
+from raptor_teleop.joy_mapping import (DeadmanGate, JawGate, JogGate, JogMode, JoyMapping, StowCombo, invert_twist,
+                                       is_enabled,
+                                       jaw_command, joy_problem, map_joy, with_jaw)
+from raptor_teleop.joystick_sim import gripper_commands, load_profile, parse_profile
 
 M = JoyMapping()
 AXES = [0.0] * 8
@@ -26,7 +28,7 @@ def joy(axes: dict[int, float] | None = None, pressed: tuple[int, ...] = ()) -> 
 
 def test_default_mapping_is_valid_and_sized_for_a_gamepad() -> None:
     assert M.problem() is None
-    assert M.axes_needed() == 5 and M.buttons_needed() == 6
+    assert M.axes_needed() == 5 and M.buttons_needed() == 8
 
 
 def test_sticks_drive_translation_with_dead_zone_and_scales() -> None:
@@ -145,3 +147,98 @@ def test_params_file_mapping_equals_the_code_defaults() -> None:
         else:
             flat[key] = value
     assert flat == {name: default for name, default, *_ in MAPPING_PARAMS}
+
+
+def test_jaw_buttons_map_to_open_close_and_need_distinct_buttons() -> None:
+    assert jaw_command(M, joy(pressed=(M.jaw_open_button,))[1]) == 1.0
+    assert jaw_command(M, joy(pressed=(M.jaw_close_button,))[1]) == -1.0
+    assert jaw_command(M, joy(pressed=(M.jaw_open_button, M.jaw_close_button))[1]) == 0.0
+    assert 'must differ' in JoyMapping(jaw_open_button=M.enable_button).problem()
+    assert 'must differ' in JoyMapping(jaw_close_button=M.jaw_open_button).problem()
+    assert JoyMapping(jaw_close_button=9).buttons_needed() == 10
+
+
+def test_jaw_gate_moves_only_with_the_deadman_and_stops_once() -> None:
+    g = JawGate(M, timeout=0.5)
+    opening = joy(pressed=(M.enable_button, M.jaw_open_button))[1]
+    assert g.on_joy(0.0, joy(pressed=(M.jaw_open_button,))[1]) is None  # no deadman: silence
+    assert g.on_joy(0.1, opening) == 1.0 and g.on_joy(0.2, opening) == 1.0
+    assert g.on_joy(0.3, joy(pressed=(M.jaw_open_button,))[1]) == 0.0  # deadman released
+    assert g.on_joy(0.4, joy(pressed=(M.jaw_open_button,))[1]) is None
+    assert g.on_joy(0.5, joy(pressed=(M.enable_button, M.jaw_close_button))[1]) == -1.0
+    assert g.on_tick(0.9) is None and g.on_tick(1.01) == 0.0 and g.on_tick(1.5) is None  # stale: one stop
+
+
+def test_with_jaw_holds_the_button_of_the_command() -> None:
+    base = invert_twist(M, [0.1, 0, 0, 0, 0, 0])
+    assert with_jaw(M, base, 0.0) == base
+    opened = with_jaw(M, base, 1.0)
+    assert opened.axes == base.axes and opened.buttons[M.jaw_open_button] == 1
+    assert jaw_command(M, with_jaw(M, base, -1.0).buttons) == -1.0
+    with pytest.raises(ValueError, match='no jaw open button'):
+        with_jaw(JoyMapping(jaw_open_button=-1), base, 1.0)
+
+
+def test_the_thesis_profile_opens_and_closes_the_jaw_once() -> None:
+    profile = load_profile('thesis')
+    g = gripper_commands(profile, 0.02)
+    assert len(g) == int(round(profile.duration / 0.02)) + 1
+    changes = [float(v) for i, v in enumerate(g) if i == 0 or v != g[i - 1]]
+    assert changes == [0.0, 1.0, -1.0, 0.0]
+    assert g[int(7.4 / 0.02)] == 0.0 and g[int(7.6 / 0.02)] == 1.0 and g[int(9.0 / 0.02)] == -1.0
+
+
+def test_gripper_segments_are_checked() -> None:
+    body = {'duration': 5.0, 'segments': [{'start': 0.0, 'end': 1.0, 'linear': [0.1, 0, 0]}]}
+    with pytest.raises(ValueError, match=r'gripper\[0\]\.action: expected one of'):
+        parse_profile('p', {**body, 'gripper': [{'start': 1, 'end': 2, 'action': 'squeeze'}]}, {})
+    with pytest.raises(ValueError, match='overlap'):
+        parse_profile('p', {**body, 'gripper': [{'start': 1, 'end': 2, 'action': 'open'},
+                                                {'start': 1.5, 'end': 3, 'action': 'close'}]}, {})
+    with pytest.raises(ValueError, match='need 0 <= start < end <= duration'):
+        parse_profile('p', {**body, 'gripper': [{'start': 4, 'end': 6, 'action': 'open'}]}, {})
+    assert parse_profile('p', body, {}).gripper == ()
+
+
+def test_stow_combo_asks_once_per_press_and_only_with_the_deadman() -> None:
+    combo = StowCombo(M)
+    both = (M.enable_button, *M.stow_buttons)
+    assert not combo.on_joy(joy(pressed=M.stow_buttons)[1])  # no deadman
+    assert combo.on_joy(joy(pressed=both)[1]) and not combo.on_joy(joy(pressed=both)[1])  # once per press
+    assert not combo.on_joy(joy(pressed=(M.enable_button, M.stow_buttons[0]))[1])  # one of the two: released
+    assert combo.on_joy(joy(pressed=both)[1])
+    assert not StowCombo(JoyMapping(stow_buttons=(-1, -1))).on_joy(joy(pressed=both)[1])
+    assert 'stow_buttons: two buttons' in JoyMapping(stow_buttons=(6, -1)).problem()
+    assert 'must differ' in JoyMapping(stow_buttons=(6, 4)).problem()
+
+
+def test_jog_mode_toggles_on_the_mode_button_and_cycles_the_joint_in_joint_mode() -> None:
+    mode = JogMode(M)
+    assert mode.mode == 'cartesian'
+    assert not mode.on_buttons(joy(pressed=(M.joint_select_button,))[1]) and mode.joint == 0  # Cartesian: RB rotates
+    assert mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'joint'
+    assert not mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'joint'  # held: once
+    select = joy(pressed=(M.joint_select_button,))[1]
+    joints = []
+    for buttons in (select, select, joy()[1], select):  # press, hold, release, press
+        mode.on_buttons(buttons)
+        joints.append(mode.joint)
+    assert joints == [1, 1, 1, 2]
+    assert mode.joint_name == 'raptor_joint3'
+    assert mode.rate(joy({M.axis_jog: 1.0})[0]) == pytest.approx(M.scale_jog * smooth_deadzone(1.0, 0.1))
+    assert mode.rate(joy({M.axis_jog: 0.05})[0]) == 0.0  # dead zone
+    mode.on_buttons(joy()[1])
+    assert mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'cartesian'
+    assert 'may share only the rotation_button' in JoyMapping(joint_select_button=M.enable_button).problem()
+    assert 'must differ' in JoyMapping(mode_button=M.jaw_open_button).problem()
+
+
+def test_jog_gate_sends_rates_while_enabled_and_one_zero_after() -> None:
+    g = JogGate(timeout=0.5)
+    assert g.on_joy(0.0, False, 0.3) is None
+    assert g.on_joy(0.1, True, 0.3) == 0.3 and g.on_joy(0.2, True, -0.1) == -0.1
+    assert g.on_joy(0.3, False, 0.3) == 0.0 and g.on_joy(0.4, False, 0.3) is None
+    g.on_joy(0.5, True, 0.2)
+    assert g.on_tick(0.9) is None and g.on_tick(1.1) == 0.0 and g.on_tick(1.2) is None
+    g.on_joy(2.0, True, 0.2)
+    assert g.stop() == 0.0 and g.stop() is None

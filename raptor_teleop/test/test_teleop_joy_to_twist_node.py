@@ -4,7 +4,9 @@ from __future__ import annotations
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
-from sensor_msgs.msg import Joy
+from sensor_msgs.msg import JointState, Joy
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 from raptor_description.paths import share_file
 from raptor_teleop.deadzone import smooth_deadzone
@@ -110,3 +112,101 @@ def test_bad_mapping_parameter_is_refused(ros):
     pub.publish(make_joy({1: 0.6}, pressed=(4, 5)))
     ros.spin_until(lambda: got, 10, 'twist')
     assert got[0].twist.angular.x > 0 and got[0].twist.linear.x == 0
+
+
+def test_jaw_buttons_give_gripper_cmd_only_with_the_deadman(ros):
+    """B (open) and X (close) held with the deadman: +1 / -1 on gripper_cmd for every Joy; released
+    (button or deadman): exactly one 0, then silence; without the deadman the buttons do nothing."""
+    proc, pub, _ = start(ros)
+    grip: list[float] = []
+    ros.node.create_subscription(Float64, '/raptor/gripper_cmd', lambda m: grip.append(m.data), 50)
+    ros.spin_until(lambda: ros.node.count_publishers('/raptor/gripper_cmd') > 0, 10, 'gripper_cmd publisher')
+    ros.spin_for(0.5)
+
+    def send(pressed: tuple[int, ...], n: int = 5) -> None:
+        for _ in range(n):
+            pub.publish(make_joy({}, pressed=pressed))
+            ros.spin_for(0.05)
+        ros.spin_for(0.3)
+
+    send((M.jaw_open_button,))  # no deadman: nothing
+    assert grip == []
+    send((M.enable_button, M.jaw_open_button))
+    assert len(grip) >= 4 and set(grip) == {1.0}, grip
+    grip.clear()
+    send((M.jaw_open_button,))  # deadman released, button still held: one stop, then silence
+    assert grip == [0.0], grip
+    grip.clear()
+    send((M.enable_button, M.jaw_close_button))
+    assert len(grip) >= 4 and set(grip) == {-1.0}, grip
+    grip.clear()
+    send((M.enable_button,))  # button released, deadman held: one stop
+    assert grip == [0.0], grip
+    grip.clear()
+    send((M.enable_button, M.jaw_close_button), n=2)
+    ros.spin_for(1.0)  # the joy goes stale while the jaw closes: one stop
+    assert grip[-1] == 0.0 and grip.count(0.0) == 1 and set(grip[:-1]) == {-1.0}, grip
+    assert proc.poll() is None, ros.log(proc)
+
+
+def test_stow_buttons_call_pose_mover_and_releasing_the_deadman_aborts(ros):
+    """A stand-in pose_mover (this test's services) sees one stow per press of Back + Start with the
+    deadman, and one abort when the deadman is released."""
+    calls: list[str] = []
+
+    def service(name):
+        def handle(request, response):
+            calls.append(name)
+            response.success, response.message = True, name
+            return response
+        return ros.node.create_service(Trigger, f'/raptor/pose_mover/{name}', handle)
+
+    services = [service('stow'), service('abort')]
+    proc, pub, _ = start(ros)
+    ros.spin_for(1.0)  # the clients find the services
+    held = (M.enable_button, *M.stow_buttons)
+    for pressed in (M.stow_buttons, held, held, held, (M.enable_button,), held, ()):
+        pub.publish(make_joy({}, pressed=pressed))
+        ros.spin_for(0.2)
+    ros.spin_until(lambda: len(calls) >= 3, 5, f'pose_mover calls; got {calls}')
+    ros.spin_for(0.3)
+    assert calls == ['stow', 'stow', 'abort'], calls
+    assert 'pose_mover/stow: stow' in ros.log(proc) and services
+    assert proc.poll() is None, ros.log(proc)
+
+
+def test_joint_mode_jogs_the_selected_joint_and_reports_mode_and_joint(ros):
+    """Y switches to joint mode (a zero twist first), the left stick then drives raptor_joint1 on joint_jog,
+    RB selects raptor_joint2; releasing the deadman sends one zero; mode and joint are on /diagnostics."""
+    proc, pub, got = start(ros, '-p', 'diagnostics_period:=0.2')
+    jogs: list[JointState] = []
+    diags: list[dict] = []
+    ros.node.create_subscription(JointState, '/raptor/joint_jog', jogs.append, 50)
+    ros.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.extend(
+        {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith('joy_to_twist')), 50)
+    ros.spin_until(lambda: ros.node.count_publishers('/raptor/joint_jog') > 0, 10, 'joint_jog publisher')
+    ros.spin_for(0.5)
+
+    def send(axes, pressed, n=3):
+        for _ in range(n):
+            pub.publish(make_joy(axes, pressed=pressed))
+            ros.spin_for(0.05)
+        ros.spin_for(0.2)
+
+    send({1: 0.8}, (M.enable_button,))  # Cartesian: twists
+    n_twists = len(got)
+    assert n_twists >= 3 and got[-1].twist.linear.x > 0.1
+    send({1: 0.8}, (M.enable_button, M.mode_button), n=1)  # joint mode: one zero twist, then jogs
+    send({1: 0.8}, (M.enable_button,))
+    assert twist_array(got[n_twists]) == [0.0] * 6 and len(got) == n_twists + 1
+    rate = M.scale_jog * float(smooth_deadzone(0.8, 0.1))
+    assert jogs and all(list(j.name) == ['raptor_joint1'] and abs(j.velocity[0] - rate) < 1e-6 for j in jogs)
+    send({1: -0.8}, (M.enable_button, M.joint_select_button), n=1)
+    send({1: -0.8}, (M.enable_button,))
+    assert list(jogs[-1].name) == ['raptor_joint2'] and abs(jogs[-1].velocity[0] + rate) < 1e-6
+    n_jogs = len(jogs)
+    send({1: -0.8}, ())  # deadman released: one zero
+    assert len(jogs) == n_jogs + 1 and jogs[-1].velocity[0] == 0.0
+    ros.spin_until(lambda: diags and diags[-1].get('mode') == 'joint' and diags[-1].get('joint') == 'raptor_joint2',
+                   5, f'mode and joint on /diagnostics; got {diags[-1:]}')
+    assert proc.poll() is None, ros.log(proc)
