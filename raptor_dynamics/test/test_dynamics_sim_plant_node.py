@@ -239,8 +239,8 @@ def test_lockstep_hydraulic_actuator_matches_the_batch_valve_model(ros, tmp_path
         msg = next(m for _, m in probe.states if stamp_ns(m.header.stamp) == want)
         batch.advance(tau, 0.01)
         ideal.advance(tau, 0.01)
-        np.testing.assert_allclose(msg.position, batch.q, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(msg.effort, batch.applied_effort, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(msg.position[:6], batch.q, rtol=0, atol=1e-12)   # the jaw is the seventh
+        np.testing.assert_allclose(msg.effort[:6], batch.applied_effort, rtol=0, atol=1e-12)
     # The valves are not the torque source: lagged, damped by the flow limit.
     assert np.abs(batch.q - ideal.q).max() > 1e-3
     ros.spin_until(lambda: any(v.get('actuator') == 'hydraulic' and 'relief_hits' in v for _, _, v in probe.diags),
