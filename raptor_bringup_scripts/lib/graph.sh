@@ -187,11 +187,32 @@ graph_start() {
   local log="$GRAPH_OUT/logs/$name.log"
   echo "\$ $exe ${ros[*]} $*" >"$log"
   setsid setpriv --pdeathsig TERM -- nice -n "$nice" "$exe" "${ros[@]}" "$@" >>"$log" 2>&1 </dev/null &
+  ((nice == 0)) || graph_autogroup_nice "$!" "$nice"
   GRAPH_NAMES+=("$name")
   GRAPH_PIDS+=("$!")
   ((last)) && GRAPH_LAST+=("$name")
   ((optional)) && GRAPH_OPTIONAL+=("$name")
   graph_log "started $name (pid $!)"
+}
+
+# graph_autogroup_nice PID N: give PID's session the CPU priority N as well. Every node runs in
+# its own session (setsid), and with the kernel's autogroup scheduling (sched_autogroup_enabled,
+# on by default in Debian) a process's nice only orders it inside its session's group: between
+# sessions, each group's own nice counts. Waits (at most 1 s) until PID leads its own session,
+# so that the script's group is never touched; a kernel without autogroup has nothing to set.
+graph_autogroup_nice() {
+  local pid=$1 nice=$2 stat rest sid i
+  [[ -w "/proc/$pid/autogroup" ]] || return 0
+  for i in $(seq 100); do
+    stat=$(<"/proc/$pid/stat") 2>/dev/null || return 0
+    rest=${stat##*) }
+    read -r _ _ _ sid _ <<<"$rest"
+    if [[ "$sid" == "$pid" ]]; then
+      echo "$nice" >"/proc/$pid/autogroup" 2>/dev/null || graph_log "could not set the autogroup nice of pid $pid to $nice"
+      return 0
+    fi
+    sleep 0.01
+  done
 }
 
 graph_optional() { [[ " ${GRAPH_OPTIONAL[*]} " == *" $1 "* ]]; }
