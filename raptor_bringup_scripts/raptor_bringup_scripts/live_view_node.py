@@ -48,7 +48,7 @@ from raptor_bringup_scripts.mcap_record_node import DRAIN_MAX, PolledGroup
 from raptor_bringup_scripts.msg_definitions import full_definition, message_class
 from raptor_bringup_scripts.qos_node import from_rclpy, to_rclpy
 from raptor_bringup_scripts.rosbag2_qos import Qos
-from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, Params, ParamSpec, lean_publisher, run_node
+from raptor_description.ros import OK, WARN, DiagnosticsPublisher, Params, ParamSpec, lean_publisher, run_node
 from raptor_description.urdf_gen import default_urdf_path
 
 URDF_ASSET = 'package://raptor_description/urdf/raptor.urdf'

@@ -23,7 +23,7 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec, run_node
+from raptor_description.ros import ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec, run_node
 from raptor_bringup_scripts.msg_definitions import message_class
 from raptor_bringup_scripts.qos_node import from_rclpy, to_rclpy
 from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter, SplitBagWriter

@@ -25,7 +25,7 @@ from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from raptor_description.ros_node import run_node
+from raptor_description.ros import run_node
 from raptor_bringup_scripts.msg_definitions import message_class
 from raptor_bringup_scripts.player import BagSource, PlaybackClock, SplitBagSource, open_bag, select_topics
 from raptor_bringup_scripts.qos_node import to_rclpy

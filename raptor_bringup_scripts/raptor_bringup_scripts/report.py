@@ -40,7 +40,7 @@ from mcap_ros2.decoder import DecoderFactory
 from raptor_description.config import ArmConfig, load_config
 from raptor_description.dh import dh_fk
 from raptor_description.joint_order import joint_vector
-from raptor_description.time_msgs import to_ns
+from raptor_description.ros.stamps import to_ns
 from raptor_description.urdf_gen import TOOL_FRAME
 from raptor_bringup_scripts.player import BagSource, SplitBagSource, open_bag
 from raptor_bringup_scripts.run_checks import commanded_path, loop_reports, measured_path, motion_problem

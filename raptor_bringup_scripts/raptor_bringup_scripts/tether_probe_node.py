@@ -18,7 +18,7 @@ import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from raptor_description.time_msgs import to_ns
+from raptor_description.ros.stamps import to_ns
 
 
 def _talk(node: Node, topic: str, rate: float, duration: float) -> None:

@@ -16,7 +16,7 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from raptor_bringup_scripts.tether_relay import DelayLine, Route, TetherConditions, parse_route
-from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
 
 DEFAULT_ROUTES = [
     'trajectory_msgs/msg/JointTrajectory topside/joint_setpoint joint_setpoint',

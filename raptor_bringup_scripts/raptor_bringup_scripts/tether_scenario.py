@@ -39,7 +39,7 @@ from raptor_bringup_scripts.tether_net import ROV, TOPSIDE, TetherNet
 from raptor_bringup_scripts.tether_relay import TetherConditions
 from raptor_description.config import ArmConfig
 from raptor_description.joint_order import joint_vector
-from raptor_description.time_msgs import to_s
+from raptor_description.ros.stamps import to_s
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPTS = ROOT / 'raptor_bringup_scripts'

@@ -19,7 +19,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.config import load_config
 from raptor_description.dh import dh_fk
-from raptor_description.ros_node import LATCHED_QOS
+from raptor_description.ros import LATCHED_QOS
 from raptor_description.tf_tree import FrameTransform, compose
 from raptor_bringup_scripts.msg_definitions import full_definition, type_hash
 from raptor_bringup_scripts.player import read_all

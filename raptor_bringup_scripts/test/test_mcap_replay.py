@@ -30,7 +30,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from raptor_description.ros_node import LATCHED_QOS
+from raptor_description.ros import LATCHED_QOS
 from raptor_bringup_scripts.player import read_all
 from raptor_bringup_scripts.recorder import Rosbag2McapWriter
 from raptor_bringup_scripts.rosbag2_qos import Qos, to_yaml

@@ -7,7 +7,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from raptor_dynamics.model import RaptorModel, as_vector
+from raptor_description.joint_order import as_vector
+from raptor_dynamics.model import RaptorModel
 
 if TYPE_CHECKING:
     from raptor_control.discrete_smc import DiscreteSMC

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from raptor_dynamics.model import as_vector
+from raptor_description.joint_order import as_vector
 
 
 class VelocityObserver:

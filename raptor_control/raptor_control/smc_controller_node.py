@@ -35,9 +35,9 @@ from raptor_control.setpoint import Point, SetpointTracker
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
+from raptor_description.ros import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node, with_loop_status)
-from raptor_description.time_msgs import to_ns, to_s
+from raptor_description.ros.stamps import to_ns, to_s
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
 from raptor_dynamics.overlay import model_file_problem, resolve_model_file
 

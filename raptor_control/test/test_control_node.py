@@ -13,8 +13,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_control.law import make_law
 from raptor_control.scenarios import hold, run_sampled
-from raptor_description.ros_node import ERROR as _ERROR
-from raptor_description.ros_node import level_value
+from raptor_description.ros import ERROR as _ERROR
+from raptor_description.ros import level_value
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 

@@ -10,6 +10,8 @@ from typing import Sequence
 
 import numpy as np
 
+from raptor_description.config import N_JOINTS
+
 
 def joint_vector(joint_names: Sequence[str], names: Sequence[str], values: Sequence[float],
                  field: str = 'values', finite: bool = True) -> np.ndarray:
@@ -27,3 +29,13 @@ def joint_vector(joint_names: Sequence[str], names: Sequence[str], values: Seque
     if finite and not np.all(np.isfinite(out)):
         raise ValueError(f'{field}: NaN or Inf in {out.tolist()}')
     return out
+
+
+def as_vector(name: str, value, n: int = N_JOINTS) -> np.ndarray:
+    """`value` as a finite float vector of length n, or ValueError naming `name`."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f'{name}: expected shape ({n},), got {arr.shape}')
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f'{name}: contains NaN or Inf')
+    return arr

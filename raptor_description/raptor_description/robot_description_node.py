@@ -6,7 +6,7 @@ from pathlib import Path
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from raptor_description.ros_node import LATCHED_QOS, ParamSpec, Params, run_node
+from raptor_description.ros import LATCHED_QOS, ParamSpec, Params, run_node
 from raptor_description.urdf_gen import default_urdf_path
 
 

@@ -17,10 +17,10 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from raptor_description.config import load_config
-from raptor_description.ros_node import ParamSpec, Params, lean_publisher, lean_subscription, run_node
+from raptor_description.ros import ParamSpec, Params, lean_publisher, lean_subscription, run_node
 from raptor_description.joint_order import joint_vector
 from raptor_description.tf_tree import FrameTransform, RateGate, jaw_transform, link_transforms
-from raptor_description.time_msgs import to_ns
+from raptor_description.ros.stamps import to_ns
 
 #: As tf2_ros's static broadcaster: every late joiner gets the fixed transforms.
 TF_STATIC_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,

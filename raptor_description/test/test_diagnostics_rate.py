@@ -3,7 +3,7 @@ import time
 
 import rclpy
 
-from raptor_description.ros_node import ERROR, OK, WARN, DiagnosticsPublisher
+from raptor_description.ros import ERROR, OK, WARN, DiagnosticsPublisher
 
 
 def test_statuses_are_rate_limited_except_on_a_change_of_level():

@@ -6,7 +6,7 @@ SingleThreadedExecutor), each ending cleanly on SIGINT.
 import pytest
 from std_msgs.msg import String
 
-from raptor_description.ros_node import LATCHED_QOS, events_executor_class
+from raptor_description.ros import LATCHED_QOS, events_executor_class
 from raptor_description.urdf_gen import load_urdf_text
 
 

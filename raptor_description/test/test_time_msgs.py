@@ -1,7 +1,7 @@
 """Time/Duration conversions: nanoseconds, seconds and (sec, nanosec) agree."""
 from builtin_interfaces.msg import Duration, Time
 
-from raptor_description.time_msgs import from_ns, from_s, to_ns, to_s
+from raptor_description.ros.stamps import from_ns, from_s, to_ns, to_s
 
 
 def test_conversions_round_trip():

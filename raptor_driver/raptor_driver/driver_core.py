@@ -15,8 +15,8 @@ from raptor_description.joint_order import joint_vector
 from raptor_driver.codec import FrameCodec, StreamDecoder
 from raptor_driver.schedule import PollSchedule
 from raptor_driver.transport import wire_time
+from raptor_description.config import N_JOINTS
 
-N_JOINTS = 6
 
 
 class LinkState(Enum):

@@ -18,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
+from raptor_description.ros import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, with_loop_status)
 from raptor_driver.codec import FrameCodec
 from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing, read_setpoint

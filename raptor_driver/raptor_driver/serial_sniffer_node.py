@@ -9,7 +9,7 @@ from __future__ import annotations
 import threading
 import time
 
-from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params
+from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Params
 from raptor_driver.codec import FrameCodec
 from raptor_driver.frame_spec import default_spec_path, frame_spec_problem, load_frame_spec
 from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node

@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from raptor_description.ros_node import ERROR, OK, WARN, level_value
+from raptor_description.ros import ERROR, OK, WARN, level_value
 from raptor_dynamics.model import RaptorModel
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']

@@ -6,7 +6,8 @@ from typing import Callable
 
 import numpy as np
 
-N = 6
+from raptor_description.config import N_JOINTS as N
+
 
 Disturbance = Callable[[float], np.ndarray]
 

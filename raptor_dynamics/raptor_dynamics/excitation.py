@@ -37,8 +37,8 @@ from scipy.optimize import minimize
 
 from raptor_dynamics.identification import BaseParameters, Regressors, base_parameters, scaled_condition
 from raptor_dynamics.model import RaptorModel
+from raptor_description.config import N_JOINTS as N
 
-N = 6
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
-from raptor_description.ros_node import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
-from raptor_description.time_msgs import from_ns
+from raptor_description.ros import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros.stamps import from_ns
 from raptor_dynamics.excitation import default_excitation_path, load_trajectory
 
 _CFG = load_config()

@@ -36,10 +36,11 @@ import numpy as np
 import yaml
 
 from raptor_description.config import ArmConfig, load_config
-from raptor_dynamics.model import RaptorModel, as_vector
+from raptor_description.joint_order import as_vector
+from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
+from raptor_description.config import N_JOINTS as N
 
-N = 6
 
 
 @dataclass(frozen=True)

@@ -45,8 +45,8 @@ from scipy.optimize import least_squares
 
 from raptor_dynamics.model import COULOMB_VELOCITY, RaptorModel
 from raptor_dynamics.overlay import JointFriction, LinkInertial, ModelOverlay
+from raptor_description.config import N_JOINTS as N
 
-N = 6
 N_LINK = 10
 N_RB = N * N_LINK
 N_STD = N_RB + 2 * N

@@ -21,20 +21,11 @@ from raptor_description.config import ArmConfig, load_config
 from raptor_description.urdf_gen import TOOL_FRAME, urdf_from_config
 
 from raptor_dynamics.hydro import Hydrodynamics
+from raptor_description.joint_order import as_vector
+from raptor_description.config import N_JOINTS as N
 
-N = 6
 #: [rad/s] Coulomb friction is Fc tanh(qd / COULOMB_VELOCITY): within 1 % of Fc sign(qd) above 0.026 rad/s.
 COULOMB_VELOCITY = 0.01
-
-
-def as_vector(name: str, value, n: int = N) -> np.ndarray:
-    """`value` as a finite float vector of length n, or ValueError naming `name`."""
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (n,):
-        raise ValueError(f'{name}: expected shape ({n},), got {arr.shape}')
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f'{name}: contains NaN or Inf')
-    return arr
 
 
 class RaptorModel:

@@ -35,9 +35,10 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from raptor_dynamics.model import COULOMB_VELOCITY, RaptorModel, as_vector
+from raptor_description.joint_order import as_vector
+from raptor_dynamics.model import COULOMB_VELOCITY, RaptorModel
+from raptor_description.config import N_JOINTS as N
 
-N = 6
 _NONE = bytes(N)  # np.zeros(N, bool).tobytes()
 
 

@@ -13,7 +13,9 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from raptor_dynamics.model import N, RaptorModel, as_vector
+from raptor_description.joint_order import as_vector
+from raptor_description.config import N_JOINTS as N
+from raptor_dynamics.model import RaptorModel
 
 Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-N = 6
+from raptor_description.config import N_JOINTS as N
+
 
 
 #: An effort beyond this many times the arm's limit is refused as absurd; below it, it is saturated.

@@ -32,9 +32,9 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros_node import (OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
+from raptor_description.ros import (OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node, with_loop_status)
-from raptor_description.time_msgs import from_s
+from raptor_description.ros.stamps import from_s
 from raptor_dynamics.disturbance import sine_disturbance
 from raptor_dynamics.hydraulics import HydraulicPlant, hydraulics_file_problem, load_hydraulics
 from raptor_dynamics.model import RaptorModel

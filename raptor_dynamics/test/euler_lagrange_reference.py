@@ -12,8 +12,8 @@ import numpy as np
 
 from raptor_description.config import ArmConfig
 from raptor_description.dh import dh_transform
+from raptor_description.config import N_JOINTS as N
 
-N = 6
 _H = 1e-30
 
 

@@ -10,9 +10,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from raptor_description.ros_node import OK as OK_LEVEL
-from raptor_description.ros_node import WARN as WARN_LEVEL
-from raptor_description.ros_node import level_value
+from raptor_description.ros import OK as OK_LEVEL
+from raptor_description.ros import WARN as WARN_LEVEL
+from raptor_description.ros import level_value
 from raptor_description.config import load_config
 from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics
 from raptor_dynamics.model import RaptorModel

@@ -38,11 +38,11 @@ from visualization_msgs.msg import MarkerArray
 
 from raptor_description.joint_order import joint_vector
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros_node import (ERROR, LATCHED_QOS, OK, WARN, DiagnosticsPublisher, Params,
+from raptor_description.ros import (ERROR, LATCHED_QOS, OK, WARN, DiagnosticsPublisher, Params,
                                          ParamSpec, level_value, lean_publisher, lean_subscription,
                                          run_node, with_loop_status)
 from raptor_description.tf_tree import quaternion
-from raptor_description.time_msgs import from_ns
+from raptor_description.ros.stamps import from_ns
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.ik_loop import IKLoop

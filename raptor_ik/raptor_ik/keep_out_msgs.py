@@ -23,7 +23,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 import pinocchio as pin
 
-from raptor_description.ros_node import ERROR, OK, WARN, diagnostic_status, lean_publisher
+from raptor_description.ros import ERROR, OK, WARN, diagnostic_status, lean_publisher
 from raptor_ik.avoidance import Clearance
 from raptor_ik.keep_out import Volume
 

@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from raptor_dynamics.model import RaptorModel, as_vector
+from raptor_description.joint_order import as_vector
+from raptor_dynamics.model import RaptorModel
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

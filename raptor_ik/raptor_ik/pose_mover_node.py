@@ -23,9 +23,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
-from raptor_description.ros_node import (LATCHED_QOS, OK, WARN, DiagnosticsPublisher, Params, ParamSpec,
+from raptor_description.ros import (LATCHED_QOS, OK, WARN, DiagnosticsPublisher, Params, ParamSpec,
                                          lean_publisher, lean_subscription, run_node)
-from raptor_description.time_msgs import from_ns
+from raptor_description.ros.stamps import from_ns
 from raptor_ik.pose_moves import ABORTED, PoseError, PoseMover, load_poses
 
 _CFG = load_config()

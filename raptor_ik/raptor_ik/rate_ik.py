@@ -26,7 +26,8 @@ import numpy as np
 from scipy.linalg.lapack import dgesdd
 
 from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME, TWIST_FRAMES
-from raptor_dynamics.model import RaptorModel, as_vector
+from raptor_description.joint_order import as_vector
+from raptor_dynamics.model import RaptorModel
 from raptor_ik import avoidance, limits, solvers
 from raptor_ik.avoidance import Clearance
 from raptor_ik.keep_out import KeepOut

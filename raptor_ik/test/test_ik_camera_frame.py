@@ -7,7 +7,7 @@ import pytest
 from tf2_msgs.msg import TFMessage
 
 from raptor_description.dh import dh_fk
-from raptor_description.ros_node import LATCHED_QOS
+from raptor_description.ros import LATCHED_QOS
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.rate_ik import RateIK, RateIKConfig
 from raptor_ik.twist_frames import CameraFrame, camera_problem, twist_for_ik

@@ -12,7 +12,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
-from raptor_description.ros_node import ERROR, OK, WARN, level_value
+from raptor_description.ros import ERROR, OK, WARN, level_value
 from raptor_dynamics.model import RaptorModel
 from raptor_ik import keep_out_scenario as scenario
 from raptor_ik.keep_out import KeepOut, load_keep_out

@@ -9,7 +9,7 @@ from __future__ import annotations
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
 from raptor_teleop.joystick_device import JoystickReader, normalize_axis
 from raptor_teleop.messages import joy_message
 

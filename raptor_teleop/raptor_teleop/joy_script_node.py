@@ -18,7 +18,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
 
-from raptor_description.ros_node import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
 from raptor_description.urdf_gen import BASE_FRAME
 from raptor_teleop.joy_mapping import JoyCommand, invert_twist, with_jaw
 from raptor_teleop.joystick_sim import ScriptPlayer, gripper_commands, load_profile, shaped_twists

@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from raptor_description.ros_node import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
+from raptor_description.ros import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
                                          lean_subscription, run_node)
 from raptor_description.config import load_config
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES

@@ -16,7 +16,7 @@ import tty
 from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 
-from raptor_description.ros_node import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_teleop.keyboard import HELP, KeyTeleop
 from raptor_teleop.messages import twist_stamped
