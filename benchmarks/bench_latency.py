@@ -44,10 +44,13 @@ import time
 from pathlib import Path
 
 from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
-from raptor_bringup_scripts.report import last_status_values
-from raptor_bringup_scripts.tether_scenario import NO_KEEP_OUT, START_CONFIGURATION
+from raptor_bringup_scripts.reports.report import last_status_values
 
 from bench_common import cpu_seconds, cpu_shares, write_results
+
+# The tether harness lives with the tests it serves.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
+from tether_scenario import NO_KEEP_OUT, START_CONFIGURATION  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

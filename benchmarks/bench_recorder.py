@@ -34,7 +34,7 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from raptor_bringup_scripts.player import read_all  # noqa: E402
+from raptor_bringup_scripts.recording.player import read_all  # noqa: E402
 
 from bench_common import write_results  # noqa: E402
 

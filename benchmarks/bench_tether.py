@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_tether.py [--delays 0 0.05 0.2] [--loopback]
 
-The scenario of tests/test_tether_system.py (raptor_bringup_scripts.tether_scenario):
+The scenario of tests/test_tether_system.py (tether_scenario):
 two network namespaces joined by a veth (root; loopback with --loopback or where
 namespaces cannot be made), the scripted tether profile (a steady ~0.13 m/s move,
 deadman released while moving), jitter 10 ms and 1 % loss where the delay is > 0,
@@ -24,13 +24,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from raptor_bringup_scripts.tether_net import TetherNet, netns_unavailable_reason, remove_stale
-from raptor_bringup_scripts.tether_relay import TetherConditions
-from raptor_bringup_scripts.tether_scenario import (LocalProcesses, analyse, load_recording, run_scenario,
-                                                     stop_bound, tether_tuning)
+from raptor_bringup_scripts.tether.tether_net import TetherNet, netns_unavailable_reason, remove_stale
+from raptor_bringup_scripts.tether.tether_relay import TetherConditions
 from raptor_description.config import load_config
 
 from bench_common import write_results
+
+# The tether harness lives with the tests it serves.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
+from tether_scenario import (LocalProcesses, analyse, load_recording, run_scenario,  # noqa: E402
+                             stop_bound, tether_tuning)
 
 BRAKING_MARGIN = 0.5  # s, as in tests/test_tether_system.py
 #: A run counts when the tool moved this far [m] of the ~0.73 m commanded: the sim arm's start

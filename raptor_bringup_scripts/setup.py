@@ -27,13 +27,13 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'mcap_record = raptor_bringup_scripts.mcap_record_node:main',
+            'mcap_record = raptor_bringup_scripts.recording.mcap_record_node:main',
             'raptor_composed = raptor_bringup_scripts.composed_node:main',
-            'mcap_replay = raptor_bringup_scripts.mcap_replay_node:main',
-            'raptor_report = raptor_bringup_scripts.report:main',
-            'raptor_bag_repair = raptor_bringup_scripts.bag_repair:main',
-            'tether_relay = raptor_bringup_scripts.tether_relay_node:main',
-            'live_view = raptor_bringup_scripts.live_view_node:main',
+            'mcap_replay = raptor_bringup_scripts.recording.mcap_replay_node:main',
+            'raptor_report = raptor_bringup_scripts.reports.report:main',
+            'raptor_bag_repair = raptor_bringup_scripts.recording.bag_repair:main',
+            'tether_relay = raptor_bringup_scripts.tether.tether_relay_node:main',
+            'live_view = raptor_bringup_scripts.live.live_view_node:main',
         ],
     },
 )

@@ -2,8 +2,8 @@
 import subprocess
 from pathlib import Path
 
-from raptor_bringup_scripts.report import last_status_values  # noqa: F401 (for the system tests)
-from raptor_bringup_scripts.run_checks import loop_rate_failures
+from raptor_bringup_scripts.reports.report import last_status_values  # noqa: F401 (for the system tests)
+from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
 
 
 def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tuple[str, ...],

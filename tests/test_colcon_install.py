@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from raptor_bringup_scripts.player import BagSource
+from raptor_bringup_scripts.recording.player import BagSource
 
 from graph_script_run import run_graph_script
 

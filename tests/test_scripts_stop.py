@@ -11,7 +11,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from raptor_bringup_scripts.player import BagSource
+from raptor_bringup_scripts.recording.player import BagSource
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'

@@ -16,11 +16,11 @@ from typing import Iterator
 
 import pytest
 
-from raptor_bringup_scripts.tether_net import ROV, TOPSIDE, TetherNet, netns_unavailable_reason, remove_stale
-from raptor_bringup_scripts.tether_relay import TetherConditions
+from raptor_bringup_scripts.tether.tether_net import ROV, TOPSIDE, TetherNet, netns_unavailable_reason, remove_stale
+from raptor_bringup_scripts.tether.tether_relay import TetherConditions
 
 NETNS_REASON = netns_unavailable_reason()
-PROBE = [sys.executable, '-m', 'raptor_bringup_scripts.tether_probe_node']
+PROBE = [sys.executable, '-m', 'raptor_bringup_scripts.tether.tether_probe_node']
 #: Discovery over the veth (each namespace has only its loopback and the veth), data over UDP
 #: as between two real hosts (with Fast DDS's default transports left unset, participants in two
 #: namespaces of one machine do not exchange data here).

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from raptor_bringup_scripts.tether_relay import DelayLine, TetherConditions, parse_route
+from raptor_bringup_scripts.tether.tether_relay import DelayLine, TetherConditions, parse_route
 
 
 def _drain(line: DelayLine[int], pushes: list[float], step: float = 1e-3) -> list[tuple[float, int]]:

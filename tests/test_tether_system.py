@@ -1,6 +1,6 @@
 """System test of the two-host split: topside.sh and rov.sh across a tether (issue 9).
 
-Two hosts as network namespaces joined by a veth (raptor_bringup_scripts.tether_net):
+Two hosts as network namespaces joined by a veth (raptor_bringup_scripts.tether.tether_net):
 rov.sh in the ROV namespace, topside.sh in the topside one, same ROS_DOMAIN_ID,
 discovery on the subnet and Fast DDS over UDPv4, each given the other's address
 (--peer). Tether conditions of the issue (200 ms delay, 10 ms jitter, 1 % loss)
@@ -9,7 +9,7 @@ where namespaces cannot be made (or with RAPTOR_TETHER_LOOPBACK=1), both scripts
 on loopback with the relay and the link drop is the relay killed. The test output
 says which. Never skipped.
 
-Checked from the two MCAPs (raptor_bringup_scripts.tether_scenario.analyse):
+Checked from the two MCAPs (tether_scenario.analyse):
 - the ROV receives the pilot's setpoints one tether delay late (and ~99 % of them),
 - the arm stays stable (bounded tracking error of the received setpoints on the ROV,
   no joint faster than the commands call for),
@@ -26,9 +26,9 @@ from typing import Iterator
 
 import pytest
 
-from raptor_bringup_scripts.tether_net import TetherNet, netns_unavailable_reason, remove_stale
-from raptor_bringup_scripts.tether_relay import TetherConditions
-from raptor_bringup_scripts.tether_scenario import (SETTLE_S, analyse, load_recording, run_scenario, stop_bound,
+from raptor_bringup_scripts.tether.tether_net import TetherNet, netns_unavailable_reason, remove_stale
+from raptor_bringup_scripts.tether.tether_relay import TetherConditions
+from tether_scenario import (SETTLE_S, analyse, load_recording, run_scenario, stop_bound,
                                                     tether_tuning)
 from raptor_description.config import load_config
 

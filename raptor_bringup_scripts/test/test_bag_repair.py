@@ -8,10 +8,10 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from raptor_bringup_scripts.bag_repair import main, repair
-from raptor_bringup_scripts.player import BagSource
-from raptor_bringup_scripts.recorder import Rosbag2McapWriter
-from raptor_bringup_scripts.rosbag2_qos import Qos, to_yaml
+from raptor_bringup_scripts.recording.bag_repair import main, repair
+from raptor_bringup_scripts.recording.player import BagSource
+from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
+from raptor_bringup_scripts.recording.rosbag2_qos import Qos, to_yaml
 
 T0 = 1_700_000_000_000_000_000
 

@@ -25,7 +25,7 @@ from rcl_interfaces.srv import SetParameters
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from raptor_bringup_scripts.msg_definitions import full_definition
+from raptor_bringup_scripts.recording.msg_definitions import full_definition
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]

@@ -2,7 +2,7 @@
 import pytest
 from rcl_interfaces.msg import ParameterValue
 
-from raptor_bringup_scripts import live_view as lv
+from raptor_bringup_scripts.live import live_view as lv
 
 JS = 'sensor_msgs/msg/JointState'
 
@@ -93,7 +93,7 @@ def test_the_foxglove_layout_shows_topics_the_graph_publishes():
     import re
     from pathlib import Path
 
-    from raptor_bringup_scripts.msg_definitions import message_class
+    from raptor_bringup_scripts.recording.msg_definitions import message_class
     layout = json.loads((Path(__file__).parents[1] / 'config' / 'foxglove_layout.json').read_text())
     panels = layout['configById']
 

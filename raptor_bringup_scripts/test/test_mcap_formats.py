@@ -14,10 +14,10 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.typesys import get_types_from_msg
 
-from raptor_bringup_scripts import msg_definitions as md
-from raptor_bringup_scripts.player import BagSource, PlaybackClock, read_all, select_topics
-from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter
-from raptor_bringup_scripts.rosbag2_qos import (INFINITE_NS, Qos, from_yaml, offer_for_replay,
+from raptor_bringup_scripts.recording import msg_definitions as md
+from raptor_bringup_scripts.recording.player import BagSource, PlaybackClock, read_all, select_topics
+from raptor_bringup_scripts.recording.recorder import QueuedRecorder, Rosbag2McapWriter
+from raptor_bringup_scripts.recording.rosbag2_qos import (INFINITE_NS, Qos, from_yaml, offer_for_replay,
                                                 request_for_offers, to_yaml)
 
 #: tf2_msgs/msg/TFMessage hash as reported by `ros2 topic info -v /tf` on Jazzy.
@@ -248,8 +248,8 @@ def test_bag_source_rejects_non_ros2_profile(tmp_path):
 
 def test_split_bag_has_a_file_per_span_and_reads_as_one_everywhere(tmp_path):
     from rosbags.highlevel import AnyReader
-    from raptor_bringup_scripts.player import open_bag
-    from raptor_bringup_scripts.recorder import SplitBagWriter
+    from raptor_bringup_scripts.recording.player import open_bag
+    from raptor_bringup_scripts.recording.recorder import SplitBagWriter
     bag = tmp_path / 'dive'
     rec = QueuedRecorder(SplitBagWriter(bag, max_duration=1.0, chunk_size=4096), max_queue=10_000)
     rec.add_topic('/a', 'std_msgs/msg/String', to_yaml([Qos()]))
@@ -281,8 +281,8 @@ def test_split_bag_has_a_file_per_span_and_reads_as_one_everywhere(tmp_path):
 
 
 def test_a_killed_split_recording_lists_every_file_it_made(tmp_path):
-    from raptor_bringup_scripts.player import open_bag
-    from raptor_bringup_scripts.recorder import SplitBagWriter
+    from raptor_bringup_scripts.recording.player import open_bag
+    from raptor_bringup_scripts.recording.recorder import SplitBagWriter
     bag = tmp_path / 'cut'
     writer = SplitBagWriter(bag, max_duration=1.0, chunk_size=4096)
     writer.add_topic('/a', 'std_msgs/msg/String', to_yaml([Qos()]))

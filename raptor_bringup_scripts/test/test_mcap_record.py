@@ -21,9 +21,9 @@ from raptor_description.config import load_config
 from raptor_description.dh import dh_fk
 from raptor_description.ros import LATCHED_QOS
 from raptor_description.tf_tree import FrameTransform, compose
-from raptor_bringup_scripts.msg_definitions import full_definition, type_hash
-from raptor_bringup_scripts.player import read_all
-from raptor_bringup_scripts.rosbag2_qos import from_yaml
+from raptor_bringup_scripts.recording.msg_definitions import full_definition, type_hash
+from raptor_bringup_scripts.recording.player import read_all
+from raptor_bringup_scripts.recording.rosbag2_qos import from_yaml
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
 

@@ -31,9 +31,9 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from raptor_description.ros import LATCHED_QOS
-from raptor_bringup_scripts.player import read_all
-from raptor_bringup_scripts.recorder import Rosbag2McapWriter
-from raptor_bringup_scripts.rosbag2_qos import Qos, to_yaml
+from raptor_bringup_scripts.recording.player import read_all
+from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
+from raptor_bringup_scripts.recording.rosbag2_qos import Qos, to_yaml
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
 PLAYBACKS = 5

@@ -12,10 +12,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from raptor_bringup_scripts.recorder import Rosbag2McapWriter
-from raptor_bringup_scripts.report import (Series, interpolate_at, joint_speed, main, make_report, topic_timing,
+from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
+from raptor_bringup_scripts.reports.report import (Series, interpolate_at, joint_speed, main, make_report, topic_timing,
                                            twist_path)
-from raptor_bringup_scripts.rosbag2_qos import Qos, to_yaml
+from raptor_bringup_scripts.recording.rosbag2_qos import Qos, to_yaml
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
 OFFSET = np.array([0.01, -0.02, 0.03, -0.004, 0.005, 0.0])  # measured - desired [rad]
@@ -141,7 +141,7 @@ def test_report_draws_the_keep_out_distance_over_time(tmp_path):
     assert ko['safety_margin_m'] == 0.05 and ko['inside_margin_samples'] == 0
     assert ko['slowed_s'] == pytest.approx(0.6, abs=0.03) and ko['within_slowdown_s'] == pytest.approx(0.6, abs=0.03)
     assert 'keep_out_clearance.png' in metrics['figures'] and (out / 'keep_out_clearance.png').stat().st_size > 10_000
-    from raptor_bringup_scripts.report import summary_lines
+    from raptor_bringup_scripts.reports.report import summary_lines
     assert any(line.startswith('keep-out: closest 0.060 m (raptor_tool - camera) at 1.0 s')
                for line in summary_lines(metrics))
     # Without the topic, no entry and no figure.
@@ -151,7 +151,7 @@ def test_report_draws_the_keep_out_distance_over_time(tmp_path):
 
 
 def test_report_names_the_plant_actuator_and_the_link_mode_from_diagnostics(tmp_path):
-    from raptor_bringup_scripts.report import summary_lines
+    from raptor_bringup_scripts.reports.report import summary_lines
     write_run(tmp_path / 'hyd.mcap', seconds=0.5, plant_status={'actuator': 'hydraulic', 'relief_hits': '12'})
     metrics = make_report(tmp_path / 'hyd.mcap', tmp_path / 'hyd', plots=False)
     assert metrics['actuator'] == {'kind': 'hydraulic', 'relief_hits': 12}
@@ -226,7 +226,7 @@ def test_twist_path_integrates_linear_velocity():
 
 
 def test_a_burst_is_counted_not_given_a_rate():
-    from raptor_bringup_scripts.report import topic_rate_text, topic_timing
+    from raptor_bringup_scripts.reports.report import topic_rate_text, topic_timing
     steady = topic_timing(np.arange(0, 20_000_000_000, 10_000_000))      # 100 Hz over 20 s
     assert topic_rate_text('joint_states', steady, 20.0).startswith('joint_states 100 Hz (p99 jitter')
     part = topic_timing(np.arange(0, 5_000_000_000, 20_000_000))         # 50 Hz for 5 s of 20
@@ -236,7 +236,7 @@ def test_a_burst_is_counted_not_given_a_rate():
 
 
 def test_report_shows_the_jaw_and_fails_a_jaw_that_did_not_move(tmp_path):
-    from raptor_bringup_scripts.report import summary_lines
+    from raptor_bringup_scripts.reports.report import summary_lines
     write_run(tmp_path / 'jaw.mcap', jaw='moving')
     metrics = make_report(tmp_path / 'jaw.mcap', tmp_path / 'jaw')
     jaw = json.loads((tmp_path / 'jaw' / 'metrics.json').read_text())['jaw']

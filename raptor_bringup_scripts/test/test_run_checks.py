@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from raptor_bringup_scripts.run_checks import (commanded_path, loop_rate_failures, loop_reports,
+from raptor_bringup_scripts.reports.run_checks import (commanded_path, loop_rate_failures, loop_reports,
                                                measured_path, motion_problem)
 
 

@@ -43,11 +43,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter as NodeParameter
 from rclpy.serialization import deserialize_message
 
-from raptor_bringup_scripts import live_view as lv
-from raptor_bringup_scripts.mcap_record_node import DRAIN_MAX, PolledGroup
-from raptor_bringup_scripts.msg_definitions import full_definition, message_class
-from raptor_bringup_scripts.qos_node import from_rclpy, to_rclpy
-from raptor_bringup_scripts.rosbag2_qos import Qos
+from raptor_bringup_scripts.live import live_view as lv
+from raptor_bringup_scripts.recording.mcap_record_node import DRAIN_MAX, PolledGroup
+from raptor_bringup_scripts.recording.msg_definitions import full_definition, message_class
+from raptor_bringup_scripts.recording.qos_node import from_rclpy, to_rclpy
+from raptor_bringup_scripts.recording.rosbag2_qos import Qos
 from raptor_description.ros import OK, WARN, DiagnosticsPublisher, Params, ParamSpec, lean_publisher, run_node
 from raptor_description.urdf_gen import default_urdf_path
 

@@ -24,10 +24,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from raptor_description.ros import ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec, run_node
-from raptor_bringup_scripts.msg_definitions import message_class
-from raptor_bringup_scripts.qos_node import from_rclpy, to_rclpy
-from raptor_bringup_scripts.recorder import QueuedRecorder, Rosbag2McapWriter, SplitBagWriter
-from raptor_bringup_scripts.rosbag2_qos import request_for_offers, to_yaml
+from raptor_bringup_scripts.recording.msg_definitions import message_class
+from raptor_bringup_scripts.recording.qos_node import from_rclpy, to_rclpy
+from raptor_bringup_scripts.recording.recorder import QueuedRecorder, Rosbag2McapWriter, SplitBagWriter
+from raptor_bringup_scripts.recording.rosbag2_qos import request_for_offers, to_yaml
 
 SPECS = [
     ParamSpec('output', '', 'MCAP file to write (a bag directory with max_file_duration); empty: '

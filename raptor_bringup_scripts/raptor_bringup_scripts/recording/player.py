@@ -29,7 +29,7 @@ from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 from mcap_ros2.decoder import DecoderFactory
 import yaml
 
-from raptor_bringup_scripts.rosbag2_qos import Qos, from_yaml
+from raptor_bringup_scripts.recording.rosbag2_qos import Qos, from_yaml
 
 
 @dataclass(frozen=True)

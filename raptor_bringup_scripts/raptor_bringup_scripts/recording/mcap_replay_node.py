@@ -26,10 +26,10 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from raptor_description.ros import run_node
-from raptor_bringup_scripts.msg_definitions import message_class
-from raptor_bringup_scripts.player import BagSource, PlaybackClock, SplitBagSource, open_bag, select_topics
-from raptor_bringup_scripts.qos_node import to_rclpy
-from raptor_bringup_scripts.rosbag2_qos import offer_for_replay
+from raptor_bringup_scripts.recording.msg_definitions import message_class
+from raptor_bringup_scripts.recording.player import BagSource, PlaybackClock, SplitBagSource, open_bag, select_topics
+from raptor_bringup_scripts.recording.qos_node import to_rclpy
+from raptor_bringup_scripts.recording.rosbag2_qos import offer_for_replay
 
 #: Longest sleep of the playback thread, so that pause/stop are seen quickly [s].
 MAX_SLEEP = 0.05

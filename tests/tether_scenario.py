@@ -31,17 +31,17 @@ from typing import Callable, Protocol
 import numpy as np
 import yaml
 
-from raptor_bringup_scripts.player import BagSource
+from raptor_bringup_scripts.recording.player import BagSource
 from raptor_bringup_scripts.process_group import stop_process_group
-from raptor_bringup_scripts.report import Series, ee_positions, twist_path
-from raptor_bringup_scripts.run_checks import loop_rate_failures
-from raptor_bringup_scripts.tether_net import ROV, TOPSIDE, TetherNet
-from raptor_bringup_scripts.tether_relay import TetherConditions
+from raptor_bringup_scripts.reports.report import Series, ee_positions, twist_path
+from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
+from raptor_bringup_scripts.tether.tether_net import ROV, TOPSIDE, TetherNet
+from raptor_bringup_scripts.tether.tether_relay import TetherConditions
 from raptor_description.config import ArmConfig
 from raptor_description.joint_order import joint_vector
 from raptor_description.ros.stamps import to_s
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / 'raptor_bringup_scripts'
 PROFILE = SCRIPTS / 'config' / 'tether_profile.yaml'
 TETHER_YAML = SCRIPTS / 'config' / 'tether.yaml'

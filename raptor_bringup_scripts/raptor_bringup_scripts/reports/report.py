@@ -42,8 +42,8 @@ from raptor_description.dh import dh_fk
 from raptor_description.joint_order import joint_vector
 from raptor_description.ros.stamps import to_ns
 from raptor_description.urdf_gen import TOOL_FRAME
-from raptor_bringup_scripts.player import BagSource, SplitBagSource, open_bag
-from raptor_bringup_scripts.run_checks import commanded_path, loop_reports, measured_path, motion_problem
+from raptor_bringup_scripts.recording.player import BagSource, SplitBagSource, open_bag
+from raptor_bringup_scripts.reports.run_checks import commanded_path, loop_reports, measured_path, motion_problem
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (after selecting the Agg backend)

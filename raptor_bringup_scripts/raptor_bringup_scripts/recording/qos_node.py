@@ -5,7 +5,7 @@ from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 
-from raptor_bringup_scripts.rosbag2_qos import INFINITE_NS, Qos
+from raptor_bringup_scripts.recording.rosbag2_qos import INFINITE_NS, Qos
 
 
 def _ns(d: Duration) -> int:

@@ -15,7 +15,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from raptor_bringup_scripts.tether_relay import DelayLine, Route, TetherConditions, parse_route
+from raptor_bringup_scripts.tether.tether_relay import DelayLine, Route, TetherConditions, parse_route
 from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
 
 DEFAULT_ROUTES = [

@@ -32,7 +32,7 @@ from typing import BinaryIO
 import yaml
 from mcap.writer import CompressionType, IndexType, Writer
 
-from raptor_bringup_scripts.msg_definitions import full_definition, type_hash
+from raptor_bringup_scripts.recording.msg_definitions import full_definition, type_hash
 
 PROFILE = 'ros2'
 LIBRARY = 'raptor_bringup_scripts mcap_record'

@@ -12,9 +12,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from raptor_bringup_scripts.player import BagSource
-from raptor_bringup_scripts.recorder import Rosbag2McapWriter
-from raptor_bringup_scripts.rosbag2_qos import to_yaml
+from raptor_bringup_scripts.recording.player import BagSource
+from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
+from raptor_bringup_scripts.recording.rosbag2_qos import to_yaml
 
 
 def repair(source_path: str | Path, out_path: str | Path) -> tuple[int, list[str]]:

@@ -23,7 +23,7 @@ import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from raptor_bringup_scripts.tether_relay import TetherConditions
+from raptor_bringup_scripts.tether.tether_relay import TetherConditions
 
 TOPSIDE = 'top'
 ROV = 'rov'

@@ -1,0 +1,1 @@
+"""Watching a running graph in Foxglove: the bridge core and the live_view node."""

@@ -1,0 +1,3 @@
+"""MCAP recording and playback in rosbag2's layout: writer, recorder node, reader,
+replay node, QoS, message definitions, bag repair.
+"""

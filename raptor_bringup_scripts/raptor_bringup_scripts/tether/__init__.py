@@ -1,0 +1,1 @@
+"""The graph split over a tether: the relay (delay, jitter, loss), network namespaces, the probe node."""
