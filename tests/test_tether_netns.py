@@ -16,6 +16,7 @@ from typing import Iterator
 
 import pytest
 
+from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
 from raptor_bringup_scripts.tether.tether_net import ROV, TOPSIDE, TetherNet, netns_unavailable_reason, remove_stale
 from raptor_bringup_scripts.tether.tether_relay import TetherConditions
 
@@ -138,7 +139,8 @@ def test_sim_sh_reaches_no_other_host_whatever_the_shell_holds(procs, tether: Te
     except subprocess.TimeoutExpired:
         pytest.fail('sim.sh did not end within 240 s')
     log = procs.log(run)
-    assert run.returncode == 0 or 'loop-rate' in log or 'below 80 %' in log, log[-3000:]
+    # A loaded machine may fail the run on its loop rates only; what is judged here is the isolation.
+    assert run.returncode == 0 or loop_rate_failures(log), log[-3000:]
     assert 'ignoring ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET' in log
     assert (tmp_path / 'sim' / 'run.mcap').stat().st_size > 10_000, 'sim.sh recorded nothing: it did not run'
     assert len(_rx_lines(procs.log(listener))) == heard, "sim.sh's joint_states reached the other host"

@@ -3,22 +3,22 @@
 # (raptor_control/README.md): omega_z = min(reaching_per_period / control_period, 0.5 / loop_delay).
 /**:
   ros__parameters:
-    law: discrete                  # discrete | thesis (thesis: continuous-time only, diverges sampled)
-    control_period: 0.01           # [s] design period of the discrete law (100 Hz, the loop rate)
-    reaching_per_period: 0.3       # (lam_z + k/phi) * dt
-    loop_delay: 0.0                # [s] state -> torque delay the gains tolerate (0: no cap; sim.sh: 0.02)
-    k_switch: 5.0                  # [rad/s^2] switching amplitude
-    integral_limit: 0.05           # [rad s]
-    effort_limit: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]   # [N m], raptor.yaml limits
-    model_mass_factor: 1.0         # controller model masses x this (robustness runs)
-    setpoint_acceleration_limit: 100.0  # a setpoint point beyond this |acceleration| is refused [rad/s^2]
-    model_file: ''                 # identified overlay (raptor_identify) or arm YAML; '' = raptor.yaml
-    setpoint_timeout: 0.5          # [s]
-    hold_recapture: 0.05           # [rad] arm this far off the held pose -> hold where it is
-    state_timeout: 0.05            # [s]
-    observer: filtered_difference  # filtered_difference | derivative_filter
-    observer_kappa: 0.5
-    observer_cutoff: 10.0          # [rad/s]
-    observer_jump_threshold: 0.2   # [rad]
-    revise_acceleration: 2.0       # a setpoint changing the acceleration by more than this [rad/s^2] is answered at once
-    sliding_variable_every: 10     # ~/sliding_variable with every N-th command
+    law: discrete  # Control law: 'discrete' (sampled-loop design) or 'thesis' (continuous-time law of the thesis: diverges when sampled).
+    control_period: 0.01  # Design period of the discrete law and nominal sample period [s].
+    reaching_per_period: 0.3  # Discrete law: reaching-loop pole per period, (lam_z + k/phi) dt.
+    loop_delay: 0.0  # Discrete law: loop delay the gains tolerate (state -> torque applied) [s]; caps the reaching rate at 0.5 / loop_delay. 0: no cap.
+    k_switch: 5.0  # Discrete law: switching amplitude [rad/s^2] (times the sampled inertia).
+    integral_limit: 0.05  # Discrete law: bound of the error integral per joint [rad s].
+    effort_limit: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]  # Torque limit per joint [N m].
+    model_mass_factor: 1.0  # Controller model's link masses times this (robustness runs).
+    setpoint_acceleration_limit: 100.0  # A setpoint point with a larger |acceleration| is refused [rad/s^2] (positions and velocities: the arm limits).
+    model_file: ''  # Controller model: an identified overlay (raptor_identify) or a whole arm YAML; '' = raptor.yaml. model_mass_factor scales the masses of raptor.yaml's boxes, not of an overlay.
+    setpoint_timeout: 0.5  # A setpoint is stale this long after it ends [s].
+    hold_recapture: 0.05  # Holding and the arm this far off the held pose -> hold here [rad].
+    state_timeout: 0.05  # No joint_states for this long -> stop commanding, ERROR [s].
+    observer: filtered_difference  # Velocity observer used when joint_states carry none.
+    observer_kappa: 0.5  # Filtered difference (8.1) weight kappa.
+    observer_cutoff: 10.0  # Derivative filter s/((s/wc)+1)^2 corner wc [rad/s].
+    observer_jump_threshold: 0.2  # A position step above this re-seeds the observer [rad].
+    revise_acceleration: 2.0  # A setpoint whose acceleration differs from the last command's by more than this is answered at once, for the last joint state [rad/s^2]; 0 = at the next state. Off on simulated time (a lock-step plant steps on every command).
+    sliding_variable_every: 10  # Publish ~/sliding_variable with every N-th command (each message costs the loop CPU).

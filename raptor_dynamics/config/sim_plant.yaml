@@ -1,20 +1,20 @@
 # Defaults of the sim_plant node (raptor_dynamics); usable with --ros-args --params-file.
 /**:
   ros__parameters:
-    publish_rate: 100.0          # joint_states rate in realtime mode [Hz] (the loop rate)
-    integration_dt: 0.001        # plant step [s] (1 kHz)
-    clock_mode: realtime         # realtime | lockstep
-    control_period: 0.01         # lock-step: plant time per effort_cmd [s]
-    watchdog_timeout: 0.1        # no valid effort_cmd for this long -> stale_action [s]
-    gripper_timeout: 0.2         # no valid gripper_cmd for this long -> the jaw stops [s]
-    initial_configuration: [0.0, 0.0, 0.0, 0.0, -1.5707963267948966, 0.0]  # qinit [rad]
-    actuator_gain: 1.0           # applied = gain * effort_cmd + disturbance
-    disturbance_amplitude: 0.0   # [N m] on every joint (thesis: 0.1)
-    disturbance_frequency: 1.0   # [rad/s]
-    end_stops: true              # inelastic stops at the joint limits
-    stale_action: brake          # realtime, no valid effort_cmd (none yet or stale): brake | zero_effort
-    lockstep_wait_for_subscribers: 0  # lockstep: t = 0 held back until this many joint_states subscribers
-    underwater: false            # buoyancy + quadratic drag
-    actuator: ideal              # ideal (effort_cmd = torque) | hydraulic (effort_cmd drives the valve model)
-    hydraulics_file: ''          # valve parameters for actuator hydraulic; '' = config/hydraulics.yaml
-    model_file: ''               # the simulated arm: identified overlay or arm YAML; '' = raptor.yaml
+    publish_rate: 100.0  # joint_states rate in realtime mode [Hz].
+    integration_dt: 0.001  # Plant integration step [s].
+    clock_mode: realtime  # Wall-clock or lock-step simulation.
+    control_period: 0.01  # Lock-step: plant time advanced per effort_cmd [s].
+    watchdog_timeout: 0.1  # No valid effort_cmd for this long -> stale_action [s].
+    gripper_timeout: 0.2  # No valid gripper_cmd for this long -> the jaw stops [s].
+    initial_configuration: [0.0, 0.0, 0.0, 0.0, -1.5707963267948966, 0.0]  # Initial joint angles [rad].
+    actuator_gain: 1.0  # Applied torque = gain * effort_cmd + disturbance.
+    disturbance_amplitude: 0.0  # Disturbance amplitude on every joint [N m] (thesis: 0.1).
+    disturbance_frequency: 1.0  # Disturbance angular frequency [rad/s].
+    end_stops: true  # Inelastic mechanical stops at the joint limits.
+    stale_action: brake  # Realtime, no valid effort_cmd (none yet, or none for watchdog_timeout): brake = joints held where they are (brakes on, as a hydraulic arm with closed valves, so the arm neither falls while the controller starts nor when its commands stall); zero_effort = the arm moves under gravity alone (the torque-plant view).
+    lockstep_wait_for_subscribers: 0  # Lock-step: the t = 0 state is held back until joint_states has this many matched subscriptions (e.g. controller + recorder), so that none of them misses the start of the run; 0: no wait.
+    underwater: false  # Buoyancy and quadratic drag (raptor.yaml water section).
+    actuator: ideal  # ideal = effort_cmd is the joint torque (times actuator_gain); hydraulic = it drives the valve model (raptor_dynamics/hydraulics.py: dead band, spool lag, flow and relief limits), valve command = actuator_gain * effort_cmd / relief torque.
+    hydraulics_file: ''  # Valve parameters of actuator:=hydraulic; '' = the packaged config/hydraulics.yaml.
+    model_file: ''  # The simulated ('true') arm: an identified overlay (raptor_identify) applied to raptor.yaml, or a whole arm YAML; '' = raptor.yaml.

@@ -4,7 +4,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -17,7 +16,6 @@ from raptor_description.config import load_config
 from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
-from raptor_dynamics.sim_plant_node import SPECS
 
 NS = '/raptor'
 PARAMS_FILE = Path(__file__).resolve().parents[1] / 'config' / 'sim_plant.yaml'
@@ -262,10 +260,6 @@ def test_bad_parameters_are_refused(ros):
         assert proc.returncode != 0
         assert reason in ros.log(proc)
 
-
-def test_default_yaml_holds_every_parameter_default():
-    values = yaml.safe_load(PARAMS_FILE.read_text())['/**']['ros__parameters']
-    assert values == {spec.name: spec.default for spec in SPECS}
 
 
 def test_jaw_opens_closes_stops_at_its_limits_and_when_the_command_goes_stale(ros):

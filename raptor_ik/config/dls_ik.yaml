@@ -1,7 +1,7 @@
 # dls_ik defaults (also usable as --ros-args --params-file). Units in the node docstring / README.
 /**:
   ros__parameters:
-    method: 'dls'  # IK solver.
+    method: dls  # IK solver.
     damping: 0.01  # DLS damping lambda (4.16).
     damping_max: 0.02  # Adaptive DLS: largest lambda.
     epsilon: 0.05  # Adaptive DLS: damp when the smallest singular value is below this.
@@ -24,11 +24,11 @@
     approach_speed: 0.2  # Keep-out: closing speed let through at slowdown_distance [m/s].
     rate: 100.0  # Setpoint rate [Hz] (the loop rate, or a divisor of it).
     twist_timeout: 0.1  # A twist older than this is stale [s].
-    max_linear_speed: 2.0  # A twist faster than this is refused [m/s].
+    max_linear_speed: 2.0  # A twist faster than this is refused [m/s] (the arm cannot follow: about its joint speed limits times its reach).
     max_angular_speed: 4.0  # A twist turning faster than this is refused [rad/s].
-    default_frame: 'raptor_base'  # Frame of twists with an empty header.frame_id.
-    revise_twist: 0.02  # A twist that changes the command by more than this [m/s, rad/s] is applied at once; 0 = at the next tick.
+    default_frame: raptor_base  # Frame of twists with an empty header.frame_id.
+    revise_twist: 0.02  # A twist that changes the command by more than this on a component [m/s, rad/s] is applied at once: the current period's setpoint is recomputed and sent again; 0 = at the next tick.
     resync_threshold: 0.2  # Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.
     keep_out_file: ''  # Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.
-    camera_frame: 'camera'  # Name of the camera's frame, a third frame for twist_cmd.
-    camera_pose: [0.45, -0.55, -0.2, 0.0, 0.5235987755982988, 0.0]  # The camera in raptor_base: x, y, z [m], roll, pitch, yaw [rad] (x along the view, z up).
+    camera_frame: camera  # Name of the camera's frame, a third frame for twist_cmd.
+    camera_pose: [0.45, -0.55, -0.2, 0.0, 0.5235987755982988, 0.0]  # The camera in raptor_base: x, y, z [m], roll, pitch, yaw [rad] (URDF rpy; x along the view, z up). Default: the camera housing of keep_out.yaml, looking forward and 30 deg down.

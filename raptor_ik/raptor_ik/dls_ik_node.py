@@ -50,48 +50,54 @@ from raptor_ik.joint_jog import jog_rates
 from raptor_ik.keep_out import KeepOut, KeepOutError, load_keep_out
 from raptor_ik.keep_out_msgs import ClearancePublisher, volume_markers
 from raptor_ik.pose_mover_gate import STOPPING, TELEOP, YIELD, PoseMoverGate
-from raptor_ik.rate_ik import RateIK, RateIKConfig
+from raptor_ik.rate_ik import NODE_CONFIG, RateIK, RateIKConfig
 from raptor_ik.solvers import METHODS, Reason
 from raptor_ik.twist_frames import CameraFrame, camera_problem, twist_for_ik
 
 _NEAR_SINGULAR = (Reason.NEAR_SINGULAR, Reason.SINGULAR, Reason.DAMPED,
                   Reason.SINGULARITY_SCALED, Reason.SINGULARITY_STOP)
 
+
+def _config_spec(name: str, description: str, **limits) -> ParamSpec:
+    """A parameter of a RateIKConfig field, its default the node's (NODE_CONFIG)."""
+    return ParamSpec(name, getattr(NODE_CONFIG, name), description, **limits)
+
+
 #: RateIKConfig fields exposed as parameters (all but apply_limits: the node always limits).
 _CONFIG_SPECS = (
-    ParamSpec('method', 'dls', 'IK solver.', choices=METHODS),
-    ParamSpec('damping', 0.01, 'DLS damping lambda (4.16).', min=0.0, max=1.0),
-    ParamSpec('damping_max', 0.02, 'Adaptive DLS: largest lambda.', min=0.0, max=1.0),
-    ParamSpec('epsilon', 0.05, 'Adaptive DLS: damp when the smallest singular value is below this.',
-              min=1e-6, max=1.0),
-    ParamSpec('transpose_gain', 0.0, 'Jacobian-transpose gain alpha; 0 = optimal step.', min=0.0, max=1e3),
-    ParamSpec('nullspace_gain', 1.0, 'Pseudoinverse null-space gain on the joint-limit objective.',
-              min=0.0, max=1e3),
-    ParamSpec('closed_loop', True, 'CLIK: feed back the pose error (false = open loop, thesis scheme).'),
-    ParamSpec('position_gain', 50.0, 'CLIK position gain K [1/s]; K / rate must be <= 1.', min=0.0, max=1e4),
-    ParamSpec('orientation_gain', 50.0, 'CLIK orientation gain K [1/s]; K / rate must be <= 1.',
-              min=0.0, max=1e4),
-    ParamSpec('max_position_error', 0.02, 'Anti-windup: desired pose kept this close to the arm [m].',
-              min=0.0, max=1.0),
-    ParamSpec('max_orientation_error', 0.1, 'Anti-windup [rad].', min=0.0, max=math.pi),
-    ParamSpec('velocity_scale', 1.0, 'Fraction of the joint velocity limits used.', min=0.01, max=1.0),
-    ParamSpec('acceleration_limit', 20.0, 'Max joint acceleration of the setpoints [rad/s^2].',
-              min=0.1, max=1e3),
-    ParamSpec('stop_deceleration', 20.0, 'Ramp-down on stale input [rad/s^2].', min=0.1, max=1e3),
-    ParamSpec('limit_deceleration', 5.0, 'Braking towards a joint position limit [rad/s^2].',
-              min=0.1, max=1e3),
-    ParamSpec('singularity_lower', 60.0, 'Condition number where the singularity scale-down starts.',
-              min=1.0, max=1e8),
-    ParamSpec('singularity_hard_stop', 200.0, 'Condition number where motion towards a singularity stops.',
-              min=1.0, max=1e8),
-    ParamSpec('accel_filter_tau', 0.01, 'Low-pass time constant of the setpoint accelerations [s].',
-              min=0.0, max=1.0),
-    ParamSpec('safety_margin', 0.05, 'Keep-out: smallest distance of a link to a volume or another link [m].',
-              min=0.0, max=1.0),
-    ParamSpec('slowdown_distance', 0.15, 'Keep-out: approach slowed from this distance on [m]; > safety_margin.',
-              min=0.001, max=2.0),
-    ParamSpec('approach_speed', 0.2, 'Keep-out: closing speed let through at slowdown_distance [m/s].',
-              min=0.001, max=10.0),
+    _config_spec('method', 'IK solver.', choices=METHODS),
+    _config_spec('damping', 'DLS damping lambda (4.16).', min=0.0, max=1.0),
+    _config_spec('damping_max', 'Adaptive DLS: largest lambda.', min=0.0, max=1.0),
+    _config_spec('epsilon', 'Adaptive DLS: damp when the smallest singular value is below this.',
+                 min=1e-6, max=1.0),
+    _config_spec('transpose_gain', 'Jacobian-transpose gain alpha; 0 = optimal step.', min=0.0, max=1e3),
+    _config_spec('nullspace_gain', 'Pseudoinverse null-space gain on the joint-limit objective.',
+                 min=0.0, max=1e3),
+    _config_spec('closed_loop', 'CLIK: feed back the pose error (false = open loop, thesis scheme).'),
+    _config_spec('position_gain', 'CLIK position gain K [1/s]; K / rate must be <= 1.', min=0.0, max=1e4),
+    _config_spec('orientation_gain', 'CLIK orientation gain K [1/s]; K / rate must be <= 1.',
+                 min=0.0, max=1e4),
+    _config_spec('max_position_error', 'Anti-windup: desired pose kept this close to the arm [m].',
+                 min=0.0, max=1.0),
+    _config_spec('max_orientation_error', 'Anti-windup [rad].', min=0.0, max=math.pi),
+    _config_spec('velocity_scale', 'Fraction of the joint velocity limits used.', min=0.01, max=1.0),
+    _config_spec('acceleration_limit', 'Max joint acceleration of the setpoints [rad/s^2].',
+                 min=0.1, max=1e3),
+    _config_spec('stop_deceleration', 'Ramp-down on stale input [rad/s^2].', min=0.1, max=1e3),
+    _config_spec('limit_deceleration', 'Braking towards a joint position limit [rad/s^2].',
+                 min=0.1, max=1e3),
+    _config_spec('singularity_lower', 'Condition number where the singularity scale-down starts.',
+                 min=1.0, max=1e8),
+    _config_spec('singularity_hard_stop', 'Condition number where motion towards a singularity stops.',
+                 min=1.0, max=1e8),
+    _config_spec('accel_filter_tau', 'Low-pass time constant of the setpoint accelerations [s].',
+                 min=0.0, max=1.0),
+    _config_spec('safety_margin', 'Keep-out: smallest distance of a link to a volume or another link [m].',
+                 min=0.0, max=1.0),
+    _config_spec('slowdown_distance', 'Keep-out: approach slowed from this distance on [m]; > safety_margin.',
+                 min=0.001, max=2.0),
+    _config_spec('approach_speed', 'Keep-out: closing speed let through at slowdown_distance [m/s].',
+                 min=0.001, max=10.0),
 )
 
 #: Period of the loop-timing evaluation (and so of the periodic /diagnostics) [s].

@@ -26,13 +26,12 @@ import numpy as np
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.keep_out import KeepOut, load_keep_out
 from raptor_ik.kinematics import pose_and_jacobian
-from raptor_ik.rate_ik import RateIK, RateIKConfig
+from raptor_ik.rate_ik import NODE_CONFIG, RateIK, RateIKConfig
 
 #: Phase lengths [s] and the stick's linear speed [m/s].
 HOLD, SLIDE, LEAVE = 10.0, 2.0, 1.5
 SPEED = 0.2
 #: The node's defaults (dls_ik: K = 50/s at 100 Hz).
-NODE_CONFIG = RateIKConfig(position_gain=50.0, orientation_gain=50.0)
 SELF = 'base'
 
 

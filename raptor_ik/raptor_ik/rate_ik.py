@@ -83,6 +83,11 @@ class RateIKConfig:
             raise ValueError('slowdown_distance must be greater than safety_margin')
 
 
+#: The dls_ik node's settings (its parameter defaults): the RateIKConfig defaults with the CLIK
+#: gains halved, so that K dt = 0.5 at the 100 Hz loop.
+NODE_CONFIG = RateIKConfig(position_gain=50.0, orientation_gain=50.0)
+
+
 @dataclass(slots=True)
 class IKStep:
     """Output of one step: the setpoint (q [rad], qd [rad/s], qdd [rad/s^2]) and diagnostics.

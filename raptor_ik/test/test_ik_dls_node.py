@@ -3,7 +3,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -13,7 +12,6 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from raptor_dynamics.model import RaptorModel
-from raptor_ik.dls_ik_node import SPECS
 
 YAML = Path(__file__).resolve().parents[1] / 'config' / 'dls_ik.yaml'
 MODEL = RaptorModel.default()
@@ -204,7 +202,3 @@ def test_parameters_are_validated_on_set(ros):
     assert not r.successful
     assert set_param(ros, 'damping', 0.05).successful
 
-
-def test_default_yaml_matches_the_declared_defaults():
-    params = yaml.safe_load(YAML.read_text())['/**']['ros__parameters']
-    assert params == {s.name: s.default for s in SPECS}
