@@ -1,6 +1,6 @@
 """Which desired trajectory the controller tracks at time t: setpoint rules (pure core).
 
-Rules (INTERFACES.md): a point outside the joint position, velocity or acceleration limits is
+Rules: a point outside the joint position, velocity or acceleration limits is
 refused (the whole setpoint). A one-point setpoint is the desired state (missing
 velocities/accelerations are zero) from its receipt on, whatever its stamp and
 time_from_start, valid until its receipt time (node clock) + `timeout`. A

@@ -1,6 +1,6 @@
 # Kraft Raptor hydraulic manipulator: the single source of truth for the arm.
-# Units: SI (m, kg, rad, s, N m). Numbers follow the thesis (SPEC.md section 1);
-# limits are documented estimates (SPEC.md section 7: no public per-joint range).
+# Units: SI (m, kg, rad, s, N m). Numbers follow the thesis (thesis ch. 3);
+# limits are documented estimates (the public figures give no per-joint range).
 # urdf/raptor.urdf is generated from this file by `raptor_urdf_generate` and a
 # test fails when the committed URDF drifts from it.
 

@@ -73,7 +73,7 @@ def test_flange_at_qinit(cfg, model):
 
 
 def test_inertials_reproduce_reference_values(cfg):
-    """SPEC.md section 1: diag D(qinit) and G(qinit) from the thesis model (the arm without its jaw)."""
+    """Thesis ch. 3: diag D(qinit) and G(qinit) from the thesis model (the arm without its jaw)."""
     model = pin.buildModelFromXML(urdf_from_config(cfg, jaw=False))
     data = model.createData()
     q0 = np.array(cfg.initial_configuration)

@@ -1,5 +1,5 @@
 # Raptor RS-485 frame format (the default; the real Kraft format is not public,
-# SPEC.md section 6). Everything the encoder/decoder knows comes from this file:
+# thesis ch. 6). Everything the encoder/decoder knows comes from this file:
 # change a size, a scale or the CRC here, not in code.
 #
 # Frame on the wire (bytes, in order):

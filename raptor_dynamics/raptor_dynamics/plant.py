@@ -1,7 +1,7 @@
 """`FixedStepPlant`: the arm integrated at a fixed step, stable at 1 kHz and beyond.
 
 Scheme: IMEX BDF2 (SBDF2), one Pinocchio ABA per step. The stiff viscous
-friction (time constant ~1e-4 s at the wrist, SPEC.md 2) and q' = v are
+friction (time constant ~1e-4 s at the wrist, thesis 8.3) and q' = v are
 implicit (BDF2, L-stable); Coriolis, gravity, buoyancy and drag are evaluated at
 the extrapolated state q* = 2 q_n - q_{n-1}, v* = 2 v_n - v_{n-1}; the torque
 is held over the step (zero-order hold). With c = 2h/3 and r = (4 v_n - v_{n-1})/3:

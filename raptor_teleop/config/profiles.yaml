@@ -15,7 +15,7 @@ reference_model:
 profiles:
   thesis:
     description: >-
-      FK(qinit) -> FK(qfinal) of the thesis move (SPEC.md section 4, (7.1) -> (7.3)),
+      FK(qinit) -> FK(qfinal) of the thesis move (thesis (7.1) -> (7.3)),
       commanded on [0.5, 7.0] s and settled by 10 s.
     duration: 10.0
     # Derived by `python -m raptor_teleop.profile_design` (raptor_description DH FK):
