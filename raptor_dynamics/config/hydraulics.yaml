@@ -1,5 +1,5 @@
 # Hydraulic joint actuators (raptor_dynamics/hydraulics.py): sim_plant actuator:=hydraulic and
-# arm_emulator's position mode. Estimates argued from public figures (SPEC.md 1), not Kraft data.
+# arm_emulator's position mode. Estimates argued from public figures (the thesis, ch. 3, and the makers' published figures), not Kraft data.
 #
 # relief_torque [N m]: the torque at relief pressure per joint. Omitted = raptor.yaml's effort
 #   limits, which are sized for exactly that: the shoulder 2200 N m holds 91 kg at full reach
