@@ -39,6 +39,8 @@ from raptor_dynamics.identification import (Regressors, base_parameters, perturb
 from raptor_dynamics.identify_cli import pair_commands, read_run
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.overlay import write_overlay
+from raptor_description.joint_order import joint_vector
+from raptor_description.config import load_config
 
 pytestmark = pytest.mark.slow
 
@@ -46,6 +48,14 @@ NS = ['--ros-args', '-r', '__ns:=/raptor']
 DT = 0.01            # control period [s] (100 Hz, the live loop rate); the plant integrates at 1 kHz
 PERIODS = 2          # excitation periods identified from
 VALIDATION_S = 10.0  # validation trajectory [s]
+
+
+ARM_JOINTS = load_config().joints.names
+
+
+def arm_positions(msg) -> np.ndarray:
+    """The six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 
 def validation_trajectory(model: RaptorModel, seed: int = 5):
@@ -81,7 +91,7 @@ def lockstep_run(ros, tmp: Path, setpoint: JointTrajectory, t_end: float, plant_
     clock = [0.0]
 
     def on_state(msg: JointState) -> None:
-        states[int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / DT))] = np.array(msg.position)
+        states[int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / DT))] = arm_positions(msg)
 
     qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
     subs = [ros.node.create_subscription(JointState, '/raptor/joint_states', on_state, qos),

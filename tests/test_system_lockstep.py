@@ -15,12 +15,22 @@ from raptor_control.scenarios import make_law, run_sampled
 from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
+from raptor_description.joint_order import joint_vector
+from raptor_description.config import load_config
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
 DT = 0.002          # controller period [s] (500 Hz), plant integrates at 1 kHz
 MOVE = 4.0          # minimum-jerk move [s] (the scenario's shape, shortened to bound the test time)
 T_END = MOVE + 0.5  # compared span [s]
 END_SLACK_STEPS = 10  # the compared states must reach within this many steps (20 ms) of T_END
+
+
+ARM_JOINTS = load_config().joints.names
+
+
+def arm_positions(msg) -> np.ndarray:
+    """The six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 
 def _trajectory(desired: MinimumJerkMove, names: list[str]) -> JointTrajectory:
@@ -42,7 +52,7 @@ def _run_graph(ros, trajectory: JointTrajectory) -> dict[int, np.ndarray]:
 
     def on_state(msg: JointState) -> None:
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        states[int(round(t / DT))] = np.array(msg.position)
+        states[int(round(t / DT))] = arm_positions(msg)
 
     qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
     sub = ros.node.create_subscription(JointState, '/raptor/joint_states', on_state, qos)

@@ -16,11 +16,21 @@ from raptor_description.ros_node import ERROR as _ERROR
 from raptor_description.ros_node import level_value
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
+from raptor_description.joint_order import joint_vector
+from raptor_description.config import load_config
 
 NAMES = [f'raptor_joint{i}' for i in range(1, 7)]
 Q_INIT = RaptorModel.default().q_init
 ERROR = level_value(_ERROR)
 DEPTH = 10000  # a lock-step plant can outrun the probe: keep every message
+
+
+ARM_JOINTS = load_config().joints.names
+
+
+def arm_positions(msg) -> np.ndarray:
+    """The six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 
 class Probe:
@@ -50,7 +60,7 @@ class Probe:
         self.setpoint_pub.publish(msg)
 
     def q(self):
-        return np.array(self.states[-1][1].position)
+        return arm_positions(self.states[-1][1])
 
 
 def stamp_s(msg) -> float:
@@ -192,7 +202,7 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     plant_model.reset(Q_INIT)
     period = 0.01  # both nodes' default control_period (the 100 Hz loop)
     run = run_sampled(make_law('discrete', RaptorModel.default(), period), plant_model, hold(Q_INIT), 0.6, period)
-    graph = {round(stamp_s(m) / period): np.array(m.position) for _, m in probe.states}
+    graph = {round(stamp_s(m) / period): arm_positions(m) for _, m in probe.states}
     compared = [np.max(np.abs(graph[k] - run.q[k])) for k in range(len(run.t)) if k in graph]
     assert len(compared) > 50 and max(compared) < 1e-6
     assert np.max(np.abs(run.q - Q_INIT)) > 1e-7  # not a trivial comparison
@@ -223,7 +233,7 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
         ros.spin_for(0.005)
     # Judged on every state received in the window, not on the probe's loop turns: the pair may run
     # sim time several times faster than the probe loops.
-    errors = [np.abs(np.array(m.position) - desired(stamp_s(m)))
+    errors = [np.abs(arm_positions(m) - desired(stamp_s(m)))
               for _, m in probe.states if t0 + 0.4 < stamp_s(m) <= t0 + 1.2]
     assert probe.diags[-1][3]['mode'] == 'trajectory'
     print(f'stream tracking: {len(errors)} states, max error per joint [rad]', np.max(errors, axis=0))
