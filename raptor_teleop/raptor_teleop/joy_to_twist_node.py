@@ -102,7 +102,6 @@ class JoyToTwist(Node):
             if self._jog.active and not enabled:
                 self._call_pose_mover('abort')
             self._publish_jog(self._jog.on_joy(now, enabled, self._mode.rate(msg.axes)))
-            self._gate.last_joy = now
             twist = None
         else:
             was_active = self._gate.active
