@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from raptor_control.scenarios import make_law, metrics, run_sampled
+from raptor_control.law import make_law
+from raptor_control.scenarios import metrics, run_sampled
 from raptor_control.tracking_scenario import make_plant
 from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
 from raptor_description.config import load_config
