@@ -81,7 +81,13 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
             if callable(close):
                 close()
             node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            rclpy.try_shutdown()
+        except Exception:
+            # The SIGINT handler may shut the context down between try_shutdown's check and its
+            # own shutdown (RCLError "rcl_shutdown already called"): the exit asked for.
+            if rclpy.ok():
+                raise
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, events: bool = True) -> None:
