@@ -38,6 +38,7 @@ class NodeDocs:
 
 NODES = (
     NodeDocs('dls_ik', 'raptor_ik.dls_ik_node:SPECS', 'raptor_ik/README.md', 'raptor_ik/config/dls_ik.yaml'),
+    NodeDocs('pose_mover', 'raptor_ik.pose_mover_node:SPECS', 'raptor_ik/README.md', None),
     NodeDocs('smc_controller', 'raptor_control.smc_controller_node:SPECS', 'raptor_control/README.md',
              'raptor_control/config/smc_controller.yaml'),
     NodeDocs('sim_plant', 'raptor_dynamics.sim_plant_node:SPECS', 'raptor_dynamics/README.md',
