@@ -57,7 +57,8 @@ chain_start_front rs485_driver link_timeout 0.5 rs485_driver response_timeout \
   "$(awk -v r="$CHAIN_RATE" 'BEGIN { printf "%.6f", 0.9 / r }')" rs485_driver command_mode "$mode"
 
 graph_start --plain link_simulator link_simulator --baud "$baud" --ber "$ber"
-ports=$(graph_wait_log link_simulator '"port_a"' 20)
+graph_wait_log link_simulator '"port_a"' 20
+ports=$GRAPH_POLLED_LINE
 port_a=$(sed -E 's/.*"port_a": *"([^"]+)".*/\1/' <<<"$ports")
 port_b=$(sed -E 's/.*"port_b": *"([^"]+)".*/\1/' <<<"$ports")
 graph_log "link simulator: topside $port_a, arm $port_b ($baud baud, BER $ber)"

@@ -128,9 +128,8 @@ chain_live_view_start() {
 # come up is reported (graph_check_optional), not waited for.
 chain_live_view_url() {
   ((CHAIN_LIVE_VIEW)) || return 0
-  local line
-  if line=$(graph_poll_log live_view 'live view: ws://' 30); then
-    CHAIN_LIVE_VIEW_URL=$(grep -o 'ws://[^ ]*' <<<"$line")
+  if graph_poll_log live_view 'live view: ws://' 30; then
+    CHAIN_LIVE_VIEW_URL=$(grep -o 'ws://[^ ]*' <<<"$GRAPH_POLLED_LINE")
     graph_log "live view: $CHAIN_LIVE_VIEW_URL (Foxglove: Open connection > Foxglove WebSocket; layout raptor_bringup_scripts/config/foxglove_layout.json)"
   else
     graph_check_optional
@@ -252,13 +251,13 @@ chain_run() {
   fi
   local log
   log=$(chain_input_log)
-  graph_poll_log "$log" 'profile .* started' "$CHAIN_PROFILE_BOUND" >/dev/null \
+  graph_poll_log "$log" 'profile .* started' "$CHAIN_PROFILE_BOUND" \
     || graph_die "the scripted profile did not start publishing within $CHAIN_PROFILE_BOUND s"
   graph_log "profile $CHAIN_PROFILE started: running for $CHAIN_DURATION s (Ctrl-C stops earlier)"
   graph_run "$CHAIN_DURATION"
   if ! grep -q -E 'profile .* finished' "$GRAPH_OUT/logs/$log.log"; then
     graph_log "waiting up to $CHAIN_PROFILE_BOUND s for the profile to end"
-    graph_poll_log "$log" 'profile .* finished' "$CHAIN_PROFILE_BOUND" >/dev/null \
+    graph_poll_log "$log" 'profile .* finished' "$CHAIN_PROFILE_BOUND" \
       || graph_die "the profile did not run to its end within $CHAIN_PROFILE_BOUND s after --duration"
   fi
   graph_log "profile $CHAIN_PROFILE finished"

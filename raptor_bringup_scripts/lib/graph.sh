@@ -59,6 +59,7 @@ GRAPH_OPTIONAL_DEAD=()  # "name exit-code" of each optional node that died
 GRAPH_PARAMS_FILES=()
 GRAPH_STOPPED=0
 GRAPH_PROBE_PID=""
+GRAPH_POLLED_LINE=""
 GRAPH_DOMAIN_DEFAULT=${GRAPH_DOMAIN_DEFAULT:-free}
 
 graph_log() { echo "[$(basename "$0") $(date +%H:%M:%S)] $*" >&2; }
@@ -412,13 +413,14 @@ graph_arm_driver() {
   graph_die "rs485_driver refused to arm for 20 s (see $GRAPH_OUT/logs/arm_call.log, rs485_driver.log)"
 }
 
-# graph_poll_log NAME REGEX TIMEOUT: wait until NAME's log has a line matching REGEX; print it;
-# return 1 after TIMEOUT s (dies when a node dies meanwhile).
+# graph_poll_log NAME REGEX TIMEOUT: wait until NAME's log has a line matching REGEX, left in
+# GRAPH_POLLED_LINE; return 1 after TIMEOUT s (dies when a node dies meanwhile). Call it in the
+# script's own shell, never inside $(...): a death found in a subshell would end only the subshell.
 graph_poll_log() {
   local name=$1 regex=$2 timeout=$3 waited=0 line
   while ((waited < timeout * 5)); do
     line=$(grep -m1 -E "$regex" "$GRAPH_OUT/logs/$name.log" || true)
-    [[ -n "$line" ]] && { echo "$line"; return 0; }
+    [[ -n "$line" ]] && { GRAPH_POLLED_LINE=$line; return 0; }
     graph_check_alive
     sleep 0.2
     waited=$((waited + 1))
