@@ -190,10 +190,7 @@ class SplitBagSource:
         """The topic's CDR decoder (from the first file that holds it)."""
         return next(p for p in self.parts if topic in p.topics).decoder(topic)
 
-    def decoded(self, topic: str) -> list[tuple[int, Any]]:
-        """(log time [ns], decoded message) of every message of `topic`."""
-        decode = self.decoder(topic)
-        return [(m.log_time_ns, decode(m.data)) for m in self.messages([topic])]
+    decoded = BagSource.decoded  # the same: decoder() of the topic over messages()
 
     def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:
         """Messages of every file, merged in log-time order (`BagSource.messages`)."""
