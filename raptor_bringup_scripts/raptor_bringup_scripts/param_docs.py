@@ -47,6 +47,18 @@ NODES = (
              'raptor_bringup_scripts/README.md', 'raptor_bringup_scripts/config/mcap_record.yaml'),
     NodeDocs('live_view', 'raptor_bringup_scripts.live.live_view_node:SPECS', 'raptor_bringup_scripts/README.md',
              None),
+    NodeDocs('tether_relay', 'raptor_bringup_scripts.tether.tether_relay_node:SPECS',
+             'raptor_bringup_scripts/README.md', None),
+    NodeDocs('excitation_player', 'raptor_dynamics.excitation_player_node:SPECS', 'raptor_dynamics/README.md', None),
+    NodeDocs('serial_sniffer', 'raptor_driver.serial_sniffer_node:SPECS', 'raptor_driver/README.md', None),
+    NodeDocs('joy_to_twist', 'raptor_teleop.joy_to_twist_node:SPECS', 'raptor_teleop/README.md', None),
+    NodeDocs('joy_reader', 'raptor_teleop.joy_reader_node:SPECS', 'raptor_teleop/README.md', None),
+    NodeDocs('joy_script', 'raptor_teleop.joy_script_node:SPECS', 'raptor_teleop/README.md', None),
+    NodeDocs('key_teleop', 'raptor_teleop.key_teleop_node:SPECS', 'raptor_teleop/README.md', None),
+    NodeDocs('robot_description_publisher', 'raptor_description.robot_description_node:SPECS',
+             'raptor_description/README.md', None),
+    NodeDocs('state_publisher', 'raptor_description.state_publisher_node:SPECS', 'raptor_description/README.md',
+             None),
 )
 
 

@@ -14,14 +14,18 @@ def _readable(path: str) -> str | None:
     return None if not path or Path(path).is_file() else f'urdf_path: {path} is not a file'
 
 
+SPECS = [
+    ParamSpec('urdf_path', '', 'URDF file to publish; empty = the packaged raptor.urdf.',
+              check=_readable, read_only=True),
+]
+
+
 class RobotDescriptionPublisher(Node):
     """Publishes the URDF once, transient local, so that late joiners receive it."""
 
     def __init__(self) -> None:
         super().__init__('robot_description_publisher')
-        self.params = Params(self, [
-            ParamSpec('urdf_path', '', 'URDF file to publish; empty = the packaged raptor.urdf.',
-                      check=_readable, read_only=True)])
+        self.params = Params(self, SPECS)
         path = Path(self.params.urdf_path) if self.params.urdf_path else default_urdf_path()
         self._pub = self.create_publisher(String, 'robot_description', LATCHED_QOS)
         text = path.read_text(encoding='utf-8')

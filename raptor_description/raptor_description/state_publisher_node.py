@@ -39,15 +39,18 @@ def transform_msg(f: FrameTransform, stamp) -> TransformStamped:
     return msg
 
 
+SPECS = [
+    ParamSpec('max_rate', 50.0, 'Most /tf messages per second (by joint_states stamps) [Hz]; '
+              '0 = one per joint_states message.', min=0.0, max=1000.0, read_only=True),
+]
+
+
 class StatePublisher(Node):
     """joint_states -> /tf; the tool's fixed joint -> /tf_static."""
 
     def __init__(self) -> None:
         super().__init__('state_publisher')
-        self.params = Params(self, [
-            ParamSpec('max_rate', 50.0, 'Most /tf messages per second (by joint_states stamps) [Hz]; '
-                      '0 = one per joint_states message.', min=0.0, max=1000.0, read_only=True),
-        ])
+        self.params = Params(self, SPECS)
         self._cfg = load_config()
         self._names = self._cfg.joints.names
         rate = self.params.max_rate

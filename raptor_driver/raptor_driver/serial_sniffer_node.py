@@ -17,20 +17,23 @@ from raptor_driver.sniffer_core import SnifferRecorder
 from raptor_driver.transport import SerialTransport, wire_time
 
 
+SPECS = [
+    ParamSpec('port', '/dev/ttyUSB0', 'Serial device path or pyserial URL to listen on.', read_only=True),
+    ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
+    ParamSpec('output', '', 'MCAP file; empty = serial_capture_<UTC time>.mcap here.', read_only=True),
+    ParamSpec('gap', 0.0, 'Idle time that ends a burst [s]; 0 = 3.5 character times.',
+              min=0.0, max=10.0, read_only=True),
+    ParamSpec('frame_spec', '', 'Frame spec YAML; empty = packaged.', check=frame_spec_problem,
+              read_only=True),
+]
+
+
 class SerialSniffer(SerialIoNode):
     """Reads the port in an I/O thread and records every chunk."""
 
     def __init__(self) -> None:
         super().__init__('serial_sniffer')
-        self.params = Params(self, [
-            ParamSpec('port', '/dev/ttyUSB0', 'Serial device path or pyserial URL to listen on.', read_only=True),
-            ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
-            ParamSpec('output', '', 'MCAP file; empty = serial_capture_<UTC time>.mcap here.', read_only=True),
-            ParamSpec('gap', 0.0, 'Idle time that ends a burst [s]; 0 = 3.5 character times.',
-                      min=0.0, max=10.0, read_only=True),
-            ParamSpec('frame_spec', '', 'Frame spec YAML; empty = packaged.', check=frame_spec_problem,
-                      read_only=True),
-        ])
+        self.params = Params(self, SPECS)
         p = self.params
         gap = p.gap or 3.5 * wire_time(1, p.baud)
         output = p.output or time.strftime('serial_capture_%Y%m%dT%H%M%SZ.mcap', time.gmtime())

@@ -37,6 +37,25 @@ def _trajectory_problem(value: str) -> str | None:
     return None
 
 
+SPECS = [
+    ParamSpec('trajectory_file', '', "Excitation YAML (raptor_excitation); '' = the packaged "
+              'config/excitation.yaml.', check=_trajectory_problem, read_only=True),
+    ParamSpec('periods', 3, 'Periods to play.', min=1, max=1000, read_only=True),
+    ParamSpec('start_delay', 1.0, 'Wait this long [s] after the first joint state.', min=0.0, max=3600.0,
+              read_only=True),
+    ParamSpec('approach_time', 4.0, 'Quintic move to the start of the trajectory [s].', min=0.5,
+              max=60.0, read_only=True),
+    ParamSpec('publish_period', 0.1, 'A setpoint message every this long [s].', min=0.01, max=1.0,
+              read_only=True),
+    ParamSpec('point_period', 0.01, 'Spacing of the points [s] (the loop period).', min=0.001, max=0.1,
+              read_only=True),
+    ParamSpec('horizon', 1.0, 'Each message reaches this far ahead [s].', min=0.1, max=10.0,
+              read_only=True),
+    ParamSpec('wait_for_subscribers', 1, 'Wait until joint_setpoint has this many subscribers.',
+              min=0, max=100, read_only=True),
+]
+
+
 class ExcitationProfile:
     """Approach (quintic from q_from to the trajectory start over `approach` s) then `periods` periods."""
 
@@ -64,23 +83,7 @@ class ExcitationProfile:
 class ExcitationPlayer(Node):
     def __init__(self) -> None:
         super().__init__('excitation_player')
-        self.params = Params(self, [
-            ParamSpec('trajectory_file', '', "Excitation YAML (raptor_excitation); '' = the packaged "
-                      'config/excitation.yaml.', check=_trajectory_problem, read_only=True),
-            ParamSpec('periods', 3, 'Periods to play.', min=1, max=1000, read_only=True),
-            ParamSpec('start_delay', 1.0, 'Wait this long [s] after the first joint state.', min=0.0, max=3600.0,
-                      read_only=True),
-            ParamSpec('approach_time', 4.0, 'Quintic move to the start of the trajectory [s].', min=0.5,
-                      max=60.0, read_only=True),
-            ParamSpec('publish_period', 0.1, 'A setpoint message every this long [s].', min=0.01, max=1.0,
-                      read_only=True),
-            ParamSpec('point_period', 0.01, 'Spacing of the points [s] (the loop period).', min=0.001, max=0.1,
-                      read_only=True),
-            ParamSpec('horizon', 1.0, 'Each message reaches this far ahead [s].', min=0.1, max=10.0,
-                      read_only=True),
-            ParamSpec('wait_for_subscribers', 1, 'Wait until joint_setpoint has this many subscribers.',
-                      min=0, max=100, read_only=True),
-        ])
+        self.params = Params(self, SPECS)
         p = self.params
         self.traj = load_trajectory(p.trajectory_file or default_excitation_path())
         self._pub = self.create_publisher(JointTrajectory, 'joint_setpoint', 10)

@@ -14,22 +14,25 @@ from raptor_teleop.joystick_device import JoystickReader, normalize_axis
 from raptor_teleop.messages import joy_message
 
 
+SPECS = [
+    ParamSpec('device', '/dev/input/js0', 'Joystick device file.', read_only=True),
+    ParamSpec('autorepeat_rate', 20.0, 'Republish rate while a button or axis is held [Hz]; 0 = off.',
+              min=0.0, max=1000.0, read_only=True),
+    ParamSpec('retry_period', 1.0, 'Reopen a missing/unplugged device every this many s.',
+              min=0.05, max=60.0, read_only=True),
+    ParamSpec('poll_rate', 200.0, 'Device polling rate [Hz] (latency <= 1/poll_rate).',
+              min=1.0, max=2000.0, read_only=True),
+    ParamSpec('invert_axes', True, 'Negate axes (ROS joy convention: stick up/left = +1).'),
+    ParamSpec('frame_id', 'joy', 'header.frame_id of the Joy messages.'),
+]
+
+
 class JoyReader(Node):
     """Polls the device without blocking; publishes on change and at the autorepeat rate while held."""
 
     def __init__(self) -> None:
         super().__init__('joy_reader')
-        self.params = Params(self, [
-            ParamSpec('device', '/dev/input/js0', 'Joystick device file.', read_only=True),
-            ParamSpec('autorepeat_rate', 20.0, 'Republish rate while a button or axis is held [Hz]; 0 = off.',
-                      min=0.0, max=1000.0, read_only=True),
-            ParamSpec('retry_period', 1.0, 'Reopen a missing/unplugged device every this many s.',
-                      min=0.05, max=60.0, read_only=True),
-            ParamSpec('poll_rate', 200.0, 'Device polling rate [Hz] (latency <= 1/poll_rate).',
-                      min=1.0, max=2000.0, read_only=True),
-            ParamSpec('invert_axes', True, 'Negate axes (ROS joy convention: stick up/left = +1).'),
-            ParamSpec('frame_id', 'joy', 'header.frame_id of the Joy messages.'),
-        ])
+        self.params = Params(self, SPECS)
         self._reader = JoystickReader(self.params.device, self.params.retry_period,
                                       self.params.autorepeat_rate)
         self._published = 0

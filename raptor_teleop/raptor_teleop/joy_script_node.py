@@ -48,26 +48,29 @@ def _profile_problem(value: str) -> str | None:
     return None
 
 
+SPECS = [
+    ParamSpec('profile', 'thesis', 'Packaged profile name (thesis, square, tool_roll) or a YAML path.',
+              check=_profile_problem, read_only=True),
+    ParamSpec('output', 'twist', "'twist' -> twist_cmd, 'joy' -> joy (for joy_to_twist).",
+              choices=('twist', 'joy'), read_only=True),
+    ParamSpec('rate', 50.0, 'Samples per second [Hz] (the profile is sampled at 1/rate).',
+              min=1.0, max=1000.0, read_only=True),
+    ParamSpec('loop', False, 'Restart the profile when it ends.', read_only=True),
+    ParamSpec('start_delay', 1.0, 'Wait this long [s] before the first sample.', min=0.0, max=3600.0,
+              read_only=True),
+    ParamSpec('wait_for_subscribers', 0, 'Before the start delay, wait until the output topic has this '
+              'many subscribers (e.g. 1 for joy_to_twist).', min=0, max=100, read_only=True),
+    ParamSpec('joy_frame_id', 'joy', 'header.frame_id of Joy output.', read_only=True),
+    *(ParamSpec(*p, read_only=True) for p in MAPPING_PARAMS),
+]
+
+
 class JoyScript(Node):
     """Publishes one profile sample per timer tick."""
 
     def __init__(self) -> None:
         super().__init__('joy_script')
-        self.params = Params(self, [
-            ParamSpec('profile', 'thesis', 'Packaged profile name (thesis, square, tool_roll) or a YAML path.',
-                      check=_profile_problem, read_only=True),
-            ParamSpec('output', 'twist', "'twist' -> twist_cmd, 'joy' -> joy (for joy_to_twist).",
-                      choices=('twist', 'joy'), read_only=True),
-            ParamSpec('rate', 50.0, 'Samples per second [Hz] (the profile is sampled at 1/rate).',
-                      min=1.0, max=1000.0, read_only=True),
-            ParamSpec('loop', False, 'Restart the profile when it ends.', read_only=True),
-            ParamSpec('start_delay', 1.0, 'Wait this long [s] before the first sample.', min=0.0, max=3600.0,
-                      read_only=True),
-            ParamSpec('wait_for_subscribers', 0, 'Before the start delay, wait until the output topic has this '
-                      'many subscribers (e.g. 1 for joy_to_twist).', min=0, max=100, read_only=True),
-            ParamSpec('joy_frame_id', 'joy', 'header.frame_id of Joy output.', read_only=True),
-            *(ParamSpec(*p, read_only=True) for p in MAPPING_PARAMS),
-        ], cross_check=_params_problem)
+        self.params = Params(self, SPECS, cross_check=_params_problem)
         p = self.params
         self._profile = load_profile(p.profile)
         _, self._twists = shaped_twists(self._profile, 1.0 / p.rate)

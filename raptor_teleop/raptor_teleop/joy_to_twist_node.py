@@ -33,20 +33,23 @@ def _frame_problem(frame: str) -> str | None:
     return None if frame and not any(c.isspace() for c in frame) else f'frame_id: {frame!r} is not a frame name'
 
 
+SPECS = [
+    *(ParamSpec(*p) for p in MAPPING_PARAMS),
+    ParamSpec('frame_id', BASE_FRAME, f'Frame of the commanded twist: {", ".join(TWIST_FRAMES)} or the '
+              "camera's frame of dls_ik (camera_frame, default camera).", check=_frame_problem),
+    ParamSpec('joy_timeout', 0.5, 'Joy older than this [s] while moving -> one zero twist.',
+              min=0.01, max=10.0),
+    ParamSpec('diagnostics_period', 1.0, 'Period of /diagnostics [s].', min=0.1, max=60.0,
+              read_only=True),
+]
+
+
 class JoyToTwist(Node):
     """Rate-mode teleop: every valid, enabled Joy gives one twist; one zero on release or stale input."""
 
     def __init__(self) -> None:
         super().__init__('joy_to_twist')
-        self.params = Params(self, [
-            *(ParamSpec(*p) for p in MAPPING_PARAMS),
-            ParamSpec('frame_id', BASE_FRAME, f'Frame of the commanded twist: {", ".join(TWIST_FRAMES)} or the '
-                      "camera's frame of dls_ik (camera_frame, default camera).", check=_frame_problem),
-            ParamSpec('joy_timeout', 0.5, 'Joy older than this [s] while moving -> one zero twist.',
-                      min=0.01, max=10.0),
-            ParamSpec('diagnostics_period', 1.0, 'Period of /diagnostics [s].', min=0.1, max=60.0,
-                      read_only=True),
-        ], cross_check=mapping_problem, on_change=self._on_params)
+        self.params = Params(self, SPECS, cross_check=mapping_problem, on_change=self._on_params)
         self._gate = DeadmanGate(mapping_from_values(self.params.as_dict()), self.params.joy_timeout)
         self._jaw = JawGate(self._gate.mapping, self.params.joy_timeout)
         self._stow = StowCombo(self._gate.mapping)

@@ -22,19 +22,22 @@ from raptor_teleop.keyboard import HELP, KeyTeleop
 from raptor_teleop.messages import twist_stamped
 
 
+SPECS = [
+    ParamSpec('linear_speed', 0.2, 'Linear speed at full speed setting [m/s].', min=0.0, max=2.0),
+    ParamSpec('angular_speed', 0.3, 'Angular speed at full speed setting [rad/s].', min=0.0, max=3.0),
+    ParamSpec('key_timeout', 0.6, 'No key for this long [s] -> one zero twist (longer than the '
+              "terminal's auto-repeat delay, typically 0.25-0.6 s).", min=0.05, max=5.0),
+    ParamSpec('rate', 20.0, 'Publish rate while a key is held [Hz].', min=1.0, max=200.0, read_only=True),
+    ParamSpec('frame_id', BASE_FRAME, 'Frame of the commanded twist.', choices=TWIST_FRAMES),
+]
+
+
 class KeyTeleopNode(Node):
     """Reads keys from stdin and publishes twists at `rate` while a key is held."""
 
     def __init__(self) -> None:
         super().__init__('key_teleop')
-        self.params = Params(self, [
-            ParamSpec('linear_speed', 0.2, 'Linear speed at full speed setting [m/s].', min=0.0, max=2.0),
-            ParamSpec('angular_speed', 0.3, 'Angular speed at full speed setting [rad/s].', min=0.0, max=3.0),
-            ParamSpec('key_timeout', 0.6, 'No key for this long [s] -> one zero twist (longer than the '
-                      "terminal's auto-repeat delay, typically 0.25-0.6 s).", min=0.05, max=5.0),
-            ParamSpec('rate', 20.0, 'Publish rate while a key is held [Hz].', min=1.0, max=200.0, read_only=True),
-            ParamSpec('frame_id', BASE_FRAME, 'Frame of the commanded twist.', choices=TWIST_FRAMES),
-        ], on_change=self._on_params)
+        self.params = Params(self, SPECS, on_change=self._on_params)
         self._keys = KeyTeleop(self.params.linear_speed, self.params.angular_speed, self.params.key_timeout)
         self._fd = sys.stdin.fileno()
         self._saved = termios.tcgetattr(self._fd) if os.isatty(self._fd) else None

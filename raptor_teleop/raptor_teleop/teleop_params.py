@@ -46,7 +46,7 @@ def _specs() -> list[tuple[str, Any, str, float | None, float | None]]:
          'Held with the deadman: gripper_cmd -1, the jaw closes (default 2 = X; -1 = none).', -1, 63),
         ('stow_buttons', list(_DEFAULT.stow_buttons),
          'Two buttons pressed together with the deadman: pose_mover moves the arm to stow '
-         '(default 6 7 = Back + Start; -1 -1 = none).', -1, 63),
+         '(default 6 7 = Back + Start; -1 -1 = none, which a pad with fewer than 8 buttons needs).', -1, 63),
         ('mode_button', _DEFAULT.mode_button,
          'Toggles Cartesian rate mode and joint mode (default 3 = Y; -1 = Cartesian only).', -1, 63),
         ('joint_select_button', _DEFAULT.joint_select_button,

@@ -47,23 +47,26 @@ def _message_class(msg_type: str) -> Any:
         raise ValueError(f'route type {msg_type} cannot be imported: {exc}') from exc
 
 
+SPECS = [
+    ParamSpec('routes', DEFAULT_ROUTES,
+              'Topics carried: "pkg/msg/Type src dst [max_rate_hz]" each (telemetry rate limit).',
+              check=_routes_ok, fixed_length=False, read_only=True),
+    ParamSpec('delay', 0.0, 'One-way delay [s].', min=0.0, max=10.0, read_only=True),
+    ParamSpec('jitter', 0.0, 'Uniform jitter +- [s] on the delay.', min=0.0, max=1.0, read_only=True),
+    ParamSpec('loss', 0.0, 'Probability that a message is dropped.', min=0.0, max=0.99,
+              read_only=True),
+    ParamSpec('seed', 0, 'Seed of the drop/jitter random stream.', min=0, read_only=True),
+    ParamSpec('poll_period', 0.001, 'Release timer period [s].', min=1e-4, max=0.05,
+              read_only=True),
+]
+
+
 class TetherRelay(Node):
     """One delay line per route, released by a short-period timer."""
 
     def __init__(self) -> None:
         super().__init__('tether_relay')
-        self.params = Params(self, [
-            ParamSpec('routes', DEFAULT_ROUTES,
-                      'Topics carried: "pkg/msg/Type src dst [max_rate_hz]" each (telemetry rate limit).',
-                      check=_routes_ok, fixed_length=False, read_only=True),
-            ParamSpec('delay', 0.0, 'One-way delay [s].', min=0.0, max=10.0, read_only=True),
-            ParamSpec('jitter', 0.0, 'Uniform jitter +- [s] on the delay.', min=0.0, max=1.0, read_only=True),
-            ParamSpec('loss', 0.0, 'Probability that a message is dropped.', min=0.0, max=0.99,
-                      read_only=True),
-            ParamSpec('seed', 0, 'Seed of the drop/jitter random stream.', min=0, read_only=True),
-            ParamSpec('poll_period', 0.001, 'Release timer period [s].', min=1e-4, max=0.05,
-                      read_only=True),
-        ])
+        self.params = Params(self, SPECS)
         p = self.params
         conditions = TetherConditions(p.delay, p.jitter, p.loss)
         self._clock = Clock(clock_type=ClockType.STEADY_TIME)
