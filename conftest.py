@@ -6,13 +6,14 @@
   processes; every process is stopped at teardown (SIGINT, then SIGKILL),
   also when the test fails, and its log is printed on failure.
 """
+
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import subprocess
 import sys
 import time
-from pathlib import Path
 from typing import Callable, Iterator
 
 import pytest
@@ -23,6 +24,7 @@ import pytest
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
+
 
 def pytest_configure(config: pytest.Config) -> None:
     """Isolate this run's ROS graph before anything imports rclpy."""
@@ -51,8 +53,13 @@ class ProcessSet:
         self.log_dir = log_dir
         self.procs: list[tuple[str, subprocess.Popen, Path]] = []
 
-    def start(self, args: list[str], name: str | None = None,
-              env: dict[str, str] | None = None, cwd: str | Path | None = None) -> subprocess.Popen:
+    def start(
+        self,
+        args: list[str],
+        name: str | None = None,
+        env: dict[str, str] | None = None,
+        cwd: str | Path | None = None,
+    ) -> subprocess.Popen:
         """Start `args` (first item a console-script name or a path) in its own session."""
         exe = args[0] if os.path.sep in args[0] else venv_bin(args[0])
         name = name or Path(args[0]).name
@@ -60,8 +67,14 @@ class ProcessSet:
         full_env = dict(os.environ)
         full_env.update(env or {})
         with open(log, 'wb') as out:
-            proc = subprocess.Popen([exe, *args[1:]], stdout=out, stderr=subprocess.STDOUT,
-                                    env=full_env, cwd=cwd, start_new_session=True)
+            proc = subprocess.Popen(
+                [exe, *args[1:]],
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                env=full_env,
+                cwd=cwd,
+                start_new_session=True,
+            )
         self.procs.append((name, proc, log))
         return proc
 
@@ -98,6 +111,7 @@ class RosTestGraph(ProcessSet):
         super().__init__(log_dir)
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+
         self._rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
@@ -111,7 +125,9 @@ class RosTestGraph(ProcessSet):
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
 
-    def spin_until(self, predicate: Callable[[], bool], timeout: float, what: str = 'condition') -> None:
+    def spin_until(
+        self, predicate: Callable[[], bool], timeout: float, what: str = 'condition'
+    ) -> None:
         """Spin until `predicate()` is true; fail the test after `timeout` s."""
         end = time.monotonic() + timeout
         while not predicate():

@@ -1,16 +1,18 @@
 """Shared by the benchmark scripts: call timing, process CPU and the results file the READMEs cite."""
+
 from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import time
 import timeit
-from pathlib import Path
 from typing import Any, Callable
 
 
-def best_us(fn: Callable[[], Any], number: int, repeat: int,
-            timer: Callable[[], float] = time.perf_counter) -> float:
+def best_us(
+    fn: Callable[[], Any], number: int, repeat: int, timer: Callable[[], float] = time.perf_counter
+) -> float:
     """Best-of-`repeat` mean time of one call of `fn` over `number` calls [us]."""
     return min(timeit.repeat(fn, number=number, repeat=repeat, timer=timer)) / number * 1e6
 

@@ -10,18 +10,20 @@
 
     .venv/bin/python benchmarks/bench_driver.py [--seconds 5] [--out benchmarks/results/driver.json]
 """
+
 from __future__ import annotations
 
 import argparse
 import json
 import multiprocessing as mp
 import os
+from pathlib import Path
 import platform
 import select
 import time
 import tty
-from pathlib import Path
 
+from bench_common import write_results
 import numpy as np
 
 from raptor_driver.bpm import BpmLine
@@ -31,8 +33,6 @@ from raptor_driver.frame_spec import load_frame_spec
 from raptor_driver.fuzz import random_frame
 from raptor_driver.link_sim import LinkSimulator
 from raptor_driver.transport import SerialTransport, wire_time
-
-from bench_common import write_results
 
 
 def _rate(fn, n: int) -> float:
@@ -45,24 +45,31 @@ def _rate(fn, n: int) -> float:
 def bench_codec(codec: FrameCodec) -> dict:
     """Encode (SI and raw), decode, and stream-decode rates [frames/s]."""
     out = {}
-    values = {'joint_command': {'effort': [12.3, -45.6, 7.8, 0.1, -0.2, 3.0]},
-              'joint_telemetry': {'position': [0.1, -0.2, 0.3, 0.4, -1.5, 2.0], 'status': {'armed'}},
-              'heartbeat': {'arm_state': 'armed'}}
+    values = {
+        'joint_command': {'effort': [12.3, -45.6, 7.8, 0.1, -0.2, 3.0]},
+        'joint_telemetry': {'position': [0.1, -0.2, 0.3, 0.4, -1.5, 2.0], 'status': {'armed'}},
+        'heartbeat': {'arm_state': 'armed'},
+    }
     for name, v in values.items():
         frame = codec.encode(name, v, 1)
         raw = codec.decode(frame).fields
-        out[name] = {'frame_bytes': len(frame),
-                     'encode_si_per_s': round(_rate(lambda: codec.encode(name, v, 1), 20000)),
-                     'encode_raw_per_s': round(_rate(lambda: codec.encode_raw(name, raw, 1), 20000)),
-                     'decode_per_s': round(_rate(lambda: codec.decode(frame), 20000))}
+        out[name] = {
+            'frame_bytes': len(frame),
+            'encode_si_per_s': round(_rate(lambda: codec.encode(name, v, 1), 20000)),
+            'encode_raw_per_s': round(_rate(lambda: codec.encode_raw(name, raw, 1), 20000)),
+            'decode_per_s': round(_rate(lambda: codec.decode(frame), 20000)),
+        }
     rng = np.random.default_rng(0)
     stream = b''.join(random_frame(codec, rng) for _ in range(20000))
     dec = StreamDecoder(codec)
     t0 = time.perf_counter()
     for i in range(0, len(stream), 256):
-        dec.feed(stream[i:i + 256])
+        dec.feed(stream[i : i + 256])
     dt = time.perf_counter() - t0
-    out['stream_decode'] = {'frames_per_s': round(dec.stats.frames / dt), 'bytes_per_s': round(len(stream) / dt)}
+    out['stream_decode'] = {
+        'frames_per_s': round(dec.stats.frames / dt),
+        'bytes_per_s': round(len(stream) / dt),
+    }
     return out
 
 
@@ -82,6 +89,7 @@ def _responder(port: str, baud: int, stop: mp.Event) -> None:
     from raptor_driver.emulator_core import ArmEmulatorCore
     from raptor_dynamics.model import RaptorModel
     from raptor_dynamics.plant import FixedStepPlant
+
     codec = FrameCodec(load_frame_spec())
     model = RaptorModel.default()
     plant = FixedStepPlant(model)
@@ -93,7 +101,9 @@ def _responder(port: str, baud: int, stop: mp.Event) -> None:
             data = t.read(0.05)
             for r in core.receive(data, time.monotonic()) if data else []:
                 t.write(r.data)
-    except OSError:  # the master end closed first at the end of a run (pyserial errors are OSErrors)
+    except (
+        OSError
+    ):  # the master end closed first at the end of a run (pyserial errors are OSErrors)
         pass
     t.close()
 
@@ -143,8 +153,13 @@ def bench_poll(baud: int, seconds: float, line_code: bool, paced: bool = True) -
         port_b = port.slave_path
     emu = ctx.Process(target=_responder, args=(port_b, baud, stop), daemon=True)
     emu.start()
-    cfg = DriverConfig(cycle_period=1e-6, response_timeout=max(0.02, 5 * limit), turnaround=0.0,
-                       link_timeout=1.0, command_timeout=1.0)
+    cfg = DriverConfig(
+        cycle_period=1e-6,
+        response_timeout=max(0.02, 5 * limit),
+        turnaround=0.0,
+        link_timeout=1.0,
+        command_timeout=1.0,
+    )
     core = DriverCore(codec, cfg, t0=time.monotonic())
     effort = [10.0, -20.0, 5.0, 1.0, 0.5, -0.5]
     round_trips: list[float] = []
@@ -168,10 +183,19 @@ def bench_poll(baud: int, seconds: float, line_code: bool, paced: bool = True) -
     assert core.request_arm(True, time.monotonic())[0], 'no telemetry from the emulator'
     run(time.monotonic() + 0.5)  # warm up
     round_trips.clear()
-    s0 = core.schedule.stats.responses, core.counters.commands_sent, time.monotonic(), core.schedule.stats.timeouts
+    s0 = (
+        core.schedule.stats.responses,
+        core.counters.commands_sent,
+        time.monotonic(),
+        core.schedule.stats.timeouts,
+    )
     run(time.monotonic() + seconds)
     s = core.schedule.stats
-    responses, commands, t1 = s.responses - s0[0], core.counters.commands_sent - s0[1], time.monotonic()
+    responses, commands, t1 = (
+        s.responses - s0[0],
+        core.counters.commands_sent - s0[1],
+        time.monotonic(),
+    )
     timeouts = s.timeouts - s0[3]
     stop.set()
     emu.join(5)
@@ -182,14 +206,30 @@ def bench_poll(baud: int, seconds: float, line_code: bool, paced: bool = True) -
     p50, p99 = (float(x) for x in np.percentile(np.array(round_trips) * 1e3, [50, 99]))
     rtt = {'round_trip_p50_ms': round(p50, 4), 'round_trip_p99_ms': round(p99, 4)}
     if not paced:
-        return {'baud': baud, 'paced': False, 'overhead_cycle_ms': round(achieved * 1e3, 4),
-                'wire_limit_cycle_ms': round(limit * 1e3, 4),
-                'efficiency_if_not_overlapped': round(limit / (limit + achieved), 3),
-                'responses': responses, 'timeouts': timeouts, **rtt}
-    return {'baud': baud, 'paced': True, 'line_code': line_code, 'wire_limit_cycle_ms': round(limit * 1e3, 4),
-            'wire_limit_hz': round(1 / limit, 1), 'achieved_cycle_ms': round(achieved * 1e3, 4),
-            'achieved_hz': round(1 / achieved, 1), 'efficiency': round(limit / achieved, 3),
-            'commands_sent': commands, 'responses': responses, 'timeouts': timeouts, **rtt}
+        return {
+            'baud': baud,
+            'paced': False,
+            'overhead_cycle_ms': round(achieved * 1e3, 4),
+            'wire_limit_cycle_ms': round(limit * 1e3, 4),
+            'efficiency_if_not_overlapped': round(limit / (limit + achieved), 3),
+            'responses': responses,
+            'timeouts': timeouts,
+            **rtt,
+        }
+    return {
+        'baud': baud,
+        'paced': True,
+        'line_code': line_code,
+        'wire_limit_cycle_ms': round(limit * 1e3, 4),
+        'wire_limit_hz': round(1 / limit, 1),
+        'achieved_cycle_ms': round(achieved * 1e3, 4),
+        'achieved_hz': round(1 / achieved, 1),
+        'efficiency': round(limit / achieved, 3),
+        'commands_sent': commands,
+        'responses': responses,
+        'timeouts': timeouts,
+        **rtt,
+    }
 
 
 def _run_sim(baud: int, line_code: bool, ports: mp.Queue, stop: mp.Event) -> None:
@@ -200,20 +240,32 @@ def _run_sim(baud: int, line_code: bool, ports: mp.Queue, stop: mp.Event) -> Non
 
 def main() -> None:
     """Run every benchmark, print and write the JSON."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument('--seconds', type=float, default=5.0, help='duration of each poll-cycle run')
     ap.add_argument('--out', type=Path, default=Path(__file__).parent / 'results' / 'driver.json')
     args = ap.parse_args()
     codec = FrameCodec(load_frame_spec())
-    result = {'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(),
-                          'load_avg_1min': round(os.getloadavg()[0], 2)}}
+    result = {
+        'machine': {
+            'cpus': os.cpu_count(),
+            'python': platform.python_version(),
+            'load_avg_1min': round(os.getloadavg()[0], 2),
+        }
+    }
     result['codec'] = bench_codec(codec)
     print(json.dumps(result['codec'], indent=1), flush=True)
     result['bpm_line'] = bench_bpm()
     print(json.dumps(result['bpm_line']), flush=True)
     result['poll'] = []
-    runs = ((115200, False, True), (1_000_000, False, True), (115200, True, True),
-            (115200, False, False), (1_000_000, False, False))
+    runs = (
+        (115200, False, True),
+        (1_000_000, False, True),
+        (115200, True, True),
+        (115200, False, False),
+        (1_000_000, False, False),
+    )
     for baud, line_code, paced in runs:
         r = bench_poll(baud, args.seconds, line_code, paced)
         print(json.dumps(r), flush=True)

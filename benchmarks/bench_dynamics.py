@@ -6,22 +6,22 @@ Target (issue 3): a batch simulation at 1 kHz runs >= 200x real time.
 Figures are best-of-repeat means (the machine is shared; the load average at
 the start is recorded). Writes benchmarks/results/dynamics.json.
 """
+
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import os
+from pathlib import Path
 import platform
 import time
-from pathlib import Path
 
+from bench_common import best_us, write_results
 import numpy as np
 import pinocchio as pin
 
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
-
-from bench_common import best_us, write_results
 
 Q = np.array([0.3, -0.5, 0.8, 0.4, -1.0, 0.2])
 QD = np.array([0.2, -0.3, 0.4, 0.5, -0.6, 0.7])
@@ -32,8 +32,9 @@ CONTROL_PERIOD = 0.002  # the batch runs advance() per control period, as the co
 
 def water_model(model: RaptorModel) -> RaptorModel:
     """The same arm with the underwater option on."""
-    return RaptorModel.from_config(dataclasses.replace(
-        model.cfg, water=dataclasses.replace(model.cfg.water, enabled=True)))
+    return RaptorModel.from_config(
+        dataclasses.replace(model.cfg, water=dataclasses.replace(model.cfg.water, enabled=True))
+    )
 
 
 def real_time_factor(model: RaptorModel, repeat: int) -> dict:
@@ -49,8 +50,12 @@ def real_time_factor(model: RaptorModel, repeat: int) -> dict:
             plant.advance(tau, CONTROL_PERIOD)
         walls.append(time.perf_counter() - t0)
     wall = min(walls)
-    return {'simulated_s': SIM_SECONDS, 'wall_s': wall, 'real_time_factor': SIM_SECONDS / wall,
-            'us_per_step': wall / (SIM_SECONDS / 1e-3) * 1e6}
+    return {
+        'simulated_s': SIM_SECONDS,
+        'wall_s': wall,
+        'real_time_factor': SIM_SECONDS / wall,
+        'us_per_step': wall / (SIM_SECONDS / 1e-3) * 1e6,
+    }
 
 
 def plant_step_us(model: RaptorModel, number: int, repeat: int) -> float:
@@ -86,7 +91,9 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--repeat', type=int, default=7)
     ap.add_argument('--number', type=int, default=5000)
-    ap.add_argument('--out', type=Path, default=Path(__file__).parent / 'results' / 'dynamics.json')
+    ap.add_argument(
+        '--out', type=Path, default=Path(__file__).parent / 'results' / 'dynamics.json'
+    )
     args = ap.parse_args(argv)
     n, r = args.number, args.repeat
     load = os.getloadavg()
@@ -94,24 +101,41 @@ def main(argv: list[str] | None = None) -> None:
     wet = water_model(air)
     mod, data = air.model, air.data
     results = {
-        'machine': {'platform': platform.platform(), 'python': platform.python_version(),
-                    'pinocchio': pin.__version__, 'cpus': os.cpu_count(),
-                    'load_average_1_5_15_min_at_start': list(load)},
+        'machine': {
+            'platform': platform.platform(),
+            'python': platform.python_version(),
+            'pinocchio': pin.__version__,
+            'cpus': os.cpu_count(),
+            'load_average_1_5_15_min_at_start': list(load),
+        },
         'raw_pinocchio_aba_us': best_us(lambda: pin.aba(mod, data, Q, QD, TAU), n, r),
-        'plant_step_us': {'air': plant_step_us(air, n, r), 'underwater': plant_step_us(wet, n // 5, r)},
-        'batch_1khz': {'air': real_time_factor(air, r), 'underwater': real_time_factor(wet, max(1, r // 3))},
+        'plant_step_us': {
+            'air': plant_step_us(air, n, r),
+            'underwater': plant_step_us(wet, n // 5, r),
+        },
+        'batch_1khz': {
+            'air': real_time_factor(air, r),
+            'underwater': real_time_factor(wet, max(1, r // 3)),
+        },
         'target_real_time_factor': 200.0,
-        'model_method_us': {'air': method_costs(air, n, r), 'underwater': method_costs(wet, n // 5, r)},
+        'model_method_us': {
+            'air': method_costs(air, n, r),
+            'underwater': method_costs(wet, n // 5, r),
+        },
     }
     print(f'load average at start: {load[0]:.2f} (1 min) on {os.cpu_count()} CPUs')
-    print(f"raw pin.aba: {results['raw_pinocchio_aba_us']:.2f} us")
+    print(f'raw pin.aba: {results["raw_pinocchio_aba_us"]:.2f} us')
     for env in ('air', 'underwater'):
         b = results['batch_1khz'][env]
-        print(f"{env:>10}: plant step {results['plant_step_us'][env]:.2f} us; batch 1 kHz "
-              f"{b['us_per_step']:.2f} us/step, real-time factor {b['real_time_factor']:.0f}x (target 200x)")
+        print(
+            f'{env:>10}: plant step {results["plant_step_us"][env]:.2f} us; batch 1 kHz '
+            f'{b["us_per_step"]:.2f} us/step, real-time factor {b["real_time_factor"]:.0f}x (target 200x)'
+        )
     for name in results['model_method_us']['air']:
-        print(f"  {name:18s} {results['model_method_us']['air'][name]:8.2f} us"
-              f"   underwater {results['model_method_us']['underwater'][name]:8.2f} us")
+        print(
+            f'  {name:18s} {results["model_method_us"]["air"][name]:8.2f} us'
+            f'   underwater {results["model_method_us"]["underwater"][name]:8.2f} us'
+        )
     write_results(args.out, results)
 
 

@@ -9,23 +9,23 @@ freezes everything allocated so far (what `ros.spin.run_nodes` does before it sp
 it again. Prints and writes the median and worst pause [ms] and the objects the collector
 tracks, to benchmarks/results/gc.json.
 """
+
 from __future__ import annotations
 
 import argparse
 import gc
 import os
+from pathlib import Path
 import platform
 import statistics
 import time
-from pathlib import Path
 
+from bench_common import write_results
 import rclpy
 
 from raptor_control.smc_controller_node import SmcController
 from raptor_dynamics.sim_plant_node import SimPlant
 from raptor_ik.dls_ik_node import DlsIkNode
-
-from bench_common import write_results
 
 
 def pauses_ms(repeat: int) -> list[float]:
@@ -40,13 +40,21 @@ def pauses_ms(repeat: int) -> list[float]:
 
 def summary(pauses: list[float]) -> dict:
     """Median and worst pause [ms] and the objects the collector tracks."""
-    return {'median_ms': statistics.median(pauses), 'max_ms': max(pauses), 'tracked_objects': len(gc.get_objects())}
+    return {
+        'median_ms': statistics.median(pauses),
+        'max_ms': max(pauses),
+        'tracked_objects': len(gc.get_objects()),
+    }
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument('--repeat', type=int, default=20)
-    ap.add_argument('--out', type=Path, default=Path(__file__).resolve().parent / 'results' / 'gc.json')
+    ap.add_argument(
+        '--out', type=Path, default=Path(__file__).resolve().parent / 'results' / 'gc.json'
+    )
     args = ap.parse_args()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     rclpy.init(args=['--ros-args', '-r', '__ns:=/raptor'])
@@ -61,13 +69,21 @@ def main() -> None:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-    results = {'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(),
-                           'load_average_1min': os.getloadavg()[0]},
-               'nodes': ['dls_ik', 'smc_controller', 'sim_plant'], 'repeat': args.repeat,
-               'full_collection': {'before_freeze': before, 'after_freeze': after}}
-    print(f'full collection: median {before["median_ms"]:.2f} ms, worst {before["max_ms"]:.2f} ms over '
-          f'{before["tracked_objects"]} objects; after gc.freeze(): median {after["median_ms"]:.3f} ms, '
-          f'worst {after["max_ms"]:.3f} ms over {after["tracked_objects"]}')
+    results = {
+        'machine': {
+            'cpus': os.cpu_count(),
+            'python': platform.python_version(),
+            'load_average_1min': os.getloadavg()[0],
+        },
+        'nodes': ['dls_ik', 'smc_controller', 'sim_plant'],
+        'repeat': args.repeat,
+        'full_collection': {'before_freeze': before, 'after_freeze': after},
+    }
+    print(
+        f'full collection: median {before["median_ms"]:.2f} ms, worst {before["max_ms"]:.2f} ms over '
+        f'{before["tracked_objects"]} objects; after gc.freeze(): median {after["median_ms"]:.3f} ms, '
+        f'worst {after["max_ms"]:.3f} ms over {after["tracked_objects"]}'
+    )
     write_results(args.out, results)
 
 

@@ -10,20 +10,21 @@ joint_command frames -> the emulated arm as a torque source; position mode: join
 joint_position_command frames -> the arm's hydraulic servo (raptor_dynamics/hydraulics.py).
 Writes benchmarks/results/hil_modes.json.
 """
+
 from __future__ import annotations
 
 import argparse
 import json
 import os
+from pathlib import Path
 import re
 import subprocess
 import tempfile
 import time
-from pathlib import Path
-
-from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
 
 from bench_common import write_results
+
+from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
 
 ROOT = Path(__file__).resolve().parents[1]
 HIL = ROOT / 'raptor_bringup_scripts' / 'hil.sh'
@@ -32,21 +33,44 @@ RUN_TIMEOUT = 300.0  # [s] one hil.sh run, start-up and report included
 
 def hil_run(mode: str, rate: float, ber: float, out: Path) -> dict:
     """One hil.sh run on the thesis profile; what its report says."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(claim_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')
-    cmd = [str(HIL), '--mode', mode, '--rate', str(rate), '--ber', str(ber), '--no-live-view', '--out', str(out)]
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(claim_domain_id()),
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        PYTHONUNBUFFERED='1',
+    )
+    cmd = [
+        str(HIL),
+        '--mode',
+        mode,
+        '--rate',
+        str(rate),
+        '--ber',
+        str(ber),
+        '--no-live-view',
+        '--out',
+        str(out),
+    ]
     log_path = out.with_suffix('.log')
     started = time.monotonic()
     with open(log_path, 'w') as log:
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        proc = subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
+        )
     try:
         rc = proc.wait(timeout=RUN_TIMEOUT)
     finally:
         if proc.poll() is None:
             stop_process_group(proc, 30.0)
     text = log_path.read_text()
-    result: dict = {'mode': mode, 'rate_hz': rate, 'ber': ber, 'exit_code': rc,
-                    'failed': re.findall(r'FAILED: (.*)', text), 'wall_s': round(time.monotonic() - started, 1)}
+    result: dict = {
+        'mode': mode,
+        'rate_hz': rate,
+        'ber': ber,
+        'exit_code': rc,
+        'failed': re.findall(r'FAILED: (.*)', text),
+        'wall_s': round(time.monotonic() - started, 1),
+    }
     metrics_file = out / 'report' / 'metrics.json'
     if not metrics_file.exists():
         result['error'] = text[-2000:]
@@ -55,23 +79,30 @@ def hil_run(mode: str, rate: float, ber: float, out: Path) -> dict:
     joints = {n: v for n, v in m.get('joints', {}).items() if v['rms_error_rad'] is not None}
     worst = max(joints, key=lambda n: joints[n]['rms_error_rad']) if joints else None
     path = m['outcome']['tool_path']
-    result.update(worst_joint=worst,
-                  worst_joint_rms_rad=joints[worst]['rms_error_rad'] if worst else None,
-                  worst_joint_max_rad=joints[worst]['max_error_rad'] if worst else None,
-                  tool_rms_m=m.get('end_effector', {}).get('rms_position_error_m'),
-                  tool_path_m=path['measured_m'], tool_path_commanded_m=path['commanded_m'],
-                  tool_turn_rad=path['measured_rad'],
-                  loops_median_hz={n: v['median_hz'] for n, v in m['outcome']['loops'].items()},
-                  link=m.get('link'))
+    result.update(
+        worst_joint=worst,
+        worst_joint_rms_rad=joints[worst]['rms_error_rad'] if worst else None,
+        worst_joint_max_rad=joints[worst]['max_error_rad'] if worst else None,
+        tool_rms_m=m.get('end_effector', {}).get('rms_position_error_m'),
+        tool_path_m=path['measured_m'],
+        tool_path_commanded_m=path['commanded_m'],
+        tool_turn_rad=path['measured_rad'],
+        loops_median_hz={n: v['median_hz'] for n, v in m['outcome']['loops'].items()},
+        link=m.get('link'),
+    )
     return result
 
 
 def main() -> None:
     """Command line entry."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--rates', type=float, nargs='+', default=[100.0, 50.0], help='loop rates [Hz]')
+    ap.add_argument(
+        '--rates', type=float, nargs='+', default=[100.0, 50.0], help='loop rates [Hz]'
+    )
     ap.add_argument('--repeats', type=int, default=2, help='runs per mode and rate')
-    ap.add_argument('--ber', type=float, default=1e-4, help='half-bit symbol error probability of the line')
+    ap.add_argument(
+        '--ber', type=float, default=1e-4, help='half-bit symbol error probability of the line'
+    )
     ap.add_argument('--out', type=Path, default=ROOT / 'benchmarks' / 'results' / 'hil_modes.json')
     a = ap.parse_args()
     runs = []
@@ -79,14 +110,23 @@ def main() -> None:
         for rate in a.rates:
             for k in range(a.repeats):
                 for mode in ('effort', 'position'):
-                    print(f'hil.sh --mode {mode} --rate {rate:g} (run {k + 1}/{a.repeats}) ...', flush=True)
+                    print(
+                        f'hil.sh --mode {mode} --rate {rate:g} (run {k + 1}/{a.repeats}) ...',
+                        flush=True,
+                    )
                     r = hil_run(mode, rate, a.ber, Path(tmp) / f'{mode}_{rate:g}_{k}')
-                    print(f'  exit {r["exit_code"]}, worst joint RMS {r.get("worst_joint_rms_rad")}, '
-                          f'tool RMS {r.get("tool_rms_m")} m, loops {r.get("loops_median_hz")}'
-                          + (f'; FAILED: {"; ".join(r["failed"])}' if r['failed'] else ''), flush=True)
+                    print(
+                        f'  exit {r["exit_code"]}, worst joint RMS {r.get("worst_joint_rms_rad")}, '
+                        f'tool RMS {r.get("tool_rms_m")} m, loops {r.get("loops_median_hz")}'
+                        + (f'; FAILED: {"; ".join(r["failed"])}' if r['failed'] else ''),
+                        flush=True,
+                    )
                     runs.append(r)
     load = os.getloadavg()
-    write_results(a.out, {'profile': 'thesis', 'load_average_at_end': [round(x, 2) for x in load], 'runs': runs})
+    write_results(
+        a.out,
+        {'profile': 'thesis', 'load_average_at_end': [round(x, 2) for x in load], 'runs': runs},
+    )
 
 
 if __name__ == '__main__':

@@ -4,15 +4,17 @@
 
 Target: < 30 us per step. Writes benchmarks/results/ik.json.
 """
+
 from __future__ import annotations
 
 import argparse
-import platform
-import time
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
+import platform
+import time
 
+from bench_common import best_us, write_results
 import numpy as np
 
 from raptor_dynamics.model import RaptorModel
@@ -20,9 +22,7 @@ from raptor_ik import solvers
 from raptor_ik.kinematics import pose_and_jacobian
 from raptor_ik.rate_ik import RateIK, RateIKConfig
 
-from bench_common import best_us, write_results
-
-Q = np.array([0.3, 0.5, -1.0, 0.4, -0.8, 0.2])          # a regular working configuration
+Q = np.array([0.3, 0.5, -1.0, 0.4, -0.8, 0.2])  # a regular working configuration
 TWIST = np.array([-0.02, 0.01, 0.01, 0.02, 0.0, -0.02])  # small: stays regular for the whole run
 DT = 0.005
 #: Timing on the process's CPU clock, so that other processes' load does not count.
@@ -37,7 +37,9 @@ def solver_steps(model: RaptorModel):
         def step():
             _, _, J = pose_and_jacobian(model, Q)
             return solve(J, TWIST, svd=solvers.jacobian_svd(J))
+
         return step
+
     return {
         'inverse': make(solvers.solve_inverse),
         'pinv': make(lambda J, x, svd: solvers.solve_pinv(J, x, q=Q, lower=lo, upper=hi, svd=svd)),
@@ -80,8 +82,11 @@ def main(argv: list[str] | None = None) -> None:
     result = {
         'target_us': 30.0,
         'timer': f'process CPU time, best of {r} x {n} calls',
-        'machine': {'python': platform.python_version(), 'processor': platform.processor() or platform.machine(),
-                    'numpy': np.__version__},
+        'machine': {
+            'python': platform.python_version(),
+            'processor': platform.processor() or platform.machine(),
+            'numpy': np.__version__,
+        },
         'components_us': parts,
         'ik_step_us (fk+jacobian+svd+solver)': step,
         'rate_ik_step_us (full stepper incl. pose error, limits)': rate,

@@ -15,13 +15,15 @@ load does not count):
 - `rate_ik_step`, `rate_ik_step_without_keep_out`: the whole stepper.
 Target: query under 100 us per step. Writes benchmarks/results/keep_out.json and keep_out.png.
 """
+
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import platform
 import time
-from pathlib import Path
 
+from bench_common import write_results
 import numpy as np
 
 from raptor_dynamics.model import RaptorModel
@@ -30,8 +32,6 @@ from raptor_ik.avoidance import KeepOutStage
 from raptor_ik.ik_scenario import thesis_twists
 from raptor_ik.keep_out import KeepOut, load_keep_out
 from raptor_ik.rate_ik import RateIK
-
-from bench_common import write_results
 
 DT = 0.01
 TARGET_US = 100.0
@@ -65,7 +65,9 @@ def per_step(fn, items, repeat: int) -> np.ndarray:
     return best
 
 
-def measure(model: RaptorModel, volumes, q: np.ndarray, twists: list, repeat: int) -> dict[str, np.ndarray]:
+def measure(
+    model: RaptorModel, volumes, q: np.ndarray, twists: list, repeat: int
+) -> dict[str, np.ndarray]:
     """Per-step costs of the plain query, the bounded query, the stage and the stepper [us]."""
     plain = KeepOut(model, volumes)
     fast = KeepOut(model, volumes)
@@ -73,7 +75,7 @@ def measure(model: RaptorModel, volumes, q: np.ndarray, twists: list, repeat: in
     zero = np.zeros(6)
 
     def reset(ko):
-        ko.forget()     # a fresh replay: every pair computed at its first step
+        ko.forget()  # a fresh replay: every pair computed at its first step
 
     def all_pairs(qk):
         if qk is not None:
@@ -90,12 +92,19 @@ def measure(model: RaptorModel, volumes, q: np.ndarray, twists: list, repeat: in
             reset(stage.keep_out)
         else:
             cfg = scenario.NODE_CONFIG
-            stage.bounds(qk, zero, DT, cfg.safety_margin, cfg.slowdown_distance, cfg.approach_speed)
+            stage.bounds(
+                qk, zero, DT, cfg.safety_margin, cfg.slowdown_distance, cfg.approach_speed
+            )
 
-    out = {'all_pairs': per_step(all_pairs, list(q), repeat),
-           'query': per_step(query, list(q), repeat),
-           'stage': per_step(bounds, list(q), repeat)}
-    for key, ko in (('rate_ik_step', KeepOut(model, volumes)), ('rate_ik_step_without_keep_out', None)):
+    out = {
+        'all_pairs': per_step(all_pairs, list(q), repeat),
+        'query': per_step(query, list(q), repeat),
+        'stage': per_step(bounds, list(q), repeat),
+    }
+    for key, ko in (
+        ('rate_ik_step', KeepOut(model, volumes)),
+        ('rate_ik_step_without_keep_out', None),
+    ):
         ik = RateIK(model, scenario.NODE_CONFIG, q0=q[0], keep_out=ko)
         steps = list(zip(q, twists))
 
@@ -106,25 +115,34 @@ def measure(model: RaptorModel, volumes, q: np.ndarray, twists: list, repeat: in
                     reset(ik._keep_out.keep_out)
             else:
                 ik.step(DT, item[1])
+
         out[key] = per_step(step, steps, repeat)
     return out
 
 
 def summary(x: np.ndarray) -> dict[str, float]:
-    return {'mean': float(x.mean()), 'p50': float(np.median(x)), 'p99': float(np.percentile(x, 99)),
-            'max': float(x.max())}
+    return {
+        'mean': float(x.mean()),
+        'p50': float(np.median(x)),
+        'p99': float(np.percentile(x, 99)),
+        'max': float(x.max()),
+    }
 
 
 def plot(results: dict[str, dict[str, np.ndarray]], path: Path) -> None:
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(13, 4.8), gridspec_kw={'width_ratios': [1.4, 1]})
     run = results['box']
     t = np.arange(len(run['query'])) * DT
     ax0.plot(t, run['all_pairs'], lw=0.8, color='0.6', label='every pair computed and read')
     ax0.plot(t, run['query'], lw=0.8, color='C0', label='KeepOut.query (bounded)')
-    ax0.plot(t, run['stage'], lw=0.8, color='C1', alpha=0.8, label='query + approach rows + bounds')
+    ax0.plot(
+        t, run['stage'], lw=0.8, color='C1', alpha=0.8, label='query + approach rows + bounds'
+    )
     ax0.axhline(TARGET_US, color='r', ls='--', lw=1, label=f'target {TARGET_US:.0f} us')
     for x in (scenario.HOLD, scenario.HOLD + scenario.SLIDE):
         ax0.axvline(x, color='grey', lw=0.8)
@@ -135,7 +153,9 @@ def plot(results: dict[str, dict[str, np.ndarray]], path: Path) -> None:
     ax0.legend(fontsize=8, loc='upper right')
     names = list(results)
     x = np.arange(len(names))
-    for i, (key, label) in enumerate((('all_pairs', 'every pair'), ('query', 'query'), ('stage', 'stage'))):
+    for i, (key, label) in enumerate(
+        (('all_pairs', 'every pair'), ('query', 'query'), ('stage', 'stage'))
+    ):
         p50 = [np.median(results[n][key]) for n in names]
         p99 = [np.percentile(results[n][key], 99) for n in names]
         ax1.bar(x + (i - 1) * 0.27, p50, 0.27, color=['0.6', 'C0', 'C1'][i], label=f'{label} p50')
@@ -155,28 +175,47 @@ def main(argv: list[str] | None = None) -> None:
     """Measure, print, write the JSON and the figure."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--repeat', type=int, default=5)
-    ap.add_argument('--out', type=Path, default=Path(__file__).parent / 'results' / 'keep_out.json')
+    ap.add_argument(
+        '--out', type=Path, default=Path(__file__).parent / 'results' / 'keep_out.json'
+    )
     args = ap.parse_args(argv)
     model = RaptorModel.default()
     volumes = load_keep_out()
     keep_out = KeepOut(model, volumes)
-    results = {name: measure(model, volumes, q, tw, args.repeat) for name, (q, tw) in paths(model, keep_out).items()}
+    results = {
+        name: measure(model, volumes, q, tw, args.repeat)
+        for name, (q, tw) in paths(model, keep_out).items()
+    }
     result = {
         'target_us': TARGET_US,
         'timer': f'thread CPU time per step, minimum over {args.repeat} replays of each path',
-        'machine': {'python': platform.python_version(), 'processor': platform.processor() or platform.machine(),
-                    'numpy': np.__version__},
-        'pairs': len(keep_out.pairs), 'volumes': len(volumes), 'link_boxes': len(keep_out.link_names),
-        'paths': {name: {'steps': int(len(r['query'])), **{k: summary(v) for k, v in r.items()}}
-                  for name, r in results.items()},
+        'machine': {
+            'python': platform.python_version(),
+            'processor': platform.processor() or platform.machine(),
+            'numpy': np.__version__,
+        },
+        'pairs': len(keep_out.pairs),
+        'volumes': len(volumes),
+        'link_boxes': len(keep_out.link_names),
+        'paths': {
+            name: {'steps': int(len(r['query'])), **{k: summary(v) for k, v in r.items()}}
+            for name, r in results.items()
+        },
     }
-    print(f'{"path":11s} {"steps":>5s}  {"all pairs":>17s} {"query":>17s} {"stage":>17s} '
-          f'{"RateIK.step":>17s} {"without":>9s}   (p50 / p99 us)')
+    print(
+        f'{"path":11s} {"steps":>5s}  {"all pairs":>17s} {"query":>17s} {"stage":>17s} '
+        f'{"RateIK.step":>17s} {"without":>9s}   (p50 / p99 us)'
+    )
     for name, r in results.items():
-        cells = [f'{np.median(r[k]):7.1f} /{np.percentile(r[k], 99):7.1f}'
-                 for k in ('all_pairs', 'query', 'stage', 'rate_ik_step')]
-        print(f'{name:11s} {len(r["query"]):5d}  ' + ' '.join(f'{c:>17s}' for c in cells)
-              + f' {np.median(r["rate_ik_step_without_keep_out"]):9.1f}')
+        cells = [
+            f'{np.median(r[k]):7.1f} /{np.percentile(r[k], 99):7.1f}'
+            for k in ('all_pairs', 'query', 'stage', 'rate_ik_step')
+        ]
+        print(
+            f'{name:11s} {len(r["query"]):5d}  '
+            + ' '.join(f'{c:>17s}' for c in cells)
+            + f' {np.median(r["rate_ik_step_without_keep_out"]):9.1f}'
+        )
     write_results(args.out, result)
     plot(results, args.out.with_suffix('.png'))
     print(f'wrote {args.out.with_suffix(".png")}')

@@ -13,11 +13,14 @@ In each window the CPU (utime + stime from /proc, as a fraction of one core) of 
 of the three loop nodes. The run's exit code, its `loops` line and FAILED lines are kept: on a
 shared, loaded machine the loop's figures say more about the load than about live_view.
 """
+
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 import json
 import os
+from pathlib import Path
 import re
 import struct
 import subprocess
@@ -25,13 +28,10 @@ import sys
 import tempfile
 import threading
 import time
-from collections import Counter
-from pathlib import Path
-
-from websockets.exceptions import ConnectionClosed
-from websockets.sync.client import connect
 
 from bench_common import cpu_shares, write_results
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'
@@ -51,7 +51,9 @@ def wait_line(path: Path, pattern: str, timeout: float, proc: subprocess.Popen) 
         if m:
             return m
         if proc.poll() is not None:
-            raise RuntimeError(f'sim.sh exited ({proc.returncode}) before {pattern!r}:\n{path.read_text()[-3000:]}')
+            raise RuntimeError(
+                f'sim.sh exited ({proc.returncode}) before {pattern!r}:\n{path.read_text()[-3000:]}'
+            )
         time.sleep(0.2)
     raise TimeoutError(f'no {pattern!r} in {path} within {timeout} s')
 
@@ -60,7 +62,9 @@ class Client:
     """A WebSocket client subscribed to every advertised channel, counting frames per topic."""
 
     def __init__(self, url: str) -> None:
-        self.ws = connect(url, subprotocols=['foxglove.sdk.v1'], open_timeout=10, max_size=None).__enter__()
+        self.ws = connect(
+            url, subprotocols=['foxglove.sdk.v1'], open_timeout=10, max_size=None
+        ).__enter__()
         self.channels: dict[int, str] = {}
         self.frames: Counter = Counter()
         self.bytes = 0
@@ -81,8 +85,16 @@ class Client:
                     for c in new:
                         self.channels[c['id']] = c['topic']
                     if new:  # subscription id = channel id
-                        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                            {'id': c['id'], 'channelId': c['id']} for c in new]}))
+                        self.ws.send(
+                            json.dumps(
+                                {
+                                    'op': 'subscribe',
+                                    'subscriptions': [
+                                        {'id': c['id'], 'channelId': c['id']} for c in new
+                                    ],
+                                }
+                            )
+                        )
         except ConnectionClosed:
             pass
 
@@ -100,9 +112,20 @@ def main() -> None:
     duration = 3 * args.window + 10
     err = out / 'sim.err'
     with open(out / 'sim.out', 'wb') as so, open(err, 'wb') as se:
-        proc = subprocess.Popen(['bash', str(SIM), '--duration', str(duration), '--no-report',
-                                 '--out', str(out / 'run')],
-                                stdout=so, stderr=se, start_new_session=True)
+        proc = subprocess.Popen(
+            [
+                'bash',
+                str(SIM),
+                '--duration',
+                str(duration),
+                '--no-report',
+                '--out',
+                str(out / 'run'),
+            ],
+            stdout=so,
+            stderr=se,
+            start_new_session=True,
+        )
     try:
         url = wait_line(err, r'live view: (ws://\S+)', 180, proc).group(1)
         wait_line(err, r'profile \S+ started', 120, proc)
@@ -133,12 +156,18 @@ def main() -> None:
     lv_log = (out / 'run' / 'logs' / 'live_view.log').read_text(errors='replace')
     results = {
         'what': 'live_view CPU in sim.sh (fraction of one core): idle, one client subscribed to every '
-                'channel, idle again; the loop nodes beside it in the same windows',
+        'channel, idle again; the loop nodes beside it in the same windows',
         'machine': f'{os.cpu_count()} cores; 1-min load average at the end {os.getloadavg()[0]:.1f}',
         'window_s': args.window,
-        'cpu_idle': idle, 'cpu_subscribed': subscribed, 'cpu_idle_after': idle_after,
-        'client': {'channels': channels, 'frames_per_s': round(frames / wall, 1),
-                   'kbytes_per_s': round(nbytes / wall / 1000, 1), 'per_topic_hz': rates},
+        'cpu_idle': idle,
+        'cpu_subscribed': subscribed,
+        'cpu_idle_after': idle_after,
+        'client': {
+            'channels': channels,
+            'frames_per_s': round(frames / wall, 1),
+            'kbytes_per_s': round(nbytes / wall / 1000, 1),
+            'per_topic_hz': rates,
+        },
         'sim_exit_code': rc,
         'sim_loops': next((ln for ln in summary.splitlines() if ln.startswith('loops')), ''),
         'sim_failed': [ln for ln in summary.splitlines() if ln.startswith('FAILED')],

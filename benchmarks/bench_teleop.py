@@ -7,16 +7,17 @@ own process, publishes `--samples` Joy messages at 50 Hz (deadman held) from thi
 process and times each twist_cmd's arrival (one hop through the node, same host).
 Writes benchmarks/results/teleop.json.
 """
+
 from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import platform
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -24,15 +25,14 @@ ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault('ROS_DOMAIN_ID', '174')
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
-import rclpy  # noqa: E402  (after the discovery settings)
+from bench_common import best_us, write_results  # noqa: E402
 from geometry_msgs.msg import TwistStamped  # noqa: E402
+import rclpy  # noqa: E402  (after the discovery settings)
 from sensor_msgs.msg import Joy  # noqa: E402
 
 from raptor_teleop.deadzone import inverse_smooth_deadzone, smooth_deadzone  # noqa: E402
-from raptor_teleop.joy_mapping import JoyMapping, invert_twist, joy_problem, map_joy  # noqa: E402
+from raptor_teleop.joy_mapping import invert_twist, joy_problem, JoyMapping, map_joy  # noqa: E402
 from raptor_teleop.joystick_sim import load_profile, shaped_twists  # noqa: E402
-
-from bench_common import best_us, write_results  # noqa: E402
 
 AXES = [0.0, 0.3, 0.0, 0.0, -0.6, 0.0, 0.0, 0.0]
 BUTTONS = [0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0]
@@ -45,20 +45,29 @@ def core_figures(number: int, repeat: int) -> dict[str, float]:
     thesis = load_profile('thesis')
     return {
         'smooth_deadzone_us': best_us(lambda: smooth_deadzone(0.5, 0.1), number, repeat),
-        'inverse_smooth_deadzone_us': best_us(lambda: inverse_smooth_deadzone(0.5, 0.1), number // 10, repeat),
-        'map_joy_with_checks_us': best_us(lambda: (joy_problem(m, AXES, BUTTONS), map_joy(m, AXES, BUTTONS)),
-                                          number, repeat),
+        'inverse_smooth_deadzone_us': best_us(
+            lambda: inverse_smooth_deadzone(0.5, 0.1), number // 10, repeat
+        ),
+        'map_joy_with_checks_us': best_us(
+            lambda: (joy_problem(m, AXES, BUTTONS), map_joy(m, AXES, BUTTONS)), number, repeat
+        ),
         'invert_twist_us': best_us(lambda: invert_twist(m, twist), number // 10, repeat),
-        'shaped_twists_thesis_dt_10ms_ms': best_us(lambda: shaped_twists(thesis, 0.01), 5, repeat) / 1e3,
-        'shaped_twists_thesis_dt_1ms_ms': best_us(lambda: shaped_twists(thesis, 0.001), 1, repeat) / 1e3,
+        'shaped_twists_thesis_dt_10ms_ms': best_us(lambda: shaped_twists(thesis, 0.01), 5, repeat)
+        / 1e3,
+        'shaped_twists_thesis_dt_1ms_ms': best_us(lambda: shaped_twists(thesis, 0.001), 1, repeat)
+        / 1e3,
     }
 
 
 def latency(samples: int) -> dict[str, float]:
     """joy -> twist_cmd latency through a joy_to_twist process [ms]."""
     exe = str(Path(sys.executable).parent / 'joy_to_twist')
-    proc = subprocess.Popen([exe, '--ros-args', '-r', '__ns:=/bench'], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [exe, '--ros-args', '-r', '__ns:=/bench'],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     rclpy.init()
     node = rclpy.create_node('bench_teleop')
     sent: dict[int, float] = {}
@@ -68,19 +77,23 @@ def latency(samples: int) -> dict[str, float]:
         key = round(msg.twist.linear.x * 1e9)
         if key in sent:
             delays.append((time.perf_counter() - sent.pop(key)) * 1e3)
+
     node.create_subscription(TwistStamped, '/bench/twist_cmd', on_twist, 100)
     pub = node.create_publisher(Joy, '/bench/joy', 100)
     try:
         end = time.monotonic() + 20
-        while (pub.get_subscription_count() == 0 or node.count_publishers('/bench/twist_cmd') == 0) \
-                and time.monotonic() < end:
+        while (
+            pub.get_subscription_count() == 0 or node.count_publishers('/bench/twist_cmd') == 0
+        ) and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
         for _ in range(20):
             rclpy.spin_once(node, timeout_sec=0.05)
         m = JoyMapping()
         for i in range(samples):
             axes = list(AXES)
-            axes[1] = float(np.float32(0.2 + 0.7 * i / samples))   # distinct per message; Joy axes are float32
+            axes[1] = float(
+                np.float32(0.2 + 0.7 * i / samples)
+            )  # distinct per message; Joy axes are float32
             msg = Joy(axes=axes, buttons=BUTTONS)
             sent[round(map_joy(m, axes, BUTTONS)[0] * 1e9)] = time.perf_counter()
             pub.publish(msg)
@@ -96,9 +109,13 @@ def latency(samples: int) -> dict[str, float]:
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(timeout=10)
     d = np.array(delays)
-    return {'latency_samples': int(d.size), 'latency_lost': samples - int(d.size),
-            'latency_p50_ms': float(np.percentile(d, 50)), 'latency_p99_ms': float(np.percentile(d, 99)),
-            'latency_max_ms': float(d.max())}
+    return {
+        'latency_samples': int(d.size),
+        'latency_lost': samples - int(d.size),
+        'latency_p50_ms': float(np.percentile(d, 50)),
+        'latency_p99_ms': float(np.percentile(d, 99)),
+        'latency_max_ms': float(d.max()),
+    }
 
 
 def main() -> None:
@@ -115,8 +132,13 @@ def main() -> None:
     figures.update(latency(args.samples))
     for k, v in figures.items():
         print(f'  {k:36s} {v:10.3f}' if isinstance(v, float) else f'  {k:36s} {v:10d}')
-    result = {'figures': figures, 'load_average': os.getloadavg(), 'machine': platform.machine(),
-              'python': platform.python_version(), 'command': 'benchmarks/bench_teleop.py'}
+    result = {
+        'figures': figures,
+        'load_average': os.getloadavg(),
+        'machine': platform.machine(),
+        'python': platform.python_version(),
+        'command': 'benchmarks/bench_teleop.py',
+    }
     write_results(args.out, result)
 
 

@@ -14,26 +14,37 @@ after the deadman release: tool travel (m) and time until every joint is below
 early is repeated, see MIN_TRAVEL) on a shared 2-core machine: the load average at
 the start is recorded. Writes benchmarks/results/tether.json.
 """
+
 from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import platform
 import sys
 import tempfile
 import time
-from pathlib import Path
-
-from raptor_bringup_scripts.tether.tether_net import TetherNet, netns_unavailable_reason, remove_stale
-from raptor_bringup_scripts.tether.tether_relay import TetherConditions
-from raptor_description.config import load_config
 
 from bench_common import write_results
 
+from raptor_bringup_scripts.tether.tether_net import (
+    netns_unavailable_reason,
+    remove_stale,
+    TetherNet,
+)
+from raptor_bringup_scripts.tether.tether_relay import TetherConditions
+from raptor_description.config import load_config
+
 # The tether harness lives with the tests it serves.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
-from tether_scenario import (LocalProcesses, analyse, load_recording, run_scenario,  # noqa: E402
-                             stop_bound, tether_tuning)
+from tether_scenario import (
+    analyse,
+    load_recording,
+    LocalProcesses,
+    run_scenario,  # noqa: E402
+    stop_bound,
+    tether_tuning,
+)
 
 BRAKING_MARGIN = 0.5  # s, as in tests/test_tether_system.py
 #: A run counts when the tool moved this far [m] of the ~0.73 m commanded: the sim arm's start
@@ -48,6 +59,7 @@ def _domain() -> None:
     if 'ROS_DOMAIN_ID' in os.environ:
         return
     import fcntl
+
     for domain in range(101, 0, -1)[1:]:
         f = open(f'/tmp/raptor_ros_domain_{domain}.lock', 'w')  # noqa: SIM115 (held for the run)
         try:
@@ -65,17 +77,24 @@ def main() -> None:
     """Run each delay, print a table, write the JSON."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--delays', type=float, nargs='+', default=[0.0, 0.05, 0.2])
-    ap.add_argument('--loopback', action='store_true', help='both scripts on loopback (relay) even as root')
+    ap.add_argument(
+        '--loopback', action='store_true', help='both scripts on loopback (relay) even as root'
+    )
     ap.add_argument('--out', type=Path, default=Path(__file__).parent / 'results' / 'tether.json')
     a = ap.parse_args()
     _domain()
     os.environ.pop('ROS_STATIC_PEERS', None)
     reason = 'requested (--loopback)' if a.loopback else netns_unavailable_reason()
     cfg = load_config()
-    results: dict = {'machine': platform.processor() or platform.machine(), 'python': platform.python_version(),
-                     'load_average_1min_at_start': os.getloadavg()[0], 'cpus': os.cpu_count(),
-                     'hosts': f'loopback ({reason})' if reason else 'two network namespaces joined by a veth',
-                     'tuning': tether_tuning(), 'runs': []}
+    results: dict = {
+        'machine': platform.processor() or platform.machine(),
+        'python': platform.python_version(),
+        'load_average_1min_at_start': os.getloadavg()[0],
+        'cpus': os.cpu_count(),
+        'hosts': f'loopback ({reason})' if reason else 'two network namespaces joined by a veth',
+        'tuning': tether_tuning(),
+        'runs': [],
+    }
     t_all = time.monotonic()
     with tempfile.TemporaryDirectory(prefix='bench_tether_') as tmp:
         for i, delay in enumerate(a.delays):
@@ -88,8 +107,13 @@ def main() -> None:
                     if not reason:
                         remove_stale()
                         net = TetherNet(f'{os.getpid()}_{i}{attempt}').open()
-                    run = run_scenario(Path(tmp) / f'run{i}_{attempt}', procs, cond, net,
-                                       log=lambda s: print(s, flush=True))
+                    run = run_scenario(
+                        Path(tmp) / f'run{i}_{attempt}',
+                        procs,
+                        cond,
+                        net,
+                        log=lambda s: print(s, flush=True),
+                    )
                 finally:
                     procs.stop_all()
                     if net is not None:
@@ -98,25 +122,44 @@ def main() -> None:
                 attempts.append(round(m['measured_travel_m'], 3))
                 if m['measured_travel_m'] >= MIN_TRAVEL:
                     break
-                print(f'  the tool moved {m["measured_travel_m"]:.3f} m of {m["commanded_travel_m"]:.3f} m '
-                      '(a joint limit before the release): run again', flush=True)
-            bound = stop_bound(cond, m['max_commanded_joint_speed_rad_s'], BRAKING_MARGIN)['release']
-            row = {'delay_s': delay, 'jitter_s': cond.jitter, 'loss': cond.loss, 'tether': run.how,
-                   'attempts_travel_m': attempts,
-                   'wall_s': round(run.wall_s, 1), 'stop_time_bound_s': bound, **m}
+                print(
+                    f'  the tool moved {m["measured_travel_m"]:.3f} m of {m["commanded_travel_m"]:.3f} m '
+                    '(a joint limit before the release): run again',
+                    flush=True,
+                )
+            bound = stop_bound(cond, m['max_commanded_joint_speed_rad_s'], BRAKING_MARGIN)[
+                'release'
+            ]
+            row = {
+                'delay_s': delay,
+                'jitter_s': cond.jitter,
+                'loss': cond.loss,
+                'tether': run.how,
+                'attempts_travel_m': attempts,
+                'wall_s': round(run.wall_s, 1),
+                'stop_time_bound_s': bound,
+                **m,
+            }
             results['runs'].append(row)
-            print(f'delay {delay * 1e3:4.0f} ms: tracking RMS {m["tracking_rms_rad"]:.4f} rad (max '
-                  f'{m["tracking_max_rad"]:.4f}), setpoint lag {m["setpoint_lag_s"]["median"] * 1e3:.0f} ms, '
-                  f'tool lag {m["ee_lag_s"] * 1e3:.0f} ms, stop {m["stop_distance_m"] * 1e3:.1f} mm in '
-                  f'{m["stop_time_s"]} s (bound {bound:.2f} s)', flush=True)
+            print(
+                f'delay {delay * 1e3:4.0f} ms: tracking RMS {m["tracking_rms_rad"]:.4f} rad (max '
+                f'{m["tracking_max_rad"]:.4f}), setpoint lag {m["setpoint_lag_s"]["median"] * 1e3:.0f} ms, '
+                f'tool lag {m["ee_lag_s"] * 1e3:.0f} ms, stop {m["stop_distance_m"] * 1e3:.1f} mm in '
+                f'{m["stop_time_s"]} s (bound {bound:.2f} s)',
+                flush=True,
+            )
     results['total_wall_s'] = round(time.monotonic() - t_all, 1)
-    print('\n| delay [ms] | tracking RMS [rad] | tracking max [rad] | tool lag [ms] | stop distance [mm] '
-          '| stop time [s] |')
+    print(
+        '\n| delay [ms] | tracking RMS [rad] | tracking max [rad] | tool lag [ms] | stop distance [mm] '
+        '| stop time [s] |'
+    )
     print('|---|---|---|---|---|---|')
     for r in results['runs']:
         st = f'{r["stop_time_s"]:.2f}' if r['stop_time_s'] is not None else 'no stop'
-        print(f'| {r["delay_s"] * 1e3:.0f} | {r["tracking_rms_rad"]:.4f} | {r["tracking_max_rad"]:.4f} | '
-              f'{r["ee_lag_s"] * 1e3:.0f} | {r["stop_distance_m"] * 1e3:.1f} | {st} |')
+        print(
+            f'| {r["delay_s"] * 1e3:.0f} | {r["tracking_rms_rad"]:.4f} | {r["tracking_max_rad"]:.4f} | '
+            f'{r["ee_lag_s"] * 1e3:.0f} | {r["stop_distance_m"] * 1e3:.1f} | {st} |'
+        )
     write_results(a.out, results)
 
 

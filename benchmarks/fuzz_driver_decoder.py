@@ -8,30 +8,34 @@ for). Any other exception is a failure. Writes benchmarks/results/driver_fuzz.js
 
     .venv/bin/python benchmarks/fuzz_driver_decoder.py [--inputs 1000000] [--seed 1]
 """
+
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict
 import json
+from pathlib import Path
 import time
 import traceback
-from dataclasses import asdict
-from pathlib import Path
 
+from bench_common import write_results
 import numpy as np
 
 from raptor_driver.codec import FrameCodec, StreamDecoder
 from raptor_driver.frame_spec import load_frame_spec
-from raptor_driver.fuzz import FuzzTally, check_input, fuzz_input
-
-from bench_common import write_results
+from raptor_driver.fuzz import check_input, fuzz_input, FuzzTally
 
 
 def main() -> None:
     """Run the fuzz loop, print progress, write the JSON summary."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument('--inputs', type=int, default=1_000_000)
     ap.add_argument('--seed', type=int, default=1)
-    ap.add_argument('--out', type=Path, default=Path(__file__).parent / 'results' / 'driver_fuzz.json')
+    ap.add_argument(
+        '--out', type=Path, default=Path(__file__).parent / 'results' / 'driver_fuzz.json'
+    )
     args = ap.parse_args()
     codec = FrameCodec(load_frame_spec())
     rng = np.random.default_rng(args.seed)
@@ -48,13 +52,24 @@ def main() -> None:
             if len(failures) >= 10:
                 break
         if (i + 1) % 100_000 == 0:
-            print(f'{i + 1} inputs, {time.perf_counter() - t0:.0f} s, {tally.frames} frames, '
-                  f'{len(failures)} failures', flush=True)
+            print(
+                f'{i + 1} inputs, {time.perf_counter() - t0:.0f} s, {tally.frames} frames, '
+                f'{len(failures)} failures',
+                flush=True,
+            )
     elapsed = time.perf_counter() - t0
-    result = {'inputs': tally.inputs, 'seed': args.seed, 'bytes': tally.bytes, 'frames_decoded': tally.frames,
-              'max_buffer_bytes': tally.max_buffer, 'buffer_bound_bytes': decoder.max_buffer,
-              'decoder_stats': asdict(decoder.stats), 'failures': len(failures),
-              'seconds': round(elapsed, 1), 'inputs_per_second': round(tally.inputs / elapsed)}
+    result = {
+        'inputs': tally.inputs,
+        'seed': args.seed,
+        'bytes': tally.bytes,
+        'frames_decoded': tally.frames,
+        'max_buffer_bytes': tally.max_buffer,
+        'buffer_bound_bytes': decoder.max_buffer,
+        'decoder_stats': asdict(decoder.stats),
+        'failures': len(failures),
+        'seconds': round(elapsed, 1),
+        'inputs_per_second': round(tally.inputs / elapsed),
+    }
     print(json.dumps(result, indent=2))
     for f in failures:
         print(f)

@@ -1,4 +1,5 @@
 """Package setup for raptor_control (ament_python; also installable with pip -e)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup

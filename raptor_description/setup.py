@@ -1,4 +1,5 @@
 """Package setup for raptor_description (ament_python; also installable with pip -e)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -19,8 +20,10 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description=('Kraft Raptor arm parameters (single YAML source of truth), generated URDF, '
-                 'the robot_description publisher and the /tf state publisher.'),
+    description=(
+        'Kraft Raptor arm parameters (single YAML source of truth), generated URDF, '
+        'the robot_description publisher and the /tf state publisher.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

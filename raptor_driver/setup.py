@@ -1,4 +1,5 @@
 """Package setup for raptor_driver (ament_python; also installable with pip -e)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -18,8 +19,10 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description=('RS-485 frame protocol, Bi-Phase Mark line code, serial transport, driver, '
-                 'arm emulator and sniffer nodes.'),
+    description=(
+        'RS-485 frame protocol, Bi-Phase Mark line code, serial transport, driver, '
+        'arm emulator and sniffer nodes.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

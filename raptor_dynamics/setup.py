@@ -1,4 +1,5 @@
 """Package setup for raptor_dynamics (ament_python; also installable with pip -e)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -18,8 +19,10 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description=('Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant, the '
-                 'sim_plant node, and identification of the arm from recorded runs (excitation, raptor_identify).'),
+    description=(
+        'Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant, the '
+        'sim_plant node, and identification of the arm from recorded runs (excitation, raptor_identify).'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

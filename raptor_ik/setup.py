@@ -1,4 +1,5 @@
 """Package setup for raptor_ik (ament_python; also installable with pip -e)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -18,8 +19,10 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description=('Forward kinematics, Jacobians and inverse-kinematics solvers for rate teleoperation, '
-                 'and the dls_ik and pose_mover nodes.'),
+    description=(
+        'Forward kinematics, Jacobians and inverse-kinematics solvers for rate teleoperation, '
+        'and the dls_ik and pose_mover nodes.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

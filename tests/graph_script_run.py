@@ -1,13 +1,21 @@
 """Helpers of the system tests that run a graph script (sim.sh, hil.sh) and read its MCAP."""
-import subprocess
+
 from pathlib import Path
+import subprocess
 
 from raptor_bringup_scripts.reports.report import last_status_values  # noqa: F401 (for the system tests)
 from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
 
 
-def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tuple[str, ...],
-                     timeout: float = 180.0, extra: tuple[str, ...] = ()) -> str:
+def run_graph_script(
+    procs,
+    script: Path,
+    duration: float,
+    out: Path,
+    nodes: tuple[str, ...],
+    timeout: float = 180.0,
+    extra: tuple[str, ...] = (),
+) -> str:
     """Run `script --duration D --out OUT [extra]` to its end; check that it did its job and that
     every node (process) started.
 
@@ -16,7 +24,9 @@ def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tup
     exit 1 whose only FAILED lines are loop-rate ones is accepted here and printed; the rate
     itself is the benchmarks' to judge (benchmarks/bench_latency.py). Returns the script's log.
     """
-    proc = procs.start([str(script), '--duration', str(duration), '--out', str(out), *extra], name=script.name)
+    proc = procs.start(
+        [str(script), '--duration', str(duration), '--out', str(out), *extra], name=script.name
+    )
     try:
         rc = proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -26,7 +36,9 @@ def run_graph_script(procs, script: Path, duration: float, out: Path, nodes: tup
     slow_loops = loop_rate_failures(log)
     assert rc == 0 or (rc == 1 and slow_loops), log
     if slow_loops:
-        print(f'{script.name}: loop-rate FAILED lines on this machine (accepted by the system test): {slow_loops}')
+        print(
+            f'{script.name}: loop-rate FAILED lines on this machine (accepted by the system test): {slow_loops}'
+        )
     for node in nodes:
         assert f'started {node} ' in log, f'{node} was not started:\n{log}'
         assert (out / 'logs' / f'{node}.log').is_file()

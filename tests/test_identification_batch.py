@@ -1,17 +1,26 @@
 """Identification of a hidden arm from a closed-loop batch run (FixedStepPlant + DiscreteSMC, no ROS),
 the tracking gain of the identified model, and raptor_identify on rosbag2 MCAP files written by
-another library (rosbags), with and without velocities, and its errors."""
+another library (rosbags), with and without velocities, and its errors.
+"""
+
 import numpy as np
 import pytest
 import yaml
 
 from raptor_control.law import make_law
 from raptor_control.scenarios import run_sampled
-from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
+from raptor_control.trajectory import MinimumJerkMove, Q_FINAL
 from raptor_dynamics import identify_cli
 from raptor_dynamics.excitation import default_excitation_path, load_trajectory
-from raptor_dynamics.identification import (IdentificationError, Regressors, identify, is_physically_consistent,
-                                            perturbed_overlay, standard_parameters, torque_shares)
+from raptor_dynamics.identification import (
+    IdentificationError,
+    identify,
+    is_physically_consistent,
+    perturbed_overlay,
+    Regressors,
+    standard_parameters,
+    torque_shares,
+)
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 
@@ -43,6 +52,7 @@ def hidden_run(nominal, excitation):
 
 # ---- identification of a hidden arm (batch) ----
 
+
 def test_hidden_arm_is_identified_from_a_batch_run(nominal, hidden_run):
     truth, run = hidden_run
     res = identify(nominal, run.t, run.q, run.qd, run.tau_cmd[:-1], validation=0.25)
@@ -57,12 +67,17 @@ def test_hidden_arm_is_identified_from_a_batch_run(nominal, hidden_run):
     # combination carrying 1 % of the torque turns into a few % of its value).
     carried = shares >= 0.02
     assert carried.sum() >= 15
-    assert np.max(err[carried]) < 0.02, [(n, e) for n, e, c in zip(res.fit.base.names(), err, carried) if c]
+    assert np.max(err[carried]) < 0.02, [
+        (n, e) for n, e, c in zip(res.fit.base.names(), err, carried) if c
+    ]
     # the others: their errors change no joint's torque by more than 0.2 %
     delta = torque_shares(rows, run.tau_cmd[:-1], res.fit.base, res.fit.beta - beta_true)
     assert np.max(delta[~carried]) < 0.002
     assert np.max(res.validation['relative_rms']) < 0.03
-    assert res.validation['overall_relative_rms'] < 0.1 * res.validation['nominal_overall_relative_rms']
+    assert (
+        res.validation['overall_relative_rms']
+        < 0.1 * res.validation['nominal_overall_relative_rms']
+    )
 
 
 def test_identified_model_tracks_better_than_the_nominal(nominal, hidden_run):
@@ -79,12 +94,17 @@ def test_identified_model_tracks_better_than_the_nominal(nominal, hidden_run):
 
 # ---- raptor_identify on MCAP files ----
 
+
 def _write_rosbags(path, run, velocities=True, efforts=True, states=None):
     """A rosbag2 MCAP written by the rosbags library (its own CDR and message definitions)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys import get_typestore, Stores
+
     ts = get_typestore(Stores.ROS2_JAZZY)
-    js_t, arr_t = ts.types['sensor_msgs/msg/JointState'], ts.types['std_msgs/msg/Float64MultiArray']
+    js_t, arr_t = (
+        ts.types['sensor_msgs/msg/JointState'],
+        ts.types['std_msgs/msg/Float64MultiArray'],
+    )
     hdr_t, time_t = ts.types['std_msgs/msg/Header'], ts.types['builtin_interfaces/msg/Time']
     lay_t = ts.types['std_msgs/msg/MultiArrayLayout']
     names = [f'raptor_joint{i + 1}' for i in range(6)]
@@ -92,12 +112,20 @@ def _write_rosbags(path, run, velocities=True, efforts=True, states=None):
     n = len(run.t) if states is None else states
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         cs = w.add_connection('/raptor/joint_states', js_t.__msgtype__, typestore=ts)
-        ce = w.add_connection('/raptor/effort_cmd', arr_t.__msgtype__, typestore=ts) if efforts else None
+        ce = (
+            w.add_connection('/raptor/effort_cmd', arr_t.__msgtype__, typestore=ts)
+            if efforts
+            else None
+        )
         for k in range(n):
             ns = int(round(run.t[k] * 1e9))
-            msg = js_t(header=hdr_t(stamp=time_t(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=''), name=names,
-                       position=np.array(run.q[k]), velocity=np.array(run.qd[k]) if velocities else np.zeros(0),
-                       effort=np.zeros(0))
+            msg = js_t(
+                header=hdr_t(stamp=time_t(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=''),
+                name=names,
+                position=np.array(run.q[k]),
+                velocity=np.array(run.qd[k]) if velocities else np.zeros(0),
+                effort=np.zeros(0),
+            )
             w.write(cs, t0 + ns, ts.serialize_cdr(msg, js_t.__msgtype__))
             if ce is not None:
                 cmd = arr_t(layout=lay_t(dim=[], data_offset=0), data=np.array(run.tau_cmd[k]))
@@ -105,7 +133,9 @@ def _write_rosbags(path, run, velocities=True, efforts=True, states=None):
     return next(path.glob('*.mcap'))
 
 
-def test_raptor_identify_reads_a_rosbags_mcap_and_writes_a_loadable_overlay(nominal, hidden_run, tmp_path, capsys):
+def test_raptor_identify_reads_a_rosbags_mcap_and_writes_a_loadable_overlay(
+    nominal, hidden_run, tmp_path, capsys
+):
     truth, run = hidden_run
     mcap = _write_rosbags(tmp_path / 'bag', run)
     out = tmp_path / 'identified.yaml'

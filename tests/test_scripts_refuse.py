@@ -1,4 +1,5 @@
 """The graph scripts refuse bad arguments and inputs with one clear line and a non-zero exit."""
+
 from pathlib import Path
 
 import pytest
@@ -22,13 +23,20 @@ def test_replay_of_a_file_that_is_not_mcap_fails_and_says_so(procs, tmp_path):
     assert 'Traceback' not in log, log
 
 
-@pytest.mark.parametrize('script,args,reason', [
-    ('record.sh', ['--duration', 'abc'], "--duration: 'abc' is not a number of seconds"),
-    ('hil.sh', ['--ber', 'abc'], "--ber: 'abc' is not a probability"),
-    ('hil.sh', ['--mode', 'torque'], "--mode: 'torque' is not effort or position"),
-    ('hil.sh', ['--mode', 'position', '--profile', 'excitation'], '--mode position: --profile excitation'),
-    ('sim.sh', ['--profile', 'nosuch'], 'nosuch'),
-])
+@pytest.mark.parametrize(
+    'script,args,reason',
+    [
+        ('record.sh', ['--duration', 'abc'], "--duration: 'abc' is not a number of seconds"),
+        ('hil.sh', ['--ber', 'abc'], "--ber: 'abc' is not a probability"),
+        ('hil.sh', ['--mode', 'torque'], "--mode: 'torque' is not effort or position"),
+        (
+            'hil.sh',
+            ['--mode', 'position', '--profile', 'excitation'],
+            '--mode position: --profile excitation',
+        ),
+        ('sim.sh', ['--profile', 'nosuch'], 'nosuch'),
+    ],
+)
 def test_bad_arguments_are_refused_before_any_node_starts(procs, tmp_path, script, args, reason):
     rc, log = _run(procs, [str(SCRIPTS / script), *args, '--out', str(tmp_path / 'out')])
     assert rc != 0, log

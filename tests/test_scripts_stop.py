@@ -4,12 +4,13 @@ and how a run judges live_view dying under it (the graph goes on, the run fails 
 Both must stop every process the script started (nodes and its graph probe, found by their
 open files in the run's output folder) and, for Ctrl-C, leave a finished MCAP.
 """
+
 import os
+from pathlib import Path
 import re
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 from raptor_bringup_scripts.recording.player import BagSource
 
@@ -42,23 +43,35 @@ def wait_for(predicate, timeout: float, what: str) -> None:
 
 def test_a_node_dying_at_start_up_stops_the_run_with_an_error(procs, tmp_path):
     bad = tmp_path / 'bad.yaml'
-    bad.write_text('/raptor/dls_ik:\n  ros__parameters:\n    rate: -5.0\n')  # dls_ik refuses it and exits
+    bad.write_text(
+        '/raptor/dls_ik:\n  ros__parameters:\n    rate: -5.0\n'
+    )  # dls_ik refuses it and exits
     out = tmp_path / 'sim'
-    proc = procs.start([str(SIM), '--duration', '10', '--out', str(out), '--params-file', str(bad),
-                        '--separate'], name='sim.sh')
+    proc = procs.start(
+        [str(SIM), '--duration', '10', '--out', str(out), '--params-file', str(bad), '--separate'],
+        name='sim.sh',
+    )
     rc = proc.wait(timeout=120)
     log = procs.log(proc)
     assert rc == 1, log
-    assert "node 'dls_ik' died" in log and 'rate out of range' in (out / 'logs' / 'dls_ik.log').read_text()
+    assert (
+        "node 'dls_ik' died" in log
+        and 'rate out of range' in (out / 'logs' / 'dls_ik.log').read_text()
+    )
     assert 'all nodes stopped' in log, log
     wait_for(lambda: not processes_using(out), 5, f'no process left: {processes_using(out)}')
 
 
 def test_ctrl_c_stops_every_node_and_finishes_the_recording(procs, tmp_path):
     out = tmp_path / 'sim'
-    proc = procs.start([str(SIM), '--duration', '0', '--out', str(out), '--no-report'], name='sim.sh')
-    wait_for(lambda: 'started: running for 0 s' in procs.log(proc) or proc.poll() is not None, 120,
-             'the profile started')
+    proc = procs.start(
+        [str(SIM), '--duration', '0', '--out', str(out), '--no-report'], name='sim.sh'
+    )
+    wait_for(
+        lambda: 'started: running for 0 s' in procs.log(proc) or proc.poll() is not None,
+        120,
+        'the profile started',
+    )
     assert proc.poll() is None, procs.log(proc)
     started = {int(pid) for pid in re.findall(r'started \w+ \(pid (\d+)\)', procs.log(proc))}
     assert len(started) >= 7, procs.log(proc)
@@ -80,15 +93,23 @@ def test_ctrl_c_stops_every_node_and_finishes_the_recording(procs, tmp_path):
 
 def test_a_dead_live_view_is_reported_at_once_and_fails_the_run_at_its_end(procs, tmp_path):
     out = tmp_path / 'sim'
-    proc = procs.start([str(SIM), '--duration', '6', '--out', str(out), '--no-report'], name='sim.sh')
-    wait_for(lambda: re.search(r'profile \S+ started', procs.log(proc)) or proc.poll() is not None, 120,
-             'the profile started')
+    proc = procs.start(
+        [str(SIM), '--duration', '6', '--out', str(out), '--no-report'], name='sim.sh'
+    )
+    wait_for(
+        lambda: re.search(r'profile \S+ started', procs.log(proc)) or proc.poll() is not None,
+        120,
+        'the profile started',
+    )
     log = procs.log(proc)
     assert proc.poll() is None and 'live view: ws://127.0.0.1:' in log, log
     live_view = int(re.search(r'started live_view \(pid (\d+)\)', log).group(1))
     os.kill(live_view, signal.SIGKILL)
-    wait_for(lambda: "WARNING: node 'live_view'" in procs.log(proc) or proc.poll() is not None, 10,
-             'the warning about live_view')
+    wait_for(
+        lambda: "WARNING: node 'live_view'" in procs.log(proc) or proc.poll() is not None,
+        10,
+        'the warning about live_view',
+    )
     assert proc.poll() is None, procs.log(proc)  # the graph goes on without it
     rc = proc.wait(timeout=120)
     log = procs.log(proc)

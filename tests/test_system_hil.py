@@ -14,9 +14,11 @@ The run is at a 50 Hz loop: at the default 100 Hz the simulated line and arm (th
 processes and their pty hops on the graph's two cores) answer in 6-10 ms, close to the 10 ms
 cycle, and the driver's rate falls below 80 % (docs/live_graph.md).
 """
+
 import json
 from pathlib import Path
 
+from graph_script_run import last_status_values, run_graph_script
 import numpy as np
 import pytest
 
@@ -24,8 +26,6 @@ from raptor_bringup_scripts.recording.player import BagSource
 from raptor_bringup_scripts.reports.report import ee_positions, load_run
 from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
 from raptor_description.config import load_config
-
-from graph_script_run import last_status_values, run_graph_script
 
 ROOT = Path(__file__).resolve().parents[1]
 HIL = ROOT / 'raptor_bringup_scripts' / 'hil.sh'
@@ -56,15 +56,28 @@ NODES = ('link_simulator', 'arm_emulator', 'rs485_driver', 'composed', 'mcap_rec
 
 def check_hil_run(procs, out) -> None:
     """One hil.sh run and what it must show; AssertionError when it does not."""
-    log = run_graph_script(procs, HIL, DURATION, out, NODES, timeout=120.0,
-                           extra=('--rate', str(CYCLE_HZ), '--ber', str(BER)))
+    log = run_graph_script(
+        procs,
+        HIL,
+        DURATION,
+        out,
+        NODES,
+        timeout=120.0,
+        extra=('--rate', str(CYCLE_HZ), '--ber', str(BER)),
+    )
     slow = bool(loop_rate_failures(log))
 
     driver = last_status_values(out / 'run.mcap', '/rs485_driver')
     print('rs485_driver at the end:', driver)
-    assert driver['link_losses'] == '0' and driver['armed'] == 'True' and driver['link'] == 'connected', driver
+    assert (
+        driver['link_losses'] == '0'
+        and driver['armed'] == 'True'
+        and driver['link'] == 'connected'
+    ), driver
     assert int(driver['responses']) > 0.5 * CYCLE_HZ * DURATION, driver
-    counts = {name: info.message_count for name, info in BagSource(out / 'run.mcap').topics.items()}
+    counts = {
+        name: info.message_count for name, info in BagSource(out / 'run.mcap').topics.items()
+    }
     assert counts['/raptor/joint_states'] > 0.5 * CYCLE_HZ * DURATION, counts
     per_state = SLOW_LOOP_COMMANDS_PER_STATE if slow else MIN_COMMANDS_PER_STATE
     assert counts['/raptor/effort_cmd'] > per_state * counts['/raptor/joint_states'], counts
@@ -84,7 +97,8 @@ def check_hil_run(procs, out) -> None:
 def test_hil_sh_runs_the_graph_over_the_rs485_link(procs, tmp_path):
     """Up to ATTEMPTS runs, and one must pass every check: on this shared machine a burst of
     steal time can stall the simulated line for half a second (the driver then disarms, as it
-    must). Every failed attempt is printed."""
+    must). Every failed attempt is printed.
+    """
     for attempt in range(1, ATTEMPTS + 1):
         try:
             check_hil_run(procs, tmp_path / f'hil{attempt}')
@@ -102,8 +116,15 @@ POSITION_RMS_BOUND = 0.03
 
 def check_hil_position_run(procs, out) -> None:
     """One `hil.sh --mode position` run: the driver sends position frames, no effort_cmd exists."""
-    log = run_graph_script(procs, HIL, DURATION, out, NODES, timeout=120.0,
-                           extra=('--mode', 'position', '--rate', str(CYCLE_HZ), '--ber', str(BER)))
+    log = run_graph_script(
+        procs,
+        HIL,
+        DURATION,
+        out,
+        NODES,
+        timeout=120.0,
+        extra=('--mode', 'position', '--rate', str(CYCLE_HZ), '--ber', str(BER)),
+    )
     slow = bool(loop_rate_failures(log))
     driver = last_status_values(out / 'run.mcap', '/rs485_driver')
     print('rs485_driver at the end:', driver)
@@ -111,7 +132,9 @@ def check_hil_position_run(procs, out) -> None:
     assert driver['link_losses'] == '0' and driver['armed'] == 'True', driver
     assert int(driver['position_commands_sent']) > 0.3 * CYCLE_HZ * DURATION, driver
     assert driver['setpoints_refused'] == '0', driver
-    counts = {name: info.message_count for name, info in BagSource(out / 'run.mcap').topics.items()}
+    counts = {
+        name: info.message_count for name, info in BagSource(out / 'run.mcap').topics.items()
+    }
     assert '/raptor/effort_cmd' not in counts, counts  # no smc_controller in the graph
     cfg = load_config()
     ee = ee_positions(cfg, load_run(out / 'run.mcap', cfg).measured_q.values)
@@ -119,7 +142,9 @@ def check_hil_position_run(procs, out) -> None:
     metrics = json.loads((out / 'report' / 'metrics.json').read_text())
     rms = {n: v['rms_error_rad'] for n, v in metrics['joints'].items()}
     bound = SLOW_LOOP_RMS_BOUND if slow else POSITION_RMS_BOUND
-    print(f'position mode: tool travel {travel:.3f} m; tracking RMS per joint [rad]: {rms} (bound {bound})')
+    print(
+        f'position mode: tool travel {travel:.3f} m; tracking RMS per joint [rad]: {rms} (bound {bound})'
+    )
     assert travel > MIN_TRAVEL_M
     assert max(rms.values()) < bound, rms
 
@@ -132,6 +157,8 @@ def test_hil_sh_position_mode_runs_without_a_controller(procs, tmp_path):
             check_hil_position_run(procs, tmp_path / f'hilpos{attempt}')
             return
         except AssertionError as exc:
-            print(f'hil.sh --mode position attempt {attempt} of {ATTEMPTS} failed: {str(exc)[-1500:]}')
+            print(
+                f'hil.sh --mode position attempt {attempt} of {ATTEMPTS} failed: {str(exc)[-1500:]}'
+            )
             if attempt == ATTEMPTS:
                 raise

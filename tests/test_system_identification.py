@@ -18,35 +18,46 @@ the last third held out for validation. Checked:
 - smc_controller on the identified model (model_file) tracks the thesis move on the true arm
   with a lower RMS error than on the nominal model (lock-step graph again).
 """
+
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
+from builtin_interfaces.msg import Duration, Time
 import numpy as np
 import pytest
-import yaml
-from builtin_interfaces.msg import Duration, Time
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+import yaml
 
-from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
-from raptor_dynamics.excitation import _Basis, check_limits, default_excitation_path, load_trajectory
-from raptor_dynamics.identification import (Regressors, base_parameters, perturbed_overlay, standard_parameters,
-                                            torque_shares)
+from raptor_control.trajectory import MinimumJerkMove, Q_FINAL
+from raptor_description.config import load_config
+from raptor_description.joint_order import joint_vector
+from raptor_dynamics.excitation import (
+    _Basis,
+    check_limits,
+    default_excitation_path,
+    load_trajectory,
+)
+from raptor_dynamics.identification import (
+    base_parameters,
+    perturbed_overlay,
+    Regressors,
+    standard_parameters,
+    torque_shares,
+)
 from raptor_dynamics.identify_cli import pair_commands, read_run
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.overlay import write_overlay
-from raptor_description.joint_order import joint_vector
-from raptor_description.config import load_config
 
 pytestmark = pytest.mark.slow
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
-DT = 0.01            # control period [s] (100 Hz, the live loop rate); the plant integrates at 1 kHz
-PERIODS = 2          # excitation periods identified from
+DT = 0.01  # control period [s] (100 Hz, the live loop rate); the plant integrates at 1 kHz
+PERIODS = 2  # excitation periods identified from
 VALIDATION_S = 10.0  # validation trajectory [s]
 
 
@@ -72,50 +83,113 @@ def validation_trajectory(model: RaptorModel, seed: int = 5):
 
 def setpoint_message(desired, t_end: float, names) -> JointTrajectory:
     """desired(t) as ONE multi-point trajectory; point k starts at k DT - DT/2 (point 0 at 0), so the
-    controller's zero-order hold picks point k at the state stamp k DT (as test_system_lockstep)."""
+    controller's zero-order hold picks point k at the state stamp k DT (as test_system_lockstep).
+    """
     msg = JointTrajectory(joint_names=list(names))
     msg.header.stamp = Time(sec=0, nanosec=0)
     for k in range(int(round(t_end / DT)) + 1):
         q, qd, qdd = desired(k * DT)
         ns = 0 if k == 0 else int(round((k * DT - DT / 2) * 1e9))
-        msg.points.append(JointTrajectoryPoint(positions=q.tolist(), velocities=qd.tolist(),
-                                               accelerations=qdd.tolist(),
-                                               time_from_start=Duration(sec=ns // 10**9, nanosec=ns % 10**9)))
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=q.tolist(),
+                velocities=qd.tolist(),
+                accelerations=qdd.tolist(),
+                time_from_start=Duration(sec=ns // 10**9, nanosec=ns % 10**9),
+            )
+        )
     return msg
 
 
-def lockstep_run(ros, tmp: Path, setpoint: JointTrajectory, t_end: float, plant_model: Path,
-                 controller_model: str = '', record: Path | None = None) -> dict[int, np.ndarray]:
+def lockstep_run(
+    ros,
+    tmp: Path,
+    setpoint: JointTrajectory,
+    t_end: float,
+    plant_model: Path,
+    controller_model: str = '',
+    record: Path | None = None,
+) -> dict[int, np.ndarray]:
     """One lock-step graph; returns the joint positions by control step (and records when asked)."""
     states: dict[int, np.ndarray] = {}
     clock = [0.0]
 
     def on_state(msg: JointState) -> None:
-        states[int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / DT))] = arm_positions(msg)
+        states[int(round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / DT))] = (
+            arm_positions(msg)
+        )
 
     qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
-    subs = [ros.node.create_subscription(JointState, '/raptor/joint_states', on_state, qos),
-            ros.node.create_subscription(Clock, '/clock', lambda m: clock.__setitem__(
-                0, m.clock.sec + m.clock.nanosec * 1e-9), 10)]
+    subs = [
+        ros.node.create_subscription(JointState, '/raptor/joint_states', on_state, qos),
+        ros.node.create_subscription(
+            Clock,
+            '/clock',
+            lambda m: clock.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
+            10,
+        ),
+    ]
     pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
     model_arg = ['-p', f'model_file:={controller_model}'] if controller_model else []
-    procs = [ros.start(['smc_controller', *NS, '-p', 'use_sim_time:=true', '-p', f'control_period:={DT}',
-                        *model_arg])]
+    procs = [
+        ros.start(
+            [
+                'smc_controller',
+                *NS,
+                '-p',
+                'use_sim_time:=true',
+                '-p',
+                f'control_period:={DT}',
+                *model_arg,
+            ]
+        )
+    ]
     waiting = 2  # controller + this probe
     if record is not None:
-        procs.append(ros.start(['mcap_record', *NS, '-p', f'output:={record}', '-p',
-                                'topics:=[joint_states, effort_cmd]', '-p', 'discovery_period:=0.1'],
-                               name='mcap_record'))
+        procs.append(
+            ros.start(
+                [
+                    'mcap_record',
+                    *NS,
+                    '-p',
+                    f'output:={record}',
+                    '-p',
+                    'topics:=[joint_states, effort_cmd]',
+                    '-p',
+                    'discovery_period:=0.1',
+                ],
+                name='mcap_record',
+            )
+        )
         waiting += 1
-        ros.spin_until(lambda: ros.node.count_subscribers('/raptor/effort_cmd') >= 1, 60,
-                       'mcap_record subscribed to effort_cmd')
-    ros.spin_until(lambda: pub.get_subscription_count() > 0, 60, 'smc_controller subscribed to joint_setpoint')
+        ros.spin_until(
+            lambda: ros.node.count_subscribers('/raptor/effort_cmd') >= 1,
+            60,
+            'mcap_record subscribed to effort_cmd',
+        )
+    ros.spin_until(
+        lambda: pub.get_subscription_count() > 0, 60, 'smc_controller subscribed to joint_setpoint'
+    )
     pub.publish(setpoint)
     ros.spin_for(1.0)
-    plant = ros.start(['sim_plant', *NS, '-p', 'clock_mode:=lockstep', '-p', f'control_period:={DT}',
-                       '-p', f'lockstep_wait_for_subscribers:={waiting}', '-p', f'model_file:={plant_model}'])
+    plant = ros.start(
+        [
+            'sim_plant',
+            *NS,
+            '-p',
+            'clock_mode:=lockstep',
+            '-p',
+            f'control_period:={DT}',
+            '-p',
+            f'lockstep_wait_for_subscribers:={waiting}',
+            '-p',
+            f'model_file:={plant_model}',
+        ]
+    )
     ros.spin_until(lambda: clock[0] >= t_end, 220, f'lock-step time {t_end} s')
-    assert all(p.poll() is None for p in [*procs, plant]), ''.join(ros.log(p) for p in [*procs, plant])
+    assert all(p.poll() is None for p in [*procs, plant]), ''.join(
+        ros.log(p) for p in [*procs, plant]
+    )
     for proc in [plant, *procs]:  # the recorder last: it finishes the file on SIGINT
         ros.stop(proc, timeout=20.0)
     for s in subs:
@@ -130,7 +204,9 @@ def test_hidden_arm_identified_from_a_recorded_lockstep_run(ros, tmp_path):
     print(f'hidden arm seed {seed} (RAPTOR_IDENT_SEED={seed} repeats it)')
     nominal = RaptorModel.default()
     true_overlay = perturbed_overlay(nominal, seed)
-    truth_file = write_overlay(true_overlay, tmp_path / 'true_arm.yaml', f'hidden arm, seed {seed}')
+    truth_file = write_overlay(
+        true_overlay, tmp_path / 'true_arm.yaml', f'hidden arm, seed {seed}'
+    )
     truth = RaptorModel.from_config(nominal.cfg, true_overlay)
     excitation = load_trajectory(default_excitation_path())
     validation = validation_trajectory(nominal)
@@ -141,12 +217,22 @@ def test_hidden_arm_identified_from_a_recorded_lockstep_run(ros, tmp_path):
         return excitation(t) if t < t_exc else validation(t - t_exc)
 
     mcap = tmp_path / 'run.mcap'
-    lockstep_run(ros, tmp_path, setpoint_message(desired, t_end, nominal.joint_names), t_end, truth_file,
-                 record=mcap)
+    lockstep_run(
+        ros,
+        tmp_path,
+        setpoint_message(desired, t_end, nominal.joint_names),
+        t_end,
+        truth_file,
+        record=mcap,
+    )
     out = tmp_path / 'identified.yaml'
     cli = Path(sys.executable).parent / 'raptor_identify'
-    done = subprocess.run([str(cli), str(mcap), '--out', str(out), '--validation', f'{VALIDATION_S / t_end:.6f}'],
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [str(cli), str(mcap), '--out', str(out), '--validation', f'{VALIDATION_S / t_end:.6f}'],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     print(done.stdout, done.stderr)
     assert done.returncode == 0
     overlay = yaml.safe_load(out.read_text())
@@ -166,12 +252,18 @@ def test_hidden_arm_identified_from_a_recorded_lockstep_run(ros, tmp_path):
     carried = shares >= 0.02
     err = np.abs(beta - beta_true) / np.abs(np.where(beta_true == 0.0, 1.0, beta_true))
     off = torque_shares(rows, tau[fitted], base, beta - beta_true)
-    print(f'{"base parameter":<60} {"true":>11} {"identified":>11} {"error":>8} {"torque share":>12}')
+    print(
+        f'{"base parameter":<60} {"true":>11} {"identified":>11} {"error":>8} {"torque share":>12}'
+    )
     for n, bt, b, e, s in zip(names, beta_true, beta, err, shares):
-        shown = f'{100 * e:7.3f}%' if abs(bt) > 1e-12 else '   (0) '  # a combination that is 0 for box links
+        shown = (
+            f'{100 * e:7.3f}%' if abs(bt) > 1e-12 else '   (0) '
+        )  # a combination that is 0 for box links
         print(f'{n[:60]:<60} {bt:11.5g} {b:11.5g} {shown} {100 * s:11.3f}%')
     assert carried.sum() >= 15
-    assert np.max(err[carried]) < 0.02, [(n, e) for n, e, c in zip(names, err, carried) if c and e >= 0.02]
+    assert np.max(err[carried]) < 0.02, [
+        (n, e) for n, e, c in zip(names, err, carried) if c and e >= 0.02
+    ]
     assert np.max(off[~carried]) < 0.002
 
     # Torque prediction on the validation trajectory.
@@ -187,7 +279,9 @@ def test_hidden_arm_identified_from_a_recorded_lockstep_run(ros, tmp_path):
         steps = [k for k in range(int(round(7.0 / DT))) if k in states]
         assert len(steps) > 300
         err_q = np.array([states[k] - move(k * DT)[0] for k in steps])
-        rms[name] = float(np.sqrt(np.mean(err_q ** 2)))
-    print(f'tracking RMS error: nominal model {rms["nominal"]:.3g} rad, identified {rms["identified"]:.3g} rad '
-          f'({rms["nominal"] / rms["identified"]:.1f}x lower)')
+        rms[name] = float(np.sqrt(np.mean(err_q**2)))
+    print(
+        f'tracking RMS error: nominal model {rms["nominal"]:.3g} rad, identified {rms["identified"]:.3g} rad '
+        f'({rms["nominal"] / rms["identified"]:.1f}x lower)'
+    )
     assert rms['identified'] < 0.5 * rms['nominal'], rms

@@ -5,23 +5,24 @@ multi-point JointTrajectory, reproduce `raptor_control.scenarios.run_sampled` to
 Point k holds desired(k dt); it starts at k dt - dt/2 (point 0 at 0), so that the controller's
 zero-order hold picks point k at the state stamp k dt without a float tie at the boundary.
 """
-import numpy as np
+
 from builtin_interfaces.msg import Duration, Time
+import numpy as np
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_control.law import make_law
 from raptor_control.scenarios import run_sampled
-from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
+from raptor_control.trajectory import MinimumJerkMove, Q_FINAL
+from raptor_description.config import load_config
+from raptor_description.joint_order import joint_vector
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
-from raptor_description.joint_order import joint_vector
-from raptor_description.config import load_config
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
-DT = 0.002          # controller period [s] (500 Hz), plant integrates at 1 kHz
-MOVE = 4.0          # minimum-jerk move [s] (the scenario's shape, shortened to bound the test time)
+DT = 0.002  # controller period [s] (500 Hz), plant integrates at 1 kHz
+MOVE = 4.0  # minimum-jerk move [s] (the scenario's shape, shortened to bound the test time)
 T_END = MOVE + 0.5  # compared span [s]
 END_SLACK_STEPS = 10  # the compared states must reach within this many steps (20 ms) of T_END
 
@@ -41,9 +42,16 @@ def _trajectory(desired: MinimumJerkMove, names: list[str]) -> JointTrajectory:
     for k in range(n):
         q, qd, qdd = desired(k * DT)
         start_ns = 0 if k == 0 else int(round((k * DT - DT / 2) * 1e9))
-        msg.points.append(JointTrajectoryPoint(
-            positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
-            time_from_start=Duration(sec=start_ns // 1_000_000_000, nanosec=start_ns % 1_000_000_000)))
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=q.tolist(),
+                velocities=qd.tolist(),
+                accelerations=qdd.tolist(),
+                time_from_start=Duration(
+                    sec=start_ns // 1_000_000_000, nanosec=start_ns % 1_000_000_000
+                ),
+            )
+        )
     return msg
 
 
@@ -58,13 +66,27 @@ def _run_graph(ros, trajectory: JointTrajectory) -> dict[int, np.ndarray]:
     qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
     sub = ros.node.create_subscription(JointState, '/raptor/joint_states', on_state, qos)
     pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
-    ctrl = ros.start(['smc_controller', *NS, '-p', 'use_sim_time:=true', '-p', f'control_period:={DT}'])
-    ros.spin_until(lambda: pub.get_subscription_count() > 0, 60, 'smc_controller subscribed to joint_setpoint')
+    ctrl = ros.start(
+        ['smc_controller', *NS, '-p', 'use_sim_time:=true', '-p', f'control_period:={DT}']
+    )
+    ros.spin_until(
+        lambda: pub.get_subscription_count() > 0, 60, 'smc_controller subscribed to joint_setpoint'
+    )
     pub.publish(trajectory)
     ros.spin_for(1.0)  # reliable and matched: delivered well before the plant's first state
     # The run starts once both the controller and this probe are matched to joint_states.
-    plant = ros.start(['sim_plant', *NS, '-p', 'clock_mode:=lockstep', '-p', f'control_period:={DT}',
-                       '-p', 'lockstep_wait_for_subscribers:=2'])
+    plant = ros.start(
+        [
+            'sim_plant',
+            *NS,
+            '-p',
+            'clock_mode:=lockstep',
+            '-p',
+            f'control_period:={DT}',
+            '-p',
+            'lockstep_wait_for_subscribers:=2',
+        ]
+    )
     last = int(round(T_END / DT))
     # Any state at or past the end: the probe can miss single states (below), so not the exact one.
     ros.spin_until(lambda: states and max(states) >= last, 150, f'lock-step time {T_END} s')
@@ -88,11 +110,14 @@ def test_lockstep_graph_reproduces_the_batch_runner_twice(ros):
         steps = [k for k in range(len(batch.t)) if k in states]
         # The probe may miss a few states under load (publisher history depth 10: the lock-step pair
         # can outrun this process), so the very last one too; most must be seen, up to the end.
-        assert len(steps) >= 0.5 * len(batch.t) and steps[-1] >= len(batch.t) - 1 - END_SLACK_STEPS, \
-            f'only {len(steps)} of {len(batch.t)} steps seen, the last at {steps[-1]}'
+        assert (
+            len(steps) >= 0.5 * len(batch.t) and steps[-1] >= len(batch.t) - 1 - END_SLACK_STEPS
+        ), f'only {len(steps)} of {len(batch.t)} steps seen, the last at {steps[-1]}'
         errors = np.array([np.max(np.abs(states[k] - batch.q[k])) for k in steps])
         print(f'graph vs batch over {len(steps)} steps: max {errors.max():.3g} rad')
-        assert errors.max() < 1e-6, f'graph vs batch: max {errors.max():.3g} rad at step {steps[errors.argmax()]}'
+        assert errors.max() < 1e-6, (
+            f'graph vs batch: max {errors.max():.3g} rad at step {steps[errors.argmax()]}'
+        )
     # Not a trivial comparison: the arm really moved along the scenario.
     assert np.max(np.abs(batch.q[-1] - truth.q_init)) > 0.5
     common = sorted(set(runs[0]) & set(runs[1]))

@@ -9,19 +9,19 @@ path ends), the MCAP holds every topic of the graph, and raptor_report's trackin
 within the live bound documented in raptor_bringup_scripts/README.md. A run whose arm cannot
 follow the joystick exits 1 and says so.
 """
-import json
-import re
-from pathlib import Path
 
+import json
+from pathlib import Path
+import re
+
+from graph_script_run import last_status_values, run_graph_script
 import numpy as np
 import pytest
 
 from raptor_bringup_scripts.recording.player import BagSource
-from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
 from raptor_bringup_scripts.reports.report import ee_positions, load_run, twist_path
+from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
 from raptor_description.config import load_config
-
-from graph_script_run import last_status_values, run_graph_script
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'
@@ -31,7 +31,7 @@ DURATION = 16  # s after the joystick starts: the thesis profile lasts 10 s afte
 #: bound at 500 Hz is 2e-3 rad RMS; the live graph adds the IK's 200 Hz sampling, message hops
 #: and scheduling jitter on 2 shared cores, so it is looser, yet a broken or unstable loop
 #: (errors of 0.1-4 rad) fails it by far.
-LIVE_RMS_BOUND = 0.02     # rad, per joint
+LIVE_RMS_BOUND = 0.02  # rad, per joint
 #: m, final measured tool position vs the integrated commanded twist (1.1 m of travel): dls_ik
 #: ramps down on a twist older than 0.1 s, so a stall of the joystick chain on a loaded machine
 #: loses a little of the commanded motion (measured 0.3-21 mm); a tool that does not follow
@@ -44,14 +44,37 @@ MAX_DROPPED_S = 1.0
 #: loop that ran: a fifth of the nominal joint_states, and four times the tracking bound (still far
 #: below a broken loop's errors).
 SLOW_SAMPLES_FRACTION, SLOW_RMS_BOUND = 0.2, 0.08
-EXPECTED_TOPICS = {'/raptor/joy', '/raptor/twist_cmd', '/raptor/joint_setpoint', '/raptor/effort_cmd',
-                   '/raptor/joint_states', '/raptor/robot_description', '/diagnostics', '/tf', '/tf_static',
-                   '/raptor/keep_out_markers', '/raptor/keep_out_clearance', '/raptor/gripper_cmd',
-                   '/raptor/pose_mover/state'}
+EXPECTED_TOPICS = {
+    '/raptor/joy',
+    '/raptor/twist_cmd',
+    '/raptor/joint_setpoint',
+    '/raptor/effort_cmd',
+    '/raptor/joint_states',
+    '/raptor/robot_description',
+    '/diagnostics',
+    '/tf',
+    '/tf_static',
+    '/raptor/keep_out_markers',
+    '/raptor/keep_out_clearance',
+    '/raptor/gripper_cmd',
+    '/raptor/pose_mover/state',
+}
 #: The processes of each layout (composed: every node but the recorder in one).
-NODES = {'composed': ('mcap_record', 'live_view', 'composed'),
-         'separate': ('mcap_record', 'live_view', 'robot_description_publisher', 'state_publisher', 'smc_controller',
-                      'dls_ik', 'pose_mover', 'joy_to_twist', 'sim_plant', 'joy_script')}
+NODES = {
+    'composed': ('mcap_record', 'live_view', 'composed'),
+    'separate': (
+        'mcap_record',
+        'live_view',
+        'robot_description_publisher',
+        'state_publisher',
+        'smc_controller',
+        'dls_ik',
+        'pose_mover',
+        'joy_to_twist',
+        'sim_plant',
+        'joy_script',
+    ),
+}
 
 
 @pytest.mark.parametrize('layout', ['separate', 'composed'])
@@ -63,14 +86,18 @@ def test_sim_sh_runs_the_whole_graph(procs, tmp_path, layout):
     assert re.search(r'^live view: ws://127\.0\.0\.1:\d+$', log, re.M), log  # the summary's line
     assert 'stopped; channels' in (out / 'logs' / 'live_view.log').read_text()  # a clean stop
     for node in ('sim_plant', 'smc_controller', 'dls_ik'):
-        assert f'{node} ' in log.split('loops (as each node measured itself):')[1].splitlines()[0], log
+        assert (
+            f'{node} ' in log.split('loops (as each node measured itself):')[1].splitlines()[0]
+        ), log
 
     source = BagSource(out / 'run.mcap')
     counts = {name: info.message_count for name, info in source.topics.items()}
     missing = {t for t in EXPECTED_TOPICS if not counts.get(t)}
     assert not missing, f'topics missing from the MCAP: {missing}; recorded: {counts}'
     # The loop ran for the whole run (100 Hz joint_states, one command each).
-    assert counts['/raptor/joint_states'] > (SLOW_SAMPLES_FRACTION if slow else 0.5) * 100 * DURATION, counts
+    assert (
+        counts['/raptor/joint_states'] > (SLOW_SAMPLES_FRACTION if slow else 0.5) * 100 * DURATION
+    ), counts
     assert counts['/raptor/effort_cmd'] > 0.5 * counts['/raptor/joint_states'], counts
 
     metrics = json.loads((out / 'report' / 'metrics.json').read_text())
@@ -99,8 +126,10 @@ def test_sim_sh_runs_the_whole_graph(procs, tmp_path, layout):
     end_error = np.linalg.norm(measured[-1] - commanded[-1])
     dropped = int(last_status_values(out / 'run.mcap', 'dls_ik')['dropped_time_ms']) * 1e-3
     allowance = dropped * np.max(np.linalg.norm(run.twist.values, axis=1))
-    print(f'tool moved {moved:.3f} m as commanded; final position error {end_error * 1e3:.1f} mm; '
-          f'dls_ik dropped {dropped:.3f} s of stalls (allowance {allowance * 1e3:.1f} mm)')
+    print(
+        f'tool moved {moved:.3f} m as commanded; final position error {end_error * 1e3:.1f} mm; '
+        f'dls_ik dropped {dropped:.3f} s of stalls (allowance {allowance * 1e3:.1f} mm)'
+    )
     assert moved > 0.5, 'the thesis profile moves the tool about 1.1 m'
     assert dropped < MAX_DROPPED_S
     assert end_error < LIVE_EE_END_BOUND + allowance
@@ -110,8 +139,20 @@ def test_sim_sh_fails_loudly_when_the_arm_does_not_follow_the_joystick(procs, tm
     slow = tmp_path / 'slow.yaml'  # joint rates capped at 1 % of the limits: the tool barely moves
     slow.write_text('/raptor/dls_ik:\n  ros__parameters:\n    velocity_scale: 0.01\n')
     out = tmp_path / 'sim'
-    proc = procs.start([str(SIM), '--duration', '12', '--out', str(out), '--params-file', str(slow),
-                        '--no-report', '--no-live-view'], name='sim.sh')
+    proc = procs.start(
+        [
+            str(SIM),
+            '--duration',
+            '12',
+            '--out',
+            str(out),
+            '--params-file',
+            str(slow),
+            '--no-report',
+            '--no-live-view',
+        ],
+        name='sim.sh',
+    )
     rc = proc.wait(timeout=180)
     log = procs.log(proc)
     assert rc == 1, log
@@ -122,12 +163,27 @@ def test_sim_sh_fails_loudly_when_the_arm_does_not_follow_the_joystick(procs, tm
 
 def test_sim_sh_plays_the_excitation_and_identifies_the_arm(procs, tmp_path):
     """`--profile excitation`: excitation_player drives joint_setpoint (no dls_ik), the run is
-    recorded, and raptor_identify finds the simulated arm (raptor.yaml) from it."""
+    recorded, and raptor_identify finds the simulated arm (raptor.yaml) from it.
+    """
     import yaml
+
     out = tmp_path / 'sim'
-    log = run_graph_script(procs, SIM, 30, out, ('mcap_record', 'robot_description_publisher', 'state_publisher',
-                                                 'smc_controller', 'sim_plant', 'excitation_player'),
-                           timeout=300.0, extra=('--profile', 'excitation'))
+    log = run_graph_script(
+        procs,
+        SIM,
+        30,
+        out,
+        (
+            'mcap_record',
+            'robot_description_publisher',
+            'state_publisher',
+            'smc_controller',
+            'sim_plant',
+            'excitation_player',
+        ),
+        timeout=300.0,
+        extra=('--profile', 'excitation'),
+    )
     assert 'started dls_ik ' not in log and 'identified: ' in log, log
     metrics = json.loads((out / 'report' / 'metrics.json').read_text())
     rms = {n: v['rms_error_rad'] for n, v in metrics['joints'].items()}
@@ -135,6 +191,10 @@ def test_sim_sh_plays_the_excitation_and_identifies_the_arm(procs, tmp_path):
     assert max(rms.values()) < LIVE_RMS_BOUND, rms
     overlay = yaml.safe_load((out / 'report' / 'identified.yaml').read_text())
     viscous = [j['viscous'] for j in overlay['joints'].values()]
-    print('identified viscous friction:', viscous, overlay['identification']['validation_relative_rms'])
+    print(
+        'identified viscous friction:',
+        viscous,
+        overlay['identification']['validation_relative_rms'],
+    )
     np.testing.assert_allclose(viscous, load_config().joints.viscous_friction, rtol=0.05)
     assert (out / 'report' / 'identified.png').is_file()

@@ -15,27 +15,28 @@ its publish time in the topside recording (dls_ik's source timestamp), and its a
 ROV recorder's log time of the same bytes (the recorder receives with the controller; on
 a loaded machine it may see them late, which only lengthens the measured lag).
 """
+
 from __future__ import annotations
 
+from collections import defaultdict
+from dataclasses import dataclass, field
 import os
+from pathlib import Path
 import re
 import shutil
 import signal
 import subprocess
 import time
-from collections import defaultdict
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Callable, Protocol
 
 import numpy as np
 import yaml
 
-from raptor_bringup_scripts.recording.player import BagSource
 from raptor_bringup_scripts.process_group import stop_process_group
-from raptor_bringup_scripts.reports.report import Series, ee_positions, twist_path
+from raptor_bringup_scripts.recording.player import BagSource
+from raptor_bringup_scripts.reports.report import ee_positions, Series, twist_path
 from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
-from raptor_bringup_scripts.tether.tether_net import ROV, TOPSIDE, TetherNet
+from raptor_bringup_scripts.tether.tether_net import ROV, TetherNet, TOPSIDE
 from raptor_bringup_scripts.tether.tether_relay import TetherConditions
 from raptor_description.config import ArmConfig
 from raptor_description.joint_order import joint_vector
@@ -69,8 +70,9 @@ SETTLE_S = 0.5
 class Launcher(Protocol):
     """What the scenario needs to start processes (conftest's `procs` fixture is one)."""
 
-    def start(self, args: list[str], name: str | None = None,
-              env: dict[str, str] | None = None) -> subprocess.Popen: ...
+    def start(
+        self, args: list[str], name: str | None = None, env: dict[str, str] | None = None
+    ) -> subprocess.Popen: ...
 
     def log(self, proc: subprocess.Popen) -> str: ...
 
@@ -83,12 +85,18 @@ class LocalProcesses:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.procs: list[tuple[subprocess.Popen, Path]] = []
 
-    def start(self, args: list[str], name: str | None = None,
-              env: dict[str, str] | None = None) -> subprocess.Popen:
+    def start(
+        self, args: list[str], name: str | None = None, env: dict[str, str] | None = None
+    ) -> subprocess.Popen:
         log = self.log_dir / f'{name or Path(args[0]).name}-{len(self.procs)}.log'
         with open(log, 'wb') as out:
-            proc = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, **(env or {})},
-                                    start_new_session=True)
+            proc = subprocess.Popen(
+                args,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                env={**os.environ, **(env or {})},
+                start_new_session=True,
+            )
         self.procs.append((proc, log))
         return proc
 
@@ -109,8 +117,12 @@ def tether_tuning() -> dict[str, float]:
     """The figures of config/tether.yaml the stop bounds derive from."""
     doc = yaml.safe_load(TETHER_YAML.read_text())
     ik, smc = doc['/**/dls_ik']['ros__parameters'], doc['/**/smc_controller']['ros__parameters']
-    return {'setpoint_timeout': float(smc['setpoint_timeout']), 'stop_deceleration': float(ik['stop_deceleration']),
-            'acceleration_limit': float(ik['acceleration_limit']), 'twist_timeout': float(ik['twist_timeout'])}
+    return {
+        'setpoint_timeout': float(smc['setpoint_timeout']),
+        'stop_deceleration': float(ik['stop_deceleration']),
+        'acceleration_limit': float(ik['acceleration_limit']),
+        'twist_timeout': float(ik['twist_timeout']),
+    }
 
 
 @dataclass
@@ -120,47 +132,63 @@ class ScenarioRun:
     topside_mcap: Path
     rov_mcap: Path
     conditions: TetherConditions
-    how: str                        # 'netem', 'relay (netns)', 'relay (loopback)', 'none (netns)', ...
-    drop: str | None = None         # 'veth down' / 'tether_relay killed' when the link was dropped
+    how: str  # 'netem', 'relay (netns)', 'relay (loopback)', 'none (netns)', ...
+    drop: str | None = None  # 'veth down' / 'tether_relay killed' when the link was dropped
     drop_wall: float | None = None  # time.time() of the drop
     wall_s: float = 0.0
     notes: list[str] = field(default_factory=list)
 
 
-def _wait_log(launcher: Launcher, proc: subprocess.Popen, text: str, timeout: float, what: str) -> None:
+def _wait_log(
+    launcher: Launcher, proc: subprocess.Popen, text: str, timeout: float, what: str
+) -> None:
     end = time.monotonic() + timeout
     while text not in launcher.log(proc):
         if proc.poll() is not None:
-            raise RuntimeError(f'{what} exited (code {proc.returncode}) before "{text}":\n'
-                               + launcher.log(proc)[-3000:])
+            raise RuntimeError(
+                f'{what} exited (code {proc.returncode}) before "{text}":\n'
+                + launcher.log(proc)[-3000:]
+            )
         if time.monotonic() > end:
-            raise TimeoutError(f'no "{text}" from {what} within {timeout} s:\n' + launcher.log(proc)[-3000:])
+            raise TimeoutError(
+                f'no "{text}" from {what} within {timeout} s:\n' + launcher.log(proc)[-3000:]
+            )
         time.sleep(0.1)
 
 
-def _wait_file(path: Path, text: str, timeout: float, launcher: Launcher, proc: subprocess.Popen,
-               what: str) -> None:
+def _wait_file(
+    path: Path, text: str, timeout: float, launcher: Launcher, proc: subprocess.Popen, what: str
+) -> None:
     """Wait until the file at `path` holds `text` (while `proc` runs)."""
     end = time.monotonic() + timeout
     while not (path.exists() and text in path.read_text(errors='replace')):
         if proc.poll() is not None:
-            raise RuntimeError(f'{what} exited (code {proc.returncode}) before "{text}" in {path}:\n'
-                               + launcher.log(proc)[-3000:])
+            raise RuntimeError(
+                f'{what} exited (code {proc.returncode}) before "{text}" in {path}:\n'
+                + launcher.log(proc)[-3000:]
+            )
         if time.monotonic() > end:
-            raise TimeoutError(f'no "{text}" in {path} within {timeout} s:\n' + launcher.log(proc)[-3000:])
+            raise TimeoutError(
+                f'no "{text}" in {path} within {timeout} s:\n' + launcher.log(proc)[-3000:]
+            )
         time.sleep(0.1)
 
 
-def _wait_twist(topside_mcap: Path, top: subprocess.Popen, timeout: float, release: bool = False) -> float:
+def _wait_twist(
+    topside_mcap: Path, top: subprocess.Popen, timeout: float, release: bool = False
+) -> float:
     """Stamp (time.time() base) of the first nonzero twist in the topside's recording, or with
     `release` of the first zero twist after one (the deadman released), read while the file
     is written (the recorder flushes every 0.5 s; a truncated file reads up to its last
-    intact chunk)."""
+    intact chunk).
+    """
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if top.poll() is not None:
-            raise RuntimeError(f'topside.sh exited ({top.returncode}) before the '
-                               + ('release' if release else 'move'))
+            raise RuntimeError(
+                f'topside.sh exited ({top.returncode}) before the '
+                + ('release' if release else 'move')
+            )
         try:
             source = BagSource(topside_mcap)
             moved = False
@@ -174,12 +202,24 @@ def _wait_twist(topside_mcap: Path, top: subprocess.Popen, timeout: float, relea
         except Exception:  # noqa: BLE001 (a file being written: try again)
             pass
         time.sleep(0.5)
-    raise TimeoutError(f'no {"release" if release else "move"} in {topside_mcap} within {timeout:.0f} s')
+    raise TimeoutError(
+        f'no {"release" if release else "move"} in {topside_mcap} within {timeout:.0f} s'
+    )
 
 
-def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, net: TetherNet | None,
-                 *, drop_after: float | None = None, stop_window: float = 2.0, hold_after: float = 1.5,
-                 seed: int = 1, timeout: float = 150.0, log: Callable[[str], None] = print) -> ScenarioRun:
+def run_scenario(
+    out: Path,
+    launcher: Launcher,
+    conditions: TetherConditions,
+    net: TetherNet | None,
+    *,
+    drop_after: float | None = None,
+    stop_window: float = 2.0,
+    hold_after: float = 1.5,
+    seed: int = 1,
+    timeout: float = 150.0,
+    log: Callable[[str], None] = print,
+) -> ScenarioRun:
     """Run rov.sh and topside.sh once (see the module docstring); returns the recordings.
 
     topside.sh runs until stopped: without `drop_after` until `stop_window` s after the
@@ -200,7 +240,9 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
             result = net.netem(conditions)
             how = 'netem' if result.applied else 'relay'
             if not result.applied:
-                notes.append(f'tc netem not applied ({result.reason}): tether_relay carries the delay')
+                notes.append(
+                    f'tc netem not applied ({result.reason}): tether_relay carries the delay'
+                )
         ip = shutil.which('ip')
         if ip is None:
             raise RuntimeError('ip (iproute2) not found')
@@ -213,19 +255,43 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
         rov_prefix, top_prefix, rov_peer, top_peer = [], [], [], []
     relay_args = []
     if how == 'relay':
-        relay_args = ['--tether-delay', f'{conditions.delay:g}', '--tether-jitter', f'{conditions.jitter:g}',
-                      '--tether-loss', f'{conditions.loss:g}', '--tether-seed', str(seed)]
-    run = ScenarioRun(out / 'top' / 'run.mcap', out / 'rov' / 'run.mcap', conditions, f'{how} ({where})',
-                      notes=notes)
-    log(f'tether: delay {conditions.delay * 1e3:g} ms, jitter {conditions.jitter * 1e3:g} ms, '
-        f'loss {conditions.loss * 100:g} % through {run.how}' + ''.join(f'; {n}' for n in notes))
+        relay_args = [
+            '--tether-delay',
+            f'{conditions.delay:g}',
+            '--tether-jitter',
+            f'{conditions.jitter:g}',
+            '--tether-loss',
+            f'{conditions.loss:g}',
+            '--tether-seed',
+            str(seed),
+        ]
+    run = ScenarioRun(
+        out / 'top' / 'run.mcap',
+        out / 'rov' / 'run.mcap',
+        conditions,
+        f'{how} ({where})',
+        notes=notes,
+    )
+    log(
+        f'tether: delay {conditions.delay * 1e3:g} ms, jitter {conditions.jitter * 1e3:g} ms, '
+        f'loss {conditions.loss * 100:g} % through {run.how}' + ''.join(f'; {n}' for n in notes)
+    )
 
     out.mkdir(parents=True, exist_ok=True)
     start_pose = out / 'rov_start.yaml'
-    start_pose.write_text(yaml.safe_dump({'/**/sim_plant': {'ros__parameters': {
-        'initial_configuration': list(START_CONFIGURATION)}}}))
+    start_pose.write_text(
+        yaml.safe_dump(
+            {
+                '/**/sim_plant': {
+                    'ros__parameters': {'initial_configuration': list(START_CONFIGURATION)}
+                }
+            }
+        )
+    )
     top_params = out / 'top_keep_out.yaml'
-    top_params.write_text(yaml.safe_dump({'/**/dls_ik': {'ros__parameters': {'keep_out_file': str(NO_KEEP_OUT)}}}))
+    top_params.write_text(
+        yaml.safe_dump({'/**/dls_ik': {'ros__parameters': {'keep_out_file': str(NO_KEEP_OUT)}}})
+    )
     remaining = lambda: max(1.0, timeout - (time.monotonic() - t_start))  # noqa: E731
     # Two hosts on one machine share its CPU: the topside (the pilot's computer on a vessel)
     # runs at a lower priority so that its nodes do not starve the ROV's control loop, and it
@@ -233,14 +299,47 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
     # loop below its rate. The ROV starts once the topside's chain publishes (its recorder
     # subscribes to twist_cmd), and the topside's joystick once the ROV is matched.
     nice = [shutil.which('nice') or '/usr/bin/nice', '-n', str(TOPSIDE_NICE)]
-    top = launcher.start([*top_prefix, *nice, str(SCRIPTS / 'topside.sh'), '--duration', '0',
-                          '--out', str(out / 'top'), '--profile', str(PROFILE), '--params-file', str(top_params),
-                          *top_peer, *relay_args],
-                         name='topside.sh', env=env)
-    _wait_file(out / 'top' / 'logs' / 'mcap_record.log', 'recording /raptor/twist_cmd', remaining(),
-               launcher, top, 'topside.sh')
-    rov = launcher.start([*rov_prefix, str(SCRIPTS / 'rov.sh'), '--out', str(out / 'rov'), '--no-report',
-                          '--params-file', str(start_pose), *rov_peer], name='rov.sh', env=env)
+    top = launcher.start(
+        [
+            *top_prefix,
+            *nice,
+            str(SCRIPTS / 'topside.sh'),
+            '--duration',
+            '0',
+            '--out',
+            str(out / 'top'),
+            '--profile',
+            str(PROFILE),
+            '--params-file',
+            str(top_params),
+            *top_peer,
+            *relay_args,
+        ],
+        name='topside.sh',
+        env=env,
+    )
+    _wait_file(
+        out / 'top' / 'logs' / 'mcap_record.log',
+        'recording /raptor/twist_cmd',
+        remaining(),
+        launcher,
+        top,
+        'topside.sh',
+    )
+    rov = launcher.start(
+        [
+            *rov_prefix,
+            str(SCRIPTS / 'rov.sh'),
+            '--out',
+            str(out / 'rov'),
+            '--no-report',
+            '--params-file',
+            str(start_pose),
+            *rov_peer,
+        ],
+        name='rov.sh',
+        env=env,
+    )
     _wait_log(launcher, rov, 'ROV up', remaining(), 'rov.sh')
     _wait_log(launcher, top, 'topside up', remaining(), 'topside.sh')
     if drop_after is not None:
@@ -259,14 +358,16 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
             run.drop = 'tether_relay killed'
         log(f'link dropped ({run.drop}) {run.drop_wall - moved:.2f} s after the move started')
         time.sleep(hold_after + 1.0)
-        stop(top, timeout=30.0)     # the ROV has been holding; nothing more to see topside
+        stop(top, timeout=30.0)  # the ROV has been holding; nothing more to see topside
     else:
         # The joystick's start and pace depend on the load: watch for the release, then
         # leave `stop_window` s for the stop before ending the topside (Ctrl-C).
         released = _wait_twist(run.topside_mcap, top, remaining(), release=True)
         time.sleep(max(0.0, released + stop_window - time.time()))
         if top.poll() is not None:
-            raise RuntimeError(f'topside.sh ended early ({top.returncode}):\n' + launcher.log(top)[-3000:])
+            raise RuntimeError(
+                f'topside.sh ended early ({top.returncode}):\n' + launcher.log(top)[-3000:]
+            )
         stop(top, timeout=30.0)
     try:
         top.wait(timeout=remaining())
@@ -281,7 +382,9 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
         # Both "hosts" share this machine's two cores: the ROV's loop dips below its rate while the
         # topside runs. rov.sh fails on that, as it must; the scenario judges the tether and
         # reports the dips with its result.
-        run.notes.append('rov.sh failed on its loop rate (both hosts on one machine): ' + '; '.join(loop_dips))
+        run.notes.append(
+            'rov.sh failed on its loop rate (both hosts on one machine): ' + '; '.join(loop_dips)
+        )
         log(run.notes[-1])
     elif rc != 0:
         raise RuntimeError(f'rov.sh did not finish cleanly ({rc}):\n' + launcher.log(rov)[-3000:])
@@ -293,6 +396,7 @@ def run_scenario(out: Path, launcher: Launcher, conditions: TetherConditions, ne
 
 
 # ----------------------------------------------------------------------------- analysis
+
 
 def _topic(source: BagSource, *names: str) -> str:
     for name in names:
@@ -306,18 +410,20 @@ class TetherRecording:
     """The aligned content of one scenario's two MCAPs (times: header stamps, s since t0)."""
 
     t0: float
-    js_t: np.ndarray          # ROV joint_states
+    js_t: np.ndarray  # ROV joint_states
     q: np.ndarray
     qd: np.ndarray
-    sp_t: np.ndarray          # setpoints the ROV received: their send time
-    sp_arrival: np.ndarray    # ... and ROV recorder log time
-    sp_unique: np.ndarray     # bool: its bytes were sent once (its send time is not a pairing guess)
+    sp_t: np.ndarray  # setpoints the ROV received: their send time
+    sp_arrival: np.ndarray  # ... and ROV recorder log time
+    sp_unique: np.ndarray  # bool: its bytes were sent once (its send time is not a pairing guess)
     sp_q: np.ndarray
-    top_sp_t: np.ndarray      # setpoints the topside published: send time (their recorded publish time)
+    top_sp_t: (
+        np.ndarray
+    )  # setpoints the topside published: send time (their recorded publish time)
     top_sp_q: np.ndarray
     top_sp_qd: np.ndarray
     top_sp_carried: np.ndarray  # bool: it reached the ROV
-    twist: Series             # topside twist_cmd (stamps)
+    twist: Series  # topside twist_cmd (stamps)
 
 
 def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherRecording:
@@ -326,18 +432,25 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
     top, rov = BagSource(top_mcap), BagSource(rov_mcap)
     js = rov.decoded(_topic(rov, '/raptor/joint_states'))
     sp = _setpoints(rov, _topic(rov, '/raptor/joint_setpoint'), sent=False)
-    tsp = _setpoints(top, _topic(top, '/raptor/topside/joint_setpoint', '/raptor/joint_setpoint'), sent=True)
+    tsp = _setpoints(
+        top, _topic(top, '/raptor/topside/joint_setpoint', '/raptor/joint_setpoint'), sent=True
+    )
     tw = top.decoded(_topic(top, '/raptor/twist_cmd'))
     t0 = tsp[0][0]
 
     def joints(msg, values) -> np.ndarray:
-        return joint_vector(names, msg.joint_names if hasattr(msg, 'joint_names') else msg.name, values)
+        return joint_vector(
+            names, msg.joint_names if hasattr(msg, 'joint_names') else msg.name, values
+        )
 
     js.sort(key=lambda x: to_s(x[1].header.stamp))
     tw.sort(key=lambda x: to_s(x[1].header.stamp))
     sent, unique, carried = _match_sent(tsp, sp)
-    received = [(t_sent, arrival, m, once)
-                for t_sent, once, (arrival, _, m) in zip(sent, unique, sp) if t_sent is not None]
+    received = [
+        (t_sent, arrival, m, once)
+        for t_sent, once, (arrival, _, m) in zip(sent, unique, sp)
+        if t_sent is not None
+    ]
     received.sort(key=lambda x: x[0])
     return TetherRecording(
         t0=t0,
@@ -352,27 +465,39 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
         top_sp_q=np.array([joints(m, m.points[0].positions) for _, _, m in tsp]),
         top_sp_qd=np.array([joints(m, m.points[0].velocities) for _, _, m in tsp]),
         top_sp_carried=carried,
-        twist=Series(np.array([to_s(m.header.stamp) - t0 for _, m in tw]),
-                     np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z] for _, m in tw])))
+        twist=Series(
+            np.array([to_s(m.header.stamp) - t0 for _, m in tw]),
+            np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z] for _, m in tw]),
+        ),
+    )
 
 
 def _setpoints(source: BagSource, topic: str, sent: bool) -> list[tuple[float, bytes, object]]:
     """(time [s], CDR bytes, decoded message) of each setpoint, in time order: with `sent`, the
     publisher's time (the recorded publish time, the sender's source timestamp), otherwise
-    the recorder's log time (its arrival)."""
+    the recorder's log time (its arrival).
+    """
     decode = source.decoder(topic)
-    out = [((r.publish_time_ns if sent and r.publish_time_ns else r.log_time_ns) * 1e-9, r.data, decode(r.data))
-           for r in source.messages([topic])]
+    out = [
+        (
+            (r.publish_time_ns if sent and r.publish_time_ns else r.log_time_ns) * 1e-9,
+            r.data,
+            decode(r.data),
+        )
+        for r in source.messages([topic])
+    ]
     return sorted(out, key=lambda x: x[0])
 
 
-def _match_sent(sent: list[tuple[float, bytes, object]], received: list[tuple[float, bytes, object]]
-                ) -> tuple[list[float | None], list[bool], np.ndarray]:
+def _match_sent(
+    sent: list[tuple[float, bytes, object]], received: list[tuple[float, bytes, object]]
+) -> tuple[list[float | None], list[bool], np.ndarray]:
     """Pair each received setpoint with the sent one of the same bytes (the relay forwards them
     unchanged). Bytes sent once pair at once; a held arm repeats identical setpoints, and each of
     those pairs with the unpaired copy sent closest to its arrival minus the median lag of the
     unique ones. Returns each received one's send time (None: no sent copy) and whether its
-    bytes were sent once, and, per sent one, whether it arrived."""
+    bytes were sent once, and, per sent one, whether it arrived.
+    """
     copies: dict[bytes, list[int]] = defaultdict(list)
     for i, (_, data, _) in enumerate(sent):
         copies[data].append(i)
@@ -400,14 +525,20 @@ def _interp(t_src: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(t, t_src, values[:, j]) for j in range(values.shape[1])])
 
 
-def _best_lag(t: np.ndarray, measured: np.ndarray, t_cmd: np.ndarray, commanded: np.ndarray,
-              window: tuple[float, float], lags: np.ndarray) -> tuple[float, float]:
+def _best_lag(
+    t: np.ndarray,
+    measured: np.ndarray,
+    t_cmd: np.ndarray,
+    commanded: np.ndarray,
+    window: tuple[float, float],
+    lags: np.ndarray,
+) -> tuple[float, float]:
     """The shift L minimising RMS |measured(t) - commanded(t - L)| over t in window; (L, that RMS)."""
     sel = (t >= window[0]) & (t <= window[1])
     best = (float('nan'), float('inf'))
     for lag in lags:
         err = measured[sel] - _interp(t_cmd, commanded, t[sel] - lag)
-        rms = float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
+        rms = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
         if rms < best[1]:
             best = (float(lag), rms)
     return best
@@ -434,8 +565,11 @@ def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = N
     lag = (rec.sp_arrival - rec.sp_t)[rec.sp_unique]
     m['setpoints_published'] = int(len(rec.top_sp_t))
     m['setpoints_received'] = int(len(rec.sp_t))
-    m['setpoint_lag_s'] = {'median': float(np.median(lag)), 'p05': float(np.percentile(lag, 5)),
-                           'p95': float(np.percentile(lag, 95))}
+    m['setpoint_lag_s'] = {
+        'median': float(np.median(lag)),
+        'p05': float(np.percentile(lag, 5)),
+        'p95': float(np.percentile(lag, 95)),
+    }
     # The move: from the first to the last nonzero twist; released = the zero twist after it.
     moving_tw = np.linalg.norm(rec.twist.values, axis=1) > 1e-9
     i_first = int(np.argmax(moving_tw))
@@ -469,17 +603,25 @@ def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = N
     sel = (rec.js_t >= window[0]) & (rec.js_t <= window[1])
     desired = _interp(rec.sp_t + sp_lag, rec.sp_q, rec.js_t[sel])
     err = rec.q[sel] - desired
-    m['tracking_rms_rad'] = float(np.sqrt(np.mean(err ** 2, axis=0)).max())
+    m['tracking_rms_rad'] = float(np.sqrt(np.mean(err**2, axis=0)).max())
     m['tracking_max_rad'] = float(np.abs(err).max())
     # From the move on (the plant's start-up sag before the controller holds is left out).
     m['max_joint_speed_rad_s'] = float(np.abs(rec.qd[rec.js_t >= t_move]).max())
-    m['max_commanded_joint_speed_rad_s'] = float(np.abs(rec.top_sp_qd[rec.top_sp_t <= t_stop_event]).max())
+    m['max_commanded_joint_speed_rad_s'] = float(
+        np.abs(rec.top_sp_qd[rec.top_sp_t <= t_stop_event]).max()
+    )
 
     # End-effector lag: shift between the topside's commanded tool path and the ROV's tool.
     ee = ee_positions(cfg, rec.q)
     ee_cmd = ee_positions(cfg, rec.top_sp_q)
-    lag_ee, rms_ee = _best_lag(rec.js_t, ee, rec.top_sp_t, ee_cmd, (t_move + 0.5, t_stop_event),
-                               np.arange(0.0, 1.0, 0.005))
+    lag_ee, rms_ee = _best_lag(
+        rec.js_t,
+        ee,
+        rec.top_sp_t,
+        ee_cmd,
+        (t_move + 0.5, t_stop_event),
+        np.arange(0.0, 1.0, 0.005),
+    )
     m['ee_lag_s'], m['ee_lag_fit_rms_m'] = lag_ee, rms_ee
 
     # The commanded move vs the tool's: from the move start to the stop event.
@@ -490,12 +632,15 @@ def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = N
     i_meas = min(int(np.searchsorted(rec.js_t, t_stop_event + lag_ee)), len(ee) - 1)
     measured = ee[i_meas] - ee[i0]
     # ... and the path of the setpoints dls_ik sent for it (what crossed the tether).
-    j0, j1 = (min(int(np.searchsorted(rec.top_sp_t, t)), len(ee_cmd) - 1) for t in (t_move, t_stop_event))
+    j0, j1 = (
+        min(int(np.searchsorted(rec.top_sp_t, t)), len(ee_cmd) - 1) for t in (t_move, t_stop_event)
+    )
     m['setpoint_travel_m'] = float(np.linalg.norm(ee_cmd[j1] - ee_cmd[j0]))
     m['commanded_travel_m'] = float(np.linalg.norm(commanded))
     m['measured_travel_m'] = float(np.linalg.norm(measured))
-    m['travel_direction_cos'] = float(commanded @ measured / max(1e-12, np.linalg.norm(commanded)
-                                                                 * np.linalg.norm(measured)))
+    m['travel_direction_cos'] = float(
+        commanded @ measured / max(1e-12, np.linalg.norm(commanded) * np.linalg.norm(measured))
+    )
 
     # The stop: when the ROV's joints come to rest after the event, and the tool's travel since.
     rest = _at_rest_from(rec.js_t, rec.qd, t_stop_event)
@@ -509,7 +654,9 @@ def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = N
     return m
 
 
-def stop_bound(conditions: TetherConditions, max_joint_speed: float, margin: float) -> dict[str, float]:
+def stop_bound(
+    conditions: TetherConditions, max_joint_speed: float, margin: float
+) -> dict[str, float]:
     """Configured worst-case stop times [s] after the event, from config/tether.yaml.
 
     release: the zero twist crosses the tether (delay + jitter), dls_ik ramps the joint
@@ -519,5 +666,7 @@ def stop_bound(conditions: TetherConditions, max_joint_speed: float, margin: flo
     """
     tune = tether_tuning()
     transit = conditions.delay + conditions.jitter
-    return {'release': transit + max_joint_speed / tune['acceleration_limit'] + margin,
-            'link_drop': transit + tune['setpoint_timeout'] + margin}
+    return {
+        'release': transit + max_joint_speed / tune['acceleration_limit'] + margin,
+        'link_drop': transit + tune['setpoint_timeout'] + margin,
+    }

@@ -1,11 +1,12 @@
 """Small graph probe for the bash scripts (there is no `ros2` CLI here).
 
-    graph_probe_node.py wait --timeout 30 /raptor/joint_states:pub /raptor/twist_cmd:sub:2
-        exits 0 once every topic has at least N (default 1) publishers (pub) / subscribers (sub)
-        in the ROS graph (endpoint discovery; no messages are read)
-    graph_probe_node.py setbool --timeout 10 /raptor/rs485_driver/arm true
-        calls a std_srvs/SetBool service, prints its answer, exits 0 when it succeeded
+graph_probe_node.py wait --timeout 30 /raptor/joint_states:pub /raptor/twist_cmd:sub:2
+    exits 0 once every topic has at least N (default 1) publishers (pub) / subscribers (sub)
+    in the ROS graph (endpoint discovery; no messages are read)
+graph_probe_node.py setbool --timeout 10 /raptor/rs485_driver/arm true
+    calls a std_srvs/SetBool service, prints its answer, exits 0 when it succeeded
 """
+
 from __future__ import annotations
 
 import argparse
@@ -35,7 +36,9 @@ def _wait(node: Node, timeout: float, endpoints: list[str]) -> int:
     for item in endpoints:
         spec = _parse(item)
         if spec is None:
-            print(f'bad condition {item!r}: expected TOPIC:pub[:N] or TOPIC:sub[:N]', file=sys.stderr)
+            print(
+                f'bad condition {item!r}: expected TOPIC:pub[:N] or TOPIC:sub[:N]', file=sys.stderr
+            )
             return 2
         wanted.append(spec)
 
@@ -51,8 +54,11 @@ def _wait(node: Node, timeout: float, endpoints: list[str]) -> int:
             print('graph up: ' + ' '.join(endpoints))
             return 0
         time.sleep(POLL_PERIOD)
-    print('still missing after %.0f s: %s' % (timeout, ', '.join(
-        f'{t} ({count(t, k)} of {n} {k})' for t, k, n in missing)), file=sys.stderr)
+    print(
+        'still missing after %.0f s: %s'
+        % (timeout, ', '.join(f'{t} ({count(t, k)} of {n} {k})' for t, k, n in missing)),
+        file=sys.stderr,
+    )
     return 1
 
 
@@ -73,7 +79,9 @@ def _setbool(node: Node, timeout: float, service: str, value: bool) -> int:
 
 def main() -> int:
     """Parse the command line, run one probe, return the exit code."""
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest='cmd', required=True)
     w = sub.add_parser('wait', help='wait for publishers/subscribers')
     w.add_argument('--timeout', type=float, default=30.0)

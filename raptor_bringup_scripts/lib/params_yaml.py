@@ -6,6 +6,7 @@ A VALUE that reads as a YAML number, boolean or flow list of scalars (`100`, `0.
 `[joint_states, /tf]`) is that; any other VALUE is the string itself, quotes, spaces, colons
 and newlines included, so a path or profile name can never add keys to the file.
 """
+
 from __future__ import annotations
 
 import sys
@@ -22,8 +23,11 @@ def value_of(text: str) -> Any:
         except yaml.YAMLError:
             return text
         scalar = (bool, int, float)
-        if isinstance(parsed, scalar) or (isinstance(parsed, list) and parsed
-                                          and all(isinstance(v, (str, *scalar)) for v in parsed)):
+        if isinstance(parsed, scalar) or (
+            isinstance(parsed, list)
+            and parsed
+            and all(isinstance(v, (str, *scalar)) for v in parsed)
+        ):
             return parsed
     return text
 
@@ -36,7 +40,9 @@ def main(argv: list[str]) -> int:
     path, namespace, rest = argv[0], argv[1].rstrip('/'), argv[2:]
     doc: dict[str, dict] = {}
     for node, key, value in zip(rest[0::3], rest[1::3], rest[2::3]):
-        doc.setdefault(f'{namespace}/{node}', {'ros__parameters': {}})['ros__parameters'][key] = value_of(value)
+        doc.setdefault(f'{namespace}/{node}', {'ros__parameters': {}})['ros__parameters'][key] = (
+            value_of(value)
+        )
     with open(path, 'w', encoding='utf-8') as f:
         yaml.safe_dump(doc, f, sort_keys=False, allow_unicode=True)
     return 0

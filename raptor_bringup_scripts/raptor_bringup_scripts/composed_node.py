@@ -7,6 +7,7 @@ once, all spin on one EventsExecutor, and the ROS arguments (namespace remap, pa
 keyed by node name) apply to all of them. sim.sh --composed starts the loop and teleop
 nodes this way; every node remains its own executable as well.
 """
+
 from __future__ import annotations
 
 import sys
@@ -48,8 +49,11 @@ def main(args: list[str] | None = None) -> int:
     names = remove_ros_args(argv)[1:]
     unknown = [n for n in names if n not in NODES]
     if not names or unknown or len(set(names)) != len(names):
-        print(f'usage: raptor_composed NODE... [--ros-args ...]; NODE one of {", ".join(NODES)} '
-              f'(each once){"; unknown: " + ", ".join(unknown) if unknown else ""}', file=sys.stderr)
+        print(
+            f'usage: raptor_composed NODE... [--ros-args ...]; NODE one of {", ".join(NODES)} '
+            f'(each once){"; unknown: " + ", ".join(unknown) if unknown else ""}',
+            file=sys.stderr,
+        )
         return 2
     run_nodes([NODES[n] for n in names], argv)
     return 0

@@ -9,15 +9,16 @@ The defaults file keeps its header comment (everything above `/**:`); every para
 `<!-- parameters <node> -->` and `<!-- end parameters <node> -->`. A parameter whose default
 is a type (declared without a value: unset) is in the table as "unset" and not in the file.
 """
+
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 import importlib
 import math
+from pathlib import Path
 import re
 import sys
-from dataclasses import dataclass
-from pathlib import Path
 
 import yaml
 
@@ -31,22 +32,43 @@ class NodeDocs:
     """Where one node's parameters are declared, and the files derived from them (repo-relative)."""
 
     node: str
-    specs: str             # 'module:ATTRIBUTE'
+    specs: str  # 'module:ATTRIBUTE'
     readme: str
-    defaults: str | None   # the defaults file, or None
+    defaults: str | None  # the defaults file, or None
 
 
 NODES = (
-    NodeDocs('dls_ik', 'raptor_ik.dls_ik_node:SPECS', 'raptor_ik/README.md', 'raptor_ik/config/dls_ik.yaml'),
+    NodeDocs(
+        'dls_ik',
+        'raptor_ik.dls_ik_node:SPECS',
+        'raptor_ik/README.md',
+        'raptor_ik/config/dls_ik.yaml',
+    ),
     NodeDocs('pose_mover', 'raptor_ik.pose_mover_node:SPECS', 'raptor_ik/README.md', None),
-    NodeDocs('smc_controller', 'raptor_control.smc_controller_node:SPECS', 'raptor_control/README.md',
-             'raptor_control/config/smc_controller.yaml'),
-    NodeDocs('sim_plant', 'raptor_dynamics.sim_plant_node:SPECS', 'raptor_dynamics/README.md',
-             'raptor_dynamics/config/sim_plant.yaml'),
-    NodeDocs('mcap_record', 'raptor_bringup_scripts.recording.mcap_record_node:SPECS',
-             'raptor_bringup_scripts/README.md', 'raptor_bringup_scripts/config/mcap_record.yaml'),
-    NodeDocs('live_view', 'raptor_bringup_scripts.live.live_view_node:SPECS', 'raptor_bringup_scripts/README.md',
-             None),
+    NodeDocs(
+        'smc_controller',
+        'raptor_control.smc_controller_node:SPECS',
+        'raptor_control/README.md',
+        'raptor_control/config/smc_controller.yaml',
+    ),
+    NodeDocs(
+        'sim_plant',
+        'raptor_dynamics.sim_plant_node:SPECS',
+        'raptor_dynamics/README.md',
+        'raptor_dynamics/config/sim_plant.yaml',
+    ),
+    NodeDocs(
+        'mcap_record',
+        'raptor_bringup_scripts.recording.mcap_record_node:SPECS',
+        'raptor_bringup_scripts/README.md',
+        'raptor_bringup_scripts/config/mcap_record.yaml',
+    ),
+    NodeDocs(
+        'live_view',
+        'raptor_bringup_scripts.live.live_view_node:SPECS',
+        'raptor_bringup_scripts/README.md',
+        None,
+    ),
 )
 
 
@@ -82,12 +104,17 @@ def _range(spec: ParamSpec) -> str:
 
 def table(node: str, specs: list[ParamSpec]) -> str:
     """The README block: markers and a markdown table of every parameter."""
-    rows = [f'<!-- parameters {node}: generated from its SPECS by `python -m raptor_bringup_scripts.param_docs '
-            '--write`; edit the specs, not this table -->',
-            '| parameter | default | range | meaning |', '|---|---|---|---|']
+    rows = [
+        f'<!-- parameters {node}: generated from its SPECS by `python -m raptor_bringup_scripts.param_docs '
+        '--write`; edit the specs, not this table -->',
+        '| parameter | default | range | meaning |',
+        '|---|---|---|---|',
+    ]
     for s in specs:
         default = 'unset' if unset(s) else f'`{_value(s.default)}`'
-        meaning = s.description.replace('|', '\\|') + (' Read only (set at start).' if s.read_only else '')
+        meaning = s.description.replace('|', '\\|') + (
+            ' Read only (set at start).' if s.read_only else ''
+        )
         rows.append(f'| `{s.name}` | {default} | {_range(s)} | {meaning} |')
     rows.append(f'<!-- end parameters {node} -->')
     return '\n'.join(rows) + '\n'
@@ -96,13 +123,17 @@ def table(node: str, specs: list[ParamSpec]) -> str:
 def defaults_file(old: str, specs: list[ParamSpec]) -> str:
     """The defaults YAML: `old`'s header comment, then every parameter with its description."""
     header = old.split('/**:')[0] if '/**:' in old else ''
-    lines = [f'    {s.name}: {_value(s.default)}  # {s.description}' for s in specs if not unset(s)]
+    lines = [
+        f'    {s.name}: {_value(s.default)}  # {s.description}' for s in specs if not unset(s)
+    ]
     return header + '/**:\n  ros__parameters:\n' + '\n'.join(lines) + '\n'
 
 
 def block_pattern(node: str) -> re.Pattern:
     """The README block of `node` (markers included)."""
-    return re.compile(rf'<!-- parameters {re.escape(node)}:.*?<!-- end parameters {re.escape(node)} -->\n', re.S)
+    return re.compile(
+        rf'<!-- parameters {re.escape(node)}:.*?<!-- end parameters {re.escape(node)} -->\n', re.S
+    )
 
 
 def expected(docs: NodeDocs, root: Path = ROOT) -> dict[Path, str]:
@@ -118,8 +149,11 @@ def expected(docs: NodeDocs, root: Path = ROOT) -> dict[Path, str]:
         path = root / docs.defaults
         out[path] = defaults_file(path.read_text(), specs)
         parsed = yaml.safe_load(out[path])['/**']['ros__parameters']
-        declared = {s.name: list(s.default) if isinstance(s.default, tuple) else s.default
-                    for s in specs if not unset(s)}
+        declared = {
+            s.name: list(s.default) if isinstance(s.default, tuple) else s.default
+            for s in specs
+            if not unset(s)
+        }
         if parsed != declared:
             raise ValueError(f'{docs.defaults}: the written YAML does not read back as the specs')
     return out
@@ -136,8 +170,12 @@ def out_of_step(root: Path = ROOT) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--write', action='store_true', help='rewrite the derived files from the specs')
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        '--write', action='store_true', help='rewrite the derived files from the specs'
+    )
     args = ap.parse_args(argv)
     if args.write:
         for docs in NODES:
@@ -146,8 +184,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     stale = out_of_step()
     for name in stale:
-        print(f'out of step with its specs: {name} (python -m raptor_bringup_scripts.param_docs --write)',
-              file=sys.stderr)
+        print(
+            f'out of step with its specs: {name} (python -m raptor_bringup_scripts.param_docs --write)',
+            file=sys.stderr,
+        )
     return 1 if stale else 0
 
 

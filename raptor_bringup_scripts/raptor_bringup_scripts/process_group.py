@@ -7,6 +7,7 @@
   started with `start_new_session=True`, SIGKILL if it is still running `timeout`
   seconds later.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -34,10 +35,13 @@ def claim_domain_id() -> int:
     raise RuntimeError('no free ROS_DOMAIN_ID in 1..100 (100 runs at once?)')
 
 
-def stop_process_group(proc: subprocess.Popen, timeout: float, kill_timeout: float | None = None) -> int:
+def stop_process_group(
+    proc: subprocess.Popen, timeout: float, kill_timeout: float | None = None
+) -> int:
     """SIGINT proc's process group, SIGKILL after `timeout` s; its exit code.
 
-    `kill_timeout` [s] bounds the wait after SIGKILL (default: `timeout`)."""
+    `kill_timeout` [s] bounds the wait after SIGKILL (default: `timeout`).
+    """
     if proc.poll() is None:
         try:
             os.killpg(proc.pid, signal.SIGINT)

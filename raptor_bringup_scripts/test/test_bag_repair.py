@@ -1,12 +1,13 @@
 """raptor_bag_repair: a recording cut short becomes a file that rosbags and mcap's indexed reader read."""
-import pytest
-import yaml
+
 from mcap.reader import make_reader
+import pytest
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+import yaml
 
 from raptor_bringup_scripts.recording.bag_repair import main, repair
 from raptor_bringup_scripts.recording.player import BagSource
@@ -25,10 +26,22 @@ def write_chunks(path, chunks: int = 4, per_chunk: int = 30) -> list[tuple[str, 
     for i in range(chunks * per_chunk):
         t = T0 + i * 10_000_000
         if i % 10 == 0:
-            item = ('/raptor/robot_description', serialize_message(String(data=f'<robot name="r{i}"/>')))
+            item = (
+                '/raptor/robot_description',
+                serialize_message(String(data=f'<robot name="r{i}"/>')),
+            )
         else:
-            item = ('/raptor/joint_states', serialize_message(JointState(
-                name=['j1', 'j2'], position=[i * 1e-3, 0.0], velocity=[0.0, 0.0], effort=[1.0, 2.0])))
+            item = (
+                '/raptor/joint_states',
+                serialize_message(
+                    JointState(
+                        name=['j1', 'j2'],
+                        position=[i * 1e-3, 0.0],
+                        velocity=[0.0, 0.0],
+                        effort=[1.0, 2.0],
+                    )
+                ),
+            )
         w.write(item[0], t, item[1], publish_time_ns=t - 1000)
         sent.append((item[0], t))
         if (i + 1) % per_chunk == 0:
@@ -40,7 +53,7 @@ def write_chunks(path, chunks: int = 4, per_chunk: int = 30) -> list[tuple[str, 
 def cut_inside_last_chunk(path, out) -> None:
     with open(path, 'rb') as f:
         last = make_reader(f).get_summary().chunk_indexes[-1].chunk_start_offset
-    out.write_bytes(path.read_bytes()[:last + 50])
+    out.write_bytes(path.read_bytes()[: last + 50])
 
 
 def test_a_cut_recording_is_refused_by_rosbags_and_read_after_repair(tmp_path):

@@ -6,6 +6,7 @@ published messages; parameters read (and written only when allowed); a client-pu
 reaching twist_cmd stamped when client publishing is on, and refused when it is off or when
 the topic is not allowed. Every wait is bounded; the fixtures stop every process.
 """
+
 import contextlib
 import json
 import queue
@@ -15,13 +16,13 @@ import struct
 import threading
 import time
 
-import pytest
-from rosbags.typesys import Stores, get_typestore
-from sensor_msgs.msg import JointState
 from geometry_msgs.msg import TwistStamped
+import pytest
 from rcl_interfaces.msg import Parameter as RosParameter
 from rcl_interfaces.msg import ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rosbags.typesys import get_typestore, Stores
+from sensor_msgs.msg import JointState
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
@@ -38,7 +39,13 @@ class FoxgloveClient:
     def __init__(self, port: int) -> None:
         self._stack = contextlib.ExitStack()
         self.ws = self._stack.enter_context(
-            connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL], open_timeout=10, max_size=None))
+            connect(
+                f'ws://127.0.0.1:{port}',
+                subprotocols=[SUBPROTOCOL],
+                open_timeout=10,
+                max_size=None,
+            )
+        )
         self.ops: list[dict] = []  # every JSON op received and not yet taken by op()
         self.frames: queue.Queue = queue.Queue()
         self.channels: dict[str, dict] = {}
@@ -59,7 +66,9 @@ class FoxgloveClient:
                 elif op['op'] == 'advertise':
                     self.channels.update({c['topic']: c for c in op['channels']})
                 elif op['op'] == 'unadvertise':
-                    self.channels = {t: c for t, c in self.channels.items() if c['id'] not in op['channelIds']}
+                    self.channels = {
+                        t: c for t, c in self.channels.items() if c['id'] not in op['channelIds']
+                    }
                 self.ops.append(op)
         except ConnectionClosed:
             pass
@@ -92,6 +101,7 @@ class FoxgloveClient:
                     found.append(op)
                     return True
             return False
+
         ros.spin_until(check, timeout, f'a {name} op from live_view')
         return found[0]
 
@@ -107,13 +117,23 @@ def client_factory():
     def make(port: int) -> FoxgloveClient:
         clients.append(FoxgloveClient(port))
         return clients[-1]
+
     yield make
     for c in clients:
         c.close()
 
 
 def start_live_view(ros, *params: str, port: int = 0) -> tuple[object, int]:
-    args = ['live_view', '--ros-args', '-r', '__ns:=/raptor', '-p', f'port:={port}', '-p', 'discovery_period:=0.2']
+    args = [
+        'live_view',
+        '--ros-args',
+        '-r',
+        '__ns:=/raptor',
+        '-p',
+        f'port:={port}',
+        '-p',
+        'discovery_period:=0.2',
+    ]
     for p in params:
         args += ['-p', p]
     proc = ros.start(args)
@@ -124,14 +144,19 @@ def start_live_view(ros, *params: str, port: int = 0) -> tuple[object, int]:
         if m:
             found.append(int(m.group(1)))
         return bool(m) or proc.poll() is not None
+
     ros.spin_until(url, 30, 'live_view printing its address')
     assert proc.poll() is None and found, ros.log(proc)
     return proc, found[0]
 
 
 def joint_state(ros, i: int) -> JointState:
-    msg = JointState(name=JOINTS, position=[0.01 * i + 0.1 * k for k in range(6)], velocity=[0.0] * 6,
-                     effort=[float(i)] * 6)
+    msg = JointState(
+        name=JOINTS,
+        position=[0.01 * i + 0.1 * k for k in range(6)],
+        velocity=[0.0] * 6,
+        effort=[float(i)] * 6,
+    )
     msg.header.stamp = ros.node.get_clock().now().to_msg()
     return msg
 
@@ -139,12 +164,17 @@ def joint_state(ros, i: int) -> JointState:
 def test_joint_states_stream_only_while_a_client_subscribes(ros, client_factory):
     pub = ros.node.create_publisher(JointState, '/raptor/joint_states', 10)
     sent = []
-    ros.node.create_timer(0.02, lambda: (sent.append(joint_state(ros, len(sent))), pub.publish(sent[-1])))
+    ros.node.create_timer(
+        0.02, lambda: (sent.append(joint_state(ros, len(sent))), pub.publish(sent[-1]))
+    )
     describer = ros.start(['robot_description_publisher', '--ros-args', '-r', '__ns:=/raptor'])
     proc, port = start_live_view(ros)
     client = client_factory(port)
-    ros.spin_until(lambda: '/raptor/joint_states' in client.channels and client.server_info is not None,
-                   20, 'joint_states advertised')
+    ros.spin_until(
+        lambda: '/raptor/joint_states' in client.channels and client.server_info is not None,
+        20,
+        'joint_states advertised',
+    )
     info = client.server_info
     assert info['supportedEncodings'] == ['cdr']
     assert 'parameters' in info['capabilities'] and 'clientPublish' not in info['capabilities']
@@ -172,21 +202,31 @@ def test_joint_states_stream_only_while_a_client_subscribes(ros, client_factory)
         assert list(decoded.effort) == pytest.approx(list(original.effort), abs=0)
 
     client.send({'op': 'unsubscribe', 'subscriptionIds': [42]})
-    ros.spin_until(lambda: ros.node.count_subscribers('/raptor/joint_states') == 0, 20,
-                   'live_view dropping its joint_states subscription')
+    ros.spin_until(
+        lambda: ros.node.count_subscribers('/raptor/joint_states') == 0,
+        20,
+        'live_view dropping its joint_states subscription',
+    )
 
     # The URDF is latched: a second client subscribing later still gets it.
-    ros.spin_until(lambda: '/raptor/robot_description' in client.channels, 20, 'robot_description advertised')
+    ros.spin_until(
+        lambda: '/raptor/robot_description' in client.channels, 20, 'robot_description advertised'
+    )
     urdf = client.channels['/raptor/robot_description']
     client.send({'op': 'subscribe', 'subscriptions': [{'id': 7, 'channelId': urdf['id']}]})
     later = client_factory(port)
-    ros.spin_until(lambda: '/raptor/robot_description' in later.channels, 20, 'second client advertised')
+    ros.spin_until(
+        lambda: '/raptor/robot_description' in later.channels, 20, 'second client advertised'
+    )
     ros.spin_until(lambda: client.count(7) >= 1, 20, 'the URDF on the first client')
     later.send({'op': 'subscribe', 'subscriptions': [{'id': 8, 'channelId': urdf['id']}]})
     ros.spin_until(lambda: later.count(8) >= 1, 20, 'the URDF on the second client')
     for c, sub_id in ((client, 7), (later, 8)):
         payload = c.take(sub_id)[3]
-        assert '<robot name="kraft_raptor">' in TYPESTORE.deserialize_cdr(payload, 'std_msgs/msg/String').data
+        assert (
+            '<robot name="kraft_raptor">'
+            in TYPESTORE.deserialize_cdr(payload, 'std_msgs/msg/String').data
+        )
 
     # Parameters: read through the nodes' services; setting is off by default.
     client.send({'op': 'getParameters', 'parameterNames': [], 'id': 'all'})
@@ -194,18 +234,38 @@ def test_joint_states_stream_only_while_a_client_subscribes(ros, client_factory)
     names = {p['name']: p.get('value') for p in values['parameters']}
     assert names['/raptor/robot_description_publisher.urdf_path'] == ''
     assert '/raptor/live_view.port' not in names
-    client.send({'op': 'setParameters', 'id': 'set',
-                 'parameters': [{'name': '/raptor/robot_description_publisher.use_sim_time', 'value': True}]})
+    client.send(
+        {
+            'op': 'setParameters',
+            'id': 'set',
+            'parameters': [
+                {'name': '/raptor/robot_description_publisher.use_sim_time', 'value': True}
+            ],
+        }
+    )
     answer = client.op(ros, 'parameterValues', 20, lambda op: op.get('id') == 'set')
-    assert answer['parameters'] == [{'name': '/raptor/robot_description_publisher.use_sim_time', 'value': False}]
+    assert answer['parameters'] == [
+        {'name': '/raptor/robot_description_publisher.use_sim_time', 'value': False}
+    ]
     status = client.op(ros, 'status', 20)
     assert 'read-only' in status['message']
 
     # Client publishing is off: an advertised Twist reaches nothing.
     got = []
     ros.node.create_subscription(TwistStamped, '/raptor/twist_cmd', got.append, 10)
-    client.send({'op': 'advertise', 'channels': [{'id': 1, 'topic': '/raptor/twist_cmd', 'encoding': 'cdr',
-                                                  'schemaName': 'geometry_msgs/msg/Twist'}]})
+    client.send(
+        {
+            'op': 'advertise',
+            'channels': [
+                {
+                    'id': 1,
+                    'topic': '/raptor/twist_cmd',
+                    'encoding': 'cdr',
+                    'schemaName': 'geometry_msgs/msg/Twist',
+                }
+            ],
+        }
+    )
     client.send_data(1, twist_cdr(0.1))
     ros.spin_for(1.5)
     assert got == [] and ros.node.count_publishers('/raptor/twist_cmd') == 0
@@ -218,9 +278,12 @@ def test_joint_states_stream_only_while_a_client_subscribes(ros, client_factory)
 def twist_cdr(x: float) -> bytes:
     Twist = TYPESTORE.types['geometry_msgs/msg/Twist']
     Vector3 = TYPESTORE.types['geometry_msgs/msg/Vector3']
-    return bytes(TYPESTORE.serialize_cdr(Twist(linear=Vector3(x=x, y=0.0, z=0.0),
-                                               angular=Vector3(x=0.0, y=0.0, z=0.25)),
-                                         'geometry_msgs/msg/Twist'))
+    return bytes(
+        TYPESTORE.serialize_cdr(
+            Twist(linear=Vector3(x=x, y=0.0, z=0.0), angular=Vector3(x=0.0, y=0.0, z=0.25)),
+            'geometry_msgs/msg/Twist',
+        )
+    )
 
 
 def test_client_twist_reaches_twist_cmd_when_enabled(ros, client_factory):
@@ -232,14 +295,34 @@ def test_client_twist_reaches_twist_cmd_when_enabled(ros, client_factory):
     ros.spin_until(lambda: client.server_info is not None, 20, 'serverInfo')
     assert 'clientPublish' in client.server_info['capabilities']
 
-    client.send({'op': 'advertise', 'channels': [
-        {'id': 1, 'topic': '/raptor/twist_cmd', 'encoding': 'cdr', 'schemaName': 'geometry_msgs/msg/Twist',
-         'schemaEncoding': 'ros2msg', 'schema': full_definition('geometry_msgs/msg/Twist')},
-        {'id': 2, 'topic': '/raptor/effort_cmd', 'encoding': 'cdr', 'schemaName': 'std_msgs/msg/Float64MultiArray'},
-    ]})
+    client.send(
+        {
+            'op': 'advertise',
+            'channels': [
+                {
+                    'id': 1,
+                    'topic': '/raptor/twist_cmd',
+                    'encoding': 'cdr',
+                    'schemaName': 'geometry_msgs/msg/Twist',
+                    'schemaEncoding': 'ros2msg',
+                    'schema': full_definition('geometry_msgs/msg/Twist'),
+                },
+                {
+                    'id': 2,
+                    'topic': '/raptor/effort_cmd',
+                    'encoding': 'cdr',
+                    'schemaName': 'std_msgs/msg/Float64MultiArray',
+                },
+            ],
+        }
+    )
     refused = client.op(ros, 'status', 20, lambda op: '/raptor/effort_cmd' in op['message'])
     assert 'not one of' in refused['message']
-    ros.spin_until(lambda: ros.node.count_publishers('/raptor/twist_cmd') == 1, 20, 'live_view publishing twist_cmd')
+    ros.spin_until(
+        lambda: ros.node.count_publishers('/raptor/twist_cmd') == 1,
+        20,
+        'live_view publishing twist_cmd',
+    )
     assert ros.node.count_publishers('/raptor/effort_cmd') == 0
     ros.spin_for(0.5)  # discovery of the new publisher in both directions
 
@@ -264,25 +347,40 @@ def test_client_twist_reaches_twist_cmd_when_enabled(ros, client_factory):
     # A change made in ROS (not by the client) reaches a client subscribed to the parameter.
     client.send({'op': 'subscribeParameterUpdates', 'parameterNames': [name]})
     ros.spin_for(0.5)
-    setter = ros.node.create_client(SetParameters, '/raptor/robot_description_publisher/set_parameters')
+    setter = ros.node.create_client(
+        SetParameters, '/raptor/robot_description_publisher/set_parameters'
+    )
     assert setter.wait_for_service(timeout_sec=10)
-    future = setter.call_async(SetParameters.Request(parameters=[
-        RosParameter(name='use_sim_time', value=ParameterValue(type=1, bool_value=False))]))
+    future = setter.call_async(
+        SetParameters.Request(
+            parameters=[
+                RosParameter(name='use_sim_time', value=ParameterValue(type=1, bool_value=False))
+            ]
+        )
+    )
     ros.spin_until(future.done, 10, 'set_parameters from the test')
     update = client.op(ros, 'parameterValues', 20, lambda op: 'id' not in op)
     assert update['parameters'] == [{'name': name, 'value': False}]
     read_only = '/raptor/robot_description_publisher.urdf_path'
-    client.send({'op': 'setParameters', 'id': 's2', 'parameters': [{'name': read_only, 'value': '/x'}]})
+    client.send(
+        {'op': 'setParameters', 'id': 's2', 'parameters': [{'name': read_only, 'value': '/x'}]}
+    )
     answer = client.op(ros, 'parameterValues', 20, lambda op: op.get('id') == 's2')
     assert answer['parameters'] == [{'name': read_only, 'value': ''}]
 
     client.send({'op': 'unadvertise', 'channelIds': [1, 2]})
-    ros.spin_until(lambda: ros.node.count_publishers('/raptor/twist_cmd') == 0, 20, 'twist_cmd publisher removed')
+    ros.spin_until(
+        lambda: ros.node.count_publishers('/raptor/twist_cmd') == 0,
+        20,
+        'twist_cmd publisher removed',
+    )
     assert describer.poll() is None
     rc = ros.stop(proc)
     assert rc == 0, f'exit {rc}\n{ros.log(proc)}'
     log = ros.log(proc)
-    assert 'client_published 1' in log and 'client_malformed 1' in log and 'client_refused 1' in log, log
+    assert (
+        'client_published 1' in log and 'client_malformed 1' in log and 'client_refused 1' in log
+    ), log
 
 
 def test_a_taken_port_moves_live_view_to_the_next_free_one(ros):

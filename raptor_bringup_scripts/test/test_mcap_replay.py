@@ -14,26 +14,27 @@ burst of load from other processes can stall any process (a bare sleep loop
 measured here had p90 lateness above 2 ms at a load average of 3.5 on the 2
 cores), and every playback must still reproduce the exact sequence.
 """
+
 import os
-import time
 from pathlib import Path
+import time
 
 import numpy as np
 from rclpy.qos import QoSProfile
-from rosgraph_msgs.msg import Clock
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.interfaces import Qos as RosbagsQos
 from rosbags.interfaces import QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from raptor_description.ros import LATCHED_QOS
 from raptor_bringup_scripts.recording.player import read_all
 from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
 from raptor_bringup_scripts.recording.rosbag2_qos import Qos, to_yaml
+from raptor_description.ros import LATCHED_QOS
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
 PLAYBACKS = 5
@@ -41,8 +42,9 @@ PLAYBACKS = 5
 
 def collector(ros, topic: str, msg_type, qos=None) -> list[tuple[float, object]]:
     got: list[tuple[float, object]] = []
-    ros.node.create_subscription(msg_type, topic, lambda m: got.append((time.monotonic(), m)),
-                                 qos or QoSProfile(depth=1000))
+    ros.node.create_subscription(
+        msg_type, topic, lambda m: got.append((time.monotonic(), m)), qos or QoSProfile(depth=1000)
+    )
     return got
 
 
@@ -58,15 +60,29 @@ def trigger(ros, service: str) -> Trigger.Response:
 
 def start_when_matched(ros, topic: str, player: str) -> None:
     """Resume a player started with --start-paused once its publisher reached our subscription."""
-    ros.spin_until(lambda: ros.node.count_publishers(topic) > 0, 30, f'player publisher on {topic}')
+    ros.spin_until(
+        lambda: ros.node.count_publishers(topic) > 0, 30, f'player publisher on {topic}'
+    )
     ros.spin_for(0.5)  # endpoint matching follows graph discovery
     assert trigger(ros, f'{player}/resume').success
 
 
 def record_irregular_run(ros, path: Path, n: int) -> None:
     """Record n joint_states published at irregular 3..30 ms intervals with mcap_record."""
-    rec = ros.start(['mcap_record', '--ros-args', '-r', '__ns:=/raptor', '-p', f'output:={path}',
-                     '-p', 'discovery_period:=0.2', '-p', 'topics:=[joint_states]'])
+    rec = ros.start(
+        [
+            'mcap_record',
+            '--ros-args',
+            '-r',
+            '__ns:=/raptor',
+            '-p',
+            f'output:={path}',
+            '-p',
+            'discovery_period:=0.2',
+            '-p',
+            'topics:=[joint_states]',
+        ]
+    )
     pub = ros.node.create_publisher(JointState, '/raptor/joint_states', QoSProfile(depth=100))
     ros.spin_until(lambda: ros.node.count_subscribers('/raptor/joint_states') > 0, 30, 'recorder')
     ros.spin_for(0.3)
@@ -95,8 +111,18 @@ def test_replay_reproduces_sequence_and_timing_of_a_recorded_run(ros, tmp_path):
     results = []
     for attempt in range(PLAYBACKS):
         got.clear()
-        player = ros.start(['mcap_replay', str(path), '--topics', '/raptor/joint_states', '--start-paused',
-                            '--ros-args', '-r', '__ns:=/raptor'])
+        player = ros.start(
+            [
+                'mcap_replay',
+                str(path),
+                '--topics',
+                '/raptor/joint_states',
+                '--start-paused',
+                '--ros-args',
+                '-r',
+                '__ns:=/raptor',
+            ]
+        )
         start_when_matched(ros, '/raptor/joint_states', '/raptor/mcap_replay')
         ros.spin_until(lambda: len(got) >= n or player.poll() is not None, 30, 'replayed messages')
         ros.spin_for(0.2)
@@ -107,10 +133,12 @@ def test_replay_reproduces_sequence_and_timing_of_a_recorded_run(ros, tmp_path):
         err = np.abs(offset - np.median(offset))
         interval_err = np.abs(np.diff(got_t) - np.diff(rec_t))
         results.append((np.median(err), np.percentile(err, 90)))
-        print(f'playback {attempt}: timing error vs recorded timeline: median {results[-1][0] * 1e3:.3f} ms, '
-              f'p90 {results[-1][1] * 1e3:.3f} ms, max {err.max() * 1e3:.3f} ms; consecutive intervals: '
-              f'median {np.median(interval_err) * 1e3:.3f} ms, p90 {np.percentile(interval_err, 90) * 1e3:.3f} ms; '
-              f'load {os.getloadavg()[0]:.1f}\n' + ros.log(player).strip().splitlines()[-1])
+        print(
+            f'playback {attempt}: timing error vs recorded timeline: median {results[-1][0] * 1e3:.3f} ms, '
+            f'p90 {results[-1][1] * 1e3:.3f} ms, max {err.max() * 1e3:.3f} ms; consecutive intervals: '
+            f'median {np.median(interval_err) * 1e3:.3f} ms, p90 {np.percentile(interval_err, 90) * 1e3:.3f} ms; '
+            f'load {os.getloadavg()[0]:.1f}\n' + ros.log(player).strip().splitlines()[-1]
+        )
         if results[-1][0] < 1e-3 and results[-1][1] < 2e-3:
             break
         ros.spin_for(1.0)  # let the finished player leave the graph
@@ -120,24 +148,48 @@ def test_replay_reproduces_sequence_and_timing_of_a_recorded_run(ros, tmp_path):
 
 def _rosbags_qos(durability: QosDurability) -> RosbagsQos:
     inf = QosTime(9223372036, 854775807)
-    return RosbagsQos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, durability, inf, inf,
-                      QosLiveliness.AUTOMATIC, inf, False)
+    return RosbagsQos(
+        QosHistory.KEEP_LAST,
+        1,
+        QosReliability.RELIABLE,
+        durability,
+        inf,
+        inf,
+        QosLiveliness.AUTOMATIC,
+        inf,
+        False,
+    )
 
 
 def test_replays_a_rosbags_written_file_keeping_transient_local_and_pauses(ros, tmp_path):
     typestore = get_typestore(Stores.ROS2_JAZZY)
     bag = tmp_path / 'bag'
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        latched = writer.add_connection('/latched', 'std_msgs/msg/String', typestore=typestore,
-                                        offered_qos_profiles=[_rosbags_qos(QosDurability.TRANSIENT_LOCAL)])
-        chatter = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=typestore,
-                                        offered_qos_profiles=[_rosbags_qos(QosDurability.VOLATILE)])
+        latched = writer.add_connection(
+            '/latched',
+            'std_msgs/msg/String',
+            typestore=typestore,
+            offered_qos_profiles=[_rosbags_qos(QosDurability.TRANSIENT_LOCAL)],
+        )
+        chatter = writer.add_connection(
+            '/chatter',
+            'std_msgs/msg/String',
+            typestore=typestore,
+            offered_qos_profiles=[_rosbags_qos(QosDurability.VOLATILE)],
+        )
         string = typestore.types['std_msgs/msg/String']
         t0 = 1_700_000_000_000_000_000
-        writer.write(latched, t0, typestore.serialize_cdr(string(data='latched-urdf'), 'std_msgs/msg/String'))
+        writer.write(
+            latched,
+            t0,
+            typestore.serialize_cdr(string(data='latched-urdf'), 'std_msgs/msg/String'),
+        )
         for i in range(40):
-            writer.write(chatter, t0 + (i + 1) * 50_000_000,
-                         typestore.serialize_cdr(string(data=f'msg {i}'), 'std_msgs/msg/String'))
+            writer.write(
+                chatter,
+                t0 + (i + 1) * 50_000_000,
+                typestore.serialize_cdr(string(data=f'msg {i}'), 'std_msgs/msg/String'),
+            )
     (mcap_file,) = bag.glob('*.mcap')
     got = collector(ros, '/chatter', String)
     player = ros.start(['mcap_replay', str(mcap_file), '--start-paused'])
@@ -169,12 +221,14 @@ def test_truncated_file_plays_its_intact_chunks_with_a_warning(ros, tmp_path):
     for chunk in range(3):
         for k in range(10):
             i = chunk * 10 + k
-            writer.write('/chatter', 1_000_000_000 + i * 5_000_000, serialize_message(String(data=str(i))))
+            writer.write(
+                '/chatter', 1_000_000_000 + i * 5_000_000, serialize_message(String(data=str(i)))
+            )
         writer.flush()
         sizes.append(path.stat().st_size)
     writer.close()
     cut = tmp_path / 'cut.mcap'
-    cut.write_bytes(path.read_bytes()[:sizes[1] + 60])  # the third chunk is cut
+    cut.write_bytes(path.read_bytes()[: sizes[1] + 60])  # the third chunk is cut
     got = collector(ros, '/chatter', String)
     player = ros.start(['mcap_replay', str(cut), '--start-paused', '--rate', '2'])
     start_when_matched(ros, '/chatter', '/mcap_replay')
@@ -195,12 +249,26 @@ def test_rate_start_offset_loop_and_clock(ros, tmp_path):
     writer.close()
     got = collector(ros, '/chatter', String)
     clock = collector(ros, '/clock', Clock)
-    player = ros.start(['mcap_replay', str(path), '--rate', '2', '--start-offset', '0.5', '--loop',
-                        '--clock', '50', '--start-paused'])
+    player = ros.start(
+        [
+            'mcap_replay',
+            str(path),
+            '--rate',
+            '2',
+            '--start-offset',
+            '0.5',
+            '--loop',
+            '--clock',
+            '50',
+            '--start-paused',
+        ]
+    )
     start_when_matched(ros, '/chatter', '/mcap_replay')
     ros.spin_until(lambda: len(got) >= 25, 30, 'two loops')
     assert ros.stop(player) == 0, ros.log(player)
-    assert [m.data for _, m in got[:15]] == [str(i) for i in range(10, 20)] + [str(i) for i in range(10, 15)]
+    assert [m.data for _, m in got[:15]] == [str(i) for i in range(10, 20)] + [
+        str(i) for i in range(10, 15)
+    ]
     dt = np.diff([t for t, _ in got[:10]])
     assert abs(np.median(dt) - 0.025) < 2e-3  # 50 ms apart in the file, played at rate 2
     stamps = [c.clock.sec + c.clock.nanosec * 1e-9 for _, c in clock]

@@ -1,21 +1,29 @@
 """raptor_report on a synthetic run with a known tracking error, rates and twist path."""
+
 import json
 import warnings
 
-import numpy as np
-import pytest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
+import numpy as np
+import pytest
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
-from raptor_bringup_scripts.reports.report import (Series, interpolate_at, joint_speed, main, make_report, topic_timing,
-                                           twist_path)
 from raptor_bringup_scripts.recording.rosbag2_qos import Qos, to_yaml
+from raptor_bringup_scripts.reports.report import (
+    interpolate_at,
+    joint_speed,
+    main,
+    make_report,
+    Series,
+    topic_timing,
+    twist_path,
+)
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
 OFFSET = np.array([0.01, -0.02, 0.03, -0.004, 0.005, 0.0])  # measured - desired [rad]
@@ -41,14 +49,23 @@ def jaw_opening(t: float) -> float:
     return 0.1 * max(0.0, 0.5 - abs(t - 1.0))
 
 
-def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bool = False,
-              plant_status: dict | None = None, status_name: str = '/raptor/sim_plant', jaw: str = '') -> None:
+def write_run(
+    path,
+    seconds: float = 2.0,
+    velocities: bool = True,
+    clearance: bool = False,
+    plant_status: dict | None = None,
+    status_name: str = '/raptor/sim_plant',
+    jaw: str = '',
+) -> None:
     """jaw: '' none, 'moving' (in joint_states and commanded), 'stuck' (commanded, never moves)."""
     w = Rosbag2McapWriter(path)
-    topics = [('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
-              ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
-              ('/raptor/effort_cmd', 'std_msgs/msg/Float64MultiArray'),
-              ('/raptor/twist_cmd', 'geometry_msgs/msg/TwistStamped')]
+    topics = [
+        ('/raptor/joint_states', 'sensor_msgs/msg/JointState'),
+        ('/raptor/joint_setpoint', 'trajectory_msgs/msg/JointTrajectory'),
+        ('/raptor/effort_cmd', 'std_msgs/msg/Float64MultiArray'),
+        ('/raptor/twist_cmd', 'geometry_msgs/msg/TwistStamped'),
+    ]
     if clearance:
         topics.append(('/raptor/keep_out_clearance', 'diagnostic_msgs/msg/DiagnosticArray'))
     if plant_status is not None:
@@ -58,14 +75,27 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bo
     for topic, type_name in topics:
         w.add_topic(topic, type_name, to_yaml([Qos()]))
     if plant_status is not None:
-        diag = DiagnosticArray(status=[DiagnosticStatus(name=status_name, values=[
-            KeyValue(key=k, value=v) for k, v in plant_status.items()])])
+        diag = DiagnosticArray(
+            status=[
+                DiagnosticStatus(
+                    name=status_name,
+                    values=[KeyValue(key=k, value=v) for k, v in plant_status.items()],
+                )
+            ]
+        )
         w.write('/diagnostics', T0 + 500_000_000, serialize_message(diag))
     for k in range(int(seconds * 100) + 1):  # setpoints at 100 Hz, joint order reversed
         ns = T0 + k * 10_000_000
-        msg = JointTrajectory(joint_names=JOINTS[::-1], points=[JointTrajectoryPoint(
-            positions=list(desired(k * 0.01)[::-1]), velocities=list((0.2 * np.cos(k * 0.01 + np.arange(6)))[::-1]),
-            time_from_start=Duration())])
+        msg = JointTrajectory(
+            joint_names=JOINTS[::-1],
+            points=[
+                JointTrajectoryPoint(
+                    positions=list(desired(k * 0.01)[::-1]),
+                    velocities=list((0.2 * np.cos(k * 0.01 + np.arange(6)))[::-1]),
+                    time_from_start=Duration(),
+                )
+            ],
+        )
         msg.header.stamp = stamp(ns)
         w.write('/raptor/joint_setpoint', ns + 300_000, serialize_message(msg))
         tw = TwistStamped()
@@ -77,20 +107,35 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bo
             w.write('/raptor/gripper_cmd', ns + 150_000, serialize_message(Float64(data=u)))
         if clearance:
             d = clearance_distance(k * 0.01)
-            pair = ('raptor_tool', 'camera') if k * 0.01 < 1.5 else ('raptor_link6', 'raptor_link4')
-            ka = DiagnosticArray(status=[DiagnosticStatus(name='/raptor/dls_ik: keep_out', values=[
-                KeyValue(key='link', value=pair[0]), KeyValue(key='obstacle', value=pair[1]),
-                KeyValue(key='distance', value=f'{d:.6f}'), KeyValue(key='safety_margin', value='0.05'),
-                KeyValue(key='slowdown_distance', value='0.15'),
-                KeyValue(key='limited', value=str(d < 0.15).lower())])])
+            pair = (
+                ('raptor_tool', 'camera') if k * 0.01 < 1.5 else ('raptor_link6', 'raptor_link4')
+            )
+            ka = DiagnosticArray(
+                status=[
+                    DiagnosticStatus(
+                        name='/raptor/dls_ik: keep_out',
+                        values=[
+                            KeyValue(key='link', value=pair[0]),
+                            KeyValue(key='obstacle', value=pair[1]),
+                            KeyValue(key='distance', value=f'{d:.6f}'),
+                            KeyValue(key='safety_margin', value='0.05'),
+                            KeyValue(key='slowdown_distance', value='0.15'),
+                            KeyValue(key='limited', value=str(d < 0.15).lower()),
+                        ],
+                    )
+                ]
+            )
             ka.header.stamp = stamp(ns)
             w.write('/raptor/keep_out_clearance', ns + 250_000, serialize_message(ka))
     for k in range(int(seconds * 500)):  # joint states at 500 Hz
         ns = T0 + k * 2_000_000
         t = k * 0.002
-        msg = JointState(name=JOINTS, position=list(desired(t) + OFFSET),
-                         velocity=list(0.2 * np.cos(t + np.arange(6))) if velocities else [],
-                         effort=[float(k)] * 6)
+        msg = JointState(
+            name=JOINTS,
+            position=list(desired(t) + OFFSET),
+            velocity=list(0.2 * np.cos(t + np.arange(6))) if velocities else [],
+            effort=[float(k)] * 6,
+        )
         if jaw:
             msg.name = [*msg.name, 'raptor_jaw']
             msg.position = [*msg.position, jaw_opening(t) if jaw == 'moving' else 0.0]
@@ -98,7 +143,11 @@ def write_run(path, seconds: float = 2.0, velocities: bool = True, clearance: bo
             msg.effort = [*msg.effort, 0.0]
         msg.header.stamp = stamp(ns)
         w.write('/raptor/joint_states', ns + 100_000, serialize_message(msg))
-        w.write('/raptor/effort_cmd', ns + 400_000, serialize_message(Float64MultiArray(data=[float(k)] * 6)))
+        w.write(
+            '/raptor/effort_cmd',
+            ns + 400_000,
+            serialize_message(Float64MultiArray(data=[float(k)] * 6)),
+        )
     w.close()
 
 
@@ -116,11 +165,15 @@ def test_report_metrics_and_figures(tmp_path):
         assert metrics['joints'][name]['rms_velocity_error_rad_s'] < 1e-4
     assert metrics['end_effector']['rms_position_error_m'] > 0.005
     js = metrics['topics']['/raptor/joint_states']
-    assert js['rate_hz'] == pytest.approx(500.0, rel=1e-6) and js['jitter_p99_ms'] == pytest.approx(0.0, abs=1e-6)
+    assert js['rate_hz'] == pytest.approx(500.0, rel=1e-6) and js[
+        'jitter_p99_ms'
+    ] == pytest.approx(0.0, abs=1e-6)
     assert metrics['topics']['/raptor/joint_setpoint']['rate_hz'] == pytest.approx(100.0, rel=1e-6)
     assert metrics['duration_s'] == pytest.approx(2.0, abs=0.01)
     speed = metrics['joint_speed']
-    assert speed['worst_joint'] == 'raptor_joint1' and speed['worst_fraction'] == pytest.approx(0.2, abs=1e-3)
+    assert speed['worst_joint'] == 'raptor_joint1' and speed['worst_fraction'] == pytest.approx(
+        0.2, abs=1e-3
+    )
     assert speed['samples_over_limit'] == 0
     for name in ['joint_angles', 'joint_velocities', 'efforts', 'tracking_error', 'ee_path']:
         png = out / f'{name}.png'
@@ -139,11 +192,19 @@ def test_report_draws_the_keep_out_distance_over_time(tmp_path):
     assert ko['closest_pair_at_min'] == 'raptor_tool - camera'
     assert ko['closest_pairs'] == ['raptor_link6 - raptor_link4', 'raptor_tool - camera']
     assert ko['safety_margin_m'] == 0.05 and ko['inside_margin_samples'] == 0
-    assert ko['slowed_s'] == pytest.approx(0.6, abs=0.03) and ko['within_slowdown_s'] == pytest.approx(0.6, abs=0.03)
-    assert 'keep_out_clearance.png' in metrics['figures'] and (out / 'keep_out_clearance.png').stat().st_size > 10_000
+    assert ko['slowed_s'] == pytest.approx(0.6, abs=0.03) and ko[
+        'within_slowdown_s'
+    ] == pytest.approx(0.6, abs=0.03)
+    assert (
+        'keep_out_clearance.png' in metrics['figures']
+        and (out / 'keep_out_clearance.png').stat().st_size > 10_000
+    )
     from raptor_bringup_scripts.reports.report import summary_lines
-    assert any(line.startswith('keep-out: closest 0.060 m (raptor_tool - camera) at 1.0 s')
-               for line in summary_lines(metrics))
+
+    assert any(
+        line.startswith('keep-out: closest 0.060 m (raptor_tool - camera) at 1.0 s')
+        for line in summary_lines(metrics)
+    )
     # Without the topic, no entry and no figure.
     write_run(tmp_path / 'plain.mcap')
     plain = make_report(tmp_path / 'plain.mcap', tmp_path / 'plain')
@@ -152,16 +213,35 @@ def test_report_draws_the_keep_out_distance_over_time(tmp_path):
 
 def test_report_names_the_plant_actuator_and_the_link_mode_from_diagnostics(tmp_path):
     from raptor_bringup_scripts.reports.report import summary_lines
-    write_run(tmp_path / 'hyd.mcap', seconds=0.5, plant_status={'actuator': 'hydraulic', 'relief_hits': '12'})
+
+    write_run(
+        tmp_path / 'hyd.mcap',
+        seconds=0.5,
+        plant_status={'actuator': 'hydraulic', 'relief_hits': '12'},
+    )
     metrics = make_report(tmp_path / 'hyd.mcap', tmp_path / 'hyd', plots=False)
     assert metrics['actuator'] == {'kind': 'hydraulic', 'relief_hits': 12}
-    assert 'actuator: hydraulic valves, 12 joint-steps at the relief torque' in summary_lines(metrics)
-    driver = {'command_mode': 'position', 'commands_sent': '0', 'position_commands_sent': '900',
-              'hold_commands_sent': '40', 'efforts_refused': '0', 'setpoints_refused': '3', 'link_losses': '0'}
-    write_run(tmp_path / 'pos.mcap', seconds=0.5, plant_status=driver, status_name='/raptor/rs485_driver')
+    assert 'actuator: hydraulic valves, 12 joint-steps at the relief torque' in summary_lines(
+        metrics
+    )
+    driver = {
+        'command_mode': 'position',
+        'commands_sent': '0',
+        'position_commands_sent': '900',
+        'hold_commands_sent': '40',
+        'efforts_refused': '0',
+        'setpoints_refused': '3',
+        'link_losses': '0',
+    }
+    write_run(
+        tmp_path / 'pos.mcap', seconds=0.5, plant_status=driver, status_name='/raptor/rs485_driver'
+    )
     metrics = make_report(tmp_path / 'pos.mcap', tmp_path / 'pos', plots=False)
     assert metrics['link']['setpoints_refused'] == 3 and 'actuator' not in metrics
-    assert 'link: position mode, 900 commands sent, 40 holds, 3 refused, 0 link losses' in summary_lines(metrics)
+    assert (
+        'link: position mode, 900 commands sent, 40 holds, 3 refused, 0 link losses'
+        in summary_lines(metrics)
+    )
     write_run(tmp_path / 'none.mcap', seconds=0.5)  # neither node: no entries
     none = make_report(tmp_path / 'none.mcap', tmp_path / 'none', plots=False)
     assert 'actuator' not in none and 'link' not in none
@@ -177,6 +257,7 @@ def test_report_without_measured_velocities(tmp_path):
 
     def refuse(constant):
         raise ValueError(f'{constant} in metrics.json')
+
     saved = json.loads((tmp_path / 'report' / 'metrics.json').read_text(), parse_constant=refuse)
     for j, name in enumerate(JOINTS):
         assert saved['joints'][name]['rms_velocity_error_rad_s'] is None
@@ -227,16 +308,20 @@ def test_twist_path_integrates_linear_velocity():
 
 def test_a_burst_is_counted_not_given_a_rate():
     from raptor_bringup_scripts.reports.report import topic_rate_text, topic_timing
-    steady = topic_timing(np.arange(0, 20_000_000_000, 10_000_000))      # 100 Hz over 20 s
-    assert topic_rate_text('joint_states', steady, 20.0).startswith('joint_states 100 Hz (p99 jitter')
-    part = topic_timing(np.arange(0, 5_000_000_000, 20_000_000))         # 50 Hz for 5 s of 20
+
+    steady = topic_timing(np.arange(0, 20_000_000_000, 10_000_000))  # 100 Hz over 20 s
+    assert topic_rate_text('joint_states', steady, 20.0).startswith(
+        'joint_states 100 Hz (p99 jitter'
+    )
+    part = topic_timing(np.arange(0, 5_000_000_000, 20_000_000))  # 50 Hz for 5 s of 20
     assert topic_rate_text('joy', part, 20.0).startswith('joy 50 Hz for 5.0 s (')
-    burst = topic_timing(np.arange(0, 140_000_000, 5_000_000))           # 28 in 0.14 s
+    burst = topic_timing(np.arange(0, 140_000_000, 5_000_000))  # 28 in 0.14 s
     assert topic_rate_text('parameter_events', burst, 20.0) == 'parameter_events 28 msgs in 0.14 s'
 
 
 def test_report_shows_the_jaw_and_fails_a_jaw_that_did_not_move(tmp_path):
     from raptor_bringup_scripts.reports.report import summary_lines
+
     write_run(tmp_path / 'jaw.mcap', jaw='moving')
     metrics = make_report(tmp_path / 'jaw.mcap', tmp_path / 'jaw')
     jaw = json.loads((tmp_path / 'jaw' / 'metrics.json').read_text())['jaw']
@@ -244,15 +329,24 @@ def test_report_shows_the_jaw_and_fails_a_jaw_that_did_not_move(tmp_path):
     assert jaw['max_opening_m'] == pytest.approx(0.05, abs=2e-4) and jaw['min_opening_m'] == 0.0
     assert jaw['travel_m'] == pytest.approx(0.1, abs=5e-4) and jaw['last_opening_m'] == 0.0
     assert (jaw['open_commands'], jaw['close_commands'], jaw['stop_commands']) == (50, 50, 1)
-    assert 'jaw.png' in metrics['figures'] and (tmp_path / 'jaw' / 'jaw.png').stat().st_size > 10_000
+    assert (
+        'jaw.png' in metrics['figures'] and (tmp_path / 'jaw' / 'jaw.png').stat().st_size > 10_000
+    )
     assert metrics['outcome']['failures'] == []
-    assert any(line.startswith('jaw: opening 0.0 .. 50.0 mm, 0.0 -> 0.0 mm, travel 100.0 mm; 101 gripper_cmd')
-               for line in summary_lines(metrics)), summary_lines(metrics)
+    assert any(
+        line.startswith(
+            'jaw: opening 0.0 .. 50.0 mm, 0.0 -> 0.0 mm, travel 100.0 mm; 101 gripper_cmd'
+        )
+        for line in summary_lines(metrics)
+    ), summary_lines(metrics)
     write_run(tmp_path / 'stuck.mcap', jaw='stuck')
     stuck = make_report(tmp_path / 'stuck.mcap', tmp_path / 'stuck', plots=False)
-    assert stuck['outcome']['failures'] == ['the jaw did not move: 100 gripper_cmd opened or closed it, '
-                                            'it travelled 0.00 mm']
-    assert 'jaw' not in make_report(write_plain(tmp_path), tmp_path / 'p', plots=False)  # no jaw, no entry
+    assert stuck['outcome']['failures'] == [
+        'the jaw did not move: 100 gripper_cmd opened or closed it, it travelled 0.00 mm'
+    ]
+    assert 'jaw' not in make_report(
+        write_plain(tmp_path), tmp_path / 'p', plots=False
+    )  # no jaw, no entry
 
 
 def write_plain(tmp_path):

@@ -5,11 +5,12 @@ Every installed `ros-*` distribution must be pulled in, at its installed version
 a ROS wheel of another distribution (Kilted's `ros-rclpy` 9.x, `ros-fastdds`, ...) is not, and
 fails the test. A user who builds with colcon on a Jazzy install then runs the code paths tested here.
 """
+
 import importlib.metadata as md
 from pathlib import Path
 
-import rclpy
 from packaging.requirements import Requirement
+import rclpy
 
 REQUIREMENTS = Path(__file__).resolve().parents[1] / 'requirements.txt'
 
@@ -27,7 +28,9 @@ def _jazzy_roots() -> list[str]:
     return [_key(line) for line in lines if line.startswith('ros-')]
 
 
-def _closure(roots: list[str], installed: dict[str, md.Distribution]) -> tuple[set[str], list[str]]:
+def _closure(
+    roots: list[str], installed: dict[str, md.Distribution]
+) -> tuple[set[str], list[str]]:
     """ROS distributions reachable from `roots`, and each requirement the installed version misses."""
     seen, todo, unmet = set(), list(roots), []
     while todo:
@@ -60,12 +63,21 @@ def test_requirements_name_only_jazzy_ros_wheels():
 def test_every_installed_ros_wheel_belongs_to_jazzy():
     installed = _installed()
     reachable, unmet = _closure(_jazzy_roots(), installed)
-    foreign = sorted(f'{n}=={d.version}' for n, d in installed.items()
-                     if n.startswith('ros-') and n not in reachable)
+    foreign = sorted(
+        f'{n}=={d.version}'
+        for n, d in installed.items()
+        if n.startswith('ros-') and n not in reachable
+    )
     assert not unmet, unmet
-    assert not foreign, f'ROS wheels that no ros-jazzy-* wheel pulls in (another distribution?): {foreign}'
+    assert not foreign, (
+        f'ROS wheels that no ros-jazzy-* wheel pulls in (another distribution?): {foreign}'
+    )
 
 
 def test_rclpy_is_the_jazzy_release():
     assert md.version('ros-jazzy-rclpy').split('.')[0] == '7'
-    assert Path(rclpy.__file__).resolve().is_relative_to(Path(md.distribution('ros-rclpy').locate_file('')).resolve())
+    assert (
+        Path(rclpy.__file__)
+        .resolve()
+        .is_relative_to(Path(md.distribution('ros-rclpy').locate_file('')).resolve())
+    )

@@ -13,6 +13,7 @@ or stops), the last command is recomputed at once for the same joint state, the 
 from its state before that command: the change reaches the arm without waiting for the next
 sample. Small changes, the steady stream of a moving setpoint, wait for the next sample.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,7 +30,8 @@ GAP_PERIODS = 5
 @dataclass
 class _Sample:
     """The joint state the last command answered (stamp [s], q [rad], qd [rad/s], interval [s] or None)
-    and the desired acceleration [rad/s^2] it used."""
+    and the desired acceleration [rad/s^2] it used.
+    """
 
     t: float
     q: np.ndarray
@@ -41,8 +43,14 @@ class _Sample:
 class ControllerCore:
     """Stamps, observer, law and setpoints of one controller; `law` and `observer` may be replaced."""
 
-    def __init__(self, law, observer: VelocityObserver, setpoints: SetpointTracker, period: float,
-                 revise_acceleration: float = 0.0) -> None:
+    def __init__(
+        self,
+        law,
+        observer: VelocityObserver,
+        setpoints: SetpointTracker,
+        period: float,
+        revise_acceleration: float = 0.0,
+    ) -> None:
         """period: the nominal sample period [s]; revise_acceleration [rad/s^2], 0 = never revise."""
         self.law = law
         self.observer = observer
@@ -63,7 +71,9 @@ class ControllerCore:
         """The command for this stamp reached a subscriber: a repeat of the stamp is now a duplicate."""
         self._answered_ns = stamp_ns
 
-    def on_state(self, stamp_ns: int, q: np.ndarray, qd: np.ndarray | None, now: float) -> np.ndarray | None:
+    def on_state(
+        self, stamp_ns: int, q: np.ndarray, qd: np.ndarray | None, now: float
+    ) -> np.ndarray | None:
         """Torque [N m] for this joint state (node-clock time now [s]), or None for a duplicate or an old one."""
         if stamp_ns == self._answered_ns:
             self.counts['duplicate_states'] += 1

@@ -33,6 +33,7 @@ Design rule (`design_gains`), against the period dt:
   (c = 0.3 at 500 Hz, omega_z = 150/s, diverges with tau_d = 20 ms; test
   `test_loop_delay_cap_keeps_a_delayed_loop_stable`).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -40,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from raptor_control.law import ControlInfo, as_diagonal, checked_inputs, saturate
+from raptor_control.law import as_diagonal, checked_inputs, ControlInfo, saturate
 from raptor_dynamics.model import COULOMB_VELOCITY, RaptorModel
 
 #: Reaching-loop pole per period, c = omega_z dt (design rule).
@@ -71,17 +72,25 @@ class DiscreteGains:
         """Reason these gains are unsafe at period dt [s], or None."""
         omega = self.lam_z + self.k / self.phi
         if np.any(omega * dt > MAX_REACHING_PER_PERIOD):
-            return (f'(lam_z + k/phi) dt = {np.max(omega * dt):.3f} exceeds {MAX_REACHING_PER_PERIOD}: '
-                    f'the sampled loop would oscillate or diverge at dt = {dt} s')
+            return (
+                f'(lam_z + k/phi) dt = {np.max(omega * dt):.3f} exceeds {MAX_REACHING_PER_PERIOD}: '
+                f'the sampled loop would oscillate or diverge at dt = {dt} s'
+            )
         if np.any(self.lam > omega / 2.0):
             return 'lam must be at most half the reaching rate lam_z + k/phi'
         return None
 
 
-def design_gains(dt: float, k: float = 5.0, integral_limit: float = 0.05,
-                 per_period: float = REACHING_PER_PERIOD, loop_delay: float = 0.0) -> DiscreteGains:
+def design_gains(
+    dt: float,
+    k: float = 5.0,
+    integral_limit: float = 0.05,
+    per_period: float = REACHING_PER_PERIOD,
+    loop_delay: float = 0.0,
+) -> DiscreteGains:
     """Gains by the design rule of this module for period dt [s], switching amplitude k [rad/s^2]
-    and a loop delay [s] to tolerate (0: none, the period alone sets the bandwidth)."""
+    and a loop delay [s] to tolerate (0: none, the period alone sets the bandwidth).
+    """
     if not dt > 0.0:
         raise ValueError(f'dt: must be > 0 s, got {dt}')
     if not loop_delay >= 0.0:
@@ -89,8 +98,13 @@ def design_gains(dt: float, k: float = 5.0, integral_limit: float = 0.05,
     omega = per_period / dt
     if loop_delay > 0.0:
         omega = min(omega, DELAY_MARGIN / loop_delay)
-    return DiscreteGains(lam=omega / SURFACE_SEPARATION, lam_z=omega / 2.0, k=k,
-                         phi=2.0 * k / omega, integral_limit=integral_limit)
+    return DiscreteGains(
+        lam=omega / SURFACE_SEPARATION,
+        lam_z=omega / 2.0,
+        k=k,
+        phi=2.0 * k / omega,
+        integral_limit=integral_limit,
+    )
 
 
 def inertia_ratio(d_diag: np.ndarray, friction: np.ndarray, dt: float) -> np.ndarray:
@@ -111,8 +125,9 @@ def sampled_inertia(d: np.ndarray, friction: np.ndarray, dt: float) -> np.ndarra
 class DiscreteSMC:
     """Model-based boundary-layer sliding-mode law for period dt [s]; holds the error integral."""
 
-    def __init__(self, model: RaptorModel, dt: float, gains: DiscreteGains | None = None,
-                 effort_limit=None) -> None:
+    def __init__(
+        self, model: RaptorModel, dt: float, gains: DiscreteGains | None = None, effort_limit=None
+    ) -> None:
         if not dt > 0.0:
             raise ValueError(f'dt: must be > 0 s, got {dt}')
         self.model = model
@@ -121,8 +136,9 @@ class DiscreteSMC:
         reason = self.gains.check(self.dt)
         if reason:
             raise ValueError(f'gains: {reason}')
-        self.effort_limit = as_diagonal('effort_limit', model.effort_limit if effort_limit is None
-                                        else effort_limit)
+        self.effort_limit = as_diagonal(
+            'effort_limit', model.effort_limit if effort_limit is None else effort_limit
+        )
         self._b = model.viscous_friction.copy()
         self.velocity_limit = model.velocity_limit.copy()
         self._fc = model.coulomb_friction.copy() if model.coulomb_friction.any() else None
@@ -141,7 +157,8 @@ class DiscreteSMC:
 
     def revise(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
         """The last update again, from the state the law had before it, with a new desired trajectory
-        (a setpoint that arrived after the command for this sample went out) [N m]."""
+        (a setpoint that arrived after the command for this sample went out) [N m].
+        """
         self.integral, self._saturated = self._before_last
         return self.update(q, qd, q_des, qd_des, qdd_des, period)
 
@@ -159,7 +176,9 @@ class DiscreteSMC:
         h = self.dt if period is None or period <= self.dt else float(period)
         slow = self.dt / h
         e = q - q_des
-        stepped = np.minimum(np.maximum(self.integral + e * h, -g.integral_limit), g.integral_limit)
+        stepped = np.minimum(
+            np.maximum(self.integral + e * h, -g.integral_limit), g.integral_limit
+        )
         self.integral = np.where(self._saturated, self.integral, stepped)
         alpha = qd_des - self._two_lam * e - self._lam2 * self.integral
         alpha_dot = qdd_des - self._two_lam * (qd - qd_des) - self._lam2 * e
@@ -171,14 +190,26 @@ class DiscreteSMC:
             alpha_dot = np.where(limited, 0.0, alpha_dot)
             self.integral = np.where(limited, self._before_last[0], self.integral)
         z = qd - alpha
-        accel = alpha_dot - slow * (g.lam_z * z + g.k * np.minimum(np.maximum(z / g.phi, -1.0), 1.0))
-        upper = pin.crba(m.model, m.data, q) * self._upper  # D(q): Pinocchio fills the upper triangle
+        accel = alpha_dot - slow * (
+            g.lam_z * z + g.k * np.minimum(np.maximum(z / g.phi, -1.0), 1.0)
+        )
+        upper = (
+            pin.crba(m.model, m.data, q) * self._upper
+        )  # D(q): Pinocchio fills the upper triangle
         d_diag = upper.diagonal()
         # Ds accel, Ds = D off the diagonal and D_ii * ratio_i on it (sampled_inertia): U + U^T counts
         # the diagonal twice.
-        ds_accel = upper @ accel + accel @ upper + d_diag * (inertia_ratio(d_diag, self._b, h) - 2.0) * accel
-        tau_unsat = (ds_accel + pin.computeCoriolisMatrix(m.model, m.data, q, qd) @ alpha + self._b * qd
-                     + pin.computeGeneralizedGravity(m.model, m.data, q))
+        ds_accel = (
+            upper @ accel
+            + accel @ upper
+            + d_diag * (inertia_ratio(d_diag, self._b, h) - 2.0) * accel
+        )
+        tau_unsat = (
+            ds_accel
+            + pin.computeCoriolisMatrix(m.model, m.data, q, qd) @ alpha
+            + self._b * qd
+            + pin.computeGeneralizedGravity(m.model, m.data, q)
+        )
         if self._fc is not None:  # Coulomb friction of an identified model
             tau_unsat += self._fc * np.tanh(qd / COULOMB_VELOCITY)
         tau, self._saturated = saturate(tau_unsat, self.effort_limit)

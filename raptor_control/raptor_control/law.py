@@ -1,5 +1,7 @@
 """What every control law shares: its per-update report, torque saturation, input checks, and
-`make_law`, which builds one of the two laws from the smc_controller parameters (pure core)."""
+`make_law`, which builds one of the two laws from the smc_controller parameters (pure core).
+"""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,8 +43,11 @@ def saturate(tau: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 def as_diagonal(name: str, value, n: int = 6) -> np.ndarray:
     """A scalar or n-vector of positive gains as a float n-vector, or ValueError naming it."""
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy() if np.ndim(value) == 0 \
+    arr = (
+        np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+        if np.ndim(value) == 0
         else np.asarray(value, dtype=float)
+    )
     if arr.shape != (n,):
         raise ValueError(f'{name}: expected a scalar or {n} values, got shape {arr.shape}')
     if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
@@ -52,7 +57,8 @@ def as_diagonal(name: str, value, n: int = 6) -> np.ndarray:
 
 def checked_inputs(*values) -> np.ndarray:
     """The five law inputs (q, qd, q_des, qd_des, qdd_des) as a (5, 6) float array; ValueError naming
-    the first bad one (wrong shape, NaN or Inf)."""
+    the first bad one (wrong shape, NaN or Inf).
+    """
     try:
         arr = np.asarray(values, dtype=float)
     except ValueError:
@@ -63,20 +69,29 @@ def checked_inputs(*values) -> np.ndarray:
     return arr
 
 
-def make_law(law: str, model: RaptorModel, control_period: float, k_switch: float = 5.0,
-             integral_limit: float = 0.05, per_period: float | None = None,
-             effort_limit=None, loop_delay: float = 0.0) -> 'ThesisSMC | DiscreteSMC':
+def make_law(
+    law: str,
+    model: RaptorModel,
+    control_period: float,
+    k_switch: float = 5.0,
+    integral_limit: float = 0.05,
+    per_period: float | None = None,
+    effort_limit=None,
+    loop_delay: float = 0.0,
+) -> 'ThesisSMC | DiscreteSMC':
     """The law the smc_controller node builds from its parameters ('thesis' or 'discrete').
 
     Both laws import this module (ControlInfo, saturate), so they are imported here, on use.
     """
-    from raptor_control.discrete_smc import DiscreteSMC, design_gains
+    from raptor_control.discrete_smc import design_gains, DiscreteSMC
     from raptor_control.thesis_smc import ThesisSMC
+
     if law == 'thesis':
         return ThesisSMC(model, effort_limit=effort_limit)
     if law == 'discrete':
         kw = {} if per_period is None else {'per_period': per_period}
-        gains = design_gains(control_period, k=k_switch, integral_limit=integral_limit,
-                             loop_delay=loop_delay, **kw)
+        gains = design_gains(
+            control_period, k=k_switch, integral_limit=integral_limit, loop_delay=loop_delay, **kw
+        )
         return DiscreteSMC(model, control_period, gains, effort_limit=effort_limit)
     raise ValueError(f"law: must be 'thesis' or 'discrete', got {law!r}")

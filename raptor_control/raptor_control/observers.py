@@ -18,6 +18,7 @@ gives the theory the tests compare with: the velocity estimate of p = sin(w t)
 is |H| sin(w t + arg H), against the true w cos(w t), so the phase lag is
 pi/2 - arg H and the gain |H| / w.
 """
+
 from __future__ import annotations
 
 import numpy as np

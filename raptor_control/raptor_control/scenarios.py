@@ -6,6 +6,7 @@ the controller samples the plant state every `control_period`, and its torque
 is held (zero-order hold) until the next sample. A lock-step graph driven by the
 same desired trajectory reproduces it to rounding.
 """
+
 from __future__ import annotations
 
 from collections import deque
@@ -51,10 +52,17 @@ def hold(q: np.ndarray) -> Desired:
     return lambda t: (q.copy(), np.zeros(6), np.zeros(6))
 
 
-def run_sampled(law: Law, plant: FixedStepPlant, desired: Desired, t_end: float,
-                control_period: float, observer: VelocityObserver | None = None,
-                progress: Callable[[float], None] | None = None,
-                diverged: float = 10.0, loop_delay: float = 0.0) -> Run:
+def run_sampled(
+    law: Law,
+    plant: FixedStepPlant,
+    desired: Desired,
+    t_end: float,
+    control_period: float,
+    observer: VelocityObserver | None = None,
+    progress: Callable[[float], None] | None = None,
+    diverged: float = 10.0,
+    loop_delay: float = 0.0,
+) -> Run:
     """Run law every control_period [s] on the plant's sampled state until plant.t >= t_end [s].
 
     With an observer the law sees the observer's velocity from the sampled
@@ -67,10 +75,14 @@ def run_sampled(law: Law, plant: FixedStepPlant, desired: Desired, t_end: float,
     """
     steps = int(round(control_period / plant.dt))
     if steps < 1 or abs(steps * plant.dt - control_period) > 1e-9:
-        raise ValueError(f'control_period {control_period} s is not a multiple of the plant step {plant.dt} s')
+        raise ValueError(
+            f'control_period {control_period} s is not a multiple of the plant step {plant.dt} s'
+        )
     lag = int(round(loop_delay / plant.dt))
     if lag < 0 or abs(lag * plant.dt - loop_delay) > 1e-9:
-        raise ValueError(f'loop_delay {loop_delay} s is not a non-negative multiple of the plant step {plant.dt} s')
+        raise ValueError(
+            f'loop_delay {loop_delay} s is not a non-negative multiple of the plant step {plant.dt} s'
+        )
     n = int(round(t_end / control_period))
     rows: list[tuple] = []
     pending: deque[tuple[int, np.ndarray]] = deque()  # (plant step it applies from, torque)
@@ -98,27 +110,52 @@ def run_sampled(law: Law, plant: FixedStepPlant, desired: Desired, t_end: float,
     return Run(*(np.array(c) for c in cols))
 
 
-def run_continuous(law: Law, plant_model: RaptorModel, desired: Desired, t_end: float,
-                   sample_period: float = 1e-3, actuator_gain: float = 1.0,
-                   disturbance=None, max_step: float = 0.05) -> Run:
+def run_continuous(
+    law: Law,
+    plant_model: RaptorModel,
+    desired: Desired,
+    t_end: float,
+    sample_period: float = 1e-3,
+    actuator_gain: float = 1.0,
+    disturbance=None,
+    max_step: float = 0.05,
+) -> Run:
     """The law in continuous time on the Radau reference, sampled every sample_period [s]."""
+
     def controller(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return law.update(q, qd, *desired(t))
 
     t_eval = np.arange(int(round(t_end / sample_period)) + 1) * sample_period
     q0 = desired(0.0)[0]
-    ref = simulate_reference(plant_model, controller, q0, np.zeros(6), t_end, t_eval=t_eval,
-                             actuator_gain=actuator_gain, disturbance=disturbance,
-                             rtol=1e-7, atol=1e-9, max_step=max_step)
+    ref = simulate_reference(
+        plant_model,
+        controller,
+        q0,
+        np.zeros(6),
+        t_end,
+        t_eval=t_eval,
+        actuator_gain=actuator_gain,
+        disturbance=disturbance,
+        rtol=1e-7,
+        atol=1e-9,
+        max_step=max_step,
+    )
     des = [desired(t) for t in ref.t]
-    return Run(t=ref.t, q=ref.q, qd=ref.qd, q_des=np.array([d[0] for d in des]),
-               qd_des=np.array([d[1] for d in des]), tau_cmd=ref.tau_cmd,
-               saturated=np.zeros_like(ref.q, dtype=bool))
+    return Run(
+        t=ref.t,
+        q=ref.q,
+        qd=ref.qd,
+        q_des=np.array([d[0] for d in des]),
+        qd_des=np.array([d[1] for d in des]),
+        tau_cmd=ref.tau_cmd,
+        saturated=np.zeros_like(ref.q, dtype=bool),
+    )
 
 
 def metrics(run: Run) -> dict:
     """Per-joint RMS and max tracking error [rad], peak |tau| [N m], torque total variation per second
-    [N m/s] (sum of |tau_k+1 - tau_k| over the run / its duration), and the saturated-sample count."""
+    [N m/s] (sum of |tau_k+1 - tau_k| over the run / its duration), and the saturated-sample count.
+    """
     err = run.q - run.q_des
     duration = float(run.t[-1] - run.t[0]) if len(run.t) > 1 else 0.0
     tv = np.abs(np.diff(run.tau_cmd, axis=0)).sum(axis=0)
@@ -127,7 +164,7 @@ def metrics(run: Run) -> dict:
         'samples': int(len(run.t)),
         'rms_error_rad': np.sqrt(np.mean(err**2, axis=0)).tolist(),
         'max_error_rad': np.max(np.abs(err), axis=0).tolist(),
-        'rms_velocity_error_rad_s': np.sqrt(np.mean((run.qd - run.qd_des)**2, axis=0)).tolist(),
+        'rms_velocity_error_rad_s': np.sqrt(np.mean((run.qd - run.qd_des) ** 2, axis=0)).tolist(),
         'peak_torque_Nm': np.max(np.abs(run.tau_cmd), axis=0).tolist(),
         'torque_tv_per_s_Nm_s': (tv / duration if duration > 0 else tv * np.nan).tolist(),
         'saturated_samples': np.sum(run.saturated, axis=0).astype(int).tolist(),

@@ -16,6 +16,7 @@ position on some joint (it was moved by something else: a plant that connected
 late, a collision), the hold is re-latched at the measurement instead of pulling
 the arm back at full torque. Times are in seconds.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -42,21 +43,29 @@ class Point:
 
 @dataclass(frozen=True)
 class _Setpoint:
-    times: np.ndarray       # [P] s: start + time_from_start (one-point: unused)
-    q: np.ndarray           # [P, 6]
+    times: np.ndarray  # [P] s: start + time_from_start (one-point: unused)
+    q: np.ndarray  # [P, 6]
     qd: np.ndarray
     qdd: np.ndarray
-    valid_until: float      # s, on the node clock (one point) or on the state clock (several)
+    valid_until: float  # s, on the node clock (one point) or on the state clock (several)
 
 
 class SetpointTracker:
     """Validates setpoints against the joint order and limits and yields the desired state."""
 
-    def __init__(self, joint_names: Sequence[str], lower: np.ndarray, upper: np.ndarray,
-                 velocity_limit: np.ndarray, acceleration_limit: float, timeout: float,
-                 recapture: float = 0.05) -> None:
+    def __init__(
+        self,
+        joint_names: Sequence[str],
+        lower: np.ndarray,
+        upper: np.ndarray,
+        velocity_limit: np.ndarray,
+        acceleration_limit: float,
+        timeout: float,
+        recapture: float = 0.05,
+    ) -> None:
         """Position limits [rad], velocity limits [rad/s] per joint and one acceleration bound
-        [rad/s^2]: a point beyond any of them is refused."""
+        [rad/s^2]: a point beyond any of them is refused.
+        """
         self.joint_names = tuple(joint_names)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
         self.velocity_limit = np.asarray(velocity_limit, float)
@@ -68,18 +77,25 @@ class SetpointTracker:
         self._sp: _Setpoint | None = None
         self._hold: np.ndarray | None = None
 
-    def accept(self, names: Sequence[str], points: Sequence[Point], stamp: float,
-               receipt: float) -> str | None:
+    def accept(
+        self, names: Sequence[str], points: Sequence[Point], stamp: float, receipt: float
+    ) -> str | None:
         """Take a setpoint (stamp and receipt time in s); returns the reason it was rejected, or None."""
         if not points:
             return 'no points'
         rows = []
         for i, p in enumerate(points):
             try:
-                row = [joint_vector(self.joint_names, names, values, f'points[{i}].{field}')
-                       if len(values) or field == 'positions' else np.zeros(len(self.joint_names))
-                       for field, values in (('positions', p.positions), ('velocities', p.velocities),
-                                             ('accelerations', p.accelerations))]
+                row = [
+                    joint_vector(self.joint_names, names, values, f'points[{i}].{field}')
+                    if len(values) or field == 'positions'
+                    else np.zeros(len(self.joint_names))
+                    for field, values in (
+                        ('positions', p.positions),
+                        ('velocities', p.velocities),
+                        ('accelerations', p.accelerations),
+                    )
+                ]
             except ValueError as exc:
                 return str(exc)
             if np.any(row[0] < self.lower) or np.any(row[0] > self.upper):
@@ -95,10 +111,14 @@ class SetpointTracker:
         q, qd, qdd = (np.array([r[j] for r in rows]) for j in range(3))
         start = stamp if stamp > 0.0 else receipt
         end = receipt if len(points) == 1 else start + tfs[-1]
-        self._sp = _Setpoint(times=start + tfs, q=q, qd=qd, qdd=qdd, valid_until=end + self.timeout)
+        self._sp = _Setpoint(
+            times=start + tfs, q=q, qd=qd, qdd=qdd, valid_until=end + self.timeout
+        )
         return None
 
-    def desired(self, t: float, now: float, q_measured: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def desired(
+        self, t: float, now: float, q_measured: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_des, qd_des, qdd_des) at state time t and node-clock time now; updates `mode`."""
         sp = self._sp
         index = None

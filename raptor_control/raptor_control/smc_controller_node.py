@@ -16,6 +16,7 @@ N m in joint order), `~/sliding_variable` (Float64MultiArray, z [rad/s], with ev
   subscriber is not yet a duplicate (a lock-step plant re-sends its first state
   until a command arrives).
 """
+
 from __future__ import annotations
 
 import time
@@ -29,14 +30,24 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from raptor_control.controller_core import ControllerCore
-from raptor_control.observers import DerivativeFilter, FilteredDifference, VelocityObserver
 from raptor_control.law import make_law
+from raptor_control.observers import DerivativeFilter, FilteredDifference, VelocityObserver
 from raptor_control.setpoint import Point, SetpointTracker
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
-                                         lean_subscription, run_node, with_loop_status)
+from raptor_description.ros import (
+    DiagnosticsPublisher,
+    ERROR,
+    lean_publisher,
+    lean_subscription,
+    OK,
+    Params,
+    ParamSpec,
+    run_node,
+    WARN,
+    with_loop_status,
+)
 from raptor_description.ros.stamps import to_ns, to_s
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
 from raptor_dynamics.overlay import model_file_problem, resolve_model_file
@@ -49,47 +60,142 @@ DIAGNOSTICS_EVERY = 50  # watchdog ticks between periodic /diagnostics (0.5 s)
 
 def _effort_ok(v: Any) -> str | None:
     bad = [i for i, (x, lim) in enumerate(zip(v, _CFG.joints.effort)) if not 0.0 < x <= lim]
-    return f'effort_limit: joints {bad} must be in (0, the arm limit {list(_CFG.joints.effort)}]' if bad else None
+    return (
+        f'effort_limit: joints {bad} must be in (0, the arm limit {list(_CFG.joints.effort)}]'
+        if bad
+        else None
+    )
 
 
 SPECS = [
-    ParamSpec('law', 'discrete', "Control law: 'discrete' (sampled-loop design) or 'thesis' "
-              '(continuous-time law of the thesis: diverges when sampled).', choices=('discrete', 'thesis')),
-    ParamSpec('control_period', 0.01, 'Design period of the discrete law and nominal sample period [s].',
-              min=1e-4, max=0.05),
-    ParamSpec('reaching_per_period', 0.3, 'Discrete law: reaching-loop pole per period, (lam_z + k/phi) dt.',
-              min=0.01, max=0.8),
-    ParamSpec('loop_delay', 0.0, 'Discrete law: loop delay the gains tolerate (state -> torque applied) [s]; '
-              'caps the reaching rate at 0.5 / loop_delay. 0: no cap.', min=0.0, max=1.0),
-    ParamSpec('k_switch', 5.0, 'Discrete law: switching amplitude [rad/s^2] (times the sampled inertia).',
-              min=1e-3, max=1e3),
-    ParamSpec('integral_limit', 0.05, 'Discrete law: bound of the error integral per joint [rad s].',
-              min=1e-6, max=10.0),
-    ParamSpec('effort_limit', list(_CFG.joints.effort), 'Torque limit per joint [N m].', check=_effort_ok),
-    ParamSpec('model_mass_factor', 1.0, "Controller model's link masses times this (robustness runs).",
-              min=0.1, max=10.0, read_only=True),
-    ParamSpec('setpoint_acceleration_limit', 100.0, 'A setpoint point with a larger |acceleration| is refused '
-              '[rad/s^2] (positions and velocities: the arm limits).', min=1.0, max=1e4),
-    ParamSpec('model_file', '', "Controller model: an identified overlay (raptor_identify) or a whole arm YAML; "
-              "'' = raptor.yaml. model_mass_factor scales the masses of raptor.yaml's boxes, not of an overlay.",
-              check=model_file_problem, read_only=True),
-    ParamSpec('setpoint_timeout', 0.5, 'A setpoint is stale this long after it ends [s].', min=1e-3, max=60.0),
-    ParamSpec('hold_recapture', 0.05, 'Holding and the arm this far off the held pose -> hold here [rad].',
-              min=1e-3, max=6.3),
-    ParamSpec('state_timeout', 0.05, 'No joint_states for this long -> stop commanding, ERROR [s].',
-              min=0.02, max=5.0),
-    ParamSpec('observer', 'filtered_difference', 'Velocity observer used when joint_states carry none.',
-              choices=('filtered_difference', 'derivative_filter')),
+    ParamSpec(
+        'law',
+        'discrete',
+        "Control law: 'discrete' (sampled-loop design) or 'thesis' "
+        '(continuous-time law of the thesis: diverges when sampled).',
+        choices=('discrete', 'thesis'),
+    ),
+    ParamSpec(
+        'control_period',
+        0.01,
+        'Design period of the discrete law and nominal sample period [s].',
+        min=1e-4,
+        max=0.05,
+    ),
+    ParamSpec(
+        'reaching_per_period',
+        0.3,
+        'Discrete law: reaching-loop pole per period, (lam_z + k/phi) dt.',
+        min=0.01,
+        max=0.8,
+    ),
+    ParamSpec(
+        'loop_delay',
+        0.0,
+        'Discrete law: loop delay the gains tolerate (state -> torque applied) [s]; '
+        'caps the reaching rate at 0.5 / loop_delay. 0: no cap.',
+        min=0.0,
+        max=1.0,
+    ),
+    ParamSpec(
+        'k_switch',
+        5.0,
+        'Discrete law: switching amplitude [rad/s^2] (times the sampled inertia).',
+        min=1e-3,
+        max=1e3,
+    ),
+    ParamSpec(
+        'integral_limit',
+        0.05,
+        'Discrete law: bound of the error integral per joint [rad s].',
+        min=1e-6,
+        max=10.0,
+    ),
+    ParamSpec(
+        'effort_limit', list(_CFG.joints.effort), 'Torque limit per joint [N m].', check=_effort_ok
+    ),
+    ParamSpec(
+        'model_mass_factor',
+        1.0,
+        "Controller model's link masses times this (robustness runs).",
+        min=0.1,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'setpoint_acceleration_limit',
+        100.0,
+        'A setpoint point with a larger |acceleration| is refused '
+        '[rad/s^2] (positions and velocities: the arm limits).',
+        min=1.0,
+        max=1e4,
+    ),
+    ParamSpec(
+        'model_file',
+        '',
+        'Controller model: an identified overlay (raptor_identify) or a whole arm YAML; '
+        "'' = raptor.yaml. model_mass_factor scales the masses of raptor.yaml's boxes, not of an overlay.",
+        check=model_file_problem,
+        read_only=True,
+    ),
+    ParamSpec(
+        'setpoint_timeout',
+        0.5,
+        'A setpoint is stale this long after it ends [s].',
+        min=1e-3,
+        max=60.0,
+    ),
+    ParamSpec(
+        'hold_recapture',
+        0.05,
+        'Holding and the arm this far off the held pose -> hold here [rad].',
+        min=1e-3,
+        max=6.3,
+    ),
+    ParamSpec(
+        'state_timeout',
+        0.05,
+        'No joint_states for this long -> stop commanding, ERROR [s].',
+        min=0.02,
+        max=5.0,
+    ),
+    ParamSpec(
+        'observer',
+        'filtered_difference',
+        'Velocity observer used when joint_states carry none.',
+        choices=('filtered_difference', 'derivative_filter'),
+    ),
     ParamSpec('observer_kappa', 0.5, 'Filtered difference (8.1) weight kappa.', min=1e-3, max=1.0),
-    ParamSpec('observer_cutoff', 10.0, 'Derivative filter s/((s/wc)+1)^2 corner wc [rad/s].',
-              min=0.1, max=1e4),
-    ParamSpec('observer_jump_threshold', 0.2, 'A position step above this re-seeds the observer [rad].',
-              min=1e-4, max=6.3),
-    ParamSpec('revise_acceleration', 2.0, "A setpoint whose acceleration differs from the last command's by "
-              'more than this is answered at once, for the last joint state [rad/s^2]; 0 = at the next state. '
-              'Off on simulated time (a lock-step plant steps on every command).', min=0.0, max=1e4),
-    ParamSpec('sliding_variable_every', 10, 'Publish ~/sliding_variable with every N-th command '
-              '(each message costs the loop CPU).', min=1, max=100000),
+    ParamSpec(
+        'observer_cutoff',
+        10.0,
+        'Derivative filter s/((s/wc)+1)^2 corner wc [rad/s].',
+        min=0.1,
+        max=1e4,
+    ),
+    ParamSpec(
+        'observer_jump_threshold',
+        0.2,
+        'A position step above this re-seeds the observer [rad].',
+        min=1e-4,
+        max=6.3,
+    ),
+    ParamSpec(
+        'revise_acceleration',
+        2.0,
+        "A setpoint whose acceleration differs from the last command's by "
+        'more than this is answered at once, for the last joint state [rad/s^2]; 0 = at the next state. '
+        'Off on simulated time (a lock-step plant steps on every command).',
+        min=0.0,
+        max=1e4,
+    ),
+    ParamSpec(
+        'sliding_variable_every',
+        10,
+        'Publish ~/sliding_variable with every N-th command (each message costs the loop CPU).',
+        min=1,
+        max=100000,
+    ),
 ]
 
 
@@ -99,9 +205,16 @@ def _controller_model(mass_factor: float, model_file: str = '') -> RaptorModel:
 
 
 def _build_law(model: RaptorModel, v: Mapping[str, Any]):
-    return make_law(v['law'], model, v['control_period'], k_switch=v['k_switch'],
-                    integral_limit=v['integral_limit'], per_period=v['reaching_per_period'],
-                    effort_limit=np.array(v['effort_limit'], dtype=float), loop_delay=v['loop_delay'])
+    return make_law(
+        v['law'],
+        model,
+        v['control_period'],
+        k_switch=v['k_switch'],
+        integral_limit=v['integral_limit'],
+        per_period=v['reaching_per_period'],
+        effort_limit=np.array(v['effort_limit'], dtype=float),
+        loop_delay=v['loop_delay'],
+    )
 
 
 def _build_observer(v: Mapping[str, Any]) -> VelocityObserver:
@@ -126,15 +239,33 @@ class SmcController(Node):
         v = self.params.as_dict()
         factor = v['model_mass_factor']
         self.model = _controller_model(factor, v['model_file'])
-        self.setpoints = SetpointTracker(NAMES, self.model.lower, self.model.upper, self.model.velocity_limit,
-                                         v['setpoint_acceleration_limit'], v['setpoint_timeout'], v['hold_recapture'])
+        self.setpoints = SetpointTracker(
+            NAMES,
+            self.model.lower,
+            self.model.upper,
+            self.model.velocity_limit,
+            v['setpoint_acceleration_limit'],
+            v['setpoint_timeout'],
+            v['hold_recapture'],
+        )
         # On simulated time (lock-step) the wall-clock rate says nothing about the loop, and every
         # command steps the plant: no revised commands.
         self._realtime = not self.get_parameter('use_sim_time').value
-        self.core = ControllerCore(_build_law(self.model, v), _build_observer(v), self.setpoints,
-                                   v['control_period'], v['revise_acceleration'] if self._realtime else 0.0)
-        self.counts = {'commands': 0, 'revised_commands': 0, 'malformed_states': 0, 'rejected_setpoints': 0,
-                       'stale_events': 0, 'saturated_commands': 0}
+        self.core = ControllerCore(
+            _build_law(self.model, v),
+            _build_observer(v),
+            self.setpoints,
+            v['control_period'],
+            v['revise_acceleration'] if self._realtime else 0.0,
+        )
+        self.counts = {
+            'commands': 0,
+            'revised_commands': 0,
+            'malformed_states': 0,
+            'rejected_setpoints': 0,
+            'stale_events': 0,
+            'saturated_commands': 0,
+        }
         self.fault = ''
         self._last_receipt: float | None = None
         self._mode = self.setpoints.mode
@@ -146,12 +277,18 @@ class SmcController(Node):
         # Depth 1: a controller that fell behind answers the newest state, never a backlog of old ones.
         lean_subscription(self, JointState, 'joint_states', self._on_state, 1)
         lean_subscription(self, JointTrajectory, 'joint_setpoint', self._on_setpoint, 10)
-        self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f"smc_controller: law={v['law']}, control_period={v['control_period']} s, "
-                               f'model mass factor {factor}')
+        self.create_timer(
+            WATCHDOG_PERIOD, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
+        self.get_logger().info(
+            f'smc_controller: law={v["law"]}, control_period={v["control_period"]} s, '
+            f'model mass factor {factor}'
+        )
 
     def _cross_check(self, v: Mapping[str, Any]) -> str | None:
-        model = getattr(self, 'model', None) or _controller_model(v['model_mass_factor'], v['model_file'])
+        model = getattr(self, 'model', None) or _controller_model(
+            v['model_mass_factor'], v['model_file']
+        )
         try:
             _build_law(model, v)
             _build_observer(v)
@@ -161,8 +298,15 @@ class SmcController(Node):
 
     def _on_change(self, names: set[str]) -> None:
         v = self.params.as_dict()
-        if names & {'law', 'control_period', 'reaching_per_period', 'loop_delay', 'k_switch',
-                    'integral_limit', 'effort_limit'}:
+        if names & {
+            'law',
+            'control_period',
+            'reaching_per_period',
+            'loop_delay',
+            'k_switch',
+            'integral_limit',
+            'effort_limit',
+        }:
             self.core.law = _build_law(self.model, v)
         if names & {'observer', 'observer_kappa', 'observer_cutoff', 'observer_jump_threshold'}:
             self.core.observer = _build_observer(v)
@@ -213,13 +357,17 @@ class SmcController(Node):
             self._report(force=True)
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
-        points = [Point(p.positions, p.velocities, p.accelerations,
-                        to_s(p.time_from_start)) for p in msg.points]
+        points = [
+            Point(p.positions, p.velocities, p.accelerations, to_s(p.time_from_start))
+            for p in msg.points
+        ]
         now = self._now()
         reason = self.setpoints.accept(msg.joint_names, points, to_s(msg.header.stamp), now)
         if reason:
             self.counts['rejected_setpoints'] += 1
-            self.get_logger().warning(f'joint_setpoint rejected: {reason}', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'joint_setpoint rejected: {reason}', throttle_duration_sec=1.0
+            )
             return
         if not self.fault:
             tau = self.core.on_setpoint(now)
@@ -240,10 +388,15 @@ class SmcController(Node):
         return True
 
     def _watchdog(self) -> None:
-        if self._last_receipt is not None and \
-                time.monotonic() - self._last_receipt > self.params.state_timeout and not self.fault:
+        if (
+            self._last_receipt is not None
+            and time.monotonic() - self._last_receipt > self.params.state_timeout
+            and not self.fault
+        ):
             self.counts['stale_events'] += 1
-            self._set_fault(f'stale joint_states: none for {self.params.state_timeout} s, commands stopped')
+            self._set_fault(
+                f'stale joint_states: none for {self.params.state_timeout} s, commands stopped'
+            )
         self._ticks += 1
         if self._ticks % DIAGNOSTICS_EVERY == 0:
             self._report()
@@ -251,23 +404,37 @@ class SmcController(Node):
     def _report(self, force: bool = False) -> None:
         """/diagnostics: throttled, or at once when `force` (a change of mode)."""
         info = self.core.law.last
-        values: dict[str, Any] = {'law': self.params.law, 'mode': self.setpoints.mode,
-                                  'fault': self.fault or 'none', **self.core.counts, **self.counts,
-                                  'observer_jumps': self.core.observer.jumps,
-                                  'hold_recaptures': self.setpoints.recaptures}
+        values: dict[str, Any] = {
+            'law': self.params.law,
+            'mode': self.setpoints.mode,
+            'fault': self.fault or 'none',
+            **self.core.counts,
+            **self.counts,
+            'observer_jumps': self.core.observer.jumps,
+            'hold_recaptures': self.setpoints.recaptures,
+        }
         if info is not None:
-            values.update(z=np.round(info.z, 6).tolist(), error=np.round(info.e, 6).tolist(),
-                          saturated=info.saturated.astype(int).tolist(), sigma=info.sigma)
+            values.update(
+                z=np.round(info.z, 6).tolist(),
+                error=np.round(info.e, 6).tolist(),
+                saturated=info.saturated.astype(int).tolist(),
+                sigma=info.sigma,
+            )
         if self.fault:
             level, text = ERROR, self.fault
         elif self._last_receipt is None:
             level, text = WARN, 'waiting for joint_states'
         elif info is not None and info.saturated.any():
-            level, text = WARN, f'torque saturated on joints {np.nonzero(info.saturated)[0].tolist()}'
+            level, text = (
+                WARN,
+                f'torque saturated on joints {np.nonzero(info.saturated)[0].tolist()}',
+            )
         else:
             level, text = OK, f'tracking ({self.setpoints.mode})'
         if self._last_receipt is not None and self._realtime:
-            level, text, values = with_loop_status(level, text, values, self.loop.status(time.monotonic()))
+            level, text, values = with_loop_status(
+                level, text, values, self.loop.status(time.monotonic())
+            )
         self._diag.publish(level, text, values, force=force)
 
 

@@ -15,13 +15,14 @@ K tau0 + delta (5.3) is the plant's business. Made for continuous time: its
 loop gain (sigma ~ 1.4e3 for every joint) is far above what a sampled loop
 of 1-5 kHz supports on the wrist (inertia ~5e-3 kg m^2), see DiscreteSMC.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from raptor_control.law import ControlInfo, as_diagonal, checked_inputs, saturate
+from raptor_control.law import as_diagonal, checked_inputs, ControlInfo, saturate
 from raptor_dynamics.model import RaptorModel
 
 
@@ -52,19 +53,27 @@ class ThesisGains:
             if not np.isfinite(value) or value <= 0.0:
                 raise ValueError(f'{name}: must be finite and > 0, got {value}')
         if np.any(self.H < self.h0):
-            raise ValueError(f'H: every h_i must be >= h0 = {self.h0} (5.31), got {self.H.tolist()}')
+            raise ValueError(
+                f'H: every h_i must be >= h0 = {self.h0} (5.31), got {self.H.tolist()}'
+            )
         if np.any(self.L < self.l0):
-            raise ValueError(f'L: every l_i must be >= l0 = {self.l0} (5.30), got {self.L.tolist()}')
+            raise ValueError(
+                f'L: every l_i must be >= l0 = {self.l0} (5.30), got {self.L.tolist()}'
+            )
 
 
 class ThesisSMC:
     """tau0 = -L z - sigma H psi(z) with the controller's own (possibly wrong) model."""
 
-    def __init__(self, model: RaptorModel, gains: ThesisGains | None = None, effort_limit=None) -> None:
+    def __init__(
+        self, model: RaptorModel, gains: ThesisGains | None = None, effort_limit=None
+    ) -> None:
         """effort_limit [N m]: None = the thesis law unlimited; else tau0 is clipped to +-limit."""
         self.model = model
         self.gains = gains or ThesisGains()
-        self.effort_limit = None if effort_limit is None else as_diagonal('effort_limit', effort_limit)
+        self.effort_limit = (
+            None if effort_limit is None else as_diagonal('effort_limit', effort_limit)
+        )
         self.last: ControlInfo | None = None
 
     def reset(self) -> None:
@@ -76,7 +85,8 @@ class ThesisSMC:
 
     def update(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
         """Torque tau0 [N m] for the measured (q [rad], qd [rad/s]) and the desired trajectory;
-        `period` is not used (a continuous-time law, the same interface as DiscreteSMC)."""
+        `period` is not used (a continuous-time law, the same interface as DiscreteSMC).
+        """
         q, qd, q_des, qd_des, qdd_des = checked_inputs(q, qd, q_des, qd_des, qdd_des)
         g, m = self.gains, self.model
         e1 = q - q_des
@@ -85,10 +95,16 @@ class ThesisSMC:
         alpha_dot = -g.A * (qd - qd_des) + qdd_des
         phi = -m.friction(qd) - m.gravity(q) - m.mass_matrix(q) @ alpha_dot
         psi = (1.0 + g.eps1) * np.tanh(z / g.eps2)
-        sigma = np.sqrt(q.size) / (g.k0 * g.h0) * (
-            g.P + np.linalg.norm(phi - m.coriolis_matrix(q, qd) @ alpha) + g.rho)
+        sigma = (
+            np.sqrt(q.size)
+            / (g.k0 * g.h0)
+            * (g.P + np.linalg.norm(phi - m.coriolis_matrix(q, qd) @ alpha) + g.rho)
+        )
         tau0 = -g.L * z - sigma * g.H * psi
-        tau, saturated = (tau0, np.zeros(q.size, bool)) if self.effort_limit is None \
+        tau, saturated = (
+            (tau0, np.zeros(q.size, bool))
+            if self.effort_limit is None
             else saturate(tau0, self.effort_limit)
+        )
         self.last = ControlInfo(e=e1, z=z, tau_unsat=tau0, saturated=saturated, sigma=float(sigma))
         return tau

@@ -13,12 +13,13 @@ there too with the valves' flow-pressure slope added to the controller model's v
 Per run: <name>.json (metrics) and <name>_angles.png,
 <name>_velocities.png (desired vs actual, thesis figures 7.12-7.13); summary.json.
 """
+
 from __future__ import annotations
 
 import argparse
 import json
-import time
 from pathlib import Path
+import time
 
 import matplotlib
 
@@ -27,8 +28,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from raptor_control.law import make_law  # noqa: E402
-from raptor_control.scenarios import Run, metrics, run_continuous, run_sampled  # noqa: E402
-from raptor_control.trajectory import Q_FINAL, MinimumJerkMove  # noqa: E402
+from raptor_control.scenarios import metrics, Run, run_continuous, run_sampled  # noqa: E402
+from raptor_control.trajectory import MinimumJerkMove, Q_FINAL  # noqa: E402
 from raptor_description.config import load_config  # noqa: E402
 from raptor_dynamics.disturbance import thesis_disturbance  # noqa: E402
 from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics, valve_aware_config  # noqa: E402
@@ -43,11 +44,13 @@ THESIS_SAMPLED_T_END = 0.2  # [s] the sampled thesis law has diverged long befor
 def plot_run(run: Run, title: str, path_stem: Path) -> list[Path]:
     """Desired vs actual joint angles and velocities (with their errors); returns the PNG paths."""
     paths = []
-    for key, actual, desired, unit in (('angles', run.q, run.q_des, 'rad'),
-                                       ('velocities', run.qd, run.qd_des, 'rad/s')):
+    for key, actual, desired, unit in (
+        ('angles', run.q, run.q_des, 'rad'),
+        ('velocities', run.qd, run.qd_des, 'rad/s'),
+    ):
         fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
         for j in range(6):
-            line, = top.plot(run.t, actual[:, j], label=f'joint {j + 1}')
+            (line,) = top.plot(run.t, actual[:, j], label=f'joint {j + 1}')
             top.plot(run.t, desired[:, j], '--', color=line.get_color(), linewidth=1)
             bottom.plot(run.t, 1e3 * (actual[:, j] - desired[:, j]), color=line.get_color())
         top.set_ylabel(f'{key[:-1] if key == "angles" else "velocity"} [{unit}]')
@@ -67,61 +70,115 @@ def plot_run(run: Run, title: str, path_stem: Path) -> list[Path]:
 
 def ideal_torque(truth: RaptorModel, desired, t_end: float) -> dict:
     """Peak and total variation per second of the command that tracks `desired` exactly,
-    (inverse dynamics - disturbance) / K at 1 kHz: the floor under any law's torque TV."""
+    (inverse dynamics - disturbance) / K at 1 kHz: the floor under any law's torque TV.
+    """
     t = np.arange(int(round(t_end / PLANT_DT)) + 1) * PLANT_DT
-    tau = np.array([(truth.inverse_dynamics(*desired(tk)) - thesis_disturbance(tk)) / ACTUATOR_GAIN for tk in t])
-    return {'peak_torque_Nm': np.max(np.abs(tau), axis=0).tolist(),
-            'torque_tv_per_s_Nm_s': (np.abs(np.diff(tau, axis=0)).sum(axis=0) / t_end).tolist()}
+    tau = np.array(
+        [
+            (truth.inverse_dynamics(*desired(tk)) - thesis_disturbance(tk)) / ACTUATOR_GAIN
+            for tk in t
+        ]
+    )
+    return {
+        'peak_torque_Nm': np.max(np.abs(tau), axis=0).tolist(),
+        'torque_tv_per_s_Nm_s': (np.abs(np.diff(tau, axis=0)).sum(axis=0) / t_end).tolist(),
+    }
 
 
 def make_plant(truth: RaptorModel, actuator: str) -> FixedStepPlant | HydraulicPlant:
     """The 1 kHz plant with K and the thesis disturbance: the ideal torque source or the hydraulic valves."""
     if actuator.startswith('hydraulic'):
-        plant = HydraulicPlant(truth, load_hydraulics(truth.cfg), PLANT_DT, actuator_gain=ACTUATOR_GAIN,
-                               disturbance=thesis_disturbance)
+        plant = HydraulicPlant(
+            truth,
+            load_hydraulics(truth.cfg),
+            PLANT_DT,
+            actuator_gain=ACTUATOR_GAIN,
+            disturbance=thesis_disturbance,
+        )
     else:
-        plant = FixedStepPlant(truth, PLANT_DT, actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
+        plant = FixedStepPlant(
+            truth, PLANT_DT, actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance
+        )
     plant.reset(truth.q_init)
     return plant
 
 
-def run_all(out: Path, rates: list[float], mass_errors: list[float], move: float, settle: float,
-            actuators: tuple[str, ...] = ('ideal',)) -> dict:
+def run_all(
+    out: Path,
+    rates: list[float],
+    mass_errors: list[float],
+    move: float,
+    settle: float,
+    actuators: tuple[str, ...] = ('ideal',),
+) -> dict:
     """Run every scenario, write JSON and PNG into out; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
     truth = RaptorModel.default()
     desired = MinimumJerkMove(truth.q_init, Q_FINAL, move)
     t_end = move + settle
-    summary: dict = {'trajectory': f'minimum-jerk qinit -> qfinal over {move} s, then {settle} s hold',
-                     'actuator_gain': ACTUATOR_GAIN, 'disturbance': '0.1 sin(t) N m on every joint',
-                     'runs': {}}
+    summary: dict = {
+        'trajectory': f'minimum-jerk qinit -> qfinal over {move} s, then {settle} s hold',
+        'actuator_gain': ACTUATOR_GAIN,
+        'disturbance': '0.1 sin(t) N m on every joint',
+        'runs': {},
+    }
 
     def record(name: str, run: Run, title: str, extra: dict, started: float) -> None:
         m = {**extra, **metrics(run), 'wall_time_s': time.monotonic() - started}
         (out / f'{name}.json').write_text(json.dumps(m, indent=2))
         plot_run(run, title, out / name)
         summary['runs'][name] = m
-        print(f'{name}: max RMS error {max(m["rms_error_rad"]):.2e} rad, '
-              f'max torque TV {max(m["torque_tv_per_s_Nm_s"]):.1f} N m/s ({m["wall_time_s"]:.1f} s)', flush=True)
+        print(
+            f'{name}: max RMS error {max(m["rms_error_rad"]):.2e} rad, '
+            f'max torque TV {max(m["torque_tv_per_s_Nm_s"]):.1f} N m/s ({m["wall_time_s"]:.1f} s)',
+            flush=True,
+        )
 
     summary['ideal_torque'] = ideal_torque(truth, desired, t_end)
     started = time.monotonic()
     print('thesis law, continuous time (Radau)...', flush=True)
-    run = run_continuous(make_law('thesis', RaptorModel.default(), PLANT_DT), truth, desired, t_end,
-                         actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
-    record('thesis_continuous', run, 'ThesisSMC, continuous time',
-           {'law': 'thesis', 'simulation': 'Radau reference, sampled at 1 kHz'}, started)
+    run = run_continuous(
+        make_law('thesis', RaptorModel.default(), PLANT_DT),
+        truth,
+        desired,
+        t_end,
+        actuator_gain=ACTUATOR_GAIN,
+        disturbance=thesis_disturbance,
+    )
+    record(
+        'thesis_continuous',
+        run,
+        'ThesisSMC, continuous time',
+        {'law': 'thesis', 'simulation': 'Radau reference, sampled at 1 kHz'},
+        started,
+    )
     started = time.monotonic()
     print('thesis law, sampled at 1 kHz...', flush=True)
-    plant = FixedStepPlant(truth, PLANT_DT, actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance)
+    plant = FixedStepPlant(
+        truth, PLANT_DT, actuator_gain=ACTUATOR_GAIN, disturbance=thesis_disturbance
+    )
     plant.reset(truth.q_init)
-    run = run_sampled(make_law('thesis', RaptorModel.default(), PLANT_DT), plant, desired,
-                      THESIS_SAMPLED_T_END, PLANT_DT)
-    record('thesis_sampled_1000hz', run, 'ThesisSMC sampled at 1 kHz (diverges)',
-           {'law': 'thesis', 'rate_hz': 1000.0,
-            'error_above_0.1rad_at_s': float(run.t[np.argmax(np.max(np.abs(run.q - run.q_des), axis=1) > 0.1)]),
-            'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz with end stops, ZOH'},
-           started)
+    run = run_sampled(
+        make_law('thesis', RaptorModel.default(), PLANT_DT),
+        plant,
+        desired,
+        THESIS_SAMPLED_T_END,
+        PLANT_DT,
+    )
+    record(
+        'thesis_sampled_1000hz',
+        run,
+        'ThesisSMC sampled at 1 kHz (diverges)',
+        {
+            'law': 'thesis',
+            'rate_hz': 1000.0,
+            'error_above_0.1rad_at_s': float(
+                run.t[np.argmax(np.max(np.abs(run.q - run.q_des), axis=1) > 0.1)]
+            ),
+            'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz with end stops, ZOH',
+        },
+        started,
+    )
     for actuator, rate, err in ((a, r, e) for a in actuators for r in rates for e in mass_errors):
         suffix = '' if actuator == 'ideal' else f'_{actuator}'
         name = f'discrete_{rate:g}hz_mass{100 * err:+.0f}pct{suffix}'
@@ -133,16 +190,36 @@ def run_all(out: Path, rates: list[float], mass_errors: list[float], move: float
         law = make_law('discrete', model, 1.0 / rate)
         plant = make_plant(truth, actuator)
         print(f'{name}...', flush=True)
-        run = run_sampled(law, plant, desired, t_end, 1.0 / rate,
-                          progress=lambda t: print(f'  t = {t:.1f} s', flush=True))
-        extra = {'law': 'discrete', 'rate_hz': rate, 'model_mass_error': err, 'actuator': actuator,
-                 'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz, ZOH'
-                 + (', through the hydraulic valves' if suffix else '')}
+        run = run_sampled(
+            law,
+            plant,
+            desired,
+            t_end,
+            1.0 / rate,
+            progress=lambda t: print(f'  t = {t:.1f} s', flush=True),
+        )
+        extra = {
+            'law': 'discrete',
+            'rate_hz': rate,
+            'model_mass_error': err,
+            'actuator': actuator,
+            'simulation': f'FixedStepPlant {1 / PLANT_DT:g} Hz, ZOH'
+            + (', through the hydraulic valves' if suffix else ''),
+        }
         if suffix:
             extra['relief_hits'] = plant.valves.relief_hits
-        record(name, run, f'DiscreteSMC {rate:g} Hz, model mass {100 * err:+.0f} %'
-               + {'ideal': '', 'hydraulic': ', hydraulic valves',
-                  'hydraulic_aware': ', hydraulic valves, slope in the model'}[actuator], extra, started)
+        record(
+            name,
+            run,
+            f'DiscreteSMC {rate:g} Hz, model mass {100 * err:+.0f} %'
+            + {
+                'ideal': '',
+                'hydraulic': ', hydraulic valves',
+                'hydraulic_aware': ', hydraulic valves, slope in the model',
+            }[actuator],
+            extra,
+            started,
+        )
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
     return summary
 
@@ -151,21 +228,37 @@ def main(argv: list[str] | None = None) -> None:
     """Command line entry."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--out', type=Path, default=Path('out/tracking_scenario'))
-    ap.add_argument('--rates', type=float, nargs='+', default=[100.0], help='DiscreteSMC rates [Hz] '
-                    '(default: the live loop rate)')
-    ap.add_argument('--mass-errors', type=float, nargs='+', default=[-0.2, 0.0, 0.2],
-                    help='controller model mass error, fraction')
+    ap.add_argument(
+        '--rates',
+        type=float,
+        nargs='+',
+        default=[100.0],
+        help='DiscreteSMC rates [Hz] (default: the live loop rate)',
+    )
+    ap.add_argument(
+        '--mass-errors',
+        type=float,
+        nargs='+',
+        default=[-0.2, 0.0, 0.2],
+        help='controller model mass error, fraction',
+    )
     ap.add_argument('--move', type=float, default=10.0, help='duration of the move [s]')
     ap.add_argument('--settle', type=float, default=2.0, help='hold after the move [s]')
-    ap.add_argument('--actuators', nargs='+', choices=('ideal', 'hydraulic', 'hydraulic_aware'),
-                    default=['ideal', 'hydraulic', 'hydraulic_aware'],
-                    help='DiscreteSMC runs on the ideal torque source, on the hydraulic valves, and there with '
-                    'the valve slope in the controller model')
+    ap.add_argument(
+        '--actuators',
+        nargs='+',
+        choices=('ideal', 'hydraulic', 'hydraulic_aware'),
+        default=['ideal', 'hydraulic', 'hydraulic_aware'],
+        help='DiscreteSMC runs on the ideal torque source, on the hydraulic valves, and there with '
+        'the valve slope in the controller model',
+    )
     a = ap.parse_args(argv)
     for rate in a.rates:
         ratio = 1.0 / (rate * PLANT_DT)
         if rate <= 0 or abs(ratio - round(ratio)) > 1e-9:
-            ap.error(f'--rates: {rate} Hz is not an integer divisor of the plant rate {1 / PLANT_DT:g} Hz')
+            ap.error(
+                f'--rates: {rate} Hz is not an integer divisor of the plant rate {1 / PLANT_DT:g} Hz'
+            )
     run_all(a.out, a.rates, a.mass_errors, a.move, a.settle, tuple(a.actuators))
 
 

@@ -1,4 +1,5 @@
 """Smooth joint-space moves for the tracking scenarios (pure core)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -1,11 +1,12 @@
 """DiscreteSMC on the hydraulic valves (tracking scenario's hydraulic runs): what the valves cost."""
+
 import numpy as np
 import pytest
 
 from raptor_control.law import make_law
 from raptor_control.scenarios import metrics, run_sampled
 from raptor_control.tracking_scenario import make_plant
-from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
+from raptor_control.trajectory import MinimumJerkMove, Q_FINAL
 from raptor_description.config import load_config
 from raptor_dynamics.hydraulics import load_hydraulics, valve_aware_config
 from raptor_dynamics.model import RaptorModel
@@ -17,9 +18,11 @@ def worst_rms():
     desired = MinimumJerkMove(truth.q_init, Q_FINAL, 4.0)
     aware = valve_aware_config(load_config(), load_hydraulics(load_config()))
     out = {}
-    for name, actuator, model in (('ideal', 'ideal', RaptorModel.default()),
-                                  ('hydraulic', 'hydraulic', RaptorModel.default()),
-                                  ('aware', 'hydraulic', RaptorModel.from_config(aware))):
+    for name, actuator, model in (
+        ('ideal', 'ideal', RaptorModel.default()),
+        ('hydraulic', 'hydraulic', RaptorModel.default()),
+        ('aware', 'hydraulic', RaptorModel.from_config(aware)),
+    ):
         plant = make_plant(truth, actuator)
         run = run_sampled(make_law('discrete', model, 0.01), plant, desired, 5.0, 0.01)
         assert run.t[-1] == pytest.approx(4.99)  # ran to the end (no divergence stop)

@@ -1,12 +1,13 @@
 """ThesisSMC and DiscreteSMC on the thesis' qinit -> qfinal move (K = 0.8, 0.1 sin t disturbance)."""
+
 import numpy as np
 import pytest
 
-from raptor_control.discrete_smc import DiscreteGains, DiscreteSMC, design_gains, sampled_inertia
+from raptor_control.discrete_smc import design_gains, DiscreteGains, DiscreteSMC, sampled_inertia
 from raptor_control.law import make_law
 from raptor_control.scenarios import hold, metrics, run_continuous, run_sampled
 from raptor_control.thesis_smc import ThesisGains, ThesisSMC
-from raptor_control.trajectory import Q_FINAL, MinimumJerkMove
+from raptor_control.trajectory import MinimumJerkMove, Q_FINAL
 from raptor_description.config import load_config
 from raptor_dynamics.disturbance import thesis_disturbance
 from raptor_dynamics.model import RaptorModel, scaled_mass_config
@@ -27,13 +28,21 @@ def plant() -> FixedStepPlant:
 
 def discrete_run(rate: float, mass_factor: float):
     model = RaptorModel.from_config(scaled_mass_config(load_config(), mass_factor))
-    return run_sampled(make_law('discrete', model, 1.0 / rate), plant(), DESIRED, T_END, 1.0 / rate)
+    return run_sampled(
+        make_law('discrete', model, 1.0 / rate), plant(), DESIRED, T_END, 1.0 / rate
+    )
 
 
 @pytest.fixture(scope='module')
 def thesis_continuous():
-    run = run_continuous(ThesisSMC(RaptorModel.default()), TRUTH, DESIRED, T_END,
-                         actuator_gain=K, disturbance=thesis_disturbance)
+    run = run_continuous(
+        ThesisSMC(RaptorModel.default()),
+        TRUTH,
+        DESIRED,
+        T_END,
+        actuator_gain=K,
+        disturbance=thesis_disturbance,
+    )
     return metrics(run)
 
 
@@ -54,11 +63,15 @@ def test_thesis_law_sampled_at_1khz_diverges(thesis_sampled_1khz):
     err = np.max(np.abs(run.q - run.q_des), axis=1)
     torque = np.max(np.abs(run.tau_cmd), axis=1)
     early = run.t <= 0.05
-    print(f'ThesisSMC at 1 kHz: error {err[early].max():.3g} rad, torque {torque[early].max():.3g} N m '
-          f'within 50 ms, stopped at t = {run.t[-1]:.3f} s')
+    print(
+        f'ThesisSMC at 1 kHz: error {err[early].max():.3g} rad, torque {torque[early].max():.3g} N m '
+        f'within 50 ms, stopped at t = {run.t[-1]:.3f} s'
+    )
     assert err[0] < 1e-9 and err[early].max() > 0.1
     assert torque[early].max() > 1e4
-    assert err[-1] > 1.0  # not a transient: still radians off at 0.2 s, pinned against the end stops
+    assert (
+        err[-1] > 1.0
+    )  # not a transient: still radians off at 0.2 s, pinned against the end stops
 
 
 @pytest.mark.parametrize('mass_factor', [0.8, 1.2])
@@ -80,7 +93,9 @@ def test_discrete_law_500hz_robust_and_smooth(mass_factor, thesis_continuous, th
 def test_discrete_law_200hz_stable(mass_factor):
     run = discrete_run(200.0, mass_factor)
     m = metrics(run)
-    print(f'DiscreteSMC 200 Hz, mass x{mass_factor}: RMS {m["rms_error_rad"]}, max {m["max_error_rad"]}')
+    print(
+        f'DiscreteSMC 200 Hz, mass x{mass_factor}: RMS {m["rms_error_rad"]}, max {m["max_error_rad"]}'
+    )
     assert run.t[-1] == pytest.approx(T_END - 1 / 200.0)
     assert max(m['max_error_rad']) < 1e-2
     assert np.max(np.abs(run.q[-1] - run.q_des[-1])) < 1e-4  # settled after the move
@@ -100,9 +115,11 @@ def test_discrete_law_saturates_and_reports():
 
 
 def test_discrete_law_holds_pose_and_integral_removes_the_k_error():
-    run = run_sampled(make_law('discrete', RaptorModel.default(), 0.002), plant(), hold(TRUTH.q_init), 3.0, 0.002)
+    run = run_sampled(
+        make_law('discrete', RaptorModel.default(), 0.002), plant(), hold(TRUTH.q_init), 3.0, 0.002
+    )
     err = np.max(np.abs(run.q - TRUTH.q_init), axis=1)
-    assert err.max() < 1e-3          # sag while the integral builds up the missing 20 % of gravity
+    assert err.max() < 1e-3  # sag while the integral builds up the missing 20 % of gravity
     assert err[-1] < 2e-5
 
 
@@ -125,18 +142,36 @@ def test_loop_delay_cap_keeps_a_delayed_loop_stable():
     """A torque applied 20 ms after its sample (hops and scheduling of a loaded live graph):
     the 500 Hz design without the cap (omega_z tau_d = 3) diverges; with loop_delay = 20 ms
     (omega_z = 25/s, as sim.sh sets it) it tracks the first 3 s of the move; its error here is
-    mostly the uncompensated K = 0.8, which the slower integral removes later."""
+    mostly the uncompensated K = 0.8, which the slower integral removes later.
+    """
     delay, t_end = 0.02, 3.0
-    assert design_gains(0.002, loop_delay=delay).lam_z + 5.0 / design_gains(0.002, loop_delay=delay).phi \
-        == pytest.approx(0.5 / delay)
-    uncapped = run_sampled(make_law('discrete', TRUTH, 0.002), plant(), DESIRED, t_end, 0.002,
-                           diverged=1.0, loop_delay=delay)
-    capped = run_sampled(make_law('discrete', TRUTH, 0.002, loop_delay=delay), plant(), DESIRED, t_end, 0.002,
-                         diverged=1.0, loop_delay=delay)
+    assert design_gains(0.002, loop_delay=delay).lam_z + 5.0 / design_gains(
+        0.002, loop_delay=delay
+    ).phi == pytest.approx(0.5 / delay)
+    uncapped = run_sampled(
+        make_law('discrete', TRUTH, 0.002),
+        plant(),
+        DESIRED,
+        t_end,
+        0.002,
+        diverged=1.0,
+        loop_delay=delay,
+    )
+    capped = run_sampled(
+        make_law('discrete', TRUTH, 0.002, loop_delay=delay),
+        plant(),
+        DESIRED,
+        t_end,
+        0.002,
+        diverged=1.0,
+        loop_delay=delay,
+    )
     err_uncapped = np.max(np.abs(uncapped.q - uncapped.q_des))
     err_capped = np.max(np.abs(capped.q - capped.q_des))
-    print(f'20 ms loop delay: max error {err_uncapped:.3g} rad uncapped (to t = {uncapped.t[-1]:.2f} s), '
-          f'{err_capped:.3g} rad capped')
+    print(
+        f'20 ms loop delay: max error {err_uncapped:.3g} rad uncapped (to t = {uncapped.t[-1]:.2f} s), '
+        f'{err_capped:.3g} rad capped'
+    )
     assert err_uncapped > 0.1
     assert capped.t[-1] == pytest.approx(t_end - 0.002) and err_capped < 0.03
     with pytest.raises(ValueError, match='loop_delay'):
@@ -148,7 +183,7 @@ def test_sampled_inertia_limits():
     b = TRUTH.viscous_friction
     assert np.allclose(sampled_inertia(d, np.zeros(6), 0.002), d)
     ds = sampled_inertia(d, b, 0.002)
-    assert ds[5, 5] == pytest.approx(b[5] * 0.002, rel=1e-6)    # wrist: friction-dominated, B dt
+    assert ds[5, 5] == pytest.approx(b[5] * 0.002, rel=1e-6)  # wrist: friction-dominated, B dt
     assert ds[1, 1] == pytest.approx(d[1, 1] + b[1] * 0.001, rel=1e-4)  # shoulder: D + B dt / 2
     assert np.allclose(ds - np.diag(np.diag(ds)), d - np.diag(np.diag(d)))
 
@@ -163,7 +198,9 @@ def test_thesis_law_matches_hand_computation():
     z = qd - alpha
     alpha_dot = -10 * (qd - qd_des) + qdd_des
     phi = -50 * qd - model.gravity(q) - model.mass_matrix(q) @ alpha_dot
-    sigma = np.sqrt(6) / 0.75 * (10 + np.linalg.norm(phi - model.coriolis_matrix(q, qd) @ alpha) + 1)
+    sigma = (
+        np.sqrt(6) / 0.75 * (10 + np.linalg.norm(phi - model.coriolis_matrix(q, qd) @ alpha) + 1)
+    )
     assert np.allclose(tau, -2 * z - sigma * 2 * 1.1 * np.tanh(z / 0.1), rtol=1e-12)
     assert law.last.sigma == pytest.approx(sigma) and np.allclose(law.last.z, z)
     with pytest.raises(ValueError, match='h0'):
@@ -175,12 +212,15 @@ def test_thesis_law_matches_hand_computation():
 @pytest.mark.parametrize('joint, step', [(0, 1.5), (2, -1.0), (5, 2.5)])
 def test_discrete_law_approaches_a_far_setpoint_within_the_velocity_limit(joint, step):
     """A setpoint step (or a resync) far from the arm: the joint runs there at no more than its
-    velocity limit (10 % margin for the reaching transient), and arrives."""
+    velocity limit (10 % margin for the reaching transient), and arrives.
+    """
     target = TRUTH.q_init.copy()
     target[joint] += step
     p = FixedStepPlant(TRUTH, 1e-3)
     p.reset(TRUTH.q_init)
-    run = run_sampled(make_law('discrete', TRUTH, 0.01, loop_delay=0.02), p, hold(target), 5.0, 0.01)
+    run = run_sampled(
+        make_law('discrete', TRUTH, 0.01, loop_delay=0.02), p, hold(target), 5.0, 0.01
+    )
     limit = TRUTH.velocity_limit
     assert np.max(np.abs(run.qd[:, joint])) <= 1.1 * limit[joint]
     assert np.max(np.abs(run.qd[:, joint])) >= 0.9 * limit[joint]  # it does use the speed it has

@@ -1,10 +1,11 @@
 """smc_controller as its own process: against sim_plant, against a probe plant, in lock-step."""
+
 import os
 import signal
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
@@ -13,12 +14,12 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_control.law import make_law
 from raptor_control.scenarios import hold, run_sampled
+from raptor_description.config import load_config
+from raptor_description.joint_order import joint_vector
 from raptor_description.ros import ERROR as _ERROR
 from raptor_description.ros import level_value
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
-from raptor_description.joint_order import joint_vector
-from raptor_description.config import load_config
 
 NAMES = [f'raptor_joint{i}' for i in range(1, 7)]
 Q_INIT = RaptorModel.default().q_init
@@ -41,10 +42,18 @@ class Probe:
         self.ros, self.ns = ros, ns
         self.states, self.efforts, self.diags = [], [], []
         n = ros.node
-        n.create_subscription(JointState, f'{ns}/joint_states',
-                              lambda m: self.states.append((time.monotonic(), m)), DEPTH)
-        n.create_subscription(Float64MultiArray, f'{ns}/effort_cmd',
-                              lambda m: self.efforts.append((time.monotonic(), m)), DEPTH)
+        n.create_subscription(
+            JointState,
+            f'{ns}/joint_states',
+            lambda m: self.states.append((time.monotonic(), m)),
+            DEPTH,
+        )
+        n.create_subscription(
+            Float64MultiArray,
+            f'{ns}/effort_cmd',
+            lambda m: self.efforts.append((time.monotonic(), m)),
+            DEPTH,
+        )
         n.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 50)
         self.setpoint_pub = n.create_publisher(JointTrajectory, f'{ns}/joint_setpoint', 10)
 
@@ -52,8 +61,15 @@ class Probe:
         """(probe arrival time, level, message, values, controller stamp [s])."""
         for s in msg.status:
             if s.name == f'{self.ns}/smc_controller':
-                self.diags.append((time.monotonic(), level_value(s.level), s.message,
-                                   {kv.key: kv.value for kv in s.values}, stamp_s(msg)))
+                self.diags.append(
+                    (
+                        time.monotonic(),
+                        level_value(s.level),
+                        s.message,
+                        {kv.key: kv.value for kv in s.values},
+                        stamp_s(msg),
+                    )
+                )
 
     def send_setpoint(self, q, qd=()):
         msg = JointTrajectory(joint_names=NAMES)
@@ -94,14 +110,18 @@ def test_malformed_duplicate_and_position_only_states(ros):
         k += 1
     ros.spin_for(0.2)
     n0 = len(probe.efforts)
-    for k in range(k, k + 20):  # position only -> the observer's velocity is used; one command each
+    for k in range(
+        k, k + 20
+    ):  # position only -> the observer's velocity is used; one command each
         send(k, Q_INIT)
         ros.spin_until(lambda: len(probe.efforts) == n0 + 1, 2, 'the command for this state')
         n0 += 1
     n0 -= 20
     send(k, Q_INIT)  # duplicate stamp: no command
     send(k + 1, [np.nan] + list(Q_INIT[1:]))  # malformed: no command, ERROR
-    ros.spin_until(lambda: probe.diags and probe.diags[-1][1] == ERROR, 3, 'ERROR for malformed state')
+    ros.spin_until(
+        lambda: probe.diags and probe.diags[-1][1] == ERROR, 3, 'ERROR for malformed state'
+    )
     assert 'malformed' in probe.diags[-1][2]
     send(k + 2, Q_INIT, velocity=[0.0] * 5)  # wrong velocity length
     send(k + 3, Q_INIT, names=NAMES[::-1][:5] + ['bogus'])
@@ -119,9 +139,18 @@ def test_malformed_duplicate_and_position_only_states(ros):
 
     def set_param(name, value, kind):
         pv = ParameterValue(type=kind)
-        setattr(pv, {ParameterType.PARAMETER_DOUBLE: 'double_value', ParameterType.PARAMETER_STRING:
-                     'string_value', ParameterType.PARAMETER_DOUBLE_ARRAY: 'double_array_value'}[kind], value)
-        future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+        setattr(
+            pv,
+            {
+                ParameterType.PARAMETER_DOUBLE: 'double_value',
+                ParameterType.PARAMETER_STRING: 'string_value',
+                ParameterType.PARAMETER_DOUBLE_ARRAY: 'double_array_value',
+            }[kind],
+            value,
+        )
+        future = client.call_async(
+            SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
+        )
         ros.spin_until(future.done, 5, f'set {name}')
         return future.result().results[0]
 
@@ -147,7 +176,9 @@ def test_stale_setpoint_and_stale_states_with_a_probe_plant(ros):
         pub.publish(msg)
 
     timer = ros.node.create_timer(0.01, send_state)
-    ros.spin_until(lambda: probe.efforts and probe.diags and probe.diags[-1][1] != ERROR, 10, 'commands')
+    ros.spin_until(
+        lambda: probe.efforts and probe.diags and probe.diags[-1][1] != ERROR, 10, 'commands'
+    )
     target = Q_INIT + 0.2
     probe.send_setpoint(target)
     ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'setpoint', 5, 'setpoint mode')
@@ -177,7 +208,9 @@ def assert_commands_stopped(ros, probe: Probe) -> None:
     pair runs ahead of it, seconds on a loaded machine), so it first waits up to 5 s for 0.3 s
     without one; a controller that kept commanding never gets there.
     """
-    ros.spin_until(lambda: time.monotonic() - probe.efforts[-1][0] > 0.3, 5.0, 'effort_cmd to stop')
+    ros.spin_until(
+        lambda: time.monotonic() - probe.efforts[-1][0] > 0.3, 5.0, 'effort_cmd to stop'
+    )
     n_efforts = len(probe.efforts)
     ros.spin_for(0.3)
     assert len(probe.efforts) == n_efforts
@@ -186,8 +219,18 @@ def assert_commands_stopped(ros, probe: Probe) -> None:
 def test_lockstep_closed_loop_with_sim_plant(ros):
     """Lock-step (deterministic whatever the machine load): hold, track a setpoint stream, stale rules."""
     probe = Probe(ros)
-    plant = ros.start(['sim_plant', '--ros-args', '-r', '__ns:=/raptor', '-p', 'clock_mode:=lockstep',
-                       '-p', 'actuator_gain:=0.8'])
+    plant = ros.start(
+        [
+            'sim_plant',
+            '--ros-args',
+            '-r',
+            '__ns:=/raptor',
+            '-p',
+            'clock_mode:=lockstep',
+            '-p',
+            'actuator_gain:=0.8',
+        ]
+    )
     # Nothing paces the lock-step pair but its CPU, and discovery is slow on a loaded machine: the probe
     # must see the plant before the controller starts it (the t = 0 state is re-sent until then), and
     # the controller's endpoints before it sends setpoints or reads diagnostics (else they are lost).
@@ -195,14 +238,19 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     ctrl = start_controller(ros, 'use_sim_time:=true', 'setpoint_timeout:=0.2')
     sim_time = lambda: stamp_s(probe.states[-1][1]) if probe.states else 0.0  # noqa: E731
     ros.spin_until(lambda: sim_time() >= 0.6, 60, '0.6 s of lock-step time')
-    ros.spin_until(lambda: probe.setpoint_pub.get_subscription_count() > 0 and probe.diags and probe.efforts,
-                   30, "the controller's setpoint subscription, diagnostics and effort_cmd")
+    ros.spin_until(
+        lambda: probe.setpoint_pub.get_subscription_count() > 0 and probe.diags and probe.efforts,
+        30,
+        "the controller's setpoint subscription, diagnostics and effort_cmd",
+    )
     # 1. Holds the initial pose (no setpoint yet; K = 0.8 uncompensated) and is the batch runner's
     # loop to rounding.
     plant_model = FixedStepPlant(RaptorModel.default(), 1e-3, actuator_gain=0.8)
     plant_model.reset(Q_INIT)
     period = 0.01  # both nodes' default control_period (the 100 Hz loop)
-    run = run_sampled(make_law('discrete', RaptorModel.default(), period), plant_model, hold(Q_INIT), 0.6, period)
+    run = run_sampled(
+        make_law('discrete', RaptorModel.default(), period), plant_model, hold(Q_INIT), 0.6, period
+    )
     graph = {round(stamp_s(m) / period): arm_positions(m) for _, m in probe.states}
     compared = [np.max(np.abs(graph[k] - run.q[k])) for k in range(len(run.t)) if k in graph]
     assert len(compared) > 50 and max(compared) < 1e-6
@@ -222,28 +270,41 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
         if sim_time() >= next_send:
             start = sim_time()
             msg = JointTrajectory(joint_names=NAMES)
-            msg.header.stamp.sec, msg.header.stamp.nanosec = int(start), int(round((start % 1) * 1e9))
+            msg.header.stamp.sec, msg.header.stamp.nanosec = (
+                int(start),
+                int(round((start % 1) * 1e9)),
+            )
             for i in range(250):
                 tp = start + 0.02 * i
-                pt = JointTrajectoryPoint(positions=list(desired(tp)),
-                                          velocities=list(velocity(tp)))
-                pt.time_from_start.sec, pt.time_from_start.nanosec = divmod(20_000_000 * i, 1_000_000_000)
+                pt = JointTrajectoryPoint(
+                    positions=list(desired(tp)), velocities=list(velocity(tp))
+                )
+                pt.time_from_start.sec, pt.time_from_start.nanosec = divmod(
+                    20_000_000 * i, 1_000_000_000
+                )
                 msg.points.append(pt)
             probe.setpoint_pub.publish(msg)
             next_send, stream_end = start + 0.2, start + 4.98
         ros.spin_for(0.005)
     # Judged on every state received in the window, not on the probe's loop turns: the pair may run
     # sim time several times faster than the probe loops.
-    errors = [np.abs(arm_positions(m) - desired(stamp_s(m)))
-              for _, m in probe.states if t0 + 0.4 < stamp_s(m) <= t0 + 1.2]
+    errors = [
+        np.abs(arm_positions(m) - desired(stamp_s(m)))
+        for _, m in probe.states
+        if t0 + 0.4 < stamp_s(m) <= t0 + 1.2
+    ]
     assert probe.diags[-1][3]['mode'] == 'trajectory'
-    print(f'stream tracking: {len(errors)} states, max error per joint [rad]', np.max(errors, axis=0))
+    print(
+        f'stream tracking: {len(errors)} states, max error per joint [rad]', np.max(errors, axis=0)
+    )
     # 80 states in the window at 100 Hz; the 100 Hz design with K = 0.8 follows this 0.2 rad/s sine
     # within about 11 mrad (a diverging or stalled loop misses it by tenths of a rad).
     assert len(errors) > 40 and np.max(errors) < 0.02
     # 3. Stale setpoint -> hold within 0.1 s (sim time, the controller's stamp of its report) of the
     # expiry at stream_end + setpoint_timeout (0.2 s); the arm then stays put.
-    ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'hold', 30, 'hold after the stale setpoint')
+    ros.spin_until(
+        lambda: probe.diags[-1][3]['mode'] == 'hold', 30, 'hold after the stale setpoint'
+    )
     last_tracking = max(i for i, d in enumerate(probe.diags) if d[3]['mode'] == 'trajectory')
     held = next(d[4] for d in probe.diags[last_tracking:] if d[3]['mode'] == 'hold')
     assert 0.0 <= held - (stream_end + 0.2) < 0.1

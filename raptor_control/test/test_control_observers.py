@@ -1,4 +1,5 @@
 """Velocity observers: sine response against theory, steps, jumps, resets."""
+
 import numpy as np
 import pytest
 
@@ -45,20 +46,28 @@ def test_derivative_filter_sine(w):
         assert np.degrees(lag) == pytest.approx(11.42, abs=0.01)
 
 
-@pytest.mark.parametrize('obs', [FilteredDifference(0.5), DerivativeFilter(10.0)], ids=['fd', 'deriv'])
+@pytest.mark.parametrize(
+    'obs', [FilteredDifference(0.5), DerivativeFilter(10.0)], ids=['fd', 'deriv']
+)
 def test_step_below_threshold_stays_bounded_and_decays(obs):
     p = np.zeros(6)
     obs.update(p, DT)
     step = np.array([0.01, -0.01, 0.05, 0.0, 0.1, 0.19])
     v = np.array([obs.update(step, DT) for _ in range(2000)])
     # fd peaks at kappa * step / T; the derivative filter at wc * step / e (continuous) at most.
-    bound = 0.5 * np.abs(step) / DT if isinstance(obs, FilteredDifference) else 10.0 * np.abs(step) / np.e * 1.01
+    bound = (
+        0.5 * np.abs(step) / DT
+        if isinstance(obs, FilteredDifference)
+        else 10.0 * np.abs(step) / np.e * 1.01
+    )
     assert np.all(np.abs(v) <= bound + 1e-12)
     assert np.all(np.abs(v[-1]) < 1e-6)
     assert obs.jumps == 0
 
 
-@pytest.mark.parametrize('obs', [FilteredDifference(0.5), DerivativeFilter(10.0)], ids=['fd', 'deriv'])
+@pytest.mark.parametrize(
+    'obs', [FilteredDifference(0.5), DerivativeFilter(10.0)], ids=['fd', 'deriv']
+)
 def test_jump_reseeds_and_keeps_the_ramp_velocity(obs):
     slope = 0.5
     t = np.arange(0.0, 6.0, DT)

@@ -1,8 +1,9 @@
 """Setpoint rules of the controller: one point, multi-point ZOH, staleness, hold, rejection."""
+
 import numpy as np
 import pytest
 
-from raptor_control.setpoint import HOLD, SETPOINT, TRAJECTORY, Point, SetpointTracker
+from raptor_control.setpoint import HOLD, Point, SETPOINT, SetpointTracker, TRAJECTORY
 
 NAMES = [f'raptor_joint{i}' for i in range(1, 7)]
 LO, HI = -np.full(6, 2.0), np.full(6, 2.0)
@@ -38,10 +39,14 @@ def test_one_point_reordered_valid_until_receipt_plus_timeout():
 @pytest.mark.parametrize('stamp,time_from_start', [(0.0, 0.01), (99.99, 0.0)])
 def test_one_point_in_either_form_is_the_desired_state_from_receipt(stamp, time_from_start):
     """dls_ik's form (stamp zero: start on receipt, reached one IK period later, as a
-    joint_trajectory_controller accepts it) and the stamped form with time_from_start zero."""
+    joint_trajectory_controller accepts it) and the stamped form with time_from_start zero.
+    """
     tr = tracker(0.5)
     pos, vel = np.full(6, 0.2), np.full(6, 0.1)
-    assert tr.accept(NAMES, [Point(pos, vel, [], time_from_start)], stamp=stamp, receipt=100.0) is None
+    assert (
+        tr.accept(NAMES, [Point(pos, vel, [], time_from_start)], stamp=stamp, receipt=100.0)
+        is None
+    )
     q, qd, _ = tr.desired(5.0, 100.0, np.zeros(6))
     assert tr.mode == SETPOINT and np.allclose(q, pos) and np.allclose(qd, vel)
     tr.desired(5.0, 100.51, np.zeros(6))
@@ -60,32 +65,40 @@ def test_multi_point_with_stamp_zero_starts_on_receipt():
 
 def test_multi_point_zero_order_hold_on_state_time():
     tr = tracker(0.2)
-    pts = [Point(np.full(6, 0.1 * i), np.full(6, 0.01 * i), np.full(6, 0.001 * i), 0.5 * i) for i in (1, 2, 3)]
+    pts = [
+        Point(np.full(6, 0.1 * i), np.full(6, 0.01 * i), np.full(6, 0.001 * i), 0.5 * i)
+        for i in (1, 2, 3)
+    ]
     assert tr.accept(NAMES, pts, stamp=10.0, receipt=0.0) is None
     q, _, _ = tr.desired(10.4, 0.0, np.full(6, -0.1))
     assert tr.mode == HOLD and np.allclose(q, -0.1)  # not started yet
     for t, i in ((10.5, 1), (10.99, 1), (11.0, 2), (11.6, 3), (11.7, 3)):
         q, qd, qdd = tr.desired(t, 0.0, np.zeros(6))
         assert tr.mode == TRAJECTORY
-        assert np.allclose(q, 0.1 * i) and np.allclose(qd, 0.01 * i) and np.allclose(qdd, 0.001 * i)
+        assert (
+            np.allclose(q, 0.1 * i) and np.allclose(qd, 0.01 * i) and np.allclose(qdd, 0.001 * i)
+        )
     q, _, _ = tr.desired(11.71, 0.0, np.full(6, 0.29))
     assert tr.mode == HOLD and np.allclose(q, 0.29)
 
 
-@pytest.mark.parametrize('names, points, reason', [
-    (NAMES[:5], [Point(np.zeros(6), [], [], 0.0)], '5 names but 6 values'),
-    (NAMES[:5], [Point(np.zeros(5), [], [], 0.0)], "joints missing: ['raptor_joint6']"),
-    (NAMES[:5] + ['raptor_joint1'], [Point(np.zeros(6), [], [], 0.0)], 'given twice'),
-    (NAMES, [], 'no points'),
-    (NAMES, [Point(np.zeros(5), [], [], 0.0)], 'positions'),
-    (NAMES, [Point([np.nan] + [0.0] * 5, [], [], 0.0)], 'NaN'),
-    (NAMES, [Point(np.zeros(6), np.zeros(3), [], 0.0)], 'velocities'),
-    (NAMES, [Point(np.full(6, 2.5), [], [], 0.0)], 'limits'),
-    (NAMES, [Point(np.zeros(6), np.full(6, 1e300), [], 0.0)], 'velocity limits'),
-    (NAMES, [Point(np.zeros(6), [0, 0, 1.01, 0, 0, 0], [], 0.0)], 'velocity limits'),
-    (NAMES, [Point(np.zeros(6), [], [0, 0, 0, 0, 0, -1e6], 0.0)], 'accelerations: beyond 50'),
-    (NAMES, [Point(np.zeros(6), [], [], 1.0), Point(np.zeros(6), [], [], 1.0)], 'increasing'),
-])
+@pytest.mark.parametrize(
+    'names, points, reason',
+    [
+        (NAMES[:5], [Point(np.zeros(6), [], [], 0.0)], '5 names but 6 values'),
+        (NAMES[:5], [Point(np.zeros(5), [], [], 0.0)], "joints missing: ['raptor_joint6']"),
+        (NAMES[:5] + ['raptor_joint1'], [Point(np.zeros(6), [], [], 0.0)], 'given twice'),
+        (NAMES, [], 'no points'),
+        (NAMES, [Point(np.zeros(5), [], [], 0.0)], 'positions'),
+        (NAMES, [Point([np.nan] + [0.0] * 5, [], [], 0.0)], 'NaN'),
+        (NAMES, [Point(np.zeros(6), np.zeros(3), [], 0.0)], 'velocities'),
+        (NAMES, [Point(np.full(6, 2.5), [], [], 0.0)], 'limits'),
+        (NAMES, [Point(np.zeros(6), np.full(6, 1e300), [], 0.0)], 'velocity limits'),
+        (NAMES, [Point(np.zeros(6), [0, 0, 1.01, 0, 0, 0], [], 0.0)], 'velocity limits'),
+        (NAMES, [Point(np.zeros(6), [], [0, 0, 0, 0, 0, -1e6], 0.0)], 'accelerations: beyond 50'),
+        (NAMES, [Point(np.zeros(6), [], [], 1.0), Point(np.zeros(6), [], [], 1.0)], 'increasing'),
+    ],
+)
 def test_rejected_setpoints_change_nothing(names, points, reason):
     tr = tracker()
     assert tr.accept(NAMES, [Point(np.full(6, 0.2), [], [], 0.0)], 0.0, 0.0) is None
@@ -106,6 +119,9 @@ def test_hold_recaptures_when_the_arm_was_moved_away():
 
 def test_other_joints_in_a_setpoint_are_ignored():
     tr = tracker()
-    assert tr.accept(['raptor_jaw', *NAMES], [Point([0.05, *np.full(6, 0.2)], [], [], 0.0)], 0.0, 0.0) is None
+    assert (
+        tr.accept(['raptor_jaw', *NAMES], [Point([0.05, *np.full(6, 0.2)], [], [], 0.0)], 0.0, 0.0)
+        is None
+    )
     q, _, _ = tr.desired(0.0, 0.1, np.zeros(6))
     assert np.allclose(q, 0.2)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from raptor_control.controller_core import GAP_PERIODS, ControllerCore
+from raptor_control.controller_core import ControllerCore, GAP_PERIODS
 from raptor_control.discrete_smc import DiscreteSMC
 from raptor_control.observers import FilteredDifference
 from raptor_control.setpoint import Point, SetpointTracker
@@ -17,12 +17,18 @@ def model() -> RaptorModel:
 
 
 def make_core(model: RaptorModel, revise: float = 2.0) -> ControllerCore:
-    setpoints = SetpointTracker(NAMES, model.lower, model.upper, model.velocity_limit, 100.0, timeout=0.5)
-    return ControllerCore(DiscreteSMC(model, DT), FilteredDifference(0.5, 0.2), setpoints, DT, revise)
+    setpoints = SetpointTracker(
+        NAMES, model.lower, model.upper, model.velocity_limit, 100.0, timeout=0.5
+    )
+    return ControllerCore(
+        DiscreteSMC(model, DT), FilteredDifference(0.5, 0.2), setpoints, DT, revise
+    )
 
 
 def setpoint(core: ControllerCore, q, qd, qdd, now: float) -> None:
-    assert core.setpoints.accept(NAMES, [Point(list(q), list(qd), list(qdd), DT)], 0.0, now) is None
+    assert (
+        core.setpoints.accept(NAMES, [Point(list(q), list(qd), list(qdd), DT)], 0.0, now) is None
+    )
 
 
 def test_duplicate_and_out_of_order_stamps_get_no_command(model):

@@ -3,10 +3,11 @@
 Every error names the offending key (e.g. ``links[2].mass``) so that a bad
 edit of the YAML is found at once. Units are SI throughout.
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -62,7 +63,8 @@ class JointConfig:
 @dataclass(frozen=True)
 class JawConfig:
     """The jaw (gripper): joint name, opening limits [m], full-command speed [m/s], grip force [N],
-    valve time constant [s], initial opening [m], and its URDF box: size [m], mass [kg], colour."""
+    valve time constant [s], initial opening [m], and its URDF box: size [m], mass [kg], colour.
+    """
 
     name: str
     position_lower: float
@@ -135,15 +137,26 @@ def parse_config(raw: Any) -> ArmConfig:
     for i, v in enumerate(q0):
         if not joints.position_lower[i] <= v <= joints.position_upper[i]:
             raise ConfigError(f'initial_configuration[{i}]: {v} is outside the joint limits')
-    return ArmConfig(gravity=gravity, box_cross_section=section, initial_configuration=q0,
-                     links=links, joints=joints, jaw=jaw, water=water)
+    return ArmConfig(
+        gravity=gravity,
+        box_cross_section=section,
+        initial_configuration=q0,
+        links=links,
+        joints=joints,
+        jaw=jaw,
+        water=water,
+    )
 
 
 def _parse_link(raw: Any, key: str) -> LinkConfig:
     m = _mapping(raw, key)
     dh_raw = _mapping(_get(m, 'dh', key), f'{key}.dh')
-    dh = DH(*(_float(_get(dh_raw, k, f'{key}.dh'), f'{key}.dh.{k}')
-              for k in ('a', 'alpha', 'd', 'theta_offset')))
+    dh = DH(
+        *(
+            _float(_get(dh_raw, k, f'{key}.dh'), f'{key}.dh.{k}')
+            for k in ('a', 'alpha', 'd', 'theta_offset')
+        )
+    )
     mass = _positive(_float(_get(m, 'mass', key), f'{key}.mass'), f'{key}.mass')
     length = _positive(_float(_get(m, 'length', key), f'{key}.length'), f'{key}.length')
     axis = _get(m, 'long_axis', key)
@@ -157,21 +170,36 @@ def _parse_link(raw: Any, key: str) -> LinkConfig:
         colour = _floats(m['colour'], f'{key}.colour', 4)
         if not all(0.0 <= c <= 1.0 for c in colour):
             raise ConfigError(f'{key}.colour: expected RGBA values in [0, 1], got {list(colour)}')
-    return LinkConfig(name=name, dh=dh, mass=mass, length=length, long_axis=axis,
-                      com=_floats(_get(m, 'com', key), f'{key}.com', 3), colour=colour)
+    return LinkConfig(
+        name=name,
+        dh=dh,
+        mass=mass,
+        length=length,
+        long_axis=axis,
+        com=_floats(_get(m, 'com', key), f'{key}.com', 3),
+        colour=colour,
+    )
 
 
 def _parse_joints(m: Mapping[str, Any]) -> JointConfig:
     names = _get(m, 'names', 'joints')
-    if (not isinstance(names, list) or len(names) != N_JOINTS
-            or not all(isinstance(n, str) and n for n in names) or len(set(names)) != N_JOINTS):
+    if (
+        not isinstance(names, list)
+        or len(names) != N_JOINTS
+        or not all(isinstance(n, str) and n for n in names)
+        or len(set(names)) != N_JOINTS
+    ):
         raise ConfigError(f'joints.names: expected {N_JOINTS} distinct non-empty strings')
-    vals = {k: _floats(_get(m, k, 'joints'), f'joints.{k}', N_JOINTS)
-            for k in ('position_lower', 'position_upper', 'velocity', 'effort', 'viscous_friction')}
+    vals = {
+        k: _floats(_get(m, k, 'joints'), f'joints.{k}', N_JOINTS)
+        for k in ('position_lower', 'position_upper', 'velocity', 'effort', 'viscous_friction')
+    }
     for i in range(N_JOINTS):
         if vals['position_lower'][i] >= vals['position_upper'][i]:
-            raise ConfigError(f'joints.position_lower[{i}]: {vals["position_lower"][i]} is not below '
-                              f'joints.position_upper[{i}] = {vals["position_upper"][i]} (inverted limit)')
+            raise ConfigError(
+                f'joints.position_lower[{i}]: {vals["position_lower"][i]} is not below '
+                f'joints.position_upper[{i}] = {vals["position_upper"][i]} (inverted limit)'
+            )
         _positive(vals['velocity'][i], f'joints.velocity[{i}]')
         _positive(vals['effort'][i], f'joints.effort[{i}]')
         if vals['viscous_friction'][i] < 0.0:
@@ -182,12 +210,26 @@ def _parse_joints(m: Mapping[str, Any]) -> JointConfig:
 def _parse_jaw(m: Mapping[str, Any], arm_joints: tuple[str, ...]) -> JawConfig:
     name = _get(m, 'name', 'jaw')
     if not isinstance(name, str) or not name or name in arm_joints:
-        raise ConfigError(f'jaw.name: expected a non-empty string that is not an arm joint, got {name!r}')
-    v = {k: _float(_get(m, k, 'jaw'), f'jaw.{k}') for k in
-         ('position_lower', 'position_upper', 'velocity', 'effort', 'time_constant', 'initial_opening', 'mass')}
+        raise ConfigError(
+            f'jaw.name: expected a non-empty string that is not an arm joint, got {name!r}'
+        )
+    v = {
+        k: _float(_get(m, k, 'jaw'), f'jaw.{k}')
+        for k in (
+            'position_lower',
+            'position_upper',
+            'velocity',
+            'effort',
+            'time_constant',
+            'initial_opening',
+            'mass',
+        )
+    }
     if v['position_lower'] >= v['position_upper']:
-        raise ConfigError(f'jaw.position_lower: {v["position_lower"]} is not below jaw.position_upper = '
-                          f'{v["position_upper"]} (inverted limit)')
+        raise ConfigError(
+            f'jaw.position_lower: {v["position_lower"]} is not below jaw.position_upper = '
+            f'{v["position_upper"]} (inverted limit)'
+        )
     for k in ('velocity', 'effort', 'time_constant', 'mass'):
         _positive(v[k], f'jaw.{k}')
     if not v['position_lower'] <= v['initial_opening'] <= v['position_upper']:

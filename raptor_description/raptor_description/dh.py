@@ -3,11 +3,12 @@
 Used to generate the URDF and as the independent reference that the URDF is
 checked against. Angles in rad, lengths in m.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from raptor_description.config import DH, ArmConfig
+from raptor_description.config import ArmConfig, DH
 
 
 def rot_x(angle: float) -> np.ndarray:

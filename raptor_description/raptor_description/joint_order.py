@@ -4,6 +4,7 @@ A message may list its joints in any order and may carry other joints as well (a
 the consumer picks the ones it drives by name. Refused, with the reason: a name given twice, a
 value count that is not the name count, a missing joint, NaN or Inf (unless `finite=False`).
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -13,8 +14,13 @@ import numpy as np
 from raptor_description.config import N_JOINTS
 
 
-def joint_vector(joint_names: Sequence[str], names: Sequence[str], values: Sequence[float],
-                 field: str = 'values', finite: bool = True) -> np.ndarray:
+def joint_vector(
+    joint_names: Sequence[str],
+    names: Sequence[str],
+    values: Sequence[float],
+    field: str = 'values',
+    finite: bool = True,
+) -> np.ndarray:
     """`values` (given for `names`) in the order of `joint_names`; ValueError naming `field` and the problem."""
     values = np.asarray(values, dtype=float)
     if values.ndim != 1 or len(names) != len(values):

@@ -3,6 +3,7 @@
 Pure (no rclpy): the node calls `tick(now)` once per loop cycle and `status(now)` when it
 reports. Times are seconds on a monotonic clock.
 """
+
 from __future__ import annotations
 
 from collections import deque
@@ -10,7 +11,7 @@ from dataclasses import dataclass
 
 #: Diagnostic levels, as diagnostic_msgs/DiagnosticStatus numbers them.
 LEVEL_OK, LEVEL_WARN, LEVEL_ERROR = 0, 1, 2
-WARN_FRACTION = 0.95   # below this fraction of the nominal rate: WARN
+WARN_FRACTION = 0.95  # below this fraction of the nominal rate: WARN
 ERROR_FRACTION = 0.80  # below this fraction: ERROR
 
 
@@ -22,22 +23,28 @@ class LoopStatus:
     rate_hz: float
     worst_period_s: float
     level: int
-    low_s: float          # current stretch below ERROR_FRACTION of nominal [s]
+    low_s: float  # current stretch below ERROR_FRACTION of nominal [s]
     longest_low_s: float  # longest such stretch since start [s]
-    judged: bool          # False during the first window (too early to judge)
+    judged: bool  # False during the first window (too early to judge)
 
     def values(self) -> dict[str, str]:
         """Key/values for /diagnostics."""
-        return {'loop_nominal_hz': f'{self.nominal_hz:.1f}', 'loop_rate_hz': f'{self.rate_hz:.1f}',
-                'loop_worst_period_ms': f'{self.worst_period_s * 1e3:.1f}',
-                'loop_longest_low_s': f'{self.longest_low_s:.2f}', 'loop_judged': str(self.judged).lower()}
+        return {
+            'loop_nominal_hz': f'{self.nominal_hz:.1f}',
+            'loop_rate_hz': f'{self.rate_hz:.1f}',
+            'loop_worst_period_ms': f'{self.worst_period_s * 1e3:.1f}',
+            'loop_longest_low_s': f'{self.longest_low_s:.2f}',
+            'loop_judged': str(self.judged).lower(),
+        }
 
     def problem(self) -> str:
         """A short text when the level is not OK, else ''."""
         if self.level == LEVEL_OK:
             return ''
-        return (f'loop at {self.rate_hz:.0f} Hz of {self.nominal_hz:.0f} Hz nominal '
-                f'(worst period {self.worst_period_s * 1e3:.0f} ms)')
+        return (
+            f'loop at {self.rate_hz:.0f} Hz of {self.nominal_hz:.0f} Hz nominal '
+            f'(worst period {self.worst_period_s * 1e3:.0f} ms)'
+        )
 
 
 class LoopMonitor:
@@ -89,4 +96,6 @@ class LoopMonitor:
         elif level != LEVEL_ERROR:
             self._low_s = 0.0
         self._last_status = now
-        return LoopStatus(self.nominal_hz, rate, worst, level, self._low_s, self._longest_low_s, judged)
+        return LoopStatus(
+            self.nominal_hz, rate, worst, level, self._low_s, self._longest_low_s, judged
+        )

@@ -1,4 +1,5 @@
 """Locate a package's data files (config/, urdf/) in a source tree or an install."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -18,6 +19,7 @@ def share_file(package: str, *parts: str) -> Path:
             return candidate
     try:
         from ament_index_python.packages import get_package_share_directory
+
         candidate = Path(get_package_share_directory(package)).joinpath(*parts)
     except (ImportError, LookupError) as exc:  # PackageNotFoundError is a LookupError
         raise FileNotFoundError(f'{package}: cannot find {"/".join(parts)}') from exc

@@ -1,4 +1,5 @@
 """Node `robot_description_publisher`: the URDF on `robot_description` (latched)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,7 +7,7 @@ from pathlib import Path
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from raptor_description.ros import LATCHED_QOS, ParamSpec, Params, run_node
+from raptor_description.ros import LATCHED_QOS, Params, ParamSpec, run_node
 from raptor_description.urdf_gen import default_urdf_path
 
 
@@ -19,9 +20,18 @@ class RobotDescriptionPublisher(Node):
 
     def __init__(self) -> None:
         super().__init__('robot_description_publisher')
-        self.params = Params(self, [
-            ParamSpec('urdf_path', '', 'URDF file to publish; empty = the packaged raptor.urdf.',
-                      check=_readable, read_only=True)])
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'urdf_path',
+                    '',
+                    'URDF file to publish; empty = the packaged raptor.urdf.',
+                    check=_readable,
+                    read_only=True,
+                )
+            ],
+        )
         path = Path(self.params.urdf_path) if self.params.urdf_path else default_urdf_path()
         self._pub = self.create_publisher(String, 'robot_description', LATCHED_QOS)
         text = path.read_text(encoding='utf-8')

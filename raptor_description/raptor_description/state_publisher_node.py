@@ -7,33 +7,39 @@ the jaw, stamped with the joint_states stamp, at most
 raptor_tool). A joint_states message without the six joints or with non-finite positions
 is rejected, counted and logged (throttled); nothing is published for it.
 """
+
 from __future__ import annotations
 
-import numpy as np
 from geometry_msgs.msg import Quaternion, Transform, TransformStamped, Vector3
+import numpy as np
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from raptor_description.config import load_config
-from raptor_description.ros import ParamSpec, Params, lean_publisher, lean_subscription, run_node
 from raptor_description.joint_order import joint_vector
-from raptor_description.tf_tree import FrameTransform, RateGate, jaw_transform, link_transforms
+from raptor_description.ros import lean_publisher, lean_subscription, Params, ParamSpec, run_node
 from raptor_description.ros.stamps import to_ns
+from raptor_description.tf_tree import FrameTransform, jaw_transform, link_transforms, RateGate
 
 #: As tf2_ros's static broadcaster: every late joiner gets the fixed transforms.
-TF_STATIC_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                           reliability=ReliabilityPolicy.RELIABLE)
+TF_STATIC_QOS = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 
 
 def transform_msg(f: FrameTransform, stamp) -> TransformStamped:
     """geometry_msgs/TransformStamped of one tree edge at `stamp` (builtin_interfaces/Time)."""
-    msg = TransformStamped(child_frame_id=f.child,
-                           transform=Transform(translation=Vector3(x=f.translation[0], y=f.translation[1],
-                                                                   z=f.translation[2]),
-                                               rotation=Quaternion(x=f.rotation[0], y=f.rotation[1],
-                                                                   z=f.rotation[2], w=f.rotation[3])))
+    msg = TransformStamped(
+        child_frame_id=f.child,
+        transform=Transform(
+            translation=Vector3(x=f.translation[0], y=f.translation[1], z=f.translation[2]),
+            rotation=Quaternion(
+                x=f.rotation[0], y=f.rotation[1], z=f.rotation[2], w=f.rotation[3]
+            ),
+        ),
+    )
     msg.header.stamp = stamp
     msg.header.frame_id = f.parent
     return msg
@@ -44,10 +50,20 @@ class StatePublisher(Node):
 
     def __init__(self) -> None:
         super().__init__('state_publisher')
-        self.params = Params(self, [
-            ParamSpec('max_rate', 50.0, 'Most /tf messages per second (by joint_states stamps) [Hz]; '
-                      '0 = one per joint_states message.', min=0.0, max=1000.0, read_only=True),
-        ])
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'max_rate',
+                    50.0,
+                    'Most /tf messages per second (by joint_states stamps) [Hz]; '
+                    '0 = one per joint_states message.',
+                    min=0.0,
+                    max=1000.0,
+                    read_only=True,
+                ),
+            ],
+        )
         self._cfg = load_config()
         self._names = self._cfg.joints.names
         rate = self.params.max_rate
@@ -56,18 +72,23 @@ class StatePublisher(Node):
         self._tf = lean_publisher(self, TFMessage, '/tf', 10)
         self._static = self.create_publisher(TFMessage, '/tf_static', TF_STATIC_QOS)
         tool = link_transforms(self._cfg, np.zeros(len(self._names)))[-1]
-        self._static.publish(TFMessage(transforms=[transform_msg(tool, self.get_clock().now().to_msg())]))
+        self._static.publish(
+            TFMessage(transforms=[transform_msg(tool, self.get_clock().now().to_msg())])
+        )
         lean_subscription(self, JointState, 'joint_states', self._on_joint_states, 10)
-        self.get_logger().info(f'/tf from {self.resolve_topic_name("joint_states")} '
-                                    f'(at most {rate:g} Hz), {tool.parent} -> {tool.child} on /tf_static')
+        self.get_logger().info(
+            f'/tf from {self.resolve_topic_name("joint_states")} '
+            f'(at most {rate:g} Hz), {tool.parent} -> {tool.child} on /tf_static'
+        )
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:
             q = joint_vector(self._names, msg.name, msg.position, 'position')
         except ValueError as exc:
             self.rejected += 1
-            self.get_logger().warn(f'joint_states rejected ({self.rejected} so far): {exc}',
-                                   throttle_duration_sec=1.0)
+            self.get_logger().warn(
+                f'joint_states rejected ({self.rejected} so far): {exc}', throttle_duration_sec=1.0
+            )
             return
         stamp = msg.header.stamp
         t_ns = to_ns(stamp)

@@ -8,16 +8,17 @@ along the tool x axis by the opening. So composing
 the transforms gives the DH frames, and T(base->tool) equals `dh_fk(q)`.
 Also: a rate gate on event times.
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
 from raptor_description.config import ArmConfig
 from raptor_description.dh import dh_fixed, rot_z
-from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME, jaw_link
+from raptor_description.urdf_gen import BASE_FRAME, jaw_link, TOOL_FRAME
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,9 @@ def quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def _frame(parent: str, child: str, t: np.ndarray) -> FrameTransform:
-    return FrameTransform(parent, child, (float(t[0, 3]), float(t[1, 3]), float(t[2, 3])), quaternion(t[:3, :3]))
+    return FrameTransform(
+        parent, child, (float(t[0, 3]), float(t[1, 3]), float(t[2, 3])), quaternion(t[:3, :3])
+    )
 
 
 def link_transforms(cfg: ArmConfig, q: np.ndarray) -> list[FrameTransform]:
@@ -75,7 +78,9 @@ def jaw_transform(cfg: ArmConfig, opening: float) -> FrameTransform:
     """raptor_tool -> the jaw's link at `opening` [m] (the URDF's prismatic joint, tool x axis)."""
     if not math.isfinite(opening):
         raise ValueError(f'jaw opening: expected a finite number of metres, got {opening!r}')
-    return FrameTransform(TOOL_FRAME, jaw_link(cfg), (float(opening), 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+    return FrameTransform(
+        TOOL_FRAME, jaw_link(cfg), (float(opening), 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+    )
 
 
 def compose(transforms: list[FrameTransform]) -> np.ndarray:
@@ -83,9 +88,13 @@ def compose(transforms: list[FrameTransform]) -> np.ndarray:
     t = np.eye(4)
     for f in transforms:
         x, y, z, w = f.rotation
-        r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        r = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+            ]
+        )
         step = np.eye(4)
         step[:3, :3] = r
         step[:3, 3] = f.translation

@@ -1,4 +1,5 @@
 """The arm YAML loads into a typed config, and bad edits are errors naming the key."""
+
 import copy
 
 import pytest
@@ -39,12 +40,15 @@ def test_inverted_limit_is_named(raw):
         parse_config(raw)
 
 
-@pytest.mark.parametrize('path,value,pattern', [
-    (('water', 'density'), 0.0, r'water\.density: must be > 0'),
-    (('joints', 'velocity'), [1.0] * 5, r'joints\.velocity: expected a list of 6'),
-    (('gravity',), [0.0, 0.0, float('nan')], r'gravity\[2\]: expected a finite number'),
-    (('water', 'enabled'), 'yes', r'water\.enabled'),
-])
+@pytest.mark.parametrize(
+    'path,value,pattern',
+    [
+        (('water', 'density'), 0.0, r'water\.density: must be > 0'),
+        (('joints', 'velocity'), [1.0] * 5, r'joints\.velocity: expected a list of 6'),
+        (('gravity',), [0.0, 0.0, float('nan')], r'gravity\[2\]: expected a finite number'),
+        (('water', 'enabled'), 'yes', r'water\.enabled'),
+    ],
+)
 def test_other_invalid_values(raw, path, value, pattern):
     bad = copy.deepcopy(raw)
     node = bad
@@ -66,11 +70,13 @@ def test_link_colour_is_checked_and_optional(raw):
 def test_jaw_limits_and_name_are_checked(raw):
     cfg = parse_config(raw)
     assert cfg.jaw.name == 'raptor_jaw' and cfg.jaw.position_lower < cfg.jaw.position_upper
-    for key, value, message in (('position_upper', -0.1, r'jaw\.position_lower: .* \(inverted limit\)'),
-                                ('velocity', 0.0, r'jaw\.velocity: must be > 0'),
-                                ('initial_opening', 0.5, r'jaw\.initial_opening: .* outside the jaw limits'),
-                                ('name', 'raptor_joint3', r'jaw\.name: .* not an arm joint'),
-                                ('time_constant', float('nan'), r'jaw\.time_constant: expected a finite number')):
+    for key, value, message in (
+        ('position_upper', -0.1, r'jaw\.position_lower: .* \(inverted limit\)'),
+        ('velocity', 0.0, r'jaw\.velocity: must be > 0'),
+        ('initial_opening', 0.5, r'jaw\.initial_opening: .* outside the jaw limits'),
+        ('name', 'raptor_joint3', r'jaw\.name: .* not an arm joint'),
+        ('time_constant', float('nan'), r'jaw\.time_constant: expected a finite number'),
+    ):
         bad = copy.deepcopy(raw)
         bad['jaw'][key] = value
         with pytest.raises(ConfigError, match=message):

@@ -1,11 +1,12 @@
 """The committed URDF is what the YAML generates, and Pinocchio reads it as the DH table says."""
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from raptor_description.config import load_config
 from raptor_description.dh import dh_fk, dh_frames
-from raptor_description.urdf_gen import TOOL_FRAME, jaw_link, load_urdf_text, urdf_from_config
+from raptor_description.urdf_gen import jaw_link, load_urdf_text, TOOL_FRAME, urdf_from_config
 
 
 @pytest.fixture(scope='module')
@@ -19,8 +20,9 @@ def model():
 
 
 def test_committed_urdf_matches_yaml(cfg):
-    assert load_urdf_text() == urdf_from_config(cfg), \
+    assert load_urdf_text() == urdf_from_config(cfg), (
         'urdf/raptor.urdf drifted from config/raptor.yaml: run raptor_urdf_generate'
+    )
 
 
 def with_jaw(q, opening=0.0):
@@ -36,8 +38,10 @@ def test_joint_and_frame_names(model):
 def test_jaw_is_a_prismatic_joint_along_the_tool_x_axis_within_its_limits(cfg, model):
     jaw = model.getJointId(cfg.jaw.name)
     assert model.parents[jaw] == 6
-    np.testing.assert_allclose([model.lowerPositionLimit[6], model.upperPositionLimit[6]],
-                               [cfg.jaw.position_lower, cfg.jaw.position_upper])
+    np.testing.assert_allclose(
+        [model.lowerPositionLimit[6], model.upperPositionLimit[6]],
+        [cfg.jaw.position_lower, cfg.jaw.position_upper],
+    )
     assert model.velocityLimit[6] == pytest.approx(cfg.jaw.velocity)
     data = model.createData()
     q = np.array([0.3, -0.4, 0.8, 0.2, -1.0, 0.5])
@@ -68,8 +72,9 @@ def test_fk_equals_dh_at_random_configurations(cfg, model):
 def test_flange_at_qinit(cfg, model):
     data = model.createData()
     pin.framesForwardKinematics(model, data, with_jaw(cfg.initial_configuration))
-    np.testing.assert_allclose(data.oMf[model.getFrameId(TOOL_FRAME)].translation,
-                               [1.818, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        data.oMf[model.getFrameId(TOOL_FRAME)].translation, [1.818, 0.0, 0.0], atol=1e-12
+    )
 
 
 def test_inertials_reproduce_reference_values(cfg):
@@ -78,7 +83,9 @@ def test_inertials_reproduce_reference_values(cfg):
     data = model.createData()
     q0 = np.array(cfg.initial_configuration)
     d = pin.crba(model, data, q0)
-    np.testing.assert_allclose(np.diag(d), [58.22, 42.33, 5.607, 0.4444, 0.1628, 0.00524], rtol=2e-3)
+    np.testing.assert_allclose(
+        np.diag(d), [58.22, 42.33, 5.607, 0.4444, 0.1628, 0.00524], rtol=2e-3
+    )
     g = pin.computeGeneralizedGravity(model, data, q0)
     np.testing.assert_allclose(g, [0, 456.75, 120.50, 17.82, 0, 0], atol=0.01)
     assert sum(model.inertias[i].mass for i in range(1, 7)) == pytest.approx(cfg.total_mass)
@@ -91,7 +98,9 @@ def test_every_moving_link_draws_as_its_box_in_its_colour(cfg):
     import xml.etree.ElementTree as ET
 
     robot = ET.fromstring(load_urdf_text())
-    moving = [j.find('child').get('link') for j in robot.findall('joint') if j.get('type') == 'revolute']
+    moving = [
+        j.find('child').get('link') for j in robot.findall('joint') if j.get('type') == 'revolute'
+    ]
     assert moving == [link.name for link in cfg.links]
     links = {link.get('name'): link for link in robot.findall('link')}
     section = sorted(cfg.box_cross_section)
@@ -101,10 +110,16 @@ def test_every_moving_link_draws_as_its_box_in_its_colour(cfg):
             elements = link.findall(tag)
             assert len(elements) == 1, f'{link_cfg.name}: {len(elements)} <{tag}> elements'
             size = sorted(float(v) for v in elements[0].find('geometry/box').get('size').split())
-            assert size == pytest.approx(sorted([*section, link_cfg.length])), (link_cfg.name, tag, size)
+            assert size == pytest.approx(sorted([*section, link_cfg.length])), (
+                link_cfg.name,
+                tag,
+                size,
+            )
             origin = [float(v) for v in elements[0].find('origin').get('xyz').split()]
             inertial = [float(v) for v in link.find('inertial/origin').get('xyz').split()]
-            assert origin == pytest.approx(inertial), f'{link_cfg.name}: the box is not centred on the centre of mass'
+            assert origin == pytest.approx(inertial), (
+                f'{link_cfg.name}: the box is not centred on the centre of mass'
+            )
         rgba = [float(v) for v in link.find('visual/material/color').get('rgba').split()]
         assert rgba == pytest.approx(list(link_cfg.colour)) and len(rgba) == 4
 

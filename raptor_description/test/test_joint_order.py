@@ -11,13 +11,16 @@ def test_reorders_and_ignores_other_joints():
     np.testing.assert_array_equal(out, [1.0, 2.0, 3.0])
 
 
-@pytest.mark.parametrize('names, values, match', [
-    (['j1', 'j2'], [1.0, 2.0], 'missing.*j3'),
-    (['j1', 'j2', 'j3'], [1.0, 2.0], '3 names but 2 values'),
-    (['j1', 'j1', 'j2', 'j3'], [1.0, 1.0, 2.0, 3.0], 'twice'),
-    (['j1', 'j2', 'j3'], [1.0, float('nan'), 3.0], 'NaN or Inf'),
-    (['j1', 'j2', 'j3'], [1.0, float('inf'), 3.0], 'NaN or Inf'),
-])
+@pytest.mark.parametrize(
+    'names, values, match',
+    [
+        (['j1', 'j2'], [1.0, 2.0], 'missing.*j3'),
+        (['j1', 'j2', 'j3'], [1.0, 2.0], '3 names but 2 values'),
+        (['j1', 'j1', 'j2', 'j3'], [1.0, 1.0, 2.0, 3.0], 'twice'),
+        (['j1', 'j2', 'j3'], [1.0, float('nan'), 3.0], 'NaN or Inf'),
+        (['j1', 'j2', 'j3'], [1.0, float('inf'), 3.0], 'NaN or Inf'),
+    ],
+)
 def test_refuses_with_the_reason(names, values, match):
     with pytest.raises(ValueError, match=f'position: .*{match}'):
         joint_vector(NAMES, names, values, 'position')

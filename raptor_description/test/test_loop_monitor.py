@@ -1,4 +1,5 @@
 """LoopMonitor: achieved rate, worst period and the low-rate stretch of a loop, time passed in."""
+
 import pytest
 
 from raptor_description.loop_monitor import LEVEL_ERROR, LEVEL_OK, LEVEL_WARN, LoopMonitor
@@ -38,16 +39,16 @@ def test_rate_levels_warn_below_95_and_error_below_80_percent():
 def test_a_stall_shows_as_worst_period_and_a_stopped_loop_as_a_growing_low_stretch():
     m = LoopMonitor(100.0)
     t = run(m, 0.0, 2.0, 0.01)
-    t = run(m, t + 0.3, 3.0, 0.01)           # a 0.3 s stall at t = 2 s
+    t = run(m, t + 0.3, 3.0, 0.01)  # a 0.3 s stall at t = 2 s
     s = m.status(3.0)
     assert s.worst_period_s == pytest.approx(0.31, abs=0.011)
-    assert s.level == LEVEL_ERROR                # 71 ticks in the last second: low from here
-    for now in (3.5, 4.0, 4.5, 5.0):           # then the loop stops: reported every 0.5 s
+    assert s.level == LEVEL_ERROR  # 71 ticks in the last second: low from here
+    for now in (3.5, 4.0, 4.5, 5.0):  # then the loop stops: reported every 0.5 s
         s = m.status(now)
     assert s.level == LEVEL_ERROR and s.rate_hz == 0.0
     assert s.low_s == pytest.approx(2.0) and s.longest_low_s == pytest.approx(2.0)
-    assert s.worst_period_s == pytest.approx(1.0)   # the open gap counts, within the window
-    run(m, 5.0, 7.0, 0.01)                     # recovered: the stretch ends, the longest stays
+    assert s.worst_period_s == pytest.approx(1.0)  # the open gap counts, within the window
+    run(m, 5.0, 7.0, 0.01)  # recovered: the stretch ends, the longest stays
     s = m.status(7.0)
     assert s.level == LEVEL_OK and s.low_s == 0.0 and s.longest_low_s == pytest.approx(2.0)
 

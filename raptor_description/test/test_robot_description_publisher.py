@@ -3,20 +3,26 @@
 Run on both executors `run_node` can use (the EventsExecutor, rclpy's default
 SingleThreadedExecutor), each ending cleanly on SIGINT.
 """
+
 import pytest
 from std_msgs.msg import String
 
-from raptor_description.ros import LATCHED_QOS, events_executor_class
+from raptor_description.ros import events_executor_class, LATCHED_QOS
 from raptor_description.urdf_gen import load_urdf_text
 
 
 @pytest.mark.parametrize('executor', ['events', 'single'])
 def test_late_subscriber_receives_urdf(ros, executor):
-    proc = ros.start(['robot_description_publisher', '--ros-args', '-r', '__ns:=/raptor'],
-                     env={'RAPTOR_EXECUTOR': executor})
+    proc = ros.start(
+        ['robot_description_publisher', '--ros-args', '-r', '__ns:=/raptor'],
+        env={'RAPTOR_EXECUTOR': executor},
+    )
     # Wait until the publisher exists and has published, then subscribe late.
-    ros.spin_until(lambda: ros.node.count_publishers('/raptor/robot_description') > 0, 20,
-                   'robot_description publisher')
+    ros.spin_until(
+        lambda: ros.node.count_publishers('/raptor/robot_description') > 0,
+        20,
+        'robot_description publisher',
+    )
     ros.spin_for(1.0)
     assert proc.poll() is None, ros.log(proc)
     got = []

@@ -1,10 +1,11 @@
 """The transform tree: link transforms compose to the DH chain; joint order by name; the rate gate."""
+
 import numpy as np
 import pytest
 
 from raptor_description.config import load_config
 from raptor_description.dh import dh_fk
-from raptor_description.tf_tree import RateGate, compose, link_transforms
+from raptor_description.tf_tree import compose, link_transforms, RateGate
 
 
 def test_link_transforms_compose_to_dh_fk():
@@ -13,7 +14,10 @@ def test_link_transforms_compose_to_dh_fk():
     for _ in range(20):
         q = rng.uniform(-2.0, 2.0, 6)
         frames = link_transforms(cfg, q)
-        assert [f.child for f in frames] == [*(f'raptor_link{i}' for i in range(1, 7)), 'raptor_tool']
+        assert [f.child for f in frames] == [
+            *(f'raptor_link{i}' for i in range(1, 7)),
+            'raptor_tool',
+        ]
         assert frames[0].parent == 'raptor_base'
         np.testing.assert_allclose(compose(frames), dh_fk(cfg, q), atol=1e-12)
     with pytest.raises(ValueError):

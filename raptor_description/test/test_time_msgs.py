@@ -1,4 +1,5 @@
 """Time/Duration conversions: nanoseconds, seconds and (sec, nanosec) agree."""
+
 from builtin_interfaces.msg import Duration, Time
 
 from raptor_description.ros.stamps import from_ns, from_s, to_ns, to_s

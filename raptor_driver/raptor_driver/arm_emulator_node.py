@@ -8,6 +8,7 @@ positions each telemetry frame encodes), `~/applied_effort` (Float64MultiArray:
 each effort command it applied), `~/applied_setpoint` (JointState: each position
 command handed to the servo), plus `/diagnostics`.
 """
+
 from __future__ import annotations
 
 import threading
@@ -17,11 +18,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from raptor_description.config import load_config
-from raptor_description.ros import OK, DiagnosticsPublisher, ParamSpec, Params
+from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec
 from raptor_driver.codec import FrameCodec
 from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
-from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
+from raptor_driver.serial_io_node import run_serial_io_node, SerialIoNode
 from raptor_driver.transport import SerialTransport
 from raptor_dynamics.hydraulics import HydraulicPlant, hydraulics_file_problem, load_hydraulics
 from raptor_dynamics.overlay import load_model, model_file_problem
@@ -34,28 +35,76 @@ class ArmEmulator(SerialIoNode):
         super().__init__('arm_emulator')
         cfg = load_config()
         self._names = list(cfg.joints.names)
-        self.params = Params(self, [
-            ParamSpec('port', '/dev/ttyUSB1', 'Serial device path or pyserial URL.', read_only=True),
-            ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
-            ParamSpec('rs485', False, 'Kernel RS-485 mode on a real tty.', read_only=True),
-            ParamSpec('frame_spec', '', 'Frame spec YAML; empty = packaged.', check=frame_spec_problem, read_only=True),
-            ParamSpec('hold_timeout', 0.05, 'No command for this long = hold (zero effort, brakes on) [s].',
-                      min=0.001, max=10.0, read_only=True),
-            ParamSpec('integration_dt', 0.001, 'Plant step [s].', min=1e-5, max=0.01, read_only=True),
-            ParamSpec('initial_configuration', list(cfg.initial_configuration), 'Start positions [rad].',
-                      read_only=True),
-            ParamSpec('diagnostics_rate', 2.0, 'Periodic /diagnostics [Hz].', min=0.1, max=100.0, read_only=True),
-            ParamSpec('model_file', '', "The emulated arm: an identified overlay (raptor_identify) or a whole arm "
-                      "YAML; '' = raptor.yaml.", check=model_file_problem, read_only=True),
-            ParamSpec('hydraulics_file', '', "The arm's valves and position servo (position commands); '' = "
-                      'raptor_dynamics config/hydraulics.yaml.', check=hydraulics_file_problem, read_only=True),
-        ])
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'port', '/dev/ttyUSB1', 'Serial device path or pyserial URL.', read_only=True
+                ),
+                ParamSpec(
+                    'baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True
+                ),
+                ParamSpec('rs485', False, 'Kernel RS-485 mode on a real tty.', read_only=True),
+                ParamSpec(
+                    'frame_spec',
+                    '',
+                    'Frame spec YAML; empty = packaged.',
+                    check=frame_spec_problem,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'hold_timeout',
+                    0.05,
+                    'No command for this long = hold (zero effort, brakes on) [s].',
+                    min=0.001,
+                    max=10.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'integration_dt', 0.001, 'Plant step [s].', min=1e-5, max=0.01, read_only=True
+                ),
+                ParamSpec(
+                    'initial_configuration',
+                    list(cfg.initial_configuration),
+                    'Start positions [rad].',
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'diagnostics_rate',
+                    2.0,
+                    'Periodic /diagnostics [Hz].',
+                    min=0.1,
+                    max=100.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'model_file',
+                    '',
+                    'The emulated arm: an identified overlay (raptor_identify) or a whole arm '
+                    "YAML; '' = raptor.yaml.",
+                    check=model_file_problem,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'hydraulics_file',
+                    '',
+                    "The arm's valves and position servo (position commands); '' = "
+                    'raptor_dynamics config/hydraulics.yaml.',
+                    check=hydraulics_file_problem,
+                    read_only=True,
+                ),
+            ],
+        )
         p = self.params
         model = load_model(p.model_file, cfg)
-        servo = HydraulicPlant(model, load_hydraulics(model.cfg, p.hydraulics_file or None), dt=p.integration_dt)
+        servo = HydraulicPlant(
+            model, load_hydraulics(model.cfg, p.hydraulics_file or None), dt=p.integration_dt
+        )
         servo.reset(p.initial_configuration)
         self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))
-        self._core = ArmEmulatorCore(self._codec, servo.plant, p.hold_timeout, t0=time.monotonic(), servo=servo)
+        self._core = ArmEmulatorCore(
+            self._codec, servo.plant, p.hold_timeout, t0=time.monotonic(), servo=servo
+        )
         self._lock = threading.Lock()
         self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
         self._pos_pub = self.create_publisher(JointState, '~/sent_positions', 1000)
@@ -91,11 +140,19 @@ class ArmEmulator(SerialIoNode):
         with self._lock:
             c, d = self._core.counters, self._core.decoder.stats
             holding = self._core.holding
-            values = {'commands': c.commands, 'position_commands': c.position_commands,
-                      'relief_hits': self._core.servo.valves.relief_hits, 'heartbeats': c.heartbeats,
-                      'ignored': c.ignored,
-                      'holds': c.holds, 'crc_errors': d.crc_errors, 'header_errors': d.header_errors,
-                      'resyncs': d.resyncs, 'bytes_discarded': d.bytes_discarded, 'holding': holding}
+            values = {
+                'commands': c.commands,
+                'position_commands': c.position_commands,
+                'relief_hits': self._core.servo.valves.relief_hits,
+                'heartbeats': c.heartbeats,
+                'ignored': c.ignored,
+                'holds': c.holds,
+                'crc_errors': d.crc_errors,
+                'header_errors': d.header_errors,
+                'resyncs': d.resyncs,
+                'bytes_discarded': d.bytes_discarded,
+                'holding': holding,
+            }
         self._diag.publish(OK, 'holding (brakes on)' if holding else 'moving', values)
 
     def close(self) -> None:

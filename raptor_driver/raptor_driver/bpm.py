@@ -16,6 +16,7 @@ cent is followed), and pairs halves into 1s. Code violations: an interval that
 is neither a half nor a full bit within `tolerance`, or an odd number of halves
 between two boundaries.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -47,7 +48,11 @@ def bits_to_bytes(bits: np.ndarray, uart: bool = True) -> tuple[bytes, int]:
         n = len(bits) // 8 * 8
         return np.packbits(bits[:n], bitorder='little').tobytes(), 0
     n = len(bits)
-    if n % UART_BITS == 0 and not bits[0::UART_BITS].any() and bits[UART_BITS - 1::UART_BITS].all():
+    if (
+        n % UART_BITS == 0
+        and not bits[0::UART_BITS].any()
+        and bits[UART_BITS - 1 :: UART_BITS].all()
+    ):
         return np.packbits(bits.reshape(-1, UART_BITS)[:, 1:9], bitorder='little').tobytes(), 0
     out = bytearray()
     errors = 0
@@ -58,7 +63,7 @@ def bits_to_bytes(bits: np.ndarray, uart: bool = True) -> tuple[bytes, int]:
         if i + UART_BITS > n:
             break
         if bits[i + UART_BITS - 1]:
-            out.append(int(np.packbits(bits[i + 1:i + 9], bitorder='little')[0]))
+            out.append(int(np.packbits(bits[i + 1 : i + 9], bitorder='little')[0]))
         else:
             errors += 1
         k = np.searchsorted(starts, i + UART_BITS)
@@ -72,12 +77,18 @@ def bpm_encode(bits: np.ndarray, start_level: int = 1, lead: int = 4) -> np.ndar
     transitions[0::2] = 1
     transitions[1::2] = bits
     levels = (start_level + np.cumsum(transitions)) & 1
-    return np.concatenate([np.full(lead, start_level & 1, dtype=np.uint8), levels.astype(np.uint8),
-                           np.full(max(lead - 1, 0), levels[-1], dtype=np.uint8)])
+    return np.concatenate(
+        [
+            np.full(lead, start_level & 1, dtype=np.uint8),
+            levels.astype(np.uint8),
+            np.full(max(lead - 1, 0), levels[-1], dtype=np.uint8),
+        ]
+    )
 
 
-def oversample(levels: np.ndarray, samples_per_half: int = 8, rate_error: float = 0.0,
-               phase: float = 0.0) -> np.ndarray:
+def oversample(
+    levels: np.ndarray, samples_per_half: int = 8, rate_error: float = 0.0, phase: float = 0.0
+) -> np.ndarray:
     """The receiver's samples of a symbol stream sent `rate_error` (e.g. 0.03) fast.
 
     A half-bit lasts samples_per_half / (1 + rate_error) samples; `phase` in half-bits.
@@ -97,8 +108,13 @@ class BpmResult:
     half_period: float
 
 
-def bpm_decode(samples: np.ndarray, samples_per_half: int = 8, tolerance: float = 0.3,
-               clock_window: int = 64, max_gap_bits: int = 2 * UART_BITS) -> BpmResult:
+def bpm_decode(
+    samples: np.ndarray,
+    samples_per_half: int = 8,
+    tolerance: float = 0.3,
+    clock_window: int = 64,
+    max_gap_bits: int = 2 * UART_BITS,
+) -> BpmResult:
     """Recover bits from an oversampled level stream (see the module docstring).
 
     A violating interval of n half-bits stands for min(n // 2, max_gap_bits) 0s.
@@ -133,7 +149,9 @@ def bpm_decode(samples: np.ndarray, samples_per_half: int = 8, tolerance: float 
     values = np.where(half, 1, 0).astype(np.uint8)
     bits = np.repeat(values, counts.astype(np.int64))
     # Odd runs of halves (a lost or extra transition) are violations too.
-    run_len = np.bincount(run_id[half], minlength=run_id[-1] + 1) if half.any() else np.zeros(1, int)
+    run_len = (
+        np.bincount(run_id[half], minlength=run_id[-1] + 1) if half.any() else np.zeros(1, int)
+    )
     violations = int(bad.sum() + np.count_nonzero(run_len % 2))
     mean_period = float(dur.sum() / cnt.sum()) if cnt.sum() else float(samples_per_half)
     return BpmResult(bits, violations, mean_period)
@@ -179,8 +197,10 @@ class BpmLine:
                 levels[where] ^= 1
                 self.stats.symbol_flips += k
         phase = float(self.rng.random()) if self.ber > 0 or self.rate_error else 0.0
-        res = bpm_decode(oversample(levels, self.samples_per_half, self.rate_error, phase),
-                         self.samples_per_half)
+        res = bpm_decode(
+            oversample(levels, self.samples_per_half, self.rate_error, phase),
+            self.samples_per_half,
+        )
         out, framing = bits_to_bytes(res.bits, self.uart)
         self.stats.violations += res.violations
         self.stats.framing_errors += framing

@@ -1,11 +1,12 @@
 """Spec-driven frame encoder/decoder and a resynchronising stream decoder (pure core)."""
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Any, Iterable, Mapping
 
-from raptor_driver.frame_spec import CRC_LEN, HEADER_LEN, FieldSpec, FrameSpec, MessageSpec
+from raptor_driver.frame_spec import CRC_LEN, FieldSpec, FrameSpec, HEADER_LEN, MessageSpec
 
 RawValue = int | tuple[int, ...]
 
@@ -34,8 +35,13 @@ class FrameCodec:
         self._crc = spec.crc.compute
 
     # ---- raw integers ------------------------------------------------------
-    def encode_raw(self, message: str, fields: Mapping[str, RawValue], seq: int = 0,
-                   address: int | None = None) -> bytes:
+    def encode_raw(
+        self,
+        message: str,
+        fields: Mapping[str, RawValue],
+        seq: int = 0,
+        address: int | None = None,
+    ) -> bytes:
         """Frame bytes for raw field integers (FrameError if a value does not fit)."""
         msg = self._message(message)
         if address is None:
@@ -49,12 +55,18 @@ class FrameCodec:
                 raise FrameError(f'{message}: missing field {f.name!r}')
             for v in _as_tuple(fields[f.name], f, message):
                 if not f.raw_min <= v <= f.raw_max:
-                    raise FrameError(f'{message}.{f.name}: raw {v} outside {f.raw_min}..{f.raw_max}')
+                    raise FrameError(
+                        f'{message}.{f.name}: raw {v} outside {f.raw_min}..{f.raw_max}'
+                    )
                 body += v.to_bytes(f.bytes, order, signed=f.signed)
         extra = set(fields) - {f.name for f in msg.fields}
         if extra:
             raise FrameError(f'{message}: unknown fields {sorted(extra)}')
-        return self.spec.sync + bytes(body) + self._crc(body).to_bytes(CRC_LEN, self.spec.crc_byte_order)
+        return (
+            self.spec.sync
+            + bytes(body)
+            + self._crc(body).to_bytes(CRC_LEN, self.spec.crc_byte_order)
+        )
 
     def decode(self, frame: bytes) -> Frame:
         """Decode exactly one whole frame (FrameError with the reason otherwise)."""
@@ -72,7 +84,7 @@ class FrameCodec:
 
     def crc_ok(self, frame: bytes | bytearray | memoryview) -> bool:
         """True if the frame's CRC matches its address..payload bytes."""
-        body = bytes(frame[self._sync_len:-CRC_LEN])
+        body = bytes(frame[self._sync_len : -CRC_LEN])
         return self._crc(body) == int.from_bytes(frame[-CRC_LEN:], self.spec.crc_byte_order)
 
     def unpack(self, msg: MessageSpec, frame: bytes | bytearray | memoryview) -> Frame:
@@ -83,8 +95,10 @@ class FrameCodec:
         out: dict[str, RawValue] = {}
         for f in msg.fields:
             n = f.bytes
-            vals = tuple(int.from_bytes(frame[pos + i * n:pos + (i + 1) * n], order, signed=f.signed)
-                         for i in range(f.count))
+            vals = tuple(
+                int.from_bytes(frame[pos + i * n : pos + (i + 1) * n], order, signed=f.signed)
+                for i in range(f.count)
+            )
             pos += f.size
             out[f.name] = vals if f.count > 1 else vals[0]
         return Frame(message=msg.name, address=frame[s], seq=frame[s + 2], fields=out)
@@ -96,8 +110,9 @@ class FrameCodec:
             raise FrameError(f'unknown message type {name!r}') from exc
 
     # ---- SI values ---------------------------------------------------------
-    def encode(self, message: str, values: Mapping[str, Any], seq: int = 0,
-               address: int | None = None) -> bytes:
+    def encode(
+        self, message: str, values: Mapping[str, Any], seq: int = 0, address: int | None = None
+    ) -> bytes:
         """Frame bytes for SI values: numbers (scaled, rounded), flag-name sets, enum names."""
         msg = self._message(message)
         raw = {f.name: _to_raw(f, values[f.name], message) for f in msg.fields if f.name in values}
@@ -119,7 +134,9 @@ class FrameCodec:
 
 def _as_tuple(value: RawValue, f: FieldSpec, message: str) -> tuple[int, ...]:
     vals = tuple(value) if isinstance(value, (tuple, list)) else (value,)
-    if len(vals) != f.count or not all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+    if len(vals) != f.count or not all(
+        isinstance(v, int) and not isinstance(v, bool) for v in vals
+    ):
         raise FrameError(f'{message}.{f.name}: expected {f.count} integer(s), got {value!r}')
     return vals
 
@@ -148,8 +165,10 @@ def _to_raw(f: FieldSpec, value: Any, message: str) -> RawValue:
             raise FrameError(f'{where}: {v} is not finite')
         r = round(v / f.scale)
         if not f.raw_min <= r <= f.raw_max:
-            raise FrameError(f'{where}: {v} {f.unit} outside the field range '
-                             f'{f.raw_min * f.scale:g}..{f.raw_max * f.scale:g}')
+            raise FrameError(
+                f'{where}: {v} {f.unit} outside the field range '
+                f'{f.raw_min * f.scale:g}..{f.raw_max * f.scale:g}'
+            )
         raw.append(r)
     return tuple(raw) if f.count > 1 else raw[0]
 
@@ -187,7 +206,9 @@ class StreamDecoder:
         self._sync = spec.sync
         self._s = len(spec.sync)
         self._by_id = spec.by_id
-        self._lens = {m.id: (m.payload_len, spec.frame_len(m.name)) for m in spec.messages.values()}
+        self._lens = {
+            m.id: (m.payload_len, spec.frame_len(m.name)) for m in spec.messages.values()
+        }
         self._slice = spec.max_frame_len
         self.max_buffer = 2 * spec.max_frame_len
         self._in_sync = True
@@ -206,7 +227,7 @@ class StreamDecoder:
         out: list[Frame] = []
         self.stats.bytes_in += len(data)
         for i in range(0, len(data), self._slice):
-            self._buf += data[i:i + self._slice]
+            self._buf += data[i : i + self._slice]
             self._parse(out)
         return out
 
@@ -242,7 +263,7 @@ class StreamDecoder:
         while j > 0 and len(buf) >= j + s + HEADER_LEN:
             lens = self._lens.get(buf[j + s + 1])
             if lens and buf[j + s + 3] == lens[0] and len(buf) >= j + lens[1]:
-                with memoryview(buf)[j:j + lens[1]] as frame:
+                with memoryview(buf)[j : j + lens[1]] as frame:
                     if self.codec.crc_ok(frame):
                         return j
             j = buf.find(self._sync, j + 1)
@@ -253,8 +274,14 @@ class StreamDecoder:
         while buf:
             j = buf.find(self._sync)
             if j < 0:
-                keep = next((k for k in range(min(s - 1, len(buf)), 0, -1)
-                             if buf.endswith(self._sync[:k])), 0)
+                keep = next(
+                    (
+                        k
+                        for k in range(min(s - 1, len(buf)), 0, -1)
+                        if buf.endswith(self._sync[:k])
+                    ),
+                    0,
+                )
                 if len(buf) > keep:
                     self._discard(len(buf) - keep)
                 return

@@ -1,4 +1,5 @@
 """Parametrised CRC-16 (Rocksoft model: poly, init, refin, refout, xorout)."""
+
 from __future__ import annotations
 
 import binascii
@@ -7,10 +8,34 @@ from functools import cached_property
 
 #: Named CRC-16 variants (check value of b'123456789' in the comment).
 PRESETS: dict[str, dict[str, int | bool]] = {
-    'CCITT-FALSE': {'poly': 0x1021, 'init': 0xFFFF, 'refin': False, 'refout': False, 'xorout': 0x0000},  # 0x29B1
-    'XMODEM': {'poly': 0x1021, 'init': 0x0000, 'refin': False, 'refout': False, 'xorout': 0x0000},       # 0x31C3
-    'KERMIT': {'poly': 0x1021, 'init': 0x0000, 'refin': True, 'refout': True, 'xorout': 0x0000},         # 0x2189
-    'MODBUS': {'poly': 0x8005, 'init': 0xFFFF, 'refin': True, 'refout': True, 'xorout': 0x0000},         # 0x4B37
+    'CCITT-FALSE': {
+        'poly': 0x1021,
+        'init': 0xFFFF,
+        'refin': False,
+        'refout': False,
+        'xorout': 0x0000,
+    },  # 0x29B1
+    'XMODEM': {
+        'poly': 0x1021,
+        'init': 0x0000,
+        'refin': False,
+        'refout': False,
+        'xorout': 0x0000,
+    },  # 0x31C3
+    'KERMIT': {
+        'poly': 0x1021,
+        'init': 0x0000,
+        'refin': True,
+        'refout': True,
+        'xorout': 0x0000,
+    },  # 0x2189
+    'MODBUS': {
+        'poly': 0x8005,
+        'init': 0xFFFF,
+        'refin': True,
+        'refout': True,
+        'xorout': 0x0000,
+    },  # 0x4B37
 }
 
 
@@ -42,7 +67,9 @@ class Crc16:
             if not isinstance(value, int) or not 0 <= value <= 0xFFFF:
                 raise ValueError(f'crc.{name} must be an integer in 0..0xFFFF, got {value!r}')
         if self.poly & 1 == 0:
-            raise ValueError(f'crc.poly {self.poly:#06x} must be odd (x^0 term) to detect single-bit errors')
+            raise ValueError(
+                f'crc.poly {self.poly:#06x} must be odd (x^0 term) to detect single-bit errors'
+            )
 
     @cached_property
     def _table(self) -> tuple[int, ...]:
@@ -58,7 +85,9 @@ class Crc16:
             for byte in range(256):
                 crc = byte << 8
                 for _ in range(8):
-                    crc = ((crc << 1) ^ self.poly) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+                    crc = (
+                        ((crc << 1) ^ self.poly) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+                    )
                 table.append(crc)
         return tuple(table)
 

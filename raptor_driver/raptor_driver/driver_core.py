@@ -3,20 +3,20 @@
 Time `now` [s, monotonic] is passed in. The node feeds it bytes and effort
 commands and writes the frames it returns; nothing here touches a port or ROS.
 """
+
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass, field, replace
 from enum import Enum
+import math
 from typing import Sequence
 
+from raptor_description.config import N_JOINTS
 from raptor_description.joint_order import joint_vector
 from raptor_driver.codec import FrameCodec, StreamDecoder
 from raptor_driver.schedule import PollSchedule
 from raptor_driver.transport import wire_time
-from raptor_description.config import N_JOINTS
-
 
 
 class LinkState(Enum):
@@ -31,7 +31,8 @@ class LinkState(Enum):
 class DriverConfig:
     """Timing [s], effort limits [N m], plausible position range [rad]; command_mode 'effort' |
     'position' (joint_position_command frames), setpoints refused outside setpoint_lower/upper [rad] or
-    with a speed beyond velocity_limit [rad/s]."""
+    with a speed beyond velocity_limit [rad/s].
+    """
 
     cycle_period: float = 0.01
     response_timeout: float = 0.008
@@ -54,17 +55,25 @@ def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
         return f"command_mode must be 'effort' or 'position', got {cfg.command_mode!r}"
     command = 'joint_position_command' if cfg.command_mode == 'position' else 'joint_command'
     if command not in spec.messages:
-        return f'the frame spec has no {command} message (needed by command_mode {cfg.command_mode})'
+        return (
+            f'the frame spec has no {command} message (needed by command_mode {cfg.command_mode})'
+        )
     exchange = wire_time(spec.frame_len(command) + spec.frame_len('joint_telemetry'), baud)
     if cfg.response_timeout < exchange:
-        return (f'response_timeout {cfg.response_timeout * 1e3:.2f} ms is shorter than one command + '
-                f'telemetry exchange on the wire ({exchange * 1e3:.2f} ms at {baud} baud)')
+        return (
+            f'response_timeout {cfg.response_timeout * 1e3:.2f} ms is shorter than one command + '
+            f'telemetry exchange on the wire ({exchange * 1e3:.2f} ms at {baud} baud)'
+        )
     if cfg.cycle_period < exchange + cfg.turnaround:
-        return (f'cycle period {cfg.cycle_period * 1e3:.2f} ms is shorter than the exchange '
-                f'({exchange * 1e3:.2f} ms at {baud} baud) plus turnaround')
+        return (
+            f'cycle period {cfg.cycle_period * 1e3:.2f} ms is shorter than the exchange '
+            f'({exchange * 1e3:.2f} ms at {baud} baud) plus turnaround'
+        )
     if cfg.link_timeout <= cfg.cycle_period:
         return 'link_timeout must be longer than one cycle'
-    if len(cfg.effort_limit) != N_JOINTS or not all(math.isfinite(x) and x > 0 for x in cfg.effort_limit):
+    if len(cfg.effort_limit) != N_JOINTS or not all(
+        math.isfinite(x) and x > 0 for x in cfg.effort_limit
+    ):
         return 'effort_limit needs 6 finite values > 0'
     return None
 
@@ -72,18 +81,27 @@ def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
 Setpoint = tuple[tuple[float, ...], tuple[float, ...] | None]
 
 
-def read_setpoint(joint_names: Sequence[str], names: Sequence[str],
-                  points: Sequence[tuple[Sequence[float], Sequence[float]]]) -> tuple[Setpoint | None, str | None]:
+def read_setpoint(
+    joint_names: Sequence[str],
+    names: Sequence[str],
+    points: Sequence[tuple[Sequence[float], Sequence[float]]],
+) -> tuple[Setpoint | None, str | None]:
     """((positions [rad], velocities [rad/s] or None if the point has none), None) of a one-point
     joint_setpoint given as [(positions, velocities)], picked by name (other joints ignored), or
-    (None, reason): not exactly one point, names and values that do not match, a joint missing."""
+    (None, reason): not exactly one point, names and values that do not match, a joint missing.
+    """
     if len(points) != 1:
         return None, f'expected 1 trajectory point, got {len(points)}'
     positions, velocities = points[0]
     try:
         q = tuple(joint_vector(joint_names, names, positions, 'points[0].positions', finite=False))
-        qd = tuple(joint_vector(joint_names, names, velocities, 'points[0].velocities', finite=False)) \
-            if len(velocities) else None
+        qd = (
+            tuple(
+                joint_vector(joint_names, names, velocities, 'points[0].velocities', finite=False)
+            )
+            if len(velocities)
+            else None
+        )
     except ValueError as exc:
         return None, str(exc)
     return (q, qd), None
@@ -125,8 +143,9 @@ class DriverCore:
 
     def __post_init__(self) -> None:
         self.decoder = StreamDecoder(self.codec)
-        self.schedule = PollSchedule(self.config.cycle_period, self.config.response_timeout,
-                                     self.config.turnaround, self.t0)
+        self.schedule = PollSchedule(
+            self.config.cycle_period, self.config.response_timeout, self.config.turnaround, self.t0
+        )
         self.link = LinkState.WAITING
         self.armed = False
         self._effort: tuple[float, ...] | None = None
@@ -163,16 +182,20 @@ class DriverCore:
                 return f'effort[{i}] = {e:.1f} N m outside the limit +-{lim:g}'
         return None
 
-    def set_setpoint(self, position: Sequence[float], now: float,
-                     velocity: Sequence[float] | None = None) -> str | None:
+    def set_setpoint(
+        self, position: Sequence[float], now: float, velocity: Sequence[float] | None = None
+    ) -> str | None:
         """Store a new position setpoint [rad] with its joint speeds [rad/s] (feed-forward; None = 0), for
         position mode; returns the reason if refused (then nothing is stored; `refuse_setpoint` counts
-        refusals found before this call)."""
+        refusals found before this call).
+        """
         reason = self._setpoint_problem(position) or self._velocity_problem(velocity)
         if reason:
             return self.refuse_setpoint(reason)
         self._setpoint = tuple(float(p) for p in position)
-        self._setpoint_qd = (0.0,) * N_JOINTS if velocity is None else tuple(float(v) for v in velocity)
+        self._setpoint_qd = (
+            (0.0,) * N_JOINTS if velocity is None else tuple(float(v) for v in velocity)
+        )
         self._setpoint_t = now
         return None
 
@@ -197,7 +220,9 @@ class DriverCore:
     def _setpoint_problem(self, position: Sequence[float]) -> str | None:
         if len(position) != N_JOINTS:
             return f'expected {N_JOINTS} positions, got {len(position)}'
-        for i, (p, lo, hi) in enumerate(zip(position, self.config.setpoint_lower, self.config.setpoint_upper)):
+        for i, (p, lo, hi) in enumerate(
+            zip(position, self.config.setpoint_lower, self.config.setpoint_upper)
+        ):
             if not math.isfinite(p):
                 return f'position[{i}] = {p} is not finite'
             if not lo <= p <= hi:
@@ -232,9 +257,15 @@ class DriverCore:
         seq = self.schedule.begin(now)
         if self.armed and self.config.command_mode == 'position':
             return self._position_frame(now, seq)
-        if self.armed and self._effort is not None and now - self._effort_t <= self.config.command_timeout:
+        if (
+            self.armed
+            and self._effort is not None
+            and now - self._effort_t <= self.config.command_timeout
+        ):
             self.counters.commands_sent += 1
-            return self.codec.encode('joint_command', {'effort': self._effort}, seq, self._addr['arm'])
+            return self.codec.encode(
+                'joint_command', {'effort': self._effort}, seq, self._addr['arm']
+            )
         self.counters.heartbeats_sent += 1
         state = 'armed' if self.armed else 'disarmed'
         return self.codec.encode('heartbeat', {'arm_state': state}, seq, self._addr['arm'])
@@ -250,8 +281,12 @@ class DriverCore:
                 self._hold = self.last_telemetry.position  # armed implies valid telemetry
             self.counters.hold_commands_sent += 1
             position, velocity = self._hold, (0.0,) * N_JOINTS
-        return self.codec.encode('joint_position_command', {'position': position, 'velocity': velocity}, seq,
-                                 self._addr['arm'])
+        return self.codec.encode(
+            'joint_position_command',
+            {'position': position, 'velocity': velocity},
+            seq,
+            self._addr['arm'],
+        )
 
     def receive(self, data: bytes, now: float) -> list[Telemetry]:
         """Decode bytes; returns the telemetry that answers the outstanding request."""
@@ -266,8 +301,12 @@ class DriverCore:
             if not self.schedule.response(now, f.seq):
                 continue
             position = self.codec.value(f, 'position')
-            if not all(lo <= p <= hi for p, lo, hi in zip(position, self.config.position_lower,
-                                                          self.config.position_upper)):
+            if not all(
+                lo <= p <= hi
+                for p, lo, hi in zip(
+                    position, self.config.position_lower, self.config.position_upper
+                )
+            ):
                 self.counters.telemetry_rejected += 1
                 continue
             tel = Telemetry(now, position, self.codec.value(f, 'status'), f.seq)
@@ -314,17 +353,30 @@ class DriverCore:
         """Counters and state for /diagnostics."""
         d, s, c = self.decoder.stats, self.schedule.stats, self.counters
         return {
-            'link': self.link.value, 'armed': self.armed,
+            'link': self.link.value,
+            'armed': self.armed,
             'frame_rate_hz': round(self.frame_rate(now), 1),
-            'crc_errors': d.crc_errors, 'header_errors': d.header_errors, 'resyncs': d.resyncs,
-            'bytes_discarded': d.bytes_discarded, 'frames_decoded': d.frames,
-            'polls': s.polls, 'responses': s.responses, 'timeouts': s.timeouts, 'stray_responses': s.stray,
+            'crc_errors': d.crc_errors,
+            'header_errors': d.header_errors,
+            'resyncs': d.resyncs,
+            'bytes_discarded': d.bytes_discarded,
+            'frames_decoded': d.frames,
+            'polls': s.polls,
+            'responses': s.responses,
+            'timeouts': s.timeouts,
+            'stray_responses': s.stray,
             'late_responses': s.late,
-            'skipped_cycles': s.skipped_cycles, 'round_trip_ms': round(s.last_round_trip * 1e3, 3),
-            'commands_sent': c.commands_sent, 'heartbeats_sent': c.heartbeats_sent,
-            'efforts_refused': c.efforts_refused, 'command_mode': self.config.command_mode,
-            'position_commands_sent': c.position_commands_sent, 'hold_commands_sent': c.hold_commands_sent,
-            'setpoints_refused': c.setpoints_refused, 'telemetry_rejected': c.telemetry_rejected,
-            'link_losses': c.link_losses, 'since_valid_ms': round(min(self.since_valid(now), 1e9) * 1e3, 1),
+            'skipped_cycles': s.skipped_cycles,
+            'round_trip_ms': round(s.last_round_trip * 1e3, 3),
+            'commands_sent': c.commands_sent,
+            'heartbeats_sent': c.heartbeats_sent,
+            'efforts_refused': c.efforts_refused,
+            'command_mode': self.config.command_mode,
+            'position_commands_sent': c.position_commands_sent,
+            'hold_commands_sent': c.hold_commands_sent,
+            'setpoints_refused': c.setpoints_refused,
+            'telemetry_rejected': c.telemetry_rejected,
+            'link_losses': c.link_losses,
+            'since_valid_ms': round(min(self.since_valid(now), 1e9) * 1e3, 1),
             'last_refusal': c.last_refusal,
         }

@@ -8,6 +8,7 @@ arm's own hydraulic position servo (`servo`, a HydraulicPlant on the same plant)
 A heartbeat, or no command for `hold_timeout`, puts the arm in hold: zero
 effort, brakes on, the joints frozen where they are.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -22,7 +23,8 @@ from raptor_dynamics.plant import FixedStepPlant
 @dataclass(frozen=True)
 class Reply:
     """One answered request: the telemetry bytes, the positions they encode [rad], the effort applied
-    [N m] or the position setpoint handed to the servo [rad] (None for a heartbeat)."""
+    [N m] or the position setpoint handed to the servo [rad] (None for a heartbeat).
+    """
 
     data: bytes
     position: tuple[float, ...]
@@ -54,7 +56,9 @@ class ArmEmulatorCore:
 
     def __post_init__(self) -> None:
         if self.servo is not None and self.servo.plant is not self.plant:
-            raise ValueError('servo: must drive the emulator plant (HydraulicPlant.plant is plant)')
+            raise ValueError(
+                'servo: must drive the emulator plant (HydraulicPlant.plant is plant)'
+            )
         self.decoder = StreamDecoder(self.codec)
         self._addr = self.codec.spec.addresses
         self._pos_field = self.codec.spec.messages['joint_telemetry'].field('position')
@@ -72,7 +76,9 @@ class ArmEmulatorCore:
         self.update(now)
         replies = []
         for f in self.decoder.feed(data):
-            known = ('joint_command', 'heartbeat') + (('joint_position_command',) if self.servo else ())
+            known = ('joint_command', 'heartbeat') + (
+                ('joint_position_command',) if self.servo else ()
+            )
             if f.address != self._addr['arm'] or f.message not in known:
                 self.counters.ignored += 1
                 continue
@@ -132,7 +138,9 @@ class ArmEmulatorCore:
         if self.servo is not None:
             self.servo.valves.reset()  # valves closed
 
-    def _telemetry(self, seq: int, effort: tuple[float, ...] | None, setpoint: tuple[float, ...] | None) -> Reply:
+    def _telemetry(
+        self, seq: int, effort: tuple[float, ...] | None, setpoint: tuple[float, ...] | None
+    ) -> Reply:
         q = self.plant.q
         counts = tuple(int(c) for c in np.rint(q / self._pos_field.scale))
         flags = {'holding', 'brakes_on'} if self.holding else set()
@@ -140,7 +148,11 @@ class ArmEmulatorCore:
             flags.add('armed')
         if np.any(q <= self._lower + 1e-9) or np.any(q >= self._upper - 1e-9):
             flags.add('end_stop')
-        status = sum(1 << self.codec.spec.messages['joint_telemetry'].field('status').flags[n] for n in flags)
-        data = self.codec.encode_raw('joint_telemetry', {'position': counts, 'status': status}, seq,
-                                     self._addr['arm'])
+        status = sum(
+            1 << self.codec.spec.messages['joint_telemetry'].field('status').flags[n]
+            for n in flags
+        )
+        data = self.codec.encode_raw(
+            'joint_telemetry', {'position': counts, 'status': status}, seq, self._addr['arm']
+        )
         return Reply(data, tuple(c * self._pos_field.scale for c in counts), effort, setpoint)

@@ -2,10 +2,11 @@
 
 Every error names the offending key (e.g. ``messages.joint_command.fields[0].bytes``).
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -135,7 +136,12 @@ def _field(d: Mapping[str, Any], where: str) -> FieldSpec:
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise FrameSpecError(f'{where}.count: expected a positive integer, got {count!r}')
     scale = d.get('scale', 1.0)
-    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not math.isfinite(scale) or scale <= 0:
+    if (
+        isinstance(scale, bool)
+        or not isinstance(scale, (int, float))
+        or not math.isfinite(scale)
+        or scale <= 0
+    ):
         raise FrameSpecError(f'{where}.scale: expected a finite number > 0, got {scale!r}')
     signed = d.get('signed', False)
     if not isinstance(signed, bool):
@@ -147,8 +153,16 @@ def _field(d: Mapping[str, Any], where: str) -> FieldSpec:
     unknown = set(d) - {'name', 'bytes', 'count', 'signed', 'scale', 'unit', 'flags', 'enum'}
     if unknown:
         raise FrameSpecError(f'{where}: unknown keys {sorted(unknown)}')
-    return FieldSpec(name=str(name), bytes=nbytes, count=count, signed=signed, scale=float(scale),
-                     unit=str(d.get('unit', '')), flags=flags, enum=enum)
+    return FieldSpec(
+        name=str(name),
+        bytes=nbytes,
+        count=count,
+        signed=signed,
+        scale=float(scale),
+        unit=str(d.get('unit', '')),
+        flags=flags,
+        enum=enum,
+    )
 
 
 def _crc(d: Any) -> tuple[Crc16, str]:
@@ -160,9 +174,13 @@ def _crc(d: Any) -> tuple[Crc16, str]:
     try:
         if 'preset' in d:
             return Crc16.preset(str(d['preset'])), order
-        return Crc16(poly=_req(d, 'poly', 'crc'), init=_req(d, 'init', 'crc'),
-                     refin=bool(_req(d, 'refin', 'crc')), refout=bool(_req(d, 'refout', 'crc')),
-                     xorout=d.get('xorout', 0)), order
+        return Crc16(
+            poly=_req(d, 'poly', 'crc'),
+            init=_req(d, 'init', 'crc'),
+            refin=bool(_req(d, 'refin', 'crc')),
+            refout=bool(_req(d, 'refout', 'crc')),
+            xorout=d.get('xorout', 0),
+        ), order
     except ValueError as exc:
         raise FrameSpecError(f'crc: {exc}') from exc
 
@@ -180,7 +198,11 @@ def parse_frame_spec(data: Mapping[str, Any]) -> FrameSpec:
         raise FrameSpecError(f'byte_order: expected big or little, got {order!r}')
     crc, crc_order = _crc(_req(data, 'crc', 'spec'))
     max_payload = data.get('max_payload', 64)
-    if isinstance(max_payload, bool) or not isinstance(max_payload, int) or not 1 <= max_payload <= 255:
+    if (
+        isinstance(max_payload, bool)
+        or not isinstance(max_payload, int)
+        or not 1 <= max_payload <= 255
+    ):
         raise FrameSpecError(f'max_payload: expected 1..255, got {max_payload!r}')
     addresses = _req(data, 'addresses', 'spec')
     if not isinstance(addresses, Mapping) or not {'topside', 'arm'} <= set(addresses):
@@ -198,17 +220,28 @@ def parse_frame_spec(data: Mapping[str, Any]) -> FrameSpec:
         fields = tuple(_field(f, f'{where}.fields[{i}]') for i, f in enumerate(fields_raw))
         if len({f.name for f in fields}) != len(fields):
             raise FrameSpecError(f'{where}.fields: duplicate field names')
-        msg = MessageSpec(name=str(name), id=_byte(_req(m, 'id', where), f'{where}.id'), fields=fields)
+        msg = MessageSpec(
+            name=str(name), id=_byte(_req(m, 'id', where), f'{where}.id'), fields=fields
+        )
         if msg.payload_len > max_payload:
-            raise FrameSpecError(f'{where}: payload {msg.payload_len} B exceeds max_payload {max_payload}')
+            raise FrameSpecError(
+                f'{where}: payload {msg.payload_len} B exceeds max_payload {max_payload}'
+            )
         messages[str(name)] = msg
     for needed in ('joint_command', 'joint_telemetry', 'heartbeat'):
         if needed not in messages:
             raise FrameSpecError(f'messages.{needed}: missing')
     if len({m.id for m in messages.values()}) != len(messages):
         raise FrameSpecError('messages: two message types share one id')
-    return FrameSpec(sync=sync_b, byte_order=order, crc=crc, crc_byte_order=crc_order,
-                     max_payload=max_payload, addresses=addr, messages=messages)
+    return FrameSpec(
+        sync=sync_b,
+        byte_order=order,
+        crc=crc,
+        crc_byte_order=crc_order,
+        max_payload=max_payload,
+        addresses=addr,
+        messages=messages,
+    )
 
 
 def default_spec_path() -> Path:

@@ -3,6 +3,7 @@
 Used by the CI test (tens of thousands of inputs) and by
 benchmarks/fuzz_driver_decoder.py (the million-input run).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,9 +31,13 @@ def random_frame(codec: FrameCodec, rng: np.random.Generator) -> bytes:
 def fuzz_input(codec: FrameCodec, rng: np.random.Generator) -> bytes:
     """One input: garbage, frames, mutated/cut frames or header-alphabet noise, mixed."""
     spec = codec.spec
-    alphabet = np.frombuffer(spec.sync + bytes(m.id for m in spec.messages.values())
-                             + bytes(m.payload_len for m in spec.messages.values()) + b'\x00\x01\xff',
-                             dtype=np.uint8)
+    alphabet = np.frombuffer(
+        spec.sync
+        + bytes(m.id for m in spec.messages.values())
+        + bytes(m.payload_len for m in spec.messages.values())
+        + b'\x00\x01\xff',
+        dtype=np.uint8,
+    )
     parts = []
     for _ in range(int(rng.integers(1, 5))):
         kind = int(rng.integers(6))
@@ -47,7 +52,7 @@ def fuzz_input(codec: FrameCodec, rng: np.random.Generator) -> bytes:
             parts.append(bytes(b))
         elif kind == 3:  # cut frame
             b = random_frame(codec, rng)
-            parts.append(b[:int(rng.integers(1, len(b)))])
+            parts.append(b[: int(rng.integers(1, len(b)))])
         elif kind == 4:  # header-alphabet noise: many false syncs and plausible headers
             parts.append(rng.choice(alphabet, int(rng.integers(1, 80))).tobytes())
         else:  # byte insert/delete inside a frame
@@ -72,8 +77,9 @@ class FuzzTally:
     max_buffer: int = 0
 
 
-def check_input(codec: FrameCodec, decoder: StreamDecoder, data: bytes, chunk: int,
-                tally: FuzzTally) -> list[Frame]:
+def check_input(
+    codec: FrameCodec, decoder: StreamDecoder, data: bytes, chunk: int, tally: FuzzTally
+) -> list[Frame]:
     """Feed `data` in chunks of `chunk` bytes; raise FuzzFailure if an invariant breaks.
 
     Invariants: only Frame objects of known types come out, each re-encodes to
@@ -84,7 +90,7 @@ def check_input(codec: FrameCodec, decoder: StreamDecoder, data: bytes, chunk: i
     stream = decoder.buffered + data
     out: list[Frame] = []
     for i in range(0, max(len(data), 1), chunk):
-        out += decoder.feed(data[i:i + chunk])
+        out += decoder.feed(data[i : i + chunk])
         if len(decoder) > decoder.max_buffer:
             raise FuzzFailure(f'buffer {len(decoder)} B over its bound {decoder.max_buffer} B')
         tally.max_buffer = max(tally.max_buffer, len(decoder))
@@ -99,6 +105,8 @@ def check_input(codec: FrameCodec, decoder: StreamDecoder, data: bytes, chunk: i
     tally.framed_bytes += sum(codec.spec.frame_len(f.message) for f in out)
     s = decoder.stats
     if s.bytes_in != tally.framed_bytes + s.bytes_discarded + len(decoder):
-        raise FuzzFailure(f'bytes unaccounted: in {s.bytes_in}, framed {tally.framed_bytes}, '
-                          f'discarded {s.bytes_discarded}, buffered {len(decoder)}')
+        raise FuzzFailure(
+            f'bytes unaccounted: in {s.bytes_in}, framed {tally.framed_bytes}, '
+            f'discarded {s.bytes_discarded}, buffered {len(decoder)}'
+        )
     return out

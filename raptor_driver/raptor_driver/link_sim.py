@@ -8,8 +8,10 @@ pulls the cable: everything sent is lost until `restore()`. With `tap=True` a
 third pty receives a copy of everything delivered in both directions (a bus
 listener for serial_sniffer). Runs in a daemon thread of the calling process.
 """
+
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import errno
 import heapq
 import os
@@ -17,7 +19,6 @@ import select
 import threading
 import time
 import tty
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -60,9 +61,17 @@ class RelayStats:
 class LinkSimulator:
     """Two pty endpoints `port_a` (topside) and `port_b` (arm) joined through a line model."""
 
-    def __init__(self, baud: int = 115200, ber: float = 0.0, delay: float = 0.0,
-                 drop_rate: float = 0.0, rate_error: float = 0.0, line_code: bool = True,
-                 tap: bool = False, seed: int | None = None) -> None:
+    def __init__(
+        self,
+        baud: int = 115200,
+        ber: float = 0.0,
+        delay: float = 0.0,
+        drop_rate: float = 0.0,
+        rate_error: float = 0.0,
+        line_code: bool = True,
+        tap: bool = False,
+        seed: int | None = None,
+    ) -> None:
         if baud <= 0 or not 0 <= ber < 0.5 or delay < 0 or not 0 <= drop_rate <= 1:
             raise ValueError('need baud > 0, 0 <= ber < 0.5, delay >= 0, 0 <= drop_rate <= 1')
         rng = np.random.default_rng(seed)
@@ -70,10 +79,18 @@ class LinkSimulator:
         self._rng = rng
         self._a, self._b = _Pty.open(), _Pty.open()
         self._tap = _Pty.open() if tap else None
-        self._lines = {self._a.master: BpmLine(ber, rate_error, rng=np.random.default_rng(rng.integers(2**63))),
-                       self._b.master: BpmLine(ber, rate_error, rng=np.random.default_rng(rng.integers(2**63)))}
-        self.stats = {'a_to_b': RelayStats(self._lines[self._a.master].stats),
-                      'b_to_a': RelayStats(self._lines[self._b.master].stats)}
+        self._lines = {
+            self._a.master: BpmLine(
+                ber, rate_error, rng=np.random.default_rng(rng.integers(2**63))
+            ),
+            self._b.master: BpmLine(
+                ber, rate_error, rng=np.random.default_rng(rng.integers(2**63))
+            ),
+        }
+        self.stats = {
+            'a_to_b': RelayStats(self._lines[self._a.master].stats),
+            'b_to_a': RelayStats(self._lines[self._b.master].stats),
+        }
         self._cut = threading.Event()
         self._stop = threading.Event()
         self._wake_r, self._wake_w = os.pipe()
@@ -132,14 +149,18 @@ class LinkSimulator:
 
     # ---- relay thread -------------------------------------------------------
     def _run(self) -> None:
-        ends = {self._a.master: (self._b.master, self.stats['a_to_b']),
-                self._b.master: (self._a.master, self.stats['b_to_a'])}
+        ends = {
+            self._a.master: (self._b.master, self.stats['a_to_b']),
+            self._b.master: (self._a.master, self.stats['b_to_a']),
+        }
         queue: list[tuple[float, int, int, bytes]] = []  # (due, order, dest fd, data)
         line_free = 0.0
         order = 0
         while not self._stop.is_set():
             timeout = max(0.0, queue[0][0] - time.monotonic()) if queue else 0.1
-            ready, _, _ = select.select([self._a.master, self._b.master, self._wake_r], [], [], timeout)
+            ready, _, _ = select.select(
+                [self._a.master, self._b.master, self._wake_r], [], [], timeout
+            )
             now = time.monotonic()
             for fd in ready:
                 if fd == self._wake_r:

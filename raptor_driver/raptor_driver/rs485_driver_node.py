@@ -6,6 +6,7 @@ Sub `effort_cmd` (Float64MultiArray, 6 efforts [N m]), or with `command_mode` po
 `/diagnostics`. Serial I/O runs in its own thread around the pure DriverCore;
 every core access holds one lock.
 """
+
 from __future__ import annotations
 
 import threading
@@ -18,12 +19,27 @@ from trajectory_msgs.msg import JointTrajectory
 
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
-                                         lean_subscription, with_loop_status)
+from raptor_description.ros import (
+    DiagnosticsPublisher,
+    ERROR,
+    lean_publisher,
+    lean_subscription,
+    OK,
+    Params,
+    ParamSpec,
+    WARN,
+    with_loop_status,
+)
 from raptor_driver.codec import FrameCodec
-from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing, read_setpoint
+from raptor_driver.driver_core import (
+    check_timing,
+    DriverConfig,
+    DriverCore,
+    LinkState,
+    read_setpoint,
+)
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
-from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
+from raptor_driver.serial_io_node import run_serial_io_node, SerialIoNode
 from raptor_driver.transport import SerialTransport
 
 
@@ -36,34 +52,107 @@ class Rs485Driver(SerialIoNode):
         self._names = list(arm_cfg.joints.names)
         self._limits = (arm_cfg.joints.position_lower, arm_cfg.joints.position_upper)
         self._velocity_limit = tuple(arm_cfg.joints.velocity)
-        self.params = Params(self, [
-            ParamSpec('port', '/dev/ttyUSB0', 'Serial device path or pyserial URL (loop://, a pty).',
-                      read_only=True),
-            ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
-            ParamSpec('rs485', False, 'Put a real tty in kernel RS-485 mode (RTS drives the transmitter).',
-                      read_only=True),
-            ParamSpec('frame_spec', '', 'Frame spec YAML; empty = the packaged config/frame_spec.yaml.',
-                      check=frame_spec_problem, read_only=True),
-            ParamSpec('cycle_rate', 100.0, 'Poll cycles per second [Hz].', min=1.0, max=5000.0, read_only=True),
-            ParamSpec('response_timeout', 0.008, 'Wait for the telemetry answer after a request [s].',
-                      min=1e-4, max=1.0, read_only=True),
-            ParamSpec('turnaround', 0.0005, 'Quiet line after an exchange before the next request [s].',
-                      min=0.0, max=0.1, read_only=True),
-            ParamSpec('link_timeout', 0.1, 'No valid answer for this long = link lost, disarm [s].',
-                      min=0.005, max=10.0, read_only=True),
-            ParamSpec('command_timeout', 0.1, 'An effort_cmd older than this is not sent (hold) [s].',
-                      min=0.001, max=10.0, read_only=True),
-            ParamSpec('effort_limit', list(arm_cfg.joints.effort),
-                      'Per-joint |effort| limit [N m]; commands outside are refused.', min=0.0),
-            ParamSpec('position_margin', 0.5, 'Telemetry outside the joint limits by more than this '
-                      'is rejected as implausible [rad].', min=0.0, max=10.0, read_only=True),
-            ParamSpec('diagnostics_rate', 2.0, 'Periodic /diagnostics [Hz].', min=0.1, max=100.0,
-                      read_only=True),
-            ParamSpec('command_mode', 'effort', 'effort: effort_cmd -> joint_command frames; position: '
-                      'joint_setpoint -> joint_position_command frames (the arm servos its joints; stale '
-                      'setpoint = the position measured then), refused beyond the joint limits.',
-                      choices=('effort', 'position'), read_only=True),
-        ], cross_check=self._cross_check, on_change=self._on_change)
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'port',
+                    '/dev/ttyUSB0',
+                    'Serial device path or pyserial URL (loop://, a pty).',
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True
+                ),
+                ParamSpec(
+                    'rs485',
+                    False,
+                    'Put a real tty in kernel RS-485 mode (RTS drives the transmitter).',
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'frame_spec',
+                    '',
+                    'Frame spec YAML; empty = the packaged config/frame_spec.yaml.',
+                    check=frame_spec_problem,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'cycle_rate',
+                    100.0,
+                    'Poll cycles per second [Hz].',
+                    min=1.0,
+                    max=5000.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'response_timeout',
+                    0.008,
+                    'Wait for the telemetry answer after a request [s].',
+                    min=1e-4,
+                    max=1.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'turnaround',
+                    0.0005,
+                    'Quiet line after an exchange before the next request [s].',
+                    min=0.0,
+                    max=0.1,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'link_timeout',
+                    0.1,
+                    'No valid answer for this long = link lost, disarm [s].',
+                    min=0.005,
+                    max=10.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'command_timeout',
+                    0.1,
+                    'An effort_cmd older than this is not sent (hold) [s].',
+                    min=0.001,
+                    max=10.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'effort_limit',
+                    list(arm_cfg.joints.effort),
+                    'Per-joint |effort| limit [N m]; commands outside are refused.',
+                    min=0.0,
+                ),
+                ParamSpec(
+                    'position_margin',
+                    0.5,
+                    'Telemetry outside the joint limits by more than this '
+                    'is rejected as implausible [rad].',
+                    min=0.0,
+                    max=10.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'diagnostics_rate',
+                    2.0,
+                    'Periodic /diagnostics [Hz].',
+                    min=0.1,
+                    max=100.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'command_mode',
+                    'effort',
+                    'effort: effort_cmd -> joint_command frames; position: '
+                    'joint_setpoint -> joint_position_command frames (the arm servos its joints; stale '
+                    'setpoint = the position measured then), refused beyond the joint limits.',
+                    choices=('effort', 'position'),
+                    read_only=True,
+                ),
+            ],
+            cross_check=self._cross_check,
+            on_change=self._on_change,
+        )
         p = self.params
         self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))
         self._core = DriverCore(self._codec, self._config(p.as_dict()), t0=time.monotonic())
@@ -80,22 +169,33 @@ class Rs485Driver(SerialIoNode):
         self.create_service(SetBool, '~/arm', self._on_arm)
         self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
         self.start_io()
-        self.get_logger().info(f'polling {p.port} at {p.baud} baud, {p.cycle_rate:g} Hz, {p.command_mode} mode; '
-                               'disarmed')
+        self.get_logger().info(
+            f'polling {p.port} at {p.baud} baud, {p.cycle_rate:g} Hz, {p.command_mode} mode; '
+            'disarmed'
+        )
 
     # ---- parameters ----------------------------------------------------------
     def _config(self, v: dict) -> DriverConfig:
         m = v['position_margin']
-        return DriverConfig(cycle_period=1.0 / v['cycle_rate'], response_timeout=v['response_timeout'],
-                            turnaround=v['turnaround'], link_timeout=v['link_timeout'],
-                            command_timeout=v['command_timeout'], effort_limit=tuple(v['effort_limit']),
-                            position_lower=tuple(x - m for x in self._limits[0]),
-                            position_upper=tuple(x + m for x in self._limits[1]),
-                            command_mode=v['command_mode'], setpoint_lower=tuple(self._limits[0]),
-                            setpoint_upper=tuple(self._limits[1]), velocity_limit=self._velocity_limit)
+        return DriverConfig(
+            cycle_period=1.0 / v['cycle_rate'],
+            response_timeout=v['response_timeout'],
+            turnaround=v['turnaround'],
+            link_timeout=v['link_timeout'],
+            command_timeout=v['command_timeout'],
+            effort_limit=tuple(v['effort_limit']),
+            position_lower=tuple(x - m for x in self._limits[0]),
+            position_upper=tuple(x + m for x in self._limits[1]),
+            command_mode=v['command_mode'],
+            setpoint_lower=tuple(self._limits[0]),
+            setpoint_upper=tuple(self._limits[1]),
+            velocity_limit=self._velocity_limit,
+        )
 
     def _cross_check(self, v: dict) -> str | None:
-        return check_timing(self._config(v), FrameCodec(load_frame_spec(v['frame_spec'] or None)), v['baud'])
+        return check_timing(
+            self._config(v), FrameCodec(load_frame_spec(v['frame_spec'] or None)), v['baud']
+        )
 
     def _on_change(self, names: set[str]) -> None:
         if 'effort_limit' in names:
@@ -110,18 +210,24 @@ class Rs485Driver(SerialIoNode):
             self.get_logger().warn(f'effort_cmd refused: {reason}', throttle_duration_sec=1.0)
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
-        setpoint, reason = read_setpoint(self._names, msg.joint_names,
-                                         [(p.positions, p.velocities) for p in msg.points])
+        setpoint, reason = read_setpoint(
+            self._names, msg.joint_names, [(p.positions, p.velocities) for p in msg.points]
+        )
         with self._lock:
             now = time.monotonic()
-            reason = self._core.refuse_setpoint(reason) if reason else self._core.set_setpoint(setpoint[0], now,
-                                                                                               setpoint[1])
+            reason = (
+                self._core.refuse_setpoint(reason)
+                if reason
+                else self._core.set_setpoint(setpoint[0], now, setpoint[1])
+            )
         if reason:
             self.get_logger().warn(f'joint_setpoint refused: {reason}', throttle_duration_sec=1.0)
 
     def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         with self._lock:
-            response.success, response.message = self._core.request_arm(request.data, time.monotonic())
+            response.success, response.message = self._core.request_arm(
+                request.data, time.monotonic()
+            )
         self.get_logger().info(f'~/arm {request.data}: {response.message}')
         self._publish_diagnostics()
         return response
@@ -134,7 +240,10 @@ class Rs485Driver(SerialIoNode):
             since = self._core.since_valid(now)
             loop = self._loop.status(now)
         if link is LinkState.LOST:
-            level, text = ERROR, f'link lost: no valid telemetry for {since * 1e3:.0f} ms; disarmed'
+            level, text = (
+                ERROR,
+                f'link lost: no valid telemetry for {since * 1e3:.0f} ms; disarmed',
+            )
         elif link is LinkState.WAITING:
             level, text = WARN, 'waiting for telemetry; disarmed'
         else:
@@ -159,7 +268,9 @@ class Rs485Driver(SerialIoNode):
                 port.write(frame)
             data = port.read(min(max(0.0, wake - time.monotonic()), 0.05))
         except OSError as exc:
-            self.get_logger().error(f'serial I/O on {self.params.port}: {exc}', throttle_duration_sec=1.0)
+            self.get_logger().error(
+                f'serial I/O on {self.params.port}: {exc}', throttle_duration_sec=1.0
+            )
             data = b''
             self._stop.wait(0.01)
         now = time.monotonic()
@@ -176,8 +287,10 @@ class Rs485Driver(SerialIoNode):
             if event == 'link lost':
                 with lock:
                     st = core.status(now)
-                self.get_logger().error(f'{event}: disarmed (no valid telemetry for {st["since_valid_ms"]} ms, '
-                                        f'timeouts {st["timeouts"]}, CRC errors {st["crc_errors"]})')
+                self.get_logger().error(
+                    f'{event}: disarmed (no valid telemetry for {st["since_valid_ms"]} ms, '
+                    f'timeouts {st["timeouts"]}, CRC errors {st["crc_errors"]})'
+                )
             else:
                 self.get_logger().info(f'{event} ({"armed" if core.armed else "disarmed"})')
             self._publish_diagnostics()
@@ -187,8 +300,9 @@ class Rs485Driver(SerialIoNode):
         self.stop_io()
         try:
             with self._lock:
-                frame = self._codec.encode('heartbeat', {'arm_state': 'disarmed'},
-                                           0, self._codec.spec.addresses['arm'])
+                frame = self._codec.encode(
+                    'heartbeat', {'arm_state': 'disarmed'}, 0, self._codec.spec.addresses['arm']
+                )
             self._transport.write(frame)
             self._transport.close()
         except OSError:

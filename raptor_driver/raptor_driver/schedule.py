@@ -8,6 +8,7 @@ skipped rather than bunched). The timeout is the master's decision, taken in
 it has given up (its own wake-up was late, the answer waited in the port's buffer)
 still answers the request, and is counted as late.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -38,8 +39,9 @@ class ScheduleStats:
 class PollSchedule:
     """State machine of the topside master."""
 
-    def __init__(self, cycle_period: float, response_timeout: float, turnaround: float,
-                 t0: float = 0.0) -> None:
+    def __init__(
+        self, cycle_period: float, response_timeout: float, turnaround: float, t0: float = 0.0
+    ) -> None:
         if cycle_period <= 0 or response_timeout <= 0 or turnaround < 0:
             raise ValueError('cycle_period and response_timeout must be > 0, turnaround >= 0')
         self.cycle_period = cycle_period

@@ -1,9 +1,10 @@
 """Shared rclpy shell of the driver nodes: a serial I/O thread beside the executor."""
+
 from __future__ import annotations
 
+from pathlib import Path
 import sys
 import threading
-from pathlib import Path
 from typing import Any, Callable
 
 from rclpy.node import Node
@@ -13,7 +14,9 @@ from raptor_description.ros import run_node
 from raptor_driver.transport import PortOpenError, SerialTransport
 
 
-def run_serial_io_node(factory: Callable[[], 'SerialIoNode'], args: list[str] | None = None) -> None:
+def run_serial_io_node(
+    factory: Callable[[], 'SerialIoNode'], args: list[str] | None = None
+) -> None:
     """`run_node` on rclpy's SingleThreadedExecutor, the one the I/O thread was tuned beside
     (docs/live_graph.md, "hil.sh on this machine"). A port that does not open is one line on
     stderr and exit code 1.
@@ -56,7 +59,9 @@ class SerialIoNode(Node):
         try:
             return transport.read(timeout)
         except OSError as exc:
-            self.get_logger().error(f'serial read on {transport.url}: {exc}', throttle_duration_sec=1.0)
+            self.get_logger().error(
+                f'serial read on {transport.url}: {exc}', throttle_duration_sec=1.0
+            )
             self._stop.wait(0.02)
             return b''
 

@@ -4,15 +4,16 @@ Never writes to the port. Params `port`, `baud`, `output` (MCAP path),
 `gap` (burst separator [s]; 0 = 3.5 character times at `baud`), `frame_spec`.
 /diagnostics: bytes, chunks, bursts, frames, CRC errors. SIGINT/SIGTERM close the file cleanly.
 """
+
 from __future__ import annotations
 
 import threading
 import time
 
-from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Params
+from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, WARN
 from raptor_driver.codec import FrameCodec
 from raptor_driver.frame_spec import default_spec_path, frame_spec_problem, load_frame_spec
-from raptor_driver.serial_io_node import SerialIoNode, run_serial_io_node
+from raptor_driver.serial_io_node import run_serial_io_node, SerialIoNode
 from raptor_driver.sniffer_core import SnifferRecorder
 from raptor_driver.transport import SerialTransport, wire_time
 
@@ -22,27 +23,63 @@ class SerialSniffer(SerialIoNode):
 
     def __init__(self) -> None:
         super().__init__('serial_sniffer')
-        self.params = Params(self, [
-            ParamSpec('port', '/dev/ttyUSB0', 'Serial device path or pyserial URL to listen on.', read_only=True),
-            ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
-            ParamSpec('output', '', 'MCAP file; empty = serial_capture_<UTC time>.mcap here.', read_only=True),
-            ParamSpec('gap', 0.0, 'Idle time that ends a burst [s]; 0 = 3.5 character times.',
-                      min=0.0, max=10.0, read_only=True),
-            ParamSpec('frame_spec', '', 'Frame spec YAML; empty = packaged.', check=frame_spec_problem,
-                      read_only=True),
-        ])
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'port',
+                    '/dev/ttyUSB0',
+                    'Serial device path or pyserial URL to listen on.',
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True
+                ),
+                ParamSpec(
+                    'output',
+                    '',
+                    'MCAP file; empty = serial_capture_<UTC time>.mcap here.',
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'gap',
+                    0.0,
+                    'Idle time that ends a burst [s]; 0 = 3.5 character times.',
+                    min=0.0,
+                    max=10.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'frame_spec',
+                    '',
+                    'Frame spec YAML; empty = packaged.',
+                    check=frame_spec_problem,
+                    read_only=True,
+                ),
+            ],
+        )
         p = self.params
         gap = p.gap or 3.5 * wire_time(1, p.baud)
         output = p.output or time.strftime('serial_capture_%Y%m%dT%H%M%SZ.mcap', time.gmtime())
         self._lock = threading.Lock()
-        self._recorder = SnifferRecorder(output, FrameCodec(load_frame_spec(p.frame_spec or None)), gap, {
-            'port': p.port, 'baud': p.baud, 'gap_s': gap,
-            'frame_spec': p.frame_spec or str(default_spec_path())})
+        self._recorder = SnifferRecorder(
+            output,
+            FrameCodec(load_frame_spec(p.frame_spec or None)),
+            gap,
+            {
+                'port': p.port,
+                'baud': p.baud,
+                'gap_s': gap,
+                'frame_spec': p.frame_spec or str(default_spec_path()),
+            },
+        )
         self._transport = SerialTransport(p.port, p.baud)
         self._diag = DiagnosticsPublisher(self)
         self.create_timer(1.0, self._publish_diagnostics)
         self.start_io()
-        self.get_logger().info(f'capturing {p.port} at {p.baud} baud into {output} (gap {gap * 1e3:.3f} ms)')
+        self.get_logger().info(
+            f'capturing {p.port} at {p.baud} baud into {output} (gap {gap * 1e3:.3f} ms)'
+        )
 
     def io_step(self) -> None:
         """Read what arrives within 20 ms and record it."""
@@ -56,10 +93,18 @@ class SerialSniffer(SerialIoNode):
     def _publish_diagnostics(self) -> None:
         with self._lock:
             c, d = self._recorder.counts, self._recorder.decoder.stats
-            values = {'bytes': d.bytes_in, 'chunks': c['/serial/raw'], 'bursts': c['/serial/bursts'],
-                      'frames': c['/serial/frames'], 'crc_errors': d.crc_errors, 'resyncs': d.resyncs,
-                      'output': str(self._recorder.path)}
-        self._diag.publish(OK if d.bytes_in else WARN, 'capturing' if d.bytes_in else 'no bytes yet', values)
+            values = {
+                'bytes': d.bytes_in,
+                'chunks': c['/serial/raw'],
+                'bursts': c['/serial/bursts'],
+                'frames': c['/serial/frames'],
+                'crc_errors': d.crc_errors,
+                'resyncs': d.resyncs,
+                'output': str(self._recorder.path),
+            }
+        self._diag.publish(
+            OK if d.bytes_in else WARN, 'capturing' if d.bytes_in else 'no bytes yet', values
+        )
 
     def close(self) -> None:
         """Stop reading, finish the MCAP file."""

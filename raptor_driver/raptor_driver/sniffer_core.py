@@ -10,10 +10,11 @@ Channels (all JSON, schema = JSON Schema):
 - `/serial/stats`: written at close, the stream decoder's counters.
 MCAP metadata record `capture`: port, baud, frame spec, gap.
 """
+
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
+import json
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -23,11 +24,29 @@ from raptor_driver.codec import Frame, FrameCodec, StreamDecoder
 
 _SCHEMAS = {
     '/serial/raw': {'t_ns': 'integer', 'length': 'integer', 'data_hex': 'string'},
-    '/serial/bursts': {'t_start_ns': 'integer', 't_end_ns': 'integer', 'length': 'integer', 'data_hex': 'string'},
-    '/serial/frames': {'t_ns': 'integer', 'message': 'string', 'address': 'integer', 'seq': 'integer',
-                       'raw': 'object', 'values': 'object', 'hex': 'string'},
-    '/serial/stats': {'frames': 'integer', 'crc_errors': 'integer', 'header_errors': 'integer',
-                      'resyncs': 'integer', 'bytes_discarded': 'integer', 'bytes_in': 'integer'},
+    '/serial/bursts': {
+        't_start_ns': 'integer',
+        't_end_ns': 'integer',
+        'length': 'integer',
+        'data_hex': 'string',
+    },
+    '/serial/frames': {
+        't_ns': 'integer',
+        'message': 'string',
+        'address': 'integer',
+        'seq': 'integer',
+        'raw': 'object',
+        'values': 'object',
+        'hex': 'string',
+    },
+    '/serial/stats': {
+        'frames': 'integer',
+        'crc_errors': 'integer',
+        'header_errors': 'integer',
+        'resyncs': 'integer',
+        'bytes_discarded': 'integer',
+        'bytes_in': 'integer',
+    },
 }
 
 
@@ -75,8 +94,13 @@ class GapFramer:
 class SnifferRecorder:
     """Writes a capture to an MCAP file; `close()` flushes the open burst and finishes the file."""
 
-    def __init__(self, path: str | Path, codec: FrameCodec, gap_s: float,
-                 metadata: Mapping[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        codec: FrameCodec,
+        gap_s: float,
+        metadata: Mapping[str, str] | None = None,
+    ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, 'wb')
@@ -85,10 +109,14 @@ class SnifferRecorder:
         self._channels = {}
         for topic, props in _SCHEMAS.items():
             schema = {'type': 'object', 'properties': {k: {'type': v} for k, v in props.items()}}
-            sid = self._writer.register_schema(name=topic.rsplit('/', 1)[-1], encoding='jsonschema',
-                                               data=json.dumps(schema).encode())
-            self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding='json',
-                                                                  schema_id=sid)
+            sid = self._writer.register_schema(
+                name=topic.rsplit('/', 1)[-1],
+                encoding='jsonschema',
+                data=json.dumps(schema).encode(),
+            )
+            self._channels[topic] = self._writer.register_channel(
+                topic=topic, message_encoding='json', schema_id=sid
+            )
         self._writer.add_metadata('capture', {k: str(v) for k, v in (metadata or {}).items()})
         self.codec = codec
         self.decoder = StreamDecoder(codec)
@@ -100,7 +128,9 @@ class SnifferRecorder:
     def add_chunk(self, data: bytes, t_ns: int) -> None:
         """Record one chunk read at t_ns."""
         self._last_t = t_ns
-        self._write('/serial/raw', t_ns, {'t_ns': t_ns, 'length': len(data), 'data_hex': data.hex()})
+        self._write(
+            '/serial/raw', t_ns, {'t_ns': t_ns, 'length': len(data), 'data_hex': data.hex()}
+        )
         for b in self.framer.feed(data, t_ns):
             self._burst(b)
         for f in self.decoder.feed(data):
@@ -112,8 +142,16 @@ class SnifferRecorder:
             self._burst(b)
 
     def _burst(self, b: Burst) -> None:
-        self._write('/serial/bursts', b.t_end_ns, {'t_start_ns': b.t_start_ns, 't_end_ns': b.t_end_ns,
-                                                   'length': len(b.data), 'data_hex': b.data.hex()})
+        self._write(
+            '/serial/bursts',
+            b.t_end_ns,
+            {
+                't_start_ns': b.t_start_ns,
+                't_end_ns': b.t_end_ns,
+                'length': len(b.data),
+                'data_hex': b.data.hex(),
+            },
+        )
 
     def _frame(self, f: Frame, t_ns: int) -> None:
         values: dict[str, Any] = {}
@@ -121,13 +159,28 @@ class SnifferRecorder:
             v = self.codec.value(f, name)
             values[name] = sorted(v) if isinstance(v, frozenset) else v
         data = self.codec.encode_raw(f.message, f.fields, f.seq, f.address)
-        self._write('/serial/frames', t_ns, {'t_ns': t_ns, 'message': f.message, 'address': f.address,
-                                             'seq': f.seq, 'raw': dict(f.fields), 'values': values,
-                                             'hex': data.hex()})
+        self._write(
+            '/serial/frames',
+            t_ns,
+            {
+                't_ns': t_ns,
+                'message': f.message,
+                'address': f.address,
+                'seq': f.seq,
+                'raw': dict(f.fields),
+                'values': values,
+                'hex': data.hex(),
+            },
+        )
 
     def _write(self, topic: str, t_ns: int, msg: Mapping[str, Any]) -> None:
-        self._writer.add_message(self._channels[topic], log_time=t_ns, publish_time=t_ns,
-                                 data=json.dumps(msg).encode(), sequence=self.counts[topic])
+        self._writer.add_message(
+            self._channels[topic],
+            log_time=t_ns,
+            publish_time=t_ns,
+            data=json.dumps(msg).encode(),
+            sequence=self.counts[topic],
+        )
         self.counts[topic] += 1
 
     def close(self) -> None:

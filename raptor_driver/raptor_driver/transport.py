@@ -1,4 +1,5 @@
 """Serial transport on pyserial `serial_for_url`: a tty (optionally RS-485), a pty, `loop://`."""
+
 from __future__ import annotations
 
 import io
@@ -30,8 +31,14 @@ class SerialTransport:
     each transmission (serial.rs485.RS485Settings); only real ttys support it.
     """
 
-    def __init__(self, url: str, baud: int, rs485: bool = False,
-                 rs485_delay_before_tx: float = 0.0, rs485_delay_before_rx: float = 0.0) -> None:
+    def __init__(
+        self,
+        url: str,
+        baud: int,
+        rs485: bool = False,
+        rs485_delay_before_tx: float = 0.0,
+        rs485_delay_before_rx: float = 0.0,
+    ) -> None:
         try:
             self.port = serial.serial_for_url(url, baudrate=baud, timeout=0.002, write_timeout=1.0)
         except (serial.SerialException, ValueError) as exc:
@@ -40,9 +47,12 @@ class SerialTransport:
         self.baud = baud
         if rs485:
             try:
-                self.port.rs485_mode = RS485Settings(rts_level_for_tx=True, rts_level_for_rx=False,
-                                                     delay_before_tx=rs485_delay_before_tx,
-                                                     delay_before_rx=rs485_delay_before_rx)
+                self.port.rs485_mode = RS485Settings(
+                    rts_level_for_tx=True,
+                    rts_level_for_rx=False,
+                    delay_before_tx=rs485_delay_before_tx,
+                    delay_before_rx=rs485_delay_before_rx,
+                )
             except (ValueError, OSError, NotImplementedError, serial.SerialException) as exc:
                 self.port.close()
                 raise PortOpenError(f'{url!r} does not support RS-485 mode: {exc}') from exc

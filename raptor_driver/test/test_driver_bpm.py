@@ -1,10 +1,18 @@
 """Bi-Phase Mark codec: line-code rules, round trip at +-3 % clock error, violations counted."""
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
 
-from raptor_driver.bpm import (BpmLine, bits_to_bytes, bpm_decode, bpm_encode, bytes_to_bits,
-                               oversample)
+from raptor_driver.bpm import (
+    bits_to_bytes,
+    bpm_decode,
+    bpm_encode,
+    BpmLine,
+    bytes_to_bits,
+    oversample,
+)
 
 LEAD = 4
 
@@ -13,7 +21,9 @@ LEAD = 4
 @given(st.lists(st.integers(0, 1), min_size=1, max_size=200), st.integers(0, 1))
 def test_transition_at_every_boundary_and_mid_bit_for_one(bits, start):
     levels = bpm_encode(np.array(bits), start_level=start, lead=LEAD)
-    cells = levels[LEAD - 1:LEAD + 2 * len(bits)]  # the level before the first cell, then the cells
+    cells = levels[
+        LEAD - 1 : LEAD + 2 * len(bits)
+    ]  # the level before the first cell, then the cells
     for k, b in enumerate(bits):
         before, first, second = cells[2 * k], cells[2 * k + 1], cells[2 * k + 2]
         assert first != before, f'no boundary transition before bit {k}'
@@ -26,8 +36,13 @@ def test_uart_framing_layout():
 
 
 @settings(max_examples=150, deadline=None)
-@given(st.binary(min_size=1, max_size=120), st.floats(-0.03, 0.03), st.floats(0.0, 0.99),
-       st.booleans(), st.sampled_from([4, 8, 16]))
+@given(
+    st.binary(min_size=1, max_size=120),
+    st.floats(-0.03, 0.03),
+    st.floats(0.0, 0.99),
+    st.booleans(),
+    st.sampled_from([4, 8, 16]),
+)
 def test_round_trip_with_clock_error(data, rate_error, phase, uart, osr):
     bits = bytes_to_bits(data, uart)
     samples = oversample(bpm_encode(bits), osr, rate_error, phase)
@@ -59,8 +74,8 @@ def test_injected_violations_counted(k):
     for c in chars:
         b = 10 * c + 3 + rng.integers(0, 5)  # a boundary between data bits b-1 and b (both 0)
         cell = LEAD + 2 * b
-        levels[cell:cell + 2] ^= 1  # the whole bit cell inverted: its leading transition is gone
-        levels[cell + 2:] ^= 1
+        levels[cell : cell + 2] ^= 1  # the whole bit cell inverted: its leading transition is gone
+        levels[cell + 2 :] ^= 1
     res = bpm_decode(oversample(levels, 8, 0.02, 0.25))
     assert res.violations == k
     assert bits_to_bytes(res.bits) == (data, 0)

@@ -1,6 +1,8 @@
 """Encoder/decoder properties: identity, single-bit errors rejected, resync after garbage."""
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import pytest
-from hypothesis import given, settings, strategies as st
 
 from raptor_driver.codec import FrameCodec, FrameError, StreamDecoder
 from raptor_driver.frame_spec import load_frame_spec
@@ -19,7 +21,8 @@ def _raw_fields(message):
 
 
 frames = st.sampled_from(sorted(SPEC.messages)).flatmap(
-    lambda m: st.tuples(st.just(m), _raw_fields(m), st.integers(0, 255), st.integers(0, 255)))
+    lambda m: st.tuples(st.just(m), _raw_fields(m), st.integers(0, 255), st.integers(0, 255))
+)
 
 
 @settings(deadline=None)
@@ -29,7 +32,12 @@ def test_encode_decode_identity(case):
     data = CODEC.encode_raw(message, fields, seq, address)
     assert len(data) == SPEC.frame_len(message)
     frame = CODEC.decode(data)
-    assert (frame.message, frame.seq, frame.address, dict(frame.fields)) == (message, seq, address, fields)
+    assert (frame.message, frame.seq, frame.address, dict(frame.fields)) == (
+        message,
+        seq,
+        address,
+        fields,
+    )
     assert StreamDecoder(CODEC).feed(data) == [frame]
 
 
@@ -52,7 +60,10 @@ def test_every_single_bit_error_rejected(case):
             CODEC.decode(bytes(bad))
         dec = StreamDecoder(CODEC)
         assert dec.feed(bytes(bad)) == [], f'bit {bit}'
-        assert dec.stats.crc_errors + dec.stats.header_errors + dec.stats.bytes_discarded > 0 or len(dec)
+        assert (
+            dec.stats.crc_errors + dec.stats.header_errors + dec.stats.bytes_discarded > 0
+            or len(dec)
+        )
 
 
 @settings(deadline=None)
@@ -61,7 +72,7 @@ def test_garbage_then_valid_frame_is_decoded(garbage, case, chunk):
     data = CODEC.encode_raw(*case)
     dec = StreamDecoder(CODEC)
     stream = garbage + data
-    got = dec.feed_iter(stream[i:i + chunk] for i in range(0, len(stream), chunk))
+    got = dec.feed_iter(stream[i : i + chunk] for i in range(0, len(stream), chunk))
     expected = CODEC.decode(data)
     assert got and got[-1] == expected
     assert len(dec) <= dec.max_buffer
@@ -101,12 +112,15 @@ def test_counters_and_values():
     assert all(abs(p - 0.5) < scale for p in CODEC.value(got[0], 'position'))
 
 
-@pytest.mark.parametrize('values, match', [
-    ({'effort': [1e6] + [0.0] * 5}, 'outside the field range'),
-    ({'effort': [float('nan')] + [0.0] * 5}, 'not finite'),
-    ({'effort': [0.0] * 5}, 'expected 6 values'),
-    ({}, 'missing field'),
-])
+@pytest.mark.parametrize(
+    'values, match',
+    [
+        ({'effort': [1e6] + [0.0] * 5}, 'outside the field range'),
+        ({'effort': [float('nan')] + [0.0] * 5}, 'not finite'),
+        ({'effort': [0.0] * 5}, 'expected 6 values'),
+        ({}, 'missing field'),
+    ],
+)
 def test_encode_refuses_bad_values(values, match):
     with pytest.raises(FrameError, match=match):
         CODEC.encode('joint_command', values)

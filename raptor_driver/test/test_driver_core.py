@@ -1,10 +1,11 @@
 """Driver core: disarmed start, arming rules, effort gating, link loss and recovery."""
+
 import math
 
 import pytest
 
 from raptor_driver.codec import FrameCodec
-from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing
+from raptor_driver.driver_core import check_timing, DriverConfig, DriverCore, LinkState
 from raptor_driver.frame_spec import load_frame_spec
 
 CODEC = FrameCodec(load_frame_spec())
@@ -52,12 +53,15 @@ def test_armed_sends_only_efforts_received_after_arming():
     assert sent.message == 'heartbeat'
 
 
-@pytest.mark.parametrize('effort, match', [
-    ([0.0] * 5, 'expected 6'),
-    ([math.nan] + [0.0] * 5, 'not finite'),
-    ([0.0] * 5 + [136.0], r'effort\[5\]'),
-    ([-1501.0] + [0.0] * 5, 'outside the limit'),
-])
+@pytest.mark.parametrize(
+    'effort, match',
+    [
+        ([0.0] * 5, 'expected 6'),
+        ([math.nan] + [0.0] * 5, 'not finite'),
+        ([0.0] * 5 + [136.0], r'effort\[5\]'),
+        ([-1501.0] + [0.0] * 5, 'outside the limit'),
+    ],
+)
 def test_efforts_outside_limits_refused_and_not_sent(effort, match):
     core = DriverCore(CODEC, CFG)
     _cycle(core, 0.0)
@@ -100,9 +104,13 @@ def test_wrong_answers_rejected():
     core = DriverCore(CODEC, CFG)
     frame = core.poll(0.0)
     seq = CODEC.decode(frame).seq
-    bad_seq = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set()}, (seq + 1) % 256)
+    bad_seq = CODEC.encode(
+        'joint_telemetry', {'position': [0.0] * 6, 'status': set()}, (seq + 1) % 256
+    )
     wrong_type = CODEC.encode('heartbeat', {'arm_state': 0}, seq)
-    implausible = CODEC.encode('joint_telemetry', {'position': [4.0] + [0.0] * 5, 'status': set()}, seq)
+    implausible = CODEC.encode(
+        'joint_telemetry', {'position': [4.0] + [0.0] * 5, 'status': set()}, seq
+    )
     assert core.receive(bad_seq + wrong_type + implausible, 0.001) == []
     assert core.counters.telemetry_rejected == 2 and core.schedule.stats.stray == 1
     assert core.link is LinkState.WAITING

@@ -1,4 +1,5 @@
 """Arm emulator core: answers with encoder counts, moves on commands, holds when they stop."""
+
 import numpy as np
 import pytest
 

@@ -1,11 +1,17 @@
 """Frame spec loader: the default loads; bad specs are refused naming the key; CRC presets."""
+
 import copy
 
 import pytest
 import yaml
 
-from raptor_driver.crc import PRESETS, Crc16
-from raptor_driver.frame_spec import FrameSpecError, default_spec_path, load_frame_spec, parse_frame_spec
+from raptor_driver.crc import Crc16, PRESETS
+from raptor_driver.frame_spec import (
+    default_spec_path,
+    FrameSpecError,
+    load_frame_spec,
+    parse_frame_spec,
+)
 
 CHECK = {'CCITT-FALSE': 0x29B1, 'XMODEM': 0x31C3, 'KERMIT': 0x2189, 'MODBUS': 0x4B37}
 
@@ -30,23 +36,43 @@ def test_crc_check_values(name):
 
 def test_custom_crc_equals_preset():
     custom = Crc16(poly=0x8005, init=0xFFFF, refin=True, refout=True, xorout=0)
-    assert custom.compute(b'\x01\x03\x00\x00\x00\x0a') == Crc16.preset('MODBUS').compute(b'\x01\x03\x00\x00\x00\x0a')
+    assert custom.compute(b'\x01\x03\x00\x00\x00\x0a') == Crc16.preset('MODBUS').compute(
+        b'\x01\x03\x00\x00\x00\x0a'
+    )
 
 
-@pytest.mark.parametrize('edit, key', [
-    (lambda d: d.pop('sync'), 'sync'),
-    (lambda d: d.__setitem__('sync', [0x55, 0x55]), 'sync'),
-    (lambda d: d['crc'].__setitem__('preset', 'CRC-99'), 'crc'),
-    (lambda d: d['crc'].__setitem__('byte_order', 'middle'), 'crc.byte_order'),
-    (lambda d: d['messages']['joint_command']['fields'][0].__setitem__('bytes', 5), 'fields[0].bytes'),
-    (lambda d: d['messages']['joint_command']['fields'][0].__setitem__('scale', -1.0), 'fields[0].scale'),
-    (lambda d: d['messages']['joint_command']['fields'][0].__setitem__('count', 0), 'fields[0].count'),
-    (lambda d: d['messages']['heartbeat'].__setitem__('id', 0x10), 'share one id'),
-    (lambda d: d['messages'].pop('heartbeat'), 'messages.heartbeat'),
-    (lambda d: d['messages']['joint_telemetry']['fields'][1]['flags'].__setitem__('x', 16), 'flags.x'),
-    (lambda d: d.__setitem__('max_payload', 10), 'exceeds max_payload'),
-    (lambda d: d['messages']['joint_command']['fields'][0].__setitem__('sign', True), 'unknown keys'),
-])
+@pytest.mark.parametrize(
+    'edit, key',
+    [
+        (lambda d: d.pop('sync'), 'sync'),
+        (lambda d: d.__setitem__('sync', [0x55, 0x55]), 'sync'),
+        (lambda d: d['crc'].__setitem__('preset', 'CRC-99'), 'crc'),
+        (lambda d: d['crc'].__setitem__('byte_order', 'middle'), 'crc.byte_order'),
+        (
+            lambda d: d['messages']['joint_command']['fields'][0].__setitem__('bytes', 5),
+            'fields[0].bytes',
+        ),
+        (
+            lambda d: d['messages']['joint_command']['fields'][0].__setitem__('scale', -1.0),
+            'fields[0].scale',
+        ),
+        (
+            lambda d: d['messages']['joint_command']['fields'][0].__setitem__('count', 0),
+            'fields[0].count',
+        ),
+        (lambda d: d['messages']['heartbeat'].__setitem__('id', 0x10), 'share one id'),
+        (lambda d: d['messages'].pop('heartbeat'), 'messages.heartbeat'),
+        (
+            lambda d: d['messages']['joint_telemetry']['fields'][1]['flags'].__setitem__('x', 16),
+            'flags.x',
+        ),
+        (lambda d: d.__setitem__('max_payload', 10), 'exceeds max_payload'),
+        (
+            lambda d: d['messages']['joint_command']['fields'][0].__setitem__('sign', True),
+            'unknown keys',
+        ),
+    ],
+)
 def test_bad_spec_refused_naming_key(edit, key):
     data = copy.deepcopy(_raw())
     edit(data)
@@ -61,6 +87,7 @@ def test_modbus_spec_round_trip(tmp_path):
     path = tmp_path / 'spec.yaml'
     path.write_text(yaml.safe_dump(data))
     from raptor_driver.codec import FrameCodec
+
     codec = FrameCodec(load_frame_spec(path))
     frame = codec.encode('heartbeat', {'arm_state': 'armed'}, seq=3)
     body = frame[2:-2]

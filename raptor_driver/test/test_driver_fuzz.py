@@ -1,10 +1,12 @@
 """Fuzzing the stream decoder in CI: ~40k inputs (random generator + hypothesis), only clean rejections."""
+
+from hypothesis import given, HealthCheck, settings
+from hypothesis import strategies as st
 import numpy as np
-from hypothesis import HealthCheck, given, settings, strategies as st
 
 from raptor_driver.codec import FrameCodec, StreamDecoder
 from raptor_driver.frame_spec import load_frame_spec
-from raptor_driver.fuzz import FuzzTally, check_input, fuzz_input, random_frame
+from raptor_driver.fuzz import check_input, fuzz_input, FuzzTally, random_frame
 
 CODEC = FrameCodec(load_frame_spec())
 
@@ -30,11 +32,17 @@ def test_valid_frame_after_any_generated_input_is_found():
 
 
 @settings(max_examples=4_000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.one_of(st.binary(max_size=80),
-                          st.sampled_from([random_frame(CODEC, np.random.default_rng(i)) for i in range(16)]),
-                          st.lists(st.sampled_from(b'\xa5\x5a\x10\x20\x30\x0c\x14\x01'), max_size=40).map(bytes)),
-                max_size=6).map(b''.join),
-       st.integers(1, 60))
+@given(
+    st.lists(
+        st.one_of(
+            st.binary(max_size=80),
+            st.sampled_from([random_frame(CODEC, np.random.default_rng(i)) for i in range(16)]),
+            st.lists(st.sampled_from(b'\xa5\x5a\x10\x20\x30\x0c\x14\x01'), max_size=40).map(bytes),
+        ),
+        max_size=6,
+    ).map(b''.join),
+    st.integers(1, 60),
+)
 def test_hypothesis_streams_keep_invariants(data, chunk):
     decoder, tally = StreamDecoder(CODEC), FuzzTally()
     check_input(CODEC, decoder, data, chunk, tally)

@@ -6,18 +6,19 @@ only positions the emulator really sent reach joint_states and only efforts
 really commanded reach the arm; pulling the link disarms within 100 ms and a
 new arm call is needed after recovery.
 """
+
 import json
 import os
 import signal
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from raptor_description.ros import ERROR, OK, WARN, level_value
+from raptor_description.ros import ERROR, level_value, OK, WARN
 from raptor_dynamics.model import RaptorModel
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
@@ -34,9 +35,23 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     sim = ros.start(['link_simulator', '--baud', '115200', '--ber', '1e-4', '--seed', '11'])
     ros.spin_until(lambda: '"port_a"' in ros.log(sim), 20, 'link_simulator ports')
     ports = json.loads(next(ln for ln in ros.log(sim).splitlines() if '"port_a"' in ln))
-    emu = ros.start(['arm_emulator', *NS, '-p', f'port:={ports["port_b"]}', '-p', 'hold_timeout:=0.1'])
-    drv = ros.start(['rs485_driver', *NS, '-p', f'port:={ports["port_a"]}', '-p', 'cycle_rate:=50.0',
-                     '-p', 'response_timeout:=0.02', '-p', 'link_timeout:=0.1'])
+    emu = ros.start(
+        ['arm_emulator', *NS, '-p', f'port:={ports["port_b"]}', '-p', 'hold_timeout:=0.1']
+    )
+    drv = ros.start(
+        [
+            'rs485_driver',
+            *NS,
+            '-p',
+            f'port:={ports["port_a"]}',
+            '-p',
+            'cycle_rate:=50.0',
+            '-p',
+            'response_timeout:=0.02',
+            '-p',
+            'link_timeout:=0.1',
+        ]
+    )
     model = RaptorModel.default()
     q_hold = model.q_init + np.array([0.1, 0.05, -0.05, 0.0, 0.0, 0.0])
     effort_pub = ros.node.create_publisher(Float64MultiArray, '/raptor/effort_cmd', 10)
@@ -51,18 +66,28 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
         q = np.array(msg.position)
         if n_sent[0] >= 5:  # the emulator's report stream is matched (earlier reports are lost)
             js.append(tuple(msg.position))
-        tau = np.clip(model.gravity(q) + 300.0 * (q_hold - q), -model.effort_limit, model.effort_limit)
+        tau = np.clip(
+            model.gravity(q) + 300.0 * (q_hold - q), -model.effort_limit, model.effort_limit
+        )
         commanded.add(tuple(int(round(t / EFFORT_SCALE)) for t in tau))
         effort_pub.publish(Float64MultiArray(data=list(tau)))
 
     ros.node.create_subscription(JointState, '/raptor/joint_states', on_js, 1000)
-    ros.node.create_subscription(JointState, '/raptor/arm_emulator/sent_positions',
-                                 on_sent, 1000)
-    ros.node.create_subscription(Float64MultiArray, '/raptor/arm_emulator/applied_effort',
-                                 lambda m: applied.append(tuple(m.data)), 1000)
+    ros.node.create_subscription(JointState, '/raptor/arm_emulator/sent_positions', on_sent, 1000)
     ros.node.create_subscription(
-        DiagnosticArray, '/diagnostics',
-        lambda m: diags.extend((m.header.stamp, s) for s in m.status if s.name == '/raptor/rs485_driver'), 50)
+        Float64MultiArray,
+        '/raptor/arm_emulator/applied_effort',
+        lambda m: applied.append(tuple(m.data)),
+        1000,
+    )
+    ros.node.create_subscription(
+        DiagnosticArray,
+        '/diagnostics',
+        lambda m: diags.extend(
+            (m.header.stamp, s) for s in m.status if s.name == '/raptor/rs485_driver'
+        ),
+        50,
+    )
     client = ros.node.create_client(SetBool, '/raptor/rs485_driver/arm')
 
     def last_diag():
@@ -103,7 +128,9 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     # Bit errors cost answers: the driver may WARN that its loop is below 95 % of the cycle rate.
     loop_warning = level == level_value(WARN) and message.startswith('loop at ')
     assert (level == level_value(OK) or loop_warning) and message.split('; ')[-1] in (
-        'armed', 'connected, disarmed'), (message, values)
+        'armed',
+        'connected, disarmed',
+    ), (message, values)
     errors = sum(int(values[k]) for k in ('crc_errors', 'header_errors', 'timeouts'))
     assert errors > 0 and float(values['frame_rate_hz']) > 20, values
     # The arm followed: near q_hold (the loop really closed through the link).
@@ -113,19 +140,30 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     n_diag = len(diags)
     t_cut = time.time()
     os.kill(sim.pid, signal.SIGUSR1)
-    ros.spin_until(lambda: any(level_value(s.level) == level_value(ERROR) for _, s in diags[n_diag:]), 5,
-                   'link lost ERROR')
-    stamp, s = next((st, s) for st, s in diags[n_diag:] if level_value(s.level) == level_value(ERROR))
+    ros.spin_until(
+        lambda: any(level_value(s.level) == level_value(ERROR) for _, s in diags[n_diag:]),
+        5,
+        'link lost ERROR',
+    )
+    stamp, s = next(
+        (st, s) for st, s in diags[n_diag:] if level_value(s.level) == level_value(ERROR)
+    )
     values = {kv.key: kv.value for kv in s.values}
     assert values['armed'] == 'False' and values['link'] == 'link lost'
     detect = stamp.sec + stamp.nanosec * 1e-9 - t_cut
-    print(f'disarmed {detect * 1e3:.1f} ms after the cut (since last valid frame {values["since_valid_ms"]} ms)')
-    assert float(values['since_valid_ms']) <= 100.0 + 20.0  # link_timeout + one 50 Hz cycle of slack
+    print(
+        f'disarmed {detect * 1e3:.1f} ms after the cut (since last valid frame {values["since_valid_ms"]} ms)'
+    )
+    assert (
+        float(values['since_valid_ms']) <= 100.0 + 20.0
+    )  # link_timeout + one 50 Hz cycle of slack
     assert detect <= 0.1 + 0.05
 
     # Plug it back: connected but disarmed; the effort_cmd stream does not move the arm.
     os.kill(sim.pid, signal.SIGUSR2)
-    ros.spin_until(lambda: last_diag()[2] == 'connected, disarmed', 10, 'recovery to connected, disarmed')
+    ros.spin_until(
+        lambda: last_diag()[2] == 'connected, disarmed', 10, 'recovery to connected, disarmed'
+    )
     ros.spin_for(0.3)
     n_applied, n_js = len(applied), len(js)
     ros.spin_for(1.0)

@@ -4,14 +4,15 @@ The arm follows a joint_setpoint stream through the link and its own hydraulic s
 holds it; no motion while disarmed and after a link loss until re-armed; malformed setpoints are
 refused, counted on /diagnostics and never reach the arm.
 """
+
 import json
 import math
 import os
 import signal
 import time
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -35,21 +36,48 @@ def test_position_mode_over_the_noisy_link(ros):
     sim = ros.start(['link_simulator', '--baud', '115200', '--ber', '1e-4', '--seed', '5'])
     ros.spin_until(lambda: '"port_a"' in ros.log(sim), 20, 'link_simulator ports')
     ports = json.loads(next(ln for ln in ros.log(sim).splitlines() if '"port_a"' in ln))
-    emu = ros.start(['arm_emulator', *NS, '-p', f'port:={ports["port_b"]}', '-p', 'hold_timeout:=0.1'])
-    drv = ros.start(['rs485_driver', *NS, '-p', f'port:={ports["port_a"]}', '-p', 'cycle_rate:=50.0',
-                     '-p', 'response_timeout:=0.02', '-p', 'link_timeout:=0.1', '-p', 'command_mode:=position'])
+    emu = ros.start(
+        ['arm_emulator', *NS, '-p', f'port:={ports["port_b"]}', '-p', 'hold_timeout:=0.1']
+    )
+    drv = ros.start(
+        [
+            'rs485_driver',
+            *NS,
+            '-p',
+            f'port:={ports["port_a"]}',
+            '-p',
+            'cycle_rate:=50.0',
+            '-p',
+            'response_timeout:=0.02',
+            '-p',
+            'link_timeout:=0.1',
+            '-p',
+            'command_mode:=position',
+        ]
+    )
     model = RaptorModel.default()
     target = model.q_init + np.array([0.15, 0.1, -0.1, 0.1, 0.1, 0.2])
     pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
     js, applied, diags = [], [], []
-    ros.node.create_subscription(JointState, '/raptor/joint_states', lambda m: js.append(np.array(m.position)), 1000)
-    sent = []
-    ros.node.create_subscription(JointState, '/raptor/arm_emulator/sent_positions', sent.append, 1000)
-    ros.node.create_subscription(JointState, '/raptor/arm_emulator/applied_setpoint',
-                                 lambda m: applied.append(np.array(m.position)), 1000)
     ros.node.create_subscription(
-        DiagnosticArray, '/diagnostics',
-        lambda m: diags.extend(s for s in m.status if s.name == '/raptor/rs485_driver'), 50)
+        JointState, '/raptor/joint_states', lambda m: js.append(np.array(m.position)), 1000
+    )
+    sent = []
+    ros.node.create_subscription(
+        JointState, '/raptor/arm_emulator/sent_positions', sent.append, 1000
+    )
+    ros.node.create_subscription(
+        JointState,
+        '/raptor/arm_emulator/applied_setpoint',
+        lambda m: applied.append(np.array(m.position)),
+        1000,
+    )
+    ros.node.create_subscription(
+        DiagnosticArray,
+        '/diagnostics',
+        lambda m: diags.extend(s for s in m.status if s.name == '/raptor/rs485_driver'),
+        50,
+    )
     client = ros.node.create_client(SetBool, '/raptor/rs485_driver/arm')
 
     def arm(on):
@@ -72,13 +100,20 @@ def test_position_mode_over_the_noisy_link(ros):
             assert time.monotonic() < end, f'timed out after {timeout} s waiting for {what}'
             stream(lambda: setpoint(target), 0.1)
             if diags and diags[-1].message.endswith('connected, disarmed'):
-                arm(True)  # a stall of a process on the loaded cores past link_timeout (counted by the driver)
+                arm(
+                    True
+                )  # a stall of a process on the loaded cores past link_timeout (counted by the driver)
 
     ros.spin_until(lambda: len(js) > 10, 30, 'joint_states through the link')
     # The emulator's report publishers are matched (its reports before that are lost to the test).
-    ros.spin_until(lambda: len(sent) > 5 and pub.get_subscription_count() > 0, 20, "the emulator's reports")
-    ros.spin_until(lambda: ros.node.count_publishers('/raptor/arm_emulator/applied_setpoint') > 0, 20,
-                   'the applied_setpoint publisher')
+    ros.spin_until(
+        lambda: len(sent) > 5 and pub.get_subscription_count() > 0, 20, "the emulator's reports"
+    )
+    ros.spin_until(
+        lambda: ros.node.count_publishers('/raptor/arm_emulator/applied_setpoint') > 0,
+        20,
+        'the applied_setpoint publisher',
+    )
     ros.spin_until(client.service_is_ready, 10, 'arm service')
     # Disarmed: the setpoint stream does not reach the arm.
     stream(lambda: setpoint(target), 1.0)
@@ -86,7 +121,9 @@ def test_position_mode_over_the_noisy_link(ros):
     assert np.abs(js[-1] - model.q_init).max() < 1e-3
     # Armed: it follows.
     assert arm(True).success
-    keep_streaming_until(lambda: len(js) and np.abs(js[-1] - target).max() < 0.01, 20, 'the arm at the target')
+    keep_streaming_until(
+        lambda: len(js) and np.abs(js[-1] - target).max() < 0.01, 20, 'the arm at the target'
+    )
     assert any(np.allclose(a, target, atol=3e-5) for a in applied)
     # Malformed setpoints: refused and counted, only holds reach the arm.
     ros.spin_until(lambda: diags, 5, 'driver diagnostics')
@@ -97,15 +134,23 @@ def test_position_mode_over_the_noisy_link(ros):
     nan_q[1] = math.nan
     far_q = bad_q.copy()
     far_q[0] = 3.0  # beyond joint 1's limit (2.09 rad)
-    malformed = [setpoint(bad_q, names=NAMES[:5] + ['raptor_jaw']), setpoint(bad_q, names=NAMES[:5]),
-                 setpoint(nan_q), setpoint(bad_q, points=2), setpoint(far_q), JointTrajectory(joint_names=NAMES)]
+    malformed = [
+        setpoint(bad_q, names=NAMES[:5] + ['raptor_jaw']),
+        setpoint(bad_q, names=NAMES[:5]),
+        setpoint(nan_q),
+        setpoint(bad_q, points=2),
+        setpoint(far_q),
+        JointTrajectory(joint_names=NAMES),
+    ]
     for msg in malformed:
         stream(lambda: msg, 0.2)
     ros.spin_for(1.0)
     assert int(values()['setpoints_refused']) - refused0 >= 6 * 5, values()
     during = applied[n_applied:]
     assert during, 'the armed driver stopped sending holds'
-    assert all(np.abs(a - bad_q).max() > 0.29 for a in during), 'a malformed setpoint reached the arm'
+    assert all(np.abs(a - bad_q).max() > 0.29 for a in during), (
+        'a malformed setpoint reached the arm'
+    )
     # Stale: hold, the same latched position every cycle, the arm stays.
     n_hold = len(applied)
     end = time.monotonic() + 20
@@ -113,9 +158,11 @@ def test_position_mode_over_the_noisy_link(ros):
         assert time.monotonic() < end, 'no holds reached the arm'
         ros.spin_for(0.1)
         if diags[-1].message.endswith('connected, disarmed'):
-            arm(True)  # a stall past link_timeout: the hold is then the position measured at re-arming
+            arm(
+                True
+            )  # a stall past link_timeout: the hold is then the position measured at re-arming
             n_hold = len(applied)
-    holds = np.array(applied[n_hold:n_hold + 30])
+    holds = np.array(applied[n_hold : n_hold + 30])
     assert np.ptp(holds, axis=0).max() == 0.0, holds
     # At the hold within the servo's gravity offset (6 mrad at the shoulder), near the last target.
     assert np.abs(js[-1] - holds[0]).max() < 0.01
@@ -125,15 +172,21 @@ def test_position_mode_over_the_noisy_link(ros):
     ros.spin_until(lambda: values()['link'] == 'link lost', 5, 'link lost')
     assert values()['armed'] == 'False'
     os.kill(sim.pid, signal.SIGUSR2)
-    ros.spin_until(lambda: diags[-1].message.endswith('connected, disarmed'), 10, 'recovery, disarmed')
+    ros.spin_until(
+        lambda: diags[-1].message.endswith('connected, disarmed'), 10, 'recovery, disarmed'
+    )
     ros.spin_for(0.3)
     n_applied, q_before = len(applied), js[-1]
     second = target + np.array([-0.1, 0.0, 0.0, 0.0, 0.0, 0.0])
     stream(lambda: setpoint(second), 1.0)
-    assert len(applied) == n_applied, 'the arm got a setpoint after the link loss without a new arm call'
+    assert len(applied) == n_applied, (
+        'the arm got a setpoint after the link loss without a new arm call'
+    )
     assert np.abs(js[-1] - q_before).max() < 1e-3
     assert arm(True).success
     target = second
-    keep_streaming_until(lambda: np.abs(js[-1] - second).max() < 0.01, 20, 'the arm at the second target')
+    keep_streaming_until(
+        lambda: np.abs(js[-1] - second).max() < 0.01, 20, 'the arm at the second target'
+    )
     for p in (sim, emu, drv):
         assert p.poll() is None, ros.log(p)

@@ -1,15 +1,31 @@
 """rs485_driver refuses a timing that cannot fit the wire, naming the reason."""
+
 import time
 
 
 def test_driver_refuses_cycle_shorter_than_the_exchange(procs):
-    proc = procs.start(['rs485_driver', '--ros-args', '-p', 'port:=loop://', '-p', 'baud:=115200',
-                        '-p', 'cycle_rate:=500.0', '-p', 'response_timeout:=0.005'])
+    proc = procs.start(
+        [
+            'rs485_driver',
+            '--ros-args',
+            '-p',
+            'port:=loop://',
+            '-p',
+            'baud:=115200',
+            '-p',
+            'cycle_rate:=500.0',
+            '-p',
+            'response_timeout:=0.005',
+        ]
+    )
     end = time.monotonic() + 30
     while proc.poll() is None and time.monotonic() < end:
         time.sleep(0.1)
     assert proc.poll() not in (None, 0)
-    assert 'cycle period 2.00 ms is shorter than the exchange (4.17 ms at 115200 baud)' in procs.log(proc)
+    assert (
+        'cycle period 2.00 ms is shorter than the exchange (4.17 ms at 115200 baud)'
+        in procs.log(proc)
+    )
 
 
 def test_driver_on_a_missing_port_says_so_in_one_line_and_exits_1(procs):

@@ -1,12 +1,14 @@
 """Position mode (command_mode position): the driver core's setpoint frames and the emulator's servo,
-frame by frame between the two cores (the line itself: test_driver_hil.py)."""
+frame by frame between the two cores (the line itself: test_driver_hil.py).
+"""
+
 import math
 
 import numpy as np
 import pytest
 
 from raptor_driver.codec import FrameCodec
-from raptor_driver.driver_core import DriverConfig, DriverCore, check_timing
+from raptor_driver.driver_core import check_timing, DriverConfig, DriverCore
 from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import load_frame_spec
 from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics
@@ -14,8 +16,15 @@ from raptor_dynamics.model import RaptorModel
 
 CODEC = FrameCodec(load_frame_spec())
 MODEL = RaptorModel.default()
-CFG = DriverConfig(cycle_period=0.01, response_timeout=0.007, turnaround=0.0005, link_timeout=0.1,
-                   command_mode='position', setpoint_lower=tuple(MODEL.lower), setpoint_upper=tuple(MODEL.upper))
+CFG = DriverConfig(
+    cycle_period=0.01,
+    response_timeout=0.007,
+    turnaround=0.0005,
+    link_timeout=0.1,
+    command_mode='position',
+    setpoint_lower=tuple(MODEL.lower),
+    setpoint_upper=tuple(MODEL.upper),
+)
 
 
 class Pair:
@@ -93,7 +102,9 @@ def test_armed_arm_follows_the_setpoint_stream_then_holds_when_it_goes_stale():
     assert np.all(np.abs(pair.q - MODEL.q_init) < 1.2 * SAG + 1e-6)
     pair.run(3.0, setpoint=ramp)
     lag = np.abs(pair.q - ramp(pair.t)).max()
-    assert lag < 0.03  # P servo without feed-forward: lag ~ speed / (gain v_max) plus the gravity offset
+    assert (
+        lag < 0.03
+    )  # P servo without feed-forward: lag ~ speed / (gain v_max) plus the gravity offset
     errors = []
     for _ in range(300):  # with the setpoint's speeds sent along: the lag goes
         pair.run(0.01, setpoint=ramp, velocity=ramp_speed)
@@ -108,7 +119,9 @@ def test_armed_arm_follows_the_setpoint_stream_then_holds_when_it_goes_stale():
     assert CODEC.value(pair.sent[-1], 'velocity') == (0.0,) * 6
     measured = pair.driver.last_telemetry.position
     pair.run(2.0)
-    assert CODEC.value(pair.sent[-1], 'position') == pytest.approx(hold, abs=1e-12)  # latched, not chasing
+    assert CODEC.value(pair.sent[-1], 'position') == pytest.approx(
+        hold, abs=1e-12
+    )  # latched, not chasing
     assert np.abs(pair.q - np.array(hold)).max() < 1e-2
     assert np.abs(np.array(measured) - np.array(hold)).max() < 0.02
 
@@ -122,7 +135,9 @@ def test_after_a_link_loss_the_arm_holds_until_re_armed():
     pair.run(0.3, setpoint=lambda t: target, answer=False)  # no answers: link lost, disarmed
     assert not pair.driver.armed and pair.driver.counters.link_losses == 1
     frozen = pair.q
-    pair.run(1.0, setpoint=lambda t: target)  # telemetry again, setpoints keep coming: still disarmed
+    pair.run(
+        1.0, setpoint=lambda t: target
+    )  # telemetry again, setpoints keep coming: still disarmed
     assert {f.message for f in pair.sent[-100:]} == {'heartbeat'}
     assert pair.arm.holding
     assert np.abs(pair.q - frozen).max() == 0.0
@@ -131,12 +146,15 @@ def test_after_a_link_loss_the_arm_holds_until_re_armed():
     assert abs(pair.q[0] - target[0]) < 2e-3
 
 
-@pytest.mark.parametrize('setpoint, match', [
-    ([0.0] * 5, 'expected 6'),
-    ([math.nan] + [0.0] * 5, 'not finite'),
-    ([0.0] * 5 + [math.inf], 'not finite'),
-    ([3.0] + [0.0] * 5, 'outside the joint limits'),  # joint 1 is +-2.09 rad
-])
+@pytest.mark.parametrize(
+    'setpoint, match',
+    [
+        ([0.0] * 5, 'expected 6'),
+        ([math.nan] + [0.0] * 5, 'not finite'),
+        ([0.0] * 5 + [math.inf], 'not finite'),
+        ([3.0] + [0.0] * 5, 'outside the joint limits'),  # joint 1 is +-2.09 rad
+    ],
+)
 def test_malformed_setpoints_are_refused_counted_and_never_sent(setpoint, match):
     pair = Pair()
     pair.run(0.05)
@@ -150,25 +168,39 @@ def test_malformed_setpoints_are_refused_counted_and_never_sent(setpoint, match)
     assert np.all(np.abs(pair.q - MODEL.q_init) < 1.2 * SAG + 1e-6)
 
 
-@pytest.mark.parametrize('velocity, match', [
-    ([0.0] * 5, 'expected 6 velocities'), ([math.nan] + [0.0] * 5, 'not finite'),
-    ([0.0] * 5 + [2.5], 'velocity[5] = 2.5000 rad/s outside the limit +-2'),  # joint 6: 2 rad/s
-])
+@pytest.mark.parametrize(
+    'velocity, match',
+    [
+        ([0.0] * 5, 'expected 6 velocities'),
+        ([math.nan] + [0.0] * 5, 'not finite'),
+        (
+            [0.0] * 5 + [2.5],
+            'velocity[5] = 2.5000 rad/s outside the limit +-2',
+        ),  # joint 6: 2 rad/s
+    ],
+)
 def test_setpoints_with_bad_speeds_are_refused(velocity, match):
     pair = Pair()
     pair.run(0.05)
     pair.driver.request_arm(True, pair.t)
     assert match in pair.driver.set_setpoint(MODEL.q_init + 0.1, pair.t, velocity)
     pair.cycle()
-    assert pair.driver.counters.setpoints_refused == 1 and pair.driver.counters.position_commands_sent == 0
+    assert (
+        pair.driver.counters.setpoints_refused == 1
+        and pair.driver.counters.position_commands_sent == 0
+    )
 
 
 def test_read_setpoint_picks_by_name_and_names_the_problem():
     from raptor_driver.driver_core import read_setpoint
+
     names = list(MODEL.joint_names)
     (q, qd), reason = read_setpoint(names, names[::-1] + ['raptor_jaw'], [(list(range(7)), [])])
     assert reason is None and q == (5.0, 4.0, 3.0, 2.0, 1.0, 0.0) and qd is None
-    assert read_setpoint(names, names, [([0.0] * 6, [0.0] * 6)] * 2) == (None, 'expected 1 trajectory point, got 2')
+    assert read_setpoint(names, names, [([0.0] * 6, [0.0] * 6)] * 2) == (
+        None,
+        'expected 1 trajectory point, got 2',
+    )
     assert 'joints missing' in read_setpoint(names, names[:5], [([0.0] * 5, [])])[1]
     assert 'velocities' in read_setpoint(names, names, [([0.0] * 6, [0.0] * 5)])[1]
 
@@ -177,18 +209,27 @@ def test_emulator_without_a_servo_ignores_position_commands():
     servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
     servo.reset(MODEL.q_init)
     arm = ArmEmulatorCore(CODEC, servo.plant)
-    frame = CODEC.encode('joint_position_command', {'position': MODEL.q_init + 0.1, 'velocity': [0.0] * 6}, 1)
+    frame = CODEC.encode(
+        'joint_position_command', {'position': MODEL.q_init + 0.1, 'velocity': [0.0] * 6}, 1
+    )
     replies = arm.receive(frame, 0.0)
     assert replies == [] and arm.counters.ignored == 1
     with pytest.raises(ValueError, match='servo'):
-        ArmEmulatorCore(CODEC, HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg)).plant, servo=servo)
+        ArmEmulatorCore(
+            CODEC, HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg)).plant, servo=servo
+        )
 
 
 def test_emulator_switches_back_to_effort_without_the_valve_damping():
     servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
     servo.reset(MODEL.q_init)
     arm = ArmEmulatorCore(CODEC, servo.plant, servo=servo)
-    arm.receive(CODEC.encode('joint_position_command', {'position': MODEL.q_init, 'velocity': [0.0] * 6}, 1), 0.0)
+    arm.receive(
+        CODEC.encode(
+            'joint_position_command', {'position': MODEL.q_init, 'velocity': [0.0] * 6}, 1
+        ),
+        0.0,
+    )
     arm.update(0.02)
     tau = MODEL.gravity(arm.plant.q)
     replies = arm.receive(CODEC.encode('joint_command', {'effort': tau}, 2), 0.02)

@@ -1,4 +1,5 @@
 """Half-duplex poll schedule: cycle timing, response matching, timeouts, turnaround."""
+
 import pytest
 
 from raptor_driver.schedule import PollSchedule, PollState
@@ -11,8 +12,8 @@ def test_cycle_rate_and_turnaround():
     assert not s.due(0.002) and s.state is PollState.WAITING
     assert s.response(0.003, seq)
     assert s.state is PollState.TURNAROUND and s.stats.last_round_trip == pytest.approx(0.003)
-    assert not s.due(0.0035)           # quiet line
-    assert not s.due(0.009)            # idle but before the next cycle
+    assert not s.due(0.0035)  # quiet line
+    assert not s.due(0.009)  # idle but before the next cycle
     assert s.next_event() == pytest.approx(0.01)
     assert s.due(0.01)
 

@@ -1,4 +1,5 @@
 """serial_sniffer: raw chunks, gap-separated bursts and decoded frames in MCAP; clean close on SIGINT."""
+
 import json
 import os
 import time
@@ -37,13 +38,26 @@ def test_capture_to_mcap_and_clean_sigint(procs, tmp_path):
     master, slave = os.openpty()
     tty.setraw(slave)
     path = tmp_path / 'capture.mcap'
-    proc = procs.start(['serial_sniffer', '--ros-args', '-p', f'port:={os.ttyname(slave)}',
-                        '-p', f'output:={path}', '-p', 'gap:=0.02'])
+    proc = procs.start(
+        [
+            'serial_sniffer',
+            '--ros-args',
+            '-p',
+            f'port:={os.ttyname(slave)}',
+            '-p',
+            f'output:={path}',
+            '-p',
+            'gap:=0.02',
+        ]
+    )
     deadline = time.monotonic() + 20
     while 'capturing' not in procs.log(proc):
         assert time.monotonic() < deadline and proc.poll() is None, procs.log(proc)
         time.sleep(0.05)
-    good = [CODEC.encode('joint_telemetry', {'position': [0.1 * i] * 6, 'status': {'armed'}}, i) for i in range(4)]
+    good = [
+        CODEC.encode('joint_telemetry', {'position': [0.1 * i] * 6, 'status': {'armed'}}, i)
+        for i in range(4)
+    ]
     corrupt = bytearray(CODEC.encode('heartbeat', {'arm_state': 'armed'}, 9))
     corrupt[5] ^= 0x01
     bursts = [good[0], b'\x00garbage' + good[1], bytes(corrupt), good[2] + good[3]]
@@ -57,7 +71,9 @@ def test_capture_to_mcap_and_clean_sigint(procs, tmp_path):
     assert [bytes.fromhex(m['data_hex']) for m in topics['/serial/bursts']] == bursts
     frames = topics['/serial/frames']
     assert [f['seq'] for f in frames] == [0, 1, 2, 3]
-    assert all(f['message'] == 'joint_telemetry' and f['values']['status'] == ['armed'] for f in frames)
+    assert all(
+        f['message'] == 'joint_telemetry' and f['values']['status'] == ['armed'] for f in frames
+    )
     assert abs(frames[2]['values']['position'][0] - 0.2) < 1e-4
     assert [bytes.fromhex(f['hex']) for f in frames] == good
     (stats,) = topics['/serial/stats']

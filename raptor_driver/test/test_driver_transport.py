@@ -1,4 +1,5 @@
 """Transport on loop:// and ptys; the link simulator relays, paces, corrupts and cuts."""
+
 import time
 
 import pytest
@@ -77,11 +78,13 @@ def test_noisy_link_corrupts_but_decoder_only_passes_good_frames():
         sent = {}
         got = []
         for seq in range(200):
-            frame = CODEC.encode('joint_command', {'effort': [seq * 0.1, -seq, 0, 1, 2, 3]}, seq=seq)
+            frame = CODEC.encode(
+                'joint_command', {'effort': [seq * 0.1, -seq, 0, 1, 2, 3]}, seq=seq
+            )
             sent[seq] = CODEC.decode(frame)
             a.write(frame)
             got += dec.feed(b.read(0.003))
-        got += dec.feed(_read_until(b, 10 ** 6, timeout=0.3))
+        got += dec.feed(_read_until(b, 10**6, timeout=0.3))
         stats = sim.stats['a_to_b']
         assert stats.line.symbol_flips > 100
         assert 0 < len(got) < 200

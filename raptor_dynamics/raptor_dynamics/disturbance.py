@@ -1,4 +1,5 @@
 """Joint torque disturbances delta(t) [N m] for the plant (thesis 7.14)."""
+
 from __future__ import annotations
 
 import math
@@ -8,14 +9,15 @@ import numpy as np
 
 from raptor_description.config import N_JOINTS as N
 
-
 Disturbance = Callable[[float], np.ndarray]
 
 
 def sine_disturbance(amplitude: float, frequency: float) -> Disturbance:
     """delta(t) = amplitude sin(frequency t) on every joint; amplitude [N m], frequency [rad/s]."""
     if not (math.isfinite(amplitude) and math.isfinite(frequency)):
-        raise ValueError(f'sine_disturbance: amplitude={amplitude}, frequency={frequency} must be finite')
+        raise ValueError(
+            f'sine_disturbance: amplitude={amplitude}, frequency={frequency} must be finite'
+        )
 
     def delta(t: float) -> np.ndarray:
         return np.full(N, amplitude * math.sin(frequency * t))

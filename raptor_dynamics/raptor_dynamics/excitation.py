@@ -17,6 +17,7 @@ the period with scipy.optimize (SLSQP), subject to, on a fine time grid:
 - the keep-out: the flange above `min_tool_z` in the base frame (the vehicle and the sea floor
   below the arm's base), and the nominal torque within torque_fraction x the effort limits.
 """
+
 from __future__ import annotations
 
 import os
@@ -26,19 +27,23 @@ import os
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 import argparse
-import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
+import sys
+import time
 
 import numpy as np
-import yaml
 from scipy.optimize import minimize
+import yaml
 
-from raptor_dynamics.identification import BaseParameters, Regressors, base_parameters, scaled_condition
-from raptor_dynamics.model import RaptorModel
 from raptor_description.config import N_JOINTS as N
-
+from raptor_dynamics.identification import (
+    base_parameters,
+    BaseParameters,
+    Regressors,
+    scaled_condition,
+)
+from raptor_dynamics.model import RaptorModel
 
 
 @dataclass(frozen=True)
@@ -59,15 +64,20 @@ class FourierTrajectory:
         scalar = np.ndim(t) == 0
         t = np.atleast_1d(np.asarray(t, dtype=float))
         w = 2.0 * np.pi / self.period
-        wl = w * np.arange(1, self.harmonics + 1)                  # [L]
-        s, c = np.sin(np.outer(t, wl)), np.cos(np.outer(t, wl))    # [T, L]
+        wl = w * np.arange(1, self.harmonics + 1)  # [L]
+        s, c = np.sin(np.outer(t, wl)), np.cos(np.outer(t, wl))  # [T, L]
         q = self.q0 + s @ (self.a / wl).T - c @ (self.b / wl).T
         qd = c @ self.a.T + s @ self.b.T
         qdd = -s @ (self.a * wl).T + c @ (self.b * wl).T
         return (q[0], qd[0], qdd[0]) if scalar else (q, qd, qdd)
 
     def to_mapping(self) -> dict:
-        return {'period': float(self.period), 'q0': self.q0.tolist(), 'a': self.a.tolist(), 'b': self.b.tolist()}
+        return {
+            'period': float(self.period),
+            'q0': self.q0.tolist(),
+            'a': self.a.tolist(),
+            'b': self.b.tolist(),
+        }
 
     @classmethod
     def from_mapping(cls, raw: dict) -> 'FourierTrajectory':
@@ -76,9 +86,19 @@ class FourierTrajectory:
             q0 = np.asarray(raw['q0'], float)
             a, b = np.asarray(raw['a'], float), np.asarray(raw['b'], float)
         except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f'excitation: expected period, q0 [6], a and b [6][L]: {exc}') from None
-        if not (period > 0.0 and q0.shape == (N,) and a.ndim == 2 and a.shape[0] == N and a.shape == b.shape
-                and np.all(np.isfinite(a)) and np.all(np.isfinite(b)) and np.all(np.isfinite(q0))):
+            raise ValueError(
+                f'excitation: expected period, q0 [6], a and b [6][L]: {exc}'
+            ) from None
+        if not (
+            period > 0.0
+            and q0.shape == (N,)
+            and a.ndim == 2
+            and a.shape[0] == N
+            and a.shape == b.shape
+            and np.all(np.isfinite(a))
+            and np.all(np.isfinite(b))
+            and np.all(np.isfinite(q0))
+        ):
             raise ValueError('excitation: period > 0, q0 [6] and a, b [6][L] finite expected')
         return cls(period, q0, a, b)
 
@@ -87,7 +107,10 @@ def save_trajectory(traj: FourierTrajectory, path: str | Path, header: str = '')
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     text = ''.join(f'# {line}\n' for line in header.splitlines())
-    path.write_text(text + yaml.safe_dump(traj.to_mapping(), default_flow_style=None, width=140), encoding='utf-8')
+    path.write_text(
+        text + yaml.safe_dump(traj.to_mapping(), default_flow_style=None, width=140),
+        encoding='utf-8',
+    )
     return path
 
 
@@ -99,6 +122,7 @@ def load_trajectory(path: str | Path) -> FourierTrajectory:
 def default_excitation_path() -> Path:
     """The packaged, optimised excitation (config/excitation.yaml)."""
     from raptor_description.paths import share_file
+
     return share_file('raptor_dynamics', 'config', 'excitation.yaml')
 
 
@@ -136,15 +160,20 @@ class _Basis:
 @dataclass
 class ExcitationResult:
     trajectory: FourierTrajectory
-    condition: float          # scaled condition number of the base regressor over one period
+    condition: float  # scaled condition number of the base regressor over one period
     initial_condition: float  # of the starting point
     seconds: float
     success: bool
     message: str
 
 
-def regressor_condition(model: RaptorModel, traj: FourierTrajectory, base: BaseParameters | None = None,
-                        samples: int = 100, reg: Regressors | None = None) -> float:
+def regressor_condition(
+    model: RaptorModel,
+    traj: FourierTrajectory,
+    base: BaseParameters | None = None,
+    samples: int = 100,
+    reg: Regressors | None = None,
+) -> float:
     """Scaled condition number of the base torque regressor sampled over one period."""
     base = base or base_parameters(model)
     reg = reg or Regressors(model)
@@ -154,11 +183,19 @@ def regressor_condition(model: RaptorModel, traj: FourierTrajectory, base: BaseP
     return scaled_condition(w)
 
 
-def check_limits(model: RaptorModel, traj: FourierTrajectory, position_margin: float = 0.1,
-                 velocity_fraction: float = 0.8, max_acceleration: float = 3.0, min_tool_z: float | None = -1.0,
-                 torque_fraction: float = 0.8, samples: int = 400) -> list[str]:
+def check_limits(
+    model: RaptorModel,
+    traj: FourierTrajectory,
+    position_margin: float = 0.1,
+    velocity_fraction: float = 0.8,
+    max_acceleration: float = 3.0,
+    min_tool_z: float | None = -1.0,
+    torque_fraction: float = 0.8,
+    samples: int = 400,
+) -> list[str]:
     """The limits a trajectory breaks over one period (empty: none); 0.5 % of slack on the bounds
-    (the optimiser holds them on a coarser grid)."""
+    (the optimiser holds them on a coarser grid).
+    """
     t = np.linspace(0.0, traj.period, samples, endpoint=False)
     q, qd, qdd = traj(t)
     span = model.upper - model.lower
@@ -167,32 +204,53 @@ def check_limits(model: RaptorModel, traj: FourierTrajectory, position_margin: f
     for j in range(N):
         tol = 0.005 * (hi[j] - lo[j])
         if q[:, j].min() < lo[j] - tol or q[:, j].max() > hi[j] + tol:
-            problems.append(f'joint {j + 1}: position {q[:, j].min():.3f}..{q[:, j].max():.3f} outside '
-                            f'{lo[j]:.3f}..{hi[j]:.3f} rad')
+            problems.append(
+                f'joint {j + 1}: position {q[:, j].min():.3f}..{q[:, j].max():.3f} outside '
+                f'{lo[j]:.3f}..{hi[j]:.3f} rad'
+            )
         if np.abs(qd[:, j]).max() > 1.005 * velocity_fraction * model.velocity_limit[j]:
-            problems.append(f'joint {j + 1}: velocity {np.abs(qd[:, j]).max():.3f} above '
-                            f'{velocity_fraction * model.velocity_limit[j]:.3f} rad/s')
+            problems.append(
+                f'joint {j + 1}: velocity {np.abs(qd[:, j]).max():.3f} above '
+                f'{velocity_fraction * model.velocity_limit[j]:.3f} rad/s'
+            )
         if np.abs(qdd[:, j]).max() > 1.005 * max_acceleration:
-            problems.append(f'joint {j + 1}: acceleration {np.abs(qdd[:, j]).max():.3f} above '
-                            f'{max_acceleration} rad/s^2')
+            problems.append(
+                f'joint {j + 1}: acceleration {np.abs(qdd[:, j]).max():.3f} above '
+                f'{max_acceleration} rad/s^2'
+            )
     if min_tool_z is not None:
         z = np.array([model.fk(qk)[2, 3] for qk in q])
         if z.min() < min_tool_z - 0.005:
-            problems.append(f'keep-out: the flange goes down to z = {z.min():.3f} m, below {min_tool_z} m')
+            problems.append(
+                f'keep-out: the flange goes down to z = {z.min():.3f} m, below {min_tool_z} m'
+            )
     tau = np.array([model.inverse_dynamics(q[k], qd[k], qdd[k]) for k in range(samples)])
     over = np.abs(tau).max(axis=0) > torque_fraction * model.effort_limit
     if over.any():
-        problems.append(f'nominal torque above {torque_fraction} x the effort limit on joints '
-                        f'{(np.nonzero(over)[0] + 1).tolist()}')
+        problems.append(
+            f'nominal torque above {torque_fraction} x the effort limit on joints '
+            f'{(np.nonzero(over)[0] + 1).tolist()}'
+        )
     return problems
 
 
-def optimise_excitation(model: RaptorModel, period: float = 10.0, harmonics: int = 5,
-                        q_start: np.ndarray | None = None, position_margin: float = 0.1,
-                        velocity_fraction: float = 0.8, max_acceleration: float = 3.0,
-                        min_tool_z: float | None = -1.0, torque_fraction: float = 0.8,
-                        samples: int = 60, grid: int = 200, seed: int = 0, starts: int = 1,
-                        max_iterations: int = 60, log=None) -> ExcitationResult:
+def optimise_excitation(
+    model: RaptorModel,
+    period: float = 10.0,
+    harmonics: int = 5,
+    q_start: np.ndarray | None = None,
+    position_margin: float = 0.1,
+    velocity_fraction: float = 0.8,
+    max_acceleration: float = 3.0,
+    min_tool_z: float | None = -1.0,
+    torque_fraction: float = 0.8,
+    samples: int = 60,
+    grid: int = 200,
+    seed: int = 0,
+    starts: int = 1,
+    max_iterations: int = 60,
+    log=None,
+) -> ExcitationResult:
     """Coefficients minimising the base regressor's scaled condition number inside the limits."""
     started = time.monotonic()
     q_start = np.array(model.q_init if q_start is None else q_start, dtype=float)
@@ -213,18 +271,25 @@ def optimise_excitation(model: RaptorModel, period: float = 10.0, harmonics: int
 
     def objective(x: np.ndarray) -> float:
         q, qd, qdd = states(x, bo)
-        w = np.vstack([reg.torque(q[k], qd[k], qdd[k])[:, base.independent] for k in range(samples)])
+        w = np.vstack(
+            [reg.torque(q[k], qd[k], qdd[k])[:, base.independent] for k in range(samples)]
+        )
         return float(np.log(scaled_condition(w)))
 
     # Linear constraints g(x) = A x + c >= 0, per joint on the grid.
     blocks_a, blocks_c = [], []
     for j in range(N):
+
         def place(mat: np.ndarray, j: int = j) -> np.ndarray:
             out = np.zeros((mat.shape[0], N * m))
-            out[:, j * m:(j + 1) * m] = mat
+            out[:, j * m : (j + 1) * m] = mat
             return out
-        for mat, bound_lo, bound_hi in ((bg.q, lo[j] - q_start[j], hi[j] - q_start[j]),
-                                        (bg.qd, -vmax[j], vmax[j]), (bg.qdd, -max_acceleration, max_acceleration)):
+
+        for mat, bound_lo, bound_hi in (
+            (bg.q, lo[j] - q_start[j], hi[j] - q_start[j]),
+            (bg.qd, -vmax[j], vmax[j]),
+            (bg.qdd, -max_acceleration, max_acceleration),
+        ):
             blocks_a += [place(mat), place(-mat)]
             blocks_c += [np.full(grid, -bound_lo), np.full(grid, bound_hi)]
     lin_a, lin_c = np.vstack(blocks_a), np.concatenate(blocks_c)
@@ -239,8 +304,10 @@ def optimise_excitation(model: RaptorModel, period: float = 10.0, harmonics: int
         out.append((tmax - np.abs(tau)).ravel())
         return np.concatenate(out)
 
-    constraints = [{'type': 'ineq', 'fun': lambda x: lin_a @ x + lin_c, 'jac': lambda x: lin_a},
-                   {'type': 'ineq', 'fun': nonlinear}]
+    constraints = [
+        {'type': 'ineq', 'fun': lambda x: lin_a @ x + lin_c, 'jac': lambda x: lin_a},
+        {'type': 'ineq', 'fun': nonlinear},
+    ]
     rng = np.random.default_rng(seed)
     best = None
     first_cond = None
@@ -253,50 +320,91 @@ def optimise_excitation(model: RaptorModel, period: float = 10.0, harmonics: int
             x0 *= 0.8
         c0 = float(np.exp(objective(x0)))
         first_cond = c0 if first_cond is None else first_cond
-        sol = minimize(objective, x0, method='SLSQP', constraints=constraints,
-                       options={'maxiter': max_iterations, 'ftol': 1e-6})
+        sol = minimize(
+            objective,
+            x0,
+            method='SLSQP',
+            constraints=constraints,
+            options={'maxiter': max_iterations, 'ftol': 1e-6},
+        )
         feasible = np.all(lin_a @ sol.x + lin_c >= -1e-6) and np.all(nonlinear(sol.x) >= -1e-6)
         cond = float(np.exp(objective(sol.x)))
         if log:
-            log(f'start {start + 1}/{starts}: condition {c0:.1f} -> {cond:.1f} ({sol.message}, '
-                f'{"feasible" if feasible else "INFEASIBLE"}, {time.monotonic() - started:.0f} s)')
+            log(
+                f'start {start + 1}/{starts}: condition {c0:.1f} -> {cond:.1f} ({sol.message}, '
+                f'{"feasible" if feasible else "INFEASIBLE"}, {time.monotonic() - started:.0f} s)'
+            )
         if feasible and (best is None or cond < best[1]):
             best = (sol.x, cond, bool(sol.success), str(sol.message))
     if best is None:
         raise RuntimeError('no feasible excitation found: loosen the limits or add harmonics')
     traj = bg.coefficients(best[0].reshape(N, m), q_start)
-    return ExcitationResult(traj, best[1], first_cond, time.monotonic() - started, best[2], best[3])
+    return ExcitationResult(
+        traj, best[1], first_cond, time.monotonic() - started, best[2], best[3]
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     """`raptor_excitation --out FILE.yaml`: optimise an excitation for the nominal (or a given) model."""
-    ap = argparse.ArgumentParser(description='Optimise a Fourier-series excitation trajectory (Swevers) for '
-                                 'identification: minimum condition number of the base regressor.')
+    ap = argparse.ArgumentParser(
+        description='Optimise a Fourier-series excitation trajectory (Swevers) for '
+        'identification: minimum condition number of the base regressor.'
+    )
     ap.add_argument('--out', type=Path, required=True, help='trajectory YAML to write')
-    ap.add_argument('--model-file', default='', help='overlay or arm YAML (default: packaged raptor.yaml)')
+    ap.add_argument(
+        '--model-file', default='', help='overlay or arm YAML (default: packaged raptor.yaml)'
+    )
     ap.add_argument('--period', type=float, default=10.0, help='period [s] (default 10)')
     ap.add_argument('--harmonics', type=int, default=5, help='harmonics per joint (default 5)')
-    ap.add_argument('--velocity-fraction', type=float, default=0.8, help='of the velocity limits (default 0.8)')
+    ap.add_argument(
+        '--velocity-fraction', type=float, default=0.8, help='of the velocity limits (default 0.8)'
+    )
     ap.add_argument('--max-acceleration', type=float, default=3.0, help='[rad/s^2] (default 3)')
-    ap.add_argument('--min-tool-z', type=float, default=-1.0, help='keep-out: flange z above this [m] (default -1)')
+    ap.add_argument(
+        '--min-tool-z',
+        type=float,
+        default=-1.0,
+        help='keep-out: flange z above this [m] (default -1)',
+    )
     ap.add_argument('--starts', type=int, default=1, help='random starts (default 1)')
-    ap.add_argument('--iterations', type=int, default=60, help='SLSQP iterations per start (default 60)')
+    ap.add_argument(
+        '--iterations', type=int, default=60, help='SLSQP iterations per start (default 60)'
+    )
     ap.add_argument('--seed', type=int, default=0)
     a = ap.parse_args(argv)
     from raptor_dynamics.overlay import load_model
+
     model = load_model(a.model_file)
-    res = optimise_excitation(model, a.period, a.harmonics, velocity_fraction=a.velocity_fraction,
-                              max_acceleration=a.max_acceleration, min_tool_z=a.min_tool_z, starts=a.starts,
-                              max_iterations=a.iterations,
-                              seed=a.seed, log=lambda s: print(s, flush=True))
-    problems = check_limits(model, res.trajectory, velocity_fraction=a.velocity_fraction,
-                            max_acceleration=a.max_acceleration, min_tool_z=a.min_tool_z)
-    save_trajectory(res.trajectory, a.out,
-                    f'Excitation for identification (raptor_excitation): period {a.period} s, {a.harmonics} '
-                    f'harmonics,\nstarts and ends at rest at q_start; scaled condition number of the base '
-                    f'regressor {res.condition:.1f}.')
-    print(f'condition number {res.initial_condition:.1f} -> {res.condition:.1f} in {res.seconds:.1f} s; '
-          f'wrote {a.out}' + (f'; limits: {problems}' if problems else ''))
+    res = optimise_excitation(
+        model,
+        a.period,
+        a.harmonics,
+        velocity_fraction=a.velocity_fraction,
+        max_acceleration=a.max_acceleration,
+        min_tool_z=a.min_tool_z,
+        starts=a.starts,
+        max_iterations=a.iterations,
+        seed=a.seed,
+        log=lambda s: print(s, flush=True),
+    )
+    problems = check_limits(
+        model,
+        res.trajectory,
+        velocity_fraction=a.velocity_fraction,
+        max_acceleration=a.max_acceleration,
+        min_tool_z=a.min_tool_z,
+    )
+    save_trajectory(
+        res.trajectory,
+        a.out,
+        f'Excitation for identification (raptor_excitation): period {a.period} s, {a.harmonics} '
+        f'harmonics,\nstarts and ends at rest at q_start; scaled condition number of the base '
+        f'regressor {res.condition:.1f}.',
+    )
+    print(
+        f'condition number {res.initial_condition:.1f} -> {res.condition:.1f} in {res.seconds:.1f} s; '
+        f'wrote {a.out}' + (f'; limits: {problems}' if problems else '')
+    )
     return 1 if problems else 0
 
 

@@ -11,17 +11,18 @@ profile, so the controller's zero-order hold reads the same trajectory from ever
 Logs 'profile excitation started' and 'profile excitation finished' (the graph scripts time a
 run from these lines); after the end the controller holds the last point.
 """
+
 from __future__ import annotations
 
-import numpy as np
 from builtin_interfaces.msg import Duration
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
-from raptor_description.ros import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node
 from raptor_description.ros.stamps import from_ns
 from raptor_dynamics.excitation import default_excitation_path, load_trajectory
 
@@ -64,23 +65,68 @@ class ExcitationProfile:
 class ExcitationPlayer(Node):
     def __init__(self) -> None:
         super().__init__('excitation_player')
-        self.params = Params(self, [
-            ParamSpec('trajectory_file', '', "Excitation YAML (raptor_excitation); '' = the packaged "
-                      'config/excitation.yaml.', check=_trajectory_problem, read_only=True),
-            ParamSpec('periods', 3, 'Periods to play.', min=1, max=1000, read_only=True),
-            ParamSpec('start_delay', 1.0, 'Wait this long [s] after the first joint state.', min=0.0, max=3600.0,
-                      read_only=True),
-            ParamSpec('approach_time', 4.0, 'Quintic move to the start of the trajectory [s].', min=0.5,
-                      max=60.0, read_only=True),
-            ParamSpec('publish_period', 0.1, 'A setpoint message every this long [s].', min=0.01, max=1.0,
-                      read_only=True),
-            ParamSpec('point_period', 0.01, 'Spacing of the points [s] (the loop period).', min=0.001, max=0.1,
-                      read_only=True),
-            ParamSpec('horizon', 1.0, 'Each message reaches this far ahead [s].', min=0.1, max=10.0,
-                      read_only=True),
-            ParamSpec('wait_for_subscribers', 1, 'Wait until joint_setpoint has this many subscribers.',
-                      min=0, max=100, read_only=True),
-        ])
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'trajectory_file',
+                    '',
+                    "Excitation YAML (raptor_excitation); '' = the packaged "
+                    'config/excitation.yaml.',
+                    check=_trajectory_problem,
+                    read_only=True,
+                ),
+                ParamSpec('periods', 3, 'Periods to play.', min=1, max=1000, read_only=True),
+                ParamSpec(
+                    'start_delay',
+                    1.0,
+                    'Wait this long [s] after the first joint state.',
+                    min=0.0,
+                    max=3600.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'approach_time',
+                    4.0,
+                    'Quintic move to the start of the trajectory [s].',
+                    min=0.5,
+                    max=60.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'publish_period',
+                    0.1,
+                    'A setpoint message every this long [s].',
+                    min=0.01,
+                    max=1.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'point_period',
+                    0.01,
+                    'Spacing of the points [s] (the loop period).',
+                    min=0.001,
+                    max=0.1,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'horizon',
+                    1.0,
+                    'Each message reaches this far ahead [s].',
+                    min=0.1,
+                    max=10.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'wait_for_subscribers',
+                    1,
+                    'Wait until joint_setpoint has this many subscribers.',
+                    min=0,
+                    max=100,
+                    read_only=True,
+                ),
+            ],
+        )
         p = self.params
         self.traj = load_trajectory(p.trajectory_file or default_excitation_path())
         self._pub = self.create_publisher(JointTrajectory, 'joint_setpoint', 10)
@@ -112,8 +158,10 @@ class ExcitationPlayer(Node):
             self._profile = ExcitationProfile(self.traj, self._q, p.periods, p.approach_time)
             self._t0_ns = max(now, 1)  # a zero stamp would mean "on receipt" to the controller
             self._state = 'playing'
-            self.get_logger().info(f'profile excitation started: {self._profile.duration:.1f} s '
-                                   f'({self._profile.approach:.1f} s approach, {p.periods} x {self.traj.period} s)')
+            self.get_logger().info(
+                f'profile excitation started: {self._profile.duration:.1f} s '
+                f'({self._profile.approach:.1f} s approach, {p.periods} x {self.traj.period} s)'
+            )
         if self._state != 'playing':
             return
         t = (now - self._t0_ns) * 1e-9
@@ -133,9 +181,14 @@ class ExcitationPlayer(Node):
             tk = k * p.point_period
             q, qd, qdd = self._profile(tk)
             ns = int(round(tk * 1e9))
-            msg.points.append(JointTrajectoryPoint(
-                positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
-                time_from_start=Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+            msg.points.append(
+                JointTrajectoryPoint(
+                    positions=q.tolist(),
+                    velocities=qd.tolist(),
+                    accelerations=qdd.tolist(),
+                    time_from_start=Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
+                )
+            )
         self._pub.publish(msg)
 
 

@@ -24,11 +24,12 @@ optional water): `step`/`advance` in effort mode (u = K tau_cmd / tau_relief), a
 + qd_set / v_max, run at every plant step as analogue servo electronics would.
 Units: rad, rad/s, N m, s.
 """
+
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -36,17 +37,17 @@ import numpy as np
 import yaml
 
 from raptor_description.config import ArmConfig, load_config
+from raptor_description.config import N_JOINTS as N
 from raptor_description.joint_order import as_vector
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
-from raptor_description.config import N_JOINTS as N
-
 
 
 @dataclass(frozen=True)
 class HydraulicParams:
     """Per joint: relief_torque [N m], max_speed [rad/s], dead_band [fraction of full command],
-    servo_gain [valve command per rad]; spool_time_constant [s] (all valves)."""
+    servo_gain [valve command per rad]; spool_time_constant [s] (all valves).
+    """
 
     relief_torque: np.ndarray
     max_speed: np.ndarray
@@ -62,11 +63,15 @@ class HydraulicParams:
             object.__setattr__(self, name, v)
         d = as_vector('dead_band', self.dead_band)
         if np.any(d < 0.0) or np.any(d >= 0.5):
-            raise ValueError(f'dead_band: must be in [0, 0.5) of the full command, got {d.tolist()}')
+            raise ValueError(
+                f'dead_band: must be in [0, 0.5) of the full command, got {d.tolist()}'
+            )
         object.__setattr__(self, 'dead_band', d)
         if not (math.isfinite(self.spool_time_constant) and self.spool_time_constant > 0.0):
-            raise ValueError(f'spool_time_constant: must be a finite positive time [s], got '
-                             f'{self.spool_time_constant}')
+            raise ValueError(
+                f'spool_time_constant: must be a finite positive time [s], got '
+                f'{self.spool_time_constant}'
+            )
 
     @property
     def damping(self) -> np.ndarray:
@@ -78,24 +83,36 @@ def _per_joint(raw: Mapping[str, Any], key: str, default) -> np.ndarray:
     value = raw.get(key, default)
     if value is None:
         value = default
-    return np.broadcast_to(np.asarray(value, dtype=float), (N,)).copy() if np.ndim(value) == 0 \
+    return (
+        np.broadcast_to(np.asarray(value, dtype=float), (N,)).copy()
+        if np.ndim(value) == 0
         else as_vector(key, value)
+    )
 
 
 def hydraulics_from_mapping(raw: Mapping[str, Any], cfg: ArmConfig) -> HydraulicParams:
     """Parameters from a mapping (hydraulics.yaml); relief_torque and max_speed default to the arm's
-    effort and velocity limits (raptor.yaml), scalars apply to every joint."""
+    effort and velocity limits (raptor.yaml), scalars apply to every joint.
+    """
     if not isinstance(raw, Mapping):
         raise ValueError(f'hydraulics: expected a mapping, got {type(raw).__name__}')
-    unknown = set(raw) - {'relief_torque', 'max_speed', 'dead_band', 'servo_gain', 'spool_time_constant'}
+    unknown = set(raw) - {
+        'relief_torque',
+        'max_speed',
+        'dead_band',
+        'servo_gain',
+        'spool_time_constant',
+    }
     if unknown:
         raise ValueError(f'hydraulics: unknown keys {sorted(unknown)}')
     try:
-        return HydraulicParams(relief_torque=_per_joint(raw, 'relief_torque', cfg.joints.effort),
-                               max_speed=_per_joint(raw, 'max_speed', cfg.joints.velocity),
-                               dead_band=_per_joint(raw, 'dead_band', 0.03),
-                               servo_gain=_per_joint(raw, 'servo_gain', 40.0),
-                               spool_time_constant=float(raw.get('spool_time_constant', 0.015)))
+        return HydraulicParams(
+            relief_torque=_per_joint(raw, 'relief_torque', cfg.joints.effort),
+            max_speed=_per_joint(raw, 'max_speed', cfg.joints.velocity),
+            dead_band=_per_joint(raw, 'dead_band', 0.03),
+            servo_gain=_per_joint(raw, 'servo_gain', 40.0),
+            spool_time_constant=float(raw.get('spool_time_constant', 0.015)),
+        )
     except TypeError as exc:  # a list or mapping where a number belongs
         raise ValueError(f'hydraulics: {exc}') from None
 
@@ -103,6 +120,7 @@ def hydraulics_from_mapping(raw: Mapping[str, Any], cfg: ArmConfig) -> Hydraulic
 def default_hydraulics_path() -> Path:
     """The packaged defaults (config/hydraulics.yaml)."""
     from raptor_description.paths import share_file
+
     return share_file('raptor_dynamics', 'config', 'hydraulics.yaml')
 
 
@@ -114,9 +132,12 @@ def load_hydraulics(cfg: ArmConfig, path: str | Path | None = None) -> Hydraulic
 
 def valve_aware_config(cfg: ArmConfig, params: HydraulicParams) -> ArmConfig:
     """The arm as a torque-commanding controller should model it behind these valves: the valve's
-    flow-pressure slope tau_relief / v_max [N m s/rad] added to each joint's viscous friction."""
+    flow-pressure slope tau_relief / v_max [N m s/rad] added to each joint's viscous friction.
+    """
     viscous = tuple((np.asarray(cfg.joints.viscous_friction) + params.damping).tolist())
-    return dataclasses.replace(cfg, joints=dataclasses.replace(cfg.joints, viscous_friction=viscous))
+    return dataclasses.replace(
+        cfg, joints=dataclasses.replace(cfg.joints, viscous_friction=viscous)
+    )
 
 
 def hydraulics_file_problem(value: str) -> str | None:
@@ -143,7 +164,9 @@ class ValveActuator:
             raise ValueError(f'dt: must be a finite positive step [s], got {dt}')
         self.params = params
         self.dt = float(dt)
-        self._alpha = 1.0 - math.exp(-dt / params.spool_time_constant)  # exact first-order lag over dt
+        self._alpha = 1.0 - math.exp(
+            -dt / params.spool_time_constant
+        )  # exact first-order lag over dt
         self.spool = np.zeros(N)
         self.relief_hits = 0  # joint-steps with the torque clipped at the relief pressure
 
@@ -154,7 +177,8 @@ class ValveActuator:
     def update(self, u: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance the spools one dt under command u (clipped to [-1, 1]); returns, for the joint speed
         qd [rad/s] at the step start: (drive torque [N m], implicit damping [N m s/rad], clipped mask).
-        The plant applies drive - damping * qd_new."""
+        The plant applies drive - damping * qd_new.
+        """
         p = self.params
         target = apply_dead_band(np.clip(u, -1.0, 1.0), p.dead_band)
         self.spool = self.spool + self._alpha * (target - self.spool)
@@ -162,7 +186,9 @@ class ValveActuator:
         clipped = np.abs(free) > p.relief_torque
         if clipped.any():
             self.relief_hits += int(clipped.sum())
-            drive = np.where(clipped, np.sign(free) * p.relief_torque, p.relief_torque * self.spool)
+            drive = np.where(
+                clipped, np.sign(free) * p.relief_torque, p.relief_torque * self.spool
+            )
             return drive, np.where(clipped, 0.0, p.damping), clipped
         return p.relief_torque * self.spool, p.damping, clipped
 
@@ -170,9 +196,15 @@ class ValveActuator:
 class HydraulicPlant:
     """A FixedStepPlant driven through ValveActuator; the FixedStepPlant interface plus position mode."""
 
-    def __init__(self, model: RaptorModel, params: HydraulicParams, dt: float = 1e-3, end_stops: bool = True,
-                 actuator_gain: float | np.ndarray = 1.0,
-                 disturbance: Callable[[float], np.ndarray] | None = None) -> None:
+    def __init__(
+        self,
+        model: RaptorModel,
+        params: HydraulicParams,
+        dt: float = 1e-3,
+        end_stops: bool = True,
+        actuator_gain: float | np.ndarray = 1.0,
+        disturbance: Callable[[float], np.ndarray] | None = None,
+    ) -> None:
         self.plant = FixedStepPlant(model, dt, end_stops=end_stops, disturbance=disturbance)
         self.valves = ValveActuator(params, dt)
         self.params = params
@@ -225,7 +257,8 @@ class HydraulicPlant:
 
     def release(self) -> None:
         """Take the valves off the plant (its damping back to the friction alone, spools centred), so that
-        the same FixedStepPlant can be driven as a torque source."""
+        the same FixedStepPlant can be driven as a torque source.
+        """
         self.plant.set_actuator_damping(np.zeros(N))
         self._damping = np.zeros(N)
         self.valves.reset()
@@ -240,7 +273,9 @@ class HydraulicPlant:
 
     def step(self, tau_cmd) -> None:
         """Effort mode, one dt: valve command K tau_cmd / tau_relief."""
-        self._valve_step(self.actuator_gain * as_vector('tau_cmd', tau_cmd) / self.params.relief_torque)
+        self._valve_step(
+            self.actuator_gain * as_vector('tau_cmd', tau_cmd) / self.params.relief_torque
+        )
 
     def advance(self, tau_cmd, duration: float) -> int:
         """Effort mode: round(duration / dt) steps with tau_cmd [N m] held; returns the number of steps."""
@@ -252,7 +287,8 @@ class HydraulicPlant:
 
     def advance_position(self, q_set, duration: float, qd_set=None) -> int:
         """Position mode: the arm's servo tracks q_set [rad] (speed feed-forward qd_set [rad/s], default 0)
-        at every plant step for round(duration / dt) steps; returns the number of steps."""
+        at every plant step for round(duration / dt) steps; returns the number of steps.
+        """
         q_set = as_vector('q_set', q_set)
         ff = np.zeros(N) if qd_set is None else as_vector('qd_set', qd_set) / self.params.max_speed
         gain = self.params.servo_gain

@@ -12,6 +12,7 @@
   Pinocchio `fext`, without building Force lists in Python). Added mass is not
   modelled.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,7 +21,11 @@ import pinocchio as pin
 from raptor_description.config import ArmConfig
 from raptor_description.dh import dh_fixed
 
-_AXES = {'x': np.array([1.0, 0.0, 0.0]), 'y': np.array([0.0, 1.0, 0.0]), 'z': np.array([0.0, 0.0, 1.0])}
+_AXES = {
+    'x': np.array([1.0, 0.0, 0.0]),
+    'y': np.array([0.0, 1.0, 0.0]),
+    'z': np.array([0.0, 0.0, 1.0]),
+}
 
 
 class Hydrodynamics:
@@ -30,23 +35,41 @@ class Hydrodynamics:
         w = cfg.water
         n = len(cfg.links)
         self.buoyancy_world = -w.density * np.outer(w.displaced_volume, cfg.gravity)  # [n, 3] N
-        self.net_mass = np.array([link.mass for link in cfg.links]) - w.density * np.array(w.displaced_volume)
+        self.net_mass = np.array([link.mass for link in cfg.links]) - w.density * np.array(
+            w.displaced_volume
+        )
         self.net_model = model.copy()
         for i in range(n):
             inertia = model.inertias[i + 1]
-            self.net_model.inertias[i + 1] = pin.Inertia(float(self.net_mass[i]), inertia.lever, inertia.inertia)
+            self.net_model.inertias[i + 1] = pin.Inertia(
+                float(self.net_mass[i]), inertia.lever, inertia.inertia
+            )
         self.net_data = self.net_model.createData()
         # A private model copy with a frame at each link's volume centre, for the drag.
         self._model = model.copy()
-        self._frames = [self._model.addFrame(pin.Frame(
-            f'volume_centre_{i + 1}', i + 1, pin.SE3(np.eye(3), model.inertias[i + 1].lever), pin.FrameType.OP_FRAME))
-            for i in range(n)]
+        self._frames = [
+            self._model.addFrame(
+                pin.Frame(
+                    f'volume_centre_{i + 1}',
+                    i + 1,
+                    pin.SE3(np.eye(3), model.inertias[i + 1].lever),
+                    pin.FrameType.OP_FRAME,
+                )
+            )
+            for i in range(n)
+        ]
         self._data = self._model.createData()
         self._jac = np.zeros((3 * n, model.nv))
-        self._axis = np.array([dh_fixed(link.dh)[:3, :3] @ _AXES[link.long_axis] for link in cfg.links])
+        self._axis = np.array(
+            [dh_fixed(link.dh)[:3, :3] @ _AXES[link.long_axis] for link in cfg.links]
+        )
         width = cfg.box_cross_section[0]
-        self.drag_gain = np.array([0.5 * w.density * cd * width * link.length
-                                   for cd, link in zip(w.drag_coefficient, cfg.links)])
+        self.drag_gain = np.array(
+            [
+                0.5 * w.density * cd * width * link.length
+                for cd, link in zip(w.drag_coefficient, cfg.links)
+            ]
+        )
 
     def restoring_torque(self, q: np.ndarray) -> np.ndarray:
         """Gravity plus buoyancy joint torque G(q) [N m] (gradient of `potential_energy`)."""
@@ -66,8 +89,10 @@ class Hydrodynamics:
         pin.computeJointJacobians(self._model, self._data, q)
         jac = self._jac
         for i, fid in enumerate(self._frames):
-            jac[3 * i:3 * i + 3] = pin.getFrameJacobian(self._model, self._data, fid, pin.ReferenceFrame.LOCAL)[:3]
-        vc = (jac @ qd).reshape(-1, 3)                                            # [n, 3] link frames
+            jac[3 * i : 3 * i + 3] = pin.getFrameJacobian(
+                self._model, self._data, fid, pin.ReferenceFrame.LOCAL
+            )[:3]
+        vc = (jac @ qd).reshape(-1, 3)  # [n, 3] link frames
         vn = vc - (vc * self._axis).sum(axis=1)[:, None] * self._axis
         f = -(self.drag_gain * np.sqrt((vn * vn).sum(axis=1)))[:, None] * vn
         return jac.T @ f.ravel()

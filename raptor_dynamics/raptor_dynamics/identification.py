@@ -33,26 +33,30 @@ friction is >= 0: each link is parameterised by its log-Cholesky factor (Rucker 
 solved with scipy.optimize.least_squares, with a small pull towards the nominal model in the
 directions the data cannot see.
 """
+
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
+import time
 
 import numpy as np
 import pinocchio as pin
 import scipy.linalg
 from scipy.optimize import least_squares
 
+from raptor_description.config import N_JOINTS as N
 from raptor_dynamics.model import COULOMB_VELOCITY, RaptorModel
 from raptor_dynamics.overlay import JointFriction, LinkInertial, ModelOverlay
-from raptor_description.config import N_JOINTS as N
 
 N_LINK = 10
 N_RB = N * N_LINK
 N_STD = N_RB + 2 * N
 LINK_PARAM_NAMES = ('m', 'mcx', 'mcy', 'mcz', 'Ixx', 'Ixy', 'Iyy', 'Ixz', 'Iyz', 'Izz')
-STANDARD_NAMES = tuple([f'{p}{i + 1}' for i in range(N) for p in LINK_PARAM_NAMES]
-                       + [f'fv{j + 1}' for j in range(N)] + [f'fc{j + 1}' for j in range(N)])
+STANDARD_NAMES = tuple(
+    [f'{p}{i + 1}' for i in range(N) for p in LINK_PARAM_NAMES]
+    + [f'fv{j + 1}' for j in range(N)]
+    + [f'fc{j + 1}' for j in range(N)]
+)
 
 
 class IdentificationError(ValueError):
@@ -61,7 +65,9 @@ class IdentificationError(ValueError):
 
 def standard_parameters(model: RaptorModel) -> np.ndarray:
     """pi (72) of a model: its 60 inertial parameters, viscous B, Coulomb Fc."""
-    return np.concatenate([model.dynamic_parameters(), model.viscous_friction, model.coulomb_friction])
+    return np.concatenate(
+        [model.dynamic_parameters(), model.viscous_friction, model.coulomb_friction]
+    )
 
 
 class Regressors:
@@ -86,7 +92,9 @@ class Regressors:
 
     def potential_force(self, q, qd) -> np.ndarray:
         """(6, 60): G(q) - dT/dq = this @ pi_rb, with dT/dq = Ddot qd - C(q, qd) qd."""
-        g = pin.computeJointTorqueRegressor(self.model, self.data, q, self._zero, self._zero).copy()
+        g = pin.computeJointTorqueRegressor(
+            self.model, self.data, q, self._zero, self._zero
+        ).copy()
         c_qd = pin.computeJointTorqueRegressor(self.free, self.free_data, q, qd, self._zero).copy()
         speed = float(np.linalg.norm(qd))
         if speed == 0.0:
@@ -97,7 +105,8 @@ class Regressors:
 
     def interval_rows(self, q, qd, t) -> np.ndarray:
         """(n, 6, 72) rows of the interval equation (module doc) for states q, qd [n+1, 6] at times t [n+1]:
-        rows[k] @ pi = the torque held over [t_k, t_k+1]."""
+        rows[k] @ pi = the torque held over [t_k, t_k+1].
+        """
         q, qd, t = np.asarray(q, float), np.asarray(qd, float), np.asarray(t, float)
         n = len(t) - 1
         p = np.array([self.momentum(q[k], qd[k]) for k in range(n + 1)])
@@ -107,8 +116,8 @@ class Regressors:
         rows = np.zeros((n, N, N_STD))
         rows[:, :, :N_RB] = (p[1:] - p[:-1]) / h + 0.5 * (f[1:] + f[:-1])
         eye = np.eye(N)
-        rows[:, :, N_RB:N_RB + N] = eye * ((q[1:] - q[:-1]) / h[:, :, 0])[:, None, :]
-        rows[:, :, N_RB + N:] = eye * (0.5 * (tc[1:] + tc[:-1]))[:, None, :]
+        rows[:, :, N_RB : N_RB + N] = eye * ((q[1:] - q[:-1]) / h[:, :, 0])[:, None, :]
+        rows[:, :, N_RB + N :] = eye * (0.5 * (tc[1:] + tc[:-1]))[:, None, :]
         return rows
 
 
@@ -116,8 +125,8 @@ class Regressors:
 class BaseParameters:
     """beta = E @ pi: the identifiable combinations of the standard parameters."""
 
-    independent: np.ndarray   # [r] indices of pi kept as columns
-    E: np.ndarray             # [r, 72]
+    independent: np.ndarray  # [r] indices of pi kept as columns
+    E: np.ndarray  # [r, 72]
 
     @property
     def count(self) -> int:
@@ -140,11 +149,16 @@ def random_states(model: RaptorModel, n: int, seed: int = 0):
     """n random (q, qd, qdd) within the position limits, velocities within +-limit, qdd in +-2 rad/s^2."""
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        yield (rng.uniform(model.lower, model.upper), rng.uniform(-1.0, 1.0, N) * model.velocity_limit,
-               rng.uniform(-2.0, 2.0, N))
+        yield (
+            rng.uniform(model.lower, model.upper),
+            rng.uniform(-1.0, 1.0, N) * model.velocity_limit,
+            rng.uniform(-2.0, 2.0, N),
+        )
 
 
-def base_parameters(model: RaptorModel, samples: int = 300, seed: int = 0, rtol: float = 1e-8) -> BaseParameters:
+def base_parameters(
+    model: RaptorModel, samples: int = 300, seed: int = 0, rtol: float = 1e-8
+) -> BaseParameters:
     """The base parameters of the arm (with viscous and Coulomb friction) by QR with column pivoting."""
     reg = Regressors(model)
     w = np.vstack([reg.torque(q, qd, qdd) for q, qd, qdd in random_states(model, samples, seed)])
@@ -174,12 +188,12 @@ class Fit:
     """A weighted least-squares fit of the base parameters."""
 
     base: BaseParameters
-    beta: np.ndarray          # [r] WLS estimate
-    std: np.ndarray           # [r] standard deviations
-    joint_sigma: np.ndarray   # [6] residual standard deviation per joint (OLS) [N m], the weights
-    condition: float          # of the weighted base regressor, columns scaled to unit norm
-    chol: np.ndarray          # [r, r] upper factor of the weighted normal matrix (consistent fit)
-    samples: int              # intervals used
+    beta: np.ndarray  # [r] WLS estimate
+    std: np.ndarray  # [r] standard deviations
+    joint_sigma: np.ndarray  # [6] residual standard deviation per joint (OLS) [N m], the weights
+    condition: float  # of the weighted base regressor, columns scaled to unit norm
+    chol: np.ndarray  # [r, r] upper factor of the weighted normal matrix (consistent fit)
+    samples: int  # intervals used
     residual_rms: np.ndarray  # [6] of the WLS model on the fitted data [N m]
     extra: dict = field(default_factory=dict)
 
@@ -202,50 +216,73 @@ def scaled_condition(a: np.ndarray) -> float:
     return float(np.sqrt(ev[-1] / ev[0])) if ev[0] > 0.0 else float('inf')
 
 
-def fit_base(rows: np.ndarray, tau: np.ndarray, base: BaseParameters, max_condition: float = 1e4,
-             keep: np.ndarray | None = None) -> Fit:
+def fit_base(
+    rows: np.ndarray,
+    tau: np.ndarray,
+    base: BaseParameters,
+    max_condition: float = 1e4,
+    keep: np.ndarray | None = None,
+) -> Fit:
     """WLS of the base parameters on rows [n, 6, 72] and torques [n, 6] (only the equations where
     `keep` [n, 6] is true); IdentificationError when the data cannot determine them (fewer
-    equations than 4 per parameter, or condition above max_condition)."""
+    equations than 4 per parameter, or condition above max_condition).
+    """
     n = rows.shape[0]
     r = base.count
     keep = np.ones((n, N), bool) if keep is None else np.asarray(keep, bool)
     if n * N < 4 * r:
-        raise IdentificationError(f'too short a run: {n} samples give {n * N} equations for {r} base '
-                                  f'parameters (at least {int(np.ceil(4 * r / N))} samples needed)')
+        raise IdentificationError(
+            f'too short a run: {n} samples give {n * N} equations for {r} base '
+            f'parameters (at least {int(np.ceil(4 * r / N))} samples needed)'
+        )
     if keep.sum() < 4 * r:
         cond = scaled_condition(rows[:, :, base.independent].reshape(n * N, r))
-        raise IdentificationError(f'not enough excitation: the joints move in only {int(keep.sum())} of the '
-                                  f'{n * N} equations (at least {4 * r} needed); the base regressor has condition '
-                                  f'number {cond:.3g}: play an excitation trajectory (raptor_excitation)')
-    a = rows[:, :, base.independent] * keep[:, :, None]   # [n, 6, r], left-out equations zeroed
+        raise IdentificationError(
+            f'not enough excitation: the joints move in only {int(keep.sum())} of the '
+            f'{n * N} equations (at least {4 * r} needed); the base regressor has condition '
+            f'number {cond:.3g}: play an excitation trajectory (raptor_excitation)'
+        )
+    a = rows[:, :, base.independent] * keep[:, :, None]  # [n, 6, r], left-out equations zeroed
     tau = np.where(keep, tau, 0.0)
     a2 = a.reshape(n * N, r)
     y = tau.reshape(n * N)
     cond = scaled_condition(a2)
     if not np.isfinite(cond) or cond > max_condition:
-        raise IdentificationError(f'not enough excitation: the base regressor has condition number {cond:.3g} '
-                                  f'(columns scaled; at most {max_condition:g} accepted): play an excitation '
-                                  'trajectory (raptor_excitation) that moves every joint')
+        raise IdentificationError(
+            f'not enough excitation: the base regressor has condition number {cond:.3g} '
+            f'(columns scaled; at most {max_condition:g} accepted): play an excitation '
+            'trajectory (raptor_excitation) that moves every joint'
+        )
     beta_ols = np.linalg.lstsq(a2, y, rcond=None)[0]
     res = (y - a2 @ beta_ols).reshape(n, N)
     dof = np.maximum(keep.sum(axis=0) - r / N, 1.0)
-    sigma = np.sqrt(np.sum(res ** 2, axis=0) / dof)
+    sigma = np.sqrt(np.sum(res**2, axis=0) / dof)
     sigma = np.maximum(sigma, 1e-9 * max(float(np.max(np.abs(tau))), 1.0))
     aw = (a / sigma[None, :, None]).reshape(n * N, r)
     yw = (tau / sigma[None, :]).reshape(n * N)
     beta = np.linalg.lstsq(aw, yw, rcond=None)[0]
-    r_mat = np.linalg.qr(aw, mode='r')  # aw^T aw = R^T R: the covariance and the consistent fit's metric
+    r_mat = np.linalg.qr(
+        aw, mode='r'
+    )  # aw^T aw = R^T R: the covariance and the consistent fit's metric
     res_w = yw - aw @ beta
     s2 = float(res_w @ res_w) / max(int(keep.sum()) - r, 1)
     r_inv = scipy.linalg.solve_triangular(r_mat, np.eye(r))
-    std = np.sqrt(s2 * np.sum(r_inv ** 2, axis=1))
+    std = np.sqrt(s2 * np.sum(r_inv**2, axis=1))
     residual = (y - a2 @ beta).reshape(n, N)
-    return Fit(base, beta, std, sigma, scaled_condition(aw), r_mat, n,
-               np.sqrt(np.sum(residual ** 2, axis=0) / np.maximum(keep.sum(axis=0), 1)))
+    return Fit(
+        base,
+        beta,
+        std,
+        sigma,
+        scaled_condition(aw),
+        r_mat,
+        n,
+        np.sqrt(np.sum(residual**2, axis=0) / np.maximum(keep.sum(axis=0), 1)),
+    )
 
 
 # ---- physical consistency: log-Cholesky parameterisation of each link's pseudo-inertia ----
+
 
 def pseudo_inertia(p10: np.ndarray) -> np.ndarray:
     """4x4 pseudo-inertia J = [[Sigma, h], [h^T, m]] of Pinocchio's 10 parameters (about the frame origin)."""
@@ -263,17 +300,31 @@ def from_pseudo_inertia(j: np.ndarray) -> np.ndarray:
     """Pinocchio's 10 parameters of a pseudo-inertia."""
     sigma = j[:3, :3]
     inertia = np.trace(sigma) * np.eye(3) - sigma
-    return np.array([j[3, 3], *j[:3, 3], inertia[0, 0], inertia[0, 1], inertia[1, 1], inertia[0, 2],
-                     inertia[1, 2], inertia[2, 2]])
+    return np.array(
+        [
+            j[3, 3],
+            *j[:3, 3],
+            inertia[0, 0],
+            inertia[0, 1],
+            inertia[1, 1],
+            inertia[0, 2],
+            inertia[1, 2],
+            inertia[2, 2],
+        ]
+    )
 
 
 def log_cholesky_to_params(theta: np.ndarray) -> np.ndarray:
     """10 parameters of J = U U^T, U upper triangular with positive diagonal from theta (10)."""
     alpha, d1, d2, d3, s12, s23, s13, t1, t2, t3 = theta
-    u = np.exp(alpha) * np.array([[np.exp(d1), s12, s13, t1],
-                                  [0.0, np.exp(d2), s23, t2],
-                                  [0.0, 0.0, np.exp(d3), t3],
-                                  [0.0, 0.0, 0.0, 1.0]])
+    u = np.exp(alpha) * np.array(
+        [
+            [np.exp(d1), s12, s13, t1],
+            [0.0, np.exp(d2), s23, t2],
+            [0.0, 0.0, np.exp(d3), t3],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
     return from_pseudo_inertia(u @ u.T)
 
 
@@ -285,14 +336,26 @@ def params_to_log_cholesky(p10: np.ndarray) -> np.ndarray:
     u = rev @ lower @ rev  # upper triangular, J = U U^T
     a = u[3, 3]
     un = u / a
-    return np.array([np.log(a), np.log(un[0, 0]), np.log(un[1, 1]), np.log(un[2, 2]),
-                     un[0, 1], un[1, 2], un[0, 2], un[0, 3], un[1, 3], un[2, 3]])
+    return np.array(
+        [
+            np.log(a),
+            np.log(un[0, 0]),
+            np.log(un[1, 1]),
+            np.log(un[2, 2]),
+            un[0, 1],
+            un[1, 2],
+            un[0, 2],
+            un[0, 3],
+            un[1, 3],
+            un[2, 3],
+        ]
+    )
 
 
 def is_physically_consistent(pi: np.ndarray, tol: float = 0.0) -> bool:
     """Every link's pseudo-inertia positive definite and every friction coefficient >= 0."""
     for i in range(N):
-        if np.linalg.eigvalsh(pseudo_inertia(pi[N_LINK * i:N_LINK * (i + 1)])).min() <= tol:
+        if np.linalg.eigvalsh(pseudo_inertia(pi[N_LINK * i : N_LINK * (i + 1)])).min() <= tol:
             return False
     return bool(np.all(pi[N_RB:] >= 0.0))
 
@@ -301,10 +364,10 @@ def _link_scales(prior: np.ndarray) -> np.ndarray:
     """Typical size of each standard parameter (mass, m l, m l^2 of each link; friction >= 1)."""
     out = []
     for i in range(N):
-        p = prior[N_LINK * i:N_LINK * (i + 1)]
+        p = prior[N_LINK * i : N_LINK * (i + 1)]
         m = max(p[0], 1e-3)
         length = max(np.sqrt(np.max(np.abs(p[4:])) / m), 0.05)
-        out.append(np.array([m, *(3 * [m * length]), *(6 * [m * length ** 2])]))
+        out.append(np.array([m, *(3 * [m * length]), *(6 * [m * length**2])]))
     return np.concatenate([*out, np.maximum(np.abs(prior[N_RB:]), 1.0)])
 
 
@@ -320,17 +383,20 @@ def project_consistent(pi: np.ndarray, eps: float = 1e-6) -> np.ndarray:
     return out
 
 
-def consistent_fit(fit: Fit, prior: np.ndarray, prior_weight: float = 1e-4) -> tuple[np.ndarray, dict]:
+def consistent_fit(
+    fit: Fit, prior: np.ndarray, prior_weight: float = 1e-4
+) -> tuple[np.ndarray, dict]:
     """Physically consistent standard parameters pi (72) nearest to the WLS estimate in the metric
     of the weighted data, ||R (E pi - beta)||, plus a pull towards `prior` (the nominal model,
     consistent) that fixes what the data do not see: its curvature is prior_weight times the
     weakest direction the data do see, so it moves identified combinations by ~prior_weight of
     their uncertainty at most. First the linear least-squares solution of that cost; when some
     link is not physically consistent, the constrained fit over log-Cholesky factors from its
-    projection. Returns pi and a summary."""
+    projection. Returns pi and a summary.
+    """
     e, r_mat, beta = fit.base.E, fit.chol, fit.beta
     scale = _link_scales(prior)
-    re = (r_mat @ e) * scale                       # in scaled parameters u = pi / scale
+    re = (r_mat @ e) * scale  # in scaled parameters u = pi / scale
     sv = np.linalg.svd(re, compute_uv=False)
     w_prior = np.sqrt(prior_weight) * sv[fit.base.count - 1]
     a = np.vstack([re, w_prior * np.eye(N_STD)])
@@ -344,7 +410,9 @@ def consistent_fit(fit: Fit, prior: np.ndarray, prior_weight: float = 1e-4) -> t
         start = project_consistent(pi)
 
         def unpack(x: np.ndarray) -> np.ndarray:
-            rb = np.concatenate([log_cholesky_to_params(x[N_LINK * i:N_LINK * (i + 1)]) for i in range(N)])
+            rb = np.concatenate(
+                [log_cholesky_to_params(x[N_LINK * i : N_LINK * (i + 1)]) for i in range(N)]
+            )
             return np.concatenate([rb, x[N_RB:]])
 
         def residuals(x: np.ndarray) -> np.ndarray:
@@ -358,18 +426,38 @@ def consistent_fit(fit: Fit, prior: np.ndarray, prior_weight: float = 1e-4) -> t
                     xp, xm = x[sl].copy(), x[sl].copy()
                     xp[k] += 1e-6
                     xm[k] -= 1e-6
-                    d[sl, N_LINK * i + k] = (log_cholesky_to_params(xp) - log_cholesky_to_params(xm)) / 2e-6
+                    d[sl, N_LINK * i + k] = (
+                        log_cholesky_to_params(xp) - log_cholesky_to_params(xm)
+                    ) / 2e-6
             return a @ (d / scale[:, None])
 
-        x0 = np.concatenate([*(params_to_log_cholesky(start[N_LINK * i:N_LINK * (i + 1)]) for i in range(N)),
-                             start[N_RB:]])
+        x0 = np.concatenate(
+            [
+                *(params_to_log_cholesky(start[N_LINK * i : N_LINK * (i + 1)]) for i in range(N)),
+                start[N_RB:],
+            ]
+        )
         lower = np.concatenate([np.full(N_RB, -np.inf), np.zeros(2 * N)])
-        sol = least_squares(residuals, x0, jac=jacobian, bounds=(lower, np.full(N_STD, np.inf)), method='trf',
-                            xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
+        sol = least_squares(
+            residuals,
+            x0,
+            jac=jacobian,
+            bounds=(lower, np.full(N_STD, np.inf)),
+            method='trf',
+            xtol=1e-10,
+            ftol=1e-10,
+            gtol=1e-10,
+            max_nfev=200,
+        )
         pi, nfev = unpack(sol.x), int(sol.nfev)
-    info = {'method': method, 'nfev': nfev,
-            'data_misfit': float(np.linalg.norm(r_mat @ (e @ pi - beta))),  # weighted residual std units
-            'base_change_in_std': float(np.max(np.abs(e @ pi - beta) / np.maximum(fit.std, 1e-300)))}
+    info = {
+        'method': method,
+        'nfev': nfev,
+        'data_misfit': float(
+            np.linalg.norm(r_mat @ (e @ pi - beta))
+        ),  # weighted residual std units
+        'base_change_in_std': float(np.max(np.abs(e @ pi - beta) / np.maximum(fit.std, 1e-300))),
+    }
     return pi, info
 
 
@@ -377,10 +465,14 @@ def overlay_from_parameters(model: RaptorModel, pi: np.ndarray) -> ModelOverlay:
     """The overlay (URDF conventions) of consistent standard parameters pi for the links/joints of `model`."""
     links = {}
     for i, link in enumerate(model.cfg.links):
-        inertia = pin.Inertia.FromDynamicParameters(np.asarray(pi[N_LINK * i:N_LINK * (i + 1)], float))
+        inertia = pin.Inertia.FromDynamicParameters(
+            np.asarray(pi[N_LINK * i : N_LINK * (i + 1)], float)
+        )
         links[link.name] = LinkInertial.from_pinocchio(inertia)
-    joints = {name: JointFriction(float(pi[N_RB + j]), float(pi[N_RB + N + j]))
-              for j, name in enumerate(model.cfg.joints.names)}
+    joints = {
+        name: JointFriction(float(pi[N_RB + j]), float(pi[N_RB + N + j]))
+        for j, name in enumerate(model.cfg.joints.names)
+    }
     return ModelOverlay(links, joints)
 
 
@@ -389,54 +481,81 @@ class Identification:
     """Everything `identify` found: the fit, the consistent model, the validation, the timings."""
 
     fit: Fit
-    pi: np.ndarray                 # [72] physically consistent standard parameters
-    prior: np.ndarray              # [72] of the prior (nominal) model
-    consistent: dict               # consistent_fit's summary
+    pi: np.ndarray  # [72] physically consistent standard parameters
+    prior: np.ndarray  # [72] of the prior (nominal) model
+    consistent: dict  # consistent_fit's summary
     overlay: ModelOverlay
-    validation: dict | None        # t, measured, predicted, nominal, rms, relative_rms, nominal_rms
-    training: dict                 # rms, relative_rms of the consistent model on the fitted data
+    validation: dict | None  # t, measured, predicted, nominal, rms, relative_rms, nominal_rms
+    training: dict  # rms, relative_rms of the consistent model on the fitted data
     timings: dict
 
     def summary_lines(self, joint_names) -> list[str]:
         f = self.fit
-        lines = [f'{f.samples} samples, {f.base.count} base parameters, scaled condition number '
-                 f'{f.condition:.1f}',
-                 f'{"base parameter":<58} {"value":>12} {"std":>10} {"std %":>7}']
+        lines = [
+            f'{f.samples} samples, {f.base.count} base parameters, scaled condition number '
+            f'{f.condition:.1f}',
+            f'{"base parameter":<58} {"value":>12} {"std":>10} {"std %":>7}',
+        ]
         for name, b, s in zip(f.base.names(), f.beta, f.std):
             rel = 100.0 * s / abs(b) if b != 0.0 else float('inf')
             lines.append(f'{name[:58]:<58} {b:12.5g} {s:10.3g} {rel:7.2f}')
-        lines.append(f'physically consistent fit: misfit {self.consistent["data_misfit"]:.3g} (weighted), '
-                     f'largest base change {self.consistent["base_change_in_std"]:.2f} std')
-        lines.append(f'{"joint":<16} {"viscous":>10} {"coulomb":>10} {"train RMS":>10} {"valid RMS":>10} '
-                     f'{"valid %":>8} {"nominal %":>9}')
+        lines.append(
+            f'physically consistent fit: misfit {self.consistent["data_misfit"]:.3g} (weighted), '
+            f'largest base change {self.consistent["base_change_in_std"]:.2f} std'
+        )
+        lines.append(
+            f'{"joint":<16} {"viscous":>10} {"coulomb":>10} {"train RMS":>10} {"valid RMS":>10} '
+            f'{"valid %":>8} {"nominal %":>9}'
+        )
         for j, name in enumerate(joint_names):
             v = self.validation
-            vr = (f'{v["rms"][j]:10.3g} {100 * v["relative_rms"][j]:8.2f} {100 * v["nominal_relative_rms"][j]:9.2f}'
-                  if v is not None else f'{"-":>10} {"-":>8} {"-":>9}')
-            lines.append(f'{name:<16} {self.pi[N_RB + j]:10.4g} {self.pi[N_RB + N + j]:10.4g} '
-                         f'{self.training["rms"][j]:10.3g} {vr}')
+            vr = (
+                f'{v["rms"][j]:10.3g} {100 * v["relative_rms"][j]:8.2f} {100 * v["nominal_relative_rms"][j]:9.2f}'
+                if v is not None
+                else f'{"-":>10} {"-":>8} {"-":>9}'
+            )
+            lines.append(
+                f'{name:<16} {self.pi[N_RB + j]:10.4g} {self.pi[N_RB + N + j]:10.4g} '
+                f'{self.training["rms"][j]:10.3g} {vr}'
+            )
         if self.validation is not None:
-            lines.append(f'validation torque RMS error {100 * self.validation["overall_relative_rms"]:.2f} % '
-                         f'(nominal model {100 * self.validation["nominal_overall_relative_rms"]:.2f} %)')
+            lines.append(
+                f'validation torque RMS error {100 * self.validation["overall_relative_rms"]:.2f} % '
+                f'(nominal model {100 * self.validation["nominal_overall_relative_rms"]:.2f} %)'
+            )
         lines.append('time: ' + ', '.join(f'{k} {v:.2f} s' for k, v in self.timings.items()))
         return lines
 
     def overlay_with_report(self, source: str = '') -> ModelOverlay:
         """The overlay plus its base parameters (value, std) and a summary of the identification."""
         f = self.fit
-        extra = {'base_parameters': [{'name': n, 'value': float(b), 'std': float(s)}
-                                     for n, b, s in zip(f.base.names(), f.beta, f.std)],
-                 'identification': {
-                     'source': str(source), 'samples': int(f.samples), 'condition_number': float(f.condition),
-                     'training_rms_Nm': [float(v) for v in self.training['rms']],
-                     **({'validation_rms_Nm': [float(v) for v in self.validation['rms']],
-                         'validation_relative_rms': [float(v) for v in self.validation['relative_rms']]}
-                        if self.validation is not None else {})}}
+        extra = {
+            'base_parameters': [
+                {'name': n, 'value': float(b), 'std': float(s)}
+                for n, b, s in zip(f.base.names(), f.beta, f.std)
+            ],
+            'identification': {
+                'source': str(source),
+                'samples': int(f.samples),
+                'condition_number': float(f.condition),
+                'training_rms_Nm': [float(v) for v in self.training['rms']],
+                **(
+                    {
+                        'validation_rms_Nm': [float(v) for v in self.validation['rms']],
+                        'validation_relative_rms': [
+                            float(v) for v in self.validation['relative_rms']
+                        ],
+                    }
+                    if self.validation is not None
+                    else {}
+                ),
+            },
+        }
         return ModelOverlay(self.overlay.links, self.overlay.joints, extra)
 
 
 def _rms(x: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.mean(x ** 2, axis=0))
+    return np.sqrt(np.mean(x**2, axis=0))
 
 
 #: [rad/s] a joint's equation of an interval is fitted only when the joint moves at least this
@@ -451,14 +570,24 @@ def moving_rows(qd: np.ndarray, min_speed: float = MIN_SPEED) -> np.ndarray:
     return (np.abs(a) > min_speed) & (np.abs(b) > min_speed) & (np.sign(a) == np.sign(b))
 
 
-def identify(prior_model: RaptorModel, t, q, qd, tau, usable=None, validation: float = 0.25,
-             max_condition: float = 1e3, prior_weight: float = 1e-4,
-             min_speed: float = MIN_SPEED) -> Identification:
+def identify(
+    prior_model: RaptorModel,
+    t,
+    q,
+    qd,
+    tau,
+    usable=None,
+    validation: float = 0.25,
+    max_condition: float = 1e3,
+    prior_weight: float = 1e-4,
+    min_speed: float = MIN_SPEED,
+) -> Identification:
     """Identify from states (t [S], q, qd [S, 6]) and the torque held over each interval (tau [S-1, 6];
     `usable` [S-1] marks the intervals with a known torque). The last `validation` fraction of the
     intervals (by time) is held out. A joint's equations where it moves slower than `min_speed`
     are not fitted (`MIN_SPEED`). The prior model gives the geometry and the prior of the
-    consistent fit."""
+    consistent fit.
+    """
     timings = {}
     started = time.monotonic()
     t, q, qd, tau = (np.asarray(x, float) for x in (t, q, qd, tau))
@@ -466,7 +595,11 @@ def identify(prior_model: RaptorModel, t, q, qd, tau, usable=None, validation: f
     usable = np.ones(n, bool) if usable is None else np.asarray(usable, bool)
     if n < 2 or tau.shape != (n, N):
         raise IdentificationError(f'too short a run: {len(t)} states')
-    split = n if validation <= 0.0 else int(np.searchsorted(t[:-1], t[0] + (1.0 - validation) * (t[-1] - t[0])))
+    split = (
+        n
+        if validation <= 0.0
+        else int(np.searchsorted(t[:-1], t[0] + (1.0 - validation) * (t[-1] - t[0])))
+    )
     reg = Regressors(prior_model)
     rows = reg.interval_rows(q, qd, t)
     timings['regressor_s'] = time.monotonic() - started
@@ -483,7 +616,10 @@ def identify(prior_model: RaptorModel, t, q, qd, tau, usable=None, validation: f
     timings['consistent_fit_s'] = time.monotonic() - t0
     pred = rows @ pi
     res_train = pred[train] - tau[train]
-    training = {'rms': _rms(res_train), 'relative_rms': _rms(res_train) / np.maximum(_rms(tau[train]), 1e-12)}
+    training = {
+        'rms': _rms(res_train),
+        'relative_rms': _rms(res_train) / np.maximum(_rms(tau[train]), 1e-12),
+    }
     val = None
     valid = usable.copy()
     valid[:split] = False
@@ -491,24 +627,40 @@ def identify(prior_model: RaptorModel, t, q, qd, tau, usable=None, validation: f
         measured, nominal = tau[valid], rows[valid] @ prior
         r, rn = pred[valid] - measured, nominal - measured
         scale = np.maximum(_rms(measured), 1e-12)
-        val = {'t': t[:-1][valid], 'measured': measured, 'predicted': pred[valid], 'nominal': nominal,
-               'rms': _rms(r), 'relative_rms': _rms(r) / scale, 'nominal_rms': _rms(rn),
-               'nominal_relative_rms': _rms(rn) / scale,
-               'overall_relative_rms': float(np.sqrt(np.sum(r ** 2) / np.sum(measured ** 2))),
-               'nominal_overall_relative_rms': float(np.sqrt(np.sum(rn ** 2) / np.sum(measured ** 2)))}
+        val = {
+            't': t[:-1][valid],
+            'measured': measured,
+            'predicted': pred[valid],
+            'nominal': nominal,
+            'rms': _rms(r),
+            'relative_rms': _rms(r) / scale,
+            'nominal_rms': _rms(rn),
+            'nominal_relative_rms': _rms(rn) / scale,
+            'overall_relative_rms': float(np.sqrt(np.sum(r**2) / np.sum(measured**2))),
+            'nominal_overall_relative_rms': float(np.sqrt(np.sum(rn**2) / np.sum(measured**2))),
+        }
     timings['identify_s'] = time.monotonic() - started
-    return Identification(fit, pi, prior, info, overlay_from_parameters(prior_model, pi), val, training, timings)
+    return Identification(
+        fit, pi, prior, info, overlay_from_parameters(prior_model, pi), val, training, timings
+    )
 
 
 #: [N m] Coulomb friction of the perturbed ("true") test arms before their random factor.
 TEST_COULOMB = (20.0, 30.0, 15.0, 5.0, 2.0, 2.0)
 
 
-def perturbed_overlay(nominal: RaptorModel, seed: int, mass_change: float = 0.3, viscous_change: float = 0.3,
-                      coulomb=TEST_COULOMB, coulomb_change: float = 0.5) -> ModelOverlay:
+def perturbed_overlay(
+    nominal: RaptorModel,
+    seed: int,
+    mass_change: float = 0.3,
+    viscous_change: float = 0.3,
+    coulomb=TEST_COULOMB,
+    coulomb_change: float = 0.5,
+) -> ModelOverlay:
     """A hidden "true" arm for tests and benchmarks: each link's mass (and, same box, its inertia)
     times a factor drawn in 1 +- mass_change, each viscous coefficient times 1 +- viscous_change,
-    Coulomb friction `coulomb` times 1 +- coulomb_change, all uniform from `seed`."""
+    Coulomb friction `coulomb` times 1 +- coulomb_change, all uniform from `seed`.
+    """
     rng = np.random.default_rng(seed)
     links = {}
     for i, link in enumerate(nominal.cfg.links):
@@ -517,15 +669,21 @@ def perturbed_overlay(nominal: RaptorModel, seed: int, mass_change: float = 0.3,
         links[link.name] = LinkInertial(li.mass * f, li.com, tuple(v * f for v in li.inertia))
     joints = {}
     for j, name in enumerate(nominal.joint_names):
-        joints[name] = JointFriction(float(nominal.viscous_friction[j] * (1.0 + rng.uniform(-viscous_change,
-                                                                                               viscous_change))),
-                                     float(coulomb[j] * (1.0 + rng.uniform(-coulomb_change, coulomb_change))))
+        joints[name] = JointFriction(
+            float(
+                nominal.viscous_friction[j] * (1.0 + rng.uniform(-viscous_change, viscous_change))
+            ),
+            float(coulomb[j] * (1.0 + rng.uniform(-coulomb_change, coulomb_change))),
+        )
     return ModelOverlay(links, joints)
 
 
-def torque_shares(rows: np.ndarray, tau: np.ndarray, base: BaseParameters, beta: np.ndarray) -> np.ndarray:
+def torque_shares(
+    rows: np.ndarray, tau: np.ndarray, base: BaseParameters, beta: np.ndarray
+) -> np.ndarray:
     """Per base parameter, the largest over joints of RMS(its column x its value) / RMS(joint torque):
-    how much of some joint's torque the combination carries in these data."""
+    how much of some joint's torque the combination carries in these data.
+    """
     a = rows[:, :, base.independent]
-    rms_tau = np.maximum(np.sqrt(np.mean(tau ** 2, axis=0)), 1e-12)
+    rms_tau = np.maximum(np.sqrt(np.mean(tau**2, axis=0)), 1e-12)
     return np.max(np.sqrt(np.mean((a * beta) ** 2, axis=0)) / rms_tau[:, None], axis=0)

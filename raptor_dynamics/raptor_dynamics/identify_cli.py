@@ -15,6 +15,7 @@ torque there is printed and plotted. The overlay (see `overlay.py`) goes to --ou
 Exit codes: 0 written; 2 bad input (no such topic, no efforts, too short, not enough
 excitation: the message says which, with the condition number).
 """
+
 from __future__ import annotations
 
 import os
@@ -24,18 +25,18 @@ import os
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 import argparse
-import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
+import sys
+import time
 
 import numpy as np
 
 from raptor_description.config import ConfigError
 from raptor_description.joint_order import joint_vector
-from raptor_dynamics.identification import (IdentificationError, Identification, identify)
-from raptor_dynamics.overlay import resolve_model_file, write_overlay
+from raptor_dynamics.identification import Identification, IdentificationError, identify
 from raptor_dynamics.model import RaptorModel
+from raptor_dynamics.overlay import resolve_model_file, write_overlay
 
 DEFAULT_STATES = '/raptor/joint_states'
 DEFAULT_EFFORTS = '/raptor/effort_cmd'
@@ -45,29 +46,38 @@ DEFAULT_EFFORTS = '/raptor/effort_cmd'
 class RecordedRun:
     """States (stamp time t [s], q, qd or None) and commands (publish times) of one run."""
 
-    t: np.ndarray               # [S] header stamps [s]
-    q: np.ndarray               # [S, 6]
-    qd: np.ndarray | None       # [S, 6], None when the states carry no velocities
-    state_pub_ns: np.ndarray    # [S] publish (or log) times [ns]
-    tau: np.ndarray             # [C, 6]
-    cmd_pub_ns: np.ndarray      # [C]
+    t: np.ndarray  # [S] header stamps [s]
+    q: np.ndarray  # [S, 6]
+    qd: np.ndarray | None  # [S, 6], None when the states carry no velocities
+    state_pub_ns: np.ndarray  # [S] publish (or log) times [ns]
+    tau: np.ndarray  # [C, 6]
+    cmd_pub_ns: np.ndarray  # [C]
 
 
 def _topic(topics: dict[str, str], wanted: str, type_name: str, what: str, option: str) -> str:
     if wanted in topics:
         return wanted
-    same_type = sorted(t for t, ty in topics.items() if ty == type_name and t.endswith(wanted.rsplit('/', 1)[-1]))
+    same_type = sorted(
+        t for t, ty in topics.items() if ty == type_name and t.endswith(wanted.rsplit('/', 1)[-1])
+    )
     if len(same_type) == 1:
         return same_type[0]
-    raise IdentificationError(f'no {what} topic {wanted} in the run (topics: {sorted(topics)}); name it with {option}')
+    raise IdentificationError(
+        f'no {what} topic {wanted} in the run (topics: {sorted(topics)}); name it with {option}'
+    )
 
 
-def read_run(path: str | Path, joint_names, states_topic: str = DEFAULT_STATES,
-             efforts_topic: str = DEFAULT_EFFORTS) -> RecordedRun:
+def read_run(
+    path: str | Path,
+    joint_names,
+    states_topic: str = DEFAULT_STATES,
+    efforts_topic: str = DEFAULT_EFFORTS,
+) -> RecordedRun:
     """Read states and commands from a rosbag2 MCAP file."""
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
+
     path = Path(path)
     if not path.is_file():
         raise IdentificationError(f'{path}: no such file')
@@ -76,13 +86,27 @@ def read_run(path: str | Path, joint_names, states_topic: str = DEFAULT_STATES,
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             summary = reader.get_summary()
             if summary is None:
-                raise IdentificationError(f'{path}: the MCAP file has no summary (not closed?): reindex it '
-                                          '(mcap recover) first')
-            topics = {c.topic: summary.schemas[c.schema_id].name if c.schema_id in summary.schemas else ''
-                      for c in summary.channels.values()}
-            st = _topic(topics, states_topic, 'sensor_msgs/msg/JointState', 'joint states', '--joint-states')
+                raise IdentificationError(
+                    f'{path}: the MCAP file has no summary (not closed?): reindex it '
+                    '(mcap recover) first'
+                )
+            topics = {
+                c.topic: summary.schemas[c.schema_id].name
+                if c.schema_id in summary.schemas
+                else ''
+                for c in summary.channels.values()
+            }
+            st = _topic(
+                topics,
+                states_topic,
+                'sensor_msgs/msg/JointState',
+                'joint states',
+                '--joint-states',
+            )
             try:
-                et = _topic(topics, efforts_topic, 'std_msgs/msg/Float64MultiArray', 'effort', '--efforts')
+                et = _topic(
+                    topics, efforts_topic, 'std_msgs/msg/Float64MultiArray', 'effort', '--efforts'
+                )
             except IdentificationError as exc:
                 raise IdentificationError(f'no efforts recorded: {exc}') from None
             names = list(joint_names)
@@ -98,7 +122,9 @@ def read_run(path: str | Path, joint_names, states_topic: str = DEFAULT_STATES,
                     t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
                     q.append(pos)
                     if len(msg.velocity) == len(msg.name):
-                        qd.append(joint_vector(names, msg.name, msg.velocity, 'velocity', finite=False))
+                        qd.append(
+                            joint_vector(names, msg.name, msg.velocity, 'velocity', finite=False)
+                        )
                     else:
                         has_velocity = False
                     spub.append(pub)
@@ -114,14 +140,20 @@ def read_run(path: str | Path, joint_names, states_topic: str = DEFAULT_STATES,
     if len(t) < 3:
         raise IdentificationError(f'too short a run: {len(t)} joint states on {st}')
     order = np.argsort(t, kind='stable')
-    return RecordedRun(np.array(t)[order], np.array(q)[order],
-                       np.array(qd)[order] if has_velocity and len(qd) == len(t) else None,
-                       np.array(spub, dtype=np.int64)[order], np.array(tau), np.array(cpub, dtype=np.int64))
+    return RecordedRun(
+        np.array(t)[order],
+        np.array(q)[order],
+        np.array(qd)[order] if has_velocity and len(qd) == len(t) else None,
+        np.array(spub, dtype=np.int64)[order],
+        np.array(tau),
+        np.array(cpub, dtype=np.int64),
+    )
 
 
 def estimate_velocity(t: np.ndarray, q: np.ndarray, cutoff_hz: float) -> np.ndarray:
     """Zero-phase estimate of qd: 4th-order Butterworth filtfilt of q at cutoff_hz, then central differences."""
     from scipy.signal import butter, filtfilt
+
     dt = float(np.median(np.diff(t)))
     nyquist = 0.5 / dt
     qf = q
@@ -135,9 +167,12 @@ def estimate_velocity(t: np.ndarray, q: np.ndarray, cutoff_hz: float) -> np.ndar
 def pair_commands(run: RecordedRun) -> tuple[np.ndarray, np.ndarray]:
     """(interval mask [S-1], torque [S-1, 6]): interval k (state k -> k+1) is usable when a command
     answered state k (the first one published after it and before state k+1) and its length is
-    regular (0 < h <= 3 x the median)."""
+    regular (0 < h <= 3 x the median).
+    """
     s = len(run.t)
-    idx = np.searchsorted(run.state_pub_ns, run.cmd_pub_ns, side='right') - 1  # answered state per command
+    idx = (
+        np.searchsorted(run.state_pub_ns, run.cmd_pub_ns, side='right') - 1
+    )  # answered state per command
     tau = np.zeros((s - 1, 6))
     have = np.zeros(s - 1, bool)
     for c in np.argsort(run.cmd_pub_ns, kind='stable'):
@@ -153,8 +188,10 @@ def pair_commands(run: RecordedRun) -> tuple[np.ndarray, np.ndarray]:
 def plot_validation(result: Identification, path: Path, joint_names) -> Path:
     """Measured vs predicted torque on the validation segment, and the residual, per joint."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
     v = result.validation
     fig, axes = plt.subplots(6, 1, figsize=(10, 12), sharex=True)
     for j, ax in enumerate(axes):
@@ -163,8 +200,12 @@ def plot_validation(result: Identification, path: Path, joint_names) -> Path:
         ax.plot(v['t'], v['nominal'][:, j], ':', label='predicted (nominal)', linewidth=1.0)
         ax.set_ylabel(f'{joint_names[j]}\n[N m]', fontsize=8)
         ax.grid(True, alpha=0.3)
-        ax.set_title(f'RMS residual {v["rms"][j]:.3g} N m ({100 * v["relative_rms"][j]:.2f} %), '
-                     f'nominal {v["nominal_rms"][j]:.3g} N m', fontsize=8, loc='right')
+        ax.set_title(
+            f'RMS residual {v["rms"][j]:.3g} N m ({100 * v["relative_rms"][j]:.2f} %), '
+            f'nominal {v["nominal_rms"][j]:.3g} N m',
+            fontsize=8,
+            loc='right',
+        )
     axes[0].legend(fontsize=7, ncol=3, loc='upper left')
     axes[-1].set_xlabel('t [s]')
     fig.suptitle('raptor_identify: measured vs predicted joint torque on the validation segment')
@@ -178,14 +219,37 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog='raptor_identify', description=__doc__.split('\n')[0])
     ap.add_argument('mcap', help='rosbag2 MCAP file of a run (an excitation, ideally)')
     ap.add_argument('--out', type=Path, required=True, help='overlay YAML to write')
-    ap.add_argument('--joint-states', default=DEFAULT_STATES, help=f'JointState topic (default {DEFAULT_STATES})')
-    ap.add_argument('--efforts', default=DEFAULT_EFFORTS,
-                    help=f'Float64MultiArray command topic (default {DEFAULT_EFFORTS})')
-    ap.add_argument('--model-file', default='', help='prior model: overlay or arm YAML (default: raptor.yaml)')
-    ap.add_argument('--validation', type=float, default=0.25, help='fraction of the run held out (default 0.25)')
-    ap.add_argument('--cutoff', type=float, default=5.0, help='[Hz] velocity filter for position-only runs (default 5)')
-    ap.add_argument('--max-condition', type=float, default=1e3,
-                    help='largest scaled condition number accepted (default 1000)')
+    ap.add_argument(
+        '--joint-states',
+        default=DEFAULT_STATES,
+        help=f'JointState topic (default {DEFAULT_STATES})',
+    )
+    ap.add_argument(
+        '--efforts',
+        default=DEFAULT_EFFORTS,
+        help=f'Float64MultiArray command topic (default {DEFAULT_EFFORTS})',
+    )
+    ap.add_argument(
+        '--model-file', default='', help='prior model: overlay or arm YAML (default: raptor.yaml)'
+    )
+    ap.add_argument(
+        '--validation',
+        type=float,
+        default=0.25,
+        help='fraction of the run held out (default 0.25)',
+    )
+    ap.add_argument(
+        '--cutoff',
+        type=float,
+        default=5.0,
+        help='[Hz] velocity filter for position-only runs (default 5)',
+    )
+    ap.add_argument(
+        '--max-condition',
+        type=float,
+        default=1e3,
+        help='largest scaled condition number accepted (default 1000)',
+    )
     ap.add_argument('--plot', type=Path, help='validation plot PNG (default: --out with .png)')
     ap.add_argument('--no-plot', action='store_true')
     a = ap.parse_args(argv)
@@ -199,14 +263,26 @@ def main(argv: list[str] | None = None) -> int:
         read_s = time.monotonic() - started
         qd = run.qd
         if qd is None:
-            print(f'joint states carry no velocities: estimated by zero-phase filtering at {a.cutoff} Hz')
+            print(
+                f'joint states carry no velocities: estimated by zero-phase filtering at {a.cutoff} Hz'
+            )
             qd = estimate_velocity(run.t, run.q, a.cutoff)
         usable, tau = pair_commands(run)
         if not usable.any():
-            raise IdentificationError('no efforts recorded that answer a joint state (no command was published '
-                                      'between two recorded states)')
-        result = identify(prior, run.t, run.q, qd, tau, usable, validation=a.validation,
-                          max_condition=a.max_condition)
+            raise IdentificationError(
+                'no efforts recorded that answer a joint state (no command was published '
+                'between two recorded states)'
+            )
+        result = identify(
+            prior,
+            run.t,
+            run.q,
+            qd,
+            tau,
+            usable,
+            validation=a.validation,
+            max_condition=a.max_condition,
+        )
     except (IdentificationError, ConfigError) as exc:
         print(f'raptor_identify: {exc}', file=sys.stderr)
         return 2
@@ -214,9 +290,11 @@ def main(argv: list[str] | None = None) -> int:
     result.timings['total_s'] = time.monotonic() - started
     for line in result.summary_lines(prior.joint_names):
         print(line)
-    header = (f'Identified by raptor_identify from {Path(a.mcap).name}: {result.fit.samples} samples, '
-              f'scaled condition number {result.fit.condition:.1f}.\nApply with RaptorModel.from_config(cfg, '
-              "this file) or the nodes' model_file parameter.")
+    header = (
+        f'Identified by raptor_identify from {Path(a.mcap).name}: {result.fit.samples} samples, '
+        f'scaled condition number {result.fit.condition:.1f}.\nApply with RaptorModel.from_config(cfg, '
+        "this file) or the nodes' model_file parameter."
+    )
     write_overlay(result.overlay_with_report(a.mcap), a.out, header)
     print(f'wrote {a.out}')
     if not a.no_plot and result.validation is not None:

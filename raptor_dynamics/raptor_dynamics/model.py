@@ -10,6 +10,7 @@ includes buoyancy), so a controller's gravity compensation uses the net weight;
 the quadratic drag enters `forward_dynamics` / `inverse_dynamics` (and the
 plant) through `water_torque`; D and C stay those of the rigid arm (no added mass).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -18,11 +19,10 @@ import numpy as np
 import pinocchio as pin
 
 from raptor_description.config import ArmConfig, load_config
-from raptor_description.urdf_gen import TOOL_FRAME, urdf_from_config
-
-from raptor_dynamics.hydro import Hydrodynamics
-from raptor_description.joint_order import as_vector
 from raptor_description.config import N_JOINTS as N
+from raptor_description.joint_order import as_vector
+from raptor_description.urdf_gen import TOOL_FRAME, urdf_from_config
+from raptor_dynamics.hydro import Hydrodynamics
 
 #: [rad/s] Coulomb friction is Fc tanh(qd / COULOMB_VELOCITY): within 1 % of Fc sign(qd) above 0.026 rad/s.
 COULOMB_VELOCITY = 0.01
@@ -33,6 +33,7 @@ class RaptorModel:
 
     def __init__(self, cfg: ArmConfig, overlay=None) -> None:
         from raptor_dynamics.overlay import as_overlay  # overlay imports this module
+
         self.cfg = cfg
         self.overlay = as_overlay(overlay, cfg) if overlay is not None else None
         self.model: pin.Model = pin.buildModelFromXML(urdf_from_config(cfg, jaw=False))
@@ -50,7 +51,9 @@ class RaptorModel:
         self.velocity_limit = np.array(j.velocity)
         self.effort_limit = np.array(j.effort)
         self.q_init = np.array(cfg.initial_configuration)
-        self.hydro: Hydrodynamics | None = Hydrodynamics(self.model, cfg) if cfg.water.enabled else None
+        self.hydro: Hydrodynamics | None = (
+            Hydrodynamics(self.model, cfg) if cfg.water.enabled else None
+        )
 
     @classmethod
     def default(cls) -> 'RaptorModel':
@@ -60,13 +63,17 @@ class RaptorModel:
     @classmethod
     def from_config(cls, cfg: ArmConfig, overlay=None) -> 'RaptorModel':
         """The model of a given configuration, with an identified overlay applied (`overlay.py`:
-        a `ModelOverlay`, its YAML mapping or the path of an overlay file; None: none)."""
+        a `ModelOverlay`, its YAML mapping or the path of an overlay file; None: none).
+        """
         return cls(cfg, overlay)
 
     def dynamic_parameters(self) -> np.ndarray:
         """The 60 inertial parameters, per link [m, m c, I about the joint frame origin
-        (xx, xy, yy, xz, yz, zz)] in Pinocchio's order (`computeJointTorqueRegressor` columns)."""
-        return np.concatenate([self.model.inertias[i].toDynamicParameters() for i in range(1, N + 1)])
+        (xx, xy, yy, xz, yz, zz)] in Pinocchio's order (`computeJointTorqueRegressor` columns).
+        """
+        return np.concatenate(
+            [self.model.inertias[i].toDynamicParameters() for i in range(1, N + 1)]
+        )
 
     def fk(self, q) -> np.ndarray:
         """4x4 homogeneous transform base -> flange (`raptor_tool`)."""
@@ -77,8 +84,9 @@ class RaptorModel:
     def jacobian(self, q) -> np.ndarray:
         """6x6 geometric Jacobian of the flange in the base frame, linear rows first."""
         q = as_vector('q', q)
-        return pin.computeFrameJacobian(self.model, self.data, q, self.tool_id,
-                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).copy()
+        return pin.computeFrameJacobian(
+            self.model, self.data, q, self.tool_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        ).copy()
 
     def mass_matrix(self, q) -> np.ndarray:
         """Inertia matrix D(q) [kg m^2], symmetric."""
@@ -103,7 +111,9 @@ class RaptorModel:
         q, qd = as_vector('q', q), as_vector('qd', qd)
         if self.hydro is None:
             return np.zeros(N)
-        buoyancy = pin.computeGeneralizedGravity(self.model, self.data, q) - self.hydro.restoring_torque(q)
+        buoyancy = pin.computeGeneralizedGravity(
+            self.model, self.data, q
+        ) - self.hydro.restoring_torque(q)
         return buoyancy + self.hydro.drag_torque(q, qd)
 
     def kinetic_energy(self, q, qd) -> float:

@@ -19,10 +19,11 @@ Every entry is optional: a link or joint that is not named keeps its `raptor.yam
 value, and so does a missing `viscous` or `coulomb` (Coulomb 0). A link entry replaces
 the whole inertial, so it needs all three keys. Errors name the offending key.
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -50,8 +51,18 @@ class LinkInertial:
     def from_pinocchio(cls, inertia: pin.Inertia) -> 'LinkInertial':
         """From a Pinocchio inertia (expressed in the joint frame)."""
         i = inertia.inertia
-        return cls(float(inertia.mass), tuple(float(v) for v in inertia.lever),
-                   (float(i[0, 0]), float(i[0, 1]), float(i[0, 2]), float(i[1, 1]), float(i[1, 2]), float(i[2, 2])))
+        return cls(
+            float(inertia.mass),
+            tuple(float(v) for v in inertia.lever),
+            (
+                float(i[0, 0]),
+                float(i[0, 1]),
+                float(i[0, 2]),
+                float(i[1, 1]),
+                float(i[1, 2]),
+                float(i[2, 2]),
+            ),
+        )
 
 
 @dataclass(frozen=True)
@@ -68,7 +79,9 @@ class ModelOverlay:
 
     links: dict[str, LinkInertial] = field(default_factory=dict)
     joints: dict[str, JointFriction] = field(default_factory=dict)
-    extra: dict[str, Any] = field(default_factory=dict)  # base_parameters, identification (kept, not applied)
+    extra: dict[str, Any] = field(
+        default_factory=dict
+    )  # base_parameters, identification (kept, not applied)
 
     def apply(self, model) -> None:
         """Set the inertias of `model.model` and the friction vectors of a RaptorModel being built."""
@@ -89,13 +102,23 @@ class ModelOverlay:
         """The YAML mapping of this overlay (plain floats and lists)."""
         out: dict[str, Any] = {}
         if self.links:
-            out['links'] = {name: {'mass': float(li.mass), 'com': [float(v) for v in li.com],
-                                   'inertia': [float(v) for v in li.inertia]}
-                            for name, li in self.links.items()}
+            out['links'] = {
+                name: {
+                    'mass': float(li.mass),
+                    'com': [float(v) for v in li.com],
+                    'inertia': [float(v) for v in li.inertia],
+                }
+                for name, li in self.links.items()
+            }
         if self.joints:
-            out['joints'] = {name: {k: float(v) for k, v in (('viscous', f.viscous), ('coulomb', f.coulomb))
-                                    if v is not None}
-                             for name, f in self.joints.items()}
+            out['joints'] = {
+                name: {
+                    k: float(v)
+                    for k, v in (('viscous', f.viscous), ('coulomb', f.coulomb))
+                    if v is not None
+                }
+                for name, f in self.joints.items()
+            }
         out.update(self.extra)
         return out
 
@@ -114,14 +137,17 @@ def _nums(v: Any, key: str, n: int) -> tuple[float, ...]:
 
 def check_inertial(li: LinkInertial, key: str) -> None:
     """ConfigError unless mass > 0 and the inertia about the com is positive definite with the
-    triangle inequalities (a physically realisable rigid body)."""
+    triangle inequalities (a physically realisable rigid body).
+    """
     if li.mass <= 0.0:
         raise ConfigError(f'{key}.mass: must be > 0, got {li.mass}')
     eig = np.linalg.eigvalsh(li.matrix())
     if eig.min() <= 0.0:
         raise ConfigError(f'{key}.inertia: not positive definite (eigenvalues {eig.tolist()})')
     if 2.0 * eig.max() > eig.sum() * (1.0 + 1e-9):
-        raise ConfigError(f'{key}.inertia: principal moments {eig.tolist()} violate the triangle inequality')
+        raise ConfigError(
+            f'{key}.inertia: principal moments {eig.tolist()} violate the triangle inequality'
+        )
 
 
 def parse_overlay(raw: Any, cfg: ArmConfig) -> ModelOverlay:
@@ -130,8 +156,10 @@ def parse_overlay(raw: Any, cfg: ArmConfig) -> ModelOverlay:
         raise ConfigError('<overlay>: expected a mapping')
     unknown = set(raw) - {'links', 'joints', 'base_parameters', 'identification'}
     if unknown:
-        raise ConfigError(f'<overlay>: unknown keys {sorted(unknown)} (links, joints, base_parameters, '
-                          'identification)')
+        raise ConfigError(
+            f'<overlay>: unknown keys {sorted(unknown)} (links, joints, base_parameters, '
+            'identification)'
+        )
     link_names = [link.name for link in cfg.links]
     links: dict[str, LinkInertial] = {}
     links_raw = raw.get('links') or {}
@@ -143,8 +171,11 @@ def parse_overlay(raw: Any, cfg: ArmConfig) -> ModelOverlay:
             raise ConfigError(f'{key}: not a link of the arm ({link_names})')
         if not isinstance(entry, Mapping) or set(entry) != {'mass', 'com', 'inertia'}:
             raise ConfigError(f'{key}: expected exactly the keys mass, com, inertia')
-        li = LinkInertial(_num(entry['mass'], f'{key}.mass'), _nums(entry['com'], f'{key}.com', 3),
-                          _nums(entry['inertia'], f'{key}.inertia', 6))
+        li = LinkInertial(
+            _num(entry['mass'], f'{key}.mass'),
+            _nums(entry['com'], f'{key}.com', 3),
+            _nums(entry['inertia'], f'{key}.inertia', 6),
+        )
         check_inertial(li, key)
         links[name] = li
     joints: dict[str, JointFriction] = {}
@@ -190,17 +221,23 @@ def write_overlay(overlay: ModelOverlay, path: str | Path, header: str = '') -> 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     text = ''.join(f'# {line}\n' for line in header.splitlines())
-    text += yaml.safe_dump(overlay.to_mapping(), sort_keys=False, default_flow_style=None, width=120)
+    text += yaml.safe_dump(
+        overlay.to_mapping(), sort_keys=False, default_flow_style=None, width=120
+    )
     path.write_text(text, encoding='utf-8')
     return path
 
 
 def overlay_of_model(model) -> ModelOverlay:
     """The overlay that reproduces a RaptorModel's inertials and friction (every link and joint)."""
-    links = {link.name: LinkInertial.from_pinocchio(model.model.inertias[i + 1])
-             for i, link in enumerate(model.cfg.links)}
-    joints = {name: JointFriction(float(model.viscous_friction[i]), float(model.coulomb_friction[i]))
-              for i, name in enumerate(model.cfg.joints.names)}
+    links = {
+        link.name: LinkInertial.from_pinocchio(model.model.inertias[i + 1])
+        for i, link in enumerate(model.cfg.links)
+    }
+    joints = {
+        name: JointFriction(float(model.viscous_friction[i]), float(model.coulomb_friction[i]))
+        for i, name in enumerate(model.cfg.joints.names)
+    }
     return ModelOverlay(links, joints)
 
 
@@ -211,11 +248,13 @@ def is_overlay_file(path: str | Path) -> bool:
     return isinstance(raw, Mapping) and not isinstance(raw.get('links'), list)
 
 
-def resolve_model_file(model_file: str | Path | None, cfg: ArmConfig | None = None
-                       ) -> tuple[ArmConfig, ModelOverlay | None]:
+def resolve_model_file(
+    model_file: str | Path | None, cfg: ArmConfig | None = None
+) -> tuple[ArmConfig, ModelOverlay | None]:
     """(arm config, overlay) that a node's `model_file` parameter names: '' / None -> (`cfg`, None)
     (`cfg` default: the packaged raptor.yaml); an overlay file -> (`cfg`, the overlay); a full arm
-    YAML -> (that arm, None)."""
+    YAML -> (that arm, None).
+    """
     cfg = cfg or load_config()
     if not model_file:
         return cfg, None
@@ -230,6 +269,7 @@ def resolve_model_file(model_file: str | Path | None, cfg: ArmConfig | None = No
 def load_model(model_file: str | Path | None = '', cfg: ArmConfig | None = None):
     """The RaptorModel of `resolve_model_file(model_file, cfg)`."""
     from raptor_dynamics.model import RaptorModel
+
     return RaptorModel.from_config(*resolve_model_file(model_file, cfg))
 
 

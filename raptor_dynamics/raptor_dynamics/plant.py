@@ -28,6 +28,7 @@ When q+ leaves [lower, upper] it is clamped to the limit and the velocity
 component pointing further out is zeroed (the history restarts); a velocity
 back into the range is kept, so the arm leaves a stop as soon as it is pulled away.
 """
+
 from __future__ import annotations
 
 from typing import Callable
@@ -35,9 +36,9 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
+from raptor_description.config import N_JOINTS as N
 from raptor_description.joint_order import as_vector
 from raptor_dynamics.model import COULOMB_VELOCITY, RaptorModel
-from raptor_description.config import N_JOINTS as N
 
 _NONE = bytes(N)  # np.zeros(N, bool).tobytes()
 
@@ -45,13 +46,21 @@ _NONE = bytes(N)  # np.zeros(N, bool).tobytes()
 class FixedStepPlant:
     """The arm's state (t, q, qd) advanced by fixed steps `dt` [s] under a held torque."""
 
-    def __init__(self, model: RaptorModel, dt: float = 1e-3, end_stops: bool = True,
-                 actuator_gain: float | np.ndarray = 1.0,
-                 disturbance: Callable[[float], np.ndarray] | None = None) -> None:
+    def __init__(
+        self,
+        model: RaptorModel,
+        dt: float = 1e-3,
+        end_stops: bool = True,
+        actuator_gain: float | np.ndarray = 1.0,
+        disturbance: Callable[[float], np.ndarray] | None = None,
+    ) -> None:
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f'dt: must be a finite positive step [s], got {dt}')
-        gain = np.broadcast_to(np.asarray(actuator_gain, dtype=float), (N,)).copy() \
-            if np.ndim(actuator_gain) == 0 else as_vector('actuator_gain', actuator_gain)
+        gain = (
+            np.broadcast_to(np.asarray(actuator_gain, dtype=float), (N,)).copy()
+            if np.ndim(actuator_gain) == 0
+            else as_vector('actuator_gain', actuator_gain)
+        )
         if not np.all(np.isfinite(gain)):
             raise ValueError('actuator_gain: contains NaN or Inf')
         self.model = model
@@ -112,7 +121,8 @@ class FixedStepPlant:
 
     def set_actuator_damping(self, damping) -> None:
         """Viscous damping [N m s/rad] per joint added to the friction from the next step on, treated
-        implicitly like it (an actuator's own speed-dependent loss, e.g. a valve's flow-pressure slope)."""
+        implicitly like it (an actuator's own speed-dependent loss, e.g. a valve's flow-pressure slope).
+        """
         self._b = self.model.viscous_friction + as_vector('damping', damping)
         self._bdf.armature = self._bdf_armature + self._c * self._b
         self._euler.armature = self._euler_armature + self.dt * self._b
@@ -138,8 +148,8 @@ class FixedStepPlant:
             x_new = np.concatenate([q + h * v_new, v_new])
         else:  # SBDF2
             c, d = self._c, x - xp
-            xs = x + d                    # extrapolated state 2 x_n - x_{n-1}
-            x_new = x + d * (1.0 / 3.0)   # (4 x_n - x_{n-1}) / 3: [q part, r]
+            xs = x + d  # extrapolated state 2 x_n - x_{n-1}
+            x_new = x + d * (1.0 / 3.0)  # (4 x_n - x_{n-1}) / 3: [q part, r]
             rhs = tau - self._b * x_new[N:]
             if self._water:
                 rhs += self.model.water_torque(xs[:N], xs[N:])
@@ -197,7 +207,11 @@ class FixedStepPlant:
         if below.tobytes() == above.tobytes() == _NONE:  # inside the range (fast path)
             return x
         v = x[N:]
-        x = np.concatenate([np.clip(q, self._lo, self._hi),
-                            np.where((below & (v < 0.0)) | (above & (v > 0.0)), 0.0, v)])
+        x = np.concatenate(
+            [
+                np.clip(q, self._lo, self._hi),
+                np.where((below & (v < 0.0)) | (above & (v > 0.0)), 0.0, v),
+            ]
+        )
         self._xp = None
         return x

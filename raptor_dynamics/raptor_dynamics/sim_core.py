@@ -2,16 +2,15 @@
 
 No rclpy and no clock reads: times are passed in [s] (a monotonic clock in the node).
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
 from raptor_description.config import N_JOINTS as N
-
-
 
 #: An effort beyond this many times the arm's limit is refused as absurd; below it, it is saturated.
 SANITY_FACTOR = 10.0
@@ -19,7 +18,8 @@ SANITY_FACTOR = 10.0
 
 def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | None]:
     """(tau [N m] saturated at +-limit per joint, None) for six finite values within SANITY_FACTOR
-    times the limit, else (None, 'wrong_length' | 'non_finite' | 'absurd')."""
+    times the limit, else (None, 'wrong_length' | 'non_finite' | 'absurd').
+    """
     arr = np.asarray(values, dtype=float).ravel()
     if arr.shape != (N,):
         return None, 'wrong_length'
@@ -32,7 +32,8 @@ def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | No
 
 def check_gripper(value: float) -> tuple[float | None, str | None]:
     """(command, None) for a finite gripper_cmd in [-1, 1] (-1 close, +1 open), else
-    (None, 'non_finite' | 'out_of_range')."""
+    (None, 'non_finite' | 'out_of_range').
+    """
     u = float(value)
     if not math.isfinite(u):
         return None, 'non_finite'
@@ -45,7 +46,8 @@ def check_gripper(value: float) -> tuple[float | None, str | None]:
 class Jaw:
     """The jaw as a first-order rate actuator: the speed [m/s] follows command * `max_speed` with
     `time_constant` [s]; the opening [m] stops (speed 0) at `lower` / `upper`, and under a zero
-    command once the speed has decayed below STOP_SPEED (the valve's dead band)."""
+    command once the speed has decayed below STOP_SPEED (the valve's dead band).
+    """
 
     STOP_SPEED = 1e-5  # [m/s]
 
@@ -60,7 +62,9 @@ class Jaw:
         """Integrate `dt` [s] exactly under a constant command in [-1, 1]."""
         target = command * self.max_speed
         decay = math.exp(-dt / self.time_constant)
-        opening = self.opening + target * dt + (self.speed - target) * self.time_constant * (1.0 - decay)
+        opening = (
+            self.opening + target * dt + (self.speed - target) * self.time_constant * (1.0 - decay)
+        )
         self.speed = target + (self.speed - target) * decay
         if command == 0.0 and abs(self.speed) < self.STOP_SPEED:
             self.speed = 0.0

@@ -16,6 +16,7 @@ The jaw: `gripper_cmd` (std_msgs/Float64, -1 close .. +1 open) drives a first-or
 NaN/Inf or a value outside [-1, 1] is rejected and counted. joint_states carries the jaw's
 opening [m] and speed [m/s] as the seventh entry (effort 0: no grip-force model).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -23,8 +24,8 @@ import functools
 import time
 from typing import Any, Mapping
 
-import numpy as np
 from builtin_interfaces.msg import Time
+import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -32,15 +33,30 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros import (OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
-                                         lean_subscription, run_node, with_loop_status)
+from raptor_description.ros import (
+    DiagnosticsPublisher,
+    lean_publisher,
+    lean_subscription,
+    OK,
+    Params,
+    ParamSpec,
+    run_node,
+    WARN,
+    with_loop_status,
+)
 from raptor_description.ros.stamps import from_s
 from raptor_dynamics.disturbance import sine_disturbance
 from raptor_dynamics.hydraulics import HydraulicPlant, hydraulics_file_problem, load_hydraulics
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.overlay import model_file_problem, resolve_model_file
 from raptor_dynamics.plant import FixedStepPlant
-from raptor_dynamics.sim_core import CommandWatchdog, Jaw, RealtimeSchedule, check_effort, check_gripper
+from raptor_dynamics.sim_core import (
+    check_effort,
+    check_gripper,
+    CommandWatchdog,
+    Jaw,
+    RealtimeSchedule,
+)
 
 _CFG = load_config()
 LOCKSTEP_REPUBLISH_PERIOD = 0.1  # [s] wall, t = 0 state until the first command
@@ -64,42 +80,122 @@ def _cross_check(v: Mapping[str, Any]) -> str | None:
 
 
 SPECS = [
-    ParamSpec('publish_rate', 100.0, 'joint_states rate in realtime mode [Hz].', min=1.0, max=2000.0,
-              read_only=True),
-    ParamSpec('integration_dt', 0.001, 'Plant integration step [s].', min=1e-5, max=0.02, read_only=True),
-    ParamSpec('clock_mode', 'realtime', 'Wall-clock or lock-step simulation.',
-              choices=('realtime', 'lockstep'), read_only=True),
-    ParamSpec('control_period', 0.01, 'Lock-step: plant time advanced per effort_cmd [s].',
-              min=1e-5, max=1.0, read_only=True),
-    ParamSpec('watchdog_timeout', 0.1, 'No valid effort_cmd for this long -> stale_action [s].',
-              min=1e-3, max=10.0),
-    ParamSpec('gripper_timeout', 0.2, 'No valid gripper_cmd for this long -> the jaw stops [s].',
-              min=1e-3, max=10.0),
-    ParamSpec('initial_configuration', list(_CFG.initial_configuration), 'Initial joint angles [rad].',
-              check=_within_limits, read_only=True),
-    ParamSpec('actuator_gain', 1.0, 'Applied torque = gain * effort_cmd + disturbance.', min=0.0, max=10.0),
-    ParamSpec('disturbance_amplitude', 0.0, 'Disturbance amplitude on every joint [N m] (thesis: 0.1).',
-              min=-1e4, max=1e4),
-    ParamSpec('disturbance_frequency', 1.0, 'Disturbance angular frequency [rad/s].', min=0.0, max=1e4),
-    ParamSpec('end_stops', True, 'Inelastic mechanical stops at the joint limits.', read_only=True),
-    ParamSpec('stale_action', 'brake', 'Realtime, no valid effort_cmd (none yet, or none for '
-              'watchdog_timeout): brake = joints held where they are (brakes on, as a hydraulic arm with '
-              'closed valves, so the arm neither falls while the controller starts nor when its commands '
-              'stall); zero_effort = the arm moves under gravity alone (the torque-plant view).',
-              choices=('brake', 'zero_effort')),
-    ParamSpec('lockstep_wait_for_subscribers', 0, 'Lock-step: the t = 0 state is held back until '
-              'joint_states has this many matched subscriptions (e.g. controller + recorder), so that '
-              'none of them misses the start of the run; 0: no wait.', min=0, max=100, read_only=True),
-    ParamSpec('underwater', False, 'Buoyancy and quadratic drag (raptor.yaml water section).',
-              read_only=True),
-    ParamSpec('actuator', 'ideal', 'ideal = effort_cmd is the joint torque (times actuator_gain); hydraulic = '
-              'it drives the valve model (raptor_dynamics/hydraulics.py: dead band, spool lag, flow and relief '
-              'limits), valve command = actuator_gain * effort_cmd / relief torque.',
-              choices=('ideal', 'hydraulic'), read_only=True),
-    ParamSpec('hydraulics_file', '', "Valve parameters of actuator:=hydraulic; '' = the packaged "
-              'config/hydraulics.yaml.', check=hydraulics_file_problem, read_only=True),
-    ParamSpec('model_file', '', "The simulated ('true') arm: an identified overlay (raptor_identify) applied to "
-              "raptor.yaml, or a whole arm YAML; '' = raptor.yaml.", check=model_file_problem, read_only=True),
+    ParamSpec(
+        'publish_rate',
+        100.0,
+        'joint_states rate in realtime mode [Hz].',
+        min=1.0,
+        max=2000.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'integration_dt', 0.001, 'Plant integration step [s].', min=1e-5, max=0.02, read_only=True
+    ),
+    ParamSpec(
+        'clock_mode',
+        'realtime',
+        'Wall-clock or lock-step simulation.',
+        choices=('realtime', 'lockstep'),
+        read_only=True,
+    ),
+    ParamSpec(
+        'control_period',
+        0.01,
+        'Lock-step: plant time advanced per effort_cmd [s].',
+        min=1e-5,
+        max=1.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'watchdog_timeout',
+        0.1,
+        'No valid effort_cmd for this long -> stale_action [s].',
+        min=1e-3,
+        max=10.0,
+    ),
+    ParamSpec(
+        'gripper_timeout',
+        0.2,
+        'No valid gripper_cmd for this long -> the jaw stops [s].',
+        min=1e-3,
+        max=10.0,
+    ),
+    ParamSpec(
+        'initial_configuration',
+        list(_CFG.initial_configuration),
+        'Initial joint angles [rad].',
+        check=_within_limits,
+        read_only=True,
+    ),
+    ParamSpec(
+        'actuator_gain',
+        1.0,
+        'Applied torque = gain * effort_cmd + disturbance.',
+        min=0.0,
+        max=10.0,
+    ),
+    ParamSpec(
+        'disturbance_amplitude',
+        0.0,
+        'Disturbance amplitude on every joint [N m] (thesis: 0.1).',
+        min=-1e4,
+        max=1e4,
+    ),
+    ParamSpec(
+        'disturbance_frequency', 1.0, 'Disturbance angular frequency [rad/s].', min=0.0, max=1e4
+    ),
+    ParamSpec(
+        'end_stops', True, 'Inelastic mechanical stops at the joint limits.', read_only=True
+    ),
+    ParamSpec(
+        'stale_action',
+        'brake',
+        'Realtime, no valid effort_cmd (none yet, or none for '
+        'watchdog_timeout): brake = joints held where they are (brakes on, as a hydraulic arm with '
+        'closed valves, so the arm neither falls while the controller starts nor when its commands '
+        'stall); zero_effort = the arm moves under gravity alone (the torque-plant view).',
+        choices=('brake', 'zero_effort'),
+    ),
+    ParamSpec(
+        'lockstep_wait_for_subscribers',
+        0,
+        'Lock-step: the t = 0 state is held back until '
+        'joint_states has this many matched subscriptions (e.g. controller + recorder), so that '
+        'none of them misses the start of the run; 0: no wait.',
+        min=0,
+        max=100,
+        read_only=True,
+    ),
+    ParamSpec(
+        'underwater',
+        False,
+        'Buoyancy and quadratic drag (raptor.yaml water section).',
+        read_only=True,
+    ),
+    ParamSpec(
+        'actuator',
+        'ideal',
+        'ideal = effort_cmd is the joint torque (times actuator_gain); hydraulic = '
+        'it drives the valve model (raptor_dynamics/hydraulics.py: dead band, spool lag, flow and relief '
+        'limits), valve command = actuator_gain * effort_cmd / relief torque.',
+        choices=('ideal', 'hydraulic'),
+        read_only=True,
+    ),
+    ParamSpec(
+        'hydraulics_file',
+        '',
+        "Valve parameters of actuator:=hydraulic; '' = the packaged config/hydraulics.yaml.",
+        check=hydraulics_file_problem,
+        read_only=True,
+    ),
+    ParamSpec(
+        'model_file',
+        '',
+        "The simulated ('true') arm: an identified overlay (raptor_identify) applied to "
+        "raptor.yaml, or a whole arm YAML; '' = raptor.yaml.",
+        check=model_file_problem,
+        read_only=True,
+    ),
 ]
 
 
@@ -120,20 +216,39 @@ class SimPlant(Node):
             cfg = dataclasses.replace(cfg, water=dataclasses.replace(cfg.water, enabled=True))
         plant_class = FixedStepPlant
         if p.actuator == 'hydraulic':
-            plant_class = functools.partial(HydraulicPlant, params=load_hydraulics(cfg, p.hydraulics_file or None))
-        self.plant = plant_class(RaptorModel.from_config(cfg, overlay), dt=p.integration_dt,
-                                 end_stops=p.end_stops, actuator_gain=p.actuator_gain,
-                                 disturbance=self._disturbance())
+            plant_class = functools.partial(
+                HydraulicPlant, params=load_hydraulics(cfg, p.hydraulics_file or None)
+            )
+        self.plant = plant_class(
+            RaptorModel.from_config(cfg, overlay),
+            dt=p.integration_dt,
+            end_stops=p.end_stops,
+            actuator_gain=p.actuator_gain,
+            disturbance=self._disturbance(),
+        )
         self.plant.reset(np.array(p.initial_configuration, dtype=float))
         self.names = [*cfg.joints.names, cfg.jaw.name]
-        self.jaw = Jaw(cfg.jaw.position_lower, cfg.jaw.position_upper, cfg.jaw.velocity, cfg.jaw.time_constant,
-                       cfg.jaw.initial_opening)
+        self.jaw = Jaw(
+            cfg.jaw.position_lower,
+            cfg.jaw.position_upper,
+            cfg.jaw.velocity,
+            cfg.jaw.time_constant,
+            cfg.jaw.initial_opening,
+        )
         self.gripper_watchdog = CommandWatchdog(p.gripper_timeout, size=1)
         self.lockstep = p.clock_mode == 'lockstep'
         self.watchdog = CommandWatchdog(p.watchdog_timeout)
-        self.counts = {'commands_accepted': 0, 'rejected_wrong_length': 0, 'rejected_non_finite': 0,
-                       'rejected_absurd': 0, 'saturated_commands': 0, 'joint_states_published': 0,
-                       'gripper_accepted': 0, 'gripper_rejected_non_finite': 0, 'gripper_rejected_out_of_range': 0}
+        self.counts = {
+            'commands_accepted': 0,
+            'rejected_wrong_length': 0,
+            'rejected_non_finite': 0,
+            'rejected_absurd': 0,
+            'saturated_commands': 0,
+            'joint_states_published': 0,
+            'gripper_accepted': 0,
+            'gripper_rejected_non_finite': 0,
+            'gripper_rejected_out_of_range': 0,
+        }
         self._effort_limit = np.array(cfg.joints.effort, dtype=float)
         self._rejected_since_report = 0
         self._gripper_rejected_since_report = 0
@@ -153,9 +268,11 @@ class SimPlant(Node):
             self.create_timer(1.0 / p.publish_rate, self._tick)
             self._publish_state(self._epoch)
         self.create_timer(DIAGNOSTICS_PERIOD, self._report)
-        self.get_logger().info(f'sim_plant: {p.clock_mode}, dt={p.integration_dt} s, '
-                               f'publish_rate={p.publish_rate} Hz, underwater={p.underwater}, actuator={p.actuator}'
-                               + (f', model {p.model_file}' if p.model_file else ''))
+        self.get_logger().info(
+            f'sim_plant: {p.clock_mode}, dt={p.integration_dt} s, '
+            f'publish_rate={p.publish_rate} Hz, underwater={p.underwater}, actuator={p.actuator}'
+            + (f', model {p.model_file}' if p.model_file else '')
+        )
 
     def _disturbance(self):
         a = self.params.disturbance_amplitude
@@ -172,8 +289,10 @@ class SimPlant(Node):
         if u is None:
             self.counts[f'gripper_rejected_{reason}'] += 1
             self._gripper_rejected_since_report += 1
-            self.get_logger().warning(f'gripper_cmd rejected ({reason}: expected -1..+1, got {msg.data})',
-                                      throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'gripper_cmd rejected ({reason}: expected -1..+1, got {msg.data})',
+                throttle_duration_sec=1.0,
+            )
             return
         self.counts['gripper_accepted'] += 1
         self.gripper_watchdog.accept(np.array([u]), time.monotonic())
@@ -185,14 +304,22 @@ class SimPlant(Node):
         tau, reason = check_effort(msg.data, self._effort_limit)
         if tau is not None and np.any(tau != np.asarray(msg.data)):
             self.counts['saturated_commands'] += 1
-            self.get_logger().warning(f'effort_cmd saturated at the limits +-{self._effort_limit.tolist()} N m: '
-                                      f'{list(msg.data)}', throttle_duration_sec=1.0)
+            self.get_logger().warning(
+                f'effort_cmd saturated at the limits +-{self._effort_limit.tolist()} N m: '
+                f'{list(msg.data)}',
+                throttle_duration_sec=1.0,
+            )
         if tau is None:
             self.counts[f'rejected_{reason}'] += 1
             self._rejected_since_report += 1
-            detail = f'{len(msg.data)} values' if reason == 'wrong_length' else \
-                f'limits +-{self._effort_limit.tolist()} N m, got {list(msg.data)}'
-            self.get_logger().warning(f'effort_cmd rejected ({reason}: {detail})', throttle_duration_sec=1.0)
+            detail = (
+                f'{len(msg.data)} values'
+                if reason == 'wrong_length'
+                else f'limits +-{self._effort_limit.tolist()} N m, got {list(msg.data)}'
+            )
+            self.get_logger().warning(
+                f'effort_cmd rejected ({reason}: {detail})', throttle_duration_sec=1.0
+            )
             return
         self.counts['commands_accepted'] += 1
         if self.lockstep:
@@ -232,48 +359,77 @@ class SimPlant(Node):
         self._clock_pub.publish(Clock(clock=_stamp(self.plant.t)))
 
     def _publish_state(self, stamp: float) -> None:
-        msg = JointState(name=self.names, position=[*self.plant.q.tolist(), self.jaw.opening],
-                         velocity=[*self.plant.qd.tolist(), self.jaw.speed],
-                         effort=[*self.plant.applied_effort.tolist(), 0.0])
+        msg = JointState(
+            name=self.names,
+            position=[*self.plant.q.tolist(), self.jaw.opening],
+            velocity=[*self.plant.qd.tolist(), self.jaw.speed],
+            effort=[*self.plant.applied_effort.tolist(), 0.0],
+        )
         msg.header.stamp = _stamp(stamp)
         self._js_pub.publish(msg)
         self.counts['joint_states_published'] += 1
 
     def _report(self) -> None:
-        values: dict[str, Any] = {'clock_mode': self.params.clock_mode, 'plant_time': f'{self.plant.t:.6f}',
-                                  'actuator': self.params.actuator, **self.counts,
-                                  'commands_rejected': self.counts['rejected_wrong_length']
-                                  + self.counts['rejected_non_finite'] + self.counts['rejected_absurd'],
-                                  'jaw_opening': f'{self.jaw.opening:.4f}',
-                                  'gripper_stale': self.gripper_watchdog.stale(time.monotonic())}
+        values: dict[str, Any] = {
+            'clock_mode': self.params.clock_mode,
+            'plant_time': f'{self.plant.t:.6f}',
+            'actuator': self.params.actuator,
+            **self.counts,
+            'commands_rejected': self.counts['rejected_wrong_length']
+            + self.counts['rejected_non_finite']
+            + self.counts['rejected_absurd'],
+            'jaw_opening': f'{self.jaw.opening:.4f}',
+            'gripper_stale': self.gripper_watchdog.stale(time.monotonic()),
+        }
         problems = []
         if isinstance(self.plant, HydraulicPlant):
             values['relief_hits'] = self.plant.valves.relief_hits
         if self._rejected_since_report:
-            problems.append(f'{self._rejected_since_report} malformed or absurd effort_cmd rejected')
+            problems.append(
+                f'{self._rejected_since_report} malformed or absurd effort_cmd rejected'
+            )
         if self._gripper_rejected_since_report:
-            problems.append(f'{self._gripper_rejected_since_report} non-finite or out-of-range gripper_cmd rejected')
+            problems.append(
+                f'{self._gripper_rejected_since_report} non-finite or out-of-range gripper_cmd rejected'
+            )
         if self.lockstep:
             stalled = time.monotonic() - self._last_cmd_wall > self.params.watchdog_timeout
             values['stalled'] = stalled
             if stalled:
-                problems.append('lock-step stalled: no effort_cmd' if self.counts['commands_accepted']
-                                else 'lock-step waiting for the first effort_cmd')
+                problems.append(
+                    'lock-step stalled: no effort_cmd'
+                    if self.counts['commands_accepted']
+                    else 'lock-step waiting for the first effort_cmd'
+                )
         else:
             now = time.monotonic()
             stale = self.watchdog.stale(now)
-            values.update(watchdog_stale=stale, watchdog_trips=self.watchdog.trips,
-                          dropped_steps=self.schedule.dropped)
+            values.update(
+                watchdog_stale=stale,
+                watchdog_trips=self.watchdog.trips,
+                dropped_steps=self.schedule.dropped,
+            )
             if stale:
-                action = 'brakes on' if self.params.stale_action == 'brake' else 'zero effort applied'
-                problems.append(f'watchdog: no valid effort_cmd, {action}' if self.watchdog.received_any()
-                                else f'no effort_cmd yet, {action}')
+                action = (
+                    'brakes on' if self.params.stale_action == 'brake' else 'zero effort applied'
+                )
+                problems.append(
+                    f'watchdog: no valid effort_cmd, {action}'
+                    if self.watchdog.received_any()
+                    else f'no effort_cmd yet, {action}'
+                )
         level, text = WARN if problems else OK, '; '.join(problems) or 'running'
         if not self.lockstep:
-            level, text, values = with_loop_status(level, text, values, self.loop.status(time.monotonic()))
+            level, text, values = with_loop_status(
+                level, text, values, self.loop.status(time.monotonic())
+            )
         # Rejections go out at once, and are counted towards the next status until one is published.
-        if self._diag.publish(level, text, values,
-                              force=bool(self._rejected_since_report or self._gripper_rejected_since_report)):
+        if self._diag.publish(
+            level,
+            text,
+            values,
+            force=bool(self._rejected_since_report or self._gripper_rejected_since_report),
+        ):
             self._rejected_since_report = self._gripper_rejected_since_report = 0
         self._gripper_rejected_since_report = 0
 

@@ -6,13 +6,14 @@ the potential energy (G = dP/dq, 3.47) are taken by complex-step
 differentiation, f'(q) = Im f(q + i h e_k) / h with h = 1e-30, which is exact
 to machine precision (no subtractive cancellation), so comparisons hold to 1e-8.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 from raptor_description.config import ArmConfig
-from raptor_description.dh import dh_transform
 from raptor_description.config import N_JOINTS as N
+from raptor_description.dh import dh_transform
 
 _H = 1e-30
 
@@ -34,7 +35,11 @@ class EulerLagrangeModel:
         m, length = link.mass, link.length
         along = m * (b * b + c * c) / 12.0
         across = m * (b * b + length * length) / 12.0  # square section: both transverse axes
-        diag = {'x': (along, across, across), 'y': (across, along, across), 'z': (across, across, along)}
+        diag = {
+            'x': (along, across, across),
+            'y': (across, along, across),
+            'z': (across, across, along),
+        }
         return np.diag(diag[link.long_axis])
 
     def frames(self, q: np.ndarray) -> list[np.ndarray]:
@@ -47,19 +52,19 @@ class EulerLagrangeModel:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Steps 3-11: D(q) = sum_i m_i Jv_i^T Jv_i + Jw_i^T R_i I_i R_i^T Jw_i."""
         t = self.frames(np.asarray(q, dtype=complex))
-        o = [ti[:3, 3] for ti in t]          # step 3: origins o_0..o_6
-        z = [ti[:3, 2] for ti in t]          # step 4: z_0..z_6
+        o = [ti[:3, 3] for ti in t]  # step 3: origins o_0..o_6
+        z = [ti[:3, 2] for ti in t]  # step 4: z_0..z_6
         d = np.zeros((N, N), dtype=complex)
         for i in range(N):
             oc = (t[i + 1] @ self.com[i])[:3]
             jv = np.zeros((3, N), dtype=complex)
             jw = np.zeros((3, N), dtype=complex)
             for j in range(i + 1):
-                jv[:, j] = np.cross(z[j], oc - o[j])   # steps 5-6, at the link's centre of mass
-                jw[:, j] = z[j]                        # step 7
-            r = t[i + 1][:3, :3]                        # step 8
+                jv[:, j] = np.cross(z[j], oc - o[j])  # steps 5-6, at the link's centre of mass
+                jw[:, j] = z[j]  # step 7
+            r = t[i + 1][:3, :3]  # step 8
             d += self.mass[i] * jv.T @ jv + jw.T @ r @ self.inertia[i] @ r.T @ jw  # step 10
-        return d if np.iscomplexobj(q) else d.real     # step 11
+        return d if np.iscomplexobj(q) else d.real  # step 11
 
     def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
         """dD/dq_k [k, :, :] by complex step."""
@@ -73,15 +78,20 @@ class EulerLagrangeModel:
 
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Steps 12-13: c_ijk = 1/2 (dD_kj/dq_i + dD_ki/dq_j - dD_ij/dq_k), C_kj = sum_i c_ijk qd_i."""
-        dd = self.mass_matrix_derivatives(q)   # dd[i, k, j] = dD_kj / dq_i
+        dd = self.mass_matrix_derivatives(q)  # dd[i, k, j] = dD_kj / dq_i
         # c[i, j, k] = 1/2 (dd[i, k, j] + dd[j, k, i] - dd[k, i, j])
-        c = 0.5 * (np.einsum('ikj->ijk', dd) + np.einsum('jki->ijk', dd) - np.einsum('kij->ijk', dd))
+        c = 0.5 * (
+            np.einsum('ikj->ijk', dd) + np.einsum('jki->ijk', dd) - np.einsum('kij->ijk', dd)
+        )
         return np.einsum('ijk,i->kj', c, np.asarray(qd, dtype=float))
 
     def potential_energy(self, q: np.ndarray) -> complex | float:
         """P(q) = -sum_i m_i g . o_ci [J], base origin as datum (complex-capable)."""
         t = self.frames(np.asarray(q, dtype=complex))
-        p = -sum(m * (self.gravity_vector @ (t[i + 1] @ c)[:3]) for i, (m, c) in enumerate(zip(self.mass, self.com)))
+        p = -sum(
+            m * (self.gravity_vector @ (t[i + 1] @ c)[:3])
+            for i, (m, c) in enumerate(zip(self.mass, self.com))
+        )
         return p if np.iscomplexobj(q) else p.real
 
     def gravity(self, q: np.ndarray) -> np.ndarray:

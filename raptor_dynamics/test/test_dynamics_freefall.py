@@ -1,4 +1,5 @@
 """The thesis' free-fall verification run (7.2) and its outputs."""
+
 import json
 import math
 
@@ -47,6 +48,10 @@ def test_cli_writes_metrics_and_plots(tmp_path, capsys):
     assert main(['--out', str(tmp_path), '--t-end', '0.5']) == 0
     metrics = json.loads((tmp_path / 'freefall.json').read_text())
     assert metrics['t_end'] == 0.5 and len(metrics['final_q']) == 6
-    for name in ('freefall_joint_angles.png', 'freefall_joint_velocities.png', 'freefall_energy.png'):
+    for name in (
+        'freefall_joint_angles.png',
+        'freefall_joint_velocities.png',
+        'freefall_energy.png',
+    ):
         assert (tmp_path / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert 'max deviation from Radau' in capsys.readouterr().out

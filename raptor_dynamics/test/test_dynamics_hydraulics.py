@@ -1,4 +1,5 @@
 """Hydraulic actuators: dead band, spool lag, flow (speed) limit, relief (torque) limit, position servo."""
+
 import dataclasses
 import math
 
@@ -6,8 +7,13 @@ import numpy as np
 import pytest
 
 from raptor_description.config import load_config
-from raptor_dynamics.hydraulics import (HydraulicPlant, ValveActuator, apply_dead_band, hydraulics_from_mapping,
-                                        load_hydraulics)
+from raptor_dynamics.hydraulics import (
+    apply_dead_band,
+    HydraulicPlant,
+    hydraulics_from_mapping,
+    load_hydraulics,
+    ValveActuator,
+)
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 
@@ -36,14 +42,24 @@ def test_packaged_defaults_take_relief_and_speed_from_the_arm(params):
     assert params.max_speed.tolist() == list(CFG.joints.velocity)
     assert params.relief_torque[4] == 135.0  # the public wrist torque
     assert 0.0 < params.dead_band.min() and params.dead_band.max() < 0.1
-    assert params.damping.tolist() == pytest.approx((params.relief_torque / params.max_speed).tolist())
+    assert params.damping.tolist() == pytest.approx(
+        (params.relief_torque / params.max_speed).tolist()
+    )
 
 
-@pytest.mark.parametrize('raw, message', [
-    ({'dead_band': 0.6}, 'dead_band'), ({'max_speed': [1.0] * 5}, 'max_speed'),
-    ({'relief_torque': -1.0}, 'relief_torque'), ({'spool_time_constant': 0.0}, 'spool_time_constant'),
-    ({'servo_gain': float('nan')}, 'servo_gain'), ({'relief': 1.0}, 'unknown keys'),
-    ({'spool_time_constant': [0.01]}, 'hydraulics'), ({'dead_band': 'small'}, 'could not convert')])
+@pytest.mark.parametrize(
+    'raw, message',
+    [
+        ({'dead_band': 0.6}, 'dead_band'),
+        ({'max_speed': [1.0] * 5}, 'max_speed'),
+        ({'relief_torque': -1.0}, 'relief_torque'),
+        ({'spool_time_constant': 0.0}, 'spool_time_constant'),
+        ({'servo_gain': float('nan')}, 'servo_gain'),
+        ({'relief': 1.0}, 'unknown keys'),
+        ({'spool_time_constant': [0.01]}, 'hydraulics'),
+        ({'dead_band': 'small'}, 'could not convert'),
+    ],
+)
 def test_bad_parameters_are_refused_with_their_name(raw, message):
     with pytest.raises(ValueError, match=message):
         hydraulics_from_mapping(raw, CFG)
@@ -109,8 +125,12 @@ def test_relief_pressure_bounds_the_torque_when_the_load_overpowers_the_valve(we
 
 def test_actuator_damping_is_the_same_as_friction_in_the_model():
     extra = np.array([10.0, 20.0, 30.0, 40.0, 50.0, 60.0])
-    stiffer = dataclasses.replace(CFG, joints=dataclasses.replace(
-        CFG.joints, viscous_friction=tuple(np.array(CFG.joints.viscous_friction) + extra)))
+    stiffer = dataclasses.replace(
+        CFG,
+        joints=dataclasses.replace(
+            CFG.joints, viscous_friction=tuple(np.array(CFG.joints.viscous_friction) + extra)
+        ),
+    )
     a = FixedStepPlant(RaptorModel.from_config(CFG))
     b = FixedStepPlant(RaptorModel.from_config(stiffer))
     a.set_actuator_damping(extra)
@@ -129,9 +149,13 @@ def test_position_servo_settles_within_its_gravity_and_dead_band_offset(params):
     plant.advance_position(target, 3.0)
     assert np.abs(plant.qd).max() < 1e-3
     # At rest the valve holds gravity: relief (s) = G, s = kp e - d (1 - s): |e| <= (G / relief + d) / kp.
-    bound = (np.abs(model.gravity(plant.q)) / params.relief_torque + params.dead_band) / params.servo_gain
+    bound = (
+        np.abs(model.gravity(plant.q)) / params.relief_torque + params.dead_band
+    ) / params.servo_gain
     assert np.all(np.abs(plant.q - target) <= 1.05 * bound + 1e-6)
-    assert np.abs(plant.q - target).max() > 1e-4  # a proportional servo under gravity keeps an offset
+    assert (
+        np.abs(plant.q - target).max() > 1e-4
+    )  # a proportional servo under gravity keeps an offset
 
 
 def test_position_servo_holds_the_arm_still_at_its_position(params):

@@ -1,21 +1,44 @@
 """Identification cores: overlay, Coulomb friction, regressors, base parameters, consistency,
 excitation (no ROS). The closed-loop identification of a hidden arm and raptor_identify on MCAP
-files are in tests/test_identification_batch.py (they need raptor_control's law)."""
+files are in tests/test_identification_batch.py (they need raptor_control's law).
+"""
+
 import numpy as np
 import pytest
 import yaml
 
 from raptor_description.config import ConfigError, default_config_path
-from raptor_dynamics.excitation import (FourierTrajectory, _Basis, check_limits, default_excitation_path,
-                                        load_trajectory, optimise_excitation, regressor_condition)
-from raptor_dynamics.identification import (N_LINK, Regressors, base_parameters, is_physically_consistent,
-                                            log_cholesky_to_params, params_to_log_cholesky, perturbed_overlay,
-                                            standard_parameters)
+from raptor_dynamics.excitation import (
+    _Basis,
+    check_limits,
+    default_excitation_path,
+    FourierTrajectory,
+    load_trajectory,
+    optimise_excitation,
+    regressor_condition,
+)
+from raptor_dynamics.identification import (
+    base_parameters,
+    is_physically_consistent,
+    log_cholesky_to_params,
+    N_LINK,
+    params_to_log_cholesky,
+    perturbed_overlay,
+    Regressors,
+    standard_parameters,
+)
 from raptor_dynamics.model import RaptorModel
-from raptor_dynamics.overlay import (load_model, load_overlay, overlay_of_model, parse_overlay, resolve_model_file,
-                                     write_overlay)
+from raptor_dynamics.overlay import (
+    load_model,
+    load_overlay,
+    overlay_of_model,
+    parse_overlay,
+    resolve_model_file,
+    write_overlay,
+)
 from raptor_dynamics.plant import FixedStepPlant
 from raptor_dynamics.reference import simulate_reference
+
 
 @pytest.fixture(scope='module')
 def nominal():
@@ -29,15 +52,22 @@ def excitation():
 
 # ---- overlay ----
 
+
 def test_overlay_round_trip_reproduces_the_model(nominal, tmp_path):
     truth = RaptorModel.from_config(nominal.cfg, perturbed_overlay(nominal, seed=3))
     path = write_overlay(overlay_of_model(truth), tmp_path / 'arm.yaml', 'a test arm')
     assert path.read_text().startswith('# a test arm\n')
     again = RaptorModel.from_config(nominal.cfg, path)
-    np.testing.assert_allclose(standard_parameters(again), standard_parameters(truth), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        standard_parameters(again), standard_parameters(truth), rtol=1e-12, atol=1e-15
+    )
     q, qd, qdd = np.full(6, 0.3), np.full(6, -0.2), np.full(6, 0.5)
-    np.testing.assert_allclose(again.inverse_dynamics(q, qd, qdd), truth.inverse_dynamics(q, qd, qdd), rtol=1e-12)
-    assert not np.allclose(truth.inverse_dynamics(q, qd, qdd), nominal.inverse_dynamics(q, qd, qdd))
+    np.testing.assert_allclose(
+        again.inverse_dynamics(q, qd, qdd), truth.inverse_dynamics(q, qd, qdd), rtol=1e-12
+    )
+    assert not np.allclose(
+        truth.inverse_dynamics(q, qd, qdd), nominal.inverse_dynamics(q, qd, qdd)
+    )
 
 
 def test_empty_or_partial_overlay_keeps_the_rest(nominal):
@@ -48,16 +78,47 @@ def test_empty_or_partial_overlay_keeps_the_rest(nominal):
     np.testing.assert_array_equal(part.viscous_friction, nominal.viscous_friction)
 
 
-@pytest.mark.parametrize('raw, key', [
-    ({'links': {'raptor_link9': {'mass': 1, 'com': [0, 0, 0], 'inertia': [1, 0, 0, 1, 0, 1]}}}, 'raptor_link9'),
-    ({'links': {'raptor_link1': {'mass': -1, 'com': [0, 0, 0], 'inertia': [1, 0, 0, 1, 0, 1]}}}, 'mass'),
-    ({'links': {'raptor_link1': {'mass': 1, 'com': [0, 0, 0], 'inertia': [1, 0, 0, -1, 0, 1]}}}, 'positive definite'),
-    ({'links': {'raptor_link1': {'mass': 1, 'com': [0, 0, 0], 'inertia': [1, 0, 0, 1, 0, 3]}}}, 'triangle'),
-    ({'links': {'raptor_link1': {'mass': 1, 'com': [0, 0]}}}, 'exactly the keys'),
-    ({'joints': {'raptor_joint1': {'viscous': -2.0}}}, 'viscous: must be >= 0'),
-    ({'joints': {'raptor_joint1': {'damping': 2.0}}}, 'viscous and/or coulomb'),
-    ({'masses': {}}, 'unknown keys'),
-])
+@pytest.mark.parametrize(
+    'raw, key',
+    [
+        (
+            {
+                'links': {
+                    'raptor_link9': {'mass': 1, 'com': [0, 0, 0], 'inertia': [1, 0, 0, 1, 0, 1]}
+                }
+            },
+            'raptor_link9',
+        ),
+        (
+            {
+                'links': {
+                    'raptor_link1': {'mass': -1, 'com': [0, 0, 0], 'inertia': [1, 0, 0, 1, 0, 1]}
+                }
+            },
+            'mass',
+        ),
+        (
+            {
+                'links': {
+                    'raptor_link1': {'mass': 1, 'com': [0, 0, 0], 'inertia': [1, 0, 0, -1, 0, 1]}
+                }
+            },
+            'positive definite',
+        ),
+        (
+            {
+                'links': {
+                    'raptor_link1': {'mass': 1, 'com': [0, 0, 0], 'inertia': [1, 0, 0, 1, 0, 3]}
+                }
+            },
+            'triangle',
+        ),
+        ({'links': {'raptor_link1': {'mass': 1, 'com': [0, 0]}}}, 'exactly the keys'),
+        ({'joints': {'raptor_joint1': {'viscous': -2.0}}}, 'viscous: must be >= 0'),
+        ({'joints': {'raptor_joint1': {'damping': 2.0}}}, 'viscous and/or coulomb'),
+        ({'masses': {}}, 'unknown keys'),
+    ],
+)
 def test_bad_overlays_are_refused_naming_the_key(nominal, raw, key):
     with pytest.raises(ConfigError, match=key):
         parse_overlay(raw, nominal.cfg)
@@ -77,18 +138,23 @@ def test_model_file_is_an_overlay_or_a_whole_arm(nominal, tmp_path):
     with pytest.raises(ConfigError, match='no such file'):
         resolve_model_file(tmp_path / 'missing.yaml')
     with pytest.raises(ConfigError, match=str(overlay.name)):
-        overlay.write_text('links: {raptor_link1: {mass: 0, com: [0, 0, 0], inertia: [1, 0, 0, 1, 0, 1]}}\n')
+        overlay.write_text(
+            'links: {raptor_link1: {mass: 0, com: [0, 0, 0], inertia: [1, 0, 0, 1, 0, 1]}}\n'
+        )
         load_overlay(overlay)
 
 
 # ---- Coulomb friction in the model and the plant ----
+
 
 def test_coulomb_friction_plant_is_stable_and_follows_radau(nominal):
     model = RaptorModel.from_config(nominal.cfg, perturbed_overlay(nominal, seed=2))
     gains = np.array([2000, 3000, 1000, 200, 50, 50.0])
 
     def ctrl(t, q, qd):
-        return model.gravity(q) + gains * (model.q_init + 0.5 * np.sin(0.8 * t * np.arange(1, 7)) - q)
+        return model.gravity(q) + gains * (
+            model.q_init + 0.5 * np.sin(0.8 * t * np.arange(1, 7)) - q
+        )
 
     plant = FixedStepPlant(model, 1e-3, end_stops=False)
     plant.reset(model.q_init)
@@ -105,25 +171,39 @@ def test_coulomb_friction_plant_is_stable_and_follows_radau(nominal):
 
 # ---- regressors, base parameters, consistency ----
 
+
 def test_regressors_reproduce_the_model(nominal):
     model = RaptorModel.from_config(nominal.cfg, perturbed_overlay(nominal, seed=4))
     reg, pi = Regressors(model), standard_parameters(model)
     rng = np.random.default_rng(0)
     for _ in range(10):
         q, qd, qdd = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6)
-        np.testing.assert_allclose(reg.torque(q, qd, qdd) @ pi, model.inverse_dynamics(q, qd, qdd), atol=1e-9)
-        np.testing.assert_allclose(reg.momentum(q, qd) @ pi[:60], model.mass_matrix(q) @ qd, atol=1e-10)
+        np.testing.assert_allclose(
+            reg.torque(q, qd, qdd) @ pi, model.inverse_dynamics(q, qd, qdd), atol=1e-9
+        )
+        np.testing.assert_allclose(
+            reg.momentum(q, qd) @ pi[:60], model.mass_matrix(q) @ qd, atol=1e-10
+        )
         # G - dT/dq: dT/dq by central differences of the kinetic energy.
-        dtdq = np.array([(model.kinetic_energy(q + 1e-6 * e, qd) - model.kinetic_energy(q - 1e-6 * e, qd)) / 2e-6
-                         for e in np.eye(6)])
-        np.testing.assert_allclose(reg.potential_force(q, qd) @ pi[:60], model.gravity(q) - dtdq, atol=1e-6)
+        dtdq = np.array(
+            [
+                (model.kinetic_energy(q + 1e-6 * e, qd) - model.kinetic_energy(q - 1e-6 * e, qd))
+                / 2e-6
+                for e in np.eye(6)
+            ]
+        )
+        np.testing.assert_allclose(
+            reg.potential_force(q, qd) @ pi[:60], model.gravity(q) - dtdq, atol=1e-6
+        )
 
 
 def test_base_parameters_are_a_reparameterisation(nominal):
     base = base_parameters(nominal)
     assert base.count == 48  # 36 rigid-body combinations + 6 viscous + 6 Coulomb
     reg = Regressors(nominal)
-    pi = standard_parameters(RaptorModel.from_config(nominal.cfg, perturbed_overlay(nominal, seed=5)))
+    pi = standard_parameters(
+        RaptorModel.from_config(nominal.cfg, perturbed_overlay(nominal, seed=5))
+    )
     rng = np.random.default_rng(1)
     for _ in range(10):
         y = reg.torque(rng.uniform(-2, 2, 6), rng.uniform(-1, 1, 6), rng.uniform(-2, 2, 6))
@@ -135,19 +215,25 @@ def test_base_parameters_are_a_reparameterisation(nominal):
 def test_log_cholesky_round_trip_and_consistency(nominal):
     pi = standard_parameters(nominal)
     for i in range(6):
-        p = pi[N_LINK * i:N_LINK * (i + 1)]
-        np.testing.assert_allclose(log_cholesky_to_params(params_to_log_cholesky(p)), p, rtol=1e-9, atol=1e-12)
+        p = pi[N_LINK * i : N_LINK * (i + 1)]
+        np.testing.assert_allclose(
+            log_cholesky_to_params(params_to_log_cholesky(p)), p, rtol=1e-9, atol=1e-12
+        )
     assert is_physically_consistent(pi)
     bad = pi.copy()
     bad[0] = -1.0
     assert not is_physically_consistent(bad)
     rng = np.random.default_rng(2)
     for _ in range(20):  # any log-Cholesky vector is a physical body
-        assert is_physically_consistent(np.concatenate(
-            [*(log_cholesky_to_params(rng.normal(size=10)) for _ in range(6)), np.ones(12)]))
+        assert is_physically_consistent(
+            np.concatenate(
+                [*(log_cholesky_to_params(rng.normal(size=10)) for _ in range(6)), np.ones(12)]
+            )
+        )
 
 
 # ---- excitation ----
+
 
 def test_fourier_trajectory_starts_and_ends_at_rest_and_is_periodic(nominal, excitation):
     for t in (0.0, excitation.period, 2 * excitation.period):
@@ -172,7 +258,9 @@ def test_packaged_excitation_is_within_the_limits_and_well_conditioned(nominal, 
 
 
 def test_optimiser_lowers_the_condition_number_inside_the_limits(nominal):
-    res = optimise_excitation(nominal, period=10.0, harmonics=3, samples=30, grid=60, max_iterations=8, seed=4)
+    res = optimise_excitation(
+        nominal, period=10.0, harmonics=3, samples=30, grid=60, max_iterations=8, seed=4
+    )
     assert res.condition < 0.7 * res.initial_condition
     assert check_limits(nominal, res.trajectory) == []
 
@@ -185,5 +273,3 @@ def test_basis_is_linear_in_the_coefficients(nominal):
     np.testing.assert_allclose(q, nominal.q_init + b.q @ x.T, atol=1e-12)
     np.testing.assert_allclose(qd, b.qd @ x.T, atol=1e-12)
     np.testing.assert_allclose(qdd, b.qdd @ x.T, atol=1e-12)
-
-

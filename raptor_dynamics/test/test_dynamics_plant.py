@@ -1,4 +1,5 @@
 """FixedStepPlant, disturbances and the Radau reference."""
+
 import numpy as np
 import pytest
 
@@ -24,8 +25,9 @@ def test_plant_matches_radau_on_a_short_free_fall(model):
     for _ in range(1000):
         plant.step(np.zeros(6))
         qs.append(plant.q)
-    ref = simulate_reference(model, zero_torque, model.q_init, np.zeros(6), 1.0,
-                             t_eval=np.arange(1001) * 1e-3)
+    ref = simulate_reference(
+        model, zero_torque, model.q_init, np.zeros(6), 1.0, t_eval=np.arange(1001) * 1e-3
+    )
     assert np.abs(np.array(qs) - ref.q).max() < 1e-4
     assert plant.t == pytest.approx(1.0, abs=1e-12)
 
@@ -107,7 +109,9 @@ def test_reference_tracks_a_pd_law_and_returns_commands(model):
     def pd(t, q, qd):
         return 2000.0 * (q_goal - q) - 100.0 * qd + model.gravity(q)
 
-    ref = simulate_reference(model, pd, model.q_init, np.zeros(6), 5.0, t_eval=np.linspace(0, 5, 11))
+    ref = simulate_reference(
+        model, pd, model.q_init, np.zeros(6), 5.0, t_eval=np.linspace(0, 5, 11)
+    )
     assert ref.q.shape == (11, 6) and ref.tau_cmd.shape == (11, 6)
     np.testing.assert_allclose(ref.q[-1], q_goal, atol=2e-3)
     np.testing.assert_allclose(ref.tau_cmd[0], pd(0.0, model.q_init, np.zeros(6)))
@@ -118,7 +122,9 @@ def test_reference_tracks_a_pd_law_and_returns_commands(model):
 def test_scaled_mass_config_scales_mass_and_inertia(model):
     heavy = RaptorModel.from_config(scaled_mass_config(model.cfg, 1.2))
     q = np.array([0.3, -0.4, 0.5, 0.2, -1.0, 0.7])
-    np.testing.assert_allclose(heavy.mass_matrix(q), 1.2 * model.mass_matrix(q), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        heavy.mass_matrix(q), 1.2 * model.mass_matrix(q), rtol=1e-12, atol=1e-12
+    )
     np.testing.assert_allclose(heavy.gravity(q), 1.2 * model.gravity(q), rtol=1e-12, atol=1e-10)
     assert heavy.cfg.joints == model.cfg.joints
     with pytest.raises(ValueError, match='factor'):

@@ -1,10 +1,17 @@
 """Pure helpers of sim_plant: command check, watchdog, real-time schedule."""
+
 import math
 
 import numpy as np
 import pytest
 
-from raptor_dynamics.sim_core import CommandWatchdog, Jaw, RealtimeSchedule, check_effort, check_gripper
+from raptor_dynamics.sim_core import (
+    check_effort,
+    check_gripper,
+    CommandWatchdog,
+    Jaw,
+    RealtimeSchedule,
+)
 
 
 def test_check_effort():
@@ -68,7 +75,9 @@ def test_jaw_is_first_order_and_stops_at_its_limits():
     for _ in range(1000):  # 1 s of +0.5 in 1 ms steps
         jaw.advance(0.5, 0.001)
     # exact first-order response: x(t) = x0 + v (t - T (1 - e^(-t/T)))
-    assert jaw.opening == pytest.approx(0.05 + 0.05 * (1.0 - 0.1 * (1.0 - math.exp(-10.0))), abs=1e-12)
+    assert jaw.opening == pytest.approx(
+        0.05 + 0.05 * (1.0 - 0.1 * (1.0 - math.exp(-10.0))), abs=1e-12
+    )
     assert jaw.speed == pytest.approx(0.05 * (1.0 - math.exp(-10.0)), abs=1e-12)
     one_step = Jaw(lower=0.0, upper=0.2, max_speed=0.1, time_constant=0.1, opening=0.05)
     one_step.advance(0.5, 1.0)

@@ -1,18 +1,19 @@
 """sim_plant as its own process: rates, watchdog, rejected commands, lock-step."""
-import time
-from pathlib import Path
 
+from pathlib import Path
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
+from raptor_description.config import load_config
+from raptor_description.ros import level_value
 from raptor_description.ros import OK as OK_LEVEL
 from raptor_description.ros import WARN as WARN_LEVEL
-from raptor_description.ros import level_value
-from raptor_description.config import load_config
 from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
@@ -36,17 +37,24 @@ class Probe:
         self.states: list[tuple[float, JointState]] = []
         self.diags: list[tuple[int, str, dict]] = []
         self.clock: list[float] = []
-        ros.node.create_subscription(JointState, f'{NS}/joint_states',
-                                     lambda m: self.states.append((time.monotonic(), m)), 100)
+        ros.node.create_subscription(
+            JointState,
+            f'{NS}/joint_states',
+            lambda m: self.states.append((time.monotonic(), m)),
+            100,
+        )
         ros.node.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 10)
-        ros.node.create_subscription(Clock, '/clock',
-                                     lambda m: self.clock.append(stamp_ns(m.clock)), 100)
+        ros.node.create_subscription(
+            Clock, '/clock', lambda m: self.clock.append(stamp_ns(m.clock)), 100
+        )
         self.pub = ros.node.create_publisher(Float64MultiArray, f'{NS}/effort_cmd', 10)
 
     def _diag(self, msg):
         for s in msg.status:
             if 'sim_plant' in s.name:
-                self.diags.append((level_value(s.level), s.message, {kv.key: kv.value for kv in s.values}))
+                self.diags.append(
+                    (level_value(s.level), s.message, {kv.key: kv.value for kv in s.values})
+                )
 
     def send(self, values):
         self.pub.publish(Float64MultiArray(data=[float(v) for v in values]))
@@ -60,7 +68,9 @@ class Probe:
             self.ros.spin_for(0.02)
 
     def wait_subscribed(self):
-        self.ros.spin_until(lambda: self.pub.get_subscription_count() > 0, 20, 'sim_plant subscribing effort_cmd')
+        self.ros.spin_until(
+            lambda: self.pub.get_subscription_count() > 0, 20, 'sim_plant subscribing effort_cmd'
+        )
 
 
 def start(ros, *params, params_file=False):
@@ -94,29 +104,52 @@ def test_realtime_rate_watchdog_and_rejection(ros):
     assert np.allclose(last.effort[:6], tau)
     assert abs(last.velocity[5] - 5.0 / 50.0) < 0.01  # steady roll speed tau / b
     # Malformed or absurd commands: rejected, counted, never applied; beyond the limit: saturated.
-    for bad in ([1.0] * 5, [0, 0, float('nan'), 0, 0, 0], [0, float('inf'), 0, 0, 0, 0],
-                [0, 44000.0, 0, 0, 0, 0], [1e300, 0, 0, 0, 0, 0], [0, 4400.0, 0, 0, 0, 0]):
+    for bad in (
+        [1.0] * 5,
+        [0, 0, float('nan'), 0, 0, 0],
+        [0, float('inf'), 0, 0, 0, 0],
+        [0, 44000.0, 0, 0, 0, 0],
+        [1e300, 0, 0, 0, 0, 0],
+        [0, 4400.0, 0, 0, 0, 0],
+    ):
         probe.send(bad)
         ros.spin_for(0.01)
         probe.send(tau)
     ros.spin_for(0.05)
     assert all(np.all(np.isfinite(m.effort)) and len(m.effort) == 7 for _, m in probe.states)
     assert max(abs(e) for _, m in probe.states for e in m.effort) <= 2200.0
-    probe.send_until(tau, lambda: any(d[2].get('rejected_non_finite') == '2'
-                                      and d[2].get('rejected_wrong_length') == '1'
-                                      and d[2].get('rejected_absurd') == '2'
-                                      and d[2].get('saturated_commands') == '1' for d in probe.diags),
-                     5, 'rejections in /diagnostics')
+    probe.send_until(
+        tau,
+        lambda: any(
+            d[2].get('rejected_non_finite') == '2'
+            and d[2].get('rejected_wrong_length') == '1'
+            and d[2].get('rejected_absurd') == '2'
+            and d[2].get('saturated_commands') == '1'
+            for d in probe.diags
+        ),
+        5,
+        'rejections in /diagnostics',
+    )
     # WARN, or ERROR with the loop-rate problem first when this machine is loaded
     assert any(d[0] >= WARN and 'absurd effort_cmd rejected' in d[1] for d in probe.diags)
     # Stale command: zero effort within the timeout (plus scheduling slack) and a WARN.
     trips_before = int(probe.diags[-1][2]['watchdog_trips'])
     probe.states.clear()
     stop_sending = time.monotonic()
-    ros.spin_until(lambda: probe.states and np.allclose(probe.states[-1][1].effort, 0.0), 2, 'zero effort')
-    assert probe.states[-1][0] - stop_sending < 0.1 + 0.3  # timeout + scheduling slack on a loaded machine
-    ros.spin_until(lambda: any(d[0] == WARN and 'watchdog' in d[1] and int(d[2]['watchdog_trips']) > trips_before
-                               for d in probe.diags), 5, f'watchdog WARN; got {probe.diags[-3:]}')
+    ros.spin_until(
+        lambda: probe.states and np.allclose(probe.states[-1][1].effort, 0.0), 2, 'zero effort'
+    )
+    assert (
+        probe.states[-1][0] - stop_sending < 0.1 + 0.3
+    )  # timeout + scheduling slack on a loaded machine
+    ros.spin_until(
+        lambda: any(
+            d[0] == WARN and 'watchdog' in d[1] and int(d[2]['watchdog_trips']) > trips_before
+            for d in probe.diags
+        ),
+        5,
+        f'watchdog WARN; got {probe.diags[-3:]}',
+    )
     # Commands again: OK once more.
     probe.diags.clear()
     probe.send_until(tau, lambda: any(d[0] == OK for d in probe.diags), 5, 'OK again')
@@ -126,7 +159,8 @@ def test_realtime_rate_watchdog_and_rejection(ros):
 def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
     """No effort_cmd yet: with stale_action brake the joints are held at the initial configuration
     while time runs (WARN 'brakes on'); with zero_effort the arm falls under gravity in the same 0.5 s.
-    After commands stop (a stalled controller) the watchdog brakes the moving arm where it is."""
+    After commands stop (a stalled controller) the watchdog brakes the moving arm where it is.
+    """
     q0 = np.array(RaptorModel.default().q_init)
     probe = Probe(ros)
     for action in ('brake', 'zero_effort'):
@@ -137,8 +171,14 @@ def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
             return [m for _, m in probe.states if stamp_s(m) >= since]
 
         def spin_plant_time(since: float, seconds: float, what: str) -> JointState:
-            ros.spin_until(lambda: len(run := this_run(since)) > 1 and stamp_s(run[-1]) - stamp_s(run[0]) > seconds,
-                           20, what)
+            ros.spin_until(
+                lambda: (
+                    len(run := this_run(since)) > 1
+                    and stamp_s(run[-1]) - stamp_s(run[0]) > seconds
+                ),
+                20,
+                what,
+            )
             return this_run(since)[-1]
 
         proc = start(ros, f'stale_action:={action}', 'watchdog_timeout:=0.1')
@@ -147,20 +187,41 @@ def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
         print(f'{action}: drift {drift:.3g} rad after 0.5 s without commands')
         if action == 'brake':
             assert drift == 0.0 and np.allclose(last.velocity, 0.0)
-            ros.spin_until(lambda: any(d[0] == WARN and 'no effort_cmd yet, brakes on' in d[1] for d in probe.diags),
-                           5, 'WARN brakes on')
+            ros.spin_until(
+                lambda: any(
+                    d[0] == WARN and 'no effort_cmd yet, brakes on' in d[1] for d in probe.diags
+                ),
+                5,
+                'WARN brakes on',
+            )
             # Zero-effort commands release the brakes: the arm moves; then the commands stop.
             probe.wait_subscribed()
-            probe.send_until([0.0] * 6, lambda: np.max(np.abs(np.array(this_run()[-1].position[:6]) - q0)) > 0.02,
-                             10, 'the arm moving once commands arrive')
+            probe.send_until(
+                [0.0] * 6,
+                lambda: np.max(np.abs(np.array(this_run()[-1].position[:6]) - q0)) > 0.02,
+                10,
+                'the arm moving once commands arrive',
+            )
             stalled = time.time()
-            braked = spin_plant_time(stalled + 0.1 + 0.3, 0.3, '0.3 s of joint_states after the watchdog')
+            braked = spin_plant_time(
+                stalled + 0.1 + 0.3, 0.3, '0.3 s of joint_states after the watchdog'
+            )
             held = this_run(stalled + 0.1 + 0.3)
             spread = np.max(np.ptp([m.position[:6] for m in held], axis=0))
             print(f'brake after a stall: {len(held)} states, position spread {spread:.3g} rad')
-            assert spread == 0.0 and np.allclose(braked.velocity, 0.0) and np.allclose(braked.effort, 0.0)
-            ros.spin_until(lambda: any(d[0] == WARN and 'watchdog: no valid effort_cmd, brakes on' in d[1]
-                                       for d in probe.diags), 5, 'WARN watchdog brakes on')
+            assert (
+                spread == 0.0
+                and np.allclose(braked.velocity, 0.0)
+                and np.allclose(braked.effort, 0.0)
+            )
+            ros.spin_until(
+                lambda: any(
+                    d[0] == WARN and 'watchdog: no valid effort_cmd, brakes on' in d[1]
+                    for d in probe.diags
+                ),
+                5,
+                'WARN watchdog brakes on',
+            )
         else:
             assert drift > 0.05  # falls: 0.5 s of gravity on the damped shoulder and elbow
         ros.stop(proc)
@@ -169,11 +230,14 @@ def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
 
 def test_lockstep_holds_the_start_back_until_enough_subscribers_are_matched(ros):
     """lockstep_wait_for_subscribers 2: with only the probe listening no state comes out; a
-    second subscription (a controller, a recorder) starts the t = 0 re-publishing."""
+    second subscription (a controller, a recorder) starts the t = 0 re-publishing.
+    """
     probe = Probe(ros)
     proc = start(ros, 'clock_mode:=lockstep', 'lockstep_wait_for_subscribers:=2')
     probe.wait_subscribed()
-    ros.spin_until(lambda: probe.pub.get_subscription_count() > 0 and probe.diags, 20, 'the plant up')
+    ros.spin_until(
+        lambda: probe.pub.get_subscription_count() > 0 and probe.diags, 20, 'the plant up'
+    )
     ros.spin_for(1.0)  # ten re-publish periods
     assert not probe.states, f'{len(probe.states)} states before the second subscriber'
     second = ros.node.create_subscription(JointState, f'{NS}/joint_states', lambda m: None, 10)
@@ -201,8 +265,14 @@ def test_lockstep_advances_exactly_one_control_period_per_command(ros):
         probe.clock.clear()
         probe.send(tau)
         want = k * 10_000_000  # control_period default 0.01 s
-        ros.spin_until(lambda: want in probe.clock and any(stamp_ns(m.header.stamp) == want for _, m in probe.states),
-                       5, f'joint_states and /clock after command {k}')
+        ros.spin_until(
+            lambda: (
+                want in probe.clock
+                and any(stamp_ns(m.header.stamp) == want for _, m in probe.states)
+            ),
+            5,
+            f'joint_states and /clock after command {k}',
+        )
         # Only the new time (and, racing the first command, the re-published t = 0) is seen.
         allowed = {want, 0} if k == 1 else {want}
         assert set(probe.clock) <= allowed
@@ -232,17 +302,27 @@ def test_lockstep_hydraulic_actuator_matches_the_batch_valve_model(ros, tmp_path
         probe.states.clear()
         probe.send(tau)
         want = k * 10_000_000
-        ros.spin_until(lambda: any(stamp_ns(m.header.stamp) == want for _, m in probe.states), 5,
-                       f'joint_states after command {k}')
+        ros.spin_until(
+            lambda: any(stamp_ns(m.header.stamp) == want for _, m in probe.states),
+            5,
+            f'joint_states after command {k}',
+        )
         msg = next(m for _, m in probe.states if stamp_ns(m.header.stamp) == want)
         batch.advance(tau, 0.01)
         ideal.advance(tau, 0.01)
-        np.testing.assert_allclose(msg.position[:6], batch.q, rtol=0, atol=1e-12)   # the jaw is the seventh
+        np.testing.assert_allclose(
+            msg.position[:6], batch.q, rtol=0, atol=1e-12
+        )  # the jaw is the seventh
         np.testing.assert_allclose(msg.effort[:6], batch.applied_effort, rtol=0, atol=1e-12)
     # The valves are not the torque source: lagged, damped by the flow limit.
     assert np.abs(batch.q - ideal.q).max() > 1e-3
-    ros.spin_until(lambda: any(v.get('actuator') == 'hydraulic' and 'relief_hits' in v for _, _, v in probe.diags),
-                   5, 'diagnostics with the hydraulic actuator')
+    ros.spin_until(
+        lambda: any(
+            v.get('actuator') == 'hydraulic' and 'relief_hits' in v for _, _, v in probe.diags
+        ),
+        5,
+        'diagnostics with the hydraulic actuator',
+    )
     bad_file = tmp_path / 'bad.yaml'
     bad_file.write_text('dead_band: 0.9\n')
     refused = start(ros, 'actuator:=hydraulic', f'hydraulics_file:={bad_file}')
@@ -261,16 +341,20 @@ def test_bad_parameters_are_refused(ros):
         assert reason in ros.log(proc)
 
 
-
 def test_jaw_opens_closes_stops_at_its_limits_and_when_the_command_goes_stale(ros):
     """gripper_cmd +1 opens the jaw at its speed up to the upper limit, -1 closes it down to the lower;
-    commands stop -> the jaw stops within gripper_timeout; NaN and out-of-range commands never move it."""
+    commands stop -> the jaw stops within gripper_timeout; NaN and out-of-range commands never move it.
+    """
     jaw = load_config().jaw
     probe = Probe(ros)
     grip = ros.node.create_publisher(Float64, f'{NS}/gripper_cmd', 10)
     start(ros, 'publish_rate:=100.0')
     probe.wait_subscribed()
-    ros.spin_until(lambda: grip.get_subscription_count() > 0 and probe.states, 20, 'sim_plant subscribing gripper_cmd')
+    ros.spin_until(
+        lambda: grip.get_subscription_count() > 0 and probe.states,
+        20,
+        'sim_plant subscribing gripper_cmd',
+    )
 
     def opening() -> float:
         m = probe.states[-1][1]
@@ -279,7 +363,9 @@ def test_jaw_opens_closes_stops_at_its_limits_and_when_the_command_goes_stale(ro
     def drive(u: float, predicate, timeout: float, what: str) -> None:
         end = time.monotonic() + timeout
         while not predicate():
-            assert time.monotonic() < end, f'timed out after {timeout} s waiting for {what}: opening {opening()}'
+            assert time.monotonic() < end, (
+                f'timed out after {timeout} s waiting for {what}: opening {opening()}'
+            )
             grip.publish(Float64(data=u))
             ros.spin_for(0.02)
 
@@ -291,27 +377,40 @@ def test_jaw_opens_closes_stops_at_its_limits_and_when_the_command_goes_stale(ro
     drive(1.0, lambda: opening() >= jaw.position_upper, 10, 'fully open')
     probe.states.clear()
     drive(1.0, lambda: len(probe.states) > 30, 5, 'held open')
-    assert max(m.position[6] for _, m in probe.states) == pytest.approx(jaw.position_upper)  # stops at its limit
+    assert max(m.position[6] for _, m in probe.states) == pytest.approx(
+        jaw.position_upper
+    )  # stops at its limit
     assert probe.states[-1][1].velocity[6] == 0.0
     drive(-1.0, lambda: opening() < 0.7 * jaw.position_upper, 10, 'closing')
     # Stale: no more commands -> the jaw stops within gripper_timeout (plus slack).
     stopped_sending = time.monotonic()
-    ros.spin_until(lambda: probe.states[-1][1].velocity[6] == 0.0 or opening() <= jaw.position_lower,
-                   3, 'the jaw stopping')
+    ros.spin_until(
+        lambda: probe.states[-1][1].velocity[6] == 0.0 or opening() <= jaw.position_lower,
+        3,
+        'the jaw stopping',
+    )
     ros.spin_for(0.3)
     probe.states.clear()
     ros.spin_until(lambda: len(probe.states) > 20, 5, 'joint_states while stale')
     still = [m.position[6] for _, m in probe.states]
-    assert max(still) - min(still) < 1e-9, f'the jaw moved on a stale command: {still[:3]}..{still[-3:]}'
+    assert max(still) - min(still) < 1e-9, (
+        f'the jaw moved on a stale command: {still[:3]}..{still[-3:]}'
+    )
     assert time.monotonic() - stopped_sending > 0.2
     # Bad commands: refused and counted, the jaw does not move.
     held = opening()
     for bad in (float('nan'), float('inf'), 1.5, -1e9):
         grip.publish(Float64(data=bad))
         ros.spin_for(0.02)
-    ros.spin_until(lambda: any(d[2].get('gripper_rejected_non_finite') == '2'
-                               and d[2].get('gripper_rejected_out_of_range') == '2' for d in probe.diags),
-                   5, 'gripper rejections on /diagnostics')
+    ros.spin_until(
+        lambda: any(
+            d[2].get('gripper_rejected_non_finite') == '2'
+            and d[2].get('gripper_rejected_out_of_range') == '2'
+            for d in probe.diags
+        ),
+        5,
+        'gripper rejections on /diagnostics',
+    )
     assert opening() == pytest.approx(held, abs=1e-12)
     drive(-1.0, lambda: opening() <= jaw.position_lower, 10, 'fully closed')
     probe.states.clear()

@@ -28,6 +28,7 @@ result then goes through the velocity and position limits again; if those would 
 bound, the incoming rates (already within every limit) are scaled down as a whole until
 every bound with b_k >= 0 holds (always possible) and every pair with b_k < 0 is held.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -69,8 +70,15 @@ def slowdown_factor(d: np.ndarray, margin: float, slowdown: float) -> np.ndarray
     return np.clip((d - margin) / (slowdown - margin), 0.0, 1.0)
 
 
-def approach_bounds(d: np.ndarray, closing: np.ndarray, dt: float, margin: float,
-                    slowdown: float, approach_speed: float, recover: bool = True) -> np.ndarray:
+def approach_bounds(
+    d: np.ndarray,
+    closing: np.ndarray,
+    dt: float,
+    margin: float,
+    slowdown: float,
+    approach_speed: float,
+    recover: bool = True,
+) -> np.ndarray:
     """b_k [m/s]: the largest closing speed allowed for each pair (module docstring).
 
     The margin is taken MARGIN_BUFFER further out. Inside it b_k < 0 (the step must open
@@ -84,9 +92,13 @@ def approach_bounds(d: np.ndarray, closing: np.ndarray, dt: float, margin: float
     for dk, ck in zip(d.tolist(), closing.tolist()):
         gap = dk - m
         if gap < 0.0:
-            out.append(-min(RECOVERY_SPEED, STEP_FRACTION * -gap / dt) if recover and dk > 0.0 else 0.0)
+            out.append(
+                -min(RECOVERY_SPEED, STEP_FRACTION * -gap / dt) if recover and dk > 0.0 else 0.0
+            )
         else:
-            out.append(min(min(gap / span, 1.0) * max(ck, approach_speed), STEP_FRACTION * gap / dt))
+            out.append(
+                min(min(gap / span, 1.0) * max(ck, approach_speed), STEP_FRACTION * gap / dt)
+            )
     return np.array(out)
 
 
@@ -160,8 +172,16 @@ class KeepOutStage:
     def __init__(self, keep_out: KeepOut) -> None:
         self.keep_out = keep_out
 
-    def bounds(self, q: np.ndarray, qd: np.ndarray, dt: float, margin: float, slowdown: float,
-               approach_speed: float, recover: bool = True) -> tuple[np.ndarray | None, np.ndarray | None, Clearance]:
+    def bounds(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        dt: float,
+        margin: float,
+        slowdown: float,
+        approach_speed: float,
+        recover: bool = True,
+    ) -> tuple[np.ndarray | None, np.ndarray | None, Clearance]:
         """A [m, nv], b [m] for the pairs within `slowdown` of q (None, None: no pair), and the step's Clearance."""
         query = self.keep_out.query(q, slowdown)
         clearance = Clearance(query.closest, len(query.near), False, query.pairs_read)
@@ -169,4 +189,8 @@ class KeepOutStage:
             return None, None, clearance
         A = self.keep_out.approach_rows(q, query.near)
         d = np.array([p.distance for p in query.near])
-        return A, approach_bounds(d, A @ qd, dt, margin, slowdown, approach_speed, recover), clearance
+        return (
+            A,
+            approach_bounds(d, A @ qd, dt, margin, slowdown, approach_speed, recover),
+            clearance,
+        )

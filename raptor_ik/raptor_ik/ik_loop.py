@@ -15,6 +15,7 @@ twist, ticks step them (`RateIK.step_joints`) instead of the twist. `drop_twist(
 component (m/s, rad/s; 0: never): then `revise(now)` recomputes the current period's step with it
 at once, from the state before that step, instead of waiting for the next tick.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,16 +31,28 @@ MAX_CATCH_UP = 0.1
 class IKLoop:
     """One dls_ik loop: its RateIK, the latest twist and the timing of its ticks."""
 
-    def __init__(self, ik: RateIK | None, rate: float, twist_timeout: float, resync_threshold: float,
-                 revise_twist: float = 0.0) -> None:
+    def __init__(
+        self,
+        ik: RateIK | None,
+        rate: float,
+        twist_timeout: float,
+        resync_threshold: float,
+        revise_twist: float = 0.0,
+    ) -> None:
         """rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s];
-        `ik` may be set later (the first joint state): until then ticks give no step."""
+        `ik` may be set later (the first joint state): until then ticks give no step.
+        """
         self.ik = ik
         self.rate = float(rate)
         self.twist_timeout = float(twist_timeout)
         self.resync_threshold = float(resync_threshold)
         self.revise_twist = float(revise_twist)
-        self.counts = {'catch_up_steps': 0, 'dropped_time_ms': 0, 'resyncs_automatic': 0, 'revised_setpoints': 0}
+        self.counts = {
+            'catch_up_steps': 0,
+            'dropped_time_ms': 0,
+            'resyncs_automatic': 0,
+            'revised_setpoints': 0,
+        }
         self._twist: np.ndarray | None = None
         self._frame = BASE_FRAME
         self._twist_time = -math.inf
@@ -53,8 +66,12 @@ class IKLoop:
     def set_twist(self, twist: np.ndarray, frame: str, now: float) -> bool:
         """Take a twist received at now [s]; whether it changes the current step enough to revise it."""
         self._twist, self._frame, self._twist_time = twist, frame, now
-        if (not self.revise_twist > 0.0 or self.ik is None or self._last_tick is None
-                or now - self._last_tick >= 1.0 / self.rate):
+        if (
+            not self.revise_twist > 0.0
+            or self.ik is None
+            or self._last_tick is None
+            or now - self._last_tick >= 1.0 / self.rate
+        ):
             return False
         before = np.zeros(6) if self._used is None else self._used
         change = float(np.max(np.abs(twist - before)))
@@ -67,7 +84,11 @@ class IKLoop:
         self._jog, self._jog_time = rates, now
 
     def _fresh_jog(self, now: float) -> np.ndarray | None:
-        if self._jog is None or now - self._jog_time > self.twist_timeout or self._jog_time < self._twist_time:
+        if (
+            self._jog is None
+            or now - self._jog_time > self.twist_timeout
+            or self._jog_time < self._twist_time
+        ):
             return None
         return self._jog
 
@@ -102,7 +123,11 @@ class IKLoop:
         twist, jog = self._fresh_twist(now), self._fresh_jog(now)
         n = max(1, math.ceil(dt / period - 1e-9))
         for _ in range(n):
-            step = self.ik.step_joints(dt / n, jog) if jog is not None else self.ik.step(dt / n, twist, self._frame)
+            step = (
+                self.ik.step_joints(dt / n, jog)
+                if jog is not None
+                else self.ik.step(dt / n, twist, self._frame)
+            )
         if jog is not None:
             twist = None  # a twist arriving now revises from a step without one
         self.counts['catch_up_steps'] += n - 1
@@ -112,7 +137,8 @@ class IKLoop:
 
     def revise(self, now: float) -> tuple[IKStep, float]:
         """The current period's step again with the newest twist, and the time [s] left until that
-        period ends (when the revised setpoint is to be reached)."""
+        period ends (when the revised setpoint is to be reached).
+        """
         twist = self._fresh_twist(now)
         step = self.ik.revise(self._last_dt, twist, self._frame)
         self._used, self._used_frame = twist, self._frame

@@ -11,11 +11,12 @@ Singular: constant twists that stretch the arm straight (q3 -> 0, beyond reach)
 and roll the wrist across q5 = 0; the plain inverse against the limited solvers.
 Writes <out>/thesis_metrics.json, singular_metrics.json and one PNG per run.
 """
+
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import dataclass, replace
+import json
 from pathlib import Path
 
 import numpy as np
@@ -27,8 +28,14 @@ from raptor_ik.rate_ik import RateIK, RateIKConfig
 #: Open loop, no limits stage: the thesis scheme of figure 4.2.
 _OPEN = RateIKConfig(closed_loop=False, apply_limits=False)
 #: The closed-loop run of the thesis scenario: DLS 0.01, K = 200/s (K dt = 0.2 at 1 kHz), limits on.
-CLIK_CONFIG = RateIKConfig(method='dls', damping=0.01, closed_loop=True, apply_limits=True,
-                           position_gain=200.0, orientation_gain=200.0)
+CLIK_CONFIG = RateIKConfig(
+    method='dls',
+    damping=0.01,
+    closed_loop=True,
+    apply_limits=True,
+    position_gain=200.0,
+    orientation_gain=200.0,
+)
 #: Joint-3 offset [rad] of the `inverse_offset` run: qinit itself is singular (arm stretched).
 INVERSE_OFFSET = -0.01
 
@@ -55,7 +62,8 @@ SINGULAR_RUNS: dict[str, RateIKConfig] = {
 @dataclass
 class Run:
     """One IK run sampled at t [s] (N): commanded joints q [N, 6] at t, rates qd and
-    accelerations qdd [N, 6] applied over [t_k, t_k + dt], desired and FK poses, errors."""
+    accelerations qdd [N, 6] applied over [t_k, t_k + dt], desired and FK poses, errors.
+    """
 
     name: str
     t: np.ndarray
@@ -72,8 +80,9 @@ class Run:
     reasons: dict[str, int]
 
 
-def desired_path(p0: np.ndarray, R0: np.ndarray, twists: np.ndarray,
-                 dt: float) -> tuple[np.ndarray, np.ndarray]:
+def desired_path(
+    p0: np.ndarray, R0: np.ndarray, twists: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Integrate base-frame twists [N, 6] from (p0, R0): positions [N, 3] and rotations [N, 3, 3] at t_k."""
     n = len(twists)
     p, R = np.empty((n, 3)), np.empty((n, 3, 3))
@@ -84,8 +93,14 @@ def desired_path(p0: np.ndarray, R0: np.ndarray, twists: np.ndarray,
     return p, R
 
 
-def run_ik(model: RaptorModel, name: str, config: RateIKConfig, q0: np.ndarray,
-           t: np.ndarray, twists: np.ndarray) -> Run:
+def run_ik(
+    model: RaptorModel,
+    name: str,
+    config: RateIKConfig,
+    q0: np.ndarray,
+    t: np.ndarray,
+    twists: np.ndarray,
+) -> Run:
     """Drive `RateIK(config)` from q0 with the twists sampled at t (uniform dt)."""
     dt = float(t[1] - t[0])
     ik = RateIK(model, config, q0=q0)
@@ -115,14 +130,16 @@ def run_metrics(model: RaptorModel, run: Run) -> dict:
     inside = bool(np.all((run.q >= model.lower - 1e-12) & (run.q <= model.upper + 1e-12)))
     return {
         'max_position_error_m': float(run.position_error.max()),
-        'rms_position_error_m': float(np.sqrt(np.mean(run.position_error ** 2))),
+        'rms_position_error_m': float(np.sqrt(np.mean(run.position_error**2))),
         'max_orientation_error_rad': float(run.orientation_error.max()),
-        'rms_orientation_error_rad': float(np.sqrt(np.mean(run.orientation_error ** 2))),
+        'rms_orientation_error_rad': float(np.sqrt(np.mean(run.orientation_error**2))),
         'max_joint_rate_rad_s': float(np.abs(run.qd).max()),
         'max_joint_rate_over_limit': float(rate_ratio.max()),
         'joint_rates_within_limits': bool(rate_ratio.max() <= 1.0 + 1e-9),
         'positions_within_limits': inside,
-        'max_condition_number': float(np.nanmax(np.where(np.isfinite(run.condition), run.condition, np.nan))),
+        'max_condition_number': float(
+            np.nanmax(np.where(np.isfinite(run.condition), run.condition, np.nan))
+        ),
         'final_q': [float(v) for v in run.q[-1]],
         'reasons': run.reasons,
     }
@@ -131,6 +148,7 @@ def run_metrics(model: RaptorModel, run: Run) -> dict:
 def thesis_twists(dt: float) -> tuple[np.ndarray, np.ndarray]:
     """t [N] and shaped twists [N, 6] of the `thesis` joystick profile (raptor_teleop)."""
     from raptor_teleop.joystick_sim import load_profile, shaped_twists
+
     return shaped_twists(load_profile('thesis'), dt)
 
 
@@ -148,8 +166,9 @@ def thesis_runs(model: RaptorModel, dt: float = 1e-3, names=None, progress=None)
     return runs
 
 
-def thesis_trajectory(model: RaptorModel | None = None,
-                      dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def thesis_trajectory(
+    model: RaptorModel | None = None, dt: float = 1e-3
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """t [s], q [rad], qd [rad/s], qdd [rad/s^2] of the thesis CLIK/DLS-0.01 run (qinit -> qfinal)."""
     model = model or RaptorModel.default()
     run = thesis_runs(model, dt, names=['clik'])['clik']
@@ -160,16 +179,24 @@ def thesis_trajectory(model: RaptorModel | None = None,
 SINGULAR_CASES: dict[str, tuple[np.ndarray, np.ndarray, float]] = {
     # Flange pushed outwards along base x at 0.1 m/s from a bent elbow: the arm
     # stretches (q3 -> 0) and the command then leaves the workspace.
-    'stretch': (np.array([0.0, 0.2, -0.6, 0.4, -1.5707963267948966, 0.0]),
-                np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]), 4.0),
+    'stretch': (
+        np.array([0.0, 0.2, -0.6, 0.4, -1.5707963267948966, 0.0]),
+        np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        4.0,
+    ),
     # Tool rotated about base z at -0.3 rad/s from q5 = -0.3: the plain solution
     # drives q5 through 0 (joint 4 and 6 axes aligned, wrist singularity).
-    'wrist': (np.array([0.0, 0.3, -0.9, 0.6, -0.3, 0.0]),
-              np.array([0.0, 0.0, 0.0, 0.0, 0.0, -0.3]), 3.0),
+    'wrist': (
+        np.array([0.0, 0.3, -0.9, 0.6, -0.3, 0.0]),
+        np.array([0.0, 0.0, 0.0, 0.0, 0.0, -0.3]),
+        3.0,
+    ),
 }
 
 
-def singular_runs(model: RaptorModel, dt: float = 1e-3, progress=None) -> dict[str, dict[str, Run]]:
+def singular_runs(
+    model: RaptorModel, dt: float = 1e-3, progress=None
+) -> dict[str, dict[str, Run]]:
     """Every SINGULAR_RUNS method on every SINGULAR_CASES case."""
     out: dict[str, dict[str, Run]] = {}
     for case, (q0, twist, duration) in SINGULAR_CASES.items():
@@ -188,8 +215,10 @@ def singular_runs(model: RaptorModel, dt: float = 1e-3, progress=None) -> dict[s
 def plot_run(run: Run, path: Path) -> None:
     """Desired path vs FK of the IK joints: x, y, z [m] and ZYX Euler angles [rad] (figs 7.7-7.9)."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
     ang_d = np.unwrap(np.array([euler_zyx(r) for r in run.R_desired]), axis=0)
     ang = np.unwrap(np.array([euler_zyx(r) for r in run.R]), axis=0)
     fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
@@ -205,9 +234,11 @@ def plot_run(run: Run, path: Path) -> None:
     axes[0, 0].legend(loc='best', fontsize=8)
     axes[2, 0].set_xlabel('t [s]')
     axes[2, 1].set_xlabel('t [s]')
-    fig.suptitle(f'{run.name}: max position error {run.position_error.max():.3g} m, '
-                 f'max orientation error {run.orientation_error.max():.3g} rad, '
-                 f'max |qd| {np.abs(run.qd).max():.3g} rad/s')
+    fig.suptitle(
+        f'{run.name}: max position error {run.position_error.max():.3g} m, '
+        f'max orientation error {run.orientation_error.max():.3g} rad, '
+        f'max |qd| {np.abs(run.qd).max():.3g} rad/s'
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -216,9 +247,13 @@ def plot_run(run: Run, path: Path) -> None:
 def plot_singular(model: RaptorModel, case: str, runs: dict[str, Run], path: Path) -> None:
     """Joint rates relative to their limits and the condition number, per method."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(len(runs), 2, figsize=(11, 2.6 * len(runs)), sharex=True, squeeze=False)
+
+    fig, axes = plt.subplots(
+        len(runs), 2, figsize=(11, 2.6 * len(runs)), sharex=True, squeeze=False
+    )
     for row, (name, run) in enumerate(runs.items()):
         ratio = np.abs(run.qd) / model.velocity_limit
         ax = axes[row, 0]
@@ -232,7 +267,9 @@ def plot_singular(model: RaptorModel, case: str, runs: dict[str, Run], path: Pat
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel('t [s]')
     axes[-1, 1].set_xlabel('t [s]')
-    fig.suptitle(f'singular scenario "{case}": joint rates (limit = red line) and condition number')
+    fig.suptitle(
+        f'singular scenario "{case}": joint rates (limit = red line) and condition number'
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -247,20 +284,40 @@ def write_outputs(model: RaptorModel, out: Path, dt: float) -> dict:
         plot_run(run, out / f'thesis_{name}.png')
     ordering = sorted(thesis, key=lambda n: thesis[n]['max_position_error_m'])
     with open(out / 'thesis_metrics.json', 'w', encoding='utf-8') as f:
-        json.dump({'dt_s': dt, 'profile': 'thesis', 'q_init': list(map(float, model.q_init)),
-                   'inverse_offset_q3_rad': INVERSE_OFFSET,
-                   'ordering_by_max_position_error': ordering, 'methods': thesis}, f, indent=2)
+        json.dump(
+            {
+                'dt_s': dt,
+                'profile': 'thesis',
+                'q_init': list(map(float, model.q_init)),
+                'inverse_offset_q3_rad': INVERSE_OFFSET,
+                'ordering_by_max_position_error': ordering,
+                'methods': thesis,
+            },
+            f,
+            indent=2,
+        )
     singular = singular_runs(model, dt, progress=print)
-    sing = {case: {name: run_metrics(model, run) for name, run in case_runs.items()}
-            for case, case_runs in singular.items()}
+    sing = {
+        case: {name: run_metrics(model, run) for name, run in case_runs.items()}
+        for case, case_runs in singular.items()
+    }
     for case, case_runs in singular.items():
         plot_singular(model, case, case_runs, out / f'singular_{case}.png')
         for name, run in case_runs.items():
             plot_run(run, out / f'singular_{case}_{name}.png')
     with open(out / 'singular_metrics.json', 'w', encoding='utf-8') as f:
-        json.dump({'dt_s': dt, 'cases': {c: {'q0': list(map(float, q0)), 'twist': list(map(float, tw)),
-                                             'duration_s': d} for c, (q0, tw, d) in SINGULAR_CASES.items()},
-                   'results': sing}, f, indent=2)
+        json.dump(
+            {
+                'dt_s': dt,
+                'cases': {
+                    c: {'q0': list(map(float, q0)), 'twist': list(map(float, tw)), 'duration_s': d}
+                    for c, (q0, tw, d) in SINGULAR_CASES.items()
+                },
+                'results': sing,
+            },
+            f,
+            indent=2,
+        )
     return {'thesis': thesis, 'singular': sing}
 
 
@@ -272,8 +329,10 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     metrics = write_outputs(RaptorModel.default(), args.out, args.dt)
     for name, m in metrics['thesis'].items():
-        print(f'{name:15s} max pos {m["max_position_error_m"]:.3e} m  rms {m["rms_position_error_m"]:.3e} m  '
-              f'max ori {m["max_orientation_error_rad"]:.3e} rad  max |qd| {m["max_joint_rate_rad_s"]:.3g}')
+        print(
+            f'{name:15s} max pos {m["max_position_error_m"]:.3e} m  rms {m["rms_position_error_m"]:.3e} m  '
+            f'max ori {m["max_orientation_error_rad"]:.3e} rad  max |qd| {m["max_joint_rate_rad_s"]:.3g}'
+        )
     print(f'wrote {args.out}')
 
 

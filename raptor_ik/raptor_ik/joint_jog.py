@@ -4,6 +4,7 @@ A jog names one or more arm joints and gives each a rate [rad/s]; the joints it 
 get 0. Refused, with the reason: an unknown or repeated name, a velocity count that is not the
 name count, NaN/Inf, or a rate beyond the joint's velocity limit.
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -11,8 +12,12 @@ from typing import Sequence
 import numpy as np
 
 
-def jog_rates(joint_names: Sequence[str], names: Sequence[str], velocities: Sequence[float],
-              limit: np.ndarray) -> np.ndarray:
+def jog_rates(
+    joint_names: Sequence[str],
+    names: Sequence[str],
+    velocities: Sequence[float],
+    limit: np.ndarray,
+) -> np.ndarray:
     """Rates [rad/s] in the order of `joint_names`; ValueError naming the problem."""
     v = np.asarray(velocities, dtype=float)
     if not names or v.ndim != 1 or len(v) != len(names):
@@ -28,6 +33,8 @@ def jog_rates(joint_names: Sequence[str], names: Sequence[str], velocities: Sequ
     for n, rate in zip(names, v):
         i = list(joint_names).index(n)
         if abs(rate) > limit[i]:
-            raise ValueError(f'joint_jog: {n} at {rate} rad/s is beyond its velocity limit {limit[i]} rad/s')
+            raise ValueError(
+                f'joint_jog: {n} at {rate} rad/s is beyond its velocity limit {limit[i]} rad/s'
+            )
         out[i] = rate
     return out

@@ -22,10 +22,11 @@ minus a Lipschitz bound of the joint motion since (no point of a link moves furt
 `lever` m per rad of any joint, over the 1-norm path length of the queried configurations).
 Units: m, rad; every frame is raptor_base.
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -46,7 +47,9 @@ VOLUME_FIELDS: dict[str, tuple[str, ...]] = {
     'half_space': (),
 }
 VOLUME_TYPES = tuple(VOLUME_FIELDS)
-_ENTRY_FIELDS = {'name', 'type', 'frame', 'pose'} | {f for fs in VOLUME_FIELDS.values() for f in fs}
+_ENTRY_FIELDS = {'name', 'type', 'frame', 'pose'} | {
+    f for fs in VOLUME_FIELDS.values() for f in fs
+}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Non-adjacent link pairs left out of the self-collision check. Link 4 (0.121 m) is
 #: shorter than the 0.127 m section, so the boxes of link 3 and link 5 are 0.121 m apart
@@ -101,7 +104,9 @@ def _number(where: str, field: str, value: Any, positive: bool = False) -> float
     return float(value)
 
 
-def _triple(where: str, field: str, value: Any, positive: bool = False) -> tuple[float, float, float]:
+def _triple(
+    where: str, field: str, value: Any, positive: bool = False
+) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise KeepOutError(f'{where}: {field}: expected a list of 3 numbers, got {value!r}')
     return tuple(_number(where, f'{field}[{i}]', v, positive) for i, v in enumerate(value))
@@ -111,7 +116,9 @@ def parse_volume(index: int, entry: Any, reserved: Sequence[str] = ()) -> Volume
     """The Volume of entry `keep_out[index]`; KeepOutError names the entry and the field."""
     where = f'keep_out[{index}]'
     if not isinstance(entry, dict):
-        raise KeepOutError(f'{where}: expected a mapping with name, type, frame, pose, got {entry!r}')
+        raise KeepOutError(
+            f'{where}: expected a mapping with name, type, frame, pose, got {entry!r}'
+        )
     name = entry.get('name')
     if not isinstance(name, str) or not name.strip():
         raise KeepOutError(f'{where}: name: expected a non-empty string, got {name!r}')
@@ -120,16 +127,22 @@ def parse_volume(index: int, entry: Any, reserved: Sequence[str] = ()) -> Volume
         raise KeepOutError(f'{where}: name: {name!r} is the name of an arm link')
     unknown = sorted(set(entry) - _ENTRY_FIELDS)
     if unknown:
-        raise KeepOutError(f'{where}: {unknown[0]}: unknown field (known: {", ".join(sorted(_ENTRY_FIELDS))})')
+        raise KeepOutError(
+            f'{where}: {unknown[0]}: unknown field (known: {", ".join(sorted(_ENTRY_FIELDS))})'
+        )
     kind = entry.get('type')
     if kind not in VOLUME_FIELDS:
         raise KeepOutError(f'{where}: type: {kind!r} is not one of {", ".join(VOLUME_TYPES)}')
     frame = entry.get('frame', BASE_FRAME)
     if frame != BASE_FRAME:
-        raise KeepOutError(f'{where}: frame: {frame!r} is not supported (volumes are fixed to {BASE_FRAME})')
+        raise KeepOutError(
+            f'{where}: frame: {frame!r} is not supported (volumes are fixed to {BASE_FRAME})'
+        )
     pose = entry.get('pose')
     if not isinstance(pose, dict):
-        raise KeepOutError(f'{where}: pose: expected a mapping {{xyz: [x, y, z], rpy: [r, p, y]}}, got {pose!r}')
+        raise KeepOutError(
+            f'{where}: pose: expected a mapping {{xyz: [x, y, z], rpy: [r, p, y]}}, got {pose!r}'
+        )
     extra = sorted(set(pose) - {'xyz', 'rpy'})
     if extra:
         raise KeepOutError(f'{where}: pose.{extra[0]}: unknown field (known: xyz, rpy)')
@@ -140,20 +153,30 @@ def parse_volume(index: int, entry: Any, reserved: Sequence[str] = ()) -> Volume
     wanted = VOLUME_FIELDS[kind]
     for field in ('size', 'radius', 'length'):
         if field in entry and field not in wanted:
-            raise KeepOutError(f'{where}: {field}: a {kind} has no {field}'
-                               + (f' (it takes {", ".join(wanted)})' if wanted else ''))
+            raise KeepOutError(
+                f'{where}: {field}: a {kind} has no {field}'
+                + (f' (it takes {", ".join(wanted)})' if wanted else '')
+            )
         if field in wanted and field not in entry:
             raise KeepOutError(f'{where}: {field}: missing (a {kind} needs {", ".join(wanted)})')
-    return Volume(name=name, type=kind, xyz=xyz, rpy=rpy, frame=frame,
-                  size=_triple(where, 'size', entry['size'], positive=True) if 'size' in wanted else None,
-                  radius=_number(where, 'radius', entry['radius'], True) if 'radius' in wanted else None,
-                  length=_number(where, 'length', entry['length'], True) if 'length' in wanted else None)
+    return Volume(
+        name=name,
+        type=kind,
+        xyz=xyz,
+        rpy=rpy,
+        frame=frame,
+        size=_triple(where, 'size', entry['size'], positive=True) if 'size' in wanted else None,
+        radius=_number(where, 'radius', entry['radius'], True) if 'radius' in wanted else None,
+        length=_number(where, 'length', entry['length'], True) if 'length' in wanted else None,
+    )
 
 
 def parse_keep_out(data: Any, reserved: Sequence[str] = ()) -> tuple[Volume, ...]:
     """The volumes of a loaded keep-out document (a mapping with the list `keep_out`)."""
     if not isinstance(data, dict) or 'keep_out' not in data:
-        raise KeepOutError('expected a mapping with the top-level key keep_out (a list of volumes)')
+        raise KeepOutError(
+            'expected a mapping with the top-level key keep_out (a list of volumes)'
+        )
     unknown = sorted(set(data) - {'keep_out'})
     if unknown:
         raise KeepOutError(f'{unknown[0]}: unknown top-level key (known: keep_out)')
@@ -170,7 +193,9 @@ def parse_keep_out(data: Any, reserved: Sequence[str] = ()) -> tuple[Volume, ...
     return tuple(volumes)
 
 
-def load_keep_out(path: str | Path | None = None, reserved: Sequence[str] = ()) -> tuple[Volume, ...]:
+def load_keep_out(
+    path: str | Path | None = None, reserved: Sequence[str] = ()
+) -> tuple[Volume, ...]:
     """The volumes of a keep-out YAML (default: `default_keep_out_file()`).
 
     KeepOutError (a ValueError) starts with the file name and names the entry and the field.
@@ -220,16 +245,24 @@ class Query:
 class KeepOut:
     """The arm's links and the keep-out volumes as one GeometryModel, with distance queries."""
 
-    def __init__(self, model: RaptorModel, volumes: Sequence[Volume] = (),
-                 self_collision: bool = True,
-                 exempt: Sequence[tuple[str, str]] = EXEMPT_SELF_PAIRS) -> None:
+    def __init__(
+        self,
+        model: RaptorModel,
+        volumes: Sequence[Volume] = (),
+        self_collision: bool = True,
+        exempt: Sequence[tuple[str, str]] = EXEMPT_SELF_PAIRS,
+    ) -> None:
         self.model = model.model
         self.data = self.model.createData()
         self.volumes = tuple(volumes)
         cfg = model.cfg
-        gm = pin.buildGeomFromUrdfString(self.model, urdf_from_config(cfg, jaw=False),
-                                          pin.GeometryType.COLLISION)
-        names = [g.name.rsplit('_', 1)[0] if g.name.endswith('_0') else g.name for g in gm.geometryObjects]
+        gm = pin.buildGeomFromUrdfString(
+            self.model, urdf_from_config(cfg, jaw=False), pin.GeometryType.COLLISION
+        )
+        names = [
+            g.name.rsplit('_', 1)[0] if g.name.endswith('_0') else g.name
+            for g in gm.geometryObjects
+        ]
         tool = self._tool_box(model)
         if tool is not None:
             gm.addGeometryObject(tool)
@@ -245,8 +278,12 @@ class KeepOut:
         pairs = [(i, k) for i in range(n_links) for k in range(n_links, len(names))]
         if self_collision:
             skip = {frozenset(p) for p in exempt}
-            pairs += [(i, j) for i in range(n_links) for j in range(i + 1, n_links)
-                      if abs(joints[i] - joints[j]) >= 2 and frozenset((names[i], names[j])) not in skip]
+            pairs += [
+                (i, j)
+                for i in range(n_links)
+                for j in range(i + 1, n_links)
+                if abs(joints[i] - joints[j]) >= 2 and frozenset((names[i], names[j])) not in skip
+            ]
         pairs.sort()
         for i, j in pairs:
             gm.addCollisionPair(pin.CollisionPair(i, j))
@@ -264,7 +301,7 @@ class KeepOut:
         self._lever_list = self._pair_lever.tolist()
         # key_k = d_k + lever_k * path at pair k's last computation: its bound is key_k - lever_k * path.
         self._key = np.full(len(pairs), -np.inf)
-        self._path = 0.0                  # joint path length (1-norm) of the queried configurations [rad]
+        self._path = 0.0  # joint path length (1-norm) of the queried configurations [rad]
         self._q_prev: list[float] | None = None
 
     def _lever(self, gm: pin.GeometryModel, n_links: int) -> float:
@@ -274,13 +311,19 @@ class KeepOut:
         + (its own distance from joint k's origin) from any joint origin before it.
         """
         md = self.model
-        offsets = [float(np.linalg.norm(md.jointPlacements[j].translation)) for j in range(md.njoints)]
+        offsets = [
+            float(np.linalg.norm(md.jointPlacements[j].translation)) for j in range(md.njoints)
+        ]
         lever = 0.0
         for g in list(gm.geometryObjects)[:n_links]:
             half = np.array(g.geometry.halfSide)
             corners = np.array(np.meshgrid(*[[-h, h] for h in half])).reshape(3, -1).T
-            reach = float(np.linalg.norm(corners @ g.placement.rotation.T + g.placement.translation, axis=1).max())
-            lever = max(lever, sum(offsets[2:g.parentJoint + 1]) + reach)
+            reach = float(
+                np.linalg.norm(
+                    corners @ g.placement.rotation.T + g.placement.translation, axis=1
+                ).max()
+            )
+            lever = max(lever, sum(offsets[2 : g.parentJoint + 1]) + reach)
         return lever
 
     @staticmethod
@@ -289,14 +332,15 @@ class KeepOut:
         link = model.cfg.links[-1]
         if link.long_axis != 'z':
             return None
-        end = link.com[2] + link.length / 2.0   # flange-side end of link 6's box, on the flange z
+        end = link.com[2] + link.length / 2.0  # flange-side end of link 6's box, on the flange z
         if end >= 0.0:
             return None
         frame = model.model.frames[model.tool_id]
         b, c = model.cfg.box_cross_section
         placement = frame.placement * pin.SE3(np.eye(3), np.array([0.0, 0.0, end / 2.0]))
-        return pin.GeometryObject(TOOL_FRAME, frame.parentJoint, model.tool_id, placement,
-                                  coal.Box(b, c, -end))
+        return pin.GeometryObject(
+            TOOL_FRAME, frame.parentJoint, model.tool_id, placement, coal.Box(b, c, -end)
+        )
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Signed distance [m] of every pair (in `pairs` order) at q [rad], each one computed."""
@@ -329,7 +373,9 @@ class KeepOut:
         n = len(self.pairs)
         if not n:
             return Query(None, [], 0)
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, self.geometry_data, q)
+        pin.updateGeometryPlacements(
+            self.model, self.data, self.geometry_model, self.geometry_data, q
+        )
         self._note(q)
         path = self._path
         # bound_k = d_k(last computed) - lever_k (path - path then) = key_k - lever_k path
@@ -355,15 +401,32 @@ class KeepOut:
             closest = next(p for p in near if p.distance == best)
         else:
             i, j = self.pairs[best_k]
-            closest = Proximity(self.names[i], self.names[j], best, None, None, None, self.joints[i], self.joints[j])
+            closest = Proximity(
+                self.names[i],
+                self.names[j],
+                best,
+                None,
+                None,
+                None,
+                self.joints[i],
+                self.joints[j],
+            )
         return Query(closest, near, count)
 
     def _proximity(self, k: int, r, d: float) -> Proximity:
         i, j = self.pairs[k]
         # coal's normal: a unit vector from the first object towards the second, a view of the
         # result (copied: the next computation of the pair overwrites it); the points are copies.
-        return Proximity(self.names[i], self.names[j], float(d), r.getNearestPoint1(), r.getNearestPoint2(),
-                         np.array(r.normal), self.joints[i], self.joints[j])
+        return Proximity(
+            self.names[i],
+            self.names[j],
+            float(d),
+            r.getNearestPoint1(),
+            r.getNearestPoint2(),
+            np.array(r.normal),
+            self.joints[i],
+            self.joints[j],
+        )
 
     def approach_rows(self, q: np.ndarray, near: Sequence[Proximity]) -> np.ndarray:
         """A [len(near), nv]: A[k] qd = closing speed [m/s] of pair k along its normal at q.
@@ -383,10 +446,10 @@ class KeepOut:
         for k, p in enumerate(near):
             n = p.normal
             row = n @ lin + _cross(p.point_a, n) @ ang
-            row[p.joint_a:] = 0.0
+            row[p.joint_a :] = 0.0
             if p.joint_b:
                 other = n @ lin + _cross(p.point_b, n) @ ang
-                other[p.joint_b:] = 0.0
+                other[p.joint_b :] = 0.0
                 row -= other
             rows[k] = row
         return rows

@@ -11,6 +11,7 @@
   `keep_out_clearance` (`ClearancePublisher`: every step while the keep-out stage acts, at
   once on a change of level, at 10 Hz otherwise; raptor_report plots `distance` over time).
 """
+
 from __future__ import annotations
 
 import time
@@ -18,12 +19,11 @@ from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+import pinocchio as pin
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-import pinocchio as pin
-
-from raptor_description.ros import ERROR, OK, WARN, diagnostic_status, lean_publisher
+from raptor_description.ros import diagnostic_status, ERROR, lean_publisher, OK, WARN
 from raptor_ik.avoidance import Clearance
 from raptor_ik.keep_out import Volume
 
@@ -38,13 +38,17 @@ def _pose(volume: Volume, offset_z: float = 0.0) -> Pose:
     m = volume.placement()
     p = m.translation + m.rotation[:, 2] * offset_z
     x, y, z, w = pin.Quaternion(m.rotation).coeffs()
-    return Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)))
+    return Pose(
+        position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+        orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w)),
+    )
 
 
 def volume_marker(volume: Volume, marker_id: int, frame: str) -> Marker:
     """The shape marker of one volume (ns `keep_out`)."""
-    m = Marker(ns='keep_out', id=marker_id, action=Marker.ADD, frame_locked=True, color=VOLUME_COLOUR)
+    m = Marker(
+        ns='keep_out', id=marker_id, action=Marker.ADD, frame_locked=True, color=VOLUME_COLOUR
+    )
     m.header.frame_id = frame
     if volume.type == 'box':
         m.type, m.pose = Marker.CUBE, _pose(volume)
@@ -66,8 +70,16 @@ def volume_markers(volumes: Sequence[Volume]) -> MarkerArray:
     markers = []
     for i, v in enumerate(volumes):
         shape = volume_marker(v, i, v.frame)
-        label = Marker(ns='keep_out_labels', id=i, type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
-                       frame_locked=True, text=v.name, color=LABEL_COLOUR, scale=Vector3(z=0.06))
+        label = Marker(
+            ns='keep_out_labels',
+            id=i,
+            type=Marker.TEXT_VIEW_FACING,
+            action=Marker.ADD,
+            frame_locked=True,
+            text=v.name,
+            color=LABEL_COLOUR,
+            scale=Vector3(z=0.06),
+        )
         label.header.frame_id = v.frame
         label.pose = _pose(v)
         markers += [shape, label]
@@ -81,20 +93,28 @@ def clearance_level(distance: float, margin: float, slowdown: float) -> int:
     return WARN if distance < slowdown else OK
 
 
-def clearance_array(name: str, clearance: Clearance, margin: float, slowdown: float,
-                    stamp) -> DiagnosticArray:
+def clearance_array(
+    name: str, clearance: Clearance, margin: float, slowdown: float, stamp
+) -> DiagnosticArray:
     """The keep-out state of one step (module docstring); `stamp` a builtin_interfaces/Time."""
     c = clearance.closest
-    values = {'link': c.name_a if c else '', 'obstacle': c.name_b if c else '',
-              'distance': f'{c.distance:.6f}' if c else 'inf',
-              'safety_margin': f'{margin:g}', 'slowdown_distance': f'{slowdown:g}',
-              'pairs_within_slowdown': clearance.near, 'limited': str(clearance.limited).lower(),
-              'pairs_computed': clearance.pairs_read}
+    values = {
+        'link': c.name_a if c else '',
+        'obstacle': c.name_b if c else '',
+        'distance': f'{c.distance:.6f}' if c else 'inf',
+        'safety_margin': f'{margin:g}',
+        'slowdown_distance': f'{slowdown:g}',
+        'pairs_within_slowdown': clearance.near,
+        'limited': str(clearance.limited).lower(),
+        'pairs_computed': clearance.pairs_read,
+    }
     if c is None:
         level, message = OK, 'no collision pairs'
     else:
         level = clearance_level(c.distance, margin, slowdown)
-        message = f'closest {c.name_a} - {c.name_b} {c.distance:.3f} m' + (' (slowed)' if clearance.limited else '')
+        message = f'closest {c.name_a} - {c.name_b} {c.distance:.3f} m' + (
+            ' (slowed)' if clearance.limited else ''
+        )
     msg = DiagnosticArray(status=[diagnostic_status(name, 'kraft_raptor', level, message, values)])
     msg.header.stamp = stamp
     msg.header.frame_id = 'raptor_base'
@@ -128,6 +148,9 @@ class ClearancePublisher:
         if not clearance.limited and level == self._level and now - self._last < self._idle_period:
             return False
         self._last, self._level = now, level
-        self._pub.publish(clearance_array(self._name, clearance, margin, slowdown,
-                                          self._node.get_clock().now().to_msg()))
+        self._pub.publish(
+            clearance_array(
+                self._name, clearance, margin, slowdown, self._node.get_clock().now().to_msg()
+            )
+        )
         return True

@@ -14,6 +14,7 @@ Conventions (thesis ch. 3):
 - Pose error e = [p_d - p, log(R_d R^T)] (rad): position difference and the
   rotation vector (axis * angle, base frame) that turns R into R_d.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,7 +26,9 @@ from raptor_dynamics.model import RaptorModel
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def pose_and_jacobian(model: RaptorModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def pose_and_jacobian(
+    model: RaptorModel, q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Flange position p [m] (3,), rotation R (3, 3) and geometric Jacobian J (6, 6) at q [rad].
 
     One Pinocchio pass on the model's own data; q is not validated (hot path):
@@ -47,17 +50,25 @@ def euler_zyx(R: np.ndarray) -> np.ndarray:
 
     theta in [-pi/2, pi/2]; the representation is singular at |theta| = pi/2.
     """
-    return np.array([np.arctan2(R[2, 1], R[2, 2]),
-                     -np.arcsin(np.clip(R[2, 0], -1.0, 1.0)),
-                     np.arctan2(R[1, 0], R[0, 0])])
+    return np.array(
+        [
+            np.arctan2(R[2, 1], R[2, 2]),
+            -np.arcsin(np.clip(R[2, 0], -1.0, 1.0)),
+            np.arctan2(R[1, 0], R[0, 0]),
+        ]
+    )
 
 
 def rotation_zyx(angles: np.ndarray) -> np.ndarray:
     """R = Rz(psi) Ry(theta) Rx(phi) for angles [phi, theta, psi] [rad]."""
     (cf, ct, cp), (sf, st, sp) = np.cos(angles), np.sin(angles)
-    return np.array([[cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * st * cf],
-                     [sp * ct, cp * cf + sp * st * sf, -cp * sf + sp * st * cf],
-                     [-st, ct * sf, ct * cf]])
+    return np.array(
+        [
+            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * st * cf],
+            [sp * ct, cp * cf + sp * st * sf, -cp * sf + sp * st * cf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
 
 
 def t_theta_inv(angles: np.ndarray) -> np.ndarray:
@@ -90,8 +101,9 @@ def pose_error(p_d: np.ndarray, R_d: np.ndarray, p: np.ndarray, R: np.ndarray) -
     return e
 
 
-def integrate_pose(p: np.ndarray, R: np.ndarray, twist: np.ndarray,
-                   dt: float) -> tuple[np.ndarray, np.ndarray]:
+def integrate_pose(
+    p: np.ndarray, R: np.ndarray, twist: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Pose after holding a base-frame twist [v, omega] for dt [s]: p + v dt, exp(omega dt) R."""
     return p + twist[:3] * dt, pin.exp3(twist[3:] * dt) @ R
 

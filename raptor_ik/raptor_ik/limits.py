@@ -3,12 +3,15 @@
 All rates in rad/s, positions in rad, dt in s. Scaling functions scale the
 whole vector (direction kept); only the position stage acts per joint.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 
-def singularity_scale(condition: float, approaching: bool, lower: float, hard_stop: float) -> float:
+def singularity_scale(
+    condition: float, approaching: bool, lower: float, hard_stop: float
+) -> float:
     """MoveIt-Servo-style factor in [0, 1] from the Jacobian condition number.
 
     Moving away from the singularity (approaching False) is never scaled.
@@ -28,8 +31,9 @@ def velocity_scale(qd: np.ndarray, limit: np.ndarray) -> float:
     return 1.0 / ratio if ratio > 1.0 else 1.0
 
 
-def limit_acceleration(qd: np.ndarray, qd_prev: np.ndarray, dt: float,
-                       accel_limit: float) -> tuple[np.ndarray, bool]:
+def limit_acceleration(
+    qd: np.ndarray, qd_prev: np.ndarray, dt: float, accel_limit: float
+) -> tuple[np.ndarray, bool]:
     """qd with the change from qd_prev scaled so that max |qdd_i| <= accel_limit [rad/s^2]."""
     delta = qd - qd_prev
     peak = float(np.abs(delta).max())
@@ -47,8 +51,14 @@ def decelerate(qd: np.ndarray, dt: float, deceleration: float) -> np.ndarray:
     return qd * (1.0 - deceleration * dt / peak)
 
 
-def clamp_to_position_limits(q: np.ndarray, qd: np.ndarray, dt: float, lower: np.ndarray,
-                             upper: np.ndarray, deceleration: float) -> tuple[np.ndarray, bool]:
+def clamp_to_position_limits(
+    q: np.ndarray,
+    qd: np.ndarray,
+    dt: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    deceleration: float,
+) -> tuple[np.ndarray, bool]:
     """Per-joint rates that keep q + qd dt inside [lower, upper].
 
     Approaching a limit the rate towards it is at most sqrt(2 a d) (a =
@@ -59,7 +69,7 @@ def clamp_to_position_limits(q: np.ndarray, qd: np.ndarray, dt: float, lower: np
     peak = float(np.abs(qd).max())
     gap = min(float((upper - q).min()), float((q - lower).min()))
     if gap > 0.0 and peak * dt <= gap and peak * peak <= 2.0 * deceleration * gap:
-        return qd, False                      # fast path: far from every limit
+        return qd, False  # fast path: far from every limit
     up = np.maximum(upper - q, 0.0)
     down = np.maximum(q - lower, 0.0)
     hi = np.minimum(up / dt, np.sqrt(2.0 * deceleration * up))

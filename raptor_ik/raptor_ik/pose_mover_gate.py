@@ -5,6 +5,7 @@ pose_mover's `~/state`: 'stopping before NAME' -> dls_ik ignores twists and ramp
 else (idle, aborted) -> teleop. A yielding state not heard again within `timeout` (pose_mover
 re-sends it every 0.5 s) is taken as pose_mover lost: teleop again, counted.
 """
+
 from __future__ import annotations
 
 import math

@@ -8,13 +8,14 @@ there); `~/state` (std_msgs/String, latched: 'idle', 'stopping before NAME', 'mo
 'aborted: REASON') on every change and every 0.5 s while a move is pending or running (dls_ik
 yields to it meanwhile); `/diagnostics`. Any request while a move is pending or running aborts it.
 """
+
 from __future__ import annotations
 
 import time
 from typing import Any
 
-import numpy as np
 from builtin_interfaces.msg import Duration
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -23,10 +24,19 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
-from raptor_description.ros import (LATCHED_QOS, OK, WARN, DiagnosticsPublisher, Params, ParamSpec,
-                                         lean_publisher, lean_subscription, run_node)
+from raptor_description.ros import (
+    DiagnosticsPublisher,
+    LATCHED_QOS,
+    lean_publisher,
+    lean_subscription,
+    OK,
+    Params,
+    ParamSpec,
+    run_node,
+    WARN,
+)
 from raptor_description.ros.stamps import from_ns
-from raptor_ik.pose_moves import ABORTED, PoseError, PoseMover, load_poses
+from raptor_ik.pose_moves import ABORTED, load_poses, PoseError, PoseMover
 
 _CFG = load_config()
 #: Period of the state re-publication while a move is pending or running [s] (dls_ik's liveness check).
@@ -42,24 +52,71 @@ def _poses_problem(path: str) -> str | None:
 
 
 SPECS = (
-    ParamSpec('poses_file', '', 'Named poses YAML; empty = raptor_ik config/poses.yaml.', check=_poses_problem,
-              read_only=True),
+    ParamSpec(
+        'poses_file',
+        '',
+        'Named poses YAML; empty = raptor_ik config/poses.yaml.',
+        check=_poses_problem,
+        read_only=True,
+    ),
     ParamSpec('goal', 'ready', 'The pose ~/go_to moves to (a name in the poses file).'),
-    ParamSpec('rate', 100.0, 'Setpoint rate while moving [Hz] (the loop rate).', min=1.0, max=2000.0,
-              read_only=True),
-    ParamSpec('velocity_scale', 0.5, 'Fraction of each joint velocity limit (raptor.yaml) a move uses.',
-              min=0.01, max=1.0),
-    ParamSpec('acceleration_limit', 1.0, 'Largest joint acceleration of a move [rad/s^2].', min=0.01, max=100.0),
-    ParamSpec('still_speed', 0.01, 'The arm has stopped when every joint is slower than this [rad/s].',
-              min=1e-4, max=1.0),
-    ParamSpec('still_time', 0.2, 'The arm has stopped when every joint stays below still_speed this long [s].',
-              min=0.0, max=10.0),
-    ParamSpec('stop_timeout', 3.0, 'A request is aborted when the arm has not stopped within this [s].',
-              min=0.1, max=60.0),
-    ParamSpec('tolerance', 0.001, 'After the move the pose is held until every joint is this close [rad].',
-              min=1e-5, max=0.5),
-    ParamSpec('settle_timeout', 2.0, 'The hold after a move lasts at most this long [s] (then: unsettled).',
-              min=0.0, max=60.0),
+    ParamSpec(
+        'rate',
+        100.0,
+        'Setpoint rate while moving [Hz] (the loop rate).',
+        min=1.0,
+        max=2000.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'velocity_scale',
+        0.5,
+        'Fraction of each joint velocity limit (raptor.yaml) a move uses.',
+        min=0.01,
+        max=1.0,
+    ),
+    ParamSpec(
+        'acceleration_limit',
+        1.0,
+        'Largest joint acceleration of a move [rad/s^2].',
+        min=0.01,
+        max=100.0,
+    ),
+    ParamSpec(
+        'still_speed',
+        0.01,
+        'The arm has stopped when every joint is slower than this [rad/s].',
+        min=1e-4,
+        max=1.0,
+    ),
+    ParamSpec(
+        'still_time',
+        0.2,
+        'The arm has stopped when every joint stays below still_speed this long [s].',
+        min=0.0,
+        max=10.0,
+    ),
+    ParamSpec(
+        'stop_timeout',
+        3.0,
+        'A request is aborted when the arm has not stopped within this [s].',
+        min=0.1,
+        max=60.0,
+    ),
+    ParamSpec(
+        'tolerance',
+        0.001,
+        'After the move the pose is held until every joint is this close [rad].',
+        min=1e-5,
+        max=0.5,
+    ),
+    ParamSpec(
+        'settle_timeout',
+        2.0,
+        'The hold after a move lasts at most this long [s] (then: unsettled).',
+        min=0.0,
+        max=60.0,
+    ),
 )
 
 
@@ -71,8 +128,15 @@ class PoseMoverNode(Node):
         self.params = Params(self, SPECS, cross_check=self._cross_check, on_change=self._on_params)
         p = self.params
         self.names = list(_CFG.joints.names)
-        self.mover = PoseMover(load_poses(p.poses_file or None, _CFG), *self._limits(p.as_dict()),
-                               p.still_speed, p.still_time, p.stop_timeout, p.tolerance, p.settle_timeout)
+        self.mover = PoseMover(
+            load_poses(p.poses_file or None, _CFG),
+            *self._limits(p.as_dict()),
+            p.still_speed,
+            p.still_time,
+            p.stop_timeout,
+            p.tolerance,
+            p.settle_timeout,
+        )
         self.q: np.ndarray | None = None
         self.qd: np.ndarray | None = None
         self.counts = {'setpoints': 0, 'joint_states_rejected': 0}
@@ -83,14 +147,20 @@ class PoseMoverNode(Node):
         self._js_sub = None
         self._timer = None
         for name in ('stow', 'deploy'):
-            self.create_service(Trigger, f'~/{name}', lambda req, res, n=name: self._on_request(n, res))
-        self.create_service(Trigger, '~/go_to', lambda req, res: self._on_request(self.params.goal, res))
+            self.create_service(
+                Trigger, f'~/{name}', lambda req, res, n=name: self._on_request(n, res)
+            )
+        self.create_service(
+            Trigger, '~/go_to', lambda req, res: self._on_request(self.params.goal, res)
+        )
         self.create_service(Trigger, '~/abort', self._on_abort)
         self.diag = DiagnosticsPublisher(self)
         self.create_timer(STATE_PERIOD, self._report)
         self._send_state()
-        self.get_logger().info(f'poses {", ".join(sorted(self.mover.poses))}; velocity {p.velocity_scale:g} of '
-                               f'the limits, acceleration {p.acceleration_limit:g} rad/s^2')
+        self.get_logger().info(
+            f'poses {", ".join(sorted(self.mover.poses))}; velocity {p.velocity_scale:g} of '
+            f'the limits, acceleration {p.acceleration_limit:g} rad/s^2'
+        )
 
     def _cross_check(self, values: dict[str, Any]) -> str | None:
         poses = load_poses(values['poses_file'] or None, _CFG)
@@ -115,7 +185,11 @@ class PoseMoverNode(Node):
     def _on_joint_states(self, msg: JointState) -> None:
         try:
             self.q = joint_vector(self.names, msg.name, msg.position, 'position')
-            self.qd = joint_vector(self.names, msg.name, msg.velocity, 'velocity') if len(msg.velocity) else None
+            self.qd = (
+                joint_vector(self.names, msg.name, msg.velocity, 'velocity')
+                if len(msg.velocity)
+                else None
+            )
         except ValueError as exc:
             self.counts['joint_states_rejected'] += 1
             self.get_logger().warn(f'joint_states rejected: {exc}', throttle_duration_sec=1.0)
@@ -131,7 +205,9 @@ class PoseMoverNode(Node):
     def _on_abort(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         was = self.mover.status
         response.success = self.mover.abort('abort requested')
-        response.message = f'{was} aborted: holding' if response.success else f'nothing to abort ({was})'
+        response.message = (
+            f'{was} aborted: holding' if response.success else f'nothing to abort ({was})'
+        )
         if response.success:
             self.get_logger().warn(response.message)
             self._hold()
@@ -157,7 +233,9 @@ class PoseMoverNode(Node):
     def _follow(self) -> None:
         """joint_states and the move timer while a move is pending or running, neither otherwise."""
         if self.mover.active and self._timer is None:
-            self._js_sub = lean_subscription(self, JointState, 'joint_states', self._on_joint_states, 10)
+            self._js_sub = lean_subscription(
+                self, JointState, 'joint_states', self._on_joint_states, 10
+            )
             self._timer = self.create_timer(1.0 / self.params.rate, self._tick)
         elif not self.mover.active and self._timer is not None:
             self.destroy_timer(self._timer)
@@ -167,9 +245,17 @@ class PoseMoverNode(Node):
 
     def _publish(self, sp) -> None:
         sec, nanosec = from_ns(round(1e9 / self.params.rate))
-        msg = JointTrajectory(joint_names=self.names, points=[JointTrajectoryPoint(
-            positions=sp.q.tolist(), velocities=sp.qd.tolist(), accelerations=sp.qdd.tolist(),
-            time_from_start=Duration(sec=sec, nanosec=nanosec))])
+        msg = JointTrajectory(
+            joint_names=self.names,
+            points=[
+                JointTrajectoryPoint(
+                    positions=sp.q.tolist(),
+                    velocities=sp.qd.tolist(),
+                    accelerations=sp.qdd.tolist(),
+                    time_from_start=Duration(sec=sec, nanosec=nanosec),
+                )
+            ],
+        )
         self.pub.publish(msg)
         self.counts['setpoints'] += 1
 
@@ -177,19 +263,29 @@ class PoseMoverNode(Node):
         """~/state on a change, and every STATE_PERIOD while a move is pending or running."""
         self._follow()
         status, now = self.mover.status, self._now()
-        if status == self._published_state and not (self.mover.active and now - self._state_sent >= STATE_PERIOD):
+        if status == self._published_state and not (
+            self.mover.active and now - self._state_sent >= STATE_PERIOD
+        ):
             return
         if status != self._published_state:
-            self.get_logger().info(f'state: {status}' + (f' ({self.mover.result})' if status == 'idle'
-                                                          and self.mover.result else ''))
+            self.get_logger().info(
+                f'state: {status}'
+                + (f' ({self.mover.result})' if status == 'idle' and self.mover.result else '')
+            )
         self.state_pub.publish(String(data=status))
         self._published_state, self._state_sent = status, now
 
     def _report(self) -> None:
         self._send_state()
         m = self.mover
-        values = {'state': m.status, 'target': m.target, 'last_result': m.result, **m.counts, **self.counts,
-                  'move_duration_s': f'{m.move.duration:.3f}' if m.move is not None else ''}
+        values = {
+            'state': m.status,
+            'target': m.target,
+            'last_result': m.result,
+            **m.counts,
+            **self.counts,
+            'move_duration_s': f'{m.move.duration:.3f}' if m.move is not None else '',
+        }
         self.diag.publish(WARN if m.state == ABORTED else OK, m.status, values)
 
 

@@ -14,10 +14,11 @@
   Any request while a move is pending or running aborts it (as does `abort`): the arm holds where
   its setpoint was. States: idle, stopping before NAME, moving to NAME, aborted.
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -62,15 +63,24 @@ def parse_poses(raw: Any, cfg: ArmConfig, where: str = 'poses') -> dict[str, np.
     out = {}
     for name, values in poses.items():
         if not isinstance(name, str) or not name.isidentifier():
-            raise PoseError(f'{where}: pose name {name!r} is not a plain name (letters, digits, _)')
-        if (not isinstance(values, list) or len(values) != len(lo)
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
-            raise PoseError(f'{where}: pose {name}: expected {len(lo)} joint angles [rad], got {values!r}')
+            raise PoseError(
+                f'{where}: pose name {name!r} is not a plain name (letters, digits, _)'
+            )
+        if (
+            not isinstance(values, list)
+            or len(values) != len(lo)
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        ):
+            raise PoseError(
+                f'{where}: pose {name}: expected {len(lo)} joint angles [rad], got {values!r}'
+            )
         q = np.array(values, dtype=float)
         for j in range(len(q)):
             if not (math.isfinite(q[j]) and lo[j] <= q[j] <= hi[j]):
-                raise PoseError(f'{where}: pose {name}: {cfg.joints.names[j]} = {q[j]} rad is outside the joint '
-                                f'limits [{lo[j]}, {hi[j]}]')
+                raise PoseError(
+                    f'{where}: pose {name}: {cfg.joints.names[j]} = {q[j]} rad is outside the joint '
+                    f'limits [{lo[j]}, {hi[j]}]'
+                )
         out[name] = q
     return out
 
@@ -84,8 +94,13 @@ class JointMove:
     duration: float
 
     @classmethod
-    def fastest(cls, q0: Sequence[float], q1: Sequence[float], velocity: Sequence[float],
-                acceleration: Sequence[float]) -> JointMove:
+    def fastest(
+        cls,
+        q0: Sequence[float],
+        q1: Sequence[float],
+        velocity: Sequence[float],
+        acceleration: Sequence[float],
+    ) -> JointMove:
         """The shortest move within `velocity` [rad/s] and `acceleration` [rad/s^2] on every joint."""
         q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
         dq = np.abs(q1 - q0)
@@ -120,7 +135,8 @@ class Setpoint:
 @dataclass
 class PoseMover:
     """Requests, the wait for a still arm, the move and aborts (module docstring). Limits per joint:
-    `velocity` [rad/s] and `acceleration` [rad/s^2]; `still_speed` [rad/s], `still_time`, `stop_timeout` [s]."""
+    `velocity` [rad/s] and `acceleration` [rad/s^2]; `still_speed` [rad/s], `still_time`, `stop_timeout` [s].
+    """
 
     poses: Mapping[str, np.ndarray]
     velocity: np.ndarray
@@ -135,8 +151,19 @@ class PoseMover:
     target: str = ''
     reason: str = ''
     move: JointMove | None = None
-    counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(
-        ('requests', 'refused', 'moves_started', 'moves_completed', 'moves_unsettled', 'aborts'), 0))
+    counts: dict[str, int] = field(
+        default_factory=lambda: dict.fromkeys(
+            (
+                'requests',
+                'refused',
+                'moves_started',
+                'moves_completed',
+                'moves_unsettled',
+                'aborts',
+            ),
+            0,
+        )
+    )
     _start: float = 0.0
     _still_since: float | None = None
     _requested_at: float = 0.0
@@ -156,7 +183,8 @@ class PoseMover:
 
     def request(self, name: str, now: float) -> tuple[bool, str]:
         """Ask for the move to pose `name` at `now`; (accepted, message). While a move is pending or
-        running, any request aborts it instead."""
+        running, any request aborts it instead.
+        """
         self.counts['requests'] += 1
         if self.active:
             was = self.status
@@ -176,12 +204,15 @@ class PoseMover:
         self.state, self.reason = ABORTED, reason
         self.counts['aborts'] += 1
         if self._last is not None:
-            self._last = Setpoint(self._last.q, np.zeros_like(self._last.q), np.zeros_like(self._last.q))
+            self._last = Setpoint(
+                self._last.q, np.zeros_like(self._last.q), np.zeros_like(self._last.q)
+            )
         return True
 
     def tick(self, now: float, q: np.ndarray | None, qd: np.ndarray | None) -> Setpoint | None:
         """The setpoint to send at `now` given the measured joints (q [rad] or None before the first
-        joint state, qd [rad/s] or None), or None (nothing to send: idle, or waiting for the arm to stop)."""
+        joint state, qd [rad/s] or None), or None (nothing to send: idle, or waiting for the arm to stop).
+        """
         if self.state == STOPPING:
             if q is None:
                 if now - self._requested_at > self.stop_timeout:
@@ -193,12 +224,16 @@ class PoseMover:
             else:
                 self._still_since = None
             if self._still_since is not None and now - self._still_since >= self.still_time:
-                self.move = JointMove.fastest(q, self.poses[self.target], self.velocity, self.acceleration)
+                self.move = JointMove.fastest(
+                    q, self.poses[self.target], self.velocity, self.acceleration
+                )
                 self.state, self._start = MOVING, now
                 self.counts['moves_started'] += 1
             elif now - self._requested_at > self.stop_timeout:
-                self.abort(f'the arm did not stop within {self.stop_timeout:g} s (fastest joint {speed:.3g} rad/s'
-                           + (')' if qd is not None else ': joint_states carry no velocities)'))
+                self.abort(
+                    f'the arm did not stop within {self.stop_timeout:g} s (fastest joint {speed:.3g} rad/s'
+                    + (')' if qd is not None else ': joint_states carry no velocities)')
+                )
                 return None
             else:
                 return None
@@ -212,9 +247,11 @@ class PoseMover:
                     settled = error <= self.tolerance
                     self.state = IDLE
                     self.counts['moves_completed' if settled else 'moves_unsettled'] += 1
-                    self.result = (f'reached {self.target}: {error * 1e3:.2f} mrad from it after '
-                                   f'{t:.2f} s' + ('' if settled else
-                                                   f', not within {self.tolerance * 1e3:g} mrad'))
+                    self.result = (
+                        f'reached {self.target}: {error * 1e3:.2f} mrad from it after '
+                        f'{t:.2f} s'
+                        + ('' if settled else f', not within {self.tolerance * 1e3:g} mrad')
+                    )
             return self._last
         return None
 

@@ -17,16 +17,17 @@ Each `step(dt, twist, frame)`:
 With no twist (stale input) the rates ramp to zero with bounded deceleration and
 the arm holds; the desired pose then follows the arm, so nothing is pulled back.
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
+import math
 
 import numpy as np
 from scipy.linalg.lapack import dgesdd
 
-from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME, TWIST_FRAMES
 from raptor_description.joint_order import as_vector
+from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel
 from raptor_ik import avoidance, limits, solvers
 from raptor_ik.avoidance import Clearance
@@ -42,28 +43,28 @@ SINGULARITY_PROBE = 1e-4
 class RateIKConfig:
     """Settings of `RateIK` (units in brackets); `validate()` names the first bad field."""
 
-    method: str = 'dls'                  # one of solvers.METHODS
-    damping: float = 0.01                # DLS lambda
-    damping_max: float = 0.02            # adaptive DLS lambda_max
-    epsilon: float = 0.05                # adaptive DLS: damp when s_min < epsilon
-    transpose_gain: float = 0.0          # Jacobian transpose alpha; 0 = optimal step
-    nullspace_gain: float = 1.0          # pinv null-space gain on the joint-limit objective
-    closed_loop: bool = True             # CLIK (xd = v + K e) or open loop (xd = v)
-    position_gain: float = 100.0         # K for the position error [1/s]; keep K dt < 1
-    orientation_gain: float = 100.0      # K for the orientation error [1/s]
-    max_position_error: float = 0.02     # anti-windup: desired pose kept this close [m]
-    max_orientation_error: float = 0.1   # anti-windup [rad]
-    apply_limits: bool = True            # limits stage on/off
-    velocity_scale: float = 1.0          # fraction of the joint velocity limits used
-    acceleration_limit: float = 20.0     # max |qdd_i| of the commanded rates [rad/s^2]
-    stop_deceleration: float = 20.0      # ramp-down on stale input [rad/s^2]
-    limit_deceleration: float = 5.0      # braking towards a position limit [rad/s^2]
-    singularity_lower: float = 60.0      # condition number where scale-down starts
+    method: str = 'dls'  # one of solvers.METHODS
+    damping: float = 0.01  # DLS lambda
+    damping_max: float = 0.02  # adaptive DLS lambda_max
+    epsilon: float = 0.05  # adaptive DLS: damp when s_min < epsilon
+    transpose_gain: float = 0.0  # Jacobian transpose alpha; 0 = optimal step
+    nullspace_gain: float = 1.0  # pinv null-space gain on the joint-limit objective
+    closed_loop: bool = True  # CLIK (xd = v + K e) or open loop (xd = v)
+    position_gain: float = 100.0  # K for the position error [1/s]; keep K dt < 1
+    orientation_gain: float = 100.0  # K for the orientation error [1/s]
+    max_position_error: float = 0.02  # anti-windup: desired pose kept this close [m]
+    max_orientation_error: float = 0.1  # anti-windup [rad]
+    apply_limits: bool = True  # limits stage on/off
+    velocity_scale: float = 1.0  # fraction of the joint velocity limits used
+    acceleration_limit: float = 20.0  # max |qdd_i| of the commanded rates [rad/s^2]
+    stop_deceleration: float = 20.0  # ramp-down on stale input [rad/s^2]
+    limit_deceleration: float = 5.0  # braking towards a position limit [rad/s^2]
+    singularity_lower: float = 60.0  # condition number where scale-down starts
     singularity_hard_stop: float = 200.0  # condition number where motion towards it stops
-    accel_filter_tau: float = 0.01       # low-pass time constant of qdd [s]
-    safety_margin: float = 0.05          # keep-out: closest allowed distance of any pair [m]
-    slowdown_distance: float = 0.15      # keep-out: approach scaled down from this distance [m]
-    approach_speed: float = 0.2          # keep-out: closing speed let through at slowdown_distance [m/s]
+    accel_filter_tau: float = 0.01  # low-pass time constant of qdd [s]
+    safety_margin: float = 0.05  # keep-out: closest allowed distance of any pair [m]
+    slowdown_distance: float = 0.15  # keep-out: approach scaled down from this distance [m]
+    approach_speed: float = 0.2  # keep-out: closing speed let through at slowdown_distance [m/s]
 
     def validate(self) -> None:
         """Raise ValueError when a setting is out of range or inconsistent."""
@@ -73,8 +74,15 @@ class RateIKConfig:
             v = getattr(self, f.name)
             if isinstance(v, float) and not (np.isfinite(v) and v >= 0.0):
                 raise ValueError(f'{f.name}: {v} must be finite and >= 0')
-        for name in ('velocity_scale', 'acceleration_limit', 'stop_deceleration',
-                     'limit_deceleration', 'epsilon', 'singularity_lower', 'approach_speed'):
+        for name in (
+            'velocity_scale',
+            'acceleration_limit',
+            'stop_deceleration',
+            'limit_deceleration',
+            'epsilon',
+            'singularity_lower',
+            'approach_speed',
+        ):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f'{name}: must be > 0')
         if self.singularity_hard_stop <= self.singularity_lower:
@@ -108,8 +116,13 @@ class IKStep:
 class RateIK:
     """Integrates commanded twists into joint setpoints for one arm."""
 
-    def __init__(self, model: RaptorModel, config: RateIKConfig | None = None,
-                 q0: np.ndarray | None = None, keep_out: KeepOut | None = None) -> None:
+    def __init__(
+        self,
+        model: RaptorModel,
+        config: RateIKConfig | None = None,
+        q0: np.ndarray | None = None,
+        keep_out: KeepOut | None = None,
+    ) -> None:
         self.model = model
         self._keep_out = avoidance.KeepOutStage(keep_out) if keep_out is not None else None
         self.set_config(config or RateIKConfig())
@@ -203,30 +216,44 @@ class RateIK:
             if cfg.apply_limits:
                 qd = self._limit(q, qd, res, dt)
         if cfg.apply_limits or twist is None:
-            qd, clamped = limits.clamp_to_position_limits(q, qd, dt, self._lower, self._upper,
-                                                          cfg.limit_deceleration)
+            qd, clamped = limits.clamp_to_position_limits(
+                q, qd, dt, self._lower, self._upper, cfg.limit_deceleration
+            )
             if clamped:
                 res.clamped = True
                 if res.reason is not Reason.STOPPING:
                     res.reason = Reason.JOINT_LIMIT
         clearance = None
         if self._keep_out is not None:
-            qd, clearance = self._avoid(q, qd, dt, svd, res, cfg.apply_limits or twist is None,
-                                        recover=twist is not None)
+            qd, clearance = self._avoid(
+                q, qd, dt, svd, res, cfg.apply_limits or twist is None, recover=twist is not None
+            )
         res.qd = qd
         a = dt / (cfg.accel_filter_tau + dt)
         self._qdd = self._qdd + a * ((qd - self._qd) / dt - self._qdd)
         self._qd = qd
         self._q = q + qd * dt
-        if not (math.isfinite(self._q.sum() + self._qdd.sum() + self._p_d.sum() + self._R_d.sum())):
-            self._q, self._qd, self._qdd, self._p_d, self._R_d, self._sync_desired = self._before_step
+        if not (
+            math.isfinite(self._q.sum() + self._qdd.sum() + self._p_d.sum() + self._R_d.sum())
+        ):
+            self._q, self._qd, self._qdd, self._p_d, self._R_d, self._sync_desired = (
+                self._before_step
+            )
             raise ValueError(f'twist: {twist!r} gives a non-finite state; the step is undone')
-        return IKStep(q=self._q.copy(), qd=qd.copy(), qdd=self._qdd.copy(), result=res,
-                      error=error, stale=twist is None, clearance=clearance)
+        return IKStep(
+            q=self._q.copy(),
+            qd=qd.copy(),
+            qdd=self._qdd.copy(),
+            result=res,
+            error=error,
+            stale=twist is None,
+            clearance=clearance,
+        )
 
     def step_joints(self, dt: float, rates: np.ndarray) -> IKStep:
         """Advance dt [s] with commanded joint rates [rad/s] (joint jog) through the same velocity,
-        acceleration, position-limit and keep-out stages as a twist; the desired pose then follows the arm."""
+        acceleration, position-limit and keep-out stages as a twist; the desired pose then follows the arm.
+        """
         if not dt > 0.0:
             raise ValueError(f'dt: {dt} must be > 0')
         cfg = self.config
@@ -241,7 +268,9 @@ class RateIK:
             res.reason = Reason.VELOCITY_LIMIT
         qd, accel_limited = limits.limit_acceleration(qd * k, self._qd, dt, cfg.acceleration_limit)
         res.scale, res.scaled = k, k < 1.0 or accel_limited
-        qd, clamped = limits.clamp_to_position_limits(q, qd, dt, self._lower, self._upper, cfg.limit_deceleration)
+        qd, clamped = limits.clamp_to_position_limits(
+            q, qd, dt, self._lower, self._upper, cfg.limit_deceleration
+        )
         if clamped:
             res.clamped, res.reason = True, Reason.JOINT_LIMIT
         clearance = None
@@ -253,11 +282,26 @@ class RateIK:
         self._qd = qd
         self._q = q + qd * dt
         self._sync_desired = True
-        return IKStep(q=self._q.copy(), qd=qd.copy(), qdd=self._qdd.copy(), result=res,
-                      error=np.zeros(6), stale=False, clearance=clearance)
+        return IKStep(
+            q=self._q.copy(),
+            qd=qd.copy(),
+            qdd=self._qdd.copy(),
+            result=res,
+            error=np.zeros(6),
+            stale=False,
+            clearance=clearance,
+        )
 
-    def _avoid(self, q: np.ndarray, qd: np.ndarray, dt: float, svd, res: IKResult,
-               limited: bool, recover: bool) -> tuple[np.ndarray, Clearance]:
+    def _avoid(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        dt: float,
+        svd,
+        res: IKResult,
+        limited: bool,
+        recover: bool,
+    ) -> tuple[np.ndarray, Clearance]:
         """The keep-out stage (`avoidance`): qd within every closing-speed bound.
 
         `limited`: qd has been through the velocity and position limits, and the result is
@@ -266,8 +310,9 @@ class RateIK:
         margin is pushed out (slowly) rather than held.
         """
         cfg = self.config
-        A, b, clearance = self._keep_out.bounds(q, qd, dt, cfg.safety_margin, cfg.slowdown_distance,
-                                               cfg.approach_speed, recover)
+        A, b, clearance = self._keep_out.bounds(
+            q, qd, dt, cfg.safety_margin, cfg.slowdown_distance, cfg.approach_speed, recover
+        )
         if A is None or avoidance.satisfied(A, b, qd):
             return qd, clearance
         out = avoidance.project(A, b, qd, avoidance.task_metric_inverse(svd))
@@ -275,8 +320,9 @@ class RateIK:
             out = avoidance.scale_into(A, b, qd)
         elif limited:
             out = out * limits.velocity_scale(out, cfg.velocity_scale * self.model.velocity_limit)
-            out, _ = limits.clamp_to_position_limits(q, out, dt, self._lower, self._upper,
-                                                     cfg.limit_deceleration)
+            out, _ = limits.clamp_to_position_limits(
+                q, out, dt, self._lower, self._upper, cfg.limit_deceleration
+            )
             if not avoidance.satisfied(A, b, out):
                 out = avoidance.scale_into(A, b, qd)
         clearance.limited = True
@@ -289,7 +335,7 @@ class RateIK:
         """Keep the desired pose within the configured error of the arm (no windup when limited)."""
         cfg = self.config
         ep2, eo2 = float(error[:3] @ error[:3]), float(error[3:] @ error[3:])
-        if ep2 <= cfg.max_position_error ** 2 and eo2 <= cfg.max_orientation_error ** 2:
+        if ep2 <= cfg.max_position_error**2 and eo2 <= cfg.max_orientation_error**2:
             return error
         ep, eo = math.sqrt(ep2), math.sqrt(eo2)
         if ep > cfg.max_position_error:
@@ -306,11 +352,19 @@ class RateIK:
         if m == 'dls':
             return solvers.solve_dls(J, xd, damping=cfg.damping, svd=svd)
         if m == 'adaptive_dls':
-            return solvers.solve_adaptive_dls(J, xd, epsilon=cfg.epsilon,
-                                              damping_max=cfg.damping_max, svd=svd)
+            return solvers.solve_adaptive_dls(
+                J, xd, epsilon=cfg.epsilon, damping_max=cfg.damping_max, svd=svd
+            )
         if m == 'pinv':
-            return solvers.solve_pinv(J, xd, q=q, lower=self._lower, upper=self._upper,
-                                      nullspace_gain=cfg.nullspace_gain, svd=svd)
+            return solvers.solve_pinv(
+                J,
+                xd,
+                q=q,
+                lower=self._lower,
+                upper=self._upper,
+                nullspace_gain=cfg.nullspace_gain,
+                svd=svd,
+            )
         if m == 'transpose':
             return solvers.solve_transpose(J, xd, gain=cfg.transpose_gain, svd=svd)
         return solvers.solve_inverse(J, xd, svd=svd)
@@ -323,8 +377,12 @@ class RateIK:
             probe = q + qd * (SINGULARITY_PROBE / float(np.abs(qd).max()))
             s = dgesdd(pose_and_jacobian(self.model, probe)[2], compute_uv=0)[1]
             predicted = float(s[0] / s[-1]) if s[-1] > 0.0 else float('inf')
-            scale = limits.singularity_scale(res.condition, predicted > res.condition,
-                                             cfg.singularity_lower, cfg.singularity_hard_stop)
+            scale = limits.singularity_scale(
+                res.condition,
+                predicted > res.condition,
+                cfg.singularity_lower,
+                cfg.singularity_hard_stop,
+            )
             if scale < 1.0:
                 res.reason = Reason.SINGULARITY_STOP if scale == 0.0 else Reason.SINGULARITY_SCALED
         k = limits.velocity_scale(qd * scale, cfg.velocity_scale * self.model.velocity_limit)

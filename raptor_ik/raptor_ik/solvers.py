@@ -6,10 +6,11 @@ returns an `IKResult`. One SVD J = U diag(s) V^T (LAPACK dgesdd, a few us on
 6x6) serves every method and gives the manipulability and the smallest singular
 value; pass `svd=jacobian_svd(J)` to share it between calls.
 """
+
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass, field
+import enum
 
 import numpy as np
 from scipy.linalg.lapack import dgesdd
@@ -24,15 +25,15 @@ class Reason(str, enum.Enum):
     """Why a result is what it is (the most significant cause)."""
 
     OK = 'ok'
-    NEAR_SINGULAR = 'near_singular'              # ill-conditioned J, solution amplified
-    SINGULAR = 'singular'                        # no inverse: zero rates returned
-    DAMPED = 'damped'                            # adaptive DLS added damping
-    SINGULARITY_SCALED = 'singularity_scaled'    # rates scaled down approaching a singularity
-    SINGULARITY_STOP = 'singularity_stop'        # hard stop at the condition-number limit
-    VELOCITY_LIMIT = 'velocity_limit'            # rates scaled to the joint velocity limits
-    JOINT_LIMIT = 'joint_limit'                  # motion into a position limit blocked
-    KEEP_OUT = 'keep_out'                        # approach to a keep-out volume or a link slowed
-    STOPPING = 'stopping'                        # stale input: decelerating / holding
+    NEAR_SINGULAR = 'near_singular'  # ill-conditioned J, solution amplified
+    SINGULAR = 'singular'  # no inverse: zero rates returned
+    DAMPED = 'damped'  # adaptive DLS added damping
+    SINGULARITY_SCALED = 'singularity_scaled'  # rates scaled down approaching a singularity
+    SINGULARITY_STOP = 'singularity_stop'  # hard stop at the condition-number limit
+    VELOCITY_LIMIT = 'velocity_limit'  # rates scaled to the joint velocity limits
+    JOINT_LIMIT = 'joint_limit'  # motion into a position limit blocked
+    KEEP_OUT = 'keep_out'  # approach to a keep-out volume or a link slowed
+    STOPPING = 'stopping'  # stale input: decelerating / holding
 
 
 @dataclass(slots=True)
@@ -103,10 +104,18 @@ def joint_limit_gradient(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) ->
     return -(q - 0.5 * (upper + lower)) / (q.size * span * span)
 
 
-def solve_pinv(J: np.ndarray, xd: np.ndarray, *, q: np.ndarray | None = None,
-               lower: np.ndarray | None = None, upper: np.ndarray | None = None,
-               b: np.ndarray | None = None, nullspace_gain: float = 1.0,
-               rcond: float = 1e-6, svd=None) -> IKResult:
+def solve_pinv(
+    J: np.ndarray,
+    xd: np.ndarray,
+    *,
+    q: np.ndarray | None = None,
+    lower: np.ndarray | None = None,
+    upper: np.ndarray | None = None,
+    b: np.ndarray | None = None,
+    nullspace_gain: float = 1.0,
+    rcond: float = 1e-6,
+    svd=None,
+) -> IKResult:
     """Pseudoinverse with null-space term qd = J+ xd + (I - J+ J) k b (4.12-4.13).
 
     b defaults to the joint-limit objective `joint_limit_gradient(q, lower,
@@ -117,7 +126,7 @@ def solve_pinv(J: np.ndarray, xd: np.ndarray, *, q: np.ndarray | None = None,
     """
     svd = svd or jacobian_svd(J)
     _, s, vt = svd
-    if s[-1] > rcond * s[0]:                  # full rank: J+ = J^-1, empty null space
+    if s[-1] > rcond * s[0]:  # full rank: J+ = J^-1, empty null space
         res = make_result(_filtered(svd, xd, 1.0 / s), s)
         if res.condition > NEAR_SINGULAR_CONDITION:
             res.reason = Reason.NEAR_SINGULAR
@@ -172,8 +181,9 @@ def adaptive_damping(sigma_min: float, epsilon: float, damping_max: float) -> fl
     return damping_max * float(np.sqrt(1.0 - r * r))
 
 
-def solve_adaptive_dls(J: np.ndarray, xd: np.ndarray, *, epsilon: float = 0.05,
-                       damping_max: float = 0.1, svd=None) -> IKResult:
+def solve_adaptive_dls(
+    J: np.ndarray, xd: np.ndarray, *, epsilon: float = 0.05, damping_max: float = 0.1, svd=None
+) -> IKResult:
     """DLS whose damping grows only near singularities (`adaptive_damping` on s_min)."""
     svd = svd or jacobian_svd(J)
     lam = adaptive_damping(float(svd[1][-1]), epsilon, damping_max)

@@ -8,10 +8,11 @@ moves along the camera's axes, so stick forward (+x) moves the tool away from th
 The position places the frame (on /tf_static); a twist at the tool point turns with the
 camera's orientation only.
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Sequence
 
 import numpy as np
@@ -42,18 +43,28 @@ def camera_problem(name: str, pose: Sequence[float]) -> str | None:
     if not name or name in TWIST_FRAMES or any(c.isspace() for c in name):
         return f'camera_frame: {name!r} must be a name other than {", ".join(TWIST_FRAMES)}, without spaces'
     if len(pose) != 6 or not all(math.isfinite(v) for v in pose):
-        return f'camera_pose: expected 6 finite numbers [x, y, z, roll, pitch, yaw], got {list(pose)}'
-    if max(abs(v) for v in pose[:3]) > MAX_CAMERA_OFFSET or max(abs(v) for v in pose[3:]) > 2.0 * math.pi:
-        return (f'camera_pose: position within +-{MAX_CAMERA_OFFSET} m and angles within +-2 pi rad, '
-                f'got {list(pose)}')
+        return (
+            f'camera_pose: expected 6 finite numbers [x, y, z, roll, pitch, yaw], got {list(pose)}'
+        )
+    if (
+        max(abs(v) for v in pose[:3]) > MAX_CAMERA_OFFSET
+        or max(abs(v) for v in pose[3:]) > 2.0 * math.pi
+    ):
+        return (
+            f'camera_pose: position within +-{MAX_CAMERA_OFFSET} m and angles within +-2 pi rad, '
+            f'got {list(pose)}'
+        )
     return None
 
 
 def twist_for_ik(twist: np.ndarray, frame: str, camera: CameraFrame) -> tuple[np.ndarray, str]:
     """(twist, frame) as RateIK takes it: a camera twist rotated into raptor_base; ValueError for a frame
-    that is none of raptor_base, raptor_tool and the camera's."""
+    that is none of raptor_base, raptor_tool and the camera's.
+    """
     if frame == camera.name:
         return twist_to_base(np.asarray(twist, dtype=float), camera.rotation), BASE_FRAME
     if frame not in TWIST_FRAMES:
-        raise ValueError(f'unknown frame {frame!r} (known: {", ".join((*TWIST_FRAMES, camera.name))})')
+        raise ValueError(
+            f'unknown frame {frame!r} (known: {", ".join((*TWIST_FRAMES, camera.name))})'
+        )
     return twist, frame

@@ -1,17 +1,19 @@
 """Twists in the camera's frame: rotated into raptor_base by the camera's pose, checked against FK, in the
-core and through the dls_ik process (stick forward moves the tool away from the camera)."""
+core and through the dls_ik process (stick forward moves the tool away from the camera).
+"""
+
 import math
 
 import numpy as np
 import pytest
+from test_ik_dls_node import Graph, Q_WORK
 from tf2_msgs.msg import TFMessage
 
 from raptor_description.dh import dh_fk
 from raptor_description.ros import LATCHED_QOS
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.rate_ik import RateIK, RateIKConfig
-from raptor_ik.twist_frames import CameraFrame, camera_problem, twist_for_ik
-from test_ik_dls_node import Q_WORK, Graph
+from raptor_ik.twist_frames import camera_problem, CameraFrame, twist_for_ik
 
 MODEL = RaptorModel.default()
 CAMERA = CameraFrame('camera', (0.45, -0.55, -0.2), (0.2, 0.5235987755982988, -0.4))
@@ -51,7 +53,13 @@ def test_camera_rotation_turns_the_angular_part_too_and_unknown_frames_are_refus
 def test_dls_ik_drives_the_tool_in_the_cameras_frame_and_refuses_unknown_frames(ros):
     pose = [*CAMERA.xyz, *CAMERA.rpy]
     static: list[TFMessage] = []
-    g = Graph(ros, 'rate:=100.0', 'resync_threshold:=0.0', f'camera_pose:={pose}', 'camera_frame:=pilot_cam')
+    g = Graph(
+        ros,
+        'rate:=100.0',
+        'resync_threshold:=0.0',
+        f'camera_pose:={pose}',
+        'camera_frame:=pilot_cam',
+    )
     ros.node.create_subscription(TFMessage, '/tf_static', static.append, LATCHED_QOS)
     g.start_running()
     ros.spin_for(0.3)
@@ -63,10 +71,20 @@ def test_dls_ik_drives_the_tool_in_the_cameras_frame_and_refuses_unknown_frames(
     moved = dh_fk(MODEL.cfg, q1)[:3, 3] - dh_fk(MODEL.cfg, q0)[:3, 3]
     forward = CAMERA.rotation[:, 0]
     print(f'moved {np.round(moved, 4)} m, camera forward {np.round(forward, 4)}')
-    assert moved @ forward / np.linalg.norm(moved) > 0.999 and 0.03 < np.linalg.norm(moved) < 0.07, moved
-    ros.spin_until(lambda: int(g.last_counts().get('twists_rejected_frame', 0)) >= 20, 5, 'refused frames counted')
+    assert (
+        moved @ forward / np.linalg.norm(moved) > 0.999 and 0.03 < np.linalg.norm(moved) < 0.07
+    ), moved
+    ros.spin_until(
+        lambda: int(g.last_counts().get('twists_rejected_frame', 0)) >= 20,
+        5,
+        'refused frames counted',
+    )
     ros.spin_until(lambda: static, 5, 'the camera on /tf_static')
     t = static[-1].transforms[0]
     assert (t.header.frame_id, t.child_frame_id) == ('raptor_base', 'pilot_cam')
-    assert [t.transform.translation.x, t.transform.translation.y, t.transform.translation.z] == list(CAMERA.xyz)
+    assert [
+        t.transform.translation.x,
+        t.transform.translation.y,
+        t.transform.translation.z,
+    ] == list(CAMERA.xyz)
     assert g.proc.poll() is None, ros.log(g.proc)

@@ -1,10 +1,11 @@
 """dls_ik as its own process: twists in, setpoints out at the configured rate, stale stop, rejections."""
-import time
-from pathlib import Path
 
-import numpy as np
+from pathlib import Path
+import time
+
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
+import numpy as np
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
@@ -36,9 +37,15 @@ class Graph:
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
         self.js = node.create_publisher(JointState, '/raptor/joint_states', 10)
         self.tw = node.create_publisher(TwistStamped, '/raptor/twist_cmd', 10)
-        ros.spin_until(lambda: node.count_subscribers('/raptor/joint_states') > 0
-                       and node.count_subscribers('/raptor/twist_cmd') > 0
-                       and node.count_publishers('/raptor/joint_setpoint') > 0, 30, 'dls_ik up')
+        ros.spin_until(
+            lambda: (
+                node.count_subscribers('/raptor/joint_states') > 0
+                and node.count_subscribers('/raptor/twist_cmd') > 0
+                and node.count_publishers('/raptor/joint_setpoint') > 0
+            ),
+            30,
+            'dls_ik up',
+        )
 
     def _on_setpoint(self, msg: JointTrajectory, info) -> None:
         self._sent[id(msg)] = info['source_timestamp'] * 1e-9
@@ -62,8 +69,14 @@ class Graph:
         msg = TwistStamped()
         msg.header.stamp = self.ros.node.get_clock().now().to_msg()
         msg.header.frame_id = frame
-        (msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z,
-         msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z) = map(float, v)
+        (
+            msg.twist.linear.x,
+            msg.twist.linear.y,
+            msg.twist.linear.z,
+            msg.twist.angular.x,
+            msg.twist.angular.y,
+            msg.twist.angular.z,
+        ) = map(float, v)
         self.tw.publish(msg)
 
     def stream_twist(self, v, seconds, frame='raptor_base', hz=50.0) -> float:
@@ -96,11 +109,14 @@ def test_setpoints_only_after_joint_states_then_at_the_configured_rate(ros):
     assert abs(np.median(periods) - 0.01) < 0.001, np.median(periods)
     m = msgs[-1]
     assert list(m.joint_names) == NAMES and len(m.points) == 1
-    np.testing.assert_allclose(m.points[0].positions, Q_WORK, atol=1e-12)   # holds the measured q
+    np.testing.assert_allclose(m.points[0].positions, Q_WORK, atol=1e-12)  # holds the measured q
     assert len(m.points[0].velocities) == 6 and len(m.points[0].accelerations) == 6
     # The form a joint_trajectory_controller accepts: start on receipt, reached one period later.
     assert (m.header.stamp.sec, m.header.stamp.nanosec) == (0, 0)
-    assert (m.points[0].time_from_start.sec, m.points[0].time_from_start.nanosec) == (0, 10_000_000)
+    assert (m.points[0].time_from_start.sec, m.points[0].time_from_start.nanosec) == (
+        0,
+        10_000_000,
+    )
     assert g.diags[-1][0] == 'idle: no fresh twist_cmd, holding'
 
 
@@ -120,9 +136,13 @@ def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
         np.testing.assert_array_equal(m.points[0].positions, after[0].points[0].positions)
     dx = MODEL.fk(after[-1].points[0].positions)[:3, 3] - p0
     # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s twist_timeout.
-    assert -0.05 * (streamed + 0.1) - 1e-3 < dx[0] < -0.035 and abs(dx[1]) < 2e-3 and abs(dx[2]) < 2e-3
+    assert (
+        -0.05 * (streamed + 0.1) - 1e-3 < dx[0] < -0.035
+        and abs(dx[1]) < 2e-3
+        and abs(dx[2]) < 2e-3
+    )
     periods = np.diff([g.sent(m) for m in g.setpoints])
-    assert abs(np.median(periods) - 0.01) < 0.001       # the default 100 Hz
+    assert abs(np.median(periods) - 0.01) < 0.001  # the default 100 Hz
     assert int(g.last_counts()['twists']) >= 40
 
 
@@ -130,12 +150,17 @@ def test_tool_frame_and_default_frame(ros):
     g = Graph(ros, 'resync_threshold:=0.0', 'default_frame:=raptor_tool')
     g.start_running()
     T0 = MODEL.fk(Q_WORK)
-    streamed = g.stream_twist([0.0, 0.0, 0.04, 0.0, 0.0, 0.0], 1.0, frame='')   # empty frame -> raptor_tool
+    streamed = g.stream_twist(
+        [0.0, 0.0, 0.04, 0.0, 0.0, 0.0], 1.0, frame=''
+    )  # empty frame -> raptor_tool
     ros.spin_for(0.5)
     d = MODEL.fk(g.setpoints[-1].points[0].positions)[:3, 3] - T0[:3, 3]
     along = d @ T0[:3, 2]
     # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s twist_timeout.
-    assert 0.025 < along < 0.04 * (streamed + 0.1) + 1e-3 and np.linalg.norm(d - along * T0[:3, 2]) < 3e-3
+    assert (
+        0.025 < along < 0.04 * (streamed + 0.1) + 1e-3
+        and np.linalg.norm(d - along * T0[:3, 2]) < 3e-3
+    )
 
 
 def test_nan_unknown_frame_and_absurd_twists_are_rejected_and_counted(ros):
@@ -158,10 +183,10 @@ def test_nan_unknown_frame_and_absurd_twists_are_rejected_and_counted(ros):
 
 
 def test_resync_service_and_automatic_resync(ros):
-    g = Graph(ros)                                   # default resync_threshold 0.2 rad
+    g = Graph(ros)  # default resync_threshold 0.2 rad
     g.start_running()
     g.stream_twist([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4)
-    ros.spin_for(0.3)                                # stale: stopped and holding
+    ros.spin_for(0.3)  # stale: stopped and holding
     moved = np.array(g.setpoints[-1].points[0].positions)
     assert np.abs(moved - Q_WORK).max() > 1e-3
     cli = ros.node.create_client(Trigger, '/raptor/dls_ik/resync')
@@ -171,16 +196,20 @@ def test_resync_service_and_automatic_resync(ros):
     assert fut.result().success
     ros.spin_for(0.3)
     np.testing.assert_allclose(g.setpoints[-1].points[0].positions, Q_WORK, atol=1e-12)
-    far = np.array(Q_WORK) + [0.5, 0, 0, 0, 0, 0]    # measured jumps 0.5 rad: automatic resync
+    far = np.array(Q_WORK) + [0.5, 0, 0, 0, 0, 0]  # measured jumps 0.5 rad: automatic resync
     g.publish_joints(far)
     ros.spin_for(0.3)
     np.testing.assert_allclose(g.setpoints[-1].points[0].positions, far, atol=1e-12)
     # /diagnostics come twice a second: wait for the report that holds the counts.
-    ros.spin_until(lambda: int(g.last_counts().get('resyncs_automatic', 0)) >= 1, 3, 'automatic resync count')
+    ros.spin_until(
+        lambda: int(g.last_counts().get('resyncs_automatic', 0)) >= 1, 3, 'automatic resync count'
+    )
     assert g.last_counts()['resyncs_requested'] == '1'
     bad = JointState(name=NAMES[:5], position=[0.0] * 5)
     g.js.publish(bad)
-    ros.spin_until(lambda: int(g.last_counts().get('joint_states_rejected', 0)) >= 1, 3, 'rejection count')
+    ros.spin_until(
+        lambda: int(g.last_counts().get('joint_states_rejected', 0)) >= 1, 3, 'rejection count'
+    )
 
 
 def set_param(ros, name, value):
@@ -201,4 +230,3 @@ def test_parameters_are_validated_on_set(ros):
     r = set_param(ros, 'damping', -1.0)
     assert not r.successful
     assert set_param(ros, 'damping', 0.05).successful
-

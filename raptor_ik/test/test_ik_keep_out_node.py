@@ -1,18 +1,19 @@
 """dls_ik's keep-out: the latched volume markers, the clearance state, /diagnostics, a bad file."""
-import math
-import time
-from pathlib import Path
 
-import numpy as np
-import yaml
+import math
+from pathlib import Path
+import time
+
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
+import numpy as np
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
+import yaml
 
-from raptor_description.ros import ERROR, OK, WARN, level_value
+from raptor_description.ros import ERROR, level_value, OK, WARN
 from raptor_dynamics.model import RaptorModel
 from raptor_ik import keep_out_scenario as scenario
 from raptor_ik.keep_out import KeepOut, load_keep_out
@@ -20,7 +21,9 @@ from raptor_ik.keep_out import KeepOut, load_keep_out
 YAML = Path(__file__).resolve().parents[1] / 'config' / 'dls_ik.yaml'
 MODEL = RaptorModel.default()
 NAMES = list(MODEL.joint_names)
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
 
 
 def _start(ros, *params):
@@ -36,12 +39,22 @@ def test_markers_are_latched_and_the_clearance_follows_the_arm_to_the_margin(ros
     setpoints, clearance, diags = [], [], []
     node.create_subscription(JointTrajectory, '/raptor/joint_setpoint', setpoints.append, 100)
     node.create_subscription(DiagnosticArray, '/raptor/keep_out_clearance', clearance.append, 100)
-    node.create_subscription(DiagnosticArray, '/diagnostics',
-                             lambda m: diags.extend(s for s in m.status if s.name.endswith('dls_ik')), 100)
+    node.create_subscription(
+        DiagnosticArray,
+        '/diagnostics',
+        lambda m: diags.extend(s for s in m.status if s.name.endswith('dls_ik')),
+        100,
+    )
     js = node.create_publisher(JointState, '/raptor/joint_states', 10)
     tw = node.create_publisher(TwistStamped, '/raptor/twist_cmd', 10)
-    ros.spin_until(lambda: node.count_publishers('/raptor/keep_out_markers') > 0
-                   and node.count_subscribers('/raptor/twist_cmd') > 0, 30, 'dls_ik up')
+    ros.spin_until(
+        lambda: (
+            node.count_publishers('/raptor/keep_out_markers') > 0
+            and node.count_subscribers('/raptor/twist_cmd') > 0
+        ),
+        30,
+        'dls_ik up',
+    )
     # A late subscriber still gets the volumes (transient local).
     time.sleep(0.5)
     markers = []
@@ -53,7 +66,12 @@ def test_markers_are_latched_and_the_clearance_follows_the_arm_to_the_margin(ros
     assert len(shapes) == len(volumes) == len(labels)
     assert {m.text for m in labels} == {v.name for v in volumes}
     kinds = {v.name: v.type for v in volumes}
-    expected = {'box': Marker.CUBE, 'sphere': Marker.SPHERE, 'cylinder': Marker.CYLINDER, 'half_space': Marker.CUBE}
+    expected = {
+        'box': Marker.CUBE,
+        'sphere': Marker.SPHERE,
+        'cylinder': Marker.CYLINDER,
+        'half_space': Marker.CUBE,
+    }
     for shape, v in zip(shapes, volumes):
         assert shape.header.frame_id == 'raptor_base' and shape.type == expected[kinds[v.name]]
         assert shape.pose.position.x == v.xyz[0] or v.type == 'half_space'
@@ -61,7 +79,7 @@ def test_markers_are_latched_and_the_clearance_follows_the_arm_to_the_margin(ros
     case = next(c for c in scenario.CASES if c.target == 'skid_plane')
     js.publish(JointState(name=NAMES, position=list(case.q0)))
     ros.spin_until(lambda: setpoints, 10, 'first setpoint')
-    for _ in range(200):      # 4 s of full stick down, into the skid plane
+    for _ in range(200):  # 4 s of full stick down, into the skid plane
         msg = TwistStamped()
         msg.header.frame_id = 'raptor_base'
         msg.twist.linear.z = -0.2
@@ -76,17 +94,42 @@ def test_markers_are_latched_and_the_clearance_follows_the_arm_to_the_margin(ros
     assert abs(float(last['distance']) - distances[-1]) < 5e-3
     assert last['safety_margin'] == '0.05' and last['slowdown_distance'] == '0.15'
     levels = [level_value(s.status[0].level) for s in clearance]
-    assert levels[0] == level_value(OK) and levels[-1] == level_value(WARN)   # WARN within the slow-down distance
-    assert any(s.message.startswith('slowed near keep-out: raptor_tool - skid_plane') for s in diags)
+    assert levels[0] == level_value(OK) and levels[-1] == level_value(
+        WARN
+    )  # WARN within the slow-down distance
+    assert any(
+        s.message.startswith('slowed near keep-out: raptor_tool - skid_plane') for s in diags
+    )
     values = {v.key: v.value for v in diags[-1].values}
-    assert values['keep_out_closest'] == 'raptor_tool - skid_plane' and int(values['keep_out_cycles']) > 10
+    assert (
+        values['keep_out_closest'] == 'raptor_tool - skid_plane'
+        and int(values['keep_out_cycles']) > 10
+    )
 
 
 def test_a_bad_keep_out_file_stops_the_node_naming_the_entry_and_the_field(ros, tmp_path):
     bad = tmp_path / 'keep_out.yaml'
-    bad.write_text(yaml.safe_dump({'keep_out': [
-        {'name': 'frame', 'type': 'box', 'pose': {'xyz': [-1, 0, 0]}, 'size': [1, 1, 1]},
-        {'name': 'camera', 'type': 'cylinder', 'pose': {'xyz': [0.4, 0, -0.2]}, 'radius': -0.07, 'length': 0.2}]}))
+    bad.write_text(
+        yaml.safe_dump(
+            {
+                'keep_out': [
+                    {
+                        'name': 'frame',
+                        'type': 'box',
+                        'pose': {'xyz': [-1, 0, 0]},
+                        'size': [1, 1, 1],
+                    },
+                    {
+                        'name': 'camera',
+                        'type': 'cylinder',
+                        'pose': {'xyz': [0.4, 0, -0.2]},
+                        'radius': -0.07,
+                        'length': 0.2,
+                    },
+                ]
+            }
+        )
+    )
     proc = _start(ros, f'keep_out_file:={bad}')
     deadline = time.monotonic() + 30
     while proc.poll() is None and time.monotonic() < deadline:
@@ -99,13 +142,32 @@ def test_an_arm_inside_a_volume_is_an_error_on_diagnostics(ros):
     _start(ros, 'resync_threshold:=0.0')
     node = ros.node
     diags = []
-    node.create_subscription(DiagnosticArray, '/diagnostics',
-                             lambda m: diags.extend(s for s in m.status if s.name.endswith('dls_ik')), 100)
+    node.create_subscription(
+        DiagnosticArray,
+        '/diagnostics',
+        lambda m: diags.extend(s for s in m.status if s.name.endswith('dls_ik')),
+        100,
+    )
     js = node.create_publisher(JointState, '/raptor/joint_states', 10)
     ros.spin_until(lambda: node.count_subscribers('/raptor/joint_states') > 0, 30, 'dls_ik up')
-    inside = [0.0, -1.2, -0.5, -0.02, -math.pi / 2, 0.0]   # links in the tool tray, below the skid plane
-    ros.spin_until(lambda: js.publish(JointState(name=NAMES, position=inside)) or any(
-        s.message.startswith('inside keep-out: raptor_tool - skid_plane overlap by 0.6') for s in diags),
-        20, 'ERROR inside keep-out')
+    inside = [
+        0.0,
+        -1.2,
+        -0.5,
+        -0.02,
+        -math.pi / 2,
+        0.0,
+    ]  # links in the tool tray, below the skid plane
+    ros.spin_until(
+        lambda: (
+            js.publish(JointState(name=NAMES, position=inside))
+            or any(
+                s.message.startswith('inside keep-out: raptor_tool - skid_plane overlap by 0.6')
+                for s in diags
+            )
+        ),
+        20,
+        'ERROR inside keep-out',
+    )
     error = next(s for s in diags if s.message.startswith('inside keep-out'))
     assert level_value(error.level) == level_value(ERROR)

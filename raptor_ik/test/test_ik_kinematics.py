@@ -1,17 +1,28 @@
 """Kinematics helpers: Jacobians against finite differences of FK, Euler angles, T_Theta (3.14-3.17)."""
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from raptor_dynamics.model import RaptorModel
-from raptor_ik.kinematics import (analytical_jacobian, euler_zyx, geometric_jacobian, integrate_pose,
-                                  pose_and_jacobian, pose_error, rotation_zyx, t_theta, t_theta_inv,
-                                  twist_to_base)
+from raptor_ik.kinematics import (
+    analytical_jacobian,
+    euler_zyx,
+    geometric_jacobian,
+    integrate_pose,
+    pose_and_jacobian,
+    pose_error,
+    rotation_zyx,
+    t_theta,
+    t_theta_inv,
+    twist_to_base,
+)
 
 MODEL = RaptorModel.default()
 RNG = np.random.default_rng(4)
 CONFIGS = [MODEL.q_init, np.array([0.8805, 0.6590, -1.0639, 0.4013, -0.6905, 0.0028])] + [
-    RNG.uniform(MODEL.lower * 0.8, MODEL.upper * 0.8) for _ in range(6)]
+    RNG.uniform(MODEL.lower * 0.8, MODEL.upper * 0.8) for _ in range(6)
+]
 H = 1e-6
 
 
@@ -62,8 +73,11 @@ def test_t_theta_is_the_inverse_of_3_15_and_maps_3_14():
     rates = np.array([0.2, -0.4, 0.9])
     rx = pin.exp3(np.array([angles[0], 0, 0]))
     ry = pin.exp3(np.array([0, angles[1], 0]))
-    omega = (np.array([rates[0], 0, 0]) + rx.T @ np.array([0, rates[1], 0])
-             + rx.T @ ry.T @ np.array([0, 0, rates[2]]))
+    omega = (
+        np.array([rates[0], 0, 0])
+        + rx.T @ np.array([0, rates[1], 0])
+        + rx.T @ ry.T @ np.array([0, 0, rates[2]])
+    )
     np.testing.assert_allclose(t_theta_inv(angles) @ rates, omega, atol=1e-12)
 
 
@@ -72,8 +86,11 @@ def test_euler_round_trip_and_rotation_convention():
         angles = RNG.uniform([-3, -1.5, -3], [3, 1.5, 3])
         R = rotation_zyx(angles)
         np.testing.assert_allclose(euler_zyx(R), angles, atol=1e-10)
-        expect = (pin.exp3(np.array([0, 0, angles[2]])) @ pin.exp3(np.array([0, angles[1], 0]))
-                  @ pin.exp3(np.array([angles[0], 0, 0])))
+        expect = (
+            pin.exp3(np.array([0, 0, angles[2]]))
+            @ pin.exp3(np.array([0, angles[1], 0]))
+            @ pin.exp3(np.array([angles[0], 0, 0]))
+        )
         np.testing.assert_allclose(R, expect, atol=1e-12)
 
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from raptor_dynamics.model import RaptorModel
-from raptor_ik.ik_loop import MAX_CATCH_UP, IKLoop
+from raptor_ik.ik_loop import IKLoop, MAX_CATCH_UP
 from raptor_ik.rate_ik import RateIK
 
 RATE = 100.0
@@ -17,7 +17,9 @@ def model() -> RaptorModel:
 
 
 def make_loop(model: RaptorModel, revise: float = 0.02, resync: float = 0.2) -> IKLoop:
-    return IKLoop(RateIK(model, q0=Q0), RATE, twist_timeout=0.1, resync_threshold=resync, revise_twist=revise)
+    return IKLoop(
+        RateIK(model, q0=Q0), RATE, twist_timeout=0.1, resync_threshold=resync, revise_twist=revise
+    )
 
 
 def test_no_step_before_the_ik_exists():
@@ -70,9 +72,9 @@ def test_small_changes_late_twists_and_revise_zero_wait_for_the_tick(model):
     loop = make_loop(model)
     loop.set_twist(X, 'raptor_base', 0.0)
     loop.tick(0.0, Q0)
-    assert not loop.set_twist(X + 0.01, 'raptor_base', 0.001)   # below revise_twist
-    assert loop.set_twist(-X, 'raptor_base', 0.002)              # a reversal
-    assert not loop.set_twist(-X, 'raptor_base', 0.0105)         # the tick is due anyway
+    assert not loop.set_twist(X + 0.01, 'raptor_base', 0.001)  # below revise_twist
+    assert loop.set_twist(-X, 'raptor_base', 0.002)  # a reversal
+    assert not loop.set_twist(-X, 'raptor_base', 0.0105)  # the tick is due anyway
     off = make_loop(model, revise=0.0)
     off.tick(0.0, Q0)
     assert not off.set_twist(X, 'raptor_base', 0.001)
@@ -87,17 +89,24 @@ def test_a_change_of_frame_revises(model):
 
 def test_the_defaults_stop_the_tool_within_20_mm_of_the_last_twist(model):
     """Joystick lost at full stick on one axis (0.2 m/s): the tool stops within 20 mm of where the last
-    twist found it (twist_timeout at that speed plus the ramp-down)."""
+    twist found it (twist_timeout at that speed plus the ramp-down).
+    """
     from raptor_ik.dls_ik_node import SPECS
     from raptor_teleop.teleop_params import MAPPING_PARAMS
+
     defaults = {s.name: s.default for s in SPECS}
     speed = next(p[1] for p in MAPPING_PARAMS if p[0] == 'scale_linear.x')
     loop = IKLoop(RateIK(model, q0=Q0), defaults['rate'], defaults['twist_timeout'], 0.0)
-    period, twist = 1.0 / defaults['rate'], np.array([-speed, 0.0, 0.0, 0.0, 0.0, 0.0])  # towards the base
+    period, twist = (
+        1.0 / defaults['rate'],
+        np.array([-speed, 0.0, 0.0, 0.0, 0.0, 0.0]),
+    )  # towards the base
     t, last_twist, step = 0.0, 0.5, None
     positions = []
     while t < 2.0:
-        if t <= last_twist and round(t / period) % 2 == 0:   # twists at 50 Hz until the joystick is lost
+        if (
+            t <= last_twist and round(t / period) % 2 == 0
+        ):  # twists at 50 Hz until the joystick is lost
             loop.set_twist(twist, 'raptor_base', t)
         step = loop.tick(t, loop.ik.q)
         positions.append((t, model.fk(step.q)[:3, 3]))
@@ -105,6 +114,8 @@ def test_the_defaults_stop_the_tool_within_20_mm_of_the_last_twist(model):
     k = next(i for i, (s, _) in enumerate(positions) if s >= last_twist)
     at_loss, final = positions[k][1], positions[-1][1]
     assert speed == pytest.approx(0.2)
-    assert np.linalg.norm(at_loss - positions[k - 1][1]) / period == pytest.approx(speed, rel=0.02)  # full speed
+    assert np.linalg.norm(at_loss - positions[k - 1][1]) / period == pytest.approx(
+        speed, rel=0.02
+    )  # full speed
     assert np.max(np.abs(step.qd)) == 0.0
     assert 0.0 < np.linalg.norm(final - at_loss) <= 0.020

@@ -1,4 +1,5 @@
 """pose_mover's core: the poses file, the cycloidal joint move within its limits, the state machine."""
+
 import itertools
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 from raptor_description.config import load_config
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.keep_out import KeepOut, load_keep_out
-from raptor_ik.pose_moves import JointMove, PoseError, PoseMover, load_poses, parse_poses
+from raptor_ik.pose_moves import JointMove, load_poses, parse_poses, PoseError, PoseMover
 
 CFG = load_config()
 POSES = load_poses(None, CFG)
@@ -32,7 +33,9 @@ def test_the_poses_and_the_paths_between_them_keep_clear_of_the_vehicle_and_the_
 
 
 def test_a_bad_poses_file_names_the_pose_and_the_joint(tmp_path):
-    with pytest.raises(PoseError, match=r'pose stow: raptor_joint2 = 3.0 rad is outside the joint limits'):
+    with pytest.raises(
+        PoseError, match=r'pose stow: raptor_joint2 = 3.0 rad is outside the joint limits'
+    ):
         parse_poses({'poses': {'stow': [0, 3.0, 0, 0, 0, 0]}}, CFG)
     with pytest.raises(PoseError, match='pose ready: expected 6 joint angles'):
         parse_poses({'poses': {'ready': [0, 0, 0]}}, CFG)
@@ -131,7 +134,8 @@ def test_unknown_pose_and_an_arm_that_does_not_stop_are_refused():
 
 
 def test_dls_ik_yields_while_pose_mover_moves_and_takes_the_arm_back_once():
-    from raptor_ik.pose_mover_gate import STOPPING, TELEOP, YIELD, PoseMoverGate
+    from raptor_ik.pose_mover_gate import PoseMoverGate, STOPPING, TELEOP, YIELD
+
     gate = PoseMoverGate(timeout=1.5)
     assert gate.update(0.0) == (TELEOP, False)
     gate.on_state('stopping before stow', 0.1)

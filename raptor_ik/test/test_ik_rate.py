@@ -1,13 +1,14 @@
 """Limits stage and the RateIK stepper: tracking, frames, stale stop, resync, limits."""
-import numpy as np
-import pytest
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 from raptor_dynamics.model import RaptorModel
 from raptor_ik import limits
 from raptor_ik.kinematics import pose_and_jacobian, pose_error
-from raptor_ik.rate_ik import TOOL_FRAME, RateIK, RateIKConfig
+from raptor_ik.rate_ik import RateIK, RateIKConfig, TOOL_FRAME
 from raptor_ik.solvers import Reason
 
 MODEL = RaptorModel.default()
@@ -39,11 +40,16 @@ def test_acceleration_limit_and_deceleration():
     assert not limits.decelerate(v * 0.01, 0.01, 20.0).any()
 
 
-@given(st.lists(st.floats(-5, 5), min_size=6, max_size=6), st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6))
+@given(
+    st.lists(st.floats(-5, 5), min_size=6, max_size=6),
+    st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6),
+)
 @settings(max_examples=100, deadline=None)
 def test_position_clamp_never_leaves_the_limits(qd, frac):
     q = 0.5 * (MODEL.lower + MODEL.upper) + np.asarray(frac) * 0.5 * (MODEL.upper - MODEL.lower)
-    out, _ = limits.clamp_to_position_limits(q, np.asarray(qd), 0.01, MODEL.lower, MODEL.upper, 5.0)
+    out, _ = limits.clamp_to_position_limits(
+        q, np.asarray(qd), 0.01, MODEL.lower, MODEL.upper, 5.0
+    )
     nxt = q + out * 0.01
     assert np.all(nxt <= MODEL.upper + 1e-12) and np.all(nxt >= MODEL.lower - 1e-12)
 
@@ -120,19 +126,25 @@ def test_resync_and_deviation():
 
 
 def test_driving_into_joint_limits_never_leaves_them_and_reports_clamped():
-    q0 = np.array([1.9, 0.5, -1.0, 0.4, -0.8, 0.2])     # joint 1 close to its +2.094 limit
+    q0 = np.array([1.9, 0.5, -1.0, 0.4, -0.8, 0.2])  # joint 1 close to its +2.094 limit
     ik = RateIK(MODEL, q0=q0)
-    steps = run(ik, MODEL.jacobian(q0)[:, 0] * 0.5, 2.0)   # the twist of joint 1 alone at 0.5 rad/s
+    steps = run(ik, MODEL.jacobian(q0)[:, 0] * 0.5, 2.0)  # the twist of joint 1 alone at 0.5 rad/s
     qs = np.array([s.q for s in steps])
     assert np.all(qs <= MODEL.upper + 1e-12) and np.all(qs >= MODEL.lower - 1e-12)
     assert any(s.result.clamped for s in steps)
-    assert steps[-1].result.reason in (Reason.JOINT_LIMIT, Reason.SINGULARITY_STOP, Reason.SINGULARITY_SCALED)
+    assert steps[-1].result.reason in (
+        Reason.JOINT_LIMIT,
+        Reason.SINGULARITY_STOP,
+        Reason.SINGULARITY_SCALED,
+    )
     assert qs[:, 0].max() > MODEL.upper[0] - 0.01
 
 
 @pytest.mark.parametrize('method', ['inverse', 'pinv', 'transpose', 'dls', 'adaptive_dls'])
 def test_every_method_respects_rate_and_position_limits_through_the_stretch_singularity(method):
-    ik = RateIK(MODEL, RateIKConfig(method=method), q0=np.array([0.0, 0.2, -0.6, 0.4, -1.5708, 0.0]))
+    ik = RateIK(
+        MODEL, RateIKConfig(method=method), q0=np.array([0.0, 0.2, -0.6, 0.4, -1.5708, 0.0])
+    )
     steps = run(ik, np.array([0.15, 0.0, 0.0, 0.0, 0.0, 0.0]), 3.0, dt=0.002)
     qd = np.array([s.qd for s in steps])
     qs = np.array([s.q for s in steps])

@@ -1,4 +1,5 @@
 """The thesis IK experiment (7.3) and the singular scenario, through the scenario's own outputs."""
+
 import json
 
 import numpy as np
@@ -15,8 +16,11 @@ Q_FINAL = np.array([0.8805, 0.6590, -1.0639, 0.4013, -0.6905, 0.0028])
 def outputs(tmp_path_factory):
     out = tmp_path_factory.mktemp('ik_scenario')
     main(['--out', str(out)])
-    return out, json.loads((out / 'thesis_metrics.json').read_text()), \
-        json.loads((out / 'singular_metrics.json').read_text())
+    return (
+        out,
+        json.loads((out / 'thesis_metrics.json').read_text()),
+        json.loads((out / 'singular_metrics.json').read_text()),
+    )
 
 
 def test_closed_loop_follows_the_thesis_path(outputs):
@@ -34,7 +38,15 @@ def test_open_loop_ordering_matches_the_thesis(outputs):
     m = {k: v['max_position_error_m'] for k, v in thesis['methods'].items()}
     assert m['dls_0.01'] < m['dls_0.1']
     # qinit is exactly singular (arm stretched): the plain inverse refuses to move and is worst
-    thesis_methods = ['inverse', 'pinv', 'transpose', 'dls_0.01', 'dls_0.1', 'adaptive_dls', 'clik']
+    thesis_methods = [
+        'inverse',
+        'pinv',
+        'transpose',
+        'dls_0.01',
+        'dls_0.1',
+        'adaptive_dls',
+        'clik',
+    ]
     assert max(thesis_methods, key=m.get) == 'inverse'
     assert thesis['methods']['inverse']['reasons'] == {'singular': len_of(thesis)}
     # ...but started 0.01 rad off the singularity it is better than DLS 0.01 (no damping bias)

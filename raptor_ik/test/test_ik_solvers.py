@@ -1,8 +1,9 @@
 """Solvers: J qd = xd where J is regular, the damped bias, DLS(0) = pinv, singular behaviour."""
-import numpy as np
-import pytest
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 from raptor_dynamics.model import RaptorModel
 from raptor_ik import solvers
@@ -29,12 +30,16 @@ CASES = list(zip(REGULAR, XD))
 @pytest.mark.parametrize('q, xd', CASES)
 def test_inverse_and_pinv_solve_exactly_where_regular(q, xd):
     J = MODEL.jacobian(q)
-    for res in (solvers.solve_inverse(J, xd), solvers.solve_pinv(J, xd, q=q, lower=MODEL.lower,
-                                                                  upper=MODEL.upper)):
+    for res in (
+        solvers.solve_inverse(J, xd),
+        solvers.solve_pinv(J, xd, q=q, lower=MODEL.lower, upper=MODEL.upper),
+    ):
         np.testing.assert_allclose(J @ res.qd, xd, atol=1e-9)
         assert res.reason is Reason.OK
         np.testing.assert_allclose(res.manipulability, abs(np.linalg.det(J)), rtol=1e-9)
-        np.testing.assert_allclose(res.sigma_min, np.linalg.svd(J, compute_uv=False)[-1], rtol=1e-9)
+        np.testing.assert_allclose(
+            res.sigma_min, np.linalg.svd(J, compute_uv=False)[-1], rtol=1e-9
+        )
     np.testing.assert_allclose(solvers.solve_inverse(J, xd).qd, np.linalg.solve(J, xd), atol=1e-9)
 
 
@@ -43,19 +48,22 @@ def test_inverse_and_pinv_solve_exactly_where_regular(q, xd):
 def test_dls_is_4_16_with_the_expected_bias(q, xd, lam):
     J = MODEL.jacobian(q)
     res = solvers.solve_dls(J, xd, damping=lam)
-    A = J @ J.T + lam ** 2 * np.eye(6)
+    A = J @ J.T + lam**2 * np.eye(6)
     np.testing.assert_allclose(res.qd, J.T @ np.linalg.solve(A, xd), atol=1e-9)
     # residual of the damped solution: xd - J qd = lambda^2 (J J^T + lambda^2 I)^-1 xd
-    np.testing.assert_allclose(xd - J @ res.qd, lam ** 2 * np.linalg.solve(A, xd), atol=1e-9)
+    np.testing.assert_allclose(xd - J @ res.qd, lam**2 * np.linalg.solve(A, xd), atol=1e-9)
     # (4.15) form
-    np.testing.assert_allclose(res.qd, np.linalg.solve(J.T @ J + lam ** 2 * np.eye(6), J.T @ xd), atol=1e-9)
+    np.testing.assert_allclose(
+        res.qd, np.linalg.solve(J.T @ J + lam**2 * np.eye(6), J.T @ xd), atol=1e-9
+    )
 
 
 @pytest.mark.parametrize('q, xd', CASES)
 def test_dls_at_zero_damping_equals_pinv(q, xd):
     J = MODEL.jacobian(q)
-    np.testing.assert_allclose(solvers.solve_dls(J, xd, damping=0.0).qd, solvers.solve_pinv(J, xd).qd,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        solvers.solve_dls(J, xd, damping=0.0).qd, solvers.solve_pinv(J, xd).qd, atol=1e-9
+    )
     np.testing.assert_allclose(solvers.solve_pinv(J, xd).qd, np.linalg.pinv(J) @ xd, atol=1e-9)
 
 
@@ -84,7 +92,10 @@ def test_transpose_optimal_step_never_increases_the_residual(xd):
     # alpha minimises the residual along J^T xd: any other step is no better
     g = J.T @ xd
     for a in (0.5, 2.0):
-        assert np.linalg.norm(xd - J @ res.qd) <= np.linalg.norm(xd - a * res.extra['alpha'] * J @ g) + 1e-12
+        assert (
+            np.linalg.norm(xd - J @ res.qd)
+            <= np.linalg.norm(xd - a * res.extra['alpha'] * J @ g) + 1e-12
+        )
 
 
 def test_transpose_fixed_gain():
@@ -93,7 +104,7 @@ def test_transpose_fixed_gain():
 
 
 def test_singular_configurations():
-    J = MODEL.jacobian(MODEL.q_init)          # arm stretched: q3 = 0
+    J = MODEL.jacobian(MODEL.q_init)  # arm stretched: q3 = 0
     xd = np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0])
     inv = solvers.solve_inverse(J, xd)
     assert inv.reason is Reason.SINGULAR and not inv.qd.any()
@@ -106,19 +117,24 @@ def test_singular_configurations():
     J = MODEL.jacobian(q)
     assert np.abs(solvers.solve_inverse(J, xd).qd).max() > 1e3
     s = np.linalg.svd(J, compute_uv=False)
-    assert np.linalg.norm(solvers.solve_dls(J, xd, damping=0.01).qd) <= np.linalg.norm(xd) / 0.02 + 1e-9
+    assert (
+        np.linalg.norm(solvers.solve_dls(J, xd, damping=0.01).qd)
+        <= np.linalg.norm(xd) / 0.02 + 1e-9
+    )
     assert s[-1] < 1e-4
 
 
 def test_pinv_null_space_term_moves_joints_to_mid_range_without_moving_the_tool():
-    q = MODEL.q_init.copy()                   # singular: a self-motion direction exists
+    q = MODEL.q_init.copy()  # singular: a self-motion direction exists
     J = MODEL.jacobian(q)
     xd = np.zeros(6)
-    res = solvers.solve_pinv(J, xd, q=q, lower=MODEL.lower, upper=MODEL.upper, nullspace_gain=100.0)
+    res = solvers.solve_pinv(
+        J, xd, q=q, lower=MODEL.lower, upper=MODEL.upper, nullspace_gain=100.0
+    )
     assert res.reason is Reason.SINGULAR
     np.testing.assert_allclose(J @ res.qd, 0.0, atol=1e-12)
     grad = solvers.joint_limit_gradient(q, MODEL.lower, MODEL.upper)
-    assert np.linalg.norm(res.qd) > 0 and res.qd @ grad > 0   # descends the joint-limit cost
+    assert np.linalg.norm(res.qd) > 0 and res.qd @ grad > 0  # descends the joint-limit cost
     # the objective points from the joint to mid-range
     mid = 0.5 * (MODEL.lower + MODEL.upper)
     assert np.all(np.sign(grad[q != mid]) == np.sign((mid - q)[q != mid]))

@@ -7,6 +7,7 @@ With threshold d (the thesis used 10 of 100, i.e. d = 0.1 on -1..1):
 At the threshold y = 0 (continuous), the slope 1 + 5 sech^2(.) is >= 1 outside
 (strictly monotone there) and y -> x far outside. d = 0 is the identity.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -18,10 +18,11 @@ Semantics follow teleop_twist_joy plus the thesis' rotation button:
   while enabled, one 0 on release or stale input).
 Twist order: linear x, y, z [m/s], angular x, y, z (roll, pitch, yaw) [rad/s].
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Sequence
 
 import numpy as np
@@ -75,13 +76,27 @@ class JoyMapping:
             return f'an axis is mapped twice: axis_linear {self.axis_linear}, axis_angular {self.axis_angular}'
         if any(a < -1 for a in (*self.axis_linear, *self.axis_angular)):
             return 'axis indices must be >= -1 (-1 = unused)'
-        buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button,
-                               self.jaw_open_button, self.jaw_close_button, *self.stow_buttons,
-                               self.mode_button) if b >= 0]
+        buttons = [
+            b
+            for b in (
+                self.enable_button,
+                self.enable_turbo_button,
+                self.rotation_button,
+                self.jaw_open_button,
+                self.jaw_close_button,
+                *self.stow_buttons,
+                self.mode_button,
+            )
+            if b >= 0
+        ]
         if len(buttons) != len(set(buttons)):
-            return ('enable_button, enable_turbo_button, rotation_button, jaw_open_button, jaw_close_button, '
-                    'stow_buttons and mode_button must differ')
-        if self.joint_select_button >= 0 and self.joint_select_button in set(buttons) - {self.rotation_button}:
+            return (
+                'enable_button, enable_turbo_button, rotation_button, jaw_open_button, jaw_close_button, '
+                'stow_buttons and mode_button must differ'
+            )
+        if self.joint_select_button >= 0 and self.joint_select_button in set(buttons) - {
+            self.rotation_button
+        }:
             return 'joint_select_button may share only the rotation_button (unused in joint mode)'
         if not math.isfinite(self.scale_jog) or self.axis_jog < -1:
             return f'scale_jog must be finite and axis_jog >= -1, got {self.scale_jog}, {self.axis_jog}'
@@ -97,8 +112,15 @@ class JoyMapping:
 
     def buttons_needed(self) -> int:
         """Length a buttons array must have for this mapping."""
-        used = [self.enable_turbo_button, self.rotation_button, self.jaw_open_button, self.jaw_close_button,
-                *self.stow_buttons, self.mode_button, self.joint_select_button]
+        used = [
+            self.enable_turbo_button,
+            self.rotation_button,
+            self.jaw_open_button,
+            self.jaw_close_button,
+            *self.stow_buttons,
+            self.mode_button,
+            self.joint_select_button,
+        ]
         if self.require_enable_button:
             used.append(self.enable_button)
         return max(used) + 1
@@ -121,8 +143,11 @@ def joy_problem(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) ->
 
 def is_enabled(m: JoyMapping, buttons: Sequence[int]) -> bool:
     """Deadman state: motion allowed."""
-    return (not m.require_enable_button or _pressed(buttons, m.enable_button)
-            or _pressed(buttons, m.enable_turbo_button))
+    return (
+        not m.require_enable_button
+        or _pressed(buttons, m.enable_button)
+        or _pressed(buttons, m.enable_turbo_button)
+    )
 
 
 def map_joy(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) -> np.ndarray:
@@ -130,9 +155,11 @@ def map_joy(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) -> np.
     turbo = _pressed(buttons, m.enable_turbo_button)
     lin_scale = np.asarray(m.scale_linear_turbo if turbo else m.scale_linear)
     ang_scale = np.asarray(m.scale_angular_turbo if turbo else m.scale_angular)
+
     def read(indices: IndexTriple) -> np.ndarray:
         raw = np.array([axes[i] if i >= 0 else 0.0 for i in indices])
         return smooth_deadzone(np.clip(raw, -1.0, 1.0), m.deadzone)
+
     twist = np.zeros(6)
     if _pressed(buttons, m.rotation_button):
         twist[3:] = ang_scale * read(m.axis_linear)
@@ -148,8 +175,8 @@ class JoyCommand:
 
     axes: tuple[float, ...]
     buttons: tuple[int, ...]
-    dropped: float = 0.0     # largest twist component (m/s or rad/s) left out
-    clipped: float = 0.0     # largest excess over the reachable stick range (normalized)
+    dropped: float = 0.0  # largest twist component (m/s or rad/s) left out
+    clipped: float = 0.0  # largest excess over the reachable stick range (normalized)
 
 
 def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) -> JoyCommand:
@@ -221,7 +248,9 @@ class DeadmanGate:
     last_joy: float | None = None
     stale: bool = False
 
-    def on_joy(self, now: float, axes: Sequence[float], buttons: Sequence[int]) -> np.ndarray | None:
+    def on_joy(
+        self, now: float, axes: Sequence[float], buttons: Sequence[int]
+    ) -> np.ndarray | None:
         """Twist to publish for a valid Joy received at `now`, or None (silence)."""
         self.last_joy = now
         self.stale = False
@@ -244,7 +273,9 @@ class DeadmanGate:
 
 def jaw_command(m: JoyMapping, buttons: Sequence[int]) -> float:
     """gripper_cmd of the jaw buttons (ignores the deadman): +1 open, -1 close, 0 neither or both."""
-    return float(_pressed(buttons, m.jaw_open_button)) - float(_pressed(buttons, m.jaw_close_button))
+    return float(_pressed(buttons, m.jaw_open_button)) - float(
+        _pressed(buttons, m.jaw_close_button)
+    )
 
 
 def with_jaw(m: JoyMapping, joy: JoyCommand, command: float) -> JoyCommand:
@@ -303,8 +334,11 @@ class StowCombo:
     def on_joy(self, buttons: Sequence[int]) -> bool:
         """Whether this valid Joy asks for stow."""
         m = self.mapping
-        combo = (min(m.stow_buttons) >= 0 and is_enabled(m, buttons)
-                 and all(_pressed(buttons, b) for b in m.stow_buttons))
+        combo = (
+            min(m.stow_buttons) >= 0
+            and is_enabled(m, buttons)
+            and all(_pressed(buttons, b) for b in m.stow_buttons)
+        )
         request = combo and not self.held
         self.held = combo
         return request
@@ -347,13 +381,16 @@ class JogMode:
         m = self.mapping
         if m.axis_jog < 0:
             return 0.0
-        return float(m.scale_jog * smooth_deadzone(float(np.clip(axes[m.axis_jog], -1.0, 1.0)), m.deadzone))
+        return float(
+            m.scale_jog * smooth_deadzone(float(np.clip(axes[m.axis_jog], -1.0, 1.0)), m.deadzone)
+        )
 
 
 @dataclass
 class JogGate:
     """Which Joy messages become joint_jog: every valid enabled one in joint mode; exactly one 0 on
-    release, on leaving joint mode or when no valid Joy arrived for `timeout` s; then silence."""
+    release, on leaving joint mode or when no valid Joy arrived for `timeout` s; then silence.
+    """
 
     timeout: float = 0.5
     active: bool = False

@@ -9,6 +9,7 @@ Logs 'profile NAME started' with the first sample and, when a non-looping profil
 'profile NAME finished' after one exact zero twist (or one released Joy), then publishes
 nothing more (the graph scripts time a run from these lines).
 """
+
 from __future__ import annotations
 
 from typing import Any, Mapping
@@ -18,23 +19,34 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
 
-from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node, WARN
 from raptor_description.urdf_gen import BASE_FRAME
-from raptor_teleop.joy_mapping import JoyCommand, invert_twist, with_jaw
-from raptor_teleop.joystick_sim import ScriptPlayer, gripper_commands, load_profile, shaped_twists
+from raptor_teleop.joy_mapping import invert_twist, JoyCommand, with_jaw
+from raptor_teleop.joystick_sim import gripper_commands, load_profile, ScriptPlayer, shaped_twists
 from raptor_teleop.messages import joy_message, twist_stamped
-from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
+from raptor_teleop.teleop_params import mapping_from_values, MAPPING_PARAMS, mapping_problem
 
 
 def _params_problem(values: Mapping[str, Any]) -> str | None:
     """The mapping must be usable, and invertible when the output is joy."""
     reason = mapping_problem(values)
-    if reason is None and values['output'] == 'joy' and values['require_enable_button'] \
-            and values['enable_button'] < 0:
+    if (
+        reason is None
+        and values['output'] == 'joy'
+        and values['require_enable_button']
+        and values['enable_button'] < 0
+    ):
         reason = 'output joy needs an enable_button (>= 0) to hold as the deadman'
-    if reason is None and values['output'] == 'joy' and (values['jaw_open_button'] < 0
-                                                          or values['jaw_close_button'] < 0):
-        gripper = load_profile(values['profile']).gripper if _profile_problem(values['profile']) is None else ()
+    if (
+        reason is None
+        and values['output'] == 'joy'
+        and (values['jaw_open_button'] < 0 or values['jaw_close_button'] < 0)
+    ):
+        gripper = (
+            load_profile(values['profile']).gripper
+            if _profile_problem(values['profile']) is None
+            else ()
+        )
         if gripper:
             reason = 'output joy: the profile works the jaw, so jaw_open_button and jaw_close_button must be >= 0'
     return reason
@@ -53,21 +65,54 @@ class JoyScript(Node):
 
     def __init__(self) -> None:
         super().__init__('joy_script')
-        self.params = Params(self, [
-            ParamSpec('profile', 'thesis', 'Packaged profile name (thesis, square, tool_roll) or a YAML path.',
-                      check=_profile_problem, read_only=True),
-            ParamSpec('output', 'twist', "'twist' -> twist_cmd, 'joy' -> joy (for joy_to_twist).",
-                      choices=('twist', 'joy'), read_only=True),
-            ParamSpec('rate', 50.0, 'Samples per second [Hz] (the profile is sampled at 1/rate).',
-                      min=1.0, max=1000.0, read_only=True),
-            ParamSpec('loop', False, 'Restart the profile when it ends.', read_only=True),
-            ParamSpec('start_delay', 1.0, 'Wait this long [s] before the first sample.', min=0.0, max=3600.0,
-                      read_only=True),
-            ParamSpec('wait_for_subscribers', 0, 'Before the start delay, wait until the output topic has this '
-                      'many subscribers (e.g. 1 for joy_to_twist).', min=0, max=100, read_only=True),
-            ParamSpec('joy_frame_id', 'joy', 'header.frame_id of Joy output.', read_only=True),
-            *(ParamSpec(*p, read_only=True) for p in MAPPING_PARAMS),
-        ], cross_check=_params_problem)
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'profile',
+                    'thesis',
+                    'Packaged profile name (thesis, square, tool_roll) or a YAML path.',
+                    check=_profile_problem,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'output',
+                    'twist',
+                    "'twist' -> twist_cmd, 'joy' -> joy (for joy_to_twist).",
+                    choices=('twist', 'joy'),
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'rate',
+                    50.0,
+                    'Samples per second [Hz] (the profile is sampled at 1/rate).',
+                    min=1.0,
+                    max=1000.0,
+                    read_only=True,
+                ),
+                ParamSpec('loop', False, 'Restart the profile when it ends.', read_only=True),
+                ParamSpec(
+                    'start_delay',
+                    1.0,
+                    'Wait this long [s] before the first sample.',
+                    min=0.0,
+                    max=3600.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'wait_for_subscribers',
+                    0,
+                    'Before the start delay, wait until the output topic has this '
+                    'many subscribers (e.g. 1 for joy_to_twist).',
+                    min=0,
+                    max=100,
+                    read_only=True,
+                ),
+                ParamSpec('joy_frame_id', 'joy', 'header.frame_id of Joy output.', read_only=True),
+                *(ParamSpec(*p, read_only=True) for p in MAPPING_PARAMS),
+            ],
+            cross_check=_params_problem,
+        )
         p = self.params
         self._profile = load_profile(p.profile)
         _, self._twists = shaped_twists(self._profile, 1.0 / p.rate)
@@ -77,13 +122,21 @@ class JoyScript(Node):
         self._mapping = mapping_from_values(p.as_dict())
         self._commands: list[JoyCommand] = []
         if self._joy:
-            self._commands = [with_jaw(self._mapping, invert_twist(self._mapping, tw), g)
-                              for tw, g in zip(self._twists, self._gripper)]
+            self._commands = [
+                with_jaw(self._mapping, invert_twist(self._mapping, tw), g)
+                for tw, g in zip(self._twists, self._gripper)
+            ]
             self._report_inexpressible()
-        self._pub = (self.create_publisher(Joy, 'joy', 10) if self._joy
-                     else self.create_publisher(TwistStamped, 'twist_cmd', 10))
-        self._gripper_pub = None if self._joy or not self._profile.gripper else \
-            self.create_publisher(Float64, 'gripper_cmd', 10)
+        self._pub = (
+            self.create_publisher(Joy, 'joy', 10)
+            if self._joy
+            else self.create_publisher(TwistStamped, 'twist_cmd', 10)
+        )
+        self._gripper_pub = (
+            None
+            if self._joy or not self._profile.gripper
+            else self.create_publisher(Float64, 'gripper_cmd', 10)
+        )
         self._last_gripper = 0.0
         self._wait_ticks = int(round(p.start_delay * p.rate))
         self._state = 'waiting'
@@ -93,7 +146,8 @@ class JoyScript(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f'profile {self._profile.name} ({self._profile.duration:g} s, {len(self._twists)} samples at '
-            f'{p.rate:g} Hz) -> {self._pub.topic_name} after {p.start_delay:g} s{" (loop)" if p.loop else ""}')
+            f'{p.rate:g} Hz) -> {self._pub.topic_name} after {p.start_delay:g} s{" (loop)" if p.loop else ""}'
+        )
 
     def _report_inexpressible(self) -> None:
         dropped = max(c.dropped for c in self._commands)
@@ -102,30 +156,43 @@ class JoyScript(Node):
             self.get_logger().warning(
                 f'profile {self._profile.name} commands linear and angular motion at once; the joy mapping '
                 f'carries one of them (rotation_button), dropping up to {dropped:.3g} (m/s or rad/s); '
-                'map axis_angular.* to carry both')
+                'map axis_angular.* to carry both'
+            )
         if clipped > 0:
             self.get_logger().warning(
                 f'profile {self._profile.name} exceeds full stick deflection by up to {clipped:.3g} '
-                '(normalized): clipped; raise the scale_* parameters')
+                '(normalized): clipped; raise the scale_* parameters'
+            )
 
     def _tick(self) -> None:
         if self._state == 'finished':
             return
-        if self._state == 'waiting' and self._pub.get_subscription_count() < self.params.wait_for_subscribers:
+        if (
+            self._state == 'waiting'
+            and self._pub.get_subscription_count() < self.params.wait_for_subscribers
+        ):
             return
         if self._wait_ticks > 0:
             self._wait_ticks -= 1
             return
         if self._state == 'waiting':
-            self.get_logger().info(f'profile {self._profile.name} started: publishing on {self._pub.topic_name}')
+            self.get_logger().info(
+                f'profile {self._profile.name} started: publishing on {self._pub.topic_name}'
+            )
         self._state = 'playing'
         index = self._player.next()
         if index is None:
             self._state = 'finished'
-            self.get_logger().info(f'profile {self._profile.name} finished: zero sent, publishing stopped')
+            self.get_logger().info(
+                f'profile {self._profile.name} finished: zero sent, publishing stopped'
+            )
         stamp = self.get_clock().now().to_msg()
         if self._joy:
-            cmd = self._commands[index] if index is not None else invert_twist(self._mapping, [0.0] * 6, False)
+            cmd = (
+                self._commands[index]
+                if index is not None
+                else invert_twist(self._mapping, [0.0] * 6, False)
+            )
             self._pub.publish(joy_message(cmd.axes, cmd.buttons, stamp, self.params.joy_frame_id))
         else:
             twist = self._twists[index] if index is not None else [0.0] * 6
@@ -140,8 +207,14 @@ class JoyScript(Node):
         self._last_gripper = command
 
     def _publish_diagnostics(self) -> None:
-        values = {'profile': self._profile.name, 'state': self._state, 'sample': self._player.index,
-                  'cycles': self._player.cycles, 'published': self._published, 'output': self.params.output}
+        values = {
+            'profile': self._profile.name,
+            'state': self._state,
+            'sample': self._player.index,
+            'cycles': self._player.cycles,
+            'published': self._published,
+            'output': self.params.output,
+        }
         if self._commands:
             values['max_dropped'] = max(c.dropped for c in self._commands)
             values['max_clipped'] = max(c.clipped for c in self._commands)

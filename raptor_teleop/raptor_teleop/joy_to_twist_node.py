@@ -9,28 +9,50 @@ release; no twists meanwhile. Mode and joint are on /diagnostics.
 Mapping, dead zone, deadman and jaw gate live in `joy_mapping` (pure core). A Joy that the
 mapping cannot use (too few axes/buttons, NaN) is rejected, counted and logged.
 """
+
 from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 from geometry_msgs.msg import TwistStamped
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from raptor_description.ros import (ERROR, OK, WARN, DiagnosticsPublisher, ParamSpec, Params, lean_publisher,
-                                         lean_subscription, run_node)
 from raptor_description.config import load_config
+from raptor_description.ros import (
+    DiagnosticsPublisher,
+    ERROR,
+    lean_publisher,
+    lean_subscription,
+    OK,
+    Params,
+    ParamSpec,
+    run_node,
+    WARN,
+)
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
-from raptor_teleop.joy_mapping import DeadmanGate, JawGate, JogGate, JogMode, StowCombo, is_enabled, joy_problem
+from raptor_teleop.joy_mapping import (
+    DeadmanGate,
+    is_enabled,
+    JawGate,
+    JogGate,
+    JogMode,
+    joy_problem,
+    StowCombo,
+)
 from raptor_teleop.messages import twist_stamped
-from raptor_teleop.teleop_params import MAPPING_PARAMS, mapping_from_values, mapping_problem
+from raptor_teleop.teleop_params import mapping_from_values, MAPPING_PARAMS, mapping_problem
 
 
 def _frame_problem(frame: str) -> str | None:
-    return None if frame and not any(c.isspace() for c in frame) else f'frame_id: {frame!r} is not a frame name'
+    return (
+        None
+        if frame and not any(c.isspace() for c in frame)
+        else f'frame_id: {frame!r} is not a frame name'
+    )
 
 
 class JoyToTwist(Node):
@@ -38,23 +60,57 @@ class JoyToTwist(Node):
 
     def __init__(self) -> None:
         super().__init__('joy_to_twist')
-        self.params = Params(self, [
-            *(ParamSpec(*p) for p in MAPPING_PARAMS),
-            ParamSpec('frame_id', BASE_FRAME, f'Frame of the commanded twist: {", ".join(TWIST_FRAMES)} or the '
-                      "camera's frame of dls_ik (camera_frame, default camera).", check=_frame_problem),
-            ParamSpec('joy_timeout', 0.5, 'Joy older than this [s] while moving -> one zero twist.',
-                      min=0.01, max=10.0),
-            ParamSpec('diagnostics_period', 1.0, 'Period of /diagnostics [s].', min=0.1, max=60.0,
-                      read_only=True),
-        ], cross_check=mapping_problem, on_change=self._on_params)
-        self._gate = DeadmanGate(mapping_from_values(self.params.as_dict()), self.params.joy_timeout)
+        self.params = Params(
+            self,
+            [
+                *(ParamSpec(*p) for p in MAPPING_PARAMS),
+                ParamSpec(
+                    'frame_id',
+                    BASE_FRAME,
+                    f'Frame of the commanded twist: {", ".join(TWIST_FRAMES)} or the '
+                    "camera's frame of dls_ik (camera_frame, default camera).",
+                    check=_frame_problem,
+                ),
+                ParamSpec(
+                    'joy_timeout',
+                    0.5,
+                    'Joy older than this [s] while moving -> one zero twist.',
+                    min=0.01,
+                    max=10.0,
+                ),
+                ParamSpec(
+                    'diagnostics_period',
+                    1.0,
+                    'Period of /diagnostics [s].',
+                    min=0.1,
+                    max=60.0,
+                    read_only=True,
+                ),
+            ],
+            cross_check=mapping_problem,
+            on_change=self._on_params,
+        )
+        self._gate = DeadmanGate(
+            mapping_from_values(self.params.as_dict()), self.params.joy_timeout
+        )
         self._jaw = JawGate(self._gate.mapping, self.params.joy_timeout)
         self._stow = StowCombo(self._gate.mapping)
         self._mode = JogMode(self._gate.mapping, load_config().joints.names)
         self._jog = JogGate(self.params.joy_timeout)
-        self._counts = {'received': 0, 'rejected': 0, 'published': 0, 'zero_on_release': 0, 'zero_on_stale': 0,
-                        'gripper_published': 0, 'stow_requests': 0, 'pose_aborts_requested': 0, 'jogs_published': 0}
-        self._pose_clients = {n: self.create_client(Trigger, f'pose_mover/{n}') for n in ('stow', 'abort')}
+        self._counts = {
+            'received': 0,
+            'rejected': 0,
+            'published': 0,
+            'zero_on_release': 0,
+            'zero_on_stale': 0,
+            'gripper_published': 0,
+            'stow_requests': 0,
+            'pose_aborts_requested': 0,
+            'jogs_published': 0,
+        }
+        self._pose_clients = {
+            n: self.create_client(Trigger, f'pose_mover/{n}') for n in ('stow', 'abort')
+        }
         self._jaw_state = 'still'
         self._last_reason = ''
         self._rejected_at_report = 0
@@ -69,7 +125,8 @@ class JoyToTwist(Node):
         self.get_logger().info(
             f'joy -> {self._pub.topic_name} in {self.params.frame_id}: axes linear {m.axis_linear}, '
             f'rotation button {m.rotation_button}, deadman {m.enable_button if m.require_enable_button else "off"}, '
-            f'jaw open/close buttons {m.jaw_open_button}/{m.jaw_close_button} -> {self._gripper_pub.topic_name}')
+            f'jaw open/close buttons {m.jaw_open_button}/{m.jaw_close_button} -> {self._gripper_pub.topic_name}'
+        )
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -91,8 +148,10 @@ class JoyToTwist(Node):
             return
         now = self._now()
         if self._mode.on_buttons(msg.buttons):  # a mode change stops what the other mode drove
-            self.get_logger().info(f'mode: {self._mode.mode}' + (f', {self._mode.joint_name}'
-                                                                 if self._mode.joint_mode else ''))
+            self.get_logger().info(
+                f'mode: {self._mode.mode}'
+                + (f', {self._mode.joint_name}' if self._mode.joint_mode else '')
+            )
             if self._gate.active:
                 self._gate.active = False
                 self._publish(np.zeros(6))
@@ -120,12 +179,19 @@ class JoyToTwist(Node):
         client = self._pose_clients[name]
         if not client.service_is_ready():
             if name == 'stow':
-                self.get_logger().warning(f'stow buttons pressed but {client.srv_name} is not available')
+                self.get_logger().warning(
+                    f'stow buttons pressed but {client.srv_name} is not available'
+                )
             return
         self._counts['stow_requests' if name == 'stow' else 'pose_aborts_requested'] += 1
         future = client.call_async(Trigger.Request())
-        future.add_done_callback(lambda f: self.get_logger().info(
-            f'{client.srv_name}: {f.result().message}' if f.result() is not None else f'{client.srv_name} failed'))
+        future.add_done_callback(
+            lambda f: self.get_logger().info(
+                f'{client.srv_name}: {f.result().message}'
+                if f.result() is not None
+                else f'{client.srv_name} failed'
+            )
+        )
 
     def _publish_jog(self, rate: float | None) -> None:
         if rate is None:
@@ -150,17 +216,24 @@ class JoyToTwist(Node):
         if twist is not None:
             self._counts['zero_on_stale'] += 1
             self._call_pose_mover('abort')
-            self.get_logger().warning(f'joy stale for more than {self._gate.timeout} s: zero twist sent')
+            self.get_logger().warning(
+                f'joy stale for more than {self._gate.timeout} s: zero twist sent'
+            )
             self._publish(twist)
 
     def _publish(self, twist: np.ndarray) -> None:
-        self._pub.publish(twist_stamped(twist, self.get_clock().now().to_msg(), self.params.frame_id))
+        self._pub.publish(
+            twist_stamped(twist, self.get_clock().now().to_msg(), self.params.frame_id)
+        )
         self._counts['published'] += 1
 
     def _publish_diagnostics(self) -> None:
         values: dict[str, Any] = dict(self._counts)
-        values['state'] = 'stale' if self._gate.stale else ('enabled' if self._gate.active or self._jog.active
-                                                            else 'idle')
+        values['state'] = (
+            'stale'
+            if self._gate.stale
+            else ('enabled' if self._gate.active or self._jog.active else 'idle')
+        )
         values['last_rejection'] = self._last_reason
         values['jaw'] = self._jaw_state
         values['mode'] = self._mode.mode
@@ -174,7 +247,11 @@ class JoyToTwist(Node):
         elif self._gate.stale:
             level, text = WARN, 'joy input stale'
         else:
-            level, text = OK, values['state'] + (f', joint mode: {values["joint"]}' if self._mode.joint_mode else '')
+            level, text = (
+                OK,
+                values['state']
+                + (f', joint mode: {values["joint"]}' if self._mode.joint_mode else ''),
+            )
         self._diag.publish(level, text, values)
 
 

@@ -6,12 +6,13 @@ JS_EVENT_INIT 0x80 for the synthetic events that report the state at open.
 Reads are non-blocking; a vanished device (ENODEV, EIO, EOF) raises DeviceGone.
 Times `now` [s] are passed in by the caller.
 """
+
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import errno
 import os
 import struct
-from dataclasses import dataclass, field
 from typing import Callable
 
 JS_EVENT_BUTTON = 0x01
@@ -40,7 +41,7 @@ def parse_events(buf: bytes) -> tuple[list[JsEvent], bytes]:
     """Whole events in `buf` and the incomplete remainder."""
     n = len(buf) // JS_EVENT.size
     events = [JsEvent(*JS_EVENT.unpack_from(buf, i * JS_EVENT.size)) for i in range(n)]
-    return events, buf[n * JS_EVENT.size:]
+    return events, buf[n * JS_EVENT.size :]
 
 
 def normalize_axis(value: int, invert: bool) -> float:
@@ -138,8 +139,13 @@ class JoystickReader:
     vanishes, one released (all-zero) state is published so that motion stops.
     """
 
-    def __init__(self, path: str, retry_period: float = 1.0, autorepeat_rate: float = 20.0,
-                 opener: Callable[[str], JoystickDevice] = JoystickDevice) -> None:
+    def __init__(
+        self,
+        path: str,
+        retry_period: float = 1.0,
+        autorepeat_rate: float = 20.0,
+        opener: Callable[[str], JoystickDevice] = JoystickDevice,
+    ) -> None:
         self.path = path
         self.retry_period = retry_period
         self.autorepeat_rate = autorepeat_rate
@@ -171,15 +177,20 @@ class JoystickReader:
             self.disconnects += 1
             self._next_retry = now + self.retry_period
             self._warned = True
-            out.warn.append(f'joystick {self.path} disconnected ({exc}); retrying every {self.retry_period:g} s')
+            out.warn.append(
+                f'joystick {self.path} disconnected ({exc}); retrying every {self.retry_period:g} s'
+            )
             self.state = self.state.released()
             out.publish = bool(self.state.axes or self.state.buttons)
             self._last_publish = now
             return out
         self.events += len(events)
         changed = any([self.state.apply(ev) for ev in events])  # noqa: C419 (apply every event)
-        repeat_due = (self.autorepeat_rate > 0 and self.state.held()
-                      and now - self._last_publish >= 1.0 / self.autorepeat_rate)
+        repeat_due = (
+            self.autorepeat_rate > 0
+            and self.state.held()
+            and now - self._last_publish >= 1.0 / self.autorepeat_rate
+        )
         if changed or repeat_due:
             out.publish = True
             self._last_publish = now
@@ -193,8 +204,10 @@ class JoystickReader:
         except OSError as exc:
             self._next_retry = now + self.retry_period
             if not self._warned:
-                out.warn.append(f'joystick {self.path} not available ({exc.strerror or exc}); '
-                                f'retrying every {self.retry_period:g} s')
+                out.warn.append(
+                    f'joystick {self.path} not available ({exc.strerror or exc}); '
+                    f'retrying every {self.retry_period:g} s'
+                )
                 self._warned = True
             return False
         self._warned = False

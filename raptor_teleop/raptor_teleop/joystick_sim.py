@@ -12,16 +12,17 @@ then angular x, y, z [rad/s]. A profile may also work the jaw: `gripper` segment
 `open` (+1) or `close` (-1) on [start, end), unshaped (a button). Pure numpy/scipy core
 (no rclpy, no clock).
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 from scipy.linalg import expm
+import yaml
 
 from raptor_description.paths import share_file
 
@@ -45,14 +46,14 @@ class ReferenceModel:
         for name in ('time_constant', 'natural_frequency', 'damping_ratio'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f'ReferenceModel.{name} must be a positive finite number, got {value!r}')
+                raise ValueError(
+                    f'ReferenceModel.{name} must be a positive finite number, got {value!r}'
+                )
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Continuous state space (A 3x3, B 3, C 3) of one axis."""
         t, w, z = self.time_constant, self.natural_frequency, self.damping_ratio
-        a = np.array([[-1.0 / t, 0.0, 0.0],
-                      [0.0, 0.0, 1.0],
-                      [w * w, -w * w, -2.0 * z * w]])
+        a = np.array([[-1.0 / t, 0.0, 0.0], [0.0, 0.0, 1.0], [w * w, -w * w, -2.0 * z * w]])
         b = np.array([1.0 / t, 0.0, 0.0])
         c = np.array([0.0, 1.0, 0.0])
         return a, b, c
@@ -97,7 +98,8 @@ class GripperSegment:
 @dataclass(frozen=True)
 class Profile:
     """A named joystick script: segments shaped by `model`, sampled on [0, duration] [s], and
-    the jaw's `gripper` segments."""
+    the jaw's `gripper` segments.
+    """
 
     name: str
     description: str
@@ -189,14 +191,16 @@ def load_profile(name_or_path: str | Path) -> Profile:
             entries = raw['profiles']
             if not isinstance(entries, Mapping) or len(entries) != 1:
                 raise ValueError(f'{path}: expected exactly one entry under profiles')
-            (name, body), = entries.items()
+            ((name, body),) = entries.items()
             return parse_profile(str(name), body, defaults)
         return parse_profile(path.stem, raw, {})
     raw = _read_yaml(profiles_path())
     profiles = raw['profiles']
     if str(name_or_path) not in profiles:
         raise ValueError(f'unknown profile {name_or_path!r}; known: {", ".join(sorted(profiles))}')
-    return parse_profile(str(name_or_path), profiles[str(name_or_path)], raw.get('reference_model', {}))
+    return parse_profile(
+        str(name_or_path), profiles[str(name_or_path)], raw.get('reference_model', {})
+    )
 
 
 def parse_profile(name: str, raw: Any, model_defaults: Mapping[str, Any]) -> Profile:
@@ -213,17 +217,29 @@ def parse_profile(name: str, raw: Any, model_defaults: Mapping[str, Any]) -> Pro
     segs = raw.get('segments')
     if not isinstance(segs, list) or not segs:
         raise ValueError(f'profile {name}.segments: expected a non-empty list')
-    segments = tuple(_parse_segment(s, f'profile {name}.segments[{i}]', duration) for i, s in enumerate(segs))
+    segments = tuple(
+        _parse_segment(s, f'profile {name}.segments[{i}]', duration) for i, s in enumerate(segs)
+    )
     grip = raw.get('gripper', [])
     if not isinstance(grip, list):
         raise ValueError(f'profile {name}.gripper: expected a list')
-    gripper = tuple(_parse_gripper(g, f'profile {name}.gripper[{i}]', duration) for i, g in enumerate(grip))
+    gripper = tuple(
+        _parse_gripper(g, f'profile {name}.gripper[{i}]', duration) for i, g in enumerate(grip)
+    )
     ordered = sorted(gripper, key=lambda g: g.start)
     for a, b in zip(ordered, ordered[1:]):
         if b.start < a.end:
-            raise ValueError(f'profile {name}.gripper: segments [{a.start}, {a.end}) and [{b.start}, {b.end}) overlap')
-    return Profile(name=name, description=str(raw.get('description', '')), duration=duration,
-                   segments=segments, model=model, gripper=gripper)
+            raise ValueError(
+                f'profile {name}.gripper: segments [{a.start}, {a.end}) and [{b.start}, {b.end}) overlap'
+            )
+    return Profile(
+        name=name,
+        description=str(raw.get('description', '')),
+        duration=duration,
+        segments=segments,
+        model=model,
+        gripper=gripper,
+    )
 
 
 def gripper_commands(profile: Profile, dt: float) -> np.ndarray:
@@ -237,10 +253,14 @@ def _parse_gripper(raw: Any, key: str, duration: float) -> GripperSegment:
         raise ValueError(f'{key}: expected a mapping')
     start, end = _finite(raw.get('start'), f'{key}.start'), _finite(raw.get('end'), f'{key}.end')
     if not 0.0 <= start < end <= duration:
-        raise ValueError(f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}')
+        raise ValueError(
+            f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}'
+        )
     action = raw.get('action')
     if action not in GRIPPER_ACTIONS:
-        raise ValueError(f'{key}.action: expected one of {sorted(GRIPPER_ACTIONS)}, got {action!r}')
+        raise ValueError(
+            f'{key}.action: expected one of {sorted(GRIPPER_ACTIONS)}, got {action!r}'
+        )
     return GripperSegment(start=start, end=end, command=GRIPPER_ACTIONS[action])
 
 
@@ -249,7 +269,9 @@ def _parse_segment(raw: Any, key: str, duration: float) -> Segment:
         raise ValueError(f'{key}: expected a mapping')
     start, end = _finite(raw.get('start'), f'{key}.start'), _finite(raw.get('end'), f'{key}.end')
     if not 0.0 <= start < end <= duration:
-        raise ValueError(f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}')
+        raise ValueError(
+            f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}'
+        )
     twist = []
     for part in ('linear', 'angular'):
         values = raw.get(part, [0.0, 0.0, 0.0])

@@ -5,6 +5,7 @@ key at a time, Ctrl-C still interrupts) and restored on exit; keys are read
 without blocking. Logic in `keyboard` (pure core): the arm moves only while a
 key keeps auto-repeating, one zero twist after `key_timeout` s without keys.
 """
+
 from __future__ import annotations
 
 import os
@@ -16,7 +17,7 @@ import tty
 from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 
-from raptor_description.ros import OK, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_teleop.keyboard import HELP, KeyTeleop
 from raptor_teleop.messages import twist_stamped
@@ -27,15 +28,48 @@ class KeyTeleopNode(Node):
 
     def __init__(self) -> None:
         super().__init__('key_teleop')
-        self.params = Params(self, [
-            ParamSpec('linear_speed', 0.2, 'Linear speed at full speed setting [m/s].', min=0.0, max=2.0),
-            ParamSpec('angular_speed', 0.3, 'Angular speed at full speed setting [rad/s].', min=0.0, max=3.0),
-            ParamSpec('key_timeout', 0.6, 'No key for this long [s] -> one zero twist (longer than the '
-                      "terminal's auto-repeat delay, typically 0.25-0.6 s).", min=0.05, max=5.0),
-            ParamSpec('rate', 20.0, 'Publish rate while a key is held [Hz].', min=1.0, max=200.0, read_only=True),
-            ParamSpec('frame_id', BASE_FRAME, 'Frame of the commanded twist.', choices=TWIST_FRAMES),
-        ], on_change=self._on_params)
-        self._keys = KeyTeleop(self.params.linear_speed, self.params.angular_speed, self.params.key_timeout)
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'linear_speed',
+                    0.2,
+                    'Linear speed at full speed setting [m/s].',
+                    min=0.0,
+                    max=2.0,
+                ),
+                ParamSpec(
+                    'angular_speed',
+                    0.3,
+                    'Angular speed at full speed setting [rad/s].',
+                    min=0.0,
+                    max=3.0,
+                ),
+                ParamSpec(
+                    'key_timeout',
+                    0.6,
+                    'No key for this long [s] -> one zero twist (longer than the '
+                    "terminal's auto-repeat delay, typically 0.25-0.6 s).",
+                    min=0.05,
+                    max=5.0,
+                ),
+                ParamSpec(
+                    'rate',
+                    20.0,
+                    'Publish rate while a key is held [Hz].',
+                    min=1.0,
+                    max=200.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'frame_id', BASE_FRAME, 'Frame of the commanded twist.', choices=TWIST_FRAMES
+                ),
+            ],
+            on_change=self._on_params,
+        )
+        self._keys = KeyTeleop(
+            self.params.linear_speed, self.params.angular_speed, self.params.key_timeout
+        )
         self._fd = sys.stdin.fileno()
         self._saved = termios.tcgetattr(self._fd) if os.isatty(self._fd) else None
         if self._saved is not None:
@@ -82,14 +116,23 @@ class KeyTeleopNode(Node):
     def _tick(self) -> None:
         twist = self._keys.on_tick(self._now())
         if twist is not None:
-            self._pub.publish(twist_stamped(twist, self.get_clock().now().to_msg(), self.params.frame_id))
+            self._pub.publish(
+                twist_stamped(twist, self.get_clock().now().to_msg(), self.params.frame_id)
+            )
             self._published += 1
 
     def _publish_diagnostics(self) -> None:
         k = self._keys
-        self._diag.publish(OK, 'moving' if k.active else 'idle',
-                           {'mode': 'rotation' if k.rotation else 'translation', 'speed': k.speed,
-                            'published': self._published, 'stdin_tty': self._saved is not None})
+        self._diag.publish(
+            OK,
+            'moving' if k.active else 'idle',
+            {
+                'mode': 'rotation' if k.rotation else 'translation',
+                'speed': k.speed,
+                'published': self._published,
+                'stdin_tty': self._saved is not None,
+            },
+        )
 
     def close(self) -> None:
         """Send a final zero if moving and restore the terminal."""

@@ -5,6 +5,7 @@ moves the arm only while it keeps repeating: when no motion key arrived for
 `key_timeout` s, one zero twist is sent, then nothing until the next key.
 Times `now` [s] are passed in.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -13,7 +14,14 @@ import numpy as np
 
 #: Motion keys: key -> (axis 0..2, sign). Translation mode drives linear x/y/z,
 #: rotation mode the same keys drive roll/pitch/yaw.
-MOTION_KEYS = {'w': (0, 1.0), 's': (0, -1.0), 'a': (1, 1.0), 'd': (1, -1.0), 'r': (2, 1.0), 'f': (2, -1.0)}
+MOTION_KEYS = {
+    'w': (0, 1.0),
+    's': (0, -1.0),
+    'a': (1, 1.0),
+    'd': (1, -1.0),
+    'r': (2, 1.0),
+    'f': (2, -1.0),
+}
 SPEED_STEP = 1.25
 HELP = """Raptor keyboard teleop (hold a key: the arm moves while the key repeats)
   w/s  +x/-x (roll)     a/d  +y/-y (pitch)     r/f  +z/-z (yaw)
@@ -82,5 +90,7 @@ class KeyTeleop:
     def status(self) -> str:
         """One line: mode and speeds."""
         mode = 'rotation' if self.rotation else 'translation'
-        return (f'{mode}, speed {self.speed:.2f}: {self.speed * self.linear_speed:.3f} m/s, '
-                f'{self.speed * self.angular_speed:.3f} rad/s')
+        return (
+            f'{mode}, speed {self.speed:.2f}: {self.speed * self.linear_speed:.3f} m/s, '
+            f'{self.speed * self.angular_speed:.3f} rad/s'
+        )

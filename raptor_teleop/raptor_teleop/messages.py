@@ -1,4 +1,5 @@
 """Standard-message conversions shared by the teleop nodes (message types only, no rclpy)."""
+
 from __future__ import annotations
 
 from typing import Sequence

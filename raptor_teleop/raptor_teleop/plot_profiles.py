@@ -6,6 +6,7 @@ Writes `<profile>.png` (shaped twist vs raw command, and the integrated path) fo
 every packaged profile, `deadzone.png`, and `profiles.json` (per profile: raw
 integral, shaped integral, peak speeds).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from raptor_teleop.deadzone import smooth_deadzone  # noqa: E402
-from raptor_teleop.joystick_sim import Profile, load_profile, profile_names, shaped_twists  # noqa: E402
+from raptor_teleop.joystick_sim import load_profile, Profile, profile_names, shaped_twists  # noqa: E402
 
 LABELS = ('vx [m/s]', 'vy [m/s]', 'vz [m/s]', 'wx [rad/s]', 'wy [rad/s]', 'wz [rad/s]')
 
@@ -32,7 +33,7 @@ def plot_profile(prof: Profile, dt: float, path: Path) -> dict[str, list[float]]
     fig, (ax_v, ax_w, ax_p) = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     for i in range(6):
         ax = ax_v if i < 3 else ax_w
-        line, = ax.plot(t, tw[:, i], label=LABELS[i])
+        (line,) = ax.plot(t, tw[:, i], label=LABELS[i])
         ax.plot(t, raw[:, i], '--', color=line.get_color(), lw=0.8)
     for i, name in enumerate(('x', 'y', 'z')):
         ax_p.plot(t, integral[:, i], label=f'integral of v{name} [m]')
@@ -45,8 +46,12 @@ def plot_profile(prof: Profile, dt: float, path: Path) -> dict[str, list[float]]
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return {'raw_integral': prof.raw_integral().tolist(), 'shaped_integral': integral[-1].tolist(),
-            'peak_abs_twist': np.abs(tw).max(axis=0).tolist(), 'duration_s': [prof.duration]}
+    return {
+        'raw_integral': prof.raw_integral().tolist(),
+        'shaped_integral': integral[-1].tolist(),
+        'peak_abs_twist': np.abs(tw).max(axis=0).tolist(),
+        'duration_s': [prof.duration],
+    }
 
 
 def plot_deadzone(path: Path, thresholds: tuple[float, ...] = (0.05, 0.1, 0.2)) -> None:

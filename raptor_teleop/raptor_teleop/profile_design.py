@@ -7,6 +7,7 @@ rotation vector of R_goal R_start^T divided by (end - start): a constant
 base-frame angular velocity about one fixed axis, for which base-frame integration
 R(t) = exp([w] t) R_start is exact. Kinematics from raptor_description's DH FK.
 """
+
 from __future__ import annotations
 
 import numpy as np

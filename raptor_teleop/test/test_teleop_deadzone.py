@@ -1,12 +1,13 @@
 """Smooth dead zone (7.15): property tests."""
+
 from __future__ import annotations
 
 import math
 
-import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 from raptor_teleop.deadzone import inverse_smooth_deadzone, smooth_deadzone
 
@@ -23,7 +24,9 @@ def test_matches_thesis_formula_in_raw_units() -> None:
             expected = raw + 10 * (1 + math.tanh((raw + 10) / 2))
         else:
             expected = 0.0
-        assert float(smooth_deadzone(raw / 100.0, 0.1)) * 100.0 == pytest.approx(expected, abs=1e-9)
+        assert float(smooth_deadzone(raw / 100.0, 0.1)) * 100.0 == pytest.approx(
+            expected, abs=1e-9
+        )
 
 
 @given(d=thresholds, frac=st.floats(min_value=-1.0, max_value=1.0))

@@ -1,15 +1,27 @@
 """Joy -> twist mapping, its inverse and the deadman gate (pure core)."""
+
 from __future__ import annotations
 
-import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 
 from raptor_teleop.deadzone import smooth_deadzone
-from raptor_teleop.joy_mapping import (DeadmanGate, JawGate, JogGate, JogMode, JoyMapping, StowCombo, invert_twist,
-                                       is_enabled,
-                                       jaw_command, joy_problem, map_joy, with_jaw)
+from raptor_teleop.joy_mapping import (
+    DeadmanGate,
+    invert_twist,
+    is_enabled,
+    jaw_command,
+    JawGate,
+    JogGate,
+    JogMode,
+    joy_problem,
+    JoyMapping,
+    map_joy,
+    StowCombo,
+    with_jaw,
+)
 from raptor_teleop.joystick_sim import gripper_commands, load_profile, parse_profile
 
 M = JoyMapping()
@@ -35,7 +47,9 @@ def test_sticks_drive_translation_with_dead_zone_and_scales() -> None:
     a, b = joy({1: 0.8, 0: -0.5, 4: 0.05}, pressed=(M.enable_button,))
     tw = map_joy(M, a, b)
     s = M.scale_linear[0]
-    np.testing.assert_allclose(tw[:3], [s * smooth_deadzone(0.8, 0.1), -s * smooth_deadzone(0.5, 0.1), 0.0])
+    np.testing.assert_allclose(
+        tw[:3], [s * smooth_deadzone(0.8, 0.1), -s * smooth_deadzone(0.5, 0.1), 0.0]
+    )
     np.testing.assert_array_equal(tw[3:], 0.0)
 
 
@@ -49,7 +63,9 @@ def test_rotation_button_switches_the_same_sticks_to_rotation() -> None:
 def test_turbo_scales_and_turbo_enables() -> None:
     a, b = joy({1: 1.0}, pressed=(M.enable_turbo_button,))
     assert is_enabled(M, b)
-    assert map_joy(M, a, b)[0] == pytest.approx(M.scale_linear_turbo[0] * smooth_deadzone(1.0, 0.1))
+    assert map_joy(M, a, b)[0] == pytest.approx(
+        M.scale_linear_turbo[0] * smooth_deadzone(1.0, 0.1)
+    )
     assert M.scale_linear_turbo[0] > M.scale_linear[0]
 
 
@@ -66,19 +82,27 @@ def test_too_short_or_bad_joy_rejected_with_reason() -> None:
     assert joy_problem(M, AXES, BUTTONS) is None
 
 
-@pytest.mark.parametrize('kwargs, words', [
-    ({'axis_linear': (1, 1, 4)}, 'twice'),
-    ({'axis_angular': (1, -1, -1)}, 'twice'),
-    ({'rotation_button': 4}, 'differ'),
-    ({'deadzone': 1.0}, 'deadzone'),
-    ({'scale_linear': (float('nan'), 0.1, 0.1)}, 'finite'),
-    ({'require_enable_button': True, 'enable_button': -1, 'enable_turbo_button': -1}, 'enable'),
-])
+@pytest.mark.parametrize(
+    'kwargs, words',
+    [
+        ({'axis_linear': (1, 1, 4)}, 'twice'),
+        ({'axis_angular': (1, -1, -1)}, 'twice'),
+        ({'rotation_button': 4}, 'differ'),
+        ({'deadzone': 1.0}, 'deadzone'),
+        ({'scale_linear': (float('nan'), 0.1, 0.1)}, 'finite'),
+        (
+            {'require_enable_button': True, 'enable_button': -1, 'enable_turbo_button': -1},
+            'enable',
+        ),
+    ],
+)
 def test_bad_mappings_named(kwargs: dict, words: str) -> None:
     assert words in JoyMapping(**kwargs).problem()
 
 
-twist_part = st.floats(min_value=-0.199, max_value=0.199, allow_nan=False)  # within full deflection
+twist_part = st.floats(
+    min_value=-0.199, max_value=0.199, allow_nan=False
+)  # within full deflection
 
 
 @settings(max_examples=150)
@@ -105,7 +129,9 @@ def test_inverse_reports_what_it_cannot_carry() -> None:
     tw = np.array([0.05, 0.0, 0.0, 0.0, 0.001, 0.0])
     cmd = invert_twist(M, tw)  # linear dominates: angular dropped
     assert cmd.dropped == pytest.approx(0.001)
-    np.testing.assert_allclose(map_joy(M, cmd.axes, cmd.buttons), [0.05, 0, 0, 0, 0, 0], atol=1e-13)
+    np.testing.assert_allclose(
+        map_joy(M, cmd.axes, cmd.buttons), [0.05, 0, 0, 0, 0, 0], atol=1e-13
+    )
     cmd = invert_twist(M, [5 * M.scale_linear[0], 0, 0, 0, 0, 0])  # 5x the stick's reach
     assert cmd.clipped == pytest.approx(5.0 - smooth_deadzone(1.0, 0.1))
     assert cmd.axes[1] == pytest.approx(1.0)
@@ -137,8 +163,10 @@ def test_gate_stale_joy_gives_one_zero() -> None:
 
 def test_params_file_mapping_equals_the_code_defaults() -> None:
     import yaml
+
     from raptor_description.paths import share_file
     from raptor_teleop.teleop_params import MAPPING_PARAMS
+
     raw = yaml.safe_load(share_file('raptor_teleop', 'config', 'teleop.yaml').read_text())
     flat: dict = {}
     for key, value in raw['/**']['ros__parameters'].items():
@@ -166,7 +194,9 @@ def test_jaw_gate_moves_only_with_the_deadman_and_stops_once() -> None:
     assert g.on_joy(0.3, joy(pressed=(M.jaw_open_button,))[1]) == 0.0  # deadman released
     assert g.on_joy(0.4, joy(pressed=(M.jaw_open_button,))[1]) is None
     assert g.on_joy(0.5, joy(pressed=(M.enable_button, M.jaw_close_button))[1]) == -1.0
-    assert g.on_tick(0.9) is None and g.on_tick(1.01) == 0.0 and g.on_tick(1.5) is None  # stale: one stop
+    assert (
+        g.on_tick(0.9) is None and g.on_tick(1.01) == 0.0 and g.on_tick(1.5) is None
+    )  # stale: one stop
 
 
 def test_with_jaw_holds_the_button_of_the_command() -> None:
@@ -193,8 +223,17 @@ def test_gripper_segments_are_checked() -> None:
     with pytest.raises(ValueError, match=r'gripper\[0\]\.action: expected one of'):
         parse_profile('p', {**body, 'gripper': [{'start': 1, 'end': 2, 'action': 'squeeze'}]}, {})
     with pytest.raises(ValueError, match='overlap'):
-        parse_profile('p', {**body, 'gripper': [{'start': 1, 'end': 2, 'action': 'open'},
-                                                {'start': 1.5, 'end': 3, 'action': 'close'}]}, {})
+        parse_profile(
+            'p',
+            {
+                **body,
+                'gripper': [
+                    {'start': 1, 'end': 2, 'action': 'open'},
+                    {'start': 1.5, 'end': 3, 'action': 'close'},
+                ],
+            },
+            {},
+        )
     with pytest.raises(ValueError, match='need 0 <= start < end <= duration'):
         parse_profile('p', {**body, 'gripper': [{'start': 4, 'end': 6, 'action': 'open'}]}, {})
     assert parse_profile('p', body, {}).gripper == ()
@@ -204,8 +243,12 @@ def test_stow_combo_asks_once_per_press_and_only_with_the_deadman() -> None:
     combo = StowCombo(M)
     both = (M.enable_button, *M.stow_buttons)
     assert not combo.on_joy(joy(pressed=M.stow_buttons)[1])  # no deadman
-    assert combo.on_joy(joy(pressed=both)[1]) and not combo.on_joy(joy(pressed=both)[1])  # once per press
-    assert not combo.on_joy(joy(pressed=(M.enable_button, M.stow_buttons[0]))[1])  # one of the two: released
+    assert combo.on_joy(joy(pressed=both)[1]) and not combo.on_joy(
+        joy(pressed=both)[1]
+    )  # once per press
+    assert not combo.on_joy(
+        joy(pressed=(M.enable_button, M.stow_buttons[0]))[1]
+    )  # one of the two: released
     assert combo.on_joy(joy(pressed=both)[1])
     assert not StowCombo(JoyMapping(stow_buttons=(-1, -1))).on_joy(joy(pressed=both)[1])
     assert 'stow_buttons: two buttons' in JoyMapping(stow_buttons=(6, -1)).problem()
@@ -215,9 +258,13 @@ def test_stow_combo_asks_once_per_press_and_only_with_the_deadman() -> None:
 def test_jog_mode_toggles_on_the_mode_button_and_cycles_the_joint_in_joint_mode() -> None:
     mode = JogMode(M)
     assert mode.mode == 'cartesian'
-    assert not mode.on_buttons(joy(pressed=(M.joint_select_button,))[1]) and mode.joint == 0  # Cartesian: RB rotates
+    assert (
+        not mode.on_buttons(joy(pressed=(M.joint_select_button,))[1]) and mode.joint == 0
+    )  # Cartesian: RB rotates
     assert mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'joint'
-    assert not mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'joint'  # held: once
+    assert (
+        not mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'joint'
+    )  # held: once
     select = joy(pressed=(M.joint_select_button,))[1]
     joints = []
     for buttons in (select, select, joy()[1], select):  # press, hold, release, press
@@ -225,11 +272,16 @@ def test_jog_mode_toggles_on_the_mode_button_and_cycles_the_joint_in_joint_mode(
         joints.append(mode.joint)
     assert joints == [1, 1, 1, 2]
     assert mode.joint_name == 'raptor_joint3'
-    assert mode.rate(joy({M.axis_jog: 1.0})[0]) == pytest.approx(M.scale_jog * smooth_deadzone(1.0, 0.1))
+    assert mode.rate(joy({M.axis_jog: 1.0})[0]) == pytest.approx(
+        M.scale_jog * smooth_deadzone(1.0, 0.1)
+    )
     assert mode.rate(joy({M.axis_jog: 0.05})[0]) == 0.0  # dead zone
     mode.on_buttons(joy()[1])
     assert mode.on_buttons(joy(pressed=(M.mode_button,))[1]) and mode.mode == 'cartesian'
-    assert 'may share only the rotation_button' in JoyMapping(joint_select_button=M.enable_button).problem()
+    assert (
+        'may share only the rotation_button'
+        in JoyMapping(joint_select_button=M.enable_button).problem()
+    )
     assert 'must differ' in JoyMapping(mode_button=M.jaw_open_button).problem()
 
 

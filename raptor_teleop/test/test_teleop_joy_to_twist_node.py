@@ -1,9 +1,10 @@
 """joy_to_twist as its own process: deadman, rotation button, stale joy, bad joy."""
+
 from __future__ import annotations
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
+import numpy as np
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -31,8 +32,13 @@ def start(ros, *params: str):
     got: list[TwistStamped] = []
     ros.node.create_subscription(TwistStamped, '/raptor/twist_cmd', got.append, 50)
     pub = ros.node.create_publisher(Joy, '/raptor/joy', 10)
-    ros.spin_until(lambda: pub.get_subscription_count() > 0 and
-                   ros.node.count_publishers('/raptor/twist_cmd') > 0, 20, 'joy_to_twist up')
+    ros.spin_until(
+        lambda: (
+            pub.get_subscription_count() > 0 and ros.node.count_publishers('/raptor/twist_cmd') > 0
+        ),
+        20,
+        'joy_to_twist up',
+    )
     ros.spin_for(0.5)  # let the twist_cmd subscription match
     return proc, pub, got
 
@@ -64,8 +70,12 @@ def test_rotation_button_switches_mapping_and_tool_frame(ros):
     pub.publish(make_joy({1: 0.6, 0: -0.4, 4: 0.9}, pressed=(4, 5)))
     ros.spin_until(lambda: len(got) >= 2, 10, 'rotation twist')
     dz = smooth_deadzone(np.array([0.6, -0.4, 0.9]), 0.1)
-    np.testing.assert_allclose(twist_array(got[0]), [*(M.scale_linear[0] * dz), 0, 0, 0], atol=1e-6)
-    np.testing.assert_allclose(twist_array(got[1]), [0, 0, 0, *(M.scale_angular[0] * dz)], atol=1e-6)
+    np.testing.assert_allclose(
+        twist_array(got[0]), [*(M.scale_linear[0] * dz), 0, 0, 0], atol=1e-6
+    )
+    np.testing.assert_allclose(
+        twist_array(got[1]), [0, 0, 0, *(M.scale_angular[0] * dz)], atol=1e-6
+    )
     assert got[1].header.frame_id == 'raptor_tool'
 
 
@@ -92,6 +102,7 @@ def test_stale_joy_gives_zero_and_bad_joy_is_counted(ros):
                 if 'joy_to_twist' in s.name and kv.get('rejected') == '1':
                     return 'needs 5' in kv['last_rejection']
         return False
+
     ros.spin_until(counted, 5, 'rejection counted on /diagnostics')
     assert 'joy rejected: joy has 3 axes, the mapping needs 5' in ros.log(proc)
 
@@ -99,11 +110,18 @@ def test_stale_joy_gives_zero_and_bad_joy_is_counted(ros):
 def test_bad_mapping_parameter_is_refused(ros):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
+
     proc, pub, got = start(ros)
     cli = ros.node.create_client(SetParameters, '/raptor/joy_to_twist/set_parameters')
     ros.spin_until(cli.service_is_ready, 10, 'set_parameters service')
-    req = SetParameters.Request(parameters=[Parameter(
-        name='rotation_button', value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=4))])
+    req = SetParameters.Request(
+        parameters=[
+            Parameter(
+                name='rotation_button',
+                value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=4),
+            )
+        ]
+    )
     fut = cli.call_async(req)
     ros.spin_until(fut.done, 10, 'set_parameters reply')
     result = fut.result().results[0]
@@ -116,11 +134,14 @@ def test_bad_mapping_parameter_is_refused(ros):
 
 def test_jaw_buttons_give_gripper_cmd_only_with_the_deadman(ros):
     """B (open) and X (close) held with the deadman: +1 / -1 on gripper_cmd for every Joy; released
-    (button or deadman): exactly one 0, then silence; without the deadman the buttons do nothing."""
+    (button or deadman): exactly one 0, then silence; without the deadman the buttons do nothing.
+    """
     proc, pub, _ = start(ros)
     grip: list[float] = []
     ros.node.create_subscription(Float64, '/raptor/gripper_cmd', lambda m: grip.append(m.data), 50)
-    ros.spin_until(lambda: ros.node.count_publishers('/raptor/gripper_cmd') > 0, 10, 'gripper_cmd publisher')
+    ros.spin_until(
+        lambda: ros.node.count_publishers('/raptor/gripper_cmd') > 0, 10, 'gripper_cmd publisher'
+    )
     ros.spin_for(0.5)
 
     def send(pressed: tuple[int, ...], n: int = 5) -> None:
@@ -151,7 +172,8 @@ def test_jaw_buttons_give_gripper_cmd_only_with_the_deadman(ros):
 
 def test_stow_buttons_call_pose_mover_and_releasing_the_deadman_aborts(ros):
     """A stand-in pose_mover (this test's services) sees one stow per press of Back + Start with the
-    deadman, and one abort when the deadman is released."""
+    deadman, and one abort when the deadman is released.
+    """
     calls: list[str] = []
 
     def service(name):
@@ -159,6 +181,7 @@ def test_stow_buttons_call_pose_mover_and_releasing_the_deadman_aborts(ros):
             calls.append(name)
             response.success, response.message = True, name
             return response
+
         return ros.node.create_service(Trigger, f'/raptor/pose_mover/{name}', handle)
 
     services = [service('stow'), service('abort')]
@@ -177,14 +200,25 @@ def test_stow_buttons_call_pose_mover_and_releasing_the_deadman_aborts(ros):
 
 def test_joint_mode_jogs_the_selected_joint_and_reports_mode_and_joint(ros):
     """Y switches to joint mode (a zero twist first), the left stick then drives raptor_joint1 on joint_jog,
-    RB selects raptor_joint2; releasing the deadman sends one zero; mode and joint are on /diagnostics."""
+    RB selects raptor_joint2; releasing the deadman sends one zero; mode and joint are on /diagnostics.
+    """
     proc, pub, got = start(ros, '-p', 'diagnostics_period:=0.2')
     jogs: list[JointState] = []
     diags: list[dict] = []
     ros.node.create_subscription(JointState, '/raptor/joint_jog', jogs.append, 50)
-    ros.node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.extend(
-        {kv.key: kv.value for kv in s.values} for s in m.status if s.name.endswith('joy_to_twist')), 50)
-    ros.spin_until(lambda: ros.node.count_publishers('/raptor/joint_jog') > 0, 10, 'joint_jog publisher')
+    ros.node.create_subscription(
+        DiagnosticArray,
+        '/diagnostics',
+        lambda m: diags.extend(
+            {kv.key: kv.value for kv in s.values}
+            for s in m.status
+            if s.name.endswith('joy_to_twist')
+        ),
+        50,
+    )
+    ros.spin_until(
+        lambda: ros.node.count_publishers('/raptor/joint_jog') > 0, 10, 'joint_jog publisher'
+    )
     ros.spin_for(0.5)
 
     def send(axes, pressed, n=3):
@@ -200,13 +234,22 @@ def test_joint_mode_jogs_the_selected_joint_and_reports_mode_and_joint(ros):
     send({1: 0.8}, (M.enable_button,))
     assert twist_array(got[n_twists]) == [0.0] * 6 and len(got) == n_twists + 1
     rate = M.scale_jog * float(smooth_deadzone(0.8, 0.1))
-    assert jogs and all(list(j.name) == ['raptor_joint1'] and abs(j.velocity[0] - rate) < 1e-6 for j in jogs)
+    assert jogs and all(
+        list(j.name) == ['raptor_joint1'] and abs(j.velocity[0] - rate) < 1e-6 for j in jogs
+    )
     send({1: -0.8}, (M.enable_button, M.joint_select_button), n=1)
     send({1: -0.8}, (M.enable_button,))
     assert list(jogs[-1].name) == ['raptor_joint2'] and abs(jogs[-1].velocity[0] + rate) < 1e-6
     n_jogs = len(jogs)
     send({1: -0.8}, ())  # deadman released: one zero
     assert len(jogs) == n_jogs + 1 and jogs[-1].velocity[0] == 0.0
-    ros.spin_until(lambda: diags and diags[-1].get('mode') == 'joint' and diags[-1].get('joint') == 'raptor_joint2',
-                   5, f'mode and joint on /diagnostics; got {diags[-1:]}')
+    ros.spin_until(
+        lambda: (
+            diags
+            and diags[-1].get('mode') == 'joint'
+            and diags[-1].get('joint') == 'raptor_joint2'
+        ),
+        5,
+        f'mode and joint on /diagnostics; got {diags[-1:]}',
+    )
     assert proc.poll() is None, ros.log(proc)

@@ -1,4 +1,5 @@
 """Joystick simulator: reference model, profiles, and the thesis profile's end pose."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -7,13 +8,19 @@ from scipy.spatial.transform import Rotation
 
 from raptor_description.config import load_config
 from raptor_description.dh import dh_fk
-from raptor_teleop.joystick_sim import (ReferenceModel, load_profile, profile_names,
-                                        shaped_twists)
-from raptor_teleop.profile_design import (Q_FINAL_THESIS, THESIS_WINDOW, pose_change_twist,
-                                          thesis_poses, tool_axis_at_qinit)
+from raptor_teleop.joystick_sim import load_profile, profile_names, ReferenceModel, shaped_twists
+from raptor_teleop.profile_design import (
+    pose_change_twist,
+    Q_FINAL_THESIS,
+    thesis_poses,
+    THESIS_WINDOW,
+    tool_axis_at_qinit,
+)
 
 
-def integrate(t_start: np.ndarray, t: np.ndarray, twist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def integrate(
+    t_start: np.ndarray, t: np.ndarray, twist: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Integrate base-frame twists from pose t_start: positions [N, 3] and rotations [N]."""
     dt = t[1] - t[0]
     p = t_start[:3, 3] + np.concatenate([[np.zeros(3)], np.cumsum(twist[:-1, :3] * dt, axis=0)])
@@ -58,8 +65,9 @@ def test_yaml_thesis_numbers_are_the_derived_ones() -> None:
     seg = prof.segments[0]
     assert (seg.start, seg.end) == THESIS_WINDOW
     start, goal = thesis_poses()
-    np.testing.assert_allclose(seg.twist, pose_change_twist(start, goal, seg.end - seg.start),
-                               rtol=0, atol=1e-11)
+    np.testing.assert_allclose(
+        seg.twist, pose_change_twist(start, goal, seg.end - seg.start), rtol=0, atol=1e-11
+    )
 
 
 @pytest.mark.parametrize('dt', [0.01, 0.001])
@@ -75,7 +83,10 @@ def test_thesis_profile_integrates_from_fk_qinit_to_fk_qfinal(dt: float) -> None
     assert err < 1e-4
     # The move is real: 1.1 m of travel, and the shaped path differs from the raw one.
     assert np.linalg.norm(t_final[:3, 3] - t_init[:3, 3]) > 1.0
-    assert np.abs(tw[:, :3]).max() < np.abs(load_profile('thesis').segments[0].twist[:3]).max() + 1e-12
+    assert (
+        np.abs(tw[:, :3]).max()
+        < np.abs(load_profile('thesis').segments[0].twist[:3]).max() + 1e-12
+    )
 
 
 def test_samples_do_not_depend_on_dt_even_off_grid() -> None:
@@ -125,8 +136,10 @@ def test_every_packaged_profile_ends_settled() -> None:
 
 def test_load_profile_from_a_file_and_errors(tmp_path) -> None:
     f = tmp_path / 'mine.yaml'
-    f.write_text('duration: 2.0\nreference_model: {time_constant: 0.1}\n'
-                 'segments:\n  - {start: 0.0, end: 1.0, linear: [0.1, 0, 0]}\n')
+    f.write_text(
+        'duration: 2.0\nreference_model: {time_constant: 0.1}\n'
+        'segments:\n  - {start: 0.0, end: 1.0, linear: [0.1, 0, 0]}\n'
+    )
     prof = load_profile(f)
     assert prof.name == 'mine' and prof.model.time_constant == 0.1
     assert prof.model.natural_frequency == 4.0

@@ -10,10 +10,11 @@
 - Parameter names and values: Foxglove's `/ns/node.param` names, and conversion between
   Python values and rcl_interfaces ParameterValue fields (duck-typed, no import here).
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 
 TWIST = 'geometry_msgs/msg/Twist'
 TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
@@ -68,7 +69,9 @@ class ChannelBook:
         """Whether a topic may be advertised at all (topics / exclude_topics)."""
         return (self.wanted is None or topic in self.wanted) and topic not in self.excluded
 
-    def update(self, published: dict[str, str]) -> tuple[list[tuple[str, str]], list[str], list[str]]:
+    def update(
+        self, published: dict[str, str]
+    ) -> tuple[list[tuple[str, str]], list[str], list[str]]:
         """Compare with the topics that have a publisher now ({topic: type}).
 
         Returns (added [(topic, type)]: new channels to create; gone [topic]: present topics
@@ -76,17 +79,29 @@ class ChannelBook:
         again with their type). A topic that changed type is in gone and then in added (its
         old channel is left to the caller, unbound).
         """
-        gone = [t for t, ch in self.topics.items() if ch.present and published.get(t) != ch.type_name]
+        gone = [
+            t for t, ch in self.topics.items() if ch.present and published.get(t) != ch.type_name
+        ]
         for t in gone:
             self.topics[t].present = False
-        for t in [t for t, ch in self.topics.items() if not ch.present and t in published
-                  and published[t] != ch.type_name]:
+        for t in [
+            t
+            for t, ch in self.topics.items()
+            if not ch.present and t in published and published[t] != ch.type_name
+        ]:
             self._forget(t)  # another type now: a new channel
-        back = [t for t, ch in self.topics.items() if not ch.present and published.get(t) == ch.type_name]
+        back = [
+            t
+            for t, ch in self.topics.items()
+            if not ch.present and published.get(t) == ch.type_name
+        ]
         for t in back:
             self.topics[t].present = True
-        added = [(t, ty) for t, ty in sorted(published.items())
-                 if t not in self.topics and self.eligible(t)]
+        added = [
+            (t, ty)
+            for t, ty in sorted(published.items())
+            if t not in self.topics and self.eligible(t)
+        ]
         for t, ty in added:
             self.topics[t] = TopicChannel(t, ty)
         return added, gone, back
@@ -138,7 +153,8 @@ class ChannelBook:
 @dataclass(frozen=True)
 class Accept:
     """A client channel that may publish: into `topic` as `ros_type`; `wrap_twist` when a
-    geometry_msgs/Twist is to be stamped into the topic's TwistStamped."""
+    geometry_msgs/Twist is to be stamped into the topic's TwistStamped.
+    """
 
     topic: str
     ros_type: str
@@ -148,7 +164,8 @@ class Accept:
 @dataclass(frozen=True)
 class Refuse:
     """A client channel that may not publish, and why; `retry` when no node uses the topic
-    yet (decided again when the graph changes)."""
+    yet (decided again when the graph changes).
+    """
 
     reason: str
     retry: bool = False
@@ -161,8 +178,14 @@ class PublishPolicy:
         self.enabled = enabled
         self.allowed = allowed
 
-    def decide(self, topic: str, schema_name: str, encoding: str, namespace: str,
-               graph_types: dict[str, list[str]]) -> Accept | Refuse:
+    def decide(
+        self,
+        topic: str,
+        schema_name: str,
+        encoding: str,
+        namespace: str,
+        graph_types: dict[str, list[str]],
+    ) -> Accept | Refuse:
         """Accept or refuse a client channel on `topic` (relative names resolve in `namespace`).
 
         `graph_types` is {topic: [types]} of the graph (publishers or subscribers): a topic
@@ -172,7 +195,9 @@ class PublishPolicy:
             return Refuse('client publishing is off (live_view parameter client_publish)')
         name = resolve(topic, namespace)
         if name not in self.allowed:
-            return Refuse(f'{name} is not one of the topics clients may publish to: {sorted(self.allowed)}')
+            return Refuse(
+                f'{name} is not one of the topics clients may publish to: {sorted(self.allowed)}'
+            )
         if encoding != ENCODING:
             return Refuse(f'{name}: encoding {encoding!r} is not supported (only {ENCODING!r})')
         types = graph_types.get(name) or []
@@ -190,11 +215,29 @@ class PublishPolicy:
 
 
 # rcl_interfaces/msg/ParameterType values.
-NOT_SET, BOOL, INTEGER, DOUBLE, STRING, BYTE_ARRAY, BOOL_ARRAY, INTEGER_ARRAY, DOUBLE_ARRAY, STRING_ARRAY = range(10)
-_FIELD = {BOOL: 'bool_value', INTEGER: 'integer_value', DOUBLE: 'double_value', STRING: 'string_value',
-          BYTE_ARRAY: 'byte_array_value', BOOL_ARRAY: 'bool_array_value',
-          INTEGER_ARRAY: 'integer_array_value', DOUBLE_ARRAY: 'double_array_value',
-          STRING_ARRAY: 'string_array_value'}
+(
+    NOT_SET,
+    BOOL,
+    INTEGER,
+    DOUBLE,
+    STRING,
+    BYTE_ARRAY,
+    BOOL_ARRAY,
+    INTEGER_ARRAY,
+    DOUBLE_ARRAY,
+    STRING_ARRAY,
+) = range(10)
+_FIELD = {
+    BOOL: 'bool_value',
+    INTEGER: 'integer_value',
+    DOUBLE: 'double_value',
+    STRING: 'string_value',
+    BYTE_ARRAY: 'byte_array_value',
+    BOOL_ARRAY: 'bool_array_value',
+    INTEGER_ARRAY: 'integer_array_value',
+    DOUBLE_ARRAY: 'double_array_value',
+    STRING_ARRAY: 'string_array_value',
+}
 
 
 def param_name(node: str, name: str) -> str:

@@ -20,23 +20,23 @@ URDF as package://raptor_description/urdf/raptor.urdf.
 The SDK's callbacks run on its own threads: they only queue work for the executor's
 thread, which alone touches rclpy (parameter requests wait for its answer, bounded).
 """
+
 from __future__ import annotations
 
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
 import queue
 import threading
 import time
 import traceback
-from collections import deque
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import foxglove
 from foxglove import Channel, Schema
 from foxglove.websocket import Capability, Parameter, ParameterType, ServerListener, StatusLevel
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import Parameter as RosParameter
-from rcl_interfaces.msg import ParameterEvent
-from rcl_interfaces.msg import ParameterValue
+from rcl_interfaces.msg import ParameterEvent, ParameterValue
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -48,7 +48,15 @@ from raptor_bringup_scripts.recording.mcap_record_node import DRAIN_MAX, PolledG
 from raptor_bringup_scripts.recording.msg_definitions import full_definition, message_class
 from raptor_bringup_scripts.recording.qos_node import from_rclpy, to_rclpy
 from raptor_bringup_scripts.recording.rosbag2_qos import Qos
-from raptor_description.ros import OK, WARN, DiagnosticsPublisher, Params, ParamSpec, lean_publisher, run_node
+from raptor_description.ros import (
+    DiagnosticsPublisher,
+    lean_publisher,
+    OK,
+    Params,
+    ParamSpec,
+    run_node,
+    WARN,
+)
 from raptor_description.urdf_gen import default_urdf_path
 
 URDF_ASSET = 'package://raptor_description/urdf/raptor.urdf'
@@ -59,30 +67,95 @@ def _port_check(value: int) -> str | None:
 
 
 SPECS = [
-    ParamSpec('host', '127.0.0.1', 'Address the WebSocket server binds to (0.0.0.0: every interface).',
-              read_only=True),
-    ParamSpec('port', 8765, 'First TCP port tried (0: any free port).', check=_port_check, read_only=True),
-    ParamSpec('port_search', 20, 'Ports tried from `port` on until one is free.', min=1, max=1000,
-              read_only=True),
-    ParamSpec('topics', NodeParameter.Type.STRING_ARRAY,
-              'Topics offered to clients (relative names resolve in the namespace); unset: all.', read_only=True),
-    ParamSpec('exclude_topics', NodeParameter.Type.STRING_ARRAY, 'Topics never offered.', read_only=True),
-    ParamSpec('discovery_period', 1.0, 'Graph scan period for new and vanished topics [s].', min=0.1, max=10.0,
-              read_only=True),
-    ParamSpec('poll_period', 0.02, 'Subscribed topics are taken and forwarded at this period [s].',
-              min=0.001, max=0.5, read_only=True),
-    ParamSpec('qos_depth', 10, 'KEEP_LAST depth of the forwarding subscriptions.', min=1, max=1000, read_only=True),
+    ParamSpec(
+        'host',
+        '127.0.0.1',
+        'Address the WebSocket server binds to (0.0.0.0: every interface).',
+        read_only=True,
+    ),
+    ParamSpec(
+        'port', 8765, 'First TCP port tried (0: any free port).', check=_port_check, read_only=True
+    ),
+    ParamSpec(
+        'port_search',
+        20,
+        'Ports tried from `port` on until one is free.',
+        min=1,
+        max=1000,
+        read_only=True,
+    ),
+    ParamSpec(
+        'topics',
+        NodeParameter.Type.STRING_ARRAY,
+        'Topics offered to clients (relative names resolve in the namespace); unset: all.',
+        read_only=True,
+    ),
+    ParamSpec(
+        'exclude_topics', NodeParameter.Type.STRING_ARRAY, 'Topics never offered.', read_only=True
+    ),
+    ParamSpec(
+        'discovery_period',
+        1.0,
+        'Graph scan period for new and vanished topics [s].',
+        min=0.1,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'poll_period',
+        0.02,
+        'Subscribed topics are taken and forwarded at this period [s].',
+        min=0.001,
+        max=0.5,
+        read_only=True,
+    ),
+    ParamSpec(
+        'qos_depth',
+        10,
+        'KEEP_LAST depth of the forwarding subscriptions.',
+        min=1,
+        max=1000,
+        read_only=True,
+    ),
     ParamSpec('client_publish', False, 'Clients may publish into publish_topics.', read_only=True),
-    ParamSpec('publish_topics', ['twist_cmd', 'joy'], 'The topics clients may publish to (client_publish).',
-              fixed_length=False, read_only=True),
-    ParamSpec('parameters', 'read', "Nodes' parameters for clients: off, read, or write (get and set).",
-              choices=('off', 'read', 'write'), read_only=True),
-    ParamSpec('parameter_timeout', 2.0, "Longest wait for the nodes' parameter services [s].", min=0.1,
-              max=30.0, read_only=True),
-    ParamSpec('max_pending', 200, 'Client messages queued for publishing before dropping.', min=1, max=100000,
-              read_only=True),
-    ParamSpec('diagnostics_period', 1.0, 'Period of the /diagnostics report [s].', min=0.1, max=60.0,
-              read_only=True),
+    ParamSpec(
+        'publish_topics',
+        ['twist_cmd', 'joy'],
+        'The topics clients may publish to (client_publish).',
+        fixed_length=False,
+        read_only=True,
+    ),
+    ParamSpec(
+        'parameters',
+        'read',
+        "Nodes' parameters for clients: off, read, or write (get and set).",
+        choices=('off', 'read', 'write'),
+        read_only=True,
+    ),
+    ParamSpec(
+        'parameter_timeout',
+        2.0,
+        "Longest wait for the nodes' parameter services [s].",
+        min=0.1,
+        max=30.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'max_pending',
+        200,
+        'Client messages queued for publishing before dropping.',
+        min=1,
+        max=100000,
+        read_only=True,
+    ),
+    ParamSpec(
+        'diagnostics_period',
+        1.0,
+        'Period of the /diagnostics report [s].',
+        min=0.1,
+        max=60.0,
+        read_only=True,
+    ),
 ]
 
 _LEAN = SubscriptionEventCallbacks(use_default_callbacks=False)
@@ -101,8 +174,16 @@ class _Listener(ServerListener):
         self._node.post(('unsubscribe', client.id, channel.id))
 
     def on_client_advertise(self, client, channel) -> None:
-        self._node.post(('advertise', client.id, channel.id, channel.topic, channel.encoding,
-                         channel.schema_name or ''))
+        self._node.post(
+            (
+                'advertise',
+                client.id,
+                channel.id,
+                channel.topic,
+                channel.encoding,
+                channel.schema_name or '',
+            )
+        )
 
     def on_client_unadvertise(self, client, client_channel_id: int) -> None:
         self._node.post(('unadvertise', client.id, client_channel_id))
@@ -110,7 +191,9 @@ class _Listener(ServerListener):
     def on_message_data(self, client, client_channel_id: int, data: bytes) -> None:
         self._node.post_message(client.id, client_channel_id, bytes(data))
 
-    def on_get_parameters(self, client, param_names: list[str], request_id: str | None = None) -> list:
+    def on_get_parameters(
+        self, client, param_names: list[str], request_id: str | None = None
+    ) -> list:
         return self._node.parameter_request('get', list(param_names))
 
     def on_set_parameters(self, client, parameters: list, request_id: str | None = None) -> list:
@@ -166,33 +249,51 @@ class LiveViewNode(Node):
 
         def names(xs):
             return None if xs is None else {lv.resolve(x, ns) for x in xs if x}
+
         self.book = lv.ChannelBook(names(self.params.topics), names(self.params.exclude_topics))
-        self.policy = lv.PublishPolicy(self.params.client_publish, names(self.params.publish_topics) or set())
+        self.policy = lv.PublishPolicy(
+            self.params.client_publish, names(self.params.publish_topics) or set()
+        )
         self._events: queue.SimpleQueue = queue.SimpleQueue()
         self._pending_messages = 0
         self._lock = threading.Lock()
         self._wake = self.create_guard_condition(self._drain)
         self._polled = PolledGroup()
         self._channels: dict[str, Channel] = {}
-        self._retyped: list[Channel] = []  # channels of topics that changed type (kept, see ChannelBook)
+        self._retyped: list[
+            Channel
+        ] = []  # channels of topics that changed type (kept, see ChannelBook)
         self._subs: dict[str, object] = {}
         self._latched: dict[str, deque] = {}  # transient-local topic -> its last messages
         self._poll_timer = None
-        self._client_pubs: dict[str, tuple[object, int]] = {}  # topic -> (publisher, client channels)
+        self._client_pubs: dict[
+            str, tuple[object, int]
+        ] = {}  # topic -> (publisher, client channels)
         self._client_channels: dict[tuple[int, int], lv.Accept | lv.Refuse] = {}
-        self._retry: dict[tuple[int, int], tuple[str, str, str]] = {}  # refused until a node uses the topic
+        self._retry: dict[
+            tuple[int, int], tuple[str, str, str]
+        ] = {}  # refused until a node uses the topic
         self._param_clients: dict[tuple[str, str], object] = {}
         self._param_names: set[str] = set()
         self._param_events = None
         self._skipped: set[str] = set()
-        self.counts = {'forwarded': 0, 'client_published': 0, 'client_refused': 0, 'client_dropped': 0,
-                       'client_malformed': 0, 'parameter_requests': 0, 'errors': 0}
+        self.counts = {
+            'forwarded': 0,
+            'client_published': 0,
+            'client_refused': 0,
+            'client_dropped': 0,
+            'client_malformed': 0,
+            'parameter_requests': 0,
+            'errors': 0,
+        }
         self.diagnostics = DiagnosticsPublisher(self)
         self.fx = foxglove.Context()
         self.server = self._start_server()
         self.url = f'ws://{self.params.host}:{self.server.port}'
-        self.get_logger().info(f'live view: {self.url} (client_publish={self.params.client_publish}, '
-                               f'parameters={self.params.parameters})')
+        self.get_logger().info(
+            f'live view: {self.url} (client_publish={self.params.client_publish}, '
+            f'parameters={self.params.parameters})'
+        )
         self.create_timer(self.params.discovery_period, self._discover)
         self.create_timer(self.params.diagnostics_period, self._report)
         self._discover()
@@ -210,13 +311,21 @@ class LiveViewNode(Node):
         for port in ports:
             try:
                 return foxglove.start_server(
-                    name=f'raptor {self.get_fully_qualified_name()}', host=self.params.host, port=port,
-                    capabilities=caps, server_listener=_Listener(self), supported_encodings=[lv.ENCODING],
-                    asset_handler=_asset, context=self.fx)
+                    name=f'raptor {self.get_fully_qualified_name()}',
+                    host=self.params.host,
+                    port=port,
+                    capabilities=caps,
+                    server_listener=_Listener(self),
+                    supported_encodings=[lv.ENCODING],
+                    asset_handler=_asset,
+                    context=self.fx,
+                )
             except RuntimeError as exc:  # the port is taken
                 error = exc
-        raise RuntimeError(f'live_view: no free port in {first}..{first + self.params.port_search - 1} '
-                           f'on {self.params.host}: {error}')
+        raise RuntimeError(
+            f'live_view: no free port in {first}..{first + self.params.port_search - 1} '
+            f'on {self.params.host}: {error}'
+        )
 
     def post(self, event: tuple) -> None:
         """Queue an event from the SDK's threads for the executor's thread."""
@@ -246,7 +355,9 @@ class LiveViewNode(Node):
                 getattr(self, f'_on_{kind}')(*args)
             except Exception:  # noqa: BLE001 - one client's request must not end the viewer
                 self.counts['errors'] += 1
-                self.get_logger().error(f'handling {kind} {args[:2]} failed:\n{traceback.format_exc()}')
+                self.get_logger().error(
+                    f'handling {kind} {args[:2]} failed:\n{traceback.format_exc()}'
+                )
                 if kind == 'param_job':
                     args[0].done.set()
 
@@ -264,13 +375,17 @@ class LiveViewNode(Node):
         added, gone, back = self.book.update(published)
         for topic in gone:
             self._unsubscribe_ros(topic)
-            self.get_logger().info(f'{topic} has no publisher any more (its channel stays advertised)')
+            self.get_logger().info(
+                f'{topic} has no publisher any more (its channel stays advertised)'
+            )
         for topic in back:
             self.get_logger().info(f'{topic} is published again')
             if self.book.topics[topic].clients:
                 self._subscribe_ros(topic)
         for topic, type_name in added:
-            if topic in self._channels:  # it changed type: its old channel stays, unbound (never closed)
+            if (
+                topic in self._channels
+            ):  # it changed type: its old channel stays, unbound (never closed)
                 self._retyped.append(self._channels.pop(topic))
             try:
                 message_class(type_name)
@@ -278,10 +393,16 @@ class LiveViewNode(Node):
             except (ImportError, AttributeError, LookupError, ValueError) as exc:
                 self._skipped.add(topic)
                 self.book.forget(topic)
-                self.get_logger().warning(f'not offering {topic}: type {type_name} unavailable ({exc})')
+                self.get_logger().warning(
+                    f'not offering {topic}: type {type_name} unavailable ({exc})'
+                )
                 continue
-            channel = Channel(topic, schema=Schema(name=type_name, encoding='ros2msg', data=definition.encode()),
-                              message_encoding=lv.ENCODING, context=self.fx)
+            channel = Channel(
+                topic,
+                schema=Schema(name=type_name, encoding='ros2msg', data=definition.encode()),
+                message_encoding=lv.ENCODING,
+                context=self.fx,
+            )
             self._channels[topic] = channel
             self.book.bind(topic, channel.id())
             self.get_logger().info(f'channel {channel.id()}: {topic} [{type_name}]')
@@ -306,12 +427,20 @@ class LiveViewNode(Node):
         offers = [from_rclpy(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
         latched = bool(offers) and all(o.transient_local for o in offers)
         depth = max([self.params.qos_depth] + [o.depth for o in offers if latched])
-        qos = Qos(history=1, depth=depth, reliability=1 if latched else 2, durability=1 if latched else 2)
+        qos = Qos(
+            history=1, depth=depth, reliability=1 if latched else 2, durability=1 if latched else 2
+        )
         if latched:
             self._latched[topic] = deque(maxlen=depth)
         self._subs[topic] = self.create_subscription(
-            message_class(type_name), topic, lambda _msg: None, to_rclpy(qos), raw=True,
-            callback_group=self._polled, event_callbacks=_LEAN)
+            message_class(type_name),
+            topic,
+            lambda _msg: None,
+            to_rclpy(qos),
+            raw=True,
+            callback_group=self._polled,
+            event_callbacks=_LEAN,
+        )
         if self._poll_timer is None:
             self._poll_timer = self.create_timer(self.params.poll_period, self._poll)
         self.get_logger().info(f'forwarding {topic} (latched={latched})')
@@ -347,10 +476,22 @@ class LiveViewNode(Node):
     def _graph_types(self) -> dict[str, list[str]]:
         return dict(self.get_topic_names_and_types())
 
-    def _on_advertise(self, client_id: int, channel_id: int, topic: str, encoding: str, schema: str,
-                      graph: dict[str, list[str]] | None = None) -> None:
-        decision = self.policy.decide(topic, schema, encoding, self.get_namespace(),
-                                      self._graph_types() if graph is None else graph)
+    def _on_advertise(
+        self,
+        client_id: int,
+        channel_id: int,
+        topic: str,
+        encoding: str,
+        schema: str,
+        graph: dict[str, list[str]] | None = None,
+    ) -> None:
+        decision = self.policy.decide(
+            topic,
+            schema,
+            encoding,
+            self.get_namespace(),
+            self._graph_types() if graph is None else graph,
+        )
         key = (client_id, channel_id)
         retrying = key in self._retry
         self._client_channels[key] = decision
@@ -358,16 +499,22 @@ class LiveViewNode(Node):
             if decision.retry:  # decided again at each discovery round while the channel exists
                 self._retry[key] = (topic, encoding, schema)
             if not retrying:
-                self.get_logger().warning(f'client {client_id} may not publish on {topic}: {decision.reason}')
-                self.server.publish_status(f'live_view refuses {topic}: {decision.reason}', StatusLevel.Warning)
+                self.get_logger().warning(
+                    f'client {client_id} may not publish on {topic}: {decision.reason}'
+                )
+                self.server.publish_status(
+                    f'live_view refuses {topic}: {decision.reason}', StatusLevel.Warning
+                )
             return
         self._retry.pop(key, None)
         pub, users = self._client_pubs.get(decision.topic, (None, 0))
         if pub is None:
             pub = lean_publisher(self, message_class(decision.ros_type), decision.topic, 10)
         self._client_pubs[decision.topic] = (pub, users + 1)
-        self.get_logger().info(f'client {client_id} publishes {schema} on {decision.topic}'
-                               + (' (stamped into TwistStamped)' if decision.wrap_twist else ''))
+        self.get_logger().info(
+            f'client {client_id} publishes {schema} on {decision.topic}'
+            + (' (stamped into TwistStamped)' if decision.wrap_twist else '')
+        )
 
     def _on_unadvertise(self, client_id: int, channel_id: int) -> None:
         self._retry.pop((client_id, channel_id), None)
@@ -384,8 +531,10 @@ class LiveViewNode(Node):
         decision = self._client_channels.get((client_id, channel_id))
         if not isinstance(decision, lv.Accept):
             self.counts['client_refused'] += 1
-            self.get_logger().warning(f'client {client_id}: message on channel {channel_id} refused',
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f'client {client_id}: message on channel {channel_id} refused',
+                throttle_duration_sec=5.0,
+            )
             return
         try:
             if decision.wrap_twist:
@@ -396,8 +545,10 @@ class LiveViewNode(Node):
                 msg = deserialize_message(data, message_class(decision.ros_type))
         except Exception as exc:  # noqa: BLE001 - any undecodable bytes are refused
             self.counts['client_malformed'] += 1
-            self.get_logger().warning(f'client {client_id}: malformed message for {decision.topic}: {exc}',
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f'client {client_id}: malformed message for {decision.topic}: {exc}',
+                throttle_duration_sec=5.0,
+            )
             return
         self._client_pubs[decision.topic][0].publish(msg)
         self.counts['client_published'] += 1
@@ -409,13 +560,17 @@ class LiveViewNode(Node):
         if kind == 'set' and self.params.parameters != 'write':
             job.kind = 'get'
             job.items = [p.name for p in items]
-            job.errors.append('live_view: parameters are read-only (parameter parameters:=write to set them)')
+            job.errors.append(
+                'live_view: parameters are read-only (parameter parameters:=write to set them)'
+            )
         self.post(('param_job', job))
         if not job.done.wait(self.params.parameter_timeout + 0.5):
             job.errors.append('some nodes did not answer in time')
         if job.errors:
             self.server.publish_status('; '.join(job.errors), StatusLevel.Warning)
-        return [_to_foxglove(name, kind_value) for name, kind_value in sorted(job.values().items())]
+        return [
+            _to_foxglove(name, kind_value) for name, kind_value in sorted(job.values().items())
+        ]
 
     def _param_client(self, node: str, srv: type, suffix: str):
         key = (node, suffix)
@@ -465,6 +620,7 @@ class LiveViewNode(Node):
         def fire() -> None:
             self.destroy_timer(timer)
             fn()
+
         timer = self.create_timer(delay, fire)
 
     def _on_param_job(self, job: _ParamJob) -> None:
@@ -472,16 +628,28 @@ class LiveViewNode(Node):
         job.start()  # held until every first call is issued
         if job.kind == 'get' and not job.items:
             for node in self._param_nodes():
-                self._call(job, node, ListParameters, 'list_parameters', ListParameters.Request(),
-                           lambda r, n=node: self._get(job, n, list(r.result.names)))
+                self._call(
+                    job,
+                    node,
+                    ListParameters,
+                    'list_parameters',
+                    ListParameters.Request(),
+                    lambda r, n=node: self._get(job, n, list(r.result.names)),
+                )
         elif job.kind == 'get':
             for node, names in _by_node(job.items, job.errors).items():
                 self._get(job, node, names)
         else:
             values = {p.name: p.get_value() for p in job.items}
             for node, names in _by_node(list(values), job.errors).items():
-                self._call(job, node, GetParameters, 'get_parameters', GetParameters.Request(names=names),
-                           lambda r, n=node, ns=names: self._set(job, n, ns, r.values, values))
+                self._call(
+                    job,
+                    node,
+                    GetParameters,
+                    'get_parameters',
+                    GetParameters.Request(names=names),
+                    lambda r, n=node, ns=names: self._set(job, n, ns, r.values, values),
+                )
         job.finish()
 
     def _get(self, job: _ParamJob, node: str, names: list[str]) -> None:
@@ -490,10 +658,15 @@ class LiveViewNode(Node):
                 kind, v = lv.from_ros(value)
                 if kind != lv.NOT_SET:
                     job.put(lv.param_name(node, name), (kind, v))
-        if names:
-            self._call(job, node, GetParameters, 'get_parameters', GetParameters.Request(names=names), got)
 
-    def _set(self, job: _ParamJob, node: str, names: list[str], current: list, values: dict) -> None:
+        if names:
+            self._call(
+                job, node, GetParameters, 'get_parameters', GetParameters.Request(names=names), got
+            )
+
+    def _set(
+        self, job: _ParamJob, node: str, names: list[str], current: list, values: dict
+    ) -> None:
         request = SetParameters.Request()
         for name, value in zip(names, current):
             full = lv.param_name(node, name)
@@ -511,6 +684,7 @@ class LiveViewNode(Node):
                 if not result.successful:
                     job.errors.append(f'{lv.param_name(node, p.name)}: {result.reason}')
             self._get(job, node, names)  # what the node holds now, set or not
+
         if request.parameters:
             self._call(job, node, SetParameters, 'set_parameters', request, set_done)
         else:
@@ -519,8 +693,13 @@ class LiveViewNode(Node):
     def _on_param_subscribe(self, names: list[str]) -> None:
         self._param_names.update(names)
         if self._param_events is None and self._param_names:
-            self._param_events = self.create_subscription(ParameterEvent, '/parameter_events',
-                                                          self._on_parameter_event, 10, event_callbacks=_LEAN)
+            self._param_events = self.create_subscription(
+                ParameterEvent,
+                '/parameter_events',
+                self._on_parameter_event,
+                10,
+                event_callbacks=_LEAN,
+            )
 
     def _on_param_unsubscribe(self, names: list[str]) -> None:
         self._param_names.difference_update(names)
@@ -541,22 +720,40 @@ class LiveViewNode(Node):
     # -- reporting and exit ----------------------------------------------------------------
     def _values(self) -> dict:
         clients = {c for ch in self.book.topics.values() for c in ch.clients}
-        return {'url': self.url, 'channels': len(self.book.topics), 'clients_subscribed': len(clients),
-                'topics_forwarded': len(self._subs), 'client_channels': len(self._client_channels), **self.counts}
+        return {
+            'url': self.url,
+            'channels': len(self.book.topics),
+            'clients_subscribed': len(clients),
+            'topics_forwarded': len(self._subs),
+            'client_channels': len(self._client_channels),
+            **self.counts,
+        }
 
     def _report(self) -> None:
-        refused = self.counts['client_refused'] + self.counts['client_malformed'] + self.counts['client_dropped']
+        refused = (
+            self.counts['client_refused']
+            + self.counts['client_malformed']
+            + self.counts['client_dropped']
+        )
         if self.counts['errors']:
-            self.diagnostics.publish(WARN, 'errors handling client requests (see the log)', self._values())
+            self.diagnostics.publish(
+                WARN, 'errors handling client requests (see the log)', self._values()
+            )
         else:
-            self.diagnostics.publish(WARN if refused else OK,
-                                     'client messages refused' if refused else 'serving', self._values())
+            self.diagnostics.publish(
+                WARN if refused else OK,
+                'client messages refused' if refused else 'serving',
+                self._values(),
+            )
 
     def close(self) -> None:
         """Stop the WebSocket server and print the counts."""
         self.server.stop()
-        print(f'live_view: {self.url} stopped; ' + ', '.join(f'{k} {v}' for k, v in self._values().items()
-                                                              if k != 'url'), flush=True)
+        print(
+            f'live_view: {self.url} stopped; '
+            + ', '.join(f'{k} {v}' for k, v in self._values().items() if k != 'url'),
+            flush=True,
+        )
 
 
 def _by_node(names: list[str], errors: list[str]) -> dict[str, list[str]]:
@@ -572,8 +769,11 @@ def _by_node(names: list[str], errors: list[str]) -> dict[str, list[str]]:
 
 def _to_foxglove(name: str, kind_value: tuple[int, object]) -> Parameter:
     kind, value = kind_value
-    hint = {lv.DOUBLE: ParameterType.Float64, lv.DOUBLE_ARRAY: ParameterType.Float64Array,
-            lv.BYTE_ARRAY: ParameterType.ByteArray}.get(kind)
+    hint = {
+        lv.DOUBLE: ParameterType.Float64,
+        lv.DOUBLE_ARRAY: ParameterType.Float64Array,
+        lv.BYTE_ARRAY: ParameterType.ByteArray,
+    }.get(kind)
     return Parameter(name, value=value, type=hint) if hint else Parameter(name, value=value)
 
 
@@ -586,7 +786,9 @@ def _asset(uri: str) -> bytes | None:
 
 def main(args: list[str] | None = None) -> None:
     """Entry point (`live_view --ros-args -p port:=8765`)."""
-    run_node(LiveViewNode, args, events=False)  # PolledGroup needs an executor that honours can_execute
+    run_node(
+        LiveViewNode, args, events=False
+    )  # PolledGroup needs an executor that honours can_execute
 
 
 if __name__ == '__main__':

@@ -6,11 +6,12 @@ project's recovering reader, `player.BagSource`) and writes a complete file: the
 (definitions as recorded), channels with their QoS and type hashes, every message with its log and
 publish times, the summary and the rosbag2 metadata record. Like `ros2 bag reindex` and `mcap recover`.
 """
+
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
 from raptor_bringup_scripts.recording.player import BagSource
 from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
@@ -29,8 +30,13 @@ def repair(source_path: str | Path, out_path: str | Path) -> tuple[int, list[str
         if not info.type or not info.definition:
             skipped.append(info.name)
             continue
-        writer.add_topic(info.name, info.type, to_yaml(list(info.offered_qos)), info.type_hash or None,
-                         definition=info.definition)
+        writer.add_topic(
+            info.name,
+            info.type,
+            to_yaml(list(info.offered_qos)),
+            info.type_hash or None,
+            definition=info.definition,
+        )
     count = 0
     try:
         for m in source.messages():
@@ -56,9 +62,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f'raptor_bag_repair: {exc}', file=sys.stderr)
         return 1
     print(f'raptor_bag_repair: {state}')
-    print(f'raptor_bag_repair: wrote {count} messages on {len(source.topics) - len(skipped)} topics to {args.out}')
+    print(
+        f'raptor_bag_repair: wrote {count} messages on {len(source.topics) - len(skipped)} topics to {args.out}'
+    )
     if skipped:
-        print(f'raptor_bag_repair: left out (no schema recorded): {", ".join(skipped)}', file=sys.stderr)
+        print(
+            f'raptor_bag_repair: left out (no schema recorded): {", ".join(skipped)}',
+            file=sys.stderr,
+        )
     return 0
 
 

@@ -13,46 +13,121 @@ receipt time of each message and publish time its source time, so neither depend
 on the polling.
 Counts (received/written/dropped) go to /diagnostics and are printed at exit.
 """
+
 from __future__ import annotations
 
-import time
 from datetime import datetime, timezone
 from pathlib import Path
+import time
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from raptor_description.ros import ERROR, OK, WARN, DiagnosticsPublisher, Params, ParamSpec, run_node
 from raptor_bringup_scripts.recording.msg_definitions import message_class
 from raptor_bringup_scripts.recording.qos_node import from_rclpy, to_rclpy
-from raptor_bringup_scripts.recording.recorder import QueuedRecorder, Rosbag2McapWriter, SplitBagWriter
+from raptor_bringup_scripts.recording.recorder import (
+    QueuedRecorder,
+    Rosbag2McapWriter,
+    SplitBagWriter,
+)
 from raptor_bringup_scripts.recording.rosbag2_qos import request_for_offers, to_yaml
+from raptor_description.ros import (
+    DiagnosticsPublisher,
+    ERROR,
+    OK,
+    Params,
+    ParamSpec,
+    run_node,
+    WARN,
+)
 
 SPECS = [
-    ParamSpec('output', '', 'MCAP file to write (a bag directory with max_file_duration); empty: '
-              'raptor_<UTC time>.mcap (raptor_<UTC time>/) in the working directory.', read_only=True),
-    ParamSpec('max_file_duration', 0.0, 'Split into files of this many seconds of log time each, in a '
-              'rosbag2 bag directory with metadata.yaml [s]; 0: one file.', min=0.0, max=86400.0, read_only=True),
-    ParamSpec('topics', Parameter.Type.STRING_ARRAY,
-              'Topics to record (relative names resolve in the node namespace); unset: all.', read_only=True),
-    ParamSpec('exclude_topics', Parameter.Type.STRING_ARRAY, 'Topics never recorded.', read_only=True),
-    ParamSpec('discovery_period', 0.5, 'Graph scan period for new topics [s].', min=0.05, max=10.0,
-              read_only=True),
-    ParamSpec('flush_period', 0.5, 'The chunk in progress is written at this period [s] (<= 1).',
-              min=0.05, max=1.0, read_only=True),
-    ParamSpec('chunk_size', 1048576, 'Uncompressed size at which a chunk is closed early [bytes].',
-              min=4096, max=1 << 28, read_only=True),
-    ParamSpec('queue_size', 200000, 'Messages buffered for the writer thread before dropping.',
-              min=100, max=10_000_000, read_only=True),
-    ParamSpec('qos_depth', 1000, 'KEEP_LAST depth of the recording subscriptions.', min=1, max=100000,
-              read_only=True),
-    ParamSpec('diagnostics_period', 1.0, 'Period of the /diagnostics report [s].', min=0.1, max=60.0,
-              read_only=True),
-    ParamSpec('ros_distro', 'jazzy', 'ros_distro written into the rosbag2 metadata.', read_only=True),
-    ParamSpec('poll_period', 0.02, "Every topic's queued messages are taken at this period [s] "
-              '(log times are receipt times, independent of it); at most qos_depth per topic wait.',
-              min=0.001, max=0.1, read_only=True),
+    ParamSpec(
+        'output',
+        '',
+        'MCAP file to write (a bag directory with max_file_duration); empty: '
+        'raptor_<UTC time>.mcap (raptor_<UTC time>/) in the working directory.',
+        read_only=True,
+    ),
+    ParamSpec(
+        'max_file_duration',
+        0.0,
+        'Split into files of this many seconds of log time each, in a '
+        'rosbag2 bag directory with metadata.yaml [s]; 0: one file.',
+        min=0.0,
+        max=86400.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'topics',
+        Parameter.Type.STRING_ARRAY,
+        'Topics to record (relative names resolve in the node namespace); unset: all.',
+        read_only=True,
+    ),
+    ParamSpec(
+        'exclude_topics', Parameter.Type.STRING_ARRAY, 'Topics never recorded.', read_only=True
+    ),
+    ParamSpec(
+        'discovery_period',
+        0.5,
+        'Graph scan period for new topics [s].',
+        min=0.05,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'flush_period',
+        0.5,
+        'The chunk in progress is written at this period [s] (<= 1).',
+        min=0.05,
+        max=1.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'chunk_size',
+        1048576,
+        'Uncompressed size at which a chunk is closed early [bytes].',
+        min=4096,
+        max=1 << 28,
+        read_only=True,
+    ),
+    ParamSpec(
+        'queue_size',
+        200000,
+        'Messages buffered for the writer thread before dropping.',
+        min=100,
+        max=10_000_000,
+        read_only=True,
+    ),
+    ParamSpec(
+        'qos_depth',
+        1000,
+        'KEEP_LAST depth of the recording subscriptions.',
+        min=1,
+        max=100000,
+        read_only=True,
+    ),
+    ParamSpec(
+        'diagnostics_period',
+        1.0,
+        'Period of the /diagnostics report [s].',
+        min=0.1,
+        max=60.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'ros_distro', 'jazzy', 'ros_distro written into the rosbag2 metadata.', read_only=True
+    ),
+    ParamSpec(
+        'poll_period',
+        0.02,
+        "Every topic's queued messages are taken at this period [s] "
+        '(log times are receipt times, independent of it); at most qos_depth per topic wait.',
+        min=0.001,
+        max=0.1,
+        read_only=True,
+    ),
 ]
 
 #: Messages taken per topic and poll at most (bounded, so no topic starves the others).
@@ -61,7 +136,8 @@ DRAIN_MAX = 200
 
 class PolledGroup(CallbackGroup):
     """Callback group the executor never runs: its subscriptions are left out of the wait
-    set, and the node takes their messages itself (McapRecordNode._poll)."""
+    set, and the node takes their messages itself (McapRecordNode._poll).
+    """
 
     def can_execute(self, entity) -> bool:
         """Never: the executor skips these entities."""
@@ -83,10 +159,15 @@ class McapRecordNode(Node):
         self.params = Params(self, SPECS)
         p = self.params
         split = p.max_file_duration > 0.0
-        out = p.output or datetime.now(timezone.utc).strftime('raptor_%Y%m%d_%H%M%S' + ('' if split else '.mcap'))
+        out = p.output or datetime.now(timezone.utc).strftime(
+            'raptor_%Y%m%d_%H%M%S' + ('' if split else '.mcap')
+        )
         self.path = Path(out).resolve()
-        writer = (SplitBagWriter(self.path, p.max_file_duration, p.chunk_size, p.ros_distro) if split
-                  else Rosbag2McapWriter(self.path, p.chunk_size, p.ros_distro))
+        writer = (
+            SplitBagWriter(self.path, p.max_file_duration, p.chunk_size, p.ros_distro)
+            if split
+            else Rosbag2McapWriter(self.path, p.chunk_size, p.ros_distro)
+        )
         self.recorder = QueuedRecorder(writer, p.queue_size)
         self._wanted = self._names(self.params.topics)
         self._excluded = self._names(self.params.exclude_topics)
@@ -101,8 +182,10 @@ class McapRecordNode(Node):
         self.create_timer(self.params.flush_period, self.recorder.flush)
         self.create_timer(self.params.poll_period, self._poll)
         self.create_timer(self.params.diagnostics_period, self._report)
-        self.get_logger().info(f'recording to {self.path}' + (
-            f' (a bag directory, a new file every {p.max_file_duration:g} s)' if split else ''))
+        self.get_logger().info(
+            f'recording to {self.path}'
+            + (f' (a bag directory, a new file every {p.max_file_duration:g} s)' if split else '')
+        )
         self._discover()
 
     def _resolve(self, name: str) -> str:
@@ -119,7 +202,8 @@ class McapRecordNode(Node):
             if name in self._subs or name in self._skipped:
                 continue
             if (self._wanted is not None and name not in self._wanted) or (
-                    self._excluded is not None and name in self._excluded):
+                self._excluded is not None and name in self._excluded
+            ):
                 continue
             infos = self.get_publishers_info_by_topic(name)
             if not infos:
@@ -134,10 +218,14 @@ class McapRecordNode(Node):
             msg_type = message_class(type_name)
         except (ImportError, AttributeError, ValueError) as exc:
             self._skipped.add(name)
-            self.get_logger().warning(f'not recording {name}: type {type_name} is not installed ({exc})')
+            self.get_logger().warning(
+                f'not recording {name}: type {type_name} is not installed ({exc})'
+            )
             return
         offers = [from_rclpy(i.qos_profile) for i in infos]
-        hashes = [i.topic_type_hash for i in infos if getattr(i.topic_type_hash, 'version', -1) == 1]
+        hashes = [
+            i.topic_type_hash for i in infos if getattr(i.topic_type_hash, 'version', -1) == 1
+        ]
         digest = f'RIHS01_{hashes[0].value.hex()}' if hashes else None
         self.recorder.add_topic(name, type_name, to_yaml(offers), digest)
         request = request_for_offers(offers, self.params.qos_depth)
@@ -149,17 +237,22 @@ class McapRecordNode(Node):
             record(data, self.get_clock().now().nanoseconds, None)
 
         self._record[name] = record
-        self._subs[name] = self.create_subscription(msg_type, name, on_message, to_rclpy(request), raw=True,
-                                                    callback_group=self._polled)
-        self.get_logger().info(f'recording {name} [{type_name}] reliable={request.reliable} '
-                               f'transient_local={request.transient_local}')
+        self._subs[name] = self.create_subscription(
+            msg_type, name, on_message, to_rclpy(request), raw=True, callback_group=self._polled
+        )
+        self.get_logger().info(
+            f'recording {name} [{type_name}] reliable={request.reliable} '
+            f'transient_local={request.transient_local}'
+        )
 
     def _poll(self) -> None:
         """Take what every subscription holds (at most DRAIN_MAX each), with receipt times."""
         if self.recorder.error is not None and not self._error_reported:
             self._error_reported = True
-            self.get_logger().error(f'writing {self.path} failed: {self.recorder.error}; recording stopped, '
-                                    'every message from now on is dropped and counted')
+            self.get_logger().error(
+                f'writing {self.path} failed: {self.recorder.error}; recording stopped, '
+                'every message from now on is dropped and counted'
+            )
             self._report()
         for name, sub in self._subs.items():
             record = self._record[name]
@@ -169,13 +262,21 @@ class McapRecordNode(Node):
                 if taken is None:
                     break
                 data, info = taken
-                record(data, info.get('received_timestamp') or self.get_clock().now().nanoseconds,
-                       info.get('source_timestamp') or None)
+                record(
+                    data,
+                    info.get('received_timestamp') or self.get_clock().now().nanoseconds,
+                    info.get('source_timestamp') or None,
+                )
 
     def _counts(self) -> dict[str, int | str]:
         s = self.recorder.stats
-        return {'received': s.received, 'written': s.written, 'dropped': s.dropped,
-                'topics': len(self._subs), 'file': str(self.path)}
+        return {
+            'received': s.received,
+            'written': s.written,
+            'dropped': s.dropped,
+            'topics': len(self._subs),
+            'file': str(self.path),
+        }
 
     def _report(self) -> None:
         values = self._counts()
@@ -196,10 +297,14 @@ class McapRecordNode(Node):
             self.destroy_subscription(sub)
         t0 = time.monotonic()
         stats = self.recorder.close()
-        failed = f'; WRITING FAILED: {self.recorder.error}' if self.recorder.error is not None else ''
-        summary = (f'mcap_record: {self.path}: received {stats.received}, written {stats.written}, '
-                   f'dropped {stats.dropped}, {len(self._subs)} topics, closed in {time.monotonic() - t0:.2f} s'
-                   f'{failed}')
+        failed = (
+            f'; WRITING FAILED: {self.recorder.error}' if self.recorder.error is not None else ''
+        )
+        summary = (
+            f'mcap_record: {self.path}: received {stats.received}, written {stats.written}, '
+            f'dropped {stats.dropped}, {len(self._subs)} topics, closed in {time.monotonic() - t0:.2f} s'
+            f'{failed}'
+        )
         print(summary, flush=True)
         for topic, count in sorted(stats.per_topic.items()):
             print(f'  {topic}: {count}', flush=True)
@@ -207,7 +312,9 @@ class McapRecordNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point (`mcap_record --ros-args -p output:=run.mcap`)."""
-    run_node(McapRecordNode, args, events=False)  # PolledGroup needs an executor that honours can_execute
+    run_node(
+        McapRecordNode, args, events=False
+    )  # PolledGroup needs an executor that honours can_execute
 
 
 if __name__ == '__main__':

@@ -11,6 +11,7 @@ message's due time (PlaybackClock); `~/pause`, `~/resume` and `~/toggle_paused`
 Topics whose type is not installed (e.g. tf2_msgs here) are skipped with a warning.
 The node exits when playback ends (never with --loop).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -25,11 +26,17 @@ from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from raptor_description.ros import run_node
 from raptor_bringup_scripts.recording.msg_definitions import message_class
-from raptor_bringup_scripts.recording.player import BagSource, PlaybackClock, SplitBagSource, open_bag, select_topics
+from raptor_bringup_scripts.recording.player import (
+    BagSource,
+    open_bag,
+    PlaybackClock,
+    select_topics,
+    SplitBagSource,
+)
 from raptor_bringup_scripts.recording.qos_node import to_rclpy
 from raptor_bringup_scripts.recording.rosbag2_qos import offer_for_replay
+from raptor_description.ros import run_node
 
 #: Longest sleep of the playback thread, so that pause/stop are seen quickly [s].
 MAX_SLEEP = 0.05
@@ -39,16 +46,27 @@ LINGER = 0.5
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     """Command-line options (ROS arguments already removed)."""
-    p = argparse.ArgumentParser(prog='mcap_replay', description='Play an MCAP file (rosbag2 ros2 profile).')
+    p = argparse.ArgumentParser(
+        prog='mcap_replay', description='Play an MCAP file (rosbag2 ros2 profile).'
+    )
     p.add_argument('file', help='MCAP file, or a bag directory (metadata.yaml and its MCAP files)')
     p.add_argument('--rate', type=float, default=1.0, help='playback rate (2 = twice as fast)')
     p.add_argument('--loop', action='store_true', help='play again from the start when done')
     p.add_argument('--topics', nargs='+', default=None, help='only these topics')
     p.add_argument('--exclude-topics', nargs='+', default=None, help='never these topics')
-    p.add_argument('--start-offset', type=float, default=0.0, help='skip the first S seconds of the file')
+    p.add_argument(
+        '--start-offset', type=float, default=0.0, help='skip the first S seconds of the file'
+    )
     p.add_argument('--delay', type=float, default=0.0, help='wait S seconds before playing')
-    p.add_argument('--clock', type=float, nargs='?', const=100.0, default=None, metavar='HZ',
-                   help='publish /clock with the bag time at HZ (default 100)')
+    p.add_argument(
+        '--clock',
+        type=float,
+        nargs='?',
+        const=100.0,
+        default=None,
+        metavar='HZ',
+        help='publish /clock with the bag time at HZ (default 100)',
+    )
     p.add_argument('--start-paused', action='store_true', help='start paused (see ~/resume)')
     args = p.parse_args(argv)
     if not args.rate > 0.0:
@@ -87,16 +105,22 @@ class McapReplayNode(Node):
                 continue
             qos = offer_for_replay(list(topic.offered_qos))
             self._pubs[name] = self.create_publisher(msg_type, name, to_rclpy(qos))
-            self.get_logger().info(f'{name} [{topic.type}] {topic.message_count} messages, '
-                                   f'reliable={qos.reliable} transient_local={qos.transient_local}')
-        self._clock_pub = (self.create_publisher(Clock, '/clock', QoSProfile(depth=10))
-                           if options.clock is not None else None)
+            self.get_logger().info(
+                f'{name} [{topic.type}] {topic.message_count} messages, '
+                f'reliable={qos.reliable} transient_local={qos.transient_local}'
+            )
+        self._clock_pub = (
+            self.create_publisher(Clock, '/clock', QoSProfile(depth=10))
+            if options.clock is not None
+            else None
+        )
         self.published = 0
         self.lateness: list[float] = []  # publish time - due time [s]
         self._stop = threading.Event()
         self._next_tick = 0.0  # monotonic time of the next /clock message [s]
-        self.clock = PlaybackClock(options.rate, self._first_ns(),
-                                   time.monotonic() + options.delay, options.start_paused)
+        self.clock = PlaybackClock(
+            options.rate, self._first_ns(), time.monotonic() + options.delay, options.start_paused
+        )
         self.create_service(Trigger, '~/pause', self._on_pause)
         self.create_service(Trigger, '~/resume', self._on_resume)
         self.create_service(Trigger, '~/toggle_paused', self._on_toggle)
@@ -159,8 +183,9 @@ class McapReplayNode(Node):
                     self.published += 1
                 if not self.options.loop or self._stop.is_set():
                     break
-                self.clock = PlaybackClock(self.options.rate, self._first_ns(), time.monotonic(),
-                                           self.clock.paused)
+                self.clock = PlaybackClock(
+                    self.options.rate, self._first_ns(), time.monotonic(), self.clock.paused
+                )
             self.get_logger().info(f'playback finished: {self.published} messages published')
             time.sleep(LINGER)
         except Exception as exc:  # noqa: BLE001 - reported, then the node exits
@@ -175,9 +200,12 @@ class McapReplayNode(Node):
         self._stop.set()
         self._thread.join(timeout=2.0)
         late = sorted(self.lateness) or [0.0]
-        print(f'mcap_replay: {self.published} messages published from {self.source.path}; lateness '
-              f'p50 {late[len(late) // 2] * 1e3:.3f} ms, p99 {late[int(0.99 * (len(late) - 1))] * 1e3:.3f} ms, '
-              f'max {late[-1] * 1e3:.3f} ms', flush=True)
+        print(
+            f'mcap_replay: {self.published} messages published from {self.source.path}; lateness '
+            f'p50 {late[len(late) // 2] * 1e3:.3f} ms, p99 {late[int(0.99 * (len(late) - 1))] * 1e3:.3f} ms, '
+            f'max {late[-1] * 1e3:.3f} ms',
+            flush=True,
+        )
 
 
 def main(args: list[str] | None = None) -> None:

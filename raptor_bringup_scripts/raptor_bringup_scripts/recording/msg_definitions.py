@@ -10,22 +10,40 @@
   `share/<pkg>/msg/<Type>.json` file rosidl generates next to the .msg.
   (tf2_msgs, which has no wheel, is built into the venv by setup.sh with its .json.)
 """
+
 from __future__ import annotations
 
 import copy
+from functools import lru_cache
 import hashlib
 import json
 import os
+from pathlib import Path
 import re
 import sys
-from functools import lru_cache
-from pathlib import Path
 
 SEPARATOR = '=' * 80
 TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
 
-_PRIMITIVES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
-                         'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'})
+_PRIMITIVES = frozenset(
+    {
+        'bool',
+        'byte',
+        'char',
+        'float32',
+        'float64',
+        'int8',
+        'uint8',
+        'int16',
+        'uint16',
+        'int32',
+        'uint32',
+        'int64',
+        'uint64',
+        'string',
+        'wstring',
+    }
+)
 # A field's type at the start of a line: "pkg/Type[] name" or "Type name".
 _FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
 
@@ -57,7 +75,9 @@ def _interface_file(type_name: str, suffix: str) -> Path:
         path = prefix / 'share' / pkg / ns / f'{name}{suffix}'
         if path.is_file():
             return path
-    raise DefinitionNotFound(f'{pkg}/{ns}/{name}{suffix} not found under share/ of {share_prefixes()}')
+    raise DefinitionNotFound(
+        f'{pkg}/{ns}/{name}{suffix} not found under share/ of {share_prefixes()}'
+    )
 
 
 def msg_text(type_name: str) -> str:
@@ -122,5 +142,6 @@ def type_hash(type_name: str) -> str:
 def message_class(type_name: str) -> type:
     """The Python message class of 'pkg/msg/Type' (ImportError/AttributeError if absent)."""
     import importlib
+
     pkg, ns, name = split_type(type_name)
     return getattr(importlib.import_module(f'{pkg}.{ns}'), name)

@@ -13,12 +13,13 @@ it) as one source; `open_bag(path)` takes either.
 `PlaybackClock` maps bag time to wall time at a rate, with pause/resume; wall
 times are passed in (seconds, any monotonic origin), nothing reads a clock.
 """
+
 from __future__ import annotations
 
-import heapq
-import threading
 from dataclasses import dataclass, replace
+import heapq
 from pathlib import Path
+import threading
 from typing import Any, Callable, Iterable, Iterator
 
 from mcap.exceptions import McapError
@@ -29,7 +30,7 @@ from mcap.writer import MCAP0_MAGIC as MCAP_MAGIC
 from mcap_ros2.decoder import DecoderFactory
 import yaml
 
-from raptor_bringup_scripts.recording.rosbag2_qos import Qos, from_yaml
+from raptor_bringup_scripts.recording.rosbag2_qos import from_yaml, Qos
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,8 @@ class BagTopic:
 @dataclass(frozen=True)
 class BagMessage:
     """One recorded message: topic, log time [ns], serialized CDR bytes, publish time [ns]
-    (the sender's source timestamp when the recorder had it, else the log time)."""
+    (the sender's source timestamp when the recorder had it, else the log time).
+    """
 
     topic: str
     log_time_ns: int
@@ -60,7 +62,14 @@ def _topic_info(channel: Channel, schema: Schema | None, count: int) -> BagTopic
     digest = channel.metadata.get('topic_type_hash', '')
     if schema is None:
         return BagTopic(channel.topic, '', qos, count, type_hash=digest)
-    return BagTopic(channel.topic, schema.name, qos, count, schema.data.decode('utf-8', errors='replace'), digest)
+    return BagTopic(
+        channel.topic,
+        schema.name,
+        qos,
+        count,
+        schema.data.decode('utf-8', errors='replace'),
+        digest,
+    )
 
 
 class BagSource:
@@ -72,7 +81,9 @@ class BagSource:
             raise FileNotFoundError(f'{self.path}: no such MCAP file')
         with open(self.path, 'rb') as f:
             if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-                raise ValueError(f'{self.path}: not an MCAP file (it does not start with the MCAP magic bytes)')
+                raise ValueError(
+                    f'{self.path}: not an MCAP file (it does not start with the MCAP magic bytes)'
+                )
         self.truncated = False
         self.warning = ''
         self._recovered: list[BagMessage] | None = None
@@ -89,8 +100,10 @@ class BagSource:
             summary = None
         if summary is not None and summary.statistics is not None:
             counts = summary.statistics.channel_message_counts
-            self.topics = {c.topic: _topic_info(c, summary.schemas.get(c.schema_id), counts.get(cid, 0))
-                           for cid, c in summary.channels.items()}
+            self.topics = {
+                c.topic: _topic_info(c, summary.schemas.get(c.schema_id), counts.get(cid, 0))
+                for cid, c in summary.channels.items()
+            }
             self.start_ns = summary.statistics.message_start_time
             self.end_ns = summary.statistics.message_end_time
         else:
@@ -110,29 +123,41 @@ class BagSource:
                     elif isinstance(record, Channel):
                         channels[record.id] = record
                     elif isinstance(record, Message) and record.channel_id in channels:
-                        messages.append(BagMessage(channels[record.channel_id].topic, record.log_time,
-                                                   bytes(record.data), record.publish_time))
+                        messages.append(
+                            BagMessage(
+                                channels[record.channel_id].topic,
+                                record.log_time,
+                                bytes(record.data),
+                                record.publish_time,
+                            )
+                        )
             except Exception as exc:  # noqa: BLE001 - any decoding error ends the intact part
                 error = exc
         messages.sort(key=lambda m: m.log_time_ns)
         counts: dict[str, int] = {}
         for m in messages:
             counts[m.topic] = counts.get(m.topic, 0) + 1
-        self.topics = {c.topic: _topic_info(c, schemas.get(c.schema_id), counts.get(c.topic, 0))
-                       for c in channels.values()}
+        self.topics = {
+            c.topic: _topic_info(c, schemas.get(c.schema_id), counts.get(c.topic, 0))
+            for c in channels.values()
+        }
         self._recovered = messages
         self.start_ns = messages[0].log_time_ns if messages else 0
         self.end_ns = messages[-1].log_time_ns if messages else 0
         self.truncated = True
-        self.warning = (f'{self.path.name} has no summary (recorder killed?): playing the '
-                        f'{len(messages)} messages of its intact chunks'
-                        + (f'; reading stopped at: {type(error).__name__}: {error}' if error else '')
-                        + f'; for other readers: raptor_bag_repair {self.path.name} --out FIXED.mcap')
+        self.warning = (
+            f'{self.path.name} has no summary (recorder killed?): playing the '
+            f'{len(messages)} messages of its intact chunks'
+            + (f'; reading stopped at: {type(error).__name__}: {error}' if error else '')
+            + f'; for other readers: raptor_bag_repair {self.path.name} --out FIXED.mcap'
+        )
 
     def decoder(self, topic: str) -> Callable[[bytes], Any]:
         """mcap_ros2's public CDR decoder for the topic's recorded schema (attributes as in the .msg)."""
         info = self.topics[topic]
-        schema = Schema(id=1, name=info.type, encoding='ros2msg', data=info.definition.encode('utf-8'))
+        schema = Schema(
+            id=1, name=info.type, encoding='ros2msg', data=info.definition.encode('utf-8')
+        )
         decode = DecoderFactory().decoder_for('cdr', schema)
         if decode is None:
             raise ValueError(f'{self.path}: {topic} ({info.type}) cannot be decoded')
@@ -143,19 +168,28 @@ class BagSource:
         decode = self.decoder(topic)
         return [(m.log_time_ns, decode(m.data)) for m in self.messages([topic])]
 
-    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:
+    def messages(
+        self, topics: Iterable[str] | None = None, start_ns: int | None = None
+    ) -> Iterator[BagMessage]:
         """Messages of `topics` (all if None) with log time >= start_ns, in log-time order."""
         wanted = None if topics is None else set(topics)
         if self._recovered is not None:
             for m in self._recovered:
-                if (wanted is None or m.topic in wanted) and (start_ns is None or m.log_time_ns >= start_ns):
+                if (wanted is None or m.topic in wanted) and (
+                    start_ns is None or m.log_time_ns >= start_ns
+                ):
                     yield m
             return
         with open(self.path, 'rb') as f:
             reader = make_reader(f)
-            for _, channel, message in reader.iter_messages(topics=None if wanted is None else sorted(wanted),
-                                                             start_time=start_ns, log_time_order=True):
-                yield BagMessage(channel.topic, message.log_time, bytes(message.data), message.publish_time)
+            for _, channel, message in reader.iter_messages(
+                topics=None if wanted is None else sorted(wanted),
+                start_time=start_ns,
+                log_time_order=True,
+            ):
+                yield BagMessage(
+                    channel.topic, message.log_time, bytes(message.data), message.publish_time
+                )
 
 
 class SplitBagSource:
@@ -170,7 +204,9 @@ class SplitBagSource:
         except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
             raise ValueError(f'{self.path}: not a bag directory (metadata.yaml: {exc})') from None
         if meta.get('storage_identifier', 'mcap') != 'mcap':
-            raise ValueError(f"{meta_file}: storage {meta['storage_identifier']!r}: only mcap files are read")
+            raise ValueError(
+                f'{meta_file}: storage {meta["storage_identifier"]!r}: only mcap files are read'
+            )
         if not names:
             raise ValueError(f'{meta_file}: lists no files')
         self.parts = [BagSource(self.path / Path(name).name) for name in names]
@@ -178,9 +214,14 @@ class SplitBagSource:
         for part in self.parts:
             for name, info in part.topics.items():
                 known = self.topics.get(name)
-                self.topics[name] = info if known is None else replace(
-                    known, message_count=known.message_count + info.message_count)
-        counted = [p for p in self.parts if any(t.message_count for t in p.topics.values())] or self.parts
+                self.topics[name] = (
+                    info
+                    if known is None
+                    else replace(known, message_count=known.message_count + info.message_count)
+                )
+        counted = [
+            p for p in self.parts if any(t.message_count for t in p.topics.values())
+        ] or self.parts
         self.start_ns = min(p.start_ns for p in counted)
         self.end_ns = max(p.end_ns for p in counted)
         self.truncated = any(p.truncated for p in self.parts)
@@ -192,9 +233,13 @@ class SplitBagSource:
 
     decoded = BagSource.decoded  # the same: decoder() of the topic over messages()
 
-    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:
+    def messages(
+        self, topics: Iterable[str] | None = None, start_ns: int | None = None
+    ) -> Iterator[BagMessage]:
         """Messages of every file, merged in log-time order (`BagSource.messages`)."""
-        return heapq.merge(*(p.messages(topics, start_ns) for p in self.parts), key=lambda m: m.log_time_ns)
+        return heapq.merge(
+            *(p.messages(topics, start_ns) for p in self.parts), key=lambda m: m.log_time_ns
+        )
 
 
 def open_bag(path: str | Path) -> BagSource | SplitBagSource:
@@ -211,8 +256,11 @@ def read_all(path: str | Path) -> tuple[list[BagMessage], BagSource | SplitBagSo
     return list(source.messages()), source
 
 
-def select_topics(available: Iterable[str], topics: Iterable[str] | None = None,
-                  exclude: Iterable[str] | None = None) -> list[str]:
+def select_topics(
+    available: Iterable[str],
+    topics: Iterable[str] | None = None,
+    exclude: Iterable[str] | None = None,
+) -> list[str]:
     """Sorted topics to play: `topics` (all if None) minus `exclude`; unknown names raise."""
     available = set(available)
     chosen = set(available) if not topics else set(topics)
@@ -229,7 +277,9 @@ class PlaybackClock:
     time, resuming re-anchors it at the resume instant.
     """
 
-    def __init__(self, rate: float, bag_start_ns: int, wall_start_s: float, paused: bool = False) -> None:
+    def __init__(
+        self, rate: float, bag_start_ns: int, wall_start_s: float, paused: bool = False
+    ) -> None:
         if not rate > 0.0:
             raise ValueError(f'rate must be > 0, got {rate}')
         self.rate = float(rate)
@@ -249,7 +299,9 @@ class PlaybackClock:
             return self._bag_at(self._paused_at if self._paused_at is not None else wall_s)
 
     def _bag_at(self, wall_s: float) -> int:
-        return self._anchor_bag + max(0, int(round((wall_s - self._anchor_wall) * self.rate * 1e9)))
+        return self._anchor_bag + max(
+            0, int(round((wall_s - self._anchor_wall) * self.rate * 1e9))
+        )
 
     def wall_time(self, bag_ns: int) -> float | None:
         """Wall time [s] at which bag time `bag_ns` is due; None while paused."""
@@ -271,7 +323,11 @@ class PlaybackClock:
         with self._lock:
             if self._paused_at is None:
                 return False
-            self._anchor_bag, self._anchor_wall, self._paused_at = self._bag_at(self._paused_at), wall_s, None
+            self._anchor_bag, self._anchor_wall, self._paused_at = (
+                self._bag_at(self._paused_at),
+                wall_s,
+                None,
+            )
             return True
 
     def toggle(self, wall_s: float) -> bool:
@@ -279,4 +335,3 @@ class PlaybackClock:
         if not self.pause(wall_s):
             self.resume(wall_s)
         return self.paused
-

@@ -1,9 +1,15 @@
 """rclpy side of rosbag2_qos: conversion between rclpy QoSProfile and rosbag2_qos.Qos."""
+
 from __future__ import annotations
 
 from rclpy.duration import Duration
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    LivelinessPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
 from raptor_bringup_scripts.recording.rosbag2_qos import INFINITE_NS, Qos
 
@@ -14,16 +20,25 @@ def _ns(d: Duration) -> int:
 
 def from_rclpy(p: QoSProfile) -> Qos:
     """The rosbag2_qos form of an rclpy profile (e.g. an endpoint's offered QoS)."""
-    return Qos(history=int(p.history), depth=int(p.depth), reliability=int(p.reliability),
-               durability=int(p.durability), deadline_ns=_ns(p.deadline), lifespan_ns=_ns(p.lifespan),
-               liveliness=int(p.liveliness), liveliness_lease_duration_ns=_ns(p.liveliness_lease_duration),
-               avoid_ros_namespace_conventions=bool(p.avoid_ros_namespace_conventions))
+    return Qos(
+        history=int(p.history),
+        depth=int(p.depth),
+        reliability=int(p.reliability),
+        durability=int(p.durability),
+        deadline_ns=_ns(p.deadline),
+        lifespan_ns=_ns(p.lifespan),
+        liveliness=int(p.liveliness),
+        liveliness_lease_duration_ns=_ns(p.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(p.avoid_ros_namespace_conventions),
+    )
 
 
 def to_rclpy(q: Qos) -> QoSProfile:
     """An rclpy profile with q's history, depth, reliability and durability (other policies default)."""
-    return QoSProfile(history=HistoryPolicy(q.history) if q.history in (1, 2) else HistoryPolicy.KEEP_LAST,
-                      depth=max(int(q.depth), 1),
-                      reliability=ReliabilityPolicy(q.reliability),
-                      durability=DurabilityPolicy(q.durability),
-                      liveliness=LivelinessPolicy.SYSTEM_DEFAULT)
+    return QoSProfile(
+        history=HistoryPolicy(q.history) if q.history in (1, 2) else HistoryPolicy.KEEP_LAST,
+        depth=max(int(q.depth), 1),
+        reliability=ReliabilityPolicy(q.reliability),
+        durability=DurabilityPolicy(q.durability),
+        liveliness=LivelinessPolicy.SYSTEM_DEFAULT,
+    )

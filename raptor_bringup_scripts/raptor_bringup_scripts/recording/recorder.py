@@ -21,16 +21,17 @@ dropped and counted at once, so memory stays bounded and received = written +
 dropped holds exactly.
 Times are nanoseconds passed in by the caller; nothing here reads a clock.
 """
+
 from __future__ import annotations
 
-import queue
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path
+import queue
+import threading
 from typing import BinaryIO
 
-import yaml
 from mcap.writer import CompressionType, IndexType, Writer
+import yaml
 
 from raptor_bringup_scripts.recording.msg_definitions import full_definition, type_hash
 
@@ -54,15 +55,24 @@ class TopicInfo:
 class Rosbag2McapWriter:
     """Single-threaded MCAP writer producing rosbag2-compatible files."""
 
-    def __init__(self, path: str | Path, chunk_size: int = 1024 * 1024, ros_distro: str = 'jazzy',
-                 stream: BinaryIO | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        chunk_size: int = 1024 * 1024,
+        ros_distro: str = 'jazzy',
+        stream: BinaryIO | None = None,
+    ) -> None:
         """Write to `path` (created, with its folder), or to `stream` (named `path` in the metadata)."""
         self.path = Path(path)
         if stream is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         self._stream: BinaryIO = open(self.path, 'wb') if stream is None else stream
-        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.ZSTD,
-                              index_types=IndexType.ALL)
+        self._writer = Writer(
+            self._stream,
+            chunk_size=chunk_size,
+            compression=CompressionType.ZSTD,
+            index_types=IndexType.ALL,
+        )
         self._writer.start(profile=PROFILE, library=LIBRARY)
         self._schemas: dict[str, int] = {}
         self.topics: dict[str, TopicInfo] = {}
@@ -73,32 +83,51 @@ class Rosbag2McapWriter:
         #: Messages written since the last successful flush (lost if the file cannot take them).
         self.unflushed = 0
 
-    def add_topic(self, name: str, type_name: str, offered_qos_profiles: str,
-                  topic_type_hash: str | None = None, definition: str | None = None) -> int:
+    def add_topic(
+        self,
+        name: str,
+        type_name: str,
+        offered_qos_profiles: str,
+        topic_type_hash: str | None = None,
+        definition: str | None = None,
+    ) -> int:
         """Register a topic once (schema with the full definition: the installed type's, or
-        `definition` as another recording holds it); returns its channel id."""
+        `definition` as another recording holds it); returns its channel id.
+        """
         if name in self.topics:
             return self.topics[name].channel_id
         if type_name not in self._schemas:
             text = full_definition(type_name) if definition is None else definition
             self._schemas[type_name] = self._writer.register_schema(
-                name=type_name, encoding='ros2msg', data=text.encode())
+                name=type_name, encoding='ros2msg', data=text.encode()
+            )
         digest = topic_type_hash if topic_type_hash else type_hash(type_name)
         channel = self._writer.register_channel(
-            topic=name, message_encoding='cdr', schema_id=self._schemas[type_name],
-            metadata={'offered_qos_profiles': offered_qos_profiles, 'topic_type_hash': digest})
+            topic=name,
+            message_encoding='cdr',
+            schema_id=self._schemas[type_name],
+            metadata={'offered_qos_profiles': offered_qos_profiles, 'topic_type_hash': digest},
+        )
         self.topics[name] = TopicInfo(channel, name, type_name, offered_qos_profiles, digest)
         return channel
 
-    def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
+    def write(
+        self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None
+    ) -> None:
         """Append one serialized (CDR) message to the chunk in progress."""
         info = self.topics[topic]
-        self._writer.add_message(channel_id=info.channel_id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-                                 sequence=info.count)
+        self._writer.add_message(
+            channel_id=info.channel_id,
+            log_time=log_time_ns,
+            data=data,
+            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+            sequence=info.count,
+        )
         info.count += 1
         self.unflushed += 1
-        self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+        self._start_ns = (
+            log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+        )
         self._end_ns = max(self._end_ns, log_time_ns)
 
     def flush(self) -> None:
@@ -118,15 +147,29 @@ class Rosbag2McapWriter:
             'starting_time': {'nanoseconds_since_epoch': start},
             'message_count': count,
             'topics_with_message_count': [
-                {'topic_metadata': {'name': t.name, 'type': t.type, 'serialization_format': 'cdr',
-                                    'offered_qos_profiles': yaml.safe_load(t.offered_qos_profiles) or [],
-                                    'type_description_hash': t.type_hash},
-                 'message_count': t.count} for t in self.topics.values()],
+                {
+                    'topic_metadata': {
+                        'name': t.name,
+                        'type': t.type,
+                        'serialization_format': 'cdr',
+                        'offered_qos_profiles': yaml.safe_load(t.offered_qos_profiles) or [],
+                        'type_description_hash': t.type_hash,
+                    },
+                    'message_count': t.count,
+                }
+                for t in self.topics.values()
+            ],
             'compression_format': '',
             'compression_mode': '',
             'relative_file_paths': [self.path.name],
-            'files': [{'path': self.path.name, 'starting_time': {'nanoseconds_since_epoch': start},
-                       'duration': {'nanoseconds': duration}, 'message_count': count}],
+            'files': [
+                {
+                    'path': self.path.name,
+                    'starting_time': {'nanoseconds_since_epoch': start},
+                    'duration': {'nanoseconds': duration},
+                    'message_count': count,
+                }
+            ],
             'custom_data': {},
             'ros_distro': self._distro,
         }
@@ -136,9 +179,13 @@ class Rosbag2McapWriter:
         if self._closed:
             return
         self._closed = True
-        self._writer.add_metadata('rosbag2', {
-            'serialized_metadata': yaml.safe_dump(self.bag_metadata(), sort_keys=False),
-            'ros_distro': self._distro})
+        self._writer.add_metadata(
+            'rosbag2',
+            {
+                'serialized_metadata': yaml.safe_dump(self.bag_metadata(), sort_keys=False),
+                'ros_distro': self._distro,
+            },
+        )
         self._writer.finish()
         self._stream.close()
 
@@ -146,9 +193,18 @@ class Rosbag2McapWriter:
 def merged_metadata(parts: list[dict], ros_distro: str) -> dict:
     """One rosbag2_bagfile_information mapping over the `bag_metadata()` of several files."""
     files = [f for part in parts for f in part['files']]
-    start = min((f['starting_time']['nanoseconds_since_epoch'] for f in files if f['message_count']), default=0)
-    end = max((f['starting_time']['nanoseconds_since_epoch'] + f['duration']['nanoseconds']
-               for f in files if f['message_count']), default=start)
+    start = min(
+        (f['starting_time']['nanoseconds_since_epoch'] for f in files if f['message_count']),
+        default=0,
+    )
+    end = max(
+        (
+            f['starting_time']['nanoseconds_since_epoch'] + f['duration']['nanoseconds']
+            for f in files
+            if f['message_count']
+        ),
+        default=start,
+    )
     topics: dict[str, dict] = {}
     for part in parts:
         for t in part['topics_with_message_count']:
@@ -156,20 +212,34 @@ def merged_metadata(parts: list[dict], ros_distro: str) -> dict:
             if name in topics:
                 topics[name]['message_count'] += t['message_count']
             else:
-                topics[name] = {'topic_metadata': t['topic_metadata'], 'message_count': t['message_count']}
-    return {**parts[0], 'duration': {'nanoseconds': end - start},
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'message_count': sum(f['message_count'] for f in files),
-            'topics_with_message_count': list(topics.values()),
-            'relative_file_paths': [f['path'] for f in files], 'files': files, 'ros_distro': ros_distro}
+                topics[name] = {
+                    'topic_metadata': t['topic_metadata'],
+                    'message_count': t['message_count'],
+                }
+    return {
+        **parts[0],
+        'duration': {'nanoseconds': end - start},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': sum(f['message_count'] for f in files),
+        'topics_with_message_count': list(topics.values()),
+        'relative_file_paths': [f['path'] for f in files],
+        'files': files,
+        'ros_distro': ros_distro,
+    }
 
 
 class SplitBagWriter:
     """Rosbag2McapWriter files of at most `max_duration` s of log time each, in a bag
-    directory with rosbag2's metadata.yaml (the module docstring); the same interface."""
+    directory with rosbag2's metadata.yaml (the module docstring); the same interface.
+    """
 
-    def __init__(self, directory: str | Path, max_duration: float, chunk_size: int = 1024 * 1024,
-                 ros_distro: str = 'jazzy') -> None:
+    def __init__(
+        self,
+        directory: str | Path,
+        max_duration: float,
+        chunk_size: int = 1024 * 1024,
+        ros_distro: str = 'jazzy',
+    ) -> None:
         if not max_duration > 0.0:
             raise ValueError(f'max_duration: {max_duration} s must be > 0')
         self.path = Path(directory)
@@ -191,8 +261,14 @@ class SplitBagWriter:
         """The files made so far, the current one last."""
         return [self.path / f['path'] for part in self._parts() for f in part['files']]
 
-    def add_topic(self, name: str, type_name: str, offered_qos_profiles: str,
-                  topic_type_hash: str | None = None, definition: str | None = None) -> None:
+    def add_topic(
+        self,
+        name: str,
+        type_name: str,
+        offered_qos_profiles: str,
+        topic_type_hash: str | None = None,
+        definition: str | None = None,
+    ) -> None:
         """Register a topic in the current file and in every later one."""
         args = (name, type_name, offered_qos_profiles, topic_type_hash, definition)
         if name not in {t[0] for t in self._topics}:
@@ -200,7 +276,9 @@ class SplitBagWriter:
         if self._current is not None:
             self._current.add_topic(*args)
 
-    def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
+    def write(
+        self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None
+    ) -> None:
         """Append one message; a new file first when the current one spans `max_duration`."""
         if self._current is None or log_time_ns - self._file_start_ns >= self._max_ns:
             self._open_next(log_time_ns)
@@ -258,7 +336,9 @@ _FLUSH = object()
 class QueuedRecorder:
     """A Rosbag2McapWriter fed through a bounded queue by a writer thread."""
 
-    def __init__(self, writer: Rosbag2McapWriter | SplitBagWriter, max_queue: int = 100_000) -> None:
+    def __init__(
+        self, writer: Rosbag2McapWriter | SplitBagWriter, max_queue: int = 100_000
+    ) -> None:
         self.writer = writer
         self.stats = RecorderStats()
         self._queue: queue.Queue = queue.Queue(maxsize=max_queue)
@@ -272,8 +352,13 @@ class QueuedRecorder:
         """The exception that stopped the writer thread, if any."""
         return self._error
 
-    def add_topic(self, name: str, type_name: str, offered_qos_profiles: str,
-                  topic_type_hash: str | None = None) -> None:
+    def add_topic(
+        self,
+        name: str,
+        type_name: str,
+        offered_qos_profiles: str,
+        topic_type_hash: str | None = None,
+    ) -> None:
         """Register a topic (done under the writer lock, before its first message); none after a failure."""
         if self._error is not None:
             return
@@ -283,7 +368,9 @@ class QueuedRecorder:
             except OSError as exc:
                 self._error = exc
 
-    def put(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> bool:
+    def put(
+        self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None
+    ) -> bool:
         """Enqueue one message; False (and counted as dropped) when the queue is full or the writer failed."""
         self.stats.received += 1
         if self._error is not None:

@@ -5,6 +5,7 @@ policies as rmw strings (`keep_last`, `reliable`, `transient_local`, ...) and
 durations as {sec, nsec}; format version 8 and older used the rmw enum integers.
 Both are read. Pure Python: the nodes convert to and from rclpy's QoSProfile.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -74,13 +75,20 @@ def to_yaml(profiles: list[Qos]) -> str:
     """The `offered_qos_profiles` text, laid out as rosbag2 (yaml-cpp) writes it."""
     lines = []
     for p in profiles:
-        rows = [('history', _name(HISTORY, p.history)), ('depth', str(p.depth)),
-                ('reliability', _name(RELIABILITY, p.reliability)),
-                ('durability', _name(DURABILITY, p.durability)),
-                ('deadline', _duration(p.deadline_ns)), ('lifespan', _duration(p.lifespan_ns)),
-                ('liveliness', _name(LIVELINESS, p.liveliness)),
-                ('liveliness_lease_duration', _duration(p.liveliness_lease_duration_ns)),
-                ('avoid_ros_namespace_conventions', 'true' if p.avoid_ros_namespace_conventions else 'false')]
+        rows = [
+            ('history', _name(HISTORY, p.history)),
+            ('depth', str(p.depth)),
+            ('reliability', _name(RELIABILITY, p.reliability)),
+            ('durability', _name(DURABILITY, p.durability)),
+            ('deadline', _duration(p.deadline_ns)),
+            ('lifespan', _duration(p.lifespan_ns)),
+            ('liveliness', _name(LIVELINESS, p.liveliness)),
+            ('liveliness_lease_duration', _duration(p.liveliness_lease_duration_ns)),
+            (
+                'avoid_ros_namespace_conventions',
+                'true' if p.avoid_ros_namespace_conventions else 'false',
+            ),
+        ]
         for i, (key, value) in enumerate(rows):
             lead = '- ' if i == 0 else '  '
             if isinstance(value, tuple):
@@ -97,14 +105,20 @@ def from_yaml(text: str) -> list[Qos]:
     items = yaml.safe_load(text)
     if not isinstance(items, list):
         raise ValueError('offered_qos_profiles: expected a YAML list')
-    return [Qos(history=_value(HISTORY, 'history', it['history']), depth=int(it['depth']),
-                reliability=_value(RELIABILITY, 'reliability', it['reliability']),
-                durability=_value(DURABILITY, 'durability', it['durability']),
-                deadline_ns=_ns(it['deadline']), lifespan_ns=_ns(it['lifespan']),
-                liveliness=_value(LIVELINESS, 'liveliness', it['liveliness']),
-                liveliness_lease_duration_ns=_ns(it['liveliness_lease_duration']),
-                avoid_ros_namespace_conventions=bool(it['avoid_ros_namespace_conventions']))
-            for it in items]
+    return [
+        Qos(
+            history=_value(HISTORY, 'history', it['history']),
+            depth=int(it['depth']),
+            reliability=_value(RELIABILITY, 'reliability', it['reliability']),
+            durability=_value(DURABILITY, 'durability', it['durability']),
+            deadline_ns=_ns(it['deadline']),
+            lifespan_ns=_ns(it['lifespan']),
+            liveliness=_value(LIVELINESS, 'liveliness', it['liveliness']),
+            liveliness_lease_duration_ns=_ns(it['liveliness_lease_duration']),
+            avoid_ros_namespace_conventions=bool(it['avoid_ros_namespace_conventions']),
+        )
+        for it in items
+    ]
 
 
 def request_for_offers(offers: list[Qos], depth: int) -> Qos:
@@ -115,7 +129,9 @@ def request_for_offers(offers: list[Qos], depth: int) -> Qos:
     """
     reliable = bool(offers) and all(o.reliability == 1 for o in offers)
     latched = bool(offers) and all(o.durability == 1 for o in offers)
-    return Qos(history=1, depth=depth, reliability=1 if reliable else 2, durability=1 if latched else 2)
+    return Qos(
+        history=1, depth=depth, reliability=1 if reliable else 2, durability=1 if latched else 2
+    )
 
 
 def offer_for_replay(recorded: list[Qos], min_depth: int = 10) -> Qos:
@@ -129,7 +145,9 @@ def offer_for_replay(recorded: list[Qos], min_depth: int = 10) -> Qos:
     if not recorded:
         return Qos(depth=min_depth)
     first = recorded[0]
-    same = all(r.reliability == first.reliability and r.durability == first.durability for r in recorded)
+    same = all(
+        r.reliability == first.reliability and r.durability == first.durability for r in recorded
+    )
     if not same:
         return Qos(depth=min_depth)
     reliability = first.reliability if first.reliability in (1, 2) else 1

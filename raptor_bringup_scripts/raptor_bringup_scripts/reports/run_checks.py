@@ -2,21 +2,24 @@
 
 Pure numpy on arrays the report has decoded: times in s, positions in m, angles in rad.
 """
+
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
+import re
 
 import numpy as np
 
 from raptor_description.loop_monitor import ERROR_FRACTION
 
-MOTION_SAMPLE_PERIOD = 0.1  # [s] the measured tool path is sampled this coarsely (jitter-free length)
-TWIST_HOLD = 0.1            # [s] a twist counts for at most this long (dls_ik's default twist_timeout)
-MIN_LINEAR_PATH = 0.02      # [m] commanded paths shorter than this are not judged
-MIN_ANGULAR_PATH = 0.05     # [rad]
-MAX_LOW_RATE_S = 1.0        # [s] a loop below ERROR_FRACTION of nominal for longer fails the run
-SHUTDOWN_MARGIN = 1.5       # [s] loop reports this close to the end of the recording are left out
+MOTION_SAMPLE_PERIOD = (
+    0.1  # [s] the measured tool path is sampled this coarsely (jitter-free length)
+)
+TWIST_HOLD = 0.1  # [s] a twist counts for at most this long (dls_ik's default twist_timeout)
+MIN_LINEAR_PATH = 0.02  # [m] commanded paths shorter than this are not judged
+MIN_ANGULAR_PATH = 0.05  # [rad]
+MAX_LOW_RATE_S = 1.0  # [s] a loop below ERROR_FRACTION of nominal for longer fails the run
+SHUTDOWN_MARGIN = 1.5  # [s] loop reports this close to the end of the recording are left out
 
 
 def commanded_path(t: np.ndarray, twist: np.ndarray) -> tuple[float, float]:
@@ -24,23 +27,31 @@ def commanded_path(t: np.ndarray, twist: np.ndarray) -> tuple[float, float]:
     if len(t) < 1:
         return 0.0, 0.0
     hold = np.minimum(np.diff(np.append(t, t[-1] + TWIST_HOLD)), TWIST_HOLD)
-    return (float(np.sum(np.linalg.norm(twist[:, :3], axis=1) * hold)),
-            float(np.sum(np.linalg.norm(twist[:, 3:], axis=1) * hold)))
+    return (
+        float(np.sum(np.linalg.norm(twist[:, :3], axis=1) * hold)),
+        float(np.sum(np.linalg.norm(twist[:, 3:], axis=1) * hold)),
+    )
 
 
 def commanded_at(t_cmd: np.ndarray, twist: np.ndarray, t: np.ndarray) -> np.ndarray:
     """The command [len(t), k] in force at times t (commands [M, k] received at t_cmd): the last
-    one received, zero once older than TWIST_HOLD (or before the first)."""
+    one received, zero once older than TWIST_HOLD (or before the first).
+    """
     i = np.searchsorted(t_cmd, t, side='right') - 1
     out = np.zeros((len(t), twist.shape[1]))
-    valid = (i >= 0)
+    valid = i >= 0
     valid[valid] = t[valid] - t_cmd[i[valid]] <= TWIST_HOLD
     out[valid] = twist[i[valid]]
     return out
 
 
-def measured_path(t: np.ndarray, poses: np.ndarray, t_cmd: np.ndarray | None = None,
-                  twist: np.ndarray | None = None, tool_frame: np.ndarray | None = None) -> tuple[float, float]:
+def measured_path(
+    t: np.ndarray,
+    poses: np.ndarray,
+    t_cmd: np.ndarray | None = None,
+    twist: np.ndarray | None = None,
+    tool_frame: np.ndarray | None = None,
+) -> tuple[float, float]:
     """How far the tool moved as commanded: linear [m] and angular [rad] path of tool poses
     [N, 4, 4], sampled every MOTION_SAMPLE_PERIOD so that jitter adds no length.
 
@@ -73,18 +84,23 @@ def measured_path(t: np.ndarray, poses: np.ndarray, t_cmd: np.ndarray | None = N
     return linear, float(np.sum(np.arccos(cos)))
 
 
-def motion_problem(commanded: tuple[float, float], measured: tuple[float, float],
-                   fraction: float) -> str | None:
+def motion_problem(
+    commanded: tuple[float, float], measured: tuple[float, float], fraction: float
+) -> str | None:
     """Why the tool did not follow the command (moved less than `fraction` of it), or None."""
     judged = []
-    for what, unit, cmd, got, floor in (('linear', 'm', commanded[0], measured[0], MIN_LINEAR_PATH),
-                                        ('angular', 'rad', commanded[1], measured[1], MIN_ANGULAR_PATH)):
+    for what, unit, cmd, got, floor in (
+        ('linear', 'm', commanded[0], measured[0], MIN_LINEAR_PATH),
+        ('angular', 'rad', commanded[1], measured[1], MIN_ANGULAR_PATH),
+    ):
         if cmd < floor:
             continue
         judged.append(what)
         if got < fraction * cmd:
-            return (f'the tool moved {got:.3f} {unit} ({what}) of the {cmd:.3f} {unit} commanded '
-                    f'(less than {fraction:.0%})')
+            return (
+                f'the tool moved {got:.3f} {unit} ({what}) of the {cmd:.3f} {unit} commanded '
+                f'(less than {fraction:.0%})'
+            )
     if not judged:
         return f'no motion was commanded (twist_cmd path {commanded[0]:.3f} m, {commanded[1]:.3f} rad)'
     return None
@@ -104,14 +120,18 @@ class LoopReport:
 
     def line(self) -> str:
         """One summary line."""
-        return (f'{self.node} {self.median_hz:.1f} Hz of {self.nominal_hz:.0f} (min {self.min_hz:.1f}, '
-                f'worst period {self.worst_period_ms:.0f} ms)')
+        return (
+            f'{self.node} {self.median_hz:.1f} Hz of {self.nominal_hz:.0f} (min {self.min_hz:.1f}, '
+            f'worst period {self.worst_period_ms:.0f} ms)'
+        )
 
     def problem(self) -> str | None:
         """Why this loop failed the run, or None."""
         if self.longest_low_s > MAX_LOW_RATE_S:
-            return (f'{self.node} ran below {ERROR_FRACTION:.0%} of its {self.nominal_hz:.0f} Hz for '
-                    f'{self.longest_low_s:.1f} s (more than {MAX_LOW_RATE_S:.0f} s)')
+            return (
+                f'{self.node} ran below {ERROR_FRACTION:.0%} of its {self.nominal_hz:.0f} Hz for '
+                f'{self.longest_low_s:.1f} s (more than {MAX_LOW_RATE_S:.0f} s)'
+            )
         return None
 
 
@@ -127,27 +147,41 @@ def longest_low_stretch(t: np.ndarray, low: np.ndarray) -> float:
     return float(longest)
 
 
-def loop_reports(samples: dict[str, list[tuple[float, dict[str, str]]]], end: float,
-                 start: float = 0.0) -> list[LoopReport]:
+def loop_reports(
+    samples: dict[str, list[tuple[float, dict[str, str]]]], end: float, start: float = 0.0
+) -> list[LoopReport]:
     """Per node, from its /diagnostics samples (time [s], key/values) in the judged span of the
-    run: from `start` (the first command) to end - SHUTDOWN_MARGIN (the stop)."""
+    run: from `start` (the first command) to end - SHUTDOWN_MARGIN (the stop).
+    """
     out = []
     for node, rows in sorted(samples.items()):
-        rows = [(t, v) for t, v in rows
-                if start <= t <= end - SHUTDOWN_MARGIN and v.get('loop_judged') == 'true']
+        rows = [
+            (t, v)
+            for t, v in rows
+            if start <= t <= end - SHUTDOWN_MARGIN and v.get('loop_judged') == 'true'
+        ]
         if not rows:
             continue
         t = np.array([r[0] for r in rows])
         rates = np.array([float(v['loop_rate_hz']) for _, v in rows])
         nominal = float(rows[-1][1]['loop_nominal_hz'])
-        out.append(LoopReport(node, nominal, float(np.median(rates)), float(rates.min()),
-                              max(float(v['loop_worst_period_ms']) for _, v in rows),
-                              longest_low_stretch(t, rates < ERROR_FRACTION * nominal), len(rows)))
+        out.append(
+            LoopReport(
+                node,
+                nominal,
+                float(np.median(rates)),
+                float(rates.min()),
+                max(float(v['loop_worst_period_ms']) for _, v in rows),
+                longest_low_stretch(t, rates < ERROR_FRACTION * nominal),
+                len(rows),
+            )
+        )
     return out
 
 
 def loop_rate_failures(script_log: str) -> list[str]:
     """The FAILED lines of a graph script's summary, when every one of them is a loop-rate one
-    (LoopReport.problem); [] when there are none or any other check failed."""
+    (LoopReport.problem); [] when there are none or any other check failed.
+    """
     failed = re.findall(r'FAILED: (.*)', script_log)
     return failed if failed and all(' ran below ' in f for f in failed) else []

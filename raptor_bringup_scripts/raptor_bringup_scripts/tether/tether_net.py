@@ -11,17 +11,18 @@ at random. `close()` deletes both (the veth goes with them).
 `netem()` applies `tc netem` on both ends when the kernel has it and reports
 why not otherwise. No ROS here: processes are started through `prefix(side)`.
 """
+
 from __future__ import annotations
 
+from dataclasses import dataclass
 import os
+from pathlib import Path
 import re
 import shutil
 import subprocess
 import time
 import uuid
 import zlib
-from dataclasses import dataclass
-from pathlib import Path
 
 from raptor_bringup_scripts.tether.tether_relay import TetherConditions
 
@@ -97,10 +98,30 @@ class TetherNet:
                 etc = _NETNS_ETC / self.ns[side]
                 etc.mkdir(parents=True, exist_ok=True)
                 (etc / 'machine-id').write_text(uuid.uuid4().hex + '\n')
-            _ip('link', 'add', self.dev[TOPSIDE], 'netns', self.ns[TOPSIDE], 'type', 'veth',
-                'peer', 'name', self.dev[ROV], 'netns', self.ns[ROV])
+            _ip(
+                'link',
+                'add',
+                self.dev[TOPSIDE],
+                'netns',
+                self.ns[TOPSIDE],
+                'type',
+                'veth',
+                'peer',
+                'name',
+                self.dev[ROV],
+                'netns',
+                self.ns[ROV],
+            )
             for side in (TOPSIDE, ROV):
-                _ip('-n', self.ns[side], 'addr', 'add', f'{self.addr[side]}/30', 'dev', self.dev[side])
+                _ip(
+                    '-n',
+                    self.ns[side],
+                    'addr',
+                    'add',
+                    f'{self.addr[side]}/30',
+                    'dev',
+                    self.dev[side],
+                )
                 _ip('-n', self.ns[side], 'link', 'set', self.dev[side], 'up')
             self._wait_up()
         except (OSError, subprocess.SubprocessError):
@@ -114,10 +135,14 @@ class TetherNet:
         (docs/live_graph.md, "Two hosts on one machine").
         """
         end = time.monotonic() + timeout
-        while not all('state UP' in _ip('-n', self.ns[s], '-o', 'link', 'show', 'dev', self.dev[s]).stdout
-                      for s in (TOPSIDE, ROV)):
+        while not all(
+            'state UP' in _ip('-n', self.ns[s], '-o', 'link', 'show', 'dev', self.dev[s]).stdout
+            for s in (TOPSIDE, ROV)
+        ):
             if time.monotonic() > end:
-                raise subprocess.SubprocessError(f'veth {self.dev[TOPSIDE]} not up after {timeout} s')
+                raise subprocess.SubprocessError(
+                    f'veth {self.dev[TOPSIDE]} not up after {timeout} s'
+                )
             time.sleep(0.05)
         time.sleep(SETTLE)
 
@@ -148,8 +173,23 @@ class TetherNet:
         args += ['loss', f'{conditions.loss * 100:g}%']
         for side in (TOPSIDE, ROV):
             try:
-                r = subprocess.run(['tc', '-n', self.ns[side], 'qdisc', 'replace', 'dev', self.dev[side],
-                                    'root', 'netem', *args], capture_output=True, text=True, timeout=10)
+                r = subprocess.run(
+                    [
+                        'tc',
+                        '-n',
+                        self.ns[side],
+                        'qdisc',
+                        'replace',
+                        'dev',
+                        self.dev[side],
+                        'root',
+                        'netem',
+                        *args,
+                    ],
+                    capture_output=True,
+                    text=True,
+                    timeout=10,
+                )
             except OSError as exc:
                 return NetemResult(False, f'tc not runnable: {exc}')
             if r.returncode != 0:

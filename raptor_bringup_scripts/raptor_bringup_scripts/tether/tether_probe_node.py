@@ -8,6 +8,7 @@ listener prints one line per message, `rx <receive time ns> <stamp ns>`, so
 that the one-way latency (same clock on both ends, or synchronised hosts) and
 gaps are visible. Run with the same ROS_DOMAIN_ID on both hosts.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -37,6 +38,7 @@ def _listen(node: Node, topic: str, duration: float) -> None:
     def on_msg(msg: JointState) -> None:
         stamp = to_ns(msg.header.stamp)
         print(f'rx {time.time_ns()} {stamp}', flush=True)
+
     node.create_subscription(JointState, topic, on_msg, 10)
     end = time.monotonic() + duration
     while time.monotonic() < end:
@@ -45,7 +47,9 @@ def _listen(node: Node, topic: str, duration: float) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point: `talk` or `listen` for --duration seconds."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument('mode', choices=['talk', 'listen'])
     ap.add_argument('--topic', default='tether_probe')
     ap.add_argument('--rate', type=float, default=50.0, help='talker rate [Hz]')

@@ -9,12 +9,13 @@ t + delay + U(-jitter, +jitter), never before a message pushed earlier (a
 tether is one link: no reordering, as DDS would discard a late older sample
 anyway). Time is passed in; nothing here reads a clock.
 """
+
 from __future__ import annotations
 
-import math
-import random
 from collections import deque
 from dataclasses import dataclass
+import math
+import random
 from typing import Generic, TypeVar
 
 T = TypeVar('T')
@@ -55,8 +56,9 @@ class DelayLineStats:
 class DelayLine(Generic[T]):
     """FIFO of messages released after the tether delay, with random drops."""
 
-    def __init__(self, conditions: TetherConditions, seed: int | None = None,
-                 min_interval: float = 0.0) -> None:
+    def __init__(
+        self, conditions: TetherConditions, seed: int | None = None, min_interval: float = 0.0
+    ) -> None:
         if not math.isfinite(min_interval) or min_interval < 0.0:
             raise ValueError(f'min_interval must be finite and >= 0, got {min_interval}')
         self.conditions = conditions
@@ -79,7 +81,9 @@ class DelayLine(Generic[T]):
             # Slots advance by exactly min_interval (the mean rate is max_rate even when the
             # input jitters); after a gap the next slot is one interval from now.
             late = t - self._next_slot
-            self._next_slot = (self._next_slot if late < self.min_interval else t) + self.min_interval
+            self._next_slot = (
+                self._next_slot if late < self.min_interval else t
+            ) + self.min_interval
         c = self.conditions
         if c.loss > 0.0 and self._rng.random() < c.loss:
             self.stats.dropped += 1

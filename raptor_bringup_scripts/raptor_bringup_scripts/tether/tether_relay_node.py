@@ -6,6 +6,7 @@ serialized messages after the tether delay, with random drops, so that DDS
 still carries every message across the real network between the hosts.
 Killing the relay is a link drop.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -15,8 +16,13 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from raptor_bringup_scripts.tether.tether_relay import DelayLine, Route, TetherConditions, parse_route
-from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Params, run_node
+from raptor_bringup_scripts.tether.tether_relay import (
+    DelayLine,
+    parse_route,
+    Route,
+    TetherConditions,
+)
+from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node, WARN
 
 DEFAULT_ROUTES = [
     'trajectory_msgs/msg/JointTrajectory topside/joint_setpoint joint_setpoint',
@@ -24,9 +30,13 @@ DEFAULT_ROUTES = [
 ]
 
 #: Accepts reliable and best-effort publishers alike.
-_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.BEST_EFFORT)
+_SUB_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.BEST_EFFORT
+)
 #: Matches reliable and best-effort subscribers alike.
-_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE)
+_PUB_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE
+)
 
 
 def _routes_ok(value: list[str]) -> str | None:
@@ -52,18 +62,47 @@ class TetherRelay(Node):
 
     def __init__(self) -> None:
         super().__init__('tether_relay')
-        self.params = Params(self, [
-            ParamSpec('routes', DEFAULT_ROUTES,
-                      'Topics carried: "pkg/msg/Type src dst [max_rate_hz]" each (telemetry rate limit).',
-                      check=_routes_ok, fixed_length=False, read_only=True),
-            ParamSpec('delay', 0.0, 'One-way delay [s].', min=0.0, max=10.0, read_only=True),
-            ParamSpec('jitter', 0.0, 'Uniform jitter +- [s] on the delay.', min=0.0, max=1.0, read_only=True),
-            ParamSpec('loss', 0.0, 'Probability that a message is dropped.', min=0.0, max=0.99,
-                      read_only=True),
-            ParamSpec('seed', 0, 'Seed of the drop/jitter random stream.', min=0, read_only=True),
-            ParamSpec('poll_period', 0.001, 'Release timer period [s].', min=1e-4, max=0.05,
-                      read_only=True),
-        ])
+        self.params = Params(
+            self,
+            [
+                ParamSpec(
+                    'routes',
+                    DEFAULT_ROUTES,
+                    'Topics carried: "pkg/msg/Type src dst [max_rate_hz]" each (telemetry rate limit).',
+                    check=_routes_ok,
+                    fixed_length=False,
+                    read_only=True,
+                ),
+                ParamSpec('delay', 0.0, 'One-way delay [s].', min=0.0, max=10.0, read_only=True),
+                ParamSpec(
+                    'jitter',
+                    0.0,
+                    'Uniform jitter +- [s] on the delay.',
+                    min=0.0,
+                    max=1.0,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'loss',
+                    0.0,
+                    'Probability that a message is dropped.',
+                    min=0.0,
+                    max=0.99,
+                    read_only=True,
+                ),
+                ParamSpec(
+                    'seed', 0, 'Seed of the drop/jitter random stream.', min=0, read_only=True
+                ),
+                ParamSpec(
+                    'poll_period',
+                    0.001,
+                    'Release timer period [s].',
+                    min=1e-4,
+                    max=0.05,
+                    read_only=True,
+                ),
+            ],
+        )
         p = self.params
         conditions = TetherConditions(p.delay, p.jitter, p.loss)
         self._clock = Clock(clock_type=ClockType.STEADY_TIME)
@@ -71,17 +110,25 @@ class TetherRelay(Node):
         for i, text in enumerate(p.routes):
             route = parse_route(text)
             cls = _message_class(route.msg_type)
-            line: DelayLine[bytes] = DelayLine(conditions, seed=p.seed + i, min_interval=route.min_interval)
+            line: DelayLine[bytes] = DelayLine(
+                conditions, seed=p.seed + i, min_interval=route.min_interval
+            )
             pub = self.create_publisher(cls, route.dst, _PUB_QOS)
-            self.create_subscription(cls, route.src, lambda data, ln=line: ln.push(self._now(), data),
-                                     _SUB_QOS, raw=True)
+            self.create_subscription(
+                cls,
+                route.src,
+                lambda data, ln=line: ln.push(self._now(), data),
+                _SUB_QOS,
+                raw=True,
+            )
             self._lines.append((route, line, pub))
         self._diag = DiagnosticsPublisher(self)
         self.create_timer(p.poll_period, self._release)
         self.create_timer(1.0, self._report)
         self.get_logger().info(
             f'tether relay: delay {p.delay * 1e3:.0f} ms, jitter {p.jitter * 1e3:.0f} ms, '
-            f'loss {p.loss * 100:.1f} %, routes: ' + '; '.join(p.routes))
+            f'loss {p.loss * 100:.1f} %, routes: ' + '; '.join(p.routes)
+        )
 
     def _now(self) -> float:
         return self._clock.now().nanoseconds * 1e-9
@@ -96,10 +143,18 @@ class TetherRelay(Node):
         values: dict[str, Any] = {}
         for route, line, _ in self._lines:
             s = line.stats
-            values.update({f'{route.src} received': s.received, f'{route.src} throttled': s.throttled,
-                           f'{route.src} dropped': s.dropped, f'{route.src} forwarded': s.released})
+            values.update(
+                {
+                    f'{route.src} received': s.received,
+                    f'{route.src} throttled': s.throttled,
+                    f'{route.src} dropped': s.dropped,
+                    f'{route.src} forwarded': s.released,
+                }
+            )
         silent = [r.src for r, ln, _ in self._lines if ln.stats.received == 0]
-        level, text = (WARN, 'no messages yet on ' + ', '.join(silent)) if silent else (OK, 'relaying')
+        level, text = (
+            (WARN, 'no messages yet on ' + ', '.join(silent)) if silent else (OK, 'relaying')
+        )
         self._diag.publish(level, text, values)
 
 

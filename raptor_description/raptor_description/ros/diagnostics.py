@@ -1,4 +1,5 @@
 """`/diagnostics` for every node: levels, statuses, the rate-limited publisher, loop timing."""
+
 from __future__ import annotations
 
 import time
@@ -16,13 +17,17 @@ ERROR = DiagnosticStatus.ERROR
 STALE = DiagnosticStatus.STALE
 
 
-def diagnostic_status(name: str, hardware_id: str, level: int, message: str,
-                      values: Mapping[str, Any] | None = None) -> DiagnosticStatus:
+def diagnostic_status(
+    name: str, hardware_id: str, level: int, message: str, values: Mapping[str, Any] | None = None
+) -> DiagnosticStatus:
     """A DiagnosticStatus with the given key/values (stringified)."""
     return DiagnosticStatus(
         level=level if isinstance(level, bytes) else bytes([level]),
-        name=name, message=message, hardware_id=hardware_id,
-        values=[KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()])
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()],
+    )
 
 
 class DiagnosticsPublisher:
@@ -33,7 +38,9 @@ class DiagnosticsPublisher:
     caller whether a publish would go out, so that it can skip building the values.
     """
 
-    def __init__(self, node: Node, hardware_id: str = 'kraft_raptor', min_period: float = 0.5) -> None:
+    def __init__(
+        self, node: Node, hardware_id: str = 'kraft_raptor', min_period: float = 0.5
+    ) -> None:
         self._node = node
         self._hw = hardware_id
         self._min_period = min_period
@@ -43,24 +50,36 @@ class DiagnosticsPublisher:
     def due(self, level: int, name: str | None = None) -> bool:
         """Whether a status of this level would be published now."""
         last = self._last.get(name)
-        return last is None or last[1] != level_value(level) or time.monotonic() - last[0] >= self._min_period
+        return (
+            last is None
+            or last[1] != level_value(level)
+            or time.monotonic() - last[0] >= self._min_period
+        )
 
-    def publish(self, level: int, message: str, values: Mapping[str, Any] | None = None,
-                name: str | None = None, force: bool = False) -> bool:
+    def publish(
+        self,
+        level: int,
+        message: str,
+        values: Mapping[str, Any] | None = None,
+        name: str | None = None,
+        force: bool = False,
+    ) -> bool:
         """Publish a single status named after the node (or `name`) when due (or `force`)."""
         if not (force or self.due(level, name)):
             return False
         self._last[name] = (time.monotonic(), level_value(level))
-        status = diagnostic_status(name or self._node.get_fully_qualified_name(), self._hw,
-                                   level, message, values)
+        status = diagnostic_status(
+            name or self._node.get_fully_qualified_name(), self._hw, level, message, values
+        )
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self._node.get_clock().now().to_msg()
         self._pub.publish(msg)
         return True
 
 
-def with_loop_status(level: int, message: str, values: dict[str, Any],
-                     loop: LoopStatus) -> tuple[int, str, dict[str, Any]]:
+def with_loop_status(
+    level: int, message: str, values: dict[str, Any], loop: LoopStatus
+) -> tuple[int, str, dict[str, Any]]:
     """A node's status with its loop timing added: values, and the worse of the two levels."""
     values.update(loop.values())
     if loop.level > level_value(level):

@@ -1,12 +1,18 @@
 """Node parameters: `ParamSpec` (default, description, range, check) and `Params` (validated as a whole)."""
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 
 
@@ -39,16 +45,25 @@ class ParamSpec:
         lo = self.min if self.min is not None else -math.inf
         hi = self.max if self.max is not None else math.inf
         if isinstance(self.default, int):
-            d.integer_range = [IntegerRange(from_value=int(max(lo, -2**62)),
-                                            to_value=int(min(hi, 2**62)), step=0)]
+            d.integer_range = [
+                IntegerRange(
+                    from_value=int(max(lo, -(2**62))), to_value=int(min(hi, 2**62)), step=0
+                )
+            ]
         elif isinstance(self.default, float):
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+            d.floating_point_range = [
+                FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+            ]
         return d
 
     def validate(self, value: Any) -> str | None:
         """Reason the value is refused, or None when it is acceptable."""
         items = value if isinstance(value, (list, tuple)) else [value]
-        if isinstance(self.default, (list, tuple)) and self.fixed_length and len(items) != len(self.default):
+        if (
+            isinstance(self.default, (list, tuple))
+            and self.fixed_length
+            and len(items) != len(self.default)
+        ):
             return f'{self.name}: expected {len(self.default)} values, got {len(items)}'
         for v in items:
             if isinstance(v, float) and not math.isfinite(v):
@@ -71,9 +86,13 @@ class Params:
     After an accepted change `on_change(names)` is called.
     """
 
-    def __init__(self, node: Node, specs: Sequence[ParamSpec],
-                 cross_check: Callable[[Mapping[str, Any]], str | None] | None = None,
-                 on_change: Callable[[set[str]], None] | None = None) -> None:
+    def __init__(
+        self,
+        node: Node,
+        specs: Sequence[ParamSpec],
+        cross_check: Callable[[Mapping[str, Any]], str | None] | None = None,
+        on_change: Callable[[set[str]], None] | None = None,
+    ) -> None:
         self._specs = {s.name: s for s in specs}
         self._cross_check = cross_check
         self._on_change = on_change

@@ -1,4 +1,5 @@
 """Starting nodes: the executor choice, spinning, and `run_node` / `run_nodes` (main() of every node)."""
+
 from __future__ import annotations
 
 import gc
@@ -48,8 +49,9 @@ def spin_node(node: Node, events: bool = True) -> None:
     spin_nodes([node], events)
 
 
-def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None,
-              events: bool = True) -> None:
+def run_nodes(
+    factories: Sequence[Callable[[], Node]], args: list[str] | None = None, events: bool = True
+) -> None:
     """Init rclpy, create the nodes, spin them on one executor until SIGINT/SIGTERM, shut down.
 
     One node is a ROS 2 executable; several are a composition (one process, one executor,
@@ -90,6 +92,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
                 raise
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None, events: bool = True) -> None:
+def run_node(
+    factory: Callable[[], Node], args: list[str] | None = None, events: bool = True
+) -> None:
     """Run one node as its own executable (see `run_nodes`)."""
     run_nodes([factory], args, events)

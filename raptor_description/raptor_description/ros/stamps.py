@@ -2,6 +2,7 @@
 
 `t` is anything with `sec` and `nanosec` (a Time, a Duration, a header stamp).
 """
+
 from __future__ import annotations
 
 import math
