@@ -129,7 +129,8 @@ def main(argv: list[str] | None = None) -> None:
         b = results['batch_1khz'][env]
         print(
             f'{env:>10}: plant step {results["plant_step_us"][env]:.2f} us; batch 1 kHz '
-            f'{b["us_per_step"]:.2f} us/step, real-time factor {b["real_time_factor"]:.0f}x (target 200x)'
+            f'{b["us_per_step"]:.2f} us/step, real-time '
+            f'factor {b["real_time_factor"]:.0f}x (target 200x)'
         )
     for name in results['model_method_us']['air']:
         print(

@@ -80,9 +80,10 @@ def main() -> None:
         'full_collection': {'before_freeze': before, 'after_freeze': after},
     }
     print(
-        f'full collection: median {before["median_ms"]:.2f} ms, worst {before["max_ms"]:.2f} ms over '
-        f'{before["tracked_objects"]} objects; after gc.freeze(): median {after["median_ms"]:.3f} ms, '
-        f'worst {after["max_ms"]:.3f} ms over {after["tracked_objects"]}'
+        f'full collection: median {before["median_ms"]:.2f} ms, worst {before["max_ms"]:.2f} ms '
+        f'over {before["tracked_objects"]} objects; after gc.freeze(): median '
+        f'{after["median_ms"]:.3f} ms, worst '
+        f'{after["max_ms"]:.3f} ms over {after["tracked_objects"]}'
     )
     write_results(args.out, results)
 

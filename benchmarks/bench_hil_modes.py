@@ -116,8 +116,9 @@ def main() -> None:
                     )
                     r = hil_run(mode, rate, a.ber, Path(tmp) / f'{mode}_{rate:g}_{k}')
                     print(
-                        f'  exit {r["exit_code"]}, worst joint RMS {r.get("worst_joint_rms_rad")}, '
-                        f'tool RMS {r.get("tool_rms_m")} m, loops {r.get("loops_median_hz")}'
+                        f'  exit {r["exit_code"]}, worst joint RMS '
+                        f'{r.get("worst_joint_rms_rad")}, tool RMS '
+                        f'{r.get("tool_rms_m")} m, loops {r.get("loops_median_hz")}'
                         + (f'; FAILED: {"; ".join(r["failed"])}' if r['failed'] else ''),
                         flush=True,
                     )

@@ -207,8 +207,9 @@ def main() -> None:
     fig.tight_layout()
     fig.savefig(RESULTS / 'identification_residuals.png', dpi=100)
     print(
-        f'raptor_identify {min(walls):.2f} s; validation RMS {np.round(results["validation_rms_Nm"], 3)} N m '
-        f'(nominal {np.round(results["nominal_validation_rms_Nm"], 2)}); tracking nominal/identified '
+        f'raptor_identify {min(walls):.2f} s; validation RMS '
+        f'{np.round(results["validation_rms_Nm"], 3)} N m (nominal '
+        f'{np.round(results["nominal_validation_rms_Nm"], 2)}); tracking nominal/identified '
         f'{tracking["nominal_over_identified"]:.1f}x'
     )
 

@@ -145,7 +145,8 @@ def profile_run(layout: str, rate: float, executor: str, tmp: Path) -> dict:
         while 'started: running' not in log_path.read_text():
             if proc.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(
-                    f'sim.sh ended or hung before the profile started:\n{log_path.read_text()[-3000:]}'
+                    'sim.sh ended or hung before the profile '
+                    f'started:\n{log_path.read_text()[-3000:]}'
                 )
             time.sleep(0.2)
         pids = {
@@ -372,10 +373,12 @@ def step_run(layout: str, rate: float, args: argparse.Namespace, tmp: Path) -> d
     start = ','.join(repr(float(q)) for q in START_CONFIGURATION)
     params = tmp / f'steps_{layout}.yaml'
     params.write_text(
-        f'/raptor/sim_plant:\n  ros__parameters:\n    publish_rate: {rate}\n    initial_configuration: [{start}]\n'
-        f'/raptor/smc_controller:\n  ros__parameters:\n    control_period: {1.0 / rate}\n    loop_delay: 0.02\n'
-        f'/raptor/dls_ik:\n  ros__parameters:\n    rate: {rate}\n    keep_out_file: {NO_KEEP_OUT}\n'
-        f'/raptor/mcap_record:\n  ros__parameters:\n    output: {tmp / f"steps_{layout}.mcap"}\n'
+        f'/raptor/sim_plant:\n  ros__parameters:\n    publish_rate: {rate}\n    '
+        f'initial_configuration: [{start}]\n/raptor/smc_controller:\n  ros__parameters:\n    '
+        f'control_period: {1.0 / rate}\n    loop_delay: 0.02\n/raptor/dls_ik:\n  '
+        f'ros__parameters:\n    rate: {rate}\n    keep_out_file: '
+        f'{NO_KEEP_OUT}\n/raptor/mcap_record:\n  ros__parameters:\n    output: '
+        f'{tmp / f"steps_{layout}.mcap"}\n'
     )
     ros = ['--ros-args', '-r', '__ns:=/raptor', '--params-file', str(params)]
     commands = {'mcap_record': ['nice', '-n', '10', str(BIN / 'mcap_record'), *ros]}
@@ -507,15 +510,16 @@ def summary_lines(name: str, r: dict) -> list[str]:
     lat = s['latency_ms']['joy_to_effort_cmd']
     return [
         f'== {name}',
-        f'  sim.sh exit {p["exit_code"]}{" FAILED: " + "; ".join(p["failed"]) if p["failed"] else ""}; '
+        '  sim.sh exit '
+        f'{p["exit_code"]}{" FAILED: " + "; ".join(p["failed"]) if p["failed"] else ""}; '
         f'worst-joint RMS {p.get("worst_joint_rms_rad", float("nan")):.5f} rad; watchdog trips '
         f'{p.get("sim_plant_watchdog_trips")}',
         f'  loops as measured by the nodes: {loops}',
         f'  CPU, whole graph: {p["cpu_total"]:.0%} of a core ('
         + ', '.join(f'{k} {v:.0%}' for k, v in p['cpu_share_of_one_core'].items())
         + ')',
-        f'  Joy -> effort_cmd p50 {lat.get("p50", float("nan")):.1f} ms, p99 {lat.get("p99", float("nan")):.1f} ms '
-        f'({lat["count"]} steps)',
+        f'  Joy -> effort_cmd p50 {lat.get("p50", float("nan")):.1f} ms, p99 '
+        f'{lat.get("p99", float("nan")):.1f} ms ({lat["count"]} steps)',
         '  CPU per cycle / floor pair: '
         + ', '.join(f'{k} {v:.2f}' for k, v in r['cpu_ratio_to_floor'].items()),
     ]
@@ -566,9 +570,9 @@ def main() -> int:
             floor = floor_run(args.rate, args.executor)
             fan = floor['fanout']
             print(
-                f'[{load}] floor pair: {floor["mean_us_per_cycle"]:.0f} us per cycle per node; its publisher '
-                f'{floor["cpu_us_per_cycle"]["pub"]:.0f} us with 1 subscriber, {fan["pub_us_per_cycle"]:.0f} us '
-                f'with {fan["subscribers"]}',
+                f'[{load}] floor pair: {floor["mean_us_per_cycle"]:.0f} us per cycle per node; '
+                f'its publisher {floor["cpu_us_per_cycle"]["pub"]:.0f} us with 1 subscriber, '
+                f'{fan["pub_us_per_cycle"]:.0f} us with {fan["subscribers"]}',
                 flush=True,
             )
             for layout in args.layouts:

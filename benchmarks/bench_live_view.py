@@ -52,7 +52,8 @@ def wait_line(path: Path, pattern: str, timeout: float, proc: subprocess.Popen) 
             return m
         if proc.poll() is not None:
             raise RuntimeError(
-                f'sim.sh exited ({proc.returncode}) before {pattern!r}:\n{path.read_text()[-3000:]}'
+                f'sim.sh exited ({proc.returncode}) before '
+                f'{pattern!r}:\n{path.read_text()[-3000:]}'
             )
         time.sleep(0.2)
     raise TimeoutError(f'no {pattern!r} in {path} within {timeout} s')

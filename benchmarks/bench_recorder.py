@@ -99,7 +99,8 @@ def main() -> int:
             while node.count_subscribers(topic) == 0:
                 if time.monotonic() > end or rec.poll() is not None:
                     raise RuntimeError(
-                        f'recorder did not subscribe to {topic}: {(tmp / "recorder.log").read_text()}'
+                        f'recorder did not subscribe to {topic}: '
+                        f'{(tmp / "recorder.log").read_text()}'
                     )
                 rclpy.spin_once(node, timeout_sec=0.05)
             time.sleep(0.3)
@@ -116,7 +117,8 @@ def main() -> int:
                 }
             )
             print(
-                f'{topic}: published {sent} at {achieved:.0f} msgs/s ({achieved * size / 1e6:.2f} MB/s)',
+                f'{topic}: published {sent} at {achieved:.0f} '
+                f'msgs/s ({achieved * size / 1e6:.2f} MB/s)',
                 flush=True,
             )
             node.destroy_publisher(pub)

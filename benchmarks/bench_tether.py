@@ -123,8 +123,9 @@ def main() -> None:
                 if m['measured_travel_m'] >= MIN_TRAVEL:
                     break
                 print(
-                    f'  the tool moved {m["measured_travel_m"]:.3f} m of {m["commanded_travel_m"]:.3f} m '
-                    '(a joint limit before the release): run again',
+                    f'  the tool moved {m["measured_travel_m"]:.3f} m of '
+                    f'{m["commanded_travel_m"]:.3f} m (a joint '
+                    'limit before the release): run again',
                     flush=True,
                 )
             bound = stop_bound(cond, m['max_commanded_joint_speed_rad_s'], BRAKING_MARGIN)[
@@ -143,22 +144,24 @@ def main() -> None:
             results['runs'].append(row)
             print(
                 f'delay {delay * 1e3:4.0f} ms: tracking RMS {m["tracking_rms_rad"]:.4f} rad (max '
-                f'{m["tracking_max_rad"]:.4f}), setpoint lag {m["setpoint_lag_s"]["median"] * 1e3:.0f} ms, '
-                f'tool lag {m["ee_lag_s"] * 1e3:.0f} ms, stop {m["stop_distance_m"] * 1e3:.1f} mm in '
+                f'{m["tracking_max_rad"]:.4f}), setpoint lag '
+                f'{m["setpoint_lag_s"]["median"] * 1e3:.0f} ms, tool lag '
+                f'{m["ee_lag_s"] * 1e3:.0f} ms, stop {m["stop_distance_m"] * 1e3:.1f} mm in '
                 f'{m["stop_time_s"]} s (bound {bound:.2f} s)',
                 flush=True,
             )
     results['total_wall_s'] = round(time.monotonic() - t_all, 1)
     print(
-        '\n| delay [ms] | tracking RMS [rad] | tracking max [rad] | tool lag [ms] | stop distance [mm] '
-        '| stop time [s] |'
+        '\n| delay [ms] | tracking RMS [rad] | tracking max [rad] '
+        '| tool lag [ms] | stop distance [mm] | stop time [s] |'
     )
     print('|---|---|---|---|---|---|')
     for r in results['runs']:
         st = f'{r["stop_time_s"]:.2f}' if r['stop_time_s'] is not None else 'no stop'
         print(
-            f'| {r["delay_s"] * 1e3:.0f} | {r["tracking_rms_rad"]:.4f} | {r["tracking_max_rad"]:.4f} | '
-            f'{r["ee_lag_s"] * 1e3:.0f} | {r["stop_distance_m"] * 1e3:.1f} | {st} |'
+            f'| {r["delay_s"] * 1e3:.0f} | {r["tracking_rms_rad"]:.4f} | '
+            f'{r["tracking_max_rad"]:.4f} | {r["ee_lag_s"] * 1e3:.0f} | '
+            f'{r["stop_distance_m"] * 1e3:.1f} | {st} |'
         )
     write_results(a.out, results)
 

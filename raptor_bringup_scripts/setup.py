@@ -24,7 +24,8 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Shell scripts that start the Raptor graphs, MCAP recorder and replay, scenario runner and reports.',
+    description='Shell scripts that start the Raptor graphs, MCAP '
+    'recorder and replay, scenario runner and reports.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

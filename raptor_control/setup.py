@@ -19,7 +19,8 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Sliding-mode tracking controllers, velocity observers and the smc_controller node.',
+    description='Sliding-mode tracking controllers, velocity '
+    'observers and the smc_controller node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

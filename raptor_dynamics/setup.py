@@ -21,7 +21,8 @@ setup(
     maintainer_email='raptor-stack@users.noreply.github.com',
     description=(
         'Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant, the '
-        'sim_plant node, and identification of the arm from recorded runs (excitation, raptor_identify).'
+        'sim_plant node, and identification of the arm '
+        'from recorded runs (excitation, raptor_identify).'
     ),
     license='Apache-2.0',
     entry_points={

@@ -19,7 +19,8 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Joystick reading, smooth dead zone, joy-to-twist mapping, scripted joystick and keyboard teleop.',
+    description='Joystick reading, smooth dead zone, joy-to-twist '
+    'mapping, scripted joystick and keyboard teleop.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -37,7 +37,8 @@ def run_graph_script(
     assert rc == 0 or (rc == 1 and slow_loops), log
     if slow_loops:
         print(
-            f'{script.name}: loop-rate FAILED lines on this machine (accepted by the system test): {slow_loops}'
+            f'{script.name}: loop-rate FAILED lines on this '
+            f'machine (accepted by the system test): {slow_loops}'
         )
     for node in nodes:
         assert f'started {node} ' in log, f'{node} was not started:\n{log}'

@@ -13,7 +13,8 @@ def graph_env(network: str | None, **env: str) -> tuple[list[str], str]:
     """ROS_AUTOMATIC_DISCOVERY_RANGE and ROS_STATIC_PEERS after graph_env, and its log."""
     script = (
         f'{"GRAPH_NETWORK=" + network + "; " if network else ""}source "{GRAPH_SH}"; '
-        'ROS_DOMAIN_ID=77 graph_env; echo "$ROS_AUTOMATIC_DISCOVERY_RANGE"; echo "${ROS_STATIC_PEERS-unset}"'
+        'ROS_DOMAIN_ID=77 graph_env; echo "$ROS_AUTOMATIC_DISCOVERY_RANGE"; '
+        'echo "${ROS_STATIC_PEERS-unset}"'
     )
     base = {k: v for k, v in os.environ.items() if not k.startswith('ROS_')}
     out = subprocess.run(

@@ -143,7 +143,8 @@ def check_hil_position_run(procs, out) -> None:
     rms = {n: v['rms_error_rad'] for n, v in metrics['joints'].items()}
     bound = SLOW_LOOP_RMS_BOUND if slow else POSITION_RMS_BOUND
     print(
-        f'position mode: tool travel {travel:.3f} m; tracking RMS per joint [rad]: {rms} (bound {bound})'
+        f'position mode: tool travel {travel:.3f} m; '
+        f'tracking RMS per joint [rad]: {rms} (bound {bound})'
     )
     assert travel > MIN_TRAVEL_M
     assert max(rms.values()) < bound, rms
@@ -158,7 +159,8 @@ def test_hil_sh_position_mode_runs_without_a_controller(procs, tmp_path):
             return
         except AssertionError as exc:
             print(
-                f'hil.sh --mode position attempt {attempt} of {ATTEMPTS} failed: {str(exc)[-1500:]}'
+                f'hil.sh --mode position attempt {attempt} '
+                f'of {ATTEMPTS} failed: {str(exc)[-1500:]}'
             )
             if attempt == ATTEMPTS:
                 raise

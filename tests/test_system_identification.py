@@ -281,7 +281,7 @@ def test_hidden_arm_identified_from_a_recorded_lockstep_run(ros, tmp_path):
         err_q = np.array([states[k] - move(k * DT)[0] for k in steps])
         rms[name] = float(np.sqrt(np.mean(err_q**2)))
     print(
-        f'tracking RMS error: nominal model {rms["nominal"]:.3g} rad, identified {rms["identified"]:.3g} rad '
-        f'({rms["nominal"] / rms["identified"]:.1f}x lower)'
+        f'tracking RMS error: nominal model {rms["nominal"]:.3g} rad, identified '
+        f'{rms["identified"]:.3g} rad ({rms["nominal"] / rms["identified"]:.1f}x lower)'
     )
     assert rms['identified'] < 0.5 * rms['nominal'], rms

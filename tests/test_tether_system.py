@@ -159,9 +159,9 @@ def test_tether_link_drop_holds_within_setpoint_timeout(tether, procs, tmp_path)
         'link_drop'
     ]
     print(
-        f'held {m["stop_time_s"]} s after the drop (configured bound {bound:.3f} s: delay + jitter + '
-        f'setpoint_timeout {tether_tuning()["setpoint_timeout"]} s + braking), '
-        f'tool travel {m["stop_distance_m"] * 1e3:.1f} mm'
+        f'held {m["stop_time_s"]} s after the drop (configured bound {bound:.3f} s: delay + '
+        f'jitter + setpoint_timeout {tether_tuning()["setpoint_timeout"]} s + braking), tool '
+        f'travel {m["stop_distance_m"] * 1e3:.1f} mm'
     )
     assert m['stop_time_s'] is not None and m['stop_time_s'] <= bound
     assert m['stop_distance_m'] <= m['commanded_ee_speed_m_s'] * bound

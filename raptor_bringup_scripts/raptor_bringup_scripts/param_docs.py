@@ -105,8 +105,8 @@ def _range(spec: ParamSpec) -> str:
 def table(node: str, specs: list[ParamSpec]) -> str:
     """The README block: markers and a markdown table of every parameter."""
     rows = [
-        f'<!-- parameters {node}: generated from its SPECS by `python -m raptor_bringup_scripts.param_docs '
-        '--write`; edit the specs, not this table -->',
+        f'<!-- parameters {node}: generated from its SPECS by `python -m '
+        'raptor_bringup_scripts.param_docs --write`; edit the specs, not this table -->',
         '| parameter | default | range | meaning |',
         '|---|---|---|---|',
     ]
@@ -185,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     stale = out_of_step()
     for name in stale:
         print(
-            f'out of step with its specs: {name} (python -m raptor_bringup_scripts.param_docs --write)',
+            f'out of step with its specs: {name} (python '
+            '-m raptor_bringup_scripts.param_docs --write)',
             file=sys.stderr,
         )
     return 1 if stale else 0

@@ -134,10 +134,12 @@ def test_replay_reproduces_sequence_and_timing_of_a_recorded_run(ros, tmp_path):
         interval_err = np.abs(np.diff(got_t) - np.diff(rec_t))
         results.append((np.median(err), np.percentile(err, 90)))
         print(
-            f'playback {attempt}: timing error vs recorded timeline: median {results[-1][0] * 1e3:.3f} ms, '
-            f'p90 {results[-1][1] * 1e3:.3f} ms, max {err.max() * 1e3:.3f} ms; consecutive intervals: '
-            f'median {np.median(interval_err) * 1e3:.3f} ms, p90 {np.percentile(interval_err, 90) * 1e3:.3f} ms; '
-            f'load {os.getloadavg()[0]:.1f}\n' + ros.log(player).strip().splitlines()[-1]
+            f'playback {attempt}: timing error vs recorded timeline: median '
+            f'{results[-1][0] * 1e3:.3f} ms, p90 {results[-1][1] * 1e3:.3f} ms, max '
+            f'{err.max() * 1e3:.3f} ms; consecutive intervals: median '
+            f'{np.median(interval_err) * 1e3:.3f} ms, p90 '
+            f'{np.percentile(interval_err, 90) * 1e3:.3f} '
+            f'ms; load {os.getloadavg()[0]:.1f}\n' + ros.log(player).strip().splitlines()[-1]
         )
         if results[-1][0] < 1e-3 and results[-1][1] < 2e-3:
             break

@@ -73,8 +73,9 @@ class DiscreteGains:
         omega = self.lam_z + self.k / self.phi
         if np.any(omega * dt > MAX_REACHING_PER_PERIOD):
             return (
-                f'(lam_z + k/phi) dt = {np.max(omega * dt):.3f} exceeds {MAX_REACHING_PER_PERIOD}: '
-                f'the sampled loop would oscillate or diverge at dt = {dt} s'
+                f'(lam_z + k/phi) dt = {np.max(omega * dt):.3f} exceeds '
+                f'{MAX_REACHING_PER_PERIOD}: the sampled loop '
+                f'would oscillate or diverge at dt = {dt} s'
             )
         if np.any(self.lam > omega / 2.0):
             return 'lam must be at most half the reaching rate lam_z + k/phi'

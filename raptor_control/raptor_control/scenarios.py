@@ -81,7 +81,8 @@ def run_sampled(
     lag = int(round(loop_delay / plant.dt))
     if lag < 0 or abs(lag * plant.dt - loop_delay) > 1e-9:
         raise ValueError(
-            f'loop_delay {loop_delay} s is not a non-negative multiple of the plant step {plant.dt} s'
+            f'loop_delay {loop_delay} s is not a non-negative '
+            f'multiple of the plant step {plant.dt} s'
         )
     n = int(round(t_end / control_period))
     rows: list[tuple] = []

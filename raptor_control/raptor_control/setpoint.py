@@ -101,7 +101,10 @@ class SetpointTracker:
             if np.any(row[0] < self.lower) or np.any(row[0] > self.upper):
                 return f'points[{i}].positions: outside the joint limits'
             if np.any(np.abs(row[1]) > self.velocity_limit):
-                return f'points[{i}].velocities: beyond the joint velocity limits {self.velocity_limit.tolist()} rad/s'
+                return (
+                    f'points[{i}].velocities: beyond the joint velocity limits '
+                    f'{self.velocity_limit.tolist()} rad/s'
+                )
             if np.any(np.abs(row[2]) > self.acceleration_limit):
                 return f'points[{i}].accelerations: beyond {self.acceleration_limit:g} rad/s^2'
             rows.append(row)

@@ -249,7 +249,8 @@ def main(argv: list[str] | None = None) -> None:
         nargs='+',
         choices=('ideal', 'hydraulic', 'hydraulic_aware'),
         default=['ideal', 'hydraulic', 'hydraulic_aware'],
-        help='DiscreteSMC runs on the ideal torque source, on the hydraulic valves, and there with '
+        help='DiscreteSMC runs on the ideal torque source, '
+        'on the hydraulic valves, and there with '
         'the valve slope in the controller model',
     )
     a = ap.parse_args(argv)
@@ -257,7 +258,8 @@ def main(argv: list[str] | None = None) -> None:
         ratio = 1.0 / (rate * PLANT_DT)
         if rate <= 0 or abs(ratio - round(ratio)) > 1e-9:
             ap.error(
-                f'--rates: {rate} Hz is not an integer divisor of the plant rate {1 / PLANT_DT:g} Hz'
+                f'--rates: {rate} Hz is not an integer '
+                f'divisor of the plant rate {1 / PLANT_DT:g} Hz'
             )
     run_all(a.out, a.rates, a.mass_errors, a.move, a.settle, tuple(a.actuators))
 

@@ -64,8 +64,8 @@ def test_thesis_law_sampled_at_1khz_diverges(thesis_sampled_1khz):
     torque = np.max(np.abs(run.tau_cmd), axis=1)
     early = run.t <= 0.05
     print(
-        f'ThesisSMC at 1 kHz: error {err[early].max():.3g} rad, torque {torque[early].max():.3g} N m '
-        f'within 50 ms, stopped at t = {run.t[-1]:.3f} s'
+        f'ThesisSMC at 1 kHz: error {err[early].max():.3g} rad, torque {torque[early].max():.3g} '
+        f'N m within 50 ms, stopped at t = {run.t[-1]:.3f} s'
     )
     assert err[0] < 1e-9 and err[early].max() > 0.1
     assert torque[early].max() > 1e4
@@ -94,7 +94,8 @@ def test_discrete_law_200hz_stable(mass_factor):
     run = discrete_run(200.0, mass_factor)
     m = metrics(run)
     print(
-        f'DiscreteSMC 200 Hz, mass x{mass_factor}: RMS {m["rms_error_rad"]}, max {m["max_error_rad"]}'
+        f'DiscreteSMC 200 Hz, mass x{mass_factor}: RMS '
+        f'{m["rms_error_rad"]}, max {m["max_error_rad"]}'
     )
     assert run.t[-1] == pytest.approx(T_END - 1 / 200.0)
     assert max(m['max_error_rad']) < 1e-2
@@ -169,8 +170,8 @@ def test_loop_delay_cap_keeps_a_delayed_loop_stable():
     err_uncapped = np.max(np.abs(uncapped.q - uncapped.q_des))
     err_capped = np.max(np.abs(capped.q - capped.q_des))
     print(
-        f'20 ms loop delay: max error {err_uncapped:.3g} rad uncapped (to t = {uncapped.t[-1]:.2f} s), '
-        f'{err_capped:.3g} rad capped'
+        f'20 ms loop delay: max error {err_uncapped:.3g} rad uncapped (to t = '
+        f'{uncapped.t[-1]:.2f} s), {err_capped:.3g} rad capped'
     )
     assert err_uncapped > 0.1
     assert capped.t[-1] == pytest.approx(t_end - 0.002) and err_capped < 0.03

@@ -95,7 +95,8 @@ def _jaw_elements(cfg: ArmConfig) -> list[str]:
         '    <visual>',
         f'      {centre}',
         f'      {box}',
-        f'      <material name="{jaw_link(cfg)}_colour"><color rgba="{_fmt(jaw.colour)}"/></material>',
+        f'      <material name="{jaw_link(cfg)}_colour"><color '
+        f'rgba="{_fmt(jaw.colour)}"/></material>',
         '    </visual>',
         '    <collision>',
         f'      {centre}',
@@ -149,7 +150,8 @@ def urdf_from_config(cfg: ArmConfig, jaw: bool = True) -> str:
             '    <visual>',
             f'      {_origin(box_pose)}',
             f'      {box}',
-            f'      <material name="{link.name}_colour"><color rgba="{_fmt(link.colour)}"/></material>',
+            f'      <material name="{link.name}_colour"><color '
+            f'rgba="{_fmt(link.colour)}"/></material>',
             '    </visual>',
             '    <collision>',
             f'      {_origin(box_pose)}',

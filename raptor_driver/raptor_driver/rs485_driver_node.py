@@ -143,9 +143,9 @@ class Rs485Driver(SerialIoNode):
                 ParamSpec(
                     'command_mode',
                     'effort',
-                    'effort: effort_cmd -> joint_command frames; position: '
-                    'joint_setpoint -> joint_position_command frames (the arm servos its joints; stale '
-                    'setpoint = the position measured then), refused beyond the joint limits.',
+                    'effort: effort_cmd -> joint_command frames; position: joint_setpoint -> '
+                    'joint_position_command frames (the arm servos its joints; stale setpoint = '
+                    'the position measured then), refused beyond the joint limits.',
                     choices=('effort', 'position'),
                     read_only=True,
                 ),

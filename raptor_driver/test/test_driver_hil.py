@@ -152,7 +152,8 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     assert values['armed'] == 'False' and values['link'] == 'link lost'
     detect = stamp.sec + stamp.nanosec * 1e-9 - t_cut
     print(
-        f'disarmed {detect * 1e3:.1f} ms after the cut (since last valid frame {values["since_valid_ms"]} ms)'
+        f'disarmed {detect * 1e3:.1f} ms after the cut (since last valid frame '
+        f'{values["since_valid_ms"]} ms)'
     )
     assert (
         float(values['since_valid_ms']) <= 100.0 + 20.0

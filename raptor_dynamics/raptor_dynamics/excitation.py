@@ -402,8 +402,8 @@ def main(argv: list[str] | None = None) -> int:
         f'regressor {res.condition:.1f}.',
     )
     print(
-        f'condition number {res.initial_condition:.1f} -> {res.condition:.1f} in {res.seconds:.1f} s; '
-        f'wrote {a.out}' + (f'; limits: {problems}' if problems else '')
+        f'condition number {res.initial_condition:.1f} -> {res.condition:.1f} in '
+        f'{res.seconds:.1f} s; wrote {a.out}' + (f'; limits: {problems}' if problems else '')
     )
     return 1 if problems else 0
 

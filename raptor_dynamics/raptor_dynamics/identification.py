@@ -510,7 +510,8 @@ class Identification:
         for j, name in enumerate(joint_names):
             v = self.validation
             vr = (
-                f'{v["rms"][j]:10.3g} {100 * v["relative_rms"][j]:8.2f} {100 * v["nominal_relative_rms"][j]:9.2f}'
+                f'{v["rms"][j]:10.3g} {100 * v["relative_rms"][j]:8.2f} '
+                f'{100 * v["nominal_relative_rms"][j]:9.2f}'
                 if v is not None
                 else f'{"-":>10} {"-":>8} {"-":>9}'
             )
@@ -520,8 +521,8 @@ class Identification:
             )
         if self.validation is not None:
             lines.append(
-                f'validation torque RMS error {100 * self.validation["overall_relative_rms"]:.2f} % '
-                f'(nominal model {100 * self.validation["nominal_overall_relative_rms"]:.2f} %)'
+                f'validation torque RMS error {100 * self.validation["overall_relative_rms"]:.2f} '
+                f'% (nominal model {100 * self.validation["nominal_overall_relative_rms"]:.2f} %)'
             )
         lines.append('time: ' + ', '.join(f'{k} {v:.2f} s' for k, v in self.timings.items()))
         return lines

@@ -264,7 +264,8 @@ def main(argv: list[str] | None = None) -> int:
         qd = run.qd
         if qd is None:
             print(
-                f'joint states carry no velocities: estimated by zero-phase filtering at {a.cutoff} Hz'
+                'joint states carry no velocities: estimated '
+                f'by zero-phase filtering at {a.cutoff} Hz'
             )
             qd = estimate_velocity(run.t, run.q, a.cutoff)
         usable, tau = pair_commands(run)

@@ -150,10 +150,10 @@ SPECS = [
     ParamSpec(
         'stale_action',
         'brake',
-        'Realtime, no valid effort_cmd (none yet, or none for '
-        'watchdog_timeout): brake = joints held where they are (brakes on, as a hydraulic arm with '
-        'closed valves, so the arm neither falls while the controller starts nor when its commands '
-        'stall); zero_effort = the arm moves under gravity alone (the torque-plant view).',
+        'Realtime, no valid effort_cmd (none yet, or none for watchdog_timeout): brake = joints '
+        'held where they are (brakes on, as a hydraulic arm with closed valves, so the arm '
+        'neither falls while the controller starts nor when its commands stall); zero_effort = '
+        'the arm moves under gravity alone (the torque-plant view).',
         choices=('brake', 'zero_effort'),
     ),
     ParamSpec(
@@ -175,8 +175,8 @@ SPECS = [
     ParamSpec(
         'actuator',
         'ideal',
-        'ideal = effort_cmd is the joint torque (times actuator_gain); hydraulic = '
-        'it drives the valve model (raptor_dynamics/hydraulics.py: dead band, spool lag, flow and relief '
+        'ideal = effort_cmd is the joint torque (times actuator_gain); hydraulic = it drives the '
+        'valve model (raptor_dynamics/hydraulics.py: dead band, spool lag, flow and relief '
         'limits), valve command = actuator_gain * effort_cmd / relief torque.',
         choices=('ideal', 'hydraulic'),
         read_only=True,
@@ -390,7 +390,8 @@ class SimPlant(Node):
             )
         if self._gripper_rejected_since_report:
             problems.append(
-                f'{self._gripper_rejected_since_report} non-finite or out-of-range gripper_cmd rejected'
+                f'{self._gripper_rejected_since_report} '
+                'non-finite or out-of-range gripper_cmd rejected'
             )
         if self.lockstep:
             stalled = time.monotonic() - self._last_cmd_wall > self.params.watchdog_timeout

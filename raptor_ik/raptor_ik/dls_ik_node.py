@@ -215,7 +215,8 @@ SPECS = _CONFIG_SPECS + (
     ParamSpec(
         'resync_threshold',
         0.2,
-        'Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.',
+        'Resync to joint_states when |measured - commanded| '
+        'exceeds this on a joint [rad]; 0 = never.',
         min=0.0,
         max=10.0,
     ),
@@ -234,8 +235,9 @@ SPECS = _CONFIG_SPECS + (
     ParamSpec(
         'camera_pose',
         [0.45, -0.55, -0.2, 0.0, 0.5235987755982988, 0.0],
-        'The camera in raptor_base: x, y, z [m], roll, pitch, yaw [rad] (URDF rpy; x along the view, '
-        'z up). Default: the camera housing of keep_out.yaml, looking forward and 30 deg down.',
+        'The camera in raptor_base: x, y, z [m], roll, pitch, yaw [rad] (URDF rpy; x along the '
+        'view, z up). Default: the camera housing of '
+        'keep_out.yaml, looking forward and 30 deg down.',
         read_only=True,
     ),
 )
@@ -254,7 +256,10 @@ def cross_check(values) -> str | None:
         return str(exc)
     for gain in ('position_gain', 'orientation_gain'):
         if values[gain] > values['rate']:
-            return f'{gain} {values[gain]} / rate {values["rate"]} must be <= 1 (discrete loop stability)'
+            return (
+                f'{gain} {values[gain]} / rate {values["rate"]} '
+                'must be <= 1 (discrete loop stability)'
+            )
     return camera_problem(values['camera_frame'], list(values['camera_pose']))
 
 

@@ -330,8 +330,9 @@ def main(argv: list[str] | None = None) -> None:
     metrics = write_outputs(RaptorModel.default(), args.out, args.dt)
     for name, m in metrics['thesis'].items():
         print(
-            f'{name:15s} max pos {m["max_position_error_m"]:.3e} m  rms {m["rms_position_error_m"]:.3e} m  '
-            f'max ori {m["max_orientation_error_rad"]:.3e} rad  max |qd| {m["max_joint_rate_rad_s"]:.3g}'
+            f'{name:15s} max pos {m["max_position_error_m"]:.3e} m  rms '
+            f'{m["rms_position_error_m"]:.3e} m  max ori {m["max_orientation_error_rad"]:.3e} '
+            f'rad  max |qd| {m["max_joint_rate_rad_s"]:.3g}'
         )
     print(f'wrote {args.out}')
 

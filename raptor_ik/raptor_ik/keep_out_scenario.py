@@ -354,10 +354,11 @@ def main(argv: list[str] | None = None) -> None:
     metrics = write_outputs(RaptorModel.default(), args.out, args.method, args.dt)
     for name, m in metrics.items():
         print(
-            f'{name:10s} {m["target"]:13s} from {m["start_distance_m"]:.3f} m: min {m["min_distance_m"]:.4f} m '
-            f'(margin {m["min_distance_over_margin_m"]:+.4f}), stopped at {m["stopped_after_s"]:.1f} s, '
-            f'slid {m["slide_travel_m"]:.3f} of {m["slide_commanded_m"]:.3f} m, '
-            f'left {m["leave_travel_m"]:.3f} of {m["leave_commanded_m"]:.3f} m'
+            f'{name:10s} {m["target"]:13s} from {m["start_distance_m"]:.3f} m: min '
+            f'{m["min_distance_m"]:.4f} m (margin {m["min_distance_over_margin_m"]:+.4f}), '
+            f'stopped at {m["stopped_after_s"]:.1f} s, slid {m["slide_travel_m"]:.3f} of '
+            f'{m["slide_commanded_m"]:.3f} m, left {m["leave_travel_m"]:.3f} of '
+            f'{m["leave_commanded_m"]:.3f} m'
         )
     print(f'wrote {args.out}')
 

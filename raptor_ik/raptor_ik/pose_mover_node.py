@@ -165,7 +165,10 @@ class PoseMoverNode(Node):
     def _cross_check(self, values: dict[str, Any]) -> str | None:
         poses = load_poses(values['poses_file'] or None, _CFG)
         if values['goal'] not in poses:
-            return f'goal: {values["goal"]!r} is not a pose in the poses file ({", ".join(sorted(poses))})'
+            return (
+                f'goal: {values["goal"]!r} is not a pose in '
+                f'the poses file ({", ".join(sorted(poses))})'
+            )
         return None
 
     @staticmethod

@@ -78,8 +78,8 @@ def parse_poses(raw: Any, cfg: ArmConfig, where: str = 'poses') -> dict[str, np.
         for j in range(len(q)):
             if not (math.isfinite(q[j]) and lo[j] <= q[j] <= hi[j]):
                 raise PoseError(
-                    f'{where}: pose {name}: {cfg.joints.names[j]} = {q[j]} rad is outside the joint '
-                    f'limits [{lo[j]}, {hi[j]}]'
+                    f'{where}: pose {name}: {cfg.joints.names[j]} = {q[j]} rad is outside the '
+                    f'joint limits [{lo[j]}, {hi[j]}]'
                 )
         out[name] = q
     return out
@@ -231,7 +231,8 @@ class PoseMover:
                 self.counts['moves_started'] += 1
             elif now - self._requested_at > self.stop_timeout:
                 self.abort(
-                    f'the arm did not stop within {self.stop_timeout:g} s (fastest joint {speed:.3g} rad/s'
+                    f'the arm did not stop within {self.stop_timeout:g} '
+                    f's (fastest joint {speed:.3g} rad/s'
                     + (')' if qd is not None else ': joint_states carry no velocities)')
                 )
                 return None

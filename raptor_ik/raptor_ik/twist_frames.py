@@ -41,7 +41,10 @@ class CameraFrame:
 def camera_problem(name: str, pose: Sequence[float]) -> str | None:
     """Why a camera frame name and pose [x, y, z, roll, pitch, yaw] are refused, or None."""
     if not name or name in TWIST_FRAMES or any(c.isspace() for c in name):
-        return f'camera_frame: {name!r} must be a name other than {", ".join(TWIST_FRAMES)}, without spaces'
+        return (
+            f'camera_frame: {name!r} must be a name other '
+            f'than {", ".join(TWIST_FRAMES)}, without spaces'
+        )
     if len(pose) != 6 or not all(math.isfinite(v) for v in pose):
         return (
             f'camera_pose: expected 6 finite numbers [x, y, z, roll, pitch, yaw], got {list(pose)}'

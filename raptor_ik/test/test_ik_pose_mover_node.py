@@ -118,8 +118,9 @@ def test_stow_reaches_the_pose_within_1_mrad_and_the_velocity_limits_and_an_abor
     speed = np.max(fraction, axis=0)
     sent = np.array([m.points[0].velocities for _, m in g.setpoints[n_setpoints:]])
     print(
-        f'stow: {error * 1e3:.3f} mrad from the pose; measured speed / joint limit {np.round(speed, 3)}; '
-        f'{len(sent)} setpoints, dls_ik ignored {g.dls_ik.get("twists_ignored_pose_mover")} twists'
+        f'stow: {error * 1e3:.3f} mrad from the pose; measured speed / joint limit '
+        f'{np.round(speed, 3)}; {len(sent)} setpoints, dls_ik ignored '
+        f'{g.dls_ik.get("twists_ignored_pose_mover")} twists'
     )
     assert error < 1e-3, (q_end, POSES['stow'])
     assert np.all(np.abs(sent) <= limit * (1 + 1e-9))  # the setpoints honour the limits

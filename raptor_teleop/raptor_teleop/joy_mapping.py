@@ -73,7 +73,10 @@ class JoyMapping:
                 return f'{name} must be finite'
         axes = [a for a in (*self.axis_linear, *self.axis_angular) if a >= 0]
         if len(axes) != len(set(axes)):
-            return f'an axis is mapped twice: axis_linear {self.axis_linear}, axis_angular {self.axis_angular}'
+            return (
+                'an axis is mapped twice: axis_linear '
+                f'{self.axis_linear}, axis_angular {self.axis_angular}'
+            )
         if any(a < -1 for a in (*self.axis_linear, *self.axis_angular)):
             return 'axis indices must be >= -1 (-1 = unused)'
         buttons = [
@@ -91,15 +94,18 @@ class JoyMapping:
         ]
         if len(buttons) != len(set(buttons)):
             return (
-                'enable_button, enable_turbo_button, rotation_button, jaw_open_button, jaw_close_button, '
-                'stow_buttons and mode_button must differ'
+                'enable_button, enable_turbo_button, rotation_button, jaw_open_button, '
+                'jaw_close_button, stow_buttons and mode_button must differ'
             )
         if self.joint_select_button >= 0 and self.joint_select_button in set(buttons) - {
             self.rotation_button
         }:
             return 'joint_select_button may share only the rotation_button (unused in joint mode)'
         if not math.isfinite(self.scale_jog) or self.axis_jog < -1:
-            return f'scale_jog must be finite and axis_jog >= -1, got {self.scale_jog}, {self.axis_jog}'
+            return (
+                'scale_jog must be finite and axis_jog >= '
+                f'-1, got {self.scale_jog}, {self.axis_jog}'
+            )
         if len(self.stow_buttons) != 2 or (min(self.stow_buttons) < 0 <= max(self.stow_buttons)):
             return f'stow_buttons: two buttons, or -1 -1 for none; got {list(self.stow_buttons)}'
         if self.require_enable_button and self.enable_button < 0 and self.enable_turbo_button < 0:

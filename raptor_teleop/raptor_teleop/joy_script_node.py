@@ -48,7 +48,10 @@ def _params_problem(values: Mapping[str, Any]) -> str | None:
             else ()
         )
         if gripper:
-            reason = 'output joy: the profile works the jaw, so jaw_open_button and jaw_close_button must be >= 0'
+            reason = (
+                'output joy: the profile works the jaw, so '
+                'jaw_open_button and jaw_close_button must be >= 0'
+            )
     return reason
 
 
@@ -145,8 +148,9 @@ class JoyScript(Node):
         self.create_timer(1.0 / p.rate, self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
-            f'profile {self._profile.name} ({self._profile.duration:g} s, {len(self._twists)} samples at '
-            f'{p.rate:g} Hz) -> {self._pub.topic_name} after {p.start_delay:g} s{" (loop)" if p.loop else ""}'
+            f'profile {self._profile.name} ({self._profile.duration:g} s, {len(self._twists)} '
+            f'samples at {p.rate:g} Hz) -> {self._pub.topic_name} after {p.start_delay:g} '
+            f's{" (loop)" if p.loop else ""}'
         )
 
     def _report_inexpressible(self) -> None:
@@ -154,14 +158,14 @@ class JoyScript(Node):
         clipped = max(c.clipped for c in self._commands)
         if dropped > 0:
             self.get_logger().warning(
-                f'profile {self._profile.name} commands linear and angular motion at once; the joy mapping '
-                f'carries one of them (rotation_button), dropping up to {dropped:.3g} (m/s or rad/s); '
-                'map axis_angular.* to carry both'
+                f'profile {self._profile.name} commands linear and angular motion at once; the '
+                f'joy mapping carries one of them (rotation_button), dropping up to {dropped:.3g} '
+                '(m/s or rad/s); map axis_angular.* to carry both'
             )
         if clipped > 0:
             self.get_logger().warning(
-                f'profile {self._profile.name} exceeds full stick deflection by up to {clipped:.3g} '
-                '(normalized): clipped; raise the scale_* parameters'
+                f'profile {self._profile.name} exceeds full stick deflection by up to '
+                f'{clipped:.3g} (normalized): clipped; raise the scale_* parameters'
             )
 
     def _tick(self) -> None:

@@ -123,9 +123,10 @@ class JoyToTwist(Node):
         self.create_timer(self.params.diagnostics_period, self._publish_diagnostics)
         m = self._gate.mapping
         self.get_logger().info(
-            f'joy -> {self._pub.topic_name} in {self.params.frame_id}: axes linear {m.axis_linear}, '
-            f'rotation button {m.rotation_button}, deadman {m.enable_button if m.require_enable_button else "off"}, '
-            f'jaw open/close buttons {m.jaw_open_button}/{m.jaw_close_button} -> {self._gripper_pub.topic_name}'
+            f'joy -> {self._pub.topic_name} in {self.params.frame_id}: axes linear '
+            f'{m.axis_linear}, rotation button {m.rotation_button}, deadman '
+            f'{m.enable_button if m.require_enable_button else "off"}, jaw open/close buttons '
+            f'{m.jaw_open_button}/{m.jaw_close_button} -> {self._gripper_pub.topic_name}'
         )
 
     def _now(self) -> float:

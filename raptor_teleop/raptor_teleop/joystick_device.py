@@ -178,7 +178,8 @@ class JoystickReader:
             self._next_retry = now + self.retry_period
             self._warned = True
             out.warn.append(
-                f'joystick {self.path} disconnected ({exc}); retrying every {self.retry_period:g} s'
+                f'joystick {self.path} disconnected ({exc}); '
+                f'retrying every {self.retry_period:g} s'
             )
             self.state = self.state.released()
             out.publish = bool(self.state.axes or self.state.buttons)

@@ -230,7 +230,8 @@ def parse_profile(name: str, raw: Any, model_defaults: Mapping[str, Any]) -> Pro
     for a, b in zip(ordered, ordered[1:]):
         if b.start < a.end:
             raise ValueError(
-                f'profile {name}.gripper: segments [{a.start}, {a.end}) and [{b.start}, {b.end}) overlap'
+                f'profile {name}.gripper: segments [{a.start}, '
+                f'{a.end}) and [{b.start}, {b.end}) overlap'
             )
     return Profile(
         name=name,

@@ -34,7 +34,8 @@ def _specs() -> list[tuple[str, Any, str, float | None, float | None]]:
             (
                 f'axis_angular.{k}',
                 _DEFAULT.axis_angular[i],
-                f'Dedicated Joy axis for angular {k} (-1 = unused: rotation via rotation_button only).',
+                f'Dedicated Joy axis for angular {k} (-1 = '
+                'unused: rotation via rotation_button only).',
                 -1,
                 63,
             )
@@ -50,7 +51,8 @@ def _specs() -> list[tuple[str, Any, str, float | None, float | None]]:
                     (
                         f'{group}{suffix}.{k}',
                         float(values[i]),
-                        f'{what} scale for {k} [{unit} at full deflection]; negative flips the axis.',
+                        f'{what} scale for {k} [{unit} at full '
+                        'deflection]; negative flips the axis.',
                         -10.0,
                         10.0,
                     )

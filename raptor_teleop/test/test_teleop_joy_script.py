@@ -138,8 +138,9 @@ def test_joy_output_works_the_jaw_through_joy_to_twist(ros, tmp_path: Path) -> N
     """The profile's gripper segments hold the jaw buttons; joy_to_twist turns them into gripper_cmd."""
     grip = collect(ros, '/raptor/gripper_cmd', Float64)
     profile = (
-        'duration: 2.0\nsegments:\n  - {start: 0.1, end: 0.5, linear: [0.1, 0.0, 0.0]}\n'
-        'gripper:\n  - {start: 0.6, end: 1.0, action: open}\n  - {start: 1.0, end: 1.4, action: close}\n'
+        'duration: 2.0\nsegments:\n  - {start: 0.1, end: 0.5, linear: [0.1, 0.0, '
+        '0.0]}\ngripper:\n  - {start: 0.6, end: 1.0, action: '
+        'open}\n  - {start: 1.0, end: 1.4, action: close}\n'
     )
     joys, _, _ = play_as_joy(ros, tmp_path, profile, [])
     expected = gripper_commands(load_profile(tmp_path / 'short.yaml'), 1.0 / 50.0)

@@ -63,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     print(f'raptor_bag_repair: {state}')
     print(
-        f'raptor_bag_repair: wrote {count} messages on {len(source.topics) - len(skipped)} topics to {args.out}'
+        f'raptor_bag_repair: wrote {count} messages on '
+        f'{len(source.topics) - len(skipped)} topics to {args.out}'
     )
     if skipped:
         print(

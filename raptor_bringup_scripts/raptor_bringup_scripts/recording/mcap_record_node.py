@@ -302,8 +302,8 @@ class McapRecordNode(Node):
         )
         summary = (
             f'mcap_record: {self.path}: received {stats.received}, written {stats.written}, '
-            f'dropped {stats.dropped}, {len(self._subs)} topics, closed in {time.monotonic() - t0:.2f} s'
-            f'{failed}'
+            f'dropped {stats.dropped}, {len(self._subs)} topics, closed in '
+            f'{time.monotonic() - t0:.2f} s{failed}'
         )
         print(summary, flush=True)
         for topic, count in sorted(stats.per_topic.items()):

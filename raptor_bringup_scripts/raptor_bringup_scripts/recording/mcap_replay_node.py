@@ -202,8 +202,8 @@ class McapReplayNode(Node):
         late = sorted(self.lateness) or [0.0]
         print(
             f'mcap_replay: {self.published} messages published from {self.source.path}; lateness '
-            f'p50 {late[len(late) // 2] * 1e3:.3f} ms, p99 {late[int(0.99 * (len(late) - 1))] * 1e3:.3f} ms, '
-            f'max {late[-1] * 1e3:.3f} ms',
+            f'p50 {late[len(late) // 2] * 1e3:.3f} ms, p99 '
+            f'{late[int(0.99 * (len(late) - 1))] * 1e3:.3f} ms, max {late[-1] * 1e3:.3f} ms',
             flush=True,
         )
 

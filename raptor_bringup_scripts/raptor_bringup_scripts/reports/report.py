@@ -748,10 +748,11 @@ def write_html(out: Path, metrics: dict, images: list[Path]) -> Path:
         for p in images
     )
     html = (
-        f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>Raptor run report</title></head><body>'
-        f'<h1>Raptor run report</h1><p>Duration {metrics["duration_s"]:.2f} s</p>'
-        f'<table border="1"><tr><th>joint</th><th>RMS error [rad]</th><th>max error [rad]</th></tr>{rows}</table>'
-        f'{imgs}<h2>metrics.json</h2><pre>{json.dumps(metrics, indent=2)}</pre></body></html>'
+        '<!DOCTYPE html><html><head><meta charset="utf-8"><title>Raptor run '
+        'report</title></head><body><h1>Raptor run report</h1><p>Duration '
+        f'{metrics["duration_s"]:.2f} s</p><table border="1"><tr><th>joint</th><th>RMS error '
+        '[rad]</th><th>max error '
+        f'[rad]</th></tr>{rows}</table>{imgs}<h2>metrics.json</h2><pre>{json.dumps(metrics, indent=2)}</pre></body></html>'
     )
     path = out / 'index.html'
     path.write_text(html)
@@ -776,7 +777,8 @@ def make_report(
     progress(f'reading {path}')
     run = load_run(path, cfg, **topics)
     progress(
-        f'{len(run.measured_q.t)} joint_states samples over {run.duration:.1f} s: computing the metrics'
+        f'{len(run.measured_q.t)} joint_states samples '
+        f'over {run.duration:.1f} s: computing the metrics'
     )
     metrics, arrays = compute_metrics(run, cfg, expect_motion)
     metrics['source'] = str(Path(path).resolve())
@@ -829,7 +831,8 @@ def topic_rate_text(name: str, timing: dict, duration: float) -> str:
 def summary_lines(metrics: dict) -> list[str]:
     """A short human summary (worst joint error, end-effector error, loop rates)."""
     lines = [
-        f'duration {metrics["duration_s"]:.2f} s, {metrics["joint_states_samples"]} joint_states samples'
+        f'duration {metrics["duration_s"]:.2f} s, '
+        f'{metrics["joint_states_samples"]} joint_states samples'
     ]
     joints = {n: v for n, v in metrics.get('joints', {}).items() if v['rms_error_rad'] is not None}
     if joints:
@@ -850,16 +853,16 @@ def summary_lines(metrics: dict) -> list[str]:
     )
     outcome = metrics['outcome']
     loops = [
-        f'{n} {v["median_hz"]:.1f} Hz of {v["nominal_hz"]:.0f} (min {v["min_hz"]:.1f}, worst period '
-        f'{v["worst_period_ms"]:.0f} ms)'
+        f'{n} {v["median_hz"]:.1f} Hz of {v["nominal_hz"]:.0f} (min {v["min_hz"]:.1f}, worst '
+        f'period {v["worst_period_ms"]:.0f} ms)'
         for n, v in outcome['loops'].items()
     ]
     lines.append('loops (as each node measured itself): ' + (', '.join(loops) or 'none reported'))
     speed = metrics['joint_speed']
     if speed['worst_joint']:
         lines.append(
-            f'joint speed: worst {speed["worst_joint"]} at {speed["worst_fraction"]:.2f} of its limit, '
-            f'{speed["samples_over_limit"]} samples with a joint over its limit'
+            f'joint speed: worst {speed["worst_joint"]} at {speed["worst_fraction"]:.2f} of its '
+            f'limit, {speed["samples_over_limit"]} samples with a joint over its limit'
         )
     path = outcome['tool_path']
     lines.append(
@@ -871,14 +874,16 @@ def summary_lines(metrics: dict) -> list[str]:
     if ko:
         lines.append(
             f'keep-out: closest {ko["min_distance_m"]:.3f} m ({ko["closest_pair_at_min"]}) at '
-            f'{ko["min_at_s"]:.1f} s, margin {ko["safety_margin_m"]:g} m; slowed {ko["slowed_s"]:.1f} s'
+            f'{ko["min_at_s"]:.1f} s, margin {ko["safety_margin_m"]:g} '
+            f'm; slowed {ko["slowed_s"]:.1f} s'
         )
     actuator = metrics.get('actuator')
     if actuator:
         lines.append(
             'actuator: ideal torque source'
             if actuator['kind'] == 'ideal'
-            else f'actuator: {actuator["kind"]} valves, {actuator["relief_hits"]} joint-steps at the relief torque'
+            else f'actuator: {actuator["kind"]} valves, '
+            f'{actuator["relief_hits"]} joint-steps at the relief torque'
         )
     link = metrics.get('link')
     if link:
@@ -889,7 +894,8 @@ def summary_lines(metrics: dict) -> list[str]:
         )
         lines.append(
             f'link: {link["command_mode"]} mode, {link[sent]} commands sent, '
-            f'{link["hold_commands_sent"]} holds, {link[refused]} refused, {link["link_losses"]} link losses'
+            f'{link["hold_commands_sent"]} holds, {link[refused]} '
+            f'refused, {link["link_losses"]} link losses'
         )
     jaw = metrics.get('jaw')
     if jaw:
@@ -899,9 +905,10 @@ def summary_lines(metrics: dict) -> list[str]:
         )
         if jaw['in_joint_states'] and jaw['max_opening_m'] is not None:
             lines.append(
-                f'jaw: opening {jaw["min_opening_m"] * 1e3:.1f} .. {jaw["max_opening_m"] * 1e3:.1f} mm, '
-                f'{jaw["first_opening_m"] * 1e3:.1f} -> {jaw["last_opening_m"] * 1e3:.1f} mm, travel '
-                f'{jaw["travel_m"] * 1e3:.1f} mm; {cmds}'
+                f'jaw: opening {jaw["min_opening_m"] * 1e3:.1f} .. '
+                f'{jaw["max_opening_m"] * 1e3:.1f} mm, {jaw["first_opening_m"] * 1e3:.1f} -> '
+                f'{jaw["last_opening_m"] * 1e3:.1f} mm, '
+                f'travel {jaw["travel_m"] * 1e3:.1f} mm; {cmds}'
             )
         else:
             lines.append(f'jaw: not in joint_states; {cmds}')

@@ -102,7 +102,10 @@ def motion_problem(
                 f'(less than {fraction:.0%})'
             )
     if not judged:
-        return f'no motion was commanded (twist_cmd path {commanded[0]:.3f} m, {commanded[1]:.3f} rad)'
+        return (
+            'no motion was commanded (twist_cmd path '
+            f'{commanded[0]:.3f} m, {commanded[1]:.3f} rad)'
+        )
     return None
 
 
@@ -121,8 +124,8 @@ class LoopReport:
     def line(self) -> str:
         """One summary line."""
         return (
-            f'{self.node} {self.median_hz:.1f} Hz of {self.nominal_hz:.0f} (min {self.min_hz:.1f}, '
-            f'worst period {self.worst_period_ms:.0f} ms)'
+            f'{self.node} {self.median_hz:.1f} Hz of {self.nominal_hz:.0f} (min '
+            f'{self.min_hz:.1f}, worst period {self.worst_period_ms:.0f} ms)'
         )
 
     def problem(self) -> str | None:

@@ -68,7 +68,8 @@ class TetherRelay(Node):
                 ParamSpec(
                     'routes',
                     DEFAULT_ROUTES,
-                    'Topics carried: "pkg/msg/Type src dst [max_rate_hz]" each (telemetry rate limit).',
+                    'Topics carried: "pkg/msg/Type src dst '
+                    '[max_rate_hz]" each (telemetry rate limit).',
                     check=_routes_ok,
                     fixed_length=False,
                     read_only=True,
