@@ -31,7 +31,7 @@ CONTROL_PERIOD = 0.002  # the batch runs advance() per control period, as the co
 
 
 def water_model(model: RaptorModel) -> RaptorModel:
-    """The same arm with the underwater option on."""
+    """Return the same arm with the underwater option on."""
     return RaptorModel.from_config(
         dataclasses.replace(model.cfg, water=dataclasses.replace(model.cfg.water, enabled=True))
     )

@@ -1,4 +1,6 @@
-"""Effort mode vs position mode over the simulated RS-485 line: `hil.sh --mode M` on the thesis profile.
+"""Effort mode vs position mode over the simulated RS-485 line.
+
+`hil.sh --mode M` on the thesis profile.
 
     .venv/bin/python benchmarks/bench_hil_modes.py [--rates 100 50] [--repeats 2] [--ber 1e-4]
 

@@ -58,7 +58,7 @@ def closed_loop(truth, model, desired, t_end):
 
 
 def write_mcap(path: Path, run) -> Path:
-    """The run as a rosbag2 MCAP written by the rosbags library."""
+    """Return the run as a rosbag2 MCAP written by the rosbags library."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import get_typestore, Stores
 

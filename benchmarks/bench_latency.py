@@ -118,7 +118,10 @@ class Hog:
 
 
 def graph_env(executor: str) -> dict[str, str]:
-    """The environment of one graph: its own domain id, localhost discovery, the executor."""
+    """Return the environment of one graph.
+
+    Its own domain id, localhost discovery, the executor.
+    """
     return dict(
         os.environ,
         ROS_DOMAIN_ID=str(claim_domain_id()),
@@ -181,8 +184,10 @@ def profile_run(layout: str, rate: float, executor: str, tmp: Path) -> dict:
 
 
 def floor_role(role: str, rate: float) -> None:
-    """One side of the minimal pair (run in its own process): 'pub' or 'echo'; or 'listen', a
-    subscriber of the pair's JointState that does nothing with it (the fan-out run).
+    """One side of the minimal pair (run in its own process).
+
+    'pub' or 'echo'; or 'listen', a subscriber of the pair's JointState that does nothing with it
+    (the fan-out run).
     """
     import rclpy
     from sensor_msgs.msg import JointState
@@ -251,8 +256,10 @@ def floor_processes(rate: float, executor: str, listeners: int = 0) -> dict[str,
 
 
 def floor_run(rate: float, executor: str) -> dict:
-    """CPU per cycle of each side of the minimal pair at `rate` [us]; and of its publisher when
-    FANOUT_LISTENERS more processes subscribe to its JointState, as several nodes do to joint_states.
+    """CPU per cycle of each side of the minimal pair at `rate` [us].
+
+    And of its publisher when FANOUT_LISTENERS more processes subscribe to its JointState, as
+    several nodes do to joint_states.
     """
     shares = floor_processes(rate, executor)
     per_cycle = {r: share / rate * 1e6 for r, share in shares.items()}
@@ -365,7 +372,7 @@ def first_after(events: list, t0: float, predicate) -> float | None:
 
 
 def step_run(layout: str, rate: float, args: argparse.Namespace, tmp: Path) -> dict:
-    """The loop nodes and the recorder started directly; Joy steps timed end to end."""
+    """Return the loop nodes and the recorder started directly; Joy steps timed end to end."""
     import numpy as np
 
     env = graph_env(args.executor)

@@ -44,7 +44,7 @@ def rounded_shares(pids: dict[str, int], window: float) -> dict[str, float]:
 
 
 def wait_line(path: Path, pattern: str, timeout: float, proc: subprocess.Popen) -> re.Match:
-    """The first match of `pattern` in the file, waiting up to `timeout` s."""
+    """Return the first match of `pattern` in the file, waiting up to `timeout` s."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         m = re.search(pattern, path.read_text(errors='replace')) if path.exists() else None

@@ -16,8 +16,9 @@ def run_graph_script(
     timeout: float = 180.0,
     extra: tuple[str, ...] = (),
 ) -> str:
-    """Run `script --duration D --out OUT [extra]` to its end; check that it did its job and that
-    every node (process) started.
+    """Run `script --duration D --out OUT [extra]` to its end.
+
+    Check that it did its job and that every node (process) started.
 
     The script exits 0 only if no node died and the run did its job. A system test judges the
     behaviour at the rate the loop actually achieved on the test machine (shared, loaded), so an

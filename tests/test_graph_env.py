@@ -1,4 +1,7 @@
-"""lib/graph.sh's network environment: a local graph never reaches another host, whatever the shell holds."""
+"""lib/graph.sh's network environment.
+
+a local graph never reaches another host, whatever the shell holds.
+"""
 
 import os
 from pathlib import Path
@@ -160,7 +163,10 @@ def test_the_isolation_line_says_how_far_discovery_reaches():
 
 @pytest.mark.parametrize('script', ['record.sh', 'replay.sh'])
 def test_record_and_replay_stay_local_unless_told_and_refuse_a_bad_network(script, tmp_path):
-    """They source graph.sh without GRAPH_NETWORK (sealed by default); --network takes only local|inherit."""
+    """They source graph.sh without GRAPH_NETWORK (sealed by default).
+
+    --network takes only local|inherit.
+    """
     text = (GRAPH_SH.parents[1] / script).read_text()
     assert 'GRAPH_NETWORK=' not in text and '--network) graph_network_option' in text
     args = [str(tmp_path / 'none.mcap')] if script == 'replay.sh' else []

@@ -1,10 +1,10 @@
 """Each package.xml declares what its code imports, by rosdep key, and nothing it does not use.
 
 The imports of `<pkg>/<pkg>/*.py` must be the package's exec dependencies (`exec_depend` or
-`depend`), and those of `<pkg>/test/*.py` beyond them its `test_depend`s. Standard-library
-modules and the package itself are left out. Libraries that Debian packages carry go by their
-Debian rosdep key (python3-numpy); those only on the package registry by the `-pip` rosdep
-convention (python3-mcap-pip); Pinocchio and coal (hpp-fcl) by the ROS packages they are on a Jazzy install.
+`depend`), and those of `<pkg>/test/*.py` beyond them its `test_depend`s. Standard-library modules
+and the package itself are left out. Libraries that Debian packages carry go by their Debian rosdep
+key (python3-numpy); those only on the package registry by the `-pip` rosdep convention
+(python3-mcap-pip); Pinocchio and coal (hpp-fcl) by the ROS packages they are on a Jazzy install.
 """
 
 import ast

@@ -1,5 +1,7 @@
-"""Each node's parameters have one source, its SPECS: its defaults file and its README table
-are derived from them (python -m raptor_bringup_scripts.param_docs --write) and kept in step.
+"""Each node's parameters have one source, its SPECS.
+
+Its defaults file and its README table are derived from them (python -m
+raptor_bringup_scripts.param_docs --write) and kept in step.
 """
 
 from rclpy.parameter import Parameter

@@ -1,5 +1,7 @@
-"""How `sim.sh` ends when it does not run to its duration: a node dying at start-up, or Ctrl-C;
-and how a run judges live_view dying under it (the graph goes on, the run fails at its end).
+"""How `sim.sh` ends when it does not run to its duration.
+
+a node dying at start-up, or Ctrl-C; and how a run judges live_view dying under it (the graph goes
+on, the run fails at its end).
 
 Both must stop every process the script started (nodes and its graph probe, found by their
 open files in the run's output folder) and, for Ctrl-C, leave a finished MCAP.

@@ -95,9 +95,10 @@ def check_hil_run(procs, out) -> None:
 
 @pytest.mark.timeout(ATTEMPTS * 130 + 30)
 def test_hil_sh_runs_the_graph_over_the_rs485_link(procs, tmp_path):
-    """Up to ATTEMPTS runs, and one must pass every check: on this shared machine a burst of
-    steal time can stall the simulated line for half a second (the driver then disarms, as it
-    must). Every failed attempt is printed.
+    """Up to ATTEMPTS runs, and one must pass every check.
+
+    On this shared machine a burst of steal time can stall the simulated line for half a second
+    (the driver then disarms, as it must). Every failed attempt is printed.
     """
     for attempt in range(1, ATTEMPTS + 1):
         try:
@@ -152,7 +153,10 @@ def check_hil_position_run(procs, out) -> None:
 
 @pytest.mark.timeout(ATTEMPTS * 130 + 30)
 def test_hil_sh_position_mode_runs_without_a_controller(procs, tmp_path):
-    """As above, `hil.sh --mode position`: joystick -> dls_ik -> rs485_driver -> line -> the arm's servo."""
+    """As above, `hil.sh --mode position`.
+
+    Joystick -> dls_ik -> rs485_driver -> line -> the arm's servo.
+    """
     for attempt in range(1, ATTEMPTS + 1):
         try:
             check_hil_position_run(procs, tmp_path / f'hilpos{attempt}')

@@ -1,14 +1,16 @@
-"""Identification on a hidden arm, end to end: a lock-step graph with recording, then raptor_identify.
+"""Identification on a hidden arm, end to end.
+
+a lock-step graph with recording, then raptor_identify.
 
 The "true" arm is raptor.yaml with every link mass (and its box inertia) changed by up to +-30 %,
 the viscous friction by up to +-30 % and Coulomb friction added (20, 30, 15, 5, 2, 2 N m times
 0.5..1.5), drawn from seed 0 (RAPTOR_IDENT_SEED=N draws another arm). Known limit: of 7 arms tried,
 seeds 121707 and 764798 miss the 2 % bound below on one wrist combination (2.1 % and 6.1 %), so the
-'identifiable' rule does not yet hold for every arm; the test runs a fixed arm so that it cannot flake.
-sim_plant (lock-step, model_file = the true arm) and smc_controller (the nominal model) run the
-packaged excitation (2 periods) then a validation trajectory (a different Fourier series, 10 s),
-mcap_record records them, and raptor_identify (the console script) identifies from the MCAP with
-the last third held out for validation. Checked:
+'identifiable' rule does not yet hold for every arm; the test runs a fixed arm so that it cannot
+flake. sim_plant (lock-step, model_file = the true arm) and smc_controller (the nominal model) run
+the packaged excitation (2 periods) then a validation trajectory (a different Fourier series, 10
+s), mcap_record records them, and raptor_identify (the console script) identifies from the MCAP
+with the last third held out for validation. Checked:
 
 - the base parameters that carry at least 2 % of some joint's torque in this run match the true
   ones to 2 %; every other one is off by less than 0.2 % of any joint's torque (those are the
@@ -82,8 +84,10 @@ def validation_trajectory(model: RaptorModel, seed: int = 5):
 
 
 def setpoint_message(desired, t_end: float, names) -> JointTrajectory:
-    """desired(t) as ONE multi-point trajectory; point k starts at k DT - DT/2 (point 0 at 0), so the
-    controller's zero-order hold picks point k at the state stamp k DT (as test_system_lockstep).
+    """desired(t) as ONE multi-point trajectory.
+
+    Point k starts at k DT - DT/2 (point 0 at 0), so the controller's zero-order hold picks point k
+    at the state stamp k DT (as test_system_lockstep).
     """
     msg = JointTrajectory(joint_names=list(names))
     msg.header.stamp = Time(sec=0, nanosec=0)

@@ -1,6 +1,8 @@
-"""Lock-step system test: sim_plant (clock_mode lockstep) and smc_controller (use_sim_time) as
-separate processes, fed the control helper's batch scenario (minimum-jerk qinit -> qfinal) as ONE
-multi-point JointTrajectory, reproduce `raptor_control.scenarios.run_sampled` to 1e-6 rad, twice.
+"""Lock-step system test.
+
+sim_plant (clock_mode lockstep) and smc_controller (use_sim_time) as separate processes, fed the
+control helper's batch scenario (minimum-jerk qinit -> qfinal) as ONE multi-point JointTrajectory,
+reproduce `raptor_control.scenarios.run_sampled` to 1e-6 rad, twice.
 
 Point k holds desired(k dt); it starts at k dt - dt/2 (point 0 at 0), so that the controller's
 zero-order hold picks point k at the state stamp k dt without a float tie at the boundary.

@@ -162,8 +162,10 @@ def test_sim_sh_fails_loudly_when_the_arm_does_not_follow_the_joystick(procs, tm
 
 
 def test_sim_sh_plays_the_excitation_and_identifies_the_arm(procs, tmp_path):
-    """`--profile excitation`: excitation_player drives joint_setpoint (no dls_ik), the run is
-    recorded, and raptor_identify finds the simulated arm (raptor.yaml) from it.
+    """`--profile excitation`.
+
+    excitation_player drives joint_setpoint (no dls_ik), the run is recorded, and raptor_identify
+    finds the simulated arm (raptor.yaml) from it.
     """
     import yaml
 

@@ -114,7 +114,7 @@ def stop(proc: subprocess.Popen, timeout: float = 60.0) -> int:
 
 
 def tether_tuning() -> dict[str, float]:
-    """The figures of config/tether.yaml the stop bounds derive from."""
+    """Return the figures of config/tether.yaml the stop bounds derive from."""
     doc = yaml.safe_load(TETHER_YAML.read_text())
     ik, smc = doc['/**/dls_ik']['ros__parameters'], doc['/**/smc_controller']['ros__parameters']
     return {
@@ -473,9 +473,10 @@ def load_recording(top_mcap: Path, rov_mcap: Path, cfg: ArmConfig) -> TetherReco
 
 
 def _setpoints(source: BagSource, topic: str, sent: bool) -> list[tuple[float, bytes, object]]:
-    """(time [s], CDR bytes, decoded message) of each setpoint, in time order: with `sent`, the
-    publisher's time (the recorded publish time, the sender's source timestamp), otherwise
-    the recorder's log time (its arrival).
+    """(time [s], CDR bytes, decoded message) of each setpoint, in time order.
+
+    With `sent`, the publisher's time (the recorded publish time, the sender's source timestamp),
+    otherwise the recorder's log time (its arrival).
     """
     decode = source.decoder(topic)
     out = [
@@ -533,7 +534,10 @@ def _best_lag(
     window: tuple[float, float],
     lags: np.ndarray,
 ) -> tuple[float, float]:
-    """The shift L minimising RMS |measured(t) - commanded(t - L)| over t in window; (L, that RMS)."""
+    """Return the shift L minimising RMS |measured(t) - commanded(t - L)| over t in window.
+
+    (L, that RMS).
+    """
     sel = (t >= window[0]) & (t <= window[1])
     best = (float('nan'), float('inf'))
     for lag in lags:

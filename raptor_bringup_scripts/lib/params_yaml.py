@@ -16,7 +16,7 @@ import yaml
 
 
 def value_of(text: str) -> Any:
-    """The parameter value of one command-line VALUE (see the module doc)."""
+    """Return the parameter value of one command-line VALUE (see the module doc)."""
     if '\n' not in text:
         try:
             parsed = yaml.safe_load(text)

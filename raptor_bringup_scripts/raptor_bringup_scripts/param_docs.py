@@ -1,5 +1,7 @@
-"""Node parameters from one source: each node's `SPECS` (ParamSpec list) gives its defaults
-file (`config/<node>.yaml`) and the parameter table in its package README.
+"""Node parameters from one source.
+
+Each node's `SPECS` (ParamSpec list) gives its defaults file (`config/<node>.yaml`) and the
+parameter table in its package README.
 
     python -m raptor_bringup_scripts.param_docs            # exit 1 and name what is out of step
     python -m raptor_bringup_scripts.param_docs --write    # rewrite the files from the specs
@@ -73,7 +75,7 @@ NODES = (
 
 
 def load_specs(ref: str) -> list[ParamSpec]:
-    """The ParamSpec sequence at 'module:ATTRIBUTE'."""
+    """Return the ParamSpec sequence at 'module:ATTRIBUTE'."""
     module, attr = ref.split(':')
     return list(getattr(importlib.import_module(module), attr))
 
@@ -103,7 +105,7 @@ def _range(spec: ParamSpec) -> str:
 
 
 def table(node: str, specs: list[ParamSpec]) -> str:
-    """The README block: markers and a markdown table of every parameter."""
+    """Return the README block: markers and a markdown table of every parameter."""
     rows = [
         f'<!-- parameters {node}: generated from its SPECS by `python -m '
         'raptor_bringup_scripts.param_docs --write`; edit the specs, not this table -->',
@@ -121,7 +123,10 @@ def table(node: str, specs: list[ParamSpec]) -> str:
 
 
 def defaults_file(old: str, specs: list[ParamSpec]) -> str:
-    """The defaults YAML: `old`'s header comment, then every parameter with its description."""
+    """Return the defaults YAML.
+
+    `old`'s header comment, then every parameter with its description.
+    """
     header = old.split('/**:')[0] if '/**:' in old else ''
     lines = [
         f'    {s.name}: {_value(s.default)}  # {s.description}' for s in specs if not unset(s)
@@ -130,7 +135,7 @@ def defaults_file(old: str, specs: list[ParamSpec]) -> str:
 
 
 def block_pattern(node: str) -> re.Pattern:
-    """The README block of `node` (markers included)."""
+    """Return the README block of `node` (markers included)."""
     return re.compile(
         rf'<!-- parameters {re.escape(node)}:.*?<!-- end parameters {re.escape(node)} -->\n', re.S
     )
@@ -160,7 +165,7 @@ def expected(docs: NodeDocs, root: Path = ROOT) -> dict[Path, str]:
 
 
 def out_of_step(root: Path = ROOT) -> list[str]:
-    """The derived files that differ from what their specs give (repo-relative)."""
+    """Return the derived files that differ from what their specs give (repo-relative)."""
     stale = []
     for docs in NODES:
         for path, text in expected(docs, root).items():

@@ -1,4 +1,7 @@
-"""raptor_bag_repair: a recording cut short becomes a file that rosbags and mcap's indexed reader read."""
+"""raptor_bag_repair.
+
+a recording cut short becomes a file that rosbags and mcap's indexed reader read.
+"""
 
 from mcap.reader import make_reader
 import pytest
@@ -18,7 +21,10 @@ T0 = 1_700_000_000_000_000_000
 
 
 def write_chunks(path, chunks: int = 4, per_chunk: int = 30) -> list[tuple[str, int]]:
-    """A recording of real messages, one chunk flushed after each `per_chunk`; (topic, log time) sent."""
+    """Return a recording of real messages, one chunk flushed after each `per_chunk`.
+
+    (topic, log time) sent.
+    """
     w = Rosbag2McapWriter(path)
     w.add_topic('/raptor/robot_description', 'std_msgs/msg/String', to_yaml([Qos(durability=1)]))
     w.add_topic('/raptor/joint_states', 'sensor_msgs/msg/JointState', to_yaml([Qos()]))

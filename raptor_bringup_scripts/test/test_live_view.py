@@ -78,7 +78,7 @@ class FoxgloveClient:
         return sum(1 for f in list(self.frames.queue) if f[1] == sub_id)
 
     def take(self, sub_id: int) -> tuple:
-        """The oldest frame of one subscription (frames of others are dropped)."""
+        """Return the oldest frame of one subscription (frames of others are dropped)."""
         while True:
             frame = self.frames.get_nowait()
             if frame[1] == sub_id:

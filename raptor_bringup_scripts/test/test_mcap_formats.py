@@ -1,4 +1,7 @@
-"""Pure cores of the recorder/replay: definitions, hashes, QoS YAML, writer, reader, clock, FK frames."""
+"""Pure cores of the recorder/replay.
+
+Definitions, hashes, QoS YAML, writer, reader, clock, FK frames.
+"""
 
 import errno
 import io

@@ -1,4 +1,7 @@
-"""mcap_record as its own process: the file reads back everywhere, QoS round-trips, SIGKILL loses <= 1 s."""
+"""mcap_record as its own process.
+
+The file reads back everywhere, QoS round-trips, SIGKILL loses <= 1 s.
+"""
 
 import os
 from pathlib import Path
@@ -264,8 +267,10 @@ def test_sigterm_finishes_the_file(ros, tmp_path):
 
 
 def test_a_full_disk_is_an_error_at_once_and_every_message_is_counted(ros):
-    """/dev/full takes no byte (ENOSPC): the recorder says so in its log and on /diagnostics
-    within a flush period, keeps running (the graph goes on), and its counts add up at exit.
+    """/dev/full takes no byte (ENOSPC).
+
+    The recorder says so in its log and on /diagnostics within a flush period, keeps running (the
+    graph goes on), and its counts add up at exit.
     """
     from diagnostic_msgs.msg import DiagnosticArray
 

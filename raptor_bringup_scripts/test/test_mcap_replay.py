@@ -1,4 +1,6 @@
-"""mcap_replay as its own process: sequence and timing of a recorded run, rosbags files, QoS, pause, truncation.
+"""mcap_replay as its own process.
+
+Sequence and timing of a recorded run, rosbags files, QoS, pause, truncation.
 
 Timing criterion (2 loaded cores): each message's arrival time in the test
 process (taken in the callback) minus its recorded log time, less the median of

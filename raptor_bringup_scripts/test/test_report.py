@@ -40,12 +40,12 @@ def stamp(ns: int) -> Time:
 
 
 def clearance_distance(t: float) -> float:
-    """The synthetic closest keep-out distance [m]: down to 0.06 m at t = 1 s, and back."""
+    """Return the synthetic closest keep-out distance [m]: down to 0.06 m at t = 1 s, and back."""
     return 0.06 + 0.3 * abs(t - 1.0)
 
 
 def jaw_opening(t: float) -> float:
-    """The synthetic jaw [m]: opens at 0.1 m/s on [0.5, 1.0) s, closes on [1.0, 1.5) s."""
+    """Return the synthetic jaw [m]: opens at 0.1 m/s on [0.5, 1.0) s, closes on [1.0, 1.5) s."""
     return 0.1 * max(0.0, 0.5 - abs(t - 1.0))
 
 
@@ -248,7 +248,10 @@ def test_report_names_the_plant_actuator_and_the_link_mode_from_diagnostics(tmp_
 
 
 def test_report_without_measured_velocities(tmp_path):
-    """Position-only joint states (rs485_driver): velocity error null, metrics.json strict JSON, no warning."""
+    """Position-only joint states (rs485_driver).
+
+    Velocity error null, metrics.json strict JSON, no warning.
+    """
     path = tmp_path / 'run.mcap'
     write_run(path, seconds=0.5, velocities=False)
     with warnings.catch_warnings():

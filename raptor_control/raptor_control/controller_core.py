@@ -68,7 +68,10 @@ class ControllerCore:
         self._observer_fed = False
 
     def answered(self, stamp_ns: int) -> None:
-        """The command for this stamp reached a subscriber: a repeat of the stamp is now a duplicate."""
+        """The command for this stamp reached a subscriber.
+
+        a repeat of the stamp is now a duplicate.
+        """
         self._answered_ns = stamp_ns
 
     def on_state(
@@ -99,7 +102,10 @@ class ControllerCore:
         return tau
 
     def on_setpoint(self, now: float) -> np.ndarray | None:
-        """After a setpoint was accepted: the revised torque [N m] for the last joint state, or None."""
+        """After a setpoint was accepted.
+
+        The revised torque [N m] for the last joint state, or None.
+        """
         s = self._sample
         if s is None or not self.revise_acceleration > 0.0:
             return None

@@ -109,7 +109,10 @@ def design_gains(
 
 
 def inertia_ratio(d_diag: np.ndarray, friction: np.ndarray, dt: float) -> np.ndarray:
-    """x / (1 - exp(-x)) with x = B_i dt / D_ii: sampled-data over continuous inertia (1 where B_i = 0)."""
+    """x / (1 - exp(-x)) with x = B_i dt / D_ii.
+
+    sampled-data over continuous inertia (1 where B_i = 0).
+    """
     x = friction * dt / d_diag
     with np.errstate(invalid='ignore', divide='ignore'):
         return np.where(x > 0.0, x / -np.expm1(-x), 1.0)

@@ -1,5 +1,7 @@
-"""What every control law shares: its per-update report, torque saturation, input checks, and
-`make_law`, which builds one of the two laws from the smc_controller parameters (pure core).
+"""What every control law shares.
+
+Its per-update report, torque saturation, input checks, and `make_law`, which builds one of the two
+laws from the smc_controller parameters (pure core).
 """
 
 from __future__ import annotations
@@ -56,8 +58,9 @@ def as_diagonal(name: str, value, n: int = 6) -> np.ndarray:
 
 
 def checked_inputs(*values) -> np.ndarray:
-    """The five law inputs (q, qd, q_des, qd_des, qdd_des) as a (5, 6) float array; ValueError naming
-    the first bad one (wrong shape, NaN or Inf).
+    """Return the five law inputs (q, qd, q_des, qd_des, qdd_des) as a (5, 6) float array.
+
+    ValueError naming the first bad one (wrong shape, NaN or Inf).
     """
     try:
         arr = np.asarray(values, dtype=float)

@@ -1,20 +1,18 @@
 """Which desired trajectory the controller tracks at time t: setpoint rules (pure core).
 
-Rules: a point outside the joint position, velocity or acceleration limits is
-refused (the whole setpoint). A one-point setpoint is the desired state (missing
-velocities/accelerations are zero) from its receipt on, whatever its stamp and
-time_from_start, valid until its receipt time (node clock) + `timeout`. A
-multi-point setpoint gives desired(t) = its last point with
-start + time_from_start <= t (zero-order hold, t = the joint-state stamp), valid
-until start + last time_from_start + `timeout`; start is its header stamp, or its
-receipt time when the stamp is zero (as a joint_trajectory_controller reads it). The newest accepted setpoint
-replaces the previous one. Without a valid setpoint (none yet, stale, or a
-multi-point one that has not started) the controller holds the measured position
-latched at the moment it entered that mode, at zero velocity and acceleration.
-If, while holding, the arm is found more than `recapture` [rad] from the held
-position on some joint (it was moved by something else: a plant that connected
-late, a collision), the hold is re-latched at the measurement instead of pulling
-the arm back at full torque. Times are in seconds.
+Rules: a point outside the joint position, velocity or acceleration limits is refused (the whole
+setpoint). A one-point setpoint is the desired state (missing velocities/accelerations are zero)
+from its receipt on, whatever its stamp and time_from_start, valid until its receipt time (node
+clock) + `timeout`. A multi-point setpoint gives desired(t) = its last point with start +
+time_from_start <= t (zero-order hold, t = the joint-state stamp), valid until start + last
+time_from_start + `timeout`; start is its header stamp, or its receipt time when the stamp is zero
+(as a joint_trajectory_controller reads it). The newest accepted setpoint replaces the previous
+one. Without a valid setpoint (none yet, stale, or a multi-point one that has not started) the
+controller holds the measured position latched at the moment it entered that mode, at zero velocity
+and acceleration. If, while holding, the arm is found more than `recapture` [rad] from the held
+position on some joint (it was moved by something else: a plant that connected late, a collision),
+the hold is re-latched at the measurement instead of pulling the arm back at full torque. Times are
+in seconds.
 """
 
 from __future__ import annotations
@@ -80,7 +78,10 @@ class SetpointTracker:
     def accept(
         self, names: Sequence[str], points: Sequence[Point], stamp: float, receipt: float
     ) -> str | None:
-        """Take a setpoint (stamp and receipt time in s); returns the reason it was rejected, or None."""
+        """Take a setpoint (stamp and receipt time in s).
+
+        Returns the reason it was rejected, or None.
+        """
         if not points:
             return 'no points'
         rows = []

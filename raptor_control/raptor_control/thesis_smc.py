@@ -80,11 +80,15 @@ class ThesisSMC:
         """Nothing to forget: the law is static (for the same interface as DiscreteSMC)."""
 
     def revise(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
-        """The last update with a new desired trajectory: the law is static, so an update [N m]."""
+        """Return the last update with a new desired trajectory.
+
+        The law is static, so an update [N m].
+        """
         return self.update(q, qd, q_des, qd_des, qdd_des)
 
     def update(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
-        """Torque tau0 [N m] for the measured (q [rad], qd [rad/s]) and the desired trajectory;
+        """Torque tau0 [N m] for the measured (q [rad], qd [rad/s]) and the desired trajectory.
+
         `period` is not used (a continuous-time law, the same interface as DiscreteSMC).
         """
         q, qd, q_des, qd_des, qdd_des = checked_inputs(q, qd, q_des, qd_des, qdd_des)

@@ -2,16 +2,16 @@
 
     python -m raptor_control.tracking_scenario --out DIR [--rates 100 200 500]
 
-(a) ThesisSMC in continuous time (Radau reference), actuator gain K = 0.8 and the
-thesis disturbance 0.1 sin(t); (a') the same law sampled at 1 kHz on the FixedStepPlant
-for 0.2 s (it diverges within milliseconds onto the end stops); (b) DiscreteSMC at each rate on the 1 kHz
-FixedStepPlant with the controller's model masses off by -20 %, 0, +20 %, same K
-and disturbance; `--actuators` (default all three): `ideal` the torque source above, `hydraulic` the
-same DiscreteSMC on the HydraulicPlant (raptor_dynamics/hydraulics.py, config/hydraulics.yaml: valve
-dead band, spool lag, flow and relief limits between the torque command and the arm), `hydraulic_aware`
-there too with the valves' flow-pressure slope added to the controller model's viscous friction.
-Per run: <name>.json (metrics) and <name>_angles.png,
-<name>_velocities.png (desired vs actual, thesis figures 7.12-7.13); summary.json.
+(a) ThesisSMC in continuous time (Radau reference), actuator gain K = 0.8 and the thesis
+disturbance 0.1 sin(t); (a') the same law sampled at 1 kHz on the FixedStepPlant for 0.2 s (it
+diverges within milliseconds onto the end stops); (b) DiscreteSMC at each rate on the 1 kHz
+FixedStepPlant with the controller's model masses off by -20 %, 0, +20 %, same K and disturbance;
+`--actuators` (default all three): `ideal` the torque source above, `hydraulic` the same
+DiscreteSMC on the HydraulicPlant (raptor_dynamics/hydraulics.py, config/hydraulics.yaml: valve
+dead band, spool lag, flow and relief limits between the torque command and the arm),
+`hydraulic_aware` there too with the valves' flow-pressure slope added to the controller model's
+viscous friction. Per run: <name>.json (metrics) and <name>_angles.png, <name>_velocities.png
+(desired vs actual, thesis figures 7.12-7.13); summary.json.
 """
 
 from __future__ import annotations
@@ -86,7 +86,10 @@ def ideal_torque(truth: RaptorModel, desired, t_end: float) -> dict:
 
 
 def make_plant(truth: RaptorModel, actuator: str) -> FixedStepPlant | HydraulicPlant:
-    """The 1 kHz plant with K and the thesis disturbance: the ideal torque source or the hydraulic valves."""
+    """Return the 1 kHz plant with K and the thesis disturbance.
+
+    The ideal torque source or the hydraulic valves.
+    """
     if actuator.startswith('hydraulic'):
         plant = HydraulicPlant(
             truth,

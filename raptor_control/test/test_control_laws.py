@@ -140,8 +140,9 @@ def test_design_rule_and_its_check():
 
 
 def test_loop_delay_cap_keeps_a_delayed_loop_stable():
-    """A torque applied 20 ms after its sample (hops and scheduling of a loaded live graph):
-    the 500 Hz design without the cap (omega_z tau_d = 3) diverges; with loop_delay = 20 ms
+    """A torque applied 20 ms after its sample (hops and scheduling of a loaded live graph).
+
+    The 500 Hz design without the cap (omega_z tau_d = 3) diverges; with loop_delay = 20 ms
     (omega_z = 25/s, as sim.sh sets it) it tracks the first 3 s of the move; its error here is
     mostly the uncompensated K = 0.8, which the slower integral removes later.
     """
@@ -212,8 +213,10 @@ def test_thesis_law_matches_hand_computation():
 
 @pytest.mark.parametrize('joint, step', [(0, 1.5), (2, -1.0), (5, 2.5)])
 def test_discrete_law_approaches_a_far_setpoint_within_the_velocity_limit(joint, step):
-    """A setpoint step (or a resync) far from the arm: the joint runs there at no more than its
-    velocity limit (10 % margin for the reaching transient), and arrives.
+    """A setpoint step (or a resync) far from the arm.
+
+    The joint runs there at no more than its velocity limit (10 % margin for the reaching
+    transient), and arrives.
     """
     target = TRUTH.q_init.copy()
     target[joint] += step

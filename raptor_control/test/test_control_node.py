@@ -163,7 +163,10 @@ def test_malformed_duplicate_and_position_only_states(ros):
 
 
 def test_stale_setpoint_and_stale_states_with_a_probe_plant(ros):
-    """Wall-clock rules: setpoint stale -> hold within 0.1 s; no joint_states -> ERROR within 0.1 s."""
+    """Wall-clock rules.
+
+    Setpoint stale -> hold within 0.1 s; no joint_states -> ERROR within 0.1 s.
+    """
     probe = Probe(ros, '/probe_plant')
     ctrl = start_controller(ros, 'setpoint_timeout:=0.2', ns='/probe_plant')
     pub = ros.node.create_publisher(JointState, '/probe_plant/joint_states', 10)
@@ -217,7 +220,10 @@ def assert_commands_stopped(ros, probe: Probe) -> None:
 
 
 def test_lockstep_closed_loop_with_sim_plant(ros):
-    """Lock-step (deterministic whatever the machine load): hold, track a setpoint stream, stale rules."""
+    """Lock-step (deterministic whatever the machine load).
+
+    Hold, track a setpoint stream, stale rules.
+    """
     probe = Probe(ros)
     plant = ros.start(
         [

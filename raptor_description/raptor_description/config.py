@@ -62,8 +62,10 @@ class JointConfig:
 
 @dataclass(frozen=True)
 class JawConfig:
-    """The jaw (gripper): joint name, opening limits [m], full-command speed [m/s], grip force [N],
-    valve time constant [s], initial opening [m], and its URDF box: size [m], mass [kg], colour.
+    """The jaw (gripper).
+
+    Joint name, opening limits [m], full-command speed [m/s], grip force [N], valve time constant
+    [s], initial opening [m], and its URDF box: size [m], mass [kg], colour.
     """
 
     name: str

@@ -31,7 +31,7 @@ def translation(x: float, y: float, z: float) -> np.ndarray:
 
 
 def dh_fixed(dh: DH) -> np.ndarray:
-    """The joint-independent part of A_i: Tz(d) Tx(a) Rx(alpha)."""
+    """Return the joint-independent part of A_i: Tz(d) Tx(a) Rx(alpha)."""
     return translation(0.0, 0.0, dh.d) @ translation(dh.a, 0.0, 0.0) @ rot_x(dh.alpha)
 
 

@@ -1,4 +1,6 @@
-"""Joint values picked by name: the one rule for every JointState / JointTrajectory consumer (pure numpy).
+"""Joint values picked by name.
+
+The one rule for every JointState / JointTrajectory consumer (pure numpy).
 
 A message may list its joints in any order and may carry other joints as well (another arm, a jaw):
 the consumer picks the ones it drives by name. Refused, with the reason: a name given twice, a
@@ -21,7 +23,10 @@ def joint_vector(
     field: str = 'values',
     finite: bool = True,
 ) -> np.ndarray:
-    """`values` (given for `names`) in the order of `joint_names`; ValueError naming `field` and the problem."""
+    """`values` (given for `names`) in the order of `joint_names`.
+
+    ValueError naming `field` and the problem.
+    """
     values = np.asarray(values, dtype=float)
     if values.ndim != 1 or len(names) != len(values):
         raise ValueError(f'{field}: {len(names)} names but {values.size} values')

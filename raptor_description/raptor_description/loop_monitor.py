@@ -38,7 +38,7 @@ class LoopStatus:
         }
 
     def problem(self) -> str:
-        """A short text when the level is not OK, else ''."""
+        """Return a short text when the level is not OK, else ''."""
         if self.level == LEVEL_OK:
             return ''
         return (

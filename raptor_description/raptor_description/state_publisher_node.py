@@ -1,11 +1,11 @@
 """Node `state_publisher`: what robot_state_publisher does, for this arm.
 
-Sub `joint_states` (the six arm joints picked by name); pub `/tf` (tf2_msgs/TFMessage:
-raptor_base -> raptor_link1 .. raptor_link6, and raptor_tool -> raptor_jaw_link when joint_states carries
-the jaw, stamped with the joint_states stamp, at most
-`max_rate` per second) and, once at start, `/tf_static` (transient local: raptor_link6 ->
-raptor_tool). A joint_states message without the six joints or with non-finite positions
-is rejected, counted and logged (throttled); nothing is published for it.
+Sub `joint_states` (the six arm joints picked by name); pub `/tf` (tf2_msgs/TFMessage: raptor_base
+-> raptor_link1 .. raptor_link6, and raptor_tool -> raptor_jaw_link when joint_states carries the
+jaw, stamped with the joint_states stamp, at most `max_rate` per second) and, once at start,
+`/tf_static` (transient local: raptor_link6 -> raptor_tool). A joint_states message without the six
+joints or with non-finite positions is rejected, counted and logged (throttled); nothing is
+published for it.
 """
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ class StatePublisher(Node):
             self._tf.publish(TFMessage(transforms=[transform_msg(f, stamp) for f in frames]))
 
     def _jaw(self, msg: JointState) -> FrameTransform | None:
-        """The jaw's transform when the message carries a finite opening, else None."""
+        """Return the jaw's transform when the message carries a finite opening, else None."""
         if self._cfg.jaw.name not in msg.name:
             return None
         try:

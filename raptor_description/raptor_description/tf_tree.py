@@ -61,7 +61,7 @@ def _frame(parent: str, child: str, t: np.ndarray) -> FrameTransform:
 
 
 def link_transforms(cfg: ArmConfig, q: np.ndarray) -> list[FrameTransform]:
-    """The 7 URDF joint transforms (6 revolute + tool) at joint angles q [rad]."""
+    """Return the 7 URDF joint transforms (6 revolute + tool) at joint angles q [rad]."""
     q = np.asarray(q, dtype=float)
     if q.shape != (len(cfg.links),) or not np.all(np.isfinite(q)):
         raise ValueError(f'q: expected {len(cfg.links)} finite joint angles, got {q!r}')
@@ -116,7 +116,7 @@ class RateGate:
         self._last_ns: int | None = None
 
     def due(self, t_ns: int) -> bool:
-        """True when an event at t_ns [ns] passes (and is then the last passed one)."""
+        """Return True when an event at t_ns [ns] passes (and is then the last passed one)."""
         last = self._last_ns
         if last is not None and last <= t_ns < last + self._period_ns:
             return False

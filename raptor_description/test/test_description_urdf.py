@@ -26,7 +26,7 @@ def test_committed_urdf_matches_yaml(cfg):
 
 
 def with_jaw(q, opening=0.0):
-    """The committed URDF's configuration: the six arm joints, then the jaw opening [m]."""
+    """Return the committed URDF's configuration: the six arm joints, then the jaw opening [m]."""
     return np.append(np.asarray(q, dtype=float), opening)
 
 

@@ -1,5 +1,7 @@
-"""state_publisher as its own process: joint_states -> /tf (the FK), the tool -> latched /tf_static,
-bad joint_states rejected and counted without stopping the node.
+"""state_publisher as its own process.
+
+joint_states -> /tf (the FK), the tool -> latched /tf_static, bad joint_states rejected and counted
+without stopping the node.
 """
 
 import numpy as np

@@ -89,7 +89,7 @@ def bpm_encode(bits: np.ndarray, start_level: int = 1, lead: int = 4) -> np.ndar
 def oversample(
     levels: np.ndarray, samples_per_half: int = 8, rate_error: float = 0.0, phase: float = 0.0
 ) -> np.ndarray:
-    """The receiver's samples of a symbol stream sent `rate_error` (e.g. 0.03) fast.
+    """Return the receiver's samples of a symbol stream sent `rate_error` (e.g. 0.03) fast.
 
     A half-bit lasts samples_per_half / (1 + rate_error) samples; `phase` in half-bits.
     """

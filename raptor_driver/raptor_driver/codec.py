@@ -83,7 +83,7 @@ class FrameCodec:
         return self.unpack(msg, frame)
 
     def crc_ok(self, frame: bytes | bytearray | memoryview) -> bool:
-        """True if the frame's CRC matches its address..payload bytes."""
+        """Return True if the frame's CRC matches its address..payload bytes."""
         body = bytes(frame[self._sync_len : -CRC_LEN])
         return self._crc(body) == int.from_bytes(frame[-CRC_LEN:], self.spec.crc_byte_order)
 

@@ -29,9 +29,10 @@ class LinkState(Enum):
 
 @dataclass(frozen=True)
 class DriverConfig:
-    """Timing [s], effort limits [N m], plausible position range [rad]; command_mode 'effort' |
-    'position' (joint_position_command frames), setpoints refused outside setpoint_lower/upper [rad] or
-    with a speed beyond velocity_limit [rad/s].
+    """Timing [s], effort limits [N m], plausible position range [rad].
+
+    command_mode 'effort' | 'position' (joint_position_command frames), setpoints refused outside
+    setpoint_lower/upper [rad] or with a speed beyond velocity_limit [rad/s].
     """
 
     cycle_period: float = 0.01
@@ -162,7 +163,10 @@ class DriverCore:
 
     # ---- inputs -------------------------------------------------------------
     def set_effort(self, effort: Sequence[float], now: float) -> str | None:
-        """Store a new effort command [N m]; returns the reason if refused (then nothing is stored)."""
+        """Store a new effort command [N m].
+
+        Returns the reason if refused (then nothing is stored).
+        """
         reason = self._effort_problem(effort)
         if reason:
             self.counters.efforts_refused += 1
@@ -251,7 +255,7 @@ class DriverCore:
 
     # ---- polling ------------------------------------------------------------
     def poll(self, now: float) -> bytes | None:
-        """The frame to send now, or None if it is not time to send."""
+        """Return the frame to send now, or None if it is not time to send."""
         if not self.schedule.due(now):
             return None
         seq = self.schedule.begin(now)
@@ -340,7 +344,7 @@ class DriverCore:
 
     # ---- status -------------------------------------------------------------
     def frame_rate(self, now: float, window: float = 1.0) -> float:
-        """Valid telemetry frames per second over the last `window` s."""
+        """Return valid telemetry frames per second over the last `window` s."""
         while self._recent and self._recent[0] < now - window:
             self._recent.popleft()
         return len(self._recent) / window

@@ -1,12 +1,11 @@
 """Arm side of the link (pure core): answers frames with telemetry from a FixedStepPlant.
 
-Time `now` [s] is passed in; the plant is advanced in whole steps to follow it.
-A joint_command releases the brakes and holds its efforts (zero-order hold)
-until the next one. A joint_position_command (position mode) releases them and
-hands its positions and speeds (feed-forward), clipped to the joint limits, to the
-arm's own hydraulic position servo (`servo`, a HydraulicPlant on the same plant) until the next one.
-A heartbeat, or no command for `hold_timeout`, puts the arm in hold: zero
-effort, brakes on, the joints frozen where they are.
+Time `now` [s] is passed in; the plant is advanced in whole steps to follow it. A joint_command
+releases the brakes and holds its efforts (zero-order hold) until the next one. A
+joint_position_command (position mode) releases them and hands its positions and speeds
+(feed-forward), clipped to the joint limits, to the arm's own hydraulic position servo (`servo`, a
+HydraulicPlant on the same plant) until the next one. A heartbeat, or no command for
+`hold_timeout`, puts the arm in hold: zero effort, brakes on, the joints frozen where they are.
 """
 
 from __future__ import annotations
@@ -22,8 +21,10 @@ from raptor_dynamics.plant import FixedStepPlant
 
 @dataclass(frozen=True)
 class Reply:
-    """One answered request: the telemetry bytes, the positions they encode [rad], the effort applied
-    [N m] or the position setpoint handed to the servo [rad] (None for a heartbeat).
+    """One answered request.
+
+    The telemetry bytes, the positions they encode [rad], the effort applied [N m] or the position
+    setpoint handed to the servo [rad] (None for a heartbeat).
     """
 
     data: bytes

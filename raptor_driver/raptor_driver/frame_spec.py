@@ -245,7 +245,7 @@ def parse_frame_spec(data: Mapping[str, Any]) -> FrameSpec:
 
 
 def default_spec_path() -> Path:
-    """The packaged `config/frame_spec.yaml`."""
+    """Return the packaged `config/frame_spec.yaml`."""
     return share_file('raptor_driver', 'config', 'frame_spec.yaml')
 
 

@@ -18,7 +18,7 @@ class FuzzFailure(AssertionError):
 
 
 def random_frame(codec: FrameCodec, rng: np.random.Generator) -> bytes:
-    """A valid frame of a random type with random raw fields, sequence and address."""
+    """Return a valid frame of a random type with random raw fields, sequence and address."""
     msgs = list(codec.spec.messages.values())
     msg = msgs[rng.integers(len(msgs))]
     fields = {}

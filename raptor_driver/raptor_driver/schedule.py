@@ -57,7 +57,7 @@ class PollSchedule:
         self.outstanding: int | None = None
 
     def due(self, now: float) -> bool:
-        """True if a request should be sent now."""
+        """Return True if a request should be sent now."""
         self.check(now)
         return self.state is PollState.IDLE and now >= self._next_poll
 
@@ -77,7 +77,10 @@ class PollSchedule:
         return self._seq
 
     def response(self, now: float, seq: int) -> bool:
-        """A response was read; True if it answers the outstanding request (see the module doc)."""
+        """Return a response was read.
+
+        True if it answers the outstanding request (see the module doc).
+        """
         if self.state is not PollState.WAITING or seq != self.outstanding:
             self.check(now)
             self.stats.stray += 1
@@ -100,7 +103,7 @@ class PollSchedule:
         return timed_out
 
     def next_event(self) -> float:
-        """The next time the state machine needs attention."""
+        """Return the next time the state machine needs attention."""
         if self.state is PollState.WAITING:
             return self._deadline
         if self.state is PollState.TURNAROUND:

@@ -1,4 +1,7 @@
-"""Fuzzing the stream decoder in CI: ~40k inputs (random generator + hypothesis), only clean rejections."""
+"""Fuzzing the stream decoder in CI.
+
+~40k inputs (random generator + hypothesis), only clean rejections.
+"""
 
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st

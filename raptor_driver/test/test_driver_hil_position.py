@@ -24,7 +24,10 @@ NAMES = [f'raptor_joint{i}' for i in range(1, 7)]
 
 
 def setpoint(q, names=None, points=1):
-    """A dls_ik-style setpoint: joints listed in reverse with a gripper entry (picked by name)."""
+    """Return a dls_ik-style setpoint.
+
+    Joints listed in reverse with a gripper entry (picked by name).
+    """
     names = names if names is not None else NAMES[::-1] + ['raptor_jaw']
     values = list(q)[::-1] + [0.0] if len(names) == 7 else list(q)
     pt = JointTrajectoryPoint(positions=[float(v) for v in values])

@@ -1,5 +1,7 @@
-"""Position mode (command_mode position): the driver core's setpoint frames and the emulator's servo,
-frame by frame between the two cores (the line itself: test_driver_hil.py).
+"""Position mode (command_mode position).
+
+The driver core's setpoint frames and the emulator's servo, frame by frame between the two cores
+(the line itself: test_driver_hil.py).
 """
 
 import math

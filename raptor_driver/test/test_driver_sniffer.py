@@ -1,4 +1,7 @@
-"""serial_sniffer: raw chunks, gap-separated bursts and decoded frames in MCAP; clean close on SIGINT."""
+"""serial_sniffer: raw chunks, gap-separated bursts and decoded frames in MCAP.
+
+Clean close on SIGINT.
+"""
 
 import json
 import os

@@ -26,5 +26,5 @@ def sine_disturbance(amplitude: float, frequency: float) -> Disturbance:
 
 
 def thesis_disturbance(t: float) -> np.ndarray:
-    """The thesis' disturbance 0.1 sin(t) [N m] on every joint."""
+    """Return the thesis' disturbance 0.1 sin(t) [N m] on every joint."""
     return np.full(N, 0.1 * math.sin(t))

@@ -1,4 +1,6 @@
-"""Excitation trajectories for identification: finite Fourier series (Swevers et al. 1997) (pure core).
+"""Excitation trajectories for identification.
+
+Finite Fourier series (Swevers et al. 1997) (pure core).
 
 Joint j, harmonics l = 1..L of the base frequency w = 2 pi / period:
 
@@ -120,7 +122,7 @@ def load_trajectory(path: str | Path) -> FourierTrajectory:
 
 
 def default_excitation_path() -> Path:
-    """The packaged, optimised excitation (config/excitation.yaml)."""
+    """Return the packaged, optimised excitation (config/excitation.yaml)."""
     from raptor_description.paths import share_file
 
     return share_file('raptor_dynamics', 'config', 'excitation.yaml')
@@ -149,7 +151,7 @@ class _Basis:
         return 2 * (self.harmonics - 1)
 
     def coefficients(self, x: np.ndarray, q_start: np.ndarray) -> FourierTrajectory:
-        """The trajectory of free coefficients x [6, size]."""
+        """Return the trajectory of free coefficients x [6, size]."""
         h = self.harmonics - 1
         a = np.array([self.ta @ x[j, :h] for j in range(N)])
         b = np.array([self.tb @ x[j, h:] for j in range(N)])
@@ -193,8 +195,9 @@ def check_limits(
     torque_fraction: float = 0.8,
     samples: int = 400,
 ) -> list[str]:
-    """The limits a trajectory breaks over one period (empty: none); 0.5 % of slack on the bounds
-    (the optimiser holds them on a coarser grid).
+    """Return the limits a trajectory breaks over one period (empty: none).
+
+    0.5 % of slack on the bounds (the optimiser holds them on a coarser grid).
     """
     t = np.linspace(0.0, traj.period, samples, endpoint=False)
     q, qd, qdd = traj(t)
@@ -345,7 +348,10 @@ def optimise_excitation(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """`raptor_excitation --out FILE.yaml`: optimise an excitation for the nominal (or a given) model."""
+    """`raptor_excitation --out FILE.yaml`.
+
+    Optimise an excitation for the nominal (or a given) model.
+    """
     ap = argparse.ArgumentParser(
         description='Optimise a Fourier-series excitation trajectory (Swevers) for '
         'identification: minimum condition number of the base regressor.'

@@ -1,4 +1,6 @@
-"""Hydraulic joint actuators: proportional valve, flow and relief limits, the arm's own position servo.
+"""Hydraulic joint actuators.
+
+Proportional valve, flow and relief limits, the arm's own position servo.
 
 Per joint, a valve command u in [-1, 1] (full opening at |u| = 1) passes a dead band d
 (no flow for |u| <= d, the rest rescaled to reach 1 at |u| = 1) and a first-order
@@ -91,8 +93,10 @@ def _per_joint(raw: Mapping[str, Any], key: str, default) -> np.ndarray:
 
 
 def hydraulics_from_mapping(raw: Mapping[str, Any], cfg: ArmConfig) -> HydraulicParams:
-    """Parameters from a mapping (hydraulics.yaml); relief_torque and max_speed default to the arm's
-    effort and velocity limits (raptor.yaml), scalars apply to every joint.
+    """Parameters from a mapping (hydraulics.yaml).
+
+    relief_torque and max_speed default to the arm's effort and velocity limits (raptor.yaml),
+    scalars apply to every joint.
     """
     if not isinstance(raw, Mapping):
         raise ValueError(f'hydraulics: expected a mapping, got {type(raw).__name__}')
@@ -118,7 +122,7 @@ def hydraulics_from_mapping(raw: Mapping[str, Any], cfg: ArmConfig) -> Hydraulic
 
 
 def default_hydraulics_path() -> Path:
-    """The packaged defaults (config/hydraulics.yaml)."""
+    """Return the packaged defaults (config/hydraulics.yaml)."""
     from raptor_description.paths import share_file
 
     return share_file('raptor_dynamics', 'config', 'hydraulics.yaml')
@@ -131,8 +135,10 @@ def load_hydraulics(cfg: ArmConfig, path: str | Path | None = None) -> Hydraulic
 
 
 def valve_aware_config(cfg: ArmConfig, params: HydraulicParams) -> ArmConfig:
-    """The arm as a torque-commanding controller should model it behind these valves: the valve's
-    flow-pressure slope tau_relief / v_max [N m s/rad] added to each joint's viscous friction.
+    """Return the arm as a torque-commanding controller should model it behind these valves.
+
+    The valve's flow-pressure slope tau_relief / v_max [N m s/rad] added to each joint's viscous
+    friction.
     """
     viscous = tuple((np.asarray(cfg.joints.viscous_friction) + params.damping).tolist())
     return dataclasses.replace(
@@ -152,7 +158,10 @@ def hydraulics_file_problem(value: str) -> str | None:
 
 
 def apply_dead_band(u: np.ndarray, dead_band: np.ndarray) -> np.ndarray:
-    """Valve command after the dead band: 0 for |u| <= d, (|u| - d) / (1 - d) signed beyond; u in [-1, 1]."""
+    """Valve command after the dead band.
+
+    0 for |u| <= d, (|u| - d) / (1 - d) signed beyond; u in [-1, 1].
+    """
     return np.sign(u) * np.maximum(np.abs(u) - dead_band, 0.0) / (1.0 - dead_band)
 
 
@@ -175,9 +184,10 @@ class ValveActuator:
         self.spool = np.zeros(N)
 
     def update(self, u: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance the spools one dt under command u (clipped to [-1, 1]); returns, for the joint speed
-        qd [rad/s] at the step start: (drive torque [N m], implicit damping [N m s/rad], clipped mask).
-        The plant applies drive - damping * qd_new.
+        """Advance the spools one dt under command u (clipped to [-1, 1]).
+
+        Returns, for the joint speed qd [rad/s] at the step start: (drive torque [N m], implicit
+        damping [N m s/rad], clipped mask). The plant applies drive - damping * qd_new.
         """
         p = self.params
         target = apply_dead_band(np.clip(u, -1.0, 1.0), p.dead_band)
@@ -194,7 +204,10 @@ class ValveActuator:
 
 
 class HydraulicPlant:
-    """A FixedStepPlant driven through ValveActuator; the FixedStepPlant interface plus position mode."""
+    """A FixedStepPlant driven through ValveActuator.
+
+    The FixedStepPlant interface plus position mode.
+    """
 
     def __init__(
         self,
@@ -278,7 +291,10 @@ class HydraulicPlant:
         )
 
     def advance(self, tau_cmd, duration: float) -> int:
-        """Effort mode: round(duration / dt) steps with tau_cmd [N m] held; returns the number of steps."""
+        """Effort mode: round(duration / dt) steps with tau_cmd [N m] held.
+
+        Returns the number of steps.
+        """
         u = self.actuator_gain * as_vector('tau_cmd', tau_cmd) / self.params.relief_torque
         n = _steps(duration, self.dt)
         for _ in range(n):

@@ -658,9 +658,11 @@ def perturbed_overlay(
     coulomb=TEST_COULOMB,
     coulomb_change: float = 0.5,
 ) -> ModelOverlay:
-    """A hidden "true" arm for tests and benchmarks: each link's mass (and, same box, its inertia)
-    times a factor drawn in 1 +- mass_change, each viscous coefficient times 1 +- viscous_change,
-    Coulomb friction `coulomb` times 1 +- coulomb_change, all uniform from `seed`.
+    """Return a hidden "true" arm for tests and benchmarks.
+
+    Each link's mass (and, same box, its inertia) times a factor drawn in 1 +- mass_change, each
+    viscous coefficient times 1 +- viscous_change, Coulomb friction `coulomb` times 1 +-
+    coulomb_change, all uniform from `seed`.
     """
     rng = np.random.default_rng(seed)
     links = {}

@@ -1,4 +1,6 @@
-"""`raptor_identify RUN.mcap --out FILE.yaml`: the arm's inertial and friction parameters from a run.
+"""`raptor_identify RUN.mcap --out FILE.yaml`.
+
+The arm's inertial and friction parameters from a run.
 
 Reads any rosbag2 MCAP (`ros2 bag record`, another library, this stack's recorder) with the
 `mcap` / `mcap-ros2-support` readers (decoding from the schemas in the file, no ROS install
@@ -151,7 +153,10 @@ def read_run(
 
 
 def estimate_velocity(t: np.ndarray, q: np.ndarray, cutoff_hz: float) -> np.ndarray:
-    """Zero-phase estimate of qd: 4th-order Butterworth filtfilt of q at cutoff_hz, then central differences."""
+    """Zero-phase estimate of qd.
+
+    4th-order Butterworth filtfilt of q at cutoff_hz, then central differences.
+    """
     from scipy.signal import butter, filtfilt
 
     dt = float(np.median(np.diff(t)))
@@ -165,9 +170,10 @@ def estimate_velocity(t: np.ndarray, q: np.ndarray, cutoff_hz: float) -> np.ndar
 
 
 def pair_commands(run: RecordedRun) -> tuple[np.ndarray, np.ndarray]:
-    """(interval mask [S-1], torque [S-1, 6]): interval k (state k -> k+1) is usable when a command
-    answered state k (the first one published after it and before state k+1) and its length is
-    regular (0 < h <= 3 x the median).
+    """(interval mask [S-1], torque [S-1, 6]).
+
+    Interval k (state k -> k+1) is usable when a command answered state k (the first one published
+    after it and before state k+1) and its length is regular (0 < h <= 3 x the median).
     """
     s = len(run.t)
     idx = (

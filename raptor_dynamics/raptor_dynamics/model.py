@@ -57,7 +57,7 @@ class RaptorModel:
 
     @classmethod
     def default(cls) -> 'RaptorModel':
-        """The model of the packaged `raptor.yaml` (thesis arm, in air)."""
+        """Return the model of the packaged `raptor.yaml` (thesis arm, in air)."""
         return cls(load_config())
 
     @classmethod

@@ -36,14 +36,17 @@ from raptor_description.config import ArmConfig, ConfigError, load_config
 
 @dataclass(frozen=True)
 class LinkInertial:
-    """mass [kg], com [m] in the link frame, inertia [kg m^2] about the com: ixx, ixy, ixz, iyy, iyz, izz."""
+    """mass [kg], com [m] in the link frame, inertia [kg m^2] about the com.
+
+    Ixx, ixy, ixz, iyy, iyz, izz.
+    """
 
     mass: float
     com: tuple[float, float, float]
     inertia: tuple[float, float, float, float, float, float]
 
     def matrix(self) -> np.ndarray:
-        """The 3x3 inertia about the centre of mass."""
+        """Return the 3x3 inertia about the centre of mass."""
         xx, xy, xz, yy, yz, zz = self.inertia
         return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
 
@@ -67,7 +70,10 @@ class LinkInertial:
 
 @dataclass(frozen=True)
 class JointFriction:
-    """viscous [N m s/rad] and Coulomb [N m] friction of one joint; None keeps the configured value."""
+    """viscous [N m s/rad] and Coulomb [N m] friction of one joint.
+
+    None keeps the configured value.
+    """
 
     viscous: float | None = None
     coulomb: float | None = None
@@ -99,7 +105,7 @@ class ModelOverlay:
                     model.coulomb_friction[i] = f.coulomb
 
     def to_mapping(self) -> dict[str, Any]:
-        """The YAML mapping of this overlay (plain floats and lists)."""
+        """Return the YAML mapping of this overlay (plain floats and lists)."""
         out: dict[str, Any] = {}
         if self.links:
             out['links'] = {
@@ -208,7 +214,7 @@ def load_overlay(path: str | Path, cfg: ArmConfig | None = None) -> ModelOverlay
 
 
 def as_overlay(overlay: Any, cfg: ArmConfig) -> ModelOverlay:
-    """A ModelOverlay from a ModelOverlay, its mapping, or the path of an overlay file."""
+    """Return a ModelOverlay from a ModelOverlay, its mapping, or the path of an overlay file."""
     if isinstance(overlay, ModelOverlay):
         return overlay
     if isinstance(overlay, (str, Path)):
@@ -251,9 +257,10 @@ def is_overlay_file(path: str | Path) -> bool:
 def resolve_model_file(
     model_file: str | Path | None, cfg: ArmConfig | None = None
 ) -> tuple[ArmConfig, ModelOverlay | None]:
-    """(arm config, overlay) that a node's `model_file` parameter names: '' / None -> (`cfg`, None)
-    (`cfg` default: the packaged raptor.yaml); an overlay file -> (`cfg`, the overlay); a full arm
-    YAML -> (that arm, None).
+    """(arm config, overlay) that a node's `model_file` parameter names.
+
+    '' / None -> (`cfg`, None) (`cfg` default: the packaged raptor.yaml); an overlay file ->
+    (`cfg`, the overlay); a full arm YAML -> (that arm, None).
     """
     cfg = cfg or load_config()
     if not model_file:
@@ -267,7 +274,7 @@ def resolve_model_file(
 
 
 def load_model(model_file: str | Path | None = '', cfg: ArmConfig | None = None):
-    """The RaptorModel of `resolve_model_file(model_file, cfg)`."""
+    """Return the RaptorModel of `resolve_model_file(model_file, cfg)`."""
     from raptor_dynamics.model import RaptorModel
 
     return RaptorModel.from_config(*resolve_model_file(model_file, cfg))

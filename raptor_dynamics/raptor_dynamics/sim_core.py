@@ -1,4 +1,6 @@
-"""Pure helpers of the `sim_plant` node: command checks, watchdog, the jaw, real-time step schedule.
+"""Pure helpers of the `sim_plant` node.
+
+Command checks, watchdog, the jaw, real-time step schedule.
 
 No rclpy and no clock reads: times are passed in [s] (a monotonic clock in the node).
 """
@@ -44,9 +46,11 @@ def check_gripper(value: float) -> tuple[float | None, str | None]:
 
 @dataclass
 class Jaw:
-    """The jaw as a first-order rate actuator: the speed [m/s] follows command * `max_speed` with
-    `time_constant` [s]; the opening [m] stops (speed 0) at `lower` / `upper`, and under a zero
-    command once the speed has decayed below STOP_SPEED (the valve's dead band).
+    """The jaw as a first-order rate actuator.
+
+    The speed [m/s] follows command * `max_speed` with `time_constant` [s]; the opening [m] stops
+    (speed 0) at `lower` / `upper`, and under a zero command once the speed has decayed below
+    STOP_SPEED (the valve's dead band).
     """
 
     STOP_SPEED = 1e-5  # [m/s]
@@ -99,7 +103,10 @@ class CommandWatchdog:
         return self._stamp is None or now - self._stamp > self.timeout
 
     def command(self, now: float) -> np.ndarray:
-        """The effort to apply at `now`: the last command, or zeros when stale (trips counted)."""
+        """Return the effort to apply at `now`.
+
+        The last command, or zeros when stale (trips counted).
+        """
         if self.stale(now):
             if not self._tripped:
                 self._tripped = True
@@ -129,7 +136,7 @@ class RealtimeSchedule:
         return self.dropped * self.dt
 
     def due(self, now: float) -> int:
-        """Number of steps to run now to stay in step with the wall clock."""
+        """Return number of steps to run now to stay in step with the wall clock."""
         target = math.floor((now - self.start) / self.dt + 1e-9) - self.dropped
         n = target - self.done
         excess = n - max(1, int(round(self.max_lag / self.dt)))

@@ -1,4 +1,7 @@
-"""Hydraulic actuators: dead band, spool lag, flow (speed) limit, relief (torque) limit, position servo."""
+"""Hydraulic actuators.
+
+Dead band, spool lag, flow (speed) limit, relief (torque) limit, position servo.
+"""
 
 import dataclasses
 import math
@@ -22,7 +25,10 @@ CFG = load_config()
 
 @pytest.fixture(scope='module')
 def weightless():
-    """The arm without gravity: a single joint's step is then that joint's actuator alone."""
+    """Return the arm without gravity.
+
+    a single joint's step is then that joint's actuator alone.
+    """
     return RaptorModel.from_config(dataclasses.replace(CFG, gravity=(0.0, 0.0, 0.0)))
 
 

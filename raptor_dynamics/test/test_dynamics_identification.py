@@ -1,6 +1,8 @@
-"""Identification cores: overlay, Coulomb friction, regressors, base parameters, consistency,
-excitation (no ROS). The closed-loop identification of a hidden arm and raptor_identify on MCAP
-files are in tests/test_identification_batch.py (they need raptor_control's law).
+"""Identification cores.
+
+Overlay, Coulomb friction, regressors, base parameters, consistency, excitation (no ROS). The
+closed-loop identification of a hidden arm and raptor_identify on MCAP files are in
+tests/test_identification_batch.py (they need raptor_control's law).
 """
 
 import numpy as np

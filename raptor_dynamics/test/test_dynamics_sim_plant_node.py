@@ -157,9 +157,11 @@ def test_realtime_rate_watchdog_and_rejection(ros):
 
 
 def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
-    """No effort_cmd yet: with stale_action brake the joints are held at the initial configuration
-    while time runs (WARN 'brakes on'); with zero_effort the arm falls under gravity in the same 0.5 s.
-    After commands stop (a stalled controller) the watchdog brakes the moving arm where it is.
+    """No effort_cmd yet.
+
+    With stale_action brake the joints are held at the initial configuration while time runs (WARN
+    'brakes on'); with zero_effort the arm falls under gravity in the same 0.5 s. After commands
+    stop (a stalled controller) the watchdog brakes the moving arm where it is.
     """
     q0 = np.array(RaptorModel.default().q_init)
     probe = Probe(ros)
@@ -229,8 +231,10 @@ def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
 
 
 def test_lockstep_holds_the_start_back_until_enough_subscribers_are_matched(ros):
-    """lockstep_wait_for_subscribers 2: with only the probe listening no state comes out; a
-    second subscription (a controller, a recorder) starts the t = 0 re-publishing.
+    """lockstep_wait_for_subscribers 2.
+
+    With only the probe listening no state comes out; a second subscription (a controller, a
+    recorder) starts the t = 0 re-publishing.
     """
     probe = Probe(ros)
     proc = start(ros, 'clock_mode:=lockstep', 'lockstep_wait_for_subscribers:=2')

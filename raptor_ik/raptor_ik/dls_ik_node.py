@@ -76,7 +76,7 @@ _NEAR_SINGULAR = (
 
 
 def _config_spec(name: str, description: str, **limits) -> ParamSpec:
-    """A parameter of a RateIKConfig field, its default the node's (NODE_CONFIG)."""
+    """Return a parameter of a RateIKConfig field, its default the node's (NODE_CONFIG)."""
     return ParamSpec(name, getattr(NODE_CONFIG, name), description, **limits)
 
 
@@ -244,7 +244,7 @@ SPECS = _CONFIG_SPECS + (
 
 
 def config_from(values) -> RateIKConfig:
-    """The RateIKConfig of a parameter mapping (limits always on)."""
+    """Return the RateIKConfig of a parameter mapping (limits always on)."""
     return RateIKConfig(apply_limits=True, **{s.name: values[s.name] for s in _CONFIG_SPECS})
 
 

@@ -39,7 +39,8 @@ class IKLoop:
         resync_threshold: float,
         revise_twist: float = 0.0,
     ) -> None:
-        """rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s];
+        """rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s].
+
         `ik` may be set later (the first joint state): until then ticks give no step.
         """
         self.ik = ik
@@ -64,7 +65,10 @@ class IKLoop:
         self._jog_time = -math.inf
 
     def set_twist(self, twist: np.ndarray, frame: str, now: float) -> bool:
-        """Take a twist received at now [s]; whether it changes the current step enough to revise it."""
+        """Take a twist received at now [s].
+
+        Whether it changes the current step enough to revise it.
+        """
         self._twist, self._frame, self._twist_time = twist, frame, now
         if (
             not self.revise_twist > 0.0
@@ -93,7 +97,10 @@ class IKLoop:
         return self._jog
 
     def drop_twist(self) -> None:
-        """Forget the latest twist and joint rates: the next ticks step with none (ramp down, hold)."""
+        """Forget the latest twist and joint rates.
+
+        The next ticks step with none (ramp down, hold).
+        """
         self._twist = self._jog = None
 
     def skip(self, now: float) -> None:

@@ -61,8 +61,10 @@ SINGULAR_RUNS: dict[str, RateIKConfig] = {
 
 @dataclass
 class Run:
-    """One IK run sampled at t [s] (N): commanded joints q [N, 6] at t, rates qd and
-    accelerations qdd [N, 6] applied over [t_k, t_k + dt], desired and FK poses, errors.
+    """One IK run sampled at t [s] (N).
+
+    Commanded joints q [N, 6] at t, rates qd and accelerations qdd [N, 6] applied over [t_k, t_k +
+    dt], desired and FK poses, errors.
     """
 
     name: str
@@ -83,7 +85,10 @@ class Run:
 def desired_path(
     p0: np.ndarray, R0: np.ndarray, twists: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Integrate base-frame twists [N, 6] from (p0, R0): positions [N, 3] and rotations [N, 3, 3] at t_k."""
+    """Integrate base-frame twists [N, 6] from (p0, R0).
+
+    Positions [N, 3] and rotations [N, 3, 3] at t_k.
+    """
     n = len(twists)
     p, R = np.empty((n, 3)), np.empty((n, 3, 3))
     pk, Rk = p0.copy(), R0.copy()

@@ -1,4 +1,6 @@
-"""Joint-jog commands for dls_ik: sensor_msgs/JointState names + velocities -> six joint rates (pure).
+"""Joint-jog commands for dls_ik.
+
+sensor_msgs/JointState names + velocities -> six joint rates (pure).
 
 A jog names one or more arm joints and gives each a rate [rad/s]; the joints it does not name
 get 0. Refused, with the reason: an unknown or repeated name, a velocity count that is not the

@@ -1,4 +1,6 @@
-"""Keep-out volumes and the arm's collision geometry: YAML loading and distance queries (pure core).
+"""Keep-out volumes and the arm's collision geometry.
+
+YAML loading and distance queries (pure core).
 
 - `load_keep_out(path)`: the volumes of a keep-out YAML (top-level key `keep_out`, a list of
   entries: name, type box | sphere | cylinder | half_space, frame raptor_base,
@@ -81,7 +83,7 @@ class Volume:
         return pin.SE3(pin.rpy.rpyToMatrix(*self.rpy), np.array(self.xyz, dtype=float))
 
     def shape(self) -> coal.CollisionGeometry:
-        """The coal shape in the volume's own frame (half_space: z <= 0 of that frame)."""
+        """Return the coal shape in the volume's own frame (half_space: z <= 0 of that frame)."""
         if self.type == 'box':
             return coal.Box(*self.size)
         if self.type == 'sphere':
@@ -113,7 +115,7 @@ def _triple(
 
 
 def parse_volume(index: int, entry: Any, reserved: Sequence[str] = ()) -> Volume:
-    """The Volume of entry `keep_out[index]`; KeepOutError names the entry and the field."""
+    """Return the Volume of entry `keep_out[index]`; KeepOutError names the entry and the field."""
     where = f'keep_out[{index}]'
     if not isinstance(entry, dict):
         raise KeepOutError(
@@ -172,7 +174,7 @@ def parse_volume(index: int, entry: Any, reserved: Sequence[str] = ()) -> Volume
 
 
 def parse_keep_out(data: Any, reserved: Sequence[str] = ()) -> tuple[Volume, ...]:
-    """The volumes of a loaded keep-out document (a mapping with the list `keep_out`)."""
+    """Return the volumes of a loaded keep-out document (a mapping with the list `keep_out`)."""
     if not isinstance(data, dict) or 'keep_out' not in data:
         raise KeepOutError(
             'expected a mapping with the top-level key keep_out (a list of volumes)'
@@ -196,7 +198,7 @@ def parse_keep_out(data: Any, reserved: Sequence[str] = ()) -> tuple[Volume, ...
 def load_keep_out(
     path: str | Path | None = None, reserved: Sequence[str] = ()
 ) -> tuple[Volume, ...]:
-    """The volumes of a keep-out YAML (default: `default_keep_out_file()`).
+    """Return the volumes of a keep-out YAML (default: `default_keep_out_file()`).
 
     KeepOutError (a ValueError) starts with the file name and names the entry and the field.
     """
@@ -429,7 +431,9 @@ class KeepOut:
         )
 
     def approach_rows(self, q: np.ndarray, near: Sequence[Proximity]) -> np.ndarray:
-        """A [len(near), nv]: A[k] qd = closing speed [m/s] of pair k along its normal at q.
+        """Return a [len(near), nv].
+
+        A[k] qd = closing speed [m/s] of pair k along its normal at q.
 
         For a link against a volume n^T J_a(p_a) qd; for two links n^T (J_a(p_a) - J_b(p_b)) qd,
         J(p) the linear velocity Jacobian of the witness point p (raptor_base). From the
@@ -456,7 +460,7 @@ class KeepOut:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors (np.cross costs some 10 us on such small arrays)."""
+    """Return a x b of two 3-vectors (np.cross costs some 10 us on such small arrays)."""
     a0, a1, a2 = a.tolist()
     b0, b1, b2 = b.tolist()
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

@@ -45,7 +45,7 @@ def _pose(volume: Volume, offset_z: float = 0.0) -> Pose:
 
 
 def volume_marker(volume: Volume, marker_id: int, frame: str) -> Marker:
-    """The shape marker of one volume (ns `keep_out`)."""
+    """Return the shape marker of one volume (ns `keep_out`)."""
     m = Marker(
         ns='keep_out', id=marker_id, action=Marker.ADD, frame_locked=True, color=VOLUME_COLOUR
     )
@@ -96,7 +96,10 @@ def clearance_level(distance: float, margin: float, slowdown: float) -> int:
 def clearance_array(
     name: str, clearance: Clearance, margin: float, slowdown: float, stamp
 ) -> DiagnosticArray:
-    """The keep-out state of one step (module docstring); `stamp` a builtin_interfaces/Time."""
+    """Return the keep-out state of one step (module docstring).
+
+    `stamp` a builtin_interfaces/Time.
+    """
     c = clearance.closest
     values = {
         'link': c.name_a if c else '',
@@ -122,8 +125,10 @@ def clearance_array(
 
 
 class ClearancePublisher:
-    """`clearance_array` on `topic`: every step while the keep-out stage acts (`limited`), at
-    once on a change of level, and at most every `idle_period` s otherwise.
+    """`clearance_array` on `topic`.
+
+    Every step while the keep-out stage acts (`limited`), at once on a change of level, and at most
+    every `idle_period` s otherwise.
 
     A pair the stage does not slow closes at most at `approach_speed` s(d) (`avoidance`),
     so between two messages its distance falls by at most that times `idle_period`, less

@@ -97,8 +97,10 @@ CASES = (
 
 @dataclass
 class CaseRun:
-    """One case sampled every dt: t [s], q [rad], tool position [m], target distance [m],
-    closest pair and its distance [m], whether the keep-out stage acted, phase boundaries [s].
+    """One case sampled every dt.
+
+    t [s], q [rad], tool position [m], target distance [m], closest pair and its distance [m],
+    whether the keep-out stage acted, phase boundaries [s].
     """
 
     case: Case
@@ -114,7 +116,7 @@ class CaseRun:
 
 
 def stick(case: Case, t: float) -> np.ndarray:
-    """The base-frame twist of the case at time t [s]."""
+    """Return the base-frame twist of the case at time t [s]."""
     a, s = np.array(case.approach), np.array(case.slide)
     if t < HOLD:
         v = a
@@ -315,7 +317,10 @@ def plot_paths(runs: list[CaseRun], volumes, path: Path) -> None:
 
 
 def write_outputs(model: RaptorModel, out: Path, method: str = 'dls', dt: float = 0.01) -> dict:
-    """Run every case, write keep_out_metrics.json and keep_out.png into `out`; returns the metrics."""
+    """Run every case, write keep_out_metrics.json and keep_out.png into `out`.
+
+    Returns the metrics.
+    """
     out.mkdir(parents=True, exist_ok=True)
     keep_out = KeepOut(model, load_keep_out())
     cfg = NODE_CONFIG

@@ -79,7 +79,10 @@ def t_theta_inv(angles: np.ndarray) -> np.ndarray:
 
 
 def t_theta(angles: np.ndarray) -> np.ndarray:
-    """T_Theta (3.16): angular velocity in the tool frame -> Euler rates; singular at cos(theta) = 0."""
+    """T_Theta (3.16): angular velocity in the tool frame -> Euler rates.
+
+    Singular at cos(theta) = 0.
+    """
     phi, theta = angles[0], angles[1]
     cf, sf, ct, tt = np.cos(phi), np.sin(phi), np.cos(theta), np.tan(theta)
     return np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
@@ -109,5 +112,5 @@ def integrate_pose(
 
 
 def twist_to_base(twist: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """A tool-frame twist [v, omega] expressed in the base frame (R: tool orientation)."""
+    """Return a tool-frame twist [v, omega] expressed in the base frame (R: tool orientation)."""
     return np.concatenate((R @ twist[:3], R @ twist[3:]))

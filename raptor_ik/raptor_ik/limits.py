@@ -1,4 +1,6 @@
-"""Limits stage applied to solver joint rates: singularity scale-down, velocity, acceleration, position.
+"""Limits stage applied to solver joint rates.
+
+Singularity scale-down, velocity, acceleration, position.
 
 All rates in rad/s, positions in rad, dt in s. Scaling functions scale the
 whole vector (direction kept); only the position stage acts per joint.

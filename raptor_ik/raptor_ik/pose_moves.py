@@ -39,7 +39,7 @@ class PoseError(ValueError):
 
 
 def default_poses_path() -> Path:
-    """The packaged poses file (raptor_ik config/poses.yaml)."""
+    """Return the packaged poses file (raptor_ik config/poses.yaml)."""
     return share_file('raptor_ik', 'config', 'poses.yaml')
 
 
@@ -134,8 +134,10 @@ class Setpoint:
 
 @dataclass
 class PoseMover:
-    """Requests, the wait for a still arm, the move and aborts (module docstring). Limits per joint:
-    `velocity` [rad/s] and `acceleration` [rad/s^2]; `still_speed` [rad/s], `still_time`, `stop_timeout` [s].
+    """Requests, the wait for a still arm, the move and aborts (module docstring).
+
+    Limits per joint: `velocity` [rad/s] and `acceleration` [rad/s^2]; `still_speed` [rad/s],
+    `still_time`, `stop_timeout` [s].
     """
 
     poses: Mapping[str, np.ndarray]
@@ -182,8 +184,9 @@ class PoseMover:
         return self.state in (STOPPING, MOVING)
 
     def request(self, name: str, now: float) -> tuple[bool, str]:
-        """Ask for the move to pose `name` at `now`; (accepted, message). While a move is pending or
-        running, any request aborts it instead.
+        """Ask for the move to pose `name` at `now`; (accepted, message).
+
+        While a move is pending or running, any request aborts it instead.
         """
         self.counts['requests'] += 1
         if self.active:
@@ -257,5 +260,8 @@ class PoseMover:
         return None
 
     def hold(self) -> Setpoint | None:
-        """The setpoint to send once after an abort: the last one at zero velocity (None if none was sent)."""
+        """Return the setpoint to send once after an abort.
+
+        The last one at zero velocity (None if none was sent).
+        """
         return self._last

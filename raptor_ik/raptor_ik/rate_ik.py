@@ -136,7 +136,10 @@ class RateIK:
         self._gain = np.repeat([config.position_gain, config.orientation_gain], 3)
 
     def resync(self, q: np.ndarray) -> None:
-        """Restart from configuration q (clipped into the joint limits): rates zero, desired = FK(q)."""
+        """Restart from configuration q (clipped into the joint limits).
+
+        Rates zero, desired = FK(q).
+        """
         self._q = np.clip(as_vector('q', q), self._lower, self._upper)
         self._qd = np.zeros(6)
         self._qdd = np.zeros(6)
@@ -302,7 +305,7 @@ class RateIK:
         limited: bool,
         recover: bool,
     ) -> tuple[np.ndarray, Clearance]:
-        """The keep-out stage (`avoidance`): qd within every closing-speed bound.
+        """Return the keep-out stage (`avoidance`): qd within every closing-speed bound.
 
         `limited`: qd has been through the velocity and position limits, and the result is
         put through them again (a result they would push over a bound is replaced by qd

@@ -66,7 +66,7 @@ def jacobian_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def make_result(qd: np.ndarray, s: np.ndarray, **kw) -> IKResult:
-    """An IKResult for rates qd from the singular values s (descending)."""
+    """Return an IKResult for rates qd from the singular values s (descending)."""
     s_min = float(s[-1])
     cond = float(s[0] / s_min) if s_min > 0.0 else float('inf')
     return IKResult(qd=qd, manipulability=float(s.prod()), sigma_min=s_min, condition=cond, **kw)

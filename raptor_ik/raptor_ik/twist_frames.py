@@ -61,8 +61,10 @@ def camera_problem(name: str, pose: Sequence[float]) -> str | None:
 
 
 def twist_for_ik(twist: np.ndarray, frame: str, camera: CameraFrame) -> tuple[np.ndarray, str]:
-    """(twist, frame) as RateIK takes it: a camera twist rotated into raptor_base; ValueError for a frame
-    that is none of raptor_base, raptor_tool and the camera's.
+    """(twist, frame) as RateIK takes it.
+
+    a camera twist rotated into raptor_base; ValueError for a frame that is none of raptor_base,
+    raptor_tool and the camera's.
     """
     if frame == camera.name:
         return twist_to_base(np.asarray(twist, dtype=float), camera.rotation), BASE_FRAME

@@ -1,5 +1,7 @@
-"""Twists in the camera's frame: rotated into raptor_base by the camera's pose, checked against FK, in the
-core and through the dls_ik process (stick forward moves the tool away from the camera).
+"""Twists in the camera's frame.
+
+Rotated into raptor_base by the camera's pose, checked against FK, in the core and through the
+dls_ik process (stick forward moves the tool away from the camera).
 """
 
 import math

@@ -1,4 +1,7 @@
-"""dls_ik as its own process: twists in, setpoints out at the configured rate, stale stop, rejections."""
+"""dls_ik as its own process.
+
+Twists in, setpoints out at the configured rate, stale stop, rejections.
+"""
 
 from pathlib import Path
 import time

@@ -1,4 +1,7 @@
-"""Keep-out volumes: the YAML, the collision geometry, the distance query and the keep-out stage of RateIK."""
+"""Keep-out volumes.
+
+The YAML, the collision geometry, the distance query and the keep-out stage of RateIK.
+"""
 
 from dataclasses import replace
 import math
@@ -390,9 +393,10 @@ def test_stale_input_never_coasts_into_the_margin(keep_out):
 
 
 def test_an_arm_that_starts_inside_a_volume_can_move_but_goes_no_deeper(keep_out):
-    """Links deep in the tool tray and below the skid plane, the thesis profile commanded:
-    motion that goes no deeper is let through (the arm does not freeze), and no overlapping
-    pair gets deeper than the second-order drift, no other pair enters the margin.
+    """Links deep in the tool tray and below the skid plane, the thesis profile commanded.
+
+    Motion that goes no deeper is let through (the arm does not freeze), and no overlapping pair
+    gets deeper than the second-order drift, no other pair enters the margin.
     """
     from raptor_ik.ik_scenario import thesis_twists
 

@@ -1,4 +1,7 @@
-"""Kinematics helpers: Jacobians against finite differences of FK, Euler angles, T_Theta (3.14-3.17)."""
+"""Kinematics helpers.
+
+Jacobians against finite differences of FK, Euler angles, T_Theta (3.14-3.17).
+"""
 
 import numpy as np
 import pinocchio as pin

@@ -88,8 +88,10 @@ def test_a_change_of_frame_revises(model):
 
 
 def test_the_defaults_stop_the_tool_within_20_mm_of_the_last_twist(model):
-    """Joystick lost at full stick on one axis (0.2 m/s): the tool stops within 20 mm of where the last
-    twist found it (twist_timeout at that speed plus the ramp-down).
+    """Joystick lost at full stick on one axis (0.2 m/s).
+
+    The tool stops within 20 mm of where the last twist found it (twist_timeout at that speed plus
+    the ramp-down).
     """
     from raptor_ik.dls_ik_node import SPECS
     from raptor_teleop.teleop_params import MAPPING_PARAMS

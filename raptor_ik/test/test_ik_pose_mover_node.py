@@ -1,5 +1,7 @@
-"""pose_mover in a live graph (sim_plant, smc_controller, dls_ik): stow reaches its pose within 1 mrad
-within the velocity limits while dls_ik yields and ignores twists; an abort holds the arm.
+"""pose_mover in a live graph (sim_plant, smc_controller, dls_ik).
+
+Stow reaches its pose within 1 mrad within the velocity limits while dls_ik yields and ignores
+twists; an abort holds the arm.
 """
 
 import time

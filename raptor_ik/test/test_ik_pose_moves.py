@@ -1,4 +1,7 @@
-"""pose_mover's core: the poses file, the cycloidal joint move within its limits, the state machine."""
+"""pose_mover's core.
+
+The poses file, the cycloidal joint move within its limits, the state machine.
+"""
 
 import itertools
 

@@ -30,7 +30,7 @@ def smooth_deadzone(x: np.ndarray | float, d: float) -> np.ndarray:
 
 
 def inverse_smooth_deadzone(y: np.ndarray | float, d: float, iterations: int = 60) -> np.ndarray:
-    """The x with smooth_deadzone(x, d) == y (0 for y == 0), by Newton's method.
+    """Return the x with smooth_deadzone(x, d) == y (0 for y == 0), by Newton's method.
 
     For |y| > 0 the root lies in [max(d, |y|), |y| + d] (x - d <= f(x) <= x). f is
     increasing and concave there, so Newton started at the left end max(d, |y|)

@@ -269,7 +269,7 @@ class DeadmanGate:
         return None
 
     def on_tick(self, now: float) -> np.ndarray | None:
-        """A zero twist when the Joy input went stale while active, else None."""
+        """Return a zero twist when the Joy input went stale while active, else None."""
         if self.active and self.last_joy is not None and now - self.last_joy > self.timeout:
             self.active = False
             self.stale = True
@@ -371,7 +371,10 @@ class JogMode:
         return self.joint_names[self.joint]
 
     def on_buttons(self, buttons: Sequence[int]) -> bool:
-        """Apply the mode and select presses (rising edges) of a valid Joy; whether the mode changed."""
+        """Apply the mode and select presses (rising edges) of a valid Joy.
+
+        Whether the mode changed.
+        """
         m = self.mapping
         pressed = (_pressed(buttons, m.mode_button), _pressed(buttons, m.joint_select_button))
         toggled = pressed[0] and not self._held[0]
@@ -383,7 +386,7 @@ class JogMode:
         return toggled
 
     def rate(self, axes: Sequence[float]) -> float:
-        """The selected joint's rate [rad/s] for a valid Joy (ignores the deadman)."""
+        """Return the selected joint's rate [rad/s] for a valid Joy (ignores the deadman)."""
         m = self.mapping
         if m.axis_jog < 0:
             return 0.0
@@ -394,8 +397,10 @@ class JogMode:
 
 @dataclass
 class JogGate:
-    """Which Joy messages become joint_jog: every valid enabled one in joint mode; exactly one 0 on
-    release, on leaving joint mode or when no valid Joy arrived for `timeout` s; then silence.
+    """Which Joy messages become joint_jog.
+
+    Every valid enabled one in joint mode; exactly one 0 on release, on leaving joint mode or when
+    no valid Joy arrived for `timeout` s; then silence.
     """
 
     timeout: float = 0.5
@@ -403,7 +408,7 @@ class JogGate:
     last_joy: float | None = None
 
     def on_joy(self, now: float, enabled: bool, rate: float) -> float | None:
-        """The rate to publish for a valid Joy in joint mode at `now`, or None."""
+        """Return the rate to publish for a valid Joy in joint mode at `now`, or None."""
         self.last_joy = now
         if enabled:
             self.active = True

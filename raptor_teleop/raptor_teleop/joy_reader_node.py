@@ -16,7 +16,10 @@ from raptor_teleop.messages import joy_message
 
 
 class JoyReader(Node):
-    """Polls the device without blocking; publishes on change and at the autorepeat rate while held."""
+    """Polls the device without blocking.
+
+    Publishes on change and at the autorepeat rate while held.
+    """
 
     def __init__(self) -> None:
         super().__init__('joy_reader')

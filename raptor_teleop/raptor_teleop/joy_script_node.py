@@ -1,12 +1,12 @@
 """Node `joy_script`: the thesis' joystick simulator (appendix B) as `twist_cmd` or as `joy`.
 
-Plays a profile (packaged name or YAML path) shaped by the reference model, one
-sample per tick at `rate` Hz, after `wait_for_subscribers` matched and `start_delay` s. Output 'twist' publishes the
+Plays a profile (packaged name or YAML path) shaped by the reference model, one sample per tick at
+`rate` Hz, after `wait_for_subscribers` matched and `start_delay` s. Output 'twist' publishes the
 shaped twists (raptor_base) on `twist_cmd` and the profile's jaw commands on `gripper_cmd` (while
-the jaw moves, one 0 after); output 'joy' publishes the Joy that joy_to_twist (same mapping parameters)
-turns into those twists, deadman held, and the jaw buttons held during the profile's gripper segments.
-Logs 'profile NAME started' with the first sample and, when a non-looping profile ends,
-'profile NAME finished' after one exact zero twist (or one released Joy), then publishes
+the jaw moves, one 0 after); output 'joy' publishes the Joy that joy_to_twist (same mapping
+parameters) turns into those twists, deadman held, and the jaw buttons held during the profile's
+gripper segments. Logs 'profile NAME started' with the first sample and, when a non-looping profile
+ends, 'profile NAME finished' after one exact zero twist (or one released Joy), then publishes
 nothing more (the graph scripts time a run from these lines).
 """
 
@@ -28,7 +28,7 @@ from raptor_teleop.teleop_params import mapping_from_values, MAPPING_PARAMS, map
 
 
 def _params_problem(values: Mapping[str, Any]) -> str | None:
-    """The mapping must be usable, and invertible when the output is joy."""
+    """Return the mapping must be usable, and invertible when the output is joy."""
     reason = mapping_problem(values)
     if (
         reason is None

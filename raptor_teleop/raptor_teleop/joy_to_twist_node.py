@@ -1,10 +1,12 @@
-"""Node `joy_to_twist`: sensor_msgs/Joy on `joy` -> geometry_msgs/TwistStamped on `twist_cmd`, and the
-jaw buttons -> std_msgs/Float64 on `gripper_cmd` (+1 open, -1 close; one 0 on release; deadman held).
-The stow buttons pressed together with the deadman call `pose_mover/stow` (std_srvs/Trigger); the deadman
-released (or the joy stale) calls `pose_mover/abort`, so that a pose move stops when the pilot lets go.
-Joint mode (`mode_button`): the jog axis drives the selected joint (`joint_select_button` cycles it) on
-`joint_jog` (sensor_msgs/JointState: one name and its velocity [rad/s]) for dls_ik, deadman held, one 0 on
-release; no twists meanwhile. Mode and joint are on /diagnostics.
+"""Node `joy_to_twist`.
+
+sensor_msgs/Joy on `joy` -> geometry_msgs/TwistStamped on `twist_cmd`, and the jaw buttons ->
+std_msgs/Float64 on `gripper_cmd` (+1 open, -1 close; one 0 on release; deadman held). The stow
+buttons pressed together with the deadman call `pose_mover/stow` (std_srvs/Trigger); the deadman
+released (or the joy stale) calls `pose_mover/abort`, so that a pose move stops when the pilot lets
+go. Joint mode (`mode_button`): the jog axis drives the selected joint (`joint_select_button`
+cycles it) on `joint_jog` (sensor_msgs/JointState: one name and its velocity [rad/s]) for dls_ik,
+deadman held, one 0 on release; no twists meanwhile. Mode and joint are on /diagnostics.
 
 Mapping, dead zone, deadman and jaw gate live in `joy_mapping` (pure core). A Joy that the
 mapping cannot use (too few axes/buttons, NaN) is rejected, counted and logged.
@@ -56,7 +58,10 @@ def _frame_problem(frame: str) -> str | None:
 
 
 class JoyToTwist(Node):
-    """Rate-mode teleop: every valid, enabled Joy gives one twist; one zero on release or stale input."""
+    """Rate-mode teleop.
+
+    Every valid, enabled Joy gives one twist; one zero on release or stale input.
+    """
 
     def __init__(self) -> None:
         super().__init__('joy_to_twist')
@@ -176,7 +181,10 @@ class JoyToTwist(Node):
             self._call_pose_mover('stow')
 
     def _call_pose_mover(self, name: str) -> None:
-        """pose_mover/NAME, not waited for; the reply is logged. A missing pose_mover: a warning on a stow."""
+        """pose_mover/NAME, not waited for; the reply is logged.
+
+        A missing pose_mover: a warning on a stow.
+        """
         client = self._pose_clients[name]
         if not client.service_is_ready():
             if name == 'stow':

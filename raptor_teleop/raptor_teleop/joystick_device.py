@@ -33,7 +33,7 @@ class JsEvent:
     number: int
 
     def pack(self) -> bytes:
-        """The 8 bytes the kernel would write."""
+        """Return the 8 bytes the kernel would write."""
         return JS_EVENT.pack(self.time_ms & 0xFFFFFFFF, self.value, self.type, self.number)
 
 
@@ -45,7 +45,10 @@ def parse_events(buf: bytes) -> tuple[list[JsEvent], bytes]:
 
 
 def normalize_axis(value: int, invert: bool) -> float:
-    """Raw s16 axis -> -1..1 (value / 32767, clipped); `invert` flips the sign (ROS joy convention)."""
+    """Raw s16 axis -> -1..1 (value / 32767, clipped).
+
+    `invert` flips the sign (ROS joy convention).
+    """
     x = max(-1.0, min(1.0, value / AXIS_FULL_SCALE))
     return -x if invert else x
 
@@ -78,7 +81,7 @@ class JoystickState:
         return any(self.buttons) or any(self.axes)
 
     def released(self) -> JoystickState:
-        """Same sizes, everything centred and released."""
+        """Return same sizes, everything centred and released."""
         return JoystickState([0] * len(self.axes), [0] * len(self.buttons))
 
 

@@ -1,4 +1,6 @@
-"""Joystick simulator (thesis appendix B, figure 7.6): step stick commands shaped by a reference model.
+"""Joystick simulator (thesis appendix B, figure 7.6).
+
+Step stick commands shaped by a reference model.
 
 The reference model follows Fossen: a first-order low-pass filter cascaded with a
 mass-damper-spring, per axis,
@@ -97,8 +99,9 @@ class GripperSegment:
 
 @dataclass(frozen=True)
 class Profile:
-    """A named joystick script: segments shaped by `model`, sampled on [0, duration] [s], and
-    the jaw's `gripper` segments.
+    """A named joystick script.
+
+    Segments shaped by `model`, sampled on [0, duration] [s], and the jaw's `gripper` segments.
     """
 
     name: str
@@ -109,7 +112,7 @@ class Profile:
     gripper: tuple[GripperSegment, ...] = ()
 
     def gripper_command(self, t: float) -> float:
-        """The jaw command at t [s]: +1 open, -1 close, 0 none."""
+        """Return the jaw command at t [s]: +1 open, -1 close, 0 none."""
         return next((g.command for g in self.gripper if g.start <= t < g.end), 0.0)
 
     def command(self, t: float) -> np.ndarray:
@@ -167,7 +170,7 @@ def shaped_twists(profile: Profile, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def profiles_path() -> Path:
-    """The packaged `config/profiles.yaml`."""
+    """Return the packaged `config/profiles.yaml`."""
     return share_file('raptor_teleop', 'config', 'profiles.yaml')
 
 
@@ -177,7 +180,7 @@ def profile_names() -> list[str]:
 
 
 def load_profile(name_or_path: str | Path) -> Profile:
-    """A packaged profile by name (e.g. 'thesis') or one profile from a YAML file.
+    """Return a packaged profile by name (e.g. 'thesis') or one profile from a YAML file.
 
     A file holds either one profile mapping (description, duration, segments,
     optional reference_model) or a `profiles:` mapping with exactly one entry.
@@ -244,7 +247,7 @@ def parse_profile(name: str, raw: Any, model_defaults: Mapping[str, Any]) -> Pro
 
 
 def gripper_commands(profile: Profile, dt: float) -> np.ndarray:
-    """The jaw command [N] at the sample times of `shaped_twists(profile, dt)`."""
+    """Return the jaw command [N] at the sample times of `shaped_twists(profile, dt)`."""
     n = int(round(profile.duration / dt))
     return np.array([profile.gripper_command(k * dt) for k in range(n + 1)])
 

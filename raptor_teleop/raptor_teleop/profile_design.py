@@ -36,7 +36,7 @@ def thesis_poses() -> tuple[np.ndarray, np.ndarray]:
 
 
 def tool_axis_at_qinit() -> np.ndarray:
-    """The tool z axis at qinit, in raptor_base (unit vector)."""
+    """Return the tool z axis at qinit, in raptor_base (unit vector)."""
     return thesis_poses()[0][:3, 2]
 
 

@@ -135,7 +135,10 @@ def test_joy_output_with_angular_axes_reproduces_mixed_motion(ros, tmp_path: Pat
 
 
 def test_joy_output_works_the_jaw_through_joy_to_twist(ros, tmp_path: Path) -> None:
-    """The profile's gripper segments hold the jaw buttons; joy_to_twist turns them into gripper_cmd."""
+    """The profile's gripper segments hold the jaw buttons.
+
+    joy_to_twist turns them into gripper_cmd.
+    """
     grip = collect(ros, '/raptor/gripper_cmd', Float64)
     profile = (
         'duration: 2.0\nsegments:\n  - {start: 0.1, end: 0.5, linear: [0.1, 0.0, '

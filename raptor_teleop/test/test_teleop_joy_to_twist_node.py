@@ -133,8 +133,10 @@ def test_bad_mapping_parameter_is_refused(ros):
 
 
 def test_jaw_buttons_give_gripper_cmd_only_with_the_deadman(ros):
-    """B (open) and X (close) held with the deadman: +1 / -1 on gripper_cmd for every Joy; released
-    (button or deadman): exactly one 0, then silence; without the deadman the buttons do nothing.
+    """B (open) and X (close) held with the deadman.
+
+    +1 / -1 on gripper_cmd for every Joy; released (button or deadman): exactly one 0, then
+    silence; without the deadman the buttons do nothing.
     """
     proc, pub, _ = start(ros)
     grip: list[float] = []

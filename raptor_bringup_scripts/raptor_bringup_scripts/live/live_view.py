@@ -121,11 +121,14 @@ class ChannelBook:
             self._by_channel.pop(ch.channel_id, None)
 
     def topic_of(self, channel_id: int) -> str | None:
-        """The topic of a channel id (None when unknown or retyped)."""
+        """Return the topic of a channel id (None when unknown or retyped)."""
         return self._by_channel.get(channel_id)
 
     def subscribe(self, client_id: int, channel_id: int) -> str | None:
-        """A client subscribed: the topic when it is the first subscriber of a present topic."""
+        """Return a client subscribed.
+
+        The topic when it is the first subscriber of a present topic.
+        """
         topic = self._by_channel.get(channel_id)
         if topic is None:
             return None
@@ -135,7 +138,10 @@ class ChannelBook:
         return topic if first and ch.present else None
 
     def unsubscribe(self, client_id: int, channel_id: int) -> str | None:
-        """A client unsubscribed (or left): the topic when no subscriber is left (and it is present)."""
+        """Return a client unsubscribed (or left).
+
+        The topic when no subscriber is left (and it is present).
+        """
         topic = self._by_channel.get(channel_id)
         if topic is None:
             return None
@@ -152,8 +158,10 @@ class ChannelBook:
 
 @dataclass(frozen=True)
 class Accept:
-    """A client channel that may publish: into `topic` as `ros_type`; `wrap_twist` when a
-    geometry_msgs/Twist is to be stamped into the topic's TwistStamped.
+    """A client channel that may publish.
+
+    Into `topic` as `ros_type`; `wrap_twist` when a geometry_msgs/Twist is to be stamped into the
+    topic's TwistStamped.
     """
 
     topic: str
@@ -163,8 +171,9 @@ class Accept:
 
 @dataclass(frozen=True)
 class Refuse:
-    """A client channel that may not publish, and why; `retry` when no node uses the topic
-    yet (decided again when the graph changes).
+    """A client channel that may not publish, and why.
+
+    `retry` when no node uses the topic yet (decided again when the graph changes).
     """
 
     reason: str
@@ -241,7 +250,10 @@ _FIELD = {
 
 
 def param_name(node: str, name: str) -> str:
-    """Foxglove's name of parameter `name` of node `node` (fully qualified): '/raptor/dls_ik.damping'."""
+    """Foxglove's name of parameter `name` of node `node` (fully qualified).
+
+    '/raptor/dls_ik.damping'.
+    """
     return f'{node}.{name}'
 
 
@@ -325,5 +337,5 @@ def _infer(value: object) -> int:
 
 
 def field_name(kind: int) -> str:
-    """The ParameterValue field that holds a value of type `kind`."""
+    """Return the ParameterValue field that holds a value of type `kind`."""
     return _FIELD[kind]

@@ -224,7 +224,7 @@ class _ParamJob:
             self.result[name] = kind_value
 
     def values(self) -> dict[str, tuple[int, object]]:
-        """A copy of the values gathered so far."""
+        """Return a copy of the values gathered so far."""
         with self.lock:
             return dict(self.result)
 
@@ -589,7 +589,10 @@ class LiveViewNode(Node):
         return sorted(set(nodes))
 
     def _call(self, job: _ParamJob, node: str, srv: type, suffix: str, request, then) -> None:
-        """Call a node's parameter service once it is there (bounded); `then(response)` on the answer."""
+        """Call a node's parameter service once it is there (bounded).
+
+        `then(response)` on the answer.
+        """
         client = self._param_client(node, srv, suffix)
         job.start()
         deadline = time.monotonic() + self.params.parameter_timeout
@@ -778,7 +781,7 @@ def _to_foxglove(name: str, kind_value: tuple[int, object]) -> Parameter:
 
 
 def _asset(uri: str) -> bytes | None:
-    """The URDF for the asset URI (nothing else is served)."""
+    """Return the URDF for the asset URI (nothing else is served)."""
     if uri != URDF_ASSET:
         return None
     return Path(default_urdf_path()).read_bytes()

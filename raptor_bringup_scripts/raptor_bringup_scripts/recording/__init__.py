@@ -1,3 +1,4 @@
-"""MCAP recording and playback in rosbag2's layout: writer, recorder node, reader,
-replay node, QoS, message definitions, bag repair.
+"""MCAP recording and playback in rosbag2's layout.
+
+Writer, recorder node, reader, replay node, QoS, message definitions, bag repair.
 """

@@ -1,10 +1,13 @@
-"""`raptor_bag_repair IN.mcap --out OUT.mcap`: a recording cut short, rewritten as a valid rosbag2 MCAP.
+"""`raptor_bag_repair IN.mcap --out OUT.mcap`.
+
+a recording cut short, rewritten as a valid rosbag2 MCAP.
 
 A recorder killed with SIGKILL, or a power cut, leaves an MCAP without its summary and footer:
 rosbags' AnyReader and mcap's indexed reader refuse it. This reads every intact chunk (the
 project's recovering reader, `player.BagSource`) and writes a complete file: the recorded schemas
 (definitions as recorded), channels with their QoS and type hashes, every message with its log and
-publish times, the summary and the rosbag2 metadata record. Like `ros2 bag reindex` and `mcap recover`.
+publish times, the summary and the rosbag2 metadata record. Like `ros2 bag reindex` and `mcap
+recover`.
 """
 
 from __future__ import annotations
@@ -19,7 +22,10 @@ from raptor_bringup_scripts.recording.rosbag2_qos import to_yaml
 
 
 def repair(source_path: str | Path, out_path: str | Path) -> tuple[int, list[str]]:
-    """Rewrite `source_path` into `out_path`; (messages written, topics left out for want of a schema)."""
+    """Rewrite `source_path` into `out_path`.
+
+    (messages written, topics left out for want of a schema).
+    """
     source_path, out_path = Path(source_path), Path(out_path)
     if out_path.resolve() == source_path.resolve():
         raise ValueError(f'{out_path}: the output must be another file than the input')

@@ -135,8 +135,10 @@ DRAIN_MAX = 200
 
 
 class PolledGroup(CallbackGroup):
-    """Callback group the executor never runs: its subscriptions are left out of the wait
-    set, and the node takes their messages itself (McapRecordNode._poll).
+    """Callback group the executor never runs.
+
+    Its subscriptions are left out of the wait set, and the node takes their messages itself
+    (McapRecordNode._poll).
     """
 
     def can_execute(self, entity) -> bool:

@@ -79,7 +79,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def topics_to_play(options: argparse.Namespace, source: BagSource | SplitBagSource) -> list[str]:
-    """The selected topics (ValueError for a name not in the file); /clock is left out with --clock."""
+    """Return the selected topics (ValueError for a name not in the file).
+
+    /clock is left out with --clock.
+    """
     exclude = list(options.exclude_topics or [])
     if options.clock is not None:
         exclude.append('/clock')

@@ -81,7 +81,7 @@ def _interface_file(type_name: str, suffix: str) -> Path:
 
 
 def msg_text(type_name: str) -> str:
-    """The .msg text of one type."""
+    """Return the .msg text of one type."""
     return _interface_file(type_name, '.msg').read_text()
 
 
@@ -98,7 +98,7 @@ def dependencies(text: str, package: str) -> list[str]:
 
 @lru_cache(maxsize=None)
 def full_definition(type_name: str) -> str:
-    """The complete `ros2msg` definition text of `type_name` (rosbag2's layout)."""
+    """Return the complete `ros2msg` definition text of `type_name` (rosbag2's layout)."""
     seen: set[str] = set()
 
     def expand(name: str, depth: int) -> str:
@@ -126,7 +126,7 @@ def rihs01(description: dict) -> str:
 
 
 def type_description(type_name: str) -> dict:
-    """The installed type description (type_description_msg of the rosidl .json)."""
+    """Return the installed type description (type_description_msg of the rosidl .json)."""
     return json.loads(_interface_file(type_name, '.json').read_text())['type_description_msg']
 
 
@@ -140,7 +140,7 @@ def type_hash(type_name: str) -> str:
 
 
 def message_class(type_name: str) -> type:
-    """The Python message class of 'pkg/msg/Type' (ImportError/AttributeError if absent)."""
+    """Return the Python message class of 'pkg/msg/Type' (ImportError/AttributeError if absent)."""
     import importlib
 
     pkg, ns, name = split_type(type_name)

@@ -47,8 +47,10 @@ class BagTopic:
 
 @dataclass(frozen=True)
 class BagMessage:
-    """One recorded message: topic, log time [ns], serialized CDR bytes, publish time [ns]
-    (the sender's source timestamp when the recorder had it, else the log time).
+    """One recorded message.
+
+    Topic, log time [ns], serialized CDR bytes, publish time [ns] (the sender's source timestamp
+    when the recorder had it, else the log time).
     """
 
     topic: str
@@ -228,7 +230,7 @@ class SplitBagSource:
         self.warning = '; '.join(p.warning for p in self.parts if p.warning)
 
     def decoder(self, topic: str) -> Callable[[bytes], Any]:
-        """The topic's CDR decoder (from the first file that holds it)."""
+        """Return the topic's CDR decoder (from the first file that holds it)."""
         return next(p for p in self.parts if topic in p.topics).decoder(topic)
 
     decoded = BagSource.decoded  # the same: decoder() of the topic over messages()

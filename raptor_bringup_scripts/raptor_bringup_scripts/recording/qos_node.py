@@ -19,7 +19,7 @@ def _ns(d: Duration) -> int:
 
 
 def from_rclpy(p: QoSProfile) -> Qos:
-    """The rosbag2_qos form of an rclpy profile (e.g. an endpoint's offered QoS)."""
+    """Return the rosbag2_qos form of an rclpy profile (e.g. an endpoint's offered QoS)."""
     return Qos(
         history=int(p.history),
         depth=int(p.depth),

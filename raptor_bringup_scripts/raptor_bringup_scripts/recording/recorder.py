@@ -136,7 +136,7 @@ class Rosbag2McapWriter:
         self.unflushed = 0
 
     def bag_metadata(self) -> dict:
-        """The rosbag2_bagfile_information mapping (format version 9)."""
+        """Return the rosbag2_bagfile_information mapping (format version 9)."""
         start = self._start_ns or 0
         duration = max(0, self._end_ns - start)
         count = sum(t.count for t in self.topics.values())
@@ -305,7 +305,7 @@ class SplitBagWriter:
             (self.path / 'metadata.yaml').write_text(yaml.safe_dump(doc, sort_keys=False))
 
     def bag_metadata(self) -> dict:
-        """The rosbag2_bagfile_information mapping over every file so far."""
+        """Return the rosbag2_bagfile_information mapping over every file so far."""
         return merged_metadata(self._parts(), self._distro)
 
     def flush(self) -> None:
@@ -359,7 +359,10 @@ class QueuedRecorder:
         offered_qos_profiles: str,
         topic_type_hash: str | None = None,
     ) -> None:
-        """Register a topic (done under the writer lock, before its first message); none after a failure."""
+        """Register a topic (done under the writer lock, before its first message).
+
+        None after a failure.
+        """
         if self._error is not None:
             return
         with self._lock:
@@ -371,7 +374,10 @@ class QueuedRecorder:
     def put(
         self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None
     ) -> bool:
-        """Enqueue one message; False (and counted as dropped) when the queue is full or the writer failed."""
+        """Enqueue one message.
+
+        False (and counted as dropped) when the queue is full or the writer failed.
+        """
         self.stats.received += 1
         if self._error is not None:
             self.stats.dropped += 1

@@ -72,7 +72,7 @@ def _ns(item: dict) -> int:
 
 
 def to_yaml(profiles: list[Qos]) -> str:
-    """The `offered_qos_profiles` text, laid out as rosbag2 (yaml-cpp) writes it."""
+    """Return the `offered_qos_profiles` text, laid out as rosbag2 (yaml-cpp) writes it."""
     lines = []
     for p in profiles:
         rows = [

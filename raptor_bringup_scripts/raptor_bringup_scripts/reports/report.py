@@ -3,25 +3,23 @@
     raptor_report RUN.mcap [--out DIR] [--html] [--no-plots] [--check] [--expect-motion F]
                   [--joint-states T] [--setpoint T] [--effort-cmd T] [--twist T]
 
-Reads joint_states (measured q, qd, effort), joint_setpoint (desired q, qd: a
-one-point setpoint from its stamp on, or from its receipt when the stamp is zero;
-each point of a multi-point one at that start + time_from_start), effort_cmd and
-twist_cmd, found by type and name unless given, the jaw (its opening in joint_states and the
-gripper_cmd commands) when recorded, and dls_ik's keep_out_clearance (the
-closest pair of links and keep-out volumes or links, and its distance) when recorded. Desired values are linearly
-interpolated at the joint_states times (their header stamps when they carry them,
-log times otherwise); samples outside the setpoint span are left out.
-Writes PNGs (joint angles, velocities, efforts, tracking error, end-effector
-path: FK of measured vs FK of desired, and the twist-integrated path; the closest
-keep-out distance over time; the jaw's opening and command) and metrics.json (per-joint RMS/max error, end-effector
-error, rate/jitter per topic, duration, each loop node's timing from its /diagnostics,
-the tool's path against the commanded one, the smallest keep-out distance, each joint's worst
-speed against its limit, the jaw's range of opening and its commands); `--html` adds index.html.
-`--check` exits 3 when the run did not do its job: a loop node below 80 % of its nominal rate
-for more than 1 s, a jaw that gripper_cmd opened or closed but that moved less than 1 mm in
-joint_states, or, with `--expect-motion F`, a tool that moved less than F of the commanded path.
-Truncated files are read up to their last intact chunk. No rclpy: messages are
-decoded with mcap_ros2.
+Reads joint_states (measured q, qd, effort), joint_setpoint (desired q, qd: a one-point setpoint
+from its stamp on, or from its receipt when the stamp is zero; each point of a multi-point one at
+that start + time_from_start), effort_cmd and twist_cmd, found by type and name unless given, the
+jaw (its opening in joint_states and the gripper_cmd commands) when recorded, and dls_ik's
+keep_out_clearance (the closest pair of links and keep-out volumes or links, and its distance) when
+recorded. Desired values are linearly interpolated at the joint_states times (their header stamps
+when they carry them, log times otherwise); samples outside the setpoint span are left out. Writes
+PNGs (joint angles, velocities, efforts, tracking error, end-effector path: FK of measured vs FK of
+desired, and the twist-integrated path; the closest keep-out distance over time; the jaw's opening
+and command) and metrics.json (per-joint RMS/max error, end-effector error, rate/jitter per topic,
+duration, each loop node's timing from its /diagnostics, the tool's path against the commanded one,
+the smallest keep-out distance, each joint's worst speed against its limit, the jaw's range of
+opening and its commands); `--html` adds index.html. `--check` exits 3 when the run did not do its
+job: a loop node below 80 % of its nominal rate for more than 1 s, a jaw that gripper_cmd opened or
+closed but that moved less than 1 mm in joint_states, or, with `--expect-motion F`, a tool that
+moved less than F of the commanded path. Truncated files are read up to their last intact chunk. No
+rclpy: messages are decoded with mcap_ros2.
 """
 
 from __future__ import annotations
@@ -95,8 +93,10 @@ class RunData:
 
 @dataclass
 class Clearance:
-    """dls_ik's keep_out_clearance: times [s], closest distance [m], its pair, whether the
-    keep-out stage slowed the arm, and the margin and slow-down distance [m].
+    """dls_ik's keep_out_clearance.
+
+    Times [s], closest distance [m], its pair, whether the keep-out stage slowed the arm, and the
+    margin and slow-down distance [m].
     """
 
     t: np.ndarray
@@ -389,9 +389,10 @@ def rms_of_finite(x: np.ndarray) -> float | None:
 def joint_speed(
     t: np.ndarray, q: np.ndarray, qd: np.ndarray, limit: np.ndarray, names: tuple[str, ...]
 ) -> dict:
-    """Measured joint speeds (sample times t [s]) against the velocity limits [rad/s]: the worst fraction
-    of its limit per joint and the samples with any joint over its limit. Position-only joint states (a driver's
-    telemetry) are differentiated.
+    """Measured joint speeds (sample times t [s]) against the velocity limits [rad/s].
+
+    The worst fraction of its limit per joint and the samples with any joint over its limit.
+    Position-only joint states (a driver's telemetry) are differentiated.
     """
     if len(t) < 2:
         return {
@@ -586,7 +587,7 @@ def _joint_figure(
 
 
 def write_plots(run: RunData, arrays: dict, cfg: ArmConfig, out: Path) -> list[Path]:
-    """The PNG figures; returns their paths."""
+    """Return the PNG figures; returns their paths."""
     names = cfg.joints.names
     t = run.measured_q.t
     files = [out / 'joint_angles.png', out / 'joint_velocities.png', out / 'efforts.png']
@@ -664,7 +665,7 @@ def write_plots(run: RunData, arrays: dict, cfg: ArmConfig, out: Path) -> list[P
 def _jaw_figure(
     jaw: Series | None, gripper_cmd: Series | None, cfg: ArmConfig, path: Path
 ) -> Path:
-    """The jaw's opening (joint_states) and gripper_cmd over time, with the jaw's limits."""
+    """Return the jaw's opening (joint_states) and gripper_cmd over time, with the jaw's limits."""
     fig, ax = plt.subplots(figsize=(10, 4))
     if jaw is not None:
         ax.plot(jaw.t, jaw.values[:, 0] * 1e3, label='opening (joint_states)')
@@ -769,6 +770,7 @@ def make_report(
     **topics: str | None,
 ) -> dict:
     """Write the figures and metrics.json of one MCAP into `out`; returns the metrics.
+
     `progress` is told each step as it starts (the command prints it on stderr).
     """
     cfg = load_config()
@@ -816,8 +818,10 @@ def make_report(
 
 
 def topic_rate_text(name: str, timing: dict, duration: float) -> str:
-    """'name R Hz (p99 jitter J ms)'; for a topic that spans under half the run [s] 'name R Hz
-    for S s (...)', or 'name N msgs in S s' for a burst (under 1 s of it).
+    """'name R Hz (p99 jitter J ms)'.
+
+    For a topic that spans under half the run [s] 'name R Hz for S s (...)', or 'name N msgs in S
+    s' for a burst (under 1 s of it).
     """
     span = (timing['count'] - 1) / timing['rate_hz']
     if span < min(1.0, 0.5 * duration):
@@ -829,7 +833,7 @@ def topic_rate_text(name: str, timing: dict, duration: float) -> str:
 
 
 def summary_lines(metrics: dict) -> list[str]:
-    """A short human summary (worst joint error, end-effector error, loop rates)."""
+    """Return a short human summary (worst joint error, end-effector error, loop rates)."""
     lines = [
         f'duration {metrics["duration_s"]:.2f} s, '
         f'{metrics["joint_states_samples"]} joint_states samples'

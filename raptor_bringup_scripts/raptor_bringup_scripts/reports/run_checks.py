@@ -34,8 +34,9 @@ def commanded_path(t: np.ndarray, twist: np.ndarray) -> tuple[float, float]:
 
 
 def commanded_at(t_cmd: np.ndarray, twist: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """The command [len(t), k] in force at times t (commands [M, k] received at t_cmd): the last
-    one received, zero once older than TWIST_HOLD (or before the first).
+    """Return the command [len(t), k] in force at times t (commands [M, k] received at t_cmd).
+
+    The last one received, zero once older than TWIST_HOLD (or before the first).
     """
     i = np.searchsorted(t_cmd, t, side='right') - 1
     out = np.zeros((len(t), twist.shape[1]))
@@ -52,8 +53,10 @@ def measured_path(
     twist: np.ndarray | None = None,
     tool_frame: np.ndarray | None = None,
 ) -> tuple[float, float]:
-    """How far the tool moved as commanded: linear [m] and angular [rad] path of tool poses
-    [N, 4, 4], sampled every MOTION_SAMPLE_PERIOD so that jitter adds no length.
+    """How far the tool moved as commanded.
+
+    Linear [m] and angular [rad] path of tool poses [N, 4, 4], sampled every MOTION_SAMPLE_PERIOD
+    so that jitter adds no length.
 
     With the commanded twists (times t_cmd, [M, 6]; `tool_frame[M]` True where a twist is in
     the tool frame) only the linear motion along the commanded direction counts, so that an

@@ -1,1 +1,4 @@
-"""The graph split over a tether: the relay (delay, jitter, loss), network namespaces, the probe node."""
+"""The graph split over a tether.
+
+The relay (delay, jitter, loss), network namespaces, the probe node.
+"""

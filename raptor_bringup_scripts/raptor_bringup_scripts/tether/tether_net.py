@@ -130,8 +130,9 @@ class TetherNet:
         return self
 
     def _wait_up(self, timeout: float = 5.0) -> None:
-        """Wait until both ends are operationally up, then `SETTLE` s more: DDS participants
-        started right after the veth comes up can miss each other for many seconds
+        """Wait until both ends are operationally up, then `SETTLE` s more.
+
+        DDS participants started right after the veth comes up can miss each other for many seconds
         (docs/live_graph.md, "Two hosts on one machine").
         """
         end = time.monotonic() + timeout
@@ -206,6 +207,6 @@ class TetherNet:
         self._open = False
 
     def exists(self) -> bool:
-        """True while either namespace is listed by `ip netns`."""
+        """Return True while either namespace is listed by `ip netns`."""
         listed = _ip('netns', 'list', check=False).stdout.split()
         return any(name in listed for name in self.ns.values())

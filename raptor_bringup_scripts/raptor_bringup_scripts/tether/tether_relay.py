@@ -109,7 +109,10 @@ class DelayLine(Generic[T]):
 
 @dataclass(frozen=True)
 class Route:
-    """One topic carried over the tether: message type, source, destination, rate limit [Hz] (0: none)."""
+    """One topic carried over the tether.
+
+    Message type, source, destination, rate limit [Hz] (0: none).
+    """
 
     msg_type: str
     src: str

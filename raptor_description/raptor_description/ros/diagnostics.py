@@ -20,7 +20,7 @@ STALE = DiagnosticStatus.STALE
 def diagnostic_status(
     name: str, hardware_id: str, level: int, message: str, values: Mapping[str, Any] | None = None
 ) -> DiagnosticStatus:
-    """A DiagnosticStatus with the given key/values (stringified)."""
+    """Return a DiagnosticStatus with the given key/values (stringified)."""
     return DiagnosticStatus(
         level=level if isinstance(level, bytes) else bytes([level]),
         name=name,
@@ -80,7 +80,10 @@ class DiagnosticsPublisher:
 def with_loop_status(
     level: int, message: str, values: dict[str, Any], loop: LoopStatus
 ) -> tuple[int, str, dict[str, Any]]:
-    """A node's status with its loop timing added: values, and the worse of the two levels."""
+    """Return a node's status with its loop timing added.
+
+    Values, and the worse of the two levels.
+    """
     values.update(loop.values())
     if loop.level > level_value(level):
         return loop.level, f'{loop.problem()}; {message}', values

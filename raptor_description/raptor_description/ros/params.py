@@ -35,7 +35,7 @@ class ParamSpec:
     read_only: bool = False
 
     def descriptor(self) -> ParameterDescriptor:
-        """The rclpy descriptor (with range constraints where they apply)."""
+        """Return the rclpy descriptor (with range constraints where they apply)."""
         text = self.description
         if self.choices:
             text += f' One of: {", ".join(map(str, self.choices))}.'
@@ -118,7 +118,7 @@ class Params:
         return self._values[name]
 
     def as_dict(self) -> dict[str, Any]:
-        """A copy of the current values."""
+        """Return a copy of the current values."""
         return dict(self._values)
 
     def _on_set(self, params: Iterable[rclpy.parameter.Parameter]) -> SetParametersResult:

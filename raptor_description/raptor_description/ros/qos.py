@@ -17,7 +17,7 @@ LATCHED_QOS = QoSProfile(
 
 
 def lean_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile | int) -> Publisher:
-    """A publisher without QoS event handlers, for the control loop's topics.
+    """Return a publisher without QoS event handlers, for the control loop's topics.
 
     rclpy gives every endpoint default handlers (incompatible QoS / type), which the
     executor adds to every wait round (bench_latency: about a tenth of smc_controller's
@@ -32,7 +32,7 @@ def lean_publisher(node: Node, msg_type: type, topic: str, qos: QoSProfile | int
 def lean_subscription(
     node: Node, msg_type: type, topic: str, callback: Callable[[Any], None], qos: QoSProfile | int
 ) -> Subscription:
-    """A subscription without QoS event handlers (see `lean_publisher`)."""
+    """Return a subscription without QoS event handlers (see `lean_publisher`)."""
     return node.create_subscription(
         msg_type,
         topic,
