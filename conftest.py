@@ -152,7 +152,7 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Itera
 
 @pytest.fixture
 def procs(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[ProcessSet]:
-    """Processes without an in-test ROS node; all stopped at teardown."""
+    """Give processes without an in-test ROS node; all stopped at teardown."""
     ps = ProcessSet(tmp_path)
     try:
         yield ps
@@ -165,7 +165,7 @@ def procs(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[ProcessSet
 
 @pytest.fixture
 def ros(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[RosTestGraph]:
-    """An isolated ROS graph for one test: probe node + started processes."""
+    """Give an isolated ROS graph for one test: probe node + started processes."""
     graph = RosTestGraph(tmp_path)
     try:
         yield graph

@@ -1,4 +1,7 @@
-"""Shared by the benchmark scripts: call timing, process CPU and the results file the READMEs cite."""
+"""Shared by the benchmark scripts: call timing, process CPU, the results file.
+
+The results file is the one the READMEs cite.
+"""
 
 from __future__ import annotations
 
@@ -26,7 +29,7 @@ def write_results(path: str | Path, results: dict) -> None:
 
 
 def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process [s]."""
+    """Return utime + stime of a process [s]."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 

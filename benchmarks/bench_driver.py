@@ -8,7 +8,8 @@
   against the wire limit (command + telemetry frame bits at the baud rate).
   Also straight over one pty (no pacing): the software/OS overhead per cycle.
 
-    .venv/bin/python benchmarks/bench_driver.py [--seconds 5] [--out benchmarks/results/driver.json]
+    .venv/bin/python benchmarks/bench_driver.py [--seconds 5]
+        [--out benchmarks/results/driver.json]
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
-"""Identification: run time of raptor_identify on a 60 s run, residual torque RMS per joint, tracking.
+"""Identification: run time of raptor_identify, residual torque RMS per joint, tracking.
 
     .venv/bin/python benchmarks/bench_identification.py [--seed 7] [--repeat 3]
 
-A hidden arm (perturbed_overlay: masses +-30 %, viscous +-30 %, Coulomb added) runs the packaged
+raptor_identify runs on a 60 s run. A hidden arm (perturbed_overlay: masses +-30 %, viscous
++-30 %, Coulomb added) runs the packaged
 excitation for 60 s (6 periods) under DiscreteSMC on the nominal model (FixedStepPlant 1 kHz,
 100 Hz loop), then a 15 s validation trajectory; the run is written as a rosbag2 MCAP (rosbags)
 and `raptor_identify` identifies from it (best of --repeat, end to end: read, regressors, fit,

@@ -1,7 +1,8 @@
 """The live graph on this machine: tracking, loop rates, CPU and latency, per layout and load.
 
     .venv/bin/python benchmarks/bench_latency.py [--layouts separate composed] [--loads idle hog]
-        [--rate 100] [--steps 30] [--executor events|single] [--out benchmarks/results/latency.json]
+        [--rate 100] [--steps 30] [--executor events|single]
+        [--out benchmarks/results/latency.json]
 
 For every layout (separate: each node its own process; composed: every node but the recorder
 in one process, `sim.sh --composed`) and load (idle; hog: one busy process started and stopped
@@ -227,7 +228,10 @@ def floor_role(role: str, rate: float) -> None:
 
 
 def floor_processes(rate: float, executor: str, listeners: int = 0) -> dict[str, float]:
-    """CPU share of one core of the pair's processes ('pub', 'echo', 'listen0'...) over FLOOR_WINDOW."""
+    """Return the CPU share of one core of the pair's processes over FLOOR_WINDOW.
+
+    Keyed by role: 'pub', 'echo', 'listen0'...
+    """
     env = graph_env(executor)
     roles = ['pub', 'echo'] + [f'listen{i}' for i in range(listeners)]
     procs = {
@@ -279,7 +283,7 @@ def floor_run(rate: float, executor: str) -> dict:
 
 
 class Bench:
-    """The probe node: plays Joy, listens to twist_cmd, joint_setpoint, effort_cmd, joint_states."""
+    """The probe node: plays Joy; listens to twist_cmd, joint_setpoint, effort_cmd, joint_states."""
 
     def __init__(self) -> None:
         from geometry_msgs.msg import TwistStamped
@@ -337,7 +341,10 @@ class Bench:
             )
 
     def publish_joy(self) -> float:
-        """Publish one Joy with the deadman held and the x stick at self.stick; its publish time."""
+        """Publish one Joy with the deadman held and the x stick at self.stick.
+
+        Return its publish time.
+        """
         axes = [0.0] * 8
         axes[X_AXIS] = self.stick
         buttons = [0] * 11
@@ -372,7 +379,7 @@ def first_after(events: list, t0: float, predicate) -> float | None:
 
 
 def step_run(layout: str, rate: float, args: argparse.Namespace, tmp: Path) -> dict:
-    """Return the loop nodes and the recorder started directly; Joy steps timed end to end."""
+    """Time Joy steps end to end through the loop nodes and the recorder, started directly."""
     import numpy as np
 
     env = graph_env(args.executor)
@@ -508,7 +515,7 @@ def cpu_ratios(cpu: dict[str, float], rate: float, floor_us: float) -> dict[str,
 
 
 def summary_lines(name: str, r: dict) -> list[str]:
-    """What a person reads of one configuration."""
+    """Return what a person reads of one configuration."""
     p, s = r['profile'], r['steps']
     loops = ', '.join(
         f'{n} {v["median_hz"]:.1f} Hz (min {v["min_hz"]:.0f})'

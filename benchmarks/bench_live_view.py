@@ -1,6 +1,7 @@
-"""live_view's CPU in a sim.sh run: idle, with one client subscribed to every channel, idle again.
+"""live_view's CPU in a sim.sh run: idle, one client subscribed to every channel, idle again.
 
-    .venv/bin/python benchmarks/bench_live_view.py [--window 8] [--out benchmarks/results/live_view.json]
+    .venv/bin/python benchmarks/bench_live_view.py [--window 8]
+        [--out benchmarks/results/live_view.json]
 
 Runs `sim.sh --no-report` (live_view started by it, as a user gets it) long enough for three
 windows after the thesis profile has started:

@@ -7,7 +7,8 @@ joints, about 300 B) at increasing rates, and large ones (std_msgs/String of
 node's QoS); the recorder requests KEEP_LAST 1000. After the run the MCAP is
 read back and every step's published and recorded counts are compared.
 
-    .venv/bin/python benchmarks/bench_recorder.py [--seconds 3] [--out benchmarks/results/recorder.json]
+    .venv/bin/python benchmarks/bench_recorder.py [--seconds 3]
+        [--out benchmarks/results/recorder.json]
 
 Prints a table and writes JSON: per step the achieved rate, msgs/s, MB/s, lost,
 and the highest zero-loss msgs/s and MB/s. The publisher is one Python
@@ -44,7 +45,10 @@ LARGE_BYTES = 64 * 1024
 
 
 def publish_step(node, pub, make, rate: float, seconds: float) -> tuple[int, float]:
-    """Publish at `rate` msgs/s for `seconds` (batches every ms); returns (count, achieved rate)."""
+    """Publish at `rate` msgs/s for `seconds` (batches every ms).
+
+    Return (count, achieved rate).
+    """
     n = int(rate * seconds)
     start = time.monotonic()
     sent = 0

@@ -1,4 +1,4 @@
-"""Teleop costs: core calls [us], profile shaping [ms], and joy -> twist_cmd latency through joy_to_twist.
+"""Teleop costs: core calls [us], profile shaping [ms], joy -> twist_cmd latency (joy_to_twist).
 
     .venv/bin/python benchmarks/bench_teleop.py [--repeat 5] [--number 2000] [--samples 300]
 
@@ -60,7 +60,7 @@ def core_figures(number: int, repeat: int) -> dict[str, float]:
 
 
 def latency(samples: int) -> dict[str, float]:
-    """joy -> twist_cmd latency through a joy_to_twist process [ms]."""
+    """Return the joy -> twist_cmd latency through a joy_to_twist process [ms]."""
     exe = str(Path(sys.executable).parent / 'joy_to_twist')
     proc = subprocess.Popen(
         [exe, '--ros-args', '-r', '__ns:=/bench'],

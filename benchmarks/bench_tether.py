@@ -55,7 +55,7 @@ MAX_ATTEMPTS = 3
 
 
 def _domain() -> None:
-    """A ROS domain of its own (the test suite's lock files), unless ROS_DOMAIN_ID is set."""
+    """Claim a ROS domain of its own (the test suite's lock files), unless ROS_DOMAIN_ID is set."""
     if 'ROS_DOMAIN_ID' in os.environ:
         return
     import fcntl

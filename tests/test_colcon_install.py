@@ -1,4 +1,4 @@
-"""`colcon build` of the seven packages installs the graph scripts, and sim.sh runs from the install tree.
+"""`colcon build` of the seven packages installs the graph scripts; sim.sh runs from the install.
 
 As a user with a ROS 2 Jazzy workspace does it: colcon (from the package registry here, with
 this venv's Python and ROS wheels standing in for /opt/ros/jazzy) builds the packages into an

@@ -1,6 +1,7 @@
-"""Identification of a hidden arm from a closed-loop batch run (FixedStepPlant + DiscreteSMC, no ROS),
-the tracking gain of the identified model, and raptor_identify on rosbag2 MCAP files written by
-another library (rosbags), with and without velocities, and its errors.
+"""Identification of a hidden arm from a closed-loop batch run (FixedStepPlant + DiscreteSMC).
+
+No ROS. Also the tracking gain of the identified model, and raptor_identify on rosbag2 MCAP
+files written by another library (rosbags), with and without velocities, and its errors.
 """
 
 import numpy as np
@@ -45,7 +46,7 @@ def _run(truth: RaptorModel, controller_model: RaptorModel, desired, t_end: floa
 
 @pytest.fixture(scope='module')
 def hidden_run(nominal, excitation):
-    """The packaged excitation, 3 periods, tracked by DiscreteSMC (nominal model) on a hidden arm."""
+    """Return the packaged excitation, 3 periods, tracked by DiscreteSMC (nominal) on a hidden arm."""
     truth = RaptorModel.from_config(nominal.cfg, perturbed_overlay(nominal, seed=11))
     return truth, _run(truth, nominal, excitation, 3 * excitation.period)
 
@@ -96,7 +97,7 @@ def test_identified_model_tracks_better_than_the_nominal(nominal, hidden_run):
 
 
 def _write_rosbags(path, run, velocities=True, efforts=True, states=None):
-    """A rosbag2 MCAP written by the rosbags library (its own CDR and message definitions)."""
+    """Write a rosbag2 MCAP with the rosbags library (its own CDR and message definitions)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import get_typestore, Stores
 

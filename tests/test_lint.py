@@ -1,5 +1,7 @@
-"""The code passes the linter (ruff.toml at the repo root: pycodestyle, pyflakes, quotes, comprehensions,
-builtins; lines up to 120 characters).
+"""The code passes the linter and the formatter (ruff.toml at the repo root).
+
+ruff check at ament_flake8's rules (pycodestyle, pyflakes, quotes, comprehensions, builtins,
+docstrings, import order, blind except; lines up to 99 characters), and ruff format --check.
 """
 
 from pathlib import Path

@@ -67,12 +67,12 @@ ARM_JOINTS = load_config().joints.names
 
 
 def arm_positions(msg) -> np.ndarray:
-    """The six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    """Return the six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
     return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 
 def validation_trajectory(model: RaptorModel, seed: int = 5):
-    """A Fourier series other than the excitation (random coefficients, within the same limits)."""
+    """Return a Fourier series other than the excitation (random coefficients, same limits)."""
     basis = _Basis(VALIDATION_S, 4, np.linspace(0.0, VALIDATION_S, 200, endpoint=False))
     x = np.random.default_rng(seed).normal(size=(6, basis.size)) * 0.4
     for _ in range(60):
@@ -114,7 +114,7 @@ def lockstep_run(
     controller_model: str = '',
     record: Path | None = None,
 ) -> dict[int, np.ndarray]:
-    """One lock-step graph; returns the joint positions by control step (and records when asked)."""
+    """Run one lock-step graph; return the joint positions by control step (records when asked)."""
     states: dict[int, np.ndarray] = {}
     clock = [0.0]
 

@@ -33,7 +33,7 @@ ARM_JOINTS = load_config().joints.names
 
 
 def arm_positions(msg) -> np.ndarray:
-    """The six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    """Return the six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
     return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 

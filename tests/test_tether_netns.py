@@ -37,7 +37,7 @@ SUBNET_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSP
 
 @pytest.fixture
 def tether() -> Iterator[TetherNet]:
-    """A fresh topside/ROV namespace pair for this test, deleted afterwards."""
+    """Give a fresh topside/ROV namespace pair for this test, deleted afterwards."""
     if NETNS_REASON:
         pytest.skip(
             f'network namespaces unavailable here ({NETNS_REASON}); '
@@ -176,9 +176,11 @@ def test_relay_delays_messages_across_the_veth(procs, tether: TetherNet, tmp_pat
 def test_sim_sh_reaches_no_other_host_whatever_the_shell_holds(
     procs, tether: TetherNet, tmp_path: Path
 ) -> None:
-    """sim.sh on the 'topside' with SUBNET discovery and the other host as a static peer exported in
-    its shell, the same domain id: a listener on the 'ROV' hears the talker of the same shell settings
-    (the link works), and not one of sim.sh's joint_states.
+    """sim.sh on the 'topside' reaches no other host, whatever the shell holds.
+
+    With SUBNET discovery and the other host as a static peer exported in its shell, the same
+    domain id: a listener on the 'ROV' hears the talker of the same shell settings (the link
+    works), and not one of sim.sh's joint_states.
     """
     ip = shutil.which('ip')
     assert ip

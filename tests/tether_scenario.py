@@ -109,7 +109,7 @@ class LocalProcesses:
 
 
 def stop(proc: subprocess.Popen, timeout: float = 60.0) -> int:
-    """SIGINT the process group (Ctrl-C: the scripts finish their recordings), SIGKILL after timeout."""
+    """SIGINT the process group (Ctrl-C: the scripts finish their recordings), SIGKILL on timeout."""
     return stop_process_group(proc, timeout, kill_timeout=10.0)
 
 
@@ -177,9 +177,10 @@ def _wait_file(
 def _wait_twist(
     topside_mcap: Path, top: subprocess.Popen, timeout: float, release: bool = False
 ) -> float:
-    """Stamp (time.time() base) of the first nonzero twist in the topside's recording, or with
-    `release` of the first zero twist after one (the deadman released), read while the file
-    is written (the recorder flushes every 0.5 s; a truncated file reads up to its last
+    """Return the stamp (time.time() base) of the first nonzero twist in the topside's recording.
+
+    With `release`, of the first zero twist after one (the deadman released). Read while the
+    file is written (the recorder flushes every 0.5 s; a truncated file reads up to its last
     intact chunk).
     """
     end = time.monotonic() + timeout
@@ -493,11 +494,12 @@ def _setpoints(source: BagSource, topic: str, sent: bool) -> list[tuple[float, b
 def _match_sent(
     sent: list[tuple[float, bytes, object]], received: list[tuple[float, bytes, object]]
 ) -> tuple[list[float | None], list[bool], np.ndarray]:
-    """Pair each received setpoint with the sent one of the same bytes (the relay forwards them
-    unchanged). Bytes sent once pair at once; a held arm repeats identical setpoints, and each of
-    those pairs with the unpaired copy sent closest to its arrival minus the median lag of the
-    unique ones. Returns each received one's send time (None: no sent copy) and whether its
-    bytes were sent once, and, per sent one, whether it arrived.
+    """Pair each received setpoint with the sent one of the same bytes.
+
+    The relay forwards them unchanged. Bytes sent once pair at once; a held arm repeats identical
+    setpoints, and each of those pairs with the unpaired copy sent closest to its arrival minus
+    the median lag of the unique ones. Returns each received one's send time (None: no sent copy)
+    and whether its bytes were sent once, and, per sent one, whether it arrived.
     """
     copies: dict[bytes, list[int]] = defaultdict(list)
     for i, (_, data, _) in enumerate(sent):
@@ -549,7 +551,10 @@ def _best_lag(
 
 
 def _at_rest_from(t: np.ndarray, qd: np.ndarray, after: float, hold: float = 0.3) -> float | None:
-    """First time >= after from which every joint stays below REST_SPEED for `hold` s (or to the end)."""
+    """Return the first time >= after from which every joint stays below REST_SPEED for `hold` s.
+
+    Or to the end.
+    """
     moving = np.abs(qd).max(axis=1) >= REST_SPEED
     idx = np.nonzero(t >= after)[0]
     for i in idx:
@@ -562,7 +567,10 @@ def _at_rest_from(t: np.ndarray, qd: np.ndarray, after: float, hold: float = 0.3
 
 
 def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = None) -> dict:
-    """Metrics of one run: lag, ROV tracking, the commanded move, the stop (release or link drop)."""
+    """Return the metrics of one run: lag, ROV tracking, the commanded move, the stop.
+
+    The stop: after the release or the link drop.
+    """
     m: dict = {}
     # Setpoint lag: each setpoint's arrival on the ROV (recorder log time) minus its send time,
     # over the setpoints whose bytes were sent once (the moving ones).
@@ -661,7 +669,7 @@ def analyse(rec: TetherRecording, cfg: ArmConfig, *, drop_wall: float | None = N
 def stop_bound(
     conditions: TetherConditions, max_joint_speed: float, margin: float
 ) -> dict[str, float]:
-    """Configured worst-case stop times [s] after the event, from config/tether.yaml.
+    """Return the configured worst-case stop times [s] after the event, from config/tether.yaml.
 
     release: the zero twist crosses the tether (delay + jitter), dls_ik ramps the joint
     rates down at acceleration_limit; link drop: the last setpoint arrived (delay + jitter

@@ -1,8 +1,9 @@
-"""Write a ROS 2 parameters file from NODE KEY VALUE triplets through a YAML emitter (no injection).
+"""Write a ROS 2 parameters file from NODE KEY VALUE triplets through a YAML emitter.
 
     params_yaml.py FILE NAMESPACE NODE KEY VALUE [NODE KEY VALUE ...]
 
-A VALUE that reads as a YAML number, boolean or flow list of scalars (`100`, `0.02`, `true`,
+The emitter leaves no room for injection. A VALUE that reads as a YAML number, boolean or flow
+list of scalars (`100`, `0.02`, `true`,
 `[joint_states, /tf]`) is that; any other VALUE is the string itself, quotes, spaces, colons
 and newlines included, so a path or profile name can never add keys to the file.
 """

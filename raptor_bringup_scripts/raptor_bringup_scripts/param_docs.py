@@ -81,12 +81,15 @@ def load_specs(ref: str) -> list[ParamSpec]:
 
 
 def unset(spec: ParamSpec) -> bool:
-    """Declared without a value (its default is a parameter type)."""
+    """Tell whether the spec is declared without a value (its default is a parameter type)."""
     return not isinstance(spec.default, (bool, int, float, str, list, tuple))
 
 
 def _value(value) -> str:
-    """A default as YAML flow text (floats keep a decimal point, so ROS reads them as doubles)."""
+    """Return a default as YAML flow text.
+
+    Floats keep a decimal point, so ROS reads them as doubles.
+    """
     if isinstance(value, float):
         return repr(value) if math.isfinite(value) else ('.inf' if value > 0 else '-.inf')
     if isinstance(value, (list, tuple)):

@@ -1,4 +1,4 @@
-"""live_view's bookkeeping without ROS: channels and subscribers, the publish policy, parameters."""
+"""live_view's bookkeeping without ROS: channels and subscribers, publish policy, parameters."""
 
 import pytest
 from rcl_interfaces.msg import ParameterValue

@@ -1,9 +1,10 @@
-"""The environment the tests run in is ROS 2 Jazzy, from its ros-jazzy-* wheels, and nothing else.
+"""The environment the tests run in is ROS 2 Jazzy, from its ros-jazzy-* wheels, nothing else.
 
 Every installed `ros-*` distribution must be pulled in, at its installed version, by the
 `ros-jazzy-*` wheels that requirements.txt names (their Requires-Dist, followed recursively):
 a ROS wheel of another distribution (Kilted's `ros-rclpy` 9.x, `ros-fastdds`, ...) is not, and
-fails the test. A user who builds with colcon on a Jazzy install then runs the code paths tested here.
+fails the test. A user who builds with colcon on a Jazzy install then runs the code paths
+tested here.
 """
 
 import importlib.metadata as md
@@ -31,7 +32,10 @@ def _jazzy_roots() -> list[str]:
 def _closure(
     roots: list[str], installed: dict[str, md.Distribution]
 ) -> tuple[set[str], list[str]]:
-    """ROS distributions reachable from `roots`, and each requirement the installed version misses."""
+    """Return the ROS distributions reachable from `roots`, and each requirement a version misses.
+
+    A requirement is missed when the installed version does not meet it.
+    """
     seen, todo, unmet = set(), list(roots), []
     while todo:
         name = todo.pop()

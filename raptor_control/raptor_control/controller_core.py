@@ -29,8 +29,9 @@ GAP_PERIODS = 5
 
 @dataclass
 class _Sample:
-    """The joint state the last command answered (stamp [s], q [rad], qd [rad/s], interval [s] or None)
-    and the desired acceleration [rad/s^2] it used.
+    """The joint state the last command answered, and the desired acceleration it used.
+
+    Stamp [s], q [rad], qd [rad/s], interval [s] or None; the desired acceleration [rad/s^2].
     """
 
     t: float
@@ -41,7 +42,7 @@ class _Sample:
 
 
 class ControllerCore:
-    """Stamps, observer, law and setpoints of one controller; `law` and `observer` may be replaced."""
+    """Stamps, observer, law and setpoints of one controller; `law`, `observer` may be replaced."""
 
     def __init__(
         self,
@@ -51,7 +52,7 @@ class ControllerCore:
         period: float,
         revise_acceleration: float = 0.0,
     ) -> None:
-        """period: the nominal sample period [s]; revise_acceleration [rad/s^2], 0 = never revise."""
+        """Set the nominal sample period [s] and revise_acceleration [rad/s^2] (0 = never revise)."""
         self.law = law
         self.observer = observer
         self.setpoints = setpoints
@@ -68,16 +69,19 @@ class ControllerCore:
         self._observer_fed = False
 
     def answered(self, stamp_ns: int) -> None:
-        """The command for this stamp reached a subscriber.
+        """Mark that the command for this stamp reached a subscriber.
 
-        a repeat of the stamp is now a duplicate.
+        A repeat of the stamp is now a duplicate.
         """
         self._answered_ns = stamp_ns
 
     def on_state(
         self, stamp_ns: int, q: np.ndarray, qd: np.ndarray | None, now: float
     ) -> np.ndarray | None:
-        """Torque [N m] for this joint state (node-clock time now [s]), or None for a duplicate or an old one."""
+        """Return the torque [N m] for this joint state (node-clock time now [s]).
+
+        None for a duplicate or an old one.
+        """
         if stamp_ns == self._answered_ns:
             self.counts['duplicate_states'] += 1
             return None

@@ -1,7 +1,8 @@
 """A sliding-mode tracking law designed for a sampled loop of period dt (pure core).
 
     e = q - q_des,  I = integral of e dt (frozen on saturated joints, clamped to +-integral_limit)
-    alpha = qd_des - 2 lam e - lam^2 I               (surface: e'' + 2 lam e' + lam^2 e = 0 on z = 0),
+    alpha = qd_des - 2 lam e - lam^2 I
+            (surface: e'' + 2 lam e' + lam^2 e = 0 on z = 0),
             clipped to the joint velocity limits (then alpha_dot = 0 and I frozen on that joint)
     z = qd - alpha
     alpha_dot = qdd_des - 2 lam (qd - qd_des) - lam^2 e
@@ -89,8 +90,10 @@ def design_gains(
     per_period: float = REACHING_PER_PERIOD,
     loop_delay: float = 0.0,
 ) -> DiscreteGains:
-    """Gains by the design rule of this module for period dt [s], switching amplitude k [rad/s^2]
-    and a loop delay [s] to tolerate (0: none, the period alone sets the bandwidth).
+    """Return the gains of this module's design rule for period dt [s].
+
+    For switching amplitude k [rad/s^2] and a loop delay [s] to tolerate (0: none, the period
+    alone sets the bandwidth).
     """
     if not dt > 0.0:
         raise ValueError(f'dt: must be > 0 s, got {dt}')
@@ -109,9 +112,9 @@ def design_gains(
 
 
 def inertia_ratio(d_diag: np.ndarray, friction: np.ndarray, dt: float) -> np.ndarray:
-    """x / (1 - exp(-x)) with x = B_i dt / D_ii.
+    """Return x / (1 - exp(-x)) with x = B_i dt / D_ii.
 
-    sampled-data over continuous inertia (1 where B_i = 0).
+    The sampled-data over the continuous inertia (1 where B_i = 0).
     """
     x = friction * dt / d_diag
     with np.errstate(invalid='ignore', divide='ignore'):
@@ -119,7 +122,10 @@ def inertia_ratio(d_diag: np.ndarray, friction: np.ndarray, dt: float) -> np.nda
 
 
 def sampled_inertia(d: np.ndarray, friction: np.ndarray, dt: float) -> np.ndarray:
-    """D with each D_ii replaced by B_i dt / (1 - exp(-B_i dt / D_ii)) [kg m^2] (ZOH, see module doc)."""
+    """Return D with each D_ii replaced by B_i dt / (1 - exp(-B_i dt / D_ii)) [kg m^2].
+
+    The zero-order-hold inertia, see the module doc.
+    """
     ds = d.copy()
     idx = np.diag_indices_from(ds)
     ds[idx] = d[idx] * inertia_ratio(d[idx], friction, dt)
@@ -160,8 +166,10 @@ class DiscreteSMC:
         self._before_last = (self.integral, self._saturated)
 
     def revise(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
-        """The last update again, from the state the law had before it, with a new desired trajectory
-        (a setpoint that arrived after the command for this sample went out) [N m].
+        """Redo the last update with a new desired trajectory [N m].
+
+        From the state the law had before it: for a setpoint that arrived after the command for
+        this sample went out.
         """
         self.integral, self._saturated = self._before_last
         return self.update(q, qd, q_des, qd_des, qdd_des, period)

@@ -44,7 +44,7 @@ def saturate(tau: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def as_diagonal(name: str, value, n: int = 6) -> np.ndarray:
-    """A scalar or n-vector of positive gains as a float n-vector, or ValueError naming it."""
+    """Return a scalar or n-vector of positive gains as a float n-vector, or ValueError naming it."""
     arr = (
         np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
         if np.ndim(value) == 0
@@ -82,7 +82,7 @@ def make_law(
     effort_limit=None,
     loop_delay: float = 0.0,
 ) -> 'ThesisSMC | DiscreteSMC':
-    """The law the smc_controller node builds from its parameters ('thesis' or 'discrete').
+    """Build the law the smc_controller node uses from its parameters ('thesis' or 'discrete').
 
     Both laws import this module (ControlInfo, saturate), so they are imported here, on use.
     """

@@ -121,7 +121,7 @@ def run_continuous(
     disturbance=None,
     max_step: float = 0.05,
 ) -> Run:
-    """The law in continuous time on the Radau reference, sampled every sample_period [s]."""
+    """Run the law in continuous time on the Radau reference, sampled every sample_period [s]."""
 
     def controller(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return law.update(q, qd, *desired(t))
@@ -154,8 +154,10 @@ def run_continuous(
 
 
 def metrics(run: Run) -> dict:
-    """Per-joint RMS and max tracking error [rad], peak |tau| [N m], torque total variation per second
-    [N m/s] (sum of |tau_k+1 - tau_k| over the run / its duration), and the saturated-sample count.
+    """Return per-joint RMS and max tracking error [rad], peak |tau| [N m], torque variation.
+
+    The torque total variation per second [N m/s] is the sum of |tau_k+1 - tau_k| over the run
+    divided by its duration; also the saturated-sample count.
     """
     err = run.q - run.q_des
     duration = float(run.t[-1] - run.t[0]) if len(run.t) > 1 else 0.0

@@ -31,7 +31,7 @@ TRAJECTORY = 'trajectory'
 
 @dataclass(frozen=True)
 class Point:
-    """One point as received: positions and optional velocities/accelerations, time_from_start [s]."""
+    """One point as received: positions, optional velocities/accelerations, time_from_start [s]."""
 
     positions: Sequence[float]
     velocities: Sequence[float]
@@ -61,8 +61,10 @@ class SetpointTracker:
         timeout: float,
         recapture: float = 0.05,
     ) -> None:
-        """Position limits [rad], velocity limits [rad/s] per joint and one acceleration bound
-        [rad/s^2]: a point beyond any of them is refused.
+        """Set the limits: a point beyond any of them is refused.
+
+        Position limits [rad], velocity limits [rad/s] per joint and one acceleration bound
+        [rad/s^2].
         """
         self.joint_names = tuple(joint_names)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)

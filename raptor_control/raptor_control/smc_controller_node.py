@@ -322,7 +322,7 @@ class SmcController(Node):
         self.get_logger().info(f'parameters changed: {sorted(names)}')
 
     def _set_fault(self, fault: str) -> None:
-        """A new fault, or its end, is published at once (also within the diagnostics' rate limit)."""
+        """Publish a new fault, or its end, at once (also within the diagnostics' rate limit)."""
         if fault and fault != self.fault:
             self.get_logger().error(fault)
             self.fault = fault

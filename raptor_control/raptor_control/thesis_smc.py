@@ -80,9 +80,9 @@ class ThesisSMC:
         """Nothing to forget: the law is static (for the same interface as DiscreteSMC)."""
 
     def revise(self, q, qd, q_des, qd_des, qdd_des, period: float | None = None) -> np.ndarray:
-        """Return the last update with a new desired trajectory.
+        """Revise the last update with a new desired trajectory.
 
-        The law is static, so an update [N m].
+        The law is static, so this is an update [N m].
         """
         return self.update(q, qd, q_des, qd_des, qdd_des)
 

@@ -69,8 +69,10 @@ def plot_run(run: Run, title: str, path_stem: Path) -> list[Path]:
 
 
 def ideal_torque(truth: RaptorModel, desired, t_end: float) -> dict:
-    """Peak and total variation per second of the command that tracks `desired` exactly,
-    (inverse dynamics - disturbance) / K at 1 kHz: the floor under any law's torque TV.
+    """Return the peak and total variation per second of the command that tracks exactly.
+
+    The command that tracks `desired` exactly is (inverse dynamics - disturbance) / K at 1 kHz:
+    the floor under any law's torque TV.
     """
     t = np.arange(int(round(t_end / PLANT_DT)) + 1) * PLANT_DT
     tau = np.array(

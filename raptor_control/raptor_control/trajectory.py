@@ -25,7 +25,10 @@ class MinimumJerkMove:
         object.__setattr__(self, 'q1', np.asarray(self.q1, dtype=float))
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q_des [rad], qd_des [rad/s], qdd_des [rad/s^2]) at time(s) t [s]; shape (6,) or (N, 6)."""
+        """Return (q_des [rad], qd_des [rad/s], qdd_des [rad/s^2]) at time(s) t [s].
+
+        Each of shape (6,) or (N, 6).
+        """
         s = np.clip(np.asarray(t, dtype=float) / self.duration, 0.0, 1.0)[..., None]
         dq = self.q1 - self.q0
         pos = 10 * s**3 - 15 * s**4 + 6 * s**5

@@ -1,4 +1,4 @@
-"""DiscreteSMC on the hydraulic valves (tracking scenario's hydraulic runs): what the valves cost."""
+"""DiscreteSMC on the hydraulic valves (the tracking scenario's hydraulic runs): their cost."""
 
 import numpy as np
 import pytest

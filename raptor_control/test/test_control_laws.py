@@ -1,4 +1,7 @@
-"""ThesisSMC and DiscreteSMC on the thesis' qinit -> qfinal move (K = 0.8, 0.1 sin t disturbance)."""
+"""ThesisSMC and DiscreteSMC on the thesis' qinit -> qfinal move.
+
+K = 0.8, 0.1 sin t disturbance.
+"""
 
 import numpy as np
 import pytest

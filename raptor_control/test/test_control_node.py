@@ -31,12 +31,15 @@ ARM_JOINTS = load_config().joints.names
 
 
 def arm_positions(msg) -> np.ndarray:
-    """The six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    """Return the six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
     return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 
 class Probe:
-    """Records joint_states, effort_cmd and the controller's diagnostics with probe-clock arrival times."""
+    """Records joint_states, effort_cmd and the controller's diagnostics with arrival times.
+
+    Arrival times on the probe's clock.
+    """
 
     def __init__(self, ros, ns='/raptor'):
         self.ros, self.ns = ros, ns

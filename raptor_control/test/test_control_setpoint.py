@@ -38,8 +38,10 @@ def test_one_point_reordered_valid_until_receipt_plus_timeout():
 
 @pytest.mark.parametrize('stamp,time_from_start', [(0.0, 0.01), (99.99, 0.0)])
 def test_one_point_in_either_form_is_the_desired_state_from_receipt(stamp, time_from_start):
-    """dls_ik's form (stamp zero: start on receipt, reached one IK period later, as a
-    joint_trajectory_controller accepts it) and the stamped form with time_from_start zero.
+    """Check dls_ik's form and the stamped form with time_from_start zero.
+
+    dls_ik's form: stamp zero, start on receipt, reached one IK period later, as a
+    joint_trajectory_controller accepts it.
     """
     tr = tracker(0.5)
     pos, vel = np.full(6, 0.2), np.full(6, 0.1)

@@ -1,1 +1,1 @@
-"""Kraft Raptor arm parameters (single YAML source of truth), generated URDF, and the robot_description publisher."""
+"""Kraft Raptor arm parameters (one YAML source), generated URDF, robot_description publisher."""

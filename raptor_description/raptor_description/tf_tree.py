@@ -32,7 +32,7 @@ class FrameTransform:
 
 
 def quaternion(r: np.ndarray) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a 3x3 rotation matrix (w >= 0)."""
+    """Return the unit quaternion (x, y, z, w) of a 3x3 rotation matrix (w >= 0)."""
     m = r
     trace = m[0, 0] + m[1, 1] + m[2, 2]
     if trace > 0.0:

@@ -1,4 +1,4 @@
-"""The transform tree: link transforms compose to the DH chain; joint order by name; the rate gate."""
+"""The transform tree: link transforms compose to the DH chain; joint order by name; rate gate."""
 
 import numpy as np
 import pytest

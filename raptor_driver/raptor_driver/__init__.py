@@ -1,1 +1,4 @@
-"""RS-485 frame protocol, Bi-Phase Mark line code, serial transport, driver, arm emulator and sniffer nodes."""
+"""RS-485 frame protocol, Bi-Phase Mark line code, serial transport, driver, emulator, sniffer.
+
+The driver, arm emulator and sniffer are nodes.
+"""

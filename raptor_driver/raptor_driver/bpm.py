@@ -184,7 +184,7 @@ class BpmLine:
     stats: LineStats = field(default_factory=LineStats)
 
     def transmit(self, data: bytes) -> bytes:
-        """What the far end's UART delivers for `data` sent as one burst."""
+        """Return what the far end's UART delivers for `data` sent as one burst."""
         if not data:
             return b''
         levels = bpm_encode(bytes_to_bits(data, self.uart))

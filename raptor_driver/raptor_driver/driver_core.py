@@ -87,9 +87,11 @@ def read_setpoint(
     names: Sequence[str],
     points: Sequence[tuple[Sequence[float], Sequence[float]]],
 ) -> tuple[Setpoint | None, str | None]:
-    """((positions [rad], velocities [rad/s] or None if the point has none), None) of a one-point
-    joint_setpoint given as [(positions, velocities)], picked by name (other joints ignored), or
-    (None, reason): not exactly one point, names and values that do not match, a joint missing.
+    """Read a one-point joint_setpoint given as [(positions, velocities)], picked by name.
+
+    Return ((positions [rad], velocities [rad/s] or None if the point has none), None), other
+    joints ignored, or (None, reason): not exactly one point, names and values that do not match,
+    a joint missing.
     """
     if len(points) != 1:
         return None, f'expected 1 trajectory point, got {len(points)}'
@@ -189,9 +191,10 @@ class DriverCore:
     def set_setpoint(
         self, position: Sequence[float], now: float, velocity: Sequence[float] | None = None
     ) -> str | None:
-        """Store a new position setpoint [rad] with its joint speeds [rad/s] (feed-forward; None = 0), for
-        position mode; returns the reason if refused (then nothing is stored; `refuse_setpoint` counts
-        refusals found before this call).
+        """Store a new position setpoint [rad] for position mode; return the reason if refused.
+
+        With its joint speeds [rad/s] (feed-forward; None = 0). When refused, nothing is stored;
+        `refuse_setpoint` counts refusals found before this call.
         """
         reason = self._setpoint_problem(position) or self._velocity_problem(velocity)
         if reason:
@@ -216,7 +219,7 @@ class DriverCore:
         return None
 
     def refuse_setpoint(self, reason: str) -> str:
-        """Count a refused setpoint (e.g. a message the node could not read); returns the reason."""
+        """Count a refused setpoint (e.g. a message the node could not read); return the reason."""
         self.counters.setpoints_refused += 1
         self.counters.last_refusal = reason
         return reason
@@ -234,7 +237,7 @@ class DriverCore:
         return None
 
     def set_effort_limit(self, limit: Sequence[float]) -> None:
-        """New effort limits [N m] (a stored command outside them is dropped)."""
+        """Set new effort limits [N m] (a stored command outside them is dropped)."""
         self.config = replace(self.config, effort_limit=tuple(limit))
         if self._effort is not None and self._effort_problem(self._effort):
             self._effort = None
@@ -275,7 +278,10 @@ class DriverCore:
         return self.codec.encode('heartbeat', {'arm_state': state}, seq, self._addr['arm'])
 
     def _position_frame(self, now: float, seq: int) -> bytes:
-        """The fresh setpoint, or (stale or none since arming) the position measured when it went stale."""
+        """Return the frame of the fresh setpoint, or else of the position measured when it went stale.
+
+        The measured position also serves when there was no setpoint since arming.
+        """
         if self._setpoint is not None and now - self._setpoint_t <= self.config.command_timeout:
             self._hold = None
             self.counters.position_commands_sent += 1
@@ -324,7 +330,10 @@ class DriverCore:
         return out
 
     def update(self, now: float) -> list[str]:
-        """Advance timers; returns events since the last call ('link up', 'link lost', 'link recovered')."""
+        """Advance timers; return events since the last call ('link up', 'link lost', ...).
+
+        The events: 'link up', 'link lost', 'link recovered'.
+        """
         if self.schedule.check(now):
             self._accept(self.decoder.drop_partial(), now)
         events, self._events = self._events, []

@@ -77,9 +77,9 @@ class PollSchedule:
         return self._seq
 
     def response(self, now: float, seq: int) -> bool:
-        """Return a response was read.
+        """Record that a response was read.
 
-        True if it answers the outstanding request (see the module doc).
+        Return True if it answers the outstanding request (see the module doc).
         """
         if self.state is not PollState.WAITING or seq != self.outstanding:
             self.check(now)

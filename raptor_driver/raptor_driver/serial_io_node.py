@@ -17,8 +17,9 @@ from raptor_driver.transport import PortOpenError, SerialTransport
 def run_serial_io_node(
     factory: Callable[[], 'SerialIoNode'], args: list[str] | None = None
 ) -> None:
-    """`run_node` on rclpy's SingleThreadedExecutor, the one the I/O thread was tuned beside
-    (docs/live_graph.md, "hil.sh on this machine"). A port that does not open is one line on
+    """Run `run_node` on rclpy's SingleThreadedExecutor, the one the I/O thread was tuned beside.
+
+    See docs/live_graph.md, "hil.sh on this machine". A port that does not open is one line on
     stderr and exit code 1.
     """
     try:

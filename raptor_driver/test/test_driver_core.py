@@ -18,7 +18,10 @@ def _answer(core, frame, q=(0.1,) * 6, flags=('brakes_on',)):
 
 
 def _cycle(core, t, answer=True, **kw):
-    """Run one poll cycle from t; returns (sent frame, telemetry list); events in core.events_seen."""
+    """Run one poll cycle from t; return (sent frame, telemetry list).
+
+    Events go to core.events_seen.
+    """
     frame = core.poll(t)
     assert frame is not None
     tel = core.receive(_answer(core, frame, **kw), t + 0.002) if answer else []

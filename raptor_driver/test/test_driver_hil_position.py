@@ -1,8 +1,8 @@
-"""rs485_driver (command_mode position) + arm_emulator over the link simulator (BPM line, BER 1e-4).
+"""rs485_driver (command_mode position) + arm_emulator over the link simulator (BPM, BER 1e-4).
 
-The arm follows a joint_setpoint stream through the link and its own hydraulic servo; a stale stream
-holds it; no motion while disarmed and after a link loss until re-armed; malformed setpoints are
-refused, counted on /diagnostics and never reach the arm.
+The arm follows a joint_setpoint stream through the link and its own hydraulic servo; a stale
+stream holds it; no motion while disarmed and after a link loss until re-armed; malformed
+setpoints are refused, counted on /diagnostics and never reach the arm.
 """
 
 import json

@@ -1,1 +1,1 @@
-"""Pinocchio rigid-body model of the Raptor arm, underwater effects, fixed-step plant and the sim_plant node."""
+"""Pinocchio model of the Raptor arm, underwater effects, fixed-step plant, the sim_plant node."""

@@ -47,7 +47,9 @@ from raptor_dynamics.plant import FixedStepPlant
 
 @dataclass(frozen=True)
 class HydraulicParams:
-    """Per joint: relief_torque [N m], max_speed [rad/s], dead_band [fraction of full command],
+    """Per joint relief torque, max speed, dead band and servo gain; the spool time constant.
+
+    Per joint: relief_torque [N m], max_speed [rad/s], dead_band [fraction of full command],
     servo_gain [valve command per rad]; spool_time_constant [s] (all valves).
     """
 
@@ -147,7 +149,10 @@ def valve_aware_config(cfg: ArmConfig, params: HydraulicParams) -> ArmConfig:
 
 
 def hydraulics_file_problem(value: str) -> str | None:
-    """The reason a node's `hydraulics_file` parameter is refused, or None ('' = the packaged file)."""
+    """Return why a node's `hydraulics_file` parameter is refused, or None.
+
+    '' is the packaged file.
+    """
     if not value:
         return None
     try:
@@ -269,8 +274,9 @@ class HydraulicPlant:
         return self._applied.copy()
 
     def release(self) -> None:
-        """Take the valves off the plant (its damping back to the friction alone, spools centred), so that
-        the same FixedStepPlant can be driven as a torque source.
+        """Take the valves off the plant, so that the same FixedStepPlant can be driven as torque source.
+
+        Its damping goes back to the friction alone, the spools are centred.
         """
         self.plant.set_actuator_damping(np.zeros(N))
         self._damping = np.zeros(N)
@@ -302,8 +308,10 @@ class HydraulicPlant:
         return n
 
     def advance_position(self, q_set, duration: float, qd_set=None) -> int:
-        """Position mode: the arm's servo tracks q_set [rad] (speed feed-forward qd_set [rad/s], default 0)
-        at every plant step for round(duration / dt) steps; returns the number of steps.
+        """Position mode: run round(duration / dt) plant steps; return the number of steps.
+
+        At every step the arm's servo tracks q_set [rad] (speed feed-forward qd_set [rad/s],
+        default 0).
         """
         q_set = as_vector('q_set', q_set)
         ff = np.zeros(N) if qd_set is None else as_vector('qd_set', qd_set) / self.params.max_speed

@@ -10,7 +10,8 @@ columns), then the viscous B_j and the Coulomb Fc_j of each joint:
 answered (t_k) to the next one (t_k+1): the plant, the emulator and the RS-485 arm all apply a
 zero-order hold. Written over that interval, the dynamics need no acceleration:
 
-    tau_k = [D qd]_k^k+1 / h + mean over [t_k, t_k+1] of (G - dT/dq) + B (q_k+1 - q_k) / h + mean Fc tanh(qd/v_c)
+    tau_k = [D qd]_k^k+1 / h + mean over [t_k, t_k+1] of (G - dT/dq) + B (q_k+1 - q_k) / h
+            + mean Fc tanh(qd/v_c)
 
 D qd and G - dT/dq = G - (Ddot qd - C qd) are linear in pi (regressors of Pinocchio with and
 without gravity, Ddot qd by a central difference along qd); the means are trapezoids. The
@@ -29,9 +30,9 @@ rows divided by its residual standard deviation (Gautier & Poignet); the covaria
 gives the standard deviations. The **physically consistent** model (`consistent_fit`) is the
 nearest one, in the metric of the weighted data, whose links have positive-definite
 pseudo-inertias (mass > 0, inertia positive definite with the triangle inequalities) and whose
-friction is >= 0: each link is parameterised by its log-Cholesky factor (Rucker & Wensing 2022),
-solved with scipy.optimize.least_squares, with a small pull towards the nominal model in the
-directions the data cannot see.
+friction is >= 0: each link is parameterised by its log-Cholesky factor (Rucker & Wensing
+2022), solved with scipy.optimize.least_squares, with a small pull towards the nominal model in
+the directions the data cannot see.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ class IdentificationError(ValueError):
 
 
 def standard_parameters(model: RaptorModel) -> np.ndarray:
-    """pi (72) of a model: its 60 inertial parameters, viscous B, Coulomb Fc."""
+    """Return pi (72) of a model: its 60 inertial parameters, viscous B, Coulomb Fc."""
     return np.concatenate(
         [model.dynamic_parameters(), model.viscous_friction, model.coulomb_friction]
     )
@@ -104,8 +105,10 @@ class Regressors:
         return g - (d_dot - c_qd)
 
     def interval_rows(self, q, qd, t) -> np.ndarray:
-        """(n, 6, 72) rows of the interval equation (module doc) for states q, qd [n+1, 6] at times t [n+1]:
-        rows[k] @ pi = the torque held over [t_k, t_k+1].
+        """Return the (n, 6, 72) rows of the interval equation (module doc).
+
+        For states q, qd [n+1, 6] at times t [n+1]: rows[k] @ pi = the torque held over
+        [t_k, t_k+1].
         """
         q, qd, t = np.asarray(q, float), np.asarray(qd, float), np.asarray(t, float)
         n = len(t) - 1
@@ -133,7 +136,10 @@ class BaseParameters:
         return len(self.independent)
 
     def names(self, tol: float = 1e-9) -> list[str]:
-        """Each base parameter as its combination of standard parameters, e.g. 'Izz1 + Iyy2 + 0.44 m3'."""
+        """Return each base parameter as its combination of standard parameters.
+
+        E.g. 'Izz1 + Iyy2 + 0.44 m3'.
+        """
         out = []
         for row in self.E:
             terms = []
@@ -146,7 +152,10 @@ class BaseParameters:
 
 
 def random_states(model: RaptorModel, n: int, seed: int = 0):
-    """n random (q, qd, qdd) within the position limits, velocities within +-limit, qdd in +-2 rad/s^2."""
+    """Return n random (q, qd, qdd) within the limits.
+
+    q within the position limits, qd within +-limit, qdd in +-2 rad/s^2.
+    """
     rng = np.random.default_rng(seed)
     for _ in range(n):
         yield (
@@ -159,7 +168,7 @@ def random_states(model: RaptorModel, n: int, seed: int = 0):
 def base_parameters(
     model: RaptorModel, samples: int = 300, seed: int = 0, rtol: float = 1e-8
 ) -> BaseParameters:
-    """The base parameters of the arm (with viscous and Coulomb friction) by QR with column pivoting."""
+    """Return the arm's base parameters (viscous and Coulomb friction included), by pivoted QR."""
     reg = Regressors(model)
     w = np.vstack([reg.torque(q, qd, qdd) for q, qd, qdd in random_states(model, samples, seed)])
     # Scale the columns so that the rank decision does not depend on units.
@@ -199,7 +208,7 @@ class Fit:
 
     @property
     def relative_std(self) -> np.ndarray:
-        """std / |beta| (inf where beta is 0)."""
+        """Return std / |beta| (inf where beta is 0)."""
         with np.errstate(divide='ignore', invalid='ignore'):
             return np.where(self.beta != 0.0, self.std / np.abs(self.beta), np.inf)
 
@@ -223,9 +232,11 @@ def fit_base(
     max_condition: float = 1e4,
     keep: np.ndarray | None = None,
 ) -> Fit:
-    """WLS of the base parameters on rows [n, 6, 72] and torques [n, 6] (only the equations where
-    `keep` [n, 6] is true); IdentificationError when the data cannot determine them (fewer
-    equations than 4 per parameter, or condition above max_condition).
+    """Fit the base parameters by WLS on rows [n, 6, 72] and torques [n, 6].
+
+    Only the equations where `keep` [n, 6] is true are used; IdentificationError when the data
+    cannot determine them (fewer equations than 4 per parameter, or condition above
+    max_condition).
     """
     n = rows.shape[0]
     r = base.count
@@ -285,7 +296,10 @@ def fit_base(
 
 
 def pseudo_inertia(p10: np.ndarray) -> np.ndarray:
-    """4x4 pseudo-inertia J = [[Sigma, h], [h^T, m]] of Pinocchio's 10 parameters (about the frame origin)."""
+    """Return the 4x4 pseudo-inertia J = [[Sigma, h], [h^T, m]] of Pinocchio's 10 parameters.
+
+    About the frame origin.
+    """
     m, h = p10[0], p10[1:4]
     xx, xy, yy, xz, yz, zz = p10[4:]
     inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
@@ -329,7 +343,7 @@ def log_cholesky_to_params(theta: np.ndarray) -> np.ndarray:
 
 
 def params_to_log_cholesky(p10: np.ndarray) -> np.ndarray:
-    """Inverse of `log_cholesky_to_params` for a physically consistent link (J positive definite)."""
+    """Invert `log_cholesky_to_params` for a physically consistent link (J positive definite)."""
     j = pseudo_inertia(p10)
     rev = np.eye(4)[::-1]
     lower = np.linalg.cholesky(rev @ j @ rev)
@@ -372,7 +386,10 @@ def _link_scales(prior: np.ndarray) -> np.ndarray:
 
 
 def project_consistent(pi: np.ndarray, eps: float = 1e-6) -> np.ndarray:
-    """pi with each link's pseudo-inertia eigenvalues raised to at least eps x its largest, friction >= 0."""
+    """Return pi projected onto physically consistent links and friction >= 0.
+
+    Each link's pseudo-inertia eigenvalues are raised to at least eps x its largest.
+    """
     out = pi.copy()
     for i in range(N):
         sl = slice(N_LINK * i, N_LINK * (i + 1))
@@ -386,13 +403,14 @@ def project_consistent(pi: np.ndarray, eps: float = 1e-6) -> np.ndarray:
 def consistent_fit(
     fit: Fit, prior: np.ndarray, prior_weight: float = 1e-4
 ) -> tuple[np.ndarray, dict]:
-    """Physically consistent standard parameters pi (72) nearest to the WLS estimate in the metric
-    of the weighted data, ||R (E pi - beta)||, plus a pull towards `prior` (the nominal model,
-    consistent) that fixes what the data do not see: its curvature is prior_weight times the
-    weakest direction the data do see, so it moves identified combinations by ~prior_weight of
-    their uncertainty at most. First the linear least-squares solution of that cost; when some
-    link is not physically consistent, the constrained fit over log-Cholesky factors from its
-    projection. Returns pi and a summary.
+    """Return the consistent standard parameters pi (72) nearest to the WLS estimate, and a summary.
+
+    Nearest in the metric of the weighted data, ||R (E pi - beta)||, plus a pull towards `prior`
+    (the nominal model, consistent) that fixes what the data do not see: its curvature is
+    prior_weight times the weakest direction the data do see, so it moves identified combinations
+    by ~prior_weight of their uncertainty at most. First the linear least-squares solution of that
+    cost; when some link is not physically consistent, the constrained fit over log-Cholesky
+    factors from its projection.
     """
     e, r_mat, beta = fit.base.E, fit.chol, fit.beta
     scale = _link_scales(prior)
@@ -462,7 +480,10 @@ def consistent_fit(
 
 
 def overlay_from_parameters(model: RaptorModel, pi: np.ndarray) -> ModelOverlay:
-    """The overlay (URDF conventions) of consistent standard parameters pi for the links/joints of `model`."""
+    """Return the overlay (URDF conventions) of consistent standard parameters pi.
+
+    For the links and joints of `model`.
+    """
     links = {}
     for i, link in enumerate(model.cfg.links):
         inertia = pin.Inertia.FromDynamicParameters(
@@ -528,7 +549,7 @@ class Identification:
         return lines
 
     def overlay_with_report(self, source: str = '') -> ModelOverlay:
-        """The overlay plus its base parameters (value, std) and a summary of the identification."""
+        """Return the overlay plus its base parameters (value, std) and the identification's summary."""
         f = self.fit
         extra = {
             'base_parameters': [
@@ -583,11 +604,12 @@ def identify(
     prior_weight: float = 1e-4,
     min_speed: float = MIN_SPEED,
 ) -> Identification:
-    """Identify from states (t [S], q, qd [S, 6]) and the torque held over each interval (tau [S-1, 6];
-    `usable` [S-1] marks the intervals with a known torque). The last `validation` fraction of the
-    intervals (by time) is held out. A joint's equations where it moves slower than `min_speed`
-    are not fitted (`MIN_SPEED`). The prior model gives the geometry and the prior of the
-    consistent fit.
+    """Identify from states (t [S], q, qd [S, 6]) and the torque held over each interval.
+
+    The torque is tau [S-1, 6]; `usable` [S-1] marks the intervals with a known torque. The last
+    `validation` fraction of the intervals (by time) is held out. A joint's equations where it
+    moves slower than `min_speed` are not fitted (`MIN_SPEED`). The prior model gives the geometry
+    and the prior of the consistent fit.
     """
     timings = {}
     started = time.monotonic()
@@ -684,8 +706,10 @@ def perturbed_overlay(
 def torque_shares(
     rows: np.ndarray, tau: np.ndarray, base: BaseParameters, beta: np.ndarray
 ) -> np.ndarray:
-    """Per base parameter, the largest over joints of RMS(its column x its value) / RMS(joint torque):
-    how much of some joint's torque the combination carries in these data.
+    """Return how much of some joint's torque each base parameter carries in these data.
+
+    Per base parameter, the largest over joints of RMS(its column x its value) / RMS(joint
+    torque).
     """
     a = rows[:, :, base.independent]
     rms_tau = np.maximum(np.sqrt(np.mean(tau**2, axis=0)), 1e-12)

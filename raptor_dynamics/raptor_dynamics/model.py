@@ -62,14 +62,18 @@ class RaptorModel:
 
     @classmethod
     def from_config(cls, cfg: ArmConfig, overlay=None) -> 'RaptorModel':
-        """The model of a given configuration, with an identified overlay applied (`overlay.py`:
-        a `ModelOverlay`, its YAML mapping or the path of an overlay file; None: none).
+        """Build the model of a given configuration, with an identified overlay applied.
+
+        The overlay (`overlay.py`): a `ModelOverlay`, its YAML mapping or the path of an overlay
+        file; None: none.
         """
         return cls(cfg, overlay)
 
     def dynamic_parameters(self) -> np.ndarray:
-        """The 60 inertial parameters, per link [m, m c, I about the joint frame origin
-        (xx, xy, yy, xz, yz, zz)] in Pinocchio's order (`computeJointTorqueRegressor` columns).
+        """Return the 60 inertial parameters in Pinocchio's order.
+
+        Per link [m, m c, I about the joint frame origin (xx, xy, yy, xz, yz, zz)], the
+        `computeJointTorqueRegressor` columns.
         """
         return np.concatenate(
             [self.model.inertias[i].toDynamicParameters() for i in range(1, N + 1)]
@@ -122,7 +126,7 @@ class RaptorModel:
         return float(pin.computeKineticEnergy(self.model, self.data, q, qd))
 
     def potential_energy(self, q) -> float:
-        """Potential energy P(q) [J] of gravity (and buoyancy underwater), zero at the base origin."""
+        """Return the potential energy P(q) [J] of gravity (and buoyancy underwater), 0 at the base."""
         q = as_vector('q', q)
         if self.hydro is not None:
             return self.hydro.potential_energy(q)

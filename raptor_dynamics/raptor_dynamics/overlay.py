@@ -142,8 +142,10 @@ def _nums(v: Any, key: str, n: int) -> tuple[float, ...]:
 
 
 def check_inertial(li: LinkInertial, key: str) -> None:
-    """ConfigError unless mass > 0 and the inertia about the com is positive definite with the
-    triangle inequalities (a physically realisable rigid body).
+    """Raise ConfigError unless the link is a physically realisable rigid body.
+
+    That is: mass > 0 and the inertia about the com positive definite with the triangle
+    inequalities.
     """
     if li.mass <= 0.0:
         raise ConfigError(f'{key}.mass: must be > 0, got {li.mass}')
@@ -235,7 +237,7 @@ def write_overlay(overlay: ModelOverlay, path: str | Path, header: str = '') -> 
 
 
 def overlay_of_model(model) -> ModelOverlay:
-    """The overlay that reproduces a RaptorModel's inertials and friction (every link and joint)."""
+    """Return the overlay that reproduces a RaptorModel's inertials and friction (all of them)."""
     links = {
         link.name: LinkInertial.from_pinocchio(model.model.inertias[i + 1])
         for i, link in enumerate(model.cfg.links)
@@ -248,7 +250,10 @@ def overlay_of_model(model) -> ModelOverlay:
 
 
 def is_overlay_file(path: str | Path) -> bool:
-    """True when the YAML at `path` is an overlay (links as a mapping), False for a full arm YAML."""
+    """Return True when the YAML at `path` is an overlay (links as a mapping).
+
+    False for a full arm YAML.
+    """
     with open(path, encoding='utf-8') as f:
         raw = yaml.safe_load(f)
     return isinstance(raw, Mapping) and not isinstance(raw.get('links'), list)
@@ -281,7 +286,7 @@ def load_model(model_file: str | Path | None = '', cfg: ArmConfig | None = None)
 
 
 def model_file_problem(value: str) -> str | None:
-    """The reason a node's `model_file` parameter is refused, or None (for ParamSpec.check)."""
+    """Return why a node's `model_file` parameter is refused, or None (for ParamSpec.check)."""
     if not value:
         return None
     try:

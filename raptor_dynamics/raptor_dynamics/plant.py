@@ -120,8 +120,10 @@ class FixedStepPlant:
         return self._applied.copy()
 
     def set_actuator_damping(self, damping) -> None:
-        """Viscous damping [N m s/rad] per joint added to the friction from the next step on, treated
-        implicitly like it (an actuator's own speed-dependent loss, e.g. a valve's flow-pressure slope).
+        """Add viscous damping [N m s/rad] per joint to the friction from the next step on.
+
+        Treated implicitly like it (an actuator's own speed-dependent loss, e.g. a valve's
+        flow-pressure slope).
         """
         self._b = self.model.viscous_friction + as_vector('damping', damping)
         self._bdf.armature = self._bdf_armature + self._c * self._b
@@ -164,7 +166,7 @@ class FixedStepPlant:
         self._t = self._t0 + self._steps * self.dt
 
     def _step_coulomb(self, tau: np.ndarray, x: np.ndarray, xp: np.ndarray | None) -> None:
-        """The step with Coulomb friction linearised at v_n (module doc); same scheme otherwise."""
+        """Take the step with Coulomb friction linearised at v_n (module doc); same scheme otherwise."""
         v_n = x[N:]
         th = np.tanh(v_n / COULOMB_VELOCITY)
         f0 = self._fc * th

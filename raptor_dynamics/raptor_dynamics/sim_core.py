@@ -19,8 +19,10 @@ SANITY_FACTOR = 10.0
 
 
 def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | None]:
-    """(tau [N m] saturated at +-limit per joint, None) for six finite values within SANITY_FACTOR
-    times the limit, else (None, 'wrong_length' | 'non_finite' | 'absurd').
+    """Check an effort command: (tau [N m] saturated at +-limit per joint, None), or (None, why).
+
+    Accepted: six finite values within SANITY_FACTOR times the limit; else the reason is
+    'wrong_length' | 'non_finite' | 'absurd'.
     """
     arr = np.asarray(values, dtype=float).ravel()
     if arr.shape != (N,):
@@ -33,8 +35,9 @@ def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | No
 
 
 def check_gripper(value: float) -> tuple[float | None, str | None]:
-    """(command, None) for a finite gripper_cmd in [-1, 1] (-1 close, +1 open), else
-    (None, 'non_finite' | 'out_of_range').
+    """Check a gripper_cmd: (command, None) for a finite value in [-1, 1], else (None, why).
+
+    -1 closes, +1 opens; the reason is 'non_finite' | 'out_of_range'.
     """
     u = float(value)
     if not math.isfinite(u):

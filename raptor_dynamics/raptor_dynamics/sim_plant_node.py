@@ -9,12 +9,14 @@
   the first command (once `lockstep_wait_for_subscribers` subscriptions are matched),
   then every valid command advances exactly `control_period`
   and publishes `/clock` and `joint_states` (stamp = new sim time).
-Commands of the wrong length, with NaN/Inf or beyond 10 times the arm's effort limits are rejected,
-counted and never applied; commands beyond the limits are saturated at them and counted.
-The jaw: `gripper_cmd` (std_msgs/Float64, -1 close .. +1 open) drives a first-order rate model
-(raptor.yaml `jaw`) that stops at its limits; no valid gripper_cmd for `gripper_timeout` -> 0 (stop).
-NaN/Inf or a value outside [-1, 1] is rejected and counted. joint_states carries the jaw's
-opening [m] and speed [m/s] as the seventh entry (effort 0: no grip-force model).
+
+Commands of the wrong length, with NaN/Inf or beyond 10 times the arm's effort limits are
+rejected, counted and never applied; commands beyond the limits are saturated at them and
+counted. The jaw: `gripper_cmd` (std_msgs/Float64, -1 close .. +1 open) drives a first-order
+rate model (raptor.yaml `jaw`) that stops at its limits; no valid gripper_cmd for
+`gripper_timeout` -> 0 (stop). NaN/Inf or a value outside [-1, 1] is rejected and counted.
+joint_states carries the jaw's opening [m] and speed [m/s] as the seventh entry (effort 0: no
+grip-force model).
 """
 
 from __future__ import annotations

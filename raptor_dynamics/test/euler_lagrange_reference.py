@@ -43,14 +43,14 @@ class EulerLagrangeModel:
         return np.diag(diag[link.long_axis])
 
     def frames(self, q: np.ndarray) -> list[np.ndarray]:
-        """Steps 1-2: T_0^0 .. T_0^6 from A_i (q may be complex for complex-step derivatives)."""
+        """Return T_0^0 .. T_0^6 from A_i (steps 1-2; q may be complex for complex-step derivatives)."""
         t = [np.eye(4, dtype=complex)]
         for link, qi in zip(self.cfg.links, q):
             t.append(t[-1] @ dh_transform(link.dh, qi))
         return t
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Steps 3-11: D(q) = sum_i m_i Jv_i^T Jv_i + Jw_i^T R_i I_i R_i^T Jw_i."""
+        """Return D(q) = sum_i m_i Jv_i^T Jv_i + Jw_i^T R_i I_i R_i^T Jw_i (steps 3-11)."""
         t = self.frames(np.asarray(q, dtype=complex))
         o = [ti[:3, 3] for ti in t]  # step 3: origins o_0..o_6
         z = [ti[:3, 2] for ti in t]  # step 4: z_0..z_6
@@ -77,7 +77,10 @@ class EulerLagrangeModel:
         return out
 
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Steps 12-13: c_ijk = 1/2 (dD_kj/dq_i + dD_ki/dq_j - dD_ij/dq_k), C_kj = sum_i c_ijk qd_i."""
+        """Return C (steps 12-13).
+
+        c_ijk = 1/2 (dD_kj/dq_i + dD_ki/dq_j - dD_ij/dq_k), C_kj = sum_i c_ijk qd_i.
+        """
         dd = self.mass_matrix_derivatives(q)  # dd[i, k, j] = dD_kj / dq_i
         # c[i, j, k] = 1/2 (dd[i, k, j] + dd[j, k, i] - dd[k, i, j])
         c = 0.5 * (

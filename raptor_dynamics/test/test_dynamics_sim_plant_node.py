@@ -169,7 +169,10 @@ def test_realtime_stale_action_brakes_at_start_up_and_after_a_stall(ros):
         started = time.time()  # plant stamps are this process's epoch (system clock) + plant time
 
         def this_run(since: float = started) -> list[JointState]:
-            """States of the current process stamped from `since` on (late deliveries of the previous one are older)."""
+            """Return the states of the current process stamped from `since` on.
+
+            Late deliveries of the previous one are older.
+            """
             return [m for _, m in probe.states if stamp_s(m) >= since]
 
         def spin_plant_time(since: float, seconds: float, what: str) -> JointState:
@@ -346,8 +349,11 @@ def test_bad_parameters_are_refused(ros):
 
 
 def test_jaw_opens_closes_stops_at_its_limits_and_when_the_command_goes_stale(ros):
-    """gripper_cmd +1 opens the jaw at its speed up to the upper limit, -1 closes it down to the lower;
-    commands stop -> the jaw stops within gripper_timeout; NaN and out-of-range commands never move it.
+    """Check the jaw: it opens, closes and stops at its limits, and when the command goes stale.
+
+    gripper_cmd +1 opens the jaw at its speed up to the upper limit, -1 closes it down to the
+    lower; commands stop -> the jaw stops within gripper_timeout; NaN and out-of-range commands
+    never move it.
     """
     jaw = load_config().jaw
     probe = Probe(ros)

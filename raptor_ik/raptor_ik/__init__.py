@@ -1,1 +1,1 @@
-"""Forward kinematics, Jacobians and inverse-kinematics solvers for rate teleoperation, and the dls_ik node."""
+"""Forward kinematics, Jacobians, inverse-kinematics solvers for rate teleop, the dls_ik node."""

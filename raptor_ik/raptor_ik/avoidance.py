@@ -1,11 +1,12 @@
-"""Collision-aware rate limiting: the last stage of `RateIK`, after the solver and the limits (pure core).
+"""Collision-aware rate limiting: the last stage of `RateIK`, after solver and limits (pure core).
 
 For every pair of `KeepOut` closer than the slow-down distance d_s (a link and a volume, or
 two non-adjacent links), with distance d, unit normal n from a to b and witness points p_a,
 p_b, the closing speed of the pair along its normal is linear in the joint rates:
 c = n^T (J_a(p_a) - J_b(p_b)) qd = A_k qd (J_b = 0 for a volume). Its bound
 
-    b_k = min(s(d) max(A_k qd, v_a), gamma max(d - m, 0) / dt),   s(d) = clip((d - m) / (d_s - m), 0, 1)
+    b_k = min(s(d) max(A_k qd, v_a), gamma max(d - m, 0) / dt),
+    s(d) = clip((d - m) / (d_s - m), 0, 1)
 
 falls linearly to zero at the margin m: a closing speed faster than v_a (`approach_speed`)
 is scaled by s(d) from the slow-down distance on, a slower one is capped at v_a s(d)
@@ -16,9 +17,9 @@ margin (gamma = `STEP_FRACTION`). The margin is taken `MARGIN_BUFFER` further ou
 inside it a commanded step must open the gap (b_k < 0, at most `RECOVERY_SPEED`), which
 undoes the second-order drift of a contact held for long. A pair that already overlaps
 (d <= 0: the arm started inside a volume, or a volume was placed around it) is held at its
-depth instead (b_k = 0, to first order): pushing every overlapping link out at once is often beyond the
-joint limits, and would freeze the arm, while holding the depth leaves the pilot every
-motion that does not go deeper, so the arm can be driven out. Motion away (c <= 0) and
+depth instead (b_k = 0, to first order): pushing every overlapping link out at once is often
+beyond the joint limits, and would freeze the arm, while holding the depth leaves the pilot
+every motion that does not go deeper, so the arm can be driven out. Motion away (c <= 0) and
 motion parallel to the obstacle (c = 0) satisfy every other bound and are left as they are.
 
 When a bound is violated, the rates are replaced by the nearest rates (in the metric
@@ -103,7 +104,7 @@ def approach_bounds(
 
 
 def project(A: np.ndarray, b: np.ndarray, qd: np.ndarray, winv: np.ndarray) -> np.ndarray | None:
-    """argmin (x - qd)^T W (x - qd) s.t. A x <= b, W^-1 = winv; None when the QP is not solved.
+    """Return argmin (x - qd)^T W (x - qd) s.t. A x <= b, W^-1 = winv; None when not solved.
 
     Active-set on the dual (x = qd - W^-1 A^T lambda, lambda >= 0): start with the violated
     rows, drop a row whose multiplier goes negative, add the most violated row. One row:
@@ -143,7 +144,7 @@ def project(A: np.ndarray, b: np.ndarray, qd: np.ndarray, winv: np.ndarray) -> n
 
 
 def scale_into(A: np.ndarray, b: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """k qd with the largest k in [0, 1] for which every closing row A_k k qd <= max(b_k, 0).
+    """Return k qd with the largest k in [0, 1] for which every closing row A_k k qd <= max(b_k, 0).
 
     Scaling never opens a gap, so a row with b_k < 0 is held (k = 0 when it closes).
     """
@@ -182,7 +183,10 @@ class KeepOutStage:
         approach_speed: float,
         recover: bool = True,
     ) -> tuple[np.ndarray | None, np.ndarray | None, Clearance]:
-        """A [m, nv], b [m] for the pairs within `slowdown` of q (None, None: no pair), and the step's Clearance."""
+        """Return A [m, nv], b [m] for the pairs within `slowdown` of q, and the step's Clearance.
+
+        (None, None) for A and b when there is no pair.
+        """
         query = self.keep_out.query(q, slowdown)
         clearance = Clearance(query.closest, len(query.near), False, query.pairs_read)
         if not query.near:

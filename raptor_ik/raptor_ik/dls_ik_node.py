@@ -1,24 +1,25 @@
 """dls_ik: commanded twists -> joint setpoints at a fixed rate (thin rclpy shell around `IKLoop`).
 
-Sub `twist_cmd` (geometry_msgs/TwistStamped, frame raptor_base, raptor_tool or `camera_frame` by
-header.frame_id, empty -> `default_frame`; a camera twist is rotated into raptor_base by
-`camera_pose`, `twist_frames`; the camera's pose is latched on /tf_static), `joint_states` (sensor_msgs/JointState).
-Pub `joint_setpoint` (trajectory_msgs/JointTrajectory, one point: positions,
-velocities, accelerations) every 1/`rate` s once the first joint_states has
-arrived, `/diagnostics` at most twice a second (and on a change of level). Service `~/resync` (std_srvs/Trigger).
-Keep-out (`keep_out_file`, `safety_margin`, `slowdown_distance`): the volumes latched on
-`keep_out_markers` (visualization_msgs/MarkerArray), the closest pair on `keep_out_clearance`
-(diagnostic_msgs/DiagnosticArray, every step within `slowdown_distance`, 10 Hz otherwise;
-`keep_out_msgs`); a bad file stops the node.
-A twist older than `twist_timeout` (receipt time, node clock) is stale: the rates
-ramp down and the arm holds. A twist that changes the command by more than `revise_twist`
-is applied at once: the current period's setpoint is recomputed and sent again (`IKLoop`).
-Joint jog: sub `joint_jog` (sensor_msgs/JointState: names and velocities [rad/s] of the joints to
-move, the others 0; `joint_jog.jog_rates` refuses and counts bad ones): while fresh (`twist_timeout`)
-and newer than the twist, the rates go through the same limits and keep-out stages (`RateIK.step_joints`).
-Yields to pose_mover (sub `pose_mover/state`, std_msgs/String; `PoseMoverGate`): while it waits
-for the arm to stop, twists are ignored (counted `twists_ignored_pose_mover`) and the rates ramp
-down; while it moves the arm, no setpoints are sent; afterwards the IK resyncs to joint_states.
+Sub `twist_cmd` (geometry_msgs/TwistStamped, frame raptor_base, raptor_tool or `camera_frame`
+by header.frame_id, empty -> `default_frame`; a camera twist is rotated into raptor_base by
+`camera_pose`, `twist_frames`; the camera's pose is latched on /tf_static), `joint_states`
+(sensor_msgs/JointState). Pub `joint_setpoint` (trajectory_msgs/JointTrajectory, one point:
+positions, velocities, accelerations) every 1/`rate` s once the first joint_states has
+arrived, `/diagnostics` at most twice a second (and on a change of level). Service `~/resync`
+(std_srvs/Trigger). Keep-out (`keep_out_file`, `safety_margin`, `slowdown_distance`): the
+volumes latched on `keep_out_markers` (visualization_msgs/MarkerArray), the closest pair on
+`keep_out_clearance` (diagnostic_msgs/DiagnosticArray, every step within `slowdown_distance`,
+10 Hz otherwise; `keep_out_msgs`); a bad file stops the node. A twist older than
+`twist_timeout` (receipt time, node clock) is stale: the rates ramp down and the arm holds. A
+twist that changes the command by more than `revise_twist` is applied at once: the current
+period's setpoint is recomputed and sent again (`IKLoop`). Joint jog: sub `joint_jog`
+(sensor_msgs/JointState: names and velocities [rad/s] of the joints to move, the others 0;
+`joint_jog.jog_rates` refuses and counts bad ones): while fresh (`twist_timeout`) and newer
+than the twist, the rates go through the same limits and keep-out stages
+(`RateIK.step_joints`). Yields to pose_mover (sub `pose_mover/state`, std_msgs/String;
+`PoseMoverGate`): while it waits for the arm to stop, twists are ignored (counted
+`twists_ignored_pose_mover`) and the rates ramp down; while it moves the arm, no setpoints are
+sent; afterwards the IK resyncs to joint_states.
 """
 
 from __future__ import annotations
@@ -396,7 +397,7 @@ class DlsIkNode(Node):
         self.ik_loop.set_jog(rates, self._now_ns() * 1e-9)
 
     def _publish_camera_frame(self) -> None:
-        """raptor_base -> the camera on /tf_static (latched), so that viewers show where it looks from."""
+        """Publish raptor_base -> the camera on /tf_static (latched), so viewers show where it looks from."""
         t = TransformStamped()
         t.header.stamp = self.get_clock().now().to_msg()
         t.header.frame_id, t.child_frame_id = BASE_FRAME, self.camera.name
@@ -464,8 +465,9 @@ class DlsIkNode(Node):
         self._report(step)
 
     def _publish(self, step, reach_in: float) -> None:
-        """One point, reached `reach_in` s after receipt (header stamp zero: start on receipt),
-        the form a ros2_controllers joint_trajectory_controller accepts.
+        """Publish one point, reached `reach_in` s after receipt (header stamp zero: start on receipt).
+
+        The form a ros2_controllers joint_trajectory_controller accepts.
         """
         msg = JointTrajectory()
         msg.joint_names = self.joint_names
@@ -554,7 +556,10 @@ class DlsIkNode(Node):
         }
 
     def _values(self) -> dict:
-        """Counters plus the matched twist publishers (scripts wait for >= 1 before the joystick)."""
+        """Return the counters plus the matched twist publishers.
+
+        Scripts wait for >= 1 publisher before the joystick.
+        """
         return {
             **self.counts,
             **self.ik_loop.counts,

@@ -1,19 +1,20 @@
-"""The dls_ik loop around `RateIK`: staleness, catch-up, automatic resync, revised setpoints (pure core).
+"""The dls_ik loop around `RateIK`: staleness, catch-up, automatic resync, revised setpoints.
 
-`tick(now, q_measured)` once per period (times in s on the node clock):
-- the twist is fresh for `twist_timeout` after its receipt; a stale one steps with no twist (ramp down,
-  hold);
+A pure core. `tick(now, q_measured)` once per period (times in s on the node clock):
+- the twist is fresh for `twist_timeout` after its receipt; a stale one steps with no twist
+  (ramp down, hold);
 - a late tick (stalled process) catches up in sub-steps of at most one period, so the commanded
   motion is not lost and the closed-loop gain never sees gain * dt > 1; beyond MAX_CATCH_UP the
   stall is dropped (counted in ms);
-- the commanded joints deviating from the measured ones by more than `resync_threshold` on a joint
-  resynchronise the IK to the measurement (0: never).
-`set_jog(rates, now)` takes joint rates (joint jog): while fresh (`twist_timeout`) and newer than the
-twist, ticks step them (`RateIK.step_joints`) instead of the twist. `drop_twist()` forgets both,
-`skip(now)` marks a tick another node commands (pose_mover).
-`set_twist(...)` returns whether the twist changes the command by more than `revise_twist` on a
-component (m/s, rad/s; 0: never): then `revise(now)` recomputes the current period's step with it
-at once, from the state before that step, instead of waiting for the next tick.
+- the commanded joints deviating from the measured ones by more than `resync_threshold` on a
+  joint resynchronise the IK to the measurement (0: never).
+
+`set_jog(rates, now)` takes joint rates (joint jog): while fresh (`twist_timeout`) and newer
+than the twist, ticks step them (`RateIK.step_joints`) instead of the twist. `drop_twist()`
+forgets both, `skip(now)` marks a tick another node commands (pose_mover). `set_twist(...)`
+returns whether the twist changes the command by more than `revise_twist` on a component (m/s,
+rad/s; 0: never): then `revise(now)` recomputes the current period's step with it at once,
+from the state before that step, instead of waiting for the next tick.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ class IKLoop:
         resync_threshold: float,
         revise_twist: float = 0.0,
     ) -> None:
-        """rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s].
+        """Set rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s].
 
         `ik` may be set later (the first joint state): until then ticks give no step.
         """
@@ -104,7 +105,7 @@ class IKLoop:
         self._twist = self._jog = None
 
     def skip(self, now: float) -> None:
-        """A tick at now [s] that another node commands instead (no step, no catch-up later)."""
+        """Skip a tick at now [s] that another node commands (no step, no catch-up later)."""
         self._twist, self._used, self._jog = None, None, None
         if self._last_tick is not None:
             self._last_tick = now
@@ -113,7 +114,10 @@ class IKLoop:
         return self._twist if now - self._twist_time <= self.twist_timeout else None
 
     def tick(self, now: float, q_measured: np.ndarray) -> IKStep | None:
-        """The step of this period, or None before the IK exists or when no time has passed since the last tick."""
+        """Return the step of this period.
+
+        None before the IK exists or when no time has passed since the last tick.
+        """
         if self.ik is None:
             return None
         period = 1.0 / self.rate
@@ -143,8 +147,9 @@ class IKLoop:
         return step
 
     def revise(self, now: float) -> tuple[IKStep, float]:
-        """The current period's step again with the newest twist, and the time [s] left until that
-        period ends (when the revised setpoint is to be reached).
+        """Redo the current period's step with the newest twist; return it and the time [s] left.
+
+        The time left is until that period ends (when the revised setpoint is to be reached).
         """
         twist = self._fresh_twist(now)
         step = self.ik.revise(self._last_dt, twist, self._frame)

@@ -1,4 +1,4 @@
-"""IK scenarios: the thesis experiment (section 7.3, figs 7.7-7.9) and a drive through singularities.
+"""IK scenarios: the thesis experiment (section 7.3, figs 7.7-7.9), a drive through singularities.
 
     python -m raptor_ik.ik_scenario --out DIR [--dt 0.001]
 
@@ -130,7 +130,7 @@ def run_ik(
 
 
 def run_metrics(model: RaptorModel, run: Run) -> dict:
-    """Max/RMS position [m] and orientation [rad] errors, joint-rate peaks, limit checks, final q."""
+    """Return max/RMS position [m] and orientation [rad] errors, rate peaks, limit checks, final q."""
     rate_ratio = np.abs(run.qd) / model.velocity_limit
     inside = bool(np.all((run.q >= model.lower - 1e-12) & (run.q <= model.upper + 1e-12)))
     return {
@@ -151,7 +151,7 @@ def run_metrics(model: RaptorModel, run: Run) -> dict:
 
 
 def thesis_twists(dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """t [N] and shaped twists [N, 6] of the `thesis` joystick profile (raptor_teleop)."""
+    """Return t [N] and the shaped twists [N, 6] of the `thesis` joystick profile (raptor_teleop)."""
     from raptor_teleop.joystick_sim import load_profile, shaped_twists
 
     return shaped_twists(load_profile('thesis'), dt)
@@ -174,7 +174,10 @@ def thesis_runs(model: RaptorModel, dt: float = 1e-3, names=None, progress=None)
 def thesis_trajectory(
     model: RaptorModel | None = None, dt: float = 1e-3
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """t [s], q [rad], qd [rad/s], qdd [rad/s^2] of the thesis CLIK/DLS-0.01 run (qinit -> qfinal)."""
+    """Return t [s], q [rad], qd [rad/s], qdd [rad/s^2] of the thesis CLIK/DLS-0.01 run.
+
+    The run goes from qinit to qfinal.
+    """
     model = model or RaptorModel.default()
     run = thesis_runs(model, dt, names=['clik'])['clik']
     return run.t, run.q, run.qd, run.qdd
@@ -218,7 +221,10 @@ def singular_runs(
 
 
 def plot_run(run: Run, path: Path) -> None:
-    """Desired path vs FK of the IK joints: x, y, z [m] and ZYX Euler angles [rad] (figs 7.7-7.9)."""
+    """Plot the desired path vs FK of the IK joints (figs 7.7-7.9).
+
+    x, y, z [m] and ZYX Euler angles [rad].
+    """
     import matplotlib
 
     matplotlib.use('Agg')

@@ -237,7 +237,7 @@ class Proximity:
 
 @dataclass(slots=True)
 class Query:
-    """The result of `KeepOut.query`: the closest pair, and every pair within the query distance."""
+    """The result of `KeepOut.query`: the closest pair, every pair within the query distance."""
 
     closest: Proximity | None
     near: list[Proximity]
@@ -307,10 +307,11 @@ class KeepOut:
         self._q_prev: list[float] | None = None
 
     def _lever(self, gm: pin.GeometryModel, n_links: int) -> float:
-        """Largest distance [m] of a point of any link box from any joint axis (a Lipschitz constant).
+        """Return the largest distance [m] of a point of any link box from any joint axis.
 
-        A point on joint k's body is at most (the joint-to-joint offsets from joint 1 to joint k)
-        + (its own distance from joint k's origin) from any joint origin before it.
+        That is a Lipschitz constant. A point on joint k's body is at most (the joint-to-joint
+        offsets from joint 1 to joint k) + (its own distance from joint k's origin) from any joint
+        origin before it.
         """
         md = self.model
         offsets = [
@@ -330,7 +331,7 @@ class KeepOut:
 
     @staticmethod
     def _tool_box(model: RaptorModel) -> pin.GeometryObject | None:
-        """The massless tool length (link 6's box to the flange) as a box on joint 6, or None."""
+        """Return the massless tool length (link 6's box to the flange) as a box on joint 6, or None."""
         link = model.cfg.links[-1]
         if link.long_axis != 'z':
             return None
@@ -364,12 +365,12 @@ class KeepOut:
         self._q_prev = now
 
     def query(self, q: np.ndarray, within: float) -> Query:
-        """Closest pair at q [rad], and every pair closer than `within` [m] (with witness points, normals).
+        """Return the closest pair at q [rad], and every pair closer than `within` [m].
 
-        Exact for both: a pair is computed (coal) when its lower bound, its last computed
-        distance minus `lever` times the joint path length [rad, 1-norm] since, is below
-        `within` or below the closest distance found. The closest pair carries witness
-        points and a normal only when it is within `within`. q is not validated (hot path):
+        With witness points and normals. Exact for both: a pair is computed (coal) when its lower
+        bound, its last computed distance minus `lever` times the joint path length [rad, 1-norm]
+        since, is below `within` or below the closest distance found. The closest pair carries
+        witness points and a normal only when it is within `within`. q is not validated (hot path):
         a finite float vector of the model's size.
         """
         n = len(self.pairs)

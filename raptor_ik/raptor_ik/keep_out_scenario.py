@@ -128,7 +128,10 @@ def stick(case: Case, t: float) -> np.ndarray:
 
 
 def target_pairs(keep_out: KeepOut, target: str) -> np.ndarray:
-    """Indices of the pairs of `keep_out` that involve the target (SELF: every link-link pair)."""
+    """Return the indices of the pairs of `keep_out` that involve the target.
+
+    SELF: every link-link pair.
+    """
     links = set(keep_out.link_names)
     if target == SELF:
         return np.array(
@@ -146,7 +149,10 @@ def run_case(
     config: RateIKConfig = NODE_CONFIG,
     duration: float | None = None,
 ) -> CaseRun:
-    """Drive `RateIK` with the keep-out stage through the three phases of `case` (or its first `duration` s)."""
+    """Drive `RateIK` with the keep-out stage through the three phases of `case`.
+
+    Or through its first `duration` s.
+    """
     ik = RateIK(model, replace(config, method=method), q0=np.array(case.q0), keep_out=keep_out)
     probe = KeepOut(model, keep_out.volumes)
     pairs = target_pairs(probe, case.target)
@@ -250,7 +256,10 @@ def plot_runs(runs: list[CaseRun], margin: float, slowdown: float, path: Path) -
 
 
 def volume_outline(volume, axes: tuple[int, int]) -> np.ndarray | None:
-    """The outline [K, 2] of a box, sphere or cylinder projected on two base axes (None: a half-space)."""
+    """Return the outline [K, 2] of a box, sphere or cylinder projected on two base axes.
+
+    None for a half-space.
+    """
     from scipy.spatial import ConvexHull
 
     if volume.type == 'half_space':

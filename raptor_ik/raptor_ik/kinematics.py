@@ -97,7 +97,7 @@ def analytical_jacobian(model: RaptorModel, q) -> np.ndarray:
 
 
 def pose_error(p_d: np.ndarray, R_d: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """e = [p_d - p (m), rotation vector of R_d R^T (rad, base frame)] (6,)."""
+    """Return e = [p_d - p (m), rotation vector of R_d R^T (rad, base frame)] (6,)."""
     e = np.empty(6)
     e[:3] = p_d - p
     e[3:] = pin.log3(R_d @ R.T)

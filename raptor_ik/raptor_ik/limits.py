@@ -36,7 +36,7 @@ def velocity_scale(qd: np.ndarray, limit: np.ndarray) -> float:
 def limit_acceleration(
     qd: np.ndarray, qd_prev: np.ndarray, dt: float, accel_limit: float
 ) -> tuple[np.ndarray, bool]:
-    """qd with the change from qd_prev scaled so that max |qdd_i| <= accel_limit [rad/s^2]."""
+    """Return qd with the change from qd_prev scaled so that max |qdd_i| <= accel_limit [rad/s^2]."""
     delta = qd - qd_prev
     peak = float(np.abs(delta).max())
     step = accel_limit * dt
@@ -46,7 +46,7 @@ def limit_acceleration(
 
 
 def decelerate(qd: np.ndarray, dt: float, deceleration: float) -> np.ndarray:
-    """qd ramped towards zero by deceleration*dt on the fastest joint, direction kept."""
+    """Return qd ramped towards zero by deceleration*dt on the fastest joint, direction kept."""
     peak = float(np.abs(qd).max())
     if peak <= deceleration * dt:
         return np.zeros_like(qd)

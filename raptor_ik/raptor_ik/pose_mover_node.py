@@ -1,12 +1,13 @@
-"""pose_mover: moves the arm to a named joint pose on request (thin rclpy shell around `PoseMover`).
+"""pose_mover: moves the arm to a named joint pose on request (thin rclpy shell, `PoseMover`).
 
-Services (std_srvs/Trigger): `~/stow`, `~/deploy`, `~/go_to` (the pose named by the parameter `goal`),
-`~/abort`. Sub `joint_states` (the six arm joints picked by name) and a `rate` timer only while a move
-is pending or running, so that an idle pose_mover costs next to nothing. Pub `joint_setpoint` (one point,
-as dls_ik's) every 1/`rate` s while a move runs, once at zero velocity after an abort (the arm holds
-there); `~/state` (std_msgs/String, latched: 'idle', 'stopping before NAME', 'moving to NAME',
-'aborted: REASON') on every change and every 0.5 s while a move is pending or running (dls_ik
-yields to it meanwhile); `/diagnostics`. Any request while a move is pending or running aborts it.
+Services (std_srvs/Trigger): `~/stow`, `~/deploy`, `~/go_to` (the pose named by the parameter
+`goal`), `~/abort`. Sub `joint_states` (the six arm joints picked by name) and a `rate` timer
+only while a move is pending or running, so that an idle pose_mover costs next to nothing. Pub
+`joint_setpoint` (one point, as dls_ik's) every 1/`rate` s while a move runs, once at zero
+velocity after an abort (the arm holds there); `~/state` (std_msgs/String, latched: 'idle',
+'stopping before NAME', 'moving to NAME', 'aborted: REASON') on every change and every 0.5 s
+while a move is pending or running (dls_ik yields to it meanwhile); `/diagnostics`. Any
+request while a move is pending or running aborts it.
 """
 
 from __future__ import annotations
@@ -234,7 +235,7 @@ class PoseMoverNode(Node):
         self._send_state()
 
     def _follow(self) -> None:
-        """joint_states and the move timer while a move is pending or running, neither otherwise."""
+        """Follow joint_states and run the move timer while a move is pending or running, else neither."""
         if self.mover.active and self._timer is None:
             self._js_sub = lean_subscription(
                 self, JointState, 'joint_states', self._on_joint_states, 10

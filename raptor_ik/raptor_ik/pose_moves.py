@@ -44,7 +44,10 @@ def default_poses_path() -> Path:
 
 
 def load_poses(path: str | Path | None, cfg: ArmConfig) -> dict[str, np.ndarray]:
-    """The named poses of a YAML file (None: the packaged one), each checked against `cfg`'s limits."""
+    """Return the named poses of a YAML file (None: the packaged one).
+
+    Each is checked against `cfg`'s limits.
+    """
     path = Path(path) if path else default_poses_path()
     try:
         with open(path, encoding='utf-8') as f:
@@ -101,7 +104,7 @@ class JointMove:
         velocity: Sequence[float],
         acceleration: Sequence[float],
     ) -> JointMove:
-        """The shortest move within `velocity` [rad/s] and `acceleration` [rad/s^2] on every joint."""
+        """Return the shortest move within `velocity` [rad/s] and `acceleration` [rad/s^2] per joint."""
         q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
         dq = np.abs(q1 - q0)
         t_v = 2.0 * dq / np.asarray(velocity, dtype=float)
@@ -213,8 +216,10 @@ class PoseMover:
         return True
 
     def tick(self, now: float, q: np.ndarray | None, qd: np.ndarray | None) -> Setpoint | None:
-        """The setpoint to send at `now` given the measured joints (q [rad] or None before the first
-        joint state, qd [rad/s] or None), or None (nothing to send: idle, or waiting for the arm to stop).
+        """Return the setpoint to send at `now` given the measured joints, or None.
+
+        q [rad] or None before the first joint state, qd [rad/s] or None. None: nothing to send
+        (idle, or waiting for the arm to stop).
         """
         if self.state == STOPPING:
             if q is None:

@@ -152,7 +152,7 @@ class RateIK:
         return self._q, self._qd, self._qdd, self._p_d, self._R_d, self._sync_desired
 
     def revise(self, dt: float, twist: np.ndarray | None, frame: str = BASE_FRAME) -> IKStep:
-        """The last step again, from the state before it, with another twist (one that arrived after it)."""
+        """Redo the last step, from the state before it, with a twist that arrived after it."""
         self._q, self._qd, self._qdd, self._p_d, self._R_d, self._sync_desired = self._before_step
         return self.step(dt, twist, frame)
 
@@ -254,8 +254,10 @@ class RateIK:
         )
 
     def step_joints(self, dt: float, rates: np.ndarray) -> IKStep:
-        """Advance dt [s] with commanded joint rates [rad/s] (joint jog) through the same velocity,
-        acceleration, position-limit and keep-out stages as a twist; the desired pose then follows the arm.
+        """Advance dt [s] with commanded joint rates [rad/s] (joint jog).
+
+        Through the same velocity, acceleration, position-limit and keep-out stages as a twist; the
+        desired pose then follows the arm.
         """
         if not dt > 0.0:
             raise ValueError(f'dt: {dt} must be > 0')

@@ -1,5 +1,6 @@
-"""Velocity IK solvers qd = f(J, xd) (thesis 4.6, 4.12-4.13, 4.16, Jacobian transpose, adaptive DLS).
+"""Velocity IK solvers qd = f(J, xd).
 
+Thesis 4.6, 4.12-4.13, 4.16, Jacobian transpose, adaptive DLS.
 Every solver takes the 6x6 Jacobian J and an operational-space velocity xd
 (twist [m/s, rad/s] or, with the analytical Jacobian, [m/s, Euler rates]) and
 returns an `IKResult`. One SVD J = U diag(s) V^T (LAPACK dgesdd, a few us on
@@ -96,9 +97,10 @@ def solve_inverse(J: np.ndarray, xd: np.ndarray, *, svd=None) -> IKResult:
 
 
 def joint_limit_gradient(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """-grad H for H(q) = 1/(2n) sum ((q_i - mid_i) / (upper_i - lower_i))^2 (Liegeois' joint-limit cost).
+    """Return -grad H for H(q) = 1/(2n) sum ((q_i - mid_i) / (upper_i - lower_i))^2.
 
-    Following it moves each joint towards the middle of its range [rad^-1 units of H].
+    H is Liegeois' joint-limit cost. Following it moves each joint towards the middle of its range
+    [rad^-1 units of H].
     """
     span = upper - lower
     return -(q - 0.5 * (upper + lower)) / (q.size * span * span)
@@ -174,7 +176,10 @@ def solve_dls(J: np.ndarray, xd: np.ndarray, *, damping: float = 0.01, svd=None)
 
 
 def adaptive_damping(sigma_min: float, epsilon: float, damping_max: float) -> float:
-    """lambda = damping_max sqrt(1 - (sigma_min/epsilon)^2) for sigma_min < epsilon, else 0 (Nakamura, Chiaverini)."""
+    """Return lambda = damping_max sqrt(1 - (sigma_min/epsilon)^2) for sigma_min < epsilon, else 0.
+
+    Nakamura, Chiaverini.
+    """
     if sigma_min >= epsilon:
         return 0.0
     r = sigma_min / epsilon

@@ -1,5 +1,7 @@
-"""Joint jog: jog commands are checked, RateIK.step_joints moves only the jogged joint within the limits,
-and dls_ik as a process turns joint_jog into setpoints that move only that joint.
+"""Joint jog: jog commands are checked, RateIK.step_joints moves only the jogged joint.
+
+RateIK.step_joints keeps within the limits, and dls_ik as a process turns joint_jog into
+setpoints that move only that joint.
 """
 
 import numpy as np

@@ -48,7 +48,7 @@ def keep_out():
 
 @pytest.fixture(scope='module')
 def runs(keep_out):
-    """The scenario's cases with the node's default method (dls), run once for the module."""
+    """Run the scenario's cases with the node's default method (dls), once for the module."""
     return {case.name: scenario.run_case(MODEL, keep_out, case) for case in scenario.CASES}
 
 
@@ -227,7 +227,7 @@ def test_distances_match_the_geometry_of_a_sphere_and_a_half_space():
 
 
 def test_query_is_exact_and_reads_few_pairs(keep_out):
-    """The Lipschitz-bounded query finds the same closest pair and near set as computing every pair."""
+    """The Lipschitz-bounded query finds the closest pair and near set that every pair gives."""
     rng = np.random.default_rng(3)
     full = KeepOut(MODEL, keep_out.volumes)
     fast = KeepOut(MODEL, keep_out.volumes)

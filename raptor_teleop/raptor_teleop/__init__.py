@@ -1,1 +1,1 @@
-"""Joystick reading, smooth dead zone, joy-to-twist mapping, scripted joystick and keyboard teleop."""
+"""Joystick reading, smooth dead zone, joy-to-twist mapping, scripted joystick, keyboard teleop."""

@@ -177,7 +177,7 @@ def map_joy(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) -> np.
 
 @dataclass(frozen=True)
 class JoyCommand:
-    """A Joy message that maps to a twist: axes [-1..1], buttons 0/1, and what it could not carry."""
+    """A Joy message that maps to a twist: axes [-1..1], buttons 0/1, what it could not carry."""
 
     axes: tuple[float, ...]
     buttons: tuple[int, ...]
@@ -186,7 +186,7 @@ class JoyCommand:
 
 
 def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) -> JoyCommand:
-    """The Joy that map_joy turns into `twist` (normal scales, deadman held when enabled).
+    """Return the Joy that map_joy turns into `twist` (normal scales, deadman held when enabled).
 
     Exact for every twist the mapping can express. With no dedicated angular axes a
     twist with both linear and angular parts is not expressible: the part with the
@@ -231,7 +231,7 @@ def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) ->
 
 
 def _normalized(values: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """values / scale, 0 where the value is 0 (a zero scale cannot carry a nonzero value)."""
+    """Return values / scale, 0 where the value is 0 (a zero scale cannot carry a nonzero value)."""
     out = np.zeros(3)
     for i, (v, s) in enumerate(zip(values, scale)):
         if v != 0.0:
@@ -278,7 +278,10 @@ class DeadmanGate:
 
 
 def jaw_command(m: JoyMapping, buttons: Sequence[int]) -> float:
-    """gripper_cmd of the jaw buttons (ignores the deadman): +1 open, -1 close, 0 neither or both."""
+    """Return the gripper_cmd of the jaw buttons (ignores the deadman).
+
+    +1 open, -1 close, 0 neither or both.
+    """
     return float(_pressed(buttons, m.jaw_open_button)) - float(
         _pressed(buttons, m.jaw_close_button)
     )
@@ -352,7 +355,7 @@ class StowCombo:
 
 @dataclass
 class JogMode:
-    """Cartesian or joint mode and the selected joint (index into `joint_names`), from button presses."""
+    """Cartesian or joint mode and the selected joint (index into `joint_names`), from buttons."""
 
     mapping: JoyMapping = field(default_factory=JoyMapping)
     joint_names: tuple[str, ...] = tuple(f'raptor_joint{i}' for i in range(1, 7))

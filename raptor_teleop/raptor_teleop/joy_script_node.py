@@ -28,7 +28,7 @@ from raptor_teleop.teleop_params import mapping_from_values, MAPPING_PARAMS, map
 
 
 def _params_problem(values: Mapping[str, Any]) -> str | None:
-    """Return the mapping must be usable, and invertible when the output is joy."""
+    """Check that the mapping is usable, and invertible when the output is joy."""
     reason = mapping_problem(values)
     if (
         reason is None

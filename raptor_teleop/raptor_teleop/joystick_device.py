@@ -81,7 +81,7 @@ class JoystickState:
         return any(self.buttons) or any(self.axes)
 
     def released(self) -> JoystickState:
-        """Return same sizes, everything centred and released."""
+        """Return the same sizes, everything centred and released."""
         return JoystickState([0] * len(self.axes), [0] * len(self.buttons))
 
 

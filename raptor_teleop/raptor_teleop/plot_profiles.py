@@ -55,7 +55,7 @@ def plot_profile(prof: Profile, dt: float, path: Path) -> dict[str, list[float]]
 
 
 def plot_deadzone(path: Path, thresholds: tuple[float, ...] = (0.05, 0.1, 0.2)) -> None:
-    """The smooth dead zone for a few thresholds (0.1 = the thesis' 10 of 100)."""
+    """Plot the smooth dead zone for a few thresholds (0.1 = the thesis' 10 of 100)."""
     x = np.linspace(-1, 1, 2001)
     fig, ax = plt.subplots(figsize=(6, 5))
     ax.plot(x, x, 'k:', lw=0.8, label='identity')

@@ -1,5 +1,6 @@
-"""How the numbers in `config/profiles.yaml` were derived (run: python -m raptor_teleop.profile_design).
+"""How the numbers in `config/profiles.yaml` were derived.
 
+Run: python -m raptor_teleop.profile_design.
 The shaping model has unity DC gain, so a profile's net motion is the integral of
 its raw step commands. A pose-to-pose segment therefore commands, over [start, end]:
 linear = (p_goal - p_start) / (end - start) in the base frame, and angular = the
@@ -23,7 +24,10 @@ THESIS_WINDOW = (0.5, 7.0)
 
 
 def pose_change_twist(t_from: np.ndarray, t_to: np.ndarray, duration: float) -> np.ndarray:
-    """Constant base-frame twist [m/s, rad/s] that moves pose t_from to t_to (4x4) in `duration` s."""
+    """Return the constant base-frame twist [m/s, rad/s] from pose t_from to t_to in `duration` s.
+
+    The poses are 4x4.
+    """
     linear = (t_to[:3, 3] - t_from[:3, 3]) / duration
     angular = Rotation.from_matrix(t_to[:3, :3] @ t_from[:3, :3].T).as_rotvec() / duration
     return np.concatenate([linear, angular])

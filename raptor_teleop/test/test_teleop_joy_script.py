@@ -1,4 +1,4 @@
-"""joy_script: ScriptPlayer core, thesis profile as twist_cmd, and a profile as joy through joy_to_twist."""
+"""joy_script: ScriptPlayer core, thesis profile as twist_cmd, a profile as joy via joy_to_twist."""
 
 from __future__ import annotations
 
@@ -58,7 +58,10 @@ def test_thesis_twist_output_matches_shaped_twists(ros) -> None:
 def play_as_joy(
     ros, tmp_path: Path, profile_yaml: str, mapping: list[str]
 ) -> tuple[list, list, np.ndarray]:
-    """Run joy_script (output joy) into joy_to_twist with the same mapping; Joy and twist messages."""
+    """Run joy_script (output joy) into joy_to_twist with the same mapping.
+
+    Return the Joy and twist messages.
+    """
     f = tmp_path / 'short.yaml'
     f.write_text(profile_yaml)
     joys = collect(ros, '/raptor/joy', Joy)

@@ -173,8 +173,9 @@ def test_jaw_buttons_give_gripper_cmd_only_with_the_deadman(ros):
 
 
 def test_stow_buttons_call_pose_mover_and_releasing_the_deadman_aborts(ros):
-    """A stand-in pose_mover (this test's services) sees one stow per press of Back + Start with the
-    deadman, and one abort when the deadman is released.
+    """A stand-in pose_mover (this test's services) sees one stow per press of Back + Start.
+
+    Pressed with the deadman; and one abort when the deadman is released.
     """
     calls: list[str] = []
 
@@ -201,8 +202,10 @@ def test_stow_buttons_call_pose_mover_and_releasing_the_deadman_aborts(ros):
 
 
 def test_joint_mode_jogs_the_selected_joint_and_reports_mode_and_joint(ros):
-    """Y switches to joint mode (a zero twist first), the left stick then drives raptor_joint1 on joint_jog,
-    RB selects raptor_joint2; releasing the deadman sends one zero; mode and joint are on /diagnostics.
+    """Y switches to joint mode (a zero twist first), the left stick drives raptor_joint1.
+
+    The left stick drives raptor_joint1 on joint_jog, RB selects raptor_joint2; releasing the
+    deadman sends one zero; mode and joint are on /diagnostics.
     """
     proc, pub, got = start(ros, '-p', 'diagnostics_period:=0.2')
     jogs: list[JointState] = []

@@ -23,7 +23,10 @@ ENCODING = 'cdr'
 
 
 def resolve(name: str, namespace: str) -> str:
-    """Absolute topic name of `name` in `namespace` ('twist_cmd', '/raptor' -> '/raptor/twist_cmd')."""
+    """Return the absolute topic name of `name` in `namespace`.
+
+    ('twist_cmd', '/raptor') -> '/raptor/twist_cmd'.
+    """
     if name.startswith('/'):
         return name
     return f'{namespace.rstrip("/")}/{name}'
@@ -125,9 +128,9 @@ class ChannelBook:
         return self._by_channel.get(channel_id)
 
     def subscribe(self, client_id: int, channel_id: int) -> str | None:
-        """Return a client subscribed.
+        """Record a client's subscription.
 
-        The topic when it is the first subscriber of a present topic.
+        Return the topic when it is the first subscriber of a present topic.
         """
         topic = self._by_channel.get(channel_id)
         if topic is None:
@@ -138,9 +141,9 @@ class ChannelBook:
         return topic if first and ch.present else None
 
     def unsubscribe(self, client_id: int, channel_id: int) -> str | None:
-        """Return a client unsubscribed (or left).
+        """Record that a client unsubscribed (or left).
 
-        The topic when no subscriber is left (and it is present).
+        Return the topic when no subscriber is left (and it is present).
         """
         topic = self._by_channel.get(channel_id)
         if topic is None:

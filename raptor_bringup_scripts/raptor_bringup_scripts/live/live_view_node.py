@@ -233,7 +233,7 @@ class _ParamJob:
         self.pending += 1
 
     def finish(self) -> None:
-        """A service call answered (or given up)."""
+        """Mark the service call answered (or given up)."""
         self.pending -= 1
         if self.pending <= 0:
             self.done.set()

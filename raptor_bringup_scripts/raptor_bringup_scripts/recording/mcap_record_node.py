@@ -1,12 +1,13 @@
-"""mcap_record: records the graph's topics into one rosbag2-compatible MCAP file (or a split bag directory).
+"""mcap_record: records the graph's topics into one rosbag2-compatible MCAP file or bag directory.
 
-Every `discovery_period` the graph is scanned; each new topic with at least one
+A bag directory is a split recording. Every `discovery_period` the graph is scanned; each new
+topic with at least one
 publisher (all topics, or those in `topics`, minus `exclude_topics`) gets a raw
 subscription whose QoS matches the publishers (reliable / transient local only
 when every publisher offers it, as rosbag2 does), and the serialized bytes go to
 the writer thread unchanged (`/tf` and `/tf_static` from state_publisher as any other
-topic). The chunk in progress is written every `flush_period` s; SIGINT/SIGTERM finish the file.
-The subscriptions are polled, not spun: every `poll_period` s the node takes what
+topic). The chunk in progress is written every `flush_period` s; SIGINT/SIGTERM finish the
+file. The subscriptions are polled, not spun: every `poll_period` s the node takes what
 each one holds (an executor round per message costs far more Python than a take;
 bench_latency measures the recorder's CPU). Log time is the middleware's
 receipt time of each message and publish time its source time, so neither depends

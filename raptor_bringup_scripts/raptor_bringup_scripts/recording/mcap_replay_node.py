@@ -1,8 +1,9 @@
-"""mcap_replay: plays an MCAP file (or a split bag directory) back onto its topics with the recorded timing and QoS.
+"""mcap_replay: plays an MCAP file (or a split bag directory) back onto its topics.
 
     mcap_replay FILE [--rate R] [--loop] [--topics T ...] [--exclude-topics T ...]
                 [--start-offset S] [--delay S] [--clock [HZ]] [--ros-args ...]
 
+Playback keeps the recorded timing and QoS.
 Each topic gets a publisher of its recorded type with the recorded reliability
 and durability (a transient-local topic stays transient local) and the stored
 CDR bytes are published as they are. A playback thread sleeps until each

@@ -155,7 +155,10 @@ class BagSource:
         )
 
     def decoder(self, topic: str) -> Callable[[bytes], Any]:
-        """mcap_ros2's public CDR decoder for the topic's recorded schema (attributes as in the .msg)."""
+        """Return mcap_ros2's public CDR decoder for the topic's recorded schema.
+
+        Its messages have the attributes of the .msg.
+        """
         info = self.topics[topic]
         schema = Schema(
             id=1, name=info.type, encoding='ros2msg', data=info.definition.encode('utf-8')
@@ -245,7 +248,7 @@ class SplitBagSource:
 
 
 def open_bag(path: str | Path) -> BagSource | SplitBagSource:
-    """A bag directory (or its metadata.yaml) as a SplitBagSource, an MCAP file as a BagSource."""
+    """Open a bag directory (or its metadata.yaml) as a SplitBagSource, an MCAP file as a BagSource."""
     path = Path(path)
     if path.name == 'metadata.yaml':
         path = path.parent
@@ -296,7 +299,10 @@ class PlaybackClock:
         return self._paused_at is not None
 
     def bag_time(self, wall_s: float) -> int:
-        """Bag time [ns] shown at wall time `wall_s` (frozen while paused, never before the start)."""
+        """Return the bag time [ns] shown at wall time `wall_s`.
+
+        Frozen while paused, never before the start.
+        """
         with self._lock:
             return self._bag_at(self._paused_at if self._paused_at is not None else wall_s)
 

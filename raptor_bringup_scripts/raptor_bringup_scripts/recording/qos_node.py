@@ -34,7 +34,10 @@ def from_rclpy(p: QoSProfile) -> Qos:
 
 
 def to_rclpy(q: Qos) -> QoSProfile:
-    """An rclpy profile with q's history, depth, reliability and durability (other policies default)."""
+    """Return an rclpy profile with q's history, depth, reliability and durability.
+
+    Other policies keep their defaults.
+    """
     return QoSProfile(
         history=HistoryPolicy(q.history) if q.history in (1, 2) else HistoryPolicy.KEEP_LAST,
         depth=max(int(q.depth), 1),

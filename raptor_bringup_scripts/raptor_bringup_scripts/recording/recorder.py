@@ -91,8 +91,10 @@ class Rosbag2McapWriter:
         topic_type_hash: str | None = None,
         definition: str | None = None,
     ) -> int:
-        """Register a topic once (schema with the full definition: the installed type's, or
-        `definition` as another recording holds it); returns its channel id.
+        """Register a topic once; return its channel id.
+
+        The schema has the full definition: the installed type's, or `definition` as another
+        recording holds it.
         """
         if name in self.topics:
             return self.topics[name].channel_id
@@ -229,8 +231,9 @@ def merged_metadata(parts: list[dict], ros_distro: str) -> dict:
 
 
 class SplitBagWriter:
-    """Rosbag2McapWriter files of at most `max_duration` s of log time each, in a bag
-    directory with rosbag2's metadata.yaml (the module docstring); the same interface.
+    """Rosbag2McapWriter files of at most `max_duration` s of log time each; the same interface.
+
+    The files are in a bag directory with rosbag2's metadata.yaml (the module docstring).
     """
 
     def __init__(
@@ -419,7 +422,7 @@ class QueuedRecorder:
                 self.stats.dropped += self.writer.unflushed + (item is not _FLUSH)
 
     def close(self, timeout: float = 30.0) -> RecorderStats:
-        """Drain the queue, finish the file (not after a writer failure); returns the final counts."""
+        """Drain the queue, finish the file (not after a writer failure); return the final counts."""
         if self._thread.is_alive():
             self._queue.put(None)
             self._thread.join(timeout)

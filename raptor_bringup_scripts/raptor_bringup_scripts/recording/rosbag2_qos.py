@@ -135,7 +135,7 @@ def request_for_offers(offers: list[Qos], depth: int) -> Qos:
 
 
 def offer_for_replay(recorded: list[Qos], min_depth: int = 10) -> Qos:
-    """Publisher QoS for replay: the recorded reliability and durability.
+    """Return the publisher QoS for replay: the recorded reliability and durability.
 
     rosbag2 offers the recorded profile when all publishers agreed; otherwise its
     default. A transient-local topic keeps its recorded depth (what late joiners

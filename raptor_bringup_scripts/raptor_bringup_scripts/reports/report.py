@@ -110,7 +110,10 @@ class Clearance:
 def _clearance(
     messages: list[tuple[int, object]], uses_stamps: bool, shift: int
 ) -> Clearance | None:
-    """The keep-out series of the DiagnosticArray messages of keep_out_clearance (absolute ns times)."""
+    """Return the keep-out series of the DiagnosticArray messages of keep_out_clearance.
+
+    Times are absolute [ns].
+    """
     t, d, pairs, limited, margin, slowdown = [], [], [], [], float('nan'), float('nan')
     for log_t, msg in messages:
         for status in msg.status:
@@ -316,8 +319,9 @@ def _loop_samples(
 
 
 def _first_log_time(run: RunData, suffixes: tuple[str, ...]) -> float:
-    """Log time [s from the first message] of the first message on a topic ending with one of
-    `suffixes` (the first that has messages), or 0.
+    """Return the log time [s from the first message] of the first message on a `suffixes` topic.
+
+    The topic is the first one ending with one of `suffixes` that has messages; 0 if none.
     """
     origin = min(int(v.min()) for v in run.log_times.values() if len(v))
     for suffix in suffixes:
@@ -328,7 +332,10 @@ def _first_log_time(run: RunData, suffixes: tuple[str, ...]) -> float:
 
 
 def last_status_values(mcap: str | Path, name_suffix: str) -> dict[str, str]:
-    """The key/values of the last /diagnostics status whose name ends with `name_suffix` ({} if none)."""
+    """Return the key/values of the last /diagnostics status whose name ends with `name_suffix`.
+
+    {} if there is none.
+    """
     values: dict[str, str] = {}
     with open(mcap, 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
@@ -515,7 +522,10 @@ def compute_metrics(
 
 
 def jaw_metrics(jaw: Series | None, gripper_cmd: Series | None) -> dict:
-    """The jaw's opening [m] (range, start, end, the distance it travelled) and its gripper_cmd counts."""
+    """Return the jaw's opening [m] and its gripper_cmd counts.
+
+    The opening: range, start, end, the distance it travelled.
+    """
     out: dict = {'in_joint_states': jaw is not None}
     if jaw is not None:
         x = jaw.values[:, 0]
@@ -539,7 +549,7 @@ def jaw_metrics(jaw: Series | None, gripper_cmd: Series | None) -> dict:
 
 
 def keep_out_metrics(c: Clearance) -> dict:
-    """The smallest keep-out distance [m], when and of which pair, and how long the arm was near."""
+    """Return the smallest keep-out distance [m], when and of which pair, how long the arm was near."""
     k = int(np.argmin(c.distance))
     dt = np.diff(c.t, append=c.t[-1])
     return {
@@ -587,7 +597,7 @@ def _joint_figure(
 
 
 def write_plots(run: RunData, arrays: dict, cfg: ArmConfig, out: Path) -> list[Path]:
-    """Return the PNG figures; returns their paths."""
+    """Write the PNG figures and return their paths."""
     names = cfg.joints.names
     t = run.measured_q.t
     files = [out / 'joint_angles.png', out / 'joint_velocities.png', out / 'efforts.png']
@@ -694,7 +704,10 @@ def _jaw_figure(
 
 
 def _clearance_figure(c: Clearance, path: Path) -> Path:
-    """The closest keep-out distance over time, one colour per closest pair, margin and slow-down lines."""
+    """Draw the closest keep-out distance over time, one colour per closest pair.
+
+    The margin and slow-down distances are drawn as lines.
+    """
     fig, ax = plt.subplots(figsize=(10, 4.5))
     ax.plot(c.t, c.distance, color='0.6', lw=0.8)
     for i, pair in enumerate(sorted(set(c.pairs))):

@@ -142,7 +142,10 @@ class LoopReport:
 
 
 def longest_low_stretch(t: np.ndarray, low: np.ndarray) -> float:
-    """Longest time [s] from the first to the last of consecutive low reports (as a node counts)."""
+    """Return the longest time [s] from the first to the last of consecutive low reports.
+
+    As a node counts them.
+    """
     longest, first = 0.0, None
     for ti, is_low in zip(t, low):
         if is_low:
@@ -156,8 +159,10 @@ def longest_low_stretch(t: np.ndarray, low: np.ndarray) -> float:
 def loop_reports(
     samples: dict[str, list[tuple[float, dict[str, str]]]], end: float, start: float = 0.0
 ) -> list[LoopReport]:
-    """Per node, from its /diagnostics samples (time [s], key/values) in the judged span of the
-    run: from `start` (the first command) to end - SHUTDOWN_MARGIN (the stop).
+    """Return each node's LoopReport over the judged span of the run.
+
+    From its /diagnostics samples (time [s], key/values); the span runs from `start` (the first
+    command) to end - SHUTDOWN_MARGIN (the stop).
     """
     out = []
     for node, rows in sorted(samples.items()):
@@ -186,8 +191,10 @@ def loop_reports(
 
 
 def loop_rate_failures(script_log: str) -> list[str]:
-    """The FAILED lines of a graph script's summary, when every one of them is a loop-rate one
-    (LoopReport.problem); [] when there are none or any other check failed.
+    """Return the FAILED lines of a graph script's summary when all are loop-rate ones.
+
+    Loop-rate lines are those of LoopReport.problem; [] when there are none or any other check
+    failed.
     """
     failed = re.findall(r'FAILED: (.*)', script_log)
     return failed if failed and all(' ran below ' in f for f in failed) else []

@@ -1,7 +1,9 @@
 """Check a tether with DDS: a stamped talker on one host, a listener on the other.
 
-    python -m raptor_bringup_scripts.tether.tether_probe_node talk --topic tether_probe --rate 50 --duration 20
-    python -m raptor_bringup_scripts.tether.tether_probe_node listen --topic tether_probe --duration 20
+    python -m raptor_bringup_scripts.tether.tether_probe_node talk
+        --topic tether_probe --rate 50 --duration 20
+    python -m raptor_bringup_scripts.tether.tether_probe_node listen
+        --topic tether_probe --duration 20
 
 The talker publishes sensor_msgs/JointState stamped with the system clock; the
 listener prints one line per message, `rx <receive time ns> <stamp ns>`, so

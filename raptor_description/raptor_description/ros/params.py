@@ -1,4 +1,7 @@
-"""Node parameters: `ParamSpec` (default, description, range, check) and `Params` (validated as a whole)."""
+"""Node parameters: `ParamSpec` (default, description, range, check) and `Params`.
+
+`Params` validates the values as a whole.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Starting nodes: the executor choice, spinning, and `run_node` / `run_nodes` (main() of every node)."""
+"""Starting nodes: the executor choice, spinning, `run_node` / `run_nodes` (every node's main())."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from rclpy.node import Node
 
 
 def events_executor_class() -> type | None:
-    """rclpy's EventsExecutor (rclpy.experimental, Jazzy >= 7.1.4), or None.
+    """Return rclpy's EventsExecutor (rclpy.experimental, Jazzy >= 7.1.4), or None.
 
     None when this rclpy has none, or when `RAPTOR_EXECUTOR=single` asks for rclpy's
     SingleThreadedExecutor (for comparison, or if the events executor misbehaves).
