@@ -283,7 +283,7 @@ def floor_run(rate: float, executor: str) -> dict:
 
 
 class Bench:
-    """The probe node: plays Joy; listens to twist_cmd, joint_setpoint, effort_cmd, joint_states."""
+    """The probe node: plays Joy; hears twist_cmd, joint_setpoint, effort_cmd, joint_states."""
 
     def __init__(self) -> None:
         from geometry_msgs.msg import TwistStamped

@@ -157,9 +157,10 @@ def main() -> None:
     summary = (out / 'sim.out').read_text()
     lv_log = (out / 'run' / 'logs' / 'live_view.log').read_text(errors='replace')
     results = {
-        'what': 'live_view CPU in sim.sh (fraction of one core): idle, one client subscribed to every '
-        'channel, idle again; the loop nodes beside it in the same windows',
-        'machine': f'{os.cpu_count()} cores; 1-min load average at the end {os.getloadavg()[0]:.1f}',
+        'what': 'live_view CPU in sim.sh (fraction of one core): idle, one client subscribed to '
+        'every channel, idle again; the loop nodes beside it in the same windows',
+        'machine': f'{os.cpu_count()} cores; '
+        f'1-min load average at the end {os.getloadavg()[0]:.1f}',
         'window_s': args.window,
         'cpu_idle': idle,
         'cpu_subscribed': subscribed,

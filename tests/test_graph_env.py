@@ -55,7 +55,7 @@ def test_vehicle_and_joining_scripts_keep_the_shell_network(network):
 
 
 def graph_params(*triplets: str) -> dict:
-    """Return the parameters file lib/graph.sh's graph_params writes for NODE KEY VALUE triplets."""
+    """Return the parameters file of lib/graph.sh's graph_params for NODE KEY VALUE triplets."""
     import tempfile
 
     import yaml

@@ -46,7 +46,7 @@ def _run(truth: RaptorModel, controller_model: RaptorModel, desired, t_end: floa
 
 @pytest.fixture(scope='module')
 def hidden_run(nominal, excitation):
-    """Return the packaged excitation, 3 periods, tracked by DiscreteSMC (nominal) on a hidden arm."""
+    """Return 3 periods of the packaged excitation tracked by DiscreteSMC on a hidden arm."""
     truth = RaptorModel.from_config(nominal.cfg, perturbed_overlay(nominal, seed=11))
     return truth, _run(truth, nominal, excitation, 3 * excitation.period)
 
@@ -63,8 +63,8 @@ def test_hidden_arm_is_identified_from_a_batch_run(nominal, hidden_run):
     rows = Regressors(nominal).interval_rows(run.q, run.qd, run.t)
     shares = torque_shares(rows, run.tau_cmd[:-1], res.fit.base, beta_true)
     err = np.abs(res.fit.beta - beta_true) / np.abs(np.where(beta_true == 0.0, 1.0, beta_true))
-    # Identifiable here: the combinations that carry at least 2 % of some joint's torque (about 20 of
-    # the 48; the plant's own 1 ms discretisation leaves ~0.1 % of equation error, which a
+    # Identifiable here: the combinations that carry at least 2 % of some joint's torque (about 20
+    # of the 48; the plant's own 1 ms discretisation leaves ~0.1 % of equation error, which a
     # combination carrying 1 % of the torque turns into a few % of its value).
     carried = shares >= 0.02
     assert carried.sum() >= 15

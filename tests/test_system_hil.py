@@ -111,7 +111,8 @@ def test_hil_sh_runs_the_graph_over_the_rs485_link(procs, tmp_path):
 
 
 #: rad: position mode through the arm's hydraulic servo (no controller); measured 6.1-7.4 mrad at
-#: 50-100 Hz and BER 1e-4 (benchmarks/results/hil_modes.json); a disarmed arm gave 0.055 rad (above).
+#: 50-100 Hz and BER 1e-4 (benchmarks/results/hil_modes.json); a disarmed arm gave 0.055 rad
+#: (above).
 POSITION_RMS_BOUND = 0.03
 
 

@@ -67,7 +67,7 @@ ARM_JOINTS = load_config().joints.names
 
 
 def arm_positions(msg) -> np.ndarray:
-    """Return the six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    """Return the six arm joints of a joint_states message by name (sim_plant adds the jaw)."""
     return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 
@@ -274,7 +274,8 @@ def test_hidden_arm_identified_from_a_recorded_lockstep_run(ros, tmp_path):
     rel = np.array(overlay['identification']['validation_relative_rms'])
     assert np.all(rel < 0.03), rel
 
-    # Tracking: the thesis move on the true arm, smc_controller on the nominal vs the identified model.
+    # Tracking: the thesis move on the true arm, smc_controller on the nominal vs the identified
+    # model.
     move = MinimumJerkMove(nominal.q_init, Q_FINAL, 6.0)
     msg = setpoint_message(move, 7.0, nominal.joint_names)
     rms = {}

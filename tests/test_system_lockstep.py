@@ -33,7 +33,7 @@ ARM_JOINTS = load_config().joints.names
 
 
 def arm_positions(msg) -> np.ndarray:
-    """Return the six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    """Return the six arm joints of a joint_states message by name (sim_plant adds the jaw)."""
     return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 
@@ -110,8 +110,9 @@ def test_lockstep_graph_reproduces_the_batch_runner_twice(ros):
     runs = [_run_graph(ros, trajectory) for _ in range(2)]
     for states in runs:
         steps = [k for k in range(len(batch.t)) if k in states]
-        # The probe may miss a few states under load (publisher history depth 10: the lock-step pair
-        # can outrun this process), so the very last one too; most must be seen, up to the end.
+        # The probe may miss a few states under load (publisher history depth 10: the lock-step
+        # pair can outrun this process), so the very last one too; most must be seen, up to the
+        # end.
         assert (
             len(steps) >= 0.5 * len(batch.t) and steps[-1] >= len(batch.t) - 1 - END_SLACK_STEPS
         ), f'only {len(steps)} of {len(batch.t)} steps seen, the last at {steps[-1]}'

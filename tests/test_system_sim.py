@@ -40,9 +40,9 @@ LIVE_RMS_BOUND = 0.02  # rad, per joint
 #: at the top commanded speed, and the dropped time itself is bounded.
 LIVE_EE_END_BOUND = 0.05
 MAX_DROPPED_S = 1.0
-#: When the run's only failures are loop-rate ones (a loaded test machine), it is judged against the
-#: loop that ran: a fifth of the nominal joint_states, and four times the tracking bound (still far
-#: below a broken loop's errors).
+#: When the run's only failures are loop-rate ones (a loaded test machine), it is judged against
+#: the loop that ran: a fifth of the nominal joint_states, and four times the tracking bound (still
+#: far below a broken loop's errors).
 SLOW_SAMPLES_FRACTION, SLOW_RMS_BOUND = 0.2, 0.08
 EXPECTED_TOPICS = {
     '/raptor/joy',
@@ -109,7 +109,8 @@ def test_sim_sh_runs_the_whole_graph(procs, tmp_path, layout):
     keep_out = metrics['keep_out']
     assert keep_out['min_distance_m'] > keep_out['slowdown_distance_m'] - 0.03, keep_out
     assert 'keep_out_clearance.png' in metrics['figures']
-    # The thesis profile works the jaw once (B then X through joy_to_twist): it opened and closed in sim_plant.
+    # The thesis profile works the jaw once (B then X through joy_to_twist): it opened and closed
+    # in sim_plant.
     jaw = metrics['jaw']
     print('jaw:', jaw)
     assert jaw['in_joint_states'] and jaw['open_commands'] > 10 and jaw['close_commands'] > 10, jaw

@@ -240,7 +240,8 @@ def test_sim_sh_reaches_no_other_host_whatever_the_shell_holds(
     except subprocess.TimeoutExpired:
         pytest.fail('sim.sh did not end within 240 s')
     log = procs.log(run)
-    # A loaded machine may fail the run on its loop rates only; what is judged here is the isolation.
+    # A loaded machine may fail the run on its loop rates only; what is judged here is the
+    # isolation.
     assert run.returncode == 0 or loop_rate_failures(log), log[-3000:]
     assert 'ignoring ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET' in log
     assert (tmp_path / 'sim' / 'run.mcap').stat().st_size > 10_000, (

@@ -109,7 +109,7 @@ class LocalProcesses:
 
 
 def stop(proc: subprocess.Popen, timeout: float = 60.0) -> int:
-    """SIGINT the process group (Ctrl-C: the scripts finish their recordings), SIGKILL on timeout."""
+    """SIGINT the process group (Ctrl-C: scripts finish their recordings), SIGKILL on timeout."""
     return stop_process_group(proc, timeout, kill_timeout=10.0)
 
 

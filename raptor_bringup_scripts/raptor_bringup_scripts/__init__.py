@@ -1,1 +1,1 @@
-"""Shell scripts that start the Raptor graphs, MCAP recorder and replay, scenario runner, reports."""
+"""Shell scripts of the Raptor graphs, MCAP recorder and replay, scenario runner, reports."""

@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @dataclass(frozen=True)
 class NodeDocs:
-    """Where one node's parameters are declared, and the files derived from them (repo-relative)."""
+    """Where one node's parameters are declared, and the files derived from them (repo paths)."""
 
     node: str
     specs: str  # 'module:ATTRIBUTE'

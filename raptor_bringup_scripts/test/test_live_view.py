@@ -91,7 +91,7 @@ class FoxgloveClient:
         self.ws.send(struct.pack('<BI', 1, channel_id) + payload)
 
     def op(self, ros, name: str, timeout: float, where=lambda op: True) -> dict:
-        """Return the next JSON op `name` (matching `where`), spinning the test's node meanwhile."""
+        """Return the next JSON op `name` matching `where`; spin the test's node meanwhile."""
         found = []
 
         def check() -> bool:

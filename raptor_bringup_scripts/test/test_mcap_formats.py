@@ -344,7 +344,8 @@ def test_split_bag_has_a_file_per_span_and_reads_as_one_everywhere(tmp_path):
     assert {
         t['topic_metadata']['name']: t['message_count'] for t in meta['topics_with_message_count']
     } == {'/a': 175, '/b': 175}
-    # Each file is a complete recording of its span (its own summary), and the directory reads as one:
+    # Each file is a complete recording of its span (its own summary), and the directory reads as
+    # one:
     for f in files:
         assert not BagSource(f).truncated
     source = open_bag(bag)

@@ -96,7 +96,8 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
     ros.spin_until(
         lambda: ros.node.count_subscribers('/tf') > 0, 20, 'recorder subscribing to /tf'
     )
-    # Matched (not only discovered) by state_publisher and the recorder: nothing sent is lost to discovery.
+    # Matched (not only discovered) by state_publisher and the recorder: nothing sent is lost to
+    # discovery.
     ros.spin_until(
         lambda: states.get_subscription_count() >= 2, 20, 'joint_states matched by the recorder'
     )
@@ -131,7 +132,8 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(ros, tmp_path):
             raw.setdefault(conn.topic, []).append(bytes(data))
         conns = {c.topic: c for c in reader.connections}
     assert [m.header.frame_id for m in got['/raptor/joint_states']] == [str(i) for i in range(150)]
-    # The stored CDR is the published serialization (same size; alignment padding bytes are unspecified).
+    # The stored CDR is the published serialization (same size; alignment padding bytes are
+    # unspecified).
     assert [len(r) for r in raw['/raptor/joint_states']] == [
         len(serialize_message(m)) for _, m in sent
     ]

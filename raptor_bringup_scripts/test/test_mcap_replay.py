@@ -107,7 +107,8 @@ def test_replay_reproduces_sequence_and_timing_of_a_recorded_run(ros, tmp_path):
     assert len(recorded) == n
     expected = [deserialize_message(r.data, JointState).header.frame_id for r in recorded]
     rec_t = np.array([r.log_time_ns for r in recorded]) / 1e9
-    # Let the recorder's endpoints vanish from the graph before the player publishes the same topic.
+    # Let the recorder's endpoints vanish from the graph before the player publishes the same
+    # topic.
     ros.spin_for(0.5)
     got = collector(ros, '/raptor/joint_states', JointState)
     results = []

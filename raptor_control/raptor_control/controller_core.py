@@ -52,7 +52,7 @@ class ControllerCore:
         period: float,
         revise_acceleration: float = 0.0,
     ) -> None:
-        """Set the nominal sample period [s] and revise_acceleration [rad/s^2] (0 = never revise)."""
+        """Set the nominal sample period [s] and revise_acceleration [rad/s^2] (0: never)."""
         self.law = law
         self.observer = observer
         self.setpoints = setpoints

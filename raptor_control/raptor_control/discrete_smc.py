@@ -160,7 +160,7 @@ class DiscreteSMC:
         self.last: ControlInfo | None = None
 
     def reset(self) -> None:
-        """Forget the error integral (after a jump of the setpoint or a gap in the measurements)."""
+        """Forget the error integral (after a setpoint jump or a gap in the measurements)."""
         self.integral = np.zeros(6)
         self._saturated = np.zeros(6, bool)
         self._before_last = (self.integral, self._saturated)
@@ -209,8 +209,8 @@ class DiscreteSMC:
             pin.crba(m.model, m.data, q) * self._upper
         )  # D(q): Pinocchio fills the upper triangle
         d_diag = upper.diagonal()
-        # Ds accel, Ds = D off the diagonal and D_ii * ratio_i on it (sampled_inertia): U + U^T counts
-        # the diagonal twice.
+        # Ds accel, Ds = D off the diagonal and D_ii * ratio_i on it (sampled_inertia): U + U^T
+        # counts the diagonal twice.
         ds_accel = (
             upper @ accel
             + accel @ upper

@@ -44,7 +44,7 @@ def saturate(tau: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def as_diagonal(name: str, value, n: int = 6) -> np.ndarray:
-    """Return a scalar or n-vector of positive gains as a float n-vector, or ValueError naming it."""
+    """Return positive gains (a scalar or n-vector) as a float n-vector; ValueError names them."""
     arr = (
         np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
         if np.ndim(value) == 0

@@ -45,7 +45,7 @@ class VelocityObserver:
         self._p = p.copy()
 
     def update(self, p, dt: float) -> np.ndarray:
-        """Return the velocity estimate [rad/s] after sample p [rad], taken dt [s] after the last one."""
+        """Return the velocity estimate [rad/s] after sample p [rad], dt [s] after the last one."""
         p = as_vector('p', p)
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f'dt: must be finite and > 0 s, got {dt}')
@@ -105,7 +105,7 @@ class DerivativeFilter(VelocityObserver):
         self._m = self._n = None
 
     def _seed(self, joints: np.ndarray, p: np.ndarray) -> None:
-        """Seed the filtered position lagging a ramp of slope v by 2 v / wc: the filter's steady state."""
+        """Seed the filter's steady state: the position lags a ramp of slope v by 2 v / wc."""
         self._x[0, joints] = p[joints] - 2.0 * self.v[joints] / self.cutoff
         self._x[1, joints] = self.v[joints]
 

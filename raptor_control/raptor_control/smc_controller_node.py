@@ -134,7 +134,8 @@ SPECS = [
         'model_file',
         '',
         'Controller model: an identified overlay (raptor_identify) or a whole arm YAML; '
-        "'' = raptor.yaml. model_mass_factor scales the masses of raptor.yaml's boxes, not of an overlay.",
+        "'' = raptor.yaml. model_mass_factor scales the masses of raptor.yaml's boxes, "
+        'not of an overlay.',
         check=model_file_problem,
         read_only=True,
     ),
@@ -184,7 +185,8 @@ SPECS = [
         'revise_acceleration',
         2.0,
         "A setpoint whose acceleration differs from the last command's by "
-        'more than this is answered at once, for the last joint state [rad/s^2]; 0 = at the next state. '
+        'more than this is answered at once, for the last joint state [rad/s^2]; '
+        '0 = at the next state. '
         'Off on simulated time (a lock-step plant steps on every command).',
         min=0.0,
         max=1e4,
@@ -274,7 +276,8 @@ class SmcController(Node):
         self._cmd_pub = lean_publisher(self, Float64MultiArray, 'effort_cmd', 10)
         self._z_pub = lean_publisher(self, Float64MultiArray, '~/sliding_variable', 10)
         self._diag = DiagnosticsPublisher(self)
-        # Depth 1: a controller that fell behind answers the newest state, never a backlog of old ones.
+        # Depth 1: a controller that fell behind answers the newest state, never a backlog of old
+        # ones.
         lean_subscription(self, JointState, 'joint_states', self._on_state, 1)
         lean_subscription(self, JointTrajectory, 'joint_setpoint', self._on_setpoint, 10)
         self.create_timer(

@@ -31,7 +31,8 @@ def worst_rms():
 
 
 def test_valves_unknown_to_the_controller_cost_tracking(worst_rms):
-    # The flow-pressure slope (tau_relief / v_max, 20-45x the modelled friction) is unmodelled damping.
+    # The flow-pressure slope (tau_relief / v_max, 20-45x the modelled friction) is unmodelled
+    # damping.
     assert worst_rms['hydraulic'] > 10.0 * worst_rms['ideal']
 
 

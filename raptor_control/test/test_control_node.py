@@ -31,7 +31,7 @@ ARM_JOINTS = load_config().joints.names
 
 
 def arm_positions(msg) -> np.ndarray:
-    """Return the six arm joints of a joint_states message, by name (sim_plant also sends the jaw)."""
+    """Return the six arm joints of a joint_states message by name (sim_plant adds the jaw)."""
     return joint_vector(ARM_JOINTS, msg.name, msg.position)
 
 
@@ -190,7 +190,8 @@ def test_stale_setpoint_and_stale_states_with_a_probe_plant(ros):
     ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'setpoint', 5, 'setpoint mode')
     ros.spin_until(lambda: probe.diags[-1][3]['mode'] == 'hold', 5, 'hold')
     # Stamps of the controller's own transition reports (its clock, free of the probe's delays):
-    # the first joint state after the setpoint's receipt -> 'setpoint', the first after expiry -> 'hold'.
+    # the first joint state after the setpoint's receipt -> 'setpoint', the first after expiry ->
+    # 'hold'.
     modes = [(d[4], d[3]['mode']) for d in probe.diags]
     entered = next(t for t, m in modes if m == 'setpoint')
     held = next(t for t, m in modes if m == 'hold' and t > entered)
@@ -240,9 +241,10 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
             'actuator_gain:=0.8',
         ]
     )
-    # Nothing paces the lock-step pair but its CPU, and discovery is slow on a loaded machine: the probe
-    # must see the plant before the controller starts it (the t = 0 state is re-sent until then), and
-    # the controller's endpoints before it sends setpoints or reads diagnostics (else they are lost).
+    # Nothing paces the lock-step pair but its CPU, and discovery is slow on a loaded machine: the
+    # probe must see the plant before the controller starts it (the t = 0 state is re-sent until
+    # then), and the controller's endpoints before it sends setpoints or reads diagnostics (else
+    # they are lost).
     ros.spin_until(lambda: probe.states, 30, "the plant's t = 0 state")
     ctrl = start_controller(ros, 'use_sim_time:=true', 'setpoint_timeout:=0.2')
     sim_time = lambda: stamp_s(probe.states[-1][1]) if probe.states else 0.0  # noqa: E731
@@ -266,8 +268,9 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     assert np.max(np.abs(run.q - Q_INIT)) > 1e-7  # not a trivial comparison
     # K = 0.8 uncompensated: at 100 Hz the integral takes the 20 % shortfall out within the run.
     assert np.max(np.abs(probe.q() - Q_INIT)) < 5e-3
-    # 2. Tracks a stream of multi-point setpoints: every 0.2 s (sim) one message of 250 points 20 ms
-    # apart (5 s ahead: the lock-step pair runs faster than real time and a busy probe may lag it by seconds).
+    # 2. Tracks a stream of multi-point setpoints: every 0.2 s (sim) one message of 250 points
+    #    20 ms apart (5 s ahead: the lock-step pair runs faster than real time and a busy probe may
+    #    lag it by seconds).
     amp, w = np.array([0.1, 0.05, -0.05, 0.1, 0.1, 0.1]), 2.0
     # The sine starts 2 s (sim) after the probe's view of the time: the controller, ahead of the
     # probe by up to that much, gets it before it starts instead of a step into a running sine.
@@ -309,15 +312,16 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     # 80 states in the window at 100 Hz; the 100 Hz design with K = 0.8 follows this 0.2 rad/s sine
     # within about 11 mrad (a diverging or stalled loop misses it by tenths of a rad).
     assert len(errors) > 40 and np.max(errors) < 0.02
-    # 3. Stale setpoint -> hold within 0.1 s (sim time, the controller's stamp of its report) of the
-    # expiry at stream_end + setpoint_timeout (0.2 s); the arm then stays put.
+    # 3. Stale setpoint -> hold within 0.1 s (sim time, the controller's stamp of its report) of
+    #    the expiry at stream_end + setpoint_timeout (0.2 s); the arm then stays put.
     ros.spin_until(
         lambda: probe.diags[-1][3]['mode'] == 'hold', 30, 'hold after the stale setpoint'
     )
     last_tracking = max(i for i, d in enumerate(probe.diags) if d[3]['mode'] == 'trajectory')
     held = next(d[4] for d in probe.diags[last_tracking:] if d[3]['mode'] == 'hold')
     assert 0.0 <= held - (stream_end + 0.2) < 0.1
-    # The probe may lag the pair: judge the hold from states stamped after it began (+0.1 s to settle).
+    # The probe may lag the pair: judge the hold from states stamped after it began (+0.1 s to
+    # settle).
     ros.spin_until(lambda: sim_time() > held + 0.1, 30, 'states after the hold began')
     q_hold, t_hold = probe.q(), sim_time()
     ros.spin_until(lambda: sim_time() > t_hold + 0.3, 30, '0.3 s of hold')
@@ -325,7 +329,8 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     # lam = 30/s) settles back; what is left to see is a few mrad, not a drift away.
     assert np.max(np.abs(probe.q() - q_hold)) < 5e-3
     assert probe.diags[-1][1] != ERROR and ctrl.poll() is None
-    # 4. Plant gone (killed, the probe keeps spinning) -> stale joint states: commands stop, ERROR in 0.1 s.
+    # 4. Plant gone (killed, the probe keeps spinning) -> stale joint states: commands stop, ERROR
+    #    in 0.1 s.
     os.killpg(plant.pid, signal.SIGKILL)
     ros.spin_until(lambda: probe.diags[-1][1] == ERROR, 5.0, 'ERROR on stale joint_states')
     last_state = probe.states[-1][0]

@@ -119,7 +119,7 @@ class FrameCodec:
         return self.encode_raw(message, raw, seq, address)
 
     def value(self, frame: Frame, name: str) -> Any:
-        """Return a field in SI units (tuple for count > 1), flag names (frozenset) or enum name."""
+        """Return a field: SI units (tuple for count > 1), flag names (frozenset) or enum name."""
         f = self.spec.messages[frame.message].field(name)
         raw = frame.fields[name]
         if f.flags is not None:

@@ -278,7 +278,7 @@ class DriverCore:
         return self.codec.encode('heartbeat', {'arm_state': state}, seq, self._addr['arm'])
 
     def _position_frame(self, now: float, seq: int) -> bytes:
-        """Return the frame of the fresh setpoint, or else of the position measured when it went stale.
+        """Return the frame of the fresh setpoint, else of the position measured as it went stale.
 
         The measured position also serves when there was no setpoint since arming.
         """

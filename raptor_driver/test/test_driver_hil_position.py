@@ -103,9 +103,9 @@ def test_position_mode_over_the_noisy_link(ros):
             assert time.monotonic() < end, f'timed out after {timeout} s waiting for {what}'
             stream(lambda: setpoint(target), 0.1)
             if diags and diags[-1].message.endswith('connected, disarmed'):
-                arm(
-                    True
-                )  # a stall of a process on the loaded cores past link_timeout (counted by the driver)
+                # A stall of a process on the loaded cores past link_timeout (counted by the
+                # driver).
+                arm(True)
 
     ros.spin_until(lambda: len(js) > 10, 30, 'joint_states through the link')
     # The emulator's report publishers are matched (its reports before that are lost to the test).
@@ -170,7 +170,8 @@ def test_position_mode_over_the_noisy_link(ros):
     # At the hold within the servo's gravity offset (6 mrad at the shoulder), near the last target.
     assert np.abs(js[-1] - holds[0]).max() < 0.01
     assert np.abs(js[-1] - target).max() < 0.05
-    # Pull the cable: link lost, disarmed; plugged back, the stream does not move the arm until re-armed.
+    # Pull the cable: link lost, disarmed; plugged back, the stream does not move the arm until
+    # re-armed.
     os.kill(sim.pid, signal.SIGUSR1)
     ros.spin_until(lambda: values()['link'] == 'link lost', 5, 'link lost')
     assert values()['armed'] == 'False'

@@ -65,8 +65,8 @@ class Pair:
 
 
 HYD = load_hydraulics(MODEL.cfg)
-#: The P servo's static offset under gravity at qinit, (G / relief + dead band) / gain [rad]: how far the
-#: loaded joints sag when the brakes release into a hold at the measured position.
+#: The P servo's static offset under gravity at qinit, (G / relief + dead band) / gain [rad]: how
+#: far the loaded joints sag when the brakes release into a hold at the measured position.
 SAG = (np.abs(MODEL.gravity(MODEL.q_init)) / HYD.relief_torque + HYD.dead_band) / HYD.servo_gain
 
 

@@ -39,7 +39,7 @@ def _trajectory_problem(value: str) -> str | None:
 
 
 class ExcitationProfile:
-    """Approach (quintic from q_from to the trajectory start in `approach` s), then `periods` periods."""
+    """Approach (quintic from q_from to the trajectory start in `approach` s), then `periods`."""
 
     def __init__(self, traj, q_from: np.ndarray, periods: int, approach: float) -> None:
         self.traj = traj

@@ -274,7 +274,7 @@ class HydraulicPlant:
         return self._applied.copy()
 
     def release(self) -> None:
-        """Take the valves off the plant, so that the same FixedStepPlant can be driven as torque source.
+        """Take the valves off the plant: the FixedStepPlant can then be driven as a torque source.
 
         Its damping goes back to the friction alone, the spools are centred.
         """

@@ -403,7 +403,7 @@ def project_consistent(pi: np.ndarray, eps: float = 1e-6) -> np.ndarray:
 def consistent_fit(
     fit: Fit, prior: np.ndarray, prior_weight: float = 1e-4
 ) -> tuple[np.ndarray, dict]:
-    """Return the consistent standard parameters pi (72) nearest to the WLS estimate, and a summary.
+    """Return the consistent standard parameters pi (72) nearest to the WLS fit, and a summary.
 
     Nearest in the metric of the weighted data, ||R (E pi - beta)||, plus a pull towards `prior`
     (the nominal model, consistent) that fixes what the data do not see: its curvature is
@@ -549,7 +549,7 @@ class Identification:
         return lines
 
     def overlay_with_report(self, source: str = '') -> ModelOverlay:
-        """Return the overlay plus its base parameters (value, std) and the identification's summary."""
+        """Return the overlay plus its base parameters (value, std) and the fit's summary."""
         f = self.fit
         extra = {
             'base_parameters': [

@@ -120,7 +120,8 @@ def read_run(
                     try:
                         pos = joint_vector(names, msg.name, msg.position, 'position', finite=False)
                     except ValueError:
-                        continue  # not the arm's six joints (a jaw or other joints may come with them)
+                        # Not the arm's six joints (a jaw or other joints may come with them).
+                        continue
                     t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
                     q.append(pos)
                     if len(msg.velocity) == len(msg.name):
@@ -299,7 +300,8 @@ def main(argv: list[str] | None = None) -> int:
         print(line)
     header = (
         f'Identified by raptor_identify from {Path(a.mcap).name}: {result.fit.samples} samples, '
-        f'scaled condition number {result.fit.condition:.1f}.\nApply with RaptorModel.from_config(cfg, '
+        f'scaled condition number {result.fit.condition:.1f}.\n'
+        'Apply with RaptorModel.from_config(cfg, '
         "this file) or the nodes' model_file parameter."
     )
     write_overlay(result.overlay_with_report(a.mcap), a.out, header)

@@ -24,7 +24,8 @@ from raptor_description.joint_order import as_vector
 from raptor_description.urdf_gen import TOOL_FRAME, urdf_from_config
 from raptor_dynamics.hydro import Hydrodynamics
 
-#: [rad/s] Coulomb friction is Fc tanh(qd / COULOMB_VELOCITY): within 1 % of Fc sign(qd) above 0.026 rad/s.
+#: [rad/s] Coulomb friction is Fc tanh(qd / COULOMB_VELOCITY): within 1 % of Fc sign(qd) above
+#: 0.026 rad/s.
 COULOMB_VELOCITY = 0.01
 
 
@@ -126,7 +127,7 @@ class RaptorModel:
         return float(pin.computeKineticEnergy(self.model, self.data, q, qd))
 
     def potential_energy(self, q) -> float:
-        """Return the potential energy P(q) [J] of gravity (and buoyancy underwater), 0 at the base."""
+        """Return the potential energy P(q) [J] of gravity (and buoyancy underwater), 0 at base."""
         q = as_vector('q', q)
         if self.hydro is not None:
             return self.hydro.potential_energy(q)

@@ -90,7 +90,7 @@ class ModelOverlay:
     )  # base_parameters, identification (kept, not applied)
 
     def apply(self, model) -> None:
-        """Set the inertias of `model.model` and the friction vectors of a RaptorModel being built."""
+        """Set the inertias of `model.model` and the friction of a RaptorModel being built."""
         cfg = model.cfg
         for i, link in enumerate(cfg.links):
             if link.name in self.links:

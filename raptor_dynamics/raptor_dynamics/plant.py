@@ -166,7 +166,7 @@ class FixedStepPlant:
         self._t = self._t0 + self._steps * self.dt
 
     def _step_coulomb(self, tau: np.ndarray, x: np.ndarray, xp: np.ndarray | None) -> None:
-        """Take the step with Coulomb friction linearised at v_n (module doc); same scheme otherwise."""
+        """Take the step with Coulomb friction linearised at v_n (module doc), same scheme else."""
         v_n = x[N:]
         th = np.tanh(v_n / COULOMB_VELOCITY)
         f0 = self._fc * th

@@ -14,7 +14,8 @@ import numpy as np
 
 from raptor_description.config import N_JOINTS as N
 
-#: An effort beyond this many times the arm's limit is refused as absurd; below it, it is saturated.
+#: An effort beyond this many times the arm's limit is refused as absurd; below it, it is
+#: saturated.
 SANITY_FACTOR = 10.0
 
 

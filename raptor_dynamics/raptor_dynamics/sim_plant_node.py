@@ -426,7 +426,8 @@ class SimPlant(Node):
             level, text, values = with_loop_status(
                 level, text, values, self.loop.status(time.monotonic())
             )
-        # Rejections go out at once, and are counted towards the next status until one is published.
+        # Rejections go out at once, and are counted towards the next status until one is
+        # published.
         if self._diag.publish(
             level,
             text,

@@ -43,7 +43,7 @@ class EulerLagrangeModel:
         return np.diag(diag[link.long_axis])
 
     def frames(self, q: np.ndarray) -> list[np.ndarray]:
-        """Return T_0^0 .. T_0^6 from A_i (steps 1-2; q may be complex for complex-step derivatives)."""
+        """Return T_0^0 .. T_0^6 from A_i (steps 1-2; q may be complex, for complex steps)."""
         t = [np.eye(4, dtype=complex)]
         for link, qi in zip(self.cfg.links, q):
             t.append(t[-1] @ dh_transform(link.dh, qi))

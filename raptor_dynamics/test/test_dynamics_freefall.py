@@ -31,7 +31,8 @@ def test_fixed_step_stays_within_1e3_rad_of_radau(result):
 def test_energy_only_decreases(result):
     e = result.metrics['energy']
     assert e['max_increase_per_step'] <= 0.0
-    # All of the initial potential relative to the hanging pose is dissipated (G(qinit)[1] ~ 457 N m).
+    # All of the initial potential relative to the hanging pose is dissipated
+    # (G(qinit)[1] ~ 457 N m).
     assert e['dissipated'] == pytest.approx(456.8, abs=1.0)
 
 

@@ -154,7 +154,8 @@ def test_position_servo_settles_within_its_gravity_and_dead_band_offset(params):
     target = model.q_init + 0.1
     plant.advance_position(target, 3.0)
     assert np.abs(plant.qd).max() < 1e-3
-    # At rest the valve holds gravity: relief (s) = G, s = kp e - d (1 - s): |e| <= (G / relief + d) / kp.
+    # At rest the valve holds gravity: relief (s) = G, s = kp e - d (1 - s):
+    # |e| <= (G / relief + d) / kp.
     bound = (
         np.abs(model.gravity(plant.q)) / params.relief_torque + params.dead_band
     ) / params.servo_gain

@@ -99,7 +99,8 @@ def test_energy_is_conserved_without_friction(model):
     plant = FixedStepPlant(free, dt=1e-3, end_stops=False)
     plant.reset([0.3, -1.2, 0.4, -0.3, -1.2, 0.5])
     energy, kinetic = energy_trace(free, plant, 10.0)
-    # 0.1 % of the energy exchanged (max kinetic energy, ~54 J here; E itself depends on the datum).
+    # 0.1 % of the energy exchanged (max kinetic energy, ~54 J here; E itself depends on the
+    # datum).
     assert kinetic.max() > 20.0
     assert np.abs(energy - energy[0]).max() < 1e-3 * kinetic.max()
 

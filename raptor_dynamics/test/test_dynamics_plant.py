@@ -37,7 +37,8 @@ def test_plant_is_stable_with_stiff_wrist_friction_at_large_steps(model):
         plant = FixedStepPlant(model, dt=dt)
         plant.reset(model.q_init, qd=np.full(6, 1.0))
         plant.advance(np.zeros(6), 3.0)
-        # Settles towards the hanging pose whatever the step (explicit Euler explodes above ~3e-4 s).
+        # Settles towards the hanging pose whatever the step (explicit Euler explodes above
+        # ~3e-4 s).
         assert np.all(np.isfinite(plant.q))
         assert np.abs(plant.qd).max() < 0.5
 

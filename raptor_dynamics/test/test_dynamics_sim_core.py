@@ -54,7 +54,8 @@ def test_schedule_keeps_step_with_the_clock_and_drops_a_backlog():
         total += s.due(10.0021 + k * 0.00173)
     assert total == int((0.0021 + 999 * 0.00173) / 0.001)
     assert s.dropped == 0
-    # A 1 s stall: only max_lag worth of steps is caught up, the rest is dropped and shifts the map.
+    # A 1 s stall: only max_lag worth of steps is caught up, the rest is dropped and shifts the
+    # map.
     before = s.done
     n = s.due(10.0021 + 999 * 0.00173 + 1.0)
     assert n == 100 and s.dropped == int((0.0021 + 999 * 0.00173 + 1.0) / 0.001) - before - 100

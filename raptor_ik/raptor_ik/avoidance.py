@@ -144,7 +144,7 @@ def project(A: np.ndarray, b: np.ndarray, qd: np.ndarray, winv: np.ndarray) -> n
 
 
 def scale_into(A: np.ndarray, b: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """Return k qd with the largest k in [0, 1] for which every closing row A_k k qd <= max(b_k, 0).
+    """Return k qd, k in [0, 1] the largest for which every closing row A_k k qd <= max(b_k, 0).
 
     Scaling never opens a gap, so a row with b_k < 0 is held (k = 0 when it closes).
     """

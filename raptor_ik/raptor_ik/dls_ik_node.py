@@ -208,7 +208,8 @@ SPECS = _CONFIG_SPECS + (
         'revise_twist',
         0.02,
         'A twist that changes the command by more than this on a component '
-        "[m/s, rad/s] is applied at once: the current period's setpoint is recomputed and sent again; "
+        "[m/s, rad/s] is applied at once: the current period's setpoint is recomputed and "
+        'sent again; '
         '0 = at the next tick.',
         min=0.0,
         max=100.0,
@@ -397,7 +398,7 @@ class DlsIkNode(Node):
         self.ik_loop.set_jog(rates, self._now_ns() * 1e-9)
 
     def _publish_camera_frame(self) -> None:
-        """Publish raptor_base -> the camera on /tf_static (latched), so viewers show where it looks from."""
+        """Latch raptor_base -> camera on /tf_static, so that viewers show where it looks from."""
         t = TransformStamped()
         t.header.stamp = self.get_clock().now().to_msg()
         t.header.frame_id, t.child_frame_id = BASE_FRAME, self.camera.name
@@ -465,7 +466,7 @@ class DlsIkNode(Node):
         self._report(step)
 
     def _publish(self, step, reach_in: float) -> None:
-        """Publish one point, reached `reach_in` s after receipt (header stamp zero: start on receipt).
+        """Publish one point, reached `reach_in` s after receipt (stamp zero: start on receipt).
 
         The form a ros2_controllers joint_trajectory_controller accepts.
         """

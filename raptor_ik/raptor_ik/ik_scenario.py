@@ -27,7 +27,8 @@ from raptor_ik.rate_ik import RateIK, RateIKConfig
 
 #: Open loop, no limits stage: the thesis scheme of figure 4.2.
 _OPEN = RateIKConfig(closed_loop=False, apply_limits=False)
-#: The closed-loop run of the thesis scenario: DLS 0.01, K = 200/s (K dt = 0.2 at 1 kHz), limits on.
+#: The closed-loop run of the thesis scenario: DLS 0.01, K = 200/s (K dt = 0.2 at 1 kHz), limits
+#: on.
 CLIK_CONFIG = RateIKConfig(
     method='dls',
     damping=0.01,
@@ -130,7 +131,7 @@ def run_ik(
 
 
 def run_metrics(model: RaptorModel, run: Run) -> dict:
-    """Return max/RMS position [m] and orientation [rad] errors, rate peaks, limit checks, final q."""
+    """Return max/RMS position [m], orientation [rad] errors, rate peaks, limit checks, final q."""
     rate_ratio = np.abs(run.qd) / model.velocity_limit
     inside = bool(np.all((run.q >= model.lower - 1e-12) & (run.q <= model.upper + 1e-12)))
     return {
@@ -151,7 +152,7 @@ def run_metrics(model: RaptorModel, run: Run) -> dict:
 
 
 def thesis_twists(dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Return t [N] and the shaped twists [N, 6] of the `thesis` joystick profile (raptor_teleop)."""
+    """Return t [N] and the shaped twists [N, 6] of raptor_teleop's `thesis` joystick profile."""
     from raptor_teleop.joystick_sim import load_profile, shaped_twists
 
     return shaped_twists(load_profile('thesis'), dt)

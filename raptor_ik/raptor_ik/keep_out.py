@@ -301,7 +301,8 @@ class KeepOut:
         self.lever = self._lever(gm, n_links)
         self._pair_lever = np.where(self._self_pair, 2.0 * self.lever, self.lever)
         self._lever_list = self._pair_lever.tolist()
-        # key_k = d_k + lever_k * path at pair k's last computation: its bound is key_k - lever_k * path.
+        # key_k = d_k + lever_k * path at pair k's last computation: its bound is
+        # key_k - lever_k * path.
         self._key = np.full(len(pairs), -np.inf)
         self._path = 0.0  # joint path length (1-norm) of the queried configurations [rad]
         self._q_prev: list[float] | None = None
@@ -331,7 +332,7 @@ class KeepOut:
 
     @staticmethod
     def _tool_box(model: RaptorModel) -> pin.GeometryObject | None:
-        """Return the massless tool length (link 6's box to the flange) as a box on joint 6, or None."""
+        """Return the massless tool (link 6's box to the flange) as a box on joint 6, or None."""
         link = model.cfg.links[-1]
         if link.long_axis != 'z':
             return None

@@ -36,7 +36,7 @@ def velocity_scale(qd: np.ndarray, limit: np.ndarray) -> float:
 def limit_acceleration(
     qd: np.ndarray, qd_prev: np.ndarray, dt: float, accel_limit: float
 ) -> tuple[np.ndarray, bool]:
-    """Return qd with the change from qd_prev scaled so that max |qdd_i| <= accel_limit [rad/s^2]."""
+    """Return qd, its change from qd_prev scaled to max |qdd_i| <= accel_limit [rad/s^2]."""
     delta = qd - qd_prev
     peak = float(np.abs(delta).max())
     step = accel_limit * dt

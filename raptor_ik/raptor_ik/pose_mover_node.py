@@ -40,7 +40,8 @@ from raptor_description.ros.stamps import from_ns
 from raptor_ik.pose_moves import ABORTED, load_poses, PoseError, PoseMover
 
 _CFG = load_config()
-#: Period of the state re-publication while a move is pending or running [s] (dls_ik's liveness check).
+#: Period of the state re-publication while a move is pending or running [s] (dls_ik's liveness
+#: check).
 STATE_PERIOD = 0.5
 
 
@@ -235,7 +236,7 @@ class PoseMoverNode(Node):
         self._send_state()
 
     def _follow(self) -> None:
-        """Follow joint_states and run the move timer while a move is pending or running, else neither."""
+        """Follow joint_states and run the move timer while a move is pending or running only."""
         if self.mover.active and self._timer is None:
             self._js_sub = lean_subscription(
                 self, JointState, 'joint_states', self._on_joint_states, 10

@@ -104,7 +104,10 @@ class JointMove:
         velocity: Sequence[float],
         acceleration: Sequence[float],
     ) -> JointMove:
-        """Return the shortest move within `velocity` [rad/s] and `acceleration` [rad/s^2] per joint."""
+        """Return the shortest move within `velocity` [rad/s] and `acceleration` [rad/s^2].
+
+        The bounds hold on every joint.
+        """
         q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
         dq = np.abs(q1 - q0)
         t_v = 2.0 * dq / np.asarray(velocity, dtype=float)

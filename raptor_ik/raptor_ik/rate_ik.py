@@ -35,7 +35,8 @@ from raptor_ik.keep_out import KeepOut
 from raptor_ik.kinematics import integrate_pose, pose_and_jacobian, pose_error, twist_to_base
 from raptor_ik.solvers import IKResult, Reason
 
-#: Step [rad, largest joint] along the candidate rates used to tell whether they approach a singularity.
+#: Step [rad, largest joint] along the candidate rates used to tell whether they approach a
+#: singularity.
 SINGULARITY_PROBE = 1e-4
 
 
@@ -337,7 +338,7 @@ class RateIK:
         return out, clearance
 
     def _anti_windup(self, error: np.ndarray, p: np.ndarray, R: np.ndarray) -> np.ndarray:
-        """Keep the desired pose within the configured error of the arm (no windup when limited)."""
+        """Keep the desired pose within the configured error of the arm (no windup if limited)."""
         cfg = self.config
         ep2, eo2 = float(error[:3] @ error[:3]), float(error[3:] @ error[3:])
         if ep2 <= cfg.max_position_error**2 and eo2 <= cfg.max_orientation_error**2:

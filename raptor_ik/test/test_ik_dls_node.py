@@ -138,7 +138,8 @@ def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
         assert not np.any(m.points[0].velocities)
         np.testing.assert_array_equal(m.points[0].positions, after[0].points[0].positions)
     dx = MODEL.fk(after[-1].points[0].positions)[:3, 3] - p0
-    # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s twist_timeout.
+    # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s
+    # twist_timeout.
     assert (
         -0.05 * (streamed + 0.1) - 1e-3 < dx[0] < -0.035
         and abs(dx[1]) < 2e-3
@@ -159,7 +160,8 @@ def test_tool_frame_and_default_frame(ros):
     ros.spin_for(0.5)
     d = MODEL.fk(g.setpoints[-1].points[0].positions)[:3, 3] - T0[:3, 3]
     along = d @ T0[:3, 2]
-    # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s twist_timeout.
+    # At most the streamed time (a loaded probe streams longer than 1 s) plus the 0.1 s
+    # twist_timeout.
     assert (
         0.025 < along < 0.04 * (streamed + 0.1) + 1e-3
         and np.linalg.norm(d - along * T0[:3, 2]) < 3e-3

@@ -221,7 +221,8 @@ def test_distances_match_the_geometry_of_a_sphere_and_a_half_space():
         self_collision=False,
     )
     d = dict(zip(ko.pair_names, ko.distances(MODEL.q_init)))
-    # qinit: every box lies along base x at z = 0, half height 0.0635 (link 5 and 6: boxes along x too).
+    # qinit: every box lies along base x at z = 0, half height 0.0635 (link 5 and 6: boxes along x
+    # too).
     assert d[('raptor_link3', 'floor')] == pytest.approx(0.5 - 0.0635, abs=1e-9)
     assert d[('raptor_link3', 'ball')] == pytest.approx(0.3 - 0.0635 - 0.1, abs=1e-6)
 
@@ -253,7 +254,8 @@ def test_approach_rows_are_the_rate_of_change_of_the_distance(keep_out):
     rng = np.random.default_rng(5)
     checked = set()
     for case in scenario.CASES:
-        # Off the scenario's planar poses, whose boxes have parallel faces (a kink in the distance).
+        # Off the scenario's planar poses, whose boxes have parallel faces (a kink in the
+        # distance).
         q = np.array(case.q0) + 0.05 * rng.normal(size=6)
         for _ in range(40):  # wander until something is within reach
             r = keep_out.query(q, 0.4)
@@ -336,7 +338,8 @@ def test_tool_driven_at_each_volume_and_the_base_stops_at_the_margin_slides_and_
     assert m['min_distance_m'] >= MARGIN - 1e-3, m
     assert m['distance_at_end_of_hold_m'] < MARGIN + 0.005, m
     assert m['stopped_after_s'] < 5.0 and m['limited_steps'] > 100, m
-    # Half into it, half along: slides along (at least 80 % of the commanded travel), still outside.
+    # Half into it, half along: slides along (at least 80 % of the commanded travel), still
+    # outside.
     assert m['min_distance_while_sliding_m'] >= MARGIN - 1e-3
     assert m['slide_travel_m'] > 0.8 * m['slide_commanded_m'], m
     # Stick reversed: leaves at once (at least 80 % of the commanded travel away).

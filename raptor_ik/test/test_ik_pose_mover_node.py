@@ -126,8 +126,9 @@ def test_stow_reaches_the_pose_within_1_mrad_and_the_velocity_limits_and_an_abor
     )
     assert error < 1e-3, (q_end, POSES['stow'])
     assert np.all(np.abs(sent) <= limit * (1 + 1e-9))  # the setpoints honour the limits
-    # The arm follows them: within the joint limits (velocity_scale 0.5 of them, plus tracking overshoot)
-    # in 99 % of the samples; a stall of this shared machine can leave a rare sample faster.
+    # The arm follows them: within the joint limits (velocity_scale 0.5 of them, plus tracking
+    # overshoot) in 99 % of the samples; a stall of this shared machine can leave a rare sample
+    # faster.
     assert np.percentile(np.max(fraction, axis=1), 99) < 0.75, speed
     ros.spin_until(
         lambda: int(g.dls_ik.get('twists_ignored_pose_mover', 0)) > 10, 5, 'ignored twists counted'

@@ -111,7 +111,8 @@ def test_singular_configurations():
     assert inv.condition > 1e12 and inv.manipulability < 1e-12
     dls = solvers.solve_dls(J, xd, damping=0.01)
     assert np.all(np.isfinite(dls.qd)) and np.abs(dls.qd).max() < 1.0 / 0.01
-    # near the singularity the plain inverse amplifies by ~1/s_min; DLS stays bounded by 1/(2 lambda)
+    # near the singularity the plain inverse amplifies by ~1/s_min; DLS stays bounded by
+    # 1/(2 lambda)
     q = MODEL.q_init.copy()
     q[2] = -1e-5
     J = MODEL.jacobian(q)

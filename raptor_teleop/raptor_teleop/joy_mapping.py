@@ -231,7 +231,7 @@ def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) ->
 
 
 def _normalized(values: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """Return values / scale, 0 where the value is 0 (a zero scale cannot carry a nonzero value)."""
+    """Return values / scale, 0 where the value is 0 (a zero scale carries no nonzero value)."""
     out = np.zeros(3)
     for i, (v, s) in enumerate(zip(values, scale)):
         if v != 0.0:
@@ -335,7 +335,7 @@ class JawGate:
 
 @dataclass
 class StowCombo:
-    """The stow request: both `stow_buttons` pressed while enabled, once per press (rising edge)."""
+    """The stow request: both `stow_buttons` pressed while enabled, once per press (an edge)."""
 
     mapping: JoyMapping = field(default_factory=JoyMapping)
     held: bool = False

@@ -1,4 +1,4 @@
-"""joy_script: ScriptPlayer core, thesis profile as twist_cmd, a profile as joy via joy_to_twist."""
+"""joy_script: ScriptPlayer core, thesis profile as twist_cmd, profile as joy to joy_to_twist."""
 
 from __future__ import annotations
 

@@ -248,7 +248,7 @@ class SplitBagSource:
 
 
 def open_bag(path: str | Path) -> BagSource | SplitBagSource:
-    """Open a bag directory (or its metadata.yaml) as a SplitBagSource, an MCAP file as a BagSource."""
+    """Open a bag directory (or metadata.yaml) as a SplitBagSource, an MCAP file as a BagSource."""
     path = Path(path)
     if path.name == 'metadata.yaml':
         path = path.parent

@@ -62,7 +62,7 @@ class Rosbag2McapWriter:
         ros_distro: str = 'jazzy',
         stream: BinaryIO | None = None,
     ) -> None:
-        """Write to `path` (created, with its folder), or to `stream` (named `path` in the metadata)."""
+        """Write to `path` (created, with its folder), or to `stream` (`path` in the metadata)."""
         self.path = Path(path)
         if stream is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -417,12 +417,13 @@ class QueuedRecorder:
                         self.stats.per_topic[item[0]] = self.stats.per_topic.get(item[0], 0) + 1
             except Exception as exc:  # noqa: BLE001 - reported by the node, writing stops
                 self._error = exc
-                # What was written since the last flush never reached the file: dropped, not written.
+                # What was written since the last flush never reached the file: dropped, not
+                # written.
                 self.stats.written -= self.writer.unflushed
                 self.stats.dropped += self.writer.unflushed + (item is not _FLUSH)
 
     def close(self, timeout: float = 30.0) -> RecorderStats:
-        """Drain the queue, finish the file (not after a writer failure); return the final counts."""
+        """Drain the queue, finish the file (unless the writer failed); return the final counts."""
         if self._thread.is_alive():
             self._queue.put(None)
             self._thread.join(timeout)

@@ -306,7 +306,7 @@ def load_run(
 def _loop_samples(
     diagnostics: list[tuple[int, object]], origin_ns: int
 ) -> dict[str, list[tuple[float, dict]]]:
-    """Per reporting node (last name part): (log time [s] from origin, key/values) of loop reports."""
+    """Per reporting node (last name part): (log time [s] from origin, key/values) per report."""
     out: dict[str, list[tuple[float, dict]]] = {}
     for log_t, msg in diagnostics:
         for status in msg.status:
@@ -549,7 +549,7 @@ def jaw_metrics(jaw: Series | None, gripper_cmd: Series | None) -> dict:
 
 
 def keep_out_metrics(c: Clearance) -> dict:
-    """Return the smallest keep-out distance [m], when and of which pair, how long the arm was near."""
+    """Return the least keep-out distance [m], when, of which pair, how long the arm was near."""
     k = int(np.argmin(c.distance))
     dt = np.diff(c.t, append=c.t[-1])
     return {
@@ -762,11 +762,13 @@ def write_html(out: Path, metrics: dict, images: list[Path]) -> Path:
         for p in images
     )
     html = (
-        '<!DOCTYPE html><html><head><meta charset="utf-8"><title>Raptor run '
-        'report</title></head><body><h1>Raptor run report</h1><p>Duration '
-        f'{metrics["duration_s"]:.2f} s</p><table border="1"><tr><th>joint</th><th>RMS error '
-        '[rad]</th><th>max error '
-        f'[rad]</th></tr>{rows}</table>{imgs}<h2>metrics.json</h2><pre>{json.dumps(metrics, indent=2)}</pre></body></html>'
+        '<!DOCTYPE html><html><head><meta charset="utf-8">'
+        '<title>Raptor run report</title></head>'
+        '<body><h1>Raptor run report</h1>'
+        f'<p>Duration {metrics["duration_s"]:.2f} s</p>'
+        '<table border="1"><tr><th>joint</th><th>RMS error [rad]</th><th>max error [rad]</th></tr>'
+        f'{rows}</table>{imgs}'
+        f'<h2>metrics.json</h2><pre>{json.dumps(metrics, indent=2)}</pre></body></html>'
     )
     path = out / 'index.html'
     path.write_text(html)

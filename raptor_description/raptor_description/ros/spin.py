@@ -1,4 +1,4 @@
-"""Starting nodes: the executor choice, spinning, `run_node` / `run_nodes` (every node's main())."""
+"""Starting nodes: the executor choice, spinning, `run_node` / `run_nodes` (each main())."""
 
 from __future__ import annotations
 
