@@ -9,15 +9,20 @@ import subprocess
 import sys
 
 ROOT = Path(__file__).resolve().parents[1]
+RUFF = Path(sys.executable).parent / 'ruff'
+
+
+def _ruff(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(RUFF), *args], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
 
 
 def test_ruff_finds_nothing():
-    ruff = Path(sys.executable).parent / 'ruff'
-    out = subprocess.run(
-        [str(ruff), 'check', '--no-cache', '.'],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    out = _ruff('check', '--no-cache', '.')
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_code_is_ruff_formatted():
+    out = _ruff('format', '--check', '--no-cache', '.')
     assert out.returncode == 0, out.stdout + out.stderr
