@@ -1,6 +1,6 @@
-"""raptor_bag_repair.
+"""raptor_bag_repair makes a file that rosbags and mcap's indexed reader read.
 
-a recording cut short becomes a file that rosbags and mcap's indexed reader read.
+From a recording cut short.
 """
 
 from mcap.reader import make_reader
@@ -21,9 +21,9 @@ T0 = 1_700_000_000_000_000_000
 
 
 def write_chunks(path, chunks: int = 4, per_chunk: int = 30) -> list[tuple[str, int]]:
-    """Return a recording of real messages, one chunk flushed after each `per_chunk`.
+    """Write a recording of real messages, one chunk flushed after each `per_chunk`.
 
-    (topic, log time) sent.
+    Return the (topic, log time) sent.
     """
     w = Rosbag2McapWriter(path)
     w.add_topic('/raptor/robot_description', 'std_msgs/msg/String', to_yaml([Qos(durability=1)]))

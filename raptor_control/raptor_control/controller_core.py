@@ -106,9 +106,9 @@ class ControllerCore:
         return tau
 
     def on_setpoint(self, now: float) -> np.ndarray | None:
-        """After a setpoint was accepted.
+        """Return the revised torque [N m] for the last joint state, or None.
 
-        The revised torque [N m] for the last joint state, or None.
+        Called after a setpoint was accepted.
         """
         s = self._sample
         if s is None or not self.revise_acceleration > 0.0:

@@ -1,6 +1,6 @@
-"""`raptor_identify RUN.mcap --out FILE.yaml`.
+"""raptor_identify: the arm's inertial and friction parameters from a run.
 
-The arm's inertial and friction parameters from a run.
+    raptor_identify RUN.mcap --out FILE.yaml
 
 Reads any rosbag2 MCAP (`ros2 bag record`, another library, this stack's recorder) with the
 `mcap` / `mcap-ros2-support` readers (decoding from the schemas in the file, no ROS install

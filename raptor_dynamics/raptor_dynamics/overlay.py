@@ -36,9 +36,9 @@ from raptor_description.config import ArmConfig, ConfigError, load_config
 
 @dataclass(frozen=True)
 class LinkInertial:
-    """mass [kg], com [m] in the link frame, inertia [kg m^2] about the com.
+    """Mass [kg], com [m] in the link frame, inertia [kg m^2] about the com.
 
-    Ixx, ixy, ixz, iyy, iyz, izz.
+    The inertia as ixx, ixy, ixz, iyy, iyz, izz.
     """
 
     mass: float

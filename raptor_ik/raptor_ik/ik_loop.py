@@ -68,7 +68,7 @@ class IKLoop:
     def set_twist(self, twist: np.ndarray, frame: str, now: float) -> bool:
         """Take a twist received at now [s].
 
-        Whether it changes the current step enough to revise it.
+        Return whether it changes the current step enough to revise it.
         """
         self._twist, self._frame, self._twist_time = twist, frame, now
         if (

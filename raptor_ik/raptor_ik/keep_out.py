@@ -433,7 +433,7 @@ class KeepOut:
         )
 
     def approach_rows(self, q: np.ndarray, near: Sequence[Proximity]) -> np.ndarray:
-        """Return a [len(near), nv].
+        """Return A [len(near), nv].
 
         A[k] qd = closing speed [m/s] of pair k along its normal at q.
 

@@ -376,7 +376,7 @@ class JogMode:
     def on_buttons(self, buttons: Sequence[int]) -> bool:
         """Apply the mode and select presses (rising edges) of a valid Joy.
 
-        Whether the mode changed.
+        Return whether the mode changed.
         """
         m = self.mapping
         pressed = (_pressed(buttons, m.mode_button), _pressed(buttons, m.joint_select_button))

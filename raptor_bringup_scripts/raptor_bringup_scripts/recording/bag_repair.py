@@ -1,6 +1,6 @@
-"""`raptor_bag_repair IN.mcap --out OUT.mcap`.
+"""raptor_bag_repair: a recording cut short, rewritten as a valid rosbag2 MCAP.
 
-a recording cut short, rewritten as a valid rosbag2 MCAP.
+    raptor_bag_repair IN.mcap --out OUT.mcap
 
 A recorder killed with SIGKILL, or a power cut, leaves an MCAP without its summary and footer:
 rosbags' AnyReader and mcap's indexed reader refuse it. This reads every intact chunk (the
@@ -24,7 +24,7 @@ from raptor_bringup_scripts.recording.rosbag2_qos import to_yaml
 def repair(source_path: str | Path, out_path: str | Path) -> tuple[int, list[str]]:
     """Rewrite `source_path` into `out_path`.
 
-    (messages written, topics left out for want of a schema).
+    Return (messages written, topics left out for want of a schema).
     """
     source_path, out_path = Path(source_path), Path(out_path)
     if out_path.resolve() == source_path.resolve():

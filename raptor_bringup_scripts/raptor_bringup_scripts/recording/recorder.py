@@ -364,7 +364,7 @@ class QueuedRecorder:
     ) -> None:
         """Register a topic (done under the writer lock, before its first message).
 
-        None after a failure.
+        Return None after a failure.
         """
         if self._error is not None:
             return
@@ -379,7 +379,7 @@ class QueuedRecorder:
     ) -> bool:
         """Enqueue one message.
 
-        False (and counted as dropped) when the queue is full or the writer failed.
+        Return False (and count it as dropped) when the queue is full or the writer failed.
         """
         self.stats.received += 1
         if self._error is not None:

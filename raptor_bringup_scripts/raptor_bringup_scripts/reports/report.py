@@ -833,7 +833,7 @@ def make_report(
 
 
 def topic_rate_text(name: str, timing: dict, duration: float) -> str:
-    """'name R Hz (p99 jitter J ms)'.
+    """Return 'name R Hz (p99 jitter J ms)' for a topic.
 
     For a topic that spans under half the run [s] 'name R Hz for S s (...)', or 'name N msgs in S
     s' for a burst (under 1 s of it).
