@@ -1,16 +1,21 @@
-"""Shared by the benchmark scripts: call timing, process CPU and the results file the READMEs cite."""
+"""Shared by the benchmark scripts: call timing, process CPU, the results file.
+
+The results file is the one the READMEs cite.
+"""
+
 from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import time
 import timeit
-from pathlib import Path
 from typing import Any, Callable
 
 
-def best_us(fn: Callable[[], Any], number: int, repeat: int,
-            timer: Callable[[], float] = time.perf_counter) -> float:
+def best_us(
+    fn: Callable[[], Any], number: int, repeat: int, timer: Callable[[], float] = time.perf_counter
+) -> float:
     """Best-of-`repeat` mean time of one call of `fn` over `number` calls [us]."""
     return min(timeit.repeat(fn, number=number, repeat=repeat, timer=timer)) / number * 1e6
 
@@ -24,7 +29,7 @@ def write_results(path: str | Path, results: dict) -> None:
 
 
 def cpu_seconds(pid: int) -> float:
-    """utime + stime of a process [s]."""
+    """Return utime + stime of a process [s]."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 

@@ -1,4 +1,5 @@
 """Package setup for raptor_teleop (ament_python; also installable with pip -e)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -18,7 +19,8 @@ setup(
     zip_safe=False,
     maintainer='Raptor stack maintainers',
     maintainer_email='raptor-stack@users.noreply.github.com',
-    description='Joystick reading, smooth dead zone, joy-to-twist mapping, scripted joystick and keyboard teleop.',
+    description='Joystick reading, smooth dead zone, joy-to-twist '
+    'mapping, scripted joystick and keyboard teleop.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,11 +1,13 @@
-"""Write a ROS 2 parameters file from NODE KEY VALUE triplets through a YAML emitter (no injection).
+"""Write a ROS 2 parameters file from NODE KEY VALUE triplets through a YAML emitter.
 
     params_yaml.py FILE NAMESPACE NODE KEY VALUE [NODE KEY VALUE ...]
 
-A VALUE that reads as a YAML number, boolean or flow list of scalars (`100`, `0.02`, `true`,
+The emitter leaves no room for injection. A VALUE that reads as a YAML number, boolean or flow
+list of scalars (`100`, `0.02`, `true`,
 `[joint_states, /tf]`) is that; any other VALUE is the string itself, quotes, spaces, colons
 and newlines included, so a path or profile name can never add keys to the file.
 """
+
 from __future__ import annotations
 
 import sys
@@ -15,15 +17,18 @@ import yaml
 
 
 def value_of(text: str) -> Any:
-    """The parameter value of one command-line VALUE (see the module doc)."""
+    """Return the parameter value of one command-line VALUE (see the module doc)."""
     if '\n' not in text:
         try:
             parsed = yaml.safe_load(text)
         except yaml.YAMLError:
             return text
         scalar = (bool, int, float)
-        if isinstance(parsed, scalar) or (isinstance(parsed, list) and parsed
-                                          and all(isinstance(v, (str, *scalar)) for v in parsed)):
+        if isinstance(parsed, scalar) or (
+            isinstance(parsed, list)
+            and parsed
+            and all(isinstance(v, (str, *scalar)) for v in parsed)
+        ):
             return parsed
     return text
 
@@ -36,7 +41,9 @@ def main(argv: list[str]) -> int:
     path, namespace, rest = argv[0], argv[1].rstrip('/'), argv[2:]
     doc: dict[str, dict] = {}
     for node, key, value in zip(rest[0::3], rest[1::3], rest[2::3]):
-        doc.setdefault(f'{namespace}/{node}', {'ros__parameters': {}})['ros__parameters'][key] = value_of(value)
+        doc.setdefault(f'{namespace}/{node}', {'ros__parameters': {}})['ros__parameters'][key] = (
+            value_of(value)
+        )
     with open(path, 'w', encoding='utf-8') as f:
         yaml.safe_dump(doc, f, sort_keys=False, allow_unicode=True)
     return 0

@@ -13,6 +13,7 @@ or stops), the last command is recomputed at once for the same joint state, the 
 from its state before that command: the change reaches the arm without waiting for the next
 sample. Small changes, the steady stream of a moving setpoint, wait for the next sample.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -28,8 +29,10 @@ GAP_PERIODS = 5
 
 @dataclass
 class _Sample:
-    """The joint state the last command answered (stamp [s], q [rad], qd [rad/s], interval [s] or None)
-    and the desired acceleration [rad/s^2] it used."""
+    """The joint state the last command answered, and the desired acceleration it used.
+
+    Stamp [s], q [rad], qd [rad/s], interval [s] or None; the desired acceleration [rad/s^2].
+    """
 
     t: float
     q: np.ndarray
@@ -39,11 +42,17 @@ class _Sample:
 
 
 class ControllerCore:
-    """Stamps, observer, law and setpoints of one controller; `law` and `observer` may be replaced."""
+    """Stamps, observer, law and setpoints of one controller; `law`, `observer` may be replaced."""
 
-    def __init__(self, law, observer: VelocityObserver, setpoints: SetpointTracker, period: float,
-                 revise_acceleration: float = 0.0) -> None:
-        """period: the nominal sample period [s]; revise_acceleration [rad/s^2], 0 = never revise."""
+    def __init__(
+        self,
+        law,
+        observer: VelocityObserver,
+        setpoints: SetpointTracker,
+        period: float,
+        revise_acceleration: float = 0.0,
+    ) -> None:
+        """Set the nominal sample period [s] and revise_acceleration [rad/s^2] (0: never)."""
         self.law = law
         self.observer = observer
         self.setpoints = setpoints
@@ -60,11 +69,19 @@ class ControllerCore:
         self._observer_fed = False
 
     def answered(self, stamp_ns: int) -> None:
-        """The command for this stamp reached a subscriber: a repeat of the stamp is now a duplicate."""
+        """Mark that the command for this stamp reached a subscriber.
+
+        A repeat of the stamp is now a duplicate.
+        """
         self._answered_ns = stamp_ns
 
-    def on_state(self, stamp_ns: int, q: np.ndarray, qd: np.ndarray | None, now: float) -> np.ndarray | None:
-        """Torque [N m] for this joint state (node-clock time now [s]), or None for a duplicate or an old one."""
+    def on_state(
+        self, stamp_ns: int, q: np.ndarray, qd: np.ndarray | None, now: float
+    ) -> np.ndarray | None:
+        """Return the torque [N m] for this joint state (node-clock time now [s]).
+
+        None for a duplicate or an old one.
+        """
         if stamp_ns == self._answered_ns:
             self.counts['duplicate_states'] += 1
             return None
@@ -89,7 +106,10 @@ class ControllerCore:
         return tau
 
     def on_setpoint(self, now: float) -> np.ndarray | None:
-        """After a setpoint was accepted: the revised torque [N m] for the last joint state, or None."""
+        """Return the revised torque [N m] for the last joint state, or None.
+
+        Called after a setpoint was accepted.
+        """
         s = self._sample
         if s is None or not self.revise_acceleration > 0.0:
             return None

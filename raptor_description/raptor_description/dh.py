@@ -3,11 +3,12 @@
 Used to generate the URDF and as the independent reference that the URDF is
 checked against. Angles in rad, lengths in m.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from raptor_description.config import DH, ArmConfig
+from raptor_description.config import ArmConfig, DH
 
 
 def rot_x(angle: float) -> np.ndarray:
@@ -30,7 +31,7 @@ def translation(x: float, y: float, z: float) -> np.ndarray:
 
 
 def dh_fixed(dh: DH) -> np.ndarray:
-    """The joint-independent part of A_i: Tz(d) Tx(a) Rx(alpha)."""
+    """Return the joint-independent part of A_i: Tz(d) Tx(a) Rx(alpha)."""
     return translation(0.0, 0.0, dh.d) @ translation(dh.a, 0.0, 0.0) @ rot_x(dh.alpha)
 
 

@@ -1,4 +1,5 @@
 """Node `robot_description_publisher`: the URDF on `robot_description` (latched)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,7 +7,7 @@ from pathlib import Path
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from raptor_description.ros import LATCHED_QOS, ParamSpec, Params, run_node
+from raptor_description.ros import LATCHED_QOS, Params, ParamSpec, run_node
 from raptor_description.urdf_gen import default_urdf_path
 
 
@@ -15,8 +16,13 @@ def _readable(path: str) -> str | None:
 
 
 SPECS = [
-    ParamSpec('urdf_path', '', 'URDF file to publish; empty = the packaged raptor.urdf.',
-              check=_readable, read_only=True),
+    ParamSpec(
+        'urdf_path',
+        '',
+        'URDF file to publish; empty = the packaged raptor.urdf.',
+        check=_readable,
+        read_only=True,
+    ),
 ]
 
 

@@ -1,20 +1,20 @@
 """Generate `urdf/raptor.urdf` from the arm YAML.
 
-URDF joint i rotates about z of DH frame i-1, so each URDF link frame is
-DH frame i-1 turned by q_i; the fixed rest of A_i (Tz(d) Tx(a) Rx(alpha))
-becomes the origin of the next joint, and of the fixed joint to `raptor_tool`
-(the flange, DH frame 6). The jaw is a prismatic joint from `raptor_tool` along its x axis
-to `<jaw name>_link`, a box reaching from the flange along the tool z axis; the arm's
-dynamics model is built without it (`jaw=False`). Inertials are homogeneous boxes (3.40) expressed in
-DH frame i and mapped into the URDF link frame; the same box (the cross-section by
-the link length, centred on the centre of mass) is each link's visual and
-collision geometry, in the link's colour.
+URDF joint i rotates about z of DH frame i-1, so each URDF link frame is DH frame i-1 turned by
+q_i; the fixed rest of A_i (Tz(d) Tx(a) Rx(alpha)) becomes the origin of the next joint, and of the
+fixed joint to `raptor_tool` (the flange, DH frame 6). The jaw is a prismatic joint from
+`raptor_tool` along its x axis to `<jaw name>_link`, a box reaching from the flange along the tool
+z axis; the arm's dynamics model is built without it (`jaw=False`). Inertials are homogeneous boxes
+(3.40) expressed in DH frame i and mapped into the URDF link frame; the same box (the cross-section
+by the link length, centred on the centre of mass) is each link's visual and collision geometry, in
+the link's colour.
 """
+
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
@@ -32,8 +32,10 @@ def box_inertia(link: LinkConfig, section: tuple[float, float]) -> np.ndarray:
     """3x3 inertia [kg m^2] about the centre of mass, in DH frame i, of the link's box."""
     b, c = section
     long_ = link.mass * (b * b + c * c) / 12.0
-    across = (link.mass * (b * b + link.length ** 2) / 12.0,
-              link.mass * (c * c + link.length ** 2) / 12.0)
+    across = (
+        link.mass * (b * b + link.length**2) / 12.0,
+        link.mass * (c * c + link.length**2) / 12.0,
+    )
     axes = {'x': (long_, *across), 'y': (across[0], long_, across[1]), 'z': (*across, long_)}
     return np.diag(axes[link.long_axis])
 
@@ -41,7 +43,9 @@ def box_inertia(link: LinkConfig, section: tuple[float, float]) -> np.ndarray:
 def box_size(link: LinkConfig, section: tuple[float, float]) -> tuple[float, float, float]:
     """Edge lengths [m] of the link's box along x, y, z of DH frame i."""
     b, c = section
-    return {'x': (link.length, b, c), 'y': (b, link.length, c), 'z': (b, c, link.length)}[link.long_axis]
+    return {'x': (link.length, b, c), 'y': (b, link.length, c), 'z': (b, c, link.length)}[
+        link.long_axis
+    ]
 
 
 def _rpy(r: np.ndarray) -> tuple[float, float, float]:
@@ -71,87 +75,102 @@ def _jaw_elements(cfg: ArmConfig) -> list[str]:
     inertia = jaw.mass / 12.0 * np.array([sy * sy + sz * sz, sx * sx + sz * sz, sx * sx + sy * sy])
     box = f'<geometry><box size="{_fmt(jaw.size)}"/></geometry>'
     centre = f'<origin xyz="0 0 {sz / 2.0:.17g}" rpy="0 0 0"/>'
-    return [f'  <joint name="{jaw.name}" type="prismatic">',
-            f'    <parent link="{TOOL_FRAME}"/>',
-            f'    <child link="{jaw_link(cfg)}"/>',
-            '    <origin xyz="0 0 0" rpy="0 0 0"/>',
-            '    <axis xyz="1 0 0"/>',
-            f'    <limit lower="{jaw.position_lower:.17g}" upper="{jaw.position_upper:.17g}"'
-            f' velocity="{jaw.velocity:.17g}" effort="{jaw.effort:.17g}"/>',
-            '  </joint>',
-            f'  <link name="{jaw_link(cfg)}">',
-            '    <inertial>',
-            f'      {centre}',
-            f'      <mass value="{jaw.mass:.17g}"/>',
-            f'      <inertia ixx="{inertia[0]:.17g}" ixy="0" ixz="0" iyy="{inertia[1]:.17g}" iyz="0"'
-            f' izz="{inertia[2]:.17g}"/>',
-            '    </inertial>',
-            '    <visual>',
-            f'      {centre}',
-            f'      {box}',
-            f'      <material name="{jaw_link(cfg)}_colour"><color rgba="{_fmt(jaw.colour)}"/></material>',
-            '    </visual>',
-            '    <collision>',
-            f'      {centre}',
-            f'      {box}',
-            '    </collision>',
-            '  </link>']
+    return [
+        f'  <joint name="{jaw.name}" type="prismatic">',
+        f'    <parent link="{TOOL_FRAME}"/>',
+        f'    <child link="{jaw_link(cfg)}"/>',
+        '    <origin xyz="0 0 0" rpy="0 0 0"/>',
+        '    <axis xyz="1 0 0"/>',
+        f'    <limit lower="{jaw.position_lower:.17g}" upper="{jaw.position_upper:.17g}"'
+        f' velocity="{jaw.velocity:.17g}" effort="{jaw.effort:.17g}"/>',
+        '  </joint>',
+        f'  <link name="{jaw_link(cfg)}">',
+        '    <inertial>',
+        f'      {centre}',
+        f'      <mass value="{jaw.mass:.17g}"/>',
+        f'      <inertia ixx="{inertia[0]:.17g}" ixy="0" ixz="0" iyy="{inertia[1]:.17g}" iyz="0"'
+        f' izz="{inertia[2]:.17g}"/>',
+        '    </inertial>',
+        '    <visual>',
+        f'      {centre}',
+        f'      {box}',
+        f'      <material name="{jaw_link(cfg)}_colour"><color '
+        f'rgba="{_fmt(jaw.colour)}"/></material>',
+        '    </visual>',
+        '    <collision>',
+        f'      {centre}',
+        f'      {box}',
+        '    </collision>',
+        '  </link>',
+    ]
 
 
 def urdf_from_config(cfg: ArmConfig, jaw: bool = True) -> str:
-    """The URDF text for the arm described by `cfg`; without the jaw for the six-joint dynamics model."""
-    out = ['<?xml version="1.0"?>',
-           '<!-- Generated by raptor_urdf_generate from raptor_description/config/raptor.yaml.'
-           ' Do not edit: edit the YAML and regenerate. -->',
-           '<robot name="kraft_raptor">',
-           f'  <link name="{BASE_FRAME}"/>']
+    """Return the URDF text for the arm described by `cfg`.
+
+    Without the jaw for the six-joint dynamics model.
+    """
+    out = [
+        '<?xml version="1.0"?>',
+        '<!-- Generated by raptor_urdf_generate from raptor_description/config/raptor.yaml.'
+        ' Do not edit: edit the YAML and regenerate. -->',
+        '<robot name="kraft_raptor">',
+        f'  <link name="{BASE_FRAME}"/>',
+    ]
     parent = BASE_FRAME
     joint_origin = np.eye(4)
     j = cfg.joints
     for i, link in enumerate(cfg.links):
         if link.dh.theta_offset != 0.0:
-            raise ValueError(f'{link.name}: theta_offset != 0 is not supported by the URDF generator')
+            raise ValueError(
+                f'{link.name}: theta_offset != 0 is not supported by the URDF generator'
+            )
         fixed = dh_fixed(link.dh)
         com = fixed @ np.array([*link.com, 1.0])
         inertia = fixed[:3, :3] @ box_inertia(link, cfg.box_cross_section) @ fixed[:3, :3].T
         box_pose = fixed.copy()
         box_pose[:3, 3] = com[:3]
         box = f'<geometry><box size="{_fmt(box_size(link, cfg.box_cross_section))}"/></geometry>'
-        out += [f'  <joint name="{j.names[i]}" type="revolute">',
-                f'    <parent link="{parent}"/>',
-                f'    <child link="{link.name}"/>',
-                f'    {_origin(joint_origin)}',
-                '    <axis xyz="0 0 1"/>',
-                f'    <limit lower="{j.position_lower[i]:.17g}" upper="{j.position_upper[i]:.17g}"'
-                f' velocity="{j.velocity[i]:.17g}" effort="{j.effort[i]:.17g}"/>',
-                f'    <dynamics damping="{j.viscous_friction[i]:.17g}" friction="0"/>',
-                '  </joint>',
-                f'  <link name="{link.name}">',
-                '    <inertial>',
-                f'      <origin xyz="{_fmt(com[:3])}" rpy="0 0 0"/>',
-                f'      <mass value="{link.mass:.17g}"/>',
-                f'      <inertia ixx="{inertia[0, 0]:.17g}" ixy="{inertia[0, 1]:.17g}"'
-                f' ixz="{inertia[0, 2]:.17g}" iyy="{inertia[1, 1]:.17g}"'
-                f' iyz="{inertia[1, 2]:.17g}" izz="{inertia[2, 2]:.17g}"/>',
-                '    </inertial>',
-                '    <visual>',
-                f'      {_origin(box_pose)}',
-                f'      {box}',
-                f'      <material name="{link.name}_colour"><color rgba="{_fmt(link.colour)}"/></material>',
-                '    </visual>',
-                '    <collision>',
-                f'      {_origin(box_pose)}',
-                f'      {box}',
-                '    </collision>',
-                '  </link>']
+        out += [
+            f'  <joint name="{j.names[i]}" type="revolute">',
+            f'    <parent link="{parent}"/>',
+            f'    <child link="{link.name}"/>',
+            f'    {_origin(joint_origin)}',
+            '    <axis xyz="0 0 1"/>',
+            f'    <limit lower="{j.position_lower[i]:.17g}" upper="{j.position_upper[i]:.17g}"'
+            f' velocity="{j.velocity[i]:.17g}" effort="{j.effort[i]:.17g}"/>',
+            f'    <dynamics damping="{j.viscous_friction[i]:.17g}" friction="0"/>',
+            '  </joint>',
+            f'  <link name="{link.name}">',
+            '    <inertial>',
+            f'      <origin xyz="{_fmt(com[:3])}" rpy="0 0 0"/>',
+            f'      <mass value="{link.mass:.17g}"/>',
+            f'      <inertia ixx="{inertia[0, 0]:.17g}" ixy="{inertia[0, 1]:.17g}"'
+            f' ixz="{inertia[0, 2]:.17g}" iyy="{inertia[1, 1]:.17g}"'
+            f' iyz="{inertia[1, 2]:.17g}" izz="{inertia[2, 2]:.17g}"/>',
+            '    </inertial>',
+            '    <visual>',
+            f'      {_origin(box_pose)}',
+            f'      {box}',
+            f'      <material name="{link.name}_colour"><color '
+            f'rgba="{_fmt(link.colour)}"/></material>',
+            '    </visual>',
+            '    <collision>',
+            f'      {_origin(box_pose)}',
+            f'      {box}',
+            '    </collision>',
+            '  </link>',
+        ]
         parent = link.name
         joint_origin = fixed
-    out += [f'  <joint name="{TOOL_FRAME}_joint" type="fixed">',
-            f'    <parent link="{parent}"/>',
-            f'    <child link="{TOOL_FRAME}"/>',
-            f'    {_origin(joint_origin)}',
-            '  </joint>',
-            f'  <link name="{TOOL_FRAME}"/>']
+    out += [
+        f'  <joint name="{TOOL_FRAME}_joint" type="fixed">',
+        f'    <parent link="{parent}"/>',
+        f'    <child link="{TOOL_FRAME}"/>',
+        f'    {_origin(joint_origin)}',
+        '  </joint>',
+        f'  <link name="{TOOL_FRAME}"/>',
+    ]
     if jaw:
         out += _jaw_elements(cfg)
     out += ['</robot>', '']
@@ -164,7 +183,7 @@ def default_urdf_path() -> Path:
 
 
 def load_urdf_text() -> str:
-    """The committed URDF text."""
+    """Return the committed URDF text."""
     return default_urdf_path().read_text(encoding='utf-8')
 
 
@@ -175,7 +194,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--output', help='URDF path (default: the package urdf/raptor.urdf)')
     a = p.parse_args(argv)
     cfg = load_config(a.config)
-    out = Path(a.output) if a.output else Path(__file__).resolve().parents[1] / 'urdf' / 'raptor.urdf'
+    out = (
+        Path(a.output)
+        if a.output
+        else Path(__file__).resolve().parents[1] / 'urdf' / 'raptor.urdf'
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(urdf_from_config(cfg), encoding='utf-8')
     print(f'wrote {out}')

@@ -8,6 +8,7 @@ skipped rather than bunched). The timeout is the master's decision, taken in
 it has given up (its own wake-up was late, the answer waited in the port's buffer)
 still answers the request, and is counted as late.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -38,8 +39,9 @@ class ScheduleStats:
 class PollSchedule:
     """State machine of the topside master."""
 
-    def __init__(self, cycle_period: float, response_timeout: float, turnaround: float,
-                 t0: float = 0.0) -> None:
+    def __init__(
+        self, cycle_period: float, response_timeout: float, turnaround: float, t0: float = 0.0
+    ) -> None:
         if cycle_period <= 0 or response_timeout <= 0 or turnaround < 0:
             raise ValueError('cycle_period and response_timeout must be > 0, turnaround >= 0')
         self.cycle_period = cycle_period
@@ -55,7 +57,7 @@ class PollSchedule:
         self.outstanding: int | None = None
 
     def due(self, now: float) -> bool:
-        """True if a request should be sent now."""
+        """Return True if a request should be sent now."""
         self.check(now)
         return self.state is PollState.IDLE and now >= self._next_poll
 
@@ -75,7 +77,10 @@ class PollSchedule:
         return self._seq
 
     def response(self, now: float, seq: int) -> bool:
-        """A response was read; True if it answers the outstanding request (see the module doc)."""
+        """Record that a response was read.
+
+        Return True if it answers the outstanding request (see the module doc).
+        """
         if self.state is not PollState.WAITING or seq != self.outstanding:
             self.check(now)
             self.stats.stray += 1
@@ -98,7 +103,7 @@ class PollSchedule:
         return timed_out
 
     def next_event(self) -> float:
-        """The next time the state machine needs attention."""
+        """Return the next time the state machine needs attention."""
         if self.state is PollState.WAITING:
             return self._deadline
         if self.state is PollState.TURNAROUND:

@@ -1,4 +1,6 @@
-"""Hydraulic joint actuators: proportional valve, flow and relief limits, the arm's own position servo.
+"""Hydraulic joint actuators.
+
+Proportional valve, flow and relief limits, the arm's own position servo.
 
 Per joint, a valve command u in [-1, 1] (full opening at |u| = 1) passes a dead band d
 (no flow for |u| <= d, the rest rescaled to reach 1 at |u| = 1) and a first-order
@@ -24,11 +26,12 @@ optional water): `step`/`advance` in effort mode (u = K tau_cmd / tau_relief), a
 + qd_set / v_max, run at every plant step as analogue servo electronics would.
 Units: rad, rad/s, N m, s.
 """
+
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -36,17 +39,19 @@ import numpy as np
 import yaml
 
 from raptor_description.config import ArmConfig, load_config
+from raptor_description.config import N_JOINTS as N
 from raptor_description.joint_order import as_vector
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
-from raptor_description.config import N_JOINTS as N
-
 
 
 @dataclass(frozen=True)
 class HydraulicParams:
-    """Per joint: relief_torque [N m], max_speed [rad/s], dead_band [fraction of full command],
-    servo_gain [valve command per rad]; spool_time_constant [s] (all valves)."""
+    """Per joint relief torque, max speed, dead band and servo gain; the spool time constant.
+
+    Per joint: relief_torque [N m], max_speed [rad/s], dead_band [fraction of full command],
+    servo_gain [valve command per rad]; spool_time_constant [s] (all valves).
+    """
 
     relief_torque: np.ndarray
     max_speed: np.ndarray
@@ -62,11 +67,15 @@ class HydraulicParams:
             object.__setattr__(self, name, v)
         d = as_vector('dead_band', self.dead_band)
         if np.any(d < 0.0) or np.any(d >= 0.5):
-            raise ValueError(f'dead_band: must be in [0, 0.5) of the full command, got {d.tolist()}')
+            raise ValueError(
+                f'dead_band: must be in [0, 0.5) of the full command, got {d.tolist()}'
+            )
         object.__setattr__(self, 'dead_band', d)
         if not (math.isfinite(self.spool_time_constant) and self.spool_time_constant > 0.0):
-            raise ValueError(f'spool_time_constant: must be a finite positive time [s], got '
-                             f'{self.spool_time_constant}')
+            raise ValueError(
+                f'spool_time_constant: must be a finite positive time [s], got '
+                f'{self.spool_time_constant}'
+            )
 
     @property
     def damping(self) -> np.ndarray:
@@ -78,31 +87,46 @@ def _per_joint(raw: Mapping[str, Any], key: str, default) -> np.ndarray:
     value = raw.get(key, default)
     if value is None:
         value = default
-    return np.broadcast_to(np.asarray(value, dtype=float), (N,)).copy() if np.ndim(value) == 0 \
+    return (
+        np.broadcast_to(np.asarray(value, dtype=float), (N,)).copy()
+        if np.ndim(value) == 0
         else as_vector(key, value)
+    )
 
 
 def hydraulics_from_mapping(raw: Mapping[str, Any], cfg: ArmConfig) -> HydraulicParams:
-    """Parameters from a mapping (hydraulics.yaml); relief_torque and max_speed default to the arm's
-    effort and velocity limits (raptor.yaml), scalars apply to every joint."""
+    """Parameters from a mapping (hydraulics.yaml).
+
+    relief_torque and max_speed default to the arm's effort and velocity limits (raptor.yaml),
+    scalars apply to every joint.
+    """
     if not isinstance(raw, Mapping):
         raise ValueError(f'hydraulics: expected a mapping, got {type(raw).__name__}')
-    unknown = set(raw) - {'relief_torque', 'max_speed', 'dead_band', 'servo_gain', 'spool_time_constant'}
+    unknown = set(raw) - {
+        'relief_torque',
+        'max_speed',
+        'dead_band',
+        'servo_gain',
+        'spool_time_constant',
+    }
     if unknown:
         raise ValueError(f'hydraulics: unknown keys {sorted(unknown)}')
     try:
-        return HydraulicParams(relief_torque=_per_joint(raw, 'relief_torque', cfg.joints.effort),
-                               max_speed=_per_joint(raw, 'max_speed', cfg.joints.velocity),
-                               dead_band=_per_joint(raw, 'dead_band', 0.03),
-                               servo_gain=_per_joint(raw, 'servo_gain', 40.0),
-                               spool_time_constant=float(raw.get('spool_time_constant', 0.015)))
+        return HydraulicParams(
+            relief_torque=_per_joint(raw, 'relief_torque', cfg.joints.effort),
+            max_speed=_per_joint(raw, 'max_speed', cfg.joints.velocity),
+            dead_band=_per_joint(raw, 'dead_band', 0.03),
+            servo_gain=_per_joint(raw, 'servo_gain', 40.0),
+            spool_time_constant=float(raw.get('spool_time_constant', 0.015)),
+        )
     except TypeError as exc:  # a list or mapping where a number belongs
         raise ValueError(f'hydraulics: {exc}') from None
 
 
 def default_hydraulics_path() -> Path:
-    """The packaged defaults (config/hydraulics.yaml)."""
+    """Return the packaged defaults (config/hydraulics.yaml)."""
     from raptor_description.paths import share_file
+
     return share_file('raptor_dynamics', 'config', 'hydraulics.yaml')
 
 
@@ -113,14 +137,22 @@ def load_hydraulics(cfg: ArmConfig, path: str | Path | None = None) -> Hydraulic
 
 
 def valve_aware_config(cfg: ArmConfig, params: HydraulicParams) -> ArmConfig:
-    """The arm as a torque-commanding controller should model it behind these valves: the valve's
-    flow-pressure slope tau_relief / v_max [N m s/rad] added to each joint's viscous friction."""
+    """Return the arm as a torque-commanding controller should model it behind these valves.
+
+    The valve's flow-pressure slope tau_relief / v_max [N m s/rad] added to each joint's viscous
+    friction.
+    """
     viscous = tuple((np.asarray(cfg.joints.viscous_friction) + params.damping).tolist())
-    return dataclasses.replace(cfg, joints=dataclasses.replace(cfg.joints, viscous_friction=viscous))
+    return dataclasses.replace(
+        cfg, joints=dataclasses.replace(cfg.joints, viscous_friction=viscous)
+    )
 
 
 def hydraulics_file_problem(value: str) -> str | None:
-    """The reason a node's `hydraulics_file` parameter is refused, or None ('' = the packaged file)."""
+    """Return why a node's `hydraulics_file` parameter is refused, or None.
+
+    '' is the packaged file.
+    """
     if not value:
         return None
     try:
@@ -131,7 +163,10 @@ def hydraulics_file_problem(value: str) -> str | None:
 
 
 def apply_dead_band(u: np.ndarray, dead_band: np.ndarray) -> np.ndarray:
-    """Valve command after the dead band: 0 for |u| <= d, (|u| - d) / (1 - d) signed beyond; u in [-1, 1]."""
+    """Valve command after the dead band.
+
+    0 for |u| <= d, (|u| - d) / (1 - d) signed beyond; u in [-1, 1].
+    """
     return np.sign(u) * np.maximum(np.abs(u) - dead_band, 0.0) / (1.0 - dead_band)
 
 
@@ -143,7 +178,9 @@ class ValveActuator:
             raise ValueError(f'dt: must be a finite positive step [s], got {dt}')
         self.params = params
         self.dt = float(dt)
-        self._alpha = 1.0 - math.exp(-dt / params.spool_time_constant)  # exact first-order lag over dt
+        self._alpha = 1.0 - math.exp(
+            -dt / params.spool_time_constant
+        )  # exact first-order lag over dt
         self.spool = np.zeros(N)
         self.relief_hits = 0  # joint-steps with the torque clipped at the relief pressure
 
@@ -152,9 +189,11 @@ class ValveActuator:
         self.spool = np.zeros(N)
 
     def update(self, u: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance the spools one dt under command u (clipped to [-1, 1]); returns, for the joint speed
-        qd [rad/s] at the step start: (drive torque [N m], implicit damping [N m s/rad], clipped mask).
-        The plant applies drive - damping * qd_new."""
+        """Advance the spools one dt under command u (clipped to [-1, 1]).
+
+        Returns, for the joint speed qd [rad/s] at the step start: (drive torque [N m], implicit
+        damping [N m s/rad], clipped mask). The plant applies drive - damping * qd_new.
+        """
         p = self.params
         target = apply_dead_band(np.clip(u, -1.0, 1.0), p.dead_band)
         self.spool = self.spool + self._alpha * (target - self.spool)
@@ -162,17 +201,28 @@ class ValveActuator:
         clipped = np.abs(free) > p.relief_torque
         if clipped.any():
             self.relief_hits += int(clipped.sum())
-            drive = np.where(clipped, np.sign(free) * p.relief_torque, p.relief_torque * self.spool)
+            drive = np.where(
+                clipped, np.sign(free) * p.relief_torque, p.relief_torque * self.spool
+            )
             return drive, np.where(clipped, 0.0, p.damping), clipped
         return p.relief_torque * self.spool, p.damping, clipped
 
 
 class HydraulicPlant:
-    """A FixedStepPlant driven through ValveActuator; the FixedStepPlant interface plus position mode."""
+    """A FixedStepPlant driven through ValveActuator.
 
-    def __init__(self, model: RaptorModel, params: HydraulicParams, dt: float = 1e-3, end_stops: bool = True,
-                 actuator_gain: float | np.ndarray = 1.0,
-                 disturbance: Callable[[float], np.ndarray] | None = None) -> None:
+    The FixedStepPlant interface plus position mode.
+    """
+
+    def __init__(
+        self,
+        model: RaptorModel,
+        params: HydraulicParams,
+        dt: float = 1e-3,
+        end_stops: bool = True,
+        actuator_gain: float | np.ndarray = 1.0,
+        disturbance: Callable[[float], np.ndarray] | None = None,
+    ) -> None:
         self.plant = FixedStepPlant(model, dt, end_stops=end_stops, disturbance=disturbance)
         self.valves = ValveActuator(params, dt)
         self.params = params
@@ -224,8 +274,10 @@ class HydraulicPlant:
         return self._applied.copy()
 
     def release(self) -> None:
-        """Take the valves off the plant (its damping back to the friction alone, spools centred), so that
-        the same FixedStepPlant can be driven as a torque source."""
+        """Take the valves off the plant: the FixedStepPlant can then be driven as a torque source.
+
+        Its damping goes back to the friction alone, the spools are centred.
+        """
         self.plant.set_actuator_damping(np.zeros(N))
         self._damping = np.zeros(N)
         self.valves.reset()
@@ -240,10 +292,15 @@ class HydraulicPlant:
 
     def step(self, tau_cmd) -> None:
         """Effort mode, one dt: valve command K tau_cmd / tau_relief."""
-        self._valve_step(self.actuator_gain * as_vector('tau_cmd', tau_cmd) / self.params.relief_torque)
+        self._valve_step(
+            self.actuator_gain * as_vector('tau_cmd', tau_cmd) / self.params.relief_torque
+        )
 
     def advance(self, tau_cmd, duration: float) -> int:
-        """Effort mode: round(duration / dt) steps with tau_cmd [N m] held; returns the number of steps."""
+        """Effort mode: round(duration / dt) steps with tau_cmd [N m] held.
+
+        Returns the number of steps.
+        """
         u = self.actuator_gain * as_vector('tau_cmd', tau_cmd) / self.params.relief_torque
         n = _steps(duration, self.dt)
         for _ in range(n):
@@ -251,8 +308,11 @@ class HydraulicPlant:
         return n
 
     def advance_position(self, q_set, duration: float, qd_set=None) -> int:
-        """Position mode: the arm's servo tracks q_set [rad] (speed feed-forward qd_set [rad/s], default 0)
-        at every plant step for round(duration / dt) steps; returns the number of steps."""
+        """Position mode: run round(duration / dt) plant steps; return the number of steps.
+
+        At every step the arm's servo tracks q_set [rad] (speed feed-forward qd_set [rad/s],
+        default 0).
+        """
         q_set = as_vector('q_set', q_set)
         ff = np.zeros(N) if qd_set is None else as_vector('qd_set', qd_set) / self.params.max_speed
         gain = self.params.servo_gain

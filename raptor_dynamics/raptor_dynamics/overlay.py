@@ -19,10 +19,11 @@ Every entry is optional: a link or joint that is not named keeps its `raptor.yam
 value, and so does a missing `viscous` or `coulomb` (Coulomb 0). A link entry replaces
 the whole inertial, so it needs all three keys. Errors name the offending key.
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -35,14 +36,17 @@ from raptor_description.config import ArmConfig, ConfigError, load_config
 
 @dataclass(frozen=True)
 class LinkInertial:
-    """mass [kg], com [m] in the link frame, inertia [kg m^2] about the com: ixx, ixy, ixz, iyy, iyz, izz."""
+    """Mass [kg], com [m] in the link frame, inertia [kg m^2] about the com.
+
+    The inertia as ixx, ixy, ixz, iyy, iyz, izz.
+    """
 
     mass: float
     com: tuple[float, float, float]
     inertia: tuple[float, float, float, float, float, float]
 
     def matrix(self) -> np.ndarray:
-        """The 3x3 inertia about the centre of mass."""
+        """Return the 3x3 inertia about the centre of mass."""
         xx, xy, xz, yy, yz, zz = self.inertia
         return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
 
@@ -50,13 +54,26 @@ class LinkInertial:
     def from_pinocchio(cls, inertia: pin.Inertia) -> 'LinkInertial':
         """From a Pinocchio inertia (expressed in the joint frame)."""
         i = inertia.inertia
-        return cls(float(inertia.mass), tuple(float(v) for v in inertia.lever),
-                   (float(i[0, 0]), float(i[0, 1]), float(i[0, 2]), float(i[1, 1]), float(i[1, 2]), float(i[2, 2])))
+        return cls(
+            float(inertia.mass),
+            tuple(float(v) for v in inertia.lever),
+            (
+                float(i[0, 0]),
+                float(i[0, 1]),
+                float(i[0, 2]),
+                float(i[1, 1]),
+                float(i[1, 2]),
+                float(i[2, 2]),
+            ),
+        )
 
 
 @dataclass(frozen=True)
 class JointFriction:
-    """viscous [N m s/rad] and Coulomb [N m] friction of one joint; None keeps the configured value."""
+    """viscous [N m s/rad] and Coulomb [N m] friction of one joint.
+
+    None keeps the configured value.
+    """
 
     viscous: float | None = None
     coulomb: float | None = None
@@ -68,10 +85,12 @@ class ModelOverlay:
 
     links: dict[str, LinkInertial] = field(default_factory=dict)
     joints: dict[str, JointFriction] = field(default_factory=dict)
-    extra: dict[str, Any] = field(default_factory=dict)  # base_parameters, identification (kept, not applied)
+    extra: dict[str, Any] = field(
+        default_factory=dict
+    )  # base_parameters, identification (kept, not applied)
 
     def apply(self, model) -> None:
-        """Set the inertias of `model.model` and the friction vectors of a RaptorModel being built."""
+        """Set the inertias of `model.model` and the friction of a RaptorModel being built."""
         cfg = model.cfg
         for i, link in enumerate(cfg.links):
             if link.name in self.links:
@@ -86,16 +105,26 @@ class ModelOverlay:
                     model.coulomb_friction[i] = f.coulomb
 
     def to_mapping(self) -> dict[str, Any]:
-        """The YAML mapping of this overlay (plain floats and lists)."""
+        """Return the YAML mapping of this overlay (plain floats and lists)."""
         out: dict[str, Any] = {}
         if self.links:
-            out['links'] = {name: {'mass': float(li.mass), 'com': [float(v) for v in li.com],
-                                   'inertia': [float(v) for v in li.inertia]}
-                            for name, li in self.links.items()}
+            out['links'] = {
+                name: {
+                    'mass': float(li.mass),
+                    'com': [float(v) for v in li.com],
+                    'inertia': [float(v) for v in li.inertia],
+                }
+                for name, li in self.links.items()
+            }
         if self.joints:
-            out['joints'] = {name: {k: float(v) for k, v in (('viscous', f.viscous), ('coulomb', f.coulomb))
-                                    if v is not None}
-                             for name, f in self.joints.items()}
+            out['joints'] = {
+                name: {
+                    k: float(v)
+                    for k, v in (('viscous', f.viscous), ('coulomb', f.coulomb))
+                    if v is not None
+                }
+                for name, f in self.joints.items()
+            }
         out.update(self.extra)
         return out
 
@@ -113,15 +142,20 @@ def _nums(v: Any, key: str, n: int) -> tuple[float, ...]:
 
 
 def check_inertial(li: LinkInertial, key: str) -> None:
-    """ConfigError unless mass > 0 and the inertia about the com is positive definite with the
-    triangle inequalities (a physically realisable rigid body)."""
+    """Raise ConfigError unless the link is a physically realisable rigid body.
+
+    That is: mass > 0 and the inertia about the com positive definite with the triangle
+    inequalities.
+    """
     if li.mass <= 0.0:
         raise ConfigError(f'{key}.mass: must be > 0, got {li.mass}')
     eig = np.linalg.eigvalsh(li.matrix())
     if eig.min() <= 0.0:
         raise ConfigError(f'{key}.inertia: not positive definite (eigenvalues {eig.tolist()})')
     if 2.0 * eig.max() > eig.sum() * (1.0 + 1e-9):
-        raise ConfigError(f'{key}.inertia: principal moments {eig.tolist()} violate the triangle inequality')
+        raise ConfigError(
+            f'{key}.inertia: principal moments {eig.tolist()} violate the triangle inequality'
+        )
 
 
 def parse_overlay(raw: Any, cfg: ArmConfig) -> ModelOverlay:
@@ -130,8 +164,10 @@ def parse_overlay(raw: Any, cfg: ArmConfig) -> ModelOverlay:
         raise ConfigError('<overlay>: expected a mapping')
     unknown = set(raw) - {'links', 'joints', 'base_parameters', 'identification'}
     if unknown:
-        raise ConfigError(f'<overlay>: unknown keys {sorted(unknown)} (links, joints, base_parameters, '
-                          'identification)')
+        raise ConfigError(
+            f'<overlay>: unknown keys {sorted(unknown)} (links, joints, base_parameters, '
+            'identification)'
+        )
     link_names = [link.name for link in cfg.links]
     links: dict[str, LinkInertial] = {}
     links_raw = raw.get('links') or {}
@@ -143,8 +179,11 @@ def parse_overlay(raw: Any, cfg: ArmConfig) -> ModelOverlay:
             raise ConfigError(f'{key}: not a link of the arm ({link_names})')
         if not isinstance(entry, Mapping) or set(entry) != {'mass', 'com', 'inertia'}:
             raise ConfigError(f'{key}: expected exactly the keys mass, com, inertia')
-        li = LinkInertial(_num(entry['mass'], f'{key}.mass'), _nums(entry['com'], f'{key}.com', 3),
-                          _nums(entry['inertia'], f'{key}.inertia', 6))
+        li = LinkInertial(
+            _num(entry['mass'], f'{key}.mass'),
+            _nums(entry['com'], f'{key}.com', 3),
+            _nums(entry['inertia'], f'{key}.inertia', 6),
+        )
         check_inertial(li, key)
         links[name] = li
     joints: dict[str, JointFriction] = {}
@@ -177,7 +216,7 @@ def load_overlay(path: str | Path, cfg: ArmConfig | None = None) -> ModelOverlay
 
 
 def as_overlay(overlay: Any, cfg: ArmConfig) -> ModelOverlay:
-    """A ModelOverlay from a ModelOverlay, its mapping, or the path of an overlay file."""
+    """Return a ModelOverlay from a ModelOverlay, its mapping, or the path of an overlay file."""
     if isinstance(overlay, ModelOverlay):
         return overlay
     if isinstance(overlay, (str, Path)):
@@ -190,32 +229,44 @@ def write_overlay(overlay: ModelOverlay, path: str | Path, header: str = '') -> 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     text = ''.join(f'# {line}\n' for line in header.splitlines())
-    text += yaml.safe_dump(overlay.to_mapping(), sort_keys=False, default_flow_style=None, width=120)
+    text += yaml.safe_dump(
+        overlay.to_mapping(), sort_keys=False, default_flow_style=None, width=120
+    )
     path.write_text(text, encoding='utf-8')
     return path
 
 
 def overlay_of_model(model) -> ModelOverlay:
-    """The overlay that reproduces a RaptorModel's inertials and friction (every link and joint)."""
-    links = {link.name: LinkInertial.from_pinocchio(model.model.inertias[i + 1])
-             for i, link in enumerate(model.cfg.links)}
-    joints = {name: JointFriction(float(model.viscous_friction[i]), float(model.coulomb_friction[i]))
-              for i, name in enumerate(model.cfg.joints.names)}
+    """Return the overlay that reproduces a RaptorModel's inertials and friction (all of them)."""
+    links = {
+        link.name: LinkInertial.from_pinocchio(model.model.inertias[i + 1])
+        for i, link in enumerate(model.cfg.links)
+    }
+    joints = {
+        name: JointFriction(float(model.viscous_friction[i]), float(model.coulomb_friction[i]))
+        for i, name in enumerate(model.cfg.joints.names)
+    }
     return ModelOverlay(links, joints)
 
 
 def is_overlay_file(path: str | Path) -> bool:
-    """True when the YAML at `path` is an overlay (links as a mapping), False for a full arm YAML."""
+    """Return True when the YAML at `path` is an overlay (links as a mapping).
+
+    False for a full arm YAML.
+    """
     with open(path, encoding='utf-8') as f:
         raw = yaml.safe_load(f)
     return isinstance(raw, Mapping) and not isinstance(raw.get('links'), list)
 
 
-def resolve_model_file(model_file: str | Path | None, cfg: ArmConfig | None = None
-                       ) -> tuple[ArmConfig, ModelOverlay | None]:
-    """(arm config, overlay) that a node's `model_file` parameter names: '' / None -> (`cfg`, None)
-    (`cfg` default: the packaged raptor.yaml); an overlay file -> (`cfg`, the overlay); a full arm
-    YAML -> (that arm, None)."""
+def resolve_model_file(
+    model_file: str | Path | None, cfg: ArmConfig | None = None
+) -> tuple[ArmConfig, ModelOverlay | None]:
+    """(arm config, overlay) that a node's `model_file` parameter names.
+
+    '' / None -> (`cfg`, None) (`cfg` default: the packaged raptor.yaml); an overlay file ->
+    (`cfg`, the overlay); a full arm YAML -> (that arm, None).
+    """
     cfg = cfg or load_config()
     if not model_file:
         return cfg, None
@@ -228,13 +279,14 @@ def resolve_model_file(model_file: str | Path | None, cfg: ArmConfig | None = No
 
 
 def load_model(model_file: str | Path | None = '', cfg: ArmConfig | None = None):
-    """The RaptorModel of `resolve_model_file(model_file, cfg)`."""
+    """Return the RaptorModel of `resolve_model_file(model_file, cfg)`."""
     from raptor_dynamics.model import RaptorModel
+
     return RaptorModel.from_config(*resolve_model_file(model_file, cfg))
 
 
 def model_file_problem(value: str) -> str | None:
-    """The reason a node's `model_file` parameter is refused, or None (for ParamSpec.check)."""
+    """Return why a node's `model_file` parameter is refused, or None (for ParamSpec.check)."""
     if not value:
         return None
     try:

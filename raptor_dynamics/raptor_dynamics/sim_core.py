@@ -1,25 +1,30 @@
-"""Pure helpers of the `sim_plant` node: command checks, watchdog, the jaw, real-time step schedule.
+"""Pure helpers of the `sim_plant` node.
+
+Command checks, watchdog, the jaw, real-time step schedule.
 
 No rclpy and no clock reads: times are passed in [s] (a monotonic clock in the node).
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
 from raptor_description.config import N_JOINTS as N
 
-
-
-#: An effort beyond this many times the arm's limit is refused as absurd; below it, it is saturated.
+#: An effort beyond this many times the arm's limit is refused as absurd; below it, it is
+#: saturated.
 SANITY_FACTOR = 10.0
 
 
 def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | None]:
-    """(tau [N m] saturated at +-limit per joint, None) for six finite values within SANITY_FACTOR
-    times the limit, else (None, 'wrong_length' | 'non_finite' | 'absurd')."""
+    """Check an effort command: (tau [N m] saturated at +-limit per joint, None), or (None, why).
+
+    Accepted: six finite values within SANITY_FACTOR times the limit; else the reason is
+    'wrong_length' | 'non_finite' | 'absurd'.
+    """
     arr = np.asarray(values, dtype=float).ravel()
     if arr.shape != (N,):
         return None, 'wrong_length'
@@ -31,8 +36,10 @@ def check_effort(values, limit: np.ndarray) -> tuple[np.ndarray | None, str | No
 
 
 def check_gripper(value: float) -> tuple[float | None, str | None]:
-    """(command, None) for a finite gripper_cmd in [-1, 1] (-1 close, +1 open), else
-    (None, 'non_finite' | 'out_of_range')."""
+    """Check a gripper_cmd: (command, None) for a finite value in [-1, 1], else (None, why).
+
+    -1 closes, +1 opens; the reason is 'non_finite' | 'out_of_range'.
+    """
     u = float(value)
     if not math.isfinite(u):
         return None, 'non_finite'
@@ -43,9 +50,12 @@ def check_gripper(value: float) -> tuple[float | None, str | None]:
 
 @dataclass
 class Jaw:
-    """The jaw as a first-order rate actuator: the speed [m/s] follows command * `max_speed` with
-    `time_constant` [s]; the opening [m] stops (speed 0) at `lower` / `upper`, and under a zero
-    command once the speed has decayed below STOP_SPEED (the valve's dead band)."""
+    """The jaw as a first-order rate actuator.
+
+    The speed [m/s] follows command * `max_speed` with `time_constant` [s]; the opening [m] stops
+    (speed 0) at `lower` / `upper`, and under a zero command once the speed has decayed below
+    STOP_SPEED (the valve's dead band).
+    """
 
     STOP_SPEED = 1e-5  # [m/s]
 
@@ -60,7 +70,9 @@ class Jaw:
         """Integrate `dt` [s] exactly under a constant command in [-1, 1]."""
         target = command * self.max_speed
         decay = math.exp(-dt / self.time_constant)
-        opening = self.opening + target * dt + (self.speed - target) * self.time_constant * (1.0 - decay)
+        opening = (
+            self.opening + target * dt + (self.speed - target) * self.time_constant * (1.0 - decay)
+        )
         self.speed = target + (self.speed - target) * decay
         if command == 0.0 and abs(self.speed) < self.STOP_SPEED:
             self.speed = 0.0
@@ -95,7 +107,10 @@ class CommandWatchdog:
         return self._stamp is None or now - self._stamp > self.timeout
 
     def command(self, now: float) -> np.ndarray:
-        """The effort to apply at `now`: the last command, or zeros when stale (trips counted)."""
+        """Return the effort to apply at `now`.
+
+        The last command, or zeros when stale (trips counted).
+        """
         if self.stale(now):
             if not self._tripped:
                 self._tripped = True
@@ -125,7 +140,7 @@ class RealtimeSchedule:
         return self.dropped * self.dt
 
     def due(self, now: float) -> int:
-        """Number of steps to run now to stay in step with the wall clock."""
+        """Return number of steps to run now to stay in step with the wall clock."""
         target = math.floor((now - self.start) / self.dt + 1e-9) - self.dropped
         n = target - self.done
         excess = n - max(1, int(round(self.max_lag / self.dt)))

@@ -1,11 +1,12 @@
-"""Collision-aware rate limiting: the last stage of `RateIK`, after the solver and the limits (pure core).
+"""Collision-aware rate limiting: the last stage of `RateIK`, after solver and limits (pure core).
 
 For every pair of `KeepOut` closer than the slow-down distance d_s (a link and a volume, or
 two non-adjacent links), with distance d, unit normal n from a to b and witness points p_a,
 p_b, the closing speed of the pair along its normal is linear in the joint rates:
 c = n^T (J_a(p_a) - J_b(p_b)) qd = A_k qd (J_b = 0 for a volume). Its bound
 
-    b_k = min(s(d) max(A_k qd, v_a), gamma max(d - m, 0) / dt),   s(d) = clip((d - m) / (d_s - m), 0, 1)
+    b_k = min(s(d) max(A_k qd, v_a), gamma max(d - m, 0) / dt),
+    s(d) = clip((d - m) / (d_s - m), 0, 1)
 
 falls linearly to zero at the margin m: a closing speed faster than v_a (`approach_speed`)
 is scaled by s(d) from the slow-down distance on, a slower one is capped at v_a s(d)
@@ -16,9 +17,9 @@ margin (gamma = `STEP_FRACTION`). The margin is taken `MARGIN_BUFFER` further ou
 inside it a commanded step must open the gap (b_k < 0, at most `RECOVERY_SPEED`), which
 undoes the second-order drift of a contact held for long. A pair that already overlaps
 (d <= 0: the arm started inside a volume, or a volume was placed around it) is held at its
-depth instead (b_k = 0, to first order): pushing every overlapping link out at once is often beyond the
-joint limits, and would freeze the arm, while holding the depth leaves the pilot every
-motion that does not go deeper, so the arm can be driven out. Motion away (c <= 0) and
+depth instead (b_k = 0, to first order): pushing every overlapping link out at once is often
+beyond the joint limits, and would freeze the arm, while holding the depth leaves the pilot
+every motion that does not go deeper, so the arm can be driven out. Motion away (c <= 0) and
 motion parallel to the obstacle (c = 0) satisfy every other bound and are left as they are.
 
 When a bound is violated, the rates are replaced by the nearest rates (in the metric
@@ -28,6 +29,7 @@ result then goes through the velocity and position limits again; if those would 
 bound, the incoming rates (already within every limit) are scaled down as a whole until
 every bound with b_k >= 0 holds (always possible) and every pair with b_k < 0 is held.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -69,8 +71,15 @@ def slowdown_factor(d: np.ndarray, margin: float, slowdown: float) -> np.ndarray
     return np.clip((d - margin) / (slowdown - margin), 0.0, 1.0)
 
 
-def approach_bounds(d: np.ndarray, closing: np.ndarray, dt: float, margin: float,
-                    slowdown: float, approach_speed: float, recover: bool = True) -> np.ndarray:
+def approach_bounds(
+    d: np.ndarray,
+    closing: np.ndarray,
+    dt: float,
+    margin: float,
+    slowdown: float,
+    approach_speed: float,
+    recover: bool = True,
+) -> np.ndarray:
     """b_k [m/s]: the largest closing speed allowed for each pair (module docstring).
 
     The margin is taken MARGIN_BUFFER further out. Inside it b_k < 0 (the step must open
@@ -84,14 +93,18 @@ def approach_bounds(d: np.ndarray, closing: np.ndarray, dt: float, margin: float
     for dk, ck in zip(d.tolist(), closing.tolist()):
         gap = dk - m
         if gap < 0.0:
-            out.append(-min(RECOVERY_SPEED, STEP_FRACTION * -gap / dt) if recover and dk > 0.0 else 0.0)
+            out.append(
+                -min(RECOVERY_SPEED, STEP_FRACTION * -gap / dt) if recover and dk > 0.0 else 0.0
+            )
         else:
-            out.append(min(min(gap / span, 1.0) * max(ck, approach_speed), STEP_FRACTION * gap / dt))
+            out.append(
+                min(min(gap / span, 1.0) * max(ck, approach_speed), STEP_FRACTION * gap / dt)
+            )
     return np.array(out)
 
 
 def project(A: np.ndarray, b: np.ndarray, qd: np.ndarray, winv: np.ndarray) -> np.ndarray | None:
-    """argmin (x - qd)^T W (x - qd) s.t. A x <= b, W^-1 = winv; None when the QP is not solved.
+    """Return argmin (x - qd)^T W (x - qd) s.t. A x <= b, W^-1 = winv; None when not solved.
 
     Active-set on the dual (x = qd - W^-1 A^T lambda, lambda >= 0): start with the violated
     rows, drop a row whose multiplier goes negative, add the most violated row. One row:
@@ -131,7 +144,7 @@ def project(A: np.ndarray, b: np.ndarray, qd: np.ndarray, winv: np.ndarray) -> n
 
 
 def scale_into(A: np.ndarray, b: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """k qd with the largest k in [0, 1] for which every closing row A_k k qd <= max(b_k, 0).
+    """Return k qd, k in [0, 1] the largest for which every closing row A_k k qd <= max(b_k, 0).
 
     Scaling never opens a gap, so a row with b_k < 0 is held (k = 0 when it closes).
     """
@@ -160,13 +173,28 @@ class KeepOutStage:
     def __init__(self, keep_out: KeepOut) -> None:
         self.keep_out = keep_out
 
-    def bounds(self, q: np.ndarray, qd: np.ndarray, dt: float, margin: float, slowdown: float,
-               approach_speed: float, recover: bool = True) -> tuple[np.ndarray | None, np.ndarray | None, Clearance]:
-        """A [m, nv], b [m] for the pairs within `slowdown` of q (None, None: no pair), and the step's Clearance."""
+    def bounds(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        dt: float,
+        margin: float,
+        slowdown: float,
+        approach_speed: float,
+        recover: bool = True,
+    ) -> tuple[np.ndarray | None, np.ndarray | None, Clearance]:
+        """Return A [m, nv], b [m] for the pairs within `slowdown` of q, and the step's Clearance.
+
+        (None, None) for A and b when there is no pair.
+        """
         query = self.keep_out.query(q, slowdown)
         clearance = Clearance(query.closest, len(query.near), False, query.pairs_read)
         if not query.near:
             return None, None, clearance
         A = self.keep_out.approach_rows(q, query.near)
         d = np.array([p.distance for p in query.near])
-        return A, approach_bounds(d, A @ qd, dt, margin, slowdown, approach_speed, recover), clearance
+        return (
+            A,
+            approach_bounds(d, A @ qd, dt, margin, slowdown, approach_speed, recover),
+            clearance,
+        )

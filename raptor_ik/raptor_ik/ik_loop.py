@@ -1,20 +1,22 @@
-"""The dls_ik loop around `RateIK`: staleness, catch-up, automatic resync, revised setpoints (pure core).
+"""The dls_ik loop around `RateIK`: staleness, catch-up, automatic resync, revised setpoints.
 
-`tick(now, q_measured)` once per period (times in s on the node clock):
-- the twist is fresh for `twist_timeout` after its receipt; a stale one steps with no twist (ramp down,
-  hold);
+A pure core. `tick(now, q_measured)` once per period (times in s on the node clock):
+- the twist is fresh for `twist_timeout` after its receipt; a stale one steps with no twist
+  (ramp down, hold);
 - a late tick (stalled process) catches up in sub-steps of at most one period, so the commanded
   motion is not lost and the closed-loop gain never sees gain * dt > 1; beyond MAX_CATCH_UP the
   stall is dropped (counted in ms);
-- the commanded joints deviating from the measured ones by more than `resync_threshold` on a joint
-  resynchronise the IK to the measurement (0: never).
-`set_jog(rates, now)` takes joint rates (joint jog): while fresh (`twist_timeout`) and newer than the
-twist, ticks step them (`RateIK.step_joints`) instead of the twist. `drop_twist()` forgets both,
-`skip(now)` marks a tick another node commands (pose_mover).
-`set_twist(...)` returns whether the twist changes the command by more than `revise_twist` on a
-component (m/s, rad/s; 0: never): then `revise(now)` recomputes the current period's step with it
-at once, from the state before that step, instead of waiting for the next tick.
+- the commanded joints deviating from the measured ones by more than `resync_threshold` on a
+  joint resynchronise the IK to the measurement (0: never).
+
+`set_jog(rates, now)` takes joint rates (joint jog): while fresh (`twist_timeout`) and newer
+than the twist, ticks step them (`RateIK.step_joints`) instead of the twist. `drop_twist()`
+forgets both, `skip(now)` marks a tick another node commands (pose_mover). `set_twist(...)`
+returns whether the twist changes the command by more than `revise_twist` on a component (m/s,
+rad/s; 0: never): then `revise(now)` recomputes the current period's step with it at once,
+from the state before that step, instead of waiting for the next tick.
 """
+
 from __future__ import annotations
 
 import math
@@ -30,16 +32,29 @@ MAX_CATCH_UP = 0.1
 class IKLoop:
     """One dls_ik loop: its RateIK, the latest twist and the timing of its ticks."""
 
-    def __init__(self, ik: RateIK | None, rate: float, twist_timeout: float, resync_threshold: float,
-                 revise_twist: float = 0.0) -> None:
-        """rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s];
-        `ik` may be set later (the first joint state): until then ticks give no step."""
+    def __init__(
+        self,
+        ik: RateIK | None,
+        rate: float,
+        twist_timeout: float,
+        resync_threshold: float,
+        revise_twist: float = 0.0,
+    ) -> None:
+        """Set rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s].
+
+        `ik` may be set later (the first joint state): until then ticks give no step.
+        """
         self.ik = ik
         self.rate = float(rate)
         self.twist_timeout = float(twist_timeout)
         self.resync_threshold = float(resync_threshold)
         self.revise_twist = float(revise_twist)
-        self.counts = {'catch_up_steps': 0, 'dropped_time_ms': 0, 'resyncs_automatic': 0, 'revised_setpoints': 0}
+        self.counts = {
+            'catch_up_steps': 0,
+            'dropped_time_ms': 0,
+            'resyncs_automatic': 0,
+            'revised_setpoints': 0,
+        }
         self._twist: np.ndarray | None = None
         self._frame = BASE_FRAME
         self._twist_time = -math.inf
@@ -51,10 +66,17 @@ class IKLoop:
         self._jog_time = -math.inf
 
     def set_twist(self, twist: np.ndarray, frame: str, now: float) -> bool:
-        """Take a twist received at now [s]; whether it changes the current step enough to revise it."""
+        """Take a twist received at now [s].
+
+        Return whether it changes the current step enough to revise it.
+        """
         self._twist, self._frame, self._twist_time = twist, frame, now
-        if (not self.revise_twist > 0.0 or self.ik is None or self._last_tick is None
-                or now - self._last_tick >= 1.0 / self.rate):
+        if (
+            not self.revise_twist > 0.0
+            or self.ik is None
+            or self._last_tick is None
+            or now - self._last_tick >= 1.0 / self.rate
+        ):
             return False
         before = np.zeros(6) if self._used is None else self._used
         change = float(np.max(np.abs(twist - before)))
@@ -67,16 +89,23 @@ class IKLoop:
         self._jog, self._jog_time = rates, now
 
     def _fresh_jog(self, now: float) -> np.ndarray | None:
-        if self._jog is None or now - self._jog_time > self.twist_timeout or self._jog_time < self._twist_time:
+        if (
+            self._jog is None
+            or now - self._jog_time > self.twist_timeout
+            or self._jog_time < self._twist_time
+        ):
             return None
         return self._jog
 
     def drop_twist(self) -> None:
-        """Forget the latest twist and joint rates: the next ticks step with none (ramp down, hold)."""
+        """Forget the latest twist and joint rates.
+
+        The next ticks step with none (ramp down, hold).
+        """
         self._twist = self._jog = None
 
     def skip(self, now: float) -> None:
-        """A tick at now [s] that another node commands instead (no step, no catch-up later)."""
+        """Skip a tick at now [s] that another node commands (no step, no catch-up later)."""
         self._twist, self._used, self._jog = None, None, None
         if self._last_tick is not None:
             self._last_tick = now
@@ -85,7 +114,10 @@ class IKLoop:
         return self._twist if now - self._twist_time <= self.twist_timeout else None
 
     def tick(self, now: float, q_measured: np.ndarray) -> IKStep | None:
-        """The step of this period, or None before the IK exists or when no time has passed since the last tick."""
+        """Return the step of this period.
+
+        None before the IK exists or when no time has passed since the last tick.
+        """
         if self.ik is None:
             return None
         period = 1.0 / self.rate
@@ -102,7 +134,11 @@ class IKLoop:
         twist, jog = self._fresh_twist(now), self._fresh_jog(now)
         n = max(1, math.ceil(dt / period - 1e-9))
         for _ in range(n):
-            step = self.ik.step_joints(dt / n, jog) if jog is not None else self.ik.step(dt / n, twist, self._frame)
+            step = (
+                self.ik.step_joints(dt / n, jog)
+                if jog is not None
+                else self.ik.step(dt / n, twist, self._frame)
+            )
         if jog is not None:
             twist = None  # a twist arriving now revises from a step without one
         self.counts['catch_up_steps'] += n - 1
@@ -111,8 +147,10 @@ class IKLoop:
         return step
 
     def revise(self, now: float) -> tuple[IKStep, float]:
-        """The current period's step again with the newest twist, and the time [s] left until that
-        period ends (when the revised setpoint is to be reached)."""
+        """Redo the current period's step with the newest twist; return it and the time [s] left.
+
+        The time left is until that period ends (when the revised setpoint is to be reached).
+        """
         twist = self._fresh_twist(now)
         step = self.ik.revise(self._last_dt, twist, self._frame)
         self._used, self._used_frame = twist, self._frame

@@ -1,15 +1,17 @@
-"""Velocity IK solvers qd = f(J, xd) (thesis 4.6, 4.12-4.13, 4.16, Jacobian transpose, adaptive DLS).
+"""Velocity IK solvers qd = f(J, xd).
 
+Thesis 4.6, 4.12-4.13, 4.16, Jacobian transpose, adaptive DLS.
 Every solver takes the 6x6 Jacobian J and an operational-space velocity xd
 (twist [m/s, rad/s] or, with the analytical Jacobian, [m/s, Euler rates]) and
 returns an `IKResult`. One SVD J = U diag(s) V^T (LAPACK dgesdd, a few us on
 6x6) serves every method and gives the manipulability and the smallest singular
 value; pass `svd=jacobian_svd(J)` to share it between calls.
 """
+
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass, field
+import enum
 
 import numpy as np
 from scipy.linalg.lapack import dgesdd
@@ -24,15 +26,15 @@ class Reason(str, enum.Enum):
     """Why a result is what it is (the most significant cause)."""
 
     OK = 'ok'
-    NEAR_SINGULAR = 'near_singular'              # ill-conditioned J, solution amplified
-    SINGULAR = 'singular'                        # no inverse: zero rates returned
-    DAMPED = 'damped'                            # adaptive DLS added damping
-    SINGULARITY_SCALED = 'singularity_scaled'    # rates scaled down approaching a singularity
-    SINGULARITY_STOP = 'singularity_stop'        # hard stop at the condition-number limit
-    VELOCITY_LIMIT = 'velocity_limit'            # rates scaled to the joint velocity limits
-    JOINT_LIMIT = 'joint_limit'                  # motion into a position limit blocked
-    KEEP_OUT = 'keep_out'                        # approach to a keep-out volume or a link slowed
-    STOPPING = 'stopping'                        # stale input: decelerating / holding
+    NEAR_SINGULAR = 'near_singular'  # ill-conditioned J, solution amplified
+    SINGULAR = 'singular'  # no inverse: zero rates returned
+    DAMPED = 'damped'  # adaptive DLS added damping
+    SINGULARITY_SCALED = 'singularity_scaled'  # rates scaled down approaching a singularity
+    SINGULARITY_STOP = 'singularity_stop'  # hard stop at the condition-number limit
+    VELOCITY_LIMIT = 'velocity_limit'  # rates scaled to the joint velocity limits
+    JOINT_LIMIT = 'joint_limit'  # motion into a position limit blocked
+    KEEP_OUT = 'keep_out'  # approach to a keep-out volume or a link slowed
+    STOPPING = 'stopping'  # stale input: decelerating / holding
 
 
 @dataclass(slots=True)
@@ -65,7 +67,7 @@ def jacobian_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def make_result(qd: np.ndarray, s: np.ndarray, **kw) -> IKResult:
-    """An IKResult for rates qd from the singular values s (descending)."""
+    """Return an IKResult for rates qd from the singular values s (descending)."""
     s_min = float(s[-1])
     cond = float(s[0] / s_min) if s_min > 0.0 else float('inf')
     return IKResult(qd=qd, manipulability=float(s.prod()), sigma_min=s_min, condition=cond, **kw)
@@ -95,18 +97,27 @@ def solve_inverse(J: np.ndarray, xd: np.ndarray, *, svd=None) -> IKResult:
 
 
 def joint_limit_gradient(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """-grad H for H(q) = 1/(2n) sum ((q_i - mid_i) / (upper_i - lower_i))^2 (Liegeois' joint-limit cost).
+    """Return -grad H for H(q) = 1/(2n) sum ((q_i - mid_i) / (upper_i - lower_i))^2.
 
-    Following it moves each joint towards the middle of its range [rad^-1 units of H].
+    H is Liegeois' joint-limit cost. Following it moves each joint towards the middle of its range
+    [rad^-1 units of H].
     """
     span = upper - lower
     return -(q - 0.5 * (upper + lower)) / (q.size * span * span)
 
 
-def solve_pinv(J: np.ndarray, xd: np.ndarray, *, q: np.ndarray | None = None,
-               lower: np.ndarray | None = None, upper: np.ndarray | None = None,
-               b: np.ndarray | None = None, nullspace_gain: float = 1.0,
-               rcond: float = 1e-6, svd=None) -> IKResult:
+def solve_pinv(
+    J: np.ndarray,
+    xd: np.ndarray,
+    *,
+    q: np.ndarray | None = None,
+    lower: np.ndarray | None = None,
+    upper: np.ndarray | None = None,
+    b: np.ndarray | None = None,
+    nullspace_gain: float = 1.0,
+    rcond: float = 1e-6,
+    svd=None,
+) -> IKResult:
     """Pseudoinverse with null-space term qd = J+ xd + (I - J+ J) k b (4.12-4.13).
 
     b defaults to the joint-limit objective `joint_limit_gradient(q, lower,
@@ -117,7 +128,7 @@ def solve_pinv(J: np.ndarray, xd: np.ndarray, *, q: np.ndarray | None = None,
     """
     svd = svd or jacobian_svd(J)
     _, s, vt = svd
-    if s[-1] > rcond * s[0]:                  # full rank: J+ = J^-1, empty null space
+    if s[-1] > rcond * s[0]:  # full rank: J+ = J^-1, empty null space
         res = make_result(_filtered(svd, xd, 1.0 / s), s)
         if res.condition > NEAR_SINGULAR_CONDITION:
             res.reason = Reason.NEAR_SINGULAR
@@ -165,15 +176,19 @@ def solve_dls(J: np.ndarray, xd: np.ndarray, *, damping: float = 0.01, svd=None)
 
 
 def adaptive_damping(sigma_min: float, epsilon: float, damping_max: float) -> float:
-    """lambda = damping_max sqrt(1 - (sigma_min/epsilon)^2) for sigma_min < epsilon, else 0 (Nakamura, Chiaverini)."""
+    """Return lambda = damping_max sqrt(1 - (sigma_min/epsilon)^2) for sigma_min < epsilon, else 0.
+
+    Nakamura, Chiaverini.
+    """
     if sigma_min >= epsilon:
         return 0.0
     r = sigma_min / epsilon
     return damping_max * float(np.sqrt(1.0 - r * r))
 
 
-def solve_adaptive_dls(J: np.ndarray, xd: np.ndarray, *, epsilon: float = 0.05,
-                       damping_max: float = 0.1, svd=None) -> IKResult:
+def solve_adaptive_dls(
+    J: np.ndarray, xd: np.ndarray, *, epsilon: float = 0.05, damping_max: float = 0.1, svd=None
+) -> IKResult:
     """DLS whose damping grows only near singularities (`adaptive_damping` on s_min)."""
     svd = svd or jacobian_svd(J)
     lam = adaptive_damping(float(svd[1][-1]), epsilon, damping_max)

@@ -7,6 +7,7 @@ With threshold d (the thesis used 10 of 100, i.e. d = 0.1 on -1..1):
 At the threshold y = 0 (continuous), the slope 1 + 5 sech^2(.) is >= 1 outside
 (strictly monotone there) and y -> x far outside. d = 0 is the identity.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -29,7 +30,7 @@ def smooth_deadzone(x: np.ndarray | float, d: float) -> np.ndarray:
 
 
 def inverse_smooth_deadzone(y: np.ndarray | float, d: float, iterations: int = 60) -> np.ndarray:
-    """The x with smooth_deadzone(x, d) == y (0 for y == 0), by Newton's method.
+    """Return the x with smooth_deadzone(x, d) == y (0 for y == 0), by Newton's method.
 
     For |y| > 0 the root lies in [max(d, |y|), |y| + d] (x - d <= f(x) <= x). f is
     increasing and concave there, so Newton started at the left end max(d, |y|)

@@ -18,10 +18,11 @@ Semantics follow teleop_twist_joy plus the thesis' rotation button:
   while enabled, one 0 on release or stale input).
 Twist order: linear x, y, z [m/s], angular x, y, z (roll, pitch, yaw) [rad/s].
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
+import math
 from typing import Sequence
 
 import numpy as np
@@ -72,19 +73,39 @@ class JoyMapping:
                 return f'{name} must be finite'
         axes = [a for a in (*self.axis_linear, *self.axis_angular) if a >= 0]
         if len(axes) != len(set(axes)):
-            return f'an axis is mapped twice: axis_linear {self.axis_linear}, axis_angular {self.axis_angular}'
+            return (
+                'an axis is mapped twice: axis_linear '
+                f'{self.axis_linear}, axis_angular {self.axis_angular}'
+            )
         if any(a < -1 for a in (*self.axis_linear, *self.axis_angular)):
             return 'axis indices must be >= -1 (-1 = unused)'
-        buttons = [b for b in (self.enable_button, self.enable_turbo_button, self.rotation_button,
-                               self.jaw_open_button, self.jaw_close_button, *self.stow_buttons,
-                               self.mode_button) if b >= 0]
+        buttons = [
+            b
+            for b in (
+                self.enable_button,
+                self.enable_turbo_button,
+                self.rotation_button,
+                self.jaw_open_button,
+                self.jaw_close_button,
+                *self.stow_buttons,
+                self.mode_button,
+            )
+            if b >= 0
+        ]
         if len(buttons) != len(set(buttons)):
-            return ('enable_button, enable_turbo_button, rotation_button, jaw_open_button, jaw_close_button, '
-                    'stow_buttons and mode_button must differ')
-        if self.joint_select_button >= 0 and self.joint_select_button in set(buttons) - {self.rotation_button}:
+            return (
+                'enable_button, enable_turbo_button, rotation_button, jaw_open_button, '
+                'jaw_close_button, stow_buttons and mode_button must differ'
+            )
+        if self.joint_select_button >= 0 and self.joint_select_button in set(buttons) - {
+            self.rotation_button
+        }:
             return 'joint_select_button may share only the rotation_button (unused in joint mode)'
         if not math.isfinite(self.scale_jog) or self.axis_jog < -1:
-            return f'scale_jog must be finite and axis_jog >= -1, got {self.scale_jog}, {self.axis_jog}'
+            return (
+                'scale_jog must be finite and axis_jog >= '
+                f'-1, got {self.scale_jog}, {self.axis_jog}'
+            )
         if len(self.stow_buttons) != 2 or (min(self.stow_buttons) < 0 <= max(self.stow_buttons)):
             return f'stow_buttons: two buttons, or -1 -1 for none; got {list(self.stow_buttons)}'
         if self.require_enable_button and self.enable_button < 0 and self.enable_turbo_button < 0:
@@ -97,8 +118,15 @@ class JoyMapping:
 
     def buttons_needed(self) -> int:
         """Length a buttons array must have for this mapping."""
-        used = [self.enable_turbo_button, self.rotation_button, self.jaw_open_button, self.jaw_close_button,
-                *self.stow_buttons, self.mode_button, self.joint_select_button]
+        used = [
+            self.enable_turbo_button,
+            self.rotation_button,
+            self.jaw_open_button,
+            self.jaw_close_button,
+            *self.stow_buttons,
+            self.mode_button,
+            self.joint_select_button,
+        ]
         if self.require_enable_button:
             used.append(self.enable_button)
         return max(used) + 1
@@ -121,8 +149,11 @@ def joy_problem(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) ->
 
 def is_enabled(m: JoyMapping, buttons: Sequence[int]) -> bool:
     """Deadman state: motion allowed."""
-    return (not m.require_enable_button or _pressed(buttons, m.enable_button)
-            or _pressed(buttons, m.enable_turbo_button))
+    return (
+        not m.require_enable_button
+        or _pressed(buttons, m.enable_button)
+        or _pressed(buttons, m.enable_turbo_button)
+    )
 
 
 def map_joy(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) -> np.ndarray:
@@ -130,9 +161,11 @@ def map_joy(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) -> np.
     turbo = _pressed(buttons, m.enable_turbo_button)
     lin_scale = np.asarray(m.scale_linear_turbo if turbo else m.scale_linear)
     ang_scale = np.asarray(m.scale_angular_turbo if turbo else m.scale_angular)
+
     def read(indices: IndexTriple) -> np.ndarray:
         raw = np.array([axes[i] if i >= 0 else 0.0 for i in indices])
         return smooth_deadzone(np.clip(raw, -1.0, 1.0), m.deadzone)
+
     twist = np.zeros(6)
     if _pressed(buttons, m.rotation_button):
         twist[3:] = ang_scale * read(m.axis_linear)
@@ -144,16 +177,16 @@ def map_joy(m: JoyMapping, axes: Sequence[float], buttons: Sequence[int]) -> np.
 
 @dataclass(frozen=True)
 class JoyCommand:
-    """A Joy message that maps to a twist: axes [-1..1], buttons 0/1, and what it could not carry."""
+    """A Joy message that maps to a twist: axes [-1..1], buttons 0/1, what it could not carry."""
 
     axes: tuple[float, ...]
     buttons: tuple[int, ...]
-    dropped: float = 0.0     # largest twist component (m/s or rad/s) left out
-    clipped: float = 0.0     # largest excess over the reachable stick range (normalized)
+    dropped: float = 0.0  # largest twist component (m/s or rad/s) left out
+    clipped: float = 0.0  # largest excess over the reachable stick range (normalized)
 
 
 def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) -> JoyCommand:
-    """The Joy that map_joy turns into `twist` (normal scales, deadman held when enabled).
+    """Return the Joy that map_joy turns into `twist` (normal scales, deadman held when enabled).
 
     Exact for every twist the mapping can express. With no dedicated angular axes a
     twist with both linear and angular parts is not expressible: the part with the
@@ -198,7 +231,7 @@ def invert_twist(m: JoyMapping, twist: Sequence[float], enabled: bool = True) ->
 
 
 def _normalized(values: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """values / scale, 0 where the value is 0 (a zero scale cannot carry a nonzero value)."""
+    """Return values / scale, 0 where the value is 0 (a zero scale carries no nonzero value)."""
     out = np.zeros(3)
     for i, (v, s) in enumerate(zip(values, scale)):
         if v != 0.0:
@@ -221,7 +254,9 @@ class DeadmanGate:
     last_joy: float | None = None
     stale: bool = False
 
-    def on_joy(self, now: float, axes: Sequence[float], buttons: Sequence[int]) -> np.ndarray | None:
+    def on_joy(
+        self, now: float, axes: Sequence[float], buttons: Sequence[int]
+    ) -> np.ndarray | None:
         """Twist to publish for a valid Joy received at `now`, or None (silence)."""
         self.last_joy = now
         self.stale = False
@@ -234,7 +269,7 @@ class DeadmanGate:
         return None
 
     def on_tick(self, now: float) -> np.ndarray | None:
-        """A zero twist when the Joy input went stale while active, else None."""
+        """Return a zero twist when the Joy input went stale while active, else None."""
         if self.active and self.last_joy is not None and now - self.last_joy > self.timeout:
             self.active = False
             self.stale = True
@@ -243,8 +278,13 @@ class DeadmanGate:
 
 
 def jaw_command(m: JoyMapping, buttons: Sequence[int]) -> float:
-    """gripper_cmd of the jaw buttons (ignores the deadman): +1 open, -1 close, 0 neither or both."""
-    return float(_pressed(buttons, m.jaw_open_button)) - float(_pressed(buttons, m.jaw_close_button))
+    """Return the gripper_cmd of the jaw buttons (ignores the deadman).
+
+    +1 open, -1 close, 0 neither or both.
+    """
+    return float(_pressed(buttons, m.jaw_open_button)) - float(
+        _pressed(buttons, m.jaw_close_button)
+    )
 
 
 def with_jaw(m: JoyMapping, joy: JoyCommand, command: float) -> JoyCommand:
@@ -295,7 +335,7 @@ class JawGate:
 
 @dataclass
 class StowCombo:
-    """The stow request: both `stow_buttons` pressed while enabled, once per press (rising edge)."""
+    """The stow request: both `stow_buttons` pressed while enabled, once per press (an edge)."""
 
     mapping: JoyMapping = field(default_factory=JoyMapping)
     held: bool = False
@@ -303,8 +343,11 @@ class StowCombo:
     def on_joy(self, buttons: Sequence[int]) -> bool:
         """Whether this valid Joy asks for stow."""
         m = self.mapping
-        combo = (min(m.stow_buttons) >= 0 and is_enabled(m, buttons)
-                 and all(_pressed(buttons, b) for b in m.stow_buttons))
+        combo = (
+            min(m.stow_buttons) >= 0
+            and is_enabled(m, buttons)
+            and all(_pressed(buttons, b) for b in m.stow_buttons)
+        )
         request = combo and not self.held
         self.held = combo
         return request
@@ -312,7 +355,7 @@ class StowCombo:
 
 @dataclass
 class JogMode:
-    """Cartesian or joint mode and the selected joint (index into `joint_names`), from button presses."""
+    """Cartesian or joint mode and the selected joint (index into `joint_names`), from buttons."""
 
     mapping: JoyMapping = field(default_factory=JoyMapping)
     joint_names: tuple[str, ...] = tuple(f'raptor_joint{i}' for i in range(1, 7))
@@ -331,7 +374,10 @@ class JogMode:
         return self.joint_names[self.joint]
 
     def on_buttons(self, buttons: Sequence[int]) -> bool:
-        """Apply the mode and select presses (rising edges) of a valid Joy; whether the mode changed."""
+        """Apply the mode and select presses (rising edges) of a valid Joy.
+
+        Return whether the mode changed.
+        """
         m = self.mapping
         pressed = (_pressed(buttons, m.mode_button), _pressed(buttons, m.joint_select_button))
         toggled = pressed[0] and not self._held[0]
@@ -343,24 +389,29 @@ class JogMode:
         return toggled
 
     def rate(self, axes: Sequence[float]) -> float:
-        """The selected joint's rate [rad/s] for a valid Joy (ignores the deadman)."""
+        """Return the selected joint's rate [rad/s] for a valid Joy (ignores the deadman)."""
         m = self.mapping
         if m.axis_jog < 0:
             return 0.0
-        return float(m.scale_jog * smooth_deadzone(float(np.clip(axes[m.axis_jog], -1.0, 1.0)), m.deadzone))
+        return float(
+            m.scale_jog * smooth_deadzone(float(np.clip(axes[m.axis_jog], -1.0, 1.0)), m.deadzone)
+        )
 
 
 @dataclass
 class JogGate:
-    """Which Joy messages become joint_jog: every valid enabled one in joint mode; exactly one 0 on
-    release, on leaving joint mode or when no valid Joy arrived for `timeout` s; then silence."""
+    """Which Joy messages become joint_jog.
+
+    Every valid enabled one in joint mode; exactly one 0 on release, on leaving joint mode or when
+    no valid Joy arrived for `timeout` s; then silence.
+    """
 
     timeout: float = 0.5
     active: bool = False
     last_joy: float | None = None
 
     def on_joy(self, now: float, enabled: bool, rate: float) -> float | None:
-        """The rate to publish for a valid Joy in joint mode at `now`, or None."""
+        """Return the rate to publish for a valid Joy in joint mode at `now`, or None."""
         self.last_joy = now
         if enabled:
             self.active = True

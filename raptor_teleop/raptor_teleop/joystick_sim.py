@@ -1,4 +1,6 @@
-"""Joystick simulator (thesis appendix B, figure 7.6): step stick commands shaped by a reference model.
+"""Joystick simulator (thesis appendix B, figure 7.6).
+
+Step stick commands shaped by a reference model.
 
 The reference model follows Fossen: a first-order low-pass filter cascaded with a
 mass-damper-spring, per axis,
@@ -12,16 +14,17 @@ then angular x, y, z [rad/s]. A profile may also work the jaw: `gripper` segment
 `open` (+1) or `close` (-1) on [start, end), unshaped (a button). Pure numpy/scipy core
 (no rclpy, no clock).
 """
+
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-import yaml
 from scipy.linalg import expm
+import yaml
 
 from raptor_description.paths import share_file
 
@@ -45,14 +48,14 @@ class ReferenceModel:
         for name in ('time_constant', 'natural_frequency', 'damping_ratio'):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f'ReferenceModel.{name} must be a positive finite number, got {value!r}')
+                raise ValueError(
+                    f'ReferenceModel.{name} must be a positive finite number, got {value!r}'
+                )
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Continuous state space (A 3x3, B 3, C 3) of one axis."""
         t, w, z = self.time_constant, self.natural_frequency, self.damping_ratio
-        a = np.array([[-1.0 / t, 0.0, 0.0],
-                      [0.0, 0.0, 1.0],
-                      [w * w, -w * w, -2.0 * z * w]])
+        a = np.array([[-1.0 / t, 0.0, 0.0], [0.0, 0.0, 1.0], [w * w, -w * w, -2.0 * z * w]])
         b = np.array([1.0 / t, 0.0, 0.0])
         c = np.array([0.0, 1.0, 0.0])
         return a, b, c
@@ -96,8 +99,10 @@ class GripperSegment:
 
 @dataclass(frozen=True)
 class Profile:
-    """A named joystick script: segments shaped by `model`, sampled on [0, duration] [s], and
-    the jaw's `gripper` segments."""
+    """A named joystick script.
+
+    Segments shaped by `model`, sampled on [0, duration] [s], and the jaw's `gripper` segments.
+    """
 
     name: str
     description: str
@@ -107,7 +112,7 @@ class Profile:
     gripper: tuple[GripperSegment, ...] = ()
 
     def gripper_command(self, t: float) -> float:
-        """The jaw command at t [s]: +1 open, -1 close, 0 none."""
+        """Return the jaw command at t [s]: +1 open, -1 close, 0 none."""
         return next((g.command for g in self.gripper if g.start <= t < g.end), 0.0)
 
     def command(self, t: float) -> np.ndarray:
@@ -165,7 +170,7 @@ def shaped_twists(profile: Profile, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def profiles_path() -> Path:
-    """The packaged `config/profiles.yaml`."""
+    """Return the packaged `config/profiles.yaml`."""
     return share_file('raptor_teleop', 'config', 'profiles.yaml')
 
 
@@ -175,7 +180,7 @@ def profile_names() -> list[str]:
 
 
 def load_profile(name_or_path: str | Path) -> Profile:
-    """A packaged profile by name (e.g. 'thesis') or one profile from a YAML file.
+    """Return a packaged profile by name (e.g. 'thesis') or one profile from a YAML file.
 
     A file holds either one profile mapping (description, duration, segments,
     optional reference_model) or a `profiles:` mapping with exactly one entry.
@@ -189,14 +194,16 @@ def load_profile(name_or_path: str | Path) -> Profile:
             entries = raw['profiles']
             if not isinstance(entries, Mapping) or len(entries) != 1:
                 raise ValueError(f'{path}: expected exactly one entry under profiles')
-            (name, body), = entries.items()
+            ((name, body),) = entries.items()
             return parse_profile(str(name), body, defaults)
         return parse_profile(path.stem, raw, {})
     raw = _read_yaml(profiles_path())
     profiles = raw['profiles']
     if str(name_or_path) not in profiles:
         raise ValueError(f'unknown profile {name_or_path!r}; known: {", ".join(sorted(profiles))}')
-    return parse_profile(str(name_or_path), profiles[str(name_or_path)], raw.get('reference_model', {}))
+    return parse_profile(
+        str(name_or_path), profiles[str(name_or_path)], raw.get('reference_model', {})
+    )
 
 
 def parse_profile(name: str, raw: Any, model_defaults: Mapping[str, Any]) -> Profile:
@@ -213,21 +220,34 @@ def parse_profile(name: str, raw: Any, model_defaults: Mapping[str, Any]) -> Pro
     segs = raw.get('segments')
     if not isinstance(segs, list) or not segs:
         raise ValueError(f'profile {name}.segments: expected a non-empty list')
-    segments = tuple(_parse_segment(s, f'profile {name}.segments[{i}]', duration) for i, s in enumerate(segs))
+    segments = tuple(
+        _parse_segment(s, f'profile {name}.segments[{i}]', duration) for i, s in enumerate(segs)
+    )
     grip = raw.get('gripper', [])
     if not isinstance(grip, list):
         raise ValueError(f'profile {name}.gripper: expected a list')
-    gripper = tuple(_parse_gripper(g, f'profile {name}.gripper[{i}]', duration) for i, g in enumerate(grip))
+    gripper = tuple(
+        _parse_gripper(g, f'profile {name}.gripper[{i}]', duration) for i, g in enumerate(grip)
+    )
     ordered = sorted(gripper, key=lambda g: g.start)
     for a, b in zip(ordered, ordered[1:]):
         if b.start < a.end:
-            raise ValueError(f'profile {name}.gripper: segments [{a.start}, {a.end}) and [{b.start}, {b.end}) overlap')
-    return Profile(name=name, description=str(raw.get('description', '')), duration=duration,
-                   segments=segments, model=model, gripper=gripper)
+            raise ValueError(
+                f'profile {name}.gripper: segments [{a.start}, '
+                f'{a.end}) and [{b.start}, {b.end}) overlap'
+            )
+    return Profile(
+        name=name,
+        description=str(raw.get('description', '')),
+        duration=duration,
+        segments=segments,
+        model=model,
+        gripper=gripper,
+    )
 
 
 def gripper_commands(profile: Profile, dt: float) -> np.ndarray:
-    """The jaw command [N] at the sample times of `shaped_twists(profile, dt)`."""
+    """Return the jaw command [N] at the sample times of `shaped_twists(profile, dt)`."""
     n = int(round(profile.duration / dt))
     return np.array([profile.gripper_command(k * dt) for k in range(n + 1)])
 
@@ -237,10 +257,14 @@ def _parse_gripper(raw: Any, key: str, duration: float) -> GripperSegment:
         raise ValueError(f'{key}: expected a mapping')
     start, end = _finite(raw.get('start'), f'{key}.start'), _finite(raw.get('end'), f'{key}.end')
     if not 0.0 <= start < end <= duration:
-        raise ValueError(f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}')
+        raise ValueError(
+            f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}'
+        )
     action = raw.get('action')
     if action not in GRIPPER_ACTIONS:
-        raise ValueError(f'{key}.action: expected one of {sorted(GRIPPER_ACTIONS)}, got {action!r}')
+        raise ValueError(
+            f'{key}.action: expected one of {sorted(GRIPPER_ACTIONS)}, got {action!r}'
+        )
     return GripperSegment(start=start, end=end, command=GRIPPER_ACTIONS[action])
 
 
@@ -249,7 +273,9 @@ def _parse_segment(raw: Any, key: str, duration: float) -> Segment:
         raise ValueError(f'{key}: expected a mapping')
     start, end = _finite(raw.get('start'), f'{key}.start'), _finite(raw.get('end'), f'{key}.end')
     if not 0.0 <= start < end <= duration:
-        raise ValueError(f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}')
+        raise ValueError(
+            f'{key}: need 0 <= start < end <= duration, got {start}, {end}, {duration}'
+        )
     twist = []
     for part in ('linear', 'angular'):
         values = raw.get(part, [0.0, 0.0, 0.0])

@@ -1,16 +1,20 @@
-"""`raptor_bag_repair IN.mcap --out OUT.mcap`: a recording cut short, rewritten as a valid rosbag2 MCAP.
+"""raptor_bag_repair: a recording cut short, rewritten as a valid rosbag2 MCAP.
+
+    raptor_bag_repair IN.mcap --out OUT.mcap
 
 A recorder killed with SIGKILL, or a power cut, leaves an MCAP without its summary and footer:
 rosbags' AnyReader and mcap's indexed reader refuse it. This reads every intact chunk (the
 project's recovering reader, `player.BagSource`) and writes a complete file: the recorded schemas
 (definitions as recorded), channels with their QoS and type hashes, every message with its log and
-publish times, the summary and the rosbag2 metadata record. Like `ros2 bag reindex` and `mcap recover`.
+publish times, the summary and the rosbag2 metadata record. Like `ros2 bag reindex` and `mcap
+recover`.
 """
+
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
 from raptor_bringup_scripts.recording.player import BagSource
 from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
@@ -18,7 +22,10 @@ from raptor_bringup_scripts.recording.rosbag2_qos import to_yaml
 
 
 def repair(source_path: str | Path, out_path: str | Path) -> tuple[int, list[str]]:
-    """Rewrite `source_path` into `out_path`; (messages written, topics left out for want of a schema)."""
+    """Rewrite `source_path` into `out_path`.
+
+    Return (messages written, topics left out for want of a schema).
+    """
     source_path, out_path = Path(source_path), Path(out_path)
     if out_path.resolve() == source_path.resolve():
         raise ValueError(f'{out_path}: the output must be another file than the input')
@@ -29,8 +36,13 @@ def repair(source_path: str | Path, out_path: str | Path) -> tuple[int, list[str
         if not info.type or not info.definition:
             skipped.append(info.name)
             continue
-        writer.add_topic(info.name, info.type, to_yaml(list(info.offered_qos)), info.type_hash or None,
-                         definition=info.definition)
+        writer.add_topic(
+            info.name,
+            info.type,
+            to_yaml(list(info.offered_qos)),
+            info.type_hash or None,
+            definition=info.definition,
+        )
     count = 0
     try:
         for m in source.messages():
@@ -56,9 +68,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f'raptor_bag_repair: {exc}', file=sys.stderr)
         return 1
     print(f'raptor_bag_repair: {state}')
-    print(f'raptor_bag_repair: wrote {count} messages on {len(source.topics) - len(skipped)} topics to {args.out}')
+    print(
+        f'raptor_bag_repair: wrote {count} messages on '
+        f'{len(source.topics) - len(skipped)} topics to {args.out}'
+    )
     if skipped:
-        print(f'raptor_bag_repair: left out (no schema recorded): {", ".join(skipped)}', file=sys.stderr)
+        print(
+            f'raptor_bag_repair: left out (no schema recorded): {", ".join(skipped)}',
+            file=sys.stderr,
+        )
     return 0
 
 

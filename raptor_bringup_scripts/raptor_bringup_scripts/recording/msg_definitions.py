@@ -10,22 +10,40 @@
   `share/<pkg>/msg/<Type>.json` file rosidl generates next to the .msg.
   (tf2_msgs, which has no wheel, is built into the venv by setup.sh with its .json.)
 """
+
 from __future__ import annotations
 
 import copy
+from functools import lru_cache
 import hashlib
 import json
 import os
+from pathlib import Path
 import re
 import sys
-from functools import lru_cache
-from pathlib import Path
 
 SEPARATOR = '=' * 80
 TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
 
-_PRIMITIVES = frozenset({'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
-                         'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'})
+_PRIMITIVES = frozenset(
+    {
+        'bool',
+        'byte',
+        'char',
+        'float32',
+        'float64',
+        'int8',
+        'uint8',
+        'int16',
+        'uint16',
+        'int32',
+        'uint32',
+        'int64',
+        'uint64',
+        'string',
+        'wstring',
+    }
+)
 # A field's type at the start of a line: "pkg/Type[] name" or "Type name".
 _FIELD_TYPE = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
 
@@ -57,11 +75,13 @@ def _interface_file(type_name: str, suffix: str) -> Path:
         path = prefix / 'share' / pkg / ns / f'{name}{suffix}'
         if path.is_file():
             return path
-    raise DefinitionNotFound(f'{pkg}/{ns}/{name}{suffix} not found under share/ of {share_prefixes()}')
+    raise DefinitionNotFound(
+        f'{pkg}/{ns}/{name}{suffix} not found under share/ of {share_prefixes()}'
+    )
 
 
 def msg_text(type_name: str) -> str:
-    """The .msg text of one type."""
+    """Return the .msg text of one type."""
     return _interface_file(type_name, '.msg').read_text()
 
 
@@ -78,7 +98,7 @@ def dependencies(text: str, package: str) -> list[str]:
 
 @lru_cache(maxsize=None)
 def full_definition(type_name: str) -> str:
-    """The complete `ros2msg` definition text of `type_name` (rosbag2's layout)."""
+    """Return the complete `ros2msg` definition text of `type_name` (rosbag2's layout)."""
     seen: set[str] = set()
 
     def expand(name: str, depth: int) -> str:
@@ -106,7 +126,7 @@ def rihs01(description: dict) -> str:
 
 
 def type_description(type_name: str) -> dict:
-    """The installed type description (type_description_msg of the rosidl .json)."""
+    """Return the installed type description (type_description_msg of the rosidl .json)."""
     return json.loads(_interface_file(type_name, '.json').read_text())['type_description_msg']
 
 
@@ -120,7 +140,8 @@ def type_hash(type_name: str) -> str:
 
 
 def message_class(type_name: str) -> type:
-    """The Python message class of 'pkg/msg/Type' (ImportError/AttributeError if absent)."""
+    """Return the Python message class of 'pkg/msg/Type' (ImportError/AttributeError if absent)."""
     import importlib
+
     pkg, ns, name = split_type(type_name)
     return getattr(importlib.import_module(f'{pkg}.{ns}'), name)
