@@ -5,7 +5,7 @@
 Builds the three loop nodes (dls_ik, smc_controller, sim_plant) in this process, as
 `raptor_composed` does, without spinning them, and times `gc.collect()` (a full, generation 2
 collection: what CPython runs now and then inside a loop callback) `repeat` times; then
-freezes everything allocated so far (what `ros.spin.run_nodes` does before it spins) and times
+freezes everything allocated so far (what `ros.node.run_nodes` does before it spins) and times
 it again. Prints and writes the median and worst pause [ms] and the objects the collector
 tracks, to benchmarks/results/gc.json.
 """

@@ -194,7 +194,7 @@ def floor_role(role: str, rate: float) -> None:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from raptor_description.ros import lean_publisher, lean_subscription, run_nodes
+    from raptor_description.ros.node import lean_publisher, lean_subscription, run_nodes
 
     def make():
         node = rclpy.create_node(f'floor_{role}')

@@ -8,7 +8,7 @@ from rclpy.parameter import Parameter
 import yaml
 
 from raptor_bringup_scripts import param_docs
-from raptor_description.ros import ParamSpec
+from raptor_description.ros.params import ParamSpec
 
 SPECS = [
     ParamSpec('rate', 100.0, 'Loop rate [Hz].', min=1.0, max=500.0),

@@ -18,7 +18,7 @@ from rclpy.utilities import remove_ros_args
 
 from raptor_control.smc_controller_node import SmcController
 from raptor_description.robot_description_node import RobotDescriptionPublisher
-from raptor_description.ros import run_nodes
+from raptor_description.ros.node import run_nodes
 from raptor_description.state_publisher_node import StatePublisher
 from raptor_dynamics.excitation_player_node import ExcitationPlayer
 from raptor_dynamics.sim_plant_node import SimPlant

@@ -24,7 +24,7 @@ import sys
 
 import yaml
 
-from raptor_description.ros import ParamSpec
+from raptor_description.ros.params import ParamSpec
 
 ROOT = Path(__file__).resolve().parents[2]
 

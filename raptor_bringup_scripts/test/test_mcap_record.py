@@ -26,7 +26,7 @@ from raptor_bringup_scripts.recording.player import read_all
 from raptor_bringup_scripts.recording.rosbag2_qos import from_yaml
 from raptor_description.config import load_config
 from raptor_description.dh import dh_fk
-from raptor_description.ros import LATCHED_QOS
+from raptor_description.ros.node import LATCHED_QOS
 from raptor_description.tf_tree import compose, FrameTransform
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]

@@ -36,7 +36,7 @@ from std_srvs.srv import Trigger
 from raptor_bringup_scripts.recording.player import read_all
 from raptor_bringup_scripts.recording.recorder import Rosbag2McapWriter
 from raptor_bringup_scripts.recording.rosbag2_qos import Qos, to_yaml
-from raptor_description.ros import LATCHED_QOS
+from raptor_description.ros.node import LATCHED_QOS
 
 JOINTS = [f'raptor_joint{i}' for i in range(1, 7)]
 PLAYBACKS = 5

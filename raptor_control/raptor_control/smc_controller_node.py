@@ -36,7 +36,7 @@ from raptor_control.setpoint import Point, SetpointTracker
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros import (
+from raptor_description.ros.node import (
     DiagnosticsPublisher,
     ERROR,
     lean_publisher,

@@ -16,8 +16,8 @@ from raptor_control.law import make_law
 from raptor_control.scenarios import hold, run_sampled
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
-from raptor_description.ros import ERROR as _ERROR
-from raptor_description.ros import level_value
+from raptor_description.ros.node import ERROR as _ERROR
+from raptor_description.ros.node import level_value
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 

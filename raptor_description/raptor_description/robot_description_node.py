@@ -7,7 +7,7 @@ from pathlib import Path
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from raptor_description.ros import LATCHED_QOS, Params, ParamSpec, run_node
+from raptor_description.ros.node import LATCHED_QOS, Params, ParamSpec, run_node
 from raptor_description.urdf_gen import default_urdf_path
 
 

@@ -19,7 +19,13 @@ from tf2_msgs.msg import TFMessage
 
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
-from raptor_description.ros import lean_publisher, lean_subscription, Params, ParamSpec, run_node
+from raptor_description.ros.node import (
+    lean_publisher,
+    lean_subscription,
+    Params,
+    ParamSpec,
+    run_node,
+)
 from raptor_description.ros.stamps import to_ns
 from raptor_description.tf_tree import FrameTransform, jaw_transform, link_transforms, RateGate
 

@@ -4,7 +4,7 @@ import time
 
 import rclpy
 
-from raptor_description.ros import DiagnosticsPublisher, ERROR, OK, WARN
+from raptor_description.ros.node import DiagnosticsPublisher, ERROR, OK, WARN
 
 
 def test_statuses_are_rate_limited_except_on_a_change_of_level():

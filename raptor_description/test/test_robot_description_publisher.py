@@ -7,7 +7,7 @@ SingleThreadedExecutor), each ending cleanly on SIGINT.
 import pytest
 from std_msgs.msg import String
 
-from raptor_description.ros import events_executor_class, LATCHED_QOS
+from raptor_description.ros.node import events_executor_class, LATCHED_QOS
 from raptor_description.urdf_gen import load_urdf_text
 
 

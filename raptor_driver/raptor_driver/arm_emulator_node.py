@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from raptor_description.config import load_config
-from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec
+from raptor_description.ros.node import DiagnosticsPublisher, OK, Params, ParamSpec
 from raptor_driver.codec import FrameCodec
 from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec

@@ -19,7 +19,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros import (
+from raptor_description.ros.node import (
     DiagnosticsPublisher,
     ERROR,
     lean_publisher,

@@ -10,7 +10,7 @@ from typing import Any, Callable
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
-from raptor_description.ros import run_node
+from raptor_description.ros.node import run_node
 from raptor_driver.transport import PortOpenError, SerialTransport
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import threading
 import time
 
-from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, WARN
+from raptor_description.ros.node import DiagnosticsPublisher, OK, Params, ParamSpec, WARN
 from raptor_driver.codec import FrameCodec
 from raptor_driver.frame_spec import default_spec_path, frame_spec_problem, load_frame_spec
 from raptor_driver.serial_io_node import run_serial_io_node, SerialIoNode

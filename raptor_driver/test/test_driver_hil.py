@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 
-from raptor_description.ros import ERROR, level_value, OK, WARN
+from raptor_description.ros.diagnostics import ERROR, level_value, OK, WARN
 from raptor_dynamics.model import RaptorModel
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']

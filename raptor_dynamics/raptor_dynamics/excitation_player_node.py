@@ -22,7 +22,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
-from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node
+from raptor_description.ros.node import DiagnosticsPublisher, OK, Params, ParamSpec, run_node
 from raptor_description.ros.stamps import from_ns
 from raptor_dynamics.excitation import default_excitation_path, load_trajectory
 

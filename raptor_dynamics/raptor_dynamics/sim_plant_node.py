@@ -35,7 +35,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros import (
+from raptor_description.ros.node import (
     DiagnosticsPublisher,
     lean_publisher,
     lean_subscription,

@@ -11,9 +11,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from raptor_description.config import load_config
-from raptor_description.ros import level_value
-from raptor_description.ros import OK as OK_LEVEL
-from raptor_description.ros import WARN as WARN_LEVEL
+from raptor_description.ros.node import level_value
+from raptor_description.ros.node import OK as OK_LEVEL
+from raptor_description.ros.node import WARN as WARN_LEVEL
 from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant

@@ -40,7 +40,7 @@ from visualization_msgs.msg import MarkerArray
 
 from raptor_description.joint_order import joint_vector
 from raptor_description.loop_monitor import LoopMonitor
-from raptor_description.ros import (
+from raptor_description.ros.node import (
     DiagnosticsPublisher,
     ERROR,
     LATCHED_QOS,

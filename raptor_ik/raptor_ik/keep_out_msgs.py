@@ -23,7 +23,7 @@ import pinocchio as pin
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from raptor_description.ros import diagnostic_status, ERROR, lean_publisher, OK, WARN
+from raptor_description.ros.node import diagnostic_status, ERROR, lean_publisher, OK, WARN
 from raptor_ik.avoidance import Clearance
 from raptor_ik.keep_out import Volume
 

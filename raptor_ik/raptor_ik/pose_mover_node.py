@@ -25,7 +25,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
-from raptor_description.ros import (
+from raptor_description.ros.node import (
     DiagnosticsPublisher,
     LATCHED_QOS,
     lean_publisher,

@@ -12,7 +12,7 @@ from test_ik_dls_node import Graph, Q_WORK
 from tf2_msgs.msg import TFMessage
 
 from raptor_description.dh import dh_fk
-from raptor_description.ros import LATCHED_QOS
+from raptor_description.ros.node import LATCHED_QOS
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.rate_ik import RateIK, RateIKConfig
 from raptor_ik.twist_frames import camera_problem, CameraFrame, twist_for_ik

@@ -13,7 +13,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 import yaml
 
-from raptor_description.ros import ERROR, level_value, OK, WARN
+from raptor_description.ros.node import ERROR, level_value, OK, WARN
 from raptor_dynamics.model import RaptorModel
 from raptor_ik import keep_out_scenario as scenario
 from raptor_ik.keep_out import KeepOut, load_keep_out

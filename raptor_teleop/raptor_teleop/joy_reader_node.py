@@ -10,7 +10,7 @@ from __future__ import annotations
 from rclpy.node import Node
 from sensor_msgs.msg import Joy
 
-from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node, WARN
+from raptor_description.ros.node import DiagnosticsPublisher, OK, Params, ParamSpec, run_node, WARN
 from raptor_teleop.joystick_device import JoystickReader, normalize_axis
 from raptor_teleop.messages import joy_message
 

@@ -19,7 +19,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Float64
 
-from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node, WARN
+from raptor_description.ros.node import DiagnosticsPublisher, OK, Params, ParamSpec, run_node, WARN
 from raptor_description.urdf_gen import BASE_FRAME
 from raptor_teleop.joy_mapping import invert_twist, JoyCommand, with_jaw
 from raptor_teleop.joystick_sim import gripper_commands, load_profile, ScriptPlayer, shaped_twists

@@ -24,7 +24,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from raptor_description.config import load_config
-from raptor_description.ros import (
+from raptor_description.ros.node import (
     DiagnosticsPublisher,
     ERROR,
     lean_publisher,

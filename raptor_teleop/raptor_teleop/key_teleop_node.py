@@ -17,7 +17,7 @@ import tty
 from geometry_msgs.msg import TwistStamped
 from rclpy.node import Node
 
-from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node
+from raptor_description.ros.node import DiagnosticsPublisher, OK, Params, ParamSpec, run_node
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_teleop.keyboard import HELP, KeyTeleop
 from raptor_teleop.messages import twist_stamped

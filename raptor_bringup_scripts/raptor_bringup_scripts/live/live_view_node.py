@@ -48,7 +48,7 @@ from raptor_bringup_scripts.recording.mcap_record_node import DRAIN_MAX, PolledG
 from raptor_bringup_scripts.recording.msg_definitions import full_definition, message_class
 from raptor_bringup_scripts.recording.qos_node import from_rclpy, to_rclpy
 from raptor_bringup_scripts.recording.rosbag2_qos import Qos
-from raptor_description.ros import (
+from raptor_description.ros.node import (
     DiagnosticsPublisher,
     lean_publisher,
     OK,

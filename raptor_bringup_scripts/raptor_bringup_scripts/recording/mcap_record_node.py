@@ -33,7 +33,7 @@ from raptor_bringup_scripts.recording.recorder import (
     SplitBagWriter,
 )
 from raptor_bringup_scripts.recording.rosbag2_qos import request_for_offers, to_yaml
-from raptor_description.ros import (
+from raptor_description.ros.node import (
     DiagnosticsPublisher,
     ERROR,
     OK,

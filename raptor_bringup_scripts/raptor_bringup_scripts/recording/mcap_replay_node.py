@@ -37,7 +37,7 @@ from raptor_bringup_scripts.recording.player import (
 )
 from raptor_bringup_scripts.recording.qos_node import to_rclpy
 from raptor_bringup_scripts.recording.rosbag2_qos import offer_for_replay
-from raptor_description.ros import run_node
+from raptor_description.ros.node import run_node
 
 #: Longest sleep of the playback thread, so that pause/stop are seen quickly [s].
 MAX_SLEEP = 0.05

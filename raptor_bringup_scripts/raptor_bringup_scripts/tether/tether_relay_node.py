@@ -22,7 +22,7 @@ from raptor_bringup_scripts.tether.tether_relay import (
     Route,
     TetherConditions,
 )
-from raptor_description.ros import DiagnosticsPublisher, OK, Params, ParamSpec, run_node, WARN
+from raptor_description.ros.node import DiagnosticsPublisher, OK, Params, ParamSpec, run_node, WARN
 
 DEFAULT_ROUTES = [
     'trajectory_msgs/msg/JointTrajectory topside/joint_setpoint joint_setpoint',

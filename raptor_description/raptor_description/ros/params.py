@@ -1,22 +1,16 @@
-"""Node parameters: `ParamSpec` (default, description, range, check) and `Params`.
+"""A node parameter's declaration: `ParamSpec` (default, description, range, check; pure).
 
-`Params` validates the values as a whole.
+`ros.node.Params` declares a list of them on a node; `param_docs` derives the defaults files and
+README tables from the same lists.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable
 
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
-import rclpy
-from rclpy.node import Node
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 
 @dataclass(frozen=True)
@@ -79,67 +73,3 @@ class ParamSpec:
         if self.choices is not None and value not in self.choices:
             return f'{self.name}: {value!r} is not one of {self.choices}'
         return self.check(value) if self.check else None
-
-
-class Params:
-    """Declared, validated parameters of a node, read as attributes or by name.
-
-    A set request is validated as a whole against every spec and the optional
-    `cross_check(values) -> reason | None`; a refused request changes nothing.
-    After an accepted change `on_change(names)` is called.
-    """
-
-    def __init__(
-        self,
-        node: Node,
-        specs: Sequence[ParamSpec],
-        cross_check: Callable[[Mapping[str, Any]], str | None] | None = None,
-        on_change: Callable[[set[str]], None] | None = None,
-    ) -> None:
-        self._specs = {s.name: s for s in specs}
-        self._cross_check = cross_check
-        self._on_change = on_change
-        self._values: dict[str, Any] = {}
-        for s in specs:
-            value = node.declare_parameter(s.name, s.default, s.descriptor()).value
-            reason = s.validate(value)
-            if reason:
-                raise ValueError(f'parameter {reason}')
-            self._values[s.name] = value
-        reason = cross_check(self._values) if cross_check else None
-        if reason:
-            raise ValueError(f'parameters: {reason}')
-        node.add_on_set_parameters_callback(self._on_set)
-
-    def __getattr__(self, name: str) -> Any:
-        try:
-            return self.__dict__['_values'][name]
-        except KeyError as exc:
-            raise AttributeError(name) from exc
-
-    def __getitem__(self, name: str) -> Any:
-        return self._values[name]
-
-    def as_dict(self) -> dict[str, Any]:
-        """Return a copy of the current values."""
-        return dict(self._values)
-
-    def _on_set(self, params: Iterable[rclpy.parameter.Parameter]) -> SetParametersResult:
-        new = dict(self._values)
-        changed: set[str] = set()
-        for p in params:
-            spec = self._specs.get(p.name)
-            if spec is None:
-                continue
-            reason = spec.validate(p.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-            new[p.name] = p.value
-            changed.add(p.name)
-        reason = self._cross_check(new) if self._cross_check else None
-        if reason:
-            return SetParametersResult(successful=False, reason=reason)
-        self._values = new
-        if changed and self._on_change:
-            self._on_change(changed)
-        return SetParametersResult(successful=True)
