@@ -6,7 +6,7 @@ for more than 1 s; a failure on the loop rate alone is accepted and printed, as 
 shared test machine is the benchmarks' to judge: graph_script_run), the arm follows the
 scripted thesis joystick (the measured end-effector path ends where the integrated twist_cmd
 path ends), the MCAP holds every topic of the graph, and raptor_report's tracking error is
-within the live bound documented in raptor_bringup_scripts/README.md. A run whose arm cannot
+within the live bound documented in docs/bringup_tests.md. A run whose arm cannot
 follow the joystick exits 1 and says so.
 """
 
@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / 'raptor_bringup_scripts' / 'sim.sh'
 DURATION = 16  # s after the joystick starts: the thesis profile lasts 10 s after a 1 s delay
 
-#: Live-graph bounds (raptor_bringup_scripts/README.md, "Graph scripts"). The batch DiscreteSMC
+#: Live-graph bounds (docs/bringup_tests.md, "The live graph"). The batch DiscreteSMC
 #: bound at 500 Hz is 2e-3 rad RMS; the live graph adds the IK's 200 Hz sampling, message hops
 #: and scheduling jitter on 2 shared cores, so it is looser, yet a broken or unstable loop
 #: (errors of 0.1-4 rad) fails it by far.
