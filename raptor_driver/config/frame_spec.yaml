@@ -24,10 +24,13 @@ messages:
   # topside -> arm: a motion command. The arm applies the efforts until the next
   # command; on a valve-driven arm the same six fields carry valve demands
   # (then give scale 1/32767 and unit "1", full-scale = 1.0).
+  # jaw_rate: the jaw's rate command, a fraction of its full speed (raptor.yaml jaw.velocity):
+  # -1 close .. +1 open, 0 stop, in steps of 0.01 (int8: -1.28 .. 1.27; the arm clips to +-1).
   joint_command:
     id: 0x10
     fields:
       - {name: effort, count: 6, bytes: 2, signed: true, scale: 0.1, unit: N m}
+      - {name: jaw_rate, bytes: 1, signed: true, scale: 0.01}
   # topside -> arm in position mode (rs485_driver command_mode position): the joint positions the
   # arm's own servo electronics hold until the next command (same encoding as the telemetry), and
   # the setpoint's joint speeds as the servo's feed-forward (0 when holding).
@@ -36,8 +39,10 @@ messages:
     fields:
       - {name: position, count: 6, bytes: 3, signed: true, scale: 2.396844981071314e-05, unit: rad}
       - {name: velocity, count: 6, bytes: 2, signed: true, scale: 0.0001, unit: rad/s}
+      - {name: jaw_rate, bytes: 1, signed: true, scale: 0.01}
   # arm -> topside: the answer to every command or heartbeat. Positions as
   # encoder counts (18-bit encoder: 2 pi / 262144 rad per count), 3 bytes per sensor.
+  # jaw_opening: the jaw's opening in steps of 10 um (int16: +-0.327 m; the jaw opens 0 .. 0.2 m).
   joint_telemetry:
     id: 0x20
     fields:
@@ -45,6 +50,7 @@ messages:
       - name: status
         bytes: 2
         flags: {brakes_on: 0, armed: 1, holding: 2, end_stop: 3, fault: 4}
+      - {name: jaw_opening, bytes: 2, signed: true, scale: 1.0e-05, unit: m}
   # topside -> arm when no motion command is due (disarmed, or no fresh effort):
   # the arm answers with telemetry and holds (zero effort, brakes on).
   heartbeat:

@@ -1,10 +1,11 @@
 """Node `arm_emulator`: the arm end of the RS-485 link, backed by the dynamics plant.
 
 Answers every joint_command / joint_position_command / heartbeat on `port` with
-joint_telemetry (encoder counts); position commands drive the arm's hydraulic
-position servo (raptor_dynamics/hydraulics.py, `hydraulics_file`). Publishes what
-it did, for hardware-in-the-loop checks: `~/sent_positions` (JointState: the
-positions each telemetry frame encodes), `~/applied_effort` (Float64MultiArray:
+joint_telemetry (encoder counts and the jaw opening); position commands drive the arm's hydraulic
+position servo (raptor_dynamics/hydraulics.py, `hydraulics_file`); every command's jaw_rate drives
+the jaw (raptor_dynamics.sim_core.Jaw, raptor.yaml `jaw`). Publishes what
+it did, for hardware-in-the-loop checks: `~/sent_positions` (JointState: the six
+positions and the jaw opening each telemetry frame encodes), `~/applied_effort` (Float64MultiArray:
 each effort command it applied), `~/applied_setpoint` (JointState: each position
 command handed to the servo), plus `/diagnostics`.
 """
@@ -33,7 +34,7 @@ class ArmEmulator(SerialIoNode):
     def __init__(self) -> None:
         super().__init__('arm_emulator')
         cfg = load_config()
-        self._names = list(cfg.joints.names)
+        self._names = [*cfg.joints.names, cfg.jaw.name]
         self.params = Params(self, [
             ParamSpec('port', '/dev/ttyUSB1', 'Serial device path or pyserial URL.', read_only=True),
             ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
@@ -77,13 +78,13 @@ class ArmEmulator(SerialIoNode):
             except OSError as exc:
                 self.get_logger().error(f'serial write: {exc}', throttle_duration_sec=1.0)
         for r in replies:
-            js = JointState(name=self._names, position=list(r.position))
+            js = JointState(name=self._names, position=[*r.position, r.jaw])
             js.header.stamp = self.get_clock().now().to_msg()
             self.publish(self._pos_pub, js)
             if r.effort is not None:
                 self.publish(self._eff_pub, Float64MultiArray(data=list(r.effort)))
             if r.setpoint is not None:
-                sp = JointState(name=self._names, position=list(r.setpoint))
+                sp = JointState(name=self._names[:-1], position=list(r.setpoint))
                 sp.header.stamp = js.header.stamp
                 self.publish(self._set_pub, sp)
 
@@ -91,11 +92,13 @@ class ArmEmulator(SerialIoNode):
         with self._lock:
             c, d = self._core.counters, self._core.decoder.stats
             holding = self._core.holding
+            jaw = self._core.jaw
             values = {'commands': c.commands, 'position_commands': c.position_commands,
                       'relief_hits': self._core.servo.valves.relief_hits, 'heartbeats': c.heartbeats,
                       'ignored': c.ignored,
                       'holds': c.holds, 'crc_errors': d.crc_errors, 'header_errors': d.header_errors,
-                      'resyncs': d.resyncs, 'bytes_discarded': d.bytes_discarded, 'holding': holding}
+                      'resyncs': d.resyncs, 'bytes_discarded': d.bytes_discarded, 'holding': holding,
+                      'jaw_opening_mm': round(jaw.opening * 1e3, 2), 'jaw_speed_mm_s': round(jaw.speed * 1e3, 2)}
         self._diag.publish(OK, 'holding (brakes on)' if holding else 'moving', values)
 
     def close(self) -> None:

@@ -148,7 +148,7 @@ def _to_raw(f: FieldSpec, value: Any, message: str) -> RawValue:
             raise FrameError(f'{where}: {v} is not finite')
         r = round(v / f.scale)
         if not f.raw_min <= r <= f.raw_max:
-            raise FrameError(f'{where}: {v} {f.unit} outside the field range '
+            raise FrameError(f'{where}: {v}{" " + f.unit if f.unit else ""} outside the field range '
                              f'{f.raw_min * f.scale:g}..{f.raw_max * f.scale:g}')
         raw.append(r)
     return tuple(raw) if f.count > 1 else raw[0]

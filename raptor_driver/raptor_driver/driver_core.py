@@ -1,4 +1,4 @@
-"""Topside driver logic (pure core): arming, effort gating, link supervision, polling.
+"""Topside driver logic (pure core): arming, effort and jaw command gating, link supervision, polling.
 
 Time `now` [s, monotonic] is passed in. The node feeds it bytes and effort
 commands and writes the frames it returns; nothing here touches a port or ROS.
@@ -16,6 +16,7 @@ from raptor_driver.codec import FrameCodec, StreamDecoder
 from raptor_driver.schedule import PollSchedule
 from raptor_driver.transport import wire_time
 from raptor_description.config import N_JOINTS
+from raptor_dynamics.sim_core import CommandWatchdog, check_gripper
 
 
 
@@ -31,7 +32,8 @@ class LinkState(Enum):
 class DriverConfig:
     """Timing [s], effort limits [N m], plausible position range [rad]; command_mode 'effort' |
     'position' (joint_position_command frames), setpoints refused outside setpoint_lower/upper [rad] or
-    with a speed beyond velocity_limit [rad/s]."""
+    with a speed beyond velocity_limit [rad/s]; a gripper_cmd older than gripper_timeout [s] sends 0;
+    telemetry with a jaw opening outside jaw_lower/upper [m] is implausible."""
 
     cycle_period: float = 0.01
     response_timeout: float = 0.008
@@ -45,6 +47,9 @@ class DriverConfig:
     setpoint_lower: tuple[float, ...] = (-math.pi,) * N_JOINTS
     setpoint_upper: tuple[float, ...] = (math.pi,) * N_JOINTS
     velocity_limit: tuple[float, ...] = (1.0, 1.0, 1.2, 1.5, 1.5, 2.0)
+    gripper_timeout: float = 0.2
+    jaw_lower: float = -0.05
+    jaw_upper: float = 0.25
 
 
 def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
@@ -55,6 +60,9 @@ def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
     command = 'joint_position_command' if cfg.command_mode == 'position' else 'joint_command'
     if command not in spec.messages:
         return f'the frame spec has no {command} message (needed by command_mode {cfg.command_mode})'
+    for message, name in ((command, JAW_RATE), ('joint_telemetry', JAW_OPENING)):
+        if name not in {f.name for f in spec.messages[message].fields}:
+            return f"the frame spec's {message} has no {name} field (the jaw)"
     exchange = wire_time(spec.frame_len(command) + spec.frame_len('joint_telemetry'), baud)
     if cfg.response_timeout < exchange:
         return (f'response_timeout {cfg.response_timeout * 1e3:.2f} ms is shorter than one command + '
@@ -70,6 +78,10 @@ def check_timing(cfg: DriverConfig, codec: FrameCodec, baud: int) -> str | None:
 
 
 Setpoint = tuple[tuple[float, ...], tuple[float, ...] | None]
+#: Why check_gripper refused a gripper_cmd, in words.
+GRIPPER_REFUSALS = {'non_finite': 'not finite', 'out_of_range': 'out of range'}
+#: Frame spec fields of the jaw: its rate command (-1 close .. +1 open) and its opening [m].
+JAW_RATE, JAW_OPENING = 'jaw_rate', 'jaw_opening'
 
 
 def read_setpoint(joint_names: Sequence[str], names: Sequence[str],
@@ -91,12 +103,13 @@ def read_setpoint(joint_names: Sequence[str], names: Sequence[str],
 
 @dataclass(frozen=True)
 class Telemetry:
-    """A valid telemetry answer: time [s], positions [rad], status flag names, sequence."""
+    """A valid telemetry answer: time [s], positions [rad], status flag names, sequence, jaw opening [m]."""
 
     t: float
     position: tuple[float, ...]
     flags: frozenset[str]
     seq: int
+    jaw: float = 0.0
 
 
 @dataclass
@@ -109,6 +122,7 @@ class DriverCounters:
     position_commands_sent: int = 0
     hold_commands_sent: int = 0
     setpoints_refused: int = 0
+    gripper_refused: int = 0
     telemetry_rejected: int = 0
     link_losses: int = 0
     last_refusal: str = ''
@@ -135,6 +149,8 @@ class DriverCore:
         self._setpoint_qd: tuple[float, ...] = (0.0,) * N_JOINTS
         self._setpoint_t = -math.inf
         self._hold: tuple[float, ...] | None = None  # position sent while the setpoint is stale
+        self._gripper = CommandWatchdog(self.config.gripper_timeout, size=1)
+        self.jaw_rate_sent = 0.0
         self._last_valid = -math.inf
         self._recent: deque[float] = deque()
         self._addr = self.codec.spec.addresses
@@ -204,6 +220,22 @@ class DriverCore:
                 return f'position[{i}] = {p:.4f} rad outside the joint limits [{lo:g}, {hi:g}]'
         return None
 
+    def set_gripper(self, value: float, now: float) -> str | None:
+        """Store a new jaw rate command (gripper_cmd: -1 close .. +1 open); returns the reason if refused
+        (non-finite or outside [-1, 1]: counted, nothing stored)."""
+        u, reason = check_gripper(value)
+        if u is None:
+            reason = f'gripper_cmd {value} is {GRIPPER_REFUSALS[reason]} (expected -1 .. +1)'
+            self.counters.gripper_refused += 1
+            self.counters.last_refusal = reason
+            return reason
+        self._gripper.accept((u,), now)
+        return None
+
+    def jaw_rate(self, now: float) -> float:
+        """The jaw rate command to send at `now`: the last gripper_cmd while armed and fresh, else 0."""
+        return float(self._gripper.command(now)[0]) if self.armed else 0.0
+
     def set_effort_limit(self, limit: Sequence[float]) -> None:
         """New effort limits [N m] (a stored command outside them is dropped)."""
         self.config = replace(self.config, effort_limit=tuple(limit))
@@ -222,6 +254,7 @@ class DriverCore:
         self.armed = True
         self._effort = None  # only a command received after arming moves the arm
         self._setpoint, self._hold = None, None
+        self._gripper = CommandWatchdog(self.config.gripper_timeout, size=1)
         return True, 'armed'
 
     # ---- polling ------------------------------------------------------------
@@ -234,8 +267,11 @@ class DriverCore:
             return self._position_frame(now, seq)
         if self.armed and self._effort is not None and now - self._effort_t <= self.config.command_timeout:
             self.counters.commands_sent += 1
-            return self.codec.encode('joint_command', {'effort': self._effort}, seq, self._addr['arm'])
+            self.jaw_rate_sent = self.jaw_rate(now)
+            return self.codec.encode('joint_command', {'effort': self._effort, JAW_RATE: self.jaw_rate_sent}, seq,
+                                     self._addr['arm'])
         self.counters.heartbeats_sent += 1
+        self.jaw_rate_sent = 0.0
         state = 'armed' if self.armed else 'disarmed'
         return self.codec.encode('heartbeat', {'arm_state': state}, seq, self._addr['arm'])
 
@@ -250,7 +286,9 @@ class DriverCore:
                 self._hold = self.last_telemetry.position  # armed implies valid telemetry
             self.counters.hold_commands_sent += 1
             position, velocity = self._hold, (0.0,) * N_JOINTS
-        return self.codec.encode('joint_position_command', {'position': position, 'velocity': velocity}, seq,
+        self.jaw_rate_sent = self.jaw_rate(now)
+        return self.codec.encode('joint_position_command',
+                                 {'position': position, 'velocity': velocity, JAW_RATE: self.jaw_rate_sent}, seq,
                                  self._addr['arm'])
 
     def receive(self, data: bytes, now: float) -> list[Telemetry]:
@@ -265,12 +303,13 @@ class DriverCore:
                 continue
             if not self.schedule.response(now, f.seq):
                 continue
-            position = self.codec.value(f, 'position')
+            position, jaw = self.codec.value(f, 'position'), self.codec.value(f, JAW_OPENING)
             if not all(lo <= p <= hi for p, lo, hi in zip(position, self.config.position_lower,
-                                                          self.config.position_upper)):
+                                                          self.config.position_upper)) \
+                    or not self.config.jaw_lower <= jaw <= self.config.jaw_upper:
                 self.counters.telemetry_rejected += 1
                 continue
-            tel = Telemetry(now, position, self.codec.value(f, 'status'), f.seq)
+            tel = Telemetry(now, position, self.codec.value(f, 'status'), f.seq, jaw)
             self._last_valid = now
             self._recent.append(now)
             if self.link is not LinkState.CONNECTED:
@@ -324,7 +363,10 @@ class DriverCore:
             'commands_sent': c.commands_sent, 'heartbeats_sent': c.heartbeats_sent,
             'efforts_refused': c.efforts_refused, 'command_mode': self.config.command_mode,
             'position_commands_sent': c.position_commands_sent, 'hold_commands_sent': c.hold_commands_sent,
-            'setpoints_refused': c.setpoints_refused, 'telemetry_rejected': c.telemetry_rejected,
+            'setpoints_refused': c.setpoints_refused, 'gripper_refused': c.gripper_refused,
+            'jaw_rate_sent': self.jaw_rate_sent,
+            'jaw_opening_mm': round(self.last_telemetry.jaw * 1e3, 2) if self.last_telemetry else None,
+            'telemetry_rejected': c.telemetry_rejected,
             'link_losses': c.link_losses, 'since_valid_ms': round(min(self.since_valid(now), 1e9) * 1e3, 1),
             'last_refusal': c.last_refusal,
         }

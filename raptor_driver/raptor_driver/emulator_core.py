@@ -7,6 +7,9 @@ hands its positions and speeds (feed-forward), clipped to the joint limits, to t
 arm's own hydraulic position servo (`servo`, a HydraulicPlant on the same plant) until the next one.
 A heartbeat, or no command for `hold_timeout`, puts the arm in hold: zero
 effort, brakes on, the joints frozen where they are.
+The jaw (`jaw`, raptor_dynamics.sim_core.Jaw, the model sim_plant uses; default: the plant's arm
+config) follows the jaw_rate of every command, clipped to [-1, 1], until the next one; a heartbeat
+or hold sets it to 0 (stop). Each telemetry frame carries its opening.
 """
 from __future__ import annotations
 
@@ -17,17 +20,21 @@ import numpy as np
 from raptor_driver.codec import FrameCodec, StreamDecoder
 from raptor_dynamics.hydraulics import HydraulicPlant
 from raptor_dynamics.plant import FixedStepPlant
+from raptor_dynamics.sim_core import Jaw
 
 
 @dataclass(frozen=True)
 class Reply:
     """One answered request: the telemetry bytes, the positions they encode [rad], the effort applied
-    [N m] or the position setpoint handed to the servo [rad] (None for a heartbeat)."""
+    [N m] or the position setpoint handed to the servo [rad] (None for a heartbeat), the jaw opening
+    they encode [m] and the jaw rate command applied (-1 .. +1)."""
 
     data: bytes
     position: tuple[float, ...]
     effort: tuple[float, ...] | None
     setpoint: tuple[float, ...] | None = None
+    jaw: float = 0.0
+    jaw_rate: float = 0.0
 
 
 @dataclass
@@ -43,7 +50,7 @@ class EmulatorCounters:
 
 @dataclass
 class ArmEmulatorCore:
-    """Decodes requests, drives the plant, encodes telemetry."""
+    """Decodes requests, drives the plant and the jaw, encodes telemetry."""
 
     codec: FrameCodec
     plant: FixedStepPlant
@@ -51,13 +58,19 @@ class ArmEmulatorCore:
     t0: float = 0.0
     counters: EmulatorCounters = field(default_factory=EmulatorCounters)
     servo: HydraulicPlant | None = None
+    jaw: Jaw | None = None  # None: the jaw of the plant's arm config (its initial opening)
 
     def __post_init__(self) -> None:
+        if self.jaw is None:
+            j = self.plant.model.cfg.jaw
+            self.jaw = Jaw(j.position_lower, j.position_upper, j.velocity, j.time_constant, j.initial_opening)
         if self.servo is not None and self.servo.plant is not self.plant:
             raise ValueError('servo: must drive the emulator plant (HydraulicPlant.plant is plant)')
         self.decoder = StreamDecoder(self.codec)
         self._addr = self.codec.spec.addresses
         self._pos_field = self.codec.spec.messages['joint_telemetry'].field('position')
+        self._jaw_field = self.codec.spec.messages['joint_telemetry'].field('jaw_opening')
+        self._jaw_rate = 0.0
         self._lower, self._upper = self.plant.model.lower, self.plant.model.upper
         self._tau = np.zeros(6)
         self._q_set: np.ndarray | None = None  # position mode while not None
@@ -83,6 +96,7 @@ class ArmEmulatorCore:
                     self.servo.release()
                     self._q_set = None
                 self._tau = np.array(effort)
+                self._set_jaw_rate(f)
                 self._start(now)
                 self.counters.commands += 1
             elif f.message == 'joint_position_command':
@@ -90,6 +104,7 @@ class ArmEmulatorCore:
                 limit = self.plant.model.velocity_limit
                 self._qd_set = np.clip(self.codec.value(f, 'velocity'), -limit, limit)
                 setpoint = tuple(self._q_set.tolist())
+                self._set_jaw_rate(f)
                 self._start(now)
                 self.counters.position_commands += 1
             else:
@@ -98,6 +113,9 @@ class ArmEmulatorCore:
                 self.counters.heartbeats += 1
             replies.append(self._telemetry(f.seq, effort, setpoint))
         return replies
+
+    def _set_jaw_rate(self, f) -> None:
+        self._jaw_rate = min(max(float(self.codec.value(f, 'jaw_rate')), -1.0), 1.0)
 
     def _start(self, now: float) -> None:
         self._last_cmd = now
@@ -115,12 +133,14 @@ class ArmEmulatorCore:
         if now <= self._t:
             return
         if self.holding:
+            self.jaw.advance(0.0, now - self._t)
             self._t = now
             return
         if self._q_set is not None:
             n = self.servo.advance_position(self._q_set, now - self._t, self._qd_set)
         else:
             n = self.plant.advance(self._tau, now - self._t)
+        self.jaw.advance(self._jaw_rate, n * self.plant.dt)
         self._t += n * self.plant.dt
 
     def _hold(self) -> None:
@@ -128,6 +148,7 @@ class ArmEmulatorCore:
             self.counters.holds += 1
         self.holding = True
         self._tau = np.zeros(6)
+        self._jaw_rate = 0.0
         self.plant.reset(self.plant.q, None, self.plant.t)
         if self.servo is not None:
             self.servo.valves.reset()  # valves closed
@@ -141,6 +162,8 @@ class ArmEmulatorCore:
         if np.any(q <= self._lower + 1e-9) or np.any(q >= self._upper - 1e-9):
             flags.add('end_stop')
         status = sum(1 << self.codec.spec.messages['joint_telemetry'].field('status').flags[n] for n in flags)
-        data = self.codec.encode_raw('joint_telemetry', {'position': counts, 'status': status}, seq,
-                                     self._addr['arm'])
-        return Reply(data, tuple(c * self._pos_field.scale for c in counts), effort, setpoint)
+        jaw_counts = int(round(self.jaw.opening / self._jaw_field.scale))
+        data = self.codec.encode_raw('joint_telemetry', {'position': counts, 'status': status,
+                                                         'jaw_opening': jaw_counts}, seq, self._addr['arm'])
+        return Reply(data, tuple(c * self._pos_field.scale for c in counts), effort, setpoint,
+                     jaw_counts * self._jaw_field.scale, self._jaw_rate)

@@ -1,8 +1,10 @@
 """Node `rs485_driver`: the topside master of the RS-485 link to the arm.
 
 Sub `effort_cmd` (Float64MultiArray, 6 efforts [N m]), or with `command_mode` position
-`joint_setpoint` (trajectory_msgs/JointTrajectory, one point, joints by name); pub `joint_states`
-(positions only, as the arm reports them); service `~/arm` (std_srvs/SetBool);
+`joint_setpoint` (trajectory_msgs/JointTrajectory, one point, joints by name), and `gripper_cmd`
+(std_msgs/Float64, the jaw's rate: -1 close .. +1 open; refused unless finite and in [-1, 1], 0 sent
+when none for `gripper_timeout`, when disarmed and on link loss); pub `joint_states` (positions only,
+as the arm reports them: the six joints and the jaw's opening [m]); service `~/arm` (std_srvs/SetBool);
 `/diagnostics`. Serial I/O runs in its own thread around the pure DriverCore;
 every core access holds one lock.
 """
@@ -12,7 +14,7 @@ import threading
 import time
 
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory
 
@@ -35,6 +37,8 @@ class Rs485Driver(SerialIoNode):
         arm_cfg = load_config()
         self._names = list(arm_cfg.joints.names)
         self._limits = (arm_cfg.joints.position_lower, arm_cfg.joints.position_upper)
+        self._jaw = arm_cfg.jaw
+        self._state_names = [*self._names, self._jaw.name]
         self._velocity_limit = tuple(arm_cfg.joints.velocity)
         self.params = Params(self, [
             ParamSpec('port', '/dev/ttyUSB0', 'Serial device path or pyserial URL (loop://, a pty).',
@@ -57,6 +61,10 @@ class Rs485Driver(SerialIoNode):
                       'Per-joint |effort| limit [N m]; commands outside are refused.', min=0.0),
             ParamSpec('position_margin', 0.5, 'Telemetry outside the joint limits by more than this '
                       'is rejected as implausible [rad].', min=0.0, max=10.0, read_only=True),
+            ParamSpec('gripper_timeout', 0.2, 'No valid gripper_cmd for this long -> jaw rate 0 sent (stop) [s].',
+                      min=0.001, max=10.0, read_only=True),
+            ParamSpec('jaw_margin', 0.02, 'Telemetry with a jaw opening outside the jaw limits by more than '
+                      'this is rejected as implausible [m].', min=0.0, max=1.0, read_only=True),
             ParamSpec('diagnostics_rate', 2.0, 'Periodic /diagnostics [Hz].', min=0.1, max=100.0,
                       read_only=True),
             ParamSpec('command_mode', 'effort', 'effort: effort_cmd -> joint_command frames; position: '
@@ -77,6 +85,7 @@ class Rs485Driver(SerialIoNode):
             lean_subscription(self, JointTrajectory, 'joint_setpoint', self._on_setpoint, 10)
         else:
             lean_subscription(self, Float64MultiArray, 'effort_cmd', self._on_effort, 10)
+        lean_subscription(self, Float64, 'gripper_cmd', self._on_gripper, 10)
         self.create_service(SetBool, '~/arm', self._on_arm)
         self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
         self.start_io()
@@ -92,7 +101,10 @@ class Rs485Driver(SerialIoNode):
                             position_lower=tuple(x - m for x in self._limits[0]),
                             position_upper=tuple(x + m for x in self._limits[1]),
                             command_mode=v['command_mode'], setpoint_lower=tuple(self._limits[0]),
-                            setpoint_upper=tuple(self._limits[1]), velocity_limit=self._velocity_limit)
+                            setpoint_upper=tuple(self._limits[1]), velocity_limit=self._velocity_limit,
+                            gripper_timeout=v['gripper_timeout'],
+                            jaw_lower=self._jaw.position_lower - v['jaw_margin'],
+                            jaw_upper=self._jaw.position_upper + v['jaw_margin'])
 
     def _cross_check(self, v: dict) -> str | None:
         return check_timing(self._config(v), FrameCodec(load_frame_spec(v['frame_spec'] or None)), v['baud'])
@@ -108,6 +120,12 @@ class Rs485Driver(SerialIoNode):
             reason = self._core.set_effort(list(msg.data), time.monotonic())
         if reason:
             self.get_logger().warn(f'effort_cmd refused: {reason}', throttle_duration_sec=1.0)
+
+    def _on_gripper(self, msg: Float64) -> None:
+        with self._lock:
+            reason = self._core.set_gripper(msg.data, time.monotonic())
+        if reason:
+            self.get_logger().warn(f'gripper_cmd refused: {reason}', throttle_duration_sec=1.0)
 
     def _on_setpoint(self, msg: JointTrajectory) -> None:
         setpoint, reason = read_setpoint(self._names, msg.joint_names,
@@ -169,7 +187,7 @@ class Rs485Driver(SerialIoNode):
             for _ in telemetry:
                 self._loop.tick(now)
         for tel in telemetry:
-            msg = JointState(name=self._names, position=list(tel.position))
+            msg = JointState(name=self._state_names, position=[*tel.position, tel.jaw])
             msg.header.stamp = self.get_clock().now().to_msg()
             self.publish(self._js_pub, msg)
         for event in events:

@@ -34,11 +34,25 @@ def test_encode_decode_identity(case):
 
 
 @settings(deadline=None)
-@given(st.lists(st.floats(-3000.0, 3000.0), min_size=6, max_size=6))
-def test_si_round_trip_within_half_a_step(efforts):
-    frame = CODEC.decode(CODEC.encode('joint_command', {'effort': efforts}))
+@given(st.lists(st.floats(-3000.0, 3000.0), min_size=6, max_size=6), st.floats(-1.0, 1.0))
+def test_si_round_trip_within_half_a_step(efforts, jaw_rate):
+    frame = CODEC.decode(CODEC.encode('joint_command', {'effort': efforts, 'jaw_rate': jaw_rate}))
     back = CODEC.value(frame, 'effort')
     assert all(abs(a - b) <= 0.05 + 1e-9 for a, b in zip(back, efforts))
+    assert abs(CODEC.value(frame, 'jaw_rate') - jaw_rate) <= 0.005 + 1e-9
+
+
+@settings(deadline=None)
+@given(st.floats(-1.0, 1.0), st.floats(0.0, 0.2))
+def test_jaw_fields_round_trip_in_position_command_and_telemetry(jaw_rate, opening):
+    """The jaw rate (steps of 0.01) in the position command, the opening (steps of 10 um) in the telemetry;
+    full open/close (+-1) and the jaw's whole stroke (0 .. 0.2 m) fit."""
+    command = CODEC.decode(CODEC.encode('joint_position_command', {'position': [0.1] * 6, 'velocity': [0.0] * 6,
+                                                                   'jaw_rate': jaw_rate}))
+    assert abs(CODEC.value(command, 'jaw_rate') - jaw_rate) <= 0.005 + 1e-9
+    telemetry = CODEC.decode(CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set(),
+                                                              'jaw_opening': opening}))
+    assert abs(CODEC.value(telemetry, 'jaw_opening') - opening) <= 5e-6 + 1e-12
 
 
 @settings(max_examples=60, deadline=None)
@@ -80,7 +94,7 @@ def test_cut_frame_then_valid_frame(case, cut):
 
 def test_drop_partial_releases_a_stalled_candidate():
     dec = StreamDecoder(CODEC)
-    telemetry = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set()}, 1)
+    telemetry = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set(), 'jaw_opening': 0.0}, 1)
     beat = CODEC.encode('heartbeat', {'arm_state': 'armed'}, 2)
     assert dec.feed(telemetry[:10] + beat[:6]) == []  # a cut frame, then the start of another
     assert dec.drop_partial() == [] and dec.buffered == beat[:6]
@@ -89,7 +103,8 @@ def test_drop_partial_releases_a_stalled_candidate():
 
 def test_counters_and_values():
     dec = StreamDecoder(CODEC)
-    good = CODEC.encode('joint_telemetry', {'position': [0.5] * 6, 'status': {'brakes_on'}}, seq=9)
+    good = CODEC.encode('joint_telemetry', {'position': [0.5] * 6, 'status': {'brakes_on'}, 'jaw_opening': 0.1},
+                        seq=9)
     bad = bytearray(good)
     bad[10] ^= 0x04
     got = dec.feed(b'\x00\x01\x02' + bytes(bad) + good)
@@ -102,11 +117,22 @@ def test_counters_and_values():
 
 
 @pytest.mark.parametrize('values, match', [
-    ({'effort': [1e6] + [0.0] * 5}, 'outside the field range'),
-    ({'effort': [float('nan')] + [0.0] * 5}, 'not finite'),
-    ({'effort': [0.0] * 5}, 'expected 6 values'),
+    ({'effort': [1e6] + [0.0] * 5, 'jaw_rate': 0.0}, 'outside the field range'),
+    ({'effort': [float('nan')] + [0.0] * 5, 'jaw_rate': 0.0}, 'not finite'),
+    ({'effort': [0.0] * 5, 'jaw_rate': 0.0}, 'expected 6 values'),
+    ({'effort': [0.0] * 6}, "missing field 'jaw_rate'"),
+    ({'effort': [0.0] * 6, 'jaw_rate': 1.5}, 'jaw_rate: 1.5 outside the field range -1.28..1.27'),
+    ({'effort': [0.0] * 6, 'jaw_rate': -2.0}, 'jaw_rate: -2.0 outside the field range'),
+    ({'effort': [0.0] * 6, 'jaw_rate': float('inf')}, 'jaw_rate: inf is not finite'),
     ({}, 'missing field'),
 ])
 def test_encode_refuses_bad_values(values, match):
     with pytest.raises(FrameError, match=match):
         CODEC.encode('joint_command', values)
+
+
+@pytest.mark.parametrize('opening, match', [(0.5, 'outside the field range'), (-0.4, 'outside the field range'),
+                                            (float('nan'), 'not finite')])
+def test_encode_refuses_a_jaw_opening_outside_its_field(opening, match):
+    with pytest.raises(FrameError, match=f'jaw_opening: .*{match}'):
+        CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set(), 'jaw_opening': opening})

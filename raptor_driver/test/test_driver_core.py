@@ -1,19 +1,20 @@
-"""Driver core: disarmed start, arming rules, effort gating, link loss and recovery."""
+"""Driver core: disarmed start, arming rules, effort and jaw command gating, link loss and recovery."""
+import dataclasses
 import math
 
 import pytest
 
 from raptor_driver.codec import FrameCodec
 from raptor_driver.driver_core import DriverConfig, DriverCore, LinkState, check_timing
-from raptor_driver.frame_spec import load_frame_spec
+from raptor_driver.frame_spec import default_spec_path, load_frame_spec, parse_frame_spec
 
 CODEC = FrameCodec(load_frame_spec())
 CFG = DriverConfig(cycle_period=0.01, response_timeout=0.005, turnaround=0.0005, link_timeout=0.1)
 
 
-def _answer(core, frame, q=(0.1,) * 6, flags=('brakes_on',)):
+def _answer(core, frame, q=(0.1,) * 6, flags=('brakes_on',), jaw=0.05):
     sent = CODEC.decode(frame)
-    return CODEC.encode('joint_telemetry', {'position': q, 'status': set(flags)}, sent.seq)
+    return CODEC.encode('joint_telemetry', {'position': q, 'status': set(flags), 'jaw_opening': jaw}, sent.seq)
 
 
 def _cycle(core, t, answer=True, **kw):
@@ -33,6 +34,7 @@ def test_starts_disarmed_sends_heartbeats_and_refuses_arming_without_telemetry()
     sent, tel = _cycle(core, 0.0)
     assert sent.message == 'heartbeat' and CODEC.value(sent, 'arm_state') == 'disarmed'
     assert len(tel) == 1 and tel[0].position == pytest.approx((0.1,) * 6, abs=3e-5)
+    assert tel[0].jaw == pytest.approx(0.05, abs=1e-5)
     assert core.link is LinkState.CONNECTED and core.events_seen == ['link up']
 
 
@@ -100,16 +102,123 @@ def test_wrong_answers_rejected():
     core = DriverCore(CODEC, CFG)
     frame = core.poll(0.0)
     seq = CODEC.decode(frame).seq
-    bad_seq = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set()}, (seq + 1) % 256)
+    bad_seq = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set(), 'jaw_opening': 0.0},
+                           (seq + 1) % 256)
     wrong_type = CODEC.encode('heartbeat', {'arm_state': 0}, seq)
-    implausible = CODEC.encode('joint_telemetry', {'position': [4.0] + [0.0] * 5, 'status': set()}, seq)
+    implausible = CODEC.encode('joint_telemetry', {'position': [4.0] + [0.0] * 5, 'status': set(),
+                                                   'jaw_opening': 0.0}, seq)
     assert core.receive(bad_seq + wrong_type + implausible, 0.001) == []
     assert core.counters.telemetry_rejected == 2 and core.schedule.stats.stray == 1
     assert core.link is LinkState.WAITING
 
 
+def test_telemetry_with_an_implausible_jaw_opening_rejected():
+    core = DriverCore(CODEC, CFG)
+    seq = CODEC.decode(core.poll(0.0)).seq
+    implausible_jaw = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set(),
+                                                       'jaw_opening': CFG.jaw_upper + 0.01}, seq)
+    assert core.receive(implausible_jaw, 0.001) == []
+    assert core.counters.telemetry_rejected == 1
+    assert core.link is LinkState.WAITING
+
+
 def test_timing_check():
-    spec_frames = 20 + 28
+    spec_frames = 21 + 30
     assert check_timing(CFG, CODEC, 115200) is None
     reason = check_timing(DriverConfig(cycle_period=0.004, response_timeout=0.0035), CODEC, 115200)
     assert 'response_timeout' in reason and f'{spec_frames * 10 / 115200 * 1e3:.2f} ms' in reason
+
+
+def _armed_core(cfg=CFG):
+    core = DriverCore(CODEC, cfg)
+    _cycle(core, 0.0)
+    assert core.request_arm(True, 0.01)[0]
+    return core
+
+
+def test_gripper_cmd_is_sent_in_the_command_frame_and_0_once_stale():
+    core = _armed_core()
+    assert core.set_gripper(0.5, 0.015) is None
+    core.set_effort([1.0] * 6, 0.015)
+    sent, _ = _cycle(core, 0.02)
+    assert sent.message == 'joint_command' and CODEC.value(sent, 'jaw_rate') == pytest.approx(0.5)
+    assert core.set_gripper(-1.0, 0.025) is None
+    t = 0.03
+    while t < 0.025 + CFG.gripper_timeout - 0.01:  # fresh: the close command each cycle
+        core.set_effort([1.0] * 6, t)
+        sent, _ = _cycle(core, t + 1e-4)  # just after the cycle's slot (0.01 steps do not add up exactly)
+        assert CODEC.value(sent, 'jaw_rate') == pytest.approx(-1.0), t
+        t = round(t + 0.01, 4)
+    t = 0.24  # the cycle after 0.025 + gripper_timeout
+    core.set_effort([1.0] * 6, t)
+    sent, _ = _cycle(core, t)  # the gripper_cmd is older than gripper_timeout: stop
+    assert sent.message == 'joint_command' and CODEC.value(sent, 'jaw_rate') == 0.0
+    assert core.status(t)['jaw_rate_sent'] == 0.0 and core.status(t)['jaw_opening_mm'] == pytest.approx(50.0)
+
+
+@pytest.mark.parametrize('value, match', [(math.nan, 'not finite'), (math.inf, 'not finite'),
+                                          (1.5, 'out of range'), (-1.01, 'out of range'), (1e300, 'out of range')])
+def test_gripper_cmd_out_of_range_or_not_finite_is_refused_counted_and_not_sent(value, match):
+    core = _armed_core()
+    assert core.set_gripper(0.25, 0.012) is None
+    reason = core.set_gripper(value, 0.013)
+    assert reason and match in reason and 'expected -1 .. +1' in reason
+    assert core.counters.gripper_refused == 1 and core.counters.last_refusal == reason
+    core.set_effort([1.0] * 6, 0.015)
+    sent, _ = _cycle(core, 0.02)
+    assert CODEC.value(sent, 'jaw_rate') == pytest.approx(0.25)  # the last good one, not the refused
+    assert core.status(0.02)['gripper_refused'] == 1
+
+
+def test_a_refused_gripper_cmd_alone_sends_0():
+    core = _armed_core()
+    assert core.set_gripper(math.nan, 0.012)
+    core.set_effort([1.0] * 6, 0.015)
+    sent, _ = _cycle(core, 0.02)
+    assert CODEC.value(sent, 'jaw_rate') == 0.0
+
+
+def test_disarm_and_link_loss_send_no_jaw_rate_and_rearming_needs_a_new_gripper_cmd():
+    core = _armed_core()
+    core.set_gripper(1.0, 0.015)
+    core.set_effort([1.0] * 6, 0.015)
+    sent, _ = _cycle(core, 0.02)
+    assert CODEC.value(sent, 'jaw_rate') == 1.0
+    core.request_arm(False, 0.025)
+    core.set_gripper(1.0, 0.026)
+    assert core.jaw_rate(0.03) == 0.0
+    sent, _ = _cycle(core, 0.03)
+    assert sent.message == 'heartbeat' and core.jaw_rate_sent == 0.0  # the arm holds: jaw stopped
+    assert core.request_arm(True, 0.035)[0]
+    core.set_effort([1.0] * 6, 0.036)
+    sent, _ = _cycle(core, 0.04)  # the gripper_cmd from before arming is not sent
+    assert sent.message == 'joint_command' and CODEC.value(sent, 'jaw_rate') == 0.0
+    t = 0.05
+    while core.armed:  # no answers: link lost
+        core.set_gripper(-0.5, t)
+        core.set_effort([1.0] * 6, t)
+        _cycle(core, t, answer=False)
+        t = round(t + 0.01, 4)
+    assert core.jaw_rate(t) == 0.0
+    sent, _ = _cycle(core, t)
+    assert sent.message == 'heartbeat'
+
+
+def test_position_mode_carries_the_jaw_rate_in_setpoint_and_hold_frames():
+    core = _armed_core(dataclasses.replace(CFG, command_mode='position'))
+    core.set_gripper(-0.3, 0.015)
+    sent, _ = _cycle(core, 0.02)  # no setpoint yet: a hold frame, the jaw still follows its command
+    assert sent.message == 'joint_position_command' and CODEC.value(sent, 'jaw_rate') == pytest.approx(-0.3)
+    assert core.set_setpoint([0.1] * 6, 0.025) is None
+    sent, _ = _cycle(core, 0.03)
+    assert CODEC.value(sent, 'jaw_rate') == pytest.approx(-0.3)
+    sent, _ = _cycle(core, 0.3)
+    assert CODEC.value(sent, 'jaw_rate') == 0.0  # stale gripper_cmd
+
+
+def test_timing_check_names_a_missing_jaw_field():
+    data = __import__('yaml').safe_load(default_spec_path().read_text())
+    fields = data['messages']['joint_telemetry']['fields']
+    data['messages']['joint_telemetry']['fields'] = [f for f in fields if f['name'] != 'jaw_opening']
+    codec = FrameCodec(parse_frame_spec(data))
+    assert check_timing(CFG, codec, 115200) == "the frame spec's joint_telemetry has no jaw_opening field (the jaw)"

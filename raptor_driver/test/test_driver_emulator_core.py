@@ -1,4 +1,4 @@
-"""Arm emulator core: answers with encoder counts, moves on commands, holds when they stop."""
+"""Arm emulator core: answers with encoder counts, moves on commands, holds when they stop; the jaw."""
 import numpy as np
 import pytest
 
@@ -23,6 +23,7 @@ def _telemetry(replies):
     f = CODEC.decode(replies[0].data)
     assert f.message == 'joint_telemetry'
     assert CODEC.value(f, 'position') == pytest.approx(replies[0].position, abs=0)
+    assert CODEC.value(f, 'jaw_opening') == pytest.approx(replies[0].jaw, abs=0)
     return f
 
 
@@ -39,11 +40,11 @@ def test_command_moves_then_hold_after_timeout():
     core = _core()
     g = MODEL.gravity(MODEL.q_init)
     effort = np.clip(g + np.array([100.0, 0, 0, 0, 0, 0]), -MODEL.effort_limit, MODEL.effort_limit)
-    cmd = CODEC.encode('joint_command', {'effort': effort}, 1)
+    cmd = CODEC.encode('joint_command', {'effort': effort, 'jaw_rate': 0.0}, 1)
     replies = core.receive(cmd, 0.0)
     assert replies[0].effort == pytest.approx(tuple(effort), abs=0.05)
     assert 'brakes_on' not in CODEC.value(_telemetry(replies), 'status')
-    f = _telemetry(core.receive(CODEC.encode('joint_command', {'effort': effort}, 2), 0.04))
+    f = _telemetry(core.receive(CODEC.encode('joint_command', {'effort': effort, 'jaw_rate': 0.0}, 2), 0.04))
     q1 = np.array(CODEC.value(f, 'position'))
     assert q1[0] > MODEL.q_init[0] + 1e-4  # joint 1 pushed by +100 N m
     core.update(0.2)  # commands stopped: hold
@@ -59,6 +60,47 @@ def test_command_moves_then_hold_after_timeout():
 def test_frames_for_others_ignored():
     core = _core()
     other = CODEC.encode('heartbeat', {'arm_state': 0}, 1, address=0x07)
-    telemetry = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set()}, 1)
+    telemetry = CODEC.encode('joint_telemetry', {'position': [0.0] * 6, 'status': set(), 'jaw_opening': 0.0}, 1)
     assert core.receive(other + telemetry, 0.0) == []
     assert core.counters.ignored == 2
+
+
+def _drive_jaw(core, jaw_rate, t0, t1, raw=False):
+    """joint_commands every 10 ms on [t0, t1) with gravity-holding efforts and `jaw_rate`; the openings sent."""
+    effort = MODEL.gravity(core.plant.q)
+    openings = []
+    for i, t in enumerate(np.arange(t0, t1, 0.01)):
+        if raw:  # a raw jaw_rate integer, e.g. beyond +-1 (the field reaches +-1.27)
+            eff = tuple(int(round(e / 0.1)) for e in effort)
+            cmd = CODEC.encode_raw('joint_command', {'effort': eff, 'jaw_rate': jaw_rate}, i % 256)
+        else:
+            cmd = CODEC.encode('joint_command', {'effort': effort, 'jaw_rate': jaw_rate}, i % 256)
+        openings.append(CODEC.value(_telemetry(core.receive(cmd, float(t))), 'jaw_opening'))
+    return np.array(openings)
+
+
+def test_jaw_opens_and_closes_at_its_speed_and_stops_at_its_limits():
+    core = _core()
+    jaw = MODEL.cfg.jaw
+    assert core.jaw.opening == jaw.initial_opening == 0.0
+    opened = _drive_jaw(core, 1.0, 0.0, 3.0)
+    assert np.all(np.diff(opened) >= 0) and opened[-1] == pytest.approx(jaw.position_upper, abs=1e-5)
+    mid = opened[100] - opened[50]  # 0.5 s at full speed, past the valve's time constant
+    assert mid == pytest.approx(0.5 * jaw.velocity, rel=0.02)
+    assert np.sum(opened >= jaw.position_upper - 1e-5) > 50  # it stayed at the upper limit
+    closed = _drive_jaw(core, -1.0, 3.0, 6.0)
+    assert np.all(np.diff(closed) <= 0) and closed[-1] == pytest.approx(jaw.position_lower, abs=1e-5)
+    assert core.jaw.speed == 0.0
+
+
+def test_jaw_rate_beyond_one_is_clipped_and_hold_stops_the_jaw():
+    core = _core()
+    openings = _drive_jaw(core, 127, 0.0, 1.0, raw=True)  # 1.27 on the wire
+    assert core.counters.commands == 100
+    assert openings[-1] - openings[-51] == pytest.approx(0.5 * MODEL.cfg.jaw.velocity, rel=0.02)  # not 1.27 x
+    core.update(1.5)  # commands stopped: hold, the jaw's command is 0
+    assert core.holding
+    coast = core.jaw.opening - openings[-1]
+    assert 0.0 <= coast < 1.5 * MODEL.cfg.jaw.velocity * MODEL.cfg.jaw.time_constant  # its lag, no more
+    f = _telemetry(core.receive(CODEC.encode('heartbeat', {'arm_state': 'armed'}, 1), 3.0))
+    assert CODEC.value(f, 'jaw_opening') == pytest.approx(core.jaw.opening, abs=1e-5) and core.jaw.speed == 0.0

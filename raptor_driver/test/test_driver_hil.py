@@ -3,8 +3,9 @@
 Closed loop through the link: the test turns joint_states into effort_cmd
 (gravity compensation + P). Checks: the loop keeps running, errors are counted,
 only positions the emulator really sent reach joint_states and only efforts
-really commanded reach the arm; pulling the link disarms within 100 ms and a
-new arm call is needed after recovery.
+really commanded reach the arm; the jaw opens on gripper_cmd and stops when
+it goes stale, a NaN gripper_cmd is refused and counted; pulling the link
+disarms within 100 ms and a new arm call is needed after recovery.
 """
 import json
 import os
@@ -14,9 +15,11 @@ import time
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 
+from raptor_description.config import load_config
+from raptor_description.joint_order import joint_vector
 from raptor_description.ros import ERROR, OK, WARN, level_value
 from raptor_dynamics.model import RaptorModel
 
@@ -40,6 +43,9 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     model = RaptorModel.default()
     q_hold = model.q_init + np.array([0.1, 0.05, -0.05, 0.0, 0.0, 0.0])
     effort_pub = ros.node.create_publisher(Float64MultiArray, '/raptor/effort_cmd', 10)
+    gripper_pub = ros.node.create_publisher(Float64, '/raptor/gripper_cmd', 10)
+    jaw_cfg = load_config().jaw
+    jaw = []  # the jaw opening [m] of each joint_states
     js, sent_pos, applied, commanded, diags = [], set(), [], set(), []
     n_sent = [0]
 
@@ -48,7 +54,8 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
         sent_pos.add(tuple(msg.position))
 
     def on_js(msg):
-        q = np.array(msg.position)
+        q = joint_vector(model.joint_names, msg.name, msg.position)
+        jaw.append(joint_vector((jaw_cfg.name,), msg.name, msg.position)[0])
         if n_sent[0] >= 5:  # the emulator's report stream is matched (earlier reports are lost)
             js.append(tuple(msg.position))
         tau = np.clip(model.gravity(q) + 300.0 * (q_hold - q), -model.effort_limit, model.effort_limit)
@@ -107,7 +114,28 @@ def test_closed_loop_over_noisy_link_and_cable_pull(ros):
     errors = sum(int(values[k]) for k in ('crc_errors', 'header_errors', 'timeouts'))
     assert errors > 0 and float(values['frame_rate_hz']) > 20, values
     # The arm followed: near q_hold (the loop really closed through the link).
-    assert np.abs(np.array(js[-1]) - q_hold).max() < 0.05
+    assert np.abs(np.array(js[-1][:6]) - q_hold).max() < 0.05
+
+    # The jaw: closed at the start; gripper_cmd +1 for 1 s opens it at its speed (0.1 m/s) through the
+    # link, a NaN in between is refused and counted, and without gripper_cmd it stops within its
+    # timeout (0.2 s) plus its valve lag.
+    assert jaw[-1] == jaw_cfg.initial_opening
+    refused0 = int(last_diag()[3]['gripper_refused'])
+    t_end = time.monotonic() + 1.0
+    gripper_pub.publish(Float64(data=float('nan')))
+
+    def open_jaw():
+        gripper_pub.publish(Float64(data=1.0))
+        return time.monotonic() > t_end
+    keep_armed_until(open_jaw, 10.0, 'the jaw opening')
+    opened = jaw[-1]
+    ros.spin_for(0.8)
+    stopped = jaw[-1]
+    ros.spin_for(0.5)
+    print(f'jaw: opened to {opened * 1e3:.1f} mm in 1 s, stopped at {stopped * 1e3:.1f} mm')
+    assert 0.05 < opened <= 0.11, opened  # 1 s at 0.1 m/s (a stall of the loaded cores costs some)
+    assert stopped - opened < 0.2 * jaw_cfg.velocity + 0.02 and abs(jaw[-1] - stopped) < 1e-4
+    assert int(last_diag()[3]['gripper_refused']) == refused0 + 1, last_diag()
 
     # Pull the cable.
     n_diag = len(diags)

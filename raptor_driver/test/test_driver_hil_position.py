@@ -16,6 +16,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from raptor_description.joint_order import joint_vector
 from raptor_dynamics.model import RaptorModel
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
@@ -42,7 +43,8 @@ def test_position_mode_over_the_noisy_link(ros):
     target = model.q_init + np.array([0.15, 0.1, -0.1, 0.1, 0.1, 0.2])
     pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
     js, applied, diags = [], [], []
-    ros.node.create_subscription(JointState, '/raptor/joint_states', lambda m: js.append(np.array(m.position)), 1000)
+    ros.node.create_subscription(JointState, '/raptor/joint_states',
+                                 lambda m: js.append(joint_vector(NAMES, m.name, m.position)), 1000)
     sent = []
     ros.node.create_subscription(JointState, '/raptor/arm_emulator/sent_positions', sent.append, 1000)
     ros.node.create_subscription(JointState, '/raptor/arm_emulator/applied_setpoint',

@@ -9,7 +9,7 @@ def test_driver_refuses_cycle_shorter_than_the_exchange(procs):
     while proc.poll() is None and time.monotonic() < end:
         time.sleep(0.1)
     assert proc.poll() not in (None, 0)
-    assert 'cycle period 2.00 ms is shorter than the exchange (4.17 ms at 115200 baud)' in procs.log(proc)
+    assert 'cycle period 2.00 ms is shorter than the exchange (4.43 ms at 115200 baud)' in procs.log(proc)
 
 
 def test_driver_on_a_missing_port_says_so_in_one_line_and_exits_1(procs):

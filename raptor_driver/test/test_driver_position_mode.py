@@ -177,7 +177,8 @@ def test_emulator_without_a_servo_ignores_position_commands():
     servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
     servo.reset(MODEL.q_init)
     arm = ArmEmulatorCore(CODEC, servo.plant)
-    frame = CODEC.encode('joint_position_command', {'position': MODEL.q_init + 0.1, 'velocity': [0.0] * 6}, 1)
+    frame = CODEC.encode('joint_position_command', {'position': MODEL.q_init + 0.1, 'velocity': [0.0] * 6,
+                                                   'jaw_rate': 0.0}, 1)
     replies = arm.receive(frame, 0.0)
     assert replies == [] and arm.counters.ignored == 1
     with pytest.raises(ValueError, match='servo'):
@@ -188,9 +189,10 @@ def test_emulator_switches_back_to_effort_without_the_valve_damping():
     servo = HydraulicPlant(MODEL, load_hydraulics(MODEL.cfg))
     servo.reset(MODEL.q_init)
     arm = ArmEmulatorCore(CODEC, servo.plant, servo=servo)
-    arm.receive(CODEC.encode('joint_position_command', {'position': MODEL.q_init, 'velocity': [0.0] * 6}, 1), 0.0)
+    arm.receive(CODEC.encode('joint_position_command', {'position': MODEL.q_init, 'velocity': [0.0] * 6,
+                                                        'jaw_rate': 0.0}, 1), 0.0)
     arm.update(0.02)
     tau = MODEL.gravity(arm.plant.q)
-    replies = arm.receive(CODEC.encode('joint_command', {'effort': tau}, 2), 0.02)
+    replies = arm.receive(CODEC.encode('joint_command', {'effort': tau, 'jaw_rate': 0.0}, 2), 0.02)
     assert replies[0].effort is not None and arm.counters.position_commands == 1
     assert arm.plant._b.tolist() == MODEL.viscous_friction.tolist()

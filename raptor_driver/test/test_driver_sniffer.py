@@ -43,7 +43,8 @@ def test_capture_to_mcap_and_clean_sigint(procs, tmp_path):
     while 'capturing' not in procs.log(proc):
         assert time.monotonic() < deadline and proc.poll() is None, procs.log(proc)
         time.sleep(0.05)
-    good = [CODEC.encode('joint_telemetry', {'position': [0.1 * i] * 6, 'status': {'armed'}}, i) for i in range(4)]
+    good = [CODEC.encode('joint_telemetry', {'position': [0.1 * i] * 6, 'status': {'armed'},
+                                             'jaw_opening': 0.01 * i}, i) for i in range(4)]
     corrupt = bytearray(CODEC.encode('heartbeat', {'arm_state': 'armed'}, 9))
     corrupt[5] ^= 0x01
     bursts = [good[0], b'\x00garbage' + good[1], bytes(corrupt), good[2] + good[3]]
@@ -59,6 +60,7 @@ def test_capture_to_mcap_and_clean_sigint(procs, tmp_path):
     assert [f['seq'] for f in frames] == [0, 1, 2, 3]
     assert all(f['message'] == 'joint_telemetry' and f['values']['status'] == ['armed'] for f in frames)
     assert abs(frames[2]['values']['position'][0] - 0.2) < 1e-4
+    assert abs(frames[3]['values']['jaw_opening'] - 0.03) < 1e-5 and frames[3]['raw']['jaw_opening'] == 3000
     assert [bytes.fromhex(f['hex']) for f in frames] == good
     (stats,) = topics['/serial/stats']
     assert stats['frames'] == 4 and stats['crc_errors'] + stats['header_errors'] >= 1
