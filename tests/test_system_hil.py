@@ -5,7 +5,9 @@ short run of the thesis joystick profile: hil.sh exits 0 (no node died, the prof
 end, the tool followed it, no loop below 80 % of its rate for more than 1 s; a failure on the
 loop rate alone is accepted and printed: graph_script_run), the driver stays
 armed with the link up for the whole run (no link loss, so no disarm), it polls at about its
-cycle rate, the arm moves with the joystick and tracks the setpoints within a live bound.
+cycle rate, the arm moves with the joystick and tracks the setpoints within a live bound, and the
+jaw, which the thesis profile opens and closes once (gripper_cmd from joy_to_twist), moved over the
+link: its opening is in joint_states, in metrics.json and in the summary.
 On a run whose loops the machine held below their rate (hil.sh's loop-rate FAILED lines), the
 checks that follow from the rate (commands per state, tracking error) are judged against the
 loop that ran: bounds that still fail a disarmed, stalled or unstable loop.
@@ -15,6 +17,7 @@ processes and their pty hops on the graph's two cores) answer in 6-10 ms, close 
 cycle, and the driver's rate falls below 80 % (docs/live_graph.md).
 """
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +57,17 @@ ATTEMPTS = 3
 NODES = ('link_simulator', 'arm_emulator', 'rs485_driver', 'composed', 'mcap_record')
 
 
+def check_jaw(metrics: dict, log: str) -> None:
+    """The profile's open (0.8 s) and close (1.2 s) reached the emulated jaw through rs485_driver."""
+    jaw = metrics['jaw']
+    print('jaw:', jaw)
+    assert jaw['in_joint_states'] and jaw['open_commands'] > 10 and jaw['close_commands'] > 10, jaw
+    # 0.8 s at 0.1 m/s opens about 70 mm; the close brings it back to its lower limit.
+    assert jaw['max_opening_m'] > 0.03 and jaw['last_opening_m'] < 0.005, jaw
+    assert metrics['link']['gripper_refused'] == 0, metrics['link']
+    assert re.search(r'^jaw: opening ', log, re.M), log
+
+
 def check_hil_run(procs, out) -> None:
     """One hil.sh run and what it must show; AssertionError when it does not."""
     log = run_graph_script(procs, HIL, DURATION, out, NODES, timeout=120.0,
@@ -78,6 +92,7 @@ def check_hil_run(procs, out) -> None:
     print(f'tool travel {travel:.3f} m; tracking RMS per joint [rad]: {rms} (bound {bound})')
     assert travel > MIN_TRAVEL_M
     assert max(rms.values()) < bound, rms
+    check_jaw(metrics, log)
 
 
 @pytest.mark.timeout(ATTEMPTS * 130 + 30)
@@ -122,6 +137,7 @@ def check_hil_position_run(procs, out) -> None:
     print(f'position mode: tool travel {travel:.3f} m; tracking RMS per joint [rad]: {rms} (bound {bound})')
     assert travel > MIN_TRAVEL_M
     assert max(rms.values()) < bound, rms
+    check_jaw(metrics, log)
 
 
 @pytest.mark.timeout(ATTEMPTS * 130 + 30)

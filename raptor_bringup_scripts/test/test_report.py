@@ -162,6 +162,11 @@ def test_report_names_the_plant_actuator_and_the_link_mode_from_diagnostics(tmp_
     metrics = make_report(tmp_path / 'pos.mcap', tmp_path / 'pos', plots=False)
     assert metrics['link']['setpoints_refused'] == 3 and 'actuator' not in metrics
     assert 'link: position mode, 900 commands sent, 40 holds, 3 refused, 0 link losses' in summary_lines(metrics)
+    driver['gripper_refused'] = '2'  # a driver that carries the jaw
+    write_run(tmp_path / 'jaw.mcap', seconds=0.5, plant_status=driver, status_name='/raptor/rs485_driver')
+    metrics = make_report(tmp_path / 'jaw.mcap', tmp_path / 'jaw', plots=False)
+    assert ('link: position mode, 900 commands sent, 40 holds, 3 refused, 2 gripper_cmd refused, 0 link losses'
+            in summary_lines(metrics))
     write_run(tmp_path / 'none.mcap', seconds=0.5)  # neither node: no entries
     none = make_report(tmp_path / 'none.mcap', tmp_path / 'none', plots=False)
     assert 'actuator' not in none and 'link' not in none

@@ -555,6 +555,8 @@ def make_report(path: str | Path, out: str | Path, html: bool = False, plots: bo
                            **{k: int(driver[k]) for k in ('commands_sent', 'position_commands_sent',
                                                           'hold_commands_sent', 'efforts_refused',
                                                           'setpoints_refused', 'link_losses')}}
+        if 'gripper_refused' in driver:  # a driver that carries the jaw
+            metrics['link']['gripper_refused'] = int(driver['gripper_refused'])
     if plots:
         progress(f'drawing the figures into {out}')
     images = write_plots(run, arrays, cfg, out) if plots else []
@@ -612,8 +614,10 @@ def summary_lines(metrics: dict) -> list[str]:
     if link:
         sent, refused = (('position_commands_sent', 'setpoints_refused') if link['command_mode'] == 'position'
                          else ('commands_sent', 'efforts_refused'))
+        gripper = f', {link["gripper_refused"]} gripper_cmd refused' if 'gripper_refused' in link else ''
         lines.append(f'link: {link["command_mode"]} mode, {link[sent]} commands sent, '
-                     f'{link["hold_commands_sent"]} holds, {link[refused]} refused, {link["link_losses"]} link losses')
+                     f'{link["hold_commands_sent"]} holds, {link[refused]} refused{gripper}, '
+                     f'{link["link_losses"]} link losses')
     jaw = metrics.get('jaw')
     if jaw:
         cmds = (f'{jaw["gripper_cmd_count"]} gripper_cmd ({jaw["open_commands"]} open, '
