@@ -45,8 +45,11 @@ def _rate(fn, n: int) -> float:
 def bench_codec(codec: FrameCodec) -> dict:
     """Encode (SI and raw), decode, and stream-decode rates [frames/s]."""
     out = {}
-    values = {'joint_command': {'effort': [12.3, -45.6, 7.8, 0.1, -0.2, 3.0]},
-              'joint_telemetry': {'position': [0.1, -0.2, 0.3, 0.4, -1.5, 2.0], 'status': {'armed'}},
+    values = {'joint_command': {'effort': [12.3, -45.6, 7.8, 0.1, -0.2, 3.0], 'jaw_rate': 0.5},
+              'joint_position_command': {'position': [0.1, -0.2, 0.3, 0.4, -1.5, 2.0],
+                                         'velocity': [0.1, 0.0, -0.1, 0.2, 0.0, 0.0], 'jaw_rate': -1.0},
+              'joint_telemetry': {'position': [0.1, -0.2, 0.3, 0.4, -1.5, 2.0], 'status': {'armed'},
+                                  'jaw_opening': 0.05},
               'heartbeat': {'arm_state': 'armed'}}
     for name, v in values.items():
         frame = codec.encode(name, v, 1)
@@ -67,12 +70,12 @@ def bench_codec(codec: FrameCodec) -> dict:
 
 
 def bench_bpm() -> dict:
-    """BPM line model throughput [payload bytes/s] for a 28-byte frame and a 1 kB burst."""
+    """BPM line model throughput [payload bytes/s] for a 30-byte frame (telemetry) and a 1 kB burst."""
     line = BpmLine(ber=1e-4, rate_error=0.01, rng=np.random.default_rng(1))
     out = {}
-    for n in (28, 1024):
+    for n in (30, 1024):
         data = bytes(range(256)) * (n // 256) + bytes(n % 256)
-        reps = 2000 if n == 28 else 200
+        reps = 2000 if n == 30 else 200
         out[f'{n}_bytes_per_s'] = round(_rate(lambda: line.transmit(data), reps) * n)
     return out
 

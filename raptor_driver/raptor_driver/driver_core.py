@@ -365,7 +365,7 @@ class DriverCore:
             'position_commands_sent': c.position_commands_sent, 'hold_commands_sent': c.hold_commands_sent,
             'setpoints_refused': c.setpoints_refused, 'gripper_refused': c.gripper_refused,
             'jaw_rate_sent': self.jaw_rate_sent,
-            'jaw_opening_mm': round(self.last_telemetry.jaw * 1e3, 2) if self.last_telemetry else None,
+            'jaw_opening_mm': round(self.last_telemetry.jaw * 1e3, 2) if self.last_telemetry else '',
             'telemetry_rejected': c.telemetry_rejected,
             'link_losses': c.link_losses, 'since_valid_ms': round(min(self.since_valid(now), 1e9) * 1e3, 1),
             'last_refusal': c.last_refusal,
