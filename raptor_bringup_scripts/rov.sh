@@ -2,7 +2,7 @@
 # The ROV's host of a two-host system: smc_controller and the arm side, sim_plant (default) or
 # rs485_driver on a serial port (--plant rs485 --port DEV, armed once telemetry is valid), and
 # state_publisher (/tf), mcap_record of the ROV view (joint_states, joint_setpoint, effort_cmd,
-# /diagnostics, /tf) -> OUT/run.mcap, then raptor_report -> OUT/report. The control loop closes here: the
+# gripper_cmd, /diagnostics, /tf) -> OUT/run.mcap, then raptor_report -> OUT/report. The control loop closes here: the
 # setpoints come down the tether from topside.sh, the torques stay on this host. A setpoint
 # older than smc_controller's setpoint_timeout (config/tether.yaml) -> the arm holds.
 # Runs --duration seconds once up (default 0: until Ctrl-C or SIGTERM, which end the run
@@ -60,7 +60,7 @@ graph_init "${out:-$RAPTOR_OUT_BASE/rov-$(date -u +%Y%m%d-%H%M%S)}"
 controller=(smc_controller control_period "$(awk -v c="$cycle" 'BEGIN { printf "%.6f", 1.0 / c }')" smc_controller loop_delay 0.02)
 [[ "$plant" == sim ]] && controller+=(sim_plant publish_rate "$cycle")
 graph_params "$GRAPH_OUT/params.yaml" mcap_record output "$GRAPH_OUT/run.mcap" \
-  mcap_record topics "[joint_states, joint_setpoint, effort_cmd, /diagnostics, robot_description, /tf, /tf_static]" \
+  mcap_record topics "[joint_states, joint_setpoint, effort_cmd, gripper_cmd, /diagnostics, robot_description, /tf, /tf_static]" \
   "${controller[@]}"
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${user_params[@]+"${user_params[@]}"})
 

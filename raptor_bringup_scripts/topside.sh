@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # The pilot's host of a two-host system: joystick (joy_script, or joy_reader with --joystick),
 # joy_to_twist, dls_ik, pose_mover, robot_description_publisher, state_publisher (/tf), and mcap_record of
-# the topside view (joy, twist_cmd, joint_setpoint, joint_states, /diagnostics, /tf) -> OUT/run.mcap.
-# Only joint setpoints go down the tether and joint states come up: the control loop closes
-# on the ROV (rov.sh). With --tether-delay the topside also runs tether_relay, which carries
-# those two topics with that delay, jitter and loss (a stand-in for tc netem); the topside
-# nodes then use topside/joint_setpoint and topside/joint_states.
+# the topside view (joy, twist_cmd, joint_setpoint, gripper_cmd, joint_states, /diagnostics, /tf) -> OUT/run.mcap.
+# Only joint setpoints and the jaw's gripper_cmd go down the tether and joint states come up:
+# the control loop closes on the ROV (rov.sh). With --tether-delay the topside also runs
+# tether_relay, which carries those three topics with that delay, jitter and loss (a stand-in
+# for tc netem); the topside nodes then use topside/joint_setpoint, topside/gripper_cmd and
+# topside/joint_states.
 # live_view (unless --no-live-view) serves the topside's graph to Foxglove, as in sim.sh.
 # Waits for the ROV, then runs --duration seconds after the joystick starts (0: until Ctrl-C);
 # any node dying stops the run with an error (live_view: the run goes on and fails at its end).
@@ -48,15 +49,15 @@ tether_env
 graph_init "$CHAIN_OUT"
 
 relay=()
-setpoint=joint_setpoint states=joint_states
+setpoint=joint_setpoint states=joint_states gripper=gripper_cmd
 if [[ -n "$delay" ]]; then
-  setpoint=topside/joint_setpoint states=topside/joint_states
+  setpoint=topside/joint_setpoint states=topside/joint_states gripper=topside/gripper_cmd
   relay=(tether_relay delay "$delay" tether_relay jitter "$jitter" tether_relay loss "$loss" tether_relay seed "$seed")
 fi
 joy_node=(joy_script profile "$CHAIN_PROFILE" joy_script output joy joy_script wait_for_subscribers 2)
 [[ -n "$CHAIN_JOYSTICK" ]] && joy_node=(joy_reader device "$CHAIN_JOYSTICK")
 graph_params "$GRAPH_OUT/params.yaml" mcap_record output "$GRAPH_OUT/run.mcap" \
-  mcap_record topics "[joy, twist_cmd, $setpoint, $states, robot_description, /diagnostics, /tf, /tf_static]" \
+  mcap_record topics "[joy, twist_cmd, $setpoint, $gripper, $states, robot_description, /diagnostics, /tf, /tf_static]" \
   "${joy_node[@]}" ${relay[@]+"${relay[@]}"} $(chain_live_view_params)
 # Tether tuning first: the user's --params-file entries override it.
 GRAPH_PARAMS_FILES=("$GRAPH_OUT/params.yaml" "$TETHER_PARAMS" ${CHAIN_USER_PARAMS[@]+"${CHAIN_USER_PARAMS[@]}"})
@@ -66,7 +67,7 @@ chain_live_view_start
 ((${#relay[@]})) && graph_start tether_relay tether_relay
 # One process for the topside chain (fewer participants to discover across the tether too).
 graph_start composed raptor_composed robot_description_publisher state_publisher dls_ik pose_mover joy_to_twist \
-  --ros-args -r "joint_setpoint:=$setpoint" -r "joint_states:=$states"
+  --ros-args -r "joint_setpoint:=$setpoint" -r "joint_states:=$states" -r "gripper_cmd:=$gripper"
 graph_log "waiting for the ROV (sim_plant or rs485_driver, smc_controller) across the tether"
 graph_wait_topics 90 "$RAPTOR_NS/joint_states:pub" "$RAPTOR_NS/joint_setpoint:sub" \
   "$RAPTOR_NS/$setpoint:pub" "$RAPTOR_NS/$states:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"

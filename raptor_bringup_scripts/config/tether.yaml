@@ -1,6 +1,6 @@
 # Tether tuning of the split graph (topside.sh / rov.sh pass this file to every node;
-# a later --params-file overrides it). The loop closes on the ROV: only setpoints go
-# down the tether and joint states come up; torques never cross it.
+# a later --params-file overrides it). The loop closes on the ROV: only setpoints (and
+# the jaw's gripper_cmd) go down the tether and joint states come up; torques never cross it.
 /**/smc_controller:
   ros__parameters:
     # A one-point setpoint is valid this long after its receipt on the ROV [s]. dls_ik

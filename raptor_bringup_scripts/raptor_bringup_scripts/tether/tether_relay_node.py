@@ -20,6 +20,7 @@ from raptor_description.ros import OK, WARN, DiagnosticsPublisher, ParamSpec, Pa
 
 DEFAULT_ROUTES = [
     'trajectory_msgs/msg/JointTrajectory topside/joint_setpoint joint_setpoint',
+    'std_msgs/msg/Float64 topside/gripper_cmd gripper_cmd',
     'sensor_msgs/msg/JointState joint_states topside/joint_states 100',
 ]
 
