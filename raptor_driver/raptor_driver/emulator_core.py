@@ -27,14 +27,13 @@ from raptor_dynamics.sim_core import Jaw
 class Reply:
     """One answered request: the telemetry bytes, the positions they encode [rad], the effort applied
     [N m] or the position setpoint handed to the servo [rad] (None for a heartbeat), the jaw opening
-    they encode [m] and the jaw rate command applied (-1 .. +1)."""
+    they encode [m]."""
 
     data: bytes
     position: tuple[float, ...]
     effort: tuple[float, ...] | None
     setpoint: tuple[float, ...] | None = None
     jaw: float = 0.0
-    jaw_rate: float = 0.0
 
 
 @dataclass
@@ -166,4 +165,4 @@ class ArmEmulatorCore:
         data = self.codec.encode_raw('joint_telemetry', {'position': counts, 'status': status,
                                                          'jaw_opening': jaw_counts}, seq, self._addr['arm'])
         return Reply(data, tuple(c * self._pos_field.scale for c in counts), effort, setpoint,
-                     jaw_counts * self._jaw_field.scale, self._jaw_rate)
+                     jaw_counts * self._jaw_field.scale)
