@@ -77,7 +77,7 @@ def test_noisy_link_corrupts_but_decoder_only_passes_good_frames():
         sent = {}
         got = []
         for seq in range(200):
-            frame = CODEC.encode('joint_command', {'effort': [seq * 0.1, -seq, 0, 1, 2, 3]}, seq=seq)
+            frame = CODEC.encode('joint_command', {'effort': [seq * 0.1, -seq, 0, 1, 2, 3], 'jaw_rate': 0.5}, seq=seq)
             sent[seq] = CODEC.decode(frame)
             a.write(frame)
             got += dec.feed(b.read(0.003))
