@@ -4,10 +4,11 @@
 
 Per mode, rate and repeat one hil.sh run (its own ROS domain, localhost discovery): the exit code
 and FAILED lines, the worst joint's RMS and max tracking error (measured vs joint_setpoint), the
-tool's RMS position error, the tool path against the commanded one and each loop's median rate,
-from the run's own report (metrics.json). Effort mode: smc_controller -> effort_cmd ->
-joint_command frames -> the emulated arm as a torque source; position mode: joint_setpoint ->
-joint_position_command frames -> the arm's hydraulic servo (raptor_dynamics/hydraulics.py).
+tool's RMS position error, the tool path against the commanded one, each loop's median rate and
+the jaw (its opening over the link, the profile's gripper_cmd), from the run's own report
+(metrics.json). Effort mode: smc_controller -> effort_cmd -> joint_command frames -> the emulated
+arm as a torque source; position mode: joint_setpoint -> joint_position_command frames -> the arm's
+hydraulic servo (raptor_dynamics/hydraulics.py).
 Writes benchmarks/results/hil_modes.json.
 """
 from __future__ import annotations
@@ -62,7 +63,7 @@ def hil_run(mode: str, rate: float, ber: float, out: Path) -> dict:
                   tool_path_m=path['measured_m'], tool_path_commanded_m=path['commanded_m'],
                   tool_turn_rad=path['measured_rad'],
                   loops_median_hz={n: v['median_hz'] for n, v in m['outcome']['loops'].items()},
-                  link=m.get('link'))
+                  link=m.get('link'), jaw=m.get('jaw'))
     return result
 
 
