@@ -166,7 +166,7 @@ def _to_raw(f: FieldSpec, value: Any, message: str) -> RawValue:
         r = round(v / f.scale)
         if not f.raw_min <= r <= f.raw_max:
             raise FrameError(
-                f'{where}: {v} {f.unit} outside the field range '
+                f'{where}: {v}{" " + f.unit if f.unit else ""} outside the field range '
                 f'{f.raw_min * f.scale:g}..{f.raw_max * f.scale:g}'
             )
         raw.append(r)

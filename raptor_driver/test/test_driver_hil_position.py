@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from raptor_description.joint_order import joint_vector
 from raptor_dynamics.model import RaptorModel
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
@@ -63,7 +64,10 @@ def test_position_mode_over_the_noisy_link(ros):
     pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
     js, applied, diags = [], [], []
     ros.node.create_subscription(
-        JointState, '/raptor/joint_states', lambda m: js.append(np.array(m.position)), 1000
+        JointState,
+        '/raptor/joint_states',
+        lambda m: js.append(joint_vector(NAMES, m.name, m.position)),
+        1000,
     )
     sent = []
     ros.node.create_subscription(

@@ -212,7 +212,9 @@ def test_emulator_without_a_servo_ignores_position_commands():
     servo.reset(MODEL.q_init)
     arm = ArmEmulatorCore(CODEC, servo.plant)
     frame = CODEC.encode(
-        'joint_position_command', {'position': MODEL.q_init + 0.1, 'velocity': [0.0] * 6}, 1
+        'joint_position_command',
+        {'position': MODEL.q_init + 0.1, 'velocity': [0.0] * 6, 'jaw_rate': 0.0},
+        1,
     )
     replies = arm.receive(frame, 0.0)
     assert replies == [] and arm.counters.ignored == 1
@@ -228,12 +230,14 @@ def test_emulator_switches_back_to_effort_without_the_valve_damping():
     arm = ArmEmulatorCore(CODEC, servo.plant, servo=servo)
     arm.receive(
         CODEC.encode(
-            'joint_position_command', {'position': MODEL.q_init, 'velocity': [0.0] * 6}, 1
+            'joint_position_command',
+            {'position': MODEL.q_init, 'velocity': [0.0] * 6, 'jaw_rate': 0.0},
+            1,
         ),
         0.0,
     )
     arm.update(0.02)
     tau = MODEL.gravity(arm.plant.q)
-    replies = arm.receive(CODEC.encode('joint_command', {'effort': tau}, 2), 0.02)
+    replies = arm.receive(CODEC.encode('joint_command', {'effort': tau, 'jaw_rate': 0.0}, 2), 0.02)
     assert replies[0].effort is not None and arm.counters.position_commands == 1
     assert arm.plant._b.tolist() == MODEL.viscous_friction.tolist()
