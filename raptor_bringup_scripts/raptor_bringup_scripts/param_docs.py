@@ -84,6 +84,12 @@ NODES = (
         None,
     ),
     NodeDocs(
+        'rs485_driver', 'raptor_driver.rs485_driver_node:SPECS', 'raptor_driver/README.md', None
+    ),
+    NodeDocs(
+        'arm_emulator', 'raptor_driver.arm_emulator_node:SPECS', 'raptor_driver/README.md', None
+    ),
+    NodeDocs(
         'serial_sniffer',
         'raptor_driver.serial_sniffer_node:SPECS',
         'raptor_driver/README.md',

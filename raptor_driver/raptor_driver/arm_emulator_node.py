@@ -28,6 +28,61 @@ from raptor_driver.transport import SerialTransport
 from raptor_dynamics.hydraulics import HydraulicPlant, hydraulics_file_problem, load_hydraulics
 from raptor_dynamics.overlay import load_model, model_file_problem
 
+#: The packaged arm (raptor.yaml): the defaults of the parameters below.
+_ARM = load_config()
+
+SPECS = [
+    ParamSpec('port', '/dev/ttyUSB1', 'Serial device path or pyserial URL.', read_only=True),
+    ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
+    ParamSpec('rs485', False, 'Kernel RS-485 mode on a real tty.', read_only=True),
+    ParamSpec(
+        'frame_spec',
+        '',
+        'Frame spec YAML; empty = packaged.',
+        check=frame_spec_problem,
+        read_only=True,
+    ),
+    ParamSpec(
+        'hold_timeout',
+        0.05,
+        'No command for this long = hold (zero effort, brakes on) [s].',
+        min=0.001,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec('integration_dt', 0.001, 'Plant step [s].', min=1e-5, max=0.01, read_only=True),
+    ParamSpec(
+        'initial_configuration',
+        list(_ARM.initial_configuration),
+        'Start positions [rad].',
+        read_only=True,
+    ),
+    ParamSpec(
+        'diagnostics_rate',
+        2.0,
+        'Periodic /diagnostics [Hz].',
+        min=0.1,
+        max=100.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'model_file',
+        '',
+        'The emulated arm: an identified overlay (raptor_identify) or a whole arm '
+        "YAML; '' = raptor.yaml.",
+        check=model_file_problem,
+        read_only=True,
+    ),
+    ParamSpec(
+        'hydraulics_file',
+        '',
+        "The arm's valves and position servo (position commands); '' = "
+        'raptor_dynamics config/hydraulics.yaml.',
+        check=hydraulics_file_problem,
+        read_only=True,
+    ),
+]
+
 
 class ArmEmulator(SerialIoNode):
     """Serial I/O thread around ArmEmulatorCore; ROS only reports."""
@@ -38,63 +93,7 @@ class ArmEmulator(SerialIoNode):
         self._names = [*cfg.joints.names, cfg.jaw.name]
         self.params = Params(
             self,
-            [
-                ParamSpec(
-                    'port', '/dev/ttyUSB1', 'Serial device path or pyserial URL.', read_only=True
-                ),
-                ParamSpec(
-                    'baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True
-                ),
-                ParamSpec('rs485', False, 'Kernel RS-485 mode on a real tty.', read_only=True),
-                ParamSpec(
-                    'frame_spec',
-                    '',
-                    'Frame spec YAML; empty = packaged.',
-                    check=frame_spec_problem,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'hold_timeout',
-                    0.05,
-                    'No command for this long = hold (zero effort, brakes on) [s].',
-                    min=0.001,
-                    max=10.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'integration_dt', 0.001, 'Plant step [s].', min=1e-5, max=0.01, read_only=True
-                ),
-                ParamSpec(
-                    'initial_configuration',
-                    list(cfg.initial_configuration),
-                    'Start positions [rad].',
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'diagnostics_rate',
-                    2.0,
-                    'Periodic /diagnostics [Hz].',
-                    min=0.1,
-                    max=100.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'model_file',
-                    '',
-                    'The emulated arm: an identified overlay (raptor_identify) or a whole arm '
-                    "YAML; '' = raptor.yaml.",
-                    check=model_file_problem,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'hydraulics_file',
-                    '',
-                    "The arm's valves and position servo (position commands); '' = "
-                    'raptor_dynamics config/hydraulics.yaml.',
-                    check=hydraulics_file_problem,
-                    read_only=True,
-                ),
-            ],
+            SPECS,
         )
         p = self.params
         model = load_model(p.model_file, cfg)

@@ -45,6 +45,120 @@ from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
 from raptor_driver.serial_io_node import run_serial_io_node, SerialIoNode
 from raptor_driver.transport import SerialTransport
 
+#: The packaged arm (raptor.yaml): the defaults of the parameters below.
+_ARM = load_config()
+
+SPECS = [
+    ParamSpec(
+        'port',
+        '/dev/ttyUSB0',
+        'Serial device path or pyserial URL (loop://, a pty).',
+        read_only=True,
+    ),
+    ParamSpec('baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True),
+    ParamSpec(
+        'rs485',
+        False,
+        'Put a real tty in kernel RS-485 mode (RTS drives the transmitter).',
+        read_only=True,
+    ),
+    ParamSpec(
+        'frame_spec',
+        '',
+        'Frame spec YAML; empty = the packaged config/frame_spec.yaml.',
+        check=frame_spec_problem,
+        read_only=True,
+    ),
+    ParamSpec(
+        'cycle_rate',
+        100.0,
+        'Poll cycles per second [Hz].',
+        min=1.0,
+        max=5000.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'response_timeout',
+        0.008,
+        'Wait for the telemetry answer after a request [s].',
+        min=1e-4,
+        max=1.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'turnaround',
+        0.0005,
+        'Quiet line after an exchange before the next request [s].',
+        min=0.0,
+        max=0.1,
+        read_only=True,
+    ),
+    ParamSpec(
+        'link_timeout',
+        0.1,
+        'No valid answer for this long = link lost, disarm [s].',
+        min=0.005,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'command_timeout',
+        0.1,
+        'An effort_cmd older than this is not sent (hold) [s].',
+        min=0.001,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'effort_limit',
+        list(_ARM.joints.effort),
+        'Per-joint |effort| limit [N m]; commands outside are refused.',
+        min=0.0,
+    ),
+    ParamSpec(
+        'position_margin',
+        0.5,
+        'Telemetry outside the joint limits by more than this is rejected as implausible [rad].',
+        min=0.0,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'gripper_timeout',
+        0.2,
+        'No valid gripper_cmd for this long -> jaw rate 0 sent (stop) [s].',
+        min=0.001,
+        max=10.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'jaw_margin',
+        0.02,
+        'Telemetry with a jaw opening outside the jaw limits by more than '
+        'this is rejected as implausible [m].',
+        min=0.0,
+        max=1.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'diagnostics_rate',
+        2.0,
+        'Periodic /diagnostics [Hz].',
+        min=0.1,
+        max=100.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        'command_mode',
+        'effort',
+        'effort: effort_cmd -> joint_command frames; position: joint_setpoint -> '
+        'joint_position_command frames (the arm servos its joints; stale setpoint = '
+        'the position measured then), refused beyond the joint limits.',
+        choices=('effort', 'position'),
+        read_only=True,
+    ),
+]
+
 
 class Rs485Driver(SerialIoNode):
     """Polls the arm over a serial port; arms only on request and with valid telemetry."""
@@ -59,119 +173,7 @@ class Rs485Driver(SerialIoNode):
         self._velocity_limit = tuple(arm_cfg.joints.velocity)
         self.params = Params(
             self,
-            [
-                ParamSpec(
-                    'port',
-                    '/dev/ttyUSB0',
-                    'Serial device path or pyserial URL (loop://, a pty).',
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'baud', 115200, 'Line rate [bit/s].', min=300, max=12_000_000, read_only=True
-                ),
-                ParamSpec(
-                    'rs485',
-                    False,
-                    'Put a real tty in kernel RS-485 mode (RTS drives the transmitter).',
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'frame_spec',
-                    '',
-                    'Frame spec YAML; empty = the packaged config/frame_spec.yaml.',
-                    check=frame_spec_problem,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'cycle_rate',
-                    100.0,
-                    'Poll cycles per second [Hz].',
-                    min=1.0,
-                    max=5000.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'response_timeout',
-                    0.008,
-                    'Wait for the telemetry answer after a request [s].',
-                    min=1e-4,
-                    max=1.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'turnaround',
-                    0.0005,
-                    'Quiet line after an exchange before the next request [s].',
-                    min=0.0,
-                    max=0.1,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'link_timeout',
-                    0.1,
-                    'No valid answer for this long = link lost, disarm [s].',
-                    min=0.005,
-                    max=10.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'command_timeout',
-                    0.1,
-                    'An effort_cmd older than this is not sent (hold) [s].',
-                    min=0.001,
-                    max=10.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'effort_limit',
-                    list(arm_cfg.joints.effort),
-                    'Per-joint |effort| limit [N m]; commands outside are refused.',
-                    min=0.0,
-                ),
-                ParamSpec(
-                    'position_margin',
-                    0.5,
-                    'Telemetry outside the joint limits by more than this '
-                    'is rejected as implausible [rad].',
-                    min=0.0,
-                    max=10.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'gripper_timeout',
-                    0.2,
-                    'No valid gripper_cmd for this long -> jaw rate 0 sent (stop) [s].',
-                    min=0.001,
-                    max=10.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'jaw_margin',
-                    0.02,
-                    'Telemetry with a jaw opening outside the jaw limits by more than '
-                    'this is rejected as implausible [m].',
-                    min=0.0,
-                    max=1.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'diagnostics_rate',
-                    2.0,
-                    'Periodic /diagnostics [Hz].',
-                    min=0.1,
-                    max=100.0,
-                    read_only=True,
-                ),
-                ParamSpec(
-                    'command_mode',
-                    'effort',
-                    'effort: effort_cmd -> joint_command frames; position: joint_setpoint -> '
-                    'joint_position_command frames (the arm servos its joints; stale setpoint = '
-                    'the position measured then), refused beyond the joint limits.',
-                    choices=('effort', 'position'),
-                    read_only=True,
-                ),
-            ],
+            SPECS,
             cross_check=self._cross_check,
             on_change=self._on_change,
         )
