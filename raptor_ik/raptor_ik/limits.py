@@ -28,9 +28,18 @@ def singularity_scale(
 
 
 def velocity_scale(qd: np.ndarray, limit: np.ndarray) -> float:
-    """Largest factor <= 1 that keeps every |qd_i| within limit_i."""
+    """Largest factor <= 1 that keeps every |qd_i| within limit_i, rounding included.
+
+    1 / ratio alone leaves the fastest joint one rounding step above its limit in some cases,
+    which a consumer that checks the limit strictly (smc_controller) refuses.
+    """
     ratio = float((np.abs(qd) / limit).max())
-    return 1.0 / ratio if ratio > 1.0 else 1.0
+    if ratio <= 1.0:
+        return 1.0
+    k = 1.0 / ratio
+    while np.any(np.abs(qd * k) > limit):
+        k = float(np.nextafter(k, 0.0))
+    return k
 
 
 def limit_acceleration(
@@ -42,7 +51,9 @@ def limit_acceleration(
     step = accel_limit * dt
     if peak <= step:
         return qd, False
-    return qd_prev + delta * (step / peak), True
+    out = qd_prev + delta * (step / peak)
+    # Between qd_prev and qd, also after rounding: both within a limit means the result is too.
+    return np.clip(out, np.minimum(qd_prev, qd), np.maximum(qd_prev, qd)), True
 
 
 def decelerate(qd: np.ndarray, dt: float, deceleration: float) -> np.ndarray:

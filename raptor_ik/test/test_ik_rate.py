@@ -24,6 +24,35 @@ def test_velocity_scale_keeps_direction():
     assert limits.velocity_scale(qd * 0.01, lim) == 1.0
 
 
+@settings(max_examples=2000, deadline=None)
+@given(st.lists(st.floats(-10.0, 10.0), min_size=6, max_size=6))
+def test_velocity_scaled_rates_never_exceed_a_limit_by_rounding(rates):
+    """smc_controller refuses a setpoint one rounding step above a velocity limit."""
+    qd = np.array(rates)
+    lim = MODEL.velocity_limit
+    k = limits.velocity_scale(qd, lim)
+    assert np.all(np.abs(qd * k) <= lim)
+    assert k == 1.0 or np.max(np.abs(qd * k) / lim) == pytest.approx(1.0)
+
+
+def test_velocity_scale_of_a_rate_that_rounds_above_its_limit():
+    qd = np.array([-4.796465730795543, 0.0, 0.0, 0.0, 0.0, 0.0])
+    lim = np.full(6, 1.5)
+    assert abs(qd[0]) * (1.0 / (abs(qd[0]) / 1.5)) > 1.5  # the rounding the scale must absorb
+    assert abs(qd[0] * limits.velocity_scale(qd, lim)) <= 1.5
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6),
+    st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6),
+)
+def test_acceleration_limited_rates_stay_between_the_old_and_the_new(prev, new):
+    qd_prev, qd = np.array(prev), np.array(new)
+    out, _ = limits.limit_acceleration(qd, qd_prev, 0.01, 5.0)
+    assert np.all(out >= np.minimum(qd_prev, qd)) and np.all(out <= np.maximum(qd_prev, qd))
+
+
 def test_singularity_scale_ramp():
     assert limits.singularity_scale(10.0, True, 20.0, 40.0) == 1.0
     assert limits.singularity_scale(30.0, True, 20.0, 40.0) == pytest.approx(0.5)
