@@ -1,11 +1,8 @@
 """The controller's loop, one call per joint state or accepted setpoint (pure core, no rclpy).
 
 Per joint state (`on_state`: stamp [ns], q [rad], qd [rad/s] or None):
-- a stamp already answered is a duplicate (counted, no command), except while it is the only
-  stamp seen so far: a lock-step plant re-sends its first state until a command reaches it, and
-  the command answered may have been lost in discovery; an older stamp than the last is out of
-  order (counted, dropped). A repeat that is answered again gets the same torque: the law and
-  the observer do not run twice for one sample;
+- a stamp already answered is a duplicate (counted, no command); an older one than the last is
+  out of order (counted, dropped);
 - without velocities the observer estimates them; it is re-seeded at rest on the first sample,
   after a gap of more than GAP_PERIODS periods and after a fault;
 - the law is told the actual stamp interval (the discrete law scales its reaching gains to it);
@@ -64,8 +61,6 @@ class ControllerCore:
         self.counts = {'duplicate_states': 0, 'out_of_order_states': 0}
         self._last_ns: int | None = None
         self._answered_ns: int | None = None
-        self._first_only = True  # every stamp so far was the first one
-        self._last_tau: np.ndarray | None = None
         self._observer_fed = False
         self._sample: _Sample | None = None
 
@@ -87,13 +82,9 @@ class ControllerCore:
 
         None for a duplicate or an old one.
         """
-        if self._last_ns is not None and stamp_ns != self._last_ns:
-            self._first_only = False
-        if stamp_ns == self._last_ns and self._last_tau is not None:
-            if stamp_ns == self._answered_ns and not self._first_only:
-                self.counts['duplicate_states'] += 1
-                return None
-            return self._last_tau
+        if stamp_ns == self._answered_ns:
+            self.counts['duplicate_states'] += 1
+            return None
         if self._last_ns is not None and stamp_ns < self._last_ns:
             self.counts['out_of_order_states'] += 1
             return None
@@ -112,7 +103,6 @@ class ControllerCore:
         period = dt if in_step else None
         tau = self.law.update(q, qd, q_des, qd_des, qdd_des, period=period)
         self._sample = _Sample(t, q, qd, period, qdd_des)
-        self._last_tau = tau
         return tau
 
     def on_setpoint(self, now: float) -> np.ndarray | None:
@@ -128,5 +118,4 @@ class ControllerCore:
             return None
         tau = self.law.revise(s.q, s.qd, q_des, qd_des, qdd_des, period=s.dt)
         s.qdd_des = qdd_des
-        self._last_tau = tau
         return tau

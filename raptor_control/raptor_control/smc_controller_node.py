@@ -13,8 +13,8 @@ N m in joint order), `~/sliding_variable` (Float64MultiArray, z [rad/s], with ev
 - setpoints follow the rules of `raptor_control.setpoint` (stale -> hold the
   position measured at that moment, re-latched when the arm is found more than
   `hold_recapture` away from it); a stamp answered while `effort_cmd` has no
-  subscriber, or the plant's first stamp while it is the only one, is not yet a duplicate
-  (a lock-step plant re-sends its first state until a command arrives).
+  subscriber is not yet a duplicate (a lock-step plant re-sends its first state
+  until a command arrives).
 """
 
 from __future__ import annotations

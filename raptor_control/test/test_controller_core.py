@@ -35,57 +35,18 @@ def test_duplicate_and_out_of_order_stamps_get_no_command(model):
     core = make_core(model)
     q = model.q_init
     assert core.on_state(10_000_000, q, np.zeros(6), 0.0) is not None
+    core.answered(10_000_000)
+    assert core.on_state(10_000_000, q, np.zeros(6), 0.0) is None
     assert core.on_state(20_000_000, q, np.zeros(6), 0.0) is not None
-    core.answered(20_000_000)
-    assert core.on_state(20_000_000, q, np.zeros(6), 0.0) is None
-    assert core.on_state(30_000_000, q, np.zeros(6), 0.0) is not None
     assert core.on_state(15_000_000, q, np.zeros(6), 0.0) is None
     assert core.counts == {'duplicate_states': 1, 'out_of_order_states': 1}
 
 
-class CountingLaw:
-    """A law that counts its updates."""
-
-    def __init__(self, law) -> None:
-        self.law, self.updates = law, 0
-
-    def update(self, *args, **kwargs):
-        self.updates += 1
-        return self.law.update(*args, **kwargs)
-
-    def __getattr__(self, name):
-        return getattr(self.law, name)
-
-
-def test_a_stamp_not_yet_answered_gets_the_same_torque_again(model):
+def test_a_stamp_not_yet_answered_is_computed_again(model):
     core = make_core(model)
-    core.law = CountingLaw(core.law)
-    assert core.on_state(10_000_000, model.q_init, np.zeros(6), 0.0) is not None
-    second = core.on_state(20_000_000, model.q_init, np.zeros(6), 0.0)
-    again = core.on_state(20_000_000, model.q_init, np.zeros(6), 0.0)
-    assert again is not None and np.array_equal(again, second)
-    assert core.law.updates == 2  # the repeat did not run the law again
-    assert core.counts['duplicate_states'] == 0
-
-
-def test_the_first_stamp_is_answered_again_while_it_is_the_only_one(model):
-    """A lock-step plant re-sends its t = 0 state until a command reaches it.
-
-    The command a subscriber was matched for may still be lost while discovery completes on the
-    plant's side.
-    """
-    core = make_core(model)
-    core.law = CountingLaw(core.law)
-    first = core.on_state(0, model.q_init, np.zeros(6), 0.0)
-    core.answered(0)
-    for _ in range(3):
-        again = core.on_state(0, model.q_init, np.zeros(6), 0.0)
-        assert again is not None and np.array_equal(again, first)
-    assert core.law.updates == 1 and core.counts['duplicate_states'] == 0
-    assert core.on_state(10_000_000, model.q_init, np.zeros(6), 0.0) is not None
-    core.answered(10_000_000)
-    assert core.on_state(10_000_000, model.q_init, np.zeros(6), 0.0) is None
-    assert core.counts['duplicate_states'] == 1
+    first = core.on_state(10_000_000, model.q_init, np.zeros(6), 0.0)
+    again = core.on_state(10_000_000, model.q_init, np.zeros(6), 0.0)
+    assert again is not None and np.allclose(first, again)
 
 
 def test_observer_estimates_and_reseeds_after_a_gap(model):
