@@ -23,11 +23,16 @@ import pytest
 # Set before any test module imports numpy; node processes inherit it.
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
+from raptor_bringup_scripts.process_group import (
+    allow_interrupts,
+    claim_domain_id,
+    stop_process_group,
+)
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Isolate this run's ROS graph before anything imports rclpy."""
+    """Isolate this run's ROS graph before anything imports rclpy; let Ctrl-C reach scripts."""
+    allow_interrupts()  # the Ctrl-C tests send SIGINT to sim.sh and rov.sh
     if 'RAPTOR_TEST_DOMAIN_ID' not in os.environ:
         os.environ['RAPTOR_TEST_DOMAIN_ID'] = str(claim_domain_id())
     os.environ['ROS_DOMAIN_ID'] = os.environ['RAPTOR_TEST_DOMAIN_ID']

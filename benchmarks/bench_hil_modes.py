@@ -27,7 +27,11 @@ import time
 
 from bench_common import write_results
 
-from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
+from raptor_bringup_scripts.process_group import (
+    allow_interrupts,
+    claim_domain_id,
+    stop_process_group,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 HIL = ROOT / 'raptor_bringup_scripts' / 'hil.sh'
@@ -99,6 +103,7 @@ def hil_run(mode: str, rate: float, ber: float, out: Path) -> dict:
 
 def main() -> None:
     """Command line entry."""
+    allow_interrupts()  # hil.sh is stopped with SIGINT
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument(
         '--rates', type=float, nargs='+', default=[100.0, 50.0], help='loop rates [Hz]'

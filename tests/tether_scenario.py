@@ -32,7 +32,7 @@ from typing import Callable, Protocol
 import numpy as np
 import yaml
 
-from raptor_bringup_scripts.process_group import stop_process_group
+from raptor_bringup_scripts.process_group import allow_interrupts, stop_process_group
 from raptor_bringup_scripts.recording.player import BagSource
 from raptor_bringup_scripts.reports.report import ee_positions, Series, twist_path
 from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
@@ -84,6 +84,7 @@ class LocalProcesses:
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.procs: list[tuple[subprocess.Popen, Path]] = []
+        allow_interrupts()  # the scripts are stopped with SIGINT
 
     def start(
         self, args: list[str], name: str | None = None, env: dict[str, str] | None = None

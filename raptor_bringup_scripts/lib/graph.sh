@@ -129,10 +129,20 @@ graph_setup() {
   fi
 }
 
+# A shell started with SIGINT ignored (a background job of a non-interactive shell: `cmd &` in a
+# script) cannot trap it: say so at once, and how to stop the run instead.
+graph_warn_ignored_sigint() {
+  local ignored
+  ignored=$(awk '/^SigIgn:/ { print $2 }' "/proc/$$/status" 2>/dev/null) || return 0
+  [[ -n "$ignored" ]] && (((16#$ignored >> 1) & 1)) || return 0
+  graph_log "WARNING: this shell was started with SIGINT ignored (a background job of a script?), so Ctrl-C and SIGINT cannot stop it: stop it with SIGTERM (kill $$)"
+}
+
 graph_init() {
   GRAPH_OUT=$1
   mkdir -p "$GRAPH_OUT/logs"
   GRAPH_OUT=$(cd "$GRAPH_OUT" && pwd)
+  graph_warn_ignored_sigint
   trap graph_on_exit EXIT
   trap 'graph_log "interrupted (SIGINT): stopping the graph"; exit 130' INT
   trap 'graph_log "terminated (SIGTERM): stopping the graph"; exit 143' TERM

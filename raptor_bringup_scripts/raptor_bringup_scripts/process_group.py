@@ -6,6 +6,8 @@
 - `stop_process_group(proc, timeout)`: SIGINT to the process group of a process
   started with `start_new_session=True`, SIGKILL if it is still running `timeout`
   seconds later.
+- `allow_interrupts()`: SIGINT and SIGQUIT back to their defaults when this process started
+  with them ignored, so that the processes it starts can be stopped with SIGINT.
 """
 
 from __future__ import annotations
@@ -33,6 +35,19 @@ def claim_domain_id() -> int:
         _HELD.append(f)
         return domain
     raise RuntimeError('no free ROS_DOMAIN_ID in 1..100 (100 runs at once?)')
+
+
+def allow_interrupts() -> None:
+    """Un-ignore SIGINT and SIGQUIT, for this process and the ones it starts.
+
+    A non-interactive shell starts its background jobs (`cmd &`) with both ignored, and an
+    ignored signal stays ignored across exec: a script started from such a process cannot
+    trap the SIGINT that stops it (bash refuses traps on signals ignored at its start).
+    """
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if signal.getsignal(signal.SIGQUIT) == signal.SIG_IGN:
+        signal.signal(signal.SIGQUIT, signal.SIG_DFL)
 
 
 def stop_process_group(
