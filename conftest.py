@@ -26,7 +26,9 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 from raptor_bringup_scripts.process_group import (
     allow_interrupts,
     claim_domain_id,
+    localhost_graph_env,
     stop_process_group,
+    with_env,
 )
 
 
@@ -36,9 +38,9 @@ def pytest_configure(config: pytest.Config) -> None:
     if 'RAPTOR_TEST_DOMAIN_ID' not in os.environ:
         os.environ['RAPTOR_TEST_DOMAIN_ID'] = str(claim_domain_id())
     os.environ['ROS_DOMAIN_ID'] = os.environ['RAPTOR_TEST_DOMAIN_ID']
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    os.environ.pop('ROS_LOCALHOST_ONLY', None)
-    os.environ.pop('ROS_STATIC_PEERS', None)
+    local = localhost_graph_env(dict(os.environ))  # the graph scripts' own settings
+    os.environ.clear()
+    os.environ.update(local)
     os.environ.setdefault('PYTHONUNBUFFERED', '1')
     os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 
@@ -62,15 +64,17 @@ class ProcessSet:
         self,
         args: list[str],
         name: str | None = None,
-        env: dict[str, str] | None = None,
+        env: dict[str, str | None] | None = None,
         cwd: str | Path | None = None,
     ) -> subprocess.Popen:
-        """Start `args` (first item a console-script name or a path) in its own session."""
+        """Start `args` (first item a console-script name or a path) in its own session.
+
+        `env` is added to this process's environment; a None value removes the variable.
+        """
         exe = args[0] if os.path.sep in args[0] else venv_bin(args[0])
         name = name or Path(args[0]).name
         log = self.log_dir / f'{name}-{len(self.procs)}.log'
-        full_env = dict(os.environ)
-        full_env.update(env or {})
+        full_env = with_env(env)
         with open(log, 'wb') as out:
             proc = subprocess.Popen(
                 [exe, *args[1:]],

@@ -23,6 +23,7 @@ import time
 from bench_common import write_results
 import rclpy
 
+from raptor_bringup_scripts.process_group import localhost_graph_env
 from raptor_control.smc_controller_node import SmcController
 from raptor_dynamics.sim_plant_node import SimPlant
 from raptor_ik.dls_ik_node import DlsIkNode
@@ -56,7 +57,7 @@ def main() -> None:
         '--out', type=Path, default=Path(__file__).resolve().parent / 'results' / 'gc.json'
     )
     args = ap.parse_args()
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    os.environ.update(localhost_graph_env(dict(os.environ)))
     rclpy.init(args=['--ros-args', '-r', '__ns:=/raptor'])
     nodes = [DlsIkNode(), SmcController(), SimPlant()]
     try:

@@ -30,6 +30,7 @@ from bench_common import write_results
 from raptor_bringup_scripts.process_group import (
     allow_interrupts,
     claim_domain_id,
+    localhost_graph_env,
     stop_process_group,
 )
 
@@ -41,9 +42,8 @@ RUN_TIMEOUT = 300.0  # [s] one hil.sh run, start-up and report included
 def hil_run(mode: str, rate: float, ber: float, out: Path) -> dict:
     """One hil.sh run on the thesis profile; what its report says."""
     env = dict(
-        os.environ,
+        localhost_graph_env(dict(os.environ)),
         ROS_DOMAIN_ID=str(claim_domain_id()),
-        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
         PYTHONUNBUFFERED='1',
     )
     cmd = [

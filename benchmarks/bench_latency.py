@@ -47,7 +47,11 @@ import time
 
 from bench_common import cpu_seconds, cpu_shares, write_results
 
-from raptor_bringup_scripts.process_group import claim_domain_id, stop_process_group
+from raptor_bringup_scripts.process_group import (
+    claim_domain_id,
+    localhost_graph_env,
+    stop_process_group,
+)
 from raptor_bringup_scripts.reports.report import last_status_values
 
 # The tether harness lives with the tests it serves.
@@ -121,12 +125,11 @@ class Hog:
 def graph_env(executor: str) -> dict[str, str]:
     """Return the environment of one graph.
 
-    Its own domain id, localhost discovery, the executor.
+    Its own domain id, on this machine only (as sim.sh), the executor.
     """
     return dict(
-        os.environ,
+        localhost_graph_env(dict(os.environ)),
         ROS_DOMAIN_ID=str(claim_domain_id()),
-        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
         PYTHONUNBUFFERED='1',
         RAPTOR_EXECUTOR=executor,
     )

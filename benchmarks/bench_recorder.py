@@ -26,9 +26,11 @@ import sys
 import tempfile
 import time
 
+from raptor_bringup_scripts.process_group import localhost_graph_env
+
 ROOT = Path(__file__).resolve().parents[1]
+os.environ.update(localhost_graph_env(dict(os.environ)))
 os.environ.setdefault('ROS_DOMAIN_ID', '173')
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 from bench_common import write_results  # noqa: E402
 import rclpy  # noqa: E402  (after the discovery settings)

@@ -21,9 +21,11 @@ import time
 
 import numpy as np
 
+from raptor_bringup_scripts.process_group import localhost_graph_env
+
 ROOT = Path(__file__).resolve().parents[1]
+os.environ.update(localhost_graph_env(dict(os.environ)))
 os.environ.setdefault('ROS_DOMAIN_ID', '174')
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 from bench_common import best_us, write_results  # noqa: E402
 from geometry_msgs.msg import TwistStamped  # noqa: E402

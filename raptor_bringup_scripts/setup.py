@@ -14,7 +14,10 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.json')),
+        (
+            'share/' + package_name + '/config',
+            glob('config/*.yaml') + glob('config/*.json') + glob('config/*.xml'),
+        ),
         # The graph scripts and their library: `source install/setup.bash`, then run
         # install/share/raptor_bringup_scripts/sim.sh (lib/graph.sh finds the installed nodes).
         ('share/' + package_name, [f'{name}.sh' for name in GRAPH_SCRIPTS]),

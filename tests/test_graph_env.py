@@ -1,25 +1,33 @@
 """lib/graph.sh's network environment.
 
-a local graph never reaches another host, whatever the shell holds.
+a local graph never reaches another host, whatever the shell holds, and runs Fast DDS over UDPv4
+on 127.0.0.1 alone (no shared memory), as the test suite does.
 """
 
 import os
 from pathlib import Path
 import subprocess
+import sys
+import textwrap
 
 import pytest
+from std_msgs.msg import String
+
+from raptor_bringup_scripts.process_group import LOCALHOST_PROFILE
 
 GRAPH_SH = Path(__file__).resolve().parents[1] / 'raptor_bringup_scripts' / 'lib' / 'graph.sh'
+PROFILE = str(LOCALHOST_PROFILE)
+DDS_PREFIXES = ('ROS_', 'FASTRTPS_', 'FASTDDS_')
 
 
 def graph_env(network: str | None, **env: str) -> tuple[list[str], str]:
-    """ROS_AUTOMATIC_DISCOVERY_RANGE and ROS_STATIC_PEERS after graph_env, and its log."""
+    """Discovery range, static peers and Fast DDS profile after graph_env, and its log."""
     script = (
         f'{"GRAPH_NETWORK=" + network + "; " if network else ""}source "{GRAPH_SH}"; '
         'ROS_DOMAIN_ID=77 graph_env; echo "$ROS_AUTOMATIC_DISCOVERY_RANGE"; '
-        'echo "${ROS_STATIC_PEERS-unset}"'
+        'echo "${ROS_STATIC_PEERS-unset}"; echo "${FASTRTPS_DEFAULT_PROFILES_FILE-unset}"'
     )
-    base = {k: v for k, v in os.environ.items() if not k.startswith('ROS_')}
+    base = {k: v for k, v in os.environ.items() if not k.startswith(DDS_PREFIXES)}
     out = subprocess.run(
         ['bash', '-c', script],
         env={**base, **env},
@@ -32,17 +40,42 @@ def graph_env(network: str | None, **env: str) -> tuple[list[str], str]:
 
 
 @pytest.mark.parametrize('network', [None, 'local'])
-def test_a_local_graph_drops_subnet_discovery_and_static_peers(network):
+def test_a_local_graph_drops_subnet_discovery_static_peers_and_transports(network):
     values, log = graph_env(
-        network, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', ROS_STATIC_PEERS='10.9.8.7'
+        network,
+        ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET',
+        ROS_STATIC_PEERS='10.9.8.7',
+        FASTDDS_BUILTIN_TRANSPORTS='SHM',
     )
-    assert values == ['LOCALHOST', 'unset']
+    assert values == ['SYSTEM_DEFAULT', 'unset', PROFILE]
     assert 'ignoring ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET ROS_STATIC_PEERS=10.9.8.7' in log
+    assert 'FASTDDS_BUILTIN_TRANSPORTS=SHM' in log
 
 
-def test_a_local_graph_in_a_clean_shell_says_nothing():
+def test_a_local_graph_in_a_clean_or_already_local_shell_says_nothing():
     values, log = graph_env(None)
-    assert values == ['LOCALHOST', 'unset'] and 'ignoring' not in log
+    assert values == ['SYSTEM_DEFAULT', 'unset', PROFILE] and 'ignoring' not in log
+    _, log = graph_env(None, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    assert 'ignoring' not in log
+    _, log = graph_env(
+        None,
+        ROS_AUTOMATIC_DISCOVERY_RANGE='SYSTEM_DEFAULT',
+        FASTRTPS_DEFAULT_PROFILES_FILE=PROFILE,
+    )
+    assert 'ignoring' not in log  # what the test suite and a nested script hold
+
+
+def test_a_local_graph_replaces_another_fast_dds_profile():
+    values, log = graph_env(None, FASTRTPS_DEFAULT_PROFILES_FILE='/tmp/other.xml')
+    assert values == ['SYSTEM_DEFAULT', 'unset', PROFILE]
+    assert 'FASTRTPS_DEFAULT_PROFILES_FILE=/tmp/other.xml' in log
+
+
+def test_the_shared_memory_transport_is_a_choice_and_a_bad_one_is_refused():
+    assert graph_env(None, RAPTOR_LOCAL_TRANSPORT='shm')[0] == ['LOCALHOST', 'unset', 'unset']
+    with pytest.raises(subprocess.CalledProcessError) as bad:
+        graph_env(None, RAPTOR_LOCAL_TRANSPORT='tcp')
+    assert "RAPTOR_LOCAL_TRANSPORT: 'tcp' is not udp or shm" in bad.value.stderr
 
 
 @pytest.mark.parametrize('network', ['vehicle', 'inherit'])
@@ -50,8 +83,40 @@ def test_vehicle_and_joining_scripts_keep_the_shell_network(network):
     values, _ = graph_env(
         network, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', ROS_STATIC_PEERS='10.9.8.7'
     )
-    assert values == ['SUBNET', '10.9.8.7']
-    assert graph_env(network)[0] == ['LOCALHOST', 'unset']
+    assert values == ['SUBNET', '10.9.8.7', 'unset']
+    assert graph_env(network)[0] == ['LOCALHOST', 'unset', 'unset']
+
+
+# A publisher in another process, with the environment the test suite gives it (conftest.py).
+TALKER = textwrap.dedent("""
+    import rclpy, time
+    from std_msgs.msg import String
+    rclpy.init()
+    node = rclpy.create_node('talker')
+    pub = node.create_publisher(String, 'dds_check', 10)
+    end = time.monotonic() + 20.0
+    while time.monotonic() < end:
+        pub.publish(String(data='hello'))
+        rclpy.spin_once(node, timeout_sec=0.05)
+""")
+
+
+def shared_memory_segments(pid: int | str) -> list[str]:
+    """Fast DDS shared-memory segments a process has mapped."""
+    maps = Path(f'/proc/{pid}/maps').read_text().splitlines()
+    return sorted({line.split()[-1] for line in maps if '/dev/shm/fastrtps' in line})
+
+
+def test_the_local_profile_loads_and_carries_a_topic_without_shared_memory(ros):
+    """A broken profile is silently replaced by Fast DDS's defaults: look at what is mapped."""
+    assert os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] == PROFILE
+    got = []
+    ros.node.create_subscription(String, '/dds_check', got.append, 10)
+    talker = ros.start([sys.executable, '-c', TALKER], name='talker')
+    ros.spin_until(lambda: len(got) >= 3, 30.0, 'messages from the talker')
+    assert shared_memory_segments('self') == []
+    assert shared_memory_segments(talker.pid) == []
+    assert talker.poll() is None
 
 
 def graph_params(*triplets: str) -> dict:
@@ -137,7 +202,7 @@ def _isolation(network: str | None, **env: str) -> str:
         f'source "{GRAPH_SH}"; {"graph_network_option " + network + "; " if network else ""}'
         'export ROS_DOMAIN_ID=77; graph_env 2>/dev/null; graph_isolation'
     )
-    base = {k: v for k, v in os.environ.items() if not k.startswith('ROS_')}
+    base = {k: v for k, v in os.environ.items() if not k.startswith(DDS_PREFIXES)}
     return subprocess.run(
         ['bash', '-c', script],
         env={**base, **env},
@@ -150,11 +215,13 @@ def _isolation(network: str | None, **env: str) -> str:
 
 def test_the_isolation_line_says_how_far_discovery_reaches():
     shell = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': '10.9.8.7'}
-    assert (
-        _isolation(None, **shell)
-        == 'ROS_DOMAIN_ID=77, discovery on this machine only (LOCALHOST, no static peers)'
+    assert _isolation(None, **shell) == (
+        f'ROS_DOMAIN_ID=77, discovery on this machine only (UDPv4 on 127.0.0.1 alone: {PROFILE})'
     )
     assert _isolation('local', **shell) == _isolation(None)
+    assert _isolation('inherit', ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST') == (
+        'ROS_DOMAIN_ID=77, discovery on this machine only (LOCALHOST, no static peers)'
+    )
     assert _isolation('inherit', **shell) == (
         'ROS_DOMAIN_ID=77, discovery beyond this machine '
         '(ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET, ROS_STATIC_PEERS=10.9.8.7)'

@@ -16,6 +16,7 @@ import time
 from typing import Iterator
 
 import pytest
+from tether_scenario import SUBNET_ENV
 
 from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
 from raptor_bringup_scripts.tether.tether_net import (
@@ -29,10 +30,6 @@ from raptor_bringup_scripts.tether.tether_relay import TetherConditions
 
 NETNS_REASON = netns_unavailable_reason()
 PROBE = [sys.executable, '-m', 'raptor_bringup_scripts.tether.tether_probe_node']
-#: Discovery over the veth (each namespace has only its loopback and the veth), data over UDP
-#: as between two real hosts (with Fast DDS's default transports left unset, participants in two
-#: namespaces of one machine do not exchange data here).
-SUBNET_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 
 
 @pytest.fixture

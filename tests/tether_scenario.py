@@ -32,7 +32,12 @@ from typing import Callable, Protocol
 import numpy as np
 import yaml
 
-from raptor_bringup_scripts.process_group import allow_interrupts, stop_process_group
+from raptor_bringup_scripts.process_group import (
+    allow_interrupts,
+    localhost_graph_env,
+    stop_process_group,
+    with_env,
+)
 from raptor_bringup_scripts.recording.player import BagSource
 from raptor_bringup_scripts.reports.report import ee_positions, Series, twist_path
 from raptor_bringup_scripts.reports.run_checks import loop_rate_failures
@@ -48,9 +53,14 @@ PROFILE = SCRIPTS / 'config' / 'tether_profile.yaml'
 TETHER_YAML = SCRIPTS / 'config' / 'tether.yaml'
 #: No keep-out volumes (START_CONFIGURATION is inside the default vehicle's volumes).
 NO_KEEP_OUT = SCRIPTS / 'config' / 'keep_out_none.yaml'
-#: Across namespaces: discovery on the veth's subnet, data over UDP (see test_tether_netns.py).
-SUBNET_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
-LOOPBACK_ENV = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+#: Across namespaces: discovery on the veth's subnet, data over UDP (with Fast DDS's default
+#: transports, participants in two namespaces of one machine do not exchange data here), and not
+#: the test suite's profile, which keeps a graph on 127.0.0.1.
+SUBNET_ENV = {
+    'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET',
+    'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
+    'FASTRTPS_DEFAULT_PROFILES_FILE': None,
+}
 #: The sim arm's start pose [rad]: shoulder lowered, elbow bent. sim_plant holds it (brakes)
 #: until the controller's first command. From here the tether move (0.8 m in 6.5 s) is clear of
 #: the joint limits and of singularities (batch IK from it: the whole commanded travel; from
@@ -71,7 +81,7 @@ class Launcher(Protocol):
     """What the scenario needs to start processes (conftest's `procs` fixture is one)."""
 
     def start(
-        self, args: list[str], name: str | None = None, env: dict[str, str] | None = None
+        self, args: list[str], name: str | None = None, env: dict[str, str | None] | None = None
     ) -> subprocess.Popen: ...
 
     def log(self, proc: subprocess.Popen) -> str: ...
@@ -87,7 +97,7 @@ class LocalProcesses:
         allow_interrupts()  # the scripts are stopped with SIGINT
 
     def start(
-        self, args: list[str], name: str | None = None, env: dict[str, str] | None = None
+        self, args: list[str], name: str | None = None, env: dict[str, str | None] | None = None
     ) -> subprocess.Popen:
         log = self.log_dir / f'{name or Path(args[0]).name}-{len(self.procs)}.log'
         with open(log, 'wb') as out:
@@ -95,7 +105,7 @@ class LocalProcesses:
                 args,
                 stdout=out,
                 stderr=subprocess.STDOUT,
-                env={**os.environ, **(env or {})},
+                env=with_env(env),
                 start_new_session=True,
             )
         self.procs.append((proc, log))
@@ -252,7 +262,7 @@ def run_scenario(
         top_prefix = [ip, *net.prefix(TOPSIDE)[1:]]
         rov_peer, top_peer = ['--peer', net.peer_addr(ROV)], ['--peer', net.peer_addr(TOPSIDE)]
     else:
-        env, where = dict(LOOPBACK_ENV), 'loopback'
+        env, where = localhost_graph_env({}), 'loopback'
         how = 'relay' if delayed else 'none'
         rov_prefix, top_prefix, rov_peer, top_peer = [], [], [], []
     relay_args = []

@@ -22,12 +22,19 @@
 #                                 (the same /tmp lock files as the test suite, so runs never
 #                                 share a graph) and record.sh/replay.sh use the ROS default 0
 #                                 (GRAPH_DOMAIN_DEFAULT=free|0 before graph_init selects this)
-#   ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST, and ROS_STATIC_PEERS unset, whatever the shell holds:
-#                                 a simulated or emulated graph (sim.sh, hil.sh) never reaches
-#                                 another host. record.sh and replay.sh too, unless given
-#                                 --network inherit (GRAPH_NETWORK=inherit: the shell's settings);
-#                                 topside.sh and rov.sh set GRAPH_NETWORK=vehicle (lib/tether.sh)
-#                                 before graph_init: only the peers they are given.
+#   ROS_AUTOMATIC_DISCOVERY_RANGE SYSTEM_DEFAULT with FASTRTPS_DEFAULT_PROFILES_FILE
+#                                 config/fastdds_localhost.xml (UDPv4 on 127.0.0.1 alone), and
+#                                 ROS_STATIC_PEERS, ROS_LOCALHOST_ONLY, FASTDDS_BUILTIN_TRANSPORTS
+#                                 unset, whatever the shell holds: a simulated or emulated graph
+#                                 (sim.sh, hil.sh) never reaches another host. record.sh and
+#                                 replay.sh too, unless given --network inherit
+#                                 (GRAPH_NETWORK=inherit: the shell's settings); topside.sh and
+#                                 rov.sh set GRAPH_NETWORK=vehicle (lib/tether.sh) before
+#                                 graph_init: only the peers they are given.
+#   RAPTOR_LOCAL_TRANSPORT        udp (default): the above; shm: ROS_AUTOMATIC_DISCOVERY_RANGE=
+#                                 LOCALHOST without the profile (Jazzy's own localhost setting:
+#                                 shared memory and UDPv4), for comparisons
+#                                 (benchmarks/bench_startup_stalls.py)
 #   RAPTOR_NS                     namespace of the nodes, default /raptor
 #   RAPTOR_VENV                   virtual environment, default <repo>/.venv
 #   RAPTOR_STOP_TIMEOUT           seconds between SIGINT and SIGKILL, default 5
@@ -48,6 +55,10 @@ RAPTOR_VENV=${RAPTOR_VENV:-$RAPTOR_ROOT/.venv}
 RAPTOR_NS=${RAPTOR_NS:-/raptor}
 RAPTOR_STOP_TIMEOUT=${RAPTOR_STOP_TIMEOUT:-5}
 GRAPH_LIB="$RAPTOR_ROOT/raptor_bringup_scripts/lib"
+# A graph on this machine only runs Fast DDS over UDPv4 on 127.0.0.1 alone (the profile says why),
+# selected with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT: with LOCALHOST, Jazzy's rmw_fastrtps
+# adds the shared-memory transport to whatever the profile says.
+GRAPH_LOCALHOST_PROFILE="$RAPTOR_ROOT/raptor_bringup_scripts/config/fastdds_localhost.xml"
 # Output directories: beside the repo, or in the working directory of an installed script.
 if ((RAPTOR_INSTALLED)); then RAPTOR_OUT_BASE=$PWD/out; else RAPTOR_OUT_BASE=$RAPTOR_ROOT/out; fi
 GRAPH_OUT=""
@@ -85,11 +96,18 @@ graph_claim_domain() {
 
 graph_env() {
   if [[ "${GRAPH_NETWORK:-local}" == local ]]; then
-    if [[ -n "${ROS_STATIC_PEERS:-}" || "${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" != LOCALHOST ]]; then
-      graph_log "this graph stays on this machine: ignoring ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-} ROS_STATIC_PEERS=${ROS_STATIC_PEERS:-}"
+    if [[ -n "${ROS_STATIC_PEERS:-}" || -n "${FASTDDS_BUILTIN_TRANSPORTS:-}" ]] ||
+      ! graph_localhost_range "${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}" "${FASTRTPS_DEFAULT_PROFILES_FILE:-}"; then
+      graph_log "this graph stays on this machine: ignoring ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" \
+        "ROS_STATIC_PEERS=${ROS_STATIC_PEERS:-} FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-}" \
+        "FASTDDS_BUILTIN_TRANSPORTS=${FASTDDS_BUILTIN_TRANSPORTS:-}"
     fi
-    unset ROS_STATIC_PEERS
-    export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+    unset ROS_STATIC_PEERS ROS_LOCALHOST_ONLY FASTDDS_BUILTIN_TRANSPORTS
+    case ${RAPTOR_LOCAL_TRANSPORT:-udp} in
+      udp) export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT FASTRTPS_DEFAULT_PROFILES_FILE=$GRAPH_LOCALHOST_PROFILE ;;
+      shm) export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; unset FASTRTPS_DEFAULT_PROFILES_FILE ;;
+      *) graph_die "RAPTOR_LOCAL_TRANSPORT: '$RAPTOR_LOCAL_TRANSPORT' is not udp or shm" ;;
+    esac
   else
     export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
   fi
@@ -98,6 +116,12 @@ graph_env() {
   fi
   export PYTHONUNBUFFERED=1 RCUTILS_LOGGING_BUFFERED_STREAM=0
   export RCUTILS_COLORIZED_OUTPUT=${RCUTILS_COLORIZED_OUTPUT:-0}
+}
+
+# graph_localhost_range RANGE PROFILES_FILE: true for a shell already set for this machine only
+# (the ROS default LOCALHOST, or what graph_env itself sets), when ignoring it needs no word.
+graph_localhost_range() {
+  [[ "$1" == LOCALHOST && -z "$2" ]] || [[ "$1" == SYSTEM_DEFAULT && "$2" == "$GRAPH_LOCALHOST_PROFILE" ]]
 }
 
 # graph_network_option VALUE: record.sh's and replay.sh's --network (local: this machine only;
@@ -111,7 +135,9 @@ graph_network_option() {
 
 # graph_isolation: one line that says which graph this is and how far its discovery reaches.
 graph_isolation() {
-  if [[ "$ROS_AUTOMATIC_DISCOVERY_RANGE" == LOCALHOST && -z "${ROS_STATIC_PEERS:-}" ]]; then
+  if [[ "$ROS_AUTOMATIC_DISCOVERY_RANGE" == SYSTEM_DEFAULT && "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" == "$GRAPH_LOCALHOST_PROFILE" ]]; then
+    echo "ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery on this machine only (UDPv4 on 127.0.0.1 alone: $GRAPH_LOCALHOST_PROFILE)"
+  elif [[ "$ROS_AUTOMATIC_DISCOVERY_RANGE" == LOCALHOST && -z "${ROS_STATIC_PEERS:-}" ]]; then
     echo "ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery on this machine only (LOCALHOST, no static peers)"
   else
     echo "ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery beyond this machine" \

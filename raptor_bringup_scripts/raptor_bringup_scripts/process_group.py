@@ -6,6 +6,9 @@
 - `stop_process_group(proc, timeout)`: SIGINT to the process group of a process
   started with `start_new_session=True`, SIGKILL if it is still running `timeout`
   seconds later.
+- `localhost_graph_env()`: the environment of a ROS graph on this machine only, as
+  `lib/graph.sh` sets it (Fast DDS over UDPv4 on 127.0.0.1, config/fastdds_localhost.xml).
+- `with_env(changes)`: this process's environment with changes, None removing a variable.
 - `allow_interrupts()`: SIGINT and SIGQUIT back to their defaults when this process started
   with them ignored, so that the processes it starts can be stopped with SIGINT.
 """
@@ -14,6 +17,7 @@ from __future__ import annotations
 
 import fcntl
 import os
+from pathlib import Path
 import random
 import signal
 import subprocess
@@ -21,6 +25,24 @@ from typing import IO
 
 #: Lock files of the claimed domain ids, held open until this process exits.
 _HELD: list[IO[str]] = []
+#: Fast DDS profile of a graph on this machine only (in the repo; lib/graph.sh uses this file).
+LOCALHOST_PROFILE = Path(__file__).resolve().parents[1] / 'config' / 'fastdds_localhost.xml'
+#: Variables a graph on this machine only must not inherit from the shell.
+NOT_INHERITED = ('ROS_STATIC_PEERS', 'ROS_LOCALHOST_ONLY', 'FASTDDS_BUILTIN_TRANSPORTS')
+
+
+def localhost_graph_env(base: dict[str, str]) -> dict[str, str]:
+    """Return `base` set for a graph on this machine only, as lib/graph.sh sets it.
+
+    ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT, so that rmw_fastrtps applies the profile
+    as written (with LOCALHOST it adds the shared-memory transport), and NOT_INHERITED removed.
+    """
+    if not LOCALHOST_PROFILE.is_file():
+        raise FileNotFoundError(f'{LOCALHOST_PROFILE} not found (run from the repository)')
+    env = {k: v for k, v in base.items() if k not in NOT_INHERITED}
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
+    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(LOCALHOST_PROFILE)
+    return env
 
 
 def claim_domain_id() -> int:
@@ -35,6 +57,17 @@ def claim_domain_id() -> int:
         _HELD.append(f)
         return domain
     raise RuntimeError('no free ROS_DOMAIN_ID in 1..100 (100 runs at once?)')
+
+
+def with_env(changes: dict[str, str | None] | None) -> dict[str, str]:
+    """Return this process's environment with `changes` (a None value removes the variable)."""
+    env = dict(os.environ)
+    for key, value in (changes or {}).items():
+        if value is None:
+            env.pop(key, None)
+        else:
+            env[key] = value
+    return env
 
 
 def allow_interrupts() -> None:
