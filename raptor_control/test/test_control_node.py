@@ -305,7 +305,12 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
         for _, m in probe.states
         if t0 + 0.4 < stamp_s(m) <= t0 + 1.2
     ]
-    assert probe.diags[-1][3]['mode'] == 'trajectory'
+    # The controller's reports stamped inside the stream (2 a second of wall time; the pair may
+    # run sim time faster than that, so wait for one): all of them in trajectory mode.
+    in_stream = lambda d: t0 + 0.4 < d[4] < stream_end  # noqa: E731
+    ros.spin_until(lambda: any(map(in_stream, probe.diags)), 30, 'a report in the stream')
+    modes = {d[3]['mode'] for d in probe.diags if in_stream(d)}
+    assert modes == {'trajectory'}, modes
     print(
         f'stream tracking: {len(errors)} states, max error per joint [rad]', np.max(errors, axis=0)
     )
