@@ -13,7 +13,11 @@ import textwrap
 import pytest
 from std_msgs.msg import String
 
-from raptor_bringup_scripts.process_group import LOCALHOST_PROFILE
+from raptor_bringup_scripts.process_group import (
+    localhost_graph_env,
+    LOCALHOST_PROFILE,
+    NOT_INHERITED,
+)
 
 GRAPH_SH = Path(__file__).resolve().parents[1] / 'raptor_bringup_scripts' / 'lib' / 'graph.sh'
 PROFILE = str(LOCALHOST_PROFILE)
@@ -50,6 +54,25 @@ def test_a_local_graph_drops_subnet_discovery_static_peers_and_transports(networ
     assert values == ['SYSTEM_DEFAULT', 'unset', PROFILE]
     assert 'ignoring ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET ROS_STATIC_PEERS=10.9.8.7' in log
     assert 'FASTDDS_BUILTIN_TRANSPORTS=SHM' in log
+
+
+@pytest.mark.parametrize('variable', NOT_INHERITED)
+def test_the_scripts_and_the_test_suite_drop_the_same_variables(variable):
+    script = (
+        f'source "{GRAPH_SH}"; ROS_DOMAIN_ID=77 graph_env 2>/dev/null; '
+        f'echo "${{{variable}-unset}}"'
+    )
+    base = {k: v for k, v in os.environ.items() if not k.startswith(DDS_PREFIXES)}
+    out = subprocess.run(
+        ['bash', '-c', script],
+        env={**base, variable: '1'},
+        capture_output=True,
+        text=True,
+        timeout=20,
+        check=True,
+    )
+    assert out.stdout.split() == ['unset']
+    assert variable not in localhost_graph_env({variable: '1'})
 
 
 def test_a_local_graph_in_a_clean_or_already_local_shell_says_nothing():

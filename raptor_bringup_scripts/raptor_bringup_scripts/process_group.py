@@ -6,7 +6,7 @@
 - `stop_process_group(proc, timeout)`: SIGINT to the process group of a process
   started with `start_new_session=True`, SIGKILL if it is still running `timeout`
   seconds later.
-- `localhost_graph_env()`: the environment of a ROS graph on this machine only, as
+- `localhost_graph_env(base)`: the environment of a ROS graph on this machine only, as
   `lib/graph.sh` sets it (Fast DDS over UDPv4 on 127.0.0.1, config/fastdds_localhost.xml).
 - `with_env(changes)`: this process's environment with changes, None removing a variable.
 - `allow_interrupts()`: SIGINT and SIGQUIT back to their defaults when this process started
