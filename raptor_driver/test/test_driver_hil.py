@@ -8,12 +8,12 @@ it goes stale, a NaN gripper_cmd is refused and counted; pulling the link
 disarms within 100 ms and a new arm call is needed after recovery.
 """
 
-import json
 import os
 import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from hil_link import start_hil_link
 import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -24,7 +24,6 @@ from raptor_description.joint_order import joint_vector
 from raptor_description.ros.diagnostics import ERROR, level_value, OK, WARN
 from raptor_dynamics.model import RaptorModel
 
-NS = ['--ros-args', '-r', '__ns:=/raptor']
 EFFORT_SCALE = 0.1  # joint_command effort step [N m] in the default frame spec
 
 
@@ -35,26 +34,7 @@ def _call_arm(ros, client, on):
 
 
 def test_closed_loop_over_noisy_link_and_cable_pull(ros):
-    sim = ros.start(['link_simulator', '--baud', '115200', '--ber', '1e-4', '--seed', '11'])
-    ros.spin_until(lambda: '"port_a"' in ros.log(sim), 20, 'link_simulator ports')
-    ports = json.loads(next(ln for ln in ros.log(sim).splitlines() if '"port_a"' in ln))
-    emu = ros.start(
-        ['arm_emulator', *NS, '-p', f'port:={ports["port_b"]}', '-p', 'hold_timeout:=0.1']
-    )
-    drv = ros.start(
-        [
-            'rs485_driver',
-            *NS,
-            '-p',
-            f'port:={ports["port_a"]}',
-            '-p',
-            'cycle_rate:=50.0',
-            '-p',
-            'response_timeout:=0.02',
-            '-p',
-            'link_timeout:=0.1',
-        ]
-    )
+    sim, emu, drv = start_hil_link(ros, 11)
     model = RaptorModel.default()
     q_hold = model.q_init + np.array([0.1, 0.05, -0.05, 0.0, 0.0, 0.0])
     effort_pub = ros.node.create_publisher(Float64MultiArray, '/raptor/effort_cmd', 10)

@@ -5,13 +5,13 @@ stream holds it; no motion while disarmed and after a link loss until re-armed; 
 setpoints are refused, counted on /diagnostics and never reach the arm.
 """
 
-import json
 import math
 import os
 import signal
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from hil_link import start_hil_link
 import numpy as np
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
@@ -20,7 +20,6 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from raptor_description.joint_order import joint_vector
 from raptor_dynamics.model import RaptorModel
 
-NS = ['--ros-args', '-r', '__ns:=/raptor']
 NAMES = [f'raptor_joint{i}' for i in range(1, 7)]
 
 
@@ -37,28 +36,7 @@ def setpoint(q, names=None, points=1):
 
 
 def test_position_mode_over_the_noisy_link(ros):
-    sim = ros.start(['link_simulator', '--baud', '115200', '--ber', '1e-4', '--seed', '5'])
-    ros.spin_until(lambda: '"port_a"' in ros.log(sim), 20, 'link_simulator ports')
-    ports = json.loads(next(ln for ln in ros.log(sim).splitlines() if '"port_a"' in ln))
-    emu = ros.start(
-        ['arm_emulator', *NS, '-p', f'port:={ports["port_b"]}', '-p', 'hold_timeout:=0.1']
-    )
-    drv = ros.start(
-        [
-            'rs485_driver',
-            *NS,
-            '-p',
-            f'port:={ports["port_a"]}',
-            '-p',
-            'cycle_rate:=50.0',
-            '-p',
-            'response_timeout:=0.02',
-            '-p',
-            'link_timeout:=0.1',
-            '-p',
-            'command_mode:=position',
-        ]
-    )
+    sim, emu, drv = start_hil_link(ros, 5, 'command_mode:=position')
     model = RaptorModel.default()
     target = model.q_init + np.array([0.15, 0.1, -0.1, 0.1, 0.1, 0.2])
     pub = ros.node.create_publisher(JointTrajectory, '/raptor/joint_setpoint', 10)
