@@ -14,6 +14,7 @@
     end_stops: true  # Inelastic mechanical stops at the joint limits.
     stale_action: brake  # Realtime, no valid effort_cmd (none yet, or none for watchdog_timeout): brake = joints held where they are (brakes on, as a hydraulic arm with closed valves, so the arm neither falls while the controller starts nor when its commands stall); zero_effort = the arm moves under gravity alone (the torque-plant view).
     lockstep_wait_for_subscribers: 0  # Lock-step: the t = 0 state is held back until joint_states has this many matched subscriptions (e.g. controller + recorder), so that none of them misses the start of the run; 0: no wait.
+    lockstep_max_speed: 0.0  # Lock-step: sim time runs at most this many times faster than wall time (the plant waits before it publishes the next state), for listeners slower than the pair; 0: as fast as the pair answers.
     underwater: false  # Buoyancy and quadratic drag (raptor.yaml water section).
     actuator: ideal  # ideal = effort_cmd is the joint torque (times actuator_gain); hydraulic = it drives the valve model (raptor_dynamics/hydraulics.py: dead band, spool lag, flow and relief limits), valve command = actuator_gain * effort_cmd / relief torque.
     hydraulics_file: ''  # Valve parameters of actuator:=hydraulic; '' = the packaged config/hydraulics.yaml.

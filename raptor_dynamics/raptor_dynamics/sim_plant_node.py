@@ -8,7 +8,9 @@
 - lockstep: publishes `/clock`; re-publishes the t = 0 state every 0.1 s wall until
   the first command (once `lockstep_wait_for_subscribers` subscriptions are matched),
   then every valid command advances exactly `control_period`
-  and publishes `/clock` and `joint_states` (stamp = new sim time).
+  and publishes `/clock` and `joint_states` (stamp = new sim time); with
+  `lockstep_max_speed` > 0 it waits before publishing, so that sim time runs at most that
+  many times faster than wall time.
 
 Commands of the wrong length, with NaN/Inf or beyond 10 times the arm's effort limits are
 rejected, counted and never applied; commands beyond the limits are saturated at them and
@@ -169,6 +171,16 @@ SPECS = [
         read_only=True,
     ),
     ParamSpec(
+        'lockstep_max_speed',
+        0.0,
+        'Lock-step: sim time runs at most this many times faster than wall time (the plant '
+        'waits before it publishes the next state), for listeners slower than the pair; '
+        '0: as fast as the pair answers.',
+        min=0.0,
+        max=1000.0,
+        read_only=True,
+    ),
+    ParamSpec(
         'underwater',
         False,
         'Buoyancy and quadratic drag (raptor.yaml water section).',
@@ -262,6 +274,7 @@ class SimPlant(Node):
             self._clock_pub = lean_publisher(self, Clock, '/clock', 10)
             self._republish = self.create_timer(LOCKSTEP_REPUBLISH_PERIOD, self._publish_initial)
             self._last_cmd_wall = time.monotonic()
+            self._pace_origin: float | None = None  # [s] monotonic time of sim t = 0
             self._publish_initial()
         else:
             self._epoch = self.get_clock().now().nanoseconds * 1e-9
@@ -332,10 +345,22 @@ class SimPlant(Node):
             self._last_cmd_wall = time.monotonic()
             self.plant.advance(tau, self.params.control_period)
             self._advance_jaw(self.params.control_period)
+            self._keep_pace()
             self._publish_clock()
             self._publish_state(self.plant.t)
         else:
             self.watchdog.accept(tau, time.monotonic())
+
+    def _keep_pace(self) -> None:
+        """Lock-step: sleep until sim time is at most `lockstep_max_speed` x wall time."""
+        speed = self.params.lockstep_max_speed
+        if speed <= 0.0:
+            return
+        if self._pace_origin is None:  # the first step: wall time starts here
+            self._pace_origin = time.monotonic() - self.plant.t / speed
+        wait = self._pace_origin + self.plant.t / speed - time.monotonic()
+        if wait > 0.0:
+            time.sleep(wait)
 
     def _tick(self) -> None:
         now = time.monotonic()
