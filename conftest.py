@@ -26,8 +26,8 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 from raptor_bringup_scripts.process_group import (
     allow_interrupts,
     claim_domain_id,
-    localhost_graph_env,
     stop_process_group,
+    use_localhost_graph_env,
     with_env,
 )
 
@@ -38,9 +38,7 @@ def pytest_configure(config: pytest.Config) -> None:
     if 'RAPTOR_TEST_DOMAIN_ID' not in os.environ:
         os.environ['RAPTOR_TEST_DOMAIN_ID'] = str(claim_domain_id())
     os.environ['ROS_DOMAIN_ID'] = os.environ['RAPTOR_TEST_DOMAIN_ID']
-    local = localhost_graph_env(dict(os.environ))  # the graph scripts' own settings
-    os.environ.clear()
-    os.environ.update(local)
+    use_localhost_graph_env()  # the graph scripts' own settings
     os.environ.setdefault('PYTHONUNBUFFERED', '1')
     os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 

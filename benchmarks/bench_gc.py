@@ -23,7 +23,7 @@ import time
 from bench_common import write_results
 import rclpy
 
-from raptor_bringup_scripts.process_group import localhost_graph_env
+from raptor_bringup_scripts.process_group import use_localhost_graph_env
 from raptor_control.smc_controller_node import SmcController
 from raptor_dynamics.sim_plant_node import SimPlant
 from raptor_ik.dls_ik_node import DlsIkNode
@@ -57,7 +57,7 @@ def main() -> None:
         '--out', type=Path, default=Path(__file__).resolve().parent / 'results' / 'gc.json'
     )
     args = ap.parse_args()
-    os.environ.update(localhost_graph_env(dict(os.environ)))
+    use_localhost_graph_env()
     rclpy.init(args=['--ros-args', '-r', '__ns:=/raptor'])
     nodes = [DlsIkNode(), SmcController(), SimPlant()]
     try:

@@ -26,10 +26,10 @@ import sys
 import tempfile
 import time
 
-from raptor_bringup_scripts.process_group import localhost_graph_env
+from raptor_bringup_scripts.process_group import use_localhost_graph_env
 
 ROOT = Path(__file__).resolve().parents[1]
-os.environ.update(localhost_graph_env(dict(os.environ)))
+use_localhost_graph_env()
 os.environ.setdefault('ROS_DOMAIN_ID', '173')
 
 from bench_common import write_results  # noqa: E402

@@ -8,6 +8,7 @@
   seconds later.
 - `localhost_graph_env(base)`: the environment of a ROS graph on this machine only, as
   `lib/graph.sh` sets it (Fast DDS over UDPv4 on 127.0.0.1, config/fastdds_localhost.xml).
+- `use_localhost_graph_env()`: the same, applied to this process's own environment.
 - `with_env(changes)`: this process's environment with changes, None removing a variable.
 - `allow_interrupts()`: SIGINT and SIGQUIT back to their defaults when this process started
   with them ignored, so that the processes it starts can be stopped with SIGINT.
@@ -43,6 +44,13 @@ def localhost_graph_env(base: dict[str, str]) -> dict[str, str]:
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
     env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(LOCALHOST_PROFILE)
     return env
+
+
+def use_localhost_graph_env() -> None:
+    """Set this process's environment (and so its children's) as `localhost_graph_env`."""
+    local = localhost_graph_env(dict(os.environ))
+    os.environ.clear()
+    os.environ.update(local)
 
 
 def claim_domain_id() -> int:
