@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+import re
+import subprocess
 import time
 import timeit
 from typing import Any, Callable
@@ -41,3 +43,24 @@ def cpu_shares(pids: dict[str, int], window: float) -> dict[str, float]:
     time.sleep(window)
     wall = time.monotonic() - t0
     return {n: (cpu_seconds(p) - c0[n]) / wall for n, p in pids.items()}
+
+
+def sim_graph_cpu(
+    proc: subprocess.Popen, log: Path, delay: float, window: float, timeout: float = 180.0
+) -> dict[str, float]:
+    """CPU of each process a graph script started, as a fraction of one core.
+
+    Waits (at most `timeout` s) until the script's log says its profile started, finds the
+    processes from its `started NAME (pid N)` lines, and measures `window` s from `delay` s
+    later. RuntimeError if the script ended or hung before its profile started.
+    """
+    deadline = time.monotonic() + timeout
+    while 'started: running' not in log.read_text():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            raise RuntimeError(
+                f'the script ended or hung before the profile started:\n{log.read_text()[-3000:]}'
+            )
+        time.sleep(0.2)
+    pids = {m[0]: int(m[1]) for m in re.findall(r'started (\S+) \(pid (\d+)\)', log.read_text())}
+    time.sleep(delay)
+    return cpu_shares(pids, window)

@@ -45,7 +45,7 @@ import sys
 import tempfile
 import time
 
-from bench_common import cpu_seconds, cpu_shares, write_results
+from bench_common import cpu_seconds, cpu_shares, sim_graph_cpu, write_results
 
 from raptor_bringup_scripts.process_group import (
     claim_domain_id,
@@ -146,22 +146,8 @@ def profile_run(layout: str, rate: float, executor: str, tmp: Path) -> dict:
         proc = subprocess.Popen(
             cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
         )
-    cpu: dict[str, float] = {}
     try:
-        deadline = time.monotonic() + 180
-        while 'started: running' not in log_path.read_text():
-            if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(
-                    'sim.sh ended or hung before the profile '
-                    f'started:\n{log_path.read_text()[-3000:]}'
-                )
-            time.sleep(0.2)
-        pids = {
-            m.group(1): int(m.group(2))
-            for m in re.finditer(r'started (\S+) \(pid (\d+)\)', log_path.read_text())
-        }
-        time.sleep(CPU_DELAY)
-        cpu = cpu_shares(pids, CPU_WINDOW)
+        cpu = sim_graph_cpu(proc, log_path, CPU_DELAY, CPU_WINDOW)
         rc = proc.wait(timeout=240)
     finally:
         if proc.poll() is None:

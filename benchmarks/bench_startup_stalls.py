@@ -19,13 +19,11 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-import re
 import subprocess
 import sys
 import tempfile
-import time
 
-from bench_common import cpu_shares, write_results
+from bench_common import sim_graph_cpu, write_results
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -65,16 +63,9 @@ def loop_stalls(mcap: Path) -> list[dict]:
 
 def graph_cpu(proc: subprocess.Popen, log: Path) -> float | None:
     """Return the cores the graph used over CPU_WINDOW_S (None: the run ended before)."""
-    end = time.monotonic() + 120.0
-    while 'started: running' not in log.read_text():
-        if proc.poll() is not None or time.monotonic() > end:
-            return None
-        time.sleep(0.2)
-    time.sleep(3.0)
-    pids = {m[0]: int(m[1]) for m in re.findall(r'started (\w+) \(pid (\d+)\)', log.read_text())}
     try:
-        return round(sum(cpu_shares(pids, CPU_WINDOW_S).values()), 3)
-    except (OSError, IndexError):  # a process ended inside the window
+        return round(sum(sim_graph_cpu(proc, log, 3.0, CPU_WINDOW_S, 120.0).values()), 3)
+    except (RuntimeError, OSError, IndexError):  # ended before the profile, or inside the window
         return None
 
 
