@@ -245,10 +245,9 @@ def test_lockstep_closed_loop_with_sim_plant(ros):
     )
     # The lock-step pair runs sim time at most twice as fast as wall time: unpaced, beside a CPU
     # hog, it outran the probe, which builds the setpoint stream from the states it has seen, by
-    # more than the stream's horizon. Discovery is slow on a loaded
-    # machine: the probe must see the plant before the controller starts it (the t = 0 state is
-    # re-sent until then), and the controller's endpoints before it sends setpoints or reads
-    # diagnostics (else they are lost).
+    # more than the stream's horizon. Discovery is slow on a loaded machine: the probe must see
+    # the plant before the controller starts it (the t = 0 state is re-sent until then), and the
+    # controller's endpoints before it sends setpoints or reads diagnostics (else they are lost).
     ros.spin_until(lambda: probe.states, 30, "the plant's t = 0 state")
     ctrl = start_controller(ros, 'use_sim_time:=true', 'setpoint_timeout:=0.2')
     sim_time = lambda: stamp_s(probe.states[-1][1]) if probe.states else 0.0  # noqa: E731
