@@ -251,6 +251,26 @@ def test_report_names_the_plant_actuator_and_the_link_mode_from_diagnostics(tmp_
         'link: position mode, 900 commands sent, 40 holds, 3 refused, 2 gripper_cmd refused, '
         '0 link losses' in summary_lines(metrics)
     )
+    assert 'poll_cycle' not in metrics['link'] and not any(
+        line.startswith('poll cycle') for line in summary_lines(metrics)
+    )
+    driver |= {
+        'polls': '1000',
+        'responses': '870',
+        'timeouts': '130',
+        'late_responses': '25',
+        'stray_responses': '12',
+        'skipped_cycles': '40',
+    }
+    write_run(
+        tmp_path / 'cycle.mcap', seconds=0.5, plant_status=driver, status_name='/raptor/rs485_driver'
+    )
+    metrics = make_report(tmp_path / 'cycle.mcap', tmp_path / 'cycle', plots=False)
+    assert metrics['link']['poll_cycle']['timeouts'] == 130
+    assert (
+        'poll cycle: 1000 polls, 870 answered (87%), 130 timed out, 25 answered late, '
+        '12 stray answers, 40 cycles skipped' in summary_lines(metrics)
+    )
     write_run(tmp_path / 'none.mcap', seconds=0.5)  # neither node: no entries
     none = make_report(tmp_path / 'none.mcap', tmp_path / 'none', plots=False)
     assert 'actuator' not in none and 'link' not in none

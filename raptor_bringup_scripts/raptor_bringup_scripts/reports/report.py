@@ -823,6 +823,18 @@ def make_report(
         }
         if 'gripper_refused' in driver:  # a driver that carries the jaw
             metrics['link']['gripper_refused'] = int(driver['gripper_refused'])
+        if 'polls' in driver:
+            metrics['link']['poll_cycle'] = {
+                k: int(driver[k])
+                for k in (
+                    'polls',
+                    'responses',
+                    'timeouts',
+                    'late_responses',
+                    'stray_responses',
+                    'skipped_cycles',
+                )
+            }
     if plots:
         progress(f'drawing the figures into {out}')
     images = write_plots(run, arrays, cfg, out) if plots else []
@@ -921,6 +933,15 @@ def summary_lines(metrics: dict) -> list[str]:
             f'{link["hold_commands_sent"]} holds, {link[refused]} refused{gripper}, '
             f'{link["link_losses"]} link losses'
         )
+        cycle = link.get('poll_cycle')
+        if cycle:
+            answered = cycle['responses'] / cycle['polls'] if cycle['polls'] else 0.0
+            lines.append(
+                f'poll cycle: {cycle["polls"]} polls, {cycle["responses"]} answered '
+                f'({answered:.0%}), {cycle["timeouts"]} timed out, {cycle["late_responses"]} '
+                f'answered late, {cycle["stray_responses"]} stray answers, '
+                f'{cycle["skipped_cycles"]} cycles skipped'
+            )
     jaw = metrics.get('jaw')
     if jaw:
         cmds = (
