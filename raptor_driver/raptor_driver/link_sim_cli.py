@@ -10,19 +10,10 @@ import argparse
 from dataclasses import asdict
 import json
 import os
-from pathlib import Path
 import signal
 import threading
 
-from raptor_driver.link_sim import LinkSimulator
-
-
-def _link(target: str, link: str | None) -> None:
-    if link:
-        p = Path(link)
-        if p.is_symlink() or p.exists():
-            p.unlink()
-        p.symlink_to(target)
+from raptor_driver.link_sim import LinkSimulator, make_link
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -65,10 +56,10 @@ def main(argv: list[str] | None = None) -> None:
     signal.signal(signal.SIGUSR1, lambda *_: sim.cut())
     signal.signal(signal.SIGUSR2, lambda *_: sim.restore())
     sim.start()
-    _link(sim.port_a, args.link_a)
-    _link(sim.port_b, args.link_b)
+    make_link(sim.port_a, args.link_a)
+    make_link(sim.port_b, args.link_b)
     if sim.port_tap:
-        _link(sim.port_tap, args.link_tap)
+        make_link(sim.port_tap, args.link_tap)
     print(
         json.dumps(
             {
@@ -90,5 +81,4 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         sim.stop()
         for link in (args.link_a, args.link_b, args.link_tap):
-            if link and Path(link).is_symlink():
-                Path(link).unlink()
+            make_link(None, link)

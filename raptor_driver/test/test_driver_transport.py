@@ -94,3 +94,49 @@ def test_noisy_link_corrupts_but_decoder_only_passes_good_frames():
         assert dec.stats.crc_errors + dec.stats.header_errors > 0
         a.close()
         b.close()
+
+
+def _inverted(data: bytes) -> bytes:
+    return bytes(b ^ 0xFF for b in data)
+
+
+def test_an_in_process_device_answers_behind_the_line_at_its_rate():
+    """The arm end as a function: each burst reaches it, its answer goes back on the line."""
+    heard = []
+
+    def device(data: bytes, now: float) -> bytes:
+        heard.append(data)
+        return _inverted(data)
+
+    with LinkSimulator(baud=9600, tap=True, seed=4, device=device) as sim:
+        assert sim.port_b is None
+        a, tap = SerialTransport(sim.port_a, 9600), SerialTransport(sim.port_tap, 9600)
+        frame = CODEC.encode('heartbeat', {'arm_state': 'armed'}, seq=1)
+        t0 = time.monotonic()
+        a.write(frame)
+        back = _read_until(a, len(frame))
+        elapsed = time.monotonic() - t0
+        assert b''.join(heard) == frame and back == _inverted(frame)
+        assert elapsed >= 2 * wire_time(len(frame), 9600) * 0.95  # there and back, one line
+        assert _read_until(tap, 2 * len(frame)) == frame + _inverted(frame)
+        assert sim.stats['a_to_b'].bytes_delivered == sim.stats['b_to_a'].bytes_delivered
+        sim.cut()
+        a.write(frame)
+        assert _read_until(a, 1, timeout=0.2) == b'' and b''.join(heard) == frame
+        a.close()
+        tap.close()
+
+
+@pytest.mark.filterwarnings('ignore::pytest.PytestUnhandledThreadExceptionWarning')
+def test_a_device_that_fails_stops_the_line_and_keeps_the_error():
+    def device(data: bytes, now: float) -> bytes:
+        raise ValueError('the emulated arm broke')
+
+    with LinkSimulator(baud=115200, device=device) as sim:
+        a = SerialTransport(sim.port_a, 115200)
+        a.write(b'request')
+        end = time.monotonic() + 2.0
+        while sim.is_alive() and time.monotonic() < end:
+            time.sleep(0.01)
+        assert not sim.is_alive() and isinstance(sim.error, ValueError), sim.error
+        a.close()
