@@ -3,7 +3,10 @@
 Answers every joint_command / joint_position_command / heartbeat on `port` with
 joint_telemetry (encoder counts and the jaw opening); position commands drive the arm's hydraulic
 position servo (raptor_dynamics/hydraulics.py, `hydraulics_file`); every command's jaw_rate drives
-the jaw (raptor_dynamics.sim_core.Jaw, raptor.yaml `jaw`). Publishes what
+the jaw (raptor_dynamics.sim_core.Jaw, raptor.yaml `jaw`). With `simulated_line` the node hosts
+the link simulator (link_sim.LinkSimulator, the BPM line at `line_ber`) in its own process and
+answers behind it: `port` is not opened, the topside end is a new pty, named in the log line
+`topside end: PATH` (and linked at `topside_link`). Publishes what
 it did, for hardware-in-the-loop checks: `~/sent_positions` (JointState: the six
 positions and the jaw opening each telemetry frame encodes), `~/applied_effort` (Float64MultiArray:
 each effort command it applied), `~/applied_setpoint` (JointState: each position
@@ -12,6 +15,7 @@ command handed to the servo), plus `/diagnostics`.
 
 from __future__ import annotations
 
+from collections import deque
 import threading
 import time
 
@@ -21,8 +25,9 @@ from std_msgs.msg import Float64MultiArray
 from raptor_description.config import load_config
 from raptor_description.ros.node import DiagnosticsPublisher, OK, Params, ParamSpec
 from raptor_driver.codec import FrameCodec
-from raptor_driver.emulator_core import ArmEmulatorCore
+from raptor_driver.emulator_core import ArmEmulatorCore, Reply
 from raptor_driver.frame_spec import frame_spec_problem, load_frame_spec
+from raptor_driver.link_sim import LinkSimulator, make_link
 from raptor_driver.serial_io_node import run_serial_io_node, SerialIoNode
 from raptor_driver.transport import SerialTransport
 from raptor_dynamics.hydraulics import HydraulicPlant, hydraulics_file_problem, load_hydraulics
@@ -81,11 +86,44 @@ SPECS = [
         check=hydraulics_file_problem,
         read_only=True,
     ),
+    ParamSpec(
+        'simulated_line',
+        False,
+        'Host the link simulator in this process and answer behind it (hil.sh): `port` is '
+        "not opened; the topside end is a new pty, logged as 'topside end: PATH'.",
+        read_only=True,
+    ),
+    ParamSpec(
+        'line_ber',
+        0.0,
+        'simulated_line: half-bit symbol error probability on the line.',
+        min=0.0,
+        max=0.49,
+        read_only=True,
+    ),
+    ParamSpec(
+        'line_seed',
+        -1,
+        'simulated_line: seed of the bit errors; -1 = a fresh one each run.',
+        min=-1,
+        max=2**31 - 1,
+        read_only=True,
+    ),
+    ParamSpec(
+        'topside_link',
+        '',
+        "simulated_line: a symlink to create at this path for the topside end; '' = none.",
+        read_only=True,
+    ),
 ]
 
 
 class ArmEmulator(SerialIoNode):
-    """Serial I/O thread around ArmEmulatorCore; ROS only reports."""
+    """Serial I/O thread (or the in-process line's relay) around ArmEmulatorCore; ROS only reports.
+
+    Replies are sent from the I/O side; what they did is published from the executor thread
+    (a guard condition), off the path of the answer.
+    """
 
     def __init__(self) -> None:
         super().__init__('arm_emulator')
@@ -106,38 +144,76 @@ class ArmEmulator(SerialIoNode):
             self._codec, servo.plant, p.hold_timeout, t0=time.monotonic(), servo=servo
         )
         self._lock = threading.Lock()
-        self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
         self._pos_pub = self.create_publisher(JointState, '~/sent_positions', 1000)
         self._eff_pub = self.create_publisher(Float64MultiArray, '~/applied_effort', 1000)
         self._set_pub = self.create_publisher(JointState, '~/applied_setpoint', 1000)
+        self._sent: deque[Reply] = deque()
+        self._report_wake = self.create_guard_condition(self._publish_replies)
         self._diag = DiagnosticsPublisher(self)
         self.create_timer(1.0 / p.diagnostics_rate, self._publish_diagnostics)
-        self.start_io()
-        self.get_logger().info(f'arm emulator on {p.port} at {p.baud} baud (holding)')
+        self._transport: SerialTransport | None = None
+        self._line: LinkSimulator | None = None
+        if p.simulated_line:
+            self.prefer_io_thread()  # the line's relay thread answers
+            self._line = LinkSimulator(
+                baud=p.baud,
+                ber=p.line_ber,
+                seed=None if p.line_seed < 0 else p.line_seed,
+                device=self._answer,
+            ).start()
+            make_link(self._line.port_a, p.topside_link or None)
+            self.get_logger().info(
+                f'arm emulator at {p.baud} baud behind a simulated line (BER {p.line_ber:g}), '
+                f'holding; topside end: {self._line.port_a}'
+            )
+        else:
+            self._transport = SerialTransport(p.port, p.baud, rs485=p.rs485)
+            self.start_io()
+            self.get_logger().info(f'arm emulator on {p.port} at {p.baud} baud (holding)')
+
+    def _answer(self, data: bytes, now: float) -> bytes:
+        """Answer the requests in `data`, received at `now`; return the bytes to send."""
+        with self._lock:
+            replies = self._core.receive(data, now)
+        if replies:
+            self._sent.extend(replies)
+            try:
+                self._report_wake.trigger()
+            except Exception:
+                if self.context.ok():  # else: SIGINT shut the context down, the exit asked for
+                    raise
+        return b''.join(r.data for r in replies)
 
     def io_step(self) -> None:
-        """Read requests, answer them, report what was sent and applied."""
+        """Read requests from the port and answer them."""
         data = self.read_port(self._transport, 0.01)
-        with self._lock:
-            replies = self._core.receive(data, time.monotonic())
-        for r in replies:
+        reply = self._answer(data, time.monotonic())
+        if reply:
             try:
-                self._transport.write(r.data)
+                self._transport.write(reply)
             except OSError as exc:
                 self.get_logger().error(f'serial write: {exc}', throttle_duration_sec=1.0)
-        for r in replies:
+
+    def _publish_replies(self) -> None:
+        """Report what the replies sent so far encoded and applied."""
+        stamp = self.get_clock().now().to_msg()
+        while self._sent:
+            r = self._sent.popleft()
             js = JointState(name=self._names, position=[*r.position, r.jaw])
-            js.header.stamp = self.get_clock().now().to_msg()
-            self.publish(self._pos_pub, js)
+            js.header.stamp = stamp
+            self._pos_pub.publish(js)
             if r.effort is not None:
-                self.publish(self._eff_pub, Float64MultiArray(data=list(r.effort)))
+                self._eff_pub.publish(Float64MultiArray(data=list(r.effort)))
             if r.setpoint is not None:
                 sp = JointState(name=self._names[:-1], position=list(r.setpoint))
-                sp.header.stamp = js.header.stamp
-                self.publish(self._set_pub, sp)
+                sp.header.stamp = stamp
+                self._set_pub.publish(sp)
 
     def _publish_diagnostics(self) -> None:
+        if self._line is not None and not self._line.is_alive():
+            raise RuntimeError(f'the simulated line stopped: {self._line.error!r}')
         with self._lock:
+            self._core.update(time.monotonic())  # hold once commands stop, also with no request
             c, d = self._core.counters, self._core.decoder.stats
             holding = self._core.holding
             jaw = self._core.jaw
@@ -156,10 +232,19 @@ class ArmEmulator(SerialIoNode):
                 'jaw_opening_mm': round(jaw.opening * 1e3, 2),
                 'jaw_speed_mm_s': round(jaw.speed * 1e3, 2),
             }
+        if self._line is not None:
+            for direction, st in self._line.stats.items():
+                values[f'line_{direction}_symbol_flips'] = st.line.symbol_flips
+                values[f'line_{direction}_framing_errors'] = st.line.framing_errors
+                values[f'line_{direction}_bytes_delivered'] = st.bytes_delivered
         self._diag.publish(OK, 'holding (brakes on)' if holding else 'moving', values)
 
     def close(self) -> None:
-        """Stop the I/O thread and close the port."""
+        """Stop the I/O thread and close the port (or stop the line and remove its link)."""
+        if self._line is not None:
+            self._line.stop()
+            make_link(None, self.params.topside_link or None)
+            return
         self.stop_io()
         self._transport.close()
 

@@ -36,13 +36,18 @@ class SerialIoNode(Node):
     of a publisher whose context is shutting down (SIGINT) into a clean stop.
     """
 
-    def start_io(self) -> None:
-        """Start the I/O thread (call at the end of __init__).
+    @staticmethod
+    def prefer_io_thread() -> None:
+        """Cut the GIL switch interval to 0.5 ms.
 
-        The GIL switch interval is cut to 0.5 ms so that the I/O thread, woken by
-        its port, gets the interpreter back quickly from the executor thread.
+        An I/O thread woken by its port then gets the interpreter back quickly from the executor
+        thread.
         """
         sys.setswitchinterval(5e-4)
+
+    def start_io(self) -> None:
+        """Start the I/O thread (call at the end of __init__; see `prefer_io_thread`)."""
+        self.prefer_io_thread()
         self._stop = threading.Event()
         self._io = threading.Thread(target=self._io_run, name=f'{self.get_name()}_io', daemon=True)
         self._io.start()
