@@ -263,7 +263,10 @@ def test_report_names_the_plant_actuator_and_the_link_mode_from_diagnostics(tmp_
         'skipped_cycles': '40',
     }
     write_run(
-        tmp_path / 'cycle.mcap', seconds=0.5, plant_status=driver, status_name='/raptor/rs485_driver'
+        tmp_path / 'cycle.mcap',
+        seconds=0.5,
+        plant_status=driver,
+        status_name='/raptor/rs485_driver',
     )
     metrics = make_report(tmp_path / 'cycle.mcap', tmp_path / 'cycle', plots=False)
     assert metrics['link']['poll_cycle']['timeouts'] == 130
