@@ -1,16 +1,20 @@
-"""Effort mode vs position mode over the simulated RS-485 line.
+"""Effort mode vs position mode over the simulated RS-485 line; the line in the arm or alone.
 
 `hil.sh --mode M` on the thesis profile.
 
     .venv/bin/python benchmarks/bench_hil_modes.py [--rates 100 50] [--repeats 2] [--ber 1e-4]
+        [--lines joined separate]
 
-Per mode, rate and repeat one hil.sh run (its own ROS domain, localhost discovery): the exit code
-and FAILED lines, the worst joint's RMS and max tracking error (measured vs joint_setpoint), the
-tool's RMS position error, the tool path against the commanded one, each loop's median rate and
-the jaw (its opening over the link, the profile's gripper_cmd), from the run's own report
+`--lines`: joined (hil.sh's default: arm_emulator hosts the line) and/or separate
+(`hil.sh --separate-line`: link_simulator between two ptys), taking turns run by run.
+Per mode, rate, line layout and repeat one hil.sh run (its own ROS domain, localhost discovery):
+the exit code and FAILED lines, the worst joint's RMS and max tracking error (measured vs
+joint_setpoint), the tool's RMS position error, the tool path against the commanded one, each
+loop's median rate, the driver's poll cycle (polls, answered, timed out, late, skipped) and the
+jaw (its opening over the link, the profile's gripper_cmd), from the run's own report
 (metrics.json). Effort mode: smc_controller -> effort_cmd -> joint_command frames -> the emulated
-arm as a torque source; position mode: joint_setpoint -> joint_position_command frames -> the arm's
-hydraulic servo (raptor_dynamics/hydraulics.py).
+arm as a torque source; position mode: joint_setpoint -> joint_position_command frames -> the
+arm's hydraulic servo (raptor_dynamics/hydraulics.py).
 Writes benchmarks/results/hil_modes.json.
 """
 
@@ -39,8 +43,8 @@ HIL = ROOT / 'raptor_bringup_scripts' / 'hil.sh'
 RUN_TIMEOUT = 300.0  # [s] one hil.sh run, start-up and report included
 
 
-def hil_run(mode: str, rate: float, ber: float, out: Path) -> dict:
-    """One hil.sh run on the thesis profile; what its report says."""
+def hil_run(mode: str, rate: float, ber: float, line: str, out: Path) -> dict:
+    """One hil.sh run on the thesis profile (`line` joined or separate); what its report says."""
     env = dict(
         localhost_graph_env(dict(os.environ)),
         ROS_DOMAIN_ID=str(claim_domain_id()),
@@ -57,6 +61,7 @@ def hil_run(mode: str, rate: float, ber: float, out: Path) -> dict:
         '--no-live-view',
         '--out',
         str(out),
+        *(['--separate-line'] if line == 'separate' else []),
     ]
     log_path = out.with_suffix('.log')
     started = time.monotonic()
@@ -72,6 +77,7 @@ def hil_run(mode: str, rate: float, ber: float, out: Path) -> dict:
     text = log_path.read_text()
     result: dict = {
         'mode': mode,
+        'line': line,
         'rate_hz': rate,
         'ber': ber,
         'exit_code': rc,
@@ -112,6 +118,13 @@ def main() -> None:
     ap.add_argument(
         '--ber', type=float, default=1e-4, help='half-bit symbol error probability of the line'
     )
+    ap.add_argument(
+        '--lines',
+        nargs='+',
+        choices=('joined', 'separate'),
+        default=['joined'],
+        help='line layouts: in arm_emulator (joined) or link_simulator alone (separate)',
+    )
     ap.add_argument('--out', type=Path, default=ROOT / 'benchmarks' / 'results' / 'hil_modes.json')
     a = ap.parse_args()
     runs = []
@@ -119,19 +132,24 @@ def main() -> None:
         for rate in a.rates:
             for k in range(a.repeats):
                 for mode in ('effort', 'position'):
-                    print(
-                        f'hil.sh --mode {mode} --rate {rate:g} (run {k + 1}/{a.repeats}) ...',
-                        flush=True,
-                    )
-                    r = hil_run(mode, rate, a.ber, Path(tmp) / f'{mode}_{rate:g}_{k}')
-                    print(
-                        f'  exit {r["exit_code"]}, worst joint RMS '
-                        f'{r.get("worst_joint_rms_rad")}, tool RMS '
-                        f'{r.get("tool_rms_m")} m, loops {r.get("loops_median_hz")}'
-                        + (f'; FAILED: {"; ".join(r["failed"])}' if r['failed'] else ''),
-                        flush=True,
-                    )
-                    runs.append(r)
+                    for line in a.lines:
+                        print(
+                            f'hil.sh --mode {mode} --rate {rate:g}, line {line} '
+                            f'(run {k + 1}/{a.repeats}) ...',
+                            flush=True,
+                        )
+                        out = Path(tmp) / f'{mode}_{rate:g}_{line}_{k}'
+                        r = hil_run(mode, rate, a.ber, line, out)
+                        cycle = (r.get('link') or {}).get('poll_cycle')
+                        print(
+                            f'  exit {r["exit_code"]}, worst joint RMS '
+                            f'{r.get("worst_joint_rms_rad")}, tool RMS '
+                            f'{r.get("tool_rms_m")} m, loops {r.get("loops_median_hz")}, '
+                            f'poll cycle {cycle}'
+                            + (f'; FAILED: {"; ".join(r["failed"])}' if r['failed'] else ''),
+                            flush=True,
+                        )
+                        runs.append(r)
     load = os.getloadavg()
     write_results(
         a.out,

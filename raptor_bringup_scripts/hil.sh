@@ -2,32 +2,37 @@
 # Hardware-in-the-loop without the arm: the teleoperation graph of sim.sh with the RS-485
 # driver instead of sim_plant. rs485_driver (topside) and arm_emulator (the arm side, backed
 # by the dynamics plant) talk the frame protocol over the driver package's link simulator
-# (two ptys joined through the Bi-Phase Mark line model, with bit errors); joint_states are
-# positions only, so smc_controller runs its velocity observer at the driver's cycle rate.
+# (the Bi-Phase Mark line model, with bit errors), which arm_emulator hosts in its own process
+# (`simulated_line`): the driver's port is a pty, the arm answers behind the line without a
+# second one. joint_states are positions only, so smc_controller runs its velocity observer at
+# the driver's cycle rate.
 # The driver starts disarmed; this script arms it through ~/arm once telemetry flows.
 # --mode position: no smc_controller; the driver sends dls_ik's joint_setpoint as position
 # frames and the arm emulator's own hydraulic servo (raptor_dynamics/hydraulics.py) follows them.
 # Usage: raptor_bringup_scripts/hil.sh [--mode effort|position] [--baud B] [--ber P] [--cycle-rate HZ]
-#        [sim.sh options: --duration S --out DIR --joystick DEV --profile NAME --separate
-#         --params-file F --no-report --no-live-view --live-view-control]
+#        [--separate-line] [sim.sh options: --duration S --out DIR --joystick DEV --profile NAME
+#         --separate --params-file F --no-report --no-live-view --live-view-control]
 #   --baud B        line rate [bit/s] (default 115200)
 #   --ber P         half-bit symbol error probability on the line (default 1e-4)
 #   --cycle-rate HZ driver poll rate = the loop rate (sim.sh's --rate; default 100)
 #   --mode M        effort (default: smc_controller -> effort_cmd -> joint_command frames) or
 #                   position (joint_setpoint -> joint_position_command frames, no controller)
+#   --separate-line the line as its own process (link_simulator) between two ptys, the
+#                   emulator on the arm end's pty, as a bench with a real serial arm end
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/lib/graph.sh"
 source "$here/lib/chain.sh"
 
-baud=115200 ber=1e-4 mode=effort rest=()
+baud=115200 ber=1e-4 mode=effort separate_line=0 rest=()
 while (($#)); do
   case $1 in
     --baud) baud=${2:?--baud needs a value}; shift 2 ;;
     --ber) ber=${2:?--ber needs a value}; shift 2 ;;
     --mode) mode=${2:?--mode needs effort or position}; shift 2 ;;
+    --separate-line) separate_line=1; shift ;;
     --cycle-rate | --rate) rest+=(--rate "${2:?$1 needs a value}"); shift 2 ;;
-    -h | --help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) rest+=("$1"); shift ;;
   esac
 done
@@ -52,17 +57,26 @@ CHAIN_NICE=5
 # arm are Python processes on the same shared cores, and a stall of one of them of a few
 # hundred ms is not a link fault (docs/live_graph.md).
 # response_timeout: 90 % of the cycle (the node's default, 8 ms, is for the real arm): the
-# simulated line and arm answer in wire time plus the scheduling of three Python processes.
+# simulated line and arm answer in wire time plus the scheduling of two Python processes (three
+# with --separate-line).
 chain_start_front rs485_driver link_timeout 0.5 rs485_driver response_timeout \
   "$(awk -v r="$CHAIN_RATE" 'BEGIN { printf "%.6f", 0.9 / r }')" rs485_driver command_mode "$mode"
 
-graph_start --plain link_simulator link_simulator --baud "$baud" --ber "$ber"
-graph_wait_log link_simulator '"port_a"' 20
-ports=$GRAPH_POLLED_LINE
-port_a=$(sed -E 's/.*"port_a": *"([^"]+)".*/\1/' <<<"$ports")
-port_b=$(sed -E 's/.*"port_b": *"([^"]+)".*/\1/' <<<"$ports")
-graph_log "link simulator: topside $port_a, arm $port_b ($baud baud, BER $ber)"
-graph_start arm_emulator arm_emulator --ros-args -p "port:=$port_b" -p "baud:=$baud"
+if ((separate_line)); then
+  graph_start --plain link_simulator link_simulator --baud "$baud" --ber "$ber"
+  graph_wait_log link_simulator '"port_a"' 20
+  ports=$GRAPH_POLLED_LINE
+  port_a=$(sed -E 's/.*"port_a": *"([^"]+)".*/\1/' <<<"$ports")
+  port_b=$(sed -E 's/.*"port_b": *"([^"]+)".*/\1/' <<<"$ports")
+  graph_log "link simulator: topside $port_a, arm $port_b ($baud baud, BER $ber)"
+  graph_start arm_emulator arm_emulator --ros-args -p "port:=$port_b" -p "baud:=$baud"
+else
+  graph_start arm_emulator arm_emulator --ros-args -p simulated_line:=true -p "baud:=$baud" \
+    -p "line_ber:=$ber"
+  graph_wait_log arm_emulator 'topside end: /dev/' 30
+  port_a=$(sed -E 's/.*topside end: (\/dev\/[^ [:cntrl:]]+).*/\1/' <<<"$GRAPH_POLLED_LINE")
+  graph_log "simulated line inside arm_emulator: topside $port_a ($baud baud, BER $ber)"
+fi
 graph_start rs485_driver rs485_driver --ros-args -p "port:=$port_a" -p "baud:=$baud"
 graph_wait_topics 30 "$RAPTOR_NS/joint_states:pub"
 

@@ -1,9 +1,9 @@
 """System test of `raptor_bringup_scripts/hil.sh`: the teleoperation graph on the RS-485 driver.
 
-rs485_driver and arm_emulator talk over the link simulator with bit errors (BER) for a
-short run of the thesis joystick profile: hil.sh exits 0 (no node died, the profile ran to its
-end, the tool followed it, no loop below 80 % of its rate for more than 1 s; a failure on the
-loop rate alone is accepted and printed: graph_script_run), the driver stays
+rs485_driver and arm_emulator talk over the link simulator with bit errors (BER), hosted by
+arm_emulator, for a short run of the thesis joystick profile: hil.sh exits 0 (no node died, the
+profile ran to its end, the tool followed it, no loop below 80 % of its rate for more than 1 s; a
+failure on the loop rate alone is accepted and printed: graph_script_run), the driver stays
 armed with the link up for the whole run (no link loss, so no disarm), it polls at about its
 cycle rate, the arm moves with the joystick and tracks the setpoints within a live bound, and the
 jaw, which the thesis profile opens and closes once (gripper_cmd from joy_to_twist), moved over the
@@ -12,9 +12,9 @@ On a run whose loops the machine held below their rate (hil.sh's loop-rate FAILE
 checks that follow from the rate (commands per state, tracking error) are judged against the
 loop that ran: bounds that still fail a disarmed, stalled or unstable loop.
 
-The run is at a 50 Hz loop: at the default 100 Hz the simulated line and arm (three Python
-processes and their pty hops on the graph's two cores) answer in 6-10 ms, close to the 10 ms
-cycle, and the driver's rate falls below 80 % (docs/live_graph.md).
+The run is at a 50 Hz loop: at the default 100 Hz the simulated line and arm, on the graph's two
+cores, answer close to the 10 ms cycle, and the driver's rate may fall below 80 %
+(docs/live_graph.md, "hil.sh on this machine").
 """
 
 import json
@@ -54,7 +54,7 @@ SLOW_LOOP_COMMANDS_PER_STATE = 0.25
 MIN_TRAVEL_M = 0.05
 #: Processes: the chain (smc_controller, dls_ik, joy_to_twist, joy_script, ...) is one, composed.
 ATTEMPTS = 3
-NODES = ('link_simulator', 'arm_emulator', 'rs485_driver', 'composed', 'mcap_record')
+NODES = ('arm_emulator', 'rs485_driver', 'composed', 'mcap_record')
 
 
 def check_jaw(metrics: dict, log: str) -> None:
