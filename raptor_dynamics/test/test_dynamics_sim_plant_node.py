@@ -294,6 +294,33 @@ def test_lockstep_advances_exactly_one_control_period_per_command(ros):
     assert proc.poll() is None, ros.log(proc)
 
 
+def test_lockstep_max_speed_caps_sim_time_against_wall_time(ros):
+    """lockstep_max_speed 0.5: answered at once, the pair still runs at half of real time.
+
+    Unpaced, the probe's round trip (about 1 ms) would run sim time several times faster than
+    wall time.
+    """
+    probe = Probe(ros)
+    proc = start(ros, 'clock_mode:=lockstep', 'lockstep_max_speed:=0.5')
+    probe.wait_subscribed()
+    ros.spin_until(lambda: probe.states, 10, 'the t = 0 state')
+    answered = [0]
+
+    def answer_each_new_state() -> bool:
+        if len(probe.states) > answered[0]:
+            answered[0] = len(probe.states)
+            probe.send(np.zeros(6))
+        return stamp_s(probe.states[-1][1]) >= 1.0
+
+    ros.spin_until(answer_each_new_state, 30, '1 s of sim time')
+    moving = [(wall, stamp_s(m)) for wall, m in probe.states if stamp_s(m) > 0.0]
+    (w0, s0), (w1, s1) = moving[0], moving[-1]
+    speed = (s1 - s0) / (w1 - w0)
+    print(f'lock-step at max speed 0.5: {s1 - s0:.2f} s of sim time in {w1 - w0:.2f} s of wall')
+    assert 0.25 < speed <= 0.5 * 1.05, speed
+    assert proc.poll() is None, ros.log(proc)
+
+
 def test_lockstep_hydraulic_actuator_matches_the_batch_valve_model(ros, tmp_path):
     probe = Probe(ros)
     proc = start(ros, 'clock_mode:=lockstep', 'actuator:=hydraulic', params_file=True)
