@@ -142,6 +142,26 @@ class RosTestGraph(ProcessSet):
                 pytest.fail(f'timed out after {timeout} s waiting for {what}')
             self.executor.spin_once(timeout_sec=0.01)
 
+    def status_values(self, name_suffix: str) -> list[dict[str, str]]:
+        """Collect the key-value pairs of the statuses whose name ends with `name_suffix`.
+
+        Subscribes /diagnostics; the list returned grows as they arrive, one dict a status.
+        """
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        got: list[dict[str, str]] = []
+        self.node.create_subscription(
+            DiagnosticArray,
+            '/diagnostics',
+            lambda m: got.extend(
+                {kv.key: kv.value for kv in s.values}
+                for s in m.status
+                if s.name.endswith(name_suffix)
+            ),
+            50,
+        )
+        return got
+
     def shutdown(self) -> None:
         """Destroy the probe node and its context."""
         self.executor.shutdown()

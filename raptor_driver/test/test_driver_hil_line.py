@@ -4,7 +4,6 @@ rs485_driver polls through the symlinked topside end; the emulator answers behin
 at BER 1e-4, reports what it sent, counts the line's bit errors, and removes its link on SIGINT.
 """
 
-from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
 NS = ['--ros-args', '-r', '__ns:=/raptor']
@@ -28,21 +27,12 @@ def test_the_arm_emulator_answers_behind_its_own_simulated_line(ros, tmp_path):
     )
     ros.spin_until(lambda: 'topside end: /dev/' in ros.log(emu), 20, 'the topside end')
     assert link.is_symlink() and 'behind a simulated line (BER 0.0001)' in ros.log(emu)
-    js, sent, diags = [], [], []
+    js, sent = [], []
     ros.node.create_subscription(JointState, '/raptor/joint_states', js.append, 1000)
     ros.node.create_subscription(
         JointState, '/raptor/arm_emulator/sent_positions', sent.append, 1000
     )
-    ros.node.create_subscription(
-        DiagnosticArray,
-        '/diagnostics',
-        lambda m: diags.extend(
-            {kv.key: kv.value for kv in s.values}
-            for s in m.status
-            if s.name == '/raptor/arm_emulator'
-        ),
-        50,
-    )
+    diags = ros.status_values('/raptor/arm_emulator')
     drv = ros.start(
         [
             'rs485_driver',

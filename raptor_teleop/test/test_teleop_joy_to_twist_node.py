@@ -209,18 +209,8 @@ def test_joint_mode_jogs_the_selected_joint_and_reports_mode_and_joint(ros):
     """
     proc, pub, got = start(ros, '-p', 'diagnostics_period:=0.2')
     jogs: list[JointState] = []
-    diags: list[dict] = []
     ros.node.create_subscription(JointState, '/raptor/joint_jog', jogs.append, 50)
-    ros.node.create_subscription(
-        DiagnosticArray,
-        '/diagnostics',
-        lambda m: diags.extend(
-            {kv.key: kv.value for kv in s.values}
-            for s in m.status
-            if s.name.endswith('joy_to_twist')
-        ),
-        50,
-    )
+    diags = ros.status_values('joy_to_twist')
     ros.spin_until(
         lambda: ros.node.count_publishers('/raptor/joint_jog') > 0, 10, 'joint_jog publisher'
     )
