@@ -1,4 +1,4 @@
-"""Shared by the benchmark scripts: call timing, process CPU, the results file.
+"""Shared by the benchmark scripts: call timing, process CPU, a CPU hog, the results file.
 
 The results file is the one the READMEs cite.
 """
@@ -9,7 +9,9 @@ import json
 import os
 from pathlib import Path
 import re
+import signal
 import subprocess
+import sys
 import time
 import timeit
 from typing import Any, Callable
@@ -64,3 +66,19 @@ def sim_graph_cpu(
     pids = {m[0]: int(m[1]) for m in re.findall(r'started (\S+) \(pid (\d+)\)', log.read_text())}
     time.sleep(delay)
     return cpu_shares(pids, window)
+
+
+class Hog:
+    """A one-core CPU hog (a busy Python loop) for the duration of a `with` block."""
+
+    def __enter__(self) -> 'Hog':
+        # Killed with this process too (pdeathsig), even if the benchmark itself is killed.
+        self.proc = subprocess.Popen(
+            ['setpriv', '--pdeathsig', 'KILL', '--', sys.executable, '-c', 'while True: pass'],
+            start_new_session=True,
+        )
+        return self
+
+    def __exit__(self, *exc) -> None:
+        os.killpg(self.proc.pid, signal.SIGKILL)  # nothing to clean up; SIGINT may be ignored
+        self.proc.wait(timeout=10.0)

@@ -2,11 +2,12 @@
 
 `hil.sh --mode M` on the thesis profile.
 
-    .venv/bin/python benchmarks/bench_hil_modes.py [--rates 100 50] [--repeats 2] [--ber 1e-4]
-        [--lines joined separate]
+    .venv/bin/python benchmarks/bench_hil_modes.py [--rates 100 50] [--repeats 2] [--ber 1e-5]
+        [--lines joined separate] [--loads idle hog]
 
 `--lines`: joined (hil.sh's default: arm_emulator hosts the line) and/or separate
-(`hil.sh --separate-line`: link_simulator between two ptys), taking turns run by run.
+(`hil.sh --separate-line`: link_simulator between two ptys), taking turns run by run. `--loads`:
+idle, and/or hog (a one-core CPU hog beside the runs, started and stopped by the benchmark).
 Per mode, rate, line layout and repeat one hil.sh run (its own ROS domain, localhost discovery):
 the exit code and FAILED lines, the worst joint's RMS and max tracking error (measured vs
 joint_setpoint), the tool's RMS position error, the tool path against the commanded one, each
@@ -21,6 +22,7 @@ Writes benchmarks/results/hil_modes.json.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -29,7 +31,7 @@ import subprocess
 import tempfile
 import time
 
-from bench_common import write_results
+from bench_common import Hog, write_results
 
 from raptor_bringup_scripts.process_group import (
     allow_interrupts,
@@ -43,7 +45,7 @@ HIL = ROOT / 'raptor_bringup_scripts' / 'hil.sh'
 RUN_TIMEOUT = 300.0  # [s] one hil.sh run, start-up and report included
 
 
-def hil_run(mode: str, rate: float, ber: float, line: str, out: Path) -> dict:
+def hil_run(mode: str, rate: float, ber: float, line: str, load: str, out: Path) -> dict:
     """One hil.sh run on the thesis profile (`line` joined or separate); what its report says."""
     env = dict(
         localhost_graph_env(dict(os.environ)),
@@ -78,6 +80,7 @@ def hil_run(mode: str, rate: float, ber: float, line: str, out: Path) -> dict:
     result: dict = {
         'mode': mode,
         'line': line,
+        'load': load,
         'rate_hz': rate,
         'ber': ber,
         'exit_code': rc,
@@ -116,7 +119,7 @@ def main() -> None:
     )
     ap.add_argument('--repeats', type=int, default=2, help='runs per mode and rate')
     ap.add_argument(
-        '--ber', type=float, default=1e-4, help='half-bit symbol error probability of the line'
+        '--ber', type=float, default=1e-5, help='half-bit symbol error probability of the line'
     )
     ap.add_argument(
         '--lines',
@@ -125,35 +128,45 @@ def main() -> None:
         default=['joined'],
         help='line layouts: in arm_emulator (joined) or link_simulator alone (separate)',
     )
+    ap.add_argument('--loads', nargs='+', choices=('idle', 'hog'), default=['idle'])
     ap.add_argument('--out', type=Path, default=ROOT / 'benchmarks' / 'results' / 'hil_modes.json')
     a = ap.parse_args()
     runs = []
     with tempfile.TemporaryDirectory(prefix='bench_hil_modes_') as tmp:
-        for rate in a.rates:
-            for k in range(a.repeats):
-                for mode in ('effort', 'position'):
-                    for line in a.lines:
-                        print(
-                            f'hil.sh --mode {mode} --rate {rate:g}, line {line} '
-                            f'(run {k + 1}/{a.repeats}) ...',
-                            flush=True,
-                        )
-                        out = Path(tmp) / f'{mode}_{rate:g}_{line}_{k}'
-                        r = hil_run(mode, rate, a.ber, line, out)
-                        cycle = (r.get('link') or {}).get('poll_cycle')
-                        print(
-                            f'  exit {r["exit_code"]}, worst joint RMS '
-                            f'{r.get("worst_joint_rms_rad")}, tool RMS '
-                            f'{r.get("tool_rms_m")} m, loops {r.get("loops_median_hz")}, '
-                            f'poll cycle {cycle}'
-                            + (f'; FAILED: {"; ".join(r["failed"])}' if r['failed'] else ''),
-                            flush=True,
-                        )
-                        runs.append(r)
-    load = os.getloadavg()
+        for load in a.loads:
+            with Hog() if load == 'hog' else contextlib.nullcontext():
+                for rate in a.rates:
+                    for k in range(a.repeats):
+                        for mode in ('effort', 'position'):
+                            for line in a.lines:
+                                print(
+                                    f'[{load}] hil.sh --mode {mode} --rate {rate:g}, line {line} '
+                                    f'(run {k + 1}/{a.repeats}) ...',
+                                    flush=True,
+                                )
+                                out = Path(tmp) / f'{load}_{mode}_{rate:g}_{line}_{k}'
+                                r = hil_run(mode, rate, a.ber, line, load, out)
+                                print_run(r)
+                                runs.append(r)
+    load_average = os.getloadavg()
     write_results(
         a.out,
-        {'profile': 'thesis', 'load_average_at_end': [round(x, 2) for x in load], 'runs': runs},
+        {
+            'profile': 'thesis',
+            'load_average_at_end': [round(x, 2) for x in load_average],
+            'runs': runs,
+        },
+    )
+
+
+def print_run(r: dict) -> None:
+    """One line of what a run showed."""
+    cycle = (r.get('link') or {}).get('poll_cycle')
+    print(
+        f'  exit {r["exit_code"]}, worst joint RMS {r.get("worst_joint_rms_rad")}, tool RMS '
+        f'{r.get("tool_rms_m")} m, loops {r.get("loops_median_hz")}, poll cycle {cycle}'
+        + (f'; FAILED: {"; ".join(r["failed"])}' if r['failed'] else ''),
+        flush=True,
     )
 
 

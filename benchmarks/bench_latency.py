@@ -39,13 +39,12 @@ import json
 import os
 from pathlib import Path
 import re
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 
-from bench_common import cpu_seconds, cpu_shares, sim_graph_cpu, write_results
+from bench_common import cpu_seconds, cpu_shares, Hog, sim_graph_cpu, write_results
 
 from raptor_bringup_scripts.process_group import (
     claim_domain_id,
@@ -104,22 +103,6 @@ def timing(times_s: list[float], nominal_period: float) -> dict:
         'nominal_hz': 1.0 / nominal_period,
         'period_error_ms': percentiles(list(np.abs(periods - nominal_period)), 1e3),
     }
-
-
-class Hog:
-    """A one-core CPU hog (a busy Python loop) for the duration of a `with` block."""
-
-    def __enter__(self) -> 'Hog':
-        # Killed with this process too (pdeathsig), even if the benchmark itself is killed.
-        self.proc = subprocess.Popen(
-            ['setpriv', '--pdeathsig', 'KILL', '--', sys.executable, '-c', 'while True: pass'],
-            start_new_session=True,
-        )
-        return self
-
-    def __exit__(self, *exc) -> None:
-        os.killpg(self.proc.pid, signal.SIGKILL)  # nothing to clean up; SIGINT may be ignored
-        self.proc.wait(timeout=10.0)
 
 
 def graph_env(executor: str) -> dict[str, str]:
