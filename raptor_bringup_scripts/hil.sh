@@ -13,7 +13,8 @@
 #        [--separate-line] [sim.sh options: --duration S --out DIR --joystick DEV --profile NAME
 #         --separate --params-file F --no-report --no-live-view --live-view-control]
 #   --baud B        line rate [bit/s] (default 115200)
-#   --ber P         half-bit symbol error probability on the line (default 1e-4)
+#   --ber P         half-bit symbol error probability on the line (default 1e-5: about 1 % of
+#                   the exchanges lost; 1e-4, a noisy line, loses 10-13 %)
 #   --cycle-rate HZ driver poll rate = the loop rate (sim.sh's --rate; default 100)
 #   --mode M        effort (default: smc_controller -> effort_cmd -> joint_command frames) or
 #                   position (joint_setpoint -> joint_position_command frames, no controller)
@@ -24,7 +25,7 @@ here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 source "$here/lib/graph.sh"
 source "$here/lib/chain.sh"
 
-baud=115200 ber=1e-4 mode=effort separate_line=0 rest=()
+baud=115200 ber=1e-5 mode=effort separate_line=0 rest=()
 while (($#)); do
   case $1 in
     --baud) baud=${2:?--baud needs a value}; shift 2 ;;
@@ -32,7 +33,7 @@ while (($#)); do
     --mode) mode=${2:?--mode needs effort or position}; shift 2 ;;
     --separate-line) separate_line=1; shift ;;
     --cycle-rate | --rate) rest+=(--rate "${2:?$1 needs a value}"); shift 2 ;;
-    -h | --help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) rest+=("$1"); shift ;;
   esac
 done

@@ -1,20 +1,20 @@
 """System test of `raptor_bringup_scripts/hil.sh`: the teleoperation graph on the RS-485 driver.
 
-rs485_driver and arm_emulator talk over the link simulator with bit errors (BER), hosted by
-arm_emulator, for a short run of the thesis joystick profile: hil.sh exits 0 (no node died, the
-profile ran to its end, the tool followed it, no loop below 80 % of its rate for more than 1 s; a
-failure on the loop rate alone is accepted and printed: graph_script_run), the driver stays
-armed with the link up for the whole run (no link loss, so no disarm), it polls at about its
-cycle rate, the arm moves with the joystick and tracks the setpoints within a live bound, and the
-jaw, which the thesis profile opens and closes once (gripper_cmd from joy_to_twist), moved over the
-link: its opening is in joint_states, in metrics.json and in the summary.
+rs485_driver and arm_emulator talk over the link simulator, hosted by arm_emulator, as a user
+starts hil.sh (its 100 Hz loop and BER 1e-5), for a short run of the thesis joystick profile:
+hil.sh exits 0 (no node died, the profile ran to its end, the tool followed it, no loop below 80 %
+of its rate for more than 1 s; a failure on the loop rate alone is accepted and printed:
+graph_script_run), the driver stays armed with the link up for the whole run (no link loss, so no
+disarm), it polls at about its cycle rate, the arm moves with the joystick and tracks the setpoints
+within a live bound, and the jaw, which the thesis profile opens and closes once (gripper_cmd from
+joy_to_twist), moved over the link: its opening is in joint_states, in metrics.json and in the
+summary.
 On a run whose loops the machine held below their rate (hil.sh's loop-rate FAILED lines), the
-checks that follow from the rate (commands per state, tracking error) are judged against the
-loop that ran: bounds that still fail a disarmed, stalled or unstable loop.
+checks that follow from the rate (commands per state, tracking error) are judged against the loop
+that ran: bounds that still fail a disarmed, stalled or unstable loop.
 
-The run is at a 50 Hz loop: at the default 100 Hz the simulated line and arm, on the graph's two
-cores, answer close to the 10 ms cycle, and the driver's rate may fall below 80 %
-(docs/live_graph.md, "hil.sh on this machine").
+The loop rate is the benchmarks' to judge (benchmarks/bench_hil_modes.py; docs/live_graph.md,
+"hil.sh on this machine").
 """
 
 import json
@@ -33,11 +33,7 @@ from raptor_description.config import load_config
 ROOT = Path(__file__).resolve().parents[1]
 HIL = ROOT / 'raptor_bringup_scripts' / 'hil.sh'
 DURATION = 8  # s after the joystick starts
-CYCLE_HZ = 50  # the loop rate of this run (hil.sh --rate)
-#: Half-bit symbol error probability. hil.sh's default 1e-4 loses about 10 % of the exchanges
-#: (about 1000 symbols each), which alone puts the controller at 90 % of its rate, close to the
-#: 80 % that fails a run under the load of a test machine; 2e-5 loses about 2 %.
-BER = 2e-5
+CYCLE_HZ = 100  # hil.sh's loop rate (its default --rate)
 #: rad, per joint: positions-only joint states at 100 Hz (velocity observer) over a line with bit
 #: errors; measured 0.005-0.010 rad; a disarmed arm that stays put while dls_ik moves its
 #: setpoint gave 0.055 rad, an unstable loop gives tenths of a rad or more.
@@ -77,7 +73,6 @@ def check_hil_run(procs, out) -> None:
         out,
         NODES,
         timeout=120.0,
-        extra=('--rate', str(CYCLE_HZ), '--ber', str(BER)),
     )
     slow = bool(loop_rate_failures(log))
 
@@ -125,9 +120,9 @@ def test_hil_sh_runs_the_graph_over_the_rs485_link(procs, tmp_path):
                 raise
 
 
-#: rad: position mode through the arm's hydraulic servo (no controller); measured 6.1-7.4 mrad at
-#: 50-100 Hz and BER 1e-4 (benchmarks/results/hil_modes.json); a disarmed arm gave 0.055 rad
-#: (above).
+#: rad: position mode through the arm's hydraulic servo (no controller); measured 5.7-6.2 mrad at
+#: 100 Hz and BER 1e-4 or 1e-5 (benchmarks/results/hil_lines.json, hil_modes.json); a disarmed
+#: arm gave 0.055 rad (above).
 POSITION_RMS_BOUND = 0.03
 
 
@@ -140,7 +135,7 @@ def check_hil_position_run(procs, out) -> None:
         out,
         NODES,
         timeout=120.0,
-        extra=('--mode', 'position', '--rate', str(CYCLE_HZ), '--ber', str(BER)),
+        extra=('--mode', 'position'),
     )
     slow = bool(loop_rate_failures(log))
     driver = last_status_values(out / 'run.mcap', '/rs485_driver')
