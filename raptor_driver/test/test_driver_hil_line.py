@@ -4,9 +4,8 @@ rs485_driver polls through the symlinked topside end; the emulator answers behin
 at BER 1e-4, reports what it sent, counts the line's bit errors, and removes its link on SIGINT.
 """
 
+from hil_link import NS
 from sensor_msgs.msg import JointState
-
-NS = ['--ros-args', '-r', '__ns:=/raptor']
 
 
 def test_the_arm_emulator_answers_behind_its_own_simulated_line(ros, tmp_path):
