@@ -24,7 +24,18 @@ CAMERA_RPY = (0.0, 0.4, -0.3)  # the example's default camera_pose angles
 def test_the_example_drives_the_tool_along_its_cameras_view(ros):
     ns = ['--ros-args', '-r', '__ns:=/raptor']
     ros.start(['state_publisher', *ns])
-    dls = ros.start(['dls_ik', *ns, '-p', 'state_timeout:=0.5', '-p', 'resync_threshold:=0.0'])
+    dls = ros.start(
+        [
+            'dls_ik',
+            *ns,
+            '-p',
+            'state_timeout:=0.5',
+            '-p',
+            'resync_threshold:=0.0',
+            '-p',
+            'follow_error:=0.0',
+        ]
+    )
     setpoints: list[JointTrajectory] = []  # dls_ik's, sent while twists command the arm
     ros.node.create_subscription(
         JointTrajectory, '/raptor/teleop/joint_setpoint', setpoints.append, 100

@@ -9,7 +9,10 @@ Per joint state (`on_state`: stamp [ns], q [rad], qd [rad/s] or None):
 - without velocities the observer estimates them; it is re-seeded at rest on the first sample,
   after a gap of more than GAP_PERIODS periods and after a fault;
 - the law is told the actual stamp interval (the discrete law scales its reaching gains to it);
-- the desired state is the SetpointTracker's at the stamp time.
+- the desired state is the SetpointTracker's at the stamp time; after a stamp gap of more than
+  GAP_PERIODS periods (the loop stalled, the plant's watchdog braked the arm) it rejoins the
+  setpoint from the measured position at a bounded speed (`SetpointTracker.rejoin`) instead of
+  jumping to wherever the setpoint went meanwhile.
 Per accepted setpoint (`on_setpoint`): when its desired acceleration differs from the one the
 last command used by more than `revise_acceleration` [rad/s^2] on some joint (a new motion starts
 or stops), the last command is recomputed at once for the same joint state, the law restarted
@@ -113,6 +116,8 @@ class ControllerCore:
             qd, self._observer_fed = self.observer.v, True
         self._last_ns = stamp_ns
         t = stamp_ns * 1e-9
+        if dt is not None and dt > GAP_PERIODS * self.period:
+            self.setpoints.rejoin(t, q)
         q_des, qd_des, qdd_des = self.setpoints.desired(t, now, q)
         period = dt if in_step else None
         tau = self.law.update(q, qd, q_des, qd_des, qdd_des, period=period)

@@ -14,8 +14,11 @@ one. Without a valid setpoint (none yet, stale, or a multi-point one that has no
 controller holds the measured position latched at the moment it entered that mode, at zero velocity
 and acceleration. If, while holding, the arm is found more than `recapture` [rad] from the held
 position on some joint (it was moved by something else: a plant that connected late, a collision),
-the hold is re-latched at the measurement instead of pulling the arm back at full torque. Times are
-in seconds.
+the hold is re-latched at the measurement instead of pulling the arm back at full torque.
+After a gap in the loop (`rejoin`: the controller or the plant stalled, the plant braked the arm
+meanwhile) the desired position does not jump to the setpoint: it starts at the measured position
+and moves toward the setpoint's at no more than the setpoint's own speed plus `rejoin_speed`
+[rad/s] per joint, until it is there (or the setpoint ends). Times are in seconds.
 """
 
 from __future__ import annotations
@@ -84,11 +87,12 @@ class SetpointTracker:
         acceleration_limit: float,
         timeout: float,
         recapture: float = 0.05,
+        rejoin_speed: float = 0.05,
     ) -> None:
         """Set the limits: a point beyond any of them is refused.
 
         Position limits [rad], velocity limits [rad/s] per joint and one acceleration bound
-        [rad/s^2].
+        [rad/s^2]; rejoin_speed [rad/s] after a gap (`rejoin`).
         """
         self.joint_names = tuple(joint_names)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
@@ -96,7 +100,10 @@ class SetpointTracker:
         self.acceleration_limit = float(acceleration_limit)
         self.timeout = float(timeout)
         self.recapture = float(recapture)
+        self.rejoin_speed = float(rejoin_speed)
         self.recaptures = 0
+        self.rejoins = 0
+        self._rejoin: tuple[float, np.ndarray] | None = None  # (state time [s], desired q [rad])
         self.mode = HOLD
         self._sp: _Setpoint | None = None
         self._hold: np.ndarray | None = None
@@ -139,6 +146,30 @@ class SetpointTracker:
         )
         return None
 
+    def rejoin(self, t: float, q_measured: np.ndarray) -> None:
+        """After a gap in the loop: from state time t on, ramp from q_measured to the setpoint."""
+        self._rejoin = (t, np.array(q_measured, dtype=float))
+        self.rejoins += 1
+
+    @property
+    def rejoining(self) -> bool:
+        """Whether the desired position is still ramping toward the setpoint after a gap."""
+        return self._rejoin is not None
+
+    def _ramp(
+        self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the rejoin ramp's desired state at t toward the setpoint's (q, qd, qdd)."""
+        t0, q0 = self._rejoin
+        dt = max(t - t0, 0.0)
+        limit = (np.abs(qd) + self.rejoin_speed) * dt
+        if np.all(np.abs(q - q0) <= limit):
+            self._rejoin = None  # there: the setpoint from now on
+            return q, qd, qdd
+        step = np.clip(q - q0, -limit, limit)
+        self._rejoin = (t, q0 + step)
+        return q0 + step, step / dt if dt > 0.0 else np.zeros_like(q), np.zeros_like(q)
+
     def drop(self) -> None:
         """Forget the setpoint: hold the measured position from the next `desired` on."""
         self._sp = None
@@ -157,7 +188,9 @@ class SetpointTracker:
             if started.size:
                 index, self.mode = int(started[-1]), TRAJECTORY
         if index is not None:
-            return sp.q[index].copy(), sp.qd[index].copy(), sp.qdd[index].copy()
+            q, qd, qdd = sp.q[index].copy(), sp.qd[index].copy(), sp.qdd[index].copy()
+            return self._ramp(t, q, qd, qdd) if self._rejoin is not None else (q, qd, qdd)
+        self._rejoin = None
         if self.mode != HOLD or self._hold is None:
             self._hold = np.array(q_measured, dtype=float)
             self.mode = HOLD

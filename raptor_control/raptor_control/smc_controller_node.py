@@ -185,6 +185,14 @@ SPECS = [
         max=6.3,
     ),
     ParamSpec(
+        'rejoin_speed',
+        0.05,
+        'After a gap in the joint_states (a stalled loop, the arm braked meanwhile) the desired '
+        'position ramps from the measured one to the setpoint at its speed plus this [rad/s].',
+        min=1e-3,
+        max=1.0,
+    ),
+    ParamSpec(
         'state_timeout',
         0.05,
         'No joint_states for this long -> stop commanding, ERROR [s].',
@@ -289,6 +297,7 @@ class SmcController(Node):
             v['setpoint_acceleration_limit'],
             v['setpoint_timeout'],
             v['hold_recapture'],
+            v['rejoin_speed'],
         )
         # On simulated time (lock-step) the wall-clock rate says nothing about the loop, and every
         # command steps the plant: no revised commands.
@@ -374,6 +383,7 @@ class SmcController(Node):
         self.setpoints.timeout = v['setpoint_timeout']
         self.setpoints.acceleration_limit = v['setpoint_acceleration_limit']
         self.setpoints.recapture = v['hold_recapture']
+        self.setpoints.rejoin_speed = v['rejoin_speed']
         self.get_logger().info(f'parameters changed: {sorted(names)}')
 
     def _set_fault(self, fault: str) -> None:
@@ -500,6 +510,7 @@ class SmcController(Node):
             **self.counts,
             'observer_jumps': self.core.observer.jumps,
             'hold_recaptures': self.setpoints.recaptures,
+            'rejoins': self.setpoints.rejoins,
         }
         if info is not None:
             values.update(

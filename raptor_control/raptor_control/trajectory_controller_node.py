@@ -53,7 +53,7 @@ from raptor_description.joint_trajectory import (
     Rejected,
     Rules,
 )
-from raptor_description.message_caps import MAX_TRAJECTORY_BYTES, size_problem
+from raptor_description.message_caps import goal_problem, MAX_TRAJECTORY_BYTES, size_problem
 from raptor_description.ros.node import (
     DiagnosticsPublisher,
     ERROR,
@@ -220,7 +220,7 @@ class TrajectoryController(Node):
             FollowJointTrajectory,
             'follow_joint_trajectory',
             self._execute,
-            goal_callback=lambda goal: GoalResponse.ACCEPT,
+            goal_callback=self._on_goal,
             cancel_callback=lambda handle: CancelResponse.ACCEPT,
         )
         ActionServer(
@@ -377,6 +377,14 @@ class TrajectoryController(Node):
         now = self._now()
         self._apply(self.arbiter.cancel(self._topic_tag, now), now)
         self._report(force=True)
+
+    def _on_goal(self, goal: FollowJointTrajectory.Goal) -> GoalResponse:
+        """Refuse a goal beyond the caps (message_caps) before any of its points is read."""
+        problem = goal_problem(goal)
+        if problem:
+            self._reject('goals_rejected', 'follow_joint_trajectory goal', problem)
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
 
     async def _execute(self, handle) -> FollowJointTrajectory.Result:
         goal = handle.request

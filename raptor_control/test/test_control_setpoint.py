@@ -134,3 +134,32 @@ def test_other_joints_in_a_setpoint_are_ignored():
     )
     q, _, _ = tr.desired(0.0, 0.1, np.zeros(6))
     assert np.allclose(q, 0.2)
+
+
+def test_after_a_gap_the_desired_position_rejoins_the_setpoint_at_a_bounded_speed():
+    """Issue 29, 4b: the controller stalled, the braked arm is 0.1 rad behind the setpoint.
+
+    The desired position starts at the arm and moves at the setpoint's speed plus rejoin_speed,
+    then is the setpoint again; without the rejoin it would be the setpoint at once.
+    """
+    tr = SetpointTracker(NAMES, LO, HI, np.full(6, 1.0), 50.0, 0.5, rejoin_speed=0.05)
+    arm = np.zeros(6)
+    target, rate = np.full(6, 0.1), np.zeros(6)
+    rate[0] = 0.2  # joint 1 moving on at 0.2 rad/s
+    tr.rejoin(10.0, arm)
+    path = []
+    for i in range(300):  # 3 s of states at 100 Hz, one setpoint each
+        t = 10.0 + 0.01 * i
+        sp = target + rate * (t - 10.0)
+        assert tr.accept(NAMES, [Point(sp, rate, [], 0.0)], stamp=0.0, receipt=t) is None
+        q, qd, _ = tr.desired(t, t, arm)
+        path.append((q, qd, sp))
+    steps = np.diff([q for q, _, _ in path], axis=0) / 0.01
+    assert np.allclose(path[0][0], arm)  # no jump at the resume
+    assert np.all(np.abs(steps) <= np.abs(rate) + 0.05 + 1e-9)
+    assert not tr.rejoining and np.allclose(path[-1][0], path[-1][2])  # caught up after 2 s
+    assert tr.rejoins == 1
+    # a stale setpoint ends the rejoin: holding the measured position
+    tr.rejoin(20.0, arm)
+    tr.desired(30.0, 30.0, arm)
+    assert tr.mode == HOLD and not tr.rejoining

@@ -117,3 +117,22 @@ def test_no_revision_before_the_first_state(model):
     core = make_core(model)
     setpoint(core, model.q_init, np.zeros(6), np.full(6, 10.0), 0.0)
     assert core.on_setpoint(0.0) is None
+
+
+def test_a_gap_in_the_states_rejoins_the_setpoint_from_the_measured_position(model):
+    """Issue 29, 4b: the controller was stopped 2 s; the setpoint went on, the braked arm not.
+
+    The first command after the gap is for the arm's own position, not the setpoint 0.1 rad on.
+    """
+    core = make_core(model)
+    q = model.q_init
+    setpoint(core, q, np.zeros(6), np.zeros(6), 0.0)
+    for k in range(3):
+        core.on_state(k * 10_000_000, q, np.zeros(6), k * DT)
+    ahead = q + 0.1
+    setpoint(core, ahead, np.zeros(6), np.zeros(6), 2.0)
+    core.on_state(2_000_000_000, q, np.zeros(6), 2.0)  # 2 s gap
+    assert core.setpoints.rejoining and core.setpoints.rejoins == 1
+    assert np.allclose(core.law.last.e, 0.0)  # desired = the measured position
+    core.on_state(2_010_000_000, q, np.zeros(6), 2.01)
+    assert np.allclose(np.abs(core.law.last.e), 0.05 * DT)  # rejoin_speed x one period

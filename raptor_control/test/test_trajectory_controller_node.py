@@ -12,7 +12,7 @@ import time
 
 from builtin_interfaces.msg import Duration
 from control_msgs.action import FollowJointTrajectory, GripperCommand
-from control_msgs.msg import JointTrajectoryControllerState
+from control_msgs.msg import JointTolerance, JointTrajectoryControllerState
 import numpy as np
 from rclpy.action import ActionClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -257,3 +257,46 @@ def test_a_second_joint_trajectory_writer_stops_the_trajectory_and_names_both(ro
     ros.spin_for(1.0)
     assert np.allclose(arm.setpoints[-1][1], held)  # the topic is ignored from then on
     assert int(diags[-1]['trajectories_rejected']) >= 1
+
+
+def test_oversized_trajectories_and_goals_are_refused_before_their_points_are_read(ros):
+    """Issue 29, caps: a joint_trajectory over 4 MiB is refused unread (raw subscription).
+
+    A goal over the point or name caps is refused in the goal callback (rclpy hands the goal
+    over deserialized: the caps come before any point is read, not before the bytes are).
+    Neither moves the arm.
+    """
+    ros.start(['trajectory_controller', '--ros-args', '-r', f'__ns:={NS}'])
+    diags = ros.status_values('trajectory_controller')
+    arm = ProbeArm(ros)
+    client = ActionClient(ros.node, FollowJointTrajectory, f'{NS}/follow_joint_trajectory')
+    ros.spin_until(lambda: client.server_is_ready() and arm.setpoints, 30, 'the action server')
+    ros.spin_until(lambda: ros.node.count_subscribers(f'{NS}/joint_trajectory') > 0, 10, 'sub')
+    far = list(Q0)
+    far[0] += 0.5
+    # 30 000 points of six positions, velocities and accelerations: about 4.6 MB
+    big = JointTrajectory(
+        joint_names=ARM,
+        points=[JointTrajectoryPoint(positions=far, velocities=[0.0] * 6, accelerations=[0.0] * 6)]
+        * 30_000,
+    )
+    arm.topic.publish(big)
+    ros.spin_until(
+        lambda: diags and int(diags[-1]['trajectories_rejected']) >= 1, 10, 'the refusal'
+    )
+    assert 'more than 4194304 (refused unread)' in diags[-1]['last_rejection']
+
+    many = JointTrajectory(joint_names=ARM, points=[point(far, 1.0 + i) for i in range(10_001)])
+    wide = FollowJointTrajectory.Goal(trajectory=JointTrajectory(joint_names=ARM))
+    wide.path_tolerance = [JointTolerance(name=ARM[0])] * 257
+    for goal, text in (
+        (FollowJointTrajectory.Goal(trajectory=many), '10001 trajectory points, more than'),
+        (wide, 'path_tolerance: 257 names, more than 256'),
+    ):
+        sent = client.send_goal_async(goal)
+        ros.spin_until(sent.done, 10, 'goal response')
+        assert not sent.result().accepted
+        ros.spin_until(lambda: text in diags[-1]['last_rejection'], 5, text)
+    assert int(diags[-1]['goals_rejected']) == 2
+    ros.spin_for(0.3)
+    assert np.allclose(arm.setpoints[-1][1], Q0)  # held where it was

@@ -2,7 +2,8 @@
 
 A node that takes commands from the graph checks the size of a serialized message before it
 deserializes it (`size_problem`, on a raw subscription), and the counts and string lengths of a
-message before it converts any element (`names_problem`, `trajectory_problem`); joint_order's
+message before it converts any element (`names_problem`, `trajectory_problem`; an action goal,
+which rclpy hands over deserialized, in the goal callback: `goal_problem`); joint_order's
 `joint_vector` applies `names_problem` to every JointState and JointTrajectory it reads. The caps
 are above what the arm's graph sends (7 names, one setpoint point, the 3000-point trajectory of an
 identification run) and bound what one message costs a loop (10^5 points blocked the controller
@@ -64,4 +65,28 @@ def trajectory_problem(msg: Any) -> str | None:
         for field in ('positions', 'velocities', 'accelerations', 'effort'):
             if len(getattr(p, field)) > n:
                 return f'points[{i}].{field}: {len(getattr(p, field))} values for {n} joints'
+    return None
+
+
+def goal_problem(goal: Any) -> str | None:
+    """Why a FollowJointTrajectory goal is refused before any element is read, or None.
+
+    Its trajectory as `trajectory_problem`; its multi-DOF trajectory, path and goal tolerances
+    no longer than the caps on points and names.
+    """
+    problem = trajectory_problem(goal.trajectory)
+    if problem:
+        return f'trajectory: {problem}'
+    multi = goal.multi_dof_trajectory
+    if len(multi.points) > MAX_TRAJECTORY_POINTS:
+        return (
+            f'multi_dof_trajectory: {len(multi.points)} points, more than {MAX_TRAJECTORY_POINTS}'
+        )
+    problem = names_problem(multi.joint_names, 'multi_dof_trajectory.joint_names')
+    if problem:
+        return problem
+    for field in ('path_tolerance', 'goal_tolerance'):
+        problem = names_problem([t.name for t in getattr(goal, field)], field)
+        if problem:
+            return problem
     return None

@@ -3,6 +3,8 @@
 from types import SimpleNamespace
 
 from raptor_description.message_caps import (
+    goal_problem,
+    MAX_JOINT_NAMES,
     MAX_TRAJECTORY_BYTES,
     MAX_TRAJECTORY_POINTS,
     size_problem,
@@ -35,4 +37,28 @@ def test_serialized_sizes_are_capped_before_deserializing():
     assert size_problem(bytes(100), MAX_TRAJECTORY_BYTES, 'joint_setpoint') is None
     assert size_problem(bytes(MAX_TRAJECTORY_BYTES + 1), MAX_TRAJECTORY_BYTES, 'x') == (
         f'x: {MAX_TRAJECTORY_BYTES + 1} bytes, more than {MAX_TRAJECTORY_BYTES} (refused unread)'
+    )
+
+
+def test_goal_counts_are_capped_in_every_list_a_goal_holds():
+    """A FollowJointTrajectory goal: trajectory, multi-DOF trajectory, both tolerance lists."""
+
+    def goal(points=1, multi=0, tolerances=1):
+        return SimpleNamespace(
+            trajectory=_trajectory(points),
+            multi_dof_trajectory=SimpleNamespace(joint_names=[], points=[None] * multi),
+            path_tolerance=[SimpleNamespace(name=NAMES[0])] * tolerances,
+            goal_tolerance=[],
+        )
+
+    assert goal_problem(goal()) is None
+    assert goal_problem(goal(points=MAX_TRAJECTORY_POINTS + 1)) == (
+        f'trajectory: {MAX_TRAJECTORY_POINTS + 1} trajectory points, more than '
+        f'{MAX_TRAJECTORY_POINTS}'
+    )
+    assert goal_problem(goal(multi=MAX_TRAJECTORY_POINTS + 1)).startswith(
+        f'multi_dof_trajectory: {MAX_TRAJECTORY_POINTS + 1} points'
+    )
+    assert goal_problem(goal(tolerances=MAX_JOINT_NAMES + 1)) == (
+        f'path_tolerance: {MAX_JOINT_NAMES + 1} names, more than {MAX_JOINT_NAMES}'
     )

@@ -130,6 +130,15 @@ _NODE_SPECS = (
         max=10.0,
     ),
     ParamSpec(
+        'follow_error',
+        0.1,
+        'The setpoint leads the measured joints by at most this on a joint [rad]: beyond it '
+        'the arm is not following (a stalled controller, a braked arm) and nothing is '
+        'integrated until it is back within; below resync_threshold; 0 = no bound.',
+        min=0.0,
+        max=10.0,
+    ),
+    ParamSpec(
         'keep_out_file',
         '',
         'Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.',
@@ -166,6 +175,11 @@ def cross_check(values) -> str | None:
                 f'{gain} {values[gain]} / rate {values["rate"]} '
                 'must be <= 1 (discrete loop stability)'
             )
+    if 0.0 < values['resync_threshold'] <= values['follow_error']:
+        return (
+            f'follow_error {values["follow_error"]} must be below resync_threshold '
+            f'{values["resync_threshold"]} (the resync would come first)'
+        )
     if values['state_timeout'] * values['rate'] < 2.0:
         return f'state_timeout {values["state_timeout"]} s must span at least 2 periods of rate'
     if values['stabilise_gain'] * 2.0 > values['rate']:
@@ -182,7 +196,9 @@ class DlsIkNode(Node):
         self.model = RaptorModel.default()
         self.joint_names = list(self.model.joint_names)
         p = self.params
-        self.ik_loop = IKLoop(None, p.rate, p.twist_timeout, p.resync_threshold, p.revise_twist)
+        self.ik_loop = IKLoop(
+            None, p.rate, p.twist_timeout, p.resync_threshold, p.revise_twist, p.follow_error
+        )
         self.measured = MeasuredState(p.state_timeout)
         self.counts = dict.fromkeys(
             (
@@ -248,6 +264,7 @@ class DlsIkNode(Node):
             loop.ik.set_config(config_from(p.as_dict()))
         loop.rate, loop.twist_timeout = p.rate, p.twist_timeout
         loop.resync_threshold, loop.revise_twist = p.resync_threshold, p.revise_twist
+        loop.follow_error = p.follow_error
         self.measured.timeout = p.state_timeout
         self.frames.configure()
         if 'rate' in changed:
@@ -384,6 +401,12 @@ class DlsIkNode(Node):
             self.get_logger().warn(
                 'commanded joints deviated from joint_states: resynced', throttle_duration_sec=1.0
             )
+        if self.ik_loop.lagging:
+            self.get_logger().warn(
+                f'the arm is more than follow_error {self.params.follow_error} rad behind its '
+                'setpoint (not following): holding',
+                throttle_duration_sec=1.0,
+            )
         self._publish(step, 1.0 / self.params.rate)
         self._report(step)
 
@@ -466,6 +489,12 @@ class DlsIkNode(Node):
                     f'inside keep-out: {overlap.name_a} - {overlap.name_b} overlap by '
                     f'{-overlap.distance:.3f} m; only motion that goes no deeper'
                 ),
+            )
+        elif self.ik_loop.lagging:
+            level, message = (
+                WARN,
+                f'the arm is more than follow_error {self.params.follow_error} rad behind its '
+                'setpoint: holding',
             )
         elif step.stale:
             level, message = OK, 'idle: no fresh twist_cmd, holding'

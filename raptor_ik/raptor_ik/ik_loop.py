@@ -6,6 +6,11 @@ A pure core. `tick(now, q_measured)` once per period (times in s on the node clo
 - a late tick (stalled process) catches up in sub-steps of at most one period, so the commanded
   motion is not lost and the closed-loop gain never sees gain * dt > 1; beyond MAX_CATCH_UP the
   stall is dropped (counted in ms);
+- the commanded joints ahead of the measured ones by more than `follow_error` on a joint (the
+  arm does not follow: a stalled controller, a braked or disarmed arm) hold the tick: nothing is
+  integrated (the rates ramp down) until the arm is back within the bound, so the setpoint never
+  runs further ahead of the arm than that and the motion commanded meanwhile is dropped, not
+  caught up later (counted in `follow_hold_cycles`; 0: never);
 - the commanded joints deviating from the measured ones by more than `resync_threshold` on a
   joint resynchronise the IK to the measurement (0: never).
 
@@ -44,8 +49,11 @@ class IKLoop:
         twist_timeout: float,
         resync_threshold: float,
         revise_twist: float = 0.0,
+        follow_error: float = 0.0,
     ) -> None:
         """Set rate [Hz], twist_timeout [s], resync_threshold [rad], revise_twist [m/s or rad/s].
+
+        follow_error [rad]: the bound of the setpoint's lead over the measured joints (0: none).
 
         `ik` may be set later (the first joint state): until then ticks give no step.
         """
@@ -54,7 +62,9 @@ class IKLoop:
         self.twist_timeout = float(twist_timeout)
         self.resync_threshold = float(resync_threshold)
         self.revise_twist = float(revise_twist)
+        self.follow_error = float(follow_error)
         self.counts = {
+            'follow_hold_cycles': 0,
             'catch_up_steps': 0,
             'dropped_time_ms': 0,
             'resyncs_automatic': 0,
@@ -72,6 +82,7 @@ class IKLoop:
         self.shape: Callable[[np.ndarray | None, str, float], tuple[np.ndarray | None, str]] | None
         self.shape = None
         self._held = False
+        self.lagging = False  # the last tick held: the arm was more than follow_error behind
 
     def set_twist(self, twist: np.ndarray, frame: str, now: float) -> bool:
         """Take a twist received at now [s].
@@ -139,7 +150,6 @@ class IKLoop:
         if not dt > 0.0:
             return None
         self._last_tick = now
-        self._held = hold
         if dt > MAX_CATCH_UP:
             self.counts['dropped_time_ms'] += int(round((dt - MAX_CATCH_UP) * 1e3))
             dt = MAX_CATCH_UP
@@ -150,6 +160,15 @@ class IKLoop:
         ):
             self.ik.resync(q_measured)
             self.counts['resyncs_automatic'] += 1
+        self.lagging = (
+            not hold
+            and self.follow_error > 0.0
+            and self.ik.deviation(q_measured) > self.follow_error
+        )
+        if self.lagging:
+            hold = True
+            self.counts['follow_hold_cycles'] += 1
+        self._held = hold
         twist, jog = self._fresh_twist(now), self._fresh_jog(now)
         if hold:
             twist = jog = None

@@ -69,6 +69,7 @@ def test_dls_ik_drives_the_tool_in_the_cameras_frame_and_refuses_unknown_frames(
         ros,
         'rate:=100.0',
         'resync_threshold:=0.0',
+        'follow_error:=0.0',
         f'camera_pose:={pose}',
         'camera_frame:=pilot_cam',
     )

@@ -126,7 +126,7 @@ class Graph:
 
 
 def test_setpoints_only_while_the_pilot_commands_then_at_the_configured_rate(ros):
-    g = Graph(ros, 'rate:=100.0', 'resync_threshold:=0.0')
+    g = Graph(ros, 'rate:=100.0', 'resync_threshold:=0.0', 'follow_error:=0.0')
     ros.spin_until(lambda: g.diags, 10, 'diagnostics')
     assert g.diags[-1][0] == 'waiting for joint_states' and not g.setpoints
     # The probe's twist publisher is matched (the scripts wait for this before the joystick).
@@ -157,7 +157,7 @@ def test_setpoints_only_while_the_pilot_commands_then_at_the_configured_rate(ros
 
 
 def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
-    g = Graph(ros, 'resync_threshold:=0.0')
+    g = Graph(ros, 'resync_threshold:=0.0', 'follow_error:=0.0')
     g.start_running()
     p0 = MODEL.fk(Q_WORK)[:3, 3]
     streamed = g.stream_twist([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 1.0)
@@ -183,7 +183,7 @@ def test_twists_move_the_arm_and_a_stale_twist_stops_it_within_0_2_s(ros):
 
 
 def test_tool_frame_and_default_frame(ros):
-    g = Graph(ros, 'resync_threshold:=0.0', 'default_frame:=raptor_tool')
+    g = Graph(ros, 'resync_threshold:=0.0', 'follow_error:=0.0', 'default_frame:=raptor_tool')
     g.start_running()
     T0 = MODEL.fk(Q_WORK)
     streamed = g.stream_twist(
@@ -201,7 +201,7 @@ def test_tool_frame_and_default_frame(ros):
 
 
 def test_nan_unknown_frame_and_absurd_twists_are_rejected_and_counted(ros):
-    g = Graph(ros, 'resync_threshold:=0.0')
+    g = Graph(ros, 'resync_threshold:=0.0', 'follow_error:=0.0')
     g.start_running()
     accepted = g.twists_sent  # the zero twists that started it
     g.stream_twist([np.nan, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4)
@@ -280,7 +280,7 @@ def test_parameters_are_validated_on_set(ros):
 
 
 def test_stale_and_future_twist_stamps_are_refused_and_stamp_zero_is_now(ros):
-    g = Graph(ros, 'resync_threshold:=0.0')
+    g = Graph(ros, 'resync_threshold:=0.0', 'follow_error:=0.0')
     g.start_running()
     g.stream_twist([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4, stamp_offset=-2.0)  # 2 s old
     g.stream_twist([-0.05, 0.0, 0.0, 0.0, 0.0, 0.0], 0.4, stamp_offset=+1.0)  # 1 s ahead
@@ -349,7 +349,7 @@ def test_a_joint_states_stall_holds_the_setpoint_and_the_first_fresh_state_resyn
 
 
 def test_twists_in_the_vehicles_frame_through_the_mount_on_tf_static(ros):
-    g = Graph(ros, 'resync_threshold:=0.0')
+    g = Graph(ros, 'resync_threshold:=0.0', 'follow_error:=0.0')
     # base_link -> raptor_base turned 90 deg about z: base_link's +x is raptor_base's -y
     half = 2**-0.5
     mount = FrameTransform('base_link', 'raptor_base', (1.0, 0.0, 0.3), (0.0, 0.0, half, half))
@@ -369,7 +369,7 @@ def test_twists_in_the_vehicles_frame_through_the_mount_on_tf_static(ros):
 
 
 def test_bad_tf_and_bad_odometry_are_counted_and_never_move_the_arm(ros):
-    g = Graph(ros, 'resync_threshold:=0.0', 'stabilise:=true')
+    g = Graph(ros, 'resync_threshold:=0.0', 'follow_error:=0.0', 'stabilise:=true')
     g.start_running()
     tf = ros.node.create_publisher(TFMessage, '/tf', 10)
     odom = ros.node.create_publisher(Odometry, '/raptor/vehicle_odometry', 10)

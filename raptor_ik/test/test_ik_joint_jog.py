@@ -62,7 +62,7 @@ def test_step_joints_moves_only_the_jogged_joint_within_its_limits():
 
 
 def test_dls_ik_turns_a_joint_jog_into_setpoints_of_that_joint_only(ros):
-    g = Graph(ros, 'rate:=100.0', 'resync_threshold:=0.0')
+    g = Graph(ros, 'rate:=100.0', 'resync_threshold:=0.0', 'follow_error:=0.0')
     jog = ros.node.create_publisher(JointJog, '/raptor/joint_jog', 10)
     ros.spin_until(
         lambda: ros.node.count_subscribers('/raptor/joint_jog') > 0,

@@ -34,7 +34,7 @@ def _start(ros, *params):
 
 
 def test_markers_are_latched_and_the_clearance_follows_the_arm_to_the_margin(ros):
-    _start(ros, 'resync_threshold:=0.0')
+    _start(ros, 'resync_threshold:=0.0', 'follow_error:=0.0')
     node = ros.node
     setpoints, clearance, diags = [], [], []
     node.create_subscription(
@@ -147,7 +147,7 @@ def test_a_bad_keep_out_file_stops_the_node_naming_the_entry_and_the_field(ros, 
 
 
 def test_an_arm_inside_a_volume_is_an_error_on_diagnostics(ros):
-    _start(ros, 'resync_threshold:=0.0')
+    _start(ros, 'resync_threshold:=0.0', 'follow_error:=0.0')
     node = ros.node
     diags = []
     node.create_subscription(

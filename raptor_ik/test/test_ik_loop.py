@@ -121,3 +121,33 @@ def test_the_defaults_stop_the_tool_within_20_mm_of_the_last_twist(model):
     )  # full speed
     assert np.max(np.abs(step.qd)) == 0.0
     assert 0.0 < np.linalg.norm(final - at_loss) <= 0.020
+
+
+def test_the_setpoint_leads_an_arm_that_stopped_following_by_at_most_follow_error(model):
+    """Issue 29, 4b: the controller stalls, the plant brakes; joint_states stay fresh.
+
+    With follow_error the loop stops integrating once the commanded joints are that far ahead of
+    the braked arm (plus the ramp-down); without it the setpoint runs on with the stick.
+    """
+    leads = {}
+    for bound in (0.0, 0.05):
+        loop = IKLoop(RateIK(model, q0=Q0), RATE, 0.1, 0.2, 0.02, follow_error=bound)
+        arm, lead = Q0.copy(), []
+        for i in range(300):  # 3 s; the arm follows for 1 s, then stays braked
+            t = i / RATE
+            loop.set_twist(X, 'raptor_base', t)
+            step = loop.tick(t, arm)
+            if t < 1.0:
+                arm = step.q.copy()
+            else:
+                lead.append(float(np.abs(step.q - arm).max()))
+        leads[bound] = (max(lead), loop.counts['follow_hold_cycles'])
+    assert leads[0.0][1] == 0 and leads[0.0][0] > 0.1  # on to the resync at 0.2 rad
+    assert leads[0.05][0] < 0.06 and leads[0.05][1] > 150
+    # a following arm never holds
+    loop = IKLoop(RateIK(model, q0=Q0), RATE, 0.1, 0.2, 0.02, follow_error=0.05)
+    arm = Q0.copy()
+    for i in range(100):
+        loop.set_twist(X, 'raptor_base', i / RATE)
+        arm = loop.tick(i / RATE, arm).q.copy()
+    assert loop.counts['follow_hold_cycles'] == 0 and not loop.lagging
