@@ -107,3 +107,40 @@ def test_a_bad_graph_file_is_refused(tmp_path):
     bad.write_text('loop_rate: 100.0\nloop_delay: .inf\nemulated_response: 0.9\n')
     with pytest.raises(ValueError, match='loop_delay: expected a finite number'):
         graph_config.load_graph(bad)
+
+
+def _spec(node: str, key: str):
+    docs = next(d for d in param_docs.NODES if d.node == node)
+    return next(s for s in param_docs.load_specs(docs.specs) if s.name == key)
+
+
+def test_a_graph_wide_parameter_set_on_a_running_node_is_refused():
+    """The loop nodes agree at start (check); a set on one running node would break that.
+
+    Every parameter graph_config gives a node (ros2 param set, live_view's parameter bridge)
+    is read-only in the node's own declaration, each loop rate naming graph.yaml.
+    """
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from raptor_description.ros.node import Params
+
+    graph = load_graph()
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        for n, (node, key, value) in enumerate(node_params(graph, 150.0, emulated_line=True)):
+            spec = _spec(node, key)
+            if any(p.node == node and p.key == key for p in LOOP_PARAMETERS):
+                assert 'graph.yaml' in spec.description, (node, key)
+            probe = rclpy.create_node(f'{node}_probe_{n}', context=context)
+            try:
+                params = Params(probe, [spec])
+                result = probe.set_parameters([Parameter(key, value=float(value))])[0]
+                assert not result.successful, f'{node} {key} changed while running'
+                assert 'read-only' in result.reason
+                assert params[key] == spec.default
+            finally:
+                probe.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

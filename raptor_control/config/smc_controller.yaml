@@ -4,9 +4,9 @@
 /**:
   ros__parameters:
     law: discrete  # Control law: 'discrete' (sampled-loop design) or 'thesis' (continuous-time law of the thesis: diverges when sampled).
-    control_period: 0.01  # Design period of the discrete law and nominal sample period [s].
+    control_period: 0.01  # Design period of the discrete law and nominal sample period [s]. One loop rate for the whole graph: config/graph.yaml in the scripts.
     reaching_per_period: 0.3  # Discrete law: reaching-loop pole per period, (lam_z + k/phi) dt.
-    loop_delay: 0.0  # Discrete law: loop delay the gains tolerate (state -> torque applied) [s]; caps the reaching rate at 0.5 / loop_delay. 0: no cap.
+    loop_delay: 0.0  # Discrete law: loop delay the gains tolerate (state -> torque applied) [s]; caps the reaching rate at 0.5 / loop_delay. 0: no cap. In the scripts: config/graph.yaml.
     k_switch: 5.0  # Discrete law: switching amplitude [rad/s^2] (times the sampled inertia).
     integral_limit: 0.05  # Discrete law: bound of the error integral per joint [rad s].
     effort_limit: [1500.0, 2200.0, 1200.0, 250.0, 135.0, 135.0]  # Torque limit per joint [N m], at most the arm's own (raptor.yaml).

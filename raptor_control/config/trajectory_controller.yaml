@@ -1,7 +1,7 @@
 # Defaults of the trajectory_controller node (also usable as --ros-args --params-file). Units: s, rad, rad/s, rad/s^2, m.
 /**:
   ros__parameters:
-    rate: 100.0  # The loop rate [Hz]: joint_states and setpoints.
+    rate: 100.0  # The loop rate [Hz]: joint_states and setpoints. One loop rate for the whole graph: config/graph.yaml in the scripts.
     teleop_timeout: 0.15  # No setpoint from a source for this long: it is idle [s].
     pose_timeout: 1.5  # pose_mover silent this long: lost [s].
     hold_period: 0.05  # The hold is re-sent this often when nobody moves the arm [s] (below the consumers' timeouts: rs485_driver's command_timeout 0.1 s).

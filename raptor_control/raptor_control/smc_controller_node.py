@@ -34,7 +34,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from raptor_control.controller_core import ControllerCore, RESYNC_STATES
-from raptor_control.law_factory import make_law
+from raptor_control.law_factory import law_from, LawConfig
 from raptor_control.observers import DerivativeFilter, FilteredDifference, VelocityObserver
 from raptor_control.setpoint import SetpointTracker
 from raptor_description.command_limits import capped_by
@@ -56,27 +56,23 @@ from raptor_description.ros.node import (
     WARN,
     with_loop_status,
 )
+from raptor_description.ros.params import setting_specs
 from raptor_description.ros.stamps import to_ns, to_s
 from raptor_description.ros.writer_guard import WriterFault, WriterGuard
+from raptor_description.settings import settings_of
 from raptor_dynamics.model import MAX_PAYLOAD, RaptorModel, scaled_mass_config
 from raptor_dynamics.overlay import model_file_problem, resolve_model_file
 
 _CFG = load_config()
 NAMES = tuple(_CFG.joints.names)
 WATCHDOG_PERIOD = 0.01  # [s] steady clock
+#: The law's parameters, LawConfig's fields (default, range, description written there).
+LAW_SETTINGS = tuple(settings_of(LawConfig))
+#: The loop rate and delay: graph-wide (config/graph.yaml), set at start only.
+GRAPH_SETTINGS = ('control_period', 'loop_delay')
 #: The parameters of the law and of the observer: they change the loop's stability, and are
 #: refused while the controller commands the arm.
-LAW_PARAMETERS = frozenset(
-    {
-        'law',
-        'control_period',
-        'reaching_per_period',
-        'loop_delay',
-        'k_switch',
-        'integral_limit',
-        'effort_limit',
-    }
-)
+LAW_PARAMETERS = frozenset({*LAW_SETTINGS, 'effort_limit'})
 OBSERVER_PARAMETERS = frozenset(
     {'observer', 'observer_kappa', 'observer_cutoff', 'observer_jump_threshold'}
 )
@@ -87,49 +83,7 @@ DIAGNOSTICS_EVERY = 50  # watchdog ticks between periodic /diagnostics (0.5 s)
 
 
 SPECS = [
-    ParamSpec(
-        'law',
-        'discrete',
-        "Control law: 'discrete' (sampled-loop design) or 'thesis' "
-        '(continuous-time law of the thesis: diverges when sampled).',
-        choices=('discrete', 'thesis'),
-    ),
-    ParamSpec(
-        'control_period',
-        0.01,
-        'Design period of the discrete law and nominal sample period [s].',
-        min=1e-4,
-        max=0.05,
-    ),
-    ParamSpec(
-        'reaching_per_period',
-        0.3,
-        'Discrete law: reaching-loop pole per period, (lam_z + k/phi) dt.',
-        min=0.01,
-        max=0.8,
-    ),
-    ParamSpec(
-        'loop_delay',
-        0.0,
-        'Discrete law: loop delay the gains tolerate (state -> torque applied) [s]; '
-        'caps the reaching rate at 0.5 / loop_delay. 0: no cap.',
-        min=0.0,
-        max=1.0,
-    ),
-    ParamSpec(
-        'k_switch',
-        5.0,
-        'Discrete law: switching amplitude [rad/s^2] (times the sampled inertia).',
-        min=1e-3,
-        max=1e3,
-    ),
-    ParamSpec(
-        'integral_limit',
-        0.05,
-        'Discrete law: bound of the error integral per joint [rad s].',
-        min=1e-6,
-        max=10.0,
-    ),
+    *setting_specs(LawConfig(), LAW_SETTINGS, read_only=GRAPH_SETTINGS),
     ParamSpec(
         'effort_limit',
         list(_CFG.joints.effort),
@@ -240,16 +194,8 @@ def _controller_model(
 
 
 def _build_law(model: RaptorModel, v: Mapping[str, Any]):
-    return make_law(
-        v['law'],
-        model,
-        v['control_period'],
-        k_switch=v['k_switch'],
-        integral_limit=v['integral_limit'],
-        per_period=v['reaching_per_period'],
-        effort_limit=np.array(v['effort_limit'], dtype=float),
-        loop_delay=v['loop_delay'],
-    )
+    config = LawConfig(**{n: v[n] for n in LAW_SETTINGS})
+    return law_from(config, model, np.array(v['effort_limit'], dtype=float))
 
 
 def _build_observer(v: Mapping[str, Any]) -> VelocityObserver:
@@ -366,9 +312,6 @@ class SmcController(Node):
         if names & OBSERVER_PARAMETERS:
             self.core.observer = _build_observer(v)
             self.core.reset_observer()
-        if 'control_period' in names:
-            self.core.period = v['control_period']
-            self.loop = LoopMonitor(1.0 / v['control_period'])
         if self._realtime:
             self.core.revise_acceleration = v['revise_acceleration']
         self.setpoints.timeout = v['setpoint_timeout']

@@ -61,6 +61,7 @@ from raptor_description.ros.node import (
     lean_publisher,
     lean_subscription,
     loop_rate_line,
+    loop_rate_spec,
     OK,
     Params,
     ParamSpec,
@@ -79,9 +80,7 @@ N = len(NAMES)
 JAW = _CFG.jaw
 
 SPECS = (
-    ParamSpec(
-        'rate', 100.0, 'The loop rate [Hz]: joint_states and setpoints.', min=1.0, max=2000.0
-    ),
+    loop_rate_spec('rate', 'The loop rate [Hz]: joint_states and setpoints.'),
     *setting_specs(
         ArbiterConfig,
         (
@@ -267,7 +266,6 @@ class TrajectoryController(Node):
 
     def _on_params(self, changed: set[str]) -> None:
         self.arbiter.config = self._arbiter_config()
-        self.jtc.period = 1.0 / self.params.rate
         self.jaw.config.tolerance = self.params.jaw_tolerance
         self.jaw.config.allow_stalling = self.params.allow_stalling
         self._rules()

@@ -274,3 +274,36 @@ def test_discrete_law_clips_the_speed_not_the_integral_offset():
     law.update(far, qd, q, zero, zero)
     assert np.allclose(law.last.z, qd + limit + lam**2 * 0.04)
     assert np.allclose(law.integral, 0.04)
+
+
+def test_the_law_refuses_what_smc_controller_refuses():
+    """LawConfig owns the law's settings: the node's parameters are its fields, one range."""
+    from raptor_control.law_factory import LawConfig
+    from raptor_control.smc_controller_node import SPECS
+    from raptor_description.settings import settings_of
+
+    specs = {s.name: s for s in SPECS}
+    for name, setting in settings_of(LawConfig).items():
+        spec = specs[name]
+        assert (spec.default, spec.min, spec.max, spec.choices, spec.description) == (
+            getattr(LawConfig(), name),
+            setting.min,
+            setting.max,
+            setting.choices,
+            setting.description,
+        )
+    for bad in (
+        {'integral_limit': 20.0},
+        {'k_switch': 0.0},
+        {'reaching_per_period': 0.9},
+        {'loop_delay': -0.01},
+    ):
+        ((name, value),) = bad.items()
+        assert specs[name].validate(value)
+        with pytest.raises(ValueError, match=name):
+            make_law('discrete', TRUTH, 0.01, **bad)
+    assert specs['control_period'].validate(0.1)
+    with pytest.raises(ValueError, match='control_period'):
+        make_law('discrete', TRUTH, 0.1)
+    with pytest.raises(ValueError, match='law'):
+        make_law('sliding', TRUTH, 0.01)

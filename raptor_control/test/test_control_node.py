@@ -397,14 +397,12 @@ def test_loop_parameters_are_read_only_while_commanding_and_a_future_stamp_is_su
     ros.spin_until(lambda: len(probe.efforts) > 20 and probe.diags, 20, 'commands')
     client = ros.node.create_client(SetParameters, '/probe_plant/smc_controller/set_parameters')
     assert client.wait_for_service(timeout_sec=5.0)
-    for name, value in (
-        ('control_period', 1e-4),
-        ('reaching_per_period', 0.8),
-        ('loop_delay', 0.0),
-        ('k_switch', 1000.0),
-    ):
+    for name, value in (('reaching_per_period', 0.8), ('k_switch', 1000.0)):
         refused = _set_double(ros, client, name, value)
         assert not refused.successful and 'read-only while' in refused.reason, (name, refused)
+    for name, value in (('control_period', 1e-4), ('loop_delay', 0.0)):  # graph.yaml's, always
+        refused = _set_double(ros, client, name, value)
+        assert not refused.successful and 'read-only parameter' in refused.reason, (name, refused)
     for name in ('state_timeout', 'setpoint_timeout'):  # safety timeouts: at most 0.5 s
         assert not _set_double(ros, client, name, 10.0).successful
     # One state from 2038: the controller follows the running clock again within a few states.

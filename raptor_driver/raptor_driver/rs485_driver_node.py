@@ -38,6 +38,7 @@ from raptor_description.ros.node import (
     lean_publisher,
     lean_subscription,
     loop_rate_line,
+    loop_rate_spec,
     OK,
     Params,
     ParamSpec,
@@ -61,14 +62,7 @@ _ARM = load_config()
 
 SPECS = [
     *serial_specs('/dev/ttyUSB0', 'Serial device path or pyserial URL (loop://, a pty).'),
-    ParamSpec(
-        'cycle_rate',
-        100.0,
-        'Poll cycles per second [Hz].',
-        min=1.0,
-        max=5000.0,
-        read_only=True,
-    ),
+    loop_rate_spec('cycle_rate', 'Poll cycles per second [Hz].', max_rate=5000.0),
     ParamSpec(
         'response_timeout',
         0.008,

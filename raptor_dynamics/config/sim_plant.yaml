@@ -1,7 +1,7 @@
 # Defaults of the sim_plant node (raptor_dynamics); usable with --ros-args --params-file.
 /**:
   ros__parameters:
-    publish_rate: 100.0  # joint_states rate in realtime mode [Hz].
+    publish_rate: 100.0  # joint_states rate in realtime mode [Hz]. One loop rate for the whole graph: config/graph.yaml in the scripts.
     integration_dt: 0.001  # Plant integration step [s].
     clock_mode: realtime  # Wall-clock or lock-step simulation.
     control_period: 0.01  # Lock-step: plant time advanced per effort_cmd [s].

@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from raptor_description.config import load_config
-from raptor_description.ros.params import ParamSpec
+from raptor_description.ros.params import loop_rate_spec, ParamSpec
 from raptor_dynamics.arm_param_specs import PAYLOAD
 from raptor_dynamics.overlay import model_file_problem
 from raptor_dynamics.plant_factory import actuator_file_problem, ACTUATORS
@@ -33,14 +33,7 @@ def cross_check(v: Mapping[str, Any]) -> str | None:
 
 
 SPECS = [
-    ParamSpec(
-        'publish_rate',
-        100.0,
-        'joint_states rate in realtime mode [Hz].',
-        min=1.0,
-        max=2000.0,
-        read_only=True,
-    ),
+    loop_rate_spec('publish_rate', 'joint_states rate in realtime mode [Hz].'),
     ParamSpec(
         'integration_dt', 0.001, 'Plant integration step [s].', min=1e-5, max=0.02, read_only=True
     ),

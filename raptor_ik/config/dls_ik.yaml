@@ -22,7 +22,7 @@
     safety_margin: 0.05  # Keep-out: smallest distance of a link to a volume or another link [m].
     slowdown_distance: 0.15  # Keep-out: approach slowed from this distance on [m]; > safety_margin.
     approach_speed: 0.2  # Keep-out: closing speed let through at slowdown_distance [m/s].
-    rate: 100.0  # Setpoint rate [Hz] (the loop rate: config/graph.yaml in the scripts).
+    rate: 100.0  # Setpoint rate [Hz]. One loop rate for the whole graph: config/graph.yaml in the scripts.
     twist_timeout: 0.1  # A twist older than this is stale [s].
     max_linear_speed: 2.0  # A twist faster than this is refused [m/s] (the arm cannot follow: about its joint speed limits times its reach).
     max_angular_speed: 4.0  # A twist turning faster than this is refused [rad/s].

@@ -43,6 +43,7 @@ from raptor_description.ros.node import (
     lean_subscription,
     level_value,
     loop_rate_line,
+    loop_rate_spec,
     OK,
     Params,
     ParamSpec,
@@ -82,13 +83,7 @@ REST_SPEED = 1e-6
 CLAIM_RESYNC = 1e-3
 
 _NODE_SPECS = (
-    ParamSpec(
-        'rate',
-        100.0,
-        'Setpoint rate [Hz] (the loop rate: config/graph.yaml in the scripts).',
-        min=1.0,
-        max=2000.0,
-    ),
+    loop_rate_spec('rate', 'Setpoint rate [Hz].'),
     ParamSpec('twist_timeout', 0.1, 'A twist older than this is stale [s].', min=0.001, max=0.5),
     ParamSpec(
         'max_linear_speed',
@@ -246,14 +241,10 @@ class DlsIkNode(Node):
         p, loop = self.params, self.ik_loop
         if loop.ik is not None:
             loop.ik.set_config(config_from(p.as_dict()))
-        loop.rate, loop.twist_timeout = p.rate, p.twist_timeout
+        loop.twist_timeout = p.twist_timeout
         loop.resync_threshold, loop.revise_twist = p.resync_threshold, p.revise_twist
         self.measured.timeout = p.state_timeout
         self.frames.configure()
-        if 'rate' in changed:
-            self.destroy_timer(self.timer)
-            self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
-            self.loop = LoopMonitor(self.params.rate)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds

@@ -34,6 +34,7 @@ from raptor_description.ros.node import (
     lean_publisher,
     lean_subscription,
     loop_rate_line,
+    loop_rate_spec,
     OK,
     Params,
     ParamSpec,
@@ -67,14 +68,7 @@ SPECS = (
         read_only=True,
     ),
     ParamSpec('goal', 'ready', 'The pose ~/go_to moves to (a name in the poses file).'),
-    ParamSpec(
-        'rate',
-        100.0,
-        'Setpoint rate while moving [Hz] (the loop rate).',
-        min=1.0,
-        max=2000.0,
-        read_only=True,
-    ),
+    loop_rate_spec('rate', 'Setpoint rate while moving [Hz].'),
     ParamSpec(
         'velocity_scale',
         0.5,

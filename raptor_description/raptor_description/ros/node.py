@@ -43,7 +43,12 @@ from raptor_description.ros.diagnostics import (
     WARN,
     with_loop_status,
 )
-from raptor_description.ros.params import loop_rate_line, ParameterError, ParamSpec
+from raptor_description.ros.params import (
+    loop_rate_line,
+    loop_rate_spec,
+    ParameterError,
+    ParamSpec,
+)
 
 __all__ = [
     'ERROR',
@@ -61,6 +66,7 @@ __all__ = [
     'lean_subscription',
     'level_value',
     'loop_rate_line',
+    'loop_rate_spec',
     'run_node',
     'run_nodes',
     'spin_node',

@@ -145,11 +145,35 @@ def loop_rate_line(rate_hz: float, parameter: str) -> str:
     )
 
 
-def setting_specs(config: Any, names: Iterable[str], prefix: str = '') -> tuple[ParamSpec, ...]:
+#: What a loop-rate parameter's description ends with (`loop_rate_spec`).
+GRAPH_RATE_NOTE = 'One loop rate for the whole graph: config/graph.yaml in the scripts.'
+
+
+def loop_rate_spec(name: str, description: str, max_rate: float = 2000.0) -> ParamSpec:
+    """Return a loop node's rate parameter `name` [Hz]: default 100, read-only (set at start).
+
+    A loop rate is graph-wide (graph_config checks that the nodes agree at start): changed on
+    one running node, it would no longer agree with the others'.
+    """
+    return ParamSpec(
+        name,
+        100.0,
+        f'{description} {GRAPH_RATE_NOTE}',
+        min=1.0,
+        max=max_rate,
+        read_only=True,
+    )
+
+
+def setting_specs(
+    config: Any, names: Iterable[str], prefix: str = '', read_only: Iterable[str] = ()
+) -> tuple[ParamSpec, ...]:
     """Return the ParamSpecs of a config's settings (`settings.setting`): default from `config`.
 
-    Each parameter is named `prefix` + the field's name.
+    Each parameter is named `prefix` + the field's name; the fields named in `read_only` are
+    set at start only.
     """
+    fixed = set(read_only)
     known = settings_of(config)
     return tuple(
         ParamSpec(
@@ -159,6 +183,7 @@ def setting_specs(config: Any, names: Iterable[str], prefix: str = '') -> tuple[
             known[n].min,
             known[n].max,
             known[n].choices,
+            read_only=n in fixed,
         )
         for n in names
     )
