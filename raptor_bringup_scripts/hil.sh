@@ -38,7 +38,7 @@ while (($#)); do
     --ber) ber=${2:?--ber needs a value}; shift 2 ;;
     --mode) mode=${2:?--mode needs effort or position}; shift 2 ;;
     --separate-line) separate_line=1; shift ;;
-    --cycle-rate | --rate) rest+=(--rate "${2:?$1 needs a value}"); shift 2 ;;
+    --cycle-rate | --rate) rest+=(--rate "${2:?$1 needs a value}"); CHAIN_RATE_OPTION=$1; shift 2 ;;
     -h | --help) sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) rest+=("$1"); shift ;;
   esac

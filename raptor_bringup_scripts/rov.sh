@@ -26,7 +26,7 @@ usage() {
   --baud B          line rate for --plant rs485 (default 115200)
   --cycle-rate HZ   joint_states rate (rs485_driver poll or sim_plant publish) = controller
                     rate (default: loop_rate in raptor_bringup_scripts/config/graph.yaml, the
-                    arm's RS-485 cycle; 50..250); the topside's --rate must match it
+                    arm's RS-485 cycle; 100..250); the topside's --rate must match it
   --no-report       skip raptor_report at the end
 EOT
   tether_usage_common
@@ -59,7 +59,7 @@ tether_check_writers rov  # one commander per arm, across the tether too
 # real arm's 100 Hz by default: a 500 Hz Python loop sharing a loaded machine with the topside's
 # nodes (two hosts on one machine in the tests) gets a fraction of its rate and the discrete law
 # loses stability.
-CHAIN_RATE=$cycle
+CHAIN_RATE=$cycle CHAIN_RATE_OPTION=--cycle-rate
 chain_loop_params
 graph_params "$GRAPH_OUT/params.yaml" mcap_record output "$GRAPH_OUT/run.mcap" \
   mcap_record topics "[joint_states, joint_setpoint, effort_cmd, gripper_cmd, /diagnostics, robot_description, /tf, /tf_static]" \

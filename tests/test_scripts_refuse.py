@@ -54,9 +54,10 @@ def test_replay_of_a_file_that_is_not_mcap_fails_and_says_so(procs, tmp_path):
             'the ideal torque source has no position servo',
         ),
         ('topside.sh', ['--actuator', 'ideal'], "topside has no arm (it is rov.sh's sim_plant"),
-        ('sim.sh', ['--rate', '10'], "--rate: '10' is not a loop rate in 50..250 Hz"),
-        ('hil.sh', ['--rate', 'fast'], "--rate: 'fast' is not a loop rate in 50..250 Hz"),
-        ('rov.sh', ['--cycle-rate', '1000'], "--rate: '1000' is not a loop rate in 50..250 Hz"),
+        ('sim.sh', ['--rate', '10'], "--rate: '10' is not a loop rate in 100..250 Hz"),
+        ('hil.sh', ['--rate', 'fast'], "--rate: 'fast' is not a loop rate in 100..250 Hz"),
+        ('hil.sh', ['--cycle-rate', '50'], "--cycle-rate: '50' is not a loop rate in 100..250 Hz"),
+        ('rov.sh', ['--cycle-rate', '1000'], "--cycle-rate: '1000' is not a loop rate in 100.."),
     ],
 )
 def test_bad_arguments_are_refused_before_any_node_starts(procs, tmp_path, script, args, reason):

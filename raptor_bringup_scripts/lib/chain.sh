@@ -14,6 +14,7 @@
 
 CHAIN_DURATION=""
 CHAIN_RATE=""  # --rate [Hz]; empty: loop_rate of config/graph.yaml
+CHAIN_RATE_OPTION=--rate  # the script's option that set CHAIN_RATE (named in its error)
 CHAIN_GRAPH="$RAPTOR_ROOT/raptor_bringup_scripts/config/graph.yaml"  # the graph-wide quantities
 CHAIN_EMULATED_LINE=0  # 1 (hil.sh): rs485_driver's response_timeout for the simulated line
 CHAIN_LOOP_PARAMS=()   # the loop nodes' parameters (NODE KEY VALUE), from chain_loop_params
@@ -76,7 +77,7 @@ usage: $(basename "$0") [--duration SECONDS] [--out DIR] [--joystick /dev/input/
                     joystick (the thesis profile lasts ~11 s), 0 with --joystick
   --rate HZ         the state/command loop rate: joint_states, effort_cmd and joint_setpoint
                     (default: loop_rate in raptor_bringup_scripts/config/graph.yaml, the
-                    arm's RS-485 cycle; 50..250), given to every loop node in its unit
+                    arm's RS-485 cycle; 100..250), given to every loop node in its unit
   --composed        the chain's nodes (and sim.sh's sim_plant) in one process, raptor_composed
                     (hil.sh's default); the recorder and the RS-485 nodes keep their own processes
   --separate        every node in its own process (sim.sh's default)
@@ -266,10 +267,10 @@ chain_effort_waits() {
 
 # CHAIN_LOOP_PARAMS: config/graph.yaml (the loop rate, or --rate) as every loop node's own
 # parameter in its unit, and the loop delay (raptor_bringup_scripts.graph_config; after
-# graph_init: the venv is set up). Dies on a rate outside 50..250 Hz.
+# graph_init: the venv is set up). Dies on a rate outside 100..250 Hz.
 chain_loop_params() {
   local args=(params --graph "$CHAIN_GRAPH") out
-  [[ -n "$CHAIN_RATE" ]] && args+=(--rate "$CHAIN_RATE")
+  [[ -n "$CHAIN_RATE" ]] && args+=(--rate "$CHAIN_RATE" --rate-option "$CHAIN_RATE_OPTION")
   ((CHAIN_EMULATED_LINE)) && args+=(--emulated-line)
   out=$("$(graph_python)" -m raptor_bringup_scripts.graph_config "${args[@]}") || graph_die "the loop rate: see above"
   read -ra CHAIN_LOOP_PARAMS <<<"$out"

@@ -1,11 +1,13 @@
 """The graph-wide quantities (config/graph.yaml) as each loop node's own parameter.
 
     python -m raptor_bringup_scripts.graph_config params [--graph F] [--rate HZ] [--emulated-line]
+        [--rate-option NAME]
     python -m raptor_bringup_scripts.graph_config check FILE...
 
 `params` prints NODE KEY VALUE triplets on one line (for lib/params_yaml.py): every loop node's
 rate parameter in its unit, smc_controller's loop_delay, and with --emulated-line rs485_driver's
-response_timeout for hil.sh's simulated line. A rate outside 50..250 Hz is refused (exit 2).
+response_timeout for hil.sh's simulated line. A rate outside 100..250 Hz is refused (exit 2),
+the error naming the script's option (--rate-option, default --rate).
 `check` reads ROS parameters files in the order a node reads them (a later file overrides) and
 exits 1 naming the loop parameters that disagree on the loop rate.
 """
@@ -24,8 +26,10 @@ import yaml
 from raptor_description.yaml_numbers import number, positive
 
 GRAPH_FILE = Path(__file__).resolve().parents[1] / 'config' / 'graph.yaml'
-#: [Hz] the loop rates the scripts accept: the Python loops hold these on two shared cores
-RATE_RANGE = (50.0, 250.0)
+#: [Hz] the loop rates the scripts accept: from the arm's 100 Hz RS-485 cycle (the rate the
+#: controller's gains and the nodes' timeouts are designed around) to what the Python loops hold
+#: on two shared cores
+RATE_RANGE = (100.0, 250.0)
 #: Relative difference under which two loop parameters count as the same rate.
 _SAME_RATE = 1e-6
 
@@ -73,15 +77,18 @@ def _number(doc: Mapping[str, Any], key: str, lo: float, hi: float, where: str) 
     return float(v)
 
 
-def check_rate(rate: float | str) -> float:
-    """Return the rate [Hz] (a number or its text) when it is in RATE_RANGE, else ValueError."""
+def check_rate(rate: float | str, option: str = '--rate') -> float:
+    """Return the rate [Hz] (a number or its text) when it is in RATE_RANGE, else ValueError.
+
+    `option`: the script option the rate came from, named in the error.
+    """
     lo, hi = RATE_RANGE
     try:
         r = float(rate)
     except ValueError:
         r = math.nan
     if not lo <= r <= hi:
-        raise ValueError(f"--rate: '{rate}' is not a loop rate in {lo:g}..{hi:g} Hz")
+        raise ValueError(f"{option}: '{rate}' is not a loop rate in {lo:g}..{hi:g} Hz")
     return r
 
 
@@ -99,10 +106,16 @@ def load_graph(path: Path = GRAPH_FILE) -> Graph:
 
 
 def node_params(
-    graph: Graph, rate: float | str | None = None, emulated_line: bool = False
+    graph: Graph,
+    rate: float | str | None = None,
+    emulated_line: bool = False,
+    rate_option: str = '--rate',
 ) -> list[tuple[str, str, float]]:
-    """Return the (node, key, value) parameters of the graph at `rate` (default graph.yaml's)."""
-    r = graph.loop_rate if rate is None else check_rate(rate)
+    """Return the (node, key, value) parameters of the graph at `rate` (default graph.yaml's).
+
+    `rate_option`: the script option `rate` came from (named when it is refused).
+    """
+    r = graph.loop_rate if rate is None else check_rate(rate, rate_option)
     out = [(p.node, p.key, p.value(r)) for p in LOOP_PARAMETERS]
     out.append(('smc_controller', 'loop_delay', graph.loop_delay))
     if emulated_line:
@@ -162,12 +175,13 @@ def _main(argv: list[str]) -> int:
     p.add_argument('--graph', type=Path, default=GRAPH_FILE)
     p.add_argument('--rate', help='[Hz] the loop rate (default: the graph file)')
     p.add_argument('--emulated-line', action='store_true', help="hil.sh's response_timeout")
+    p.add_argument('--rate-option', default='--rate', help='the option named in a rate error')
     c = sub.add_parser('check', help='exit 1 when the loop nodes of the files disagree')
     c.add_argument('files', nargs='+', type=Path)
     a = ap.parse_args(argv)
     try:
         if a.command == 'params':
-            params = node_params(load_graph(a.graph), a.rate, a.emulated_line)
+            params = node_params(load_graph(a.graph), a.rate, a.emulated_line, a.rate_option)
             print(' '.join(f'{node} {key} {value!r}' for node, key, value in params))
             return 0
         docs = []

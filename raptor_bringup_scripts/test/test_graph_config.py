@@ -59,7 +59,7 @@ def test_nested_namespaces_count_and_a_bad_loop_value_is_refused_by_name():
         loop_values([zero])
 
 
-@pytest.mark.parametrize('rate', ['50', '100', '150.0', '250'])
+@pytest.mark.parametrize('rate', ['100', '150.0', '250'])
 def test_the_params_file_a_script_writes_agrees_at_any_rate(tmp_path, rate):
     out = subprocess.run(
         [sys.executable, '-m', 'raptor_bringup_scripts.graph_config', 'params', '--rate', rate],
@@ -96,10 +96,12 @@ def test_hil_gets_the_response_timeout_and_every_run_the_loop_delay():
     )
 
 
-@pytest.mark.parametrize('rate', ['49.9', '251', 'nan', 'inf', '', 'fast', '-100'])
+@pytest.mark.parametrize('rate', ['50', '99.9', '251', 'nan', 'inf', '', 'fast', '-100'])
 def test_a_rate_outside_the_scripts_range_is_refused(rate):
-    with pytest.raises(ValueError, match=f"--rate: '{rate}' is not a loop rate in 50..250 Hz"):
+    with pytest.raises(ValueError, match=f"--rate: '{rate}' is not a loop rate in 100..250 Hz"):
         node_params(load_graph(), rate)
+    with pytest.raises(ValueError, match=f"--cycle-rate: '{rate}' is not a loop rate"):
+        node_params(load_graph(), rate, rate_option='--cycle-rate')
 
 
 def test_a_bad_graph_file_is_refused(tmp_path):
