@@ -1,7 +1,7 @@
 """The live graph on this machine: tracking, loop rates, CPU and latency, per layout and load.
 
     .venv/bin/python benchmarks/bench_latency.py [--layouts separate composed] [--loads idle hog]
-        [--rate 100] [--steps 30] [--executor events|single]
+        [--rate HZ (default: config/graph.yaml)] [--steps 30] [--executor events|single]
         [--out benchmarks/results/latency.json]
 
 For every layout (separate: each node its own process; composed: every node but the recorder
@@ -46,7 +46,9 @@ import tempfile
 import time
 
 from bench_common import cpu_seconds, cpu_shares, Hog, sim_graph_cpu, write_results
+import yaml
 
+from raptor_bringup_scripts.graph_config import load_graph, node_params
 from raptor_bringup_scripts.process_group import (
     claim_domain_id,
     localhost_graph_env,
@@ -363,17 +365,15 @@ def step_run(layout: str, rate: float, args: argparse.Namespace, tmp: Path) -> d
 
     env = graph_env(args.executor)
     os.environ.update({k: env[k] for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE')})
-    start = ','.join(repr(float(q)) for q in START_CONFIGURATION)
+    nodes: dict[str, dict] = {'mcap_record': {'output': str(tmp / f'steps_{layout}.mcap')}}
+    for node, key, value in node_params(load_graph(), rate):  # the loop as the scripts set it
+        nodes.setdefault(node, {})[key] = value
+    nodes['sim_plant']['initial_configuration'] = [float(q) for q in START_CONFIGURATION]
+    for n in ('dls_ik', 'trajectory_controller'):
+        nodes[n]['keep_out_file'] = str(NO_KEEP_OUT)
     params = tmp / f'steps_{layout}.yaml'
-    params.write_text(
-        f'/raptor/sim_plant:\n  ros__parameters:\n    publish_rate: {rate}\n    '
-        f'initial_configuration: [{start}]\n/raptor/smc_controller:\n  ros__parameters:\n    '
-        f'control_period: {1.0 / rate}\n    loop_delay: 0.02\n/raptor/dls_ik:\n  '
-        f'ros__parameters:\n    rate: {rate}\n    keep_out_file: '
-        f'{NO_KEEP_OUT}\n/raptor/trajectory_controller:\n  ros__parameters:\n    rate: {rate}\n'
-        f'    keep_out_file: {NO_KEEP_OUT}\n/raptor/mcap_record:\n  ros__parameters:\n    output: '
-        f'{tmp / f"steps_{layout}.mcap"}\n'
-    )
+    doc = {f'/raptor/{n}': {'ros__parameters': p} for n, p in nodes.items()}
+    params.write_text(yaml.safe_dump(doc))
     ros = ['--ros-args', '-r', '__ns:=/raptor', '--params-file', str(params)]
     commands = {'mcap_record': ['nice', '-n', '10', str(BIN / 'mcap_record'), *ros]}
     if layout == 'composed':
@@ -529,7 +529,7 @@ def main() -> int:
         '--layouts', nargs='+', choices=('separate', 'composed'), default=['separate', 'composed']
     )
     ap.add_argument('--loads', nargs='+', choices=('idle', 'hog'), default=['idle', 'hog'])
-    ap.add_argument('--rate', type=float, default=100.0, help='the loop rate [Hz] (sim.sh --rate)')
+    ap.add_argument('--rate', type=float, default=load_graph().loop_rate, help='[Hz]')
     ap.add_argument(
         '--steps', type=int, default=30, help='joystick steps to time per configuration'
     )
