@@ -29,7 +29,8 @@ import numpy as np
 
 from raptor_driver.bpm import BpmLine
 from raptor_driver.codec import FrameCodec, StreamDecoder
-from raptor_driver.driver_core import DriverConfig, DriverCore
+from raptor_driver.driver_config import DriverConfig
+from raptor_driver.driver_core import DriverCore
 from raptor_driver.frame_spec import load_frame_spec
 from raptor_driver.fuzz import random_frame
 from raptor_driver.link_sim import LinkSimulator

@@ -45,56 +45,25 @@ from raptor_description.ros.node import (
     WARN,
     with_loop_status,
 )
+from raptor_description.ros.params import setting_specs
 from raptor_description.ros.pressures_msg import PRESSURES_LAYOUT
 from raptor_description.ros.writer_guard import WriterFault, WriterGuard
 from raptor_driver.codec import FrameCodec
-from raptor_driver.driver_core import (
-    check_timing,
-    DriverConfig,
-    DriverCore,
-    LinkState,
-)
+from raptor_driver.driver_config import check_timing, DriverConfig
+from raptor_driver.driver_core import DriverCore, LinkState
 from raptor_driver.frame_spec import load_frame_spec
 from raptor_driver.serial_io_node import run_serial_io_node, serial_specs, SerialIoNode
 
 #: The packaged arm (raptor.yaml): the defaults of the parameters below.
 _ARM = load_config()
 
+#: DriverConfig's timeouts and line timing, as parameters (set at start).
+TIMING = ('response_timeout', 'turnaround', 'link_timeout', 'command_timeout')
+
 SPECS = [
     *serial_specs('/dev/ttyUSB0', 'Serial device path or pyserial URL (loop://, a pty).'),
     loop_rate_spec('cycle_rate', 'Poll cycles per second [Hz].', max_rate=5000.0),
-    ParamSpec(
-        'response_timeout',
-        0.008,
-        'Wait for the telemetry answer after a request [s].',
-        min=1e-4,
-        max=0.5,
-        read_only=True,
-    ),
-    ParamSpec(
-        'turnaround',
-        0.0005,
-        'Quiet line after an exchange before the next request [s].',
-        min=0.0,
-        max=0.1,
-        read_only=True,
-    ),
-    ParamSpec(
-        'link_timeout',
-        0.1,
-        'No valid answer for this long = link lost, disarm [s].',
-        min=0.005,
-        max=0.5,
-        read_only=True,
-    ),
-    ParamSpec(
-        'command_timeout',
-        0.1,
-        'An effort_cmd older than this is not sent (hold) [s].',
-        min=0.001,
-        max=0.5,
-        read_only=True,
-    ),
+    *setting_specs(DriverConfig(), TIMING, read_only=TIMING),
     ParamSpec(
         'effort_limit',
         list(_ARM.joints.effort),
@@ -110,14 +79,7 @@ SPECS = [
         max=10.0,
         read_only=True,
     ),
-    ParamSpec(
-        'gripper_timeout',
-        0.2,
-        'No valid gripper_cmd for this long -> jaw rate 0 sent (stop) [s].',
-        min=0.001,
-        max=0.5,
-        read_only=True,
-    ),
+    *setting_specs(DriverConfig(), ('gripper_timeout',), read_only=('gripper_timeout',)),
     ParamSpec(
         'jaw_margin',
         0.02,
@@ -127,15 +89,7 @@ SPECS = [
         max=1.0,
         read_only=True,
     ),
-    ParamSpec(
-        'command_mode',
-        'effort',
-        'effort: effort_cmd -> joint_command frames; position: joint_setpoint -> '
-        'joint_position_command frames (the arm servos its joints; stale setpoint = '
-        'the position measured then), refused beyond the joint limits.',
-        choices=('effort', 'position'),
-        read_only=True,
-    ),
+    *setting_specs(DriverConfig(), ('command_mode',), read_only=('command_mode',)),
 ]
 
 

@@ -6,7 +6,8 @@ import math
 import pytest
 
 from raptor_driver.codec import FrameCodec
-from raptor_driver.driver_core import check_timing, DriverConfig, DriverCore, LinkState
+from raptor_driver.driver_config import check_timing, DriverConfig
+from raptor_driver.driver_core import DriverCore, LinkState
 from raptor_driver.frame_spec import default_spec_path, load_frame_spec, parse_frame_spec
 
 CODEC = FrameCodec(load_frame_spec())
@@ -332,3 +333,24 @@ def test_driver_config_limits_are_raptor_yaml():
     assert DriverConfig().effort_limit == tuple(arm.effort)
     assert DriverConfig().velocity_limit == tuple(arm.velocity)
     assert DriverConfig().setpoint_upper == tuple(arm.position_upper)
+
+
+def test_the_timing_check_refuses_what_rs485_driver_refuses():
+    """DriverConfig owns the driver's timeouts: the node's parameters are its fields, one range."""
+    from raptor_description.settings import settings_of
+    from raptor_driver.rs485_driver_node import SPECS
+
+    specs = {s.name: s for s in SPECS}
+    for name, setting in settings_of(DriverConfig).items():
+        spec = specs[name]
+        assert (spec.default, spec.min, spec.max, spec.choices, spec.read_only) == (
+            getattr(DriverConfig(), name),
+            setting.min,
+            setting.max,
+            setting.choices,
+            True,
+        )
+    for name, value in (('link_timeout', 0.6), ('command_timeout', 0.0), ('gripper_timeout', 1.0)):
+        assert specs[name].validate(value)
+        reason = check_timing(dataclasses.replace(CFG, **{name: value}), CODEC, 115200)
+        assert reason and reason.startswith(f'{name}: {value}'), reason

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from raptor_driver.codec import FrameCodec
-from raptor_driver.driver_core import check_timing, DriverConfig, DriverCore
+from raptor_driver.driver_config import check_timing, DriverConfig
+from raptor_driver.driver_core import DriverCore
 from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import load_frame_spec
 from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics

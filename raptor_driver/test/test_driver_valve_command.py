@@ -8,7 +8,8 @@ at both ends, a stale valve_cmd closes the valves, and one source drives the arm
 import numpy as np
 
 from raptor_driver.codec import FrameCodec, StreamDecoder
-from raptor_driver.driver_core import check_timing, DriverConfig, DriverCore
+from raptor_driver.driver_config import check_timing, DriverConfig
+from raptor_driver.driver_core import DriverCore
 from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import load_frame_spec
 from raptor_dynamics.hydraulic_arm import HydraulicArm
