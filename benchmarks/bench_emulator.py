@@ -26,7 +26,7 @@ from raptor_driver.arm_emulator_node import STEP_PERIOD
 from raptor_driver.codec import FrameCodec
 from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import load_frame_spec
-from raptor_dynamics.actuated_plant import build_plant, plant_model
+from raptor_dynamics.actuated_plant import build_plant, plant_model, PlantConfig
 from raptor_dynamics.plant_factory import ACTUATORS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +36,7 @@ CYCLE = 0.01  # [s] hil.sh's poll cycle at 100 Hz
 def answer_times(actuator: str, backlog: float, requests: int) -> np.ndarray:
     """Return the times [s] of `requests` answers, `backlog` [s] of steps left before each."""
     codec = FrameCodec(load_frame_spec())
-    arm = build_plant(actuator, load_config())
+    arm = build_plant(PlantConfig(actuator), load_config())
     core = ArmEmulatorCore(codec, arm, hold_timeout=0.05)
     effort = plant_model(arm).gravity(arm.q)
     times, t = [], 0.0

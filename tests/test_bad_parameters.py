@@ -116,3 +116,36 @@ def test_allowed_values_are_said_in_words():
     assert str(ParameterError(spec, 3, 'k: must be even')) == (
         'parameter k: 3 refused (must be even); allowed: an integer >= 1'
     )
+
+
+def test_the_plant_refuses_what_sim_plant_and_arm_emulator_refuse():
+    """PlantConfig owns the simulated arm's settings: both nodes' parameters are its fields."""
+    from raptor_description.config import load_config
+    from raptor_description.settings import settings_of
+    from raptor_driver.arm_emulator_node import SPECS as EMULATOR
+    from raptor_dynamics.actuated_plant import build_plant, PlantConfig
+    from raptor_dynamics.sim_plant_params import SPECS as SIM_PLANT
+
+    for node, specs, actuator in (
+        (SIM_PLANT, 'sim_plant', 'ideal'),
+        (EMULATOR, 'arm', 'hydraulic'),
+    ):
+        by_name = {s.name: s for s in node}
+        for name, setting in settings_of(PlantConfig).items():
+            if name not in by_name:
+                continue  # arm_emulator: no actuator gain, always end stops
+            spec = by_name[name]
+            default = actuator if name == 'actuator' else getattr(PlantConfig(), name)
+            assert (spec.default, spec.min, spec.max, spec.choices, spec.read_only) == (
+                default,
+                setting.min,
+                setting.max,
+                setting.choices,
+                True,
+            ), (node, name)
+        assert by_name['initial_configuration'].validate([0.0, 0.0, 0.0, 0.0, 9.0, 0.0]), node
+    for bad in ({'integration_dt': 0.02}, {'actuator_gain': 3.0}, {'actuator': 'magic'}):
+        ((name, value),) = bad.items()
+        assert {s.name: s for s in SIM_PLANT}[name].validate(value)
+        with pytest.raises(ValueError, match=name):
+            build_plant(PlantConfig(**bad), load_config())

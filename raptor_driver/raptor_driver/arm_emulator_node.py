@@ -32,19 +32,14 @@ from raptor_driver.frame_spec import load_frame_spec
 from raptor_driver.link_sim import LinkSimulator, make_link
 from raptor_driver.serial_io_node import run_serial_io_node, serial_specs, SerialIoNode
 from raptor_driver.transport import ReopeningTransport
-from raptor_dynamics.actuated_plant import (
-    build_plant,
-    hydraulic_status,
-)
-from raptor_dynamics.arm_param_specs import PAYLOAD
+from raptor_dynamics.actuated_plant import build_plant, hydraulic_status, PlantConfig
+from raptor_dynamics.arm_param_specs import arm_specs, INITIAL_CONFIGURATION, MODEL_FILE, PAYLOAD
 from raptor_dynamics.hydraulic_arm import HydraulicArm
-from raptor_dynamics.overlay import model_file_problem, resolve_model_file
-from raptor_dynamics.plant_factory import actuator_file_problem, ACTUATORS
+from raptor_dynamics.overlay import resolve_model_file
+from raptor_dynamics.plant_factory import actuator_file_problem
 
 #: [s] simulated_line: the arm is advanced to wall time this often between requests.
 STEP_PERIOD = 0.002
-#: The packaged arm (raptor.yaml): the defaults of the parameters below.
-_ARM = load_config()
 
 SPECS = [
     *serial_specs('/dev/ttyUSB1', 'Serial device path or pyserial URL.'),
@@ -57,36 +52,16 @@ SPECS = [
         max=0.5,
         read_only=True,
     ),
-    ParamSpec('integration_dt', 0.001, 'Plant step [s].', min=1e-5, max=0.01, read_only=True),
-    ParamSpec(
-        'initial_configuration',
-        list(_ARM.initial_configuration),
-        'Start positions [rad].',
-        read_only=True,
-    ),
-    ParamSpec(
-        'model_file',
-        '',
-        'The emulated arm: an identified overlay (raptor_identify) or a whole arm '
-        "YAML; '' = raptor.yaml.",
-        check=model_file_problem,
-        read_only=True,
-    ),
-    ParamSpec(
-        'actuator',
-        'hydraulic',
-        "The emulated arm's actuators, as sim_plant's: hydraulic (effort frames = the torque "
-        'servo, position frames = the position servo), linear_valve (the static valve law and '
-        'its position servo) or ideal (a torque source; position frames are ignored).',
-        choices=ACTUATORS,
-        read_only=True,
-    ),
-    ParamSpec(
-        'hydraulics_file',
-        '',
-        "The arm's valves and actuators (hydraulic, linear_valve); '' = "
-        'raptor_dynamics config/hydraulics.yaml.',
-        read_only=True,
+    *arm_specs(('integration_dt',)),
+    INITIAL_CONFIGURATION,
+    MODEL_FILE,
+    *arm_specs(
+        ('actuator', 'hydraulics_file'),
+        actuator='hydraulic',
+        actuator_description="The emulated arm's actuators, as sim_plant's: hydraulic (effort "
+        'frames = the torque servo, position frames = the position servo), linear_valve (the '
+        'static valve law and its position servo) or ideal (a torque source; position frames are '
+        'ignored).',
     ),
     PAYLOAD,
     ParamSpec(
@@ -138,13 +113,8 @@ class ArmEmulator(SerialIoNode):
             cross_check=lambda v: actuator_file_problem(v['actuator'], v['hydraulics_file']),
         )
         p = self.params
-        arm = build_plant(
-            p.actuator,
-            *resolve_model_file(p.model_file, cfg),
-            payload=p.payload,
-            dt=p.integration_dt,
-            hydraulics_file=p.hydraulics_file or None,
-        )
+        plant_config = PlantConfig(p.actuator, p.integration_dt, p.hydraulics_file)
+        arm = build_plant(plant_config, *resolve_model_file(p.model_file, cfg), payload=p.payload)
         arm.reset(p.initial_configuration)
         self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))
         self._core = ArmEmulatorCore(self._codec, arm, p.hold_timeout, t0=time.monotonic())

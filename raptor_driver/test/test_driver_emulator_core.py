@@ -6,7 +6,7 @@ import pytest
 from raptor_driver.codec import FrameCodec
 from raptor_driver.emulator_core import ArmEmulatorCore
 from raptor_driver.frame_spec import load_frame_spec
-from raptor_dynamics.actuated_plant import build_plant
+from raptor_dynamics.actuated_plant import build_plant, PlantConfig
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
 
@@ -162,7 +162,7 @@ def test_hydraulic_arm_effort_frames_torque_servo_hold_locks_position_frames_ser
     (`advance_position`), a hold is `advance_locked`: the trapped oil keeps carrying the load.
     """
     cfg = MODEL.cfg
-    arm, batch = build_plant('hydraulic', cfg), build_plant('hydraulic', cfg)
+    arm, batch = (build_plant(PlantConfig('hydraulic'), cfg) for _ in range(2))
     core = ArmEmulatorCore(CODEC, arm, hold_timeout=0.05)
     t, seq = 0.0, 0
     tau = MODEL.gravity(MODEL.q_init) + np.array([150.0, 0.0, 0.0, 0.0, 0.0, 0.0])

@@ -1,6 +1,8 @@
 """The plant behind a node's `actuator` parameter (sim_plant, arm_emulator), pure.
 
-`build_plant` makes the arm with its payload (plant_factory.make_plant); the node then drives it
+`PlantConfig` holds how the arm is built (its settings are the nodes' parameters of the same
+names, `arm_param_specs`); `build_plant` makes the arm of a PlantConfig with its payload
+(plant_factory.make_plant), refusing what the nodes refuse; the node then drives it
 the same way whatever the actuator: `hold` when commands are stale (valves closed on the hydraulic
 arm, brakes on the others), `measured_effort` for joint_states, `hydraulic_status` for
 /diagnostics. `payload_problem` refuses a payload beyond the arm's rated maximum lift.
@@ -8,17 +10,18 @@ arm, brakes on the others), `measured_effort` for joint_states, `hydraulic_statu
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import json
-from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from raptor_description.config import ArmConfig
+from raptor_description.settings import check_settings, setting
 from raptor_dynamics.hydraulic_arm import HydraulicArm
 from raptor_dynamics.hydraulics import HydraulicPlant
 from raptor_dynamics.model import RaptorModel
-from raptor_dynamics.plant_factory import make_plant, Plant
+from raptor_dynamics.plant_factory import ACTUATORS, make_plant, Plant
 
 #: [kg] Kraft's rated maximum lift of the Raptor (91 kg at full reach).
 RATED_MAX_LIFT = 227.0
@@ -35,29 +38,60 @@ def payload_problem(value: float) -> str | None:
     return None
 
 
+@dataclass(frozen=True)
+class PlantConfig:
+    """How the simulated arm is built: actuator, step, its parameter file, gain, stops.
+
+    ValueError naming the first setting outside its range.
+    """
+
+    actuator: str = setting(
+        'ideal',
+        'hydraulic = the hydraulic arm: effort_cmd (times actuator_gain) is the torque demand to '
+        "the arm's torque servo, which drives the valves; joint_states effort is the torque of "
+        'the measured chamber pressures, published on hydraulic_pressures; linear_valve = the '
+        'static valve law of hydraulics.py, valve command = actuator_gain * effort_cmd / relief '
+        'torque; ideal = effort_cmd (times actuator_gain) is the joint torque (a torque source).',
+        choices=ACTUATORS,
+    )
+    integration_dt: float = setting(0.001, 'Plant integration step [s].', min=1e-5, max=0.01)
+    hydraulics_file: str = setting(
+        '',
+        "The valves and actuators of actuator hydraulic or linear_valve; '' = the packaged file "
+        '(raptor_dynamics config/hydraulics.yaml, config/linear_valve.yaml).',
+    )
+    actuator_gain: float = setting(
+        1.0,
+        'Applied torque = gain * effort_cmd + disturbance (an actuator that gives more or less '
+        'than commanded, within +-50 %; thesis: 0.8).',
+        min=0.5,
+        max=1.5,
+    )
+    end_stops: bool = setting(True, 'Inelastic mechanical stops at the joint limits.')
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
 def build_plant(
-    actuator: str,
+    config: PlantConfig,
     cfg: ArmConfig,
     overlay=None,
     payload: float = 0.0,
-    dt: float = 1e-3,
-    end_stops: bool = True,
     disturbance: Callable[[float], np.ndarray] | None = None,
-    hydraulics_file: str | Path | None = None,
-    actuator_gain: float = 1.0,
 ) -> Plant:
-    """Return the arm of `cfg` (overlay, payload [kg] at the tool) behind `actuator`."""
+    """Return the arm of `cfg` (overlay, payload [kg] at the tool) as `config` builds it."""
     reason = payload_problem(payload)
     if reason:
         raise ValueError(reason)
     return make_plant(
-        actuator,
+        config.actuator,
         RaptorModel.from_config(cfg, overlay, payload=payload),
-        dt,
-        end_stops,
+        config.integration_dt,
+        config.end_stops,
         disturbance,
-        hydraulics_file,
-        actuator_gain,
+        config.hydraulics_file or None,
+        config.actuator_gain,
     )
 
 

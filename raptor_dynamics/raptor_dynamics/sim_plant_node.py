@@ -70,11 +70,13 @@ from raptor_description.ros.node import (
 from raptor_description.ros.pressures_msg import PRESSURES_LAYOUT
 from raptor_description.ros.stamps import from_s
 from raptor_description.ros.writer_guard import WriterFault, WriterGuard
+from raptor_description.settings import settings_of
 from raptor_dynamics.actuated_plant import (
     build_plant,
     hold,
     hydraulic_status,
     measured_effort,
+    PlantConfig,
 )
 from raptor_dynamics.disturbance import sine_disturbance
 from raptor_dynamics.hydraulic_arm import HydraulicArm
@@ -102,16 +104,9 @@ class SimPlant(Node):
         cfg, overlay = resolve_model_file(p.model_file, CFG)
         if p.underwater:
             cfg = dataclasses.replace(cfg, water=dataclasses.replace(cfg.water, enabled=True))
+        plant_config = PlantConfig(**{n: p[n] for n in settings_of(PlantConfig)})
         self.plant = build_plant(
-            p.actuator,
-            cfg,
-            overlay,
-            payload=p.payload,
-            dt=p.integration_dt,
-            end_stops=p.end_stops,
-            disturbance=self._disturbance(),
-            hydraulics_file=p.hydraulics_file or None,
-            actuator_gain=p.actuator_gain,
+            plant_config, cfg, overlay, payload=p.payload, disturbance=self._disturbance()
         )
         self.plant.reset(np.array(p.initial_configuration, dtype=float))
         self._hydraulic = isinstance(self.plant, HydraulicArm)

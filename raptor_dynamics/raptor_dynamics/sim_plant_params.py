@@ -9,17 +9,10 @@ from typing import Any, Mapping
 
 from raptor_description.config import load_config
 from raptor_description.ros.params import loop_rate_spec, ParamSpec
-from raptor_dynamics.arm_param_specs import PAYLOAD
-from raptor_dynamics.overlay import model_file_problem
-from raptor_dynamics.plant_factory import actuator_file_problem, ACTUATORS
+from raptor_dynamics.arm_param_specs import arm_specs, INITIAL_CONFIGURATION, MODEL_FILE, PAYLOAD
+from raptor_dynamics.plant_factory import actuator_file_problem
 
 CFG = load_config()
-
-
-def within_limits(q: Any) -> str | None:
-    lo, hi = CFG.joints.position_lower, CFG.joints.position_upper
-    bad = [i for i, v in enumerate(q) if not lo[i] <= v <= hi[i]]
-    return f'initial_configuration: joints {bad} outside the joint limits' if bad else None
 
 
 def cross_check(v: Mapping[str, Any]) -> str | None:
@@ -34,9 +27,7 @@ def cross_check(v: Mapping[str, Any]) -> str | None:
 
 SPECS = [
     loop_rate_spec('publish_rate', 'joint_states rate in realtime mode [Hz].'),
-    ParamSpec(
-        'integration_dt', 0.001, 'Plant integration step [s].', min=1e-5, max=0.02, read_only=True
-    ),
+    *arm_specs(('integration_dt',)),
     ParamSpec(
         'clock_mode',
         'realtime',
@@ -66,22 +57,8 @@ SPECS = [
         min=1e-3,
         max=0.5,
     ),
-    ParamSpec(
-        'initial_configuration',
-        list(CFG.initial_configuration),
-        'Initial joint angles [rad].',
-        check=within_limits,
-        read_only=True,
-    ),
-    ParamSpec(
-        'actuator_gain',
-        1.0,
-        'Applied torque = gain * effort_cmd + disturbance (an actuator that gives more or less '
-        'than commanded, within +-50 %; thesis: 0.8).',
-        min=0.5,
-        max=1.5,
-        read_only=True,
-    ),
+    INITIAL_CONFIGURATION,
+    *arm_specs(('actuator_gain',)),
     ParamSpec(
         'disturbance_amplitude',
         0.0,
@@ -93,9 +70,7 @@ SPECS = [
     ParamSpec(
         'disturbance_frequency', 1.0, 'Disturbance angular frequency [rad/s].', min=0.0, max=1e4
     ),
-    ParamSpec(
-        'end_stops', True, 'Inelastic mechanical stops at the joint limits.', read_only=True
-    ),
+    *arm_specs(('end_stops',)),
     ParamSpec(
         'stale_action',
         'brake',
@@ -131,24 +106,7 @@ SPECS = [
         'Buoyancy and quadratic drag (raptor.yaml water section).',
         read_only=True,
     ),
-    ParamSpec(
-        'actuator',
-        'ideal',
-        'hydraulic = the hydraulic arm: effort_cmd (times actuator_gain) is the torque demand to '
-        "the arm's torque servo, which drives the valves; joint_states effort is the torque of "
-        'the measured chamber pressures, published on hydraulic_pressures; linear_valve = the '
-        'static valve law of hydraulics.py, valve command = actuator_gain * effort_cmd / relief '
-        'torque; ideal = effort_cmd (times actuator_gain) is the joint torque (a torque source).',
-        choices=ACTUATORS,
-        read_only=True,
-    ),
-    ParamSpec(
-        'hydraulics_file',
-        '',
-        "The valves and actuators of actuator hydraulic or linear_valve; '' = the packaged "
-        'config/hydraulics.yaml.',
-        read_only=True,
-    ),
+    *arm_specs(('actuator', 'hydraulics_file')),
     PAYLOAD,
     ParamSpec(
         'pressures_every',
@@ -159,12 +117,5 @@ SPECS = [
         max=100000,
         read_only=True,
     ),
-    ParamSpec(
-        'model_file',
-        '',
-        "The simulated ('true') arm: an identified overlay (raptor_identify) applied to "
-        "raptor.yaml, or a whole arm YAML; '' = raptor.yaml.",
-        check=model_file_problem,
-        read_only=True,
-    ),
+    MODEL_FILE,
 ]

@@ -16,7 +16,7 @@ from raptor_description.config import load_config
 from raptor_description.ros.node import level_value
 from raptor_description.ros.node import OK as OK_LEVEL
 from raptor_description.ros.node import WARN as WARN_LEVEL
-from raptor_dynamics.actuated_plant import build_plant
+from raptor_dynamics.actuated_plant import build_plant, PlantConfig
 from raptor_dynamics.hydraulics import HydraulicPlant, load_hydraulics
 from raptor_dynamics.model import RaptorModel
 from raptor_dynamics.plant import FixedStepPlant
@@ -426,7 +426,7 @@ def test_lockstep_hydraulic_arm_publishes_pressures_and_their_torque(ros):
         ('joint', 6, 12),
         ('chamber', 2, 2),
     ]
-    batch = build_plant('hydraulic', load_config(), payload=20.0)
+    batch = build_plant(PlantConfig('hydraulic'), load_config(), payload=20.0)
     np.testing.assert_array_equal(pressures[-1].data, batch.pressures.ravel())
     rng = np.random.default_rng(1)
     scale = np.array([1.0, 1.0, 1.0, 0.3, 0.2, 0.2])  # the wrist's smaller torques
