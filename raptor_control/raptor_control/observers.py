@@ -17,13 +17,19 @@ estimate. `reset(p)` re-seeds every joint at rest. `frequency_response(w, dt)`
 gives the theory the tests compare with: the velocity estimate of p = sin(w t)
 is |H| sin(w t + arg H), against the true w cos(w t), so the phase lag is
 pi/2 - arg H and the gain |H| / w.
+
+`ObserverConfig` (which observer and its settings, smc_controller's parameters) and
+`make_observer` build one.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from raptor_description.joint_order import as_vector
+from raptor_description.settings import check_settings, setting
 
 
 class VelocityObserver:
@@ -123,3 +129,39 @@ class DerivativeFilter(VelocityObserver):
         """H(e^{j w dt}) = xi(j wa), wa = (2 / dt) tan(w dt / 2) (bilinear map)."""
         s = 1j * (2.0 / dt) * np.tan(0.5 * w * dt)
         return complex(s / (s / self.cutoff + 1.0) ** 2)
+
+
+OBSERVERS = ('filtered_difference', 'derivative_filter')
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """Which observer, and its settings (smc_controller's parameters of the same names).
+
+    ValueError naming the first setting outside its range.
+    """
+
+    observer: str = setting(
+        'filtered_difference',
+        'Velocity observer used when joint_states carry none.',
+        choices=OBSERVERS,
+    )
+    observer_kappa: float = setting(
+        0.5, 'Filtered difference (8.1) weight kappa.', min=1e-3, max=1.0
+    )
+    observer_cutoff: float = setting(
+        10.0, 'Derivative filter s/((s/wc)+1)^2 corner wc [rad/s].', min=0.1, max=1e4
+    )
+    observer_jump_threshold: float = setting(
+        0.2, 'A position step above this re-seeds the observer [rad].', min=1e-4, max=6.3
+    )
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+def make_observer(config: ObserverConfig) -> VelocityObserver:
+    """Return the observer `config` names, with its settings."""
+    if config.observer == 'derivative_filter':
+        return DerivativeFilter(config.observer_cutoff, config.observer_jump_threshold)
+    return FilteredDifference(config.observer_kappa, config.observer_jump_threshold)

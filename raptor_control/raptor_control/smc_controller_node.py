@@ -35,7 +35,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from raptor_control.controller_core import ControllerCore, RESYNC_STATES
 from raptor_control.law_factory import law_from, LawConfig
-from raptor_control.observers import DerivativeFilter, FilteredDifference, VelocityObserver
+from raptor_control.observers import make_observer, ObserverConfig, VelocityObserver
 from raptor_control.setpoint import SetpointTracker
 from raptor_description.command_limits import capped_by
 from raptor_description.config import load_config
@@ -73,9 +73,9 @@ GRAPH_SETTINGS = ('control_period', 'loop_delay')
 #: The parameters of the law and of the observer: they change the loop's stability, and are
 #: refused while the controller commands the arm.
 LAW_PARAMETERS = frozenset({*LAW_SETTINGS, 'effort_limit'})
-OBSERVER_PARAMETERS = frozenset(
-    {'observer', 'observer_kappa', 'observer_cutoff', 'observer_jump_threshold'}
-)
+#: The observer's parameters, ObserverConfig's fields.
+OBSERVER_SETTINGS = tuple(settings_of(ObserverConfig))
+OBSERVER_PARAMETERS = frozenset(OBSERVER_SETTINGS)
 LOOP_PARAMETERS = LAW_PARAMETERS | OBSERVER_PARAMETERS
 #: The controller counts as commanding the arm until this long after its last command [s].
 COMMAND_HOLDOFF = 1.0
@@ -145,27 +145,7 @@ SPECS = [
         min=0.02,
         max=0.5,
     ),
-    ParamSpec(
-        'observer',
-        'filtered_difference',
-        'Velocity observer used when joint_states carry none.',
-        choices=('filtered_difference', 'derivative_filter'),
-    ),
-    ParamSpec('observer_kappa', 0.5, 'Filtered difference (8.1) weight kappa.', min=1e-3, max=1.0),
-    ParamSpec(
-        'observer_cutoff',
-        10.0,
-        'Derivative filter s/((s/wc)+1)^2 corner wc [rad/s].',
-        min=0.1,
-        max=1e4,
-    ),
-    ParamSpec(
-        'observer_jump_threshold',
-        0.2,
-        'A position step above this re-seeds the observer [rad].',
-        min=1e-4,
-        max=6.3,
-    ),
+    *setting_specs(ObserverConfig(), OBSERVER_SETTINGS),
     ParamSpec(
         'revise_acceleration',
         2.0,
@@ -199,9 +179,7 @@ def _build_law(model: RaptorModel, v: Mapping[str, Any]):
 
 
 def _build_observer(v: Mapping[str, Any]) -> VelocityObserver:
-    if v['observer'] == 'derivative_filter':
-        return DerivativeFilter(v['observer_cutoff'], v['observer_jump_threshold'])
-    return FilteredDifference(v['observer_kappa'], v['observer_jump_threshold'])
+    return make_observer(ObserverConfig(**{n: v[n] for n in OBSERVER_SETTINGS}))
 
 
 def _check_state(msg: JointState) -> tuple[np.ndarray, np.ndarray | None]:

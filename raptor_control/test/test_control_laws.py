@@ -277,21 +277,25 @@ def test_discrete_law_clips_the_speed_not_the_integral_offset():
 
 
 def test_the_law_refuses_what_smc_controller_refuses():
-    """LawConfig owns the law's settings: the node's parameters are its fields, one range."""
+    """LawConfig and ObserverConfig own the node's law and observer settings, one range."""
     from raptor_control.law_factory import LawConfig
+    from raptor_control.observers import ObserverConfig
     from raptor_control.smc_controller_node import SPECS
     from raptor_description.settings import settings_of
 
     specs = {s.name: s for s in SPECS}
-    for name, setting in settings_of(LawConfig).items():
-        spec = specs[name]
-        assert (spec.default, spec.min, spec.max, spec.choices, spec.description) == (
-            getattr(LawConfig(), name),
-            setting.min,
-            setting.max,
-            setting.choices,
-            setting.description,
-        )
+    for config in (LawConfig, ObserverConfig):
+        for name, setting in settings_of(config).items():
+            spec = specs[name]
+            assert (spec.default, spec.min, spec.max, spec.choices, spec.description) == (
+                getattr(config(), name),
+                setting.min,
+                setting.max,
+                setting.choices,
+                setting.description,
+            )
+    with pytest.raises(ValueError, match='observer_kappa'):
+        ObserverConfig(observer_kappa=0.0)
     for bad in (
         {'integral_limit': 20.0},
         {'k_switch': 0.0},
