@@ -270,7 +270,7 @@ chain_effort_waits() {
 # graph_init: the venv is set up). Dies on a rate outside 100..250 Hz.
 chain_loop_params() {
   local args=(params --graph "$CHAIN_GRAPH") out
-  [[ -n "$CHAIN_RATE" ]] && args+=(--rate "$CHAIN_RATE" --rate-option "$CHAIN_RATE_OPTION")
+  [[ -n "$CHAIN_RATE" ]] && args+=(--rate "$CHAIN_RATE" "--rate-option=$CHAIN_RATE_OPTION")
   ((CHAIN_EMULATED_LINE)) && args+=(--emulated-line)
   out=$("$(graph_python)" -m raptor_bringup_scripts.graph_config "${args[@]}") || graph_die "the loop rate: see above"
   read -ra CHAIN_LOOP_PARAMS <<<"$out"
