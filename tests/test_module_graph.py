@@ -4,6 +4,9 @@
 - The real arm's driver (`driver_core`, `rs485_driver_node`) loads nothing of raptor_dynamics.
 - The modules' imports of this repo form no cycle, counting the imports inside functions (a
   cycle hidden behind a function-local import is still a cycle).
+- Pure cores and thin nodes: only a node module (`*_node.py`) or a module of a package's `ros/`
+  subpackage (`<pkg>/<pkg>/ros/`) imports rclpy (docs/design.md). The examples, benchmarks and
+  tests, ROS clients by nature, are outside the packages' modules and free to.
 """
 
 import ast
@@ -39,6 +42,49 @@ def _imports(path: Path, known: set[str]) -> set[str]:
             continue
         found.update(n for n in names if n in known)
     return found
+
+
+def _imports_rclpy(path: Path) -> bool:
+    """Whether `path` imports rclpy anywhere in it (in a function, under TYPE_CHECKING too)."""
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            if any(a.name.split('.')[0] == 'rclpy' for a in node.names):
+                return True
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            if node.module.split('.')[0] == 'rclpy':
+                return True
+    return False
+
+
+def rclpy_allowed(module: str) -> bool:
+    """Whether `module` (dotted name) may import rclpy: a node module or in `<pkg>.ros`."""
+    parts = module.split('.')
+    return parts[-1].endswith('_node') or (len(parts) > 2 and parts[1] == 'ros')
+
+
+def test_only_nodes_and_ros_subpackages_import_rclpy():
+    offenders = sorted(
+        name
+        for name, path in _modules().items()
+        if not rclpy_allowed(name) and _imports_rclpy(path)
+    )
+    assert not offenders, (
+        f'{offenders} import rclpy: move the ROS side into a *_node.py module or the '
+        "package's ros/ subpackage, keep the rest pure"
+    )
+
+
+def test_the_rclpy_rule_sees_what_it_should(tmp_path):
+    local = tmp_path / 'local.py'
+    local.write_text('def f():\n    from rclpy.node import Node\n    return Node\n')
+    typed = tmp_path / 'typed.py'
+    typed.write_text('from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import rclpy.qos\n')
+    pure = tmp_path / 'pure.py'
+    pure.write_text('"""rclpy is not imported here."""\nimport rclpy_like\n')
+    assert _imports_rclpy(local) and _imports_rclpy(typed) and not _imports_rclpy(pure)
+    assert rclpy_allowed('raptor_ik.dls_ik_node') and rclpy_allowed('raptor_ik.ros.dls_ik_frames')
+    assert not rclpy_allowed('raptor_ik.rate_ik') and not rclpy_allowed('raptor_ik.ros')
+    assert not rclpy_allowed('raptor_bringup_scripts.live.ros_helpers')
 
 
 def test_no_runtime_module_imports_an_experiment():

@@ -16,20 +16,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 
+from raptor_bringup_scripts.topic_selection import resolve, TopicSelection
+
 TWIST = 'geometry_msgs/msg/Twist'
 TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 #: The encoding of every channel, both ways: CDR bytes as the middleware carries them.
 ENCODING = 'cdr'
-
-
-def resolve(name: str, namespace: str) -> str:
-    """Return the absolute topic name of `name` in `namespace`.
-
-    ('twist_cmd', '/raptor') -> '/raptor/twist_cmd'.
-    """
-    if name.startswith('/'):
-        return name
-    return f'{namespace.rstrip("/")}/{name}'
 
 
 def normalize_type(name: str) -> str:
@@ -63,14 +55,15 @@ class ChannelBook:
     """
 
     def __init__(self, wanted: set[str] | None = None, excluded: set[str] | None = None) -> None:
-        self.wanted = wanted
-        self.excluded = excluded or set()
+        self.selection = TopicSelection(
+            None if wanted is None else frozenset(wanted), frozenset(excluded or ())
+        )
         self.topics: dict[str, TopicChannel] = {}
         self._by_channel: dict[int, str] = {}
 
     def eligible(self, topic: str) -> bool:
         """Whether a topic may be advertised at all (topics / exclude_topics)."""
-        return (self.wanted is None or topic in self.wanted) and topic not in self.excluded
+        return self.selection.admits(topic)
 
     def update(
         self, published: dict[str, str]

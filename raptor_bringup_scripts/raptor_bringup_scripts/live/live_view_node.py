@@ -40,11 +40,12 @@ from rclpy.serialization import deserialize_message
 
 from raptor_bringup_scripts.live import live_view as lv
 from raptor_bringup_scripts.live.live_view_params import SPECS
-from raptor_bringup_scripts.live.parameter_bridge import ParameterBridge
 from raptor_bringup_scripts.live.subprotocol_front import SubprotocolFront
 from raptor_bringup_scripts.recording.msg_definitions import full_definition, message_class
 from raptor_bringup_scripts.recording.qos_node import from_rclpy, to_rclpy
-from raptor_bringup_scripts.topic_tap import TopicTap
+from raptor_bringup_scripts.ros.parameter_bridge import ParameterBridge
+from raptor_bringup_scripts.ros.topic_tap import TopicTap
+from raptor_bringup_scripts.topic_selection import resolve_all, TopicSelection
 from raptor_description.ros.node import (
     DiagnosticsPublisher,
     lean_publisher,
@@ -114,13 +115,10 @@ class LiveViewNode(ParameterBridge, Node):
         super().__init__('live_view')
         self.params = Params(self, SPECS)
         ns = self.get_namespace()
-
-        def names(xs):
-            return None if xs is None else {lv.resolve(x, ns) for x in xs if x}
-
-        self.book = lv.ChannelBook(names(self.params.topics), names(self.params.exclude_topics))
+        chosen = TopicSelection.of(self.params.topics, self.params.exclude_topics, ns)
+        self.book = lv.ChannelBook(chosen.wanted, chosen.excluded)
         self.policy = lv.PublishPolicy(
-            self.params.client_publish, names(self.params.publish_topics) or set()
+            self.params.client_publish, resolve_all(self.params.publish_topics, ns) or set()
         )
         self._events: queue.SimpleQueue = queue.SimpleQueue()
         self._pending_messages = 0

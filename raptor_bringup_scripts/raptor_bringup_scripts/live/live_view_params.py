@@ -5,9 +5,8 @@
 
 from __future__ import annotations
 
-from rclpy.parameter import Parameter as NodeParameter
-
-from raptor_description.ros.node import ParamSpec
+from raptor_bringup_scripts.topic_selection import selection_specs
+from raptor_description.ros.params import ParamSpec
 
 
 def _port_check(value: int) -> str | None:
@@ -32,15 +31,7 @@ SPECS = [
         max=1000,
         read_only=True,
     ),
-    ParamSpec(
-        'topics',
-        NodeParameter.Type.STRING_ARRAY,
-        'Topics offered to clients (relative names resolve in the namespace); unset: all.',
-        read_only=True,
-    ),
-    ParamSpec(
-        'exclude_topics', NodeParameter.Type.STRING_ARRAY, 'Topics never offered.', read_only=True
-    ),
+    *selection_specs('offered to clients'),
     ParamSpec(
         'discovery_period',
         1.0,

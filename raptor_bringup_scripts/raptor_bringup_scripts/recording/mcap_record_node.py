@@ -22,7 +22,6 @@ from pathlib import Path
 import time
 
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from raptor_bringup_scripts.recording.msg_definitions import message_class
 from raptor_bringup_scripts.recording.qos_node import from_rclpy, to_rclpy
@@ -31,7 +30,8 @@ from raptor_bringup_scripts.recording.recorder import (
     Rosbag2McapWriter,
     SplitBagWriter,
 )
-from raptor_bringup_scripts.topic_tap import TopicTap
+from raptor_bringup_scripts.ros.topic_tap import TopicTap
+from raptor_bringup_scripts.topic_selection import selection_specs, TopicSelection
 from raptor_description.ros.node import (
     DiagnosticsPublisher,
     ERROR,
@@ -60,15 +60,7 @@ SPECS = [
         max=86400.0,
         read_only=True,
     ),
-    ParamSpec(
-        'topics',
-        Parameter.Type.STRING_ARRAY,
-        'Topics to record (relative names resolve in the node namespace); unset: all.',
-        read_only=True,
-    ),
-    ParamSpec(
-        'exclude_topics', Parameter.Type.STRING_ARRAY, 'Topics never recorded.', read_only=True
-    ),
+    *selection_specs('recorded'),
     ParamSpec(
         'discovery_period',
         0.5,
@@ -150,8 +142,7 @@ class McapRecordNode(Node):
             else Rosbag2McapWriter(self.path, p.chunk_size, p.ros_distro)
         )
         self.recorder = QueuedRecorder(writer, p.queue_size)
-        self._wanted = self._names(self.params.topics)
-        self._excluded = self._names(self.params.exclude_topics)
+        self._chosen = TopicSelection.of(p.topics, p.exclude_topics, self.get_namespace())
         self.tap = TopicTap(self)
         self._skipped: set[str] = set()
         self.diagnostics = DiagnosticsPublisher(self)
@@ -167,22 +158,9 @@ class McapRecordNode(Node):
         )
         self._discover()
 
-    def _resolve(self, name: str) -> str:
-        if name.startswith('/'):
-            return name
-        ns = self.get_namespace().rstrip('/')
-        return f'{ns}/{name}'
-
-    def _names(self, names: list[str] | None) -> set[str] | None:
-        return None if names is None else {self._resolve(n) for n in names if n}
-
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
-            if name in self.tap.topics or name in self._skipped:
-                continue
-            if (self._wanted is not None and name not in self._wanted) or (
-                self._excluded is not None and name in self._excluded
-            ):
+            if name in self.tap.topics or name in self._skipped or not self._chosen.admits(name):
                 continue
             infos = self.get_publishers_info_by_topic(name)
             if not infos:

@@ -9,5 +9,7 @@
   `level_value` (pure);
 - `stamps`: builtin_interfaces Time/Duration as integer nanoseconds or float seconds (pure).
 
-Only `node` imports rclpy, so the pure modules (and tools such as `param_docs`) load without it.
+`node`, `tf` (/tf and /tf_static: `TfListener`, `transform_msg`) and `writer_guard`
+(`WriterGuard`, the rclpy side of the pure `one_writer`) import rclpy; the pure modules (and tools
+such as `param_docs`) load without it.
 """

@@ -17,6 +17,22 @@ from raptor_description.settings import settings_of
 
 
 @dataclass(frozen=True)
+class Unset:
+    """The default of a parameter declared without a value: its type alone.
+
+    `type_name` is the rclpy `Parameter.Type` member the node declares it with; `kind` says it
+    in words.
+    """
+
+    type_name: str
+    kind: str
+
+
+#: A list of strings, unset unless given (rclpy's Parameter.Type.STRING_ARRAY).
+UNSET_STRINGS = Unset('STRING_ARRAY', 'a list of strings')
+
+
+@dataclass(frozen=True)
 class ParamSpec:
     """A node parameter: default, description, optional range/choices/check.
 
@@ -112,6 +128,8 @@ _PLURAL = {'an integer': 'integers', 'a number': 'numbers', 'a string': 'strings
 
 
 def _kind(value: Any) -> str:
+    if isinstance(value, Unset):
+        return value.kind
     if isinstance(value, bool):
         return 'true or false'
     if isinstance(value, int):

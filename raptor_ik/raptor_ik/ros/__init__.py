@@ -1,0 +1,4 @@
+"""The ROS side of raptor_ik's nodes beyond the node modules (rclpy here).
+
+- `dls_ik_frames`: `FrameInputs`, dls_ik's /tf listener, camera latch, odometry and stabiliser.
+"""
