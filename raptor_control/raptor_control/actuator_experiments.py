@@ -55,6 +55,8 @@ OVERRUN = 0.5
 #: [s] a joint's command is cut once its angle, run on at its measured speed for this long plus
 #: its oil spring's time constant B / K_h (the travel after the valve closes), is past its bounds.
 STOP_TIME = 0.025
+#: Points checked along a joint-space move, its two ends included (`move_clear`).
+MOVE_CHECK_POINTS = 9
 #: Opening [fraction] below which the position loop's dead-band inverse is linear (a soft zone).
 LOOP_SMOOTHING = 0.01
 #: PRBS register length (2^9 - 1 chips) and chip length [loop periods].
@@ -188,6 +190,17 @@ class ExperimentProgram:
         c, w = self.centre(pose, j), self.config.window
         return c - w, c + w
 
+    def start_problem(
+        self, q: np.ndarray, clearance: Callable[[np.ndarray], float], margin: float
+    ) -> str | None:
+        """Why the move from the arm's joints `q` [rad] to pose 0 may not run, or None.
+
+        It may not when it passes within `margin` [m] of a keep-out volume (`clearance`).
+        """
+        if move_clear(np.asarray(q, float), self.poses[0], clearance, margin):
+            return None
+        return f'the move from the arm to pose 0 passes within {margin} m of a keep-out volume'
+
     def check_plan(self, clearance: Callable[[np.ndarray], float] | None, margin: float) -> None:
         """Raise ValueError when a pose or a window leaves the joint limits or the keep-out."""
         w = self.config.window
@@ -200,19 +213,12 @@ class ExperimentProgram:
                 )
             if clearance is None:
                 continue
-            tests = (
-                [pose]
-                if k == 0
-                else [
-                    self.poses[k - 1] + s * (pose - self.poses[k - 1])
-                    for s in np.linspace(0, 1, 9)
-                ]
-            )
-            for s in tests:
-                if clearance(s) < margin:
-                    raise ValueError(
-                        f'pose {k}: the move to it passes within {margin} m of a keep-out volume'
-                    )
+            # pose 0 alone: the move to it from the arm is checked at the start (start_problem)
+            start = pose if k == 0 else self.poses[k - 1]
+            if not move_clear(start, pose, clearance, margin):
+                raise ValueError(
+                    f'pose {k}: the move to it passes within {margin} m of a keep-out volume'
+                )
             for j in self.config.joints:
                 lo, hi = self.window(k, j)
                 for x in np.linspace(lo - OVERSHOOT, hi + OVERSHOOT, 9):
@@ -450,3 +456,17 @@ def run_batch(arm, program: ExperimentProgram, max_time: float = 3600.0):
             break
         arm.advance_valve(cmd.u, period)
     return ActuatorRun.from_lists(rec.t, rec.q, rec.qd, rec.pressures, rec.u, rec.segments)
+
+
+def move_clear(
+    start: np.ndarray, end: np.ndarray, clearance: Callable[[np.ndarray], float], margin: float
+) -> bool:
+    """Whether the straight joint-space move from `start` to `end` [rad] keeps `margin` [m].
+
+    `clearance(q)` is the keep-out distance [m] at joints q; it is checked at
+    MOVE_CHECK_POINTS points, both ends included.
+    """
+    return all(
+        clearance(start + s * (end - start)) >= margin
+        for s in np.linspace(0.0, 1.0, MOVE_CHECK_POINTS)
+    )

@@ -181,15 +181,11 @@ class ActuatorPlayer(Node):
                 'else drives the arm; the experiments run with no controller)'
             )
             return
-        pose = self.program.poses[0]
-        for s in np.linspace(0.0, 1.0, 9):
-            if self._clearance(q + s * (pose - q)) < self.params.keep_out_margin:
-                self._state = 'refused'
-                self.get_logger().error(
-                    'profile actuator_identification aborted: the move from the arm to pose 0 '
-                    f'passes within {self.params.keep_out_margin} m of a keep-out volume'
-                )
-                return
+        problem = self.program.start_problem(q, self._clearance, self.params.keep_out_margin)
+        if problem:
+            self._state = 'refused'
+            self.get_logger().error(f'profile actuator_identification aborted: {problem}')
+            return
         self._state = 'running'
         self.get_logger().info(
             f'profile actuator_identification started: about {self.program.duration_estimate:.0f}'

@@ -13,6 +13,7 @@ import pytest
 from raptor_control.actuator_experiments import (
     ExperimentConfig,
     ExperimentProgram,
+    move_clear,
     OVERRUN,
     OVERSHOOT,
     run_batch,
@@ -79,6 +80,21 @@ def test_the_plan_is_held_to_the_limits_and_the_keep_out():
     program(ExperimentConfig(poses=(POSE,), joints=(3,))).check_plan(lambda q: 1.0, 0.05)
     with pytest.raises(ValueError, match='flow_commands'):
         program(ExperimentConfig(poses=(POSE,), flow_commands=(0.5,)))
+
+
+def test_the_moves_to_the_poses_and_from_the_arm_are_checked_along_their_way():
+    """A keep-out volume halfway between two clear poses: both moves through it are refused."""
+    near_middle = lambda q: abs(q[1] - 0.25)  # noqa: E731 - 0 m at q2 = 0.25 rad
+    a, b = (0.0, 0.5, -0.9, 0.5, 0.0, 0.0), (0.0, 0.0, -0.9, 0.5, 0.0, 0.0)
+    with pytest.raises(ValueError, match='pose 1: the move to it passes within 0.05 m'):
+        program(ExperimentConfig(poses=(a, b), joints=(3,))).check_plan(near_middle, 0.05)
+    prog = program(ExperimentConfig(poses=(a,), joints=(3,)))
+    prog.check_plan(near_middle, 0.05)
+    assert prog.start_problem(np.array(a), near_middle, 0.05) is None
+    problem = prog.start_problem(np.array(b), near_middle, 0.05)
+    assert problem == 'the move from the arm to pose 0 passes within 0.05 m of a keep-out volume'
+    assert move_clear(np.array(a), np.array(a), near_middle, 0.05)
+    assert not move_clear(np.array(b), np.array(a), near_middle, 0.05)
 
 
 def test_the_default_program_clears_the_packaged_keep_out():
