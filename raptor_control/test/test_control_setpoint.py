@@ -100,7 +100,7 @@ def test_multi_point_zero_order_hold_on_state_time():
         (
             NAMES,
             [Point(np.zeros(6), np.zeros(6), [0, 0, 0, 0, 0, -1e6], 0.0)],
-            'beyond 50 rad/s^2',
+            'beyond its limit 50 rad/s^2',
         ),
         (NAMES, [Point(np.zeros(6), [], np.zeros(6), 0.0)], 'accelerations without velocities'),
         (NAMES, [Point(np.zeros(6), [], [], 0.0, effort=np.ones(6))], 'effort values'),

@@ -226,21 +226,27 @@ def _check_limits(
             f'points[{i}].positions: {names[j]} = {q[i, j]:.4f} rad outside its limits '
             f'[{lim.lower[j]:g}, {lim.upper[j]:g}]',
         )
-    if qd is not None:
-        fast = (np.abs(qd) > lim.velocity * (1.0 + 1e-9)) & given
-        if fast.any():
-            i, j = (int(x[0]) for x in np.nonzero(fast))
-            raise Rejected(
-                INVALID_GOAL,
-                f'points[{i}].velocities: {names[j]} at {qd[i, j]:.4f} rad/s beyond its limit '
-                f'{lim.velocity[j]:g} rad/s',
-            )
-    if qdd is not None:
-        hard = (np.abs(qdd) > lim.acceleration * (1.0 + 1e-9)) & given
-        if hard.any():
-            i, j = (int(x[0]) for x in np.nonzero(hard))
-            raise Rejected(
-                INVALID_GOAL,
-                f'points[{i}].accelerations: {names[j]} at {qdd[i, j]:.4f} rad/s^2 beyond '
-                f'{lim.acceleration:g} rad/s^2',
-            )
+    _check_rate(qd, lim.velocity, given, names, 'velocities', 'rad/s')
+    _check_rate(qdd, lim.acceleration, given, names, 'accelerations', 'rad/s^2')
+
+
+def _check_rate(
+    values: np.ndarray | None,
+    limit: np.ndarray | float,
+    given: np.ndarray,
+    names: Sequence[str],
+    name: str,
+    unit: str,
+) -> None:
+    """Rejected at the first point and joint where |value| passes `limit` (per joint, or one)."""
+    if values is None:
+        return
+    bound = np.broadcast_to(np.asarray(limit, float), values.shape[1:])
+    over = (np.abs(values) > bound * (1.0 + 1e-9)) & given
+    if over.any():
+        i, j = (int(x[0]) for x in np.nonzero(over))
+        raise Rejected(
+            INVALID_GOAL,
+            f'points[{i}].{name}: {names[j]} at {values[i, j]:.4f} {unit} beyond its limit '
+            f'{bound[j]:g} {unit}',
+        )
