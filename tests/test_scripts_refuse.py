@@ -45,6 +45,16 @@ def test_replay_of_a_file_that_is_not_mcap_fails_and_says_so(procs, tmp_path):
             ['--mode', 'position', '--profile', 'actuator_identification'],
             '--mode position: --profile actuator_identification',
         ),
+        (
+            'sim.sh',
+            ['--profile', 'actuator_identification', '--duration', '0'],
+            '--duration 0: --profile actuator_identification ends by itself',
+        ),
+        (
+            'hil.sh',
+            ['--profile', 'actuator_identification', '--duration', '0.0'],
+            '--duration 0.0: --profile actuator_identification ends by itself',
+        ),
         ('sim.sh', ['--actuator', 'torque'], "--actuator: 'torque' is not hydraulic"),
         ('sim.sh', ['--payload', '300'], "--payload: '300' is not a mass in 0..227 kg"),
         ('hil.sh', ['--payload', '-5'], "--payload: '-5' is not a mass"),
@@ -78,6 +88,39 @@ def test_a_params_file_that_sets_one_loop_nodes_rate_is_refused(procs, tmp_path)
     assert 'started ' not in log, log
     written = (tmp_path / 'out' / 'params.yaml').read_text()
     assert 'control_period: 0.006666667' in written, written
+
+
+def test_a_program_the_actuator_player_refuses_ends_the_run_with_its_reason(procs, tmp_path):
+    """A keep-out ball at the tool of the arm's start: the move to pose 0 is refused at once.
+
+    The plan itself (pose 0, the wrist's window) clears the ball, so the node starts and refuses
+    at its start; the script says why within seconds, without waiting for a "started" line.
+    """
+    from raptor_description.config import load_config
+    from raptor_dynamics.model import RaptorModel
+
+    cfg = load_config()
+    tool = RaptorModel.from_config(cfg).fk(cfg.initial_configuration)[:3, 3]
+    ball = tmp_path / 'ball.yaml'
+    ball.write_text(
+        'keep_out:\n  - {name: ball, type: sphere, frame: raptor_base, radius: 0.1,\n'
+        f'     pose: {{xyz: [{tool[0]}, {tool[1]}, {tool[2]}], rpy: [0.0, 0.0, 0.0]}}}}\n'
+    )
+    user = tmp_path / 'player.yaml'
+    user.write_text(
+        '/**/actuator_player:\n  ros__parameters:\n'
+        f'    keep_out_file: {ball}\n    poses: [0.0, 0.5, -0.9, 0.5, 0.0, 0.0]\n    joints: [5]\n'
+    )
+    args = ['--profile', 'actuator_identification', '--duration', '30.5', '--no-report']
+    args += ['--no-live-view', '--params-file', str(user), '--out', str(tmp_path / 'out')]
+    rc, log = _run(procs, [str(SCRIPTS / 'sim.sh'), *args], timeout=100.0)
+    assert rc != 0, log
+    reason = (
+        'profile actuator_identification aborted: the move from the arm to pose 0 passes within '
+        '0.05 m of a keep-out volume'
+    )
+    assert reason in log, log
+    assert 'did not start publishing' not in log, log
 
 
 def test_setup_help_prints_usage_without_setting_up(procs):

@@ -73,7 +73,9 @@ usage: $(basename "$0") [--duration SECONDS] [--out DIR] [--joystick /dev/input/
 
   --duration S      run S seconds from the moment the scripted profile starts publishing, and
                     at least until it has ended (0: until Ctrl-C); default 15 with the scripted
-                    joystick (the thesis profile lasts ~11 s), 0 with --joystick
+                    joystick (the thesis profile lasts ~11 s), 0 with --joystick; with
+                    --profile actuator_identification the bound of the whole profile (default
+                    1800, more than 0)
   --rate HZ         the state/command loop rate: joint_states, effort_cmd and joint_setpoint
                     (default: loop_rate in raptor_bringup_scripts/config/graph.yaml, the
                     arm's RS-485 cycle; 50..250), given to every loop node in its unit
@@ -162,6 +164,8 @@ chain_parse() {
     CHAIN_NODES=(robot_description_publisher state_publisher)
     # --duration bounds the whole profile (it ends by itself)
     CHAIN_DURATION=${CHAIN_DURATION:-1800}
+    awk -v d="$CHAIN_DURATION" 'BEGIN { exit !(d > 0) }' \
+      || graph_die "--duration $CHAIN_DURATION: --profile actuator_identification ends by itself and --duration bounds it (default 1800 s): give a positive number of seconds"
   fi
   if [[ -z "$CHAIN_DURATION" ]]; then
     if [[ -n "$CHAIN_JOYSTICK" ]]; then CHAIN_DURATION=0; elif ((CHAIN_EXCITATION)); then CHAIN_DURATION=30; else CHAIN_DURATION=15; fi
@@ -402,16 +406,19 @@ chain_run() {
     graph_run "$CHAIN_DURATION"
     return 0
   fi
-  local log
+  local log started='profile .* started'
   log=$(chain_input_log)
-  graph_poll_log "$log" 'profile .* started' "$CHAIN_PROFILE_BOUND" \
+  # actuator_player refuses a program at its start (keep-out, another command's writer) with an
+  # "aborted: <reason>" line and no "started": the run ends at once with that reason
+  ((CHAIN_ACTUATOR_ID)) && started='profile actuator_identification (started|aborted)'
+  graph_poll_log "$log" "$started" "$CHAIN_PROFILE_BOUND" \
     || graph_die "the scripted profile did not start publishing within $CHAIN_PROFILE_BOUND s"
   if ((CHAIN_ACTUATOR_ID)); then
+    chain_die_if_aborted "$log"
     graph_log "profile $CHAIN_PROFILE started: $GRAPH_POLLED_LINE"
-    graph_poll_log "$log" 'profile actuator_identification (finished|aborted)' "${CHAIN_DURATION%.*}" \
+    graph_poll_log "$log" 'profile actuator_identification (finished|aborted)' "$CHAIN_DURATION" \
       || graph_die "the actuator experiments did not end within --duration $CHAIN_DURATION s"
-    grep -q 'actuator_identification aborted' "$GRAPH_OUT/logs/$log.log" \
-      && graph_die "$(grep -o 'profile actuator_identification aborted.*' "$GRAPH_OUT/logs/$log.log" | head -1)"
+    chain_die_if_aborted "$log"
     graph_log "profile $CHAIN_PROFILE finished"
     return 0
   fi
@@ -423,6 +430,14 @@ chain_run() {
       || graph_die "the profile did not run to its end within $CHAIN_PROFILE_BOUND s after --duration"
   fi
   graph_log "profile $CHAIN_PROFILE finished"
+}
+
+# chain_die_if_aborted LOG: die with actuator_player's "profile actuator_identification aborted:
+# <reason>" line when LOG (a node's log name) has one.
+chain_die_if_aborted() {
+  local line
+  line=$(grep -m1 -o 'profile actuator_identification aborted.*' "$GRAPH_OUT/logs/$1.log") || return 0
+  graph_die "$line"
 }
 
 # chain_identify MCAP OUT_YAML TEXT SUMMARY_REGEX [raptor_identify options]: raptor_identify

@@ -631,11 +631,13 @@ graph_arm_driver() {
 }
 
 # graph_poll_log NAME REGEX TIMEOUT: wait until NAME's log has a line matching REGEX, left in
-# GRAPH_POLLED_LINE; return 1 after TIMEOUT s (dies when a node dies meanwhile). Call it in the
-# script's own shell, never inside $(...): a death found in a subshell would end only the subshell.
+# GRAPH_POLLED_LINE; return 1 after TIMEOUT s (a fraction rounds up to the 0.2 s poll; dies when
+# a node dies meanwhile). Call it in the script's own shell, never inside $(...): a death found
+# in a subshell would end only the subshell.
 graph_poll_log() {
-  local name=$1 regex=$2 timeout=$3 waited=0 line
-  while ((waited < timeout * 5)); do
+  local name=$1 regex=$2 timeout=$3 waited=0 line polls
+  polls=$(awk -v t="$timeout" 'BEGIN { n = t * 5; printf "%d", (n > int(n)) ? int(n) + 1 : n }')
+  while ((waited < polls)); do
     line=$(grep -m1 -E "$regex" "$GRAPH_OUT/logs/$name.log" || true)
     [[ -n "$line" ]] && { GRAPH_POLLED_LINE=$line; return 0; }
     graph_check_alive
