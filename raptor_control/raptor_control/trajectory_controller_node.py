@@ -46,7 +46,7 @@ from raptor_description.arm_owner import (
     PoseMoverState,
 )
 from raptor_description.config import load_config
-from raptor_description.joint_order import joint_vector
+from raptor_description.joint_order import joint_state_vectors
 from raptor_description.joint_trajectory import (
     check_trajectory,
     Limits,
@@ -289,12 +289,7 @@ class TrajectoryController(Node):
 
     def _on_state(self, msg: JointState) -> None:
         try:
-            q = joint_vector(NAMES, msg.name, msg.position, 'position')
-            qd = (
-                joint_vector(NAMES, msg.name, msg.velocity, 'velocity')
-                if len(msg.velocity)
-                else None
-            )
+            q, qd = joint_state_vectors(NAMES, msg)
         except ValueError as exc:
             self._reject('joint_states_rejected', 'joint_states', str(exc))
             return

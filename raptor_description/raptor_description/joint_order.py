@@ -50,6 +50,17 @@ def joint_vector(
     return out
 
 
+def joint_state_vectors(joint_names: Sequence[str], msg) -> tuple[np.ndarray, np.ndarray | None]:
+    """(q [rad], qd [rad/s] or None without velocities) of a sensor_msgs/JointState.
+
+    In the order of `joint_names`; ValueError naming the field and the problem (`joint_vector`).
+    """
+    q = joint_vector(joint_names, msg.name, msg.position, 'position')
+    if not len(msg.velocity):
+        return q, None
+    return q, joint_vector(joint_names, msg.name, msg.velocity, 'velocity')
+
+
 def as_vector(name: str, value, n: int = N_JOINTS) -> np.ndarray:
     """`value` as a finite float vector of length n, or ValueError naming `name`."""
     arr = np.asarray(value, dtype=float)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from raptor_description.joint_order import joint_vector
+from raptor_description.joint_order import joint_state_vectors, joint_vector
 
 NAMES = ('j1', 'j2', 'j3')
 
@@ -45,3 +45,20 @@ def test_too_many_or_too_long_names_are_refused_before_any_is_read():
         joint_vector(arm, [*arm, 'y' * 8_000_000], [0.0] * 7, 'position')
     with pytest.raises(ValueError, match='values, more than'):
         joint_vector(arm, arm, [0.0] * 10_000, 'position')
+
+
+def test_a_joint_state_gives_positions_and_velocities_or_none():
+    from types import SimpleNamespace
+
+    names = ['b', 'a', 'jaw']
+    both = SimpleNamespace(name=names, position=[2.0, 1.0, 0.1], velocity=[0.2, 0.1, 0.0])
+    q, qd = joint_state_vectors(['a', 'b'], both)
+    assert q.tolist() == [1.0, 2.0] and qd.tolist() == [0.1, 0.2]
+    q, qd = joint_state_vectors(
+        ['a', 'b'], SimpleNamespace(name=names, position=[2.0, 1.0, 0.1], velocity=[])
+    )
+    assert q.tolist() == [1.0, 2.0] and qd is None
+    with pytest.raises(ValueError, match='velocity: 3 names but 2 values'):
+        joint_state_vectors(
+            ['a', 'b'], SimpleNamespace(name=names, position=[0.0] * 3, velocity=[0.0] * 2)
+        )

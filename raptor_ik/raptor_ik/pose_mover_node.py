@@ -27,7 +27,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.arm_owner import Owner, owner_name, OWNER_TOPIC, PoseMoverState
 from raptor_description.config import load_config
-from raptor_description.joint_order import joint_vector
+from raptor_description.joint_order import joint_state_vectors
 from raptor_description.ros.node import (
     DiagnosticsPublisher,
     LATCHED_QOS,
@@ -165,12 +165,7 @@ class PoseMoverNode(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:
-            self.q = joint_vector(self.names, msg.name, msg.position, 'position')
-            self.qd = (
-                joint_vector(self.names, msg.name, msg.velocity, 'velocity')
-                if len(msg.velocity)
-                else None
-            )
+            self.q, self.qd = joint_state_vectors(self.names, msg)
         except ValueError as exc:
             self.counts['joint_states_rejected'] += 1
             self.get_logger().warn(f'joint_states rejected: {exc}', throttle_duration_sec=1.0)
