@@ -51,6 +51,7 @@ from raptor_description.ros.node import (
     with_loop_status,
 )
 from raptor_description.ros.stamps import from_ns
+from raptor_description.ros.vectors import six
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.dls_ik_params import config_from, CONFIG_SPECS, INPUT_SPECS, STABILISE_SPECS
@@ -259,8 +260,7 @@ class DlsIkNode(Node):
         return self.get_clock().now().nanoseconds
 
     def _on_twist(self, msg: TwistStamped) -> None:
-        t = msg.twist
-        v = np.array([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z])
+        v = np.array(six(msg.twist.linear, msg.twist.angular))
         frame = msg.header.frame_id or self.params.frame_prefix + self.params.default_frame
         if not np.all(np.isfinite(v)):
             self.counts['twists_rejected_nonfinite'] += 1

@@ -8,6 +8,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import Joy
 
+from raptor_description.ros.vectors import six
+
 
 def twist_stamped(twist: Sequence[float], stamp: Time, frame_id: str) -> TwistStamped:
     """TwistStamped from [linear xyz m/s, angular xyz rad/s]."""
@@ -21,8 +23,7 @@ def twist_stamped(twist: Sequence[float], stamp: Time, frame_id: str) -> TwistSt
 
 def twist_array(msg: TwistStamped) -> list[float]:
     """[linear xyz, angular xyz] of a TwistStamped."""
-    t = msg.twist
-    return [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z]
+    return six(msg.twist.linear, msg.twist.angular)
 
 
 def joy_message(axes: Sequence[float], buttons: Sequence[int], stamp: Time, frame_id: str) -> Joy:

@@ -16,6 +16,7 @@ import matplotlib
 import numpy as np
 
 from raptor_description.ros.stamps import to_ns
+from raptor_description.ros.vectors import six
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (after selecting the Agg backend)
@@ -34,19 +35,7 @@ def load_wrenches(source) -> tuple[np.ndarray, np.ndarray, str] | None:
         return None
     msgs = source.decoded(topics[0])
     t = np.array([to_ns(m.header.stamp) or log_t for log_t, m in msgs], dtype=np.int64)
-    w = np.array(
-        [
-            [
-                m.wrench.force.x,
-                m.wrench.force.y,
-                m.wrench.force.z,
-                m.wrench.torque.x,
-                m.wrench.torque.y,
-                m.wrench.torque.z,
-            ]
-            for _, m in msgs
-        ]
-    )
+    w = np.array([six(m.wrench.force, m.wrench.torque) for _, m in msgs])
     order = np.argsort(t, kind='stable')
     return (t[order] - t[order][0]) / 1e9, w[order], msgs[0][1].header.frame_id
 

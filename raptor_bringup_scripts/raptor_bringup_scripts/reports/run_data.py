@@ -18,6 +18,7 @@ from raptor_description.bag_reader import BagSource, open_bag, SplitBagSource
 from raptor_description.config import ArmConfig
 from raptor_description.joint_order import joint_vector
 from raptor_description.ros.stamps import to_ns
+from raptor_description.ros.vectors import six
 from raptor_description.urdf_gen import TOOL_FRAME
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -212,20 +213,7 @@ def load_run(
             to_ns(m.header.stamp) if uses_stamps and to_ns(m.header.stamp) else t + shift
             for t, m in tw
         ]
-        twist_series = series(
-            tw_t,
-            [
-                [
-                    m.twist.linear.x,
-                    m.twist.linear.y,
-                    m.twist.linear.z,
-                    m.twist.angular.x,
-                    m.twist.angular.y,
-                    m.twist.angular.z,
-                ]
-                for _, m in tw
-            ],
-        )
+        twist_series = series(tw_t, [six(m.twist.linear, m.twist.angular) for _, m in tw])
         order = np.argsort(tw_t, kind='stable')
         twist_tool = np.array([m.header.frame_id == TOOL_FRAME for _, m in tw], dtype=bool)[order]
     log_times = {

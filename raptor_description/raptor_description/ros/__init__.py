@@ -7,7 +7,8 @@
 - `params`: `ParamSpec`, a parameter's declaration (pure);
 - `diagnostics`: `OK`/`WARN`/`ERROR`/`STALE`, `diagnostic_status`, `with_loop_status`,
   `level_value` (pure);
-- `stamps`: builtin_interfaces Time/Duration as integer nanoseconds or float seconds (pure).
+- `stamps`: builtin_interfaces Time/Duration as integer nanoseconds or float seconds (pure);
+- `vectors`: `six`, two geometry_msgs vectors (a twist, a wrench) as six numbers (pure).
 
 `node`, `tf` (/tf and /tf_static: `TfListener`, `transform_msg`) and `writer_guard`
 (`WriterGuard`, the rclpy side of the pure `one_writer`) import rclpy; the pure modules (and tools
