@@ -6,7 +6,8 @@
   cycle hidden behind a function-local import is still a cycle).
 - Pure cores and thin nodes: only a node module (`*_node.py`) or a module of a package's `ros/`
   subpackage (`<pkg>/<pkg>/ros/`) imports rclpy (docs/design.md). The examples, benchmarks and
-  tests, ROS clients by nature, are outside the packages' modules and free to.
+  tests, ROS clients by nature, are outside the packages' modules and free to. Nor does any
+  other module load rclpy through the repo's modules it imports (one named exception).
 """
 
 import ast
@@ -59,7 +60,7 @@ def _imports_rclpy(path: Path) -> bool:
 def rclpy_allowed(module: str) -> bool:
     """Whether `module` (dotted name) may import rclpy: a node module or in `<pkg>.ros`."""
     parts = module.split('.')
-    return parts[-1].endswith('_node') or (len(parts) > 2 and parts[1] == 'ros')
+    return parts[-1].endswith('_node') or (len(parts) > 1 and parts[1] == 'ros')
 
 
 def test_only_nodes_and_ros_subpackages_import_rclpy():
@@ -74,6 +75,34 @@ def test_only_nodes_and_ros_subpackages_import_rclpy():
     )
 
 
+#: Pure-named modules that still load rclpy through node modules they import: raptor_excitation
+#: checks a profile at trajectory_controller's and excitation_player's parameter defaults, read
+#: from their node modules' SPECS (until those move to *_params modules as dls_ik's did).
+LOADS_NODE_SPECS = {'raptor_control.excitation_cli'}
+
+
+def test_no_pure_module_loads_rclpy_through_the_repos_imports():
+    modules = _modules()
+    graph = {name: _imports(path, set(modules)) - {name} for name, path in modules.items()}
+    rclpy_side = {n for n, p in modules.items() if _imports_rclpy(p)}
+
+    def reached(name: str) -> set[str]:
+        seen, todo = set(), [name]
+        while todo:
+            for nxt in graph[todo.pop()] - seen:
+                seen.add(nxt)
+                todo.append(nxt)
+        return seen
+
+    offenders = {
+        name: sorted(reached(name) & rclpy_side) for name in modules if not rclpy_allowed(name)
+    }
+    offenders = {k: v for k, v in offenders.items() if v and k not in LOADS_NODE_SPECS}
+    assert not offenders, offenders
+    still = {k for k in LOADS_NODE_SPECS if reached(k) & rclpy_side}
+    assert still == LOADS_NODE_SPECS, f'{LOADS_NODE_SPECS - still} no longer load rclpy: drop them'
+
+
 def test_the_rclpy_rule_sees_what_it_should(tmp_path):
     local = tmp_path / 'local.py'
     local.write_text('def f():\n    from rclpy.node import Node\n    return Node\n')
@@ -83,7 +112,7 @@ def test_the_rclpy_rule_sees_what_it_should(tmp_path):
     pure.write_text('"""rclpy is not imported here."""\nimport rclpy_like\n')
     assert _imports_rclpy(local) and _imports_rclpy(typed) and not _imports_rclpy(pure)
     assert rclpy_allowed('raptor_ik.dls_ik_node') and rclpy_allowed('raptor_ik.ros.dls_ik_frames')
-    assert not rclpy_allowed('raptor_ik.rate_ik') and not rclpy_allowed('raptor_ik.ros')
+    assert rclpy_allowed('raptor_ik.ros') and not rclpy_allowed('raptor_ik.rate_ik')
     assert not rclpy_allowed('raptor_bringup_scripts.live.ros_helpers')
 
 

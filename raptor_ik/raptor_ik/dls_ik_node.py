@@ -58,9 +58,10 @@ from raptor_ik.dls_ik_params import config_from, CONFIG_SPECS, INPUT_SPECS, STAB
 from raptor_ik.ik_loop import IKLoop
 from raptor_ik.joint_jog import jog_rates
 from raptor_ik.keep_out import KeepOut, KeepOutError, load_keep_out
-from raptor_ik.keep_out_msgs import ClearancePublisher, volume_markers
+from raptor_ik.keep_out_msgs import volume_markers
 from raptor_ik.measured_state import MeasuredState, RESYNC, STALE
 from raptor_ik.rate_ik import RateIK
+from raptor_ik.ros.clearance_publisher import ClearancePublisher
 from raptor_ik.ros.dls_ik_frames import FrameInputs
 from raptor_ik.solvers import Reason
 from raptor_ik.twist_frames import camera_problem

@@ -8,13 +8,13 @@
   (values `link`, `obstacle`, `distance` [m]), the margin and slow-down distance, how many
   pairs are within it and whether the keep-out stage changed the rates. Level OK beyond
   the slow-down distance, WARN within it, ERROR inside the margin. dls_ik publishes it on
-  `keep_out_clearance` (`ClearancePublisher`: every step while the keep-out stage acts, at
-  once on a change of level, at 10 Hz otherwise; raptor_report plots `distance` over time).
+  `keep_out_clearance` (`ros.clearance_publisher.ClearancePublisher`: every step while the
+  keep-out stage acts, at once on a change of level, at 10 Hz otherwise; raptor_report plots
+  `distance` over time).
 """
 
 from __future__ import annotations
 
-import time
 from typing import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -23,7 +23,7 @@ import pinocchio as pin
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from raptor_description.ros.node import diagnostic_status, ERROR, lean_publisher, OK, WARN
+from raptor_description.ros.diagnostics import diagnostic_status, ERROR, OK, WARN
 from raptor_ik.avoidance import Clearance
 from raptor_ik.keep_out import Volume
 
@@ -122,40 +122,3 @@ def clearance_array(
     msg.header.stamp = stamp
     msg.header.frame_id = 'raptor_base'
     return msg
-
-
-class ClearancePublisher:
-    """`clearance_array` on `topic`.
-
-    Every step while the keep-out stage acts (`limited`), at once on a change of level, and at most
-    every `idle_period` s otherwise.
-
-    A pair the stage does not slow closes at most at `approach_speed` s(d) (`avoidance`),
-    so between two messages its distance falls by at most that times `idle_period`, less
-    the nearer it is to the margin: the recorded minimum is close to the true one, while
-    pairs that sit within the slow-down distance by construction (the wrist's link 4 and
-    link 6) do not cost a message per step.
-    """
-
-    def __init__(self, node, topic: str = 'keep_out_clearance', idle_period: float = 0.1) -> None:
-        self._node = node
-        self._pub = lean_publisher(node, DiagnosticArray, topic, 10)
-        self._name = f'{node.get_fully_qualified_name()}: keep_out'
-        self._idle_period = idle_period
-        self._last = -float('inf')
-        self._level: int | None = None
-
-    def publish(self, clearance: Clearance, margin: float, slowdown: float) -> bool:
-        """Publish the step's state when due; whether it was published."""
-        now = time.monotonic()
-        c = clearance.closest
-        level = clearance_level(c.distance, margin, slowdown) if c is not None else OK
-        if not clearance.limited and level == self._level and now - self._last < self._idle_period:
-            return False
-        self._last, self._level = now, level
-        self._pub.publish(
-            clearance_array(
-                self._name, clearance, margin, slowdown, self._node.get_clock().now().to_msg()
-            )
-        )
-        return True
