@@ -28,3 +28,11 @@ def test_both_nodes_declare_the_same_selection_parameters():
             assert by_name[spec.name].default is UNSET_STRINGS
             assert by_name[spec.name].read_only
     assert UNSET_STRINGS.kind == 'a list of strings'
+
+
+def test_an_unset_list_is_declared_with_its_rclpy_type():
+    from rclpy.parameter import Parameter
+
+    topics = selection_specs('recorded')[0]
+    assert topics.declared_default(Parameter.Type) is Parameter.Type.STRING_ARRAY
+    assert topics.allowed() == 'a list of strings'

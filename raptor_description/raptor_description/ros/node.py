@@ -43,26 +43,18 @@ from raptor_description.ros.diagnostics import (
     WARN,
     with_loop_status,
 )
-from raptor_description.ros.params import (
-    loop_rate_line,
-    ParameterError,
-    ParamSpec,
-    Unset,
-    UNSET_STRINGS,
-)
+from raptor_description.ros.params import loop_rate_line, ParameterError, ParamSpec
 
 __all__ = [
     'ERROR',
     'LATCHED_QOS',
     'OK',
     'STALE',
-    'UNSET_STRINGS',
     'WARN',
     'DiagnosticsPublisher',
     'ParameterError',
     'ParamSpec',
     'Params',
-    'Unset',
     'diagnostic_status',
     'events_executor_class',
     'lean_publisher',
@@ -193,9 +185,7 @@ class Params:
 def _declare(node: Node, spec: ParamSpec) -> Any:
     """Declare one parameter; a value rclpy refuses (range, type) is a ParameterError."""
     try:
-        default = spec.default
-        if isinstance(default, Unset):
-            default = rclpy.parameter.Parameter.Type[default.type_name]
+        default = spec.declared_default(rclpy.parameter.Parameter.Type)
         return node.declare_parameter(spec.name, default, spec.descriptor()).value
     except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
         given = _overrides(node).get(spec.name)

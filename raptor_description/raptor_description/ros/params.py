@@ -50,6 +50,15 @@ class ParamSpec:
     fixed_length: bool = True
     read_only: bool = False
 
+    def declared_default(self, parameter_types: Any) -> Any:
+        """Return the default as a node declares it: an `Unset`'s type from `parameter_types`.
+
+        `parameter_types`: rclpy's `Parameter.Type` (this module does not import rclpy).
+        """
+        if isinstance(self.default, Unset):
+            return parameter_types[self.default.type_name]
+        return self.default
+
     def descriptor(self) -> ParameterDescriptor:
         """Return the rclpy descriptor (with range constraints where they apply)."""
         text = self.description
