@@ -191,7 +191,8 @@ class Params:
 def _declare(node: Node, spec: ParamSpec) -> Any:
     """Declare one parameter; a value rclpy refuses (range, type) is a ParameterError."""
     try:
-        return node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+        default = spec.declared_default(rclpy.parameter.Parameter.Type)
+        return node.declare_parameter(spec.name, default, spec.descriptor()).value
     except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
         given = _overrides(node).get(spec.name)
         value = given.value if given is not None else None

@@ -17,6 +17,22 @@ from raptor_description.settings import settings_of
 
 
 @dataclass(frozen=True)
+class Unset:
+    """The default of a parameter declared without a value: its type alone.
+
+    `type_name` is the rclpy `Parameter.Type` member the node declares it with; `kind` says it
+    in words.
+    """
+
+    type_name: str
+    kind: str
+
+
+#: A list of strings, unset unless given (rclpy's Parameter.Type.STRING_ARRAY).
+UNSET_STRINGS = Unset('STRING_ARRAY', 'a list of strings')
+
+
+@dataclass(frozen=True)
 class ParamSpec:
     """A node parameter: default, description, optional range/choices/check.
 
@@ -33,6 +49,15 @@ class ParamSpec:
     check: Callable[[Any], str | None] | None = None
     fixed_length: bool = True
     read_only: bool = False
+
+    def declared_default(self, parameter_types: Any) -> Any:
+        """Return the default as a node declares it: an `Unset`'s type from `parameter_types`.
+
+        `parameter_types`: rclpy's `Parameter.Type` (this module does not import rclpy).
+        """
+        if isinstance(self.default, Unset):
+            return parameter_types[self.default.type_name]
+        return self.default
 
     def descriptor(self) -> ParameterDescriptor:
         """Return the rclpy descriptor (with range constraints where they apply)."""
@@ -112,6 +137,8 @@ _PLURAL = {'an integer': 'integers', 'a number': 'numbers', 'a string': 'strings
 
 
 def _kind(value: Any) -> str:
+    if isinstance(value, Unset):
+        return value.kind
     if isinstance(value, bool):
         return 'true or false'
     if isinstance(value, int):
