@@ -46,7 +46,7 @@ from raptor_description.arm_owner import (
     PoseMoverState,
 )
 from raptor_description.config import load_config
-from raptor_description.joint_order import joint_vector
+from raptor_description.joint_order import joint_state_vectors
 from raptor_description.joint_trajectory import (
     check_trajectory,
     Limits,
@@ -61,6 +61,7 @@ from raptor_description.ros.node import (
     lean_publisher,
     lean_subscription,
     loop_rate_line,
+    loop_rate_spec,
     OK,
     Params,
     ParamSpec,
@@ -79,9 +80,7 @@ N = len(NAMES)
 JAW = _CFG.jaw
 
 SPECS = (
-    ParamSpec(
-        'rate', 100.0, 'The loop rate [Hz]: joint_states and setpoints.', min=1.0, max=2000.0
-    ),
+    loop_rate_spec('rate', 'The loop rate [Hz]: joint_states and setpoints.'),
     *setting_specs(
         ArbiterConfig,
         (
@@ -267,7 +266,6 @@ class TrajectoryController(Node):
 
     def _on_params(self, changed: set[str]) -> None:
         self.arbiter.config = self._arbiter_config()
-        self.jtc.period = 1.0 / self.params.rate
         self.jaw.config.tolerance = self.params.jaw_tolerance
         self.jaw.config.allow_stalling = self.params.allow_stalling
         self._rules()
@@ -289,12 +287,7 @@ class TrajectoryController(Node):
 
     def _on_state(self, msg: JointState) -> None:
         try:
-            q = joint_vector(NAMES, msg.name, msg.position, 'position')
-            qd = (
-                joint_vector(NAMES, msg.name, msg.velocity, 'velocity')
-                if len(msg.velocity)
-                else None
-            )
+            q, qd = joint_state_vectors(NAMES, msg)
         except ValueError as exc:
             self._reject('joint_states_rejected', 'joint_states', str(exc))
             return

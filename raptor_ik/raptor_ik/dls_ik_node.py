@@ -43,6 +43,7 @@ from raptor_description.ros.node import (
     lean_subscription,
     level_value,
     loop_rate_line,
+    loop_rate_spec,
     OK,
     Params,
     ParamSpec,
@@ -51,16 +52,18 @@ from raptor_description.ros.node import (
     with_loop_status,
 )
 from raptor_description.ros.stamps import from_ns
+from raptor_description.ros.vectors import six
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel
-from raptor_ik.dls_ik_frames import FrameInputs
 from raptor_ik.dls_ik_params import config_from, CONFIG_SPECS, INPUT_SPECS, STABILISE_SPECS
 from raptor_ik.ik_loop import IKLoop
 from raptor_ik.joint_jog import jog_rates
 from raptor_ik.keep_out import KeepOut, KeepOutError, load_keep_out
-from raptor_ik.keep_out_msgs import ClearancePublisher, volume_markers
+from raptor_ik.keep_out_msgs import volume_markers
 from raptor_ik.measured_state import MeasuredState, RESYNC, STALE
 from raptor_ik.rate_ik import RateIK
+from raptor_ik.ros.clearance_publisher import ClearancePublisher
+from raptor_ik.ros.dls_ik_frames import FrameInputs
 from raptor_ik.solvers import Reason
 from raptor_ik.twist_frames import camera_problem
 from raptor_ik.twist_input import TwistRefused
@@ -82,13 +85,7 @@ REST_SPEED = 1e-6
 CLAIM_RESYNC = 1e-3
 
 _NODE_SPECS = (
-    ParamSpec(
-        'rate',
-        100.0,
-        'Setpoint rate [Hz] (the loop rate: config/graph.yaml in the scripts).',
-        min=1.0,
-        max=2000.0,
-    ),
+    loop_rate_spec('rate', 'Setpoint rate [Hz].'),
     ParamSpec('twist_timeout', 0.1, 'A twist older than this is stale [s].', min=0.001, max=0.5),
     ParamSpec(
         'max_linear_speed',
@@ -262,22 +259,17 @@ class DlsIkNode(Node):
         p, loop = self.params, self.ik_loop
         if loop.ik is not None:
             loop.ik.set_config(config_from(p.as_dict()))
-        loop.rate, loop.twist_timeout = p.rate, p.twist_timeout
+        loop.twist_timeout = p.twist_timeout
         loop.resync_threshold, loop.revise_twist = p.resync_threshold, p.revise_twist
         loop.follow_error = p.follow_error
         self.measured.timeout = p.state_timeout
         self.frames.configure()
-        if 'rate' in changed:
-            self.destroy_timer(self.timer)
-            self.timer = self.create_timer(1.0 / self.params.rate, self._tick)
-            self.loop = LoopMonitor(self.params.rate)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
     def _on_twist(self, msg: TwistStamped) -> None:
-        t = msg.twist
-        v = np.array([t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z])
+        v = np.array(six(msg.twist.linear, msg.twist.angular))
         frame = msg.header.frame_id or self.params.frame_prefix + self.params.default_frame
         if not np.all(np.isfinite(v)):
             self.counts['twists_rejected_nonfinite'] += 1

@@ -27,13 +27,14 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from raptor_description.arm_owner import Owner, owner_name, OWNER_TOPIC, PoseMoverState
 from raptor_description.config import load_config
-from raptor_description.joint_order import joint_vector
+from raptor_description.joint_order import joint_state_vectors
 from raptor_description.ros.node import (
     DiagnosticsPublisher,
     LATCHED_QOS,
     lean_publisher,
     lean_subscription,
     loop_rate_line,
+    loop_rate_spec,
     OK,
     Params,
     ParamSpec,
@@ -67,14 +68,7 @@ SPECS = (
         read_only=True,
     ),
     ParamSpec('goal', 'ready', 'The pose ~/go_to moves to (a name in the poses file).'),
-    ParamSpec(
-        'rate',
-        100.0,
-        'Setpoint rate while moving [Hz] (the loop rate).',
-        min=1.0,
-        max=2000.0,
-        read_only=True,
-    ),
+    loop_rate_spec('rate', 'Setpoint rate while moving [Hz].'),
     ParamSpec(
         'velocity_scale',
         0.5,
@@ -165,12 +159,7 @@ class PoseMoverNode(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:
-            self.q = joint_vector(self.names, msg.name, msg.position, 'position')
-            self.qd = (
-                joint_vector(self.names, msg.name, msg.velocity, 'velocity')
-                if len(msg.velocity)
-                else None
-            )
+            self.q, self.qd = joint_state_vectors(self.names, msg)
         except ValueError as exc:
             self.counts['joint_states_rejected'] += 1
             self.get_logger().warn(f'joint_states rejected: {exc}', throttle_duration_sec=1.0)

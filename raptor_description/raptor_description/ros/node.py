@@ -43,7 +43,12 @@ from raptor_description.ros.diagnostics import (
     WARN,
     with_loop_status,
 )
-from raptor_description.ros.params import loop_rate_line, ParameterError, ParamSpec
+from raptor_description.ros.params import (
+    loop_rate_line,
+    loop_rate_spec,
+    ParameterError,
+    ParamSpec,
+)
 
 __all__ = [
     'ERROR',
@@ -61,6 +66,7 @@ __all__ = [
     'lean_subscription',
     'level_value',
     'loop_rate_line',
+    'loop_rate_spec',
     'run_node',
     'run_nodes',
     'spin_node',
@@ -185,7 +191,8 @@ class Params:
 def _declare(node: Node, spec: ParamSpec) -> Any:
     """Declare one parameter; a value rclpy refuses (range, type) is a ParameterError."""
     try:
-        return node.declare_parameter(spec.name, spec.default, spec.descriptor()).value
+        default = spec.declared_default(rclpy.parameter.Parameter.Type)
+        return node.declare_parameter(spec.name, default, spec.descriptor()).value
     except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
         given = _overrides(node).get(spec.name)
         value = given.value if given is not None else None

@@ -17,6 +17,22 @@ from raptor_description.settings import settings_of
 
 
 @dataclass(frozen=True)
+class Unset:
+    """The default of a parameter declared without a value: its type alone.
+
+    `type_name` is the rclpy `Parameter.Type` member the node declares it with; `kind` says it
+    in words.
+    """
+
+    type_name: str
+    kind: str
+
+
+#: A list of strings, unset unless given (rclpy's Parameter.Type.STRING_ARRAY).
+UNSET_STRINGS = Unset('STRING_ARRAY', 'a list of strings')
+
+
+@dataclass(frozen=True)
 class ParamSpec:
     """A node parameter: default, description, optional range/choices/check.
 
@@ -33,6 +49,15 @@ class ParamSpec:
     check: Callable[[Any], str | None] | None = None
     fixed_length: bool = True
     read_only: bool = False
+
+    def declared_default(self, parameter_types: Any) -> Any:
+        """Return the default as a node declares it: an `Unset`'s type from `parameter_types`.
+
+        `parameter_types`: rclpy's `Parameter.Type` (this module does not import rclpy).
+        """
+        if isinstance(self.default, Unset):
+            return parameter_types[self.default.type_name]
+        return self.default
 
     def descriptor(self) -> ParameterDescriptor:
         """Return the rclpy descriptor (with range constraints where they apply)."""
@@ -112,6 +137,8 @@ _PLURAL = {'an integer': 'integers', 'a number': 'numbers', 'a string': 'strings
 
 
 def _kind(value: Any) -> str:
+    if isinstance(value, Unset):
+        return value.kind
     if isinstance(value, bool):
         return 'true or false'
     if isinstance(value, int):
@@ -145,11 +172,35 @@ def loop_rate_line(rate_hz: float, parameter: str) -> str:
     )
 
 
-def setting_specs(config: Any, names: Iterable[str], prefix: str = '') -> tuple[ParamSpec, ...]:
+#: What a loop-rate parameter's description ends with (`loop_rate_spec`).
+GRAPH_RATE_NOTE = 'One loop rate for the whole graph: config/graph.yaml in the scripts.'
+
+
+def loop_rate_spec(name: str, description: str, max_rate: float = 2000.0) -> ParamSpec:
+    """Return a loop node's rate parameter `name` [Hz]: default 100, read-only (set at start).
+
+    A loop rate is graph-wide (graph_config checks that the nodes agree at start): changed on
+    one running node, it would no longer agree with the others'.
+    """
+    return ParamSpec(
+        name,
+        100.0,
+        f'{description} {GRAPH_RATE_NOTE}',
+        min=1.0,
+        max=max_rate,
+        read_only=True,
+    )
+
+
+def setting_specs(
+    config: Any, names: Iterable[str], prefix: str = '', read_only: Iterable[str] = ()
+) -> tuple[ParamSpec, ...]:
     """Return the ParamSpecs of a config's settings (`settings.setting`): default from `config`.
 
-    Each parameter is named `prefix` + the field's name.
+    Each parameter is named `prefix` + the field's name; the fields named in `read_only` are
+    set at start only.
     """
+    fixed = set(read_only)
     known = settings_of(config)
     return tuple(
         ParamSpec(
@@ -159,6 +210,7 @@ def setting_specs(config: Any, names: Iterable[str], prefix: str = '') -> tuple[
             known[n].min,
             known[n].max,
             known[n].choices,
+            read_only=n in fixed,
         )
         for n in names
     )
