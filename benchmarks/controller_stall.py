@@ -9,7 +9,7 @@ setpoint's tool was from the measured one when the controller resumed. Take the 
 (`flock /tmp/raptor-live.lock ...`): one graph at a time.
 
     .venv/bin/python benchmarks/controller_stall.py [--out /tmp/stall] [--after 2.5] [--stall 2]
-        [--results benchmarks/results/controller_stall.json]
+        [--params-file FILE]... [--results benchmarks/results/controller_stall.json]
     .venv/bin/python benchmarks/controller_stall.py --analyse RUN.mcap T_STOP T_CONT
 """
 
@@ -125,13 +125,16 @@ def _controller_pid(out: Path) -> int:
     return int(found[0])
 
 
-def run(out: Path, after: float, stall: float) -> tuple[Path, float, float, int]:
+def run(
+    out: Path, after: float, stall: float, params: list[str]
+) -> tuple[Path, float, float, int]:
     """Run sim.sh with the stall; return the MCAP, stop and resume times [unix s], exit code."""
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     with open(out.with_suffix('.log'), 'wb') as log:
         sim = subprocess.Popen(
-            [str(SIM), '--separate', '--out', str(out)],
+            [str(SIM), '--separate', '--out', str(out)]
+            + [arg for f in params for arg in ('--params-file', f)],
             stdout=log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
@@ -160,13 +163,14 @@ def main() -> None:
     ap.add_argument('--after', type=float, default=2.5, help='s after the profile starts')
     ap.add_argument('--stall', type=float, default=2.0, help='s stopped')
     ap.add_argument('--results', type=Path, default=None, help='save the figures here (JSON)')
+    ap.add_argument('--params-file', action='append', default=[], help="sim.sh's, repeatable")
     ap.add_argument('--analyse', nargs=3, metavar=('MCAP', 'T_STOP', 'T_CONT'))
     a = ap.parse_args()
     if a.analyse:
         mcap, t_stop, t_cont, rc = a.analyse[0], float(a.analyse[1]), float(a.analyse[2]), None
     else:
         load = os.getloadavg()[0]
-        mcap, t_stop, t_cont, rc = run(a.out, a.after, a.stall)
+        mcap, t_stop, t_cont, rc = run(a.out, a.after, a.stall, a.params_file)
     figures = analyse(mcap, t_stop, t_cont)
     if rc is not None:
         figures.update(

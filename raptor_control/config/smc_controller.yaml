@@ -16,7 +16,7 @@
     model_file: ''  # Controller model: an identified overlay (raptor_identify) or a whole arm YAML; '' = raptor.yaml. model_mass_factor scales the masses of raptor.yaml's boxes, not of an overlay.
     setpoint_timeout: 0.5  # A setpoint is stale this long after it ends [s].
     hold_recapture: 0.05  # Holding and the arm this far off the held pose -> hold here [rad].
-    rejoin_speed: 0.05  # After a gap in the joint_states (a stalled loop, the arm braked meanwhile) the desired position ramps from the measured one to the setpoint at its speed plus this [rad/s].
+    rejoin_speed: 0.02  # After a gap in the joint_states (a stalled loop, the arm braked meanwhile) the desired position ramps from the measured one to the setpoint at its speed plus this [rad/s].
     state_timeout: 0.05  # No joint_states for this long -> stop commanding, ERROR [s].
     observer: filtered_difference  # Velocity observer used when joint_states carry none.
     observer_kappa: 0.5  # Filtered difference (8.1) weight kappa.

@@ -87,7 +87,7 @@ class SetpointTracker:
         acceleration_limit: float,
         timeout: float,
         recapture: float = 0.05,
-        rejoin_speed: float = 0.05,
+        rejoin_speed: float = 0.02,
     ) -> None:
         """Set the limits: a point beyond any of them is refused.
 

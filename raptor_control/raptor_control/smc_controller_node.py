@@ -140,7 +140,7 @@ SPECS = [
     ),
     ParamSpec(
         'rejoin_speed',
-        0.05,
+        0.02,
         'After a gap in the joint_states (a stalled loop, the arm braked meanwhile) the desired '
         'position ramps from the measured one to the setpoint at its speed plus this [rad/s].',
         min=1e-3,

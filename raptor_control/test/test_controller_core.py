@@ -135,4 +135,4 @@ def test_a_gap_in_the_states_rejoins_the_setpoint_from_the_measured_position(mod
     assert core.setpoints.rejoining and core.setpoints.rejoins == 1
     assert np.allclose(core.law.last.e, 0.0)  # desired = the measured position
     core.on_state(2_010_000_000, q, np.zeros(6), 2.01)
-    assert np.allclose(np.abs(core.law.last.e), 0.05 * DT)  # rejoin_speed x one period
+    assert np.allclose(np.abs(core.law.last.e), core.setpoints.rejoin_speed * DT)  # one period
