@@ -39,7 +39,7 @@ from raptor_control.observers import make_observer, ObserverConfig, VelocityObse
 from raptor_control.setpoint import SetpointTracker
 from raptor_description.command_limits import capped_by
 from raptor_description.config import load_config
-from raptor_description.joint_order import joint_vector
+from raptor_description.joint_order import joint_state_vectors
 from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.message_caps import MAX_TRAJECTORY_BYTES, size_problem, trajectory_problem
 from raptor_description.ros.node import (
@@ -182,13 +182,6 @@ def _build_observer(v: Mapping[str, Any]) -> VelocityObserver:
     return make_observer(ObserverConfig(**{n: v[n] for n in OBSERVER_SETTINGS}))
 
 
-def _check_state(msg: JointState) -> tuple[np.ndarray, np.ndarray | None]:
-    """(q, qd or None) in joint order; ValueError naming the problem of a malformed message."""
-    q = joint_vector(NAMES, msg.name, msg.position, 'position')
-    qd = joint_vector(NAMES, msg.name, msg.velocity, 'velocity') if len(msg.velocity) else None
-    return q, qd
-
-
 class SmcController(Node):
     """The controller node: message conversion and input watchdogs around the pure law."""
 
@@ -311,7 +304,7 @@ class SmcController(Node):
 
     def _on_state(self, msg: JointState) -> None:
         try:
-            q, qd = _check_state(msg)
+            q, qd = joint_state_vectors(NAMES, msg)
         except ValueError as exc:
             self.counts['malformed_states'] += 1
             self._set_fault(f'malformed joint_states: {exc}')
