@@ -5,7 +5,8 @@ vehicle_motion heaves the vehicle 0.1 m at 0.2 Hz): the run passes its checks; /
 the mount (base_link -> raptor_base) and the ROS-Industrial frames, /tf world -> base_link;
 base_wrench is recorded at the loop rate, about the arm's weight; dls_ik reports that it
 stabilises; the tool's world motion over the hold is a fraction of what it would be fixed on the
-vehicle (the report's `tool_world_motion`; the aim is 5x, the bound here 3x on a loaded machine).
+vehicle (the report's `tool_world_motion`; the aim is 5x, the bound here 3x on a loaded machine);
+the vehicle starts to move only once sim_plant applies the controller's commands.
 """
 
 import json
@@ -66,3 +67,15 @@ def test_sim_sh_vehicle_motion_stabilises_the_tool_and_records_the_load(procs, t
     assert motion['hold_s'] > 6.0 and motion['rms_fixed_on_vehicle_m'] > 0.05, motion
     assert motion['reduction'] > 3.0, motion
     assert 'tool in the world (world' in log, log
+    # The vehicle moves once the arm is commanded (chain_wait_commanded), not while the
+    # controller and the plant may still be finding each other.
+    logs = out / 'logs'
+    assert _first_stamp(logs / 'vehicle_motion.log', 'world -> base_link') > _first_stamp(
+        logs / 'sim_plant.log', 'first effort_cmd accepted'
+    )
+
+
+def _first_stamp(log: Path, text: str) -> float:
+    """Return the rclpy stamp [s] of the first line of a node's log that holds text."""
+    line = next(line for line in log.read_text().splitlines() if text in line)
+    return float(line.split('] [')[1].split(']')[0])

@@ -4,13 +4,17 @@ An effort command [N m] is refused, never clipped, when it has the wrong length,
 joint beyond its effort limit (raptor.yaml `joints.effort`): sim_plant, rs485_driver and the arm
 end (arm_emulator) apply the same rule. A limit parameter of a node (a driver's or controller's
 `effort_limit`) may lower the arm's limits, never raise them (`capped_by`). A gripper command
-is a finite value in [-1, 1] (`check_gripper`).
+is a finite value in [-1, 1] (`check_gripper`). Each actuator node logs FIRST_COMMAND_LOG once.
 """
 
 from __future__ import annotations
 
 import math
 from typing import Any, Callable, Sequence
+
+#: What an actuator node logs once, at the first command it applies (the scripts wait for it
+#: before the input starts: the controller and the arm have found each other).
+FIRST_COMMAND_LOG = 'first {topic} accepted: the arm is commanded'
 
 #: Why an effort command was refused: reason code -> words.
 EFFORT_REFUSALS = {

@@ -23,7 +23,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory
 
-from raptor_description.command_limits import capped_by
+from raptor_description.command_limits import capped_by, FIRST_COMMAND_LOG
 from raptor_description.config import load_config
 from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.message_caps import (
@@ -112,6 +112,7 @@ class Rs485Driver(SerialIoNode):
         )
         p = self.params
         self._codec = FrameCodec(load_frame_spec(p.frame_spec or None))
+        self._commanded = False  # a command accepted (FIRST_COMMAND_LOG)
         self._core = DriverCore(self._codec, self._config(p.as_dict()), t0=time.monotonic())
         self._lock = threading.Lock()
         self._diag_lock = threading.Lock()
@@ -205,6 +206,8 @@ class Rs485Driver(SerialIoNode):
                 reason = self._core.set_effort(msg.data, time.monotonic())
         if reason:
             self.get_logger().warn(f'effort_cmd refused: {reason}', throttle_duration_sec=1.0)
+        else:
+            self._log_first_command('effort_cmd')
 
     def _on_valve_bytes(self, data: bytes) -> None:
         """valve_cmd as effort_cmd: size capped before it is read, a second writer refused."""
@@ -247,6 +250,13 @@ class Rs485Driver(SerialIoNode):
             reason = self._core.accept_setpoint(msg.joint_names, msg.points, time.monotonic())
         if reason:
             self.get_logger().warn(f'joint_setpoint refused: {reason}', throttle_duration_sec=1.0)
+        else:
+            self._log_first_command('joint_setpoint')
+
+    def _log_first_command(self, topic: str) -> None:
+        if not self._commanded:
+            self._commanded = True
+            self.get_logger().info(FIRST_COMMAND_LOG.format(topic=topic))
 
     def _on_arm(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         cleared = (

@@ -51,7 +51,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
-from raptor_description.command_limits import check_gripper
+from raptor_description.command_limits import check_gripper, FIRST_COMMAND_LOG
 from raptor_description.command_watchdog import CommandWatchdog
 from raptor_description.loop_monitor import LoopMonitor
 from raptor_description.message_caps import MAX_EFFORT_CMD_BYTES, size_problem
@@ -276,6 +276,8 @@ class SimPlant(Node):
             )
             return
         self.counts['commands_accepted'] += 1
+        if self.counts['commands_accepted'] == 1:
+            self.get_logger().info(FIRST_COMMAND_LOG.format(topic='effort_cmd'))
         if self.lockstep:
             self._source = 'effort'
             self._lockstep_step(lambda dt: self.plant.advance(tau, dt))
