@@ -28,12 +28,13 @@ from raptor_control.path_check import ArmPathCheck, sample_path
 from raptor_control.spline import Spline, State
 from raptor_description.config import load_config
 from raptor_description.joint_trajectory import check_trajectory, Limits, Rules
-from raptor_dynamics import excitation_player_node as player_node
 from raptor_dynamics.excitation import (
     default_excitation_path,
     ExcitationProfile,
     load_trajectory,
 )
+from raptor_dynamics.excitation_msg import trajectory_message
+from raptor_dynamics.excitation_player_params import SPECS as PLAYER_SPECS
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.keep_out import KeepOut, load_keep_out
 
@@ -43,10 +44,10 @@ RESULTS = Path(__file__).parent / 'results' / 'path_check.json'
 def excitation_spline() -> tuple[Spline, float, Limits, dict]:
     """Return the excitation goal's spline from a hold at its start, period [s], limits, specs."""
     tc = {s.name: s.default for s in controller_node.SPECS}
-    ep = {s.name: s.default for s in player_node.SPECS}
+    ep = {s.name: s.default for s in PLAYER_SPECS}
     traj = load_trajectory(default_excitation_path())
     q0 = traj(0.0)[0]
-    msg = player_node.trajectory_message(
+    msg = trajectory_message(
         ExcitationProfile(traj, q0, ep['periods'], ep['approach_time']), ep['point_period']
     )
     names = controller_node.NAMES

@@ -75,12 +75,6 @@ def test_only_nodes_and_ros_subpackages_import_rclpy():
     )
 
 
-#: Pure-named modules that still load rclpy through node modules they import: raptor_excitation
-#: checks a profile at trajectory_controller's and excitation_player's parameter defaults, read
-#: from their node modules' SPECS (until those move to *_params modules as dls_ik's did).
-LOADS_NODE_SPECS = {'raptor_control.excitation_cli'}
-
-
 def test_no_pure_module_loads_rclpy_through_the_repos_imports():
     modules = _modules()
     graph = {name: _imports(path, set(modules)) - {name} for name, path in modules.items()}
@@ -97,10 +91,8 @@ def test_no_pure_module_loads_rclpy_through_the_repos_imports():
     offenders = {
         name: sorted(reached(name) & rclpy_side) for name in modules if not rclpy_allowed(name)
     }
-    offenders = {k: v for k, v in offenders.items() if v and k not in LOADS_NODE_SPECS}
+    offenders = {k: v for k, v in offenders.items() if v}
     assert not offenders, offenders
-    still = {k for k in LOADS_NODE_SPECS if reached(k) & rclpy_side}
-    assert still == LOADS_NODE_SPECS, f'{LOADS_NODE_SPECS - still} no longer load rclpy: drop them'
 
 
 def test_the_rclpy_rule_sees_what_it_should(tmp_path):

@@ -24,14 +24,13 @@ import sys
 
 import numpy as np
 
-from raptor_control import trajectory_controller_node as controller_node
 from raptor_control.jtc import Goal, JtcCore
 from raptor_control.path_check import ArmPathCheck
 from raptor_control.spline import State
 from raptor_control.tolerances import Tolerances
+from raptor_control.trajectory_controller_params import SPECS as CONTROLLER_SPECS
 from raptor_description.config import load_config
 from raptor_description.joint_trajectory import check_trajectory, Limits, Rejected, Rules
-from raptor_dynamics import excitation_player_node as player_node
 from raptor_dynamics.excitation import (
     check_limits,
     Clearance,
@@ -40,6 +39,8 @@ from raptor_dynamics.excitation import (
     optimise_excitation,
     save_trajectory,
 )
+from raptor_dynamics.excitation_msg import trajectory_message
+from raptor_dynamics.excitation_player_params import SPECS as PLAYER_SPECS
 from raptor_dynamics.model import load_model, RaptorModel
 from raptor_ik.keep_out import KeepOut, load_keep_out
 
@@ -81,11 +82,11 @@ def controller_refusal(
     safety_margin [m] unless given): the points (`check_trajectory`), then at the start the whole
     interpolated path from the hold at q_from (`JtcCore` with `ArmPathCheck`).
     """
-    tc, ep = _defaults(controller_node.SPECS), _defaults(player_node.SPECS)
+    tc, ep = _defaults(CONTROLLER_SPECS), _defaults(PLAYER_SPECS)
     q_from = traj(0.0)[0] if q_from is None else np.asarray(q_from, float)
     profile = ExcitationProfile(traj, q_from, ep['periods'], ep['approach_time'])
-    msg = player_node.trajectory_message(profile, ep['point_period'])
-    names = controller_node.NAMES
+    msg = trajectory_message(profile, ep['point_period'])
+    names = tuple(load_config().joints.names)
     limits = Limits.of_arm(load_config(), tc['acceleration_limit'])
     try:
         trajectory = check_trajectory(Rules(names, limits), msg.joint_names, msg.points)
@@ -108,7 +109,7 @@ def controller_refusal(
 
 def main(argv: list[str] | None = None) -> int:
     """`raptor_excitation --out FILE.yaml`: optimise, check as trajectory_controller, write."""
-    tc = _defaults(controller_node.SPECS)
+    tc = _defaults(CONTROLLER_SPECS)
     ap = argparse.ArgumentParser(
         description='Optimise a Fourier-series excitation trajectory (Swevers) for '
         'identification: minimum condition number of the base regressor, inside the limits '

@@ -39,6 +39,7 @@ from raptor_control.jtc import CANCELED, Goal, JtcCore, Outcome, SUCCESSFUL
 from raptor_control.path_check import ArmPathCheck
 from raptor_control.spline import State
 from raptor_control.tolerances import for_goal, Tolerances
+from raptor_control.trajectory_controller_params import SPECS
 from raptor_description.arm_owner import (
     owner_name,
     OWNER_TOPIC,
@@ -61,14 +62,11 @@ from raptor_description.ros.node import (
     lean_publisher,
     lean_subscription,
     loop_rate_line,
-    loop_rate_spec,
     OK,
     Params,
-    ParamSpec,
     run_node,
     WARN,
 )
-from raptor_description.ros.params import setting_specs
 from raptor_description.ros.stamps import from_s, to_s
 from raptor_description.ros.writer_guard import WriterGuard
 from raptor_dynamics.model import RaptorModel
@@ -78,79 +76,6 @@ _CFG = load_config()
 NAMES = tuple(_CFG.joints.names)
 N = len(NAMES)
 JAW = _CFG.jaw
-
-SPECS = (
-    loop_rate_spec('rate', 'The loop rate [Hz]: joint_states and setpoints.'),
-    *setting_specs(
-        ArbiterConfig,
-        (
-            'teleop_timeout',
-            'pose_timeout',
-            'hold_period',
-            'stop_deceleration',
-            'handover_acceleration',
-        ),
-    ),
-    ParamSpec(
-        'acceleration_limit',
-        20.0,
-        'A trajectory whose points or path are faster to accelerate is refused [rad/s^2].',
-        min=0.1,
-        max=100.0,
-    ),
-    ParamSpec(
-        'allow_partial_joints_goal',
-        False,
-        "JTC's: goals may name some joints only (the others hold).",
-    ),
-    ParamSpec(
-        'path_tolerance',
-        [0.0] * N,
-        "JTC's constraints.<joint>.trajectory: position error allowed along the path [rad]; "
-        '0 = not checked.',
-        min=0.0,
-        max=6.3,
-    ),
-    ParamSpec(
-        'goal_tolerance',
-        [0.0] * N,
-        "JTC's constraints.<joint>.goal: position error allowed at the goal [rad]; 0 = not "
-        'checked.',
-        min=0.0,
-        max=6.3,
-    ),
-    ParamSpec(
-        'stopped_velocity_tolerance',
-        0.01,
-        "JTC's: speed error allowed at the goal [rad/s] (when joint_states carry velocities).",
-        min=0.0,
-        max=10.0,
-    ),
-    ParamSpec(
-        'goal_time',
-        0.0,
-        "JTC's constraints.goal_time: the goal tolerance must hold this long after the end "
-        '[s]; 0 = waited for indefinitely.',
-        min=0.0,
-        max=600.0,
-    ),
-    ParamSpec(
-        'keep_out_file',
-        '',
-        'Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.',
-        read_only=True,
-    ),
-    ParamSpec(
-        'safety_margin',
-        0.05,
-        'A trajectory whose path comes closer to a keep-out volume (or a link to another) '
-        'is refused [m].',
-        min=0.0,
-        max=1.0,
-    ),
-    *setting_specs(JawGoalConfig, ('tolerance',), prefix='jaw_'),
-    *setting_specs(JawGoalConfig, ('allow_stalling',)),
-)
 
 
 def _stamp_state(state: State) -> JointTrajectoryPoint:

@@ -17,13 +17,12 @@ excitation failed: <reason>' and the process exits 1. A stop before the end canc
 
 from __future__ import annotations
 
-from builtin_interfaces.msg import Duration
 from control_msgs.action import FollowJointTrajectory
 import numpy as np
 from rclpy.action import ActionClient
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from raptor_description.config import load_config
 from raptor_description.joint_order import joint_vector
@@ -32,15 +31,15 @@ from raptor_description.ros.node import (
     ERROR,
     OK,
     Params,
-    ParamSpec,
     run_node,
 )
-from raptor_description.ros.stamps import from_ns
 from raptor_dynamics.excitation import (
     default_excitation_path,
     ExcitationProfile,
     load_trajectory,
 )
+from raptor_dynamics.excitation_msg import trajectory_message
+from raptor_dynamics.excitation_player_params import SPECS
 
 _CFG = load_config()
 NAMES = list(_CFG.joints.names)
@@ -56,92 +55,6 @@ RESULT_CODES = {
         'GOAL_TOLERANCE_VIOLATED',
     )
 }
-
-
-def _trajectory_problem(value: str) -> str | None:
-    try:
-        load_trajectory(value or default_excitation_path())
-    except (OSError, ValueError) as exc:
-        return f'trajectory_file: {exc}'
-    return None
-
-
-def trajectory_message(
-    profile: ExcitationProfile, point_period: float, stamp_ns: int = 0
-) -> JointTrajectory:
-    """Return the profile as one JointTrajectory: a point every `point_period` s.
-
-    At rest at the end; stamp_ns: the header stamp [ns] (0: start on receipt).
-    """
-    k1 = int(np.ceil(profile.duration / point_period))
-    msg = JointTrajectory(joint_names=NAMES)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = from_ns(stamp_ns)
-    for k in range(k1 + 1):
-        tk = min(k * point_period, profile.duration)
-        q, qd, qdd = profile(tk)
-        ns = int(round(tk * 1e9))
-        msg.points.append(
-            JointTrajectoryPoint(
-                positions=q.tolist(),
-                velocities=qd.tolist(),
-                accelerations=qdd.tolist(),
-                time_from_start=Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
-            )
-        )
-    return msg
-
-
-SPECS = [
-    ParamSpec(
-        'trajectory_file',
-        '',
-        "Excitation YAML (raptor_excitation); '' = the packaged config/excitation.yaml.",
-        check=_trajectory_problem,
-        read_only=True,
-    ),
-    ParamSpec('periods', 3, 'Periods to play.', min=1, max=1000, read_only=True),
-    ParamSpec(
-        'start_delay',
-        1.0,
-        'Wait this long [s] after the first joint state.',
-        min=0.0,
-        max=3600.0,
-        read_only=True,
-    ),
-    ParamSpec(
-        'approach_time',
-        4.0,
-        'Quintic move to the start of the trajectory [s].',
-        min=0.5,
-        max=60.0,
-        read_only=True,
-    ),
-    ParamSpec(
-        'publish_period',
-        0.1,
-        'The timer that waits for the start and the end [s].',
-        min=0.01,
-        max=1.0,
-        read_only=True,
-    ),
-    ParamSpec(
-        'point_period',
-        0.01,
-        'Spacing of the points [s] (the loop period).',
-        min=0.001,
-        max=0.1,
-        read_only=True,
-    ),
-    ParamSpec(
-        'server_timeout',
-        30.0,
-        'No follow_joint_trajectory action server or hold (or no answer to the goal) this long '
-        'after the first joint state: the run fails [s].',
-        min=1.0,
-        max=600.0,
-        read_only=True,
-    ),
-]
 
 
 class ExcitationPlayer(Node):
