@@ -17,3 +17,5 @@
     # way the measured joints trail the command by ~0.4 rad, which must not count as a
     # divergence (the default 0.2 rad would resync on every fast move).
     resync_threshold: 0.5
+    # The same lag must not count as an arm that stopped following (hold, 0.1 rad locally).
+    follow_error: 0.45

@@ -29,7 +29,7 @@
     default_frame: raptor_base  # Frame of twists with an empty header.frame_id.
     revise_twist: 0.02  # A twist that changes the command by more than this on a component [m/s, rad/s] is applied at once: the current period's setpoint is recomputed and sent again; 0 = at the next tick.
     resync_threshold: 0.2  # Resync to joint_states when |measured - commanded| exceeds this on a joint [rad]; 0 = never.
-    follow_error: 0.1  # The setpoint leads the measured joints by at most this on a joint [rad]: beyond it the arm is not following (a stalled controller, a braked arm) and nothing is integrated until it is back within; below resync_threshold; 0 = no bound.
+    follow_error: 0.1  # The setpoint leads the measured joints by at most this on a joint [rad]: beyond it the arm is not following (a stalled controller, a braked arm) and nothing is integrated until it is back within (resynced to joint_states after 0.5 s); below resync_threshold; 0 = no bound.
     keep_out_file: ''  # Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.
     camera_frame: camera  # Name of the camera's frame, a third frame for twist_cmd.
     camera_pose: [0.45, -0.55, -0.2, 0.0, 0.5235987755982988, 0.0]  # The camera in raptor_base: x, y, z [m], roll, pitch, yaw [rad] (URDF rpy; x along the view, z up). Default: the camera housing of keep_out.yaml, looking forward and 30 deg down.

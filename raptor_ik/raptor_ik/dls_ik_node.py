@@ -56,7 +56,7 @@ from raptor_description.ros.vectors import six
 from raptor_description.urdf_gen import BASE_FRAME, TWIST_FRAMES
 from raptor_dynamics.model import RaptorModel
 from raptor_ik.dls_ik_params import config_from, CONFIG_SPECS, INPUT_SPECS, STABILISE_SPECS
-from raptor_ik.ik_loop import IKLoop
+from raptor_ik.ik_loop import FOLLOW_RESYNC_AFTER, IKLoop
 from raptor_ik.joint_jog import jog_rates
 from raptor_ik.keep_out import KeepOut, KeepOutError, load_keep_out
 from raptor_ik.keep_out_msgs import volume_markers
@@ -131,7 +131,8 @@ _NODE_SPECS = (
         0.1,
         'The setpoint leads the measured joints by at most this on a joint [rad]: beyond it '
         'the arm is not following (a stalled controller, a braked arm) and nothing is '
-        'integrated until it is back within; below resync_threshold; 0 = no bound.',
+        'integrated until it is back within (resynced to joint_states after 0.5 s); below '
+        'resync_threshold; 0 = no bound.',
         min=0.0,
         max=10.0,
     ),
@@ -388,10 +389,13 @@ class DlsIkNode(Node):
             return
         if not commanding and not np.any(np.abs(step.qd) > REST_SPEED):
             self.publishing = False  # ramped down: this is the last setpoint
-        if self.ik_loop.counts['resyncs_automatic'] > self._resyncs_logged:
-            self._resyncs_logged = self.ik_loop.counts['resyncs_automatic']
+        resyncs = self.ik_loop.counts['resyncs_automatic'] + self.ik_loop.counts['resyncs_lagging']
+        if resyncs > self._resyncs_logged:
+            self._resyncs_logged = resyncs
             self.get_logger().warn(
-                'commanded joints deviated from joint_states: resynced', throttle_duration_sec=1.0
+                'commanded joints deviated from joint_states (beyond resync_threshold, or '
+                f'beyond follow_error for {FOLLOW_RESYNC_AFTER} s): resynced',
+                throttle_duration_sec=1.0,
             )
         if self.ik_loop.lagging:
             self.get_logger().warn(

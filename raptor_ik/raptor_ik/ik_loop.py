@@ -10,7 +10,10 @@ A pure core. `tick(now, q_measured)` once per period (times in s on the node clo
   arm does not follow: a stalled controller, a braked or disarmed arm) hold the tick: nothing is
   integrated (the rates ramp down) until the arm is back within the bound, so the setpoint never
   runs further ahead of the arm than that and the motion commanded meanwhile is dropped, not
-  caught up later (counted in `follow_hold_cycles`; 0: never);
+  caught up later (counted in `follow_hold_cycles`; 0: never); an arm that stays behind for
+  FOLLOW_RESYNC_AFTER (held against an obstacle, a controller stalled for good) resynchronises the
+  IK to the measurement, so the setpoint comes back to the arm and the stick works again from
+  there (counted in `resyncs_lagging`);
 - the commanded joints deviating from the measured ones by more than `resync_threshold` on a
   joint resynchronise the IK to the measurement (0: never).
 
@@ -37,6 +40,8 @@ from raptor_ik.rate_ik import BASE_FRAME, IKStep, RateIK
 
 #: Longest tick interval integrated after a stall [s]; the rest of a longer stall is dropped.
 MAX_CATCH_UP = 0.1
+#: How long the arm may stay more than follow_error behind before the IK resyncs to it [s].
+FOLLOW_RESYNC_AFTER = 0.5
 
 
 class IKLoop:
@@ -65,6 +70,7 @@ class IKLoop:
         self.follow_error = float(follow_error)
         self.counts = {
             'follow_hold_cycles': 0,
+            'resyncs_lagging': 0,
             'catch_up_steps': 0,
             'dropped_time_ms': 0,
             'resyncs_automatic': 0,
@@ -83,6 +89,7 @@ class IKLoop:
         self.shape = None
         self._held = False
         self.lagging = False  # the last tick held: the arm was more than follow_error behind
+        self._lagging_since: float | None = None  # [s] node clock
 
     def set_twist(self, twist: np.ndarray, frame: str, now: float) -> bool:
         """Take a twist received at now [s].
@@ -165,6 +172,14 @@ class IKLoop:
             and self.follow_error > 0.0
             and self.ik.deviation(q_measured) > self.follow_error
         )
+        if not self.lagging:
+            self._lagging_since = None
+        elif self._lagging_since is None:
+            self._lagging_since = now
+        elif now - self._lagging_since > FOLLOW_RESYNC_AFTER:
+            self.ik.resync(q_measured)
+            self.counts['resyncs_lagging'] += 1
+            self.lagging, self._lagging_since = False, None
         if self.lagging:
             hold = True
             self.counts['follow_hold_cycles'] += 1

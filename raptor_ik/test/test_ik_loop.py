@@ -151,3 +151,30 @@ def test_the_setpoint_leads_an_arm_that_stopped_following_by_at_most_follow_erro
         loop.set_twist(X, 'raptor_base', i / RATE)
         arm = loop.tick(i / RATE, arm).q.copy()
     assert loop.counts['follow_hold_cycles'] == 0 and not loop.lagging
+
+
+def test_an_arm_left_behind_resyncs_and_an_arm_that_follows_late_does_not_hold(model):
+    """follow_error's hold does not stick, and a lagging but following arm is not held.
+
+    An arm that stays more than follow_error behind (held against an obstacle) gets the
+    setpoint back after FOLLOW_RESYNC_AFTER; an arm that follows 40 ms late (the loop delay and
+    the state's age at 100 Hz) at the fastest default stick never trips the default bound.
+    """
+    from raptor_ik.dls_ik_node import SPECS
+    from raptor_teleop.teleop_params import MAPPING_PARAMS
+
+    bound = next(s.default for s in SPECS if s.name == 'follow_error')
+    loop = IKLoop(RateIK(model, q0=Q0), RATE, 0.1, 0.0, 0.02, follow_error=bound)
+    held, lead = Q0.copy(), []
+    for i in range(300):  # 3 s against an obstacle at Q0
+        loop.set_twist(X * 2.0, 'raptor_base', i / RATE)
+        lead.append(float(np.abs(loop.tick(i / RATE, held).q - held).max()))
+    assert loop.counts['resyncs_lagging'] >= 2
+    assert max(lead) < bound + 0.02 and min(lead[100:]) < 0.005  # back at the arm, then on
+    speed = next(p[1] for p in MAPPING_PARAMS if p[0] == 'scale_linear.x')
+    loop = IKLoop(RateIK(model, q0=Q0), RATE, 0.1, 0.0, 0.02, follow_error=bound)
+    late = [Q0.copy()] * 4
+    for i in range(300):
+        loop.set_twist(np.array([speed, 0.0, 0.0, 0.0, 0.0, 0.0]), 'raptor_base', i / RATE)
+        late.append(loop.tick(i / RATE, late[-4]).q.copy())
+    assert loop.counts['follow_hold_cycles'] == 0
