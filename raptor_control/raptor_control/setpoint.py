@@ -18,7 +18,8 @@ the hold is re-latched at the measurement instead of pulling the arm back at ful
 After a gap in the loop (`rejoin`: the controller or the plant stalled, the plant braked the arm
 meanwhile) the desired position does not jump to the setpoint: it starts at the measured position
 and moves toward the setpoint's at no more than the setpoint's own speed plus `rejoin_speed`
-[rad/s] per joint, until it is there (or the setpoint ends). Times are in seconds.
+[rad/s] per joint (within the velocity limits), until it is there (or the setpoint ends). Times
+are in seconds.
 """
 
 from __future__ import annotations
@@ -103,7 +104,8 @@ class SetpointTracker:
         self.rejoin_speed = float(rejoin_speed)
         self.recaptures = 0
         self.rejoins = 0
-        self._rejoin: tuple[float, np.ndarray] | None = None  # (state time [s], desired q [rad])
+        #: (state time [s], desired q [rad], the setpoint's q then [rad] or None)
+        self._rejoin: tuple[float, np.ndarray, np.ndarray | None] | None = None
         self.mode = HOLD
         self._sp: _Setpoint | None = None
         self._hold: np.ndarray | None = None
@@ -148,7 +150,7 @@ class SetpointTracker:
 
     def rejoin(self, t: float, q_measured: np.ndarray) -> None:
         """After a gap in the loop: from state time t on, ramp from q_measured to the setpoint."""
-        self._rejoin = (t, np.array(q_measured, dtype=float))
+        self._rejoin = (t, np.array(q_measured, dtype=float), None)
         self.rejoins += 1
 
     @property
@@ -159,15 +161,23 @@ class SetpointTracker:
     def _ramp(
         self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return the rejoin ramp's desired state at t toward the setpoint's (q, qd, qdd)."""
-        t0, q0 = self._rejoin
+        """Return the rejoin ramp's desired state at t toward the setpoint's (q, qd, qdd).
+
+        Per state the ramp moves as far as the setpoint did since the last one (or its velocity
+        says, whichever is more: a stream without velocities moves too) plus rejoin_speed * dt,
+        never faster than the velocity limits.
+        """
+        t0, q0, q_sp0 = self._rejoin
         dt = max(t - t0, 0.0)
-        limit = (np.abs(qd) + self.rejoin_speed) * dt
+        moved = np.abs(qd) * dt
+        if q_sp0 is not None:
+            moved = np.maximum(moved, np.abs(q - q_sp0))
+        limit = np.minimum(moved + self.rejoin_speed * dt, self.velocity_limit * dt)
         if np.all(np.abs(q - q0) <= limit):
             self._rejoin = None  # there: the setpoint from now on
             return q, qd, qdd
         step = np.clip(q - q0, -limit, limit)
-        self._rejoin = (t, q0 + step)
+        self._rejoin = (t, q0 + step, q.copy())
         return q0 + step, step / dt if dt > 0.0 else np.zeros_like(q), np.zeros_like(q)
 
     def drop(self) -> None:

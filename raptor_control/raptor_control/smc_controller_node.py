@@ -76,7 +76,8 @@ LAW_PARAMETERS = frozenset({*LAW_SETTINGS, 'effort_limit'})
 #: The observer's parameters, ObserverConfig's fields.
 OBSERVER_SETTINGS = tuple(settings_of(ObserverConfig))
 OBSERVER_PARAMETERS = frozenset(OBSERVER_SETTINGS)
-LOOP_PARAMETERS = LAW_PARAMETERS | OBSERVER_PARAMETERS
+#: Refused while commanding: the law's, the observer's, and the rejoin ramp's speed.
+LOOP_PARAMETERS = LAW_PARAMETERS | OBSERVER_PARAMETERS | {'rejoin_speed'}
 #: The controller counts as commanding the arm until this long after its last command [s].
 COMMAND_HOLDOFF = 1.0
 DIAGNOSTICS_EVERY = 50  # watchdog ticks between periodic /diagnostics (0.5 s)
@@ -144,7 +145,7 @@ SPECS = [
         'After a gap in the joint_states (a stalled loop, the arm braked meanwhile) the desired '
         'position ramps from the measured one to the setpoint at its speed plus this [rad/s].',
         min=1e-3,
-        max=1.0,
+        max=0.1,
     ),
     ParamSpec(
         'state_timeout',

@@ -163,3 +163,27 @@ def test_after_a_gap_the_desired_position_rejoins_the_setpoint_at_a_bounded_spee
     tr.rejoin(20.0, arm)
     tr.desired(30.0, 30.0, arm)
     assert tr.mode == HOLD and not tr.rejoining
+
+
+def test_the_rejoin_follows_a_setpoint_without_velocities_within_the_velocity_limits():
+    """A position-only stream moving at 0.5 rad/s is caught up; the ramp never beats the limits.
+
+    (The ramp's allowance is what the setpoint moved since the last state, not its velocity
+    field, which such a stream leaves empty: read as zero, the ramp would crawl at rejoin_speed.)
+    """
+    limits = np.full(6, 1.0)
+    limits[1] = 0.3
+    tr = SetpointTracker(NAMES, LO, HI, limits, 50.0, 0.5, rejoin_speed=0.02)
+    arm = np.zeros(6)
+    rate = np.zeros(6)
+    rate[0], rate[1] = 0.5, 0.25
+    tr.rejoin(10.0, arm)
+    path = []
+    for i in range(300):  # 3 s at 100 Hz
+        t = 10.0 + 0.01 * i
+        sp = 0.02 + rate * (t - 10.0)  # 0.02 rad ahead: 1 s at rejoin_speed
+        assert tr.accept(NAMES, [Point(sp, [], [], 0.0)], stamp=0.0, receipt=t) is None
+        path.append(tr.desired(t, t, arm)[0])
+    steps = np.abs(np.diff(path, axis=0)) / 0.01
+    assert np.all(steps <= limits + 1e-9)
+    assert not tr.rejoining, path[-1] - sp
