@@ -146,7 +146,6 @@ chain_parse() {
   if ((CHAIN_VEHICLE_MOTION)); then
     [[ "$CHAIN_PROFILE" == excitation ]] && graph_die "--vehicle-motion needs dls_ik: not with --profile excitation"
     ((CHAIN_PROFILE_GIVEN)) || CHAIN_PROFILE="$RAPTOR_ROOT/raptor_bringup_scripts/config/vehicle_hold.yaml"
-    CHAIN_NODES+=(vehicle_motion)
   fi
   if [[ -z "$CHAIN_JOYSTICK" && "$CHAIN_PROFILE" != */* && "$CHAIN_PROFILE" != *.yaml ]]; then
     local known=" thesis square tool_roll excitation actuator_identification "
@@ -261,7 +260,6 @@ chain_position_mode() {
   ((CHAIN_ACTUATOR_ID)) && graph_die "--mode position: --profile actuator_identification sends raw valve commands (run it in effort mode)"
   CHAIN_POSITION_MODE=1
   CHAIN_NODES=(robot_description_publisher state_publisher trajectory_controller dls_ik pose_mover joy_to_twist)
-  if ((CHAIN_VEHICLE_MOTION)); then CHAIN_NODES+=(vehicle_motion); fi
 }
 
 # graph_wait_topics entries for effort_cmd: its publisher and N subscribers (none in position mode).
@@ -328,10 +326,7 @@ chain_start_front() {
   chain_live_view_start
   ((CHAIN_COMPOSED)) && return 0
   local n
-  for n in "${CHAIN_NODES[@]}"; do
-    [[ "$n" == vehicle_motion ]] && continue  # once the arm is commanded (chain_start_input)
-    graph_start --nice "$CHAIN_NICE" "$n" "$n"
-  done
+  for n in "${CHAIN_NODES[@]}"; do graph_start --nice "$CHAIN_NICE" "$n" "$n"; done
   if ((CHAIN_ACTUATOR_ID)); then
     graph_wait_topics 60 "$RAPTOR_NS/robot_description:pub"
     return 0
@@ -391,19 +386,20 @@ chain_start_input() {
     "$RAPTOR_NS/joint_states:sub:3" \
     "$RAPTOR_NS/joint_setpoint:sub:2" "$RAPTOR_NS/twist_cmd:sub:2"
   chain_live_view_url
-  ((CHAIN_COMPOSED)) && return 0
   chain_wait_commanded
+  # Its own process in both layouts: the vehicle starts to move once the arm is commanded.
   ((CHAIN_VEHICLE_MOTION)) && graph_start --nice "$CHAIN_NICE" vehicle_motion vehicle_motion
-  graph_start --nice "$CHAIN_NICE" "$input" "$input"
+  ((CHAIN_COMPOSED)) || graph_start --nice "$CHAIN_NICE" "$input" "$input"
 }
 
-# Separate processes: wait (bounded) until the actuator node has applied its first command.
-# The graph probe sees both ends of a topic before the two ends have matched each other: on a
-# loaded machine the controller's effort_cmd reached sim_plant 3 s after the probe saw both, and
-# a vehicle heaving meanwhile had dls_ik move setpoints the arm did not follow.
+# Wait (bounded) until the actuator node has applied its first command. The graph probe sees
+# both ends of a topic before the two ends have matched each other: on a loaded machine the
+# controller's effort_cmd reached sim_plant 3 s after the probe saw both, and a vehicle heaving
+# meanwhile had dls_ik move setpoints the arm did not follow.
 chain_wait_commanded() {
   local node=sim_plant
   [[ "$(basename "$0")" == hil.sh ]] && node=rs485_driver
+  [[ "$node" == sim_plant ]] && ((CHAIN_COMPOSED)) && node=composed
   graph_poll_log "$node" 'first (effort_cmd|joint_setpoint) accepted' 30 \
     || graph_die "$node applied no command within 30 s of the graph coming up (see $GRAPH_OUT/logs/$node.log)"
 }
