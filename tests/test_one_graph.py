@@ -8,6 +8,7 @@ Cheap on purpose: each script is stopped as soon as it has said what it does.
 
 from __future__ import annotations
 
+import fcntl
 from pathlib import Path
 import re
 import time
@@ -36,12 +37,27 @@ def _wait_log(procs, proc, pattern: str, timeout: float) -> re.Match:
         time.sleep(0.1)
 
 
-def _second_is_refused(procs, tmp_path, script: str, *args: str):
-    """Start `script` on a free domain, then a second one in it: refused. Return the first, id."""
+def _free_domain() -> str:
+    """Return a domain id whose lock no process holds now (it is not held on return)."""
+    for domain in range(101, 200):
+        with open(f'/tmp/raptor_ros_domain_{domain}.lock', 'a+') as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                continue
+            return str(domain)
+    raise RuntimeError('no free domain id in 101..199')
+
+
+def _second_is_refused(procs, tmp_path, script: str, *args: str, domain: str | None = None):
+    """Start `script` on a free domain, then a second one in it: refused. Return the first, id.
+
+    domain None: the first claims a free id of its own, as a user's first sim.sh does.
+    """
     first = procs.start(
         [str(SCRIPTS / script), '--out', str(tmp_path / 'a'), *args],
         name=f'first {script}',
-        env={'ROS_DOMAIN_ID': None},  # claims a free id of its own, as a user's first run does
+        env={'ROS_DOMAIN_ID': domain},
     )
     domain = _wait_log(procs, first, r'ROS_DOMAIN_ID=(\d+), discovery', 60).group(1)
     second = procs.start(
@@ -89,8 +105,21 @@ def test_sim_sh_refuses_a_domain_whose_arm_already_has_a_commander(ros, procs, t
 
 def test_a_second_rov_sh_in_the_domain_of_a_running_one_is_refused(procs, tmp_path):
     """Issue 29 review: rov.sh (the arm's host, across a tether) took no domain lock."""
-    first, _ = _second_is_refused(procs, tmp_path, 'rov.sh', '--no-report')
+    first, _ = _second_is_refused(procs, tmp_path, 'rov.sh', '--no-report', domain=_free_domain())
     procs.stop(first)
+
+
+def test_the_tether_scripts_need_a_domain_id(procs, tmp_path):
+    """Two hosts meet in one domain: an id claimed on each would differ, and they never meet."""
+    for script in ('rov.sh', 'topside.sh'):
+        proc = procs.start(
+            [str(SCRIPTS / script), '--out', str(tmp_path / script)],
+            name=script,
+            env={'ROS_DOMAIN_ID': None},
+        )
+        assert proc.wait(timeout=30) == 1
+        log = procs.log(proc)
+        assert 'ROS_DOMAIN_ID is not set' in log and 'started ' not in log, log
 
 
 def test_rov_sh_and_topside_sh_refuse_a_domain_where_what_they_write_has_a_writer(

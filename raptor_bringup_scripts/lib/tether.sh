@@ -2,7 +2,8 @@
 #   TETHER_PEER=IP; tether_env rov|topside
 #                                 DDS across hosts: discovery range SUBNET unless set, the peer
 #                                 added to ROS_STATIC_PEERS, Fast DDS over UDPv4 unless set;
-#                                 rov: the domain's lock on this machine, as sim.sh's
+#                                 rov: the domain's lock on this machine, as sim.sh's;
+#                                 ROS_DOMAIN_ID must be set (both hosts give the same)
 #   tether_check_writers rov|topside
 #                                 after graph_init: die when the topics this side writes already
 #                                 have publishers (another ROV commanding the arm: effort_cmd,
@@ -18,13 +19,15 @@ tether_usage_common() {
   cat <<'EOT'
   --peer IP         the other host's address, added to ROS_STATIC_PEERS (unicast discovery,
                     for links that do not pass multicast); without it: multicast on the subnet
-  Environment: the same ROS_DOMAIN_ID on both hosts; ROS_AUTOMATIC_DISCOVERY_RANGE defaults
+  Environment: ROS_DOMAIN_ID, required, the same on both hosts; ROS_AUTOMATIC_DISCOVERY_RANGE defaults
   to SUBNET here (set LOCALHOST to run both scripts on one machine);
   FASTDDS_BUILTIN_TRANSPORTS defaults to UDPv4.
 EOT
 }
 
 tether_env() {
+  # Two hosts meet in one domain: an id claimed here would differ from the other host's.
+  [[ -n "${ROS_DOMAIN_ID:-}" ]] || graph_die "ROS_DOMAIN_ID is not set: $(basename "$0") and the other host's script meet in one domain; export the same id on both hosts (e.g. export ROS_DOMAIN_ID=42)"
   GRAPH_NETWORK=vehicle
   [[ "$1" == rov ]] && GRAPH_DOMAIN_LOCK_NETWORK=1  # one arm, one ROV graph on its host
   export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-SUBNET}
