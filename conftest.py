@@ -163,9 +163,16 @@ class RosTestGraph(ProcessSet):
         return got
 
     def shutdown(self) -> None:
-        """Destroy the probe node and its context."""
+        """Destroy the probe node, every other node the test added to the executor, the context.
+
+        A test that failed before removing a node of its own (a second writer) must not leave its
+        publishers in the graph: a failed test's traceback keeps the node, and with it the
+        context's participant, alive for the rest of the session.
+        """
+        nodes = list(self.executor.get_nodes())
         self.executor.shutdown()
-        self.node.destroy_node()
+        for node in nodes:
+            node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
 
 

@@ -149,8 +149,14 @@ def test_a_second_effort_writer_disarms_and_the_port_comes_back_after_a_replug(r
         ros.executor.add_node(intruder)
         second = intruder.create_publisher(Float64MultiArray, '/raptor/effort_cmd', 10)
         end = time.monotonic() + 10
-        while not (statuses and statuses[-1][0] == 2 and 'writers' in statuses[-1][1]):
-            assert time.monotonic() < end, f'no one-writer fault: {statuses[-1:]}'
+        # the first status naming the intruder (discovery may name it a status late)
+        while not (
+            statuses
+            and statuses[-1][0] == 2
+            and 'writers' in statuses[-1][1]
+            and '/intruder' in statuses[-1][1]
+        ):
+            assert time.monotonic() < end, f'no one-writer fault naming both: {statuses[-1:]}'
             effort.publish(hold)
             second.publish(hold)
             ros.spin_for(0.02)
