@@ -133,7 +133,7 @@ def run(
     out.mkdir(parents=True)
     with open(out.with_suffix('.log'), 'wb') as log:
         sim = subprocess.Popen(
-            [str(SIM), '--separate', '--out', str(out)]
+            ['setpriv', '--pdeathsig', 'TERM', '--', str(SIM), '--separate', '--out', str(out)]
             + [arg for f in params for arg in ('--params-file', f)],
             stdout=log,
             stderr=subprocess.STDOUT,

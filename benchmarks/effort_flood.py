@@ -32,6 +32,7 @@ from raptor_bringup_scripts.process_group import (
 )
 
 BIN = Path(sys.executable).parent
+DIES_WITH_US = ('setpriv', '--pdeathsig', 'TERM', '--')
 QUIET = 3.0  # [s] before the first message
 FLOOD = r"""
 import array, sys, time
@@ -64,8 +65,8 @@ def main() -> None:
     env = dict(localhost_graph_env(dict(os.environ)), ROS_DOMAIN_ID=str(claim_domain_id()))
     os.environ.update(env)
     load = os.getloadavg()[0]
-    plant = subprocess.Popen(
-        [str(BIN / 'sim_plant'), '--ros-args', '-r', '__ns:=/raptor']
+    plant = subprocess.Popen(  # killed with this process too (pdeathsig), even if it is killed
+        [*DIES_WITH_US, str(BIN / 'sim_plant'), '--ros-args', '-r', '__ns:=/raptor']
         + ['-p', f'actuator:={a.actuator}'],
         env=env,
         start_new_session=True,
@@ -102,7 +103,9 @@ def main() -> None:
         if not arrivals:
             raise SystemExit('no joint_states from sim_plant within 30 s')
         flood = subprocess.Popen(
-            [sys.executable, '-c', FLOOD, str(a.messages), str(a.period), str(QUIET)], env=env
+            [*DIES_WITH_US, sys.executable, '-c', FLOOD, str(a.messages), str(a.period)]
+            + [str(QUIET)],
+            env=env,
         )
         started = time.monotonic()
         while flood.poll() is None:
