@@ -1,8 +1,10 @@
 """Run checks of issue 29: a joint beyond its velocity limit, a one-writer fault, fail the run."""
 
 import numpy as np
+import pytest
 from test_report import write_run
 
+from raptor_bringup_scripts.reports.metrics import joint_speed
 from raptor_bringup_scripts.reports.report import main
 from raptor_bringup_scripts.reports.safety_checks import peak_speeds, velocity_failures
 
@@ -35,6 +37,18 @@ def test_position_only_speeds_are_judged_over_a_window_not_between_jittered_stam
         'raptor_joint1 reached 7.100 rad/s, 7.10 times its velocity limit'
         in (velocity_failures(peak_speeds(*_ramp(7.1, 0.0)), LIMIT, NAMES)[0])
     )
+
+
+def test_the_summary_s_joint_speed_is_the_speed_the_check_judges():
+    """One speed for the summary line and the run check.
+
+    hil.sh --mode position printed 'at 1.11 of its limit, 9 samples over' and passed: the
+    summary differentiated jittered receipt stamps, the check took windowed slopes.
+    """
+    t, q, qd = _ramp(1.0, 0.003)
+    speed = joint_speed(t, q, qd, np.array(LIMIT), tuple(NAMES))
+    assert speed['worst_fraction'] == pytest.approx(peak_speeds(t, q, qd)[0] / LIMIT[0])
+    assert 0.95 < speed['worst_fraction'] < 1.05
 
 
 def test_measured_velocities_are_used_as_they_are():

@@ -17,7 +17,11 @@ from raptor_bringup_scripts.reports.run_data import (
     RunData,
     Series,
 )
-from raptor_bringup_scripts.reports.safety_checks import peak_speeds, velocity_failures
+from raptor_bringup_scripts.reports.safety_checks import (
+    peak_speeds,
+    sample_speeds,
+    velocity_failures,
+)
 from raptor_description.config import ArmConfig
 from raptor_description.dh import dh_fk
 
@@ -76,8 +80,9 @@ def joint_speed(
 ) -> dict:
     """Measured joint speeds (sample times t [s]) against the velocity limits [rad/s].
 
-    The worst fraction of its limit per joint and the samples with any joint over its limit.
-    Position-only joint states (a driver's telemetry) are differentiated.
+    The worst fraction of its limit per joint and the samples with any joint over its limit,
+    from the speeds the run check judges (`safety_checks.sample_speeds`: position-only joint
+    states, a driver's telemetry, over a window, not between jittered stamps).
     """
     if len(t) < 2:
         return {
@@ -86,9 +91,8 @@ def joint_speed(
             'worst_fraction': None,
             'samples_over_limit': 0,
         }
-    speed = np.where(np.isfinite(qd), qd, np.gradient(q, np.asarray(t, dtype=float), axis=0))
-    fraction = np.abs(speed) / limit
-    worst = np.nanmax(fraction, axis=0)
+    fraction = np.nan_to_num(sample_speeds(t, q, qd), nan=0.0) / limit
+    worst = np.max(fraction, axis=0)
     j = int(np.nanargmax(worst))
     return {
         'fraction_of_limit': {n: float(worst[i]) for i, n in enumerate(names)},

@@ -32,22 +32,33 @@ def _window_slopes(t: np.ndarray, q: np.ndarray, n: int) -> np.ndarray:
         return (n * stq - st[:, None] * sq) / den[:, None]
 
 
-def peak_speeds(t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """Return each joint's worst |speed| [rad/s] over the run (samples at times t [s], [N, J]).
+def sample_speeds(t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Return each sample's |speed| [rad/s] per joint ([N, J]; samples at times t [s]).
 
     The measured velocity where joint_states carry one (finite); without, the least-squares
-    slope of the positions over SPEED_WINDOW.
+    slope of the positions over SPEED_WINDOW centred on the sample (NaN within half a window of
+    either end, or with fewer samples than a window).
     """
     t, q, qd = np.asarray(t, float), np.asarray(q, float), np.asarray(qd, float)
     measured = np.isfinite(qd)
-    worst = np.nanmax(np.where(measured, np.abs(qd), 0.0), axis=0, initial=0.0)
+    speed = np.where(measured, np.abs(qd), np.nan)
     if len(t) < 3 or measured.all():
-        return worst
+        return speed
     n = max(3, int(round(SPEED_WINDOW / max(float(np.median(np.diff(t))), 1e-6))) + 1)
     if len(t) < n:
-        return worst
-    slopes = np.abs(_window_slopes(t, np.where(measured, 0.0, q), n))
-    return np.maximum(worst, np.nanmax(np.nan_to_num(slopes, nan=0.0), axis=0, initial=0.0))
+        return speed
+    slopes = np.full_like(speed, np.nan)
+    first = (n - 1) // 2
+    slopes[first : first + len(t) - n + 1] = np.abs(
+        _window_slopes(t, np.where(measured, 0.0, q), n)
+    )
+    return np.where(measured, speed, slopes)
+
+
+def peak_speeds(t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Return each joint's worst |speed| [rad/s] over the run (`sample_speeds`; 0 without)."""
+    speed = sample_speeds(t, q, qd)
+    return np.nanmax(np.nan_to_num(speed, nan=0.0), axis=0, initial=0.0)
 
 
 def velocity_failures(
