@@ -11,6 +11,7 @@ from raptor_control.arbiter import ArbiterConfig
 from raptor_control.jaw_goal import JawGoalConfig
 from raptor_description.config import load_config
 from raptor_description.ros.params import loop_rate_spec, ParamSpec, setting_specs
+from raptor_ik.keep_out import KEEP_OUT_FILE_SPEC
 
 N = len(load_config().joints.names)
 
@@ -69,12 +70,7 @@ SPECS = (
         min=0.0,
         max=600.0,
     ),
-    ParamSpec(
-        'keep_out_file',
-        '',
-        'Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.',
-        read_only=True,
-    ),
+    KEEP_OUT_FILE_SPEC,
     ParamSpec(
         'safety_margin',
         0.05,

@@ -58,7 +58,7 @@ from raptor_dynamics.model import RaptorModel
 from raptor_ik.dls_ik_params import config_from, CONFIG_SPECS, INPUT_SPECS, STABILISE_SPECS
 from raptor_ik.ik_loop import FOLLOW_RESYNC_AFTER, IKLoop
 from raptor_ik.joint_jog import jog_rates
-from raptor_ik.keep_out import KeepOut, KeepOutError, load_keep_out
+from raptor_ik.keep_out import KEEP_OUT_FILE_SPEC, KeepOut, KeepOutError, load_keep_out
 from raptor_ik.keep_out_msgs import volume_markers
 from raptor_ik.measured_state import MeasuredState, RESYNC, STALE
 from raptor_ik.rate_ik import RateIK
@@ -136,12 +136,7 @@ _NODE_SPECS = (
         min=0.0,
         max=10.0,
     ),
-    ParamSpec(
-        'keep_out_file',
-        '',
-        'Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.',
-        read_only=True,
-    ),
+    KEEP_OUT_FILE_SPEC,
     ParamSpec(
         'camera_frame',
         'camera',

@@ -39,8 +39,17 @@ import yaml
 
 from raptor_description import yaml_numbers
 from raptor_description.paths import share_file
+from raptor_description.ros.params import ParamSpec
 from raptor_description.urdf_gen import BASE_FRAME, TOOL_FRAME, urdf_from_config
 from raptor_dynamics.model import RaptorModel
+
+#: The nodes' parameter naming the keep-out file (`load_keep_out`; '' = the packaged one).
+KEEP_OUT_FILE_SPEC = ParamSpec(
+    'keep_out_file',
+    '',
+    'Keep-out volumes YAML; empty = raptor_description config/keep_out.yaml.',
+    read_only=True,
+)
 
 #: Volume types and the dimension fields each one takes.
 VOLUME_FIELDS: dict[str, tuple[str, ...]] = {
